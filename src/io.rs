@@ -1,0 +1,137 @@
+//! File output that never leaves a half-written file: every writer in omnitrack goes
+//! through [`write_atomic`] (temporary file in the same directory, fsync, rename), so a
+//! failure keeps the previous version of the output intact.
+
+use anyhow::{Context, Result};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// Writes `bytes` to `path` atomically: the data goes to a temporary file beside `path`,
+/// which is renamed over `path` only once it is complete. Parent directories are created.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    write_atomic_with(path, |w| w.write_all(bytes).map_err(Into::into))
+}
+
+/// Like [`write_atomic`], but the content is produced by `fill`, which writes into the
+/// temporary file. If `fill` fails, the temporary file is removed and `path` is untouched.
+pub fn write_atomic_with<F>(path: &Path, fill: F) -> Result<()>
+where
+    F: FnOnce(&mut dyn Write) -> Result<()>,
+{
+    let dir = parent_dir(path);
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("{}: cannot create directory {}", path.display(), dir.display()))?;
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".omnitrack-")
+        .suffix(".tmp")
+        .tempfile_in(&dir)
+        .with_context(|| format!("{}: cannot create a temporary file", path.display()))?;
+    {
+        let mut buf = std::io::BufWriter::new(tmp.as_file_mut());
+        fill(&mut buf).with_context(|| format!("{}: writing failed", path.display()))?;
+        buf.flush()
+            .with_context(|| format!("{}: writing failed", path.display()))?;
+    }
+    tmp.as_file()
+        .sync_all()
+        .with_context(|| format!("{}: cannot sync", path.display()))?;
+    tmp.persist(path)
+        .map_err(|e| e.error)
+        .with_context(|| format!("{}: cannot move the finished file into place", path.display()))?;
+    Ok(())
+}
+
+/// A temporary path beside `path` (same directory, so a rename is atomic) for writers that
+/// need a file name rather than a stream, such as OpenCV's FileStorage or an ffmpeg
+/// process. The extension of `path` is kept so format detection by extension still works.
+/// Call [`commit_temp`] when the file is complete; drop the returned guard to discard it.
+pub fn temp_path_for(path: &Path) -> Result<TempOutput> {
+    let dir = parent_dir(path);
+    std::fs::create_dir_all(&dir)
+        .with_context(|| format!("{}: cannot create directory {}", path.display(), dir.display()))?;
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let tmp = tempfile::Builder::new()
+        .prefix(".omnitrack-")
+        .suffix(&ext)
+        .tempfile_in(&dir)
+        .with_context(|| format!("{}: cannot create a temporary file", path.display()))?;
+    Ok(TempOutput {
+        tmp: Some(tmp.into_temp_path()),
+        target: path.to_path_buf(),
+    })
+}
+
+/// A temporary output file that becomes `target` on [`TempOutput::commit`] and is deleted
+/// if dropped uncommitted.
+pub struct TempOutput {
+    tmp: Option<tempfile::TempPath>,
+    target: PathBuf,
+}
+
+impl TempOutput {
+    /// The temporary file's path, to hand to a writer that wants a file name.
+    pub fn path(&self) -> &Path {
+        self.tmp.as_deref().unwrap_or(&self.target)
+    }
+
+    /// Moves the finished temporary file over the target.
+    pub fn commit(mut self) -> Result<()> {
+        if let Some(tmp) = self.tmp.take() {
+            tmp.persist(&self.target)
+                .map_err(|e| e.error)
+                .with_context(|| format!("{}: cannot move the finished file into place", self.target.display()))?;
+        }
+        Ok(())
+    }
+}
+
+/// Commits a [`TempOutput`]; a free function for use in `?` chains.
+pub fn commit_temp(t: TempOutput) -> Result<()> {
+    t.commit()
+}
+
+fn parent_dir(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_write_keeps_old_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("out.txt");
+        write_atomic(&p, b"old").unwrap();
+        let r = write_atomic_with(&p, |w| {
+            w.write_all(b"partial")?;
+            anyhow::bail!("boom")
+        });
+        assert!(r.is_err());
+        assert_eq!(std::fs::read(&p).unwrap(), b"old");
+        let leftovers: Vec<_> = std::fs::read_dir(dir.path()).unwrap().collect();
+        assert_eq!(leftovers.len(), 1, "temporary file left behind");
+    }
+
+    #[test]
+    fn temp_output_commits_and_discards() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.yaml");
+        let t = temp_path_for(&p).unwrap();
+        assert_eq!(t.path().extension().unwrap(), "yaml");
+        std::fs::write(t.path(), b"x").unwrap();
+        t.commit().unwrap();
+        assert_eq!(std::fs::read(&p).unwrap(), b"x");
+        let t = temp_path_for(&p).unwrap();
+        std::fs::write(t.path(), b"y").unwrap();
+        drop(t);
+        assert_eq!(std::fs::read(&p).unwrap(), b"x");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+    }
+}
