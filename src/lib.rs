@@ -7,3 +7,6 @@
 
 pub mod io;
 pub mod kinematics;
+pub mod camera;
+pub mod board;
+pub mod detect;

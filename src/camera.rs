@@ -1,0 +1,442 @@
+//! The camera model: pinhole intrinsics plus OpenCV lens distortion (standard 5-coefficient,
+//! rational 8-coefficient, or fisheye), its camera.yaml file (OpenCV FileStorage, written
+//! and read through OpenCV itself), and undistortion of pixel points into normalized rays.
+//!
+//! # Model
+//! A point (X, Y, Z) in the camera frame (x right, y down, z forward along the optical
+//! axis) has normalized coordinates x = X/Z, y = Y/Z. The lens maps them to distorted
+//! normalized coordinates (x_d, y_d) and the pixel is u = fx x_d + cx, v = fy y_d + cy,
+//! with pixel centres at integer coordinates (OpenCV's convention).
+//!
+//! - standard / rational: r^2 = x^2 + y^2,
+//!   x_d = x (1 + k1 r^2 + k2 r^4 + k3 r^6) / (1 + k4 r^2 + k5 r^4 + k6 r^6)
+//!   + 2 p1 x y + p2 (r^2 + 2 x^2), and symmetrically for y_d (coefficients in OpenCV's
+//!   order k1 k2 p1 p2 k3 [k4 k5 k6]).
+//! - fisheye: theta = atan(r), theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6
+//!   + k4 theta^8), x_d = x theta_d / r.
+//!
+//! Whole frames are never undistorted in the measurement path: only the detected corner
+//! points are, with OpenCV's iterative point undistortion run to convergence.
+
+use anyhow::{anyhow, bail, Context, Result};
+use opencv::core::{self, FileStorage, Mat, Point2d, TermCriteria, Vector};
+use opencv::prelude::*;
+use std::path::Path;
+
+/// Which lens distortion model a camera uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LensModel {
+    /// OpenCV's default model: k1 k2 p1 p2 k3.
+    Standard,
+    /// OpenCV's rational model: k1 k2 p1 p2 k3 k4 k5 k6.
+    Rational,
+    /// OpenCV's fisheye (equidistant, Kannala-Brandt) model: k1 k2 k3 k4.
+    Fisheye,
+}
+
+impl LensModel {
+    /// The name stored in camera.yaml's `model` key.
+    pub fn name(self) -> &'static str {
+        match self {
+            LensModel::Standard => "standard",
+            LensModel::Rational => "rational",
+            LensModel::Fisheye => "fisheye",
+        }
+    }
+
+    /// Number of distortion coefficients of the model.
+    pub fn n_coeffs(self) -> usize {
+        match self {
+            LensModel::Standard => 5,
+            LensModel::Rational => 8,
+            LensModel::Fisheye => 4,
+        }
+    }
+
+    /// Parses a model name as stored in camera.yaml.
+    pub fn from_name(s: &str) -> Option<LensModel> {
+        match s {
+            "standard" => Some(LensModel::Standard),
+            "rational" => Some(LensModel::Rational),
+            "fisheye" => Some(LensModel::Fisheye),
+            _ => None,
+        }
+    }
+}
+
+/// A calibrated camera: image size, intrinsics (pixels) and distortion coefficients.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Camera {
+    /// Image width (px).
+    pub width: u32,
+    /// Image height (px).
+    pub height: u32,
+    /// Focal length along x (px).
+    pub fx: f64,
+    /// Focal length along y (px).
+    pub fy: f64,
+    /// Principal point x (px).
+    pub cx: f64,
+    /// Principal point y (px).
+    pub cy: f64,
+    /// Distortion coefficients in OpenCV's order for `model`.
+    pub dist: Vec<f64>,
+    /// Distortion model.
+    pub model: LensModel,
+    /// RMS reprojection error of the calibration that produced this camera (px); 0 for a
+    /// camera that was not calibrated (e.g. the simulator's true camera).
+    pub rms_px: f64,
+}
+
+impl Camera {
+    /// The 3x3 camera matrix as an OpenCV Mat (CV_64F).
+    pub fn camera_matrix(&self) -> Result<Mat> {
+        Ok(Mat::from_slice_2d(&[
+            [self.fx, 0.0, self.cx],
+            [0.0, self.fy, self.cy],
+            [0.0, 0.0, 1.0],
+        ])?)
+    }
+
+    /// The distortion coefficients as a 1xN OpenCV Mat (CV_64F).
+    pub fn dist_coeffs(&self) -> Result<Mat> {
+        Ok(Mat::from_slice(&self.dist)?.try_clone()?)
+    }
+
+    /// Maps normalized undistorted coordinates (x = X/Z, y = Y/Z) to distorted normalized
+    /// coordinates (x_d, y_d) with this camera's lens model.
+    pub fn distort_normalized(&self, x: f64, y: f64) -> (f64, f64) {
+        let k = |i: usize| self.dist.get(i).copied().unwrap_or(0.0);
+        match self.model {
+            LensModel::Standard | LensModel::Rational => {
+                let r2 = x * x + y * y;
+                let r4 = r2 * r2;
+                let r6 = r4 * r2;
+                let num = 1.0 + k(0) * r2 + k(1) * r4 + k(4) * r6;
+                let den = 1.0 + k(5) * r2 + k(6) * r4 + k(7) * r6;
+                let radial = num / den;
+                let (p1, p2) = (k(2), k(3));
+                (
+                    x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
+                    y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y,
+                )
+            }
+            LensModel::Fisheye => {
+                let r = (x * x + y * y).sqrt();
+                if r < 1e-12 {
+                    return (x, y);
+                }
+                let th = r.atan();
+                let t2 = th * th;
+                let thd = th * (1.0 + t2 * (k(0) + t2 * (k(1) + t2 * (k(2) + t2 * k(3)))));
+                let s = thd / r;
+                (x * s, y * s)
+            }
+        }
+    }
+
+    /// Projects normalized undistorted coordinates to a pixel (u, v).
+    pub fn project_normalized(&self, x: f64, y: f64) -> (f64, f64) {
+        let (xd, yd) = self.distort_normalized(x, y);
+        (self.fx * xd + self.cx, self.fy * yd + self.cy)
+    }
+
+    /// Projects a point given in the camera frame (metres, z > 0) to a pixel.
+    pub fn project_camera_point(&self, p: &nalgebra::Vector3<f64>) -> (f64, f64) {
+        self.project_normalized(p.x / p.z, p.y / p.z)
+    }
+
+    /// Undistorts pixel points into normalized coordinates (x = X/Z, y = Y/Z) with OpenCV's
+    /// iterative point undistortion, run until the reprojection error is below 1e-9 px.
+    /// `out` is cleared and refilled (no allocation once it has the capacity).
+    pub fn undistort_to_normalized(&self, pixels: &[Point2d], out: &mut Vec<Point2d>) -> Result<()> {
+        let k = self.camera_matrix()?;
+        let d = self.dist_coeffs()?;
+        let src = Mat::from_slice(pixels)?;
+        let mut dst = Mat::default();
+        undistort_points_raw(self.model, &src, &mut dst, &k, &d)?;
+        out.clear();
+        out.extend_from_slice(dst.data_typed::<Point2d>()?);
+        Ok(())
+    }
+
+    /// Writes camera.yaml through OpenCV's FileStorage (readable by cv::FileStorage and
+    /// Python's cv2.FileStorage), atomically.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let tmp = crate::io::temp_path_for(path)?;
+        {
+            let name = tmp.path().to_string_lossy().to_string();
+            let mut fs = FileStorage::new(&name, core::FileStorage_Mode::WRITE as i32, "")
+                .with_context(|| format!("{}: cannot open for writing", path.display()))?;
+            fs.write_mat("camera_matrix", &self.camera_matrix()?)?;
+            fs.write_mat("distortion_coefficients", &Mat::from_slice_2d(&[self.dist.as_slice()])?)?;
+            fs.write_i32("image_width", self.width as i32)?;
+            fs.write_i32("image_height", self.height as i32)?;
+            fs.write_f64("rms_px", self.rms_px)?;
+            fs.write_str("model", self.model.name())?;
+            fs.release()?;
+        }
+        tmp.commit()
+    }
+
+    /// Reads camera.yaml (OpenCV FileStorage YAML/XML/JSON). Errors name the file and the
+    /// missing or malformed field.
+    pub fn load(path: &Path) -> Result<Camera> {
+        let fs = open_storage(path)?;
+        let p = path.display();
+        let k = read_mat(&fs, path, "camera_matrix")?;
+        if k.rows() != 3 || k.cols() != 3 {
+            bail!("{p}: field `camera_matrix` must be 3x3, found {}x{}", k.rows(), k.cols());
+        }
+        let dist_m = read_mat(&fs, path, "distortion_coefficients")?;
+        let dist: Vec<f64> = mat_to_vec(&dist_m);
+        let width = read_int(&fs, path, "image_width")?;
+        let height = read_int(&fs, path, "image_height")?;
+        let model = match node(&fs, "model")? {
+            Some(n) => {
+                let s = n.to_string()?;
+                LensModel::from_name(&s).ok_or_else(|| {
+                    anyhow!("{p}: field `model`: unknown model `{s}` (expected standard, rational or fisheye)")
+                })?
+            }
+            None => match dist.len() {
+                4 => LensModel::Fisheye,
+                8 | 12 | 14 => LensModel::Rational,
+                _ => LensModel::Standard,
+            },
+        };
+        let rms_px = match node(&fs, "rms_px")? {
+            Some(n) => n.real()?,
+            None => 0.0,
+        };
+        let at = |r: usize, c: usize| k_at(&k, r, c);
+        let cam = Camera {
+            width: positive(width, path, "image_width")?,
+            height: positive(height, path, "image_height")?,
+            fx: at(0, 0),
+            fy: at(1, 1),
+            cx: at(0, 2),
+            cy: at(1, 2),
+            dist,
+            model,
+            rms_px,
+        };
+        cam.validate().with_context(|| format!("{p}"))?;
+        Ok(cam)
+    }
+
+    /// Checks that the parameters describe a usable camera.
+    pub fn validate(&self) -> Result<()> {
+        for (name, v) in [("fx", self.fx), ("fy", self.fy)] {
+            if !(v.is_finite() && v > 0.0) {
+                bail!("field `camera_matrix`: {name} = {v} must be a positive number");
+            }
+        }
+        for (name, v) in [("cx", self.cx), ("cy", self.cy)] {
+            if !v.is_finite() {
+                bail!("field `camera_matrix`: {name} is not finite");
+            }
+        }
+        if self.dist.iter().any(|v| !v.is_finite()) {
+            bail!("field `distortion_coefficients`: contains a non-finite value");
+        }
+        let n = self.model.n_coeffs();
+        let ok = match self.model {
+            LensModel::Fisheye => self.dist.len() == 4,
+            LensModel::Standard => self.dist.len() >= 4 && self.dist.len() <= 5,
+            LensModel::Rational => self.dist.len() == 8,
+        };
+        if !ok {
+            bail!(
+                "field `distortion_coefficients`: model `{}` takes {n} coefficients, found {}",
+                self.model.name(),
+                self.dist.len()
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Undistorts points (any Point2f/Point2d Mat) into normalized coordinates with OpenCV,
+/// iterating to convergence (the default of 5 iterations leaves errors of a tenth of a
+/// pixel at the corners of a strongly distorted 4K image).
+pub fn undistort_points_raw(
+    model: LensModel,
+    src: &impl core::ToInputArray,
+    dst: &mut Mat,
+    k: &Mat,
+    d: &Mat,
+) -> Result<()> {
+    let crit = TermCriteria::new(
+        core::TermCriteria_Type::COUNT as i32 + core::TermCriteria_Type::EPS as i32,
+        200,
+        1e-10,
+    )?;
+    let none = Mat::default();
+    match model {
+        LensModel::Fisheye => {
+            opencv::calib3d::fisheye_undistort_points(src, dst, k, d, &none, &none, crit)?;
+        }
+        _ => {
+            opencv::calib3d::undistort_points_iter(src, dst, k, d, &none, &none, crit)?;
+        }
+    }
+    Ok(())
+}
+
+fn k_at(k: &Mat, r: usize, c: usize) -> f64 {
+    k.at_2d::<f64>(r as i32, c as i32).copied().unwrap_or(f64::NAN)
+}
+
+/// Opens an OpenCV FileStorage for reading, with an error naming the file.
+pub(crate) fn open_storage(path: &Path) -> Result<FileStorage> {
+    if !path.exists() {
+        bail!("{}: file not found", path.display());
+    }
+    let name = path.to_string_lossy().to_string();
+    let fs = FileStorage::new(&name, core::FileStorage_Mode::READ as i32, "").map_err(|e| {
+        anyhow!(
+            "{}: not a readable OpenCV FileStorage (YAML/XML/JSON) file: {}",
+            path.display(),
+            first_line(&e.message)
+        )
+    })?;
+    if !fs.is_opened()? {
+        bail!("{}: cannot open as OpenCV FileStorage", path.display());
+    }
+    Ok(fs)
+}
+
+fn first_line(s: &str) -> String {
+    s.lines().next().unwrap_or("").trim().to_string()
+}
+
+pub(crate) fn node(fs: &FileStorage, key: &str) -> Result<Option<core::FileNode>> {
+    let n = fs.get(key)?;
+    Ok(if n.is_none()? { None } else { Some(n) })
+}
+
+/// Reads a matrix field as CV_64F, naming the file and field on error.
+pub(crate) fn read_mat(fs: &FileStorage, path: &Path, key: &str) -> Result<Mat> {
+    let n = node(fs, key)?.ok_or_else(|| anyhow!("{}: missing field `{key}`", path.display()))?;
+    let m = n
+        .mat()
+        .map_err(|e| anyhow!("{}: field `{key}` is not a matrix: {}", path.display(), first_line(&e.message)))?;
+    if m.empty() {
+        bail!("{}: field `{key}` is not a matrix (or is empty)", path.display());
+    }
+    let mut out = Mat::default();
+    m.convert_to(&mut out, core::CV_64F, 1.0, 0.0)?;
+    if out.iter::<f64>()?.any(|(_, v)| !v.is_finite()) {
+        bail!("{}: field `{key}` contains a non-finite value", path.display());
+    }
+    Ok(out)
+}
+
+/// Reads an integer field, naming the file and field on error.
+pub(crate) fn read_int(fs: &FileStorage, path: &Path, key: &str) -> Result<i32> {
+    let n = node(fs, key)?.ok_or_else(|| anyhow!("{}: missing field `{key}`", path.display()))?;
+    if !n.is_int()? {
+        bail!("{}: field `{key}` must be an integer", path.display());
+    }
+    Ok(n.to_i32()?)
+}
+
+/// Reads a real field, naming the file and field on error.
+pub(crate) fn read_real(fs: &FileStorage, path: &Path, key: &str) -> Result<f64> {
+    let n = node(fs, key)?.ok_or_else(|| anyhow!("{}: missing field `{key}`", path.display()))?;
+    if !(n.is_real()? || n.is_int()?) {
+        bail!("{}: field `{key}` must be a number", path.display());
+    }
+    let v = n.real()?;
+    if !v.is_finite() {
+        bail!("{}: field `{key}` is not finite", path.display());
+    }
+    Ok(v)
+}
+
+fn positive(v: i32, path: &Path, key: &str) -> Result<u32> {
+    if v <= 0 {
+        bail!("{}: field `{key}` must be positive, found {v}", path.display());
+    }
+    Ok(v as u32)
+}
+
+/// Copies all elements of a CV_64F Mat in row-major order.
+pub(crate) fn mat_to_vec(m: &Mat) -> Vec<f64> {
+    m.iter::<f64>().map(|it| it.map(|(_, v)| v).collect()).unwrap_or_default()
+}
+
+/// Converts a Vector of points to plain tuples.
+pub fn points_to_vec(v: &Vector<core::Point2f>) -> Vec<(f64, f64)> {
+    v.iter().map(|p| (p.x as f64, p.y as f64)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cam(model: LensModel, dist: Vec<f64>) -> Camera {
+        Camera {
+            width: 3840,
+            height: 2160,
+            fx: 3000.0,
+            fy: 3001.0,
+            cx: 1925.0,
+            cy: 1075.0,
+            dist,
+            model,
+            rms_px: 0.0,
+        }
+    }
+
+    #[test]
+    fn undistortion_inverts_projection_to_1e6_px() {
+        for c in [
+            cam(LensModel::Standard, vec![-0.3, 0.09, 0.0005, -0.0003, -0.01]),
+            cam(LensModel::Rational, vec![-0.3, 0.09, 0.0005, -0.0003, -0.01, 0.01, 0.0, 0.0]),
+            cam(LensModel::Fisheye, vec![-0.05, 0.01, 0.0, 0.0]),
+        ] {
+            let mut pts = Vec::new();
+            for i in 0..=8 {
+                for j in 0..=6 {
+                    let (x, y) = (-0.9 + 0.225 * i as f64, -0.5 + 1.0 / 6.0 * j as f64);
+                    let (u, v) = c.project_normalized(x, y);
+                    pts.push((x, y, Point2d::new(u, v)));
+                }
+            }
+            let px: Vec<Point2d> = pts.iter().map(|p| p.2).collect();
+            let mut out = Vec::new();
+            c.undistort_to_normalized(&px, &mut out).unwrap();
+            for ((x, y, _), n) in pts.iter().zip(&out) {
+                let err_px = ((n.x - x) * c.fx).hypot((n.y - y) * c.fy);
+                assert!(err_px < 1e-6, "{:?} at ({x}, {y}): {err_px} px", c.model);
+            }
+        }
+    }
+
+    #[test]
+    fn yaml_round_trip_and_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("camera.yaml");
+        let c = Camera {
+            rms_px: 0.21,
+            ..cam(LensModel::Standard, vec![-0.3, 0.09, 0.0005, -0.0003, -0.01])
+        };
+        c.save(&p).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(text.starts_with("%YAML:1.0"), "{text}");
+        assert!(text.contains("camera_matrix: !!opencv-matrix"));
+        assert_eq!(Camera::load(&p).unwrap(), c);
+
+        std::fs::write(&p, "%YAML:1.0\n---\nimage_width: 10\n").unwrap();
+        let e = Camera::load(&p).unwrap_err().to_string();
+        assert!(e.contains("camera.yaml") && e.contains("camera_matrix"), "{e}");
+        std::fs::write(&p, "this is not yaml: [").unwrap();
+        let e = format!("{:#}", Camera::load(&p).unwrap_err());
+        assert!(e.contains("camera.yaml"), "{e}");
+        let e = Camera::load(&dir.path().join("nope.yaml")).unwrap_err().to_string();
+        assert!(e.contains("nope.yaml: file not found"), "{e}");
+    }
+}

@@ -1,0 +1,274 @@
+//! ArUco marker detection and sub-pixel corner refinement (OpenCV 4.6 contrib aruco):
+//! dictionaries by name, marker bit patterns, and a reusable detector that keeps its
+//! output buffers between calls so per-frame detection does not allocate.
+
+use anyhow::{anyhow, bail, Result};
+use opencv::aruco::{self, DetectorParameters, Dictionary};
+use opencv::core::{self, Mat, Point2f, Ptr, Rect, Size, TermCriteria, Vector};
+use opencv::prelude::*;
+
+/// The OpenCV predefined dictionaries, by the names used in board/sheet/robot files.
+pub const DICTIONARY_NAMES: [&str; 21] = [
+    "DICT_4X4_50",
+    "DICT_4X4_100",
+    "DICT_4X4_250",
+    "DICT_4X4_1000",
+    "DICT_5X5_50",
+    "DICT_5X5_100",
+    "DICT_5X5_250",
+    "DICT_5X5_1000",
+    "DICT_6X6_50",
+    "DICT_6X6_100",
+    "DICT_6X6_250",
+    "DICT_6X6_1000",
+    "DICT_7X7_50",
+    "DICT_7X7_100",
+    "DICT_7X7_250",
+    "DICT_7X7_1000",
+    "DICT_ARUCO_ORIGINAL",
+    "DICT_APRILTAG_16h5",
+    "DICT_APRILTAG_25h9",
+    "DICT_APRILTAG_36h10",
+    "DICT_APRILTAG_36h11",
+];
+
+/// Looks up an OpenCV predefined dictionary by name (e.g. "DICT_4X4_50").
+pub fn dictionary_by_name(name: &str) -> Result<Ptr<Dictionary>> {
+    let idx = DICTIONARY_NAMES
+        .iter()
+        .position(|n| *n == name)
+        .ok_or_else(|| anyhow!("unknown dictionary `{name}` (expected an OpenCV name such as DICT_4X4_50, DICT_5X5_100, DICT_ARUCO_ORIGINAL, DICT_APRILTAG_36h11)"))?;
+    Ok(aruco::get_predefined_dictionary_i32(idx as i32)?)
+}
+
+/// The first `n` markers of `base`, as a dictionary of its own: detection then cannot
+/// report ids that the board or sheet does not use, which removes most false detections.
+pub fn sub_dictionary(base: &Ptr<Dictionary>, n: usize) -> Result<Ptr<Dictionary>> {
+    let total = base.bytes_list().rows() as usize;
+    if n == 0 || n > total {
+        bail!("dictionary has {total} markers, {n} requested");
+    }
+    let bytes = base.bytes_list().row_range(&core::Range::new(0, n as i32)?)?.try_clone()?;
+    let d = Dictionary::new(&bytes, base.marker_size(), base.max_correction_bits())?;
+    Ok(Ptr::new(d))
+}
+
+/// Number of markers in a dictionary.
+pub fn dictionary_len(d: &Ptr<Dictionary>) -> usize {
+    d.bytes_list().rows() as usize
+}
+
+/// The full printed grid of marker `id` including its one-cell black border:
+/// `(n + 2) x (n + 2)` cells, row 0 = the marker image's top row, `true` = black.
+pub fn marker_bits(dict: &Ptr<Dictionary>, id: i32) -> Result<Vec<Vec<bool>>> {
+    let n = dict.marker_size();
+    if id < 0 || id as usize >= dictionary_len(dict) {
+        bail!("marker id {id} is not in the dictionary (ids 0..{})", dictionary_len(dict) - 1);
+    }
+    let bits = Dictionary::get_bits_from_byte_list(&dict.bytes_list().row(id)?, n)?;
+    let side = (n + 2) as usize;
+    let mut grid = vec![vec![true; side]; side];
+    for (r, row) in grid.iter_mut().enumerate().take(side - 1).skip(1) {
+        for (c, cell) in row.iter_mut().enumerate().take(side - 1).skip(1) {
+            *cell = *bits.at_2d::<u8>(r as i32 - 1, c as i32 - 1)? == 0;
+        }
+    }
+    Ok(grid)
+}
+
+/// One detected marker: id and its four corners in pixels of the full image, in OpenCV
+/// order (0 top-left, 1 top-right, 2 bottom-right, 3 bottom-left as printed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DetectedMarker {
+    /// Marker id in its dictionary.
+    pub id: i32,
+    /// Corner pixels (x, y) in the full image.
+    pub corners_px: [(f64, f64); 4],
+}
+
+impl DetectedMarker {
+    /// Mean of the four corners (px).
+    pub fn centre_px(&self) -> (f64, f64) {
+        let (mut x, mut y) = (0.0, 0.0);
+        for c in &self.corners_px {
+            x += c.0;
+            y += c.1;
+        }
+        (x / 4.0, y / 4.0)
+    }
+
+    /// Mean edge length (px).
+    pub fn side_px(&self) -> f64 {
+        let c = &self.corners_px;
+        (0..4)
+            .map(|i| {
+                let (a, b) = (c[i], c[(i + 1) % 4]);
+                (a.0 - b.0).hypot(a.1 - b.1)
+            })
+            .sum::<f64>()
+            / 4.0
+    }
+}
+
+/// Options of [`MarkerDetector`].
+#[derive(Debug, Clone, Copy)]
+pub struct DetectorOptions {
+    /// Also detect markers printed with black and white swapped.
+    pub inverted: bool,
+    /// Refine corners with cornerSubPix (window chosen from the marker's cell size).
+    pub subpixel: bool,
+    /// Smallest marker perimeter as a fraction of the image's larger side (OpenCV
+    /// minMarkerPerimeterRate); lower finds smaller markers, at some cost.
+    pub min_perimeter_rate: f64,
+}
+
+impl Default for DetectorOptions {
+    fn default() -> Self {
+        DetectorOptions {
+            inverted: false,
+            subpixel: true,
+            min_perimeter_rate: 0.02,
+        }
+    }
+}
+
+/// An ArUco detector for one dictionary with reusable buffers.
+pub struct MarkerDetector {
+    dict: Ptr<Dictionary>,
+    params: Ptr<DetectorParameters>,
+    opts: DetectorOptions,
+    corners: Vector<Vector<Point2f>>,
+    ids: Vector<i32>,
+    rejected: Vector<Vector<Point2f>>,
+    refine_pts: Vector<Point2f>,
+    out: Vec<DetectedMarker>,
+}
+
+impl MarkerDetector {
+    /// A detector for `dict` with the given options.
+    pub fn new(dict: Ptr<Dictionary>, opts: DetectorOptions) -> Result<Self> {
+        let mut params = DetectorParameters::create()?;
+        params.set_detect_inverted_marker(opts.inverted);
+        params.set_corner_refinement_method(aruco::CORNER_REFINE_NONE);
+        params.set_min_marker_perimeter_rate(opts.min_perimeter_rate);
+        Ok(MarkerDetector {
+            dict,
+            params,
+            opts,
+            corners: Vector::new(),
+            ids: Vector::new(),
+            rejected: Vector::new(),
+            refine_pts: Vector::new(),
+            out: Vec::new(),
+        })
+    }
+
+    /// The dictionary this detector reads.
+    pub fn dictionary(&self) -> &Ptr<Dictionary> {
+        &self.dict
+    }
+
+    /// Mutable access to OpenCV's detector parameters, for callers that tune them.
+    pub fn params_mut(&mut self) -> &mut Ptr<DetectorParameters> {
+        &mut self.params
+    }
+
+    /// Detects markers in the 8-bit grey image `gray` (a full frame or a region of one),
+    /// refines their corners and returns them with corners in full-image pixels, where
+    /// `offset` is the position of `gray`'s top-left pixel in the full image.
+    pub fn detect(&mut self, gray: &Mat, offset: (i32, i32)) -> Result<&[DetectedMarker]> {
+        self.corners.clear();
+        self.ids.clear();
+        aruco::detect_markers(gray, &self.dict, &mut self.corners, &mut self.ids, &self.params, &mut self.rejected)?;
+        self.out.clear();
+        let cells = (self.dict.marker_size() + 2) as f64;
+        for (i, id) in self.ids.iter().enumerate() {
+            let quad = self.corners.get(i)?;
+            if self.opts.subpixel {
+                self.refine_pts.clear();
+                for p in quad.iter() {
+                    self.refine_pts.push(p);
+                }
+                let side = quad_side(&quad);
+                // Window inside the border cell: edges of the inner bits stay out of it.
+                let half = ((0.5 * side / cells).floor() as i32).clamp(2, 12);
+                refine_corners(gray, &mut self.refine_pts, half)?;
+            } else {
+                self.refine_pts = quad.clone();
+            }
+            let mut c = [(0.0, 0.0); 4];
+            for (k, p) in self.refine_pts.iter().enumerate().take(4) {
+                c[k] = (p.x as f64 + offset.0 as f64, p.y as f64 + offset.1 as f64);
+            }
+            self.out.push(DetectedMarker { id, corners_px: c });
+        }
+        Ok(&self.out)
+    }
+}
+
+fn quad_side(q: &Vector<Point2f>) -> f64 {
+    let mut s = 0.0;
+    for i in 0..4 {
+        let (a, b) = (q.get(i).unwrap_or_default(), q.get((i + 1) % 4).unwrap_or_default());
+        s += ((a.x - b.x) as f64).hypot((a.y - b.y) as f64);
+    }
+    s / 4.0
+}
+
+/// Refines corner points in place with OpenCV's cornerSubPix, half window `half_win` px,
+/// iterating until the update is below 0.001 px.
+pub fn refine_corners(gray: &Mat, pts: &mut Vector<Point2f>, half_win: i32) -> Result<()> {
+    if pts.is_empty() {
+        return Ok(());
+    }
+    let crit = TermCriteria::new(
+        core::TermCriteria_Type::COUNT as i32 + core::TermCriteria_Type::EPS as i32,
+        100,
+        0.001,
+    )?;
+    opencv::imgproc::corner_sub_pix(gray, pts, Size::new(half_win, half_win), Size::new(-1, -1), crit)?;
+    Ok(())
+}
+
+/// Clamps a rectangle to the image bounds; `None` if nothing is left.
+pub fn clamp_rect(r: Rect, width: i32, height: i32) -> Option<Rect> {
+    let x0 = r.x.max(0);
+    let y0 = r.y.max(0);
+    let x1 = (r.x + r.width).min(width);
+    let y1 = (r.y + r.height).min(height);
+    (x1 > x0 && y1 > y0).then(|| Rect::new(x0, y0, x1 - x0, y1 - y0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn dictionary_names_resolve() {
+        for n in DICTIONARY_NAMES {
+            let d = dictionary_by_name(n).unwrap();
+            assert!(dictionary_len(&d) >= 30, "{n}");
+        }
+        let e = dictionary_by_name("DICT_9X9_1").unwrap_err().to_string();
+        assert!(e.contains("unknown dictionary `DICT_9X9_1`"), "{e}");
+    }
+
+    #[test]
+    fn marker_bits_match_opencv_drawing() {
+        let d = dictionary_by_name("DICT_4X4_50").unwrap();
+        let bits = marker_bits(&d, 7).unwrap();
+        let mut img = Mat::default();
+        aruco::draw_marker(&d, 7, 6, &mut img, 1).unwrap();
+        for r in 0..6 {
+            for c in 0..6 {
+                let black = *img.at_2d::<u8>(r, c).unwrap() < 128;
+                assert_eq!(bits[r as usize][c as usize], black, "cell {r},{c}");
+            }
+        }
+        assert!(bits[0].iter().all(|b| *b) && bits[5].iter().all(|b| *b));
+        let sub = sub_dictionary(&d, 10).unwrap();
+        assert_eq!(dictionary_len(&sub), 10);
+        assert_eq!(marker_bits(&sub, 7).unwrap(), bits);
+        assert!(marker_bits(&sub, 10).is_err());
+    }
+}
