@@ -52,16 +52,29 @@ pub struct BoardMarker {
     pub bits: Vec<Vec<bool>>,
 }
 
-/// A validated board with its layout and OpenCV objects.
-pub struct Board {
+/// The printed layout of a board: plain data, shared by printing and rendering.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoardLayout {
     /// The definition it was built from.
     pub spec: BoardSpec,
     /// Markers in id order.
     pub markers: Vec<BoardMarker>,
+    /// Marker index of each square in row-major order, -1 for a square without a marker.
+    pub square_marker: Vec<i32>,
+}
+
+/// A validated board with its layout and OpenCV objects.
+pub struct Board {
+    /// The definition it was built from.
+    pub spec: BoardSpec,
+    /// The printed layout.
+    pub layout: BoardLayout,
     /// Dictionary restricted to the board's marker ids.
     pub dictionary: Ptr<Dictionary>,
     /// The OpenCV ChArUco board with this layout.
     pub cv_board: Ptr<CharucoBoard>,
+    /// The same markers as a plain OpenCV marker board (for refineDetectedMarkers).
+    pub cv_marker_board: Ptr<opencv::aruco::Board>,
 }
 
 impl BoardSpec {
@@ -140,10 +153,14 @@ impl Board {
         let dictionary = detect::sub_dictionary(&base, spec.n_markers())?;
         let diff = 0.5 * (spec.square_m - spec.marker_m);
         let mut markers = Vec::with_capacity(spec.n_markers());
+        let mut square_marker = Vec::with_capacity((spec.squares_x * spec.squares_y) as usize);
         for j in 0..spec.squares_y {
             for i in 0..spec.squares_x {
-                if spec.has_marker(i, j) {
+                if !spec.has_marker(i, j) {
+                    square_marker.push(-1);
+                } else {
                     let id = markers.len() as i32;
+                    square_marker.push(id);
                     markers.push(BoardMarker {
                         id,
                         top_left_m: (i as f64 * spec.square_m + diff, j as f64 * spec.square_m + diff),
@@ -171,16 +188,22 @@ impl Board {
                 .collect();
             obj.push(quad);
         }
+        let cv_marker_board = opencv::aruco::Board::create(&obj, &dictionary, &Vector::<i32>::from_iter(0..markers.len() as i32))?;
         cv_board.set_obj_points(obj);
         cv_board.set_ids((0..markers.len() as i32).collect());
         let (near_idx, near_corner) = nearest_markers(&spec, &markers);
         cv_board.set_nearest_marker_idx(near_idx);
         cv_board.set_nearest_marker_corners(near_corner);
         Ok(Board {
+            layout: BoardLayout {
+                spec: spec.clone(),
+                markers,
+                square_marker,
+            },
             spec,
-            markers,
             dictionary,
             cv_board,
+            cv_marker_board,
         })
     }
 
@@ -188,7 +211,9 @@ impl Board {
     pub fn load(path: &Path) -> Result<Board> {
         Board::new(BoardSpec::load(path)?)
     }
+}
 
+impl BoardLayout {
     /// Whether the printed board is black at (u, v) in the board frame (m); `None` outside
     /// the squares. Accounts for `inverted`.
     pub fn is_black(&self, u: f64, v: f64) -> Option<bool> {
@@ -199,13 +224,12 @@ impl Board {
         }
         let i = (u / s.square_m) as u32;
         let j = (v / s.square_m) as u32;
-        let black = if s.has_marker(i, j) {
+        let id = self.square_marker[(j * s.squares_x + i) as usize];
+        let black = if id >= 0 {
             let diff = 0.5 * (s.square_m - s.marker_m);
             let (du, dv) = (u - i as f64 * s.square_m - diff, v - j as f64 * s.square_m - diff);
             if du >= 0.0 && dv >= 0.0 && du < s.marker_m && dv < s.marker_m {
-                // Markers are numbered row by row over the marker squares.
-                let id = self.marker_index(i, j);
-                let bits = &self.markers[id].bits;
+                let bits = &self.markers[id as usize].bits;
                 let n = bits.len() as f64;
                 let c = ((du / s.marker_m * n) as usize).min(bits.len() - 1);
                 let r = ((dv / s.marker_m * n) as usize).min(bits.len() - 1);
@@ -217,12 +241,6 @@ impl Board {
             true
         };
         Some(black != s.inverted)
-    }
-
-    fn marker_index(&self, i: u32, j: u32) -> usize {
-        let s = &self.spec;
-        let before_row = (0..j).map(|jj| (0..s.squares_x).filter(|&ii| s.has_marker(ii, jj)).count()).sum::<usize>();
-        before_row + (0..i).filter(|&ii| s.has_marker(ii, j)).count()
     }
 }
 
@@ -292,8 +310,8 @@ mod tests {
             let d = detect::sub_dictionary(&detect::dictionary_by_name("DICT_4X4_50").unwrap(), s.n_markers()).unwrap();
             let cv = CharucoBoard::create(sx as i32, sy as i32, 0.06, 0.045, &d).unwrap();
             let op = cv.obj_points();
-            assert_eq!(op.len(), b.markers.len());
-            for (m, q) in b.markers.iter().zip(op.iter()) {
+            assert_eq!(op.len(), b.layout.markers.len());
+            for (m, q) in b.layout.markers.iter().zip(op.iter()) {
                 let c0 = q.get(0).unwrap();
                 assert!((c0.x as f64 - m.top_left_m.0).abs() < 1e-6 && (c0.y as f64 - m.top_left_m.1).abs() < 1e-6);
             }
@@ -317,11 +335,11 @@ mod tests {
         assert!(spec(5, 4, true).has_marker(0, 0));
         assert!(!spec(5, 5, true).has_marker(0, 0));
         let b = Board::new(spec(5, 4, true)).unwrap();
-        assert_eq!(b.markers[0].top_left_m, (0.0075, 0.0075));
+        assert_eq!(b.layout.markers[0].top_left_m, (0.0075, 0.0075));
         // Top-left square is white with a marker, so its centre region is a marker bit.
-        assert_eq!(b.is_black(0.001, 0.001), Some(false));
+        assert_eq!(b.layout.is_black(0.001, 0.001), Some(false));
         let n = Board::new(spec(5, 4, false)).unwrap();
-        assert_eq!(n.is_black(0.001, 0.001), Some(true));
+        assert_eq!(n.layout.is_black(0.001, 0.001), Some(true));
     }
 
     #[test]

@@ -145,8 +145,9 @@ pub struct MarkerDetector {
 }
 
 impl MarkerDetector {
-    /// A detector for `dict` with the given options.
-    pub fn new(dict: Ptr<Dictionary>, opts: DetectorOptions) -> Result<Self> {
+    /// A detector for (a copy of) `dict` with the given options.
+    pub fn new(dict: &Ptr<Dictionary>, opts: DetectorOptions) -> Result<Self> {
+        let dict = Ptr::new(Dictionary::copy(dict)?);
         let mut params = DetectorParameters::create()?;
         params.set_detect_inverted_marker(opts.inverted);
         params.set_corner_refinement_method(aruco::CORNER_REFINE_NONE);

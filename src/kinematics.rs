@@ -85,7 +85,7 @@ pub fn inverse(alpha_deg: f64, speed_mm_s: f64) -> DriveSpeeds {
     let c24 = 1.0 / BETA_24_DEG.to_radians().tan();
     // Solve [c13 c24; -1 -1] [v13 v24]^T = 2 [v_x v_y]^T.
     let det = -c13 + c24;
-    let v13 = (2.0 * v_x * -1.0 - c24 * 2.0 * v_y) / det;
+    let v13 = (-2.0 * v_x - c24 * 2.0 * v_y) / det;
     let v24 = (c13 * 2.0 * v_y + 2.0 * v_x) / det;
     DriveSpeeds {
         v13_mm_s: v13,
@@ -135,10 +135,42 @@ pub struct Table2Row {
 
 /// The paper's Table 2 as printed.
 pub const TABLE2: [Table2Row; 4] = [
-    Table2Row { id: 'a', drives: DriveSpeeds { v13_mm_s: -100.0, v24_mm_s: 100.0 }, paper_expected_deg: 0.00, paper_obtained_deg: -0.19 },
-    Table2Row { id: 'b', drives: DriveSpeeds { v13_mm_s: -100.0, v24_mm_s: 50.0 }, paper_expected_deg: 18.44, paper_obtained_deg: 18.35 },
-    Table2Row { id: 'c', drives: DriveSpeeds { v13_mm_s: -100.0, v24_mm_s: 0.0 }, paper_expected_deg: 45.00, paper_obtained_deg: 45.01 },
-    Table2Row { id: 'd', drives: DriveSpeeds { v13_mm_s: -100.0, v24_mm_s: -50.0 }, paper_expected_deg: 71.56, paper_obtained_deg: 71.56 },
+    Table2Row {
+        id: 'a',
+        drives: DriveSpeeds {
+            v13_mm_s: -100.0,
+            v24_mm_s: 100.0,
+        },
+        paper_expected_deg: 0.00,
+        paper_obtained_deg: -0.19,
+    },
+    Table2Row {
+        id: 'b',
+        drives: DriveSpeeds {
+            v13_mm_s: -100.0,
+            v24_mm_s: 50.0,
+        },
+        paper_expected_deg: 18.44,
+        paper_obtained_deg: 18.35,
+    },
+    Table2Row {
+        id: 'c',
+        drives: DriveSpeeds {
+            v13_mm_s: -100.0,
+            v24_mm_s: 0.0,
+        },
+        paper_expected_deg: 45.00,
+        paper_obtained_deg: 45.01,
+    },
+    Table2Row {
+        id: 'd',
+        drives: DriveSpeeds {
+            v13_mm_s: -100.0,
+            v24_mm_s: -50.0,
+        },
+        paper_expected_deg: 71.56,
+        paper_obtained_deg: 71.56,
+    },
 ];
 
 #[cfg(test)]
@@ -150,7 +182,12 @@ mod tests {
         let exact = [0.0, 18.434_948_822_922_01, 45.0, 71.565_051_177_077_99];
         for (row, want) in TABLE2.iter().zip(exact) {
             let v = forward(row.drives);
-            assert!((v.alpha_deg - want).abs() < 1e-9, "{}: {}", row.id, v.alpha_deg);
+            assert!(
+                (v.alpha_deg - want).abs() < 1e-9,
+                "{}: {}",
+                row.id,
+                v.alpha_deg
+            );
             // The paper's printed value is within one unit of the last digit.
             assert!((v.alpha_deg - row.paper_expected_deg).abs() <= 0.006);
         }

@@ -6,7 +6,6 @@
 
 use anyhow::{bail, Context, Result};
 use serde::{Deserialize, Serialize};
-use std::io::Write;
 use std::path::Path;
 
 /// One measured pose of the robot: point P and heading phi in the floor frame.
@@ -103,9 +102,9 @@ pub fn parse_run_csv(bytes: &[u8], name: &str) -> Result<Vec<PoseSample>> {
         };
         let number = |i: usize, col: &str| -> Result<f64> {
             let s = cell(i, col)?;
-            let v: f64 = s
-                .parse()
-                .map_err(|_| anyhow::anyhow!("{name}: line {line}: field `{col}`: `{s}` is not a number"))?;
+            let v: f64 = s.parse().map_err(|_| {
+                anyhow::anyhow!("{name}: line {line}: field `{col}`: `{s}` is not a number")
+            })?;
             if !v.is_finite() {
                 bail!("{name}: line {line}: field `{col}`: `{s}` is not a finite number");
             }
@@ -201,7 +200,10 @@ pub fn yaw_quaternion(yaw_deg: f64) -> [f64; 4] {
 pub fn write_tum(path: &Path, samples: &[PoseSample], z_m: f64) -> Result<()> {
     check_writable(path, samples)?;
     if !z_m.is_finite() {
-        bail!("{}: z = {z_m} is not a finite number; nothing written", path.display());
+        bail!(
+            "{}: z = {z_m} is not a finite number; nothing written",
+            path.display()
+        );
     }
     crate::io::write_atomic_with(path, |w| {
         writeln!(
@@ -242,7 +244,10 @@ mod tests {
     use super::*;
 
     fn parse_err(text: &str) -> String {
-        format!("{:#}", parse_run_csv(text.as_bytes(), "runs/a.csv").unwrap_err())
+        format!(
+            "{:#}",
+            parse_run_csv(text.as_bytes(), "runs/a.csv").unwrap_err()
+        )
     }
 
     #[test]
@@ -262,7 +267,10 @@ mod tests {
         write_run_csv(&p, &samples).unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
         assert!(text.starts_with("frame,time_s,x_p,y_p,phi_deg,residual_mm\n"));
-        assert!(text.contains("\n1,0.000000,0.123457,-1.500000,179.0000,0.1200\n"), "{text}");
+        assert!(
+            text.contains("\n1,0.000000,0.123457,-1.500000,179.0000,0.1200\n"),
+            "{text}"
+        );
         let back = read_run_csv(&p).unwrap();
         assert_eq!(back.len(), samples.len());
         for (a, b) in samples.iter().zip(&back) {
@@ -281,7 +289,14 @@ mod tests {
         assert_eq!(s.len(), 2);
         assert_eq!(
             s[0],
-            PoseSample { frame: 4, time_s: 0.5, x_p: 1.0, y_p: 2.0, phi_deg: 10.5, residual_mm: 0.0 }
+            PoseSample {
+                frame: 4,
+                time_s: 0.5,
+                x_p: 1.0,
+                y_p: 2.0,
+                phi_deg: 10.5,
+                residual_mm: 0.0
+            }
         );
         assert_eq!(s[1].frame, 7);
         assert_eq!(s[1].phi_deg, -3.0);
@@ -292,17 +307,32 @@ mod tests {
     fn errors_name_file_line_and_field() {
         let head = "frame,time_s,x_p,y_p,phi_deg,residual_mm\n";
         let e = parse_err(&format!("{head}0,0,1,2,3,0\n1,0.1,1,2,abc,0\n"));
-        assert_eq!(e, "runs/a.csv: line 3: field `phi_deg`: `abc` is not a number");
+        assert_eq!(
+            e,
+            "runs/a.csv: line 3: field `phi_deg`: `abc` is not a number"
+        );
         let e = parse_err("frame,time_s,x_p,phi_deg\n0,0,1,2\n");
         assert!(e.starts_with("runs/a.csv: missing column `y_p`"), "{e}");
         let e = parse_err(&format!("{head}0,0,1,2,3,0\n1,0.1,NaN,2,3,0\n"));
-        assert_eq!(e, "runs/a.csv: line 3: field `x_p`: `NaN` is not a finite number");
+        assert_eq!(
+            e,
+            "runs/a.csv: line 3: field `x_p`: `NaN` is not a finite number"
+        );
         let e = parse_err(&format!("{head}0,0,1,2,3,0\n1,0.1,inf,2,3,0\n"));
-        assert!(e.contains("line 3: field `x_p`: `inf` is not a finite number"), "{e}");
+        assert!(
+            e.contains("line 3: field `x_p`: `inf` is not a finite number"),
+            "{e}"
+        );
         let e = parse_err(&format!("{head}5,0,1,2,3,0\n5,0.1,1,2,3,0\n"));
-        assert_eq!(e, "runs/a.csv: line 3: field `frame`: 5 does not increase (line 2 has frame 5)");
+        assert_eq!(
+            e,
+            "runs/a.csv: line 3: field `frame`: 5 does not increase (line 2 has frame 5)"
+        );
         let e = parse_err(&format!("{head}0,0,1,2,3,0\n1.5,0.1,1,2,3,0\n"));
-        assert!(e.contains("line 3: field `frame`: `1.5` is not a frame index"), "{e}");
+        assert!(
+            e.contains("line 3: field `frame`: `1.5` is not a frame index"),
+            "{e}"
+        );
         let e = parse_err(&format!("{head}0,0,1,2,3,0\n1,0.1,1,2\n"));
         assert!(e.contains("line 3: field `phi_deg` is missing"), "{e}");
         let e = parse_err(&format!("{head}0,0,,2,3,0\n"));
@@ -313,12 +343,18 @@ mod tests {
         assert!(e.contains("column `x_p` appears more than once"), "{e}");
         // Comment lines still count for line numbers.
         let e = parse_err(&format!("# made by hand\n{head}0,0,1,2,3,zz\n"));
-        assert_eq!(e, "runs/a.csv: line 3: field `residual_mm`: `zz` is not a number");
+        assert_eq!(
+            e,
+            "runs/a.csv: line 3: field `residual_mm`: `zz` is not a number"
+        );
     }
 
     #[test]
     fn missing_file_is_named() {
-        let e = format!("{:#}", read_run_csv(Path::new("/nonexistent/b.csv")).unwrap_err());
+        let e = format!(
+            "{:#}",
+            read_run_csv(Path::new("/nonexistent/b.csv")).unwrap_err()
+        );
         assert!(e.starts_with("/nonexistent/b.csv: cannot read"), "{e}");
     }
 
@@ -326,9 +362,20 @@ mod tests {
     fn writer_refuses_bad_samples_and_keeps_old_file() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("run.csv");
-        let good = PoseSample { frame: 0, time_s: 0.0, x_p: 0.0, y_p: 0.0, phi_deg: 0.0, residual_mm: 0.0 };
+        let good = PoseSample {
+            frame: 0,
+            time_s: 0.0,
+            x_p: 0.0,
+            y_p: 0.0,
+            phi_deg: 0.0,
+            residual_mm: 0.0,
+        };
         write_run_csv(&p, &[good]).unwrap();
-        let bad = PoseSample { frame: 1, phi_deg: f64::NAN, ..good };
+        let bad = PoseSample {
+            frame: 1,
+            phi_deg: f64::NAN,
+            ..good
+        };
         let e = format!("{:#}", write_run_csv(&p, &[good, bad]).unwrap_err());
         assert!(e.contains("frame 1: field `phi_deg` is NaN"), "{e}");
         let e = format!("{:#}", write_run_csv(&p, &[good, good]).unwrap_err());
@@ -341,8 +388,22 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("run.tum");
         let s = [
-            PoseSample { frame: 0, time_s: 0.5, x_p: 1.0, y_p: 2.0, phi_deg: 90.0, residual_mm: 0.0 },
-            PoseSample { frame: 1, time_s: 0.6, x_p: 1.1, y_p: 2.0, phi_deg: 180.0, residual_mm: 0.0 },
+            PoseSample {
+                frame: 0,
+                time_s: 0.5,
+                x_p: 1.0,
+                y_p: 2.0,
+                phi_deg: 90.0,
+                residual_mm: 0.0,
+            },
+            PoseSample {
+                frame: 1,
+                time_s: 0.6,
+                x_p: 1.1,
+                y_p: 2.0,
+                phi_deg: 180.0,
+                residual_mm: 0.0,
+            },
         ];
         write_tum(&p, &s, 0.35).unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
@@ -356,7 +417,11 @@ mod tests {
             assert!((a - b).abs() < 1e-8, "{}", lines[1]);
         }
         let v: Vec<f64> = lines[2].split(' ').map(|t| t.parse().unwrap()).collect();
-        assert!((v[6] - 1.0).abs() < 1e-9 && v[7].abs() < 1e-9, "{}", lines[2]);
+        assert!(
+            (v[6] - 1.0).abs() < 1e-9 && v[7].abs() < 1e-9,
+            "{}",
+            lines[2]
+        );
     }
 
     #[test]

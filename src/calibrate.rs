@@ -1,0 +1,815 @@
+//! ChArUco camera calibration: gathering views from images, folders and videos, corner
+//! detection (in parallel), view rejection, OpenCV calibration with iterative outlier
+//! rejection, k-fold held-out error, coverage and the warnings an expert would give.
+//!
+//! # Pipeline
+//! 1. Every view: ArUco markers of the board's dictionary (restricted to the board's ids,
+//!    inverted markers allowed when the board is), refineDetectedMarkers, then
+//!    interpolateCornersCharuco. OpenCV 4.6 stops its own corner refinement at 0.1 px; the
+//!    ChArUco corners are refined again with cornerSubPix to 0.001 px, in a window that
+//!    stays inside the white margin between square corner and marker.
+//! 2. Views with too few corners, or collinear ones, are rejected with the reason.
+//! 3. Calibration (OpenCV calibrateCamera, or fisheye::calibrate). Then, repeatedly, the
+//!    view with the largest per-view RMS is dropped if it exceeds
+//!    max(`outlier_factor` x median per-view RMS, median + 0.3 px), and the camera is
+//!    recalibrated, so one bad detection cannot ruin the result.
+//! 4. k-fold cross-validation: the camera is recalibrated without each fold, and the
+//!    held-out views are posed (solvePnP) with those intrinsics; the RMS of their
+//!    residuals is the held-out error, the honest estimate of the reprojection error.
+
+use crate::board::{Board, BoardSpec};
+use crate::camera::{Camera, LensModel};
+use crate::detect;
+use anyhow::{anyhow, bail, Context, Result};
+use opencv::core::{self, Mat, Point2f, Point3f, Size, TermCriteria, Vector};
+use opencv::prelude::*;
+use opencv::{aruco, calib3d, imgcodecs, imgproc, videoio};
+use rayon::prelude::*;
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+
+/// File extensions read as still images.
+pub const IMAGE_EXTENSIONS: [&str; 10] = ["png", "jpg", "jpeg", "bmp", "tif", "tiff", "webp", "pgm", "ppm", "pnm"];
+/// File extensions read as videos.
+pub const VIDEO_EXTENSIONS: [&str; 10] = ["mp4", "avi", "mov", "mkv", "webm", "m4v", "mpg", "mpeg", "wmv", "mjpeg"];
+
+/// Options of a calibration run.
+#[derive(Debug, Clone)]
+pub struct CalibOptions {
+    /// Lens model to fit.
+    pub model: LensModel,
+    /// Keep k3 at zero (standard model).
+    pub fix_k3: bool,
+    /// Use every N-th frame of videos.
+    pub every: usize,
+    /// At most this many frames per video, spread evenly over it.
+    pub max_views: usize,
+    /// Views with fewer ChArUco corners are rejected.
+    pub min_corners: usize,
+    /// Outlier views: per-view RMS above this factor times the median are dropped.
+    pub outlier_factor: f64,
+    /// Folds of the held-out error (0 = skip).
+    pub folds: usize,
+    /// Show progress bars.
+    pub progress: bool,
+}
+
+impl Default for CalibOptions {
+    fn default() -> Self {
+        CalibOptions {
+            model: LensModel::Standard,
+            fix_k3: false,
+            every: 1,
+            max_views: 80,
+            min_corners: 8,
+            outlier_factor: 3.0,
+            folds: 5,
+            progress: false,
+        }
+    }
+}
+
+/// One input of the calibration: an image file or a video file.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Input {
+    /// A still image.
+    Image(PathBuf),
+    /// A video whose frames are views.
+    Video(PathBuf),
+}
+
+/// Expands the command-line inputs: files are classified by extension, folders are
+/// replaced by the images and videos they contain (sorted by name).
+pub fn collect_inputs(paths: &[PathBuf]) -> Result<Vec<Input>> {
+    let mut out = Vec::new();
+    for p in paths {
+        if !p.exists() {
+            bail!("{}: no such file or folder", p.display());
+        }
+        if p.is_dir() {
+            let mut entries: Vec<PathBuf> = std::fs::read_dir(p)
+                .with_context(|| format!("{}: cannot list folder", p.display()))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|e| e.is_file() && classify(e).is_some())
+                .collect();
+            entries.sort();
+            if entries.is_empty() {
+                bail!("{}: folder holds no images or videos", p.display());
+            }
+            out.extend(entries.into_iter().filter_map(|e| classify(&e)));
+        } else {
+            out.push(classify(p).unwrap_or_else(|| Input::Image(p.clone())));
+        }
+    }
+    Ok(out)
+}
+
+fn classify(p: &Path) -> Option<Input> {
+    let ext = p.extension()?.to_string_lossy().to_lowercase();
+    if IMAGE_EXTENSIONS.contains(&ext.as_str()) {
+        Some(Input::Image(p.to_path_buf()))
+    } else if VIDEO_EXTENSIONS.contains(&ext.as_str()) {
+        Some(Input::Video(p.to_path_buf()))
+    } else {
+        None
+    }
+}
+
+/// Reads an image as 8-bit grey, with an error naming the file.
+pub fn read_gray(path: &Path) -> Result<Mat> {
+    if !path.is_file() {
+        bail!("{}: no such file", path.display());
+    }
+    let m = imgcodecs::imread(&path.to_string_lossy().to_string(), imgcodecs::IMREAD_GRAYSCALE)
+        .map_err(|e| anyhow!("{}: cannot read as an image: {}", path.display(), e.message))?;
+    if m.empty() {
+        bail!("{}: cannot read as an image (unknown format or corrupt file)", path.display());
+    }
+    Ok(m)
+}
+
+/// Opens a video with OpenCV, with an error naming the file.
+pub fn open_video(path: &Path) -> Result<videoio::VideoCapture> {
+    if !path.is_file() {
+        bail!("{}: no such file", path.display());
+    }
+    let cap = videoio::VideoCapture::from_file(&path.to_string_lossy().to_string(), videoio::CAP_ANY)
+        .map_err(|e| anyhow!("{}: cannot open as a video: {}", path.display(), e.message))?;
+    if !cap.is_opened()? {
+        bail!("{}: cannot open as a video (not a video file, or no decoder for it)", path.display());
+    }
+    Ok(cap)
+}
+
+/// A view (image or video frame) after detection.
+#[derive(Debug, Clone)]
+pub struct View {
+    /// Where it came from: "path" or "path#frame N".
+    pub name: String,
+    /// ChArUco corner ids.
+    pub ids: Vec<i32>,
+    /// Their refined pixel positions.
+    pub corners_px: Vec<(f32, f32)>,
+    /// Number of board markers detected.
+    pub markers: usize,
+}
+
+/// A view left out of the calibration, with the reason.
+#[derive(Debug, Clone, Serialize)]
+pub struct RejectedView {
+    /// Input name of the view.
+    pub input: String,
+    /// Why it was rejected.
+    pub reason: String,
+}
+
+/// Grey frames selected from a video: `every`-th frames, at most `max_views`, evenly spread.
+pub fn read_video_frames(path: &Path, every: usize, max_views: usize) -> Result<(Vec<(usize, Mat)>, Size)> {
+    let mut cap = open_video(path)?;
+    let count = cap.get(videoio::CAP_PROP_FRAME_COUNT).unwrap_or(0.0).max(0.0) as usize;
+    let every = every.max(1);
+    let wanted: Option<std::collections::BTreeSet<usize>> = (count > 0).then(|| {
+        let cands: Vec<usize> = (0..count).step_by(every).collect();
+        if cands.len() <= max_views {
+            cands.into_iter().collect()
+        } else {
+            (0..max_views).map(|k| cands[k * cands.len() / max_views]).collect()
+        }
+    });
+    let mut frames = Vec::new();
+    let mut frame = Mat::default();
+    let mut idx = 0usize;
+    let mut size = Size::new(0, 0);
+    loop {
+        let take = match &wanted {
+            Some(w) => {
+                if idx > *w.iter().next_back().unwrap_or(&0) {
+                    break;
+                }
+                w.contains(&idx)
+            }
+            None => idx % every == 0,
+        };
+        if take {
+            if !cap.read(&mut frame)? || frame.empty() {
+                break;
+            }
+            size = frame.size()?;
+            let mut gray = Mat::default();
+            if frame.channels() == 1 {
+                gray = frame.try_clone()?;
+            } else {
+                imgproc::cvt_color(&frame, &mut gray, imgproc::COLOR_BGR2GRAY, 0)?;
+            }
+            frames.push((idx, gray));
+        } else if !cap.grab()? {
+            break;
+        }
+        idx += 1;
+    }
+    if frames.is_empty() {
+        bail!("{}: no frame could be decoded (not a video, or a corrupt one)", path.display());
+    }
+    if wanted.is_none() && frames.len() > max_views {
+        let n = frames.len();
+        let keep: std::collections::BTreeSet<usize> = (0..max_views).map(|k| k * n / max_views).collect();
+        frames = frames.into_iter().enumerate().filter(|(i, _)| keep.contains(i)).map(|(_, f)| f).collect();
+    }
+    Ok((frames, size))
+}
+
+/// Detects the board in one grey view and refines its ChArUco corners.
+pub fn detect_view(board: &Board, gray: &Mat, name: &str) -> Result<View> {
+    let mut det = detect::MarkerDetector::new(
+        &board.dictionary,
+        detect::DetectorOptions {
+            inverted: board.spec.inverted,
+            subpixel: false,
+            min_perimeter_rate: 0.01,
+        },
+    )?;
+    let found = det.detect(gray, (0, 0))?.to_vec();
+    let mut corners = Vector::<Vector<Point2f>>::new();
+    let mut ids = Vector::<i32>::new();
+    for m in &found {
+        ids.push(m.id);
+        corners.push(m.corners_px.iter().map(|c| Point2f::new(c.0 as f32, c.1 as f32)).collect());
+    }
+    if ids.is_empty() {
+        return Ok(View {
+            name: name.to_string(),
+            ids: vec![],
+            corners_px: vec![],
+            markers: 0,
+        });
+    }
+    let mut rejected = Vector::<Vector<Point2f>>::new();
+    let mut recovered = Vector::<i32>::new();
+    let params = aruco::DetectorParameters::create()?;
+    aruco::refine_detected_markers(
+        gray,
+        &board.cv_marker_board,
+        &mut corners,
+        &mut ids,
+        &mut rejected,
+        &core::no_array(),
+        &core::no_array(),
+        10.0,
+        3.0,
+        true,
+        &mut recovered,
+        &params,
+    )?;
+    let mut cc = Vector::<Point2f>::new();
+    let mut ci = Vector::<i32>::new();
+    aruco::interpolate_corners_charuco(
+        &corners,
+        &ids,
+        gray,
+        &board.cv_board,
+        &mut cc,
+        &mut ci,
+        &core::no_array(),
+        &core::no_array(),
+        2,
+    )?;
+    // Refine each corner in a window inside the white margin around it: half the distance
+    // to the nearest marker corner along an axis.
+    let all_marker_corners: Vec<Point2f> = corners.iter().flat_map(|q| q.to_vec()).collect();
+    let mut refined = Vec::with_capacity(cc.len());
+    for p in cc.iter() {
+        let d = all_marker_corners
+            .iter()
+            .map(|m| ((m.x - p.x) as f64).hypot((m.y - p.y) as f64))
+            .fold(f64::INFINITY, f64::min);
+        let half = ((0.85 * d / std::f64::consts::SQRT_2).floor() as i32).clamp(2, 20);
+        let mut one = Vector::<Point2f>::new();
+        one.push(p);
+        detect::refine_corners(gray, &mut one, half)?;
+        let q = one.get(0)?;
+        // cornerSubPix can run away on a wrong interpolation: keep the corner only if it
+        // stayed close to where interpolation put it.
+        if ((q.x - p.x) as f64).hypot((q.y - p.y) as f64) < (half as f64).max(2.0) {
+            refined.push(Some((q.x, q.y)));
+        } else {
+            refined.push(None);
+        }
+    }
+    let mut out_ids = Vec::new();
+    let mut out_px = Vec::new();
+    for (id, r) in ci.iter().zip(refined) {
+        if let Some(p) = r {
+            out_ids.push(id);
+            out_px.push(p);
+        }
+    }
+    Ok(View {
+        name: name.to_string(),
+        ids: out_ids,
+        corners_px: out_px,
+        markers: ids.len(),
+    })
+}
+
+/// Reads every input and detects the board in every view, images in parallel.
+/// Returns the views, the image size, and the views rejected at detection.
+pub fn detect_all(spec: &BoardSpec, inputs: &[Input], opts: &CalibOptions) -> Result<(Vec<View>, Size, Vec<RejectedView>)> {
+    let mut jobs: Vec<(String, Option<PathBuf>, Option<Mat>)> = Vec::new();
+    let mut size: Option<(Size, String)> = None;
+    let mut check_size = |s: Size, name: &str| -> Result<()> {
+        match &size {
+            None => size = Some((s, name.to_string())),
+            Some((s0, n0)) if *s0 != s => {
+                bail!("{name}: image size {}x{} differs from {}x{} of {n0}", s.width, s.height, s0.width, s0.height)
+            }
+            _ => {}
+        }
+        Ok(())
+    };
+    for inp in inputs {
+        match inp {
+            Input::Image(p) => jobs.push((p.display().to_string(), Some(p.clone()), None)),
+            Input::Video(p) => {
+                let (frames, s) = read_video_frames(p, opts.every, opts.max_views)?;
+                check_size(s, &p.display().to_string())?;
+                for (i, f) in frames {
+                    jobs.push((format!("{}#frame {i}", p.display()), None, Some(f)));
+                }
+            }
+        }
+    }
+    let bar = crate::progress::bar(jobs.len() as u64, "detecting board", opts.progress);
+    let results: Vec<Result<(View, Size)>> = jobs
+        .into_par_iter()
+        .map_init(
+            || Board::new(spec.clone()),
+            |board, (name, path, frame)| {
+                let board = board.as_ref().map_err(|e| anyhow!("{e}"))?;
+                let gray = match (path, frame) {
+                    (Some(p), _) => read_gray(&p)?,
+                    (None, Some(f)) => f,
+                    _ => unreachable!("a job has a path or a frame"),
+                };
+                let s = gray.size()?;
+                let v = detect_view(board, &gray, &name).with_context(|| name.clone())?;
+                bar.inc(1);
+                Ok((v, s))
+            },
+        )
+        .collect();
+    bar.finish_and_clear();
+    let mut views = Vec::new();
+    let mut rejected = Vec::new();
+    for r in results {
+        let (v, s) = r?;
+        check_size(s, &v.name)?;
+        if v.ids.len() < opts.min_corners.max(4) {
+            rejected.push(RejectedView {
+                input: v.name.clone(),
+                reason: if v.markers == 0 {
+                    "no board markers found".to_string()
+                } else {
+                    format!("{} ChArUco corners (from {} markers), fewer than {}", v.ids.len(), v.markers, opts.min_corners.max(4))
+                },
+            });
+            continue;
+        }
+        if collinear(&v, spec) {
+            rejected.push(RejectedView {
+                input: v.name.clone(),
+                reason: format!("its {} corners lie on one line", v.ids.len()),
+            });
+            continue;
+        }
+        views.push(v);
+    }
+    let size = size.map(|s| s.0).ok_or_else(|| anyhow!("no input views"))?;
+    Ok((views, size, rejected))
+}
+
+fn collinear(v: &View, spec: &BoardSpec) -> bool {
+    let nx = (spec.squares_x - 1) as i32;
+    let rows: std::collections::BTreeSet<i32> = v.ids.iter().map(|i| i / nx).collect();
+    let cols: std::collections::BTreeSet<i32> = v.ids.iter().map(|i| i % nx).collect();
+    rows.len() < 2 || cols.len() < 2
+}
+
+/// Per-view figures of a calibration.
+#[derive(Debug, Clone, Serialize)]
+pub struct ViewReport {
+    /// Input name.
+    pub input: String,
+    /// Corners used.
+    pub corners: usize,
+    /// RMS reprojection error of this view (px).
+    pub rms_px: f64,
+}
+
+/// Everything `calibrate` reports (report.json).
+#[derive(Debug, Clone, Serialize)]
+pub struct CalibReport {
+    /// Image width (px).
+    pub image_width: u32,
+    /// Image height (px).
+    pub image_height: u32,
+    /// Lens model.
+    pub model: LensModel,
+    /// Camera matrix, rows.
+    pub camera_matrix: [[f64; 3]; 3],
+    /// Distortion coefficients (OpenCV order).
+    pub dist_coeffs: Vec<f64>,
+    /// RMS reprojection error over all used corners (px).
+    pub rms_px: f64,
+    /// Number of views used.
+    pub views_used: usize,
+    /// Views left out, with reasons.
+    pub views_rejected: Vec<RejectedView>,
+    /// Per-view RMS of the used views.
+    pub per_view: Vec<ViewReport>,
+    /// Standard deviations of fx, fy, cx, cy (px) and of the distortion coefficients, from
+    /// OpenCV's covariance estimate (absent for the fisheye model).
+    pub std_intrinsics: Option<StdIntrinsics>,
+    /// Held-out (k-fold cross-validated) reprojection error (px).
+    pub holdout_rms_px: Option<f64>,
+    /// Folds used for the held-out error.
+    pub holdout_folds: usize,
+    /// Share of the cells of an 8 x 6 grid over the image that hold corners (0..1).
+    pub coverage: f64,
+    /// What a calibration expert would point out.
+    pub warnings: Vec<String>,
+}
+
+/// Standard deviations of the intrinsics.
+#[derive(Debug, Clone, Serialize)]
+pub struct StdIntrinsics {
+    /// Std of fx (px).
+    pub fx: f64,
+    /// Std of fy (px).
+    pub fy: f64,
+    /// Std of cx (px).
+    pub cx: f64,
+    /// Std of cy (px).
+    pub cy: f64,
+    /// Std of each distortion coefficient.
+    pub dist: Vec<f64>,
+}
+
+/// Result of a calibration: the camera and its report.
+pub struct Calibration {
+    /// The calibrated camera.
+    pub camera: Camera,
+    /// The report.
+    pub report: CalibReport,
+}
+
+struct Fit {
+    k: Mat,
+    d: Mat,
+    per_view_rms: Vec<f64>,
+    rms: f64,
+    std_int: Option<Vec<f64>>,
+}
+
+fn object_points(spec: &BoardSpec, v: &View) -> Vector<Point3f> {
+    v.ids
+        .iter()
+        .map(|&id| {
+            let (x, y) = spec.corner_m(id as usize);
+            Point3f::new(x as f32, y as f32, 0.0)
+        })
+        .collect()
+}
+
+fn image_points(v: &View) -> Vector<Point2f> {
+    v.corners_px.iter().map(|&(x, y)| Point2f::new(x, y)).collect()
+}
+
+fn criteria() -> Result<TermCriteria> {
+    Ok(TermCriteria::new(
+        core::TermCriteria_Type::COUNT as i32 + core::TermCriteria_Type::EPS as i32,
+        100,
+        1e-12,
+    )?)
+}
+
+fn fit(spec: &BoardSpec, views: &[&View], size: Size, opts: &CalibOptions) -> Result<Fit> {
+    let obj: Vector<Vector<Point3f>> = views.iter().map(|v| object_points(spec, v)).collect();
+    let img: Vector<Vector<Point2f>> = views.iter().map(|v| image_points(v)).collect();
+    let mut k = Mat::default();
+    let mut d = Mat::default();
+    let mut rvecs = Vector::<Mat>::new();
+    let mut tvecs = Vector::<Mat>::new();
+    match opts.model {
+        LensModel::Fisheye => {
+            let flags = calib3d::Fisheye_CALIB_RECOMPUTE_EXTRINSIC | calib3d::Fisheye_CALIB_FIX_SKEW;
+            calib3d::calibrate(&obj, &img, size, &mut k, &mut d, &mut rvecs, &mut tvecs, flags, criteria()?)
+                .map_err(|e| anyhow!("fisheye calibration failed: {}", e.message))?;
+            let mut per = Vec::new();
+            let (mut se, mut n) = (0.0, 0usize);
+            for i in 0..views.len() {
+                let mut proj = Vector::<Point2f>::new();
+                calib3d::fisheye_project_points_vec(&obj.get(i)?, &mut proj, &rvecs.get(i)?, &tvecs.get(i)?, &k, &d, 0.0, &mut core::no_array())?;
+                let (s, m) = sq_err(&proj, &img.get(i)?);
+                per.push((s / m as f64).sqrt());
+                se += s;
+                n += m;
+            }
+            Ok(Fit {
+                k,
+                d,
+                per_view_rms: per,
+                rms: (se / n as f64).sqrt(),
+                std_int: None,
+            })
+        }
+        _ => {
+            let mut flags = 0;
+            if opts.model == LensModel::Rational {
+                flags |= calib3d::CALIB_RATIONAL_MODEL;
+            }
+            if opts.fix_k3 {
+                flags |= calib3d::CALIB_FIX_K3;
+            }
+            let mut std_int = Mat::default();
+            let mut std_ext = Mat::default();
+            let mut per_view = Mat::default();
+            let rms = calib3d::calibrate_camera_extended(
+                &obj, &img, size, &mut k, &mut d, &mut rvecs, &mut tvecs, &mut std_int, &mut std_ext, &mut per_view, flags,
+                criteria()?,
+            )
+            .map_err(|e| anyhow!("calibration failed: {}", e.message))?;
+            let per: Vec<f64> = crate::camera::mat_to_vec(&per_view);
+            Ok(Fit {
+                k,
+                d,
+                per_view_rms: per,
+                rms,
+                std_int: Some(crate::camera::mat_to_vec(&std_int)),
+            })
+        }
+    }
+}
+
+fn sq_err(a: &Vector<Point2f>, b: &Vector<Point2f>) -> (f64, usize) {
+    let mut s = 0.0;
+    for (p, q) in a.iter().zip(b.iter()) {
+        let (dx, dy) = ((p.x - q.x) as f64, (p.y - q.y) as f64);
+        s += dx * dx + dy * dy;
+    }
+    (s, a.len())
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    if s.is_empty() {
+        return f64::NAN;
+    }
+    let n = s.len();
+    if n % 2 == 1 {
+        s[n / 2]
+    } else {
+        0.5 * (s[n / 2 - 1] + s[n / 2])
+    }
+}
+
+/// The fewest views a calibration accepts.
+pub const MIN_VIEWS: usize = 4;
+
+/// Calibrates from detected views, rejecting outliers, and builds the report.
+pub fn calibrate_views(
+    spec: &BoardSpec,
+    views: Vec<View>,
+    size: Size,
+    mut rejected: Vec<RejectedView>,
+    opts: &CalibOptions,
+) -> Result<Calibration> {
+    if views.len() < MIN_VIEWS {
+        let mut why = String::new();
+        let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
+        for r in &rejected {
+            let key = if r.reason.contains("fewer than") { "too few corners".to_string() } else { r.reason.clone() };
+            *counts.entry(key).or_default() += 1;
+        }
+        for (k, n) in counts {
+            why.push_str(&format!("; {n} rejected: {k}"));
+        }
+        bail!("only {} usable views, at least {MIN_VIEWS} are needed{why}", views.len());
+    }
+    let mut used: Vec<&View> = views.iter().collect();
+    let mut f = fit(spec, &used, size, opts)?;
+    // Iterative outlier rejection, worst view first.
+    let max_drop = used.len() / 3;
+    let mut dropped = 0;
+    loop {
+        let med = median(&f.per_view_rms);
+        let thr = (opts.outlier_factor * med).max(med + 0.3);
+        let (worst, &r) = f
+            .per_view_rms
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .ok_or_else(|| anyhow!("no views"))?;
+        if r <= thr || dropped >= max_drop || used.len() <= MIN_VIEWS {
+            break;
+        }
+        rejected.push(RejectedView {
+            input: used[worst].name.clone(),
+            reason: format!("outlier: per-view RMS {r:.3} px > {thr:.3} px ({}x the median {med:.3} px)", opts.outlier_factor),
+        });
+        used.remove(worst);
+        dropped += 1;
+        f = fit(spec, &used, size, opts)?;
+    }
+    let kv = crate::camera::mat_to_vec(&f.k);
+    let dist = crate::camera::mat_to_vec(&f.d);
+    let n_coeffs = opts.model.n_coeffs();
+    let dist: Vec<f64> = dist.into_iter().take(n_coeffs).collect();
+    let camera = Camera {
+        width: size.width as u32,
+        height: size.height as u32,
+        fx: kv[0],
+        fy: kv[4],
+        cx: kv[2],
+        cy: kv[5],
+        dist: dist.clone(),
+        model: opts.model,
+        rms_px: f.rms,
+    };
+    let holdout = if opts.folds >= 2 && used.len() >= opts.folds.max(MIN_VIEWS + 1) {
+        Some(holdout_rms(spec, &used, size, opts)?)
+    } else {
+        None
+    };
+    let coverage = coverage(&used, size, 8, 6);
+    let std_intrinsics = f.std_int.as_ref().map(|s| StdIntrinsics {
+        fx: s[0],
+        fy: s[1],
+        cx: s[2],
+        cy: s[3],
+        dist: s[4..4 + n_coeffs.min(s.len().saturating_sub(4))].to_vec(),
+    });
+    let report = CalibReport {
+        image_width: camera.width,
+        image_height: camera.height,
+        model: opts.model,
+        camera_matrix: [[kv[0], kv[1], kv[2]], [kv[3], kv[4], kv[5]], [kv[6], kv[7], kv[8]]],
+        dist_coeffs: dist,
+        rms_px: f.rms,
+        views_used: used.len(),
+        views_rejected: rejected,
+        per_view: used
+            .iter()
+            .zip(&f.per_view_rms)
+            .map(|(v, &r)| ViewReport {
+                input: v.name.clone(),
+                corners: v.ids.len(),
+                rms_px: r,
+            })
+            .collect(),
+        std_intrinsics,
+        holdout_rms_px: holdout,
+        holdout_folds: if holdout.is_some() { opts.folds } else { 0 },
+        coverage,
+        warnings: vec![],
+    };
+    let warnings = expert_warnings(&camera, &report, opts);
+    Ok(Calibration {
+        camera,
+        report: CalibReport { warnings, ..report },
+    })
+}
+
+/// Calibrates from inputs (images, folders, videos) end to end.
+pub fn calibrate_inputs(spec: &BoardSpec, inputs: &[PathBuf], opts: &CalibOptions) -> Result<Calibration> {
+    let items = collect_inputs(inputs)?;
+    let (views, size, rejected) = detect_all(spec, &items, opts)?;
+    calibrate_views(spec, views, size, rejected, opts)
+}
+
+fn holdout_rms(spec: &BoardSpec, used: &[&View], size: Size, opts: &CalibOptions) -> Result<f64> {
+    let k = opts.folds;
+    let results: Vec<Result<(f64, usize)>> = (0..k)
+        .into_par_iter()
+        .map(|fold| {
+            let train: Vec<&View> = used.iter().enumerate().filter(|(i, _)| i % k != fold).map(|(_, v)| *v).collect();
+            let test: Vec<&View> = used.iter().enumerate().filter(|(i, _)| i % k == fold).map(|(_, v)| *v).collect();
+            let f = fit(spec, &train, size, opts)?;
+            let (mut se, mut n) = (0.0, 0usize);
+            for v in test {
+                let (s, m) = pose_residual(spec, v, &f, opts.model)?;
+                se += s;
+                n += m;
+            }
+            Ok((se, n))
+        })
+        .collect();
+    let (mut se, mut n) = (0.0, 0usize);
+    for r in results {
+        let (s, m) = r?;
+        se += s;
+        n += m;
+    }
+    Ok((se / n.max(1) as f64).sqrt())
+}
+
+/// Squared residual sum of one view posed with fixed intrinsics.
+fn pose_residual(spec: &BoardSpec, v: &View, f: &Fit, model: LensModel) -> Result<(f64, usize)> {
+    let obj = object_points(spec, v);
+    let img = image_points(v);
+    let mut rvec = Mat::default();
+    let mut tvec = Mat::default();
+    let mut proj = Vector::<Point2f>::new();
+    if model == LensModel::Fisheye {
+        let mut und = Vector::<Point2f>::new();
+        let eye = Mat::eye(3, 3, core::CV_64F)?.to_mat()?;
+        calib3d::fisheye_undistort_points(&img, &mut und, &f.k, &f.d, &core::no_array(), &eye, criteria()?)?;
+        calib3d::solve_pnp(&obj, &und, &eye, &core::no_array(), &mut rvec, &mut tvec, false, calib3d::SOLVEPNP_ITERATIVE)?;
+        calib3d::fisheye_project_points_vec(&obj, &mut proj, &rvec, &tvec, &f.k, &f.d, 0.0, &mut core::no_array())?;
+    } else {
+        calib3d::solve_pnp(&obj, &img, &f.k, &f.d, &mut rvec, &mut tvec, false, calib3d::SOLVEPNP_ITERATIVE)?;
+        calib3d::project_points(&obj, &rvec, &tvec, &f.k, &f.d, &mut proj, &mut core::no_array(), 0.0)?;
+    }
+    Ok(sq_err(&proj, &img))
+}
+
+/// Share of the cells of a `nx` x `ny` grid over the image that hold at least one corner.
+pub fn coverage(views: &[&View], size: Size, nx: usize, ny: usize) -> f64 {
+    let mut cells = vec![false; nx * ny];
+    for v in views {
+        for &(x, y) in &v.corners_px {
+            let i = ((x as f64 / size.width as f64 * nx as f64) as usize).min(nx - 1);
+            let j = ((y as f64 / size.height as f64 * ny as f64) as usize).min(ny - 1);
+            cells[j * nx + i] = true;
+        }
+    }
+    cells.iter().filter(|c| **c).count() as f64 / cells.len() as f64
+}
+
+fn expert_warnings(cam: &Camera, r: &CalibReport, opts: &CalibOptions) -> Vec<String> {
+    let mut w = Vec::new();
+    if r.coverage < 0.6 {
+        w.push(format!(
+            "poor coverage: corners reach only {:.0} % of the image; add views with the board near the image edges and corners",
+            100.0 * r.coverage
+        ));
+    }
+    if r.views_used < 12 {
+        w.push(format!("only {} views used; 20 or more at varied tilts give stable intrinsics", r.views_used));
+    }
+    let aspect = cam.fx / cam.fy;
+    if (aspect - 1.0).abs() > 0.02 {
+        w.push(format!("aspect ratio fx/fy = {aspect:.3} is far from 1 (square pixels expected): the calibration is probably wrong"));
+    }
+    if (cam.cx - cam.width as f64 / 2.0).abs() > 0.1 * cam.width as f64 || (cam.cy - cam.height as f64 / 2.0).abs() > 0.1 * cam.height as f64 {
+        w.push(format!("principal point ({:.1}, {:.1}) is far from the image centre", cam.cx, cam.cy));
+    }
+    let names: &[&str] = match cam.model {
+        LensModel::Fisheye => &["k1", "k2", "k3", "k4"],
+        _ => &["k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6"],
+    };
+    let high_order: &[usize] = match cam.model {
+        LensModel::Fisheye => &[2, 3],
+        LensModel::Standard => &[1, 4],
+        LensModel::Rational => &[1, 4, 5, 6, 7],
+    };
+    for &i in high_order {
+        let Some(&v) = cam.dist.get(i) else { continue };
+        if cam.model == LensModel::Standard && i == 4 && opts.fix_k3 {
+            continue;
+        }
+        let sd = r.std_intrinsics.as_ref().and_then(|s| s.dist.get(i).copied());
+        let unconstrained = match sd {
+            Some(sd) => sd > 0.5 * v.abs().max(0.05) || v.abs() > 5.0,
+            None => v.abs() > 5.0,
+        };
+        if unconstrained {
+            let sd_txt = sd.map(|s| format!(" +- {s:.3}")).unwrap_or_default();
+            let hint = if cam.model == LensModel::Standard && i == 4 { "; refit with --fix-k3" } else { "; use a simpler model" };
+            w.push(format!(
+                "{} = {v:.3}{sd_txt} is not constrained by these views (it trades off against the lower orders at the image edge){hint}, or add views near the image corners",
+                names[i]
+            ));
+        }
+    }
+    if let Some(h) = r.holdout_rms_px {
+        if h > 1.5 * r.rms_px && h > r.rms_px + 0.1 {
+            w.push(format!(
+                "held-out error {h:.3} px is much larger than the fit's {:.3} px: the model over-fits these views",
+                r.rms_px
+            ));
+        }
+    }
+    if r.rms_px > 1.0 {
+        w.push(format!("RMS {:.2} px is high for a ChArUco calibration (0.1-0.5 px is typical)", r.rms_px));
+    }
+    w
+}
+
+impl CalibReport {
+    /// Writes report.json atomically.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let text = serde_json::to_string_pretty(self)?;
+        crate::io::write_atomic(path, text.as_bytes())
+    }
+}

@@ -1,0 +1,3 @@
+//! Report writing: Table 4 / Table 2 tables and plots.
+
+pub mod tables;
