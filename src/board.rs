@@ -360,3 +360,49 @@ mod tests {
         assert!(e.contains("b.toml") && e.contains("squares_y"), "{e}");
     }
 }
+
+impl BoardLayout {
+    /// The printable board at 1:1 in millimetres: squares and markers exactly as detected,
+    /// a paper margin, a caption naming the board and a scale bar to check the print.
+    pub fn printable(&self, margin_mm: f64) -> Result<crate::draw::Canvas> {
+        use crate::draw::{Anchor, Canvas, Rgb};
+        let s = &self.spec;
+        let (w_m, h_m) = s.size_m();
+        let (w, h) = (w_m * 1000.0, h_m * 1000.0);
+        let caption_h = 24.0;
+        let mut c = Canvas::new(w + 2.0 * margin_mm, h + 2.0 * margin_mm + caption_h);
+        c.background = Some(Rgb::WHITE);
+        let (ox, oy) = (margin_mm, margin_mm);
+        let sq = s.square_m * 1000.0;
+        let ink = if s.inverted { Rgb::WHITE } else { Rgb::BLACK };
+        if s.inverted {
+            c.rect(ox, oy, w, h, Some(Rgb::BLACK), None);
+        }
+        for j in 0..s.squares_y {
+            for i in 0..s.squares_x {
+                if self.square_marker[(j * s.squares_x + i) as usize] < 0 {
+                    c.rect(ox + i as f64 * sq, oy + j as f64 * sq, sq, sq, Some(ink), None);
+                }
+            }
+        }
+        let m = s.marker_m * 1000.0;
+        for mk in &self.markers {
+            let centre = (ox + mk.top_left_m.0 * 1000.0 + 0.5 * m, oy + mk.top_left_m.1 * 1000.0 + 0.5 * m);
+            crate::print::add_marker(&mut c, &mk.bits, centre, m, 0.0, s.inverted)?;
+        }
+        let text = format!(
+            "omnitrack ChArUco board: {}, {} x {} squares of {:.1} mm, markers {:.1} mm{}{}\nprint at 100 % (no scaling); check the scale bar with a ruler",
+            s.dictionary,
+            s.squares_x,
+            s.squares_y,
+            sq,
+            m,
+            if s.inverted { ", inverted" } else { "" },
+            if s.legacy_pattern { ", legacy pattern" } else { "" }
+        );
+        let y = oy + h + 6.0;
+        crate::print::add_caption(&mut c, (ox, y), &text, 3.5, Anchor::Start);
+        crate::print::add_scale_bar(&mut c, (ox, y + 9.0), 100.0_f64.min(w))?;
+        Ok(c)
+    }
+}

@@ -50,6 +50,9 @@ pub struct CalibOptions {
     pub outlier_factor: f64,
     /// Folds of the held-out error (0 = skip).
     pub folds: usize,
+    /// Standard model: when k3 comes out unconstrained by the views and fixing it at 0
+    /// costs (almost) nothing in RMS, refit with k3 = 0 and say so.
+    pub auto_fix_k3: bool,
     /// Show progress bars.
     pub progress: bool,
 }
@@ -64,6 +67,7 @@ impl Default for CalibOptions {
             min_corners: 8,
             outlier_factor: 3.0,
             folds: 5,
+            auto_fix_k3: true,
             progress: false,
         }
     }
@@ -487,8 +491,8 @@ fn image_points(v: &View) -> Vector<Point2f> {
 fn criteria() -> Result<TermCriteria> {
     Ok(TermCriteria::new(
         core::TermCriteria_Type::COUNT as i32 + core::TermCriteria_Type::EPS as i32,
-        100,
-        1e-12,
+        30,
+        f64::EPSILON,
     )?)
 }
 
@@ -621,6 +625,28 @@ pub fn calibrate_views(
         dropped += 1;
         f = fit(spec, &used, size, opts)?;
     }
+    // An unconstrained k3 (the naive OpenCV result on poorly covering views) bends the
+    // model far outside the corners; if k3 = 0 explains the views as well, prefer it.
+    let mut opts = opts.clone();
+    let mut notes = Vec::new();
+    if opts.model == LensModel::Standard && !opts.fix_k3 && opts.auto_fix_k3 {
+        let k3 = crate::camera::mat_to_vec(&f.d).get(4).copied().unwrap_or(0.0);
+        let sd = f.std_int.as_ref().and_then(|s| s.get(8).copied()).unwrap_or(0.0);
+        if k3_unconstrained(k3, Some(sd)) {
+            let mut fixed_opts = opts.clone();
+            fixed_opts.fix_k3 = true;
+            let fixed = fit(spec, &used, size, &fixed_opts)?;
+            if fixed.rms <= 1.05 * f.rms + 0.005 {
+                notes.push(format!(
+                    "k3 = {k3:.3} +- {sd:.3} was not constrained by these views; refitted with k3 = 0 (RMS {:.3} px instead of {:.3} px); --free-k3 keeps it",
+                    fixed.rms, f.rms
+                ));
+                f = fixed;
+                opts = fixed_opts;
+            }
+        }
+    }
+    let opts = &opts;
     let kv = crate::camera::mat_to_vec(&f.k);
     let dist = crate::camera::mat_to_vec(&f.d);
     let n_coeffs = opts.model.n_coeffs();
@@ -673,7 +699,8 @@ pub fn calibrate_views(
         coverage,
         warnings: vec![],
     };
-    let warnings = expert_warnings(&camera, &report, opts);
+    let mut warnings = notes;
+    warnings.extend(expert_warnings(&camera, &report, opts));
     Ok(Calibration {
         camera,
         report: CalibReport { warnings, ..report },
@@ -746,6 +773,15 @@ pub fn coverage(views: &[&View], size: Size, nx: usize, ny: usize) -> f64 {
     cells.iter().filter(|c| **c).count() as f64 / cells.len() as f64
 }
 
+/// A high-order coefficient is unconstrained when its standard deviation is large
+/// against its value, or when it is implausibly large.
+fn k3_unconstrained(v: f64, sd: Option<f64>) -> bool {
+    match sd {
+        Some(sd) => sd > 0.5 * v.abs().max(0.05) || v.abs() > 5.0,
+        None => v.abs() > 5.0,
+    }
+}
+
 fn expert_warnings(cam: &Camera, r: &CalibReport, opts: &CalibOptions) -> Vec<String> {
     let mut w = Vec::new();
     if r.coverage < 0.6 {
@@ -779,11 +815,7 @@ fn expert_warnings(cam: &Camera, r: &CalibReport, opts: &CalibOptions) -> Vec<St
             continue;
         }
         let sd = r.std_intrinsics.as_ref().and_then(|s| s.dist.get(i).copied());
-        let unconstrained = match sd {
-            Some(sd) => sd > 0.5 * v.abs().max(0.05) || v.abs() > 5.0,
-            None => v.abs() > 5.0,
-        };
-        if unconstrained {
+        if k3_unconstrained(v, sd) {
             let sd_txt = sd.map(|s| format!(" +- {s:.3}")).unwrap_or_default();
             let hint = if cam.model == LensModel::Standard && i == 4 { "; refit with --fix-k3" } else { "; use a simpler model" };
             w.push(format!(

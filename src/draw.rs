@@ -17,8 +17,9 @@
 //! PNG rasterisation uses OpenCV imgproc (anti-aliased fill_poly / polylines / circle with
 //! 8 sub-pixel bits, Hershey text) and the `png` crate for encoding. A canvas whose colours
 //! are all grey is rasterised single-channel (an A0 sheet at 300 dpi is ~140 MB, not 420).
-//! Note that OpenCV's anti-aliased polygon edge is about half a pixel wide outside the true
-//! outline (0.04 mm at 300 dpi), far below printer accuracy.
+//! Note that OpenCV's anti-aliased fill spreads about 0.7 px outside the true outline
+//! (measured; 0.06 mm at 300 dpi, below printer accuracy): SVG and PDF are exact, use a
+//! high `px_per_unit` when a raster must be geometrically precise.
 
 use crate::io::write_atomic_with;
 use anyhow::{bail, Context, Result};
@@ -1271,6 +1272,10 @@ mod tests {
         let c = sample_canvas();
         let pdf = c.to_pdf(72.0 / 25.4);
         assert_eq!(check_pdf_structure(&pdf), 7);
+        // The checker is not vacuous: one byte inserted before the objects breaks it.
+        let mut bad = pdf.clone();
+        bad.insert(16, b' ');
+        assert!(std::panic::catch_unwind(|| check_pdf_structure(&bad)).is_err());
         let text = String::from_utf8_lossy(&pdf);
         // A4: 210 mm = 595.276 pt, 297 mm = 841.89 pt.
         assert!(text.contains("/MediaBox [0 0 595.276 841.89]"), "{text}");

@@ -35,6 +35,7 @@ where
     tmp.as_file()
         .sync_all()
         .with_context(|| format!("{}: cannot sync", path.display()))?;
+    set_public_mode(tmp.path());
     tmp.persist(path)
         .map_err(|e| e.error)
         .with_context(|| format!("{}: cannot move the finished file into place", path.display()))?;
@@ -80,6 +81,7 @@ impl TempOutput {
     /// Moves the finished temporary file over the target.
     pub fn commit(mut self) -> Result<()> {
         if let Some(tmp) = self.tmp.take() {
+            set_public_mode(&tmp);
             tmp.persist(&self.target)
                 .map_err(|e| e.error)
                 .with_context(|| format!("{}: cannot move the finished file into place", self.target.display()))?;
@@ -91,6 +93,17 @@ impl TempOutput {
 /// Commits a [`TempOutput`]; a free function for use in `?` chains.
 pub fn commit_temp(t: TempOutput) -> Result<()> {
     t.commit()
+}
+
+/// Temporary files are created private (0600); outputs are ordinary files (0644).
+fn set_public_mode(p: &Path) {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        let _ = std::fs::set_permissions(p, std::fs::Permissions::from_mode(0o644));
+    }
+    #[cfg(not(unix))]
+    let _ = p;
 }
 
 fn parent_dir(path: &Path) -> PathBuf {

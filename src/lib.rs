@@ -17,3 +17,7 @@ pub mod manifest;
 pub mod report;
 pub mod stats;
 pub mod trajectory;
+pub mod draw;
+pub mod print;
+pub mod undistort;
+pub mod cli;

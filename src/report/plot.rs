@@ -371,6 +371,8 @@ pub enum LegendKind {
     Line,
     /// A filled square (for bars and areas).
     Swatch,
+    /// No symbol: a grey note line.
+    Note,
 }
 
 /// One legend entry.
@@ -394,9 +396,13 @@ pub fn legend_width_px(entries: &[LegendEntry]) -> f64 {
     }
     let w = entries
         .iter()
-        .map(|e| text_width(&e.label, TICK_PX))
+        .map(|e| match e.kind {
+            LegendKind::Note => text_width(&e.label, TICK_PX * 0.9) - LEGEND_SYMBOL - 6.0,
+            _ => text_width(&e.label, TICK_PX),
+        })
         .fold(0.0, f64::max);
-    16.0 + LEGEND_SYMBOL + 6.0 + w.min(260.0) + 8.0
+    // The PNG's Hershey font runs ~15 % wider than Helvetica.
+    16.0 + LEGEND_SYMBOL + 6.0 + 1.15 * w.min(260.0) + 8.0
 }
 
 /// Draws a legend right of the frame (reserve [`legend_width_px`] with
@@ -419,6 +425,17 @@ pub fn add_legend(canvas: &mut Canvas, axes: &Axes, entries: &[LegendEntry]) {
                 Some(e.colour),
                 Some(Stroke::new(Rgb::grey(60), 0.8)),
             ),
+            LegendKind::Note => {
+                canvas.text(
+                    (x0, y + 10.0),
+                    e.label.clone(),
+                    TICK_PX * 0.9,
+                    Anchor::Start,
+                    Rgb::grey(100),
+                );
+                y += LEGEND_ROW * 0.8;
+                continue;
+            }
         }
         canvas.text(
             (x0 + LEGEND_SYMBOL + 6.0, y + 10.0),
@@ -485,14 +502,25 @@ const HEADING_TICK_M: f64 = 0.1;
 
 /// Paths of point P (x_p, y_p in metres, floor frame, equal aspect) with heading ticks:
 /// short segments in the body's +y direction (angle phi + 90 deg) every 0.1 m of travel
-/// (sparser on very long runs, at most ~150 per run), a filled dot at the start and an
+/// (sparser when the longest run would need more than ~150), a filled dot at the start and an
 /// open one at the end; runs overlaid in distinct colours with a legend (the paper's Fig. 6).
 pub fn trajectory_plot(runs: &[TrajectorySeries], title: &str) -> Canvas {
     let finite = |p: &&(f64, f64, f64)| p.0.is_finite() && p.1.is_finite();
     let all = || runs.iter().flat_map(|r| r.points.iter().filter(finite));
     let xr = padded_range(all().map(|p| p.0), 0.06, 0.2).unwrap_or((0.0, 1.0));
     let yr = padded_range(all().map(|p| p.1), 0.06, 0.2).unwrap_or((0.0, 1.0));
-    let entries: Vec<LegendEntry> = runs
+    // One tick spacing for all runs: 0.1 m, sparser when the longest run needs > 150 ticks.
+    let longest = runs
+        .iter()
+        .map(|r| {
+            let good: Vec<_> = r.points.iter().filter(finite).collect();
+            good.windows(2)
+                .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+                .sum::<f64>()
+        })
+        .fold(0.0, f64::max);
+    let spacing = HEADING_TICK_M.max(nice_step(longest / 150.0));
+    let mut entries: Vec<LegendEntry> = runs
         .iter()
         .enumerate()
         .map(|(i, r)| LegendEntry {
@@ -501,6 +529,21 @@ pub fn trajectory_plot(runs: &[TrajectorySeries], title: &str) -> Canvas {
             kind: LegendKind::Line,
         })
         .collect();
+    if !runs.is_empty() {
+        for note in [
+            "filled dot: start, open: end".to_string(),
+            format!(
+                "ticks: heading (body +y), every {} m",
+                format_tick(spacing, spacing)
+            ),
+        ] {
+            entries.push(LegendEntry {
+                label: note,
+                colour: Rgb::grey(100),
+                kind: LegendKind::Note,
+            });
+        }
+    }
     let mut spec = AxesSpec::new(title, "x_p [m]", "y_p [m]", xr, yr);
     spec.equal_aspect = true;
     spec.frame_w_px = 680.0;
@@ -534,11 +577,6 @@ pub fn trajectory_plot(runs: &[TrajectorySeries], title: &str) -> Canvas {
             .copied()
             .collect();
         if let Some(first) = good.first() {
-            let total: f64 = good
-                .windows(2)
-                .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
-                .sum();
-            let spacing = HEADING_TICK_M.max(nice_step(total / 150.0));
             let mut tick_at = |x: f64, y: f64, phi_deg: f64| {
                 let a = phi_deg.to_radians();
                 // Body +y in the floor frame is (-sin phi, cos phi); canvas y is flipped.
@@ -818,7 +856,7 @@ pub fn field_map(
     spec.equal_aspect = true;
     spec.frame_w_px = 680.0;
     spec.frame_h_px = 560.0;
-    spec.right_extra_px = 22.0 + 16.0 + 7.0 + label_w + 8.0;
+    spec.right_extra_px = 22.0 + 16.0 + 7.0 + 1.15 * label_w + 8.0;
     let (mut c, ax) = axes(&spec);
     let (fx0, fy0) = ax.map(0.0, fh);
     let (fx1, fy1) = ax.map(fw, 0.0);
