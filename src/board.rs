@@ -80,23 +80,33 @@ pub struct Board {
 impl BoardSpec {
     /// Reads and validates board.toml; errors name the file and field.
     pub fn load(path: &Path) -> Result<BoardSpec> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
-        let spec: BoardSpec = toml::from_str(&text).map_err(|e| anyhow!("{}: {}", path.display(), one_line(&e.to_string())))?;
-        spec.validate().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        let spec: BoardSpec = toml::from_str(&text)
+            .map_err(|e| anyhow!("{}: {}", path.display(), one_line(&e.to_string())))?;
+        spec.validate()
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
         Ok(spec)
     }
 
     /// Checks the definition; the error names the offending field.
     pub fn validate(&self) -> Result<()> {
-        let d = detect::dictionary_by_name(&self.dictionary).map_err(|e| anyhow!("field `dictionary`: {e}"))?;
+        let d = detect::dictionary_by_name(&self.dictionary)
+            .map_err(|e| anyhow!("field `dictionary`: {e}"))?;
         if self.squares_x < 2 || self.squares_y < 2 {
             bail!("fields `squares_x`, `squares_y`: a ChArUco board needs at least 2 x 2 squares");
         }
         if !(self.square_m.is_finite() && self.square_m > 0.0) {
-            bail!("field `square_m`: must be a positive length in metres, found {}", self.square_m);
+            bail!(
+                "field `square_m`: must be a positive length in metres, found {}",
+                self.square_m
+            );
         }
         if !(self.marker_m.is_finite() && self.marker_m > 0.0) {
-            bail!("field `marker_m`: must be a positive length in metres, found {}", self.marker_m);
+            bail!(
+                "field `marker_m`: must be a positive length in metres, found {}",
+                self.marker_m
+            );
         }
         if self.marker_m >= self.square_m {
             bail!(
@@ -134,14 +144,20 @@ impl BoardSpec {
 
     /// Board size (m): (width, height).
     pub fn size_m(&self) -> (f64, f64) {
-        (self.squares_x as f64 * self.square_m, self.squares_y as f64 * self.square_m)
+        (
+            self.squares_x as f64 * self.square_m,
+            self.squares_y as f64 * self.square_m,
+        )
     }
 
     /// Position of ChArUco corner `id` in the board frame (m).
     pub fn corner_m(&self, id: usize) -> (f64, f64) {
         let nx = (self.squares_x - 1) as usize;
         let (i, j) = (id % nx, id / nx);
-        ((i + 1) as f64 * self.square_m, (j + 1) as f64 * self.square_m)
+        (
+            (i + 1) as f64 * self.square_m,
+            (j + 1) as f64 * self.square_m,
+        )
     }
 }
 
@@ -163,7 +179,10 @@ impl Board {
                     square_marker.push(id);
                     markers.push(BoardMarker {
                         id,
-                        top_left_m: (i as f64 * spec.square_m + diff, j as f64 * spec.square_m + diff),
+                        top_left_m: (
+                            i as f64 * spec.square_m + diff,
+                            j as f64 * spec.square_m + diff,
+                        ),
                         bits: detect::marker_bits(&dictionary, id)?,
                     });
                 }
@@ -188,7 +207,11 @@ impl Board {
                 .collect();
             obj.push(quad);
         }
-        let cv_marker_board = opencv::aruco::Board::create(&obj, &dictionary, &Vector::<i32>::from_iter(0..markers.len() as i32))?;
+        let cv_marker_board = opencv::aruco::Board::create(
+            &obj,
+            &dictionary,
+            &Vector::<i32>::from_iter(0..markers.len() as i32),
+        )?;
         cv_board.set_obj_points(obj);
         cv_board.set_ids((0..markers.len() as i32).collect());
         let (near_idx, near_corner) = nearest_markers(&spec, &markers);
@@ -227,7 +250,10 @@ impl BoardLayout {
         let id = self.square_marker[(j * s.squares_x + i) as usize];
         let black = if id >= 0 {
             let diff = 0.5 * (s.square_m - s.marker_m);
-            let (du, dv) = (u - i as f64 * s.square_m - diff, v - j as f64 * s.square_m - diff);
+            let (du, dv) = (
+                u - i as f64 * s.square_m - diff,
+                v - j as f64 * s.square_m - diff,
+            );
             if du >= 0.0 && dv >= 0.0 && du < s.marker_m && dv < s.marker_m {
                 let bits = &self.markers[id as usize].bits;
                 let n = bits.len() as f64;
@@ -246,7 +272,10 @@ impl BoardLayout {
 
 /// For each ChArUco corner, the markers adjacent to it and which of their corners is
 /// nearest (the tables OpenCV's `interpolateCornersCharuco` uses).
-fn nearest_markers(spec: &BoardSpec, markers: &[BoardMarker]) -> (Vector<Vector<i32>>, Vector<Vector<i32>>) {
+fn nearest_markers(
+    spec: &BoardSpec,
+    markers: &[BoardMarker],
+) -> (Vector<Vector<i32>>, Vector<Vector<i32>>) {
     let mut idx = Vector::<Vector<i32>>::new();
     let mut corners = Vector::<Vector<i32>>::new();
     let half = 0.5 * spec.marker_m;
@@ -285,6 +314,62 @@ fn one_line(s: &str) -> String {
     s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
+impl BoardLayout {
+    /// The printable board at 1:1 in millimetres: squares and markers exactly as detected,
+    /// a paper margin, a caption naming the board and a scale bar to check the print.
+    pub fn printable(&self, margin_mm: f64) -> Result<crate::draw::Canvas> {
+        use crate::draw::{Anchor, Canvas, Rgb};
+        let s = &self.spec;
+        let (w_m, h_m) = s.size_m();
+        let (w, h) = (w_m * 1000.0, h_m * 1000.0);
+        let caption_h = 24.0;
+        let mut c = Canvas::new(w + 2.0 * margin_mm, h + 2.0 * margin_mm + caption_h);
+        c.background = Some(Rgb::WHITE);
+        let (ox, oy) = (margin_mm, margin_mm);
+        let sq = s.square_m * 1000.0;
+        let ink = if s.inverted { Rgb::WHITE } else { Rgb::BLACK };
+        if s.inverted {
+            c.rect(ox, oy, w, h, Some(Rgb::BLACK), None);
+        }
+        for j in 0..s.squares_y {
+            for i in 0..s.squares_x {
+                if self.square_marker[(j * s.squares_x + i) as usize] < 0 {
+                    c.rect(
+                        ox + i as f64 * sq,
+                        oy + j as f64 * sq,
+                        sq,
+                        sq,
+                        Some(ink),
+                        None,
+                    );
+                }
+            }
+        }
+        let m = s.marker_m * 1000.0;
+        for mk in &self.markers {
+            let centre = (
+                ox + mk.top_left_m.0 * 1000.0 + 0.5 * m,
+                oy + mk.top_left_m.1 * 1000.0 + 0.5 * m,
+            );
+            crate::print::add_marker(&mut c, &mk.bits, centre, m, 0.0, s.inverted)?;
+        }
+        let text = format!(
+            "omnitrack ChArUco board: {}, {} x {} squares of {:.1} mm, markers {:.1} mm{}{}\nprint at 100 % (no scaling); check the scale bar with a ruler",
+            s.dictionary,
+            s.squares_x,
+            s.squares_y,
+            sq,
+            m,
+            if s.inverted { ", inverted" } else { "" },
+            if s.legacy_pattern { ", legacy pattern" } else { "" }
+        );
+        let y = oy + h + 6.0;
+        crate::print::add_caption(&mut c, (ox, y), &text, 3.5, Anchor::Start);
+        crate::print::add_scale_bar(&mut c, (ox, y + 9.0), 100.0_f64.min(w))?;
+        Ok(c)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -307,19 +392,35 @@ mod tests {
         for (sx, sy) in [(9, 7), (4, 5), (5, 4)] {
             let s = spec(sx, sy, false);
             let b = Board::new(s.clone()).unwrap();
-            let d = detect::sub_dictionary(&detect::dictionary_by_name("DICT_4X4_50").unwrap(), s.n_markers()).unwrap();
+            let d = detect::sub_dictionary(
+                &detect::dictionary_by_name("DICT_4X4_50").unwrap(),
+                s.n_markers(),
+            )
+            .unwrap();
             let cv = CharucoBoard::create(sx as i32, sy as i32, 0.06, 0.045, &d).unwrap();
             let op = cv.obj_points();
             assert_eq!(op.len(), b.layout.markers.len());
             for (m, q) in b.layout.markers.iter().zip(op.iter()) {
                 let c0 = q.get(0).unwrap();
-                assert!((c0.x as f64 - m.top_left_m.0).abs() < 1e-6 && (c0.y as f64 - m.top_left_m.1).abs() < 1e-6);
+                assert!(
+                    (c0.x as f64 - m.top_left_m.0).abs() < 1e-6
+                        && (c0.y as f64 - m.top_left_m.1).abs() < 1e-6
+                );
             }
             assert_eq!(cv.nearest_marker_idx().len(), s.n_corners());
-            for (k, (a, b2)) in cv.nearest_marker_idx().iter().zip(b.cv_board.nearest_marker_idx().iter()).enumerate() {
+            for (k, (a, b2)) in cv
+                .nearest_marker_idx()
+                .iter()
+                .zip(b.cv_board.nearest_marker_idx().iter())
+                .enumerate()
+            {
                 assert_eq!(a.to_vec(), b2.to_vec(), "corner {k}");
             }
-            for (a, b2) in cv.nearest_marker_corners().iter().zip(b.cv_board.nearest_marker_corners().iter()) {
+            for (a, b2) in cv
+                .nearest_marker_corners()
+                .iter()
+                .zip(b.cv_board.nearest_marker_corners().iter())
+            {
                 assert_eq!(a.to_vec(), b2.to_vec());
             }
             for (k, p) in cv.chessboard_corners().iter().enumerate() {
@@ -346,10 +447,18 @@ mod tests {
     fn validation_names_fields() {
         let mut s = spec(9, 7, false);
         s.marker_m = 0.07;
-        assert!(s.validate().unwrap_err().to_string().contains("field `marker_m`"));
+        assert!(s
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("field `marker_m`"));
         let mut s = spec(9, 7, false);
         s.dictionary = "DICT_FOO".into();
-        assert!(s.validate().unwrap_err().to_string().contains("unknown dictionary `DICT_FOO`"));
+        assert!(s
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("unknown dictionary `DICT_FOO`"));
         let mut s = spec(20, 20, false);
         s.dictionary = "DICT_4X4_50".into();
         assert!(s.validate().unwrap_err().to_string().contains("needs 200"));
@@ -358,51 +467,5 @@ mod tests {
         std::fs::write(&p, "dictionary = \"DICT_4X4_50\"\nsquares_x = 5\n").unwrap();
         let e = BoardSpec::load(&p).unwrap_err().to_string();
         assert!(e.contains("b.toml") && e.contains("squares_y"), "{e}");
-    }
-}
-
-impl BoardLayout {
-    /// The printable board at 1:1 in millimetres: squares and markers exactly as detected,
-    /// a paper margin, a caption naming the board and a scale bar to check the print.
-    pub fn printable(&self, margin_mm: f64) -> Result<crate::draw::Canvas> {
-        use crate::draw::{Anchor, Canvas, Rgb};
-        let s = &self.spec;
-        let (w_m, h_m) = s.size_m();
-        let (w, h) = (w_m * 1000.0, h_m * 1000.0);
-        let caption_h = 24.0;
-        let mut c = Canvas::new(w + 2.0 * margin_mm, h + 2.0 * margin_mm + caption_h);
-        c.background = Some(Rgb::WHITE);
-        let (ox, oy) = (margin_mm, margin_mm);
-        let sq = s.square_m * 1000.0;
-        let ink = if s.inverted { Rgb::WHITE } else { Rgb::BLACK };
-        if s.inverted {
-            c.rect(ox, oy, w, h, Some(Rgb::BLACK), None);
-        }
-        for j in 0..s.squares_y {
-            for i in 0..s.squares_x {
-                if self.square_marker[(j * s.squares_x + i) as usize] < 0 {
-                    c.rect(ox + i as f64 * sq, oy + j as f64 * sq, sq, sq, Some(ink), None);
-                }
-            }
-        }
-        let m = s.marker_m * 1000.0;
-        for mk in &self.markers {
-            let centre = (ox + mk.top_left_m.0 * 1000.0 + 0.5 * m, oy + mk.top_left_m.1 * 1000.0 + 0.5 * m);
-            crate::print::add_marker(&mut c, &mk.bits, centre, m, 0.0, s.inverted)?;
-        }
-        let text = format!(
-            "omnitrack ChArUco board: {}, {} x {} squares of {:.1} mm, markers {:.1} mm{}{}\nprint at 100 % (no scaling); check the scale bar with a ruler",
-            s.dictionary,
-            s.squares_x,
-            s.squares_y,
-            sq,
-            m,
-            if s.inverted { ", inverted" } else { "" },
-            if s.legacy_pattern { ", legacy pattern" } else { "" }
-        );
-        let y = oy + h + 6.0;
-        crate::print::add_caption(&mut c, (ox, y), &text, 3.5, Anchor::Start);
-        crate::print::add_scale_bar(&mut c, (ox, y + 9.0), 100.0_f64.min(w))?;
-        Ok(c)
     }
 }

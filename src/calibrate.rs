@@ -11,7 +11,7 @@
 //! 2. Views with too few corners, or collinear ones, are rejected with the reason.
 //! 3. Calibration (OpenCV calibrateCamera, or fisheye::calibrate). Then, repeatedly, the
 //!    view with the largest per-view RMS is dropped if it exceeds
-//!    max(`outlier_factor` x median per-view RMS, median + 0.3 px), and the camera is
+//!    max(`outlier_factor` x median per-view RMS, median + 0.1 px), and the camera is
 //!    recalibrated, so one bad detection cannot ruin the result.
 //! 4. k-fold cross-validation: the camera is recalibrated without each fold, and the
 //!    held-out views are posed (solvePnP) with those intrinsics; the RMS of their
@@ -29,9 +29,13 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 
 /// File extensions read as still images.
-pub const IMAGE_EXTENSIONS: [&str; 10] = ["png", "jpg", "jpeg", "bmp", "tif", "tiff", "webp", "pgm", "ppm", "pnm"];
+pub const IMAGE_EXTENSIONS: [&str; 10] = [
+    "png", "jpg", "jpeg", "bmp", "tif", "tiff", "webp", "pgm", "ppm", "pnm",
+];
 /// File extensions read as videos.
-pub const VIDEO_EXTENSIONS: [&str; 10] = ["mp4", "avi", "mov", "mkv", "webm", "m4v", "mpg", "mpeg", "wmv", "mjpeg"];
+pub const VIDEO_EXTENSIONS: [&str; 10] = [
+    "mp4", "avi", "mov", "mkv", "webm", "m4v", "mpg", "mpeg", "wmv", "mjpeg",
+];
 
 /// Options of a calibration run.
 #[derive(Debug, Clone)]
@@ -124,10 +128,16 @@ pub fn read_gray(path: &Path) -> Result<Mat> {
     if !path.is_file() {
         bail!("{}: no such file", path.display());
     }
-    let m = imgcodecs::imread(&path.to_string_lossy().to_string(), imgcodecs::IMREAD_GRAYSCALE)
-        .map_err(|e| anyhow!("{}: cannot read as an image: {}", path.display(), e.message))?;
+    let m = imgcodecs::imread(
+        path.to_string_lossy().to_string(),
+        imgcodecs::IMREAD_GRAYSCALE,
+    )
+    .map_err(|e| anyhow!("{}: cannot read as an image: {}", path.display(), e.message))?;
     if m.empty() {
-        bail!("{}: cannot read as an image (unknown format or corrupt file)", path.display());
+        bail!(
+            "{}: cannot read as an image (unknown format or corrupt file)",
+            path.display()
+        );
     }
     Ok(m)
 }
@@ -137,10 +147,14 @@ pub fn open_video(path: &Path) -> Result<videoio::VideoCapture> {
     if !path.is_file() {
         bail!("{}: no such file", path.display());
     }
-    let cap = videoio::VideoCapture::from_file(&path.to_string_lossy().to_string(), videoio::CAP_ANY)
-        .map_err(|e| anyhow!("{}: cannot open as a video: {}", path.display(), e.message))?;
+    let cap =
+        videoio::VideoCapture::from_file(path.to_string_lossy().to_string(), videoio::CAP_FFMPEG)
+            .map_err(|e| anyhow!("{}: cannot open as a video: {}", path.display(), e.message))?;
     if !cap.is_opened()? {
-        bail!("{}: cannot open as a video (not a video file, or no decoder for it)", path.display());
+        bail!(
+            "{}: cannot open as a video (not a video file, or no decoder for it)",
+            path.display()
+        );
     }
     Ok(cap)
 }
@@ -168,16 +182,25 @@ pub struct RejectedView {
 }
 
 /// Grey frames selected from a video: `every`-th frames, at most `max_views`, evenly spread.
-pub fn read_video_frames(path: &Path, every: usize, max_views: usize) -> Result<(Vec<(usize, Mat)>, Size)> {
+pub fn read_video_frames(
+    path: &Path,
+    every: usize,
+    max_views: usize,
+) -> Result<(Vec<(usize, Mat)>, Size)> {
     let mut cap = open_video(path)?;
-    let count = cap.get(videoio::CAP_PROP_FRAME_COUNT).unwrap_or(0.0).max(0.0) as usize;
+    let count = cap
+        .get(videoio::CAP_PROP_FRAME_COUNT)
+        .unwrap_or(0.0)
+        .max(0.0) as usize;
     let every = every.max(1);
     let wanted: Option<std::collections::BTreeSet<usize>> = (count > 0).then(|| {
         let cands: Vec<usize> = (0..count).step_by(every).collect();
         if cands.len() <= max_views {
             cands.into_iter().collect()
         } else {
-            (0..max_views).map(|k| cands[k * cands.len() / max_views]).collect()
+            (0..max_views)
+                .map(|k| cands[k * cands.len() / max_views])
+                .collect()
         }
     });
     let mut frames = Vec::new();
@@ -212,12 +235,21 @@ pub fn read_video_frames(path: &Path, every: usize, max_views: usize) -> Result<
         idx += 1;
     }
     if frames.is_empty() {
-        bail!("{}: no frame could be decoded (not a video, or a corrupt one)", path.display());
+        bail!(
+            "{}: no frame could be decoded (not a video, or a corrupt one)",
+            path.display()
+        );
     }
     if wanted.is_none() && frames.len() > max_views {
         let n = frames.len();
-        let keep: std::collections::BTreeSet<usize> = (0..max_views).map(|k| k * n / max_views).collect();
-        frames = frames.into_iter().enumerate().filter(|(i, _)| keep.contains(i)).map(|(_, f)| f).collect();
+        let keep: std::collections::BTreeSet<usize> =
+            (0..max_views).map(|k| k * n / max_views).collect();
+        frames = frames
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| keep.contains(i))
+            .map(|(_, f)| f)
+            .collect();
     }
     Ok((frames, size))
 }
@@ -237,7 +269,12 @@ pub fn detect_view(board: &Board, gray: &Mat, name: &str) -> Result<View> {
     let mut ids = Vector::<i32>::new();
     for m in &found {
         ids.push(m.id);
-        corners.push(m.corners_px.iter().map(|c| Point2f::new(c.0 as f32, c.1 as f32)).collect());
+        corners.push(
+            m.corners_px
+                .iter()
+                .map(|c| Point2f::new(c.0 as f32, c.1 as f32))
+                .collect(),
+        );
     }
     if ids.is_empty() {
         return Ok(View {
@@ -317,14 +354,24 @@ pub fn detect_view(board: &Board, gray: &Mat, name: &str) -> Result<View> {
 
 /// Reads every input and detects the board in every view, images in parallel.
 /// Returns the views, the image size, and the views rejected at detection.
-pub fn detect_all(spec: &BoardSpec, inputs: &[Input], opts: &CalibOptions) -> Result<(Vec<View>, Size, Vec<RejectedView>)> {
+pub fn detect_all(
+    spec: &BoardSpec,
+    inputs: &[Input],
+    opts: &CalibOptions,
+) -> Result<(Vec<View>, Size, Vec<RejectedView>)> {
     let mut jobs: Vec<(String, Option<PathBuf>, Option<Mat>)> = Vec::new();
     let mut size: Option<(Size, String)> = None;
     let mut check_size = |s: Size, name: &str| -> Result<()> {
         match &size {
             None => size = Some((s, name.to_string())),
             Some((s0, n0)) if *s0 != s => {
-                bail!("{name}: image size {}x{} differs from {}x{} of {n0}", s.width, s.height, s0.width, s0.height)
+                bail!(
+                    "{name}: image size {}x{} differs from {}x{} of {n0}",
+                    s.width,
+                    s.height,
+                    s0.width,
+                    s0.height
+                )
             }
             _ => {}
         }
@@ -373,7 +420,12 @@ pub fn detect_all(spec: &BoardSpec, inputs: &[Input], opts: &CalibOptions) -> Re
                 reason: if v.markers == 0 {
                     "no board markers found".to_string()
                 } else {
-                    format!("{} ChArUco corners (from {} markers), fewer than {}", v.ids.len(), v.markers, opts.min_corners.max(4))
+                    format!(
+                        "{} ChArUco corners (from {} markers), fewer than {}",
+                        v.ids.len(),
+                        v.markers,
+                        opts.min_corners.max(4)
+                    )
                 },
             });
             continue;
@@ -485,7 +537,10 @@ fn object_points(spec: &BoardSpec, v: &View) -> Vector<Point3f> {
 }
 
 fn image_points(v: &View) -> Vector<Point2f> {
-    v.corners_px.iter().map(|&(x, y)| Point2f::new(x, y)).collect()
+    v.corners_px
+        .iter()
+        .map(|&(x, y)| Point2f::new(x, y))
+        .collect()
 }
 
 fn criteria() -> Result<TermCriteria> {
@@ -505,14 +560,34 @@ fn fit(spec: &BoardSpec, views: &[&View], size: Size, opts: &CalibOptions) -> Re
     let mut tvecs = Vector::<Mat>::new();
     match opts.model {
         LensModel::Fisheye => {
-            let flags = calib3d::Fisheye_CALIB_RECOMPUTE_EXTRINSIC | calib3d::Fisheye_CALIB_FIX_SKEW;
-            calib3d::calibrate(&obj, &img, size, &mut k, &mut d, &mut rvecs, &mut tvecs, flags, criteria()?)
-                .map_err(|e| anyhow!("fisheye calibration failed: {}", e.message))?;
+            let flags =
+                calib3d::Fisheye_CALIB_RECOMPUTE_EXTRINSIC | calib3d::Fisheye_CALIB_FIX_SKEW;
+            calib3d::calibrate(
+                &obj,
+                &img,
+                size,
+                &mut k,
+                &mut d,
+                &mut rvecs,
+                &mut tvecs,
+                flags,
+                criteria()?,
+            )
+            .map_err(|e| anyhow!("fisheye calibration failed: {}", e.message))?;
             let mut per = Vec::new();
             let (mut se, mut n) = (0.0, 0usize);
             for i in 0..views.len() {
                 let mut proj = Vector::<Point2f>::new();
-                calib3d::fisheye_project_points_vec(&obj.get(i)?, &mut proj, &rvecs.get(i)?, &tvecs.get(i)?, &k, &d, 0.0, &mut core::no_array())?;
+                calib3d::fisheye_project_points_vec(
+                    &obj.get(i)?,
+                    &mut proj,
+                    &rvecs.get(i)?,
+                    &tvecs.get(i)?,
+                    &k,
+                    &d,
+                    0.0,
+                    &mut core::no_array(),
+                )?;
                 let (s, m) = sq_err(&proj, &img.get(i)?);
                 per.push((s / m as f64).sqrt());
                 se += s;
@@ -538,7 +613,17 @@ fn fit(spec: &BoardSpec, views: &[&View], size: Size, opts: &CalibOptions) -> Re
             let mut std_ext = Mat::default();
             let mut per_view = Mat::default();
             let rms = calib3d::calibrate_camera_extended(
-                &obj, &img, size, &mut k, &mut d, &mut rvecs, &mut tvecs, &mut std_int, &mut std_ext, &mut per_view, flags,
+                &obj,
+                &img,
+                size,
+                &mut k,
+                &mut d,
+                &mut rvecs,
+                &mut tvecs,
+                &mut std_int,
+                &mut std_ext,
+                &mut per_view,
+                flags,
                 criteria()?,
             )
             .map_err(|e| anyhow!("calibration failed: {}", e.message))?;
@@ -592,13 +677,20 @@ pub fn calibrate_views(
         let mut why = String::new();
         let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
         for r in &rejected {
-            let key = if r.reason.contains("fewer than") { "too few corners".to_string() } else { r.reason.clone() };
+            let key = if r.reason.contains("fewer than") {
+                "too few corners".to_string()
+            } else {
+                r.reason.clone()
+            };
             *counts.entry(key).or_default() += 1;
         }
         for (k, n) in counts {
             why.push_str(&format!("; {n} rejected: {k}"));
         }
-        bail!("only {} usable views, at least {MIN_VIEWS} are needed{why}", views.len());
+        bail!(
+            "only {} usable views, at least {MIN_VIEWS} are needed{why}",
+            views.len()
+        );
     }
     let mut used: Vec<&View> = views.iter().collect();
     let mut f = fit(spec, &used, size, opts)?;
@@ -607,7 +699,7 @@ pub fn calibrate_views(
     let mut dropped = 0;
     loop {
         let med = median(&f.per_view_rms);
-        let thr = (opts.outlier_factor * med).max(med + 0.3);
+        let thr = (opts.outlier_factor * med).max(med + 0.1);
         let (worst, &r) = f
             .per_view_rms
             .iter()
@@ -619,7 +711,10 @@ pub fn calibrate_views(
         }
         rejected.push(RejectedView {
             input: used[worst].name.clone(),
-            reason: format!("outlier: per-view RMS {r:.3} px > {thr:.3} px ({}x the median {med:.3} px)", opts.outlier_factor),
+            reason: format!(
+                "outlier: per-view RMS {r:.3} px > {thr:.3} px ({}x the median {med:.3} px)",
+                opts.outlier_factor
+            ),
         });
         used.remove(worst);
         dropped += 1;
@@ -630,8 +725,15 @@ pub fn calibrate_views(
     let mut opts = opts.clone();
     let mut notes = Vec::new();
     if opts.model == LensModel::Standard && !opts.fix_k3 && opts.auto_fix_k3 {
-        let k3 = crate::camera::mat_to_vec(&f.d).get(4).copied().unwrap_or(0.0);
-        let sd = f.std_int.as_ref().and_then(|s| s.get(8).copied()).unwrap_or(0.0);
+        let k3 = crate::camera::mat_to_vec(&f.d)
+            .get(4)
+            .copied()
+            .unwrap_or(0.0);
+        let sd = f
+            .std_int
+            .as_ref()
+            .and_then(|s| s.get(8).copied())
+            .unwrap_or(0.0);
         if k3_unconstrained(k3, Some(sd)) {
             let mut fixed_opts = opts.clone();
             fixed_opts.fix_k3 = true;
@@ -679,7 +781,11 @@ pub fn calibrate_views(
         image_width: camera.width,
         image_height: camera.height,
         model: opts.model,
-        camera_matrix: [[kv[0], kv[1], kv[2]], [kv[3], kv[4], kv[5]], [kv[6], kv[7], kv[8]]],
+        camera_matrix: [
+            [kv[0], kv[1], kv[2]],
+            [kv[3], kv[4], kv[5]],
+            [kv[6], kv[7], kv[8]],
+        ],
         dist_coeffs: dist,
         rms_px: f.rms,
         views_used: used.len(),
@@ -708,7 +814,11 @@ pub fn calibrate_views(
 }
 
 /// Calibrates from inputs (images, folders, videos) end to end.
-pub fn calibrate_inputs(spec: &BoardSpec, inputs: &[PathBuf], opts: &CalibOptions) -> Result<Calibration> {
+pub fn calibrate_inputs(
+    spec: &BoardSpec,
+    inputs: &[PathBuf],
+    opts: &CalibOptions,
+) -> Result<Calibration> {
     let items = collect_inputs(inputs)?;
     let (views, size, rejected) = detect_all(spec, &items, opts)?;
     calibrate_views(spec, views, size, rejected, opts)
@@ -719,8 +829,18 @@ fn holdout_rms(spec: &BoardSpec, used: &[&View], size: Size, opts: &CalibOptions
     let results: Vec<Result<(f64, usize)>> = (0..k)
         .into_par_iter()
         .map(|fold| {
-            let train: Vec<&View> = used.iter().enumerate().filter(|(i, _)| i % k != fold).map(|(_, v)| *v).collect();
-            let test: Vec<&View> = used.iter().enumerate().filter(|(i, _)| i % k == fold).map(|(_, v)| *v).collect();
+            let train: Vec<&View> = used
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| i % k != fold)
+                .map(|(_, v)| *v)
+                .collect();
+            let test: Vec<&View> = used
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| i % k == fold)
+                .map(|(_, v)| *v)
+                .collect();
             let f = fit(spec, &train, size, opts)?;
             let (mut se, mut n) = (0.0, 0usize);
             for v in test {
@@ -750,12 +870,56 @@ fn pose_residual(spec: &BoardSpec, v: &View, f: &Fit, model: LensModel) -> Resul
     if model == LensModel::Fisheye {
         let mut und = Vector::<Point2f>::new();
         let eye = Mat::eye(3, 3, core::CV_64F)?.to_mat()?;
-        calib3d::fisheye_undistort_points(&img, &mut und, &f.k, &f.d, &core::no_array(), &eye, criteria()?)?;
-        calib3d::solve_pnp(&obj, &und, &eye, &core::no_array(), &mut rvec, &mut tvec, false, calib3d::SOLVEPNP_ITERATIVE)?;
-        calib3d::fisheye_project_points_vec(&obj, &mut proj, &rvec, &tvec, &f.k, &f.d, 0.0, &mut core::no_array())?;
+        calib3d::fisheye_undistort_points(
+            &img,
+            &mut und,
+            &f.k,
+            &f.d,
+            &core::no_array(),
+            &eye,
+            criteria()?,
+        )?;
+        calib3d::solve_pnp(
+            &obj,
+            &und,
+            &eye,
+            &core::no_array(),
+            &mut rvec,
+            &mut tvec,
+            false,
+            calib3d::SOLVEPNP_ITERATIVE,
+        )?;
+        calib3d::fisheye_project_points_vec(
+            &obj,
+            &mut proj,
+            &rvec,
+            &tvec,
+            &f.k,
+            &f.d,
+            0.0,
+            &mut core::no_array(),
+        )?;
     } else {
-        calib3d::solve_pnp(&obj, &img, &f.k, &f.d, &mut rvec, &mut tvec, false, calib3d::SOLVEPNP_ITERATIVE)?;
-        calib3d::project_points(&obj, &rvec, &tvec, &f.k, &f.d, &mut proj, &mut core::no_array(), 0.0)?;
+        calib3d::solve_pnp(
+            &obj,
+            &img,
+            &f.k,
+            &f.d,
+            &mut rvec,
+            &mut tvec,
+            false,
+            calib3d::SOLVEPNP_ITERATIVE,
+        )?;
+        calib3d::project_points(
+            &obj,
+            &rvec,
+            &tvec,
+            &f.k,
+            &f.d,
+            &mut proj,
+            &mut core::no_array(),
+            0.0,
+        )?;
     }
     Ok(sq_err(&proj, &img))
 }
@@ -791,14 +955,22 @@ fn expert_warnings(cam: &Camera, r: &CalibReport, opts: &CalibOptions) -> Vec<St
         ));
     }
     if r.views_used < 12 {
-        w.push(format!("only {} views used; 20 or more at varied tilts give stable intrinsics", r.views_used));
+        w.push(format!(
+            "only {} views used; 20 or more at varied tilts give stable intrinsics",
+            r.views_used
+        ));
     }
     let aspect = cam.fx / cam.fy;
     if (aspect - 1.0).abs() > 0.02 {
         w.push(format!("aspect ratio fx/fy = {aspect:.3} is far from 1 (square pixels expected): the calibration is probably wrong"));
     }
-    if (cam.cx - cam.width as f64 / 2.0).abs() > 0.1 * cam.width as f64 || (cam.cy - cam.height as f64 / 2.0).abs() > 0.1 * cam.height as f64 {
-        w.push(format!("principal point ({:.1}, {:.1}) is far from the image centre", cam.cx, cam.cy));
+    if (cam.cx - cam.width as f64 / 2.0).abs() > 0.1 * cam.width as f64
+        || (cam.cy - cam.height as f64 / 2.0).abs() > 0.1 * cam.height as f64
+    {
+        w.push(format!(
+            "principal point ({:.1}, {:.1}) is far from the image centre",
+            cam.cx, cam.cy
+        ));
     }
     let names: &[&str] = match cam.model {
         LensModel::Fisheye => &["k1", "k2", "k3", "k4"],
@@ -814,10 +986,17 @@ fn expert_warnings(cam: &Camera, r: &CalibReport, opts: &CalibOptions) -> Vec<St
         if cam.model == LensModel::Standard && i == 4 && opts.fix_k3 {
             continue;
         }
-        let sd = r.std_intrinsics.as_ref().and_then(|s| s.dist.get(i).copied());
+        let sd = r
+            .std_intrinsics
+            .as_ref()
+            .and_then(|s| s.dist.get(i).copied());
         if k3_unconstrained(v, sd) {
             let sd_txt = sd.map(|s| format!(" +- {s:.3}")).unwrap_or_default();
-            let hint = if cam.model == LensModel::Standard && i == 4 { "; refit with --fix-k3" } else { "; use a simpler model" };
+            let hint = if cam.model == LensModel::Standard && i == 4 {
+                "; refit with --fix-k3"
+            } else {
+                "; use a simpler model"
+            };
             w.push(format!(
                 "{} = {v:.3}{sd_txt} is not constrained by these views (it trades off against the lower orders at the image edge){hint}, or add views near the image corners",
                 names[i]
@@ -833,7 +1012,10 @@ fn expert_warnings(cam: &Camera, r: &CalibReport, opts: &CalibOptions) -> Vec<St
         }
     }
     if r.rms_px > 1.0 {
-        w.push(format!("RMS {:.2} px is high for a ChArUco calibration (0.1-0.5 px is typical)", r.rms_px));
+        w.push(format!(
+            "RMS {:.2} px is high for a ChArUco calibration (0.1-0.5 px is typical)",
+            r.rms_px
+        ));
     }
     w
 }

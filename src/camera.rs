@@ -8,12 +8,13 @@
 //! normalized coordinates (x_d, y_d) and the pixel is u = fx x_d + cx, v = fy y_d + cy,
 //! with pixel centres at integer coordinates (OpenCV's convention).
 //!
-//! - standard / rational: r^2 = x^2 + y^2,
-//!   x_d = x (1 + k1 r^2 + k2 r^4 + k3 r^6) / (1 + k4 r^2 + k5 r^4 + k6 r^6)
-//!   + 2 p1 x y + p2 (r^2 + 2 x^2), and symmetrically for y_d (coefficients in OpenCV's
-//!   order k1 k2 p1 p2 k3 [k4 k5 k6]).
-//! - fisheye: theta = atan(r), theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6
-//!   + k4 theta^8), x_d = x theta_d / r.
+//! - standard / rational (coefficients in OpenCV's order k1 k2 p1 p2 k3, then k4 k5 k6):
+//!   with r^2 = x^2 + y^2, the radial factor is
+//!   (1 + k1 r^2 + k2 r^4 + k3 r^6) / (1 + k4 r^2 + k5 r^4 + k6 r^6), and
+//!   x_d = x radial + 2 p1 x y + p2 (r^2 + 2 x^2), y_d = y radial + p1 (r^2 + 2 y^2) + 2 p2 x y.
+//! - fisheye: theta = atan(r), and with
+//!   theta_d = theta (1 + k1 theta^2 + k2 theta^4 + k3 theta^6 + k4 theta^8),
+//!   x_d = x theta_d / r, y_d = y theta_d / r.
 //!
 //! Whole frames are never undistorted in the measurement path: only the detected corner
 //! points are, with OpenCV's iterative point undistortion run to convergence.
@@ -150,7 +151,11 @@ impl Camera {
     /// Undistorts pixel points into normalized coordinates (x = X/Z, y = Y/Z) with OpenCV's
     /// iterative point undistortion, run until the reprojection error is below 1e-9 px.
     /// `out` is cleared and refilled (no allocation once it has the capacity).
-    pub fn undistort_to_normalized(&self, pixels: &[Point2d], out: &mut Vec<Point2d>) -> Result<()> {
+    pub fn undistort_to_normalized(
+        &self,
+        pixels: &[Point2d],
+        out: &mut Vec<Point2d>,
+    ) -> Result<()> {
         let k = self.camera_matrix()?;
         let d = self.dist_coeffs()?;
         let src = Mat::from_slice(pixels)?;
@@ -170,7 +175,10 @@ impl Camera {
             let mut fs = FileStorage::new(&name, core::FileStorage_Mode::WRITE as i32, "")
                 .with_context(|| format!("{}: cannot open for writing", path.display()))?;
             fs.write_mat("camera_matrix", &self.camera_matrix()?)?;
-            fs.write_mat("distortion_coefficients", &Mat::from_slice_2d(&[self.dist.as_slice()])?)?;
+            fs.write_mat(
+                "distortion_coefficients",
+                &Mat::from_slice_2d(&[self.dist.as_slice()])?,
+            )?;
             fs.write_i32("image_width", self.width as i32)?;
             fs.write_i32("image_height", self.height as i32)?;
             fs.write_f64("rms_px", self.rms_px)?;
@@ -187,7 +195,11 @@ impl Camera {
         let p = path.display();
         let k = read_mat(&fs, path, "camera_matrix")?;
         if k.rows() != 3 || k.cols() != 3 {
-            bail!("{p}: field `camera_matrix` must be 3x3, found {}x{}", k.rows(), k.cols());
+            bail!(
+                "{p}: field `camera_matrix` must be 3x3, found {}x{}",
+                k.rows(),
+                k.cols()
+            );
         }
         let dist_m = read_mat(&fs, path, "distortion_coefficients")?;
         let dist: Vec<f64> = mat_to_vec(&dist_m);
@@ -286,11 +298,13 @@ pub fn undistort_points_raw(
 }
 
 fn k_at(k: &Mat, r: usize, c: usize) -> f64 {
-    k.at_2d::<f64>(r as i32, c as i32).copied().unwrap_or(f64::NAN)
+    k.at_2d::<f64>(r as i32, c as i32)
+        .copied()
+        .unwrap_or(f64::NAN)
 }
 
 /// Opens an OpenCV FileStorage for reading, with an error naming the file.
-pub(crate) fn open_storage(path: &Path) -> Result<FileStorage> {
+pub fn open_storage(path: &Path) -> Result<FileStorage> {
     if !path.exists() {
         bail!("{}: file not found", path.display());
     }
@@ -312,30 +326,41 @@ fn first_line(s: &str) -> String {
     s.lines().next().unwrap_or("").trim().to_string()
 }
 
-pub(crate) fn node(fs: &FileStorage, key: &str) -> Result<Option<core::FileNode>> {
+/// A field of a FileStorage, `None` when absent.
+pub fn node(fs: &FileStorage, key: &str) -> Result<Option<core::FileNode>> {
     let n = fs.get(key)?;
     Ok(if n.is_none()? { None } else { Some(n) })
 }
 
 /// Reads a matrix field as CV_64F, naming the file and field on error.
-pub(crate) fn read_mat(fs: &FileStorage, path: &Path, key: &str) -> Result<Mat> {
+pub fn read_mat(fs: &FileStorage, path: &Path, key: &str) -> Result<Mat> {
     let n = node(fs, key)?.ok_or_else(|| anyhow!("{}: missing field `{key}`", path.display()))?;
-    let m = n
-        .mat()
-        .map_err(|e| anyhow!("{}: field `{key}` is not a matrix: {}", path.display(), first_line(&e.message)))?;
+    let m = n.mat().map_err(|e| {
+        anyhow!(
+            "{}: field `{key}` is not a matrix: {}",
+            path.display(),
+            first_line(&e.message)
+        )
+    })?;
     if m.empty() {
-        bail!("{}: field `{key}` is not a matrix (or is empty)", path.display());
+        bail!(
+            "{}: field `{key}` is not a matrix (or is empty)",
+            path.display()
+        );
     }
     let mut out = Mat::default();
     m.convert_to(&mut out, core::CV_64F, 1.0, 0.0)?;
     if out.iter::<f64>()?.any(|(_, v)| !v.is_finite()) {
-        bail!("{}: field `{key}` contains a non-finite value", path.display());
+        bail!(
+            "{}: field `{key}` contains a non-finite value",
+            path.display()
+        );
     }
     Ok(out)
 }
 
 /// Reads an integer field, naming the file and field on error.
-pub(crate) fn read_int(fs: &FileStorage, path: &Path, key: &str) -> Result<i32> {
+pub fn read_int(fs: &FileStorage, path: &Path, key: &str) -> Result<i32> {
     let n = node(fs, key)?.ok_or_else(|| anyhow!("{}: missing field `{key}`", path.display()))?;
     if !n.is_int()? {
         bail!("{}: field `{key}` must be an integer", path.display());
@@ -343,8 +368,8 @@ pub(crate) fn read_int(fs: &FileStorage, path: &Path, key: &str) -> Result<i32> 
     Ok(n.to_i32()?)
 }
 
-/// Reads a real field, naming the file and field on error.
-pub(crate) fn read_real(fs: &FileStorage, path: &Path, key: &str) -> Result<f64> {
+/// Reads a real-valued field of a FileStorage, naming the file and field on error.
+pub fn read_real(fs: &FileStorage, path: &Path, key: &str) -> Result<f64> {
     let n = node(fs, key)?.ok_or_else(|| anyhow!("{}: missing field `{key}`", path.display()))?;
     if !(n.is_real()? || n.is_int()?) {
         bail!("{}: field `{key}` must be a number", path.display());
@@ -358,14 +383,19 @@ pub(crate) fn read_real(fs: &FileStorage, path: &Path, key: &str) -> Result<f64>
 
 fn positive(v: i32, path: &Path, key: &str) -> Result<u32> {
     if v <= 0 {
-        bail!("{}: field `{key}` must be positive, found {v}", path.display());
+        bail!(
+            "{}: field `{key}` must be positive, found {v}",
+            path.display()
+        );
     }
     Ok(v as u32)
 }
 
 /// Copies all elements of a CV_64F Mat in row-major order.
-pub(crate) fn mat_to_vec(m: &Mat) -> Vec<f64> {
-    m.iter::<f64>().map(|it| it.map(|(_, v)| v).collect()).unwrap_or_default()
+pub fn mat_to_vec(m: &Mat) -> Vec<f64> {
+    m.iter::<f64>()
+        .map(|it| it.map(|(_, v)| v).collect())
+        .unwrap_or_default()
 }
 
 /// Converts a Vector of points to plain tuples.
@@ -394,8 +424,14 @@ mod tests {
     #[test]
     fn undistortion_inverts_projection_to_1e6_px() {
         for c in [
-            cam(LensModel::Standard, vec![-0.3, 0.09, 0.0005, -0.0003, -0.01]),
-            cam(LensModel::Rational, vec![-0.3, 0.09, 0.0005, -0.0003, -0.01, 0.01, 0.0, 0.0]),
+            cam(
+                LensModel::Standard,
+                vec![-0.3, 0.09, 0.0005, -0.0003, -0.01],
+            ),
+            cam(
+                LensModel::Rational,
+                vec![-0.3, 0.09, 0.0005, -0.0003, -0.01, 0.01, 0.0, 0.0],
+            ),
             cam(LensModel::Fisheye, vec![-0.05, 0.01, 0.0, 0.0]),
         ] {
             let mut pts = Vec::new();
@@ -422,7 +458,10 @@ mod tests {
         let p = dir.path().join("camera.yaml");
         let c = Camera {
             rms_px: 0.21,
-            ..cam(LensModel::Standard, vec![-0.3, 0.09, 0.0005, -0.0003, -0.01])
+            ..cam(
+                LensModel::Standard,
+                vec![-0.3, 0.09, 0.0005, -0.0003, -0.01],
+            )
         };
         c.save(&p).unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
@@ -432,11 +471,16 @@ mod tests {
 
         std::fs::write(&p, "%YAML:1.0\n---\nimage_width: 10\n").unwrap();
         let e = Camera::load(&p).unwrap_err().to_string();
-        assert!(e.contains("camera.yaml") && e.contains("camera_matrix"), "{e}");
+        assert!(
+            e.contains("camera.yaml") && e.contains("camera_matrix"),
+            "{e}"
+        );
         std::fs::write(&p, "this is not yaml: [").unwrap();
         let e = format!("{:#}", Camera::load(&p).unwrap_err());
         assert!(e.contains("camera.yaml"), "{e}");
-        let e = Camera::load(&dir.path().join("nope.yaml")).unwrap_err().to_string();
+        let e = Camera::load(&dir.path().join("nope.yaml"))
+            .unwrap_err()
+            .to_string();
         assert!(e.contains("nope.yaml: file not found"), "{e}");
     }
 }

@@ -24,7 +24,9 @@ pub enum Outcome {
 
 /// `omnitrack board`: a printable ChArUco board.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:\n  omnitrack board --board calib/board.toml --out board.svg\n  omnitrack board --board calib/board.toml --out board.png --dpi 300\n  omnitrack board --board calib/board.toml --out board.pdf")]
+#[command(
+    after_help = "Examples:\n  omnitrack board --board calib/board.toml --out board.svg\n  omnitrack board --board calib/board.toml --out board.png --dpi 300\n  omnitrack board --board calib/board.toml --out board.pdf"
+)]
 pub struct BoardArgs {
     /// Board definition (board.toml).
     #[arg(long, default_value = "calib/board.toml")]
@@ -75,7 +77,9 @@ pub enum ModelArg {
 
 /// `omnitrack calibrate`: camera calibration from ChArUco views.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:\n  omnitrack calibrate --board calib/board.toml --out camera.yaml shots/\n  omnitrack calibrate --board data/caliscope/board.toml --out cam.yaml --report cam.json data/caliscope/cam_2.mp4\n  omnitrack calibrate --board calib/board.toml --out cam.yaml --every 10 --max-views 60 calib.mp4")]
+#[command(
+    after_help = "Examples:\n  omnitrack calibrate --board calib/board.toml --out camera.yaml shots/\n  omnitrack calibrate --board data/caliscope/board.toml --out cam.yaml --report cam.json data/caliscope/cam_2.mp4\n  omnitrack calibrate --board calib/board.toml --out cam.yaml --every 10 --max-views 60 calib.mp4"
+)]
 pub struct CalibrateArgs {
     /// Board definition (board.toml).
     #[arg(long, default_value = "calib/board.toml")]
@@ -148,21 +152,38 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<Outcome> {
         r.views_used,
         r.views_rejected.len(),
         r.rms_px,
-        r.holdout_rms_px.map(|h| format!(", held-out {h:.3} px")).unwrap_or_default()
+        r.holdout_rms_px
+            .map(|h| format!(", held-out {h:.3} px"))
+            .unwrap_or_default()
     );
-    println!("  fx {:.2}  fy {:.2}  cx {:.2}  cy {:.2} px", c.fx, c.fy, c.cx, c.cy);
-    println!("  distortion {:?}", c.dist.iter().map(|d| format!("{d:.5}")).collect::<Vec<_>>());
+    println!(
+        "  fx {:.2}  fy {:.2}  cx {:.2}  cy {:.2} px",
+        c.fx, c.fy, c.cx, c.cy
+    );
+    println!(
+        "  distortion {:?}",
+        c.dist.iter().map(|d| format!("{d:.5}")).collect::<Vec<_>>()
+    );
     println!("  coverage {:.0} % of the image", 100.0 * r.coverage);
     for w in &r.warnings {
         println!("  warning: {w}");
     }
-    println!("wrote {}{}", a.out.display(), a.report.as_ref().map(|r| format!(", {}", r.display())).unwrap_or_default());
+    println!(
+        "wrote {}{}",
+        a.out.display(),
+        a.report
+            .as_ref()
+            .map(|r| format!(", {}", r.display()))
+            .unwrap_or_default()
+    );
     Ok(Outcome::Ok)
 }
 
 /// `omnitrack undistort`: undistorted copies of images and videos.
 #[derive(Debug, Args)]
-#[command(after_help = "Example:\n  omnitrack undistort --camera camera.yaml --out undistorted/ field.png run.mp4")]
+#[command(
+    after_help = "Example:\n  omnitrack undistort --camera camera.yaml --out undistorted/ field.png run.mp4"
+)]
 pub struct UndistortArgs {
     /// Camera file from `calibrate`.
     #[arg(long)]
@@ -191,7 +212,9 @@ pub fn run_undistort(a: &UndistortArgs) -> Result<Outcome> {
 
 /// `omnitrack kinematics`: drive speeds <-> trajectory angle (paper eq. 2.1-2.6).
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:\n  omnitrack kinematics --v13 -100 --v24 50\n  omnitrack kinematics --angle 18.44 --speed 100 --json\n  omnitrack kinematics --table2\n\nSign convention: a negative track speed drives the body forward (+y), as in the paper's Table 2;\nalpha is the direction of motion in the body frame, 0 = sideways (+x), 90 = along the main axis.")]
+#[command(
+    after_help = "Examples:\n  omnitrack kinematics --v13 -100 --v24 50\n  omnitrack kinematics --angle 18.44 --speed 100 --json\n  omnitrack kinematics --table2\n\nSign convention: a negative track speed drives the body forward (+y), as in the paper's Table 2;\nalpha is the direction of motion in the body frame, 0 = sideways (+x), 90 = along the main axis."
+)]
 pub struct KinematicsArgs {
     /// Speed of tracks 1 and 3 (mm/s).
     #[arg(long, allow_hyphen_values = true, requires = "v24")]
@@ -221,7 +244,10 @@ pub fn run_kinematics(a: &KinematicsArgs) -> Result<Outcome> {
     }
     let (drives, v) = match (a.v13, a.v24, a.angle) {
         (Some(v13), Some(v24), None) => {
-            let d = kinematics::DriveSpeeds { v13_mm_s: v13, v24_mm_s: v24 };
+            let d = kinematics::DriveSpeeds {
+                v13_mm_s: v13,
+                v24_mm_s: v24,
+            };
             (None, kinematics::forward(d))
         }
         (None, None, Some(angle)) => {
@@ -244,7 +270,10 @@ pub fn run_kinematics(a: &KinematicsArgs) -> Result<Outcome> {
         println!("{}", serde_json::to_string_pretty(&obj).context("json")?);
     } else {
         if let Some(d) = drives {
-            println!("drive speeds: v13 = {:.3} mm/s, v24 = {:.3} mm/s", d.v13_mm_s, d.v24_mm_s);
+            println!(
+                "drive speeds: v13 = {:.3} mm/s, v24 = {:.3} mm/s",
+                d.v13_mm_s, d.v24_mm_s
+            );
         }
         println!(
             "v_x = {:.3} mm/s, v_y = {:.3} mm/s, speed = {:.3} mm/s, alpha = {:.3} deg",

@@ -48,7 +48,10 @@ pub fn sub_dictionary(base: &Ptr<Dictionary>, n: usize) -> Result<Ptr<Dictionary
     if n == 0 || n > total {
         bail!("dictionary has {total} markers, {n} requested");
     }
-    let bytes = base.bytes_list().row_range(&core::Range::new(0, n as i32)?)?.try_clone()?;
+    let bytes = base
+        .bytes_list()
+        .row_range(&core::Range::new(0, n as i32)?)?
+        .try_clone()?;
     let d = Dictionary::new(&bytes, base.marker_size(), base.max_correction_bits())?;
     Ok(Ptr::new(d))
 }
@@ -63,7 +66,10 @@ pub fn dictionary_len(d: &Ptr<Dictionary>) -> usize {
 pub fn marker_bits(dict: &Ptr<Dictionary>, id: i32) -> Result<Vec<Vec<bool>>> {
     let n = dict.marker_size();
     if id < 0 || id as usize >= dictionary_len(dict) {
-        bail!("marker id {id} is not in the dictionary (ids 0..{})", dictionary_len(dict) - 1);
+        bail!(
+            "marker id {id} is not in the dictionary (ids 0..{})",
+            dictionary_len(dict) - 1
+        );
     }
     let bits = Dictionary::get_bits_from_byte_list(&dict.bytes_list().row(id)?, n)?;
     let side = (n + 2) as usize;
@@ -180,7 +186,14 @@ impl MarkerDetector {
     pub fn detect(&mut self, gray: &Mat, offset: (i32, i32)) -> Result<&[DetectedMarker]> {
         self.corners.clear();
         self.ids.clear();
-        aruco::detect_markers(gray, &self.dict, &mut self.corners, &mut self.ids, &self.params, &mut self.rejected)?;
+        aruco::detect_markers(
+            gray,
+            &self.dict,
+            &mut self.corners,
+            &mut self.ids,
+            &self.params,
+            &mut self.rejected,
+        )?;
         self.out.clear();
         let cells = (self.dict.marker_size() + 2) as f64;
         for (i, id) in self.ids.iter().enumerate() {
@@ -210,7 +223,10 @@ impl MarkerDetector {
 fn quad_side(q: &Vector<Point2f>) -> f64 {
     let mut s = 0.0;
     for i in 0..4 {
-        let (a, b) = (q.get(i).unwrap_or_default(), q.get((i + 1) % 4).unwrap_or_default());
+        let (a, b) = (
+            q.get(i).unwrap_or_default(),
+            q.get((i + 1) % 4).unwrap_or_default(),
+        );
         s += ((a.x - b.x) as f64).hypot((a.y - b.y) as f64);
     }
     s / 4.0
@@ -227,7 +243,13 @@ pub fn refine_corners(gray: &Mat, pts: &mut Vector<Point2f>, half_win: i32) -> R
         100,
         0.001,
     )?;
-    opencv::imgproc::corner_sub_pix(gray, pts, Size::new(half_win, half_win), Size::new(-1, -1), crit)?;
+    opencv::imgproc::corner_sub_pix(
+        gray,
+        pts,
+        Size::new(half_win, half_win),
+        Size::new(-1, -1),
+        crit,
+    )?;
     Ok(())
 }
 

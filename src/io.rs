@@ -19,8 +19,13 @@ where
     F: FnOnce(&mut dyn Write) -> Result<()>,
 {
     let dir = parent_dir(path);
-    std::fs::create_dir_all(&dir)
-        .with_context(|| format!("{}: cannot create directory {}", path.display(), dir.display()))?;
+    std::fs::create_dir_all(&dir).with_context(|| {
+        format!(
+            "{}: cannot create directory {}",
+            path.display(),
+            dir.display()
+        )
+    })?;
     let mut tmp = tempfile::Builder::new()
         .prefix(".omnitrack-")
         .suffix(".tmp")
@@ -36,9 +41,12 @@ where
         .sync_all()
         .with_context(|| format!("{}: cannot sync", path.display()))?;
     set_public_mode(tmp.path());
-    tmp.persist(path)
-        .map_err(|e| e.error)
-        .with_context(|| format!("{}: cannot move the finished file into place", path.display()))?;
+    tmp.persist(path).map_err(|e| e.error).with_context(|| {
+        format!(
+            "{}: cannot move the finished file into place",
+            path.display()
+        )
+    })?;
     Ok(())
 }
 
@@ -48,8 +56,13 @@ where
 /// Call [`commit_temp`] when the file is complete; drop the returned guard to discard it.
 pub fn temp_path_for(path: &Path) -> Result<TempOutput> {
     let dir = parent_dir(path);
-    std::fs::create_dir_all(&dir)
-        .with_context(|| format!("{}: cannot create directory {}", path.display(), dir.display()))?;
+    std::fs::create_dir_all(&dir).with_context(|| {
+        format!(
+            "{}: cannot create directory {}",
+            path.display(),
+            dir.display()
+        )
+    })?;
     let ext = path
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
@@ -84,7 +97,12 @@ impl TempOutput {
             set_public_mode(&tmp);
             tmp.persist(&self.target)
                 .map_err(|e| e.error)
-                .with_context(|| format!("{}: cannot move the finished file into place", self.target.display()))?;
+                .with_context(|| {
+                    format!(
+                        "{}: cannot move the finished file into place",
+                        self.target.display()
+                    )
+                })?;
         }
         Ok(())
     }

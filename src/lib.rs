@@ -5,19 +5,30 @@
 //! markers checks the stand's accuracy; run statistics reproduce the paper's Table 4.
 //! Every module owns one concern; `main.rs` only parses arguments and calls in here.
 
+pub mod board;
+pub mod calibrate;
+pub mod camera;
+pub mod cli;
+pub mod detect;
+pub mod draw;
 pub mod io;
 pub mod kinematics;
-pub mod camera;
-pub mod board;
-pub mod detect;
-pub mod sim;
-pub mod calibrate;
-pub mod progress;
 pub mod manifest;
+pub mod print;
+pub mod progress;
 pub mod report;
+pub mod sim;
 pub mod stats;
 pub mod trajectory;
-pub mod draw;
-pub mod print;
 pub mod undistort;
-pub mod cli;
+
+/// Silences OpenCV's and FFmpeg's own console logging (warnings about a corrupt file
+/// would otherwise precede omnitrack's one-line error). Call once at start-up, before
+/// any video is opened; an existing `OPENCV_FFMPEG_LOGLEVEL` is respected.
+pub fn quiet_native_logs() {
+    if std::env::var_os("OPENCV_FFMPEG_LOGLEVEL").is_none() {
+        // AV_LOG_QUIET
+        std::env::set_var("OPENCV_FFMPEG_LOGLEVEL", "-8");
+    }
+    let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
+}

@@ -27,6 +27,7 @@ enum Command {
 
 fn main() {
     let args = Cli::parse();
+    omnitrack::quiet_native_logs();
     let result = match &args.command {
         Command::Board(a) => cli::run_board(a),
         Command::Calibrate(a) => cli::run_calibrate(a),

@@ -33,13 +33,41 @@ impl UndistortMaps {
         let eye = Mat::eye(3, 3, core::CV_64F)?.to_mat()?;
         let new_k = if cam.model == LensModel::Fisheye {
             let mut nk = Mat::default();
-            calib3d::estimate_new_camera_matrix_for_undistort_rectify(&k, &d, size, &eye, &mut nk, alpha, size, 1.0)?;
-            calib3d::fisheye_init_undistort_rectify_map(&k, &d, &eye, &nk, size, core::CV_16SC2, &mut map1, &mut map2)?;
+            calib3d::estimate_new_camera_matrix_for_undistort_rectify(
+                &k, &d, size, &eye, &mut nk, alpha, size, 1.0,
+            )?;
+            calib3d::fisheye_init_undistort_rectify_map(
+                &k,
+                &d,
+                &eye,
+                &nk,
+                size,
+                core::CV_16SC2,
+                &mut map1,
+                &mut map2,
+            )?;
             nk
         } else {
             let mut roi = core::Rect::default();
-            let nk = calib3d::get_optimal_new_camera_matrix(&k, &d, size, alpha, size, Some(&mut roi), false)?;
-            calib3d::init_undistort_rectify_map(&k, &d, &eye, &nk, size, core::CV_16SC2, &mut map1, &mut map2)?;
+            let nk = calib3d::get_optimal_new_camera_matrix(
+                &k,
+                &d,
+                size,
+                alpha,
+                size,
+                Some(&mut roi),
+                false,
+            )?;
+            calib3d::init_undistort_rectify_map(
+                &k,
+                &d,
+                &eye,
+                &nk,
+                size,
+                core::CV_16SC2,
+                &mut map1,
+                &mut map2,
+            )?;
             nk
         };
         Ok(UndistortMaps {
@@ -51,20 +79,36 @@ impl UndistortMaps {
 
     /// Undistorts one frame.
     pub fn apply(&self, src: &Mat, dst: &mut Mat) -> Result<()> {
-        imgproc::remap(src, dst, &self.map1, &self.map2, imgproc::INTER_LINEAR, core::BORDER_CONSTANT, core::Scalar::all(0.0))?;
+        imgproc::remap(
+            src,
+            dst,
+            &self.map1,
+            &self.map2,
+            imgproc::INTER_LINEAR,
+            core::BORDER_CONSTANT,
+            core::Scalar::all(0.0),
+        )?;
         Ok(())
     }
 }
 
 /// Undistorts every input (images and videos) into `out_dir`, keeping file names; returns
 /// the written paths. Videos are re-encoded (MPEG-4) at the source frame rate.
-pub fn undistort_inputs(cam: &Camera, inputs: &[Input], out_dir: &Path, alpha: f64) -> Result<Vec<PathBuf>> {
+pub fn undistort_inputs(
+    cam: &Camera,
+    inputs: &[Input],
+    out_dir: &Path,
+    alpha: f64,
+) -> Result<Vec<PathBuf>> {
     let maps = UndistortMaps::new(cam, alpha)?;
     let mut written = Vec::new();
     for inp in inputs {
         match inp {
             Input::Image(p) => {
-                let src = imgcodecs::imread(&p.to_string_lossy().to_string(), imgcodecs::IMREAD_UNCHANGED)?;
+                let src = imgcodecs::imread(
+                    p.to_string_lossy().to_string(),
+                    imgcodecs::IMREAD_UNCHANGED,
+                )?;
                 if src.empty() {
                     bail!("{}: cannot read as an image", p.display());
                 }
@@ -73,7 +117,11 @@ pub fn undistort_inputs(cam: &Camera, inputs: &[Input], out_dir: &Path, alpha: f
                 maps.apply(&src, &mut dst)?;
                 let out = out_dir.join(file_name(p)?);
                 let tmp = crate::io::temp_path_for(&out)?;
-                if !imgcodecs::imwrite(&tmp.path().to_string_lossy().to_string(), &dst, &core::Vector::new())? {
+                if !imgcodecs::imwrite(
+                    tmp.path().to_string_lossy().to_string(),
+                    &dst,
+                    &core::Vector::new(),
+                )? {
                     bail!("{}: cannot write the image", out.display());
                 }
                 tmp.commit()?;
@@ -87,7 +135,13 @@ pub fn undistort_inputs(cam: &Camera, inputs: &[Input], out_dir: &Path, alpha: f
                 let tmp = crate::io::temp_path_for(&out)?;
                 let fourcc = videoio::VideoWriter::fourcc('m', 'p', '4', 'v')?;
                 let size = Size::new(cam.width as i32, cam.height as i32);
-                let mut writer = videoio::VideoWriter::new(&tmp.path().to_string_lossy().to_string(), fourcc, fps, size, true)?;
+                let mut writer = videoio::VideoWriter::new(
+                    tmp.path().to_string_lossy().to_string(),
+                    fourcc,
+                    fps,
+                    size,
+                    true,
+                )?;
                 if !writer.is_opened()? {
                     bail!("{}: cannot open a video writer", out.display());
                 }
@@ -127,5 +181,6 @@ fn check_size(cam: &Camera, m: &Mat, p: &Path) -> Result<()> {
 }
 
 fn file_name(p: &Path) -> Result<&std::ffi::OsStr> {
-    p.file_name().ok_or_else(|| anyhow!("{}: not a file name", p.display()))
+    p.file_name()
+        .ok_or_else(|| anyhow!("{}: not a file name", p.display()))
 }

@@ -1,5 +1,6 @@
 //! The simulated measurement stand: renderer, scene surfaces, vehicle model, datasets.
 
 pub mod render;
+pub mod stand;
 pub mod surfaces;
 pub mod vehicle;

@@ -53,7 +53,10 @@ impl Pose {
     /// The inverse transform.
     pub fn inverse(&self) -> Pose {
         let rt = self.r.transpose();
-        Pose { r: rt, t: -(rt * self.t) }
+        Pose {
+            r: rt,
+            t: -(rt * self.t),
+        }
     }
 
     /// Applies the transform to a point.
@@ -135,7 +138,11 @@ impl RayMap {
         for c in chunks {
             grid.extend(c?);
         }
-        Ok(RayMap { width: w, height: h, grid })
+        Ok(RayMap {
+            width: w,
+            height: h,
+            grid,
+        })
     }
 
     /// Normalized ray (x, y) through the image point (px, py), bilinear between the
@@ -176,7 +183,11 @@ fn prepare(objects: &[PlanarObject], world_to_camera: &Pose) -> Vec<Prepared> {
         .iter()
         .map(|o| {
             let oc = world_to_camera.compose(&o.pose);
-            let (ex, ey, ez) = (oc.r.column(0).into_owned(), oc.r.column(1).into_owned(), oc.r.column(2).into_owned());
+            let (ex, ey, ez) = (
+                oc.r.column(0).into_owned(),
+                oc.r.column(1).into_owned(),
+                oc.r.column(2).into_owned(),
+            );
             Prepared {
                 n: ez,
                 d: ez.dot(&oc.t),
@@ -238,8 +249,14 @@ pub fn render_linear(
     let n = n.max(1);
     let offs: Vec<f64> = (0..n).map(|i| (i as f64 + 0.5) / n as f64 - 0.5).collect();
     let inv = 1.0 / (n * n) as f32;
-    let (x0, x1) = (roi.x.max(0) as usize, ((roi.x + roi.width).max(0) as usize).min(w));
-    let (y0, y1) = (roi.y.max(0) as usize, ((roi.y + roi.height).max(0) as usize).min(map.height));
+    let (x0, x1) = (
+        roi.x.max(0) as usize,
+        ((roi.x + roi.width).max(0) as usize).min(w),
+    );
+    let (y0, y1) = (
+        roi.y.max(0) as usize,
+        ((roi.y + roi.height).max(0) as usize).min(map.height),
+    );
     if x1 <= x0 || y1 <= y0 {
         return;
     }
@@ -366,7 +383,9 @@ impl Sensor {
             .zip(gain.par_chunks(width))
             .enumerate()
             .for_each(|(y, ((orow, lrow), grow))| {
-                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ (y as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
+                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
+                    seed ^ (y as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+                );
                 for ((o, l), g) in orow.iter_mut().zip(lrow).zip(grow) {
                     let mut v = black + l * g;
                     if sigma > 0.0 {
@@ -379,24 +398,50 @@ impl Sensor {
     }
 }
 
+/// How a still image is rendered.
+#[derive(Debug, Clone, Copy)]
+pub struct StillOptions {
+    /// Samples per axis in pixels crossed by an edge.
+    pub samples: usize,
+    /// The sensor.
+    pub sensor: Sensor,
+    /// Reflectance where no surface is hit.
+    pub background: f32,
+    /// Noise seed.
+    pub seed: u64,
+}
+
 /// Renders one complete still image (8-bit grey) of `objects`.
 pub fn render_still(
     cam: &Camera,
     map: &RayMap,
     objects: &[PlanarObject],
     world_to_camera: &Pose,
-    samples: usize,
-    sensor: &Sensor,
-    background: f32,
-    seed: u64,
+    o: &StillOptions,
 ) -> Result<Mat> {
     let (w, h) = (cam.width as usize, cam.height as usize);
+    let (sensor, seed) = (&o.sensor, o.seed);
     let mut lin = vec![0f32; w * h];
-    render_linear(map, objects, world_to_camera, Rect::new(0, 0, w as i32, h as i32), samples, background, &mut lin);
+    render_linear(
+        map,
+        objects,
+        world_to_camera,
+        Rect::new(0, 0, w as i32, h as i32),
+        o.samples,
+        o.background,
+        &mut lin,
+    );
     let mut m = Mat::from_slice(&lin)?.reshape(1, h as i32)?.try_clone()?;
     sensor.blur(&mut m)?;
     let gain = sensor.gain_map(cam);
-    let mut out = Mat::new_rows_cols_with_default(h as i32, w as i32, core::CV_8UC1, core::Scalar::all(0.0))?;
-    sensor.expose(m.data_typed::<f32>()?, &gain, w, seed, out.data_bytes_mut()?);
+    let mut out =
+        Mat::new_rows_cols_with_default(h as i32, w as i32, core::CV_8UC1, core::Scalar::all(0.0))?;
+    sensor.expose(
+        m.data_typed::<f32>()?,
+        &gain,
+        w,
+        seed,
+        out.data_bytes_mut()?,
+    );
     Ok(out)
 }

@@ -63,7 +63,12 @@ pub struct MarkerSurface {
 
 impl MarkerSurface {
     /// A rectangle with markers.
-    pub fn new(extent_m: (f64, f64, f64, f64), base: f32, backing_margin_m: f64, markers: Vec<PlacedMarker>) -> Self {
+    pub fn new(
+        extent_m: (f64, f64, f64, f64),
+        base: f32,
+        backing_margin_m: f64,
+        markers: Vec<PlacedMarker>,
+    ) -> Self {
         let cache = markers
             .iter()
             .map(|m| {
@@ -131,7 +136,8 @@ impl Surface for FloorSurface {
                 return Some(0.75);
             }
         }
-        let mottle = 0.02 * ((u * 3.1).sin() * (v * 2.3).cos()) + 0.01 * ((u * 11.0 + v * 7.0).sin());
+        let mottle =
+            0.02 * ((u * 3.1).sin() * (v * 2.3).cos()) + 0.01 * ((u * 11.0 + v * 7.0).sin());
         Some((0.40 + mottle) as f32)
     }
 }

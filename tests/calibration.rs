@@ -1,0 +1,152 @@
+//! Calibration against ground truth (rendered views through a known camera) and on the
+//! real caliscope webcam videos.
+
+use omnitrack::board::{Board, BoardSpec};
+use omnitrack::calibrate::{self, CalibOptions, View};
+use omnitrack::camera::Camera;
+use omnitrack::sim::render::RayMap;
+use omnitrack::sim::stand::{render_board_view, StandConfig};
+use std::path::Path;
+
+/// Largest distance (px) between the projections of the true and the estimated camera
+/// over rays through a grid covering the whole image, after the small rotation between
+/// the two camera frames that best aligns them (as mrcal's projection difference: a
+/// principal point shift and a rotation of the camera cannot be told apart, so the
+/// calibration is free to trade one for the other).
+fn max_projection_difference(truth: &Camera, est: &Camera) -> f64 {
+    use nalgebra::{Matrix3, Rotation3, Vector3};
+    let mut pts = Vec::new();
+    for j in 0..=18 {
+        for i in 0..=32 {
+            let u = i as f64 / 32.0 * (truth.width - 1) as f64;
+            let v = j as f64 / 18.0 * (truth.height - 1) as f64;
+            pts.push(opencv::core::Point2d::new(u, v));
+        }
+    }
+    let mut rays = Vec::new();
+    truth.undistort_to_normalized(&pts, &mut rays).unwrap();
+    let diffs = |w: &Vector3<f64>| -> Vec<f64> {
+        let r: Matrix3<f64> = *Rotation3::from_scaled_axis(*w).matrix();
+        pts.iter()
+            .zip(&rays)
+            .flat_map(|(p, ray)| {
+                let q = r * Vector3::new(ray.x, ray.y, 1.0);
+                let (u, v) = est.project_normalized(q.x / q.z, q.y / q.z);
+                [u - p.x, v - p.y]
+            })
+            .collect()
+    };
+    // Gauss-Newton on the rotation vector with numeric derivatives.
+    let mut w = Vector3::zeros();
+    for _ in 0..10 {
+        let r0 = diffs(&w);
+        let h = 1e-7;
+        let cols: Vec<Vec<f64>> = (0..3)
+            .map(|k| {
+                let mut wk = w;
+                wk[k] += h;
+                diffs(&wk)
+                    .iter()
+                    .zip(&r0)
+                    .map(|(a, b)| (a - b) / h)
+                    .collect()
+            })
+            .collect();
+        let mut jtj = Matrix3::zeros();
+        let mut jtr = Vector3::zeros();
+        for i in 0..r0.len() {
+            let g = Vector3::new(cols[0][i], cols[1][i], cols[2][i]);
+            jtj += g * g.transpose();
+            jtr += g * r0[i];
+        }
+        w -= jtj.try_inverse().unwrap() * jtr;
+    }
+    let d: Vec<f64> = diffs(&w).chunks(2).map(|d| d[0].hypot(d[1])).collect();
+    d.into_iter().fold(0.0, f64::max)
+}
+
+#[test]
+fn rendered_views_recover_the_true_camera() {
+    let stand = StandConfig::default().at_resolution(1920, 1080);
+    let truth = stand.camera();
+    let map = RayMap::new(&truth).unwrap();
+    let board = Board::load(Path::new("calib/board.toml")).unwrap();
+    let poses = stand.calibration_poses(board.spec.size_m(), 24, 7);
+    let views: Vec<View> = poses
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let img = render_board_view(&stand, &map, &board.layout, p, 100 + k as u64).unwrap();
+            calibrate::detect_view(&board, &img, &format!("view {k}")).unwrap()
+        })
+        .collect();
+    let usable: Vec<View> = views.into_iter().filter(|v| v.ids.len() >= 8).collect();
+    assert!(usable.len() >= 20, "only {} usable views", usable.len());
+    let size = opencv::core::Size::new(1920, 1080);
+    let cal =
+        calibrate::calibrate_views(&board.spec, usable, size, vec![], &CalibOptions::default())
+            .unwrap();
+    let c = &cal.camera;
+    eprintln!("coverage {}", cal.report.coverage);
+    let (efx, efy) = ((c.fx / truth.fx - 1.0).abs(), (c.fy / truth.fy - 1.0).abs());
+    eprintln!(
+        "rms {:.3} px, held-out {:?}, fx {:.2} ({:.3} %), fy {:.2} ({:.3} %), cx {:.2} (true {:.2}), cy {:.2} (true {:.2}), dist {:?}",
+        cal.report.rms_px, cal.report.holdout_rms_px, c.fx, 100.0 * efx, c.fy, 100.0 * efy, c.cx, truth.cx, c.cy, truth.cy, c.dist
+    );
+    assert!(
+        efx < 0.002 && efy < 0.002,
+        "focal lengths off by {efx}, {efy}"
+    );
+    assert!((c.cx - truth.cx).abs() < 2.0 && (c.cy - truth.cy).abs() < 2.0);
+    let d = max_projection_difference(&truth, c);
+    eprintln!("max projection difference {d:.3} px");
+    assert!(d < 0.3, "max projection difference {d} px");
+    assert!(cal.report.rms_px < 0.2, "rms {}", cal.report.rms_px);
+}
+
+fn calibrate_caliscope(name: &str) -> calibrate::Calibration {
+    let spec = BoardSpec::load(Path::new("data/caliscope/board.toml")).unwrap();
+    let video = format!("data/caliscope/{name}.mp4");
+    calibrate::calibrate_inputs(&spec, &[video.into()], &CalibOptions::default()).unwrap()
+}
+
+#[test]
+fn real_webcam_cam_0() {
+    let cal = calibrate_caliscope("cam_0");
+    let r = &cal.report;
+    eprintln!(
+        "cam_0: {} views, rms {:.3}, fx {:.1}, dist {:?}",
+        r.views_used, r.rms_px, cal.camera.fx, cal.camera.dist
+    );
+    assert!(r.views_used >= 30, "{} views", r.views_used);
+    assert!(r.rms_px < 0.35, "rms {}", r.rms_px);
+    // OpenCV 5.1 in Python gets fx 877.5, the naive 4.6 pipeline 883.6 on this video.
+    assert!((cal.camera.fx - 880.0).abs() < 15.0, "fx {}", cal.camera.fx);
+    assert!((cal.camera.fx / cal.camera.fy - 1.0).abs() < 0.01);
+}
+
+#[test]
+fn real_webcam_cam_2_is_not_ruined() {
+    let cal = calibrate_caliscope("cam_2");
+    let r = &cal.report;
+    let c = &cal.camera;
+    eprintln!(
+        "cam_2: {} views, rms {:.3}, fx {:.1} fy {:.1}, dist {:?}",
+        r.views_used, r.rms_px, c.fx, c.fy, c.dist
+    );
+    assert!(r.views_used >= 30, "{} views", r.views_used);
+    assert!(r.rms_px < 0.35, "rms {}", r.rms_px);
+    // The naive pipeline: RMS 2.57 px, fx 582 / fy 541, k3 = -84.7.
+    assert!((c.fx - 639.4).abs() < 10.0, "fx {}", c.fx);
+    assert!((c.fx / c.fy - 1.0).abs() < 0.01, "aspect {}", c.fx / c.fy);
+    assert!(c.dist[4].abs() < 5.0, "k3 {}", c.dist[4]);
+    // The bad view that ruins a naive calibration is named in the report.
+    assert!(
+        r.views_rejected
+            .iter()
+            .any(|v| v.reason.starts_with("outlier")),
+        "{:?}",
+        r.views_rejected
+    );
+    assert!(r.holdout_rms_px.unwrap() < 0.35);
+}

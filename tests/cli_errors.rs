@@ -1,0 +1,159 @@
+//! Bad input never panics: one clear line naming the file and the problem, exit code 2,
+//! and no output file written (an existing one is kept).
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn omnitrack(args: &[&str]) -> (i32, String, String) {
+    let out = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// Runs calibrate on `inputs` with `board`, expects failure, checks the message and that
+/// the pre-existing output file is untouched.
+fn expect_calibrate_error(dir: &Path, board: &str, inputs: &[&str], needles: &[&str]) {
+    let out = dir.join("camera.yaml");
+    std::fs::write(&out, "old").unwrap();
+    let mut args = vec!["calibrate", "--board", board, "--out", s(&out)];
+    args.extend_from_slice(inputs);
+    let (code, _stdout, stderr) = omnitrack(&args);
+    assert_eq!(code, 2, "stderr: {stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "one error line expected, got: {stderr}");
+    assert!(lines[0].starts_with("omnitrack: error: "), "{stderr}");
+    for n in needles {
+        assert!(stderr.contains(n), "`{n}` not in: {stderr}");
+    }
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap(),
+        "old",
+        "output was overwritten"
+    );
+    let stray: Vec<PathBuf> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with(".omnitrack-")
+        })
+        .collect();
+    assert!(stray.is_empty(), "temporary files left: {stray:?}");
+}
+
+#[test]
+fn missing_input_file() {
+    let d = tempfile::tempdir().unwrap();
+    let missing = d.path().join("nope.png");
+    expect_calibrate_error(
+        d.path(),
+        "calib/board.toml",
+        &[s(&missing)],
+        &["nope.png", "no such file"],
+    );
+}
+
+#[test]
+fn unreadable_image() {
+    let d = tempfile::tempdir().unwrap();
+    let bad = d.path().join("broken.png");
+    std::fs::write(&bad, b"\x89PNG but not really an image").unwrap();
+    expect_calibrate_error(
+        d.path(),
+        "calib/board.toml",
+        &[s(&bad)],
+        &["broken.png", "cannot read as an image"],
+    );
+}
+
+#[test]
+fn file_that_is_not_a_video() {
+    let d = tempfile::tempdir().unwrap();
+    let bad = d.path().join("notes.mp4");
+    std::fs::write(&bad, "these are my notes, not a video\n".repeat(50)).unwrap();
+    expect_calibrate_error(
+        d.path(),
+        "calib/board.toml",
+        &[s(&bad)],
+        &["notes.mp4", "video"],
+    );
+}
+
+#[test]
+fn board_file_errors() {
+    let d = tempfile::tempdir().unwrap();
+    let img = d.path().join("x.png");
+    std::fs::write(&img, b"x").unwrap();
+    let b1 = d.path().join("board1.toml");
+    std::fs::write(&b1, "dictionary = \"DICT_9X9_7\"\nsquares_x = 9\nsquares_y = 7\nsquare_m = 0.06\nmarker_m = 0.045\n").unwrap();
+    expect_calibrate_error(
+        d.path(),
+        s(&b1),
+        &[s(&img)],
+        &["board1.toml", "field `dictionary`", "DICT_9X9_7"],
+    );
+    let b2 = d.path().join("board2.toml");
+    std::fs::write(&b2, "dictionary = \"DICT_5X5_100\"\nsquares_x = 9\nsquares_y = 7\nsquare_m = 0.06\nmarker_m = 0.06\n").unwrap();
+    expect_calibrate_error(
+        d.path(),
+        s(&b2),
+        &[s(&img)],
+        &["board2.toml", "field `marker_m`", "smaller than the square"],
+    );
+    let b3 = d.path().join("board3.toml");
+    std::fs::write(&b3, "dictionary = \"DICT_5X5_100\"\nsquares_x = 9\nsquares_y = \"seven\"\nsquare_m = 0.06\nmarker_m = 0.045\n").unwrap();
+    expect_calibrate_error(d.path(), s(&b3), &[s(&img)], &["board3.toml", "squares_y"]);
+}
+
+#[test]
+fn folder_without_a_board() {
+    use opencv::core::{Mat, Scalar, Vector, CV_8UC1};
+    let d = tempfile::tempdir().unwrap();
+    let shots = d.path().join("shots");
+    std::fs::create_dir(&shots).unwrap();
+    for i in 0..5 {
+        let m = Mat::new_rows_cols_with_default(240, 320, CV_8UC1, Scalar::all(40.0 * i as f64))
+            .unwrap();
+        opencv::imgcodecs::imwrite(s(&shots.join(format!("blank{i}.png"))), &m, &Vector::new())
+            .unwrap();
+    }
+    expect_calibrate_error(
+        d.path(),
+        "calib/board.toml",
+        &[s(&shots)],
+        &["only 0 usable views", "5 rejected: no board markers found"],
+    );
+    let empty = d.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    expect_calibrate_error(
+        d.path(),
+        "calib/board.toml",
+        &[s(&empty)],
+        &["empty", "holds no images or videos"],
+    );
+}
+
+#[test]
+fn kinematics_needs_speeds_or_angle() {
+    let (code, _, stderr) = omnitrack(&["kinematics"]);
+    assert_eq!(code, 2);
+    assert!(stderr.contains("give --v13 and --v24"), "{stderr}");
+    let (code, stdout, _) = omnitrack(&["kinematics", "--v13", "-100", "--v24", "-50", "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!((v["alpha_deg"].as_f64().unwrap() - 71.565_051_177).abs() < 1e-6);
+    assert!((v["v_x_mm_s"].as_f64().unwrap() - 25.0).abs() < 1e-9);
+}
