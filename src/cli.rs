@@ -11,6 +11,7 @@ use crate::draw::WriteOptions;
 use crate::kinematics;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
+use opencv::prelude::*;
 use std::path::PathBuf;
 
 /// What a command's run amounts to.
@@ -280,5 +281,487 @@ pub fn run_kinematics(a: &KinematicsArgs) -> Result<Outcome> {
             v.v_x_mm_s, v.v_y_mm_s, v.speed_mm_s, v.alpha_deg
         );
     }
+    Ok(Outcome::Ok)
+}
+
+/// `omnitrack simulate`: a simulated stand dataset with exact ground truth.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  omnitrack simulate --out sim/                      # paper scale: 4K, 10 runs per group\n  omnitrack simulate --out sim/ --resolution 1920x1080 --runs-per-group 5 --fps 10\n  omnitrack simulate --out sim/ --config sim.toml --seed 7")]
+pub struct SimulateArgs {
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Simulation settings (sim.toml); defaults when absent.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Seed of all random draws.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Resolution WIDTHxHEIGHT.
+    #[arg(long, value_parser = parse_resolution)]
+    pub resolution: Option<(u32, u32)>,
+    /// Runs per group.
+    #[arg(long)]
+    pub runs_per_group: Option<usize>,
+    /// Video frame rate.
+    #[arg(long)]
+    pub fps: Option<f64>,
+}
+
+fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
+    let (w, h) = s.split_once('x').ok_or_else(|| format!("`{s}`: expected WIDTHxHEIGHT, e.g. 1920x1080"))?;
+    let w: u32 = w.trim().parse().map_err(|_| format!("`{s}`: bad width"))?;
+    let h: u32 = h.trim().parse().map_err(|_| format!("`{s}`: bad height"))?;
+    if w < 64 || h < 64 {
+        return Err(format!("`{s}`: too small"));
+    }
+    Ok((w, h))
+}
+
+/// The simulation settings from a file and command-line overrides.
+pub fn sim_config(a: &SimulateArgs) -> Result<crate::sim::dataset::SimConfig> {
+    let mut cfg = match &a.config {
+        Some(p) => crate::sim::dataset::SimConfig::load(p)?,
+        None => crate::sim::dataset::SimConfig::default(),
+    };
+    if let Some(s) = a.seed {
+        cfg.seed = s;
+    }
+    if let Some(r) = a.resolution {
+        cfg.resolution = r;
+    }
+    if let Some(n) = a.runs_per_group {
+        cfg.runs_per_group = n;
+    }
+    if let Some(f) = a.fps {
+        cfg.fps = f;
+    }
+    Ok(cfg)
+}
+
+/// Writes a simulated dataset.
+pub fn run_simulate(a: &SimulateArgs) -> Result<Outcome> {
+    let cfg = sim_config(a)?;
+    let s = crate::sim::dataset::simulate(&cfg, &a.out, true)?;
+    println!(
+        "simulated {}x{}: {} calibration images, {} sheet images, {} runs ({} frames) in {:.0} s -> {}",
+        cfg.resolution.0,
+        cfg.resolution.1,
+        s.calib_images,
+        s.check_images,
+        s.runs,
+        s.frames,
+        s.elapsed_s,
+        s.dir.display()
+    );
+    Ok(Outcome::Ok)
+}
+
+/// `omnitrack ground`: the floor frame from a sheet (or board) lying on the floor.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  omnitrack ground --camera camera.yaml --sheet calib/a0_sheet.toml --out ground.yaml ground.png\n  omnitrack ground --camera camera.yaml --board calib/board.toml --out ground.yaml floor1.png floor2.png")]
+pub struct GroundArgs {
+    /// Camera file from `calibrate`.
+    #[arg(long)]
+    pub camera: PathBuf,
+    /// The A0 sheet lying on the floor (its bottom-left corner is the origin).
+    #[arg(long, conflicts_with = "board")]
+    pub sheet: Option<PathBuf>,
+    /// A ChArUco board lying face up on the floor instead.
+    #[arg(long)]
+    pub board: Option<PathBuf>,
+    /// Output ground.yaml.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Images of the sheet on the floor (camera and sheet not moved between them).
+    #[arg(required = true)]
+    pub images: Vec<PathBuf>,
+}
+
+/// Finds the floor frame.
+pub fn run_ground(a: &GroundArgs) -> Result<Outcome> {
+    let cam = Camera::load(&a.camera)?;
+    let mut images = Vec::new();
+    for p in &a.images {
+        let g = calibrate::read_gray(p)?;
+        if g.cols() as u32 != cam.width || g.rows() as u32 != cam.height {
+            bail!("{}: image is {}x{}, the camera was calibrated at {}x{}", p.display(), g.cols(), g.rows(), cam.width, cam.height);
+        }
+        images.push((p.display().to_string(), g));
+    }
+    let ground = match (&a.sheet, &a.board) {
+        (Some(s), None) => crate::floor::ground_from_sheet(&cam, &crate::sheet::SheetSpec::load(s)?, &images)?,
+        (None, Some(b)) => crate::floor::ground_from_board(&cam, &Board::load(b)?, &images)?,
+        _ => bail!("give --sheet or --board: the reference lying on the floor"),
+    };
+    ground.save(&a.out)?;
+    let c = ground.camera_centre_m();
+    println!(
+        "floor frame from {} points in {} image(s): reprojection {:.3} px; camera at ({:.3}, {:.3}, {:.3}) m\nwrote {}",
+        ground.points,
+        ground.images,
+        ground.reprojection_px,
+        c.x,
+        c.y,
+        c.z,
+        a.out.display()
+    );
+    Ok(Outcome::Ok)
+}
+
+/// `omnitrack track`: x_p, y_p, phi of the robot in every frame of a run.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  omnitrack track --camera camera.yaml --ground ground.yaml --robot data/robot.toml --out run.csv run.mp4\n  omnitrack track ... --report run.json --tum run.tum --plot run.svg run.mp4\n  omnitrack track ... --fps 30 --out run.csv frames/          # a folder of images\n  omnitrack track ... --device 0 --max-frames 600 --out live.csv  # a live camera")]
+pub struct TrackArgs {
+    /// Camera file from `calibrate`.
+    #[arg(long)]
+    pub camera: PathBuf,
+    /// Floor frame from `ground`.
+    #[arg(long)]
+    pub ground: PathBuf,
+    /// Robot marker definition (robot.toml).
+    #[arg(long)]
+    pub robot: PathBuf,
+    /// Output trajectory (run.csv: frame,time_s,x_p,y_p,phi_deg,residual_mm).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Summary JSON: frames, measured, gaps, flagged jumps, residuals.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// TUM trajectory for evo (timestamp tx ty tz qx qy qz qw).
+    #[arg(long)]
+    pub tum: Option<PathBuf>,
+    /// Plot of the trajectory with heading ticks (.svg, .png or .pdf).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Frame rate (image folders; overrides a video's).
+    #[arg(long)]
+    pub fps: Option<f64>,
+    /// Exit with an error if the video ends early (truncated or corrupt).
+    #[arg(long)]
+    pub strict: bool,
+    /// Track a live camera device instead of a file.
+    #[arg(long, conflicts_with = "input")]
+    pub device: Option<i32>,
+    /// Stop after this many frames.
+    #[arg(long)]
+    pub max_frames: Option<usize>,
+    /// Video file or folder of images.
+    #[arg(required_unless_present = "device")]
+    pub input: Option<PathBuf>,
+}
+
+/// Tracks one run.
+pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
+    let cam = Camera::load(&a.camera)?;
+    let ground = crate::floor::Ground::load(&a.ground)?;
+    let robot = crate::robot::RobotSpec::load(&a.robot)?;
+    let source = match (&a.device, &a.input) {
+        (Some(d), _) => crate::track::FrameSource::Device(*d),
+        (None, Some(p)) if p.is_dir() => {
+            let items = calibrate::collect_inputs(std::slice::from_ref(p))?;
+            let imgs: Vec<PathBuf> = items
+                .into_iter()
+                .filter_map(|i| match i {
+                    calibrate::Input::Image(p) => Some(p),
+                    calibrate::Input::Video(_) => None,
+                })
+                .collect();
+            if imgs.is_empty() {
+                bail!("{}: folder holds no images", p.display());
+            }
+            let fps = a.fps.ok_or_else(|| anyhow::anyhow!("{}: give --fps for a folder of images", p.display()))?;
+            crate::track::FrameSource::Images(imgs, fps)
+        }
+        (None, Some(p)) => crate::track::FrameSource::Video(p.clone()),
+        (None, None) => bail!("give a video, a folder of images, or --device"),
+    };
+    let opts = crate::track::TrackOptions {
+        progress: true,
+        fps: a.fps,
+        max_frames: a.max_frames,
+    };
+    let (samples, report) = crate::track::track(&source, &cam, &ground, &robot, &opts)?;
+    crate::trajectory::write_run_csv(&a.out, &samples)?;
+    if let Some(r) = &a.report {
+        crate::io::write_atomic(r, serde_json::to_string_pretty(&report)?.as_bytes())?;
+    }
+    if let Some(t) = &a.tum {
+        crate::trajectory::write_tum(t, &samples, robot.marker_height_m)?;
+    }
+    if let Some(p) = &a.plot {
+        let series = crate::report::plot::TrajectorySeries {
+            label: source.name(),
+            points: samples.iter().map(|s| (s.x_p, s.y_p, s.phi_deg)).collect(),
+        };
+        crate::report::plot::trajectory_plot(&[series], &format!("Point P: {}", source.name())).write(p, &WriteOptions::screen(2.0))?;
+    }
+    println!(
+        "tracked {}: {} of {} frames measured, {} gaps, {} flagged jumps, mean residual {:.2} mm, {:.0} frames/s",
+        report.source,
+        report.measured,
+        report.frames,
+        report.gaps.len(),
+        report.flagged_jumps.len(),
+        report.mean_residual_mm,
+        report.processing_fps
+    );
+    if let Some(s) = &report.stopped_early {
+        eprintln!("omnitrack: warning: {}: {s}", report.source);
+        if a.strict {
+            bail!("{}: {s} (--strict)", report.source);
+        }
+    }
+    println!("wrote {}", a.out.display());
+    Ok(Outcome::Ok)
+}
+
+/// `omnitrack sheet`: the printable A0 accuracy sheet.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  omnitrack sheet --sheet calib/a0_sheet.toml --out sheet.pdf\n  omnitrack sheet --sheet calib/a0_sheet.toml --out sheet.png --dpi 150")]
+pub struct SheetArgs {
+    /// Sheet definition.
+    #[arg(long, default_value = "calib/a0_sheet.toml")]
+    pub sheet: PathBuf,
+    /// Output: .svg (mm), .pdf, or .png (with its DPI recorded).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// PNG resolution (dots per inch).
+    #[arg(long, default_value_t = 150.0)]
+    pub dpi: f64,
+}
+
+/// Writes the printable sheet.
+pub fn run_sheet(a: &SheetArgs) -> Result<Outcome> {
+    let sheet = crate::sheet::SheetSpec::load(&a.sheet)?;
+    if !(a.dpi.is_finite() && a.dpi > 0.0) {
+        bail!("--dpi must be positive, got {}", a.dpi);
+    }
+    sheet.printable()?.write(&a.out, &WriteOptions::print(a.dpi))?;
+    println!("wrote {} ({}: {} markers, {:.0} x {:.0} mm)", a.out.display(), sheet.name, sheet.markers.len(), sheet.width_m * 1000.0, sheet.height_m * 1000.0);
+    Ok(Outcome::Ok)
+}
+
+/// `omnitrack check`: the stand's accuracy from images of the A0 sheet.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  omnitrack check --camera camera.yaml --ground ground.yaml --sheet calib/a0_sheet.toml --json check.json check/*.png\n  omnitrack check --camera camera.yaml --ground ground.yaml --sheet calib/a0_sheet.toml --tol-m 0.002 --tol-deg 0.1 --map field.svg check/\n\nExit code 0: every error within the tolerances; 1: some error beyond them; 2: error.")]
+pub struct CheckArgs {
+    /// Camera file from `calibrate`.
+    #[arg(long)]
+    pub camera: PathBuf,
+    /// Floor frame from `ground` (recommended: without it scale cannot be checked).
+    #[arg(long)]
+    pub ground: Option<PathBuf>,
+    /// Sheet definition.
+    #[arg(long, default_value = "calib/a0_sheet.toml")]
+    pub sheet: PathBuf,
+    /// JSON report.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Field map of the errors (.svg, .png, .pdf); needs --ground.
+    #[arg(long, requires = "ground")]
+    pub map: Option<PathBuf>,
+    /// Position tolerance (m); the paper's stand: 0.04.
+    #[arg(long, default_value_t = 0.04)]
+    pub tol_m: f64,
+    /// Orientation tolerance (deg); the paper's stand: 1.
+    #[arg(long, default_value_t = 1.0)]
+    pub tol_deg: f64,
+    /// Images (or folders) of the sheet.
+    #[arg(required = true)]
+    pub images: Vec<PathBuf>,
+}
+
+/// Checks the stand's accuracy.
+pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
+    let cam = Camera::load(&a.camera)?;
+    let ground = a.ground.as_ref().map(|g| crate::floor::Ground::load(g)).transpose()?;
+    let sheet = crate::sheet::SheetSpec::load(&a.sheet)?;
+    let mut images = Vec::new();
+    for i in calibrate::collect_inputs(&a.images)? {
+        match i {
+            calibrate::Input::Image(p) => images.push((p.display().to_string(), calibrate::read_gray(&p)?)),
+            calibrate::Input::Video(p) => bail!("{}: check takes images of the sheet, not videos", p.display()),
+        }
+    }
+    let r = crate::check::check_images(&cam, ground.as_ref(), &sheet, &images, a.tol_m, a.tol_deg)?;
+    for i in &r.images {
+        match &i.note {
+            Some(n) => println!("{}: {n}", i.image),
+            None => println!(
+                "{}: {} markers, position error max {:.2} mm (rms {:.2}), orientation max {:.3} deg (rms {:.3}){}",
+                i.image,
+                i.markers.len(),
+                i.errors.pos_err_max_m * 1000.0,
+                i.errors.pos_err_rms_m * 1000.0,
+                i.errors.ang_err_max_deg,
+                i.errors.ang_err_rms_deg,
+                if i.missing.is_empty() { String::new() } else { format!(", missing {:?}", i.missing) }
+            ),
+        }
+    }
+    let e = &r.overall.errors;
+    println!(
+        "overall ({} images): position error max {:.2} mm, rms {:.2} mm; orientation max {:.3} deg, rms {:.3} deg -> {} (tolerances {:.1} mm, {:.2} deg)",
+        r.overall.images_measured,
+        e.pos_err_max_m * 1000.0,
+        e.pos_err_rms_m * 1000.0,
+        e.ang_err_max_deg,
+        e.ang_err_rms_deg,
+        if r.overall.pass { "PASS" } else { "FAIL" },
+        a.tol_m * 1000.0,
+        a.tol_deg
+    );
+    if let Some(j) = &a.json {
+        crate::io::write_atomic(j, serde_json::to_string_pretty(&r)?.as_bytes())?;
+    }
+    if let Some(m) = &a.map {
+        crate::check::field_map(&r, &sheet, (3.0, 2.4)).write(m, &WriteOptions::screen(2.0))?;
+    }
+    Ok(if r.overall.pass { Outcome::Ok } else { Outcome::Fail })
+}
+
+/// `omnitrack stats`: Table 4 and Table 2 from a runs manifest.
+#[derive(Debug, Args)]
+#[command(after_help = concat!("Examples:\n  omnitrack stats --runs runs.toml --out table4.md\n  omnitrack stats --runs runs.toml --out table4.md --json t4.json --csv t4.csv --latex t4.tex --trim 1\n\nDefinitions:\n", "see `omnitrack stats --help` (long help) or the README."), long_about = None)]
+pub struct StatsArgs {
+    /// Runs manifest (runs.toml).
+    #[arg(long)]
+    pub runs: PathBuf,
+    /// Table 4 in Markdown.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Also as JSON (groups with per-run figures).
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Also as CSV.
+    #[arg(long)]
+    pub csv: Option<PathBuf>,
+    /// Also as LaTeX (booktabs).
+    #[arg(long)]
+    pub latex: Option<PathBuf>,
+    /// Table 2 check (expected vs obtained trajectory angle) in Markdown.
+    #[arg(long)]
+    pub table2: Option<PathBuf>,
+    /// Runs dropped at each end of the drift ranking (the paper: 1).
+    #[arg(long, default_value_t = 1)]
+    pub trim: usize,
+    /// Delta degrees of freedom of the variance (1 = sample variance).
+    #[arg(long, default_value_t = 1)]
+    pub ddof: usize,
+    /// Where trajectories of video runs are kept (tracked when missing or outdated).
+    #[arg(long)]
+    pub tracks: Option<PathBuf>,
+}
+
+fn print_warnings(w: &[String]) {
+    for w in w {
+        eprintln!("omnitrack: warning: {w}");
+    }
+}
+
+/// Computes the statistics of a manifest.
+pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
+    let m = crate::manifest::load_manifest(&a.runs)?;
+    let tracks = a.tracks.clone().unwrap_or_else(|| a.out.parent().unwrap_or(std::path::Path::new(".")).join("tracks"));
+    let out = crate::process::process(
+        &m,
+        &crate::process::ProcessOptions {
+            trim: a.trim,
+            ddof: a.ddof,
+            tracks_dir: tracks,
+            force: false,
+            progress: true,
+        },
+    )?;
+    print_warnings(&out.warnings);
+    let md = crate::report::tables::table4_markdown(&out.table4);
+    crate::io::write_atomic(&a.out, md.as_bytes())?;
+    if let Some(p) = &a.json {
+        crate::io::write_atomic(p, crate::report::tables::groups_json(&out.groups)?.as_bytes())?;
+    }
+    if let Some(p) = &a.csv {
+        crate::io::write_atomic(p, crate::report::tables::table4_csv(&out.table4).as_bytes())?;
+    }
+    if let Some(p) = &a.latex {
+        crate::io::write_atomic(p, crate::report::tables::table4_latex(&out.table4).as_bytes())?;
+    }
+    if let Some(p) = &a.table2 {
+        crate::io::write_atomic(p, crate::report::tables::table2_markdown(&out.groups).as_bytes())?;
+    }
+    print!("{md}");
+    println!("wrote {}", a.out.display());
+    Ok(Outcome::Ok)
+}
+
+/// `omnitrack process`: track every run of a manifest, then tables and plots.
+#[derive(Debug, Args)]
+#[command(after_help = "Example:\n  omnitrack process --runs runs.toml --out results/\n\nWrites results/table4.{md,csv,tex,json}, table2.md, trajectories_*.svg, heading_*.svg, drift.svg;\ntrajectories of the videos go to results/tracks/ and are reused while up to date.")]
+pub struct ProcessArgs {
+    /// Runs manifest (runs.toml).
+    #[arg(long)]
+    pub runs: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Runs dropped at each end of the drift ranking.
+    #[arg(long, default_value_t = 1)]
+    pub trim: usize,
+    /// Delta degrees of freedom of the variance.
+    #[arg(long, default_value_t = 1)]
+    pub ddof: usize,
+    /// Re-track every video.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// Processes a manifest.
+pub fn run_process(a: &ProcessArgs) -> Result<Outcome> {
+    let m = crate::manifest::load_manifest(&a.runs)?;
+    let out = crate::process::process(
+        &m,
+        &crate::process::ProcessOptions {
+            trim: a.trim,
+            ddof: a.ddof,
+            tracks_dir: a.out.join("tracks"),
+            force: a.force,
+            progress: true,
+        },
+    )?;
+    print_warnings(&out.warnings);
+    let files = crate::process::write_outputs(&out, &a.out)?;
+    print!("{}", crate::report::tables::table4_markdown(&out.table4));
+    println!("tracked {} videos; wrote {} files to {}", out.tracked, files.len(), a.out.display());
+    Ok(Outcome::Ok)
+}
+
+/// `omnitrack demo`: the whole pipeline on a simulated stand, against ground truth.
+#[derive(Debug, Args)]
+#[command(after_help = "Examples:\n  omnitrack demo                 # reduced dataset, about 3 minutes on 2 cores\n  omnitrack demo --full          # the paper-scale 4K dataset (long)")]
+pub struct DemoArgs {
+    /// Output folder.
+    #[arg(long, default_value = "out/demo")]
+    pub out: PathBuf,
+    /// Paper scale: 4K, 30 fps, 10 runs per group.
+    #[arg(long)]
+    pub full: bool,
+    /// Seed of the simulation.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Re-simulate even if the dataset is already there.
+    #[arg(long)]
+    pub fresh: bool,
+}
+
+/// Runs the demo.
+pub fn run_demo(a: &DemoArgs) -> Result<Outcome> {
+    let s = crate::demo::run_demo(&crate::demo::DemoOptions {
+        out: a.out.clone(),
+        full: a.full,
+        seed: a.seed,
+        fresh: a.fresh,
+        progress: true,
+    })?;
+    println!("\n{s}");
     Ok(Outcome::Ok)
 }

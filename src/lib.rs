@@ -32,3 +32,10 @@ pub fn quiet_native_logs() {
     }
     let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
 }
+pub mod sheet;
+pub mod floor;
+pub mod robot;
+pub mod track;
+pub mod process;
+pub mod check;
+pub mod demo;

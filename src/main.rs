@@ -21,8 +21,25 @@ enum Command {
     Calibrate(cli::CalibrateArgs),
     /// Write undistorted copies of images and videos.
     Undistort(cli::UndistortArgs),
+    /// Find the floor frame from the A0 sheet (or a board) lying on the floor.
+    Ground(cli::GroundArgs),
+    /// Track the robot's marker: x_p, y_p, phi of point P in every frame.
+    Track(cli::TrackArgs),
     /// Drive speeds <-> trajectory angle of the omni-tracked vehicle (eq. 2.1-2.6).
     Kinematics(cli::KinematicsArgs),
+    /// Write the printable A0 accuracy sheet.
+    Sheet(cli::SheetArgs),
+    /// Check the stand's accuracy with images of the A0 sheet across the field.
+    Check(cli::CheckArgs),
+    /// Table 4 (drift statistics) and Table 2 from a runs manifest.
+    #[command(long_about = omnitrack::stats::DEFINITIONS_HELP)]
+    Stats(cli::StatsArgs),
+    /// Track every run of a manifest, then write tables and plots.
+    Process(cli::ProcessArgs),
+    /// Write a simulated stand dataset with exact ground truth.
+    Simulate(cli::SimulateArgs),
+    /// Run the whole pipeline on a simulated stand and compare with the truth.
+    Demo(cli::DemoArgs),
 }
 
 fn main() {
@@ -33,6 +50,14 @@ fn main() {
         Command::Calibrate(a) => cli::run_calibrate(a),
         Command::Undistort(a) => cli::run_undistort(a),
         Command::Kinematics(a) => cli::run_kinematics(a),
+        Command::Ground(a) => cli::run_ground(a),
+        Command::Track(a) => cli::run_track(a),
+        Command::Simulate(a) => cli::run_simulate(a),
+        Command::Sheet(a) => cli::run_sheet(a),
+        Command::Check(a) => cli::run_check(a),
+        Command::Stats(a) => cli::run_stats(a),
+        Command::Process(a) => cli::run_process(a),
+        Command::Demo(a) => cli::run_demo(a),
     };
     match result {
         Ok(cli::Outcome::Ok) => {}

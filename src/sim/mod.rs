@@ -1,6 +1,9 @@
 //! The simulated measurement stand: renderer, scene surfaces, vehicle model, datasets.
 
+pub mod dataset;
 pub mod render;
+pub mod run_video;
 pub mod stand;
 pub mod surfaces;
 pub mod vehicle;
+pub mod video;

@@ -202,28 +202,34 @@ fn prepare(objects: &[PlanarObject], world_to_camera: &Pose) -> Vec<Prepared> {
 }
 
 /// Reflectance seen along the normalized ray (x, y, 1): the nearest surface hit.
+/// Surfaces are shaded nearest first, so a surface hidden behind another is never shaded.
 #[inline]
 fn trace(prep: &[Prepared], x: f64, y: f64, background: f32) -> f32 {
     let ray = Vector3::new(x, y, 1.0);
-    let mut best_s = f64::INFINITY;
-    let mut value = background;
-    for p in prep {
+    let mut hits = [(f64::INFINITY, 0usize); 8];
+    let mut n = 0;
+    for (i, p) in prep.iter().enumerate().take(8) {
         let den = p.n.dot(&ray);
         if den.abs() < 1e-12 {
             continue;
         }
         let s = p.d / den;
-        if s <= 0.0 || s >= best_s {
-            continue;
+        if s > 0.0 {
+            hits[n] = (s, i);
+            n += 1;
         }
+    }
+    let hits = &mut hits[..n];
+    hits.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    for &(s, i) in hits.iter() {
+        let p = &prep[i];
         let u = s * p.au.dot(&ray) + p.bu;
         let v = s * p.av.dot(&ray) + p.bv;
         if let Some(r) = p.surface.shade(u, v) {
-            best_s = s;
-            value = r;
+            return r;
         }
     }
-    value
+    background
 }
 
 /// Renders the linear (pre-sensor) image of `objects` into `out` (row-major f32,
@@ -374,28 +380,46 @@ impl Sensor {
     }
 
     /// Turns a blurred linear image into 8-bit output: gain, vignetting, seeded noise,
-    /// rounding. `out` must hold width x height bytes.
+    /// rounding. `out` must hold width x height bytes. The noise of each row is a window
+    /// of a fixed table of standard normal samples at an offset drawn from (seed, row),
+    /// so a frame costs one table read per pixel and the same seed gives the same bytes.
     pub fn expose(&self, blurred: &[f32], gain: &[f32], width: usize, seed: u64, out: &mut [u8]) {
         let black = self.black_level as f32;
         let sigma = self.noise_sigma as f32;
+        let table = noise_table();
         out.par_chunks_mut(width)
             .zip(blurred.par_chunks(width))
             .zip(gain.par_chunks(width))
             .enumerate()
             .for_each(|(y, ((orow, lrow), grow))| {
-                let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(
-                    seed ^ (y as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-                );
-                for ((o, l), g) in orow.iter_mut().zip(lrow).zip(grow) {
-                    let mut v = black + l * g;
-                    if sigma > 0.0 {
-                        let z: f32 = StandardNormal.sample(&mut rng);
-                        v += sigma * z;
-                    }
-                    *o = v.round().clamp(0.0, 255.0) as u8;
+                let h = splitmix64(seed ^ splitmix64(y as u64 + 1));
+                let span = table.len() - width.min(table.len() - 1);
+                let start = (h % span as u64) as usize;
+                let noise = &table[start..start + orow.len().min(table.len() - start)];
+                for (i, ((o, l), g)) in orow.iter_mut().zip(lrow).zip(grow).enumerate() {
+                    let z = if sigma > 0.0 { noise.get(i).copied().unwrap_or(0.0) } else { 0.0 };
+                    let v = black + l * g + sigma * z;
+                    *o = (v.clamp(0.0, 255.0) + 0.5) as u8;
                 }
             });
     }
+}
+
+/// SplitMix64: a fast, well-mixed hash of a 64-bit value.
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// 2^21 standard normal samples drawn once from a fixed seed.
+fn noise_table() -> &'static [f32] {
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0A11_7AC4);
+        (0..1 << 21).map(|_| StandardNormal.sample(&mut rng)).collect()
+    })
 }
 
 /// How a still image is rendered.

@@ -124,6 +124,18 @@ impl StandConfig {
         cam_to_floor.inverse()
     }
 
+    /// The true floor frame, in ground.yaml's terms.
+    pub fn true_ground(&self) -> crate::floor::Ground {
+        let p = self.floor_to_camera();
+        crate::floor::Ground {
+            r_floor_to_camera: p.r,
+            t_floor_to_camera_m: p.t,
+            reprojection_px: 0.0,
+            points: 0,
+            images: 0,
+        }
+    }
+
     /// The floor with the field's outline taped on it.
     pub fn floor(&self) -> PlanarObject {
         PlanarObject {

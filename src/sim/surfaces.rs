@@ -136,8 +136,25 @@ impl Surface for FloorSurface {
                 return Some(0.75);
             }
         }
-        let mottle =
-            0.02 * ((u * 3.1).sin() * (v * 2.3).cos()) + 0.01 * ((u * 11.0 + v * 7.0).sin());
-        Some((0.40 + mottle) as f32)
+        Some(0.40 + mottle(u, v))
     }
+}
+
+/// A faint smooth mottling of the floor (+-0.03 reflectance): bilinear interpolation in a
+/// fixed 10 cm grid of hashed values, cheap enough to evaluate per sample.
+fn mottle(u: f64, v: f64) -> f32 {
+    let (gu, gv) = (u * 10.0, v * 10.0);
+    let (i, j) = (gu.floor(), gv.floor());
+    let (fu, fv) = ((gu - i) as f32, (gv - j) as f32);
+    let h = |a: f64, b: f64| -> f32 {
+        let mut z = (a as i64 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (b as i64 as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+        z ^= z >> 29;
+        z = z.wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z ^= z >> 32;
+        (z & 0xFFFF) as f32 / 65535.0 * 0.06 - 0.03
+    };
+    let (a, b, c, d) = (h(i, j), h(i + 1.0, j), h(i, j + 1.0), h(i + 1.0, j + 1.0));
+    let top = a + (b - a) * fu;
+    let bot = c + (d - c) * fu;
+    top + (bot - top) * fv
 }

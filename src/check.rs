@@ -1,0 +1,295 @@
+//! `omnitrack check`: the stand's accuracy from images of the A0 sheet placed across the
+//! field. Every marker's pose is measured with the same plane-constrained method as
+//! tracking and compared with the sheet definition.
+//!
+//! # What is compared
+//! With `--ground`, the sheet lies on the floor: every marker is measured on the plane
+//! z = 0 of the floor frame. Without it, the sheet's plane is first fitted to all its
+//! marker corners (solvePnP), and markers are measured on that plane. (Without a known
+//! floor, the sheet's scale is not observable: a sheet printed 1 % too large, 1 % closer,
+//! gives the same image. Use `--ground` to check scale.)
+//!
+//! Per image, the definition's marker centres are fitted onto the measured ones by a best
+//! rigid 2-D transform; each marker's position error is its residual after that fit and
+//! its orientation error is measured yaw - (defined yaw + fitted rotation). Every pairwise
+//! centre distance and relative orientation is compared as well. The verdict holds the
+//! largest position and orientation errors against the tolerances.
+
+use crate::camera::Camera;
+use crate::floor::{self, fit_rigid_2d, Ground, PlaneProjector, Rigid2};
+use crate::sheet::SheetSpec;
+use crate::trajectory::wrap_deg;
+use anyhow::{bail, Result};
+use nalgebra::{Matrix3, Vector3};
+use opencv::core::{self, Mat, Point2f, Point3f, Vector};
+use opencv::prelude::*;
+use serde::Serialize;
+
+/// A measured sheet marker.
+#[derive(Debug, Clone, Serialize)]
+pub struct MeasuredMarker {
+    /// Id.
+    pub id: i32,
+    /// Centre x (m): floor frame with a ground, else the fitted sheet frame.
+    pub x_m: f64,
+    /// Centre y (m).
+    pub y_m: f64,
+    /// Yaw (deg).
+    pub yaw_deg: f64,
+    /// Position error after the best rigid fit of the sheet (m).
+    pub pos_err_m: f64,
+    /// Orientation error after the fit (deg).
+    pub ang_err_deg: f64,
+    /// Corner-fit residual of the marker's square (mm).
+    pub residual_mm: f64,
+}
+
+/// Errors of one image (or of all images).
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct ErrorSummary {
+    /// Largest position error (m).
+    pub pos_err_max_m: f64,
+    /// RMS position error (m).
+    pub pos_err_rms_m: f64,
+    /// Largest orientation error (deg).
+    pub ang_err_max_deg: f64,
+    /// RMS orientation error (deg).
+    pub ang_err_rms_deg: f64,
+    /// Largest error of a pairwise centre distance (m).
+    pub pair_dist_err_max_m: f64,
+    /// Largest error of a pairwise relative orientation (deg).
+    pub pair_ang_err_max_deg: f64,
+}
+
+/// The check of one image.
+#[derive(Debug, Clone, Serialize)]
+pub struct ImageCheck {
+    /// Image name.
+    pub image: String,
+    /// Measured markers.
+    pub markers: Vec<MeasuredMarker>,
+    /// Error figures.
+    #[serde(flatten)]
+    pub errors: ErrorSummary,
+    /// Sheet markers not found.
+    pub missing: Vec<i32>,
+    /// Set when the sheet was not found in the image.
+    pub note: Option<String>,
+    /// Where the sheet lay: the fitted transform sheet frame -> measurement frame
+    /// (x_m, y_m, yaw_deg).
+    pub sheet_pose: Option<[f64; 3]>,
+}
+
+/// The whole check (report.json).
+#[derive(Debug, Clone, Serialize)]
+pub struct CheckReport {
+    /// Per image.
+    pub images: Vec<ImageCheck>,
+    /// Over all images, and the verdict.
+    pub overall: Overall,
+}
+
+/// Overall figures and verdict.
+#[derive(Debug, Clone, Serialize)]
+pub struct Overall {
+    /// Error figures over all markers of all images.
+    #[serde(flatten)]
+    pub errors: ErrorSummary,
+    /// Images in which the sheet was measured.
+    pub images_measured: usize,
+    /// Position tolerance (m).
+    pub tol_m: f64,
+    /// Orientation tolerance (deg).
+    pub tol_deg: f64,
+    /// Whether every error is within the tolerances.
+    pub pass: bool,
+}
+
+/// Measures the sheet in one grey image.
+pub fn check_image(cam: &Camera, ground: Option<&Ground>, sheet: &SheetSpec, det: &mut crate::detect::MarkerDetector, gray: &Mat, name: &str) -> Result<ImageCheck> {
+    let d = floor::detect_sheet(sheet, det, gray, name)?;
+    let missing: Vec<i32> = sheet.markers.iter().map(|m| m.id).filter(|id| !d.markers.iter().any(|m| m.id == *id)).collect();
+    if d.markers.len() < 2 {
+        return Ok(ImageCheck {
+            image: name.to_string(),
+            markers: vec![],
+            errors: ErrorSummary::default(),
+            missing,
+            note: Some(if d.markers.is_empty() { "sheet not found".into() } else { "only one sheet marker found".into() }),
+            sheet_pose: None,
+        });
+    }
+    // The plane to measure on, as a Ground (floor frame or fitted sheet frame).
+    let plane = match ground {
+        Some(g) => g.clone(),
+        None => fit_sheet_plane(cam, sheet, &d.markers)?,
+    };
+    let mut proj = PlaneProjector::new(cam, &plane)?;
+    let mut buf = Vec::new();
+    let mut measured = Vec::new();
+    for m in &d.markers {
+        let Some(def) = sheet.marker(m.id) else { continue };
+        let p = floor::planar_marker_pose(&mut proj, &m.corners_px, def.size_m, 0.0, &mut buf)?;
+        measured.push((def.clone(), p));
+    }
+    // Best rigid fit of the definition onto the measurement.
+    let model: Vec<(f64, f64)> = measured.iter().map(|(d, _)| (d.x_m, d.y_m)).collect();
+    let meas: Vec<(f64, f64)> = measured.iter().map(|(_, p)| (p.x_m, p.y_m)).collect();
+    let (fit, _) = fit_rigid_2d(&model, &meas);
+    let rot_deg = fit.theta_rad.to_degrees();
+    let markers: Vec<MeasuredMarker> = measured
+        .iter()
+        .map(|(d, p)| {
+            let q = fit.apply((d.x_m, d.y_m));
+            MeasuredMarker {
+                id: d.id,
+                x_m: p.x_m,
+                y_m: p.y_m,
+                yaw_deg: p.yaw_deg,
+                pos_err_m: (p.x_m - q.0).hypot(p.y_m - q.1),
+                ang_err_deg: wrap_deg(p.yaw_deg - (d.yaw_deg + rot_deg)),
+                residual_mm: p.residual_mm,
+            }
+        })
+        .collect();
+    let mut pair_d: f64 = 0.0;
+    let mut pair_a: f64 = 0.0;
+    for i in 0..measured.len() {
+        for j in 0..i {
+            let (di, pi) = &measured[i];
+            let (dj, pj) = &measured[j];
+            let dd = (di.x_m - dj.x_m).hypot(di.y_m - dj.y_m);
+            let dm = (pi.x_m - pj.x_m).hypot(pi.y_m - pj.y_m);
+            pair_d = pair_d.max((dm - dd).abs());
+            let ad = wrap_deg(di.yaw_deg - dj.yaw_deg);
+            let am = wrap_deg(pi.yaw_deg - pj.yaw_deg);
+            pair_a = pair_a.max(wrap_deg(am - ad).abs());
+        }
+    }
+    let mut errors = summarize(markers.iter());
+    errors.pair_dist_err_max_m = pair_d;
+    errors.pair_ang_err_max_deg = pair_a;
+    Ok(ImageCheck {
+        image: name.to_string(),
+        markers,
+        errors,
+        missing,
+        note: None,
+        sheet_pose: Some([fit.tx_m, fit.ty_m, rot_deg]),
+    })
+}
+
+fn summarize<'a>(markers: impl Iterator<Item = &'a MeasuredMarker>) -> ErrorSummary {
+    let (mut n, mut sp, mut sa, mut mp, mut ma) = (0usize, 0.0, 0.0, 0.0f64, 0.0f64);
+    for m in markers {
+        n += 1;
+        sp += m.pos_err_m * m.pos_err_m;
+        sa += m.ang_err_deg * m.ang_err_deg;
+        mp = mp.max(m.pos_err_m);
+        ma = ma.max(m.ang_err_deg.abs());
+    }
+    let n = n.max(1) as f64;
+    ErrorSummary {
+        pos_err_max_m: mp,
+        pos_err_rms_m: (sp / n).sqrt(),
+        ang_err_max_deg: ma,
+        ang_err_rms_deg: (sa / n).sqrt(),
+        pair_dist_err_max_m: 0.0,
+        pair_ang_err_max_deg: 0.0,
+    }
+}
+
+/// The plane of a sheet seen at an unknown place: solvePnP over all its marker corners,
+/// expressed as a Ground whose frame is the sheet frame.
+fn fit_sheet_plane(cam: &Camera, sheet: &SheetSpec, markers: &[crate::detect::DetectedMarker]) -> Result<Ground> {
+    let mut obj = Vector::<Point3f>::new();
+    let mut img = Vector::<Point2f>::new();
+    for m in markers {
+        if let Some(def) = sheet.marker(m.id) {
+            for (c, p) in def.corners_m().iter().zip(&m.corners_px) {
+                obj.push(Point3f::new(c.0 as f32, c.1 as f32, 0.0));
+                img.push(Point2f::new(p.0 as f32, p.1 as f32));
+            }
+        }
+    }
+    let k = cam.camera_matrix()?;
+    let dcoef = cam.dist_coeffs()?;
+    let mut rvec = Mat::default();
+    let mut tvec = Mat::default();
+    opencv::calib3d::solve_pnp(&obj, &img, &k, &dcoef, &mut rvec, &mut tvec, false, opencv::calib3d::SOLVEPNP_IPPE)?;
+    let mut r = Mat::default();
+    opencv::calib3d::rodrigues(&rvec, &mut r, &mut core::no_array())?;
+    let rv = crate::camera::mat_to_vec(&r);
+    let tv = crate::camera::mat_to_vec(&tvec);
+    Ok(Ground {
+        r_floor_to_camera: Matrix3::from_row_slice(&rv),
+        t_floor_to_camera_m: Vector3::new(tv[0], tv[1], tv[2]),
+        reprojection_px: 0.0,
+        points: obj.len(),
+        images: 1,
+    })
+}
+
+/// Checks all images and gives the verdict.
+pub fn check_images(cam: &Camera, ground: Option<&Ground>, sheet: &SheetSpec, images: &[(String, Mat)], tol_m: f64, tol_deg: f64) -> Result<CheckReport> {
+    if !(tol_m > 0.0 && tol_deg > 0.0) {
+        bail!("tolerances must be positive (--tol-m {tol_m}, --tol-deg {tol_deg})");
+    }
+    let mut det = floor::sheet_detector(sheet)?;
+    let mut out = Vec::new();
+    for (name, gray) in images {
+        if gray.cols() as u32 != cam.width || gray.rows() as u32 != cam.height {
+            bail!("{name}: image is {}x{}, the camera was calibrated at {}x{}", gray.cols(), gray.rows(), cam.width, cam.height);
+        }
+        out.push(check_image(cam, ground, sheet, &mut det, gray, name)?);
+    }
+    let measured: Vec<&ImageCheck> = out.iter().filter(|i| i.note.is_none()).collect();
+    if measured.is_empty() {
+        bail!("the sheet ({}) was not found in any of the {} images", sheet.name, images.len());
+    }
+    let mut errors = summarize(measured.iter().flat_map(|i| i.markers.iter()));
+    errors.pair_dist_err_max_m = measured.iter().map(|i| i.errors.pair_dist_err_max_m).fold(0.0, f64::max);
+    errors.pair_ang_err_max_deg = measured.iter().map(|i| i.errors.pair_ang_err_max_deg).fold(0.0, f64::max);
+    let pass = errors.pos_err_max_m <= tol_m && errors.ang_err_max_deg <= tol_deg;
+    Ok(CheckReport {
+        overall: Overall {
+            errors,
+            images_measured: measured.len(),
+            tol_m,
+            tol_deg,
+            pass,
+        },
+        images: out,
+    })
+}
+
+/// The field map: each measured placement's sheet outline (floor frame) coloured by its
+/// largest position error.
+pub fn field_map(report: &CheckReport, sheet: &SheetSpec, field_m: (f64, f64)) -> crate::draw::Canvas {
+    let placements: Vec<crate::report::plot::Placement> = report
+        .images
+        .iter()
+        .filter_map(|i| {
+            let [x, y, yaw] = i.sheet_pose?;
+            let t = Rigid2 {
+                theta_rad: yaw.to_radians(),
+                tx_m: x,
+                ty_m: y,
+            };
+            let (w, h) = (sheet.width_m, sheet.height_m);
+            let label = std::path::Path::new(&i.image).file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+            Some(crate::report::plot::Placement {
+                label,
+                corners_m: [t.apply((0.0, 0.0)), t.apply((w, 0.0)), t.apply((w, h)), t.apply((0.0, h))],
+                value: i.errors.pos_err_max_m * 1000.0,
+            })
+        })
+        .collect();
+    crate::report::plot::field_map(
+        field_m.0,
+        field_m.1,
+        &placements,
+        report.overall.tol_m * 1000.0,
+        "Largest marker position error per sheet placement (mm)",
+    )
+}

@@ -1,0 +1,260 @@
+//! `omnitrack demo`: the whole pipeline on a simulated stand, as a user would run it,
+//! with every result compared against the exact ground truth.
+//!
+//! Stages: simulate -> calibrate -> ground -> check -> track every run -> statistics,
+//! then the measured Table 4 beside the ground-truth Table 4 (computed by the same
+//! statistics from the true trajectories), so the only difference is the measurement.
+
+use crate::board::BoardSpec;
+use crate::calibrate::{self, CalibOptions};
+use crate::camera::Camera;
+use crate::floor::Ground;
+use crate::manifest::load_manifest;
+use crate::process::{process, write_outputs, ProcessOptions};
+use crate::report::tables;
+use crate::sheet::SheetSpec;
+use crate::sim::dataset::{simulate, SimConfig, TrueSheetImage};
+use anyhow::{Context, Result};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Options of the demo.
+#[derive(Debug, Clone)]
+pub struct DemoOptions {
+    /// Output folder (dataset and results).
+    pub out: PathBuf,
+    /// The paper-scale 4K dataset instead of the reduced one.
+    pub full: bool,
+    /// Seed.
+    pub seed: u64,
+    /// Re-simulate even when the dataset in `out` matches the settings.
+    pub fresh: bool,
+    /// Progress bars.
+    pub progress: bool,
+}
+
+/// Accuracy of the demo's measurements against the truth.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct DemoAccuracy {
+    /// Relative focal length error (fx, fy), percent.
+    pub focal_err_pct: [f64; 2],
+    /// Principal point error (px).
+    pub principal_err_px: [f64; 2],
+    /// Camera centre error of the floor frame (mm).
+    pub camera_centre_err_mm: f64,
+    /// Largest sheet-marker position error against the truth (mm).
+    pub sheet_marker_err_max_mm: f64,
+    /// Largest sheet-marker yaw error against the truth (deg).
+    pub sheet_marker_yaw_err_max_deg: f64,
+    /// RMS position error of P over all tracked frames (mm).
+    pub track_pos_rms_mm: f64,
+    /// RMS heading error over all tracked frames (deg).
+    pub track_phi_rms_deg: f64,
+    /// Tracked frames / frames of all runs.
+    pub frames_measured: [usize; 2],
+}
+
+fn stage(log: &mut String, t: &Instant, what: &str) {
+    let line = format!("[{:>6.1} s] {what}", t.elapsed().as_secs_f64());
+    println!("{line}");
+    log.push_str(&line);
+    log.push('\n');
+}
+
+fn read_images(dir: &Path) -> Result<Vec<(String, opencv::core::Mat)>> {
+    let mut v = Vec::new();
+    for i in calibrate::collect_inputs(&[dir.to_path_buf()])? {
+        if let calibrate::Input::Image(p) = i {
+            v.push((p.display().to_string(), calibrate::read_gray(&p)?));
+        }
+    }
+    Ok(v)
+}
+
+/// Runs the demo; returns the summary text (also written to `out/results/summary.md`).
+pub fn run_demo(o: &DemoOptions) -> Result<String> {
+    let t = Instant::now();
+    let mut log = String::new();
+    let mut cfg = if o.full { SimConfig::default() } else { SimConfig::demo() };
+    cfg.seed = o.seed;
+    if !o.full {
+        // Fast encoding for the reduced demo (larger files, same frames).
+        cfg.video.preset = 0;
+    }
+    let dir = &o.out;
+    let results = dir.join("results");
+    let wanted = toml::to_string_pretty(&cfg)?;
+    let have = std::fs::read_to_string(dir.join("sim.toml")).ok();
+    if !o.fresh && have.as_deref() == Some(wanted.as_str()) && dir.join("truth/runs.toml").exists() && dir.join("runs.toml").exists() {
+        stage(&mut log, &t, &format!("reusing the simulated dataset in {} (--fresh to re-simulate)", dir.display()));
+    } else {
+        stage(
+            &mut log,
+            &t,
+            &format!(
+                "simulating the stand at {}x{}: {} calibration views, {} sheet placements, {} runs per group ...",
+                cfg.resolution.0, cfg.resolution.1, cfg.calib_views, cfg.sheet_placements, cfg.runs_per_group
+            ),
+        );
+        let s = simulate(&cfg, dir, o.progress)?;
+        stage(&mut log, &t, &format!("simulated {} runs, {} frames", s.runs, s.frames));
+    }
+    let truth_cam = Camera::load(&dir.join("truth/camera.yaml"))?;
+    let truth_ground = Ground::load(&dir.join("truth/ground.yaml"))?;
+
+    // 1. Calibrate.
+    let board = BoardSpec::load(&dir.join("board.toml"))?;
+    let copts = CalibOptions {
+        progress: o.progress,
+        ..CalibOptions::default()
+    };
+    let cal = calibrate::calibrate_inputs(&board, &[dir.join("calib")], &copts)?;
+    cal.camera.save(&dir.join("camera.yaml"))?;
+    cal.report.save(&results.join("calibration.json"))?;
+    let c = &cal.camera;
+    let fe = [100.0 * (c.fx / truth_cam.fx - 1.0), 100.0 * (c.fy / truth_cam.fy - 1.0)];
+    let pe = [c.cx - truth_cam.cx, c.cy - truth_cam.cy];
+    stage(
+        &mut log,
+        &t,
+        &format!(
+            "calibrate: {} views, RMS {:.3} px, held-out {:.3} px; fx {:+.3} %, fy {:+.3} %, cx {:+.2} px, cy {:+.2} px against the truth",
+            cal.report.views_used,
+            cal.report.rms_px,
+            cal.report.holdout_rms_px.unwrap_or(f64::NAN),
+            fe[0],
+            fe[1],
+            pe[0],
+            pe[1]
+        ),
+    );
+
+    // 2. Ground.
+    let sheet = SheetSpec::load(&dir.join("sheet.toml"))?;
+    let ground_imgs = read_images(&dir.join("ground"))?;
+    let ground = crate::floor::ground_from_sheet(&cal.camera, &sheet, &ground_imgs)?;
+    ground.save(&dir.join("ground.yaml"))?;
+    let cc_err = (ground.camera_centre_m() - truth_ground.camera_centre_m()).norm() * 1000.0;
+    stage(
+        &mut log,
+        &t,
+        &format!(
+            "ground: reprojection {:.3} px, camera {:.3} m above the floor (true {:.3}), centre off by {:.1} mm",
+            ground.reprojection_px,
+            ground.camera_centre_m().z,
+            truth_ground.camera_centre_m().z,
+            cc_err
+        ),
+    );
+
+    // 3. Check.
+    let check_imgs = read_images(&dir.join("check"))?;
+    let report = crate::check::check_images(&cal.camera, Some(&ground), &sheet, &check_imgs, 0.002, 0.1)?;
+    crate::io::write_atomic(&results.join("check.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
+    crate::check::field_map(&report, &sheet, (3.0, 2.4)).write(&results.join("field_map.svg"), &crate::draw::WriteOptions::screen(2.0))?;
+    let truth_sheets: Vec<TrueSheetImage> = serde_json::from_str(&std::fs::read_to_string(dir.join("truth/sheets.json"))?)?;
+    let (mut sheet_err, mut sheet_yaw_err) = (0.0f64, 0.0f64);
+    for img in &report.images {
+        let Some(ts) = truth_sheets.iter().find(|ts| img.image.ends_with(&ts.image)) else { continue };
+        for m in &img.markers {
+            if let Some(tm) = ts.markers.iter().find(|tm| tm.id == m.id) {
+                sheet_err = sheet_err.max((m.x_m - tm.x_m).hypot(m.y_m - tm.y_m));
+                sheet_yaw_err = sheet_yaw_err.max(crate::trajectory::wrap_deg(m.yaw_deg - tm.yaw_deg).abs());
+            }
+        }
+    }
+    let e = &report.overall.errors;
+    stage(
+        &mut log,
+        &t,
+        &format!(
+            "check: {} placements, position error max {:.2} mm (rms {:.2}), orientation max {:.3} deg (rms {:.3}): {} at 2 mm / 0.1 deg; markers vs truth: {:.2} mm, {:.3} deg",
+            report.overall.images_measured,
+            e.pos_err_max_m * 1000.0,
+            e.pos_err_rms_m * 1000.0,
+            e.ang_err_max_deg,
+            e.ang_err_rms_deg,
+            if report.overall.pass { "PASS" } else { "FAIL" },
+            sheet_err * 1000.0,
+            sheet_yaw_err
+        ),
+    );
+
+    // 4. Track and compute statistics.
+    let popts = ProcessOptions {
+        trim: 1,
+        ddof: 1,
+        tracks_dir: dir.join("tracks"),
+        force: false,
+        progress: o.progress,
+    };
+    let manifest = load_manifest(&dir.join("runs.toml"))?;
+    let measured = process(&manifest, &popts)?;
+    write_outputs(&measured, &results)?;
+    let truth_manifest = load_manifest(&dir.join("truth/runs.toml"))?;
+    let truth = process(
+        &truth_manifest,
+        &ProcessOptions {
+            tracks_dir: results.join("unused"),
+            ..popts.clone()
+        },
+    )?;
+    // Tracking accuracy over all runs.
+    let stem = |p: &str| Path::new(p).file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+    let truth_runs: std::collections::BTreeMap<String, &crate::process::RunData> =
+        truth.runs.iter().flatten().map(|r| (stem(&r.name), r)).collect();
+    let (mut se, mut sa, mut n, mut total) = (0.0, 0.0, 0usize, 0usize);
+    for tr in truth_runs.values() {
+        total += tr.samples.len();
+    }
+    for mr in measured.runs.iter().flatten() {
+        if let Some(tr) = truth_runs.get(&stem(&mr.name)) {
+            for s in &mr.samples {
+                if let Some(ts) = tr.samples.get(s.frame as usize) {
+                    se += (s.x_p - ts.x_p).powi(2) + (s.y_p - ts.y_p).powi(2);
+                    sa += (s.phi_deg - ts.phi_deg).powi(2);
+                    n += 1;
+                }
+            }
+        }
+    }
+    let acc = DemoAccuracy {
+        focal_err_pct: fe,
+        principal_err_px: pe,
+        camera_centre_err_mm: cc_err,
+        sheet_marker_err_max_mm: sheet_err * 1000.0,
+        sheet_marker_yaw_err_max_deg: sheet_yaw_err,
+        track_pos_rms_mm: (se / n.max(1) as f64).sqrt() * 1000.0,
+        track_phi_rms_deg: (sa / n.max(1) as f64).sqrt(),
+        frames_measured: [n, total],
+    };
+    stage(
+        &mut log,
+        &t,
+        &format!(
+            "track: {} runs ({} tracked now), {} of {} frames measured; P error {:.2} mm RMS, phi error {:.3} deg RMS against the truth",
+            measured.runs.iter().map(|g| g.len()).sum::<usize>(),
+            measured.tracked,
+            n,
+            total,
+            acc.track_pos_rms_mm,
+            acc.track_phi_rms_deg
+        ),
+    );
+    for w in measured.warnings.iter().chain(&truth.warnings) {
+        stage(&mut log, &t, &format!("warning: {w}"));
+    }
+    crate::io::write_atomic(&results.join("accuracy.json"), serde_json::to_string_pretty(&acc)?.as_bytes())?;
+    let mut s = String::new();
+    writeln!(s, "# omnitrack demo: measured against ground truth\n")?;
+    writeln!(s, "```text\n{log}```\n")?;
+    writeln!(s, "## Table 4, measured by the vision pipeline\n\n{}", tables::table4_markdown(&measured.table4))?;
+    writeln!(s, "## Table 4 from the true trajectories\n\n{}", tables::table4_markdown(&truth.table4))?;
+    writeln!(s, "## Measured against truth\n\n{}", tables::table4_comparison_markdown(&measured.table4, &truth.table4))?;
+    writeln!(s, "## Table 2: trajectory angles, measured\n\n{}", tables::table2_markdown(&measured.groups))?;
+    writeln!(s, "## The paper's Table 4, for reference\n\n{}", tables::table4_markdown(&tables::paper_table4()))?;
+    writeln!(s, "Files: {}", results.display())?;
+    crate::io::write_atomic(&results.join("summary.md"), s.as_bytes()).context("summary")?;
+    Ok(s)
+}

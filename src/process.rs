@@ -1,0 +1,264 @@
+//! From a runs manifest to the paper's tables: tracks every video of the manifest (in
+//! parallel across videos, skipping runs whose trajectory is already up to date), computes
+//! the per-run and per-group statistics, and writes Table 4, Table 2 and the plots.
+//!
+//! A run that cannot be tracked or measured is reported and left out of its group with a
+//! warning; it never silently changes the numbers (the warnings are printed and written
+//! into the JSON report).
+
+use crate::camera::Camera;
+use crate::floor::Ground;
+use crate::manifest::{run_kind, Manifest, RunKind};
+use crate::report::tables::{self, GroupInfo, GroupReport, Table4};
+use crate::robot::RobotSpec;
+use crate::stats::{group_stats, run_stats, RunStats};
+use crate::trajectory::PoseSample;
+use anyhow::{anyhow, bail, Result};
+use rayon::prelude::*;
+use std::path::{Path, PathBuf};
+
+/// Options of a statistics run.
+#[derive(Debug, Clone)]
+pub struct ProcessOptions {
+    /// Runs dropped at each end of the drift ranking (the paper: 1).
+    pub trim: usize,
+    /// Delta degrees of freedom of the variance (1 = sample variance).
+    pub ddof: usize,
+    /// Where tracked trajectories of videos are kept.
+    pub tracks_dir: PathBuf,
+    /// Re-track videos even when their trajectory is up to date.
+    pub force: bool,
+    /// Show progress.
+    pub progress: bool,
+}
+
+/// One run of a group after tracking (or reading) it.
+pub struct RunData {
+    /// The run as named in the manifest.
+    pub name: String,
+    /// Its trajectory file (the CSV given, or the one tracking wrote).
+    pub trajectory: PathBuf,
+    /// Measured samples.
+    pub samples: Vec<PoseSample>,
+    /// Its statistics.
+    pub stats: RunStats,
+}
+
+/// Everything a statistics run produced.
+pub struct ProcessOutput {
+    /// Per-group reports (groups with too few usable runs are absent, see `warnings`).
+    pub groups: Vec<GroupReport>,
+    /// Runs per group (same order as `groups`).
+    pub runs: Vec<Vec<RunData>>,
+    /// Table 4.
+    pub table4: Table4,
+    /// Runs or groups left out, and why.
+    pub warnings: Vec<String>,
+    /// Videos tracked in this run (not taken from an up-to-date trajectory).
+    pub tracked: usize,
+}
+
+fn mtime(p: &Path) -> Option<std::time::SystemTime> {
+    std::fs::metadata(p).and_then(|m| m.modified()).ok()
+}
+
+/// The trajectory file of a video run.
+pub fn track_path(tracks_dir: &Path, video: &Path) -> PathBuf {
+    let stem = video.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "run".into());
+    tracks_dir.join(format!("{stem}.csv"))
+}
+
+/// Runs the statistics of a manifest, tracking its videos where needed.
+pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
+    // Tracking jobs: every video whose trajectory is missing or older than its inputs.
+    struct Job {
+        group: usize,
+        video: PathBuf,
+        out: PathBuf,
+    }
+    let mut jobs = Vec::new();
+    let mut seen = std::collections::BTreeMap::new();
+    for (gi, g) in m.groups.iter().enumerate() {
+        for r in &g.runs {
+            if run_kind(r) == RunKind::Video {
+                let out = track_path(&opts.tracks_dir, r);
+                if let Some(prev) = seen.insert(out.clone(), r.clone()) {
+                    bail!(
+                        "{}: videos {} and {} would share the trajectory file {}; rename one",
+                        m.source.display(),
+                        prev.display(),
+                        r.display(),
+                        out.display()
+                    );
+                }
+                let inputs = m.tracking_inputs(gi)?;
+                let newest = [r, &inputs.camera, &inputs.ground, &inputs.robot].iter().filter_map(|p| mtime(p)).max();
+                let fresh = matches!((mtime(&out), newest), (Some(o), Some(n)) if o >= n);
+                if opts.force || !fresh {
+                    jobs.push(Job {
+                        group: gi,
+                        video: r.clone(),
+                        out,
+                    });
+                }
+            }
+        }
+    }
+    let bar = crate::progress::bar(jobs.len() as u64, "tracking runs", opts.progress);
+    let failures: Vec<(PathBuf, String)> = jobs
+        .par_iter()
+        .with_max_len(1)
+        .filter_map(|j| {
+            let r = (|| -> Result<()> {
+                let inputs = m.tracking_inputs(j.group)?;
+                let cam = Camera::load(&inputs.camera)?;
+                let ground = Ground::load(&inputs.ground)?;
+                let robot = RobotSpec::load(&inputs.robot)?;
+                let (samples, _report) = crate::track::track(
+                    &crate::track::FrameSource::Video(j.video.clone()),
+                    &cam,
+                    &ground,
+                    &robot,
+                    &crate::track::TrackOptions::default(),
+                )?;
+                crate::trajectory::write_run_csv(&j.out, &samples)
+            })();
+            bar.inc(1);
+            r.err().map(|e| (j.video.clone(), format!("{e:#}")))
+        })
+        .collect();
+    bar.finish_and_clear();
+    let failed: std::collections::BTreeMap<PathBuf, String> = failures.into_iter().collect();
+
+    let mut warnings = Vec::new();
+    let mut groups = Vec::new();
+    let mut all_runs = Vec::new();
+    for g in &m.groups {
+        let info = GroupInfo::from_manifest(g)?;
+        let expected = g.expected_motion().map_err(|e| anyhow!("{}: {}: {e}", m.source.display(), g.label()))?;
+        let mut runs = Vec::new();
+        for r in &g.runs {
+            let name = r.display().to_string();
+            if let Some(e) = failed.get(r) {
+                warnings.push(format!("{}: left out of `{}`: tracking failed: {e}", name, g.label()));
+                continue;
+            }
+            let traj = match run_kind(r) {
+                RunKind::Video => track_path(&opts.tracks_dir, r),
+                RunKind::Trajectory => r.clone(),
+            };
+            let samples = match crate::trajectory::read_run_csv(&traj) {
+                Ok(s) => s,
+                Err(e) => {
+                    if run_kind(r) == RunKind::Trajectory {
+                        return Err(e);
+                    }
+                    warnings.push(format!("{name}: left out of `{}`: {e:#}", g.label()));
+                    continue;
+                }
+            };
+            match run_stats(&samples, &expected) {
+                Ok(stats) => runs.push(RunData {
+                    name,
+                    trajectory: traj,
+                    samples,
+                    stats,
+                }),
+                Err(e) => warnings.push(format!("{name}: left out of `{}`: {e:#}", g.label())),
+            }
+        }
+        let stats: Vec<RunStats> = runs.iter().map(|r| r.stats.clone()).collect();
+        match group_stats(&stats, opts.trim, opts.ddof) {
+            Ok(gs) => {
+                let named = runs.iter().map(|r| (r.name.clone(), r.stats.clone())).collect();
+                groups.push(GroupReport::new(info, named, &gs));
+                all_runs.push(runs);
+            }
+            Err(e) => warnings.push(format!("group `{}` left out: {e:#}", g.label())),
+        }
+    }
+    if groups.is_empty() {
+        bail!("{}: no group has enough usable runs: {}", m.source.display(), warnings.join("; "));
+    }
+    let table4 = tables::table4_from_reports(&groups)?;
+    Ok(ProcessOutput {
+        groups,
+        runs: all_runs,
+        table4,
+        warnings,
+        tracked: jobs.len(),
+    })
+}
+
+/// Writes the tables (Markdown, CSV, LaTeX, JSON, Table 2) and the plots into `dir`;
+/// returns the files written.
+pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
+    use crate::draw::WriteOptions;
+    use crate::report::plot;
+    let mut written = Vec::new();
+    let mut put = |name: &str, text: String| -> Result<()> {
+        let p = dir.join(name);
+        crate::io::write_atomic(&p, text.as_bytes())?;
+        written.push(p);
+        Ok(())
+    };
+    put("table4.md", tables::table4_markdown(&out.table4))?;
+    put("table4.csv", tables::table4_csv(&out.table4))?;
+    put("table4.tex", tables::table4_latex(&out.table4))?;
+    let mut json: serde_json::Value = serde_json::from_str(&tables::groups_json(&out.groups)?)?;
+    json["warnings"] = serde_json::json!(out.warnings);
+    put("table4.json", serde_json::to_string_pretty(&json)?)?;
+    put("table2.md", tables::table2_markdown(&out.groups))?;
+    let screen = WriteOptions::screen(2.0);
+    let mut bars: Vec<plot::DriftBar> = Vec::new();
+    for (g, runs) in out.groups.iter().zip(&out.runs) {
+        let slug: String = g.label.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+        let series: Vec<plot::TrajectorySeries> = runs
+            .iter()
+            .map(|r| plot::TrajectorySeries {
+                label: Path::new(&r.name).file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default(),
+                points: r.samples.iter().map(|s| (s.x_p, s.y_p, s.phi_deg)).collect(),
+            })
+            .collect();
+        let p = dir.join(format!("trajectories_{slug}.svg"));
+        plot::trajectory_plot(&series, &format!("Point P, {}", g.label)).write(&p, &screen)?;
+        written.push(p);
+        let heading: Vec<(String, Vec<(f64, f64)>)> = runs
+            .iter()
+            .map(|r| {
+                let mut d = 0.0;
+                let mut pts = Vec::with_capacity(r.samples.len());
+                for w in r.samples.windows(2) {
+                    d += (w[1].x_p - w[0].x_p).hypot(w[1].y_p - w[0].y_p);
+                    pts.push((d, w[1].phi_deg));
+                }
+                (Path::new(&r.name).file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default(), pts)
+            })
+            .collect();
+        let p = dir.join(format!("heading_{slug}.svg"));
+        plot::heading_plot(&heading, &format!("Heading against distance, {}", g.label)).write(&p, &screen)?;
+        written.push(p);
+        let entry = match bars.iter_mut().find(|b| (b.trajectory_angle_deg - g.trajectory_angle_deg).abs() < 0.01) {
+            Some(b) => b,
+            None => {
+                bars.push(plot::DriftBar {
+                    trajectory_angle_deg: g.trajectory_angle_deg,
+                    no_correction: None,
+                    with_correction: None,
+                });
+                bars.last_mut().ok_or_else(|| anyhow!("drift bars"))?
+            }
+        };
+        let v = Some((g.drift_mean_deg_per_m, g.final_err_std_deg));
+        if g.correction {
+            entry.with_correction = v;
+        } else {
+            entry.no_correction = v;
+        }
+    }
+    bars.sort_by(|a, b| a.trajectory_angle_deg.total_cmp(&b.trajectory_angle_deg));
+    let p = dir.join("drift.svg");
+    plot::drift_plot(&bars).write(&p, &screen)?;
+    written.push(p);
+    Ok(written)
+}

@@ -1,0 +1,411 @@
+//! `omnitrack simulate`: a complete dataset of the simulated stand with exact ground truth.
+//!
+//! ```text
+//! DIR/board.toml, sheet.toml, robot.toml   definitions the pipeline reads
+//! DIR/calib/view_NN.png                     ChArUco board held under the camera
+//! DIR/ground/ground.png                     the A0 sheet at the floor frame's origin
+//! DIR/check/sheet_NN.png                    the A0 sheet at several places in the field
+//! DIR/runs/<group>_NN.mp4                   run videos (H.264)
+//! DIR/runs.toml                             manifest of the videos (for `process`)
+//! DIR/truth/camera.yaml, ground.yaml        the true camera and floor frame
+//! DIR/truth/sheets.json                     true sheet placements and marker poses
+//! DIR/truth/runs/<group>_NN.csv             true P and phi of every frame (run.csv format)
+//! DIR/truth/runs.toml                       manifest of the true trajectories
+//! ```
+
+use crate::board::{Board, BoardSpec};
+use crate::manifest::{Defaults, Group, Manifest};
+use crate::robot::RobotSpec;
+use crate::sheet::SheetSpec;
+use crate::sim::render::{render_still, rot_z, PlanarObject, Pose, RayMap, StillOptions};
+use crate::sim::run_video::{RobotLook, RunRenderer};
+use crate::sim::stand::{render_board_view, StandConfig};
+use crate::sim::surfaces::{MarkerSurface, PlacedMarker, PAPER};
+use crate::sim::vehicle::{self, GroupOptions, VehicleParams};
+use crate::sim::video::{VideoSettings, VideoWriter};
+use crate::trajectory::PoseSample;
+use anyhow::{anyhow, bail, Context, Result};
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+/// The default board, sheet and robot files (the same as calib/ and data/).
+pub const DEFAULT_BOARD_TOML: &str = include_str!("../../calib/board.toml");
+/// The default A0 sheet.
+pub const DEFAULT_SHEET_TOML: &str = include_str!("../../calib/a0_sheet.toml");
+/// The default robot.
+pub const DEFAULT_ROBOT_TOML: &str = include_str!("../../data/robot.toml");
+
+/// Everything `simulate` can be told (sim.toml); every field has a default.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SimConfig {
+    /// Seed of every random draw (poses, disturbances, noise).
+    pub seed: u64,
+    /// Output resolution (px); the stand's optics are scaled to it.
+    pub resolution: (u32, u32),
+    /// Video frame rate.
+    pub fps: f64,
+    /// Runs per group (trajectory angle x correction).
+    pub runs_per_group: usize,
+    /// Calibration images.
+    pub calib_views: usize,
+    /// A0 sheet images across the field.
+    pub sheet_placements: usize,
+    /// Cruise speed of the runs (mm/s); the ride types' own when absent.
+    pub cruise_speed_mm_s: Option<f64>,
+    /// Trajectory angles to simulate (deg); the paper's four when empty.
+    pub trajectory_angles_deg: Vec<f64>,
+    /// The stand at 4K (scaled to `resolution`).
+    pub stand: StandConfig,
+    /// Video encoder.
+    pub video: VideoSettings,
+    /// The vehicle model.
+    pub vehicle: VehicleParams,
+    /// Scale of the printed sheet as rendered (1.0 = true; 1.01 renders a sheet printed
+    /// 1 % too large, which the accuracy check must catch).
+    pub sheet_print_scale: f64,
+}
+
+impl Default for SimConfig {
+    fn default() -> Self {
+        SimConfig {
+            seed: 1,
+            resolution: (3840, 2160),
+            fps: 30.0,
+            runs_per_group: 10,
+            calib_views: 40,
+            sheet_placements: 6,
+            cruise_speed_mm_s: None,
+            trajectory_angles_deg: vec![],
+            stand: StandConfig::default(),
+            video: VideoSettings::default(),
+            vehicle: VehicleParams::default(),
+            sheet_print_scale: 1.0,
+        }
+    }
+}
+
+impl SimConfig {
+    /// The reduced dataset of `omnitrack demo`: 1920 x 1080, 10 fps, 5 runs per group.
+    pub fn demo() -> SimConfig {
+        SimConfig {
+            resolution: (1920, 1080),
+            fps: 10.0,
+            runs_per_group: 5,
+            calib_views: 24,
+            sheet_placements: 6,
+            cruise_speed_mm_s: Some(250.0),
+            ..SimConfig::default()
+        }
+    }
+
+    /// Reads sim.toml (missing fields take their defaults).
+    pub fn load(path: &Path) -> Result<SimConfig> {
+        let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
+        toml::from_str(&text).map_err(|e| anyhow!("{}: {}", path.display(), e.to_string().split_whitespace().collect::<Vec<_>>().join(" ")))
+    }
+
+    /// The stand at the configured resolution.
+    pub fn stand(&self) -> StandConfig {
+        self.stand.at_resolution(self.resolution.0, self.resolution.1)
+    }
+}
+
+/// A sheet placement: the sheet frame's origin and yaw in the floor frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SheetPlacement {
+    /// Origin x (m).
+    pub x_m: f64,
+    /// Origin y (m).
+    pub y_m: f64,
+    /// Yaw (deg).
+    pub yaw_deg: f64,
+}
+
+impl SheetPlacement {
+    /// Sheet frame -> floor frame (the sheet lies 0.5 mm above the floor).
+    pub fn pose(&self) -> Pose {
+        Pose {
+            r: rot_z(self.yaw_deg),
+            t: Vector3::new(self.x_m, self.y_m, 0.0005),
+        }
+    }
+
+    /// A point of the sheet frame in the floor frame (x, y).
+    pub fn to_floor(&self, p: (f64, f64)) -> (f64, f64) {
+        let q = self.pose().apply(&Vector3::new(p.0, p.1, 0.0));
+        (q.x, q.y)
+    }
+}
+
+/// Placements of the sheet across the field: centres on a 3 x 2 grid, various yaws.
+pub fn sheet_placements(sheet: &SheetSpec, n: usize, field_m: (f64, f64)) -> Vec<SheetPlacement> {
+    let yaws = [0.0, 90.0, 15.0, -20.0, 180.0, 45.0, -75.0, 120.0];
+    (0..n)
+        .map(|k| {
+            let (i, j) = (k % 3, (k / 3) % 2);
+            let c = (field_m.0 * (0.2 + 0.3 * i as f64), field_m.1 * (0.3 + 0.4 * j as f64));
+            let yaw: f64 = yaws[k % yaws.len()] + 3.0 * (k / 6) as f64;
+            let (s, co) = yaw.to_radians().sin_cos();
+            let (hw, hh) = (0.5 * sheet.width_m, 0.5 * sheet.height_m);
+            // Origin = centre - R (w/2, h/2).
+            SheetPlacement {
+                x_m: c.0 - (co * hw - s * hh),
+                y_m: c.1 - (s * hw + co * hh),
+                yaw_deg: yaw,
+            }
+        })
+        .collect()
+}
+
+/// The sheet as a renderable surface.
+pub fn sheet_object(sheet: &SheetSpec, placement: &SheetPlacement) -> Result<PlanarObject> {
+    let dict = crate::detect::dictionary_by_name(&sheet.dictionary)?;
+    let markers = sheet
+        .markers
+        .iter()
+        .map(|m| {
+            Ok(PlacedMarker {
+                centre_m: (m.x_m, m.y_m),
+                size_m: m.size_m,
+                yaw_deg: m.yaw_deg,
+                bits: crate::detect::marker_bits(&dict, m.id)?,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(PlanarObject {
+        pose: placement.pose(),
+        surface: Arc::new(MarkerSurface::new((0.0, 0.0, sheet.width_m, sheet.height_m), PAPER, 0.0, markers)),
+    })
+}
+
+/// True pose of one sheet marker in the floor frame.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrueMarker {
+    /// Id.
+    pub id: i32,
+    /// Centre x (m).
+    pub x_m: f64,
+    /// Centre y (m).
+    pub y_m: f64,
+    /// Yaw (deg).
+    pub yaw_deg: f64,
+}
+
+/// Ground truth of one sheet image.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct TrueSheetImage {
+    /// Image path relative to the dataset.
+    pub image: String,
+    /// Where the sheet lay.
+    pub placement: SheetPlacement,
+    /// Its markers in the floor frame.
+    pub markers: Vec<TrueMarker>,
+}
+
+/// What `simulate` wrote.
+#[derive(Debug, Clone, Serialize)]
+pub struct DatasetSummary {
+    /// Dataset folder.
+    pub dir: PathBuf,
+    /// Calibration images.
+    pub calib_images: usize,
+    /// Check images.
+    pub check_images: usize,
+    /// Run videos.
+    pub runs: usize,
+    /// Video frames rendered.
+    pub frames: usize,
+    /// Wall time (s).
+    pub elapsed_s: f64,
+}
+
+/// Group file-name stem, e.g. "a18_nc".
+pub fn group_stem(angle_deg: f64, correction: bool) -> String {
+    format!("a{}_{}", angle_deg.round() as i64, if correction { "wc" } else { "nc" })
+}
+
+fn write_png(path: &Path, m: &opencv::core::Mat) -> Result<()> {
+    let tmp = crate::io::temp_path_for(path)?;
+    if !opencv::imgcodecs::imwrite(tmp.path(), m, &opencv::core::Vector::new())? {
+        bail!("{}: cannot write the image", path.display());
+    }
+    tmp.commit()
+}
+
+/// Writes the whole dataset into `dir`.
+pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSummary> {
+    let start = std::time::Instant::now();
+    if cfg.runs_per_group == 0 || !(cfg.fps > 0.0) {
+        bail!("sim config: `runs_per_group` and `fps` must be positive");
+    }
+    let stand = cfg.stand();
+    let cam = stand.camera();
+    let board_spec: BoardSpec = toml::from_str(DEFAULT_BOARD_TOML)?;
+    let sheet: SheetSpec = toml::from_str(DEFAULT_SHEET_TOML)?;
+    let robot: RobotSpec = toml::from_str(DEFAULT_ROBOT_TOML)?;
+    let board = Board::new(board_spec)?;
+    std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
+    crate::io::write_atomic(&dir.join("board.toml"), DEFAULT_BOARD_TOML.as_bytes())?;
+    crate::io::write_atomic(&dir.join("sheet.toml"), DEFAULT_SHEET_TOML.as_bytes())?;
+    crate::io::write_atomic(&dir.join("robot.toml"), DEFAULT_ROBOT_TOML.as_bytes())?;
+    crate::io::write_atomic(&dir.join("sim.toml"), toml::to_string_pretty(cfg)?.as_bytes())?;
+    cam.save(&dir.join("truth/camera.yaml"))?;
+    stand.true_ground().save(&dir.join("truth/ground.yaml"))?;
+    let map = Arc::new(RayMap::new(&cam)?);
+    let still = |seed: u64| StillOptions {
+        samples: stand.samples,
+        sensor: stand.sensor,
+        background: 0.3,
+        seed,
+    };
+
+    // Calibration views.
+    let poses = stand.calibration_poses(board.spec.size_m(), cfg.calib_views, cfg.seed ^ 0xCA1B);
+    let bar = crate::progress::bar(poses.len() as u64, "calibration views", progress);
+    for (k, p) in poses.iter().enumerate() {
+        let img = render_board_view(&stand, &map, &board.layout, p, cfg.seed.wrapping_mul(1000) + k as u64)?;
+        write_png(&dir.join(format!("calib/view_{k:02}.png")), &img)?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+
+    // The sheet at the origin of the floor frame, then across the field.
+    let printed = sheet.scaled(cfg.sheet_print_scale);
+    let floor_to_camera = stand.floor_to_camera();
+    let origin = SheetPlacement {
+        x_m: 0.0,
+        y_m: 0.0,
+        yaw_deg: 0.0,
+    };
+    let img = render_still(&cam, &map, &[stand.floor(), sheet_object(&printed, &origin)?], &floor_to_camera, &still(cfg.seed ^ 0x6120))?;
+    write_png(&dir.join("ground/ground.png"), &img)?;
+    let mut truth_sheets = vec![true_sheet(&printed, &origin, "ground/ground.png")];
+    let placements = sheet_placements(&sheet, cfg.sheet_placements, stand.field_m);
+    for (k, pl) in placements.iter().enumerate() {
+        let name = format!("check/sheet_{k:02}.png");
+        let img = render_still(&cam, &map, &[stand.floor(), sheet_object(&printed, pl)?], &floor_to_camera, &still(cfg.seed ^ (0x5EE7 + k as u64)))?;
+        write_png(&dir.join(&name), &img)?;
+        truth_sheets.push(true_sheet(&printed, pl, &name));
+    }
+    crate::io::write_atomic(&dir.join("truth/sheets.json"), serde_json::to_string_pretty(&truth_sheets)?.as_bytes())?;
+
+    // Runs.
+    let mut rides = vehicle::paper_ride_types();
+    if !cfg.trajectory_angles_deg.is_empty() {
+        rides.retain(|r| cfg.trajectory_angles_deg.iter().any(|a| (a - r.alpha_deg).abs() < 0.05));
+        if rides.is_empty() {
+            bail!("sim config: `trajectory_angles_deg` names none of the ride types 18.44, 45, 71.56, 90");
+        }
+    }
+    if let Some(v) = cfg.cruise_speed_mm_s {
+        for r in &mut rides {
+            r.cruise_speed_mm_s = v;
+        }
+    }
+    let gopts = GroupOptions {
+        fps: cfg.fps,
+        ..GroupOptions::default()
+    };
+    let mut renderer = RunRenderer::new(&cam, map.clone(), floor_to_camera, vec![stand.floor()], &robot, &RobotLook::default(), &stand.sensor, stand.samples)?;
+    let mut video_groups = Vec::new();
+    let mut truth_groups = Vec::new();
+    let mut total_frames = 0;
+    let mut runs = 0;
+    let n_runs = rides.len() * 2 * cfg.runs_per_group;
+    let bar = crate::progress::bar(n_runs as u64, "run videos", progress);
+    for (ri, ride) in rides.iter().enumerate() {
+        for correction in [false, true] {
+            let specs = vehicle::group_run_specs(ride, correction, cfg.runs_per_group, cfg.seed.wrapping_add(ri as u64 * 7919), &gopts);
+            let stem = group_stem(ride.alpha_deg, correction);
+            let mut videos = Vec::new();
+            let mut truths = Vec::new();
+            for (k, spec) in specs.iter().enumerate() {
+                let truth = vehicle::simulate_run(&cfg.vehicle, spec)?;
+                let name = format!("{stem}_{:02}", k + 1);
+                let video = dir.join(format!("runs/{name}.mp4"));
+                let mut vw = VideoWriter::create(&video, cam.width, cam.height, cfg.fps, &cfg.video)?;
+                for (f, p) in truth.iter().enumerate() {
+                    let seed = cfg.seed ^ ((runs as u64) << 32) ^ f as u64;
+                    vw.write_frame(renderer.frame(p.x_p, p.y_p, p.phi_deg, seed)?)?;
+                }
+                total_frames += vw.finish()?;
+                let samples: Vec<PoseSample> = truth
+                    .iter()
+                    .enumerate()
+                    .map(|(f, p)| PoseSample {
+                        frame: f as u64,
+                        time_s: p.time_s,
+                        x_p: p.x_p,
+                        y_p: p.y_p,
+                        phi_deg: p.phi_deg,
+                        residual_mm: 0.0,
+                    })
+                    .collect();
+                crate::trajectory::write_run_csv(&dir.join(format!("truth/runs/{name}.csv")), &samples)?;
+                videos.push(video.clone());
+                truths.push(dir.join(format!("truth/runs/{name}.csv")));
+                runs += 1;
+                bar.inc(1);
+            }
+            let group = |runs: Vec<PathBuf>| Group {
+                name: Some(stem.clone()),
+                trajectory_angle_deg: Some(ride.alpha_deg),
+                drives: None,
+                speed_mm_s: Some(ride.cruise_speed_mm_s),
+                correction,
+                runs,
+                ..Group::default()
+            };
+            video_groups.push(group(videos));
+            truth_groups.push(group(truths));
+        }
+    }
+    bar.finish_and_clear();
+    let videos = Manifest {
+        source: dir.join("runs.toml"),
+        defaults: Defaults {
+            camera: Some(dir.join("camera.yaml")),
+            ground: Some(dir.join("ground.yaml")),
+            robot: Some(dir.join("robot.toml")),
+        },
+        groups: video_groups,
+    };
+    crate::manifest::write_manifest(&dir.join("runs.toml"), &videos)?;
+    let truths = Manifest {
+        source: dir.join("truth/runs.toml"),
+        defaults: Defaults::default(),
+        groups: truth_groups,
+    };
+    crate::manifest::write_manifest(&dir.join("truth/runs.toml"), &truths)?;
+    Ok(DatasetSummary {
+        dir: dir.to_path_buf(),
+        calib_images: poses.len(),
+        check_images: placements.len(),
+        runs,
+        frames: total_frames,
+        elapsed_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+fn true_sheet(sheet: &SheetSpec, pl: &SheetPlacement, image: &str) -> TrueSheetImage {
+    TrueSheetImage {
+        image: image.to_string(),
+        placement: *pl,
+        markers: sheet
+            .markers
+            .iter()
+            .map(|m| {
+                let (x, y) = pl.to_floor((m.x_m, m.y_m));
+                TrueMarker {
+                    id: m.id,
+                    x_m: x,
+                    y_m: y,
+                    yaw_deg: crate::trajectory::wrap_deg(m.yaw_deg + pl.yaw_deg),
+                }
+            })
+            .collect(),
+    }
+}
