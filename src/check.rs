@@ -235,7 +235,7 @@ pub fn check_images(cam: &Camera, ground: Option<&Ground>, sheet: &SheetSpec, im
     if !(tol_m > 0.0 && tol_deg > 0.0) {
         bail!("tolerances must be positive (--tol-m {tol_m}, --tol-deg {tol_deg})");
     }
-    let mut det = floor::sheet_detector(sheet)?;
+    let mut det = floor::sheet_detector(sheet, cam)?;
     let mut out = Vec::new();
     for (name, gray) in images {
         if gray.cols() as u32 != cam.width || gray.rows() as u32 != cam.height {

@@ -147,6 +147,8 @@ pub struct MarkerDetector {
     ids: Vector<i32>,
     rejected: Vector<Vector<Point2f>>,
     refine_pts: Vector<Point2f>,
+    edges: crate::edges::EdgeRefiner,
+    camera: Option<crate::camera::Camera>,
     out: Vec<DetectedMarker>,
 }
 
@@ -166,6 +168,8 @@ impl MarkerDetector {
             ids: Vector::new(),
             rejected: Vector::new(),
             refine_pts: Vector::new(),
+            edges: Default::default(),
+            camera: None,
             out: Vec::new(),
         })
     }
@@ -173,6 +177,12 @@ impl MarkerDetector {
     /// The dictionary this detector reads.
     pub fn dictionary(&self) -> &Ptr<Dictionary> {
         &self.dict
+    }
+
+    /// Refines corners from the marker edges in the undistorted image of `camera` (see
+    /// [`crate::edges`]); without a camera the edges are fitted in the raw image.
+    pub fn set_camera(&mut self, camera: &crate::camera::Camera) {
+        self.camera = Some(camera.clone());
     }
 
     /// Mutable access to OpenCV's detector parameters, for callers that tune them.
@@ -212,7 +222,16 @@ impl MarkerDetector {
             }
             let mut c = [(0.0, 0.0); 4];
             for (k, p) in self.refine_pts.iter().enumerate().take(4) {
-                c[k] = (p.x as f64 + offset.0 as f64, p.y as f64 + offset.1 as f64);
+                c[k] = (p.x as f64, p.y as f64);
+            }
+            if self.opts.subpixel {
+                if let Some(e) = self.edges.refine(gray, &c, cells as usize, offset, self.camera.as_ref())? {
+                    c = e;
+                }
+            }
+            for p in &mut c {
+                p.0 += offset.0 as f64;
+                p.1 += offset.1 as f64;
             }
             self.out.push(DetectedMarker { id, corners_px: c });
         }

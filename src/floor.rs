@@ -272,16 +272,19 @@ pub fn detect_sheet(sheet: &SheetSpec, det: &mut MarkerDetector, gray: &Mat, nam
     })
 }
 
-/// A marker detector for a sheet: its dictionary, sub-pixel refinement.
-pub fn sheet_detector(sheet: &SheetSpec) -> Result<MarkerDetector> {
+/// A marker detector for a sheet seen by `cam`: its dictionary, corners refined from the
+/// marker edges in the undistorted image.
+pub fn sheet_detector(sheet: &SheetSpec, cam: &Camera) -> Result<MarkerDetector> {
     let dict = crate::detect::dictionary_by_name(&sheet.dictionary)?;
-    MarkerDetector::new(&dict, crate::detect::DetectorOptions::default())
+    let mut d = MarkerDetector::new(&dict, crate::detect::DetectorOptions::default())?;
+    d.set_camera(cam);
+    Ok(d)
 }
 
 /// Finds the floor frame from images of the sheet lying on the floor (camera and sheet
 /// not moved between them): solvePnP over the corners of all sheet markers of all images.
 pub fn ground_from_sheet(cam: &Camera, sheet: &SheetSpec, images: &[(String, Mat)]) -> Result<Ground> {
-    let mut det = sheet_detector(sheet)?;
+    let mut det = sheet_detector(sheet, cam)?;
     let mut obj = Vector::<Point3f>::new();
     let mut img = Vector::<Point2f>::new();
     let mut used_images = 0;

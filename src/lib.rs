@@ -39,3 +39,4 @@ pub mod track;
 pub mod process;
 pub mod check;
 pub mod demo;
+pub mod edges;

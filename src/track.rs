@@ -92,7 +92,8 @@ impl Tracker {
     pub fn new(camera: &Camera, ground: &Ground, robot: &RobotSpec) -> Result<Tracker> {
         robot.validate()?;
         let dict = crate::detect::dictionary_by_name(&robot.dictionary)?;
-        let detector = MarkerDetector::new(&dict, DetectorOptions::default())?;
+        let mut detector = MarkerDetector::new(&dict, DetectorOptions::default())?;
+        detector.set_camera(camera);
         Ok(Tracker {
             robot: robot.clone(),
             projector: PlaneProjector::new(camera, ground)?,

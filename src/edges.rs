@@ -1,0 +1,188 @@
+//! Sub-pixel marker corners from the marker's four edges: the edge is located at many
+//! points along each side (by the area under the intensity profile across it), a line
+//! is fitted to each side, and the corners are the intersections of adjacent lines.
+//!
+//! cornerSubPix, which OpenCV's aruco offers, looks only at a small square window around
+//! each corner; on the L-shaped outer corner of a marker that is rotated in the image it
+//! is biased (by ~0.1 px, a rotation error of ~0.2 deg on a 55 px marker that changes
+//! sign with the marker's angle). An edge is measured along its whole length instead,
+//! and the area under a profile across a step edge fixes the step's position exactly for
+//! pixel-area sampling and any symmetric blur.
+//!
+//! With a camera, the edge points are undistorted before the lines are fitted (a straight
+//! edge is curved in the distorted image by up to a few tenths of a pixel over a marker),
+//! and the corners are mapped back into the distorted image.
+
+use crate::camera::Camera;
+use anyhow::Result;
+use opencv::core::{Mat, Point2d};
+use opencv::prelude::*;
+
+/// Reusable buffers of the edge refinement (no allocation per frame once warm).
+#[derive(Default)]
+pub struct EdgeRefiner {
+    points: Vec<Point2d>,
+    counts: [usize; 4],
+    normalized: Vec<Point2d>,
+    profile: Vec<f64>,
+}
+
+#[inline]
+fn bilinear(data: &[u8], step: usize, w: usize, h: usize, x: f64, y: f64) -> Option<f64> {
+    if x < 0.0 || y < 0.0 {
+        return None;
+    }
+    let (i, j) = (x as usize, y as usize);
+    if i + 1 >= w || j + 1 >= h {
+        return None;
+    }
+    let (fx, fy) = (x - i as f64, y - j as f64);
+    let a = data[j * step + i] as f64;
+    let b = data[j * step + i + 1] as f64;
+    let c = data[(j + 1) * step + i] as f64;
+    let d = data[(j + 1) * step + i + 1] as f64;
+    Some((a + (b - a) * fx) * (1.0 - fy) + (c + (d - c) * fx) * fy)
+}
+
+/// Total least squares line through points: (centroid, unit direction).
+fn fit_line(p: &[Point2d]) -> Option<((f64, f64), (f64, f64))> {
+    if p.len() < 3 {
+        return None;
+    }
+    let n = p.len() as f64;
+    let (mx, my) = p.iter().fold((0.0, 0.0), |a, q| (a.0 + q.x, a.1 + q.y));
+    let (mx, my) = (mx / n, my / n);
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for q in p {
+        let (dx, dy) = (q.x - mx, q.y - my);
+        sxx += dx * dx;
+        sxy += dx * dy;
+        syy += dy * dy;
+    }
+    let theta = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    Some(((mx, my), (theta.cos(), theta.sin())))
+}
+
+fn intersect(a: ((f64, f64), (f64, f64)), b: ((f64, f64), (f64, f64))) -> Option<(f64, f64)> {
+    let ((px, py), (dx, dy)) = a;
+    let ((qx, qy), (ex, ey)) = b;
+    let den = dx * ey - dy * ex;
+    if den.abs() < 1e-9 {
+        return None;
+    }
+    let t = ((qx - px) * ey - (qy - py) * ex) / den;
+    Some((px + t * dx, py + t * dy))
+}
+
+impl EdgeRefiner {
+    /// Refines the four corners (pixels of `gray`, OpenCV order, clockwise on screen) of
+    /// a marker whose printed grid has `cells` cells per side including the border.
+    /// `offset` is the position of `gray` in the full image and `camera` (if given)
+    /// undistorts the edge points. Returns `None` when an edge cannot be measured (too
+    /// short, no contrast, out of the image): keep the corners as they were.
+    pub fn refine(&mut self, gray: &Mat, corners: &[(f64, f64); 4], cells: usize, offset: (i32, i32), camera: Option<&Camera>) -> Result<Option<[(f64, f64); 4]>> {
+        let (w, h) = (gray.cols() as usize, gray.rows() as usize);
+        if !gray.is_continuous() || gray.typ() != opencv::core::CV_8UC1 {
+            return Ok(None);
+        }
+        let step = w;
+        let data = gray.data_bytes()?;
+        self.points.clear();
+        for k in 0..4 {
+            let start = self.points.len();
+            let (a, b) = (corners[k], corners[(k + 1) % 4]);
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            let len = dx.hypot(dy);
+            let cell = len / cells as f64;
+            if len < 12.0 || cell < 2.0 {
+                return Ok(None);
+            }
+            let (ux, uy) = (dx / len, dy / len);
+            // Outward normal of a clockwise (on screen) polygon.
+            let (nx, ny) = (uy, -ux);
+            let reach = (0.4 * cell).clamp(1.5, 8.0);
+            let margin = 0.8 * cell;
+            let n_prof = ((2.0 * reach) / 0.25) as usize + 1;
+            let mut t = margin;
+            while t <= len - margin {
+                let (px, py) = (a.0 + ux * t, a.1 + uy * t);
+                self.profile.clear();
+                let mut ok = true;
+                for s in 0..n_prof {
+                    let o = -reach + 0.25 * s as f64;
+                    match bilinear(data, step, w, h, px + nx * o, py + ny * o) {
+                        Some(v) => self.profile.push(v),
+                        None => {
+                            ok = false;
+                            break;
+                        }
+                    }
+                }
+                t += 1.0;
+                if !ok {
+                    continue;
+                }
+                let m = self.profile.len();
+                let inside = (self.profile[0] + self.profile[1] + self.profile[2]) / 3.0;
+                let outside = (self.profile[m - 1] + self.profile[m - 2] + self.profile[m - 3]) / 3.0;
+                if (outside - inside).abs() < 20.0 {
+                    continue;
+                }
+                // Area method: for a step from `inside` to `outside` at offset e, the
+                // integral of the normalised profile over [-reach, end] is end - e.
+                // It is exact for pixel-area sampling and any symmetric blur (unlike
+                // interpolating the 50 % crossing, which is biased by the sub-pixel phase).
+                let span = outside - inside;
+                let mut area = 0.0;
+                for s in 0..m - 1 {
+                    let q0 = (self.profile[s] - inside) / span;
+                    let q1 = (self.profile[s + 1] - inside) / span;
+                    area += 0.125 * (q0 + q1);
+                }
+                let end = -reach + 0.25 * (m - 1) as f64;
+                let e = end - area;
+                if e.abs() < reach - 0.5 {
+                    self.points.push(Point2d::new(px + nx * e + offset.0 as f64, py + ny * e + offset.1 as f64));
+                }
+            }
+            self.counts[k] = self.points.len() - start;
+            if self.counts[k] < 5 {
+                return Ok(None);
+            }
+        }
+        // Into undistorted coordinates, where the edges are straight.
+        let pts: &[Point2d] = match camera {
+            Some(cam) => {
+                cam.undistort_to_normalized(&self.points, &mut self.normalized)?;
+                &self.normalized
+            }
+            None => &self.points,
+        };
+        let mut lines = [((0.0, 0.0), (0.0, 0.0)); 4];
+        let mut s = 0;
+        for (k, line) in lines.iter_mut().enumerate() {
+            let seg = &pts[s..s + self.counts[k]];
+            s += self.counts[k];
+            let Some(l) = fit_line(seg) else { return Ok(None) };
+            *line = l;
+        }
+        let mut out = [(0.0, 0.0); 4];
+        for k in 0..4 {
+            // Corner k joins side k-1 (corner k-1 -> k) and side k (corner k -> k+1).
+            let Some(p) = intersect(lines[(k + 3) % 4], lines[k]) else { return Ok(None) };
+            let px = match camera {
+                Some(cam) => cam.project_normalized(p.0, p.1),
+                None => p,
+            };
+            out[k] = (px.0 - offset.0 as f64, px.1 - offset.1 as f64);
+        }
+        // A refinement that moved a corner by more than a cell is not trusted.
+        for k in 0..4 {
+            let side = (corners[(k + 1) % 4].0 - corners[k].0).hypot(corners[(k + 1) % 4].1 - corners[k].1);
+            if (out[k].0 - corners[k].0).hypot(out[k].1 - corners[k].1) > side / cells as f64 {
+                return Ok(None);
+            }
+        }
+        Ok(Some(out))
+    }
+}
