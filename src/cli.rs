@@ -482,6 +482,9 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
         max_frames: a.max_frames,
     };
     let (samples, report) = crate::track::track(&source, &cam, &ground, &robot, &opts)?;
+    if let (Some(s), true) = (&report.stopped_early, a.strict) {
+        bail!("{}: {s} (--strict: nothing written)", report.source);
+    }
     crate::trajectory::write_run_csv(&a.out, &samples)?;
     if let Some(r) = &a.report {
         crate::io::write_atomic(r, serde_json::to_string_pretty(&report)?.as_bytes())?;
@@ -508,9 +511,6 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
     );
     if let Some(s) = &report.stopped_early {
         eprintln!("omnitrack: warning: {}: {s}", report.source);
-        if a.strict {
-            bail!("{}: {s} (--strict)", report.source);
-        }
     }
     println!("wrote {}", a.out.display());
     Ok(Outcome::Ok)

@@ -74,17 +74,17 @@ impl Ground {
         if r.rows() != 3 || r.cols() != 3 {
             bail!("{p}: field `R_floor_to_camera` must be 3x3");
         }
-        let t = camera::read_mat(&fs, path, "t_floor_to_camera")?;
-        if t.total() != 3 {
-            bail!("{p}: field `t_floor_to_camera` must hold 3 numbers");
-        }
         let rv = camera::mat_to_vec(&r);
-        let tv = camera::mat_to_vec(&t);
         let rm = Matrix3::from_row_slice(&rv);
         let ortho = (rm * rm.transpose() - Matrix3::identity()).abs().max();
         if ortho > 1e-6 || (rm.determinant() - 1.0).abs() > 1e-6 {
             bail!("{p}: field `R_floor_to_camera` is not a rotation matrix");
         }
+        let t = camera::read_mat(&fs, path, "t_floor_to_camera")?;
+        if t.total() != 3 {
+            bail!("{p}: field `t_floor_to_camera` must hold 3 numbers");
+        }
+        let tv = camera::mat_to_vec(&t);
         let reprojection_px = camera::read_real(&fs, path, "reprojection_px")?;
         let count = |k: &str| -> Result<usize> {
             Ok(match camera::node(&fs, k)? {
@@ -240,6 +240,51 @@ pub fn planar_marker_pose(proj: &mut PlaneProjector, corners_px: &[(f64, f64); 4
         y_m: t.ty_m,
         yaw_deg: t.theta_rad.to_degrees(),
         residual_mm: rms * 1000.0,
+    })
+}
+
+/// A marker pose from a full 6-DoF solvePnP, expressed in the floor frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PnpMarkerPose {
+    /// Centre x (m).
+    pub x_m: f64,
+    /// Centre y (m).
+    pub y_m: f64,
+    /// Centre height above the floor (m).
+    pub z_m: f64,
+    /// Yaw of the marker's x axis from floor x (deg).
+    pub yaw_deg: f64,
+    /// Angle between the marker's normal and the floor's vertical (deg).
+    pub tilt_deg: f64,
+}
+
+/// The marker's pose from solvePnP (IPPE_SQUARE) of its four corners, in the floor
+/// frame: the alternative to [`planar_marker_pose`], kept for comparison (see the module
+/// notes for why it is not the default).
+pub fn pnp_marker_pose(cam: &Camera, ground: &Ground, corners_px: &[(f64, f64); 4], size_m: f64) -> Result<PnpMarkerPose> {
+    let h = 0.5 * size_m as f32;
+    // IPPE_SQUARE's object points, in the marker frame (y up): the printed corner order.
+    let obj: Vector<Point3f> = [(-h, h), (h, h), (h, -h), (-h, -h)].iter().map(|&(x, y)| Point3f::new(x, y, 0.0)).collect();
+    let img: Vector<Point2f> = corners_px.iter().map(|&(x, y)| Point2f::new(x as f32, y as f32)).collect();
+    let mut rvec = Mat::default();
+    let mut tvec = Mat::default();
+    opencv::calib3d::solve_pnp(&obj, &img, &cam.camera_matrix()?, &cam.dist_coeffs()?, &mut rvec, &mut tvec, false, opencv::calib3d::SOLVEPNP_IPPE_SQUARE)?;
+    let mut r = Mat::default();
+    opencv::calib3d::rodrigues(&rvec, &mut r, &mut core::no_array())?;
+    let r_mc = Matrix3::from_row_slice(&camera::mat_to_vec(&r));
+    let tv = camera::mat_to_vec(&tvec);
+    let t_mc = Vector3::new(tv[0], tv[1], tv[2]);
+    let r_cf = ground.r_floor_to_camera.transpose();
+    let centre = r_cf * (t_mc - ground.t_floor_to_camera_m);
+    let r_mf = r_cf * r_mc;
+    let x_axis = r_mf * Vector3::new(1.0, 0.0, 0.0);
+    let normal = r_mf * Vector3::new(0.0, 0.0, 1.0);
+    Ok(PnpMarkerPose {
+        x_m: centre.x,
+        y_m: centre.y,
+        z_m: centre.z,
+        yaw_deg: x_axis.y.atan2(x_axis.x).to_degrees(),
+        tilt_deg: normal.z.abs().clamp(0.0, 1.0).acos().to_degrees(),
     })
 }
 

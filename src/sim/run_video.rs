@@ -155,6 +155,13 @@ impl RunRenderer {
     /// Renders the frame with the robot's point P at (x_p, y_p) heading phi_deg (floor
     /// frame), noise seeded by `seed`; returns the 8-bit grey frame (row-major).
     pub fn frame(&mut self, x_p: f64, y_p: f64, phi_deg: f64, seed: u64) -> Result<&[u8]> {
+        self.frame_with(x_p, y_p, phi_deg, &[], seed)
+    }
+
+    /// Like [`RunRenderer::frame`], with extra objects in the scene for this frame only
+    /// (an occluder over the marker, a second robot...). They must lie within the
+    /// robot's neighbourhood (they are rendered in its region of the frame only).
+    pub fn frame_with(&mut self, x_p: f64, y_p: f64, phi_deg: f64, extra: &[PlanarObject], seed: u64) -> Result<&[u8]> {
         let w = self.cam.width as usize;
         let h = self.cam.height as usize;
         let blur_margin = (3.0 * self.sensor.blur_sigma_px).ceil() as i32 + 2;
@@ -174,6 +181,7 @@ impl RunRenderer {
                 pose,
                 surface: self.plate.clone(),
             });
+            objects.extend_from_slice(extra);
             render_linear(&self.map, &objects, &self.floor_to_camera, roi, self.samples, 0.3, &mut self.frame_linear);
             // Blur the region plus a margin, write back the region grown by the blur reach.
             let outer = crate::detect::clamp_rect(

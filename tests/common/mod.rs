@@ -1,0 +1,57 @@
+//! Helpers shared by the integration tests: rendering short runs on the simulated stand.
+#![allow(dead_code)]
+
+use omnitrack::robot::RobotSpec;
+use omnitrack::sim::render::{PlanarObject, RayMap};
+use omnitrack::sim::run_video::{RobotLook, RunRenderer};
+use omnitrack::sim::stand::StandConfig;
+use omnitrack::sim::vehicle::{self, GroupOptions, TruePose, VehicleParams};
+use omnitrack::sim::video::{VideoSettings, VideoWriter};
+use std::path::Path;
+use std::sync::Arc;
+
+/// The robot of data/robot.toml.
+pub fn robot() -> RobotSpec {
+    RobotSpec::load(Path::new("data/robot.toml")).unwrap()
+}
+
+/// The true poses of one simulated run of the 45 deg ride type (30 fps).
+pub fn run_poses(seed: u64) -> Vec<TruePose> {
+    let ride = &vehicle::paper_ride_types()[1];
+    let specs = vehicle::group_run_specs(ride, false, 1, seed, &GroupOptions::default());
+    vehicle::simulate_run(&VehicleParams::default(), &specs[0]).unwrap()
+}
+
+/// `n` poses spread evenly over a run.
+pub fn spread(poses: &[TruePose], n: usize) -> Vec<TruePose> {
+    (0..n).map(|k| poses[k * (poses.len() - 1) / (n - 1).max(1)]).collect()
+}
+
+/// Renders the poses (with per-frame extra objects) into an H.264 video whose frame rate
+/// matches the poses' times.
+pub fn render_video(stand: &StandConfig, poses: &[TruePose], extra: &dyn Fn(usize, &TruePose) -> Vec<PlanarObject>, path: &Path) {
+    let fps = (poses.len() - 1) as f64 / (poses[poses.len() - 1].time_s - poses[0].time_s);
+    let cam = stand.camera();
+    let map = Arc::new(RayMap::new(&cam).unwrap());
+    let mut rr = RunRenderer::new(&cam, map, stand.floor_to_camera(), vec![stand.floor()], &robot(), &RobotLook::default(), &stand.sensor, stand.samples).unwrap();
+    let mut vw = VideoWriter::create(path, cam.width, cam.height, fps, &VideoSettings::default()).unwrap();
+    for (k, p) in poses.iter().enumerate() {
+        let ex = extra(k, p);
+        vw.write_frame(rr.frame_with(p.x_p, p.y_p, p.phi_deg, &ex, 77 + k as u64).unwrap()).unwrap();
+    }
+    vw.finish().unwrap();
+}
+
+/// Writes the stand's true camera and floor frame next to each other.
+pub fn write_truth(stand: &StandConfig, dir: &Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let c = dir.join("camera.yaml");
+    let g = dir.join("ground.yaml");
+    stand.camera().save(&c).unwrap();
+    stand.true_ground().save(&g).unwrap();
+    (c, g)
+}
+
+/// Angle difference wrapped to (-180, 180].
+pub fn dang(a: f64, b: f64) -> f64 {
+    omnitrack::trajectory::wrap_deg(a - b)
+}
