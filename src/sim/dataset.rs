@@ -181,6 +181,21 @@ pub fn sheet_object(sheet: &SheetSpec, placement: &SheetPlacement) -> Result<Pla
     })
 }
 
+/// Renders sheets lying on the stand's floor (each printed as `sheet`, at its placement).
+pub fn render_sheets(stand: &StandConfig, map: &RayMap, sheets: &[(&SheetSpec, SheetPlacement)], seed: u64) -> Result<opencv::core::Mat> {
+    let mut objects = vec![stand.floor()];
+    for (s, pl) in sheets {
+        objects.push(sheet_object(s, pl)?);
+    }
+    let opts = StillOptions {
+        samples: stand.samples,
+        sensor: stand.sensor,
+        background: 0.3,
+        seed,
+    };
+    render_still(&stand.camera(), map, &objects, &stand.floor_to_camera(), &opts)
+}
+
 /// True pose of one sheet marker in the floor frame.
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct TrueMarker {
@@ -255,12 +270,6 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
     cam.save(&dir.join("truth/camera.yaml"))?;
     stand.true_ground().save(&dir.join("truth/ground.yaml"))?;
     let map = Arc::new(RayMap::new(&cam)?);
-    let still = |seed: u64| StillOptions {
-        samples: stand.samples,
-        sensor: stand.sensor,
-        background: 0.3,
-        seed,
-    };
 
     // Calibration views.
     let poses = stand.calibration_poses(board.spec.size_m(), cfg.calib_views, cfg.seed ^ 0xCA1B);
@@ -280,13 +289,13 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
         y_m: 0.0,
         yaw_deg: 0.0,
     };
-    let img = render_still(&cam, &map, &[stand.floor(), sheet_object(&printed, &origin)?], &floor_to_camera, &still(cfg.seed ^ 0x6120))?;
+    let img = render_sheets(&stand, &map, &[(&printed, origin)], cfg.seed ^ 0x6120)?;
     write_png(&dir.join("ground/ground.png"), &img)?;
     let mut truth_sheets = vec![true_sheet(&printed, &origin, "ground/ground.png")];
     let placements = sheet_placements(&sheet, cfg.sheet_placements, stand.field_m);
     for (k, pl) in placements.iter().enumerate() {
         let name = format!("check/sheet_{k:02}.png");
-        let img = render_still(&cam, &map, &[stand.floor(), sheet_object(&printed, pl)?], &floor_to_camera, &still(cfg.seed ^ (0x5EE7 + k as u64)))?;
+        let img = render_sheets(&stand, &map, &[(&printed, *pl)], cfg.seed ^ (0x5EE7 + k as u64))?;
         write_png(&dir.join(&name), &img)?;
         truth_sheets.push(true_sheet(&printed, pl, &name));
     }
@@ -390,7 +399,8 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
     })
 }
 
-fn true_sheet(sheet: &SheetSpec, pl: &SheetPlacement, image: &str) -> TrueSheetImage {
+/// The true floor-frame poses of the markers of `sheet` lying at `pl`.
+pub fn true_sheet(sheet: &SheetSpec, pl: &SheetPlacement, image: &str) -> TrueSheetImage {
     TrueSheetImage {
         image: image.to_string(),
         placement: *pl,

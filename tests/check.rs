@@ -1,0 +1,139 @@
+//! The A0 six-marker accuracy check on the simulated stand at 4K: the true sheet passes
+//! at the project's precision everywhere in the field, a sheet printed 1 % too large is
+//! caught, and bad images are reported, not crashed on.
+
+use omnitrack::check::check_images;
+use omnitrack::sheet::SheetSpec;
+use omnitrack::sim::dataset::{render_sheets, sheet_placements, true_sheet, SheetPlacement};
+use omnitrack::sim::render::RayMap;
+use omnitrack::sim::stand::StandConfig;
+use std::path::Path;
+
+fn sheet() -> SheetSpec {
+    SheetSpec::load(Path::new("calib/a0_sheet.toml")).unwrap()
+}
+
+#[test]
+fn sheet_check_at_4k_across_the_field() {
+    let stand = StandConfig::default();
+    let cam = stand.camera();
+    let map = RayMap::new(&cam).unwrap();
+    let sheet = sheet();
+    let origin = SheetPlacement { x_m: 0.0, y_m: 0.0, yaw_deg: 0.0 };
+    // The floor frame from the true sheet at the origin, through the true camera.
+    let ground_img = render_sheets(&stand, &map, &[(&sheet, origin)], 1).unwrap();
+    let ground = omnitrack::floor::ground_from_sheet(&cam, &sheet, &[("ground".into(), ground_img)]).unwrap();
+    let cc = (ground.camera_centre_m() - stand.true_ground().camera_centre_m()).norm();
+    assert!(cc < 0.003, "camera centre off by {cc} m");
+
+    let placements = sheet_placements(&sheet, 6, stand.field_m);
+    let scaled = sheet.scaled(1.01);
+    let mut true_imgs = Vec::new();
+    let mut scaled_imgs = Vec::new();
+    for (k, pl) in placements.iter().enumerate() {
+        true_imgs.push((format!("true_{k}"), render_sheets(&stand, &map, &[(&sheet, *pl)], 10 + k as u64).unwrap()));
+        scaled_imgs.push((format!("scaled_{k}"), render_sheets(&stand, &map, &[(&scaled, *pl)], 20 + k as u64).unwrap()));
+    }
+    // An image without the sheet is listed, not fatal.
+    let mut with_empty = true_imgs.clone();
+    with_empty.push(("empty".into(), render_sheets(&stand, &map, &[], 99).unwrap()));
+
+    let r = check_images(&cam, Some(&ground), &sheet, &with_empty, 0.002, 0.1).unwrap();
+    let e = &r.overall.errors;
+    eprintln!(
+        "true sheet: position max {:.3} mm rms {:.3} mm, orientation max {:.4} deg rms {:.4} deg, pairs {:.3} mm {:.4} deg",
+        e.pos_err_max_m * 1e3,
+        e.pos_err_rms_m * 1e3,
+        e.ang_err_max_deg,
+        e.ang_err_rms_deg,
+        e.pair_dist_err_max_m * 1e3,
+        e.pair_ang_err_max_deg
+    );
+    assert!(r.overall.pass);
+    assert!(e.pos_err_max_m <= 0.002 && e.ang_err_max_deg <= 0.1);
+    assert_eq!(r.overall.images_measured, 6);
+    let empty = r.images.iter().find(|i| i.image == "empty").unwrap();
+    assert_eq!(empty.note.as_deref(), Some("sheet not found"));
+    assert_eq!(empty.missing.len(), 6);
+    // The reported marker poses agree with the truth to the same precision.
+    let (mut worst_m, mut worst_deg) = (0.0f64, 0.0f64);
+    for (k, pl) in placements.iter().enumerate() {
+        let truth = true_sheet(&sheet, pl, "");
+        let img = &r.images[k];
+        assert!(img.missing.is_empty(), "{}: missing {:?}", img.image, img.missing);
+        for m in &img.markers {
+            let t = truth.markers.iter().find(|t| t.id == m.id).unwrap();
+            worst_m = worst_m.max((m.x_m - t.x_m).hypot(m.y_m - t.y_m));
+            worst_deg = worst_deg.max(omnitrack::trajectory::wrap_deg(m.yaw_deg - t.yaw_deg).abs());
+        }
+    }
+    eprintln!("markers against the truth: {:.3} mm, {:.4} deg", worst_m * 1e3, worst_deg);
+    assert!(worst_m <= 0.002 && worst_deg <= 0.1);
+
+    // The true sheet passes at 3 mm / 0.3 deg; the 1 % scaled print fails.
+    assert!(check_images(&cam, Some(&ground), &sheet, &true_imgs, 0.003, 0.3).unwrap().overall.pass);
+    let s = check_images(&cam, Some(&ground), &sheet, &scaled_imgs, 0.003, 0.3).unwrap();
+    eprintln!("1 % scaled sheet: position max {:.2} mm", s.overall.errors.pos_err_max_m * 1e3);
+    assert!(!s.overall.pass, "a 1 % scaled print must fail");
+
+    // Two sheets in one image: a clear message.
+    let other = SheetPlacement { x_m: 1.6, y_m: 0.9, yaw_deg: 30.0 };
+    let two = render_sheets(&stand, &map, &[(&sheet, placements[0]), (&sheet, other)], 5).unwrap();
+    let err = check_images(&cam, Some(&ground), &sheet, &[("two_sheets.png".into(), two)], 0.002, 0.1).unwrap_err().to_string();
+    assert!(err.contains("two_sheets.png") && err.contains("seen twice"), "{err}");
+}
+
+#[test]
+fn check_command_exit_codes_and_sheet_errors() {
+    let stand = StandConfig::default().at_resolution(1920, 1080);
+    let cam = stand.camera();
+    let map = RayMap::new(&cam).unwrap();
+    let sheet = sheet();
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    cam.save(&d.join("camera.yaml")).unwrap();
+    stand.true_ground().save(&d.join("ground.yaml")).unwrap();
+    let pl = sheet_placements(&sheet, 2, stand.field_m);
+    for (k, p) in pl.iter().enumerate() {
+        let img = render_sheets(&stand, &map, &[(&sheet, *p)], k as u64).unwrap();
+        opencv::imgcodecs::imwrite(d.join(format!("s{k}.png")).to_str().unwrap(), &img, &opencv::core::Vector::new()).unwrap();
+    }
+    let run = |sheet_file: &str, tol_mm: &str| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+            .args(["check", "--camera"])
+            .arg(d.join("camera.yaml"))
+            .arg("--ground")
+            .arg(d.join("ground.yaml"))
+            .args(["--sheet", sheet_file, "--tol-m", tol_mm, "--json"])
+            .arg(d.join("check.json"))
+            .arg("--map")
+            .arg(d.join("field.svg"))
+            .arg(d.join("s0.png"))
+            .arg(d.join("s1.png"))
+            .output()
+            .unwrap();
+        (out.status.code().unwrap(), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    let (code, stdout, stderr) = run("calib/a0_sheet.toml", "0.04");
+    assert_eq!(code, 0, "{stdout}{stderr}");
+    assert!(stdout.contains("PASS"));
+    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("check.json")).unwrap()).unwrap();
+    assert_eq!(j["images"].as_array().unwrap().len(), 2);
+    assert!(j["overall"]["pass"].as_bool().unwrap());
+    for k in ["pos_err_max_m", "pos_err_rms_m", "ang_err_max_deg", "ang_err_rms_deg"] {
+        assert!(j["overall"][k].as_f64().unwrap() >= 0.0, "{k}");
+        assert!(j["images"][0][k].is_number(), "{k}");
+    }
+    assert!(j["images"][0]["markers"][0]["x_m"].is_number() && j["images"][0]["missing"].is_array());
+    assert!(std::fs::read_to_string(d.join("field.svg")).unwrap().starts_with("<svg") || std::fs::read_to_string(d.join("field.svg")).unwrap().contains("<svg"));
+    // An impossible tolerance: the verdict is "no", exit code 1.
+    let (code, stdout, _) = run("calib/a0_sheet.toml", "0.00000001");
+    assert_eq!(code, 1, "{stdout}");
+    assert!(stdout.contains("FAIL"));
+    // A sheet file with overlapping markers is rejected on load, naming the markers.
+    let bad = d.join("bad_sheet.toml");
+    std::fs::write(&bad, std::fs::read_to_string("calib/a0_sheet.toml").unwrap().replace("x_m = 0.620\ny_m = 0.250", "x_m = 0.300\ny_m = 0.250")).unwrap();
+    let (code, _, stderr) = run(bad.to_str().unwrap(), "0.04");
+    assert_eq!(code, 2);
+    assert!(stderr.contains("bad_sheet.toml") && stderr.contains("marker 1 overlaps marker 0"), "{stderr}");
+}
