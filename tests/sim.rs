@@ -1,0 +1,169 @@
+//! The simulated stand itself: rendered points land where the camera model projects them,
+//! and the same seed gives the same bytes.
+
+use nalgebra::Vector3;
+use omnitrack::board::Board;
+use omnitrack::sim::dataset::{simulate, SimConfig};
+use omnitrack::sim::render::{render_still, rot_x, rot_y, PlanarObject, Pose, RayMap, Sensor, StillOptions};
+use omnitrack::sim::stand::StandConfig;
+use std::path::Path;
+use std::sync::Arc;
+
+/// A plain checkerboard of `n` x `n` squares of `sq` metres, origin at its top-left.
+struct Checker {
+    n: i32,
+    sq: f64,
+}
+
+impl omnitrack::sim::render::Surface for Checker {
+    fn shade(&self, u: f64, v: f64) -> Option<f32> {
+        let (i, j) = ((u / self.sq).floor() as i32, (v / self.sq).floor() as i32);
+        if i < -1 || j < -1 || i > self.n || j > self.n {
+            return None;
+        }
+        let inside = i >= 0 && j >= 0 && i < self.n && j < self.n;
+        Some(if inside && (i + j) % 2 == 0 { 0.04 } else { 0.92 })
+    }
+}
+
+#[test]
+fn rendered_corners_are_where_the_camera_projects_them() {
+    use opencv::core::{Point2f, Size, TermCriteria, Vector};
+    let stand = StandConfig::default().at_resolution(1920, 1080);
+    let cam = stand.camera();
+    let map = RayMap::new(&cam).unwrap();
+    let checker = Checker { n: 8, sq: 0.05 };
+    let mut errs = Vec::new();
+    // Boards over the image, including its distorted edges, tilted; a sharp render: a
+    // well-focused lens (Gaussian PSF of 0.7 px), no noise, 8 x 8 supersampling where an
+    // edge crosses a pixel. OpenCV's cornerSubPix, started half a pixel off, must find the
+    // projected corners.
+    for (k, (x, y, tilt)) in [(-0.45, -0.25, 10.0), (0.35, 0.18, -15.0), (0.0, 0.0, 5.0), (-0.3, 0.25, 20.0), (0.5, -0.28, -10.0)].iter().enumerate() {
+        let r = rot_x(*tilt) * rot_y(0.5 * tilt);
+        let pose = Pose {
+            r,
+            t: Vector3::new(*x, *y, 1.3) - r * Vector3::new(0.2, 0.2, 0.0),
+        };
+        let objects = vec![PlanarObject {
+            pose: Pose::identity(),
+            surface: Arc::new(Checker { n: checker.n, sq: checker.sq }),
+        }];
+        let opts = StillOptions {
+            samples: 8,
+            sensor: Sensor {
+                blur_sigma_px: 0.7,
+                ..Sensor::ideal()
+            },
+            background: 0.3,
+            seed: k as u64,
+        };
+        let img = render_still(&cam, &map, &objects, &pose, &opts).unwrap();
+        let mut truth = Vec::new();
+        let mut pts = Vector::<Point2f>::new();
+        for j in 1..checker.n {
+            for i in 1..checker.n {
+                let (u, v) = cam.project_camera_point(&pose.apply(&Vector3::new(i as f64 * checker.sq, j as f64 * checker.sq, 0.0)));
+                truth.push((u, v));
+                pts.push(Point2f::new((u + 0.4) as f32, (v - 0.3) as f32));
+            }
+        }
+        let crit = TermCriteria::new(3, 100, 1e-4).unwrap();
+        opencv::imgproc::corner_sub_pix(&img, &mut pts, Size::new(12, 12), Size::new(-1, -1), crit).unwrap();
+        for (p, t) in pts.iter().zip(&truth) {
+            errs.push((p.x as f64 - t.0, p.y as f64 - t.1));
+        }
+    }
+    let n = errs.len() as f64;
+    let rms = (errs.iter().map(|e| e.0 * e.0 + e.1 * e.1).sum::<f64>() / n).sqrt();
+    let bias = (errs.iter().map(|e| e.0).sum::<f64>() / n, errs.iter().map(|e| e.1).sum::<f64>() / n);
+    eprintln!("{} corners: RMS {rms:.4} px, mean ({:.4}, {:.4}) px", errs.len(), bias.0, bias.1);
+    assert!(rms < 0.05, "rendered corners are {rms} px RMS from their projections");
+    assert!(bias.0.abs() < 0.01 && bias.1.abs() < 0.01, "bias {bias:?}");
+}
+
+#[test]
+fn charuco_corners_of_a_rendered_board_are_within_a_tenth_of_a_pixel() {
+    // The calibration's own detector on the calibration board (its refinement window is
+    // limited by the markers inside the white squares).
+    let stand = StandConfig::default().at_resolution(1920, 1080);
+    let cam = stand.camera();
+    let map = RayMap::new(&cam).unwrap();
+    let board = Board::load(Path::new("calib/board.toml")).unwrap();
+    let mut se = 0.0;
+    let mut n = 0;
+    for (k, p) in stand.calibration_poses(board.spec.size_m(), 6, 3).iter().enumerate() {
+        let img = omnitrack::sim::stand::render_board_view(&stand, &map, &board.layout, p, k as u64).unwrap();
+        let view = omnitrack::calibrate::detect_view(&board, &img, "v").unwrap();
+        for (id, c) in view.ids.iter().zip(&view.corners_px) {
+            let (bx, by) = board.spec.corner_m(*id as usize);
+            let (u, v) = cam.project_camera_point(&p.apply(&Vector3::new(bx, by, 0.0)));
+            se += (c.0 as f64 - u).powi(2) + (c.1 as f64 - v).powi(2);
+            n += 1;
+        }
+    }
+    let rms = (se / n as f64).sqrt();
+    eprintln!("{n} ChArUco corners with sensor noise: RMS {rms:.4} px");
+    assert!(n > 100 && rms < 0.1);
+}
+
+#[test]
+fn same_seed_same_bytes() {
+    let stand = StandConfig::default().at_resolution(640, 360);
+    let cam = stand.camera();
+    let map = RayMap::new(&cam).unwrap();
+    let opts = |seed| StillOptions {
+        samples: 4,
+        sensor: stand.sensor,
+        background: 0.3,
+        seed,
+    };
+    let a = render_still(&cam, &map, &[stand.floor()], &stand.floor_to_camera(), &opts(3)).unwrap();
+    let b = render_still(&cam, &map, &[stand.floor()], &stand.floor_to_camera(), &opts(3)).unwrap();
+    let c = render_still(&cam, &map, &[stand.floor()], &stand.floor_to_camera(), &opts(4)).unwrap();
+    use opencv::prelude::*;
+    assert_eq!(a.data_bytes().unwrap(), b.data_bytes().unwrap());
+    assert_ne!(a.data_bytes().unwrap(), c.data_bytes().unwrap());
+
+    // A whole (tiny) dataset, twice: every file identical, videos included.
+    let cfg = SimConfig {
+        resolution: (480, 270),
+        fps: 4.0,
+        runs_per_group: 1,
+        calib_views: 2,
+        sheet_placements: 1,
+        trajectory_angles_deg: vec![90.0],
+        ..SimConfig::default()
+    };
+    let d1 = tempfile::tempdir().unwrap();
+    let d2 = tempfile::tempdir().unwrap();
+    simulate(&cfg, d1.path(), false).unwrap();
+    simulate(&cfg, d2.path(), false).unwrap();
+    let mut files = Vec::new();
+    collect(d1.path(), d1.path(), &mut files);
+    assert!(files.iter().any(|f| f.ends_with(".mp4")) && files.iter().any(|f| f.ends_with(".csv")));
+    for f in &files {
+        let (x, y) = (std::fs::read(d1.path().join(f)).unwrap(), std::fs::read(d2.path().join(f)).unwrap());
+        if f.ends_with("runs.toml") {
+            // Manifests name their own folder.
+            continue;
+        }
+        assert!(x == y, "{f} differs between two runs with the same seed");
+    }
+    let mut cfg2 = cfg.clone();
+    cfg2.seed = 2;
+    let d3 = tempfile::tempdir().unwrap();
+    simulate(&cfg2, d3.path(), false).unwrap();
+    let f = "truth/runs/a90_nc_01.csv";
+    assert_ne!(std::fs::read(d1.path().join(f)).unwrap(), std::fs::read(d3.path().join(f)).unwrap());
+}
+
+fn collect(root: &Path, dir: &Path, out: &mut Vec<String>) {
+    for e in std::fs::read_dir(dir).unwrap() {
+        let p = e.unwrap().path();
+        if p.is_dir() {
+            collect(root, &p, out);
+        } else {
+            out.push(p.strip_prefix(root).unwrap().to_string_lossy().into_owned());
+        }
+    }
+}
