@@ -755,13 +755,14 @@ pub struct DemoArgs {
 
 /// Runs the demo.
 pub fn run_demo(a: &DemoArgs) -> Result<Outcome> {
-    let s = crate::demo::run_demo(&crate::demo::DemoOptions {
+    let r = crate::demo::run_demo(&crate::demo::DemoOptions {
         out: a.out.clone(),
         full: a.full,
         seed: a.seed,
         fresh: a.fresh,
         progress: true,
+        config: None,
     })?;
-    println!("\n{s}");
+    println!("\n{}", r.summary);
     Ok(Outcome::Ok)
 }

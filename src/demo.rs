@@ -32,6 +32,20 @@ pub struct DemoOptions {
     pub fresh: bool,
     /// Progress bars.
     pub progress: bool,
+    /// Simulation settings instead of the demo's (tests use smaller ones).
+    pub config: Option<SimConfig>,
+}
+
+/// What the demo measured, beside the truth.
+pub struct DemoResult {
+    /// Table 4 from the vision pipeline.
+    pub measured: tables::Table4,
+    /// Table 4 from the true trajectories.
+    pub truth: tables::Table4,
+    /// Accuracy figures of every stage.
+    pub accuracy: DemoAccuracy,
+    /// The summary (Markdown), also in `out/results/summary.md`.
+    pub summary: String,
 }
 
 /// Accuracy of the demo's measurements against the truth.
@@ -72,16 +86,21 @@ fn read_images(dir: &Path) -> Result<Vec<(String, opencv::core::Mat)>> {
     Ok(v)
 }
 
-/// Runs the demo; returns the summary text (also written to `out/results/summary.md`).
-pub fn run_demo(o: &DemoOptions) -> Result<String> {
+/// Runs the demo.
+pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
     let t = Instant::now();
     let mut log = String::new();
-    let mut cfg = if o.full { SimConfig::default() } else { SimConfig::demo() };
+    let mut cfg = match (&o.config, o.full) {
+        (Some(c), _) => c.clone(),
+        (None, true) => SimConfig::default(),
+        (None, false) => {
+            let mut c = SimConfig::demo();
+            // Fast encoding for the reduced demo (larger files, same frames).
+            c.video.preset = 0;
+            c
+        }
+    };
     cfg.seed = o.seed;
-    if !o.full {
-        // Fast encoding for the reduced demo (larger files, same frames).
-        cfg.video.preset = 0;
-    }
     let dir = &o.out;
     let results = dir.join("results");
     let wanted = toml::to_string_pretty(&cfg)?;
@@ -256,5 +275,10 @@ pub fn run_demo(o: &DemoOptions) -> Result<String> {
     writeln!(s, "## The paper's Table 4, for reference\n\n{}", tables::table4_markdown(&tables::paper_table4()))?;
     writeln!(s, "Files: {}", results.display())?;
     crate::io::write_atomic(&results.join("summary.md"), s.as_bytes()).context("summary")?;
-    Ok(s)
+    Ok(DemoResult {
+        measured: measured.table4,
+        truth: truth.table4,
+        accuracy: acc,
+        summary: s,
+    })
 }

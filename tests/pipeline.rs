@@ -1,0 +1,60 @@
+//! End to end on the simulated stand, as `omnitrack demo` runs it: simulate, calibrate,
+//! find the floor, check, track every run, statistics; the measured Table 4 must match
+//! the Table 4 of the true trajectories.
+
+use omnitrack::demo::{run_demo, DemoOptions};
+use omnitrack::sim::dataset::SimConfig;
+
+#[test]
+fn measured_table4_matches_the_truth_for_every_group() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut cfg = SimConfig {
+        resolution: (1280, 720),
+        fps: 6.0,
+        runs_per_group: 5,
+        calib_views: 20,
+        sheet_placements: 3,
+        cruise_speed_mm_s: Some(250.0),
+        ..SimConfig::default()
+    };
+    cfg.video.preset = 0;
+    let r = run_demo(&DemoOptions {
+        out: dir.path().to_path_buf(),
+        full: false,
+        seed: 11,
+        fresh: true,
+        progress: false,
+        config: Some(cfg),
+    })
+    .unwrap();
+    let a = &r.accuracy;
+    eprintln!(
+        "focal {:?} %, camera centre {:.2} mm, sheet {:.3} mm / {:.4} deg, track {:.3} mm / {:.4} deg RMS ({} of {} frames)",
+        a.focal_err_pct, a.camera_centre_err_mm, a.sheet_marker_err_max_mm, a.sheet_marker_yaw_err_max_deg, a.track_pos_rms_mm, a.track_phi_rms_deg, a.frames_measured[0], a.frames_measured[1]
+    );
+    assert!(a.focal_err_pct.iter().all(|e| e.abs() < 0.2));
+    assert!(a.track_pos_rms_mm < 2.0 && a.track_phi_rms_deg < 0.1);
+    assert!(a.frames_measured[0] as f64 >= 0.99 * a.frames_measured[1] as f64);
+    assert_eq!(r.measured.rows.len(), 4);
+    assert_eq!(r.truth.rows.len(), 4);
+    for (m, t) in r.measured.rows.iter().zip(&r.truth.rows) {
+        assert!((m.trajectory_angle_deg - t.trajectory_angle_deg).abs() < 1e-9);
+        for (mc, tc, what) in [(&m.no_correction, &t.no_correction, "no correction"), (&m.with_correction, &t.with_correction, "with correction")] {
+            let (mc, tc) = (mc.as_ref().unwrap(), tc.as_ref().unwrap());
+            let dd = mc.drift_mean_deg_per_m - tc.drift_mean_deg_per_m;
+            let ds = mc.final_err_std_deg - tc.final_err_std_deg;
+            eprintln!("{:>6.2} deg {what:>15}: drift {:+.3} deg/m (truth {:.3}), std {:+.3} deg (truth {:.3})", m.trajectory_angle_deg, dd, tc.drift_mean_deg_per_m, ds, tc.final_err_std_deg);
+            assert!(dd.abs() < 0.05, "{} deg {what}: trimmed mean drift off by {dd} deg/m", m.trajectory_angle_deg);
+            assert!(ds.abs() < 0.05, "{} deg {what}: std off by {ds} deg", m.trajectory_angle_deg);
+            assert_eq!(mc.kept, 3);
+        }
+    }
+    // The controller's effect survives the measurement: several-fold less drift except 45 deg.
+    for row in &r.measured.rows {
+        let f = row.improvement_factor().unwrap();
+        assert!(f > 1.5, "{} deg: improvement {f}", row.trajectory_angle_deg);
+    }
+    for f in ["table4.md", "table4.csv", "table4.tex", "table4.json", "table2.md", "drift.svg", "field_map.svg", "summary.md", "check.json"] {
+        assert!(dir.path().join("results").join(f).exists(), "{f} missing");
+    }
+}
