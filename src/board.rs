@@ -75,6 +75,9 @@ pub struct Board {
     pub cv_board: Ptr<CharucoBoard>,
     /// The same markers as a plain OpenCV marker board (for refineDetectedMarkers).
     pub cv_marker_board: Ptr<opencv::aruco::Board>,
+    /// For each ChArUco corner, the adjacent markers and which of their corners touches
+    /// it: (marker id, corner index) pairs. The ChArUco corner is the midpoint of the two.
+    pub corner_neighbours: Vec<Vec<(i32, usize)>>,
 }
 
 impl BoardSpec {
@@ -215,6 +218,11 @@ impl Board {
         cv_board.set_obj_points(obj);
         cv_board.set_ids((0..markers.len() as i32).collect());
         let (near_idx, near_corner) = nearest_markers(&spec, &markers);
+        let corner_neighbours = near_idx
+            .iter()
+            .zip(near_corner.iter())
+            .map(|(ids, cs)| ids.iter().zip(cs.iter()).map(|(m, c)| (m, c as usize)).collect())
+            .collect();
         cv_board.set_nearest_marker_idx(near_idx);
         cv_board.set_nearest_marker_corners(near_corner);
         Ok(Board {
@@ -227,6 +235,7 @@ impl Board {
             dictionary,
             cv_board,
             cv_marker_board,
+            corner_neighbours,
         })
     }
 

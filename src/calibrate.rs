@@ -4,10 +4,13 @@
 //!
 //! # Pipeline
 //! 1. Every view: ArUco markers of the board's dictionary (restricted to the board's ids,
-//!    inverted markers allowed when the board is), refineDetectedMarkers, then
-//!    interpolateCornersCharuco. OpenCV 4.6 stops its own corner refinement at 0.1 px; the
-//!    ChArUco corners are refined again with cornerSubPix to 0.001 px, in a window that
-//!    stays inside the white margin between square corner and marker.
+//!    inverted markers allowed when the board is; searched at half resolution in images
+//!    over 2000 px, corners refined on the full image), then interpolateCornersCharuco for
+//!    the set of visible corners. Each ChArUco corner is then started at the midpoint of
+//!    the two marker corners flanking it (OpenCV 4.6's homography interpolation misses by
+//!    pixels where the lens distorts, and its own refinement stops at 0.1 px) and refined
+//!    with cornerSubPix to 0.001 px, in a window that stays inside the white margin
+//!    between square corner and marker.
 //! 2. Views with too few corners, or collinear ones, are rejected with the reason.
 //! 3. Calibration (OpenCV calibrateCamera, or fisheye::calibrate). Then, repeatedly, the
 //!    view with the largest per-view RMS is dropped if it exceeds
@@ -123,10 +126,22 @@ fn classify(p: &Path) -> Option<Input> {
     }
 }
 
-/// Reads an image as 8-bit grey, with an error naming the file.
+/// Reads an image as 8-bit grey, with an error naming the file. PNG and JPEG are decoded
+/// with the `image` crate (several times faster than OpenCV 4.6's libpng path on large
+/// images), other formats with OpenCV.
 pub fn read_gray(path: &Path) -> Result<Mat> {
     if !path.is_file() {
         bail!("{}: no such file", path.display());
+    }
+    let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+    if matches!(ext.as_str(), "png" | "jpg" | "jpeg") {
+        let img = image::open(path).map_err(|e| anyhow!("{}: cannot read as an image: {e}", path.display()))?;
+        let g = img.into_luma8();
+        let (w, h) = g.dimensions();
+        if w == 0 || h == 0 {
+            bail!("{}: empty image", path.display());
+        }
+        return Ok(Mat::from_slice(g.as_raw())?.reshape(1, h as i32)?.try_clone()?);
     }
     let m = imgcodecs::imread(
         path.to_string_lossy().to_string(),
@@ -260,8 +275,9 @@ pub fn detect_view(board: &Board, gray: &Mat, name: &str) -> Result<View> {
         &board.dictionary,
         detect::DetectorOptions {
             inverted: board.spec.inverted,
-            subpixel: false,
+            subpixel: true,
             min_perimeter_rate: 0.01,
+            half_res_above_px: 2000,
         },
     )?;
     let found = det.detect(gray, (0, 0))?.to_vec();
@@ -284,23 +300,6 @@ pub fn detect_view(board: &Board, gray: &Mat, name: &str) -> Result<View> {
             markers: 0,
         });
     }
-    let mut rejected = Vector::<Vector<Point2f>>::new();
-    let mut recovered = Vector::<i32>::new();
-    let params = aruco::DetectorParameters::create()?;
-    aruco::refine_detected_markers(
-        gray,
-        &board.cv_marker_board,
-        &mut corners,
-        &mut ids,
-        &mut rejected,
-        &core::no_array(),
-        &core::no_array(),
-        10.0,
-        3.0,
-        true,
-        &mut recovered,
-        &params,
-    )?;
     let mut cc = Vector::<Point2f>::new();
     let mut ci = Vector::<i32>::new();
     aruco::interpolate_corners_charuco(
@@ -314,23 +313,47 @@ pub fn detect_view(board: &Board, gray: &Mat, name: &str) -> Result<View> {
         &core::no_array(),
         2,
     )?;
-    // Refine each corner in a window inside the white margin around it: half the distance
-    // to the nearest marker corner along an axis.
+    // Start each corner at the midpoint of the two marker corners that flank it (markers
+    // sit centred in their squares, so the midpoint is the chessboard corner, also where
+    // lens distortion makes OpenCV's homography interpolation miss by pixels), then refine
+    // it in a window inside the white margin: half the distance to those marker corners.
     let all_marker_corners: Vec<Point2f> = corners.iter().flat_map(|q| q.to_vec()).collect();
+    let marker_corner = |mid: i32, c: usize| -> Option<(f32, f32)> {
+        if let Some(m) = found.iter().find(|m| m.id == mid) {
+            return Some((m.corners_px[c].0 as f32, m.corners_px[c].1 as f32));
+        }
+        let k = ids.iter().position(|i| i == mid)?;
+        let p = corners.get(k).ok()?.get(c).ok()?;
+        Some((p.x, p.y))
+    };
     let mut refined = Vec::with_capacity(cc.len());
-    for p in cc.iter() {
-        let d = all_marker_corners
-            .iter()
-            .map(|m| ((m.x - p.x) as f64).hypot((m.y - p.y) as f64))
-            .fold(f64::INFINITY, f64::min);
+    for (p, id) in cc.iter().zip(ci.iter()) {
+        let flank: Vec<(f32, f32)> = board
+            .corner_neighbours
+            .get(id as usize)
+            .map(|v| {
+                v.iter().filter_map(|&(mid, c)| marker_corner(mid, c)).collect()
+            })
+            .unwrap_or_default();
+        let (start, d) = if flank.len() == 2 {
+            let mid = Point2f::new(0.5 * (flank[0].0 + flank[1].0), 0.5 * (flank[0].1 + flank[1].1));
+            let d = 0.5 * ((flank[0].0 - flank[1].0) as f64).hypot((flank[0].1 - flank[1].1) as f64);
+            (mid, d)
+        } else {
+            let d = all_marker_corners
+                .iter()
+                .map(|m| ((m.x - p.x) as f64).hypot((m.y - p.y) as f64))
+                .fold(f64::INFINITY, f64::min);
+            (p, d)
+        };
         let half = ((0.85 * d / std::f64::consts::SQRT_2).floor() as i32).clamp(2, 20);
         let mut one = Vector::<Point2f>::new();
-        one.push(p);
+        one.push(start);
         detect::refine_corners(gray, &mut one, half)?;
         let q = one.get(0)?;
-        // cornerSubPix can run away on a wrong interpolation: keep the corner only if it
-        // stayed close to where interpolation put it.
-        if ((q.x - p.x) as f64).hypot((q.y - p.y) as f64) < (half as f64).max(2.0) {
+        // cornerSubPix can run away from a wrong start: keep the corner only if it stayed
+        // within its window.
+        if ((q.x - start.x) as f64).hypot((q.y - start.y) as f64) < (half as f64).max(2.0) {
             refined.push(Some((q.x, q.y)));
         } else {
             refined.push(None);
@@ -547,15 +570,31 @@ fn criteria() -> Result<TermCriteria> {
     Ok(TermCriteria::new(
         core::TermCriteria_Type::COUNT as i32 + core::TermCriteria_Type::EPS as i32,
         30,
-        f64::EPSILON,
+        1e-9,
     )?)
 }
 
-fn fit(spec: &BoardSpec, views: &[&View], size: Size, opts: &CalibOptions) -> Result<Fit> {
+/// One OpenCV calibration of `views`; `guess` (a previous fit on similar views) starts
+/// the optimisation from its intrinsics, which saves most iterations.
+fn fit(spec: &BoardSpec, views: &[&View], size: Size, opts: &CalibOptions, guess: Option<&Fit>) -> Result<Fit> {
+    let t0 = std::time::Instant::now();
+    let r = fit_inner(spec, views, size, opts, guess);
+    if std::env::var("OMNITRACK_DEBUG_FIT").is_ok() {
+        eprintln!("fit {} views guess {} {:?}", views.len(), guess.is_some(), t0.elapsed());
+    }
+    r
+}
+
+fn fit_inner(spec: &BoardSpec, views: &[&View], size: Size, opts: &CalibOptions, guess: Option<&Fit>) -> Result<Fit> {
     let obj: Vector<Vector<Point3f>> = views.iter().map(|v| object_points(spec, v)).collect();
     let img: Vector<Vector<Point2f>> = views.iter().map(|v| image_points(v)).collect();
-    let mut k = Mat::default();
-    let mut d = Mat::default();
+    let (mut k, mut d) = match guess {
+        Some(g) => (g.k.try_clone()?, g.d.try_clone()?),
+        None => (Mat::default(), Mat::default()),
+    };
+    if opts.fix_k3 && opts.model == LensModel::Standard && d.total() >= 5 {
+        *d.at_mut::<f64>(4)? = 0.0;
+    }
     let mut rvecs = Vector::<Mat>::new();
     let mut tvecs = Vector::<Mat>::new();
     match opts.model {
@@ -603,6 +642,9 @@ fn fit(spec: &BoardSpec, views: &[&View], size: Size, opts: &CalibOptions) -> Re
         }
         _ => {
             let mut flags = 0;
+            if guess.is_some() {
+                flags |= calib3d::CALIB_USE_INTRINSIC_GUESS;
+            }
             if opts.model == LensModel::Rational {
                 flags |= calib3d::CALIB_RATIONAL_MODEL;
             }
@@ -693,7 +735,18 @@ pub fn calibrate_views(
         );
     }
     let mut used: Vec<&View> = views.iter().collect();
-    let mut f = fit(spec, &used, size, opts)?;
+    // Start from a fit of a dozen views spread over the set: OpenCV 4.6's solver costs
+    // grow with the cube of the number of views per iteration, and from a close start the
+    // full fit needs only a few iterations.
+    let mut f = if used.len() > 16 {
+        let subset: Vec<&View> = (0..12).map(|k| used[k * used.len() / 12]).collect();
+        match fit(spec, &subset, size, opts, None) {
+            Ok(first) => fit(spec, &used, size, opts, Some(&first))?,
+            Err(_) => fit(spec, &used, size, opts, None)?,
+        }
+    } else {
+        fit(spec, &used, size, opts, None)?
+    };
     // Iterative outlier rejection, worst view first.
     let max_drop = used.len() / 3;
     let mut dropped = 0;
@@ -718,7 +771,7 @@ pub fn calibrate_views(
         });
         used.remove(worst);
         dropped += 1;
-        f = fit(spec, &used, size, opts)?;
+        f = fit(spec, &used, size, opts, Some(&f))?;
     }
     // An unconstrained k3 (the naive OpenCV result on poorly covering views) bends the
     // model far outside the corners; if k3 = 0 explains the views as well, prefer it.
@@ -737,7 +790,7 @@ pub fn calibrate_views(
         if k3_unconstrained(k3, Some(sd)) {
             let mut fixed_opts = opts.clone();
             fixed_opts.fix_k3 = true;
-            let fixed = fit(spec, &used, size, &fixed_opts)?;
+            let fixed = fit(spec, &used, size, &fixed_opts, Some(&f))?;
             if fixed.rms <= 1.05 * f.rms + 0.005 {
                 notes.push(format!(
                     "k3 = {k3:.3} +- {sd:.3} was not constrained by these views; refitted with k3 = 0 (RMS {:.3} px instead of {:.3} px); --free-k3 keeps it",
@@ -765,7 +818,7 @@ pub fn calibrate_views(
         rms_px: f.rms,
     };
     let holdout = if opts.folds >= 2 && used.len() >= opts.folds.max(MIN_VIEWS + 1) {
-        Some(holdout_rms(spec, &used, size, opts)?)
+        Some(holdout_rms(spec, &used, size, opts, &f)?)
     } else {
         None
     };
@@ -824,10 +877,12 @@ pub fn calibrate_inputs(
     calibrate_views(spec, views, size, rejected, opts)
 }
 
-fn holdout_rms(spec: &BoardSpec, used: &[&View], size: Size, opts: &CalibOptions) -> Result<f64> {
+fn holdout_rms(spec: &BoardSpec, used: &[&View], size: Size, opts: &CalibOptions, full: &Fit) -> Result<f64> {
     let k = opts.folds;
+    // Sequential: each fit's linear algebra (LAPACK/BLAS) already uses the cores, and two
+    // fits side by side would fight over them.
     let results: Vec<Result<(f64, usize)>> = (0..k)
-        .into_par_iter()
+        .into_iter()
         .map(|fold| {
             let train: Vec<&View> = used
                 .iter()
@@ -841,7 +896,7 @@ fn holdout_rms(spec: &BoardSpec, used: &[&View], size: Size, opts: &CalibOptions
                 .filter(|(i, _)| i % k == fold)
                 .map(|(_, v)| *v)
                 .collect();
-            let f = fit(spec, &train, size, opts)?;
+            let f = fit(spec, &train, size, opts, Some(full))?;
             let (mut se, mut n) = (0.0, 0usize);
             for v in test {
                 let (s, m) = pose_residual(spec, v, &f, opts.model)?;

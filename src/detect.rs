@@ -121,8 +121,12 @@ impl DetectedMarker {
 pub struct DetectorOptions {
     /// Also detect markers printed with black and white swapped.
     pub inverted: bool,
-    /// Refine corners with cornerSubPix (window chosen from the marker's cell size).
+    /// Refine corners to sub-pixel precision: from the marker's edges (see
+    /// [`crate::edges`]), falling back to cornerSubPix when an edge cannot be measured.
     pub subpixel: bool,
+    /// Images whose larger side exceeds this many pixels are searched for markers at half
+    /// resolution (4x less work); corners are then refined on the full-resolution image.
+    pub half_res_above_px: i32,
     /// Smallest marker perimeter as a fraction of the image's larger side (OpenCV
     /// minMarkerPerimeterRate); lower finds smaller markers, at some cost.
     pub min_perimeter_rate: f64,
@@ -134,6 +138,7 @@ impl Default for DetectorOptions {
             inverted: false,
             subpixel: true,
             min_perimeter_rate: 0.02,
+            half_res_above_px: i32::MAX,
         }
     }
 }
@@ -147,6 +152,7 @@ pub struct MarkerDetector {
     ids: Vector<i32>,
     rejected: Vector<Vector<Point2f>>,
     refine_pts: Vector<Point2f>,
+    small: Mat,
     edges: crate::edges::EdgeRefiner,
     camera: Option<crate::camera::Camera>,
     out: Vec<DetectedMarker>,
@@ -168,6 +174,7 @@ impl MarkerDetector {
             ids: Vector::new(),
             rejected: Vector::new(),
             refine_pts: Vector::new(),
+            small: Mat::default(),
             edges: Default::default(),
             camera: None,
             out: Vec::new(),
@@ -196,37 +203,46 @@ impl MarkerDetector {
     pub fn detect(&mut self, gray: &Mat, offset: (i32, i32)) -> Result<&[DetectedMarker]> {
         self.corners.clear();
         self.ids.clear();
-        aruco::detect_markers(
-            gray,
-            &self.dict,
-            &mut self.corners,
-            &mut self.ids,
-            &self.params,
-            &mut self.rejected,
-        )?;
+        let half = gray.cols().max(gray.rows()) > self.opts.half_res_above_px;
+        if half {
+            opencv::imgproc::resize(gray, &mut self.small, Size::new(0, 0), 0.5, 0.5, opencv::imgproc::INTER_AREA)?;
+            aruco::detect_markers(&self.small, &self.dict, &mut self.corners, &mut self.ids, &self.params, &mut self.rejected)?;
+        } else {
+            aruco::detect_markers(gray, &self.dict, &mut self.corners, &mut self.ids, &self.params, &mut self.rejected)?;
+        }
+        let scale = |p: Point2f| if half { Point2f::new(2.0 * p.x + 0.5, 2.0 * p.y + 0.5) } else { p };
         self.out.clear();
         let cells = (self.dict.marker_size() + 2) as f64;
         for (i, id) in self.ids.iter().enumerate() {
             let quad = self.corners.get(i)?;
-            if self.opts.subpixel {
-                self.refine_pts.clear();
-                for p in quad.iter() {
-                    self.refine_pts.push(p);
-                }
-                let side = quad_side(&quad);
-                // Window inside the border cell: edges of the inner bits stay out of it.
-                let half = ((0.5 * side / cells).floor() as i32).clamp(2, 12);
-                refine_corners(gray, &mut self.refine_pts, half)?;
-            } else {
-                self.refine_pts = quad.clone();
-            }
             let mut c = [(0.0, 0.0); 4];
-            for (k, p) in self.refine_pts.iter().enumerate().take(4) {
-                c[k] = (p.x as f64, p.y as f64);
+            for (k, p) in quad.iter().enumerate().take(4) {
+                let q = scale(p);
+                c[k] = (q.x as f64, q.y as f64);
             }
             if self.opts.subpixel {
-                if let Some(e) = self.edges.refine(gray, &c, cells as usize, offset, self.camera.as_ref())? {
-                    c = e;
+                // Twice: the first pass starts from OpenCV's pixel-level quad, the second
+                // centres every intensity profile on the edge found by the first.
+                let first = self.edges.refine(gray, &c, cells as usize, (0, 0), None)?;
+                let second = match first {
+                    Some(e) => self.edges.refine(gray, &e, cells as usize, offset, self.camera.as_ref())?,
+                    None => None,
+                };
+                match second {
+                    Some(e) => c = e,
+                    None => {
+                        self.refine_pts.clear();
+                        for p in quad.iter() {
+                            self.refine_pts.push(scale(p));
+                        }
+                        let side = quad_side(&self.refine_pts);
+                        // Window inside the border cell: edges of the inner bits stay out.
+                        let win = ((0.5 * side / cells).floor() as i32).clamp(2, 12);
+                        refine_corners(gray, &mut self.refine_pts, win)?;
+                        for (k, p) in self.refine_pts.iter().enumerate().take(4) {
+                            c[k] = (p.x as f64, p.y as f64);
+                        }
+                    }
                 }
             }
             for p in &mut c {

@@ -40,3 +40,4 @@ pub mod process;
 pub mod check;
 pub mod demo;
 pub mod edges;
+pub mod bench;

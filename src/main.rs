@@ -40,6 +40,8 @@ enum Command {
     Simulate(cli::SimulateArgs),
     /// Run the whole pipeline on a simulated stand and compare with the truth.
     Demo(cli::DemoArgs),
+    /// Benchmarks against baselines measured in the same run.
+    Bench(cli::BenchArgs),
 }
 
 fn main() {
@@ -58,6 +60,7 @@ fn main() {
         Command::Stats(a) => cli::run_stats(a),
         Command::Process(a) => cli::run_process(a),
         Command::Demo(a) => cli::run_demo(a),
+        Command::Bench(a) => cli::run_bench(a),
     };
     match result {
         Ok(cli::Outcome::Ok) => {}

@@ -149,7 +149,7 @@ impl StandConfig {
 
     /// Poses (board -> camera) at which a board of `size_m` is held under the camera for
     /// calibration: spread over the whole image, including its corners, 1.1-2.2 m from
-    /// the camera, tilted up to about 35 degrees about each axis. Deterministic from `seed`.
+    /// the camera, tilted up to 35 degrees about each axis. Deterministic from `seed`.
     pub fn calibration_poses(&self, size_m: (f64, f64), n: usize, seed: u64) -> Vec<Pose> {
         let cam = self.camera();
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);

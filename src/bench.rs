@@ -1,0 +1,219 @@
+//! Benchmarks (`omnitrack bench calib|track`, behind `make bench-calib` and
+//! `make bench-track`): each renders its data on the simulated stand, then times
+//! omnitrack and its baselines on the same files in the same run, and prints the figures
+//! and their ratios. Speed is measured here, never in tests.
+//!
+//! - calib: `omnitrack calibrate` (a child process, end to end: reading, detection,
+//!   outlier rejection, calibration, held-out error, writing) against
+//!   bench/calib_baseline.py, a plain opencv-contrib-python script (detect, interpolate,
+//!   calibrate) on the same rendered 4K board images.
+//! - track: decoding the 4K 30 fps H.264 run video alone with OpenCV (the same OpenCV
+//!   library omnitrack links), `omnitrack track` on it (a child process), and
+//!   bench/track_baseline.py, a Python loop running ArucoDetector on every full frame.
+
+use crate::board::Board;
+use crate::sim::render::RayMap;
+use crate::sim::stand::{render_board_view, StandConfig};
+use anyhow::{anyhow, bail, Context, Result};
+use opencv::prelude::*;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+/// Options shared by the benchmarks.
+#[derive(Debug, Clone)]
+pub struct BenchOptions {
+    /// Python interpreter with opencv-contrib-python.
+    pub python: PathBuf,
+    /// Folder of the baseline scripts.
+    pub scripts: PathBuf,
+    /// Working folder (data is reused when present).
+    pub out: PathBuf,
+    /// The omnitrack binary to time.
+    pub omnitrack: PathBuf,
+    /// Image or video resolution.
+    pub resolution: (u32, u32),
+    /// Number of images (calib) or frames (track).
+    pub count: usize,
+}
+
+fn run_timed(cmd: &mut Command, what: &str) -> Result<(f64, String)> {
+    let t = Instant::now();
+    let out = cmd.output().with_context(|| format!("cannot run {what}"))?;
+    let secs = t.elapsed().as_secs_f64();
+    if !out.status.success() {
+        bail!("{what} failed: {}", String::from_utf8_lossy(&out.stderr).trim());
+    }
+    Ok((secs, String::from_utf8_lossy(&out.stdout).into_owned()))
+}
+
+fn json_line(stdout: &str, what: &str) -> Result<serde_json::Value> {
+    let line = stdout.lines().rev().find(|l| l.trim_start().starts_with('{')).ok_or_else(|| anyhow!("{what}: no JSON output"))?;
+    serde_json::from_str(line).with_context(|| format!("{what}: bad JSON"))
+}
+
+/// The calibration benchmark; returns the printed report.
+pub fn bench_calib(o: &BenchOptions) -> Result<String> {
+    let stand = StandConfig::default().at_resolution(o.resolution.0, o.resolution.1);
+    let board_file = o.out.join("board.toml");
+    crate::io::write_atomic(&board_file, crate::sim::dataset::DEFAULT_BOARD_TOML.as_bytes())?;
+    let board = Board::load(&board_file)?;
+    let dir = o.out.join("calib");
+    let images: Vec<PathBuf> = (0..o.count).map(|k| dir.join(format!("view_{k:02}.png"))).collect();
+    if images.iter().any(|p| !p.exists()) {
+        eprintln!("rendering {} board images at {}x{} ...", o.count, o.resolution.0, o.resolution.1);
+        let map = RayMap::new(&stand.camera())?;
+        for (k, (p, pose)) in images.iter().zip(stand.calibration_poses(board.spec.size_m(), o.count, 2024)).enumerate() {
+            let img = render_board_view(&stand, &map, &board.layout, &pose, 500 + k as u64)?;
+            let tmp = crate::io::temp_path_for(p)?;
+            opencv::imgcodecs::imwrite(tmp.path(), &img, &opencv::core::Vector::new())?;
+            tmp.commit()?;
+        }
+    }
+    let truth = stand.camera();
+    let cam_out = o.out.join("camera.yaml");
+    let (ours_s, _) = run_timed(
+        Command::new(&o.omnitrack)
+            .arg("calibrate")
+            .arg("--board")
+            .arg(&board_file)
+            .arg("--out")
+            .arg(&cam_out)
+            .arg("--report")
+            .arg(o.out.join("report.json"))
+            .args(&images),
+        "omnitrack calibrate",
+    )?;
+    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(o.out.join("report.json"))?)?;
+    let ours_cam = crate::camera::Camera::load(&cam_out)?;
+    let (py_s, py_out) = run_timed(
+        Command::new(&o.python).arg(o.scripts.join("calib_baseline.py")).arg("--board").arg(&board_file).args(&images),
+        "bench/calib_baseline.py",
+    )?;
+    let py = json_line(&py_out, "calib_baseline.py")?;
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
+    let mut s = String::new();
+    use std::fmt::Write;
+    writeln!(s, "calibration of {} rendered {}x{} ChArUco images (2 cores)", o.count, o.resolution.0, o.resolution.1)?;
+    writeln!(s, "| pipeline | wall time [s] | views used | RMS [px] | fx error [%] | held-out [px] |")?;
+    writeln!(s, "|---|---:|---:|---:|---:|---:|")?;
+    writeln!(
+        s,
+        "| omnitrack calibrate | {ours_s:.2} | {} | {:.3} | {:+.3} | {:.3} |",
+        report["views_used"],
+        f(&report, "rms_px"),
+        100.0 * (ours_cam.fx / truth.fx - 1.0),
+        f(&report, "holdout_rms_px")
+    )?;
+    writeln!(
+        s,
+        "| Python opencv-contrib-python {} | {py_s:.2} | {} | {:.3} | {:+.3} | - |",
+        py["opencv"].as_str().unwrap_or("?"),
+        py["views_used"],
+        f(&py, "rms_px"),
+        100.0 * (f(&py, "fx") / truth.fx - 1.0)
+    )?;
+    writeln!(s, "speed-up: {:.2}x (target >= 2x); RMS omnitrack / Python: {:.3}", py_s / ours_s, f(&report, "rms_px") / f(&py, "rms_px"))?;
+    crate::io::write_atomic(&o.out.join("bench-calib.md"), s.as_bytes())?;
+    Ok(s)
+}
+
+/// Decodes a video with OpenCV and nothing else; returns (frames, seconds).
+pub fn decode_only(video: &Path) -> Result<(usize, f64)> {
+    let t = Instant::now();
+    let mut cap = crate::calibrate::open_video(video)?;
+    let mut m = opencv::core::Mat::default();
+    let mut n = 0;
+    while cap.read(&mut m)? && !m.empty() {
+        n += 1;
+    }
+    Ok((n, t.elapsed().as_secs_f64()))
+}
+
+/// The tracking benchmark; returns the printed report.
+pub fn bench_track(o: &BenchOptions) -> Result<String> {
+    let stand = StandConfig::default().at_resolution(o.resolution.0, o.resolution.1);
+    let robot: crate::robot::RobotSpec = toml::from_str(crate::sim::dataset::DEFAULT_ROBOT_TOML)?;
+    let robot_file = o.out.join("robot.toml");
+    crate::io::write_atomic(&robot_file, crate::sim::dataset::DEFAULT_ROBOT_TOML.as_bytes())?;
+    let cam_file = o.out.join("camera.yaml");
+    let ground_file = o.out.join("ground.yaml");
+    stand.camera().save(&cam_file)?;
+    stand.true_ground().save(&ground_file)?;
+    let video = o.out.join(format!("run_{}x{}_{}.mp4", o.resolution.0, o.resolution.1, o.count));
+    if !video.exists() {
+        eprintln!("rendering a {}-frame {}x{} 30 fps run video ...", o.count, o.resolution.0, o.resolution.1);
+        let ride = &crate::sim::vehicle::paper_ride_types()[3];
+        let specs = crate::sim::vehicle::group_run_specs(ride, false, 1, 4, &crate::sim::vehicle::GroupOptions::default());
+        let poses = crate::sim::vehicle::simulate_run(&crate::sim::vehicle::VehicleParams::default(), &specs[0])?;
+        let cam = stand.camera();
+        let map = std::sync::Arc::new(RayMap::new(&cam)?);
+        let mut rr = crate::sim::run_video::RunRenderer::new(
+            &cam,
+            map,
+            stand.floor_to_camera(),
+            vec![stand.floor()],
+            &robot,
+            &crate::sim::run_video::RobotLook::default(),
+            &stand.sensor,
+            stand.samples,
+        )?;
+        let mut vw = crate::sim::video::VideoWriter::create(&video, cam.width, cam.height, 30.0, &crate::sim::video::VideoSettings::default())?;
+        for k in 0..o.count {
+            let p = &poses[k.min(poses.len() - 1)];
+            vw.write_frame(rr.frame(p.x_p, p.y_p, p.phi_deg, k as u64)?)?;
+        }
+        vw.finish()?;
+    }
+    // Warm the file cache so no contender pays for the first read.
+    let _ = decode_only(&video)?;
+    let (frames, dec_s) = decode_only(&video)?;
+    let (ours_s, ours_out) = run_timed(
+        Command::new(&o.omnitrack)
+            .arg("track")
+            .arg("--camera")
+            .arg(&cam_file)
+            .arg("--ground")
+            .arg(&ground_file)
+            .arg("--robot")
+            .arg(&robot_file)
+            .arg("--out")
+            .arg(o.out.join("run.csv"))
+            .arg("--report")
+            .arg(o.out.join("run.json"))
+            .arg(&video),
+        "omnitrack track",
+    )?;
+    let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(o.out.join("run.json"))?)?;
+    let _ = ours_out;
+    let (_, py_out) = run_timed(
+        Command::new(&o.python)
+            .arg(o.scripts.join("track_baseline.py"))
+            .arg("--dictionary")
+            .arg(&robot.dictionary)
+            .arg("--id")
+            .arg(robot.marker_id.to_string())
+            .arg(&video),
+        "bench/track_baseline.py",
+    )?;
+    let py = json_line(&py_out, "track_baseline.py")?;
+    let dec_fps = frames as f64 / dec_s;
+    let ours_fps = frames as f64 / ours_s;
+    let py_fps = py["loop_fps"].as_f64().unwrap_or(f64::NAN);
+    let mut s = String::new();
+    use std::fmt::Write;
+    writeln!(s, "tracking a {frames}-frame {}x{} 30 fps H.264 run video (2 cores)", o.resolution.0, o.resolution.1)?;
+    writeln!(s, "| contender | frames/s | measured frames |")?;
+    writeln!(s, "|---|---:|---:|")?;
+    writeln!(s, "| OpenCV decoding alone (baseline) | {dec_fps:.1} | - |")?;
+    writeln!(s, "| omnitrack track (whole process, wall time) | {ours_fps:.1} | {} |", rep["measured"])?;
+    writeln!(
+        s,
+        "| Python ArucoDetector on every full frame (opencv-contrib-python {}) | {py_fps:.1} | {} |",
+        py["opencv"].as_str().unwrap_or("?"),
+        py["found"]
+    )?;
+    writeln!(s, "track / decode-only: {:.2}x (target >= 0.9x); track / Python: {:.2}x (target >= 3x)", ours_fps / dec_fps, ours_fps / py_fps)?;
+    crate::io::write_atomic(&o.out.join("bench-track.md"), s.as_bytes())?;
+    Ok(s)
+}
