@@ -140,13 +140,40 @@ fn real_webcam_cam_2_is_not_ruined() {
     assert!((c.fx - 639.4).abs() < 10.0, "fx {}", c.fx);
     assert!((c.fx / c.fy - 1.0).abs() < 0.01, "aspect {}", c.fx / c.fy);
     assert!(c.dist[4].abs() < 5.0, "k3 {}", c.dist[4]);
-    // The bad view that ruins a naive calibration is named in the report.
-    assert!(
-        r.views_rejected
-            .iter()
-            .any(|v| v.reason.starts_with("outlier")),
-        "{:?}",
-        r.views_rejected
-    );
+    // Frame 42, whose corners a naive pipeline gets wrong by pixels, is measured right:
+    // no used view is far off.
+    let worst = r.per_view.iter().map(|v| v.rms_px).fold(0.0, f64::max);
+    assert!(worst < 0.6, "worst per-view RMS {worst}");
     assert!(r.holdout_rms_px.unwrap() < 0.35);
+    assert!(r.warnings.iter().any(|w| w.contains("poor coverage")), "{:?}", r.warnings);
+}
+
+#[test]
+fn one_bad_view_does_not_ruin_the_calibration() {
+    let stand = StandConfig::default().at_resolution(1280, 720);
+    let truth = stand.camera();
+    let map = RayMap::new(&truth).unwrap();
+    let board = Board::load(Path::new("calib/board.toml")).unwrap();
+    let mut views: Vec<View> = stand
+        .calibration_poses(board.spec.size_m(), 20, 5)
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let img = render_board_view(&stand, &map, &board.layout, p, k as u64).unwrap();
+            calibrate::detect_view(&board, &img, &format!("view {k}")).unwrap()
+        })
+        .filter(|v| v.ids.len() >= 8)
+        .collect();
+    // A wrong detection: one view's corners land 3 px off, in a pattern no camera explains.
+    for (i, c) in views[3].corners_px.iter_mut().enumerate() {
+        c.0 += if i % 2 == 0 { 3.0 } else { -3.0 };
+    }
+    let bad = views[3].name.clone();
+    let size = opencv::core::Size::new(1280, 720);
+    let cal = calibrate::calibrate_views(&board.spec, views, size, vec![], &CalibOptions::default()).unwrap();
+    let r = &cal.report;
+    let rej = r.views_rejected.iter().find(|v| v.input == bad).expect("the bad view is rejected");
+    assert!(rej.reason.starts_with("outlier: per-view RMS"), "{}", rej.reason);
+    assert!((cal.camera.fx / truth.fx - 1.0).abs() < 0.002, "fx {}", cal.camera.fx);
+    assert!(r.rms_px < 0.2);
 }
