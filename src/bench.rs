@@ -42,13 +42,20 @@ fn run_timed(cmd: &mut Command, what: &str) -> Result<(f64, String)> {
     let out = cmd.output().with_context(|| format!("cannot run {what}"))?;
     let secs = t.elapsed().as_secs_f64();
     if !out.status.success() {
-        bail!("{what} failed: {}", String::from_utf8_lossy(&out.stderr).trim());
+        bail!(
+            "{what} failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
     }
     Ok((secs, String::from_utf8_lossy(&out.stdout).into_owned()))
 }
 
 fn json_line(stdout: &str, what: &str) -> Result<serde_json::Value> {
-    let line = stdout.lines().rev().find(|l| l.trim_start().starts_with('{')).ok_or_else(|| anyhow!("{what}: no JSON output"))?;
+    let line = stdout
+        .lines()
+        .rev()
+        .find(|l| l.trim_start().starts_with('{'))
+        .ok_or_else(|| anyhow!("{what}: no JSON output"))?;
     serde_json::from_str(line).with_context(|| format!("{what}: bad JSON"))
 }
 
@@ -56,14 +63,26 @@ fn json_line(stdout: &str, what: &str) -> Result<serde_json::Value> {
 pub fn bench_calib(o: &BenchOptions) -> Result<String> {
     let stand = StandConfig::default().at_resolution(o.resolution.0, o.resolution.1);
     let board_file = o.out.join("board.toml");
-    crate::io::write_atomic(&board_file, crate::sim::dataset::DEFAULT_BOARD_TOML.as_bytes())?;
+    crate::io::write_atomic(
+        &board_file,
+        crate::sim::dataset::DEFAULT_BOARD_TOML.as_bytes(),
+    )?;
     let board = Board::load(&board_file)?;
     let dir = o.out.join("calib");
-    let images: Vec<PathBuf> = (0..o.count).map(|k| dir.join(format!("view_{k:02}.png"))).collect();
+    let images: Vec<PathBuf> = (0..o.count)
+        .map(|k| dir.join(format!("view_{k:02}.png")))
+        .collect();
     if images.iter().any(|p| !p.exists()) {
-        eprintln!("rendering {} board images at {}x{} ...", o.count, o.resolution.0, o.resolution.1);
+        eprintln!(
+            "rendering {} board images at {}x{} ...",
+            o.count, o.resolution.0, o.resolution.1
+        );
         let map = RayMap::new(&stand.camera())?;
-        for (k, (p, pose)) in images.iter().zip(stand.calibration_poses(board.spec.size_m(), o.count, 2024)).enumerate() {
+        for (k, (p, pose)) in images
+            .iter()
+            .zip(stand.calibration_poses(board.spec.size_m(), o.count, 2024))
+            .enumerate()
+        {
             let img = render_board_view(&stand, &map, &board.layout, &pose, 500 + k as u64)?;
             let tmp = crate::io::temp_path_for(p)?;
             opencv::imgcodecs::imwrite(tmp.path(), &img, &opencv::core::Vector::new())?;
@@ -84,18 +103,30 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
             .args(&images),
         "omnitrack calibrate",
     )?;
-    let report: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(o.out.join("report.json"))?)?;
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o.out.join("report.json"))?)?;
     let ours_cam = crate::camera::Camera::load(&cam_out)?;
     let (py_s, py_out) = run_timed(
-        Command::new(&o.python).arg(o.scripts.join("calib_baseline.py")).arg("--board").arg(&board_file).args(&images),
+        Command::new(&o.python)
+            .arg(o.scripts.join("calib_baseline.py"))
+            .arg("--board")
+            .arg(&board_file)
+            .args(&images),
         "bench/calib_baseline.py",
     )?;
     let py = json_line(&py_out, "calib_baseline.py")?;
     let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     let mut s = String::new();
     use std::fmt::Write;
-    writeln!(s, "calibration of {} rendered {}x{} ChArUco images (2 cores)", o.count, o.resolution.0, o.resolution.1)?;
-    writeln!(s, "| pipeline | wall time [s] | views used | RMS [px] | fx error [%] | held-out [px] |")?;
+    writeln!(
+        s,
+        "calibration of {} rendered {}x{} ChArUco images (2 cores)",
+        o.count, o.resolution.0, o.resolution.1
+    )?;
+    writeln!(
+        s,
+        "| pipeline | wall time [s] | views used | RMS [px] | fx error [%] | held-out [px] |"
+    )?;
     writeln!(s, "|---|---:|---:|---:|---:|---:|")?;
     writeln!(
         s,
@@ -113,7 +144,12 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
         f(&py, "rms_px"),
         100.0 * (f(&py, "fx") / truth.fx - 1.0)
     )?;
-    writeln!(s, "speed-up: {:.2}x (target >= 2x); RMS omnitrack / Python: {:.3}", py_s / ours_s, f(&report, "rms_px") / f(&py, "rms_px"))?;
+    writeln!(
+        s,
+        "speed-up: {:.2}x (target >= 2x); RMS omnitrack / Python: {:.3}",
+        py_s / ours_s,
+        f(&report, "rms_px") / f(&py, "rms_px")
+    )?;
     crate::io::write_atomic(&o.out.join("bench-calib.md"), s.as_bytes())?;
     Ok(s)
 }
@@ -135,17 +171,35 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
     let stand = StandConfig::default().at_resolution(o.resolution.0, o.resolution.1);
     let robot: crate::robot::RobotSpec = toml::from_str(crate::sim::dataset::DEFAULT_ROBOT_TOML)?;
     let robot_file = o.out.join("robot.toml");
-    crate::io::write_atomic(&robot_file, crate::sim::dataset::DEFAULT_ROBOT_TOML.as_bytes())?;
+    crate::io::write_atomic(
+        &robot_file,
+        crate::sim::dataset::DEFAULT_ROBOT_TOML.as_bytes(),
+    )?;
     let cam_file = o.out.join("camera.yaml");
     let ground_file = o.out.join("ground.yaml");
     stand.camera().save(&cam_file)?;
     stand.true_ground().save(&ground_file)?;
-    let video = o.out.join(format!("run_{}x{}_{}.mp4", o.resolution.0, o.resolution.1, o.count));
+    let video = o.out.join(format!(
+        "run_{}x{}_{}.mp4",
+        o.resolution.0, o.resolution.1, o.count
+    ));
     if !video.exists() {
-        eprintln!("rendering a {}-frame {}x{} 30 fps run video ...", o.count, o.resolution.0, o.resolution.1);
+        eprintln!(
+            "rendering a {}-frame {}x{} 30 fps run video ...",
+            o.count, o.resolution.0, o.resolution.1
+        );
         let ride = &crate::sim::vehicle::paper_ride_types()[3];
-        let specs = crate::sim::vehicle::group_run_specs(ride, false, 1, 4, &crate::sim::vehicle::GroupOptions::default());
-        let poses = crate::sim::vehicle::simulate_run(&crate::sim::vehicle::VehicleParams::default(), &specs[0])?;
+        let specs = crate::sim::vehicle::group_run_specs(
+            ride,
+            false,
+            1,
+            4,
+            &crate::sim::vehicle::GroupOptions::default(),
+        );
+        let poses = crate::sim::vehicle::simulate_run(
+            &crate::sim::vehicle::VehicleParams::default(),
+            &specs[0],
+        )?;
         let cam = stand.camera();
         let map = std::sync::Arc::new(RayMap::new(&cam)?);
         let mut rr = crate::sim::run_video::RunRenderer::new(
@@ -158,7 +212,13 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
             &stand.sensor,
             stand.samples,
         )?;
-        let mut vw = crate::sim::video::VideoWriter::create(&video, cam.width, cam.height, 30.0, &crate::sim::video::VideoSettings::default())?;
+        let mut vw = crate::sim::video::VideoWriter::create(
+            &video,
+            cam.width,
+            cam.height,
+            30.0,
+            &crate::sim::video::VideoSettings::default(),
+        )?;
         for k in 0..o.count {
             let p = &poses[k.min(poses.len() - 1)];
             vw.write_frame(rr.frame(p.x_p, p.y_p, p.phi_deg, k as u64)?)?;
@@ -184,7 +244,8 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
             .arg(&video),
         "omnitrack track",
     )?;
-    let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(o.out.join("run.json"))?)?;
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o.out.join("run.json"))?)?;
     let _ = ours_out;
     let (_, py_out) = run_timed(
         Command::new(&o.python)
@@ -202,18 +263,31 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
     let py_fps = py["loop_fps"].as_f64().unwrap_or(f64::NAN);
     let mut s = String::new();
     use std::fmt::Write;
-    writeln!(s, "tracking a {frames}-frame {}x{} 30 fps H.264 run video (2 cores)", o.resolution.0, o.resolution.1)?;
+    writeln!(
+        s,
+        "tracking a {frames}-frame {}x{} 30 fps H.264 run video (2 cores)",
+        o.resolution.0, o.resolution.1
+    )?;
     writeln!(s, "| contender | frames/s | measured frames |")?;
     writeln!(s, "|---|---:|---:|")?;
     writeln!(s, "| OpenCV decoding alone (baseline) | {dec_fps:.1} | - |")?;
-    writeln!(s, "| omnitrack track (whole process, wall time) | {ours_fps:.1} | {} |", rep["measured"])?;
+    writeln!(
+        s,
+        "| omnitrack track (whole process, wall time) | {ours_fps:.1} | {} |",
+        rep["measured"]
+    )?;
     writeln!(
         s,
         "| Python ArucoDetector on every full frame (opencv-contrib-python {}) | {py_fps:.1} | {} |",
         py["opencv"].as_str().unwrap_or("?"),
         py["found"]
     )?;
-    writeln!(s, "track / decode-only: {:.2}x (target >= 0.9x); track / Python: {:.2}x (target >= 3x)", ours_fps / dec_fps, ours_fps / py_fps)?;
+    writeln!(
+        s,
+        "track / decode-only: {:.2}x (target >= 0.9x); track / Python: {:.2}x (target >= 3x)",
+        ours_fps / dec_fps,
+        ours_fps / py_fps
+    )?;
     crate::io::write_atomic(&o.out.join("bench-track.md"), s.as_bytes())?;
     Ok(s)
 }

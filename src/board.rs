@@ -221,7 +221,12 @@ impl Board {
         let corner_neighbours = near_idx
             .iter()
             .zip(near_corner.iter())
-            .map(|(ids, cs)| ids.iter().zip(cs.iter()).map(|(m, c)| (m, c as usize)).collect())
+            .map(|(ids, cs)| {
+                ids.iter()
+                    .zip(cs.iter())
+                    .map(|(m, c)| (m, c as usize))
+                    .collect()
+            })
             .collect();
         cv_board.set_nearest_marker_idx(near_idx);
         cv_board.set_nearest_marker_corners(near_corner);

@@ -133,15 +133,21 @@ pub fn read_gray(path: &Path) -> Result<Mat> {
     if !path.is_file() {
         bail!("{}: no such file", path.display());
     }
-    let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+    let ext = path
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
     if matches!(ext.as_str(), "png" | "jpg" | "jpeg") {
-        let img = image::open(path).map_err(|e| anyhow!("{}: cannot read as an image: {e}", path.display()))?;
+        let img = image::open(path)
+            .map_err(|e| anyhow!("{}: cannot read as an image: {e}", path.display()))?;
         let g = img.into_luma8();
         let (w, h) = g.dimensions();
         if w == 0 || h == 0 {
             bail!("{}: empty image", path.display());
         }
-        return Ok(Mat::from_slice(g.as_raw())?.reshape(1, h as i32)?.try_clone()?);
+        return Ok(Mat::from_slice(g.as_raw())?
+            .reshape(1, h as i32)?
+            .try_clone()?);
     }
     let m = imgcodecs::imread(
         path.to_string_lossy().to_string(),
@@ -332,12 +338,18 @@ pub fn detect_view(board: &Board, gray: &Mat, name: &str) -> Result<View> {
             .corner_neighbours
             .get(id as usize)
             .map(|v| {
-                v.iter().filter_map(|&(mid, c)| marker_corner(mid, c)).collect()
+                v.iter()
+                    .filter_map(|&(mid, c)| marker_corner(mid, c))
+                    .collect()
             })
             .unwrap_or_default();
         let (start, d) = if flank.len() == 2 {
-            let mid = Point2f::new(0.5 * (flank[0].0 + flank[1].0), 0.5 * (flank[0].1 + flank[1].1));
-            let d = 0.5 * ((flank[0].0 - flank[1].0) as f64).hypot((flank[0].1 - flank[1].1) as f64);
+            let mid = Point2f::new(
+                0.5 * (flank[0].0 + flank[1].0),
+                0.5 * (flank[0].1 + flank[1].1),
+            );
+            let d =
+                0.5 * ((flank[0].0 - flank[1].0) as f64).hypot((flank[0].1 - flank[1].1) as f64);
             (mid, d)
         } else {
             let d = all_marker_corners
@@ -576,16 +588,33 @@ fn criteria() -> Result<TermCriteria> {
 
 /// One OpenCV calibration of `views`; `guess` (a previous fit on similar views) starts
 /// the optimisation from its intrinsics, which saves most iterations.
-fn fit(spec: &BoardSpec, views: &[&View], size: Size, opts: &CalibOptions, guess: Option<&Fit>) -> Result<Fit> {
+fn fit(
+    spec: &BoardSpec,
+    views: &[&View],
+    size: Size,
+    opts: &CalibOptions,
+    guess: Option<&Fit>,
+) -> Result<Fit> {
     let t0 = std::time::Instant::now();
     let r = fit_inner(spec, views, size, opts, guess);
     if std::env::var("OMNITRACK_DEBUG_FIT").is_ok() {
-        eprintln!("fit {} views guess {} {:?}", views.len(), guess.is_some(), t0.elapsed());
+        eprintln!(
+            "fit {} views guess {} {:?}",
+            views.len(),
+            guess.is_some(),
+            t0.elapsed()
+        );
     }
     r
 }
 
-fn fit_inner(spec: &BoardSpec, views: &[&View], size: Size, opts: &CalibOptions, guess: Option<&Fit>) -> Result<Fit> {
+fn fit_inner(
+    spec: &BoardSpec,
+    views: &[&View],
+    size: Size,
+    opts: &CalibOptions,
+    guess: Option<&Fit>,
+) -> Result<Fit> {
     let obj: Vector<Vector<Point3f>> = views.iter().map(|v| object_points(spec, v)).collect();
     let img: Vector<Vector<Point2f>> = views.iter().map(|v| image_points(v)).collect();
     let (mut k, mut d) = match guess {
@@ -877,12 +906,17 @@ pub fn calibrate_inputs(
     calibrate_views(spec, views, size, rejected, opts)
 }
 
-fn holdout_rms(spec: &BoardSpec, used: &[&View], size: Size, opts: &CalibOptions, full: &Fit) -> Result<f64> {
+fn holdout_rms(
+    spec: &BoardSpec,
+    used: &[&View],
+    size: Size,
+    opts: &CalibOptions,
+    full: &Fit,
+) -> Result<f64> {
     let k = opts.folds;
     // Sequential: each fit's linear algebra (LAPACK/BLAS) already uses the cores, and two
     // fits side by side would fight over them.
     let results: Vec<Result<(f64, usize)>> = (0..k)
-        .into_iter()
         .map(|fold| {
             let train: Vec<&View> = used
                 .iter()

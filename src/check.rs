@@ -106,16 +106,32 @@ pub struct Overall {
 }
 
 /// Measures the sheet in one grey image.
-pub fn check_image(cam: &Camera, ground: Option<&Ground>, sheet: &SheetSpec, det: &mut crate::detect::MarkerDetector, gray: &Mat, name: &str) -> Result<ImageCheck> {
+pub fn check_image(
+    cam: &Camera,
+    ground: Option<&Ground>,
+    sheet: &SheetSpec,
+    det: &mut crate::detect::MarkerDetector,
+    gray: &Mat,
+    name: &str,
+) -> Result<ImageCheck> {
     let d = floor::detect_sheet(sheet, det, gray, name)?;
-    let missing: Vec<i32> = sheet.markers.iter().map(|m| m.id).filter(|id| !d.markers.iter().any(|m| m.id == *id)).collect();
+    let missing: Vec<i32> = sheet
+        .markers
+        .iter()
+        .map(|m| m.id)
+        .filter(|id| !d.markers.iter().any(|m| m.id == *id))
+        .collect();
     if d.markers.len() < 2 {
         return Ok(ImageCheck {
             image: name.to_string(),
             markers: vec![],
             errors: ErrorSummary::default(),
             missing,
-            note: Some(if d.markers.is_empty() { "sheet not found".into() } else { "only one sheet marker found".into() }),
+            note: Some(if d.markers.is_empty() {
+                "sheet not found".into()
+            } else {
+                "only one sheet marker found".into()
+            }),
             sheet_pose: None,
         });
     }
@@ -128,7 +144,9 @@ pub fn check_image(cam: &Camera, ground: Option<&Ground>, sheet: &SheetSpec, det
     let mut buf = Vec::new();
     let mut measured = Vec::new();
     for m in &d.markers {
-        let Some(def) = sheet.marker(m.id) else { continue };
+        let Some(def) = sheet.marker(m.id) else {
+            continue;
+        };
         let p = floor::planar_marker_pose(&mut proj, &m.corners_px, def.size_m, 0.0, &mut buf)?;
         measured.push((def.clone(), p));
     }
@@ -201,7 +219,11 @@ fn summarize<'a>(markers: impl Iterator<Item = &'a MeasuredMarker>) -> ErrorSumm
 
 /// The plane of a sheet seen at an unknown place: solvePnP over all its marker corners,
 /// expressed as a Ground whose frame is the sheet frame.
-fn fit_sheet_plane(cam: &Camera, sheet: &SheetSpec, markers: &[crate::detect::DetectedMarker]) -> Result<Ground> {
+fn fit_sheet_plane(
+    cam: &Camera,
+    sheet: &SheetSpec,
+    markers: &[crate::detect::DetectedMarker],
+) -> Result<Ground> {
     let mut obj = Vector::<Point3f>::new();
     let mut img = Vector::<Point2f>::new();
     for m in markers {
@@ -216,7 +238,16 @@ fn fit_sheet_plane(cam: &Camera, sheet: &SheetSpec, markers: &[crate::detect::De
     let dcoef = cam.dist_coeffs()?;
     let mut rvec = Mat::default();
     let mut tvec = Mat::default();
-    opencv::calib3d::solve_pnp(&obj, &img, &k, &dcoef, &mut rvec, &mut tvec, false, opencv::calib3d::SOLVEPNP_IPPE)?;
+    opencv::calib3d::solve_pnp(
+        &obj,
+        &img,
+        &k,
+        &dcoef,
+        &mut rvec,
+        &mut tvec,
+        false,
+        opencv::calib3d::SOLVEPNP_IPPE,
+    )?;
     let mut r = Mat::default();
     opencv::calib3d::rodrigues(&rvec, &mut r, &mut core::no_array())?;
     let rv = crate::camera::mat_to_vec(&r);
@@ -231,7 +262,14 @@ fn fit_sheet_plane(cam: &Camera, sheet: &SheetSpec, markers: &[crate::detect::De
 }
 
 /// Checks all images and gives the verdict.
-pub fn check_images(cam: &Camera, ground: Option<&Ground>, sheet: &SheetSpec, images: &[(String, Mat)], tol_m: f64, tol_deg: f64) -> Result<CheckReport> {
+pub fn check_images(
+    cam: &Camera,
+    ground: Option<&Ground>,
+    sheet: &SheetSpec,
+    images: &[(String, Mat)],
+    tol_m: f64,
+    tol_deg: f64,
+) -> Result<CheckReport> {
     if !(tol_m > 0.0 && tol_deg > 0.0) {
         bail!("tolerances must be positive (--tol-m {tol_m}, --tol-deg {tol_deg})");
     }
@@ -239,17 +277,33 @@ pub fn check_images(cam: &Camera, ground: Option<&Ground>, sheet: &SheetSpec, im
     let mut out = Vec::new();
     for (name, gray) in images {
         if gray.cols() as u32 != cam.width || gray.rows() as u32 != cam.height {
-            bail!("{name}: image is {}x{}, the camera was calibrated at {}x{}", gray.cols(), gray.rows(), cam.width, cam.height);
+            bail!(
+                "{name}: image is {}x{}, the camera was calibrated at {}x{}",
+                gray.cols(),
+                gray.rows(),
+                cam.width,
+                cam.height
+            );
         }
         out.push(check_image(cam, ground, sheet, &mut det, gray, name)?);
     }
     let measured: Vec<&ImageCheck> = out.iter().filter(|i| i.note.is_none()).collect();
     if measured.is_empty() {
-        bail!("the sheet ({}) was not found in any of the {} images", sheet.name, images.len());
+        bail!(
+            "the sheet ({}) was not found in any of the {} images",
+            sheet.name,
+            images.len()
+        );
     }
     let mut errors = summarize(measured.iter().flat_map(|i| i.markers.iter()));
-    errors.pair_dist_err_max_m = measured.iter().map(|i| i.errors.pair_dist_err_max_m).fold(0.0, f64::max);
-    errors.pair_ang_err_max_deg = measured.iter().map(|i| i.errors.pair_ang_err_max_deg).fold(0.0, f64::max);
+    errors.pair_dist_err_max_m = measured
+        .iter()
+        .map(|i| i.errors.pair_dist_err_max_m)
+        .fold(0.0, f64::max);
+    errors.pair_ang_err_max_deg = measured
+        .iter()
+        .map(|i| i.errors.pair_ang_err_max_deg)
+        .fold(0.0, f64::max);
     let pass = errors.pos_err_max_m <= tol_m && errors.ang_err_max_deg <= tol_deg;
     Ok(CheckReport {
         overall: Overall {
@@ -265,7 +319,11 @@ pub fn check_images(cam: &Camera, ground: Option<&Ground>, sheet: &SheetSpec, im
 
 /// The field map: each measured placement's sheet outline (floor frame) coloured by its
 /// largest position error.
-pub fn field_map(report: &CheckReport, sheet: &SheetSpec, field_m: (f64, f64)) -> crate::draw::Canvas {
+pub fn field_map(
+    report: &CheckReport,
+    sheet: &SheetSpec,
+    field_m: (f64, f64),
+) -> crate::draw::Canvas {
     let placements: Vec<crate::report::plot::Placement> = report
         .images
         .iter()
@@ -277,10 +335,18 @@ pub fn field_map(report: &CheckReport, sheet: &SheetSpec, field_m: (f64, f64)) -
                 ty_m: y,
             };
             let (w, h) = (sheet.width_m, sheet.height_m);
-            let label = std::path::Path::new(&i.image).file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
+            let label = std::path::Path::new(&i.image)
+                .file_stem()
+                .map(|s| s.to_string_lossy().to_string())
+                .unwrap_or_default();
             Some(crate::report::plot::Placement {
                 label,
-                corners_m: [t.apply((0.0, 0.0)), t.apply((w, 0.0)), t.apply((w, h)), t.apply((0.0, h))],
+                corners_m: [
+                    t.apply((0.0, 0.0)),
+                    t.apply((w, 0.0)),
+                    t.apply((w, h)),
+                    t.apply((0.0, h)),
+                ],
                 value: i.errors.pos_err_max_m * 1000.0,
             })
         })

@@ -286,7 +286,9 @@ pub fn run_kinematics(a: &KinematicsArgs) -> Result<Outcome> {
 
 /// `omnitrack simulate`: a simulated stand dataset with exact ground truth.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:\n  omnitrack simulate --out sim/                      # paper scale: 4K, 10 runs per group\n  omnitrack simulate --out sim/ --resolution 1920x1080 --runs-per-group 5 --fps 10\n  omnitrack simulate --out sim/ --config sim.toml --seed 7")]
+#[command(
+    after_help = "Examples:\n  omnitrack simulate --out sim/                      # paper scale: 4K, 10 runs per group\n  omnitrack simulate --out sim/ --resolution 1920x1080 --runs-per-group 5 --fps 10\n  omnitrack simulate --out sim/ --config sim.toml --seed 7"
+)]
 pub struct SimulateArgs {
     /// Output folder.
     #[arg(long)]
@@ -309,7 +311,9 @@ pub struct SimulateArgs {
 }
 
 fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
-    let (w, h) = s.split_once('x').ok_or_else(|| format!("`{s}`: expected WIDTHxHEIGHT, e.g. 1920x1080"))?;
+    let (w, h) = s
+        .split_once('x')
+        .ok_or_else(|| format!("`{s}`: expected WIDTHxHEIGHT, e.g. 1920x1080"))?;
     let w: u32 = w.trim().parse().map_err(|_| format!("`{s}`: bad width"))?;
     let h: u32 = h.trim().parse().map_err(|_| format!("`{s}`: bad height"))?;
     if w < 64 || h < 64 {
@@ -359,7 +363,9 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<Outcome> {
 
 /// `omnitrack ground`: the floor frame from a sheet (or board) lying on the floor.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:\n  omnitrack ground --camera camera.yaml --sheet calib/a0_sheet.toml --out ground.yaml ground.png\n  omnitrack ground --camera camera.yaml --board calib/board.toml --out ground.yaml floor1.png floor2.png")]
+#[command(
+    after_help = "Examples:\n  omnitrack ground --camera camera.yaml --sheet calib/a0_sheet.toml --out ground.yaml ground.png\n  omnitrack ground --camera camera.yaml --board calib/board.toml --out ground.yaml floor1.png floor2.png"
+)]
 pub struct GroundArgs {
     /// Camera file from `calibrate`.
     #[arg(long)]
@@ -385,12 +391,21 @@ pub fn run_ground(a: &GroundArgs) -> Result<Outcome> {
     for p in &a.images {
         let g = calibrate::read_gray(p)?;
         if g.cols() as u32 != cam.width || g.rows() as u32 != cam.height {
-            bail!("{}: image is {}x{}, the camera was calibrated at {}x{}", p.display(), g.cols(), g.rows(), cam.width, cam.height);
+            bail!(
+                "{}: image is {}x{}, the camera was calibrated at {}x{}",
+                p.display(),
+                g.cols(),
+                g.rows(),
+                cam.width,
+                cam.height
+            );
         }
         images.push((p.display().to_string(), g));
     }
     let ground = match (&a.sheet, &a.board) {
-        (Some(s), None) => crate::floor::ground_from_sheet(&cam, &crate::sheet::SheetSpec::load(s)?, &images)?,
+        (Some(s), None) => {
+            crate::floor::ground_from_sheet(&cam, &crate::sheet::SheetSpec::load(s)?, &images)?
+        }
         (None, Some(b)) => crate::floor::ground_from_board(&cam, &Board::load(b)?, &images)?,
         _ => bail!("give --sheet or --board: the reference lying on the floor"),
     };
@@ -411,7 +426,9 @@ pub fn run_ground(a: &GroundArgs) -> Result<Outcome> {
 
 /// `omnitrack track`: x_p, y_p, phi of the robot in every frame of a run.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:\n  omnitrack track --camera camera.yaml --ground ground.yaml --robot data/robot.toml --out run.csv run.mp4\n  omnitrack track ... --report run.json --tum run.tum --plot run.svg run.mp4\n  omnitrack track ... --fps 30 --out run.csv frames/          # a folder of images\n  omnitrack track ... --device 0 --max-frames 600 --out live.csv  # a live camera")]
+#[command(
+    after_help = "Examples:\n  omnitrack track --camera camera.yaml --ground ground.yaml --robot data/robot.toml --out run.csv run.mp4\n  omnitrack track ... --report run.json --tum run.tum --plot run.svg run.mp4\n  omnitrack track ... --fps 30 --out run.csv frames/          # a folder of images\n  omnitrack track ... --device 0 --max-frames 600 --out live.csv  # a live camera"
+)]
 pub struct TrackArgs {
     /// Camera file from `calibrate`.
     #[arg(long)]
@@ -470,7 +487,9 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
             if imgs.is_empty() {
                 bail!("{}: folder holds no images", p.display());
             }
-            let fps = a.fps.ok_or_else(|| anyhow::anyhow!("{}: give --fps for a folder of images", p.display()))?;
+            let fps = a.fps.ok_or_else(|| {
+                anyhow::anyhow!("{}: give --fps for a folder of images", p.display())
+            })?;
             crate::track::FrameSource::Images(imgs, fps)
         }
         (None, Some(p)) => crate::track::FrameSource::Video(p.clone()),
@@ -497,7 +516,8 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
             label: source.name(),
             points: samples.iter().map(|s| (s.x_p, s.y_p, s.phi_deg)).collect(),
         };
-        crate::report::plot::trajectory_plot(&[series], &format!("Point P: {}", source.name())).write(p, &WriteOptions::screen(2.0))?;
+        crate::report::plot::trajectory_plot(&[series], &format!("Point P: {}", source.name()))
+            .write(p, &WriteOptions::screen(2.0))?;
     }
     println!(
         "tracked {}: {} of {} frames measured, {} gaps, {} flagged jumps, mean residual {:.2} mm, {:.0} frames/s",
@@ -518,7 +538,9 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
 
 /// `omnitrack sheet`: the printable A0 accuracy sheet.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:\n  omnitrack sheet --sheet calib/a0_sheet.toml --out sheet.pdf\n  omnitrack sheet --sheet calib/a0_sheet.toml --out sheet.png --dpi 150")]
+#[command(
+    after_help = "Examples:\n  omnitrack sheet --sheet calib/a0_sheet.toml --out sheet.pdf\n  omnitrack sheet --sheet calib/a0_sheet.toml --out sheet.png --dpi 150"
+)]
 pub struct SheetArgs {
     /// Sheet definition.
     #[arg(long, default_value = "calib/a0_sheet.toml")]
@@ -537,14 +559,25 @@ pub fn run_sheet(a: &SheetArgs) -> Result<Outcome> {
     if !(a.dpi.is_finite() && a.dpi > 0.0) {
         bail!("--dpi must be positive, got {}", a.dpi);
     }
-    sheet.printable()?.write(&a.out, &WriteOptions::print(a.dpi))?;
-    println!("wrote {} ({}: {} markers, {:.0} x {:.0} mm)", a.out.display(), sheet.name, sheet.markers.len(), sheet.width_m * 1000.0, sheet.height_m * 1000.0);
+    sheet
+        .printable()?
+        .write(&a.out, &WriteOptions::print(a.dpi))?;
+    println!(
+        "wrote {} ({}: {} markers, {:.0} x {:.0} mm)",
+        a.out.display(),
+        sheet.name,
+        sheet.markers.len(),
+        sheet.width_m * 1000.0,
+        sheet.height_m * 1000.0
+    );
     Ok(Outcome::Ok)
 }
 
 /// `omnitrack check`: the stand's accuracy from images of the A0 sheet.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:\n  omnitrack check --camera camera.yaml --ground ground.yaml --sheet calib/a0_sheet.toml --json check.json check/*.png\n  omnitrack check --camera camera.yaml --ground ground.yaml --sheet calib/a0_sheet.toml --tol-m 0.002 --tol-deg 0.1 --map field.svg check/\n\nExit code 0: every error within the tolerances; 1: some error beyond them; 2: error.")]
+#[command(
+    after_help = "Examples:\n  omnitrack check --camera camera.yaml --ground ground.yaml --sheet calib/a0_sheet.toml --json check.json check/*.png\n  omnitrack check --camera camera.yaml --ground ground.yaml --sheet calib/a0_sheet.toml --tol-m 0.002 --tol-deg 0.1 --map field.svg check/\n\nExit code 0: every error within the tolerances; 1: some error beyond them; 2: error."
+)]
 pub struct CheckArgs {
     /// Camera file from `calibrate`.
     #[arg(long)]
@@ -575,13 +608,22 @@ pub struct CheckArgs {
 /// Checks the stand's accuracy.
 pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
     let cam = Camera::load(&a.camera)?;
-    let ground = a.ground.as_ref().map(|g| crate::floor::Ground::load(g)).transpose()?;
+    let ground = a
+        .ground
+        .as_ref()
+        .map(|g| crate::floor::Ground::load(g))
+        .transpose()?;
     let sheet = crate::sheet::SheetSpec::load(&a.sheet)?;
     let mut images = Vec::new();
     for i in calibrate::collect_inputs(&a.images)? {
         match i {
-            calibrate::Input::Image(p) => images.push((p.display().to_string(), calibrate::read_gray(&p)?)),
-            calibrate::Input::Video(p) => bail!("{}: check takes images of the sheet, not videos", p.display()),
+            calibrate::Input::Image(p) => {
+                images.push((p.display().to_string(), calibrate::read_gray(&p)?))
+            }
+            calibrate::Input::Video(p) => bail!(
+                "{}: check takes images of the sheet, not videos",
+                p.display()
+            ),
         }
     }
     let r = crate::check::check_images(&cam, ground.as_ref(), &sheet, &images, a.tol_m, a.tol_deg)?;
@@ -618,7 +660,11 @@ pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
     if let Some(m) = &a.map {
         crate::check::field_map(&r, &sheet, (3.0, 2.4)).write(m, &WriteOptions::screen(2.0))?;
     }
-    Ok(if r.overall.pass { Outcome::Ok } else { Outcome::Fail })
+    Ok(if r.overall.pass {
+        Outcome::Ok
+    } else {
+        Outcome::Fail
+    })
 }
 
 /// `omnitrack stats`: Table 4 and Table 2 from a runs manifest.
@@ -663,7 +709,12 @@ fn print_warnings(w: &[String]) {
 /// Computes the statistics of a manifest.
 pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
     let m = crate::manifest::load_manifest(&a.runs)?;
-    let tracks = a.tracks.clone().unwrap_or_else(|| a.out.parent().unwrap_or(std::path::Path::new(".")).join("tracks"));
+    let tracks = a.tracks.clone().unwrap_or_else(|| {
+        a.out
+            .parent()
+            .unwrap_or(std::path::Path::new("."))
+            .join("tracks")
+    });
     let out = crate::process::process(
         &m,
         &crate::process::ProcessOptions {
@@ -678,16 +729,25 @@ pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
     let md = crate::report::tables::table4_markdown(&out.table4);
     crate::io::write_atomic(&a.out, md.as_bytes())?;
     if let Some(p) = &a.json {
-        crate::io::write_atomic(p, crate::report::tables::groups_json(&out.groups)?.as_bytes())?;
+        crate::io::write_atomic(
+            p,
+            crate::report::tables::groups_json(&out.groups)?.as_bytes(),
+        )?;
     }
     if let Some(p) = &a.csv {
         crate::io::write_atomic(p, crate::report::tables::table4_csv(&out.table4).as_bytes())?;
     }
     if let Some(p) = &a.latex {
-        crate::io::write_atomic(p, crate::report::tables::table4_latex(&out.table4).as_bytes())?;
+        crate::io::write_atomic(
+            p,
+            crate::report::tables::table4_latex(&out.table4).as_bytes(),
+        )?;
     }
     if let Some(p) = &a.table2 {
-        crate::io::write_atomic(p, crate::report::tables::table2_markdown(&out.groups).as_bytes())?;
+        crate::io::write_atomic(
+            p,
+            crate::report::tables::table2_markdown(&out.groups).as_bytes(),
+        )?;
     }
     print!("{md}");
     println!("wrote {}", a.out.display());
@@ -696,7 +756,9 @@ pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
 
 /// `omnitrack process`: track every run of a manifest, then tables and plots.
 #[derive(Debug, Args)]
-#[command(after_help = "Example:\n  omnitrack process --runs runs.toml --out results/\n\nWrites results/table4.{md,csv,tex,json}, table2.md, trajectories_*.svg, heading_*.svg, drift.svg;\ntrajectories of the videos go to results/tracks/ and are reused while up to date.")]
+#[command(
+    after_help = "Example:\n  omnitrack process --runs runs.toml --out results/\n\nWrites results/table4.{md,csv,tex,json}, table2.md, trajectories_*.svg, heading_*.svg, drift.svg;\ntrajectories of the videos go to results/tracks/ and are reused while up to date."
+)]
 pub struct ProcessArgs {
     /// Runs manifest (runs.toml).
     #[arg(long)]
@@ -731,13 +793,20 @@ pub fn run_process(a: &ProcessArgs) -> Result<Outcome> {
     print_warnings(&out.warnings);
     let files = crate::process::write_outputs(&out, &a.out)?;
     print!("{}", crate::report::tables::table4_markdown(&out.table4));
-    println!("tracked {} videos; wrote {} files to {}", out.tracked, files.len(), a.out.display());
+    println!(
+        "tracked {} videos; wrote {} files to {}",
+        out.tracked,
+        files.len(),
+        a.out.display()
+    );
     Ok(Outcome::Ok)
 }
 
 /// `omnitrack demo`: the whole pipeline on a simulated stand, against ground truth.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples:\n  omnitrack demo                 # reduced dataset, about 3 minutes on 2 cores\n  omnitrack demo --full          # the paper-scale 4K dataset (long)")]
+#[command(
+    after_help = "Examples:\n  omnitrack demo                 # reduced dataset, about 3 minutes on 2 cores\n  omnitrack demo --full          # the paper-scale 4K dataset (long)"
+)]
 pub struct DemoArgs {
     /// Output folder.
     #[arg(long, default_value = "out/demo")]
@@ -769,7 +838,9 @@ pub fn run_demo(a: &DemoArgs) -> Result<Outcome> {
 
 /// `omnitrack bench`: speed against baselines measured in the same run.
 #[derive(Debug, Args)]
-#[command(after_help = "Examples (see the Makefile's bench-calib and bench-track):\n  omnitrack bench calib --python .venv-bench/bin/python --out out/bench-calib\n  omnitrack bench track --python .venv-bench/bin/python --out out/bench-track")]
+#[command(
+    after_help = "Examples (see the Makefile's bench-calib and bench-track):\n  omnitrack bench calib --python .venv-bench/bin/python --out out/bench-calib\n  omnitrack bench track --python .venv-bench/bin/python --out out/bench-track"
+)]
 pub struct BenchArgs {
     /// Which benchmark.
     #[arg(value_enum)]

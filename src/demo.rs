@@ -105,8 +105,19 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
     let results = dir.join("results");
     let wanted = toml::to_string_pretty(&cfg)?;
     let have = std::fs::read_to_string(dir.join("sim.toml")).ok();
-    if !o.fresh && have.as_deref() == Some(wanted.as_str()) && dir.join("truth/runs.toml").exists() && dir.join("runs.toml").exists() {
-        stage(&mut log, &t, &format!("reusing the simulated dataset in {} (--fresh to re-simulate)", dir.display()));
+    if !o.fresh
+        && have.as_deref() == Some(wanted.as_str())
+        && dir.join("truth/runs.toml").exists()
+        && dir.join("runs.toml").exists()
+    {
+        stage(
+            &mut log,
+            &t,
+            &format!(
+                "reusing the simulated dataset in {} (--fresh to re-simulate)",
+                dir.display()
+            ),
+        );
     } else {
         stage(
             &mut log,
@@ -117,7 +128,11 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
             ),
         );
         let s = simulate(&cfg, dir, o.progress)?;
-        stage(&mut log, &t, &format!("simulated {} runs, {} frames", s.runs, s.frames));
+        stage(
+            &mut log,
+            &t,
+            &format!("simulated {} runs, {} frames", s.runs, s.frames),
+        );
     }
     let truth_cam = Camera::load(&dir.join("truth/camera.yaml"))?;
     let truth_ground = Ground::load(&dir.join("truth/ground.yaml"))?;
@@ -132,7 +147,10 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
     cal.camera.save(&dir.join("camera.yaml"))?;
     cal.report.save(&results.join("calibration.json"))?;
     let c = &cal.camera;
-    let fe = [100.0 * (c.fx / truth_cam.fx - 1.0), 100.0 * (c.fy / truth_cam.fy - 1.0)];
+    let fe = [
+        100.0 * (c.fx / truth_cam.fx - 1.0),
+        100.0 * (c.fy / truth_cam.fy - 1.0),
+    ];
     let pe = [c.cx - truth_cam.cx, c.cy - truth_cam.cy];
     stage(
         &mut log,
@@ -169,17 +187,31 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
 
     // 3. Check.
     let check_imgs = read_images(&dir.join("check"))?;
-    let report = crate::check::check_images(&cal.camera, Some(&ground), &sheet, &check_imgs, 0.002, 0.1)?;
-    crate::io::write_atomic(&results.join("check.json"), serde_json::to_string_pretty(&report)?.as_bytes())?;
-    crate::check::field_map(&report, &sheet, (3.0, 2.4)).write(&results.join("field_map.svg"), &crate::draw::WriteOptions::screen(2.0))?;
-    let truth_sheets: Vec<TrueSheetImage> = serde_json::from_str(&std::fs::read_to_string(dir.join("truth/sheets.json"))?)?;
+    let report =
+        crate::check::check_images(&cal.camera, Some(&ground), &sheet, &check_imgs, 0.002, 0.1)?;
+    crate::io::write_atomic(
+        &results.join("check.json"),
+        serde_json::to_string_pretty(&report)?.as_bytes(),
+    )?;
+    crate::check::field_map(&report, &sheet, (3.0, 2.4)).write(
+        &results.join("field_map.svg"),
+        &crate::draw::WriteOptions::screen(2.0),
+    )?;
+    let truth_sheets: Vec<TrueSheetImage> =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("truth/sheets.json"))?)?;
     let (mut sheet_err, mut sheet_yaw_err) = (0.0f64, 0.0f64);
     for img in &report.images {
-        let Some(ts) = truth_sheets.iter().find(|ts| img.image.ends_with(&ts.image)) else { continue };
+        let Some(ts) = truth_sheets
+            .iter()
+            .find(|ts| img.image.ends_with(&ts.image))
+        else {
+            continue;
+        };
         for m in &img.markers {
             if let Some(tm) = ts.markers.iter().find(|tm| tm.id == m.id) {
                 sheet_err = sheet_err.max((m.x_m - tm.x_m).hypot(m.y_m - tm.y_m));
-                sheet_yaw_err = sheet_yaw_err.max(crate::trajectory::wrap_deg(m.yaw_deg - tm.yaw_deg).abs());
+                sheet_yaw_err =
+                    sheet_yaw_err.max(crate::trajectory::wrap_deg(m.yaw_deg - tm.yaw_deg).abs());
             }
         }
     }
@@ -220,9 +252,18 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
         },
     )?;
     // Tracking accuracy over all runs.
-    let stem = |p: &str| Path::new(p).file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default();
-    let truth_runs: std::collections::BTreeMap<String, &crate::process::RunData> =
-        truth.runs.iter().flatten().map(|r| (stem(&r.name), r)).collect();
+    let stem = |p: &str| {
+        Path::new(p)
+            .file_stem()
+            .map(|s| s.to_string_lossy().to_string())
+            .unwrap_or_default()
+    };
+    let truth_runs: std::collections::BTreeMap<String, &crate::process::RunData> = truth
+        .runs
+        .iter()
+        .flatten()
+        .map(|r| (stem(&r.name), r))
+        .collect();
     let (mut se, mut sa, mut n, mut total) = (0.0, 0.0, 0usize, 0usize);
     for tr in truth_runs.values() {
         total += tr.samples.len();
@@ -264,15 +305,38 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
     for w in measured.warnings.iter().chain(&truth.warnings) {
         stage(&mut log, &t, &format!("warning: {w}"));
     }
-    crate::io::write_atomic(&results.join("accuracy.json"), serde_json::to_string_pretty(&acc)?.as_bytes())?;
+    crate::io::write_atomic(
+        &results.join("accuracy.json"),
+        serde_json::to_string_pretty(&acc)?.as_bytes(),
+    )?;
     let mut s = String::new();
     writeln!(s, "# omnitrack demo: measured against ground truth\n")?;
     writeln!(s, "```text\n{log}```\n")?;
-    writeln!(s, "## Table 4, measured by the vision pipeline\n\n{}", tables::table4_markdown(&measured.table4))?;
-    writeln!(s, "## Table 4 from the true trajectories\n\n{}", tables::table4_markdown(&truth.table4))?;
-    writeln!(s, "## Measured against truth\n\n{}", tables::table4_comparison_markdown(&measured.table4, &truth.table4))?;
-    writeln!(s, "## Table 2: trajectory angles, measured\n\n{}", tables::table2_markdown(&measured.groups))?;
-    writeln!(s, "## The paper's Table 4, for reference\n\n{}", tables::table4_markdown(&tables::paper_table4()))?;
+    writeln!(
+        s,
+        "## Table 4, measured by the vision pipeline\n\n{}",
+        tables::table4_markdown(&measured.table4)
+    )?;
+    writeln!(
+        s,
+        "## Table 4 from the true trajectories\n\n{}",
+        tables::table4_markdown(&truth.table4)
+    )?;
+    writeln!(
+        s,
+        "## Measured against truth\n\n{}",
+        tables::table4_comparison_markdown(&measured.table4, &truth.table4)
+    )?;
+    writeln!(
+        s,
+        "## Table 2: trajectory angles, measured\n\n{}",
+        tables::table2_markdown(&measured.groups)
+    )?;
+    writeln!(
+        s,
+        "## The paper's Table 4, for reference\n\n{}",
+        tables::table4_markdown(&tables::paper_table4())
+    )?;
     writeln!(s, "Files: {}", results.display())?;
     crate::io::write_atomic(&results.join("summary.md"), s.as_bytes()).context("summary")?;
     Ok(DemoResult {

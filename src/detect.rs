@@ -205,12 +205,39 @@ impl MarkerDetector {
         self.ids.clear();
         let half = gray.cols().max(gray.rows()) > self.opts.half_res_above_px;
         if half {
-            opencv::imgproc::resize(gray, &mut self.small, Size::new(0, 0), 0.5, 0.5, opencv::imgproc::INTER_AREA)?;
-            aruco::detect_markers(&self.small, &self.dict, &mut self.corners, &mut self.ids, &self.params, &mut self.rejected)?;
+            opencv::imgproc::resize(
+                gray,
+                &mut self.small,
+                Size::new(0, 0),
+                0.5,
+                0.5,
+                opencv::imgproc::INTER_AREA,
+            )?;
+            aruco::detect_markers(
+                &self.small,
+                &self.dict,
+                &mut self.corners,
+                &mut self.ids,
+                &self.params,
+                &mut self.rejected,
+            )?;
         } else {
-            aruco::detect_markers(gray, &self.dict, &mut self.corners, &mut self.ids, &self.params, &mut self.rejected)?;
+            aruco::detect_markers(
+                gray,
+                &self.dict,
+                &mut self.corners,
+                &mut self.ids,
+                &self.params,
+                &mut self.rejected,
+            )?;
         }
-        let scale = |p: Point2f| if half { Point2f::new(2.0 * p.x + 0.5, 2.0 * p.y + 0.5) } else { p };
+        let scale = |p: Point2f| {
+            if half {
+                Point2f::new(2.0 * p.x + 0.5, 2.0 * p.y + 0.5)
+            } else {
+                p
+            }
+        };
         self.out.clear();
         let cells = (self.dict.marker_size() + 2) as f64;
         for (i, id) in self.ids.iter().enumerate() {
@@ -225,7 +252,10 @@ impl MarkerDetector {
                 // centres every intensity profile on the edge found by the first.
                 let first = self.edges.refine(gray, &c, cells as usize, (0, 0), None)?;
                 let second = match first {
-                    Some(e) => self.edges.refine(gray, &e, cells as usize, offset, self.camera.as_ref())?,
+                    Some(e) => {
+                        self.edges
+                            .refine(gray, &e, cells as usize, offset, self.camera.as_ref())?
+                    }
                     None => None,
                 };
                 match second {

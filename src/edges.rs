@@ -80,7 +80,14 @@ impl EdgeRefiner {
     /// `offset` is the position of `gray` in the full image and `camera` (if given)
     /// undistorts the edge points. Returns `None` when an edge cannot be measured (too
     /// short, no contrast, out of the image): keep the corners as they were.
-    pub fn refine(&mut self, gray: &Mat, corners: &[(f64, f64); 4], cells: usize, offset: (i32, i32), camera: Option<&Camera>) -> Result<Option<[(f64, f64); 4]>> {
+    pub fn refine(
+        &mut self,
+        gray: &Mat,
+        corners: &[(f64, f64); 4],
+        cells: usize,
+        offset: (i32, i32),
+        camera: Option<&Camera>,
+    ) -> Result<Option<[(f64, f64); 4]>> {
         let (w, h) = (gray.cols() as usize, gray.rows() as usize);
         if !gray.is_continuous() || gray.typ() != opencv::core::CV_8UC1 {
             return Ok(None);
@@ -124,7 +131,8 @@ impl EdgeRefiner {
                 }
                 let m = self.profile.len();
                 let inside = (self.profile[0] + self.profile[1] + self.profile[2]) / 3.0;
-                let outside = (self.profile[m - 1] + self.profile[m - 2] + self.profile[m - 3]) / 3.0;
+                let outside =
+                    (self.profile[m - 1] + self.profile[m - 2] + self.profile[m - 3]) / 3.0;
                 if (outside - inside).abs() < 20.0 {
                     continue;
                 }
@@ -142,7 +150,10 @@ impl EdgeRefiner {
                 let end = -reach + 0.25 * (m - 1) as f64;
                 let e = end - area;
                 if e.abs() < reach - 0.5 {
-                    self.points.push(Point2d::new(px + nx * e + offset.0 as f64, py + ny * e + offset.1 as f64));
+                    self.points.push(Point2d::new(
+                        px + nx * e + offset.0 as f64,
+                        py + ny * e + offset.1 as f64,
+                    ));
                 }
             }
             self.counts[k] = self.points.len() - start;
@@ -163,13 +174,17 @@ impl EdgeRefiner {
         for (k, line) in lines.iter_mut().enumerate() {
             let seg = &pts[s..s + self.counts[k]];
             s += self.counts[k];
-            let Some(l) = fit_line(seg) else { return Ok(None) };
+            let Some(l) = fit_line(seg) else {
+                return Ok(None);
+            };
             *line = l;
         }
         let mut out = [(0.0, 0.0); 4];
         for k in 0..4 {
             // Corner k joins side k-1 (corner k-1 -> k) and side k (corner k -> k+1).
-            let Some(p) = intersect(lines[(k + 3) % 4], lines[k]) else { return Ok(None) };
+            let Some(p) = intersect(lines[(k + 3) % 4], lines[k]) else {
+                return Ok(None);
+            };
             let px = match camera {
                 Some(cam) => cam.project_normalized(p.0, p.1),
                 None => p,
@@ -178,7 +193,8 @@ impl EdgeRefiner {
         }
         // A refinement that moved a corner by more than a cell is not trusted.
         for k in 0..4 {
-            let side = (corners[(k + 1) % 4].0 - corners[k].0).hypot(corners[(k + 1) % 4].1 - corners[k].1);
+            let side = (corners[(k + 1) % 4].0 - corners[k].0)
+                .hypot(corners[(k + 1) % 4].1 - corners[k].1);
             if (out[k].0 - corners[k].0).hypot(out[k].1 - corners[k].1) > side / cells as f64 {
                 return Ok(None);
             }

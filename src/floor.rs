@@ -53,10 +53,17 @@ impl Ground {
         {
             let mut fs = FileStorage::new(tmp.path(), core::FileStorage_Mode::WRITE as i32, "")?;
             let r = &self.r_floor_to_camera;
-            let rows = [[r[(0, 0)], r[(0, 1)], r[(0, 2)]], [r[(1, 0)], r[(1, 1)], r[(1, 2)]], [r[(2, 0)], r[(2, 1)], r[(2, 2)]]];
+            let rows = [
+                [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+                [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+                [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+            ];
             fs.write_mat("R_floor_to_camera", &Mat::from_slice_2d(&rows)?)?;
             let t = &self.t_floor_to_camera_m;
-            fs.write_mat("t_floor_to_camera", &Mat::from_slice_2d(&[[t.x], [t.y], [t.z]])?)?;
+            fs.write_mat(
+                "t_floor_to_camera",
+                &Mat::from_slice_2d(&[[t.x], [t.y], [t.z]])?,
+            )?;
             fs.write_f64("reprojection_px", self.reprojection_px)?;
             fs.write_i32("points", self.points as i32)?;
             fs.write_i32("images", self.images as i32)?;
@@ -135,14 +142,21 @@ impl PlaneProjector {
     /// Intersects the rays through `pixels` with the plane z = `z_m` of the floor frame;
     /// `out` receives (x, y) in metres. Pixels whose ray does not reach the plane in front
     /// of the camera give an error.
-    pub fn pixels_to_plane(&mut self, pixels: &[(f64, f64)], z_m: f64, out: &mut Vec<(f64, f64)>) -> Result<()> {
+    pub fn pixels_to_plane(
+        &mut self,
+        pixels: &[(f64, f64)],
+        z_m: f64,
+        out: &mut Vec<(f64, f64)>,
+    ) -> Result<()> {
         self.src.clear();
-        self.src.extend(pixels.iter().map(|&(x, y)| Point2d::new(x, y)));
+        self.src
+            .extend(pixels.iter().map(|&(x, y)| Point2d::new(x, y)));
         let src = Mat::from_slice(&self.src)?;
         let mut dst = Mat::default();
         camera::undistort_points_raw(self.camera.model, &src, &mut dst, &self.k, &self.d)?;
         self.normalized.clear();
-        self.normalized.extend_from_slice(dst.data_typed::<Point2d>()?);
+        self.normalized
+            .extend_from_slice(dst.data_typed::<Point2d>()?);
         out.clear();
         for n in &self.normalized {
             let d = self.r_cam_to_floor * Vector3::new(n.x, n.y, 1.0);
@@ -231,7 +245,13 @@ pub fn marker_model(size_m: f64) -> [(f64, f64); 4] {
 
 /// The plane-constrained pose of a marker of edge `size_m` lying in the plane z = `z_m`,
 /// from its four refined corner pixels.
-pub fn planar_marker_pose(proj: &mut PlaneProjector, corners_px: &[(f64, f64); 4], size_m: f64, z_m: f64, buf: &mut Vec<(f64, f64)>) -> Result<PlanarMarkerPose> {
+pub fn planar_marker_pose(
+    proj: &mut PlaneProjector,
+    corners_px: &[(f64, f64); 4],
+    size_m: f64,
+    z_m: f64,
+    buf: &mut Vec<(f64, f64)>,
+) -> Result<PlanarMarkerPose> {
     proj.pixels_to_plane(corners_px, z_m, buf)?;
     let model = marker_model(size_m);
     let (t, rms) = fit_rigid_2d(&model, buf);
@@ -261,14 +281,34 @@ pub struct PnpMarkerPose {
 /// The marker's pose from solvePnP (IPPE_SQUARE) of its four corners, in the floor
 /// frame: the alternative to [`planar_marker_pose`], kept for comparison (see the module
 /// notes for why it is not the default).
-pub fn pnp_marker_pose(cam: &Camera, ground: &Ground, corners_px: &[(f64, f64); 4], size_m: f64) -> Result<PnpMarkerPose> {
+pub fn pnp_marker_pose(
+    cam: &Camera,
+    ground: &Ground,
+    corners_px: &[(f64, f64); 4],
+    size_m: f64,
+) -> Result<PnpMarkerPose> {
     let h = 0.5 * size_m as f32;
     // IPPE_SQUARE's object points, in the marker frame (y up): the printed corner order.
-    let obj: Vector<Point3f> = [(-h, h), (h, h), (h, -h), (-h, -h)].iter().map(|&(x, y)| Point3f::new(x, y, 0.0)).collect();
-    let img: Vector<Point2f> = corners_px.iter().map(|&(x, y)| Point2f::new(x as f32, y as f32)).collect();
+    let obj: Vector<Point3f> = [(-h, h), (h, h), (h, -h), (-h, -h)]
+        .iter()
+        .map(|&(x, y)| Point3f::new(x, y, 0.0))
+        .collect();
+    let img: Vector<Point2f> = corners_px
+        .iter()
+        .map(|&(x, y)| Point2f::new(x as f32, y as f32))
+        .collect();
     let mut rvec = Mat::default();
     let mut tvec = Mat::default();
-    opencv::calib3d::solve_pnp(&obj, &img, &cam.camera_matrix()?, &cam.dist_coeffs()?, &mut rvec, &mut tvec, false, opencv::calib3d::SOLVEPNP_IPPE_SQUARE)?;
+    opencv::calib3d::solve_pnp(
+        &obj,
+        &img,
+        &cam.camera_matrix()?,
+        &cam.dist_coeffs()?,
+        &mut rvec,
+        &mut tvec,
+        false,
+        opencv::calib3d::SOLVEPNP_IPPE_SQUARE,
+    )?;
     let mut r = Mat::default();
     opencv::calib3d::rodrigues(&rvec, &mut r, &mut core::no_array())?;
     let r_mc = Matrix3::from_row_slice(&camera::mat_to_vec(&r));
@@ -298,7 +338,12 @@ pub struct SheetDetection {
 
 /// Detects the sheet's markers in a grey image: ids not on the sheet are ignored; an id
 /// seen twice (two sheets in view, or a marker printed twice) is an error.
-pub fn detect_sheet(sheet: &SheetSpec, det: &mut MarkerDetector, gray: &Mat, name: &str) -> Result<SheetDetection> {
+pub fn detect_sheet(
+    sheet: &SheetSpec,
+    det: &mut MarkerDetector,
+    gray: &Mat,
+    name: &str,
+) -> Result<SheetDetection> {
     let found = det.detect(gray, (0, 0))?;
     let mut markers: Vec<DetectedMarker> = Vec::new();
     for m in found {
@@ -328,7 +373,11 @@ pub fn sheet_detector(sheet: &SheetSpec, cam: &Camera) -> Result<MarkerDetector>
 
 /// Finds the floor frame from images of the sheet lying on the floor (camera and sheet
 /// not moved between them): solvePnP over the corners of all sheet markers of all images.
-pub fn ground_from_sheet(cam: &Camera, sheet: &SheetSpec, images: &[(String, Mat)]) -> Result<Ground> {
+pub fn ground_from_sheet(
+    cam: &Camera,
+    sheet: &SheetSpec,
+    images: &[(String, Mat)],
+) -> Result<Ground> {
     let mut det = sheet_detector(sheet, cam)?;
     let mut obj = Vector::<Point3f>::new();
     let mut img = Vector::<Point2f>::new();
@@ -336,11 +385,16 @@ pub fn ground_from_sheet(cam: &Camera, sheet: &SheetSpec, images: &[(String, Mat
     for (name, gray) in images {
         let d = detect_sheet(sheet, &mut det, gray, name)?;
         if d.markers.is_empty() {
-            bail!("{name}: none of the sheet's markers ({}) found", sheet.dictionary);
+            bail!(
+                "{name}: none of the sheet's markers ({}) found",
+                sheet.dictionary
+            );
         }
         used_images += 1;
         for m in &d.markers {
-            let sm = sheet.marker(m.id).ok_or_else(|| anyhow!("marker {} not on the sheet", m.id))?;
+            let sm = sheet
+                .marker(m.id)
+                .ok_or_else(|| anyhow!("marker {} not on the sheet", m.id))?;
             for (c, p) in sm.corners_m().iter().zip(&m.corners_px) {
                 obj.push(Point3f::new(c.0 as f32, c.1 as f32, 0.0));
                 img.push(Point2f::new(p.0 as f32, p.1 as f32));
@@ -348,7 +402,10 @@ pub fn ground_from_sheet(cam: &Camera, sheet: &SheetSpec, images: &[(String, Mat
         }
     }
     if obj.len() < 8 {
-        bail!("only {} sheet marker corners found; at least two markers are needed", obj.len());
+        bail!(
+            "only {} sheet marker corners found; at least two markers are needed",
+            obj.len()
+        );
     }
     solve_ground(cam, &obj, &img, used_images)
 }
@@ -356,14 +413,21 @@ pub fn ground_from_sheet(cam: &Camera, sheet: &SheetSpec, images: &[(String, Mat
 /// Finds the floor frame from images of a ChArUco board lying face up on the floor. The
 /// floor frame is the board's, turned so that z points up: origin at the board's
 /// bottom-left outer corner as printed, x along its columns, y along its rows upwards.
-pub fn ground_from_board(cam: &Camera, board: &crate::board::Board, images: &[(String, Mat)]) -> Result<Ground> {
+pub fn ground_from_board(
+    cam: &Camera,
+    board: &crate::board::Board,
+    images: &[(String, Mat)],
+) -> Result<Ground> {
     let (_, h) = board.spec.size_m();
     let mut obj = Vector::<Point3f>::new();
     let mut img = Vector::<Point2f>::new();
     for (name, gray) in images {
         let v = crate::calibrate::detect_view(board, gray, name)?;
         if v.ids.len() < 4 {
-            bail!("{name}: only {} ChArUco corners of the board found", v.ids.len());
+            bail!(
+                "{name}: only {} ChArUco corners of the board found",
+                v.ids.len()
+            );
         }
         for (id, p) in v.ids.iter().zip(&v.corners_px) {
             let (x, y) = board.spec.corner_m(*id as usize);
@@ -374,7 +438,12 @@ pub fn ground_from_board(cam: &Camera, board: &crate::board::Board, images: &[(S
     solve_ground(cam, &obj, &img, images.len())
 }
 
-fn solve_ground(cam: &Camera, obj: &Vector<Point3f>, img: &Vector<Point2f>, images: usize) -> Result<Ground> {
+fn solve_ground(
+    cam: &Camera,
+    obj: &Vector<Point3f>,
+    img: &Vector<Point2f>,
+    images: usize,
+) -> Result<Ground> {
     let k = cam.camera_matrix()?;
     let d = cam.dist_coeffs()?;
     let mut rvec = Mat::default();
@@ -382,11 +451,33 @@ fn solve_ground(cam: &Camera, obj: &Vector<Point3f>, img: &Vector<Point2f>, imag
     if cam.model == crate::camera::LensModel::Fisheye {
         bail!("ground: the fisheye model is not supported for the floor frame yet; calibrate with the standard or rational model");
     }
-    opencv::calib3d::solve_pnp(obj, img, &k, &d, &mut rvec, &mut tvec, false, opencv::calib3d::SOLVEPNP_IPPE)?;
-    let crit = core::TermCriteria::new(core::TermCriteria_Type::COUNT as i32 + core::TermCriteria_Type::EPS as i32, 100, 1e-12)?;
+    opencv::calib3d::solve_pnp(
+        obj,
+        img,
+        &k,
+        &d,
+        &mut rvec,
+        &mut tvec,
+        false,
+        opencv::calib3d::SOLVEPNP_IPPE,
+    )?;
+    let crit = core::TermCriteria::new(
+        core::TermCriteria_Type::COUNT as i32 + core::TermCriteria_Type::EPS as i32,
+        100,
+        1e-12,
+    )?;
     opencv::calib3d::solve_pnp_refine_lm(obj, img, &k, &d, &mut rvec, &mut tvec, crit)?;
     let mut proj = Vector::<Point2f>::new();
-    opencv::calib3d::project_points(obj, &rvec, &tvec, &k, &d, &mut proj, &mut core::no_array(), 0.0)?;
+    opencv::calib3d::project_points(
+        obj,
+        &rvec,
+        &tvec,
+        &k,
+        &d,
+        &mut proj,
+        &mut core::no_array(),
+        0.0,
+    )?;
     let se: f64 = proj
         .iter()
         .zip(img.iter())
@@ -423,7 +514,11 @@ mod tests {
         };
         let meas: Vec<(f64, f64)> = model.iter().map(|m| t.apply(*m)).collect();
         let (f, rms) = fit_rigid_2d(&model, &meas);
-        assert!((f.theta_rad - 0.7).abs() < 1e-12 && (f.tx_m - 1.2).abs() < 1e-12 && (f.ty_m + 0.4).abs() < 1e-12);
+        assert!(
+            (f.theta_rad - 0.7).abs() < 1e-12
+                && (f.tx_m - 1.2).abs() < 1e-12
+                && (f.ty_m + 0.4).abs() < 1e-12
+        );
         assert!(rms < 1e-12);
         // One corner off by 4 mm along x: centre moves by 1 mm, residual sqrt(12)/4 mm... per corner.
         let mut m2 = meas.clone();

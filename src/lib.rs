@@ -4,21 +4,40 @@
 //! (x_p, y_p, phi) of an ArUco marker on a robot in every video frame; an A0 sheet of six
 //! markers checks the stand's accuracy; run statistics reproduce the paper's Table 4.
 //! Every module owns one concern; `main.rs` only parses arguments and calls in here.
+//!
+//! - Camera and calibration: [`camera`], [`board`], [`calibrate`], [`undistort`].
+//! - Markers and geometry: [`detect`], [`edges`], [`floor`], [`robot`], [`sheet`].
+//! - Measurement: [`track`], [`check`], [`trajectory`].
+//! - Statistics and reports: [`kinematics`], [`stats`], [`manifest`], [`process`],
+//!   [`report`], [`draw`], [`mod@print`].
+//! - The simulated stand: [`sim`], [`demo`], [`mod@bench`].
+//! - Plumbing: [`cli`], [`io`], [`progress`].
 
+#![warn(missing_docs)]
+
+pub mod bench;
 pub mod board;
 pub mod calibrate;
 pub mod camera;
+pub mod check;
 pub mod cli;
+pub mod demo;
 pub mod detect;
 pub mod draw;
+pub mod edges;
+pub mod floor;
 pub mod io;
 pub mod kinematics;
 pub mod manifest;
 pub mod print;
+pub mod process;
 pub mod progress;
 pub mod report;
+pub mod robot;
+pub mod sheet;
 pub mod sim;
 pub mod stats;
+pub mod track;
 pub mod trajectory;
 pub mod undistort;
 
@@ -32,12 +51,3 @@ pub fn quiet_native_logs() {
     }
     let _ = opencv::core::set_log_level(opencv::core::LogLevel::LOG_LEVEL_ERROR);
 }
-pub mod sheet;
-pub mod floor;
-pub mod robot;
-pub mod track;
-pub mod process;
-pub mod check;
-pub mod demo;
-pub mod edges;
-pub mod bench;

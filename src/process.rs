@@ -64,7 +64,10 @@ fn mtime(p: &Path) -> Option<std::time::SystemTime> {
 
 /// The trajectory file of a video run.
 pub fn track_path(tracks_dir: &Path, video: &Path) -> PathBuf {
-    let stem = video.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "run".into());
+    let stem = video
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_else(|| "run".into());
     tracks_dir.join(format!("{stem}.csv"))
 }
 
@@ -92,7 +95,10 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
                     );
                 }
                 let inputs = m.tracking_inputs(gi)?;
-                let newest = [r, &inputs.camera, &inputs.ground, &inputs.robot].iter().filter_map(|p| mtime(p)).max();
+                let newest = [r, &inputs.camera, &inputs.ground, &inputs.robot]
+                    .iter()
+                    .filter_map(|p| mtime(p))
+                    .max();
                 let fresh = matches!((mtime(&out), newest), (Some(o), Some(n)) if o >= n);
                 if opts.force || !fresh {
                     jobs.push(Job {
@@ -135,12 +141,18 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
     let mut all_runs = Vec::new();
     for g in &m.groups {
         let info = GroupInfo::from_manifest(g)?;
-        let expected = g.expected_motion().map_err(|e| anyhow!("{}: {}: {e}", m.source.display(), g.label()))?;
+        let expected = g
+            .expected_motion()
+            .map_err(|e| anyhow!("{}: {}: {e}", m.source.display(), g.label()))?;
         let mut runs = Vec::new();
         for r in &g.runs {
             let name = r.display().to_string();
             if let Some(e) = failed.get(r) {
-                warnings.push(format!("{}: left out of `{}`: tracking failed: {e}", name, g.label()));
+                warnings.push(format!(
+                    "{}: left out of `{}`: tracking failed: {e}",
+                    name,
+                    g.label()
+                ));
                 continue;
             }
             let traj = match run_kind(r) {
@@ -170,7 +182,10 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
         let stats: Vec<RunStats> = runs.iter().map(|r| r.stats.clone()).collect();
         match group_stats(&stats, opts.trim, opts.ddof) {
             Ok(gs) => {
-                let named = runs.iter().map(|r| (r.name.clone(), r.stats.clone())).collect();
+                let named = runs
+                    .iter()
+                    .map(|r| (r.name.clone(), r.stats.clone()))
+                    .collect();
                 groups.push(GroupReport::new(info, named, &gs));
                 all_runs.push(runs);
             }
@@ -178,7 +193,11 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
         }
     }
     if groups.is_empty() {
-        bail!("{}: no group has enough usable runs: {}", m.source.display(), warnings.join("; "));
+        bail!(
+            "{}: no group has enough usable runs: {}",
+            m.source.display(),
+            warnings.join("; ")
+        );
     }
     let table4 = tables::table4_from_reports(&groups)?;
     Ok(ProcessOutput {
@@ -212,12 +231,23 @@ pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
     let screen = WriteOptions::screen(2.0);
     let mut bars: Vec<plot::DriftBar> = Vec::new();
     for (g, runs) in out.groups.iter().zip(&out.runs) {
-        let slug: String = g.label.chars().map(|c| if c.is_ascii_alphanumeric() { c } else { '_' }).collect();
+        let slug: String = g
+            .label
+            .chars()
+            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+            .collect();
         let series: Vec<plot::TrajectorySeries> = runs
             .iter()
             .map(|r| plot::TrajectorySeries {
-                label: Path::new(&r.name).file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default(),
-                points: r.samples.iter().map(|s| (s.x_p, s.y_p, s.phi_deg)).collect(),
+                label: Path::new(&r.name)
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().to_string())
+                    .unwrap_or_default(),
+                points: r
+                    .samples
+                    .iter()
+                    .map(|s| (s.x_p, s.y_p, s.phi_deg))
+                    .collect(),
             })
             .collect();
         let p = dir.join(format!("trajectories_{slug}.svg"));
@@ -232,13 +262,23 @@ pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
                     d += (w[1].x_p - w[0].x_p).hypot(w[1].y_p - w[0].y_p);
                     pts.push((d, w[1].phi_deg));
                 }
-                (Path::new(&r.name).file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_default(), pts)
+                (
+                    Path::new(&r.name)
+                        .file_stem()
+                        .map(|s| s.to_string_lossy().to_string())
+                        .unwrap_or_default(),
+                    pts,
+                )
             })
             .collect();
         let p = dir.join(format!("heading_{slug}.svg"));
-        plot::heading_plot(&heading, &format!("Heading against distance, {}", g.label)).write(&p, &screen)?;
+        plot::heading_plot(&heading, &format!("Heading against distance, {}", g.label))
+            .write(&p, &screen)?;
         written.push(p);
-        let entry = match bars.iter_mut().find(|b| (b.trajectory_angle_deg - g.trajectory_angle_deg).abs() < 0.01) {
+        let entry = match bars
+            .iter_mut()
+            .find(|b| (b.trajectory_angle_deg - g.trajectory_angle_deg).abs() < 0.01)
+        {
             Some(b) => b,
             None => {
                 bars.push(plot::DriftBar {

@@ -42,19 +42,35 @@ fn default_max_speed() -> f64 {
 impl RobotSpec {
     /// Reads and validates robot.toml; errors name the file and field.
     pub fn load(path: &Path) -> Result<RobotSpec> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
-        let spec: RobotSpec = toml::from_str(&text)
-            .map_err(|e| anyhow!("{}: {}", path.display(), e.to_string().split_whitespace().collect::<Vec<_>>().join(" ")))?;
-        spec.validate().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        let spec: RobotSpec = toml::from_str(&text).map_err(|e| {
+            anyhow!(
+                "{}: {}",
+                path.display(),
+                e.to_string()
+                    .split_whitespace()
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            )
+        })?;
+        spec.validate()
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
         Ok(spec)
     }
 
     /// Checks the fields.
     pub fn validate(&self) -> Result<()> {
-        let d = detect::dictionary_by_name(&self.dictionary).map_err(|e| anyhow!("field `dictionary`: {e}"))?;
+        let d = detect::dictionary_by_name(&self.dictionary)
+            .map_err(|e| anyhow!("field `dictionary`: {e}"))?;
         let n = detect::dictionary_len(&d) as i32;
         if self.marker_id < 0 || self.marker_id >= n {
-            bail!("field `marker_id`: {} has ids 0..{}, found {}", self.dictionary, n - 1, self.marker_id);
+            bail!(
+                "field `marker_id`: {} has ids 0..{}, found {}",
+                self.dictionary,
+                n - 1,
+                self.marker_id
+            );
         }
         if !(self.marker_size_m.is_finite() && self.marker_size_m > 0.0) {
             bail!("field `marker_size_m`: must be a positive length in metres");
@@ -72,18 +88,31 @@ impl RobotSpec {
     }
 
     /// Point P and heading phi (deg) from the marker's centre and yaw in the floor frame.
-    pub fn body_pose(&self, marker_x_m: f64, marker_y_m: f64, marker_yaw_deg: f64) -> (f64, f64, f64) {
+    pub fn body_pose(
+        &self,
+        marker_x_m: f64,
+        marker_y_m: f64,
+        marker_yaw_deg: f64,
+    ) -> (f64, f64, f64) {
         let phi = marker_yaw_deg + self.yaw_offset_deg;
         let (s, c) = phi.to_radians().sin_cos();
         let [ox, oy] = self.p_offset_m;
-        (marker_x_m + c * ox - s * oy, marker_y_m + s * ox + c * oy, phi)
+        (
+            marker_x_m + c * ox - s * oy,
+            marker_y_m + s * ox + c * oy,
+            phi,
+        )
     }
 
     /// Inverse of [`RobotSpec::body_pose`]: the marker's centre and yaw for a body pose.
     pub fn marker_pose(&self, x_p: f64, y_p: f64, phi_deg: f64) -> (f64, f64, f64) {
         let (s, c) = phi_deg.to_radians().sin_cos();
         let [ox, oy] = self.p_offset_m;
-        (x_p - (c * ox - s * oy), y_p - (s * ox + c * oy), phi_deg - self.yaw_offset_deg)
+        (
+            x_p - (c * ox - s * oy),
+            y_p - (s * ox + c * oy),
+            phi_deg - self.yaw_offset_deg,
+        )
     }
 }
 
@@ -105,11 +134,18 @@ mod tests {
         let (x, y, phi) = r.body_pose(1.0, 2.0, 0.0);
         // phi = 90: body x points along floor y; offset (0.1, -0.2) in body -> (0.2, 0.1).
         assert!((phi - 90.0).abs() < 1e-12);
-        assert!((x - 1.2).abs() < 1e-12 && (y - 2.1).abs() < 1e-12, "{x} {y}");
+        assert!(
+            (x - 1.2).abs() < 1e-12 && (y - 2.1).abs() < 1e-12,
+            "{x} {y}"
+        );
         let (mx, my, myaw) = r.marker_pose(x, y, phi);
         assert!((mx - 1.0).abs() < 1e-12 && (my - 2.0).abs() < 1e-12 && myaw.abs() < 1e-12);
         let mut bad = r.clone();
         bad.marker_id = 50;
-        assert!(bad.validate().unwrap_err().to_string().contains("field `marker_id`"));
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("field `marker_id`"));
     }
 }

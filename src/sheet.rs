@@ -10,8 +10,8 @@
 //! 3 bottom-left.
 
 use crate::detect;
-use opencv::prelude::*;
 use anyhow::{anyhow, bail, Context, Result};
+use opencv::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -67,17 +67,28 @@ pub fn marker_corners(x: f64, y: f64, size_m: f64, yaw_deg: f64) -> [(f64, f64);
 impl SheetSpec {
     /// Reads and validates a sheet file; errors name the file, the marker and the field.
     pub fn load(path: &Path) -> Result<SheetSpec> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
-        let spec: SheetSpec = toml::from_str(&text)
-            .map_err(|e| anyhow!("{}: {}", path.display(), e.to_string().split_whitespace().collect::<Vec<_>>().join(" ")))?;
-        spec.validate().map_err(|e| anyhow!("{}: {e}", path.display()))?;
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        let spec: SheetSpec = toml::from_str(&text).map_err(|e| {
+            anyhow!(
+                "{}: {}",
+                path.display(),
+                e.to_string()
+                    .split_whitespace()
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            )
+        })?;
+        spec.validate()
+            .map_err(|e| anyhow!("{}: {e}", path.display()))?;
         Ok(spec)
     }
 
     /// Checks the definition: sizes positive, ids unique and in the dictionary, markers
     /// inside the sheet and not overlapping (each keeps a white quiet zone of one cell).
     pub fn validate(&self) -> Result<()> {
-        let dict = detect::dictionary_by_name(&self.dictionary).map_err(|e| anyhow!("field `dictionary`: {e}"))?;
+        let dict = detect::dictionary_by_name(&self.dictionary)
+            .map_err(|e| anyhow!("field `dictionary`: {e}"))?;
         for (name, v) in [("width_m", self.width_m), ("height_m", self.height_m)] {
             if !(v.is_finite() && v > 0.0) {
                 bail!("field `{name}`: must be a positive length in metres, found {v}");
@@ -91,12 +102,26 @@ impl SheetSpec {
         for (i, m) in self.markers.iter().enumerate() {
             let what = format!("marker {} (entry {})", m.id, i + 1);
             if m.id < 0 || m.id >= n {
-                bail!("{what}: field `id`: {} has ids 0..{}", self.dictionary, n - 1);
+                bail!(
+                    "{what}: field `id`: {} has ids 0..{}",
+                    self.dictionary,
+                    n - 1
+                );
             }
             if let Some(j) = self.markers[..i].iter().position(|o| o.id == m.id) {
-                bail!("{what}: field `id`: id {} is used twice (entries {} and {})", m.id, j + 1, i + 1);
+                bail!(
+                    "{what}: field `id`: id {} is used twice (entries {} and {})",
+                    m.id,
+                    j + 1,
+                    i + 1
+                );
             }
-            for (name, v) in [("size_m", m.size_m), ("x_m", m.x_m), ("y_m", m.y_m), ("yaw_deg", m.yaw_deg)] {
+            for (name, v) in [
+                ("size_m", m.size_m),
+                ("x_m", m.x_m),
+                ("y_m", m.y_m),
+                ("yaw_deg", m.yaw_deg),
+            ] {
                 if !v.is_finite() {
                     bail!("{what}: field `{name}` is not a finite number");
                 }
@@ -157,13 +182,31 @@ impl SheetSpec {
         let (w, h) = (self.width_m * 1000.0, self.height_m * 1000.0);
         let mut c = Canvas::new(w, h);
         c.background = Some(Rgb::WHITE);
-        c.rect(0.5, 0.5, w - 1.0, h - 1.0, None, Some(Stroke::new(crate::draw::Rgb::grey(180), 0.3)));
+        c.rect(
+            0.5,
+            0.5,
+            w - 1.0,
+            h - 1.0,
+            None,
+            Some(Stroke::new(crate::draw::Rgb::grey(180), 0.3)),
+        );
         for m in &self.markers {
             let bits = detect::marker_bits(&dict, m.id)?;
             let centre = crate::print::sheet_to_page_mm((m.x_m, m.y_m), self.height_m);
             crate::print::add_marker(&mut c, &bits, centre, m.size_m * 1000.0, m.yaw_deg, false)?;
-            let label = format!("id {}  {:.0} mm  {:+.1} deg", m.id, m.size_m * 1000.0, m.yaw_deg);
-            c.text((centre.0, centre.1 + 0.5 * m.size_m * 1000.0 * 1.42 + 8.0), &label, 6.0, Anchor::Middle, Rgb::grey(90));
+            let label = format!(
+                "id {}  {:.0} mm  {:+.1} deg",
+                m.id,
+                m.size_m * 1000.0,
+                m.yaw_deg
+            );
+            c.text(
+                (centre.0, centre.1 + 0.5 * m.size_m * 1000.0 * 1.42 + 8.0),
+                &label,
+                6.0,
+                Anchor::Middle,
+                Rgb::grey(90),
+            );
         }
         let top = 20.0;
         let text = format!(
@@ -187,7 +230,10 @@ fn squares_closer_than(a: &SheetMarker, b: &SheetMarker, gap: f64) -> bool {
             let axis = (-(q.1 - p.1), q.0 - p.0);
             let proj = |pts: &[(f64, f64); 4]| {
                 let v: Vec<f64> = pts.iter().map(|t| t.0 * axis.0 + t.1 * axis.1).collect();
-                (v.iter().cloned().fold(f64::INFINITY, f64::min), v.iter().cloned().fold(f64::NEG_INFINITY, f64::max))
+                (
+                    v.iter().cloned().fold(f64::INFINITY, f64::min),
+                    v.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+                )
             };
             let (a0, a1) = proj(&pa);
             let (b0, b1) = proj(&pb);
@@ -204,14 +250,22 @@ mod tests {
     use super::*;
 
     fn default_sheet() -> SheetSpec {
-        SheetSpec::load(Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/calib/a0_sheet.toml"))).unwrap()
+        SheetSpec::load(Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/calib/a0_sheet.toml"
+        )))
+        .unwrap()
     }
 
     #[test]
     fn default_sheet_is_valid() {
         let s = default_sheet();
         assert_eq!(s.markers.len(), 6);
-        let sizes: std::collections::BTreeSet<i64> = s.markers.iter().map(|m| (m.size_m * 1000.0) as i64).collect();
+        let sizes: std::collections::BTreeSet<i64> = s
+            .markers
+            .iter()
+            .map(|m| (m.size_m * 1000.0) as i64)
+            .collect();
         assert!(sizes.len() >= 2);
     }
 
@@ -223,8 +277,16 @@ mod tests {
         assert_eq!(c[2], (1.1, 0.9));
         // Rotated 90 deg counter-clockwise: the top edge now faces -x.
         let c = marker_corners(0.0, 0.0, 2.0, 90.0);
-        assert!((c[0].0 + 1.0).abs() < 1e-12 && (c[0].1 + 1.0).abs() < 1e-12, "{:?}", c[0]);
-        assert!((c[1].0 + 1.0).abs() < 1e-12 && (c[1].1 - 1.0).abs() < 1e-12, "{:?}", c[1]);
+        assert!(
+            (c[0].0 + 1.0).abs() < 1e-12 && (c[0].1 + 1.0).abs() < 1e-12,
+            "{:?}",
+            c[0]
+        );
+        assert!(
+            (c[1].0 + 1.0).abs() < 1e-12 && (c[1].1 - 1.0).abs() < 1e-12,
+            "{:?}",
+            c[1]
+        );
     }
 
     #[test]
@@ -241,7 +303,10 @@ mod tests {
         let mut s = default_sheet();
         s.markers[5].x_m = 0.83;
         let e = s.validate().unwrap_err().to_string();
-        assert!(e.contains(&format!("marker {}", s.markers[5].id)) && e.contains("outside"), "{e}");
+        assert!(
+            e.contains(&format!("marker {}", s.markers[5].id)) && e.contains("outside"),
+            "{e}"
+        );
         let mut s = default_sheet();
         s.markers[0].id = 50;
         assert!(s.validate().unwrap_err().to_string().contains("field `id`"));

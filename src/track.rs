@@ -49,7 +49,10 @@ impl FrameSource {
     pub fn name(&self) -> String {
         match self {
             FrameSource::Video(p) => p.display().to_string(),
-            FrameSource::Images(v, _) => v.first().map(|p| p.parent().unwrap_or(p).display().to_string()).unwrap_or_default(),
+            FrameSource::Images(v, _) => v
+                .first()
+                .map(|p| p.parent().unwrap_or(p).display().to_string())
+                .unwrap_or_default(),
             FrameSource::Device(i) => format!("camera device {i}"),
         }
     }
@@ -145,7 +148,13 @@ impl Tracker {
             self.last = None;
             return Ok(None);
         };
-        let pose = planar_marker_pose(&mut self.projector, &m.corners_px, self.robot.marker_size_m, self.robot.marker_height_m, &mut self.plane_buf)?;
+        let pose = planar_marker_pose(
+            &mut self.projector,
+            &m.corners_px,
+            self.robot.marker_size_m,
+            self.robot.marker_height_m,
+            &mut self.plane_buf,
+        )?;
         let centre = m.centre_px();
         if let Some(l) = self.last {
             self.velocity_px = (centre.0 - l.0, centre.1 - l.1);
@@ -171,7 +180,11 @@ impl Tracker {
     }
 
     fn find(&mut self, in_roi: bool, offset: (i32, i32)) -> Result<Option<DetectedMarker>> {
-        let gray = if in_roi { &self.gray_roi } else { &self.gray_full };
+        let gray = if in_roi {
+            &self.gray_roi
+        } else {
+            &self.gray_full
+        };
         let id = self.robot.marker_id;
         let mut hit = None;
         for m in self.detector.detect(gray, offset)? {
@@ -198,7 +211,7 @@ fn to_gray(src: &(impl MatTraitConst + opencv::core::ToInputArray), dst: &mut Ma
 }
 
 /// Options of a tracking run.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Default)]
 pub struct TrackOptions {
     /// Show a progress bar.
     pub progress: bool,
@@ -206,16 +219,6 @@ pub struct TrackOptions {
     pub fps: Option<f64>,
     /// Stop after this many frames (live cameras).
     pub max_frames: Option<usize>,
-}
-
-impl Default for TrackOptions {
-    fn default() -> Self {
-        TrackOptions {
-            progress: false,
-            fps: None,
-            max_frames: None,
-        }
-    }
 }
 
 /// Summary of a tracking run (run.json).
@@ -256,7 +259,13 @@ enum Msg {
 
 /// Tracks a whole source. Returns the measured samples and the report; errors when the
 /// source cannot be read or the marker is never seen.
-pub fn track(source: &FrameSource, camera: &Camera, ground: &Ground, robot: &RobotSpec, opts: &TrackOptions) -> Result<(Vec<PoseSample>, TrackReport)> {
+pub fn track(
+    source: &FrameSource,
+    camera: &Camera,
+    ground: &Ground,
+    robot: &RobotSpec,
+    opts: &TrackOptions,
+) -> Result<(Vec<PoseSample>, TrackReport)> {
     let start = std::time::Instant::now();
     let mut tracker = Tracker::new(camera, ground, robot)?;
     let (fps, expected) = probe_source(source, opts)?;
@@ -278,7 +287,9 @@ pub fn track(source: &FrameSource, camera: &Camera, ground: &Ground, robot: &Rob
         match msg {
             Msg::Frame(idx, mat) => {
                 frames += 1;
-                let m = tracker.process(&mat).with_context(|| format!("{}: frame {idx}", source.name()))?;
+                let m = tracker
+                    .process(&mat)
+                    .with_context(|| format!("{}: frame {idx}", source.name()))?;
                 let _ = ret_tx.send(mat);
                 bar.inc(1);
                 let Some(m) = m else { continue };
@@ -312,7 +323,9 @@ pub fn track(source: &FrameSource, camera: &Camera, ground: &Ground, robot: &Rob
         }
     }
     bar.finish_and_clear();
-    decoder.join().map_err(|_| anyhow!("the decoding thread panicked"))?;
+    decoder
+        .join()
+        .map_err(|_| anyhow!("the decoding thread panicked"))?;
     if let Some(e) = &end_error {
         if frames == 0 {
             bail!("{}: {e}", source.name());
@@ -330,9 +343,14 @@ pub fn track(source: &FrameSource, camera: &Camera, ground: &Ground, robot: &Rob
     }
     let stopped_early = match end_error {
         Some(e) => Some(format!("reading stopped at frame {read_total}: {e}")),
-        None if expected > 0 && read_total + 1 < expected && matches!(source, FrameSource::Video(_)) => Some(format!(
-            "video ended at frame {read_total} of {expected} announced (truncated or corrupt)"
-        )),
+        None if expected > 0
+            && read_total + 1 < expected
+            && matches!(source, FrameSource::Video(_)) =>
+        {
+            Some(format!(
+                "video ended at frame {read_total} of {expected} announced (truncated or corrupt)"
+            ))
+        }
         None => None,
     };
     let gaps = gaps_of(&samples, &flagged, frames as u64);
@@ -376,21 +394,43 @@ fn probe_source(source: &FrameSource, opts: &TrackOptions) -> Result<(f64, usize
     Ok(match source {
         FrameSource::Video(p) => {
             let cap = crate::calibrate::open_video(p)?;
-            let fps = opts.fps.unwrap_or_else(|| cap.get(videoio::CAP_PROP_FPS).unwrap_or(0.0));
+            let fps = opts
+                .fps
+                .unwrap_or_else(|| cap.get(videoio::CAP_PROP_FPS).unwrap_or(0.0));
             if !(fps.is_finite() && fps > 0.0) {
-                bail!("{}: the video does not state its frame rate; give --fps", p.display());
+                bail!(
+                    "{}: the video does not state its frame rate; give --fps",
+                    p.display()
+                );
             }
-            (fps, cap.get(videoio::CAP_PROP_FRAME_COUNT).unwrap_or(0.0).max(0.0) as usize)
+            (
+                fps,
+                cap.get(videoio::CAP_PROP_FRAME_COUNT)
+                    .unwrap_or(0.0)
+                    .max(0.0) as usize,
+            )
         }
         FrameSource::Images(v, fps) => (opts.fps.unwrap_or(*fps), v.len()),
         FrameSource::Device(_) => (opts.fps.unwrap_or(30.0), opts.max_frames.unwrap_or(0)),
     })
 }
 
-fn decode_loop(src: FrameSource, tx: mpsc::SyncSender<Msg>, ret: mpsc::Receiver<Mat>, max_frames: Option<usize>, size: (i32, i32)) {
+fn decode_loop(
+    src: FrameSource,
+    tx: mpsc::SyncSender<Msg>,
+    ret: mpsc::Receiver<Mat>,
+    max_frames: Option<usize>,
+    size: (i32, i32),
+) {
     let check = |m: &Mat, name: &str| -> Option<String> {
         (m.cols() != size.0 || m.rows() != size.1).then(|| {
-            format!("{name}: frame is {}x{}, the camera was calibrated at {}x{}", m.cols(), m.rows(), size.0, size.1)
+            format!(
+                "{name}: frame is {}x{}, the camera was calibrated at {}x{}",
+                m.cols(),
+                m.rows(),
+                size.0,
+                size.1
+            )
         })
     };
     let mut read = 0usize;
@@ -422,7 +462,13 @@ fn decode_loop(src: FrameSource, tx: mpsc::SyncSender<Msg>, ret: mpsc::Receiver<
                 FrameSource::Video(p) => crate::calibrate::open_video(p),
                 FrameSource::Device(i) => videoio::VideoCapture::new(*i, videoio::CAP_ANY)
                     .map_err(|e| anyhow!("camera device {i}: {}", e.message))
-                    .and_then(|c| if c.is_opened().unwrap_or(false) { Ok(c) } else { Err(anyhow!("camera device {i} cannot be opened")) }),
+                    .and_then(|c| {
+                        if c.is_opened().unwrap_or(false) {
+                            Ok(c)
+                        } else {
+                            Err(anyhow!("camera device {i} cannot be opened"))
+                        }
+                    }),
                 FrameSource::Images(..) => unreachable!("handled above"),
             };
             match cap {

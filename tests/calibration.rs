@@ -145,7 +145,11 @@ fn real_webcam_cam_2_is_not_ruined() {
     let worst = r.per_view.iter().map(|v| v.rms_px).fold(0.0, f64::max);
     assert!(worst < 0.6, "worst per-view RMS {worst}");
     assert!(r.holdout_rms_px.unwrap() < 0.35);
-    assert!(r.warnings.iter().any(|w| w.contains("poor coverage")), "{:?}", r.warnings);
+    assert!(
+        r.warnings.iter().any(|w| w.contains("poor coverage")),
+        "{:?}",
+        r.warnings
+    );
 }
 
 #[test]
@@ -170,10 +174,24 @@ fn one_bad_view_does_not_ruin_the_calibration() {
     }
     let bad = views[3].name.clone();
     let size = opencv::core::Size::new(1280, 720);
-    let cal = calibrate::calibrate_views(&board.spec, views, size, vec![], &CalibOptions::default()).unwrap();
+    let cal =
+        calibrate::calibrate_views(&board.spec, views, size, vec![], &CalibOptions::default())
+            .unwrap();
     let r = &cal.report;
-    let rej = r.views_rejected.iter().find(|v| v.input == bad).expect("the bad view is rejected");
-    assert!(rej.reason.starts_with("outlier: per-view RMS"), "{}", rej.reason);
-    assert!((cal.camera.fx / truth.fx - 1.0).abs() < 0.002, "fx {}", cal.camera.fx);
+    let rej = r
+        .views_rejected
+        .iter()
+        .find(|v| v.input == bad)
+        .expect("the bad view is rejected");
+    assert!(
+        rej.reason.starts_with("outlier: per-view RMS"),
+        "{}",
+        rej.reason
+    );
+    assert!(
+        (cal.camera.fx / truth.fx - 1.0).abs() < 0.002,
+        "fx {}",
+        cal.camera.fx
+    );
     assert!(r.rms_px < 0.2);
 }

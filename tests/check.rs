@@ -19,10 +19,16 @@ fn sheet_check_at_4k_across_the_field() {
     let cam = stand.camera();
     let map = RayMap::new(&cam).unwrap();
     let sheet = sheet();
-    let origin = SheetPlacement { x_m: 0.0, y_m: 0.0, yaw_deg: 0.0 };
+    let origin = SheetPlacement {
+        x_m: 0.0,
+        y_m: 0.0,
+        yaw_deg: 0.0,
+    };
     // The floor frame from the true sheet at the origin, through the true camera.
     let ground_img = render_sheets(&stand, &map, &[(&sheet, origin)], 1).unwrap();
-    let ground = omnitrack::floor::ground_from_sheet(&cam, &sheet, &[("ground".into(), ground_img)]).unwrap();
+    let ground =
+        omnitrack::floor::ground_from_sheet(&cam, &sheet, &[("ground".into(), ground_img)])
+            .unwrap();
     let cc = (ground.camera_centre_m() - stand.true_ground().camera_centre_m()).norm();
     assert!(cc < 0.003, "camera centre off by {cc} m");
 
@@ -31,12 +37,21 @@ fn sheet_check_at_4k_across_the_field() {
     let mut true_imgs = Vec::new();
     let mut scaled_imgs = Vec::new();
     for (k, pl) in placements.iter().enumerate() {
-        true_imgs.push((format!("true_{k}"), render_sheets(&stand, &map, &[(&sheet, *pl)], 10 + k as u64).unwrap()));
-        scaled_imgs.push((format!("scaled_{k}"), render_sheets(&stand, &map, &[(&scaled, *pl)], 20 + k as u64).unwrap()));
+        true_imgs.push((
+            format!("true_{k}"),
+            render_sheets(&stand, &map, &[(&sheet, *pl)], 10 + k as u64).unwrap(),
+        ));
+        scaled_imgs.push((
+            format!("scaled_{k}"),
+            render_sheets(&stand, &map, &[(&scaled, *pl)], 20 + k as u64).unwrap(),
+        ));
     }
     // An image without the sheet is listed, not fatal.
     let mut with_empty = true_imgs.clone();
-    with_empty.push(("empty".into(), render_sheets(&stand, &map, &[], 99).unwrap()));
+    with_empty.push((
+        "empty".into(),
+        render_sheets(&stand, &map, &[], 99).unwrap(),
+    ));
 
     let r = check_images(&cam, Some(&ground), &sheet, &with_empty, 0.002, 0.1).unwrap();
     let e = &r.overall.errors;
@@ -60,27 +75,60 @@ fn sheet_check_at_4k_across_the_field() {
     for (k, pl) in placements.iter().enumerate() {
         let truth = true_sheet(&sheet, pl, "");
         let img = &r.images[k];
-        assert!(img.missing.is_empty(), "{}: missing {:?}", img.image, img.missing);
+        assert!(
+            img.missing.is_empty(),
+            "{}: missing {:?}",
+            img.image,
+            img.missing
+        );
         for m in &img.markers {
             let t = truth.markers.iter().find(|t| t.id == m.id).unwrap();
             worst_m = worst_m.max((m.x_m - t.x_m).hypot(m.y_m - t.y_m));
             worst_deg = worst_deg.max(omnitrack::trajectory::wrap_deg(m.yaw_deg - t.yaw_deg).abs());
         }
     }
-    eprintln!("markers against the truth: {:.3} mm, {:.4} deg", worst_m * 1e3, worst_deg);
+    eprintln!(
+        "markers against the truth: {:.3} mm, {:.4} deg",
+        worst_m * 1e3,
+        worst_deg
+    );
     assert!(worst_m <= 0.002 && worst_deg <= 0.1);
 
     // The true sheet passes at 3 mm / 0.3 deg; the 1 % scaled print fails.
-    assert!(check_images(&cam, Some(&ground), &sheet, &true_imgs, 0.003, 0.3).unwrap().overall.pass);
+    assert!(
+        check_images(&cam, Some(&ground), &sheet, &true_imgs, 0.003, 0.3)
+            .unwrap()
+            .overall
+            .pass
+    );
     let s = check_images(&cam, Some(&ground), &sheet, &scaled_imgs, 0.003, 0.3).unwrap();
-    eprintln!("1 % scaled sheet: position max {:.2} mm", s.overall.errors.pos_err_max_m * 1e3);
+    eprintln!(
+        "1 % scaled sheet: position max {:.2} mm",
+        s.overall.errors.pos_err_max_m * 1e3
+    );
     assert!(!s.overall.pass, "a 1 % scaled print must fail");
 
     // Two sheets in one image: a clear message.
-    let other = SheetPlacement { x_m: 1.6, y_m: 0.9, yaw_deg: 30.0 };
+    let other = SheetPlacement {
+        x_m: 1.6,
+        y_m: 0.9,
+        yaw_deg: 30.0,
+    };
     let two = render_sheets(&stand, &map, &[(&sheet, placements[0]), (&sheet, other)], 5).unwrap();
-    let err = check_images(&cam, Some(&ground), &sheet, &[("two_sheets.png".into(), two)], 0.002, 0.1).unwrap_err().to_string();
-    assert!(err.contains("two_sheets.png") && err.contains("seen twice"), "{err}");
+    let err = check_images(
+        &cam,
+        Some(&ground),
+        &sheet,
+        &[("two_sheets.png".into(), two)],
+        0.002,
+        0.1,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(
+        err.contains("two_sheets.png") && err.contains("seen twice"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -96,7 +144,12 @@ fn check_command_exit_codes_and_sheet_errors() {
     let pl = sheet_placements(&sheet, 2, stand.field_m);
     for (k, p) in pl.iter().enumerate() {
         let img = render_sheets(&stand, &map, &[(&sheet, *p)], k as u64).unwrap();
-        opencv::imgcodecs::imwrite(d.join(format!("s{k}.png")).to_str().unwrap(), &img, &opencv::core::Vector::new()).unwrap();
+        opencv::imgcodecs::imwrite(
+            d.join(format!("s{k}.png")).to_str().unwrap(),
+            &img,
+            &opencv::core::Vector::new(),
+        )
+        .unwrap();
     }
     let run = |sheet_file: &str, tol_mm: &str| {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
@@ -112,28 +165,56 @@ fn check_command_exit_codes_and_sheet_errors() {
             .arg(d.join("s1.png"))
             .output()
             .unwrap();
-        (out.status.code().unwrap(), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+        (
+            out.status.code().unwrap(),
+            String::from_utf8_lossy(&out.stdout).into_owned(),
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        )
     };
     let (code, stdout, stderr) = run("calib/a0_sheet.toml", "0.04");
     assert_eq!(code, 0, "{stdout}{stderr}");
     assert!(stdout.contains("PASS"));
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(d.join("check.json")).unwrap()).unwrap();
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("check.json")).unwrap()).unwrap();
     assert_eq!(j["images"].as_array().unwrap().len(), 2);
     assert!(j["overall"]["pass"].as_bool().unwrap());
-    for k in ["pos_err_max_m", "pos_err_rms_m", "ang_err_max_deg", "ang_err_rms_deg"] {
+    for k in [
+        "pos_err_max_m",
+        "pos_err_rms_m",
+        "ang_err_max_deg",
+        "ang_err_rms_deg",
+    ] {
         assert!(j["overall"][k].as_f64().unwrap() >= 0.0, "{k}");
         assert!(j["images"][0][k].is_number(), "{k}");
     }
-    assert!(j["images"][0]["markers"][0]["x_m"].is_number() && j["images"][0]["missing"].is_array());
-    assert!(std::fs::read_to_string(d.join("field.svg")).unwrap().starts_with("<svg") || std::fs::read_to_string(d.join("field.svg")).unwrap().contains("<svg"));
+    assert!(
+        j["images"][0]["markers"][0]["x_m"].is_number() && j["images"][0]["missing"].is_array()
+    );
+    assert!(
+        std::fs::read_to_string(d.join("field.svg"))
+            .unwrap()
+            .starts_with("<svg")
+            || std::fs::read_to_string(d.join("field.svg"))
+                .unwrap()
+                .contains("<svg")
+    );
     // An impossible tolerance: the verdict is "no", exit code 1.
     let (code, stdout, _) = run("calib/a0_sheet.toml", "0.00000001");
     assert_eq!(code, 1, "{stdout}");
     assert!(stdout.contains("FAIL"));
     // A sheet file with overlapping markers is rejected on load, naming the markers.
     let bad = d.join("bad_sheet.toml");
-    std::fs::write(&bad, std::fs::read_to_string("calib/a0_sheet.toml").unwrap().replace("x_m = 0.620\ny_m = 0.250", "x_m = 0.300\ny_m = 0.250")).unwrap();
+    std::fs::write(
+        &bad,
+        std::fs::read_to_string("calib/a0_sheet.toml")
+            .unwrap()
+            .replace("x_m = 0.620\ny_m = 0.250", "x_m = 0.300\ny_m = 0.250"),
+    )
+    .unwrap();
     let (code, _, stderr) = run(bad.to_str().unwrap(), "0.04");
     assert_eq!(code, 2);
-    assert!(stderr.contains("bad_sheet.toml") && stderr.contains("marker 1 overlaps marker 0"), "{stderr}");
+    assert!(
+        stderr.contains("bad_sheet.toml") && stderr.contains("marker 1 overlaps marker 0"),
+        "{stderr}"
+    );
 }

@@ -39,13 +39,24 @@ fn measured_table4_matches_the_truth_for_every_group() {
     assert_eq!(r.truth.rows.len(), 4);
     for (m, t) in r.measured.rows.iter().zip(&r.truth.rows) {
         assert!((m.trajectory_angle_deg - t.trajectory_angle_deg).abs() < 1e-9);
-        for (mc, tc, what) in [(&m.no_correction, &t.no_correction, "no correction"), (&m.with_correction, &t.with_correction, "with correction")] {
+        for (mc, tc, what) in [
+            (&m.no_correction, &t.no_correction, "no correction"),
+            (&m.with_correction, &t.with_correction, "with correction"),
+        ] {
             let (mc, tc) = (mc.as_ref().unwrap(), tc.as_ref().unwrap());
             let dd = mc.drift_mean_deg_per_m - tc.drift_mean_deg_per_m;
             let ds = mc.final_err_std_deg - tc.final_err_std_deg;
             eprintln!("{:>6.2} deg {what:>15}: drift {:+.3} deg/m (truth {:.3}), std {:+.3} deg (truth {:.3})", m.trajectory_angle_deg, dd, tc.drift_mean_deg_per_m, ds, tc.final_err_std_deg);
-            assert!(dd.abs() < 0.05, "{} deg {what}: trimmed mean drift off by {dd} deg/m", m.trajectory_angle_deg);
-            assert!(ds.abs() < 0.05, "{} deg {what}: std off by {ds} deg", m.trajectory_angle_deg);
+            assert!(
+                dd.abs() < 0.05,
+                "{} deg {what}: trimmed mean drift off by {dd} deg/m",
+                m.trajectory_angle_deg
+            );
+            assert!(
+                ds.abs() < 0.05,
+                "{} deg {what}: std off by {ds} deg",
+                m.trajectory_angle_deg
+            );
             assert_eq!(mc.kept, 3);
         }
     }
@@ -54,7 +65,17 @@ fn measured_table4_matches_the_truth_for_every_group() {
         let f = row.improvement_factor().unwrap();
         assert!(f > 1.5, "{} deg: improvement {f}", row.trajectory_angle_deg);
     }
-    for f in ["table4.md", "table4.csv", "table4.tex", "table4.json", "table2.md", "drift.svg", "field_map.svg", "summary.md", "check.json"] {
+    for f in [
+        "table4.md",
+        "table4.csv",
+        "table4.tex",
+        "table4.json",
+        "table2.md",
+        "drift.svg",
+        "field_map.svg",
+        "summary.md",
+        "check.json",
+    ] {
         assert!(dir.path().join("results").join(f).exists(), "{f} missing");
     }
 }

@@ -4,7 +4,9 @@
 use nalgebra::Vector3;
 use omnitrack::board::Board;
 use omnitrack::sim::dataset::{simulate, SimConfig};
-use omnitrack::sim::render::{render_still, rot_x, rot_y, PlanarObject, Pose, RayMap, Sensor, StillOptions};
+use omnitrack::sim::render::{
+    render_still, rot_x, rot_y, PlanarObject, Pose, RayMap, Sensor, StillOptions,
+};
 use omnitrack::sim::stand::StandConfig;
 use std::path::Path;
 use std::sync::Arc;
@@ -22,7 +24,11 @@ impl omnitrack::sim::render::Surface for Checker {
             return None;
         }
         let inside = i >= 0 && j >= 0 && i < self.n && j < self.n;
-        Some(if inside && (i + j) % 2 == 0 { 0.04 } else { 0.92 })
+        Some(if inside && (i + j) % 2 == 0 {
+            0.04
+        } else {
+            0.92
+        })
     }
 }
 
@@ -38,7 +44,16 @@ fn rendered_corners_are_where_the_camera_projects_them() {
     // well-focused lens (Gaussian PSF of 0.7 px), no noise, 8 x 8 supersampling where an
     // edge crosses a pixel. OpenCV's cornerSubPix, started half a pixel off, must find the
     // projected corners.
-    for (k, (x, y, tilt)) in [(-0.45, -0.25, 10.0), (0.35, 0.18, -15.0), (0.0, 0.0, 5.0), (-0.3, 0.25, 20.0), (0.5, -0.28, -10.0)].iter().enumerate() {
+    for (k, (x, y, tilt)) in [
+        (-0.45, -0.25, 10.0),
+        (0.35, 0.18, -15.0),
+        (0.0, 0.0, 5.0),
+        (-0.3, 0.25, 20.0),
+        (0.5, -0.28, -10.0),
+    ]
+    .iter()
+    .enumerate()
+    {
         let r = rot_x(*tilt) * rot_y(0.5 * tilt);
         let pose = Pose {
             r,
@@ -46,7 +61,10 @@ fn rendered_corners_are_where_the_camera_projects_them() {
         };
         let objects = vec![PlanarObject {
             pose: Pose::identity(),
-            surface: Arc::new(Checker { n: checker.n, sq: checker.sq }),
+            surface: Arc::new(Checker {
+                n: checker.n,
+                sq: checker.sq,
+            }),
         }];
         let opts = StillOptions {
             samples: 8,
@@ -62,22 +80,38 @@ fn rendered_corners_are_where_the_camera_projects_them() {
         let mut pts = Vector::<Point2f>::new();
         for j in 1..checker.n {
             for i in 1..checker.n {
-                let (u, v) = cam.project_camera_point(&pose.apply(&Vector3::new(i as f64 * checker.sq, j as f64 * checker.sq, 0.0)));
+                let (u, v) = cam.project_camera_point(&pose.apply(&Vector3::new(
+                    i as f64 * checker.sq,
+                    j as f64 * checker.sq,
+                    0.0,
+                )));
                 truth.push((u, v));
                 pts.push(Point2f::new((u + 0.4) as f32, (v - 0.3) as f32));
             }
         }
         let crit = TermCriteria::new(3, 100, 1e-4).unwrap();
-        opencv::imgproc::corner_sub_pix(&img, &mut pts, Size::new(12, 12), Size::new(-1, -1), crit).unwrap();
+        opencv::imgproc::corner_sub_pix(&img, &mut pts, Size::new(12, 12), Size::new(-1, -1), crit)
+            .unwrap();
         for (p, t) in pts.iter().zip(&truth) {
             errs.push((p.x as f64 - t.0, p.y as f64 - t.1));
         }
     }
     let n = errs.len() as f64;
     let rms = (errs.iter().map(|e| e.0 * e.0 + e.1 * e.1).sum::<f64>() / n).sqrt();
-    let bias = (errs.iter().map(|e| e.0).sum::<f64>() / n, errs.iter().map(|e| e.1).sum::<f64>() / n);
-    eprintln!("{} corners: RMS {rms:.4} px, mean ({:.4}, {:.4}) px", errs.len(), bias.0, bias.1);
-    assert!(rms < 0.05, "rendered corners are {rms} px RMS from their projections");
+    let bias = (
+        errs.iter().map(|e| e.0).sum::<f64>() / n,
+        errs.iter().map(|e| e.1).sum::<f64>() / n,
+    );
+    eprintln!(
+        "{} corners: RMS {rms:.4} px, mean ({:.4}, {:.4}) px",
+        errs.len(),
+        bias.0,
+        bias.1
+    );
+    assert!(
+        rms < 0.05,
+        "rendered corners are {rms} px RMS from their projections"
+    );
     assert!(bias.0.abs() < 0.01 && bias.1.abs() < 0.01, "bias {bias:?}");
 }
 
@@ -91,8 +125,14 @@ fn charuco_corners_of_a_rendered_board_are_within_a_tenth_of_a_pixel() {
     let board = Board::load(Path::new("calib/board.toml")).unwrap();
     let mut se = 0.0;
     let mut n = 0;
-    for (k, p) in stand.calibration_poses(board.spec.size_m(), 6, 3).iter().enumerate() {
-        let img = omnitrack::sim::stand::render_board_view(&stand, &map, &board.layout, p, k as u64).unwrap();
+    for (k, p) in stand
+        .calibration_poses(board.spec.size_m(), 6, 3)
+        .iter()
+        .enumerate()
+    {
+        let img =
+            omnitrack::sim::stand::render_board_view(&stand, &map, &board.layout, p, k as u64)
+                .unwrap();
         let view = omnitrack::calibrate::detect_view(&board, &img, "v").unwrap();
         for (id, c) in view.ids.iter().zip(&view.corners_px) {
             let (bx, by) = board.spec.corner_m(*id as usize);
@@ -117,9 +157,30 @@ fn same_seed_same_bytes() {
         background: 0.3,
         seed,
     };
-    let a = render_still(&cam, &map, &[stand.floor()], &stand.floor_to_camera(), &opts(3)).unwrap();
-    let b = render_still(&cam, &map, &[stand.floor()], &stand.floor_to_camera(), &opts(3)).unwrap();
-    let c = render_still(&cam, &map, &[stand.floor()], &stand.floor_to_camera(), &opts(4)).unwrap();
+    let a = render_still(
+        &cam,
+        &map,
+        &[stand.floor()],
+        &stand.floor_to_camera(),
+        &opts(3),
+    )
+    .unwrap();
+    let b = render_still(
+        &cam,
+        &map,
+        &[stand.floor()],
+        &stand.floor_to_camera(),
+        &opts(3),
+    )
+    .unwrap();
+    let c = render_still(
+        &cam,
+        &map,
+        &[stand.floor()],
+        &stand.floor_to_camera(),
+        &opts(4),
+    )
+    .unwrap();
     use opencv::prelude::*;
     assert_eq!(a.data_bytes().unwrap(), b.data_bytes().unwrap());
     assert_ne!(a.data_bytes().unwrap(), c.data_bytes().unwrap());
@@ -142,7 +203,10 @@ fn same_seed_same_bytes() {
     collect(d1.path(), d1.path(), &mut files);
     assert!(files.iter().any(|f| f.ends_with(".mp4")) && files.iter().any(|f| f.ends_with(".csv")));
     for f in &files {
-        let (x, y) = (std::fs::read(d1.path().join(f)).unwrap(), std::fs::read(d2.path().join(f)).unwrap());
+        let (x, y) = (
+            std::fs::read(d1.path().join(f)).unwrap(),
+            std::fs::read(d2.path().join(f)).unwrap(),
+        );
         if f.ends_with("runs.toml") {
             // Manifests name their own folder.
             continue;
@@ -154,7 +218,10 @@ fn same_seed_same_bytes() {
     let d3 = tempfile::tempdir().unwrap();
     simulate(&cfg2, d3.path(), false).unwrap();
     let f = "truth/runs/a90_nc_01.csv";
-    assert_ne!(std::fs::read(d1.path().join(f)).unwrap(), std::fs::read(d3.path().join(f)).unwrap());
+    assert_ne!(
+        std::fs::read(d1.path().join(f)).unwrap(),
+        std::fs::read(d3.path().join(f)).unwrap()
+    );
 }
 
 fn collect(root: &Path, dir: &Path, out: &mut Vec<String>) {

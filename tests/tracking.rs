@@ -20,7 +20,14 @@ fn tracks_a_4k_run_to_2_mm_and_a_tenth_of_a_degree() {
     let video = dir.path().join("run.mp4");
     let truth = spread(&run_poses(5), 30);
     render_video(&stand, &truth, &|_, _| vec![], &video);
-    let (samples, report) = track(&FrameSource::Video(video), &stand.camera(), &stand.true_ground(), &robot(), &TrackOptions::default()).unwrap();
+    let (samples, report) = track(
+        &FrameSource::Video(video),
+        &stand.camera(),
+        &stand.true_ground(),
+        &robot(),
+        &TrackOptions::default(),
+    )
+    .unwrap();
     assert_eq!(report.frames, 30);
     assert_eq!(report.measured, 30, "gaps: {:?}", report.gaps);
     let (mut se, mut sa, mut worst) = (0.0, 0.0, 0.0f64);
@@ -33,7 +40,10 @@ fn tracks_a_4k_run_to_2_mm_and_a_tenth_of_a_degree() {
     }
     let n = samples.len() as f64;
     let (pos_rms_mm, phi_rms_deg) = ((se / n).sqrt() * 1000.0, (sa / n).sqrt());
-    eprintln!("4K: P {pos_rms_mm:.3} mm RMS (worst {:.3} mm), phi {phi_rms_deg:.4} deg RMS", worst * 1000.0);
+    eprintln!(
+        "4K: P {pos_rms_mm:.3} mm RMS (worst {:.3} mm), phi {phi_rms_deg:.4} deg RMS",
+        worst * 1000.0
+    );
     assert!(pos_rms_mm < 2.0 && phi_rms_deg < 0.1);
     // No false detection: every measured frame is where the robot really is.
     assert!(worst < 0.005, "worst position error {worst} m");
@@ -53,10 +63,15 @@ fn plane_constrained_fit_beats_solvepnp() {
     det.set_camera(&cam);
     let mut proj = PlaneProjector::new(&cam, &ground).unwrap();
     let mut buf = Vec::new();
-    let (mut plane_pos, mut plane_yaw, mut pnp_pos, mut pnp_yaw, mut pnp_tilt) = (0.0, 0.0, 0.0, 0.0, 0.0f64);
+    let (mut plane_pos, mut plane_yaw, mut pnp_pos, mut pnp_yaw, mut pnp_tilt) =
+        (0.0, 0.0, 0.0, 0.0, 0.0f64);
     let n = 12;
     for k in 0..n {
-        let (x, y, yaw) = (0.4 + 0.2 * k as f64, 0.5 + 0.12 * k as f64, -40.0 + 13.0 * k as f64);
+        let (x, y, yaw) = (
+            0.4 + 0.2 * k as f64,
+            0.5 + 0.12 * k as f64,
+            -40.0 + 13.0 * k as f64,
+        );
         let plate = PlanarObject {
             pose: Pose {
                 r: rot_z(yaw),
@@ -80,9 +95,28 @@ fn plane_constrained_fit_beats_solvepnp() {
             background: 0.3,
             seed: k,
         };
-        let img = render_still(&cam, &map, &[stand.floor(), plate], &stand.floor_to_camera(), &opts).unwrap();
-        let m = *det.detect(&img, (0, 0)).unwrap().iter().find(|m| m.id == robot.marker_id).unwrap();
-        let a = planar_marker_pose(&mut proj, &m.corners_px, robot.marker_size_m, robot.marker_height_m, &mut buf).unwrap();
+        let img = render_still(
+            &cam,
+            &map,
+            &[stand.floor(), plate],
+            &stand.floor_to_camera(),
+            &opts,
+        )
+        .unwrap();
+        let m = *det
+            .detect(&img, (0, 0))
+            .unwrap()
+            .iter()
+            .find(|m| m.id == robot.marker_id)
+            .unwrap();
+        let a = planar_marker_pose(
+            &mut proj,
+            &m.corners_px,
+            robot.marker_size_m,
+            robot.marker_height_m,
+            &mut buf,
+        )
+        .unwrap();
         let b = pnp_marker_pose(&cam, &ground, &m.corners_px, robot.marker_size_m).unwrap();
         plane_pos += (a.x_m - x).powi(2) + (a.y_m - y).powi(2);
         plane_yaw += dang(a.yaw_deg, yaw).powi(2);
@@ -99,8 +133,18 @@ fn plane_constrained_fit_beats_solvepnp() {
         r(pnp_yaw),
         pnp_tilt
     );
-    assert!(r(plane_pos) < r(pnp_pos), "position: plane {} vs PnP {}", r(plane_pos), r(pnp_pos));
-    assert!(r(plane_yaw) < r(pnp_yaw), "yaw: plane {} vs PnP {}", r(plane_yaw), r(pnp_yaw));
+    assert!(
+        r(plane_pos) < r(pnp_pos),
+        "position: plane {} vs PnP {}",
+        r(plane_pos),
+        r(pnp_pos)
+    );
+    assert!(
+        r(plane_yaw) < r(pnp_yaw),
+        "yaw: plane {} vs PnP {}",
+        r(plane_yaw),
+        r(pnp_yaw)
+    );
     assert!(r(plane_pos) < 0.001 && r(plane_yaw) < 0.05);
 }
 
@@ -132,7 +176,12 @@ fn hidden_or_leaving_marker_gives_gaps_not_wrong_poses() {
                         r: rot_z(0.0),
                         t: nalgebra::Vector3::new(p.x_p - 0.05, p.y_p, h + 0.02),
                     },
-                    surface: Arc::new(MarkerSurface::new((-0.03, -0.12, 0.03, 0.12), 0.05, 0.0, vec![])),
+                    surface: Arc::new(MarkerSurface::new(
+                        (-0.03, -0.12, 0.03, 0.12),
+                        0.05,
+                        0.0,
+                        vec![],
+                    )),
                 }]
             } else {
                 vec![]
@@ -140,31 +189,76 @@ fn hidden_or_leaving_marker_gives_gaps_not_wrong_poses() {
         },
         &video,
     );
-    let (samples, report) = track(&FrameSource::Video(video), &stand.camera(), &stand.true_ground(), &robot, &TrackOptions::default()).unwrap();
-    eprintln!("measured {} of {}, gaps {:?}", report.measured, report.frames, report.gaps);
+    let (samples, report) = track(
+        &FrameSource::Video(video),
+        &stand.camera(),
+        &stand.true_ground(),
+        &robot,
+        &TrackOptions::default(),
+    )
+    .unwrap();
+    eprintln!(
+        "measured {} of {}, gaps {:?}",
+        report.measured, report.frames, report.gaps
+    );
     let cam = stand.camera();
     let rr_corners = |p: &omnitrack::sim::vehicle::TruePose| {
         let (mx, my, myaw) = robot.marker_pose(p.x_p, p.y_p, p.phi_deg);
         omnitrack::sheet::marker_corners(mx, my, robot.marker_size_m, myaw).map(|(x, y)| {
-            cam.project_camera_point(&stand.floor_to_camera().apply(&nalgebra::Vector3::new(x, y, h)))
+            cam.project_camera_point(
+                &stand
+                    .floor_to_camera()
+                    .apply(&nalgebra::Vector3::new(x, y, h)),
+            )
         })
     };
     for s in &samples {
         let t = &truth[s.frame as usize];
         let e = (s.x_p - t.x_p).hypot(s.y_p - t.y_p);
-        assert!(e < 0.003 && dang(s.phi_deg, t.phi_deg).abs() < 0.2, "frame {}: wrong pose ({e} m)", s.frame);
-        assert!(!occluded.contains(&(s.frame as usize)), "frame {} measured through the occluder", s.frame);
-        let inside = rr_corners(t).iter().all(|&(u, v)| u >= 0.0 && v >= 0.0 && u < cam.width as f64 && v < cam.height as f64);
-        assert!(inside, "frame {} measured with the marker partly out of the image", s.frame);
+        assert!(
+            e < 0.003 && dang(s.phi_deg, t.phi_deg).abs() < 0.2,
+            "frame {}: wrong pose ({e} m)",
+            s.frame
+        );
+        assert!(
+            !occluded.contains(&(s.frame as usize)),
+            "frame {} measured through the occluder",
+            s.frame
+        );
+        let inside = rr_corners(t)
+            .iter()
+            .all(|&(u, v)| u >= 0.0 && v >= 0.0 && u < cam.width as f64 && v < cam.height as f64);
+        assert!(
+            inside,
+            "frame {} measured with the marker partly out of the image",
+            s.frame
+        );
     }
-    assert!(samples.iter().any(|s| s.frame < 5) && samples.iter().any(|s| (10..20).contains(&s.frame)));
-    assert!(report.gaps.iter().any(|g| g[0] <= 5 && g[1] >= 9), "occlusion gap missing: {:?}", report.gaps);
-    assert_eq!(report.gaps.last().unwrap()[1], 39, "the robot leaves the image: the last frames are a gap");
+    assert!(
+        samples.iter().any(|s| s.frame < 5) && samples.iter().any(|s| (10..20).contains(&s.frame))
+    );
+    assert!(
+        report.gaps.iter().any(|g| g[0] <= 5 && g[1] >= 9),
+        "occlusion gap missing: {:?}",
+        report.gaps
+    );
+    assert_eq!(
+        report.gaps.last().unwrap()[1],
+        39,
+        "the robot leaves the image: the last frames are a gap"
+    );
 }
 
 fn omnitrack(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_omnitrack")).args(args).output().unwrap();
-    (out.status.code().unwrap_or(-1), String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned())
+    let out = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -178,7 +272,20 @@ fn bad_input_is_named_and_nothing_is_half_written() {
     let s = |p: &Path| p.to_str().unwrap().to_string();
     let out = d.join("run.csv");
     let args = |video: &Path, robot: &str, extra: &[&str]| -> Vec<String> {
-        let mut a: Vec<String> = ["track", "--camera", &s(&cam), "--ground", &s(&ground), "--robot", robot, "--out", &s(&out)].iter().map(|x| x.to_string()).collect();
+        let mut a: Vec<String> = [
+            "track",
+            "--camera",
+            &s(&cam),
+            "--ground",
+            &s(&ground),
+            "--robot",
+            robot,
+            "--out",
+            &s(&out),
+        ]
+        .iter()
+        .map(|x| x.to_string())
+        .collect();
         a.extend(extra.iter().map(|x| x.to_string()));
         a.push(s(video));
         a
@@ -186,7 +293,11 @@ fn bad_input_is_named_and_nothing_is_half_written() {
     let run = |a: Vec<String>| omnitrack(&a.iter().map(|x| x.as_str()).collect::<Vec<_>>());
 
     // A good run.
-    let (code, stdout, stderr) = run(args(&video, "data/robot.toml", &["--report", &s(&d.join("run.json"))]));
+    let (code, stdout, stderr) = run(args(
+        &video,
+        "data/robot.toml",
+        &["--report", &s(&d.join("run.json"))],
+    ));
     assert_eq!(code, 0, "{stderr}");
     assert!(stdout.contains("30 of 30 frames measured"), "{stdout}");
     let rows = std::fs::read_to_string(&out).unwrap().lines().count();
@@ -194,11 +305,24 @@ fn bad_input_is_named_and_nothing_is_half_written() {
 
     // A marker id never seen.
     let r9 = d.join("robot9.toml");
-    std::fs::write(&r9, std::fs::read_to_string("data/robot.toml").unwrap().replace("marker_id = 7", "marker_id = 9")).unwrap();
+    std::fs::write(
+        &r9,
+        std::fs::read_to_string("data/robot.toml")
+            .unwrap()
+            .replace("marker_id = 7", "marker_id = 9"),
+    )
+    .unwrap();
     let (code, _, stderr) = run(args(&video, &s(&r9), &[]));
     assert_eq!(code, 2);
-    assert!(stderr.contains("marker 9 not found in any of 30 frames; ids seen: [7]"), "{stderr}");
-    assert_eq!(std::fs::read_to_string(&out).unwrap().lines().count(), 31, "the old output must survive");
+    assert!(
+        stderr.contains("marker 9 not found in any of 30 frames; ids seen: [7]"),
+        "{stderr}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(&out).unwrap().lines().count(),
+        31,
+        "the old output must survive"
+    );
 
     // A truncated video: the readable frames are tracked, the cut is reported; --strict fails.
     let bytes = std::fs::read(&video).unwrap();
@@ -207,7 +331,10 @@ fn bad_input_is_named_and_nothing_is_half_written() {
     std::fs::remove_file(&out).unwrap();
     let (code, stdout, stderr) = run(args(&cut, "data/robot.toml", &[]));
     assert_eq!(code, 0, "{stderr}");
-    assert!(stderr.contains("truncated") || stderr.contains("stopped"), "{stderr}");
+    assert!(
+        stderr.contains("truncated") || stderr.contains("stopped"),
+        "{stderr}"
+    );
     let n = std::fs::read_to_string(&out).unwrap().lines().count() - 1;
     assert!(n > 5 && n < 30, "{n} rows from a cut video; {stdout}");
     std::fs::remove_file(&out).unwrap();
@@ -217,22 +344,41 @@ fn bad_input_is_named_and_nothing_is_half_written() {
 
     // Malformed files: one line naming the file and the field.
     let bad_cam = d.join("badcam.yaml");
-    std::fs::write(&bad_cam, "%YAML:1.0\n---\nimage_width: 1280\nimage_height: 720\n").unwrap();
+    std::fs::write(
+        &bad_cam,
+        "%YAML:1.0\n---\nimage_width: 1280\nimage_height: 720\n",
+    )
+    .unwrap();
     let mut a = args(&video, "data/robot.toml", &[]);
     a[2] = s(&bad_cam);
     let (code, _, stderr) = run(a);
     assert_eq!(code, 2);
-    assert!(stderr.contains("badcam.yaml: missing field `camera_matrix`"), "{stderr}");
+    assert!(
+        stderr.contains("badcam.yaml: missing field `camera_matrix`"),
+        "{stderr}"
+    );
     let bad_robot = d.join("badrobot.toml");
-    std::fs::write(&bad_robot, std::fs::read_to_string("data/robot.toml").unwrap().replace("0.150", "\"big\"")).unwrap();
+    std::fs::write(
+        &bad_robot,
+        std::fs::read_to_string("data/robot.toml")
+            .unwrap()
+            .replace("0.150", "\"big\""),
+    )
+    .unwrap();
     let (code, _, stderr) = run(args(&video, &s(&bad_robot), &[]));
     assert_eq!(code, 2);
-    assert!(stderr.contains("badrobot.toml") && stderr.contains("marker_size_m"), "{stderr}");
+    assert!(
+        stderr.contains("badrobot.toml") && stderr.contains("marker_size_m"),
+        "{stderr}"
+    );
     let bad_ground = d.join("badground.yaml");
     std::fs::write(&bad_ground, "%YAML:1.0\n---\nR_floor_to_camera: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [ 1., 0., 0., 0., 1., 0., 0., 0., 2. ]\n").unwrap();
     let mut a = args(&video, "data/robot.toml", &[]);
     a[4] = s(&bad_ground);
     let (code, _, stderr) = run(a);
     assert_eq!(code, 2);
-    assert!(stderr.contains("badground.yaml: field `R_floor_to_camera` is not a rotation matrix"), "{stderr}");
+    assert!(
+        stderr.contains("badground.yaml: field `R_floor_to_camera` is not a rotation matrix"),
+        "{stderr}"
+    );
 }

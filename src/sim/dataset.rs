@@ -103,13 +103,24 @@ impl SimConfig {
 
     /// Reads sim.toml (missing fields take their defaults).
     pub fn load(path: &Path) -> Result<SimConfig> {
-        let text = std::fs::read_to_string(path).with_context(|| format!("{}: cannot read", path.display()))?;
-        toml::from_str(&text).map_err(|e| anyhow!("{}: {}", path.display(), e.to_string().split_whitespace().collect::<Vec<_>>().join(" ")))
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read", path.display()))?;
+        toml::from_str(&text).map_err(|e| {
+            anyhow!(
+                "{}: {}",
+                path.display(),
+                e.to_string()
+                    .split_whitespace()
+                    .collect::<Vec<_>>()
+                    .join(" ")
+            )
+        })
     }
 
     /// The stand at the configured resolution.
     pub fn stand(&self) -> StandConfig {
-        self.stand.at_resolution(self.resolution.0, self.resolution.1)
+        self.stand
+            .at_resolution(self.resolution.0, self.resolution.1)
     }
 }
 
@@ -146,7 +157,10 @@ pub fn sheet_placements(sheet: &SheetSpec, n: usize, field_m: (f64, f64)) -> Vec
     (0..n)
         .map(|k| {
             let (i, j) = (k % 3, (k / 3) % 2);
-            let c = (field_m.0 * (0.2 + 0.3 * i as f64), field_m.1 * (0.3 + 0.4 * j as f64));
+            let c = (
+                field_m.0 * (0.2 + 0.3 * i as f64),
+                field_m.1 * (0.3 + 0.4 * j as f64),
+            );
             let yaw: f64 = yaws[k % yaws.len()] + 3.0 * (k / 6) as f64;
             let (s, co) = yaw.to_radians().sin_cos();
             let (hw, hh) = (0.5 * sheet.width_m, 0.5 * sheet.height_m);
@@ -177,12 +191,22 @@ pub fn sheet_object(sheet: &SheetSpec, placement: &SheetPlacement) -> Result<Pla
         .collect::<Result<Vec<_>>>()?;
     Ok(PlanarObject {
         pose: placement.pose(),
-        surface: Arc::new(MarkerSurface::new((0.0, 0.0, sheet.width_m, sheet.height_m), PAPER, 0.0, markers)),
+        surface: Arc::new(MarkerSurface::new(
+            (0.0, 0.0, sheet.width_m, sheet.height_m),
+            PAPER,
+            0.0,
+            markers,
+        )),
     })
 }
 
 /// Renders sheets lying on the stand's floor (each printed as `sheet`, at its placement).
-pub fn render_sheets(stand: &StandConfig, map: &RayMap, sheets: &[(&SheetSpec, SheetPlacement)], seed: u64) -> Result<opencv::core::Mat> {
+pub fn render_sheets(
+    stand: &StandConfig,
+    map: &RayMap,
+    sheets: &[(&SheetSpec, SheetPlacement)],
+    seed: u64,
+) -> Result<opencv::core::Mat> {
     let mut objects = vec![stand.floor()];
     for (s, pl) in sheets {
         objects.push(sheet_object(s, pl)?);
@@ -193,7 +217,13 @@ pub fn render_sheets(stand: &StandConfig, map: &RayMap, sheets: &[(&SheetSpec, S
         background: 0.3,
         seed,
     };
-    render_still(&stand.camera(), map, &objects, &stand.floor_to_camera(), &opts)
+    render_still(
+        &stand.camera(),
+        map,
+        &objects,
+        &stand.floor_to_camera(),
+        &opts,
+    )
 }
 
 /// True pose of one sheet marker in the floor frame.
@@ -239,7 +269,11 @@ pub struct DatasetSummary {
 
 /// Group file-name stem, e.g. "a18_nc".
 pub fn group_stem(angle_deg: f64, correction: bool) -> String {
-    format!("a{}_{}", angle_deg.round() as i64, if correction { "wc" } else { "nc" })
+    format!(
+        "a{}_{}",
+        angle_deg.round() as i64,
+        if correction { "wc" } else { "nc" }
+    )
 }
 
 fn write_png(path: &Path, m: &opencv::core::Mat) -> Result<()> {
@@ -253,7 +287,7 @@ fn write_png(path: &Path, m: &opencv::core::Mat) -> Result<()> {
 /// Writes the whole dataset into `dir`.
 pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSummary> {
     let start = std::time::Instant::now();
-    if cfg.runs_per_group == 0 || !(cfg.fps > 0.0) {
+    if cfg.runs_per_group == 0 || !cfg.fps.is_finite() || cfg.fps <= 0.0 {
         bail!("sim config: `runs_per_group` and `fps` must be positive");
     }
     let stand = cfg.stand();
@@ -266,7 +300,10 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
     crate::io::write_atomic(&dir.join("board.toml"), DEFAULT_BOARD_TOML.as_bytes())?;
     crate::io::write_atomic(&dir.join("sheet.toml"), DEFAULT_SHEET_TOML.as_bytes())?;
     crate::io::write_atomic(&dir.join("robot.toml"), DEFAULT_ROBOT_TOML.as_bytes())?;
-    crate::io::write_atomic(&dir.join("sim.toml"), toml::to_string_pretty(cfg)?.as_bytes())?;
+    crate::io::write_atomic(
+        &dir.join("sim.toml"),
+        toml::to_string_pretty(cfg)?.as_bytes(),
+    )?;
     cam.save(&dir.join("truth/camera.yaml"))?;
     stand.true_ground().save(&dir.join("truth/ground.yaml"))?;
     let map = Arc::new(RayMap::new(&cam)?);
@@ -275,7 +312,13 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
     let poses = stand.calibration_poses(board.spec.size_m(), cfg.calib_views, cfg.seed ^ 0xCA1B);
     let bar = crate::progress::bar(poses.len() as u64, "calibration views", progress);
     for (k, p) in poses.iter().enumerate() {
-        let img = render_board_view(&stand, &map, &board.layout, p, cfg.seed.wrapping_mul(1000) + k as u64)?;
+        let img = render_board_view(
+            &stand,
+            &map,
+            &board.layout,
+            p,
+            cfg.seed.wrapping_mul(1000) + k as u64,
+        )?;
         write_png(&dir.join(format!("calib/view_{k:02}.png")), &img)?;
         bar.inc(1);
     }
@@ -295,16 +338,28 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
     let placements = sheet_placements(&sheet, cfg.sheet_placements, stand.field_m);
     for (k, pl) in placements.iter().enumerate() {
         let name = format!("check/sheet_{k:02}.png");
-        let img = render_sheets(&stand, &map, &[(&printed, *pl)], cfg.seed ^ (0x5EE7 + k as u64))?;
+        let img = render_sheets(
+            &stand,
+            &map,
+            &[(&printed, *pl)],
+            cfg.seed ^ (0x5EE7 + k as u64),
+        )?;
         write_png(&dir.join(&name), &img)?;
         truth_sheets.push(true_sheet(&printed, pl, &name));
     }
-    crate::io::write_atomic(&dir.join("truth/sheets.json"), serde_json::to_string_pretty(&truth_sheets)?.as_bytes())?;
+    crate::io::write_atomic(
+        &dir.join("truth/sheets.json"),
+        serde_json::to_string_pretty(&truth_sheets)?.as_bytes(),
+    )?;
 
     // Runs.
     let mut rides = vehicle::paper_ride_types();
     if !cfg.trajectory_angles_deg.is_empty() {
-        rides.retain(|r| cfg.trajectory_angles_deg.iter().any(|a| (a - r.alpha_deg).abs() < 0.05));
+        rides.retain(|r| {
+            cfg.trajectory_angles_deg
+                .iter()
+                .any(|a| (a - r.alpha_deg).abs() < 0.05)
+        });
         if rides.is_empty() {
             bail!("sim config: `trajectory_angles_deg` names none of the ride types 18.44, 45, 71.56, 90");
         }
@@ -318,7 +373,16 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
         fps: cfg.fps,
         ..GroupOptions::default()
     };
-    let mut renderer = RunRenderer::new(&cam, map.clone(), floor_to_camera, vec![stand.floor()], &robot, &RobotLook::default(), &stand.sensor, stand.samples)?;
+    let mut renderer = RunRenderer::new(
+        &cam,
+        map.clone(),
+        floor_to_camera,
+        vec![stand.floor()],
+        &robot,
+        &RobotLook::default(),
+        &stand.sensor,
+        stand.samples,
+    )?;
     let mut video_groups = Vec::new();
     let mut truth_groups = Vec::new();
     let mut total_frames = 0;
@@ -327,7 +391,13 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
     let bar = crate::progress::bar(n_runs as u64, "run videos", progress);
     for (ri, ride) in rides.iter().enumerate() {
         for correction in [false, true] {
-            let specs = vehicle::group_run_specs(ride, correction, cfg.runs_per_group, cfg.seed.wrapping_add(ri as u64 * 7919), &gopts);
+            let specs = vehicle::group_run_specs(
+                ride,
+                correction,
+                cfg.runs_per_group,
+                cfg.seed.wrapping_add(ri as u64 * 7919),
+                &gopts,
+            );
             let stem = group_stem(ride.alpha_deg, correction);
             let mut videos = Vec::new();
             let mut truths = Vec::new();
@@ -335,7 +405,8 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
                 let truth = vehicle::simulate_run(&cfg.vehicle, spec)?;
                 let name = format!("{stem}_{:02}", k + 1);
                 let video = dir.join(format!("runs/{name}.mp4"));
-                let mut vw = VideoWriter::create(&video, cam.width, cam.height, cfg.fps, &cfg.video)?;
+                let mut vw =
+                    VideoWriter::create(&video, cam.width, cam.height, cfg.fps, &cfg.video)?;
                 for (f, p) in truth.iter().enumerate() {
                     let seed = cfg.seed ^ ((runs as u64) << 32) ^ f as u64;
                     vw.write_frame(renderer.frame(p.x_p, p.y_p, p.phi_deg, seed)?)?;
@@ -353,7 +424,10 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
                         residual_mm: 0.0,
                     })
                     .collect();
-                crate::trajectory::write_run_csv(&dir.join(format!("truth/runs/{name}.csv")), &samples)?;
+                crate::trajectory::write_run_csv(
+                    &dir.join(format!("truth/runs/{name}.csv")),
+                    &samples,
+                )?;
                 videos.push(video.clone());
                 truths.push(dir.join(format!("truth/runs/{name}.csv")));
                 runs += 1;

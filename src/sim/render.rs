@@ -397,7 +397,11 @@ impl Sensor {
                 let start = (h % span as u64) as usize;
                 let noise = &table[start..start + orow.len().min(table.len() - start)];
                 for (i, ((o, l), g)) in orow.iter_mut().zip(lrow).zip(grow).enumerate() {
-                    let z = if sigma > 0.0 { noise.get(i).copied().unwrap_or(0.0) } else { 0.0 };
+                    let z = if sigma > 0.0 {
+                        noise.get(i).copied().unwrap_or(0.0)
+                    } else {
+                        0.0
+                    };
                     let v = black + l * g + sigma * z;
                     *o = (v.clamp(0.0, 255.0) + 0.5) as u8;
                 }
@@ -418,7 +422,9 @@ fn noise_table() -> &'static [f32] {
     static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0A11_7AC4);
-        (0..1 << 21).map(|_| StandardNormal.sample(&mut rng)).collect()
+        (0..1 << 21)
+            .map(|_| StandardNormal.sample(&mut rng))
+            .collect()
     })
 }
 

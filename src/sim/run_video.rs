@@ -73,8 +73,18 @@ impl RunRenderer {
     ) -> Result<RunRenderer> {
         let (w, h) = (cam.width as usize, cam.height as usize);
         let mut static_linear = vec![0f32; w * h];
-        render_linear(&map, &statics, &floor_to_camera, Rect::new(0, 0, w as i32, h as i32), samples, 0.3, &mut static_linear);
-        let mut m = Mat::from_slice(&static_linear)?.reshape(1, h as i32)?.try_clone()?;
+        render_linear(
+            &map,
+            &statics,
+            &floor_to_camera,
+            Rect::new(0, 0, w as i32, h as i32),
+            samples,
+            0.3,
+            &mut static_linear,
+        );
+        let mut m = Mat::from_slice(&static_linear)?
+            .reshape(1, h as i32)?
+            .try_clone()?;
         sensor.blur(&mut m)?;
         let static_blurred = m.data_typed::<f32>()?.to_vec();
         let dict = crate::detect::dictionary_by_name(&robot.dictionary)?;
@@ -87,7 +97,12 @@ impl RunRenderer {
             bits,
         };
         let (hw, hl) = (0.5 * look.frame_width_m, 0.5 * look.frame_length_m);
-        let plate = Arc::new(MarkerSurface::new((-hw, -hl, hw, hl), look.plate, look.backing_m, vec![marker]));
+        let plate = Arc::new(MarkerSurface::new(
+            (-hw, -hl, hw, hl),
+            look.plate,
+            look.backing_m,
+            vec![marker],
+        ));
         Ok(RunRenderer {
             cam: cam.clone(),
             map,
@@ -119,8 +134,16 @@ impl RunRenderer {
     /// Pixel bounding box of the plate at this pose, grown by `margin` px and clamped;
     /// `None` when the plate is out of view.
     fn plate_roi(&self, pose: &Pose, margin: i32) -> Option<Rect> {
-        let (hw, hl) = (0.5 * self.look.frame_width_m, 0.5 * self.look.frame_length_m);
-        let (mut x0, mut y0, mut x1, mut y1) = (f64::INFINITY, f64::INFINITY, f64::NEG_INFINITY, f64::NEG_INFINITY);
+        let (hw, hl) = (
+            0.5 * self.look.frame_width_m,
+            0.5 * self.look.frame_length_m,
+        );
+        let (mut x0, mut y0, mut x1, mut y1) = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
         let n = 24;
         for k in 0..4 * n {
             let s = (k % n) as f64 / n as f64;
@@ -130,7 +153,9 @@ impl RunRenderer {
                 2 => (hw - 2.0 * hw * s, hl),
                 _ => (-hw, hl - 2.0 * hl * s),
             };
-            let pc = self.floor_to_camera.apply(&pose.apply(&Vector3::new(u, v, 0.0)));
+            let pc = self
+                .floor_to_camera
+                .apply(&pose.apply(&Vector3::new(u, v, 0.0)));
             if pc.z <= 0.0 {
                 continue;
             }
@@ -161,7 +186,14 @@ impl RunRenderer {
     /// Like [`RunRenderer::frame`], with extra objects in the scene for this frame only
     /// (an occluder over the marker, a second robot...). They must lie within the
     /// robot's neighbourhood (they are rendered in its region of the frame only).
-    pub fn frame_with(&mut self, x_p: f64, y_p: f64, phi_deg: f64, extra: &[PlanarObject], seed: u64) -> Result<&[u8]> {
+    pub fn frame_with(
+        &mut self,
+        x_p: f64,
+        y_p: f64,
+        phi_deg: f64,
+        extra: &[PlanarObject],
+        seed: u64,
+    ) -> Result<&[u8]> {
         let w = self.cam.width as usize;
         let h = self.cam.height as usize;
         let blur_margin = (3.0 * self.sensor.blur_sigma_px).ceil() as i32 + 2;
@@ -182,16 +214,34 @@ impl RunRenderer {
                 surface: self.plate.clone(),
             });
             objects.extend_from_slice(extra);
-            render_linear(&self.map, &objects, &self.floor_to_camera, roi, self.samples, 0.3, &mut self.frame_linear);
+            render_linear(
+                &self.map,
+                &objects,
+                &self.floor_to_camera,
+                roi,
+                self.samples,
+                0.3,
+                &mut self.frame_linear,
+            );
             // Blur the region plus a margin, write back the region grown by the blur reach.
             let outer = crate::detect::clamp_rect(
-                Rect::new(roi.x - 2 * blur_margin, roi.y - 2 * blur_margin, roi.width + 4 * blur_margin, roi.height + 4 * blur_margin),
+                Rect::new(
+                    roi.x - 2 * blur_margin,
+                    roi.y - 2 * blur_margin,
+                    roi.width + 4 * blur_margin,
+                    roi.height + 4 * blur_margin,
+                ),
                 w as i32,
                 h as i32,
             )
             .unwrap_or(roi);
             let inner = crate::detect::clamp_rect(
-                Rect::new(roi.x - blur_margin, roi.y - blur_margin, roi.width + 2 * blur_margin, roi.height + 2 * blur_margin),
+                Rect::new(
+                    roi.x - blur_margin,
+                    roi.y - blur_margin,
+                    roi.width + 2 * blur_margin,
+                    roi.height + 2 * blur_margin,
+                ),
                 w as i32,
                 h as i32,
             )
@@ -203,13 +253,15 @@ impl RunRenderer {
             let data = region.data_typed::<f32>()?;
             for y in inner.y..inner.y + inner.height {
                 let ry = (y - outer.y) as usize;
-                let src = &data[ry * outer.width as usize + (inner.x - outer.x) as usize..][..inner.width as usize];
+                let src = &data[ry * outer.width as usize + (inner.x - outer.x) as usize..]
+                    [..inner.width as usize];
                 let a = y as usize * w + inner.x as usize;
                 self.frame_blurred[a..a + inner.width as usize].copy_from_slice(src);
             }
             self.dirty = Some(outer);
         }
-        self.sensor.expose(&self.frame_blurred, &self.gain, w, seed, &mut self.out);
+        self.sensor
+            .expose(&self.frame_blurred, &self.gain, w, seed, &mut self.out);
         Ok(&self.out)
     }
 
@@ -218,7 +270,9 @@ impl RunRenderer {
         let (mx, my, myaw) = self.robot.marker_pose(x_p, y_p, phi_deg);
         let c = crate::sheet::marker_corners(mx, my, self.robot.marker_size_m, myaw);
         c.map(|(x, y)| {
-            let p = self.floor_to_camera.apply(&Vector3::new(x, y, self.robot.marker_height_m));
+            let p = self
+                .floor_to_camera
+                .apply(&Vector3::new(x, y, self.robot.marker_height_m));
             self.cam.project_camera_point(&p)
         })
     }
@@ -227,7 +281,12 @@ impl RunRenderer {
 /// Wraps a grey frame buffer as an OpenCV Mat (copied).
 pub fn frame_to_mat(gray: &[u8], width: u32, height: u32) -> Result<Mat> {
     if gray.len() != (width * height) as usize {
-        anyhow::bail!("frame has {} bytes, expected {width} x {height}", gray.len());
+        anyhow::bail!(
+            "frame has {} bytes, expected {width} x {height}",
+            gray.len()
+        );
     }
-    Ok(Mat::from_slice(gray)?.reshape(1, height as i32)?.try_clone()?)
+    Ok(Mat::from_slice(gray)?
+        .reshape(1, height as i32)?
+        .try_clone()?)
 }

@@ -147,7 +147,8 @@ fn mottle(u: f64, v: f64) -> f32 {
     let (i, j) = (gu.floor(), gv.floor());
     let (fu, fv) = ((gu - i) as f32, (gv - j) as f32);
     let h = |a: f64, b: f64| -> f32 {
-        let mut z = (a as i64 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (b as i64 as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
+        let mut z = (a as i64 as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+            ^ (b as i64 as u64).wrapping_mul(0xC2B2_AE3D_27D4_EB4F);
         z ^= z >> 29;
         z = z.wrapping_mul(0xBF58_476D_1CE4_E5B9);
         z ^= z >> 32;

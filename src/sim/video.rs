@@ -23,7 +23,14 @@ impl Default for VideoSettings {
     }
 }
 
-const PRESETS: [&str; 6] = ["ultrafast", "superfast", "veryfast", "faster", "fast", "medium"];
+const PRESETS: [&str; 6] = [
+    "ultrafast",
+    "superfast",
+    "veryfast",
+    "faster",
+    "fast",
+    "medium",
+];
 
 /// An H.264 video being written by an ffmpeg child process.
 pub struct VideoWriter {
@@ -47,17 +54,55 @@ pub fn ffmpeg_available() -> bool {
 
 impl VideoWriter {
     /// Starts writing `path` (.mp4) with frames of `width` x `height` at `fps`.
-    pub fn create(path: &Path, width: u32, height: u32, fps: f64, s: &VideoSettings) -> Result<VideoWriter> {
+    pub fn create(
+        path: &Path,
+        width: u32,
+        height: u32,
+        fps: f64,
+        s: &VideoSettings,
+    ) -> Result<VideoWriter> {
         if !ffmpeg_available() {
             bail!("ffmpeg not found: it encodes the simulated videos (apt-get install ffmpeg, or `make deps`)");
         }
         let tmp = crate::io::temp_path_for(path)?;
         let preset = PRESETS[(s.preset as usize).min(PRESETS.len() - 1)];
         let mut child = Command::new("ffmpeg")
-            .args(["-hide_banner", "-loglevel", "error", "-y", "-f", "rawvideo", "-pix_fmt", "gray"])
-            .args(["-s", &format!("{width}x{height}"), "-r", &format!("{fps}"), "-i", "-"])
-            .args(["-c:v", "libx264", "-preset", preset, "-crf", &s.crf.to_string(), "-pix_fmt", "yuv420p"])
-            .args(["-fflags", "+bitexact", "-flags:v", "+bitexact", "-map_metadata", "-1"])
+            .args([
+                "-hide_banner",
+                "-loglevel",
+                "error",
+                "-y",
+                "-f",
+                "rawvideo",
+                "-pix_fmt",
+                "gray",
+            ])
+            .args([
+                "-s",
+                &format!("{width}x{height}"),
+                "-r",
+                &format!("{fps}"),
+                "-i",
+                "-",
+            ])
+            .args([
+                "-c:v",
+                "libx264",
+                "-preset",
+                preset,
+                "-crf",
+                &s.crf.to_string(),
+                "-pix_fmt",
+                "yuv420p",
+            ])
+            .args([
+                "-fflags",
+                "+bitexact",
+                "-flags:v",
+                "+bitexact",
+                "-map_metadata",
+                "-1",
+            ])
             .args(["-movflags", "+faststart", "-f", "mp4"])
             .arg(tmp.path())
             .stdin(Stdio::piped())
@@ -78,10 +123,19 @@ impl VideoWriter {
     /// Appends one grey frame (row-major, width x height bytes).
     pub fn write_frame(&mut self, gray: &[u8]) -> Result<()> {
         if gray.len() != self.frame_bytes {
-            bail!("frame has {} bytes, expected {}", gray.len(), self.frame_bytes);
+            bail!(
+                "frame has {} bytes, expected {}",
+                gray.len(),
+                self.frame_bytes
+            );
         }
-        let stdin = self.stdin.as_mut().ok_or_else(|| anyhow!("video already finished"))?;
-        stdin.write_all(gray).context("ffmpeg stopped accepting frames")?;
+        let stdin = self
+            .stdin
+            .as_mut()
+            .ok_or_else(|| anyhow!("video already finished"))?;
+        stdin
+            .write_all(gray)
+            .context("ffmpeg stopped accepting frames")?;
         self.frames += 1;
         Ok(())
     }

@@ -24,20 +24,42 @@ pub fn run_poses(seed: u64) -> Vec<TruePose> {
 
 /// `n` poses spread evenly over a run.
 pub fn spread(poses: &[TruePose], n: usize) -> Vec<TruePose> {
-    (0..n).map(|k| poses[k * (poses.len() - 1) / (n - 1).max(1)]).collect()
+    (0..n)
+        .map(|k| poses[k * (poses.len() - 1) / (n - 1).max(1)])
+        .collect()
 }
 
 /// Renders the poses (with per-frame extra objects) into an H.264 video whose frame rate
 /// matches the poses' times.
-pub fn render_video(stand: &StandConfig, poses: &[TruePose], extra: &dyn Fn(usize, &TruePose) -> Vec<PlanarObject>, path: &Path) {
+pub fn render_video(
+    stand: &StandConfig,
+    poses: &[TruePose],
+    extra: &dyn Fn(usize, &TruePose) -> Vec<PlanarObject>,
+    path: &Path,
+) {
     let fps = (poses.len() - 1) as f64 / (poses[poses.len() - 1].time_s - poses[0].time_s);
     let cam = stand.camera();
     let map = Arc::new(RayMap::new(&cam).unwrap());
-    let mut rr = RunRenderer::new(&cam, map, stand.floor_to_camera(), vec![stand.floor()], &robot(), &RobotLook::default(), &stand.sensor, stand.samples).unwrap();
-    let mut vw = VideoWriter::create(path, cam.width, cam.height, fps, &VideoSettings::default()).unwrap();
+    let mut rr = RunRenderer::new(
+        &cam,
+        map,
+        stand.floor_to_camera(),
+        vec![stand.floor()],
+        &robot(),
+        &RobotLook::default(),
+        &stand.sensor,
+        stand.samples,
+    )
+    .unwrap();
+    let mut vw =
+        VideoWriter::create(path, cam.width, cam.height, fps, &VideoSettings::default()).unwrap();
     for (k, p) in poses.iter().enumerate() {
         let ex = extra(k, p);
-        vw.write_frame(rr.frame_with(p.x_p, p.y_p, p.phi_deg, &ex, 77 + k as u64).unwrap()).unwrap();
+        vw.write_frame(
+            rr.frame_with(p.x_p, p.y_p, p.phi_deg, &ex, 77 + k as u64)
+                .unwrap(),
+        )
+        .unwrap();
     }
     vw.finish().unwrap();
 }
