@@ -628,8 +628,20 @@ fn fit_inner(
     let mut tvecs = Vector::<Mat>::new();
     match opts.model {
         LensModel::Fisheye => {
-            let flags =
-                calib3d::Fisheye_CALIB_RECOMPUTE_EXTRINSIC | calib3d::Fisheye_CALIB_FIX_SKEW;
+            if guess.is_none() {
+                // OpenCV's own fisheye initialisation fails on good data ("norm_u1 > 0",
+                // opencv#23962): start from a pinhole fit of the same views instead.
+                let pinhole = CalibOptions {
+                    model: LensModel::Standard,
+                    fix_k3: true,
+                    ..opts.clone()
+                };
+                k = fit_inner(spec, views, size, &pinhole, None)?.k;
+                d = Mat::zeros(4, 1, core::CV_64F)?.to_mat()?;
+            }
+            let flags = calib3d::Fisheye_CALIB_RECOMPUTE_EXTRINSIC
+                | calib3d::Fisheye_CALIB_FIX_SKEW
+                | calib3d::Fisheye_CALIB_USE_INTRINSIC_GUESS;
             calib3d::calibrate(
                 &obj,
                 &img,

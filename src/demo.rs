@@ -93,12 +93,7 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
     let mut cfg = match (&o.config, o.full) {
         (Some(c), _) => c.clone(),
         (None, true) => SimConfig::default(),
-        (None, false) => {
-            let mut c = SimConfig::demo();
-            // Fast encoding for the reduced demo (larger files, same frames).
-            c.video.preset = 0;
-            c
-        }
+        (None, false) => SimConfig::demo(),
     };
     cfg.seed = o.seed;
     let dir = &o.out;

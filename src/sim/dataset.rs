@@ -88,9 +88,11 @@ impl Default for SimConfig {
 }
 
 impl SimConfig {
-    /// The reduced dataset of `omnitrack demo`: 1920 x 1080, 10 fps, 5 runs per group.
+    /// The reduced dataset of `omnitrack demo`: 1920 x 1080, 10 fps, 5 runs per group,
+    /// videos encoded for speed and size (x264 ultrafast, CRF 23: about 100 MB in all).
     pub fn demo() -> SimConfig {
         SimConfig {
+            video: VideoSettings { crf: 23, preset: 0 },
             resolution: (1920, 1080),
             fps: 10.0,
             runs_per_group: 5,

@@ -1,0 +1,196 @@
+//! The other lens models and undistortion, against rendered ground truth.
+
+use nalgebra::Vector3;
+use omnitrack::board::Board;
+use omnitrack::calibrate::{self, CalibOptions, View};
+use omnitrack::camera::{Camera, LensModel};
+use omnitrack::sim::render::RayMap;
+use omnitrack::sim::stand::{render_board_view, StandConfig};
+use std::path::Path;
+
+fn views(stand: &StandConfig, n: usize) -> (Board, Vec<View>) {
+    let map = RayMap::new(&stand.camera()).unwrap();
+    let board = Board::load(Path::new("calib/board.toml")).unwrap();
+    let v = stand
+        .calibration_poses(board.spec.size_m(), n, 17)
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            calibrate::detect_view(
+                &board,
+                &render_board_view(stand, &map, &board.layout, p, k as u64).unwrap(),
+                &format!("v{k}"),
+            )
+            .unwrap()
+        })
+        .filter(|v| v.ids.len() >= 8)
+        .collect();
+    (board, v)
+}
+
+#[test]
+fn fisheye_and_rational_models_recover_their_cameras() {
+    // A fisheye lens on the stand.
+    let mut stand = StandConfig::default().at_resolution(1280, 720);
+    stand.dist = vec![0.08, -0.02, 0.004, 0.0];
+    let mut truth = stand.camera();
+    truth.model = LensModel::Fisheye;
+    let stand_fisheye = FisheyeStand {
+        stand: stand.clone(),
+        camera: truth.clone(),
+    };
+    let (board, v) = stand_fisheye.views(24);
+    let opts = CalibOptions {
+        model: LensModel::Fisheye,
+        ..CalibOptions::default()
+    };
+    let cal = calibrate::calibrate_views(
+        &board.spec,
+        v,
+        opencv::core::Size::new(1280, 720),
+        vec![],
+        &opts,
+    )
+    .unwrap();
+    eprintln!(
+        "fisheye: rms {:.3}, fx {:.2} (true {:.2}), k {:?}",
+        cal.report.rms_px, cal.camera.fx, truth.fx, cal.camera.dist
+    );
+    assert_eq!(cal.camera.model, LensModel::Fisheye);
+    assert!(
+        (cal.camera.fx / truth.fx - 1.0).abs() < 0.005
+            && (cal.camera.fy / truth.fy - 1.0).abs() < 0.005
+    );
+    assert!(
+        (cal.camera.dist[0] - 0.08).abs() < 0.02,
+        "k1 {}",
+        cal.camera.dist[0]
+    );
+    assert!(cal.report.rms_px < 0.2);
+
+    // The rational model on the standard lens: same camera, 8 coefficients.
+    let stand = StandConfig::default().at_resolution(1280, 720);
+    let (board, v) = views(&stand, 24);
+    let opts = CalibOptions {
+        model: LensModel::Rational,
+        ..CalibOptions::default()
+    };
+    let cal = calibrate::calibrate_views(
+        &board.spec,
+        v,
+        opencv::core::Size::new(1280, 720),
+        vec![],
+        &opts,
+    )
+    .unwrap();
+    eprintln!(
+        "rational: rms {:.3}, fx {:.2} (true {:.2})",
+        cal.report.rms_px, cal.camera.fx, stand.fx
+    );
+    assert_eq!(cal.camera.dist.len(), 8);
+    assert!((cal.camera.fx / stand.fx - 1.0).abs() < 0.005);
+    assert!(cal.report.rms_px < 0.2);
+}
+
+/// The stand seen through a fisheye camera (rendering takes any camera model).
+struct FisheyeStand {
+    stand: StandConfig,
+    camera: Camera,
+}
+
+impl FisheyeStand {
+    fn views(&self, n: usize) -> (Board, Vec<View>) {
+        use omnitrack::sim::render::{render_still, PlanarObject, StillOptions};
+        use omnitrack::sim::surfaces::BoardSurface;
+        let map = RayMap::new(&self.camera).unwrap();
+        let board = Board::load(Path::new("calib/board.toml")).unwrap();
+        let v = self
+            .stand
+            .calibration_poses(board.spec.size_m(), n, 23)
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let objects = vec![PlanarObject {
+                    pose: *p,
+                    surface: std::sync::Arc::new(BoardSurface {
+                        layout: board.layout.clone(),
+                        margin_m: 0.03,
+                    }),
+                }];
+                let opts = StillOptions {
+                    samples: 8,
+                    sensor: self.stand.sensor,
+                    background: 0.3,
+                    seed: k as u64,
+                };
+                let img = render_still(
+                    &self.camera,
+                    &map,
+                    &objects,
+                    &omnitrack::sim::render::Pose::identity(),
+                    &opts,
+                )
+                .unwrap();
+                calibrate::detect_view(&board, &img, &format!("f{k}")).unwrap()
+            })
+            .filter(|v| v.ids.len() >= 8)
+            .collect();
+        (board, v)
+    }
+}
+
+#[test]
+fn undistorted_image_is_a_pinhole_image() {
+    // A board rendered through the distorted camera, undistorted with alpha = 0: its
+    // corners must sit where a distortion-free camera with the new matrix puts them.
+    let stand = StandConfig::default().at_resolution(1280, 720);
+    let cam = stand.camera();
+    let map = RayMap::new(&cam).unwrap();
+    let board = Board::load(Path::new("calib/board.toml")).unwrap();
+    let pose = stand.calibration_poses(board.spec.size_m(), 6, 4)[1];
+    let img = render_board_view(&stand, &map, &board.layout, &pose, 1).unwrap();
+    let maps = omnitrack::undistort::UndistortMaps::new(&cam, 0.0).unwrap();
+    let mut und = opencv::core::Mat::default();
+    maps.apply(&img, &mut und).unwrap();
+    use opencv::prelude::*;
+    assert_eq!((und.cols(), und.rows()), (1280, 720));
+    let k = omnitrack::camera::mat_to_vec(&maps.new_camera_matrix);
+    let view = calibrate::detect_view(&board, &und, "und").unwrap();
+    assert!(view.ids.len() > 20);
+    let mut se = 0.0;
+    for (id, c) in view.ids.iter().zip(&view.corners_px) {
+        let (x, y) = board.spec.corner_m(*id as usize);
+        let p = pose.apply(&Vector3::new(x, y, 0.0));
+        let (u, v) = (k[0] * p.x / p.z + k[2], k[4] * p.y / p.z + k[5]);
+        se += (c.0 as f64 - u).powi(2) + (c.1 as f64 - v).powi(2);
+    }
+    let rms = (se / view.ids.len() as f64).sqrt();
+    eprintln!("undistorted corners vs pinhole projection: {rms:.3} px RMS");
+    assert!(rms < 0.15, "{rms}");
+
+    // The command: images and videos, same size out.
+    let d = tempfile::tempdir().unwrap();
+    cam.save(&d.path().join("camera.yaml")).unwrap();
+    opencv::imgcodecs::imwrite(
+        d.path().join("board.png").to_str().unwrap(),
+        &img,
+        &opencv::core::Vector::new(),
+    )
+    .unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(["undistort", "--camera"])
+        .arg(d.path().join("camera.yaml"))
+        .arg("--out")
+        .arg(d.path().join("und"))
+        .arg(d.path().join("board.png"))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let back =
+        opencv::imgcodecs::imread(d.path().join("und/board.png").to_str().unwrap(), 0).unwrap();
+    assert_eq!((back.cols(), back.rows()), (1280, 720));
+}
