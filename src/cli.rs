@@ -373,7 +373,8 @@ pub struct GroundArgs {
     /// The A0 sheet lying on the floor (its bottom-left corner is the origin).
     #[arg(long, conflicts_with = "board")]
     pub sheet: Option<PathBuf>,
-    /// A ChArUco board lying face up on the floor instead.
+    /// A ChArUco board lying face up on the floor instead (a small board pins the floor's
+    /// tilt less well than the A0 sheet: prefer the sheet).
     #[arg(long)]
     pub board: Option<PathBuf>,
     /// Output ground.yaml.

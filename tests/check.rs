@@ -218,3 +218,55 @@ fn check_command_exit_codes_and_sheet_errors() {
         "{stderr}"
     );
 }
+
+#[test]
+fn floor_frame_from_a_board_lying_on_the_floor() {
+    use omnitrack::sim::render::{render_still, PlanarObject, Pose, StillOptions};
+    let stand = StandConfig::default().at_resolution(1920, 1080);
+    let cam = stand.camera();
+    let map = RayMap::new(&cam).unwrap();
+    let board = omnitrack::board::Board::load(Path::new("calib/board.toml")).unwrap();
+    let (_, h) = board.spec.size_m();
+    // Face up in the middle of the field, its bottom-left outer corner at (x0, y0): board x
+    // along floor x, board y (down the printed rows) along floor -y, board z into the floor.
+    let (x0, y0) = (1.2, 1.0);
+    let board_to_floor = Pose {
+        r: nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0),
+        t: nalgebra::Vector3::new(x0, y0 + h, 0.0005),
+    };
+    let objects = vec![
+        stand.floor(),
+        PlanarObject {
+            pose: board_to_floor,
+            surface: std::sync::Arc::new(omnitrack::sim::surfaces::BoardSurface {
+                layout: board.layout.clone(),
+                margin_m: 0.02,
+            }),
+        },
+    ];
+    let opts = StillOptions {
+        samples: 8,
+        sensor: stand.sensor,
+        background: 0.3,
+        seed: 8,
+    };
+    let img = render_still(&cam, &map, &objects, &stand.floor_to_camera(), &opts).unwrap();
+    let g =
+        omnitrack::floor::ground_from_board(&cam, &board, &[("board_on_floor.png".into(), img)])
+            .unwrap();
+    let truth = stand.true_ground();
+    // The board's floor frame is the true one shifted to (x0, y0).
+    let centre_err = (g.camera_centre_m()
+        - (truth.camera_centre_m() - nalgebra::Vector3::new(x0, y0, 0.0)))
+    .norm();
+    let rot_err = (g.r_floor_to_camera - truth.r_floor_to_camera).abs().max();
+    eprintln!("floor frame from a board: camera centre off by {:.2} mm, rotation by {rot_err:.2e}, reprojection {:.3} px", centre_err * 1e3, g.reprojection_px);
+    // A 0.54 m board seen face on from 4 m pins its tilt only to a few tenths of a degree
+    // (0.05 px of corner noise over 200 px), which moves the camera centre by centimetres;
+    // the larger A0 sheet with edge-fitted corners does 10x better (see the 4K test).
+    assert!(g.reprojection_px < 0.2);
+    assert!(
+        centre_err < 0.05 && rot_err < 0.01,
+        "centre {centre_err} m, rotation {rot_err}"
+    );
+}
