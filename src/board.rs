@@ -12,7 +12,7 @@
 //! of rows, whose top-left square is white (markers shifted by one square).
 
 use crate::detect;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use opencv::aruco::{CharucoBoard, Dictionary};
 use opencv::core::{Point3f, Ptr, Vector};
 use opencv::prelude::*;
@@ -83,10 +83,7 @@ pub struct Board {
 impl BoardSpec {
     /// Reads and validates board.toml; errors name the file and field.
     pub fn load(path: &Path) -> Result<BoardSpec> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
-        let spec: BoardSpec = toml::from_str(&text)
-            .map_err(|e| anyhow!("{}: {}", path.display(), one_line(&e.to_string())))?;
+        let spec: BoardSpec = crate::io::load_toml(path)?;
         spec.validate()
             .map_err(|e| anyhow!("{}: {e}", path.display()))?;
         Ok(spec)
@@ -322,10 +319,6 @@ fn nearest_markers(
         corners.push(vc);
     }
     (idx, corners)
-}
-
-fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
 impl BoardLayout {

@@ -595,26 +595,6 @@ fn fit(
     opts: &CalibOptions,
     guess: Option<&Fit>,
 ) -> Result<Fit> {
-    let t0 = std::time::Instant::now();
-    let r = fit_inner(spec, views, size, opts, guess);
-    if std::env::var("OMNITRACK_DEBUG_FIT").is_ok() {
-        eprintln!(
-            "fit {} views guess {} {:?}",
-            views.len(),
-            guess.is_some(),
-            t0.elapsed()
-        );
-    }
-    r
-}
-
-fn fit_inner(
-    spec: &BoardSpec,
-    views: &[&View],
-    size: Size,
-    opts: &CalibOptions,
-    guess: Option<&Fit>,
-) -> Result<Fit> {
     let obj: Vector<Vector<Point3f>> = views.iter().map(|v| object_points(spec, v)).collect();
     let img: Vector<Vector<Point2f>> = views.iter().map(|v| image_points(v)).collect();
     let (mut k, mut d) = match guess {
@@ -636,7 +616,7 @@ fn fit_inner(
                     fix_k3: true,
                     ..opts.clone()
                 };
-                k = fit_inner(spec, views, size, &pinhole, None)?.k;
+                k = fit(spec, views, size, &pinhole, None)?.k;
                 d = Mat::zeros(4, 1, core::CV_64F)?.to_mat()?;
             }
             let flags = calib3d::Fisheye_CALIB_RECOMPUTE_EXTRINSIC

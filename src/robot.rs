@@ -8,7 +8,7 @@
 //! phi = marker yaw + yaw_offset and P = marker centre + R(phi) p_offset.
 
 use crate::detect;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
 
@@ -42,18 +42,7 @@ fn default_max_speed() -> f64 {
 impl RobotSpec {
     /// Reads and validates robot.toml; errors name the file and field.
     pub fn load(path: &Path) -> Result<RobotSpec> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
-        let spec: RobotSpec = toml::from_str(&text).map_err(|e| {
-            anyhow!(
-                "{}: {}",
-                path.display(),
-                e.to_string()
-                    .split_whitespace()
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            )
-        })?;
+        let spec: RobotSpec = crate::io::load_toml(path)?;
         spec.validate()
             .map_err(|e| anyhow!("{}: {e}", path.display()))?;
         Ok(spec)

@@ -10,7 +10,7 @@
 //! 3 bottom-left.
 
 use crate::detect;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{anyhow, bail, Result};
 use opencv::prelude::*;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -67,18 +67,7 @@ pub fn marker_corners(x: f64, y: f64, size_m: f64, yaw_deg: f64) -> [(f64, f64);
 impl SheetSpec {
     /// Reads and validates a sheet file; errors name the file, the marker and the field.
     pub fn load(path: &Path) -> Result<SheetSpec> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
-        let spec: SheetSpec = toml::from_str(&text).map_err(|e| {
-            anyhow!(
-                "{}: {}",
-                path.display(),
-                e.to_string()
-                    .split_whitespace()
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            )
-        })?;
+        let spec: SheetSpec = crate::io::load_toml(path)?;
         spec.validate()
             .map_err(|e| anyhow!("{}: {e}", path.display()))?;
         Ok(spec)

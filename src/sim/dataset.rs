@@ -24,7 +24,7 @@ use crate::sim::surfaces::{MarkerSurface, PlacedMarker, PAPER};
 use crate::sim::vehicle::{self, GroupOptions, VehicleParams};
 use crate::sim::video::{VideoSettings, VideoWriter};
 use crate::trajectory::PoseSample;
-use anyhow::{anyhow, bail, Context, Result};
+use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -105,18 +105,7 @@ impl SimConfig {
 
     /// Reads sim.toml (missing fields take their defaults).
     pub fn load(path: &Path) -> Result<SimConfig> {
-        let text = std::fs::read_to_string(path)
-            .with_context(|| format!("{}: cannot read", path.display()))?;
-        toml::from_str(&text).map_err(|e| {
-            anyhow!(
-                "{}: {}",
-                path.display(),
-                e.to_string()
-                    .split_whitespace()
-                    .collect::<Vec<_>>()
-                    .join(" ")
-            )
-        })
+        crate::io::load_toml(path)
     }
 
     /// The stand at the configured resolution.
