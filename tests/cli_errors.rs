@@ -1,20 +1,10 @@
 //! Bad input never panics: one clear line naming the file and the problem, exit code 2,
 //! and no output file written (an existing one is kept).
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+mod common;
+use common::omnitrack;
 
-fn omnitrack(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
-}
+use std::path::{Path, PathBuf};
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()

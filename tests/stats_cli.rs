@@ -1,7 +1,9 @@
 //! `omnitrack stats` on trajectory CSVs: the tables, and bad input named to the line.
 
+mod common;
+use common::omnitrack;
+
 use std::path::Path;
-use std::process::Command;
 
 fn write_run(path: &Path, drift_deg_per_m: f64, final_extra_deg: f64) {
     // Still 0.5 s, then 2 m along x at 0.2 m/s, then still 0.5 s; phi drifts with distance.
@@ -31,18 +33,6 @@ fn write_run(path: &Path, drift_deg_per_m: f64, final_extra_deg: f64) {
         push(2.5, 2.0 * drift_deg_per_m + final_extra_deg, &mut frame);
     }
     std::fs::write(path, s).unwrap();
-}
-
-fn omnitrack(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

@@ -10,7 +10,6 @@ use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::surfaces::MarkerSurface;
 use omnitrack::track::{track, FrameSource, TrackOptions};
 use std::path::Path;
-use std::process::Command;
 use std::sync::Arc;
 
 #[test]
@@ -247,18 +246,6 @@ fn hidden_or_leaving_marker_gives_gaps_not_wrong_poses() {
         39,
         "the robot leaves the image: the last frames are a gap"
     );
-}
-
-fn omnitrack(args: &[&str]) -> (i32, String, String) {
-    let out = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        out.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&out.stdout).into_owned(),
-        String::from_utf8_lossy(&out.stderr).into_owned(),
-    )
 }
 
 #[test]

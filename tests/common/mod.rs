@@ -77,3 +77,16 @@ pub fn write_truth(stand: &StandConfig, dir: &Path) -> (std::path::PathBuf, std:
 pub fn dang(a: f64, b: f64) -> f64 {
     omnitrack::trajectory::wrap_deg(a - b)
 }
+
+/// Runs the omnitrack binary: (exit code, stdout, stderr).
+pub fn omnitrack(args: &[&str]) -> (i32, String, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        out.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&out.stdout).into_owned(),
+        String::from_utf8_lossy(&out.stderr).into_owned(),
+    )
+}
