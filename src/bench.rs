@@ -1,7 +1,7 @@
 //! Benchmarks (`omnitrack bench calib|track`, behind `make bench-calib` and
 //! `make bench-track`): each renders its data on the simulated stand, then times
-//! omnitrack and its baselines on the same files in the same run, and prints the figures
-//! and their ratios. Speed is measured here, never in tests.
+//! omnitrack and its baselines on the same files in the same run (best of three runs each),
+//! and prints the figures and their ratios. Speed is measured here, never in tests.
 //!
 //! - calib: `omnitrack calibrate` (a child process, end to end: reading, detection,
 //!   outlier rejection, calibration, held-out error, writing) against
@@ -37,17 +37,27 @@ pub struct BenchOptions {
     pub count: usize,
 }
 
+/// Runs of each contender; the best (fastest) run is reported, as the one least disturbed
+/// by the rest of the machine.
+pub const RUNS: usize = 3;
+
 fn run_timed(cmd: &mut Command, what: &str) -> Result<(f64, String)> {
-    let t = Instant::now();
-    let out = cmd.output().with_context(|| format!("cannot run {what}"))?;
-    let secs = t.elapsed().as_secs_f64();
-    if !out.status.success() {
-        bail!(
-            "{what} failed: {}",
-            String::from_utf8_lossy(&out.stderr).trim()
-        );
+    let mut best: Option<(f64, String)> = None;
+    for _ in 0..RUNS {
+        let t = Instant::now();
+        let out = cmd.output().with_context(|| format!("cannot run {what}"))?;
+        let secs = t.elapsed().as_secs_f64();
+        if !out.status.success() {
+            bail!(
+                "{what} failed: {}",
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+        }
+        if best.as_ref().map_or(true, |b| secs < b.0) {
+            best = Some((secs, String::from_utf8_lossy(&out.stdout).into_owned()));
+        }
     }
-    Ok((secs, String::from_utf8_lossy(&out.stdout).into_owned()))
+    best.ok_or_else(|| anyhow!("{what}: no run"))
 }
 
 fn json_line(stdout: &str, what: &str) -> Result<serde_json::Value> {
@@ -225,9 +235,16 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         }
         vw.finish()?;
     }
-    // Warm the file cache so no contender pays for the first read.
+    // Warm the file cache so no contender pays for the first read; best of RUNS.
     let _ = decode_only(&video)?;
-    let (frames, dec_s) = decode_only(&video)?;
+    let mut runs = Vec::new();
+    for _ in 0..RUNS {
+        runs.push(decode_only(&video)?);
+    }
+    let (frames, dec_s) = runs
+        .into_iter()
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .ok_or_else(|| anyhow!("no decode run"))?;
     let (ours_s, ours_out) = run_timed(
         Command::new(&o.omnitrack)
             .arg("track")
@@ -260,7 +277,7 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
     let py = json_line(&py_out, "track_baseline.py")?;
     let dec_fps = frames as f64 / dec_s;
     let ours_fps = frames as f64 / ours_s;
-    let py_fps = py["loop_fps"].as_f64().unwrap_or(f64::NAN);
+    let py_fps = frames as f64 / py["loop_s"].as_f64().unwrap_or(f64::NAN);
     let mut s = String::new();
     use std::fmt::Write;
     writeln!(

@@ -95,7 +95,13 @@ impl Tracker {
     pub fn new(camera: &Camera, ground: &Ground, robot: &RobotSpec) -> Result<Tracker> {
         robot.validate()?;
         let dict = crate::detect::dictionary_by_name(&robot.dictionary)?;
-        let mut detector = MarkerDetector::new(&dict, DetectorOptions::default())?;
+        // Whole-frame searches (first frame, after a gap) of 4K frames run at half resolution;
+        // the corners are refined on the full frame either way.
+        let opts = DetectorOptions {
+            half_res_above_px: 2000,
+            ..DetectorOptions::default()
+        };
+        let mut detector = MarkerDetector::new(&dict, opts)?;
         detector.set_camera(camera);
         Ok(Tracker {
             robot: robot.clone(),
@@ -164,7 +170,7 @@ impl Tracker {
         self.last = Some(centre);
         if self.roi_side == 0 {
             // Room for the marker, its corner windows and a fast motion between frames.
-            self.roi_side = ((4.0 * m.side_px()) as i32 + 64).max(128);
+            self.roi_side = ((2.5 * m.side_px()) as i32 + 48).max(96);
         }
         if pose.residual_mm > self.max_residual_mm {
             return Ok(None);
@@ -252,6 +258,23 @@ pub struct TrackReport {
     pub processing_fps: f64,
 }
 
+/// Sets OpenCV's thread count to 1 for its lifetime (restores the previous count).
+struct SingleThreadedOpenCv(i32);
+
+impl SingleThreadedOpenCv {
+    fn new() -> Result<Self> {
+        let prev = opencv::core::get_num_threads()?;
+        opencv::core::set_num_threads(1)?;
+        Ok(SingleThreadedOpenCv(prev))
+    }
+}
+
+impl Drop for SingleThreadedOpenCv {
+    fn drop(&mut self) {
+        let _ = opencv::core::set_num_threads(self.0);
+    }
+}
+
 enum Msg {
     Frame(usize, Mat),
     End { read: usize, error: Option<String> },
@@ -267,14 +290,18 @@ pub fn track(
     opts: &TrackOptions,
 ) -> Result<(Vec<PoseSample>, TrackReport)> {
     let start = std::time::Instant::now();
+    // Detection in a small region is faster on one thread than split by OpenCV's own
+    // pool, whose threads would compete with the decoder's for the cores.
+    let _single = SingleThreadedOpenCv::new()?;
     let mut tracker = Tracker::new(camera, ground, robot)?;
-    let (fps, expected) = probe_source(source, opts)?;
-    let (tx, rx) = mpsc::sync_channel::<Msg>(4);
+    let (fps, expected, opened) = probe_source(source, opts)?;
+    let (tx, rx) = mpsc::sync_channel::<Msg>(2);
     let (ret_tx, ret_rx) = mpsc::channel::<Mat>();
     let src = source.clone();
     let max_frames = opts.max_frames;
     let size = (camera.width as i32, camera.height as i32);
-    let decoder = std::thread::spawn(move || decode_loop(src, tx, ret_rx, max_frames, size));
+    let decoder =
+        std::thread::spawn(move || decode_loop(src, opened, tx, ret_rx, max_frames, size));
     let bar = crate::progress::bar(expected as u64, "tracking", opts.progress);
     let mut samples: Vec<PoseSample> = Vec::with_capacity(expected.max(16));
     let mut flagged = Vec::new();
@@ -390,7 +417,12 @@ fn gaps_of(samples: &[PoseSample], _flagged: &[u64], frames: u64) -> Vec<[u64; 2
     gaps
 }
 
-fn probe_source(source: &FrameSource, opts: &TrackOptions) -> Result<(f64, usize)> {
+/// Frame rate, announced frame count, and (for a video) the already opened capture, which
+/// the decoding thread then reads (the file is opened once).
+fn probe_source(
+    source: &FrameSource,
+    opts: &TrackOptions,
+) -> Result<(f64, usize, Option<videoio::VideoCapture>)> {
     Ok(match source {
         FrameSource::Video(p) => {
             let cap = crate::calibrate::open_video(p)?;
@@ -403,20 +435,20 @@ fn probe_source(source: &FrameSource, opts: &TrackOptions) -> Result<(f64, usize
                     p.display()
                 );
             }
-            (
-                fps,
-                cap.get(videoio::CAP_PROP_FRAME_COUNT)
-                    .unwrap_or(0.0)
-                    .max(0.0) as usize,
-            )
+            let n = cap
+                .get(videoio::CAP_PROP_FRAME_COUNT)
+                .unwrap_or(0.0)
+                .max(0.0) as usize;
+            (fps, n, Some(cap))
         }
-        FrameSource::Images(v, fps) => (opts.fps.unwrap_or(*fps), v.len()),
-        FrameSource::Device(_) => (opts.fps.unwrap_or(30.0), opts.max_frames.unwrap_or(0)),
+        FrameSource::Images(v, fps) => (opts.fps.unwrap_or(*fps), v.len(), None),
+        FrameSource::Device(_) => (opts.fps.unwrap_or(30.0), opts.max_frames.unwrap_or(0), None),
     })
 }
 
 fn decode_loop(
     src: FrameSource,
+    opened: Option<videoio::VideoCapture>,
     tx: mpsc::SyncSender<Msg>,
     ret: mpsc::Receiver<Mat>,
     max_frames: Option<usize>,
@@ -458,9 +490,10 @@ fn decode_loop(
             err
         }
         FrameSource::Video(_) | FrameSource::Device(_) => {
-            let cap = match &src {
-                FrameSource::Video(p) => crate::calibrate::open_video(p),
-                FrameSource::Device(i) => videoio::VideoCapture::new(*i, videoio::CAP_ANY)
+            let cap = match (&src, opened) {
+                (_, Some(c)) => Ok(c),
+                (FrameSource::Video(p), None) => crate::calibrate::open_video(p),
+                (FrameSource::Device(i), None) => videoio::VideoCapture::new(*i, videoio::CAP_ANY)
                     .map_err(|e| anyhow!("camera device {i}: {}", e.message))
                     .and_then(|c| {
                         if c.is_opened().unwrap_or(false) {
@@ -469,7 +502,7 @@ fn decode_loop(
                             Err(anyhow!("camera device {i} cannot be opened"))
                         }
                     }),
-                FrameSource::Images(..) => unreachable!("handled above"),
+                (FrameSource::Images(..), None) => unreachable!("handled above"),
             };
             match cap {
                 Err(e) => Some(format!("{e:#}")),
