@@ -310,6 +310,18 @@ pub struct SimulateArgs {
     pub fps: Option<f64>,
 }
 
+fn parse_field(s: &str) -> std::result::Result<(f64, f64), String> {
+    let (w, h) = s
+        .split_once('x')
+        .ok_or_else(|| format!("`{s}`: expected WIDTHxHEIGHT in metres, e.g. 3.0x2.4"))?;
+    let w: f64 = w.trim().parse().map_err(|_| format!("`{s}`: bad width"))?;
+    let h: f64 = h.trim().parse().map_err(|_| format!("`{s}`: bad height"))?;
+    if !(w > 0.0 && h > 0.0 && w.is_finite() && h.is_finite()) {
+        return Err(format!("`{s}`: the field must have a positive size"));
+    }
+    Ok((w, h))
+}
+
 fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
     let (w, h) = s
         .split_once('x')
@@ -601,6 +613,9 @@ pub struct CheckArgs {
     /// Orientation tolerance (deg); the paper's stand: 1.
     #[arg(long, default_value_t = 1.0)]
     pub tol_deg: f64,
+    /// Size of the measurement field drawn on the map, WIDTHxHEIGHT in metres.
+    #[arg(long, value_parser = parse_field, default_value = "3.0x2.4")]
+    pub field_m: (f64, f64),
     /// Images (or folders) of the sheet.
     #[arg(required = true)]
     pub images: Vec<PathBuf>,
@@ -659,7 +674,7 @@ pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
         crate::io::write_atomic(j, serde_json::to_string_pretty(&r)?.as_bytes())?;
     }
     if let Some(m) = &a.map {
-        crate::check::field_map(&r, &sheet, (3.0, 2.4)).write(m, &WriteOptions::screen(2.0))?;
+        crate::check::field_map(&r, &sheet, a.field_m).write(m, &WriteOptions::screen(2.0))?;
     }
     Ok(if r.overall.pass {
         Outcome::Ok
@@ -670,7 +685,9 @@ pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
 
 /// `omnitrack stats`: Table 4 and Table 2 from a runs manifest.
 #[derive(Debug, Args)]
-#[command(after_help = concat!("Examples:\n  omnitrack stats --runs runs.toml --out table4.md\n  omnitrack stats --runs runs.toml --out table4.md --json t4.json --csv t4.csv --latex t4.tex --trim 1\n\nDefinitions:\n", "see `omnitrack stats --help` (long help) or the README."), long_about = None)]
+#[command(
+    after_help = "Examples:\n  omnitrack stats --runs runs.toml --out table4.md\n  omnitrack stats --runs runs.toml --out table4.md --json t4.json --csv t4.csv --latex t4.tex --trim 1\n\n`omnitrack stats --help` prints the exact definitions of every figure."
+)]
 pub struct StatsArgs {
     /// Runs manifest (runs.toml).
     #[arg(long)]

@@ -188,7 +188,7 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
         &results.join("check.json"),
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
-    crate::check::field_map(&report, &sheet, (3.0, 2.4)).write(
+    crate::check::field_map(&report, &sheet, cfg.stand.field_m).write(
         &results.join("field_map.svg"),
         &crate::draw::WriteOptions::screen(2.0),
     )?;

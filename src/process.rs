@@ -111,6 +111,8 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
         }
     }
     let bar = crate::progress::bar(jobs.len() as u64, "tracking runs", opts.progress);
+    // OpenCV's thread count is set once, here, before the videos are tracked in parallel.
+    let _single = crate::track::SingleThreadedOpenCv::new()?;
     let failures: Vec<(PathBuf, String)> = jobs
         .par_iter()
         .with_max_len(1)

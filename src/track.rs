@@ -258,20 +258,37 @@ pub struct TrackReport {
     pub processing_fps: f64,
 }
 
-/// Sets OpenCV's thread count to 1 for its lifetime (restores the previous count).
-struct SingleThreadedOpenCv(i32);
+/// Keeps OpenCV's thread count at 1 while any guard is alive, and restores it when the
+/// last one goes. OpenCV's setNumThreads must not run while another thread is inside
+/// OpenCV's parallel code, so the count only changes on the first and last guard (under a
+/// lock); callers that track several videos at once take a guard before starting them.
+pub struct SingleThreadedOpenCv(());
+
+static OPENCV_THREADS: std::sync::Mutex<(usize, i32)> = std::sync::Mutex::new((0, 0));
 
 impl SingleThreadedOpenCv {
-    fn new() -> Result<Self> {
-        let prev = opencv::core::get_num_threads()?;
-        opencv::core::set_num_threads(1)?;
-        Ok(SingleThreadedOpenCv(prev))
+    /// Takes a guard.
+    pub fn new() -> Result<Self> {
+        let mut g = OPENCV_THREADS
+            .lock()
+            .map_err(|_| anyhow!("OpenCV thread guard poisoned"))?;
+        if g.0 == 0 {
+            g.1 = opencv::core::get_num_threads()?;
+            opencv::core::set_num_threads(1)?;
+        }
+        g.0 += 1;
+        Ok(SingleThreadedOpenCv(()))
     }
 }
 
 impl Drop for SingleThreadedOpenCv {
     fn drop(&mut self) {
-        let _ = opencv::core::set_num_threads(self.0);
+        if let Ok(mut g) = OPENCV_THREADS.lock() {
+            g.0 -= 1;
+            if g.0 == 0 {
+                let _ = opencv::core::set_num_threads(g.1);
+            }
+        }
     }
 }
 
@@ -380,7 +397,7 @@ pub fn track(
         }
         None => None,
     };
-    let gaps = gaps_of(&samples, &flagged, frames as u64);
+    let gaps = gaps_of(&samples, frames as u64);
     let res: Vec<f64> = samples.iter().map(|s| s.residual_mm).collect();
     let elapsed = start.elapsed().as_secs_f64();
     let report = TrackReport {
@@ -402,7 +419,7 @@ pub fn track(
 }
 
 /// Frame ranges without a measurement in 0..frames.
-fn gaps_of(samples: &[PoseSample], _flagged: &[u64], frames: u64) -> Vec<[u64; 2]> {
+fn gaps_of(samples: &[PoseSample], frames: u64) -> Vec<[u64; 2]> {
     let mut gaps = Vec::new();
     let mut next = 0u64;
     for s in samples {
