@@ -712,17 +712,10 @@ fn sq_err(a: &Vector<Point2f>, b: &Vector<Point2f>) -> (f64, usize) {
 }
 
 fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
-    if s.is_empty() {
+    if v.is_empty() {
         return f64::NAN;
     }
-    let n = s.len();
-    if n % 2 == 1 {
-        s[n / 2]
-    } else {
-        0.5 * (s[n / 2 - 1] + s[n / 2])
-    }
+    crate::stats::median(&mut v.to_vec())
 }
 
 /// The fewest views a calibration accepts.

@@ -150,20 +150,13 @@ impl Camera {
 
     /// Undistorts pixel points into normalized coordinates (x = X/Z, y = Y/Z) with OpenCV's
     /// iterative point undistortion, run until the reprojection error is below 1e-9 px.
-    /// `out` is cleared and refilled (no allocation once it has the capacity).
+    /// For repeated use (every frame) keep a [`PointUndistorter`] instead.
     pub fn undistort_to_normalized(
         &self,
         pixels: &[Point2d],
         out: &mut Vec<Point2d>,
     ) -> Result<()> {
-        let k = self.camera_matrix()?;
-        let d = self.dist_coeffs()?;
-        let src = Mat::from_slice(pixels)?;
-        let mut dst = Mat::default();
-        undistort_points_raw(self.model, &src, &mut dst, &k, &d)?;
-        out.clear();
-        out.extend_from_slice(dst.data_typed::<Point2d>()?);
-        Ok(())
+        PointUndistorter::new(self)?.undistort(pixels, out)
     }
 
     /// Writes camera.yaml through OpenCV's FileStorage (readable by cv::FileStorage and
@@ -266,6 +259,41 @@ impl Camera {
                 self.dist.len()
             );
         }
+        Ok(())
+    }
+}
+
+/// Point undistortion for one camera with its OpenCV matrices built once: the per-frame
+/// form of [`Camera::undistort_to_normalized`].
+pub struct PointUndistorter {
+    camera: Camera,
+    k: Mat,
+    d: Mat,
+}
+
+impl PointUndistorter {
+    /// An undistorter for `camera`.
+    pub fn new(camera: &Camera) -> Result<PointUndistorter> {
+        Ok(PointUndistorter {
+            camera: camera.clone(),
+            k: camera.camera_matrix()?,
+            d: camera.dist_coeffs()?,
+        })
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &Camera {
+        &self.camera
+    }
+
+    /// Undistorts pixel points into normalized coordinates (converged to 1e-9 px); `out`
+    /// is cleared and refilled (no allocation once it has the capacity).
+    pub fn undistort(&self, pixels: &[Point2d], out: &mut Vec<Point2d>) -> Result<()> {
+        let src = Mat::from_slice(pixels)?;
+        let mut dst = Mat::default();
+        undistort_points_raw(self.camera.model, &src, &mut dst, &self.k, &self.d)?;
+        out.clear();
+        out.extend_from_slice(dst.data_typed::<Point2d>()?);
         Ok(())
     }
 }

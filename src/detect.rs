@@ -154,7 +154,7 @@ pub struct MarkerDetector {
     refine_pts: Vector<Point2f>,
     small: Mat,
     edges: crate::edges::EdgeRefiner,
-    camera: Option<crate::camera::Camera>,
+    camera: Option<crate::camera::PointUndistorter>,
     out: Vec<DetectedMarker>,
 }
 
@@ -188,8 +188,9 @@ impl MarkerDetector {
 
     /// Refines corners from the marker edges in the undistorted image of `camera` (see
     /// [`crate::edges`]); without a camera the edges are fitted in the raw image.
-    pub fn set_camera(&mut self, camera: &crate::camera::Camera) {
-        self.camera = Some(camera.clone());
+    pub fn set_camera(&mut self, camera: &crate::camera::Camera) -> Result<()> {
+        self.camera = Some(crate::camera::PointUndistorter::new(camera)?);
+        Ok(())
     }
 
     /// Mutable access to OpenCV's detector parameters, for callers that tune them.

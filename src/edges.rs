@@ -13,7 +13,7 @@
 //! edge is curved in the distorted image by up to a few tenths of a pixel over a marker),
 //! and the corners are mapped back into the distorted image.
 
-use crate::camera::Camera;
+use crate::camera::PointUndistorter;
 use anyhow::Result;
 use opencv::core::{Mat, Point2d};
 use opencv::prelude::*;
@@ -86,7 +86,7 @@ impl EdgeRefiner {
         corners: &[(f64, f64); 4],
         cells: usize,
         offset: (i32, i32),
-        camera: Option<&Camera>,
+        camera: Option<&PointUndistorter>,
     ) -> Result<Option<[(f64, f64); 4]>> {
         let (w, h) = (gray.cols() as usize, gray.rows() as usize);
         if !gray.is_continuous() || gray.typ() != opencv::core::CV_8UC1 {
@@ -164,7 +164,7 @@ impl EdgeRefiner {
         // Into undistorted coordinates, where the edges are straight.
         let pts: &[Point2d] = match camera {
             Some(cam) => {
-                cam.undistort_to_normalized(&self.points, &mut self.normalized)?;
+                cam.undistort(&self.points, &mut self.normalized)?;
                 &self.normalized
             }
             None => &self.points,
@@ -186,7 +186,7 @@ impl EdgeRefiner {
                 return Ok(None);
             };
             let px = match camera {
-                Some(cam) => cam.project_normalized(p.0, p.1),
+                Some(cam) => cam.camera().project_normalized(p.0, p.1),
                 None => p,
             };
             out[k] = (px.0 - offset.0 as f64, px.1 - offset.1 as f64);

@@ -111,9 +111,7 @@ impl Ground {
 
 /// Turns pixels into points on horizontal planes of the floor frame.
 pub struct PlaneProjector {
-    camera: Camera,
-    k: Mat,
-    d: Mat,
+    undistorter: camera::PointUndistorter,
     r_cam_to_floor: Matrix3<f64>,
     centre_m: Vector3<f64>,
     src: Vec<Point2d>,
@@ -124,9 +122,7 @@ impl PlaneProjector {
     /// A projector for this camera and floor frame.
     pub fn new(camera: &Camera, ground: &Ground) -> Result<PlaneProjector> {
         Ok(PlaneProjector {
-            camera: camera.clone(),
-            k: camera.camera_matrix()?,
-            d: camera.dist_coeffs()?,
+            undistorter: camera::PointUndistorter::new(camera)?,
             r_cam_to_floor: ground.r_floor_to_camera.transpose(),
             centre_m: ground.camera_centre_m(),
             src: Vec::with_capacity(64),
@@ -136,7 +132,7 @@ impl PlaneProjector {
 
     /// The camera.
     pub fn camera(&self) -> &Camera {
-        &self.camera
+        self.undistorter.camera()
     }
 
     /// Intersects the rays through `pixels` with the plane z = `z_m` of the floor frame;
@@ -151,12 +147,8 @@ impl PlaneProjector {
         self.src.clear();
         self.src
             .extend(pixels.iter().map(|&(x, y)| Point2d::new(x, y)));
-        let src = Mat::from_slice(&self.src)?;
-        let mut dst = Mat::default();
-        camera::undistort_points_raw(self.camera.model, &src, &mut dst, &self.k, &self.d)?;
-        self.normalized.clear();
-        self.normalized
-            .extend_from_slice(dst.data_typed::<Point2d>()?);
+        self.undistorter
+            .undistort(&self.src, &mut self.normalized)?;
         out.clear();
         for n in &self.normalized {
             let d = self.r_cam_to_floor * Vector3::new(n.x, n.y, 1.0);
@@ -367,7 +359,7 @@ pub fn detect_sheet(
 pub fn sheet_detector(sheet: &SheetSpec, cam: &Camera) -> Result<MarkerDetector> {
     let dict = crate::detect::dictionary_by_name(&sheet.dictionary)?;
     let mut d = MarkerDetector::new(&dict, crate::detect::DetectorOptions::default())?;
-    d.set_camera(cam);
+    d.set_camera(cam)?;
     Ok(d)
 }
 

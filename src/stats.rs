@@ -131,8 +131,9 @@ pub struct RunStats {
     pub expected_speed_m_s: Option<f64>,
 }
 
-/// Median of a non-empty slice (average of the two middle values for an even count).
-fn median(values: &mut [f64]) -> f64 {
+/// Median of a non-empty slice (average of the two middle values for an even count);
+/// sorts the slice.
+pub fn median(values: &mut [f64]) -> f64 {
     values.sort_by(f64::total_cmp);
     let n = values.len();
     if n % 2 == 1 {

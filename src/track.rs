@@ -102,7 +102,7 @@ impl Tracker {
             ..DetectorOptions::default()
         };
         let mut detector = MarkerDetector::new(&dict, opts)?;
-        detector.set_camera(camera);
+        detector.set_camera(camera)?;
         Ok(Tracker {
             robot: robot.clone(),
             projector: PlaneProjector::new(camera, ground)?,

@@ -59,7 +59,7 @@ fn plane_constrained_fit_beats_solvepnp() {
     let dict = dictionary_by_name(&robot.dictionary).unwrap();
     let bits = omnitrack::detect::marker_bits(&dict, robot.marker_id).unwrap();
     let mut det = MarkerDetector::new(&dict, DetectorOptions::default()).unwrap();
-    det.set_camera(&cam);
+    det.set_camera(&cam).unwrap();
     let mut proj = PlaneProjector::new(&cam, &ground).unwrap();
     let mut buf = Vec::new();
     let (mut plane_pos, mut plane_yaw, mut pnp_pos, mut pnp_yaw, mut pnp_tilt) =
