@@ -10,6 +10,9 @@
 //! - track: decoding the 4K 30 fps H.264 run video alone with OpenCV (the same OpenCV
 //!   library omnitrack links), `omnitrack track` on it (a child process), and
 //!   bench/track_baseline.py, a Python loop running ArucoDetector on every full frame.
+//!   It also times libavcodec's H.264 decoder alone (`ffmpeg -f null`, no pixel
+//!   conversion) with one thread and with all cores: the ceiling no reader of every
+//!   frame can pass on this machine, and so the bound on any ratio against the loop.
 
 use crate::board::Board;
 use crate::sim::render::RayMap;
@@ -176,6 +179,22 @@ pub fn decode_only(video: &Path) -> Result<(usize, f64)> {
     Ok((n, t.elapsed().as_secs_f64()))
 }
 
+/// Decodes a video with the ffmpeg command line and discards the frames (`-f null`: no
+/// pixel conversion, no output); `threads` 0 lets libavcodec use every core. Returns the
+/// best wall time of [`RUNS`] runs, in seconds.
+pub fn ffmpeg_decode_s(video: &Path, threads: usize) -> Result<f64> {
+    let (secs, _) = run_timed(
+        Command::new("ffmpeg")
+            .args(["-hide_banner", "-loglevel", "error", "-threads"])
+            .arg(threads.to_string())
+            .arg("-i")
+            .arg(video)
+            .args(["-f", "null", "-"]),
+        "ffmpeg (decoder ceiling)",
+    )?;
+    Ok(secs)
+}
+
 /// The tracking benchmark; returns the printed report.
 pub fn bench_track(o: &BenchOptions) -> Result<String> {
     let stand = StandConfig::default().at_resolution(o.resolution.0, o.resolution.1);
@@ -275,18 +294,31 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         "bench/track_baseline.py",
     )?;
     let py = json_line(&py_out, "track_baseline.py")?;
+    let ceiling_1_s = ffmpeg_decode_s(&video, 1)?;
+    let ceiling_s = ffmpeg_decode_s(&video, 0)?;
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let dec_fps = frames as f64 / dec_s;
+    let ceiling_fps = frames as f64 / ceiling_s;
+    let ceiling_1_fps = frames as f64 / ceiling_1_s;
     let ours_fps = frames as f64 / ours_s;
     let py_fps = frames as f64 / py["loop_s"].as_f64().unwrap_or(f64::NAN);
     let mut s = String::new();
     use std::fmt::Write;
     writeln!(
         s,
-        "tracking a {frames}-frame {}x{} 30 fps H.264 run video (2 cores)",
+        "tracking a {frames}-frame {}x{} 30 fps H.264 run video ({cores} cores)",
         o.resolution.0, o.resolution.1
     )?;
     writeln!(s, "| contender | frames/s | measured frames |")?;
     writeln!(s, "|---|---:|---:|")?;
+    writeln!(
+        s,
+        "| libavcodec decoding alone, 1 thread, no conversion (ffmpeg -f null) | {ceiling_1_fps:.1} | - |"
+    )?;
+    writeln!(
+        s,
+        "| libavcodec decoding alone, all cores, no conversion (the ceiling) | {ceiling_fps:.1} | - |"
+    )?;
     writeln!(s, "| OpenCV decoding alone (baseline) | {dec_fps:.1} | - |")?;
     writeln!(
         s,
@@ -304,6 +336,15 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         "track / decode-only: {:.2}x (target >= 0.9x); track / Python: {:.2}x (target >= 3x)",
         ours_fps / dec_fps,
         ours_fps / py_fps
+    )?;
+    writeln!(
+        s,
+        "decoder ceiling / Python: {:.2}x: no tracker that decodes every frame can beat the Python loop by more here; \
+         one decoding thread needs {:.1} ms of CPU per frame, {:.1} ms per frame on {cores} cores at best (3x the loop needs {:.1} ms)",
+        ceiling_fps / py_fps,
+        1e3 / ceiling_1_fps,
+        1e3 / ceiling_1_fps / cores as f64,
+        1e3 / (3.0 * py_fps)
     )?;
     crate::io::write_atomic(&o.out.join("bench-track.md"), s.as_bytes())?;
     Ok(s)
