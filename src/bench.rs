@@ -13,6 +13,8 @@
 //!   It also times libavcodec's H.264 decoder alone (`ffmpeg -f null`, no pixel
 //!   conversion) with one thread and with all cores: the ceiling no reader of every
 //!   frame can pass on this machine, and so the bound on any ratio against the loop.
+//!   Last, the peak memory of `omnitrack track` on the video and on the same video four
+//!   times over (stream copy, no re-encoding), to show memory does not grow with length.
 
 use crate::board::Board;
 use crate::sim::render::RayMap;
@@ -61,6 +63,34 @@ fn run_timed(cmd: &mut Command, what: &str) -> Result<(f64, String)> {
         }
     }
     best.ok_or_else(|| anyhow!("{what}: no run"))
+}
+
+/// Runs a command to completion, its output discarded; returns the wall time in seconds
+/// and the peak resident memory of that process in MiB (from `wait4`).
+#[cfg(unix)]
+fn run_peak_rss(cmd: &mut Command, what: &str) -> Result<(f64, f64)> {
+    use std::process::Stdio;
+    let t = Instant::now();
+    let child = cmd
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .with_context(|| format!("cannot run {what}"))?;
+    let pid = libc::pid_t::try_from(child.id()).context("process id out of range")?;
+    let mut status: libc::c_int = 0;
+    // SAFETY: rusage is plain old data, filled by the kernel; `pid` is our own child, not
+    // yet waited for (std's Child is only dropped, which neither waits nor kills).
+    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
+    let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
+    let secs = t.elapsed().as_secs_f64();
+    if r != pid {
+        bail!("{what}: wait4 failed: {}", std::io::Error::last_os_error());
+    }
+    if !(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0) {
+        bail!("{what} failed (wait status {status})");
+    }
+    // Linux reports ru_maxrss in KiB.
+    Ok((secs, usage.ru_maxrss as f64 / 1024.0))
 }
 
 fn json_line(stdout: &str, what: &str) -> Result<serde_json::Value> {
@@ -195,6 +225,81 @@ pub fn ffmpeg_decode_s(video: &Path, threads: usize) -> Result<f64> {
     Ok(secs)
 }
 
+/// Peak memory of `omnitrack track` on `video` and on a copy four times as long:
+/// (MiB on the video, frames of the long copy, MiB on it, its frames per second), or
+/// None where peak memory cannot be read (not unix).
+fn track_memory(
+    o: &BenchOptions,
+    video: &Path,
+    files: &[&PathBuf; 3],
+) -> Result<Option<(f64, usize, f64, f64)>> {
+    #[cfg(unix)]
+    {
+        let long = video.with_extension("x4.mp4");
+        if !long.exists() {
+            let tmp = crate::io::temp_path_for(&long)?;
+            let out = Command::new("ffmpeg")
+                .args([
+                    "-hide_banner",
+                    "-loglevel",
+                    "error",
+                    "-y",
+                    "-stream_loop",
+                    "3",
+                    "-i",
+                ])
+                .arg(video)
+                .args(["-c", "copy", "-f", "mp4"])
+                .arg(tmp.path())
+                .output()
+                .context("cannot run ffmpeg")?;
+            if !out.status.success() {
+                bail!(
+                    "ffmpeg could not lengthen {}: {}",
+                    video.display(),
+                    String::from_utf8_lossy(&out.stderr).trim()
+                );
+            }
+            tmp.commit()?;
+        }
+        let track = |v: &Path, csv: &str| {
+            let mut cmd = Command::new(&o.omnitrack);
+            cmd.arg("track")
+                .arg("--camera")
+                .arg(files[0])
+                .arg("--ground")
+                .arg(files[1])
+                .arg("--robot")
+                .arg(files[2])
+                .arg("--out")
+                .arg(o.out.join(csv))
+                .arg(v);
+            run_peak_rss(&mut cmd, "omnitrack track (memory)")
+        };
+        let (_, short_mib) = track(video, "run_memory.csv")?;
+        let (long_s, long_mib) = track(&long, "run_x4.csv")?;
+        let long_frames = frame_count(&long)?;
+        Ok(Some((
+            short_mib,
+            long_frames,
+            long_mib,
+            long_frames as f64 / long_s,
+        )))
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = (o, video, files);
+        Ok(None)
+    }
+}
+
+/// Number of frames OpenCV reports for a video (its frame-count property).
+#[cfg(unix)]
+fn frame_count(video: &Path) -> Result<usize> {
+    let cap = crate::calibrate::open_video(video)?;
+    Ok(cap.get(opencv::videoio::CAP_PROP_FRAME_COUNT)?.max(0.0) as usize)
+}
+
 /// The tracking benchmark; returns the printed report.
 pub fn bench_track(o: &BenchOptions) -> Result<String> {
     let stand = StandConfig::default().at_resolution(o.resolution.0, o.resolution.1);
@@ -297,6 +402,7 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
     let ceiling_1_s = ffmpeg_decode_s(&video, 1)?;
     let ceiling_s = ffmpeg_decode_s(&video, 0)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let memory = track_memory(o, &video, &[&cam_file, &ground_file, &robot_file])?;
     let dec_fps = frames as f64 / dec_s;
     let ceiling_fps = frames as f64 / ceiling_s;
     let ceiling_1_fps = frames as f64 / ceiling_1_s;
@@ -346,6 +452,12 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         1e3 / ceiling_1_fps / cores as f64,
         1e3 / (3.0 * py_fps)
     )?;
+    if let Some((short_mib, long_frames, long_mib, long_fps)) = memory {
+        writeln!(
+            s,
+            "peak memory of omnitrack track: {short_mib:.0} MiB on {frames} frames, {long_mib:.0} MiB on {long_frames} frames ({long_fps:.1} frames/s)"
+        )?;
+    }
     crate::io::write_atomic(&o.out.join("bench-track.md"), s.as_bytes())?;
     Ok(s)
 }

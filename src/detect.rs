@@ -205,7 +205,7 @@ impl MarkerDetector {
         self.corners.clear();
         self.ids.clear();
         let half = gray.cols().max(gray.rows()) > self.opts.half_res_above_px;
-        if half {
+        let search = if half {
             opencv::imgproc::resize(
                 gray,
                 &mut self.small,
@@ -214,24 +214,18 @@ impl MarkerDetector {
                 0.5,
                 opencv::imgproc::INTER_AREA,
             )?;
-            aruco::detect_markers(
-                &self.small,
-                &self.dict,
-                &mut self.corners,
-                &mut self.ids,
-                &self.params,
-                &mut self.rejected,
-            )?;
+            &self.small
         } else {
-            aruco::detect_markers(
-                gray,
-                &self.dict,
-                &mut self.corners,
-                &mut self.ids,
-                &self.params,
-                &mut self.rejected,
-            )?;
-        }
+            gray
+        };
+        aruco::detect_markers(
+            search,
+            &self.dict,
+            &mut self.corners,
+            &mut self.ids,
+            &self.params,
+            &mut self.rejected,
+        )?;
         let scale = |p: Point2f| {
             if half {
                 Point2f::new(2.0 * p.x + 0.5, 2.0 * p.y + 0.5)

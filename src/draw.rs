@@ -974,30 +974,16 @@ impl Raster {
         };
         let (mw, mh) = (mask.cols() as f64, mask.rows() as f64);
         let corners = [map(0.0, 0.0), map(mw, 0.0), map(mw, mh), map(0.0, mh)];
-        let x0 = corners
-            .iter()
-            .map(|c| c.0)
-            .fold(f64::INFINITY, f64::min)
-            .floor()
-            .max(0.0);
-        let y0 = corners
-            .iter()
-            .map(|c| c.1)
-            .fold(f64::INFINITY, f64::min)
-            .floor()
-            .max(0.0);
-        let x1 = corners
-            .iter()
-            .map(|c| c.0)
-            .fold(f64::NEG_INFINITY, f64::max)
-            .ceil()
-            .min(img.cols() as f64);
-        let y1 = corners
-            .iter()
-            .map(|c| c.1)
-            .fold(f64::NEG_INFINITY, f64::max)
-            .ceil()
-            .min(img.rows() as f64);
+        let (mut x0, mut y0) = (f64::INFINITY, f64::INFINITY);
+        let (mut x1, mut y1) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        for &(cx, cy) in &corners {
+            (x0, y0, x1, y1) = (x0.min(cx), y0.min(cy), x1.max(cx), y1.max(cy));
+        }
+        let (x0, y0) = (x0.floor().max(0.0), y0.floor().max(0.0));
+        let (x1, y1) = (
+            x1.ceil().min(img.cols() as f64),
+            y1.ceil().min(img.rows() as f64),
+        );
         if x1 <= x0 || y1 <= y0 {
             return Ok(());
         }

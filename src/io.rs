@@ -18,14 +18,7 @@ pub fn write_atomic_with<F>(path: &Path, fill: F) -> Result<()>
 where
     F: FnOnce(&mut dyn Write) -> Result<()>,
 {
-    let dir = parent_dir(path);
-    std::fs::create_dir_all(&dir).with_context(|| {
-        format!(
-            "{}: cannot create directory {}",
-            path.display(),
-            dir.display()
-        )
-    })?;
+    let dir = created_parent_dir(path)?;
     let mut tmp = tempfile::Builder::new()
         .prefix(".omnitrack-")
         .suffix(".tmp")
@@ -55,14 +48,7 @@ where
 /// process. The extension of `path` is kept so format detection by extension still works.
 /// Call [`commit_temp`] when the file is complete; drop the returned guard to discard it.
 pub fn temp_path_for(path: &Path) -> Result<TempOutput> {
-    let dir = parent_dir(path);
-    std::fs::create_dir_all(&dir).with_context(|| {
-        format!(
-            "{}: cannot create directory {}",
-            path.display(),
-            dir.display()
-        )
-    })?;
+    let dir = created_parent_dir(path)?;
     let ext = path
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
@@ -139,6 +125,19 @@ pub fn load_toml<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
                 .join(" ")
         )
     })
+}
+
+/// The directory `path` goes in, created if missing.
+fn created_parent_dir(path: &Path) -> Result<PathBuf> {
+    let dir = parent_dir(path);
+    std::fs::create_dir_all(&dir).with_context(|| {
+        format!(
+            "{}: cannot create directory {}",
+            path.display(),
+            dir.display()
+        )
+    })?;
+    Ok(dir)
 }
 
 fn parent_dir(path: &Path) -> PathBuf {

@@ -66,6 +66,28 @@ impl Table4Row {
         let f = nc.drift_mean_deg_per_m.abs() / wc.drift_mean_deg_per_m.abs();
         f.is_finite().then_some(f)
     }
+
+    /// The row's numbers in table order, each formatted by `fmt` or `missing` where there
+    /// is no value: trajectory angle, drift (no corr., with corr.), variance (both),
+    /// standard deviation (both), improvement factor.
+    fn value_cells(&self, fmt: fn(f64) -> String, missing: &str) -> [String; 8] {
+        let (nc, wc) = (self.no_correction, self.with_correction);
+        let f = |c: Option<Table4Cell>, g: fn(&Table4Cell) -> f64| {
+            c.map(|c| fmt(g(&c))).unwrap_or_else(|| missing.into())
+        };
+        [
+            fmt_angle_deg(self.trajectory_angle_deg),
+            f(nc, |c| c.drift_mean_deg_per_m),
+            f(wc, |c| c.drift_mean_deg_per_m),
+            f(nc, |c| c.final_err_var_deg2),
+            f(wc, |c| c.final_err_var_deg2),
+            f(nc, |c| c.final_err_std_deg),
+            f(wc, |c| c.final_err_std_deg),
+            self.improvement_factor()
+                .map(fmt)
+                .unwrap_or_else(|| missing.into()),
+        ]
+    }
 }
 
 /// Table 4: rows sorted by trajectory angle.
@@ -377,30 +399,17 @@ pub fn table4_markdown(t: &Table4) -> String {
     let mut s = String::new();
     s.push_str("| Trajectory angle [°] | δ [°/m] no correction | δ [°/m] with correction | σ² [°²] no correction | σ² [°²] with correction | σ [°] no correction | σ [°] with correction | Improvement factor | Runs kept/total no correction | Runs kept/total with correction |\n");
     s.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
-    let f = |c: Option<Table4Cell>, g: fn(&Table4Cell) -> f64| {
-        c.map(|c| fmt2(g(&c))).unwrap_or_else(|| DASH.into())
-    };
     let runs = |c: Option<Table4Cell>| {
         c.map(|c| format!("{}/{}", c.kept, c.runs))
             .unwrap_or_else(|| DASH.into())
     };
     for r in &t.rows {
-        let (nc, wc) = (r.no_correction, r.with_correction);
         let _ = writeln!(
             s,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
-            fmt_angle_deg(r.trajectory_angle_deg),
-            f(nc, |c| c.drift_mean_deg_per_m),
-            f(wc, |c| c.drift_mean_deg_per_m),
-            f(nc, |c| c.final_err_var_deg2),
-            f(wc, |c| c.final_err_var_deg2),
-            f(nc, |c| c.final_err_std_deg),
-            f(wc, |c| c.final_err_std_deg),
-            r.improvement_factor()
-                .map(fmt2)
-                .unwrap_or_else(|| DASH.into()),
-            runs(nc),
-            runs(wc),
+            "| {} | {} | {} |",
+            r.value_cells(fmt2, DASH).join(" | "),
+            runs(r.no_correction),
+            runs(r.with_correction),
         );
     }
     s.push_str(
@@ -549,25 +558,8 @@ pub fn table4_latex(t: &Table4) -> String {
     s.push_str("angle & \\multicolumn{2}{c}{error $\\delta$ [$^\\circ$/m]} & \\multicolumn{2}{c}{variance $\\sigma^2$ [$^\\circ{}^2$]} & \\multicolumn{2}{c}{orientation error $\\sigma$ [$^\\circ$]} & factor \\\\\n");
     s.push_str("\\cmidrule(lr){2-3} \\cmidrule(lr){4-5} \\cmidrule(lr){6-7}\n");
     s.push_str("$\\alpha$ [$^\\circ$] & no corr. & with corr. & no corr. & with corr. & no corr. & with corr. & \\\\\n\\midrule\n");
-    let f = |c: Option<Table4Cell>, g: fn(&Table4Cell) -> f64| {
-        c.map(|c| tex2(g(&c))).unwrap_or_else(|| "--".into())
-    };
     for r in &t.rows {
-        let (nc, wc) = (r.no_correction, r.with_correction);
-        let _ = writeln!(
-            s,
-            "{} & {} & {} & {} & {} & {} & {} & {} \\\\",
-            fmt_angle_deg(r.trajectory_angle_deg),
-            f(nc, |c| c.drift_mean_deg_per_m),
-            f(wc, |c| c.drift_mean_deg_per_m),
-            f(nc, |c| c.final_err_var_deg2),
-            f(wc, |c| c.final_err_var_deg2),
-            f(nc, |c| c.final_err_std_deg),
-            f(wc, |c| c.final_err_std_deg),
-            r.improvement_factor()
-                .map(tex2)
-                .unwrap_or_else(|| "--".into()),
-        );
+        let _ = writeln!(s, "{} \\\\", r.value_cells(tex2, "--").join(" & "));
     }
     s.push_str("\\bottomrule\n\\end{tabular}\n\\end{table}\n");
     s
