@@ -282,6 +282,7 @@ pub fn detect_view(board: &Board, gray: &Mat, name: &str) -> Result<View> {
         detect::DetectorOptions {
             inverted: board.spec.inverted,
             subpixel: true,
+            drop_untrusted: false,
             min_perimeter_rate: 0.01,
             half_res_above_px: 2000,
         },

@@ -545,6 +545,12 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
     if let Some(s) = &report.stopped_early {
         eprintln!("omnitrack: warning: {}: {s}", report.source);
     }
+    if report.untrusted_frames > 0 {
+        eprintln!(
+            "omnitrack: warning: {}: in {} frames the marker was seen but not measured: its edges could not be trusted (motion blur wider than the marker's border cell, or the marker partly hidden)",
+            report.source, report.untrusted_frames
+        );
+    }
     println!("wrote {}", a.out.display());
     Ok(Outcome::Ok)
 }

@@ -2,6 +2,7 @@
 //! dictionaries by name, marker bit patterns, and a reusable detector that keeps its
 //! output buffers between calls so per-frame detection does not allocate.
 
+use crate::edges::{EdgeFit, EdgeRefiner};
 use anyhow::{anyhow, bail, Result};
 use opencv::aruco::{self, DetectorParameters, Dictionary};
 use opencv::core::{self, Mat, Point2f, Ptr, Rect, Size, TermCriteria, Vector};
@@ -122,11 +123,18 @@ pub struct DetectorOptions {
     /// Also detect markers printed with black and white swapped.
     pub inverted: bool,
     /// Refine corners to sub-pixel precision: from the marker's edges (see
-    /// [`crate::edges`]), falling back to cornerSubPix when an edge cannot be measured.
+    /// [`crate::edges`]), falling back to cornerSubPix for a marker too small for its
+    /// edges to be measured (and, see `drop_untrusted`, for one whose edges cannot be
+    /// trusted).
     pub subpixel: bool,
     /// Images whose larger side exceeds this many pixels are searched for markers at half
     /// resolution (4x less work); corners are then refined on the full-resolution image.
     pub half_res_above_px: i32,
+    /// Drop a marker whose edges cannot be trusted ([`EdgeFit::Untrusted`]: blurred past
+    /// what its border can hold, partly hidden) instead of refining its corners with
+    /// cornerSubPix. On for measurements; calibration, which only needs the markers' ids
+    /// and rough corners to find the ChArUco corners, keeps them.
+    pub drop_untrusted: bool,
     /// Smallest marker perimeter as a fraction of the image's larger side (OpenCV
     /// minMarkerPerimeterRate); lower finds smaller markers, at some cost.
     pub min_perimeter_rate: f64,
@@ -137,6 +145,7 @@ impl Default for DetectorOptions {
         DetectorOptions {
             inverted: false,
             subpixel: true,
+            drop_untrusted: true,
             min_perimeter_rate: 0.02,
             half_res_above_px: i32::MAX,
         }
@@ -153,9 +162,10 @@ pub struct MarkerDetector {
     rejected: Vector<Vector<Point2f>>,
     refine_pts: Vector<Point2f>,
     small: Mat,
-    edges: crate::edges::EdgeRefiner,
+    edges: EdgeRefiner,
     camera: Option<crate::camera::PointUndistorter>,
     out: Vec<DetectedMarker>,
+    untrusted: Vec<i32>,
 }
 
 impl MarkerDetector {
@@ -178,6 +188,7 @@ impl MarkerDetector {
             edges: Default::default(),
             camera: None,
             out: Vec::new(),
+            untrusted: Vec::new(),
         })
     }
 
@@ -193,6 +204,12 @@ impl MarkerDetector {
         Ok(())
     }
 
+    /// Ids of the markers the last [`MarkerDetector::detect`] found but dropped because
+    /// their edges could not be trusted (see [`EdgeFit::Untrusted`]).
+    pub fn untrusted_ids(&self) -> &[i32] {
+        &self.untrusted
+    }
+
     /// Mutable access to OpenCV's detector parameters, for callers that tune them.
     pub fn params_mut(&mut self) -> &mut Ptr<DetectorParameters> {
         &mut self.params
@@ -204,6 +221,7 @@ impl MarkerDetector {
     pub fn detect(&mut self, gray: &Mat, offset: (i32, i32)) -> Result<&[DetectedMarker]> {
         self.corners.clear();
         self.ids.clear();
+        self.untrusted.clear();
         let half = gray.cols().max(gray.rows()) > self.opts.half_res_above_px;
         let search = if half {
             opencv::imgproc::resize(
@@ -245,17 +263,45 @@ impl MarkerDetector {
             if self.opts.subpixel {
                 // Twice: the first pass starts from OpenCV's pixel-level quad, the second
                 // centres every intensity profile on the edge found by the first.
-                let first = self.edges.refine(gray, &c, cells as usize, (0, 0), None)?;
-                let second = match first {
-                    Some(e) => {
-                        self.edges
-                            .refine(gray, &e, cells as usize, offset, self.camera.as_ref())?
+                // Passes centred on the edges found by the one before, until the corners
+                // settle (two passes as a rule; a few more where blur put the start far
+                // off). Profiles are checked for flat ends once a pass starts on the edges,
+                // and only a checked pass gives the corners.
+                let mut from = c;
+                let mut moved = f64::INFINITY;
+                let mut fit = EdgeFit::Untrusted;
+                for pass in 0..MAX_EDGE_PASSES {
+                    let check = moved < NEAR_EDGE_PX;
+                    let (off, cam) = if pass == 0 {
+                        ((0, 0), None)
+                    } else {
+                        (offset, self.camera.as_ref())
+                    };
+                    fit = self
+                        .edges
+                        .refine(gray, &from, cells as usize, off, cam, check)?;
+                    let EdgeFit::Corners(e) = fit else { break };
+                    moved = from
+                        .iter()
+                        .zip(&e)
+                        .map(|(a, b)| (a.0 - b.0).hypot(a.1 - b.1))
+                        .fold(0.0, f64::max);
+                    from = e;
+                    if check && moved < SETTLED_PX {
+                        break;
                     }
-                    None => None,
-                };
-                match second {
-                    Some(e) => c = e,
-                    None => {
+                    if !check && pass + 1 == MAX_EDGE_PASSES {
+                        fit = EdgeFit::Untrusted;
+                    }
+                }
+                match fit {
+                    EdgeFit::Corners(e) => c = e,
+                    // Blurred past what the edges can hold, or an edge hidden: not used.
+                    EdgeFit::Untrusted if self.opts.drop_untrusted => {
+                        self.untrusted.push(id);
+                        continue;
+                    }
+                    EdgeFit::Untrusted | EdgeFit::Unmeasurable => {
                         self.refine_pts.clear();
                         for p in quad.iter() {
                             self.refine_pts.push(scale(p));
@@ -279,6 +325,16 @@ impl MarkerDetector {
         Ok(&self.out)
     }
 }
+
+/// Corner movement (px) below which the edge refinement has settled.
+const SETTLED_PX: f64 = 0.02;
+
+/// Corner movement (px) of the previous pass below which a pass starts on the edges, and
+/// its profiles are checked for flat ends.
+const NEAR_EDGE_PX: f64 = 0.5;
+
+/// Most edge refinement passes for one marker.
+const MAX_EDGE_PASSES: usize = 6;
 
 fn quad_side(q: &Vector<Point2f>) -> f64 {
     let mut s = 0.0;

@@ -9,6 +9,13 @@
 //! and the area under a profile across a step edge fixes the step's position exactly for
 //! pixel-area sampling and any symmetric blur.
 //!
+//! A moving robot smears its marker over the exposure: an edge across the motion becomes
+//! a ramp whose centre is the edge's mid-exposure position, which the area method finds as
+//! long as the profile holds the whole ramp. The final pass therefore checks that every
+//! profile is flat at both ends; where too many are not (blur wider than the profile can
+//! hold, or an edge crossed by something), the marker is [`EdgeFit::Untrusted`] and is
+//! not used, rather than measured wrong.
+//!
 //! With a camera, the edge points are undistorted before the lines are fitted (a straight
 //! edge is curved in the distorted image by up to a few tenths of a pixel over a marker),
 //! and the corners are mapped back into the distorted image.
@@ -17,6 +24,34 @@ use crate::camera::PointUndistorter;
 use anyhow::Result;
 use opencv::core::{Mat, Point2d};
 use opencv::prelude::*;
+
+/// What the edge refinement made of a marker.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum EdgeFit {
+    /// The refined corners (pixels of the image given, OpenCV order).
+    Corners([(f64, f64); 4]),
+    /// The marker is too small in the image (or the image is not 8-bit grey) for its
+    /// edges to be measured: another refinement may be used.
+    Unmeasurable,
+    /// The edges were measured but cannot be trusted: too few edge points (an edge hidden
+    /// or out of the image), profiles not flat at their ends (blur wider than a profile,
+    /// something crossing the edge), or a corner moved by more than a cell. The marker
+    /// should not be used.
+    Untrusted,
+}
+
+/// Largest difference between the means of a profile's last three samples and of the
+/// three before them (at either end), as a fraction of the edge contrast, for the profile
+/// to count as flat there: the whole edge ramp lies inside the profile.
+const END_FLATNESS: f64 = 0.05;
+
+/// Profiles shorter than this on each side of the edge (px) are too short to tell a
+/// clipped ramp from the optical blur of a sharp edge, and are not checked (markers with
+/// cells under 7.5 px: the check works from 1080p for the stand's robot marker).
+const MIN_CHECKED_REACH_PX: f64 = 3.0;
+
+/// Largest fraction of a side's profiles that may fail the end-flatness check.
+const MAX_CLIPPED_FRACTION: f64 = 0.25;
 
 /// Reusable buffers of the edge refinement (no allocation per frame once warm).
 #[derive(Default)]
@@ -78,8 +113,9 @@ impl EdgeRefiner {
     /// Refines the four corners (pixels of `gray`, OpenCV order, clockwise on screen) of
     /// a marker whose printed grid has `cells` cells per side including the border.
     /// `offset` is the position of `gray` in the full image and `camera` (if given)
-    /// undistorts the edge points. Returns `None` when an edge cannot be measured (too
-    /// short, no contrast, out of the image): keep the corners as they were.
+    /// undistorts the edge points. With `check_ends` (a pass started from corners already
+    /// on the edges), profiles that are not flat at both ends are left out, and a side
+    /// losing more than a quarter of them makes the fit untrusted.
     pub fn refine(
         &mut self,
         gray: &Mat,
@@ -87,10 +123,11 @@ impl EdgeRefiner {
         cells: usize,
         offset: (i32, i32),
         camera: Option<&PointUndistorter>,
-    ) -> Result<Option<[(f64, f64); 4]>> {
+        check_ends: bool,
+    ) -> Result<EdgeFit> {
         let (w, h) = (gray.cols() as usize, gray.rows() as usize);
         if !gray.is_continuous() || gray.typ() != opencv::core::CV_8UC1 {
-            return Ok(None);
+            return Ok(EdgeFit::Unmeasurable);
         }
         let step = w;
         let data = gray.data_bytes()?;
@@ -102,7 +139,7 @@ impl EdgeRefiner {
             let len = dx.hypot(dy);
             let cell = len / cells as f64;
             if len < 12.0 || cell < 2.0 {
-                return Ok(None);
+                return Ok(EdgeFit::Unmeasurable);
             }
             let (ux, uy) = (dx / len, dy / len);
             // Outward normal of a clockwise (on screen) polygon.
@@ -110,6 +147,7 @@ impl EdgeRefiner {
             let reach = (0.4 * cell).clamp(1.5, 8.0);
             let margin = 0.8 * cell;
             let n_prof = ((2.0 * reach) / 0.25) as usize + 1;
+            let (mut measured, mut clipped) = (0usize, 0usize);
             let mut t = margin;
             while t <= len - margin {
                 let (px, py) = (a.0 + ux * t, a.1 + uy * t);
@@ -136,6 +174,19 @@ impl EdgeRefiner {
                 if (outside - inside).abs() < 20.0 {
                     continue;
                 }
+                measured += 1;
+                if check_ends && reach >= MIN_CHECKED_REACH_PX {
+                    let next_in = (self.profile[3] + self.profile[4] + self.profile[5]) / 3.0;
+                    let next_out =
+                        (self.profile[m - 4] + self.profile[m - 5] + self.profile[m - 6]) / 3.0;
+                    let span = (outside - inside).abs();
+                    if (next_in - inside).abs() > END_FLATNESS * span
+                        || (next_out - outside).abs() > END_FLATNESS * span
+                    {
+                        clipped += 1;
+                        continue;
+                    }
+                }
                 // Area method: for a step from `inside` to `outside` at offset e, the
                 // integral of the normalised profile over [-reach, end] is end - e.
                 // It is exact for pixel-area sampling and any symmetric blur (unlike
@@ -157,8 +208,8 @@ impl EdgeRefiner {
                 }
             }
             self.counts[k] = self.points.len() - start;
-            if self.counts[k] < 5 {
-                return Ok(None);
+            if self.counts[k] < 5 || clipped as f64 > MAX_CLIPPED_FRACTION * measured as f64 {
+                return Ok(EdgeFit::Untrusted);
             }
         }
         // Into undistorted coordinates, where the edges are straight.
@@ -175,7 +226,7 @@ impl EdgeRefiner {
             let seg = &pts[s..s + self.counts[k]];
             s += self.counts[k];
             let Some(l) = fit_line(seg) else {
-                return Ok(None);
+                return Ok(EdgeFit::Untrusted);
             };
             *line = l;
         }
@@ -183,7 +234,7 @@ impl EdgeRefiner {
         for k in 0..4 {
             // Corner k joins side k-1 (corner k-1 -> k) and side k (corner k -> k+1).
             let Some(p) = intersect(lines[(k + 3) % 4], lines[k]) else {
-                return Ok(None);
+                return Ok(EdgeFit::Untrusted);
             };
             let px = match camera {
                 Some(cam) => cam.camera().project_normalized(p.0, p.1),
@@ -196,9 +247,9 @@ impl EdgeRefiner {
             let side = (corners[(k + 1) % 4].0 - corners[k].0)
                 .hypot(corners[(k + 1) % 4].1 - corners[k].1);
             if (out[k].0 - corners[k].0).hypot(out[k].1 - corners[k].1) > side / cells as f64 {
-                return Ok(None);
+                return Ok(EdgeFit::Untrusted);
             }
         }
-        Ok(Some(out))
+        Ok(EdgeFit::Corners(out))
     }
 }

@@ -88,6 +88,9 @@ pub struct Tracker {
     ids_seen: std::collections::BTreeSet<i32>,
     /// Frames searched in full (not in the region of interest).
     pub full_searches: usize,
+    /// Frames where the robot's marker was found but dropped because its edges could not
+    /// be trusted (motion blur wider than the marker's border, the marker partly hidden).
+    pub untrusted_frames: usize,
 }
 
 impl Tracker {
@@ -116,6 +119,7 @@ impl Tracker {
             plane_buf: Vec::with_capacity(4),
             ids_seen: Default::default(),
             full_searches: 0,
+            untrusted_frames: 0,
         })
     }
 
@@ -145,12 +149,15 @@ impl Tracker {
             to_gray(&roi, &mut self.gray_roi)?;
             found = self.find(true, (x, y))?;
         }
+        let mut untrusted = found.is_none() && self.robot_untrusted();
         if found.is_none() {
             self.full_searches += 1;
             to_gray(frame, &mut self.gray_full)?;
             found = self.find(false, (0, 0))?;
+            untrusted |= found.is_none() && self.robot_untrusted();
         }
         let Some(m) = found else {
+            self.untrusted_frames += usize::from(untrusted);
             self.last = None;
             return Ok(None);
         };
@@ -183,6 +190,13 @@ impl Tracker {
             residual_mm: pose.residual_mm,
             centre_px: centre,
         }))
+    }
+
+    /// Whether the last search dropped the robot's marker as untrusted.
+    fn robot_untrusted(&self) -> bool {
+        self.detector
+            .untrusted_ids()
+            .contains(&self.robot.marker_id)
     }
 
     fn find(&mut self, in_roi: bool, offset: (i32, i32)) -> Result<Option<DetectedMarker>> {
@@ -252,6 +266,9 @@ pub struct TrackReport {
     pub stopped_early: Option<String>,
     /// Frames searched in full rather than in the region of interest.
     pub full_searches: usize,
+    /// Frames where the marker was found but its edges could not be trusted (motion blur
+    /// wider than the marker's border cell, the marker partly hidden): gaps, not guesses.
+    pub untrusted_frames: usize,
     /// Wall time (s) and processing rate (frames per second).
     pub elapsed_s: f64,
     /// Frames processed per second of wall time.
@@ -379,6 +396,13 @@ pub fn track(
         bail!("{}: no frame could be read", source.name());
     }
     if samples.is_empty() {
+        if tracker.untrusted_frames > 0 {
+            bail!(
+                "marker {} seen in {} of {frames} frames but never measured: its edges could not be trusted (motion blur wider than the marker's border cell, or the marker partly hidden); shorten the exposure or drive slower",
+                robot.marker_id,
+                tracker.untrusted_frames
+            );
+        }
         bail!(
             "marker {} not found in any of {frames} frames; ids seen: {:?}",
             robot.marker_id,
@@ -412,6 +436,7 @@ pub fn track(
         frames_expected: expected,
         stopped_early,
         full_searches: tracker.full_searches,
+        untrusted_frames: tracker.untrusted_frames,
         elapsed_s: elapsed,
         processing_fps: frames as f64 / elapsed.max(1e-9),
     };

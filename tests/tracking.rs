@@ -8,6 +8,7 @@ use omnitrack::floor::{planar_marker_pose, pnp_marker_pose, PlaneProjector};
 use omnitrack::sim::render::{render_still, rot_z, PlanarObject, Pose, RayMap, StillOptions};
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::surfaces::MarkerSurface;
+use omnitrack::sim::vehicle::TruePose;
 use omnitrack::track::{track, FrameSource, TrackOptions};
 use std::path::Path;
 use std::sync::Arc;
@@ -46,6 +47,67 @@ fn tracks_a_4k_run_to_2_mm_and_a_tenth_of_a_degree() {
     assert!(pos_rms_mm < 2.0 && phi_rms_deg < 0.1);
     // No false detection: every measured frame is where the robot really is.
     assert!(worst < 0.005, "worst position error {worst} m");
+}
+
+/// Position (mm) and heading (deg) RMS errors and the worst position error (mm) of
+/// tracked samples against the true poses of their frames.
+fn errors(samples: &[omnitrack::trajectory::PoseSample], truth: &[TruePose]) -> (f64, f64, f64) {
+    let (mut se, mut sa, mut worst) = (0.0, 0.0, 0.0f64);
+    for s in samples {
+        let t = &truth[s.frame as usize];
+        let e = (s.x_p - t.x_p).hypot(s.y_p - t.y_p);
+        worst = worst.max(e);
+        se += e * e;
+        sa += dang(s.phi_deg, t.phi_deg).powi(2);
+    }
+    let n = samples.len() as f64;
+    ((se / n).sqrt() * 1000.0, (sa / n).sqrt(), worst * 1000.0)
+}
+
+#[test]
+fn motion_blur_is_measured_at_mid_exposure_or_not_at_all() {
+    // The shutter open for the whole frame time at 30 fps, the worst case: at the paper's
+    // 0.25 m/s the marker smears over 8 mm (9 px at 4K, under half a marker cell), at
+    // 0.5 m/s over 17 mm, at 1 m/s over 33 mm (37 px, nearly two cells).
+    let mut stand = StandConfig::default();
+    stand.sensor.exposure_s = 1.0 / 30.0;
+    let dir = tempfile::tempdir().unwrap();
+    let frames = 10;
+    for (speed_m_s, min_measured) in [(0.25, frames), (0.5, frames / 2), (1.0, 0)] {
+        let truth = straight_run(speed_m_s, 30.0, frames);
+        let video = dir.path().join(format!("blur_{speed_m_s}.mp4"));
+        render_video(&stand, &truth, &|_, _| vec![], &video);
+        let res = track(
+            &FrameSource::Video(video),
+            &stand.camera(),
+            &stand.true_ground(),
+            &robot(),
+            &TrackOptions::default(),
+        );
+        let (samples, report) = match res {
+            Ok(r) => r,
+            // Blurred beyond measurement in every frame: the marker is never trusted.
+            Err(e) if min_measured == 0 => {
+                let msg = e.to_string();
+                eprintln!("motion blur at {speed_m_s} m/s, exposure 1/30 s: {msg}");
+                assert!(
+                    msg.contains("seen in") && msg.contains("never measured"),
+                    "{msg}"
+                );
+                continue;
+            }
+            Err(e) => panic!("{e:#}"),
+        };
+        let (pos_mm, phi_deg, worst_mm) = errors(&samples, &truth);
+        eprintln!(
+            "motion blur at {speed_m_s} m/s, exposure 1/30 s: {}/{} frames, P {pos_mm:.3} mm RMS (worst {worst_mm:.3}), phi {phi_deg:.4} deg RMS",
+            report.measured, report.frames
+        );
+        assert!(report.measured >= min_measured, "gaps: {:?}", report.gaps);
+        // What is measured is right: mid-exposure pose to the accuracy targets.
+        assert!(pos_mm < 2.0 && phi_deg < 0.1, "{pos_mm} mm, {phi_deg} deg");
+        assert!(worst_mm < 2.0, "worst {worst_mm} mm");
+    }
 }
 
 #[test]

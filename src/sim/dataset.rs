@@ -18,7 +18,7 @@ use crate::manifest::{Defaults, Group, Manifest};
 use crate::robot::RobotSpec;
 use crate::sheet::SheetSpec;
 use crate::sim::render::{render_still, rot_z, PlanarObject, Pose, RayMap, StillOptions};
-use crate::sim::run_video::{RobotLook, RunRenderer};
+use crate::sim::run_video::{exposure_span, RobotLook, RunRenderer};
 use crate::sim::stand::{render_board_view, StandConfig};
 use crate::sim::surfaces::{MarkerSurface, PlacedMarker, PAPER};
 use crate::sim::vehicle::{self, GroupOptions, VehicleParams};
@@ -398,9 +398,10 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
                 let video = dir.join(format!("runs/{name}.mp4"));
                 let mut vw =
                     VideoWriter::create(&video, cam.width, cam.height, cfg.fps, &cfg.video)?;
-                for (f, p) in truth.iter().enumerate() {
+                for f in 0..truth.len() {
                     let seed = cfg.seed ^ ((runs as u64) << 32) ^ f as u64;
-                    vw.write_frame(renderer.frame(p.x_p, p.y_p, p.phi_deg, seed)?)?;
+                    let (open, close) = exposure_span(&truth, f, stand.sensor.exposure_s);
+                    vw.write_frame(renderer.frame_moving(open, close, &[], seed)?)?;
                 }
                 total_frames += vw.finish()?;
                 let samples: Vec<PoseSample> = truth

@@ -318,6 +318,10 @@ pub struct Sensor {
     pub black_level: f64,
     /// Output level of reflectance 1 at the image centre.
     pub white_level: f64,
+    /// Exposure time (s): the shutter is open from the frame's time minus half of it to
+    /// plus half of it, so a moving robot is blurred along its path and its frame-time
+    /// pose is the pose at mid-exposure; 0 = an instantaneous shutter.
+    pub exposure_s: f64,
 }
 
 impl Default for Sensor {
@@ -328,6 +332,7 @@ impl Default for Sensor {
             vignetting: 0.25,
             black_level: 12.0,
             white_level: 235.0,
+            exposure_s: 0.0,
         }
     }
 }
@@ -341,6 +346,7 @@ impl Sensor {
             vignetting: 0.0,
             black_level: 0.0,
             white_level: 255.0,
+            exposure_s: 0.0,
         }
     }
 

@@ -2,12 +2,14 @@
 //! scene. The static scene is rendered once (linear image and its blurred version); each
 //! frame re-renders and re-blurs only the robot's neighbourhood, then exposes the whole
 //! frame with fresh sensor noise. A 4K frame therefore costs a small region of ray
-//! casting plus one pass of noise.
+//! casting plus one pass of noise. With a non-zero exposure time the robot's region is
+//! the average of renders along its path during the exposure (motion blur).
 
 use crate::camera::Camera;
 use crate::robot::RobotSpec;
 use crate::sim::render::{render_linear, rot_z, PlanarObject, Pose, RayMap, Sensor};
 use crate::sim::surfaces::{MarkerSurface, PlacedMarker};
+use crate::sim::vehicle::TruePose;
 use anyhow::Result;
 use nalgebra::Vector3;
 use opencv::core::{Mat, Rect};
@@ -38,6 +40,42 @@ impl Default for RobotLook {
     }
 }
 
+/// A pose of the robot on the floor: P's x_p and y_p (m) and phi (deg), floor frame.
+pub type BodyPose = (f64, f64, f64);
+
+/// Most renders averaged for one motion-blurred frame.
+const MAX_EXPOSURE_SAMPLES: usize = 64;
+
+/// The robot's poses at the opening and the closing of the shutter for frame `k` of a
+/// run (`poses` ascending in time): at the frame's time -/+ `exposure_s` / 2, linearly
+/// interpolated between the run's poses, and extrapolated at constant velocity beyond
+/// its first and last poses (so frame `k`'s pose is always the mid-exposure pose). With
+/// `exposure_s` 0 both are frame `k`'s pose exactly.
+pub fn exposure_span(poses: &[TruePose], k: usize, exposure_s: f64) -> (BodyPose, BodyPose) {
+    let p = &poses[k];
+    if exposure_s <= 0.0 || poses.len() < 2 {
+        let b = (p.x_p, p.y_p, p.phi_deg);
+        return (b, b);
+    }
+    let at = |t: f64| -> BodyPose {
+        let i = poses
+            .partition_point(|q| q.time_s <= t)
+            .clamp(1, poses.len() - 1);
+        let (a, b) = (&poses[i - 1], &poses[i]);
+        let dt = b.time_s - a.time_s;
+        let w = if dt > 0.0 { (t - a.time_s) / dt } else { 0.0 };
+        (
+            a.x_p + w * (b.x_p - a.x_p),
+            a.y_p + w * (b.y_p - a.y_p),
+            a.phi_deg + w * (b.phi_deg - a.phi_deg),
+        )
+    };
+    (
+        at(p.time_s - 0.5 * exposure_s),
+        at(p.time_s + 0.5 * exposure_s),
+    )
+}
+
 /// Renders the frames of runs over one static scene.
 pub struct RunRenderer {
     cam: Camera,
@@ -55,6 +93,7 @@ pub struct RunRenderer {
     frame_blurred: Vec<f32>,
     gain: Vec<f32>,
     out: Vec<u8>,
+    exposure_sum: Vec<f32>,
     dirty: Option<Rect>,
 }
 
@@ -119,6 +158,7 @@ impl RunRenderer {
             static_blurred,
             gain: sensor.gain_map(cam),
             out: vec![0u8; w * h],
+            exposure_sum: Vec::new(),
             dirty: None,
         })
     }
@@ -194,6 +234,22 @@ impl RunRenderer {
         extra: &[PlanarObject],
         seed: u64,
     ) -> Result<&[u8]> {
+        let p = (x_p, y_p, phi_deg);
+        self.frame_moving(p, p, extra, seed)
+    }
+
+    /// Like [`RunRenderer::frame_with`] for a robot moving during the exposure, from
+    /// `open` (shutter opens) to `close` (shutter closes) at constant velocity: the
+    /// robot's region is the mean of renders at the centres of equal time slices, two
+    /// per pixel of the plate's motion in the image (at most 64). With `open` equal to
+    /// `close` it is one render, the same as a still robot.
+    pub fn frame_moving(
+        &mut self,
+        open: BodyPose,
+        close: BodyPose,
+        extra: &[PlanarObject],
+        seed: u64,
+    ) -> Result<&[u8]> {
         let w = self.cam.width as usize;
         let h = self.cam.height as usize;
         let blur_margin = (3.0 * self.sensor.blur_sigma_px).ceil() as i32 + 2;
@@ -206,23 +262,72 @@ impl RunRenderer {
                 self.frame_blurred[a..b].copy_from_slice(&self.static_blurred[a..b]);
             }
         }
-        let pose = self.plate_pose(x_p, y_p, phi_deg);
-        if let Some(roi) = self.plate_roi(&pose, 2) {
-            let mut objects = self.statics.clone();
-            objects.push(PlanarObject {
-                pose,
-                surface: self.plate.clone(),
+        let n = self.exposure_samples(open, close);
+        let poses: Vec<Pose> = (0..n)
+            .map(|j| {
+                let s = (j as f64 + 0.5) / n as f64;
+                self.plate_pose(
+                    open.0 + s * (close.0 - open.0),
+                    open.1 + s * (close.1 - open.1),
+                    open.2 + s * (close.2 - open.2),
+                )
+            })
+            .collect();
+        let roi = poses
+            .iter()
+            .filter_map(|p| self.plate_roi(p, 2))
+            .reduce(|a, b| {
+                let (x0, y0) = (a.x.min(b.x), a.y.min(b.y));
+                let x1 = (a.x + a.width).max(b.x + b.width);
+                let y1 = (a.y + a.height).max(b.y + b.height);
+                Rect::new(x0, y0, x1 - x0, y1 - y0)
             });
-            objects.extend_from_slice(extra);
-            render_linear(
-                &self.map,
-                &objects,
-                &self.floor_to_camera,
-                roi,
-                self.samples,
-                0.3,
-                &mut self.frame_linear,
-            );
+        if let Some(roi) = roi {
+            let (rx, ry) = (roi.x as usize, roi.y as usize);
+            let (rw, rh) = (roi.width as usize, roi.height as usize);
+            if n > 1 {
+                self.exposure_sum.clear();
+                self.exposure_sum.resize(rw * rh, 0.0);
+            }
+            for pose in &poses {
+                let mut objects = self.statics.clone();
+                objects.push(PlanarObject {
+                    pose: *pose,
+                    surface: self.plate.clone(),
+                });
+                objects.extend_from_slice(extra);
+                render_linear(
+                    &self.map,
+                    &objects,
+                    &self.floor_to_camera,
+                    roi,
+                    self.samples,
+                    0.3,
+                    &mut self.frame_linear,
+                );
+                if n > 1 {
+                    for y in 0..rh {
+                        let a = (ry + y) * w + rx;
+                        let row = &self.frame_linear[a..a + rw];
+                        for (acc, v) in self.exposure_sum[y * rw..(y + 1) * rw].iter_mut().zip(row)
+                        {
+                            *acc += *v;
+                        }
+                    }
+                }
+            }
+            if n > 1 {
+                let inv = 1.0 / n as f32;
+                for y in 0..rh {
+                    let a = (ry + y) * w + rx;
+                    for (v, acc) in self.frame_linear[a..a + rw]
+                        .iter_mut()
+                        .zip(&self.exposure_sum[y * rw..(y + 1) * rw])
+                    {
+                        *v = *acc * inv;
+                    }
+                }
+            }
             // Blur the region plus a margin, write back the region grown by the blur reach.
             let outer = crate::detect::clamp_rect(
                 Rect::new(
@@ -265,6 +370,34 @@ impl RunRenderer {
         Ok(&self.out)
     }
 
+    /// How many renders one exposure from `open` to `close` averages: two per pixel the
+    /// plate's corners move in the image, 1 for a still robot, at most 64.
+    fn exposure_samples(&self, open: BodyPose, close: BodyPose) -> usize {
+        if open == close {
+            return 1;
+        }
+        let (a, b) = (
+            self.plate_pose(open.0, open.1, open.2),
+            self.plate_pose(close.0, close.1, close.2),
+        );
+        let (hw, hl) = (
+            0.5 * self.look.frame_width_m,
+            0.5 * self.look.frame_length_m,
+        );
+        let mut motion_px = 0.0f64;
+        for (u, v) in [(-hw, -hl), (hw, -hl), (hw, hl), (-hw, hl)] {
+            let c = Vector3::new(u, v, 0.0);
+            let pa = self.floor_to_camera.apply(&a.apply(&c));
+            let pb = self.floor_to_camera.apply(&b.apply(&c));
+            if pa.z > 0.0 && pb.z > 0.0 {
+                let (xa, ya) = self.cam.project_camera_point(&pa);
+                let (xb, yb) = self.cam.project_camera_point(&pb);
+                motion_px = motion_px.max((xb - xa).hypot(yb - ya));
+            }
+        }
+        ((2.0 * motion_px).ceil() as usize).clamp(1, MAX_EXPOSURE_SAMPLES)
+    }
+
     /// The true image position of the marker's corners at a body pose, for tests.
     pub fn true_marker_corners_px(&self, x_p: f64, y_p: f64, phi_deg: f64) -> [(f64, f64); 4] {
         let (mx, my, myaw) = self.robot.marker_pose(x_p, y_p, phi_deg);
@@ -289,4 +422,47 @@ pub fn frame_to_mat(gray: &[u8], width: u32, height: u32) -> Result<Mat> {
     Ok(Mat::from_slice(gray)?
         .reshape(1, height as i32)?
         .try_clone()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pose(t: f64, x: f64, phi: f64) -> TruePose {
+        TruePose {
+            time_s: t,
+            x_p: x,
+            y_p: 2.0 * x,
+            phi_deg: phi,
+        }
+    }
+
+    #[test]
+    fn exposure_is_centred_on_the_frame_and_extrapolated_at_the_ends() {
+        // 10 fps, 1 m/s along x, 20 deg/s.
+        let run: Vec<TruePose> = (0..5)
+            .map(|k| pose(0.1 * k as f64, 0.1 * k as f64, 2.0 * k as f64))
+            .collect();
+        let still = exposure_span(&run, 2, 0.0);
+        assert_eq!(still, ((0.2, 0.4, 4.0), (0.2, 0.4, 4.0)));
+        for k in [0, 2, 4] {
+            let (open, close) = exposure_span(&run, k, 0.05);
+            let p = &run[k];
+            // Half the exposure either side: 25 mm and 0.5 deg.
+            assert!((open.0 - (p.x_p - 0.025)).abs() < 1e-12, "{k}: {open:?}");
+            assert!((close.0 - (p.x_p + 0.025)).abs() < 1e-12, "{k}: {close:?}");
+            assert!((open.1 - 2.0 * open.0).abs() < 1e-12);
+            assert!((close.2 - (p.phi_deg + 0.5)).abs() < 1e-12);
+            assert!((0.5 * (open.2 + close.2) - p.phi_deg).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn exposure_is_read_from_sim_toml() {
+        let cfg: crate::sim::dataset::SimConfig =
+            toml::from_str("[stand.sensor]\nexposure_s = 0.0167\n").unwrap();
+        assert_eq!(cfg.stand.sensor.exposure_s, 0.0167);
+        assert_eq!(cfg.stand.sensor.noise_sigma, Sensor::default().noise_sigma);
+        assert_eq!(cfg.stand().sensor.exposure_s, 0.0167);
+    }
 }

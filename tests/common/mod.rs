@@ -3,7 +3,7 @@
 
 use omnitrack::robot::RobotSpec;
 use omnitrack::sim::render::{PlanarObject, RayMap};
-use omnitrack::sim::run_video::{RobotLook, RunRenderer};
+use omnitrack::sim::run_video::{exposure_span, RobotLook, RunRenderer};
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::vehicle::{self, GroupOptions, TruePose, VehicleParams};
 use omnitrack::sim::video::{VideoSettings, VideoWriter};
@@ -22,6 +22,22 @@ pub fn run_poses(seed: u64) -> Vec<TruePose> {
     vehicle::simulate_run(&VehicleParams::default(), &specs[0]).unwrap()
 }
 
+/// A straight run through the middle of the field at `speed_m_s` along floor x, turning
+/// at `yaw_rate_deg_s`: `n` frames at 30 fps.
+pub fn straight_run(speed_m_s: f64, yaw_rate_deg_s: f64, n: usize) -> Vec<TruePose> {
+    (0..n)
+        .map(|k| {
+            let t = k as f64 / 30.0;
+            TruePose {
+                time_s: t,
+                x_p: 1.0 + speed_m_s * t,
+                y_p: 1.1 + 0.2 * speed_m_s * t,
+                phi_deg: 20.0 + yaw_rate_deg_s * t,
+            }
+        })
+        .collect()
+}
+
 /// `n` poses spread evenly over a run.
 pub fn spread(poses: &[TruePose], n: usize) -> Vec<TruePose> {
     (0..n)
@@ -30,7 +46,7 @@ pub fn spread(poses: &[TruePose], n: usize) -> Vec<TruePose> {
 }
 
 /// Renders the poses (with per-frame extra objects) into an H.264 video whose frame rate
-/// matches the poses' times.
+/// matches the poses' times; the robot is motion-blurred over the stand's exposure time.
 pub fn render_video(
     stand: &StandConfig,
     poses: &[TruePose],
@@ -55,11 +71,9 @@ pub fn render_video(
         VideoWriter::create(path, cam.width, cam.height, fps, &VideoSettings::default()).unwrap();
     for (k, p) in poses.iter().enumerate() {
         let ex = extra(k, p);
-        vw.write_frame(
-            rr.frame_with(p.x_p, p.y_p, p.phi_deg, &ex, 77 + k as u64)
-                .unwrap(),
-        )
-        .unwrap();
+        let (open, close) = exposure_span(poses, k, stand.sensor.exposure_s);
+        vw.write_frame(rr.frame_moving(open, close, &ex, 77 + k as u64).unwrap())
+            .unwrap();
     }
     vw.finish().unwrap();
 }
