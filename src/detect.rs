@@ -326,12 +326,14 @@ impl MarkerDetector {
     }
 }
 
-/// Corner movement (px) below which the edge refinement has settled.
-const SETTLED_PX: f64 = 0.02;
+/// Corner movement (px) of a checked pass below which the edge refinement has settled
+/// (the pass after a move this small changes the corners by hundredths of a pixel).
+const SETTLED_PX: f64 = 0.1;
 
-/// Corner movement (px) of the previous pass below which a pass starts on the edges, and
-/// its profiles are checked for flat ends.
-const NEAR_EDGE_PX: f64 = 0.5;
+/// Corner movement (px) of the previous pass below which a pass counts as started on the
+/// edges, and its profiles are checked for flat ends (OpenCV's pixel-level corners are
+/// typically 1-2 px off; a blurred marker's several).
+const NEAR_EDGE_PX: f64 = 3.0;
 
 /// Most edge refinement passes for one marker.
 const MAX_EDGE_PASSES: usize = 6;

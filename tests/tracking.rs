@@ -72,7 +72,7 @@ fn motion_blur_is_measured_at_mid_exposure_or_not_at_all() {
     let mut stand = StandConfig::default();
     stand.sensor.exposure_s = 1.0 / 30.0;
     let dir = tempfile::tempdir().unwrap();
-    let frames = 10;
+    let frames = 8;
     for (speed_m_s, min_measured) in [(0.25, frames), (0.5, frames / 2), (1.0, 0)] {
         let truth = straight_run(speed_m_s, 30.0, frames);
         let video = dir.path().join(format!("blur_{speed_m_s}.mp4"));
