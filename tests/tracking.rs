@@ -431,3 +431,62 @@ fn bad_input_is_named_and_nothing_is_half_written() {
         "{stderr}"
     );
 }
+
+#[test]
+fn the_binary_reports_frames_blurred_past_measurement() {
+    // 1080p, shutter open the whole frame: four frames standing, then 1 m/s (18 px smear,
+    // nearly two border cells): the moving frames are gaps, counted and warned about.
+    let mut stand = StandConfig::default().at_resolution(1920, 1080);
+    stand.sensor.exposure_s = 1.0 / 30.0;
+    let dir = tempfile::tempdir().unwrap();
+    let video = dir.path().join("blur.mp4");
+    let truth: Vec<TruePose> = (0..10)
+        .map(|k| TruePose {
+            time_s: k as f64 / 30.0,
+            x_p: 1.0 + (k.max(4) - 4) as f64 / 30.0,
+            y_p: 1.1,
+            phi_deg: 20.0,
+        })
+        .collect();
+    render_video(&stand, &truth, &|_, _| vec![], &video);
+    let (cam, ground) = write_truth(&stand, dir.path());
+    let (csv, json) = (dir.path().join("run.csv"), dir.path().join("run.json"));
+    let (code, _, err) = omnitrack(&[
+        "track",
+        "--camera",
+        cam.to_str().unwrap(),
+        "--ground",
+        ground.to_str().unwrap(),
+        "--robot",
+        "data/robot.toml",
+        "--out",
+        csv.to_str().unwrap(),
+        "--report",
+        json.to_str().unwrap(),
+        video.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("the marker was seen but not measured"),
+        "{err}"
+    );
+    let report: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let untrusted = report["untrusted_frames"].as_u64().unwrap();
+    let measured = report["measured"].as_u64().unwrap();
+    eprintln!(
+        "blurred run at 1080p: {measured} measured, {untrusted} untrusted, gaps {}",
+        report["gaps"]
+    );
+    // The standing frames are measured (frame 3 opens its shutter still and closes it
+    // moving); the frames at 1 m/s are not, and nothing else is lost.
+    assert!((3..=4).contains(&measured), "{report}");
+    assert_eq!(measured + untrusted, 10, "{report}");
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    for line in rows.lines().skip(1) {
+        let f: Vec<f64> = line.split(',').map(|v| v.parse().unwrap()).collect();
+        let t = &truth[f[0] as usize];
+        let e_mm = 1000.0 * (f[2] - t.x_p).hypot(f[3] - t.y_p);
+        assert!(e_mm < 2.0, "frame {}: {e_mm} mm", f[0]);
+    }
+}
