@@ -30,23 +30,13 @@ fn tracks_a_4k_run_to_2_mm_and_a_tenth_of_a_degree() {
     .unwrap();
     assert_eq!(report.frames, 30);
     assert_eq!(report.measured, 30, "gaps: {:?}", report.gaps);
-    let (mut se, mut sa, mut worst) = (0.0, 0.0, 0.0f64);
-    for s in &samples {
-        let t = &truth[s.frame as usize];
-        let e = (s.x_p - t.x_p).hypot(s.y_p - t.y_p);
-        worst = worst.max(e);
-        se += e * e;
-        sa += dang(s.phi_deg, t.phi_deg).powi(2);
-    }
-    let n = samples.len() as f64;
-    let (pos_rms_mm, phi_rms_deg) = ((se / n).sqrt() * 1000.0, (sa / n).sqrt());
+    let (pos_rms_mm, phi_rms_deg, worst_mm) = errors(&samples, &truth);
     eprintln!(
-        "4K: P {pos_rms_mm:.3} mm RMS (worst {:.3} mm), phi {phi_rms_deg:.4} deg RMS",
-        worst * 1000.0
+        "4K: P {pos_rms_mm:.3} mm RMS (worst {worst_mm:.3} mm), phi {phi_rms_deg:.4} deg RMS"
     );
     assert!(pos_rms_mm < 2.0 && phi_rms_deg < 0.1);
     // No false detection: every measured frame is where the robot really is.
-    assert!(worst < 0.005, "worst position error {worst} m");
+    assert!(worst_mm < 5.0, "worst position error {worst_mm} mm");
 }
 
 /// Position (mm) and heading (deg) RMS errors and the worst position error (mm) of
