@@ -10,7 +10,11 @@ detection), then the whole detection loop, decoding included. Prints one line of
 to stdout: {"frames", "found", "loop_s", "loop_fps", "decode_only_s", "decode_fps",
 "opencv"}.
 
-Usage: track_baseline.py --dictionary DICT_4X4_50 --id 7 [--max-frames N] VIDEO
+With --corners FILE it also writes, after the timing, the wanted marker's corners in
+every frame where it was found (CSV: frame,x0,y0,x1,y1,x2,y2,x3,y3, pixels, OpenCV
+order), so the benchmark can score them against the ground truth.
+
+Usage: track_baseline.py --dictionary DICT_4X4_50 --id 7 [--max-frames N] [--corners F] VIDEO
 """
 import argparse
 import json
@@ -38,6 +42,7 @@ def main():
     ap.add_argument("--dictionary", required=True, help="OpenCV dictionary name, e.g. DICT_4X4_50")
     ap.add_argument("--id", type=int, required=True, help="id of the marker to track")
     ap.add_argument("--max-frames", type=int, default=None, help="stop after N frames")
+    ap.add_argument("--corners", default=None, help="write the marker's corners per frame (CSV)")
     ap.add_argument("video")
     args = ap.parse_args()
     if not os.path.isfile(args.video):
@@ -67,17 +72,28 @@ def main():
     cap = open_video(args.video)
     t0 = time.perf_counter()
     frames = found = 0
+    hits = []
     while frames < max_frames:
         ok, frame = cap.read()
         if not ok:
             break
-        frames += 1
         gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
         corners, ids, _ = detector.detectMarkers(gray)
         if ids is not None and args.id in ids.ravel():
             found += 1
+            i = list(ids.ravel()).index(args.id)
+            hits.append((frames, corners[i].reshape(4, 2)))
+        frames += 1
     loop_s = time.perf_counter() - t0
     cap.release()
+
+    if args.corners:
+        tmp = args.corners + ".tmp"
+        with open(tmp, "w") as f:
+            f.write("frame,x0,y0,x1,y1,x2,y2,x3,y3\n")
+            for k, c in hits:
+                f.write(f"{k}," + ",".join(f"{v:.4f}" for v in c.ravel()) + "\n")
+        os.replace(tmp, args.corners)
 
     if frames == 0:
         fail(f"no frame could be decoded from {args.video}")

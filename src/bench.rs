@@ -9,7 +9,9 @@
 //!   calibrate) on the same rendered 4K board images.
 //! - track: decoding the 4K 30 fps H.264 run video alone with OpenCV (the same OpenCV
 //!   library omnitrack links), `omnitrack track` on it (a child process), and
-//!   bench/track_baseline.py, a Python loop running ArucoDetector on every full frame.
+//!   bench/track_baseline.py, a Python loop running ArucoDetector on every full frame;
+//!   both are also scored against the run's true poses (the Python corners go through
+//!   omnitrack's plane-constrained fit, so only the corners differ).
 //!   It also times libavcodec's H.264 decoder alone (`ffmpeg -f null`, no pixel
 //!   conversion) with one thread and with all cores: the ceiling no reader of every
 //!   frame can pass on this machine, and so the bound on any ratio against the loop.
@@ -209,6 +211,61 @@ pub fn decode_only(video: &Path) -> Result<(usize, f64)> {
     Ok((n, t.elapsed().as_secs_f64()))
 }
 
+/// RMS position (mm) and heading (deg) errors of measured poses (frame, x_p, y_p, phi)
+/// against the true poses of their frames; NaN when nothing was measured.
+fn score(
+    measured: impl Iterator<Item = (usize, f64, f64, f64)>,
+    truth: &[(f64, f64, f64)],
+) -> (f64, f64) {
+    let (mut se, mut sa, mut n) = (0.0, 0.0, 0usize);
+    for (k, x, y, phi) in measured {
+        let Some(t) = truth.get(k) else { continue };
+        se += (x - t.0).powi(2) + (y - t.1).powi(2);
+        sa += crate::trajectory::wrap_deg(phi - t.2).powi(2);
+        n += 1;
+    }
+    let n = n as f64;
+    ((se / n).sqrt() * 1000.0, (sa / n).sqrt())
+}
+
+/// The robot's poses (frame, x_p, y_p, phi) from the Python baseline's corners CSV
+/// (frame,x0,y0,...,y3), through the same plane-constrained fit omnitrack uses, so that
+/// only the corners differ.
+fn python_poses(
+    path: &Path,
+    camera: &crate::camera::Camera,
+    ground: &crate::floor::Ground,
+    robot: &crate::robot::RobotSpec,
+) -> Result<Vec<(usize, f64, f64, f64)>> {
+    let mut proj = crate::floor::PlaneProjector::new(camera, ground)?;
+    let mut buf = Vec::with_capacity(4);
+    let mut out = Vec::new();
+    let mut rd =
+        csv::Reader::from_path(path).with_context(|| format!("{}: cannot read", path.display()))?;
+    for (line, rec) in rd.records().enumerate() {
+        let rec = rec.with_context(|| format!("{}: line {}", path.display(), line + 2))?;
+        let v: Vec<f64> = rec
+            .iter()
+            .map(|f| f.parse::<f64>())
+            .collect::<Result<_, _>>()
+            .with_context(|| format!("{}: line {}: not a number", path.display(), line + 2))?;
+        if v.len() != 9 {
+            bail!("{}: line {}: expected 9 fields", path.display(), line + 2);
+        }
+        let c = [(v[1], v[2]), (v[3], v[4]), (v[5], v[6]), (v[7], v[8])];
+        let pose = crate::floor::planar_marker_pose(
+            &mut proj,
+            &c,
+            robot.marker_size_m,
+            robot.marker_height_m,
+            &mut buf,
+        )?;
+        let (x, y, phi) = robot.body_pose(pose.x_m, pose.y_m, pose.yaw_deg);
+        out.push((v[0] as usize, x, y, phi));
+    }
+    Ok(out)
+}
+
 /// Decodes a video with the ffmpeg command line and discards the frames (`-f null`: no
 /// pixel conversion, no output); `threads` 0 lets libavcodec use every core. Returns the
 /// best wall time of [`RUNS`] runs, in seconds.
@@ -317,23 +374,30 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         "run_{}x{}_{}.mp4",
         o.resolution.0, o.resolution.1, o.count
     ));
+    // The run's true poses (deterministic: also when the video is already there).
+    let ride = &crate::sim::vehicle::paper_ride_types()[3];
+    let specs = crate::sim::vehicle::group_run_specs(
+        ride,
+        false,
+        1,
+        4,
+        &crate::sim::vehicle::GroupOptions::default(),
+    );
+    let poses = crate::sim::vehicle::simulate_run(
+        &crate::sim::vehicle::VehicleParams::default(),
+        &specs[0],
+    )?;
+    let truth: Vec<(f64, f64, f64)> = (0..o.count)
+        .map(|k| {
+            let p = &poses[k.min(poses.len() - 1)];
+            (p.x_p, p.y_p, p.phi_deg)
+        })
+        .collect();
     if !video.exists() {
         eprintln!(
             "rendering a {}-frame {}x{} 30 fps run video ...",
             o.count, o.resolution.0, o.resolution.1
         );
-        let ride = &crate::sim::vehicle::paper_ride_types()[3];
-        let specs = crate::sim::vehicle::group_run_specs(
-            ride,
-            false,
-            1,
-            4,
-            &crate::sim::vehicle::GroupOptions::default(),
-        );
-        let poses = crate::sim::vehicle::simulate_run(
-            &crate::sim::vehicle::VehicleParams::default(),
-            &specs[0],
-        )?;
         let cam = stand.camera();
         let map = std::sync::Arc::new(RayMap::new(&cam)?);
         let mut rr = crate::sim::run_video::RunRenderer::new(
@@ -353,9 +417,8 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
             30.0,
             &crate::sim::video::VideoSettings::default(),
         )?;
-        for k in 0..o.count {
-            let p = &poses[k.min(poses.len() - 1)];
-            vw.write_frame(rr.frame(p.x_p, p.y_p, p.phi_deg, k as u64)?)?;
+        for (k, p) in truth.iter().enumerate() {
+            vw.write_frame(rr.frame(p.0, p.1, p.2, k as u64)?)?;
         }
         vw.finish()?;
     }
@@ -395,10 +458,28 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
             .arg(&robot.dictionary)
             .arg("--id")
             .arg(robot.marker_id.to_string())
+            .arg("--corners")
+            .arg(o.out.join("python_corners.csv"))
             .arg(&video),
         "bench/track_baseline.py",
     )?;
     let py = json_line(&py_out, "track_baseline.py")?;
+    let ours_acc = score(
+        crate::trajectory::read_run_csv(&o.out.join("run.csv"))?
+            .iter()
+            .map(|s| (s.frame as usize, s.x_p, s.y_p, s.phi_deg)),
+        &truth,
+    );
+    let py_acc = score(
+        python_poses(
+            &o.out.join("python_corners.csv"),
+            &stand.camera(),
+            &stand.true_ground(),
+            &robot,
+        )?
+        .into_iter(),
+        &truth,
+    );
     let ceiling_1_s = ffmpeg_decode_s(&video, 1)?;
     let ceiling_s = ffmpeg_decode_s(&video, 0)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -415,27 +496,35 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         "tracking a {frames}-frame {}x{} 30 fps H.264 run video ({cores} cores)",
         o.resolution.0, o.resolution.1
     )?;
-    writeln!(s, "| contender | frames/s | measured frames |")?;
-    writeln!(s, "|---|---:|---:|")?;
     writeln!(
         s,
-        "| libavcodec decoding alone, 1 thread, no conversion (ffmpeg -f null) | {ceiling_1_fps:.1} | - |"
+        "| contender | frames/s | measured frames | P error RMS (mm) | phi error RMS (deg) |"
+    )?;
+    writeln!(s, "|---|---:|---:|---:|---:|")?;
+    writeln!(
+        s,
+        "| libavcodec decoding alone, 1 thread, no conversion (ffmpeg -f null) | {ceiling_1_fps:.1} | - | - | - |"
     )?;
     writeln!(
         s,
-        "| libavcodec decoding alone, all cores, no conversion (the ceiling) | {ceiling_fps:.1} | - |"
-    )?;
-    writeln!(s, "| OpenCV decoding alone (baseline) | {dec_fps:.1} | - |")?;
-    writeln!(
-        s,
-        "| omnitrack track (whole process, wall time) | {ours_fps:.1} | {} |",
-        rep["measured"]
+        "| libavcodec decoding alone, all cores, no conversion (the ceiling) | {ceiling_fps:.1} | - | - | - |"
     )?;
     writeln!(
         s,
-        "| Python ArucoDetector on every full frame (opencv-contrib-python {}) | {py_fps:.1} | {} |",
+        "| OpenCV decoding alone (baseline) | {dec_fps:.1} | - | - | - |"
+    )?;
+    writeln!(
+        s,
+        "| omnitrack track (whole process, wall time) | {ours_fps:.1} | {} | {:.3} | {:.4} |",
+        rep["measured"], ours_acc.0, ours_acc.1
+    )?;
+    writeln!(
+        s,
+        "| Python ArucoDetector on every full frame (opencv-contrib-python {}), corners through omnitrack's plane fit | {py_fps:.1} | {} | {:.3} | {:.4} |",
         py["opencv"].as_str().unwrap_or("?"),
-        py["found"]
+        py["found"],
+        py_acc.0,
+        py_acc.1
     )?;
     writeln!(
         s,
