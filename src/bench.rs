@@ -282,6 +282,23 @@ pub fn ffmpeg_decode_s(video: &Path, threads: usize) -> Result<f64> {
     Ok(secs)
 }
 
+/// The `omnitrack track` command on `video` with the camera, floor frame and robot
+/// `files`, writing the trajectory to `csv` in the working folder.
+fn track_command(o: &BenchOptions, files: &[&PathBuf; 3], video: &Path, csv: &str) -> Command {
+    let mut cmd = Command::new(&o.omnitrack);
+    cmd.arg("track")
+        .arg("--camera")
+        .arg(files[0])
+        .arg("--ground")
+        .arg(files[1])
+        .arg("--robot")
+        .arg(files[2])
+        .arg("--out")
+        .arg(o.out.join(csv))
+        .arg(video);
+    cmd
+}
+
 /// Peak memory of `omnitrack track` on `video` and on a copy four times as long:
 /// (MiB on the video, frames of the long copy, MiB on it, its frames per second), or
 /// None where peak memory cannot be read (not unix).
@@ -320,18 +337,10 @@ fn track_memory(
             tmp.commit()?;
         }
         let track = |v: &Path, csv: &str| {
-            let mut cmd = Command::new(&o.omnitrack);
-            cmd.arg("track")
-                .arg("--camera")
-                .arg(files[0])
-                .arg("--ground")
-                .arg(files[1])
-                .arg("--robot")
-                .arg(files[2])
-                .arg("--out")
-                .arg(o.out.join(csv))
-                .arg(v);
-            run_peak_rss(&mut cmd, "omnitrack track (memory)")
+            run_peak_rss(
+                &mut track_command(o, files, v, csv),
+                "omnitrack track (memory)",
+            )
         };
         let (_, short_mib) = track(video, "run_memory.csv")?;
         let (long_s, long_mib) = track(&long, "run_x4.csv")?;
@@ -368,8 +377,9 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
     )?;
     let cam_file = o.out.join("camera.yaml");
     let ground_file = o.out.join("ground.yaml");
-    stand.camera().save(&cam_file)?;
-    stand.true_ground().save(&ground_file)?;
+    let (camera, ground) = (stand.camera(), stand.true_ground());
+    camera.save(&cam_file)?;
+    ground.save(&ground_file)?;
     let video = o.out.join(format!(
         "run_{}x{}_{}.mp4",
         o.resolution.0, o.resolution.1, o.count
@@ -398,10 +408,9 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
             "rendering a {}-frame {}x{} 30 fps run video ...",
             o.count, o.resolution.0, o.resolution.1
         );
-        let cam = stand.camera();
-        let map = std::sync::Arc::new(RayMap::new(&cam)?);
+        let map = std::sync::Arc::new(RayMap::new(&camera)?);
         let mut rr = crate::sim::run_video::RunRenderer::new(
-            &cam,
+            &camera,
             map,
             stand.floor_to_camera(),
             vec![stand.floor()],
@@ -412,8 +421,8 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         )?;
         let mut vw = crate::sim::video::VideoWriter::create(
             &video,
-            cam.width,
-            cam.height,
+            camera.width,
+            camera.height,
             30.0,
             &crate::sim::video::VideoSettings::default(),
         )?;
@@ -432,25 +441,15 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         .into_iter()
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .ok_or_else(|| anyhow!("no decode run"))?;
-    let (ours_s, ours_out) = run_timed(
-        Command::new(&o.omnitrack)
-            .arg("track")
-            .arg("--camera")
-            .arg(&cam_file)
-            .arg("--ground")
-            .arg(&ground_file)
-            .arg("--robot")
-            .arg(&robot_file)
-            .arg("--out")
-            .arg(o.out.join("run.csv"))
+    let files = [&cam_file, &ground_file, &robot_file];
+    let (ours_s, _) = run_timed(
+        track_command(o, &files, &video, "run.csv")
             .arg("--report")
-            .arg(o.out.join("run.json"))
-            .arg(&video),
+            .arg(o.out.join("run.json")),
         "omnitrack track",
     )?;
     let rep: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(o.out.join("run.json"))?)?;
-    let _ = ours_out;
     let (_, py_out) = run_timed(
         Command::new(&o.python)
             .arg(o.scripts.join("track_baseline.py"))
@@ -471,19 +470,13 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         &truth,
     );
     let py_acc = score(
-        python_poses(
-            &o.out.join("python_corners.csv"),
-            &stand.camera(),
-            &stand.true_ground(),
-            &robot,
-        )?
-        .into_iter(),
+        python_poses(&o.out.join("python_corners.csv"), &camera, &ground, &robot)?.into_iter(),
         &truth,
     );
     let ceiling_1_s = ffmpeg_decode_s(&video, 1)?;
     let ceiling_s = ffmpeg_decode_s(&video, 0)?;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let memory = track_memory(o, &video, &[&cam_file, &ground_file, &robot_file])?;
+    let memory = track_memory(o, &video, &files)?;
     let dec_fps = frames as f64 / dec_s;
     let ceiling_fps = frames as f64 / ceiling_s;
     let ceiling_1_fps = frames as f64 / ceiling_1_s;

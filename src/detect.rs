@@ -261,9 +261,8 @@ impl MarkerDetector {
                 c[k] = (q.x as f64, q.y as f64);
             }
             if self.opts.subpixel {
-                // Twice: the first pass starts from OpenCV's pixel-level quad, the second
-                // centres every intensity profile on the edge found by the first.
-                // Passes centred on the edges found by the one before, until the corners
+                // The first pass starts from OpenCV's pixel-level quad; then passes
+                // centred on the edges found by the one before, until the corners
                 // settle (two passes as a rule; a few more where blur put the start far
                 // off). Profiles are checked for flat ends once a pass starts on the edges,
                 // and only a checked pass gives the corners.

@@ -289,13 +289,16 @@ impl RunRenderer {
                 self.exposure_sum.clear();
                 self.exposure_sum.resize(rw * rh, 0.0);
             }
+            // The scene once per frame; only the plate's pose changes between renders.
+            let plate = self.statics.len();
+            let mut objects = self.statics.clone();
+            objects.push(PlanarObject {
+                pose: poses[0],
+                surface: self.plate.clone(),
+            });
+            objects.extend_from_slice(extra);
             for pose in &poses {
-                let mut objects = self.statics.clone();
-                objects.push(PlanarObject {
-                    pose: *pose,
-                    surface: self.plate.clone(),
-                });
-                objects.extend_from_slice(extra);
+                objects[plate].pose = *pose;
                 render_linear(
                     &self.map,
                     &objects,
