@@ -3,43 +3,23 @@
 //! One overhead camera, calibrated with a ChArUco board, measures the floor-frame pose
 //! (x_p, y_p, phi) of an ArUco marker on a robot in every video frame; an A0 sheet of six
 //! markers checks the stand's accuracy; run statistics reproduce the paper's Table 4.
-//! Every module owns one concern; `main.rs` only parses arguments and calls in here.
+//! Frames, signs and the statistics' definitions: docs/conventions.md.
 //!
-//! - Camera and calibration: [`camera`], [`board`], [`calibrate`], [`undistort`].
-//! - Markers and geometry: [`detect`], [`edges`], [`floor`], [`robot`], [`sheet`].
-//! - Measurement: [`track`], [`check`], [`trajectory`].
-//! - Statistics and reports: [`kinematics`], [`stats`], [`manifest`], [`process`],
-//!   [`report`], [`draw`], [`mod@print`].
-//! - The simulated stand: [`sim`], [`demo`], [`mod@bench`].
-//! - Plumbing: [`cli`], [`io`], [`progress`].
+//! One folder per pipeline stage; each may use only the folders before it in this list
+//! (checked by tests/architecture.rs), except `sim`, which may use `io` and `model` only.
 
 #![warn(missing_docs)]
 
-pub mod bench;
-pub mod board;
-pub mod calibrate;
-pub mod camera;
-pub mod check;
-pub mod cli;
-pub mod demo;
-pub mod detect;
-pub mod draw;
-pub mod edges;
-pub mod floor;
-pub mod io;
-pub mod kinematics;
-pub mod manifest;
-pub mod print;
-pub mod process;
-pub mod progress;
-pub mod report;
-pub mod robot;
-pub mod sheet;
-pub mod sim;
-pub mod stats;
-pub mod track;
-pub mod trajectory;
-pub mod undistort;
+pub mod app;
+pub mod calib; // camera calibration, floor frame from a sheet or board, undistortion
+pub mod check; // the A0 sheet accuracy check
+pub mod detect; // ArUco detection, edge-based corners, pixels to rays
+pub mod io; // atomic writes, TOML, media input, progress
+pub mod model; // camera, floor frame, targets, kinematics, trajectories, manifests
+pub mod report; // tables, plots, field map, printables, drawing canvas
+pub mod sim; // the simulated stand with exact ground truth (judge: uses io, model only)
+pub mod stats; // per-run and per-group statistics (Table 4)
+pub mod track; // plane-constrained pose, per-frame tracker, runs // the commands, process, demo, benchmarks
 
 /// Silences OpenCV's and FFmpeg's own console logging (warnings about a corrupt file
 /// would otherwise precede omnitrack's one-line error). Call once at start-up, before

@@ -1,7 +1,7 @@
-//! omnitrack command line: parses arguments and calls the library (see `omnitrack::cli`).
+//! omnitrack command line: parses arguments and calls the library (see `omnitrack::app::cli`).
 
 use clap::{Parser, Subcommand};
-use omnitrack::cli;
+use omnitrack::app::cli;
 
 /// Vision-based trajectory measurement stand: calibrate an overhead camera with a ChArUco
 /// board, track the ArUco marker on a robot, check accuracy with an A0 marker sheet, and

@@ -1,9 +1,9 @@
 //! Calibration against ground truth (rendered views through a known camera) and on the
 //! real caliscope webcam videos.
 
-use omnitrack::board::{Board, BoardSpec};
-use omnitrack::calibrate::{self, CalibOptions, View};
-use omnitrack::camera::Camera;
+use omnitrack::calib::{self, CalibOptions, View};
+use omnitrack::model::camera::Camera;
+use omnitrack::model::targets::board::{Board, BoardSpec};
 use omnitrack::sim::render::RayMap;
 use omnitrack::sim::stand::{render_board_view, StandConfig};
 use std::path::Path;
@@ -24,7 +24,7 @@ fn max_projection_difference(truth: &Camera, est: &Camera) -> f64 {
         }
     }
     let mut rays = Vec::new();
-    truth.undistort_to_normalized(&pts, &mut rays).unwrap();
+    omnitrack::detect::rays::undistort_to_normalized(truth, &pts, &mut rays).unwrap();
     let diffs = |w: &Vector3<f64>| -> Vec<f64> {
         let r: Matrix3<f64> = *Rotation3::from_scaled_axis(*w).matrix();
         pts.iter()
@@ -77,15 +77,14 @@ fn rendered_views_recover_the_true_camera() {
         .enumerate()
         .map(|(k, p)| {
             let img = render_board_view(&stand, &map, &board.layout, p, 100 + k as u64).unwrap();
-            calibrate::detect_view(&board, &img, &format!("view {k}")).unwrap()
+            calib::detect_view(&board, &img, &format!("view {k}")).unwrap()
         })
         .collect();
     let usable: Vec<View> = views.into_iter().filter(|v| v.ids.len() >= 8).collect();
     assert!(usable.len() >= 20, "only {} usable views", usable.len());
     let size = opencv::core::Size::new(1920, 1080);
-    let cal =
-        calibrate::calibrate_views(&board.spec, usable, size, vec![], &CalibOptions::default())
-            .unwrap();
+    let cal = calib::calibrate_views(&board.spec, usable, size, vec![], &CalibOptions::default())
+        .unwrap();
     let c = &cal.camera;
     eprintln!("coverage {}", cal.report.coverage);
     let (efx, efy) = ((c.fx / truth.fx - 1.0).abs(), (c.fy / truth.fy - 1.0).abs());
@@ -104,10 +103,10 @@ fn rendered_views_recover_the_true_camera() {
     assert!(cal.report.rms_px < 0.2, "rms {}", cal.report.rms_px);
 }
 
-fn calibrate_caliscope(name: &str) -> calibrate::Calibration {
+fn calibrate_caliscope(name: &str) -> calib::Calibration {
     let spec = BoardSpec::load(Path::new("data/caliscope/board.toml")).unwrap();
     let video = format!("data/caliscope/{name}.mp4");
-    calibrate::calibrate_inputs(&spec, &[video.into()], &CalibOptions::default()).unwrap()
+    calib::calibrate_inputs(&spec, &[video.into()], &CalibOptions::default()).unwrap()
 }
 
 #[test]
@@ -164,7 +163,7 @@ fn one_bad_view_does_not_ruin_the_calibration() {
         .enumerate()
         .map(|(k, p)| {
             let img = render_board_view(&stand, &map, &board.layout, p, k as u64).unwrap();
-            calibrate::detect_view(&board, &img, &format!("view {k}")).unwrap()
+            calib::detect_view(&board, &img, &format!("view {k}")).unwrap()
         })
         .filter(|v| v.ids.len() >= 8)
         .collect();
@@ -175,8 +174,7 @@ fn one_bad_view_does_not_ruin_the_calibration() {
     let bad = views[3].name.clone();
     let size = opencv::core::Size::new(1280, 720);
     let cal =
-        calibrate::calibrate_views(&board.spec, views, size, vec![], &CalibOptions::default())
-            .unwrap();
+        calib::calibrate_views(&board.spec, views, size, vec![], &CalibOptions::default()).unwrap();
     let r = &cal.report;
     let rej = r
         .views_rejected

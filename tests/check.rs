@@ -3,7 +3,7 @@
 //! caught, and bad images are reported, not crashed on.
 
 use omnitrack::check::check_images;
-use omnitrack::sheet::SheetSpec;
+use omnitrack::model::targets::sheet::SheetSpec;
 use omnitrack::sim::dataset::{render_sheets, sheet_placements, true_sheet, SheetPlacement};
 use omnitrack::sim::render::RayMap;
 use omnitrack::sim::stand::StandConfig;
@@ -27,7 +27,7 @@ fn sheet_check_at_4k_across_the_field() {
     // The floor frame from the true sheet at the origin, through the true camera.
     let ground_img = render_sheets(&stand, &map, &[(&sheet, origin)], 1).unwrap();
     let ground =
-        omnitrack::floor::ground_from_sheet(&cam, &sheet, &[("ground".into(), ground_img)])
+        omnitrack::calib::floor::ground_from_sheet(&cam, &sheet, &[("ground".into(), ground_img)])
             .unwrap();
     let cc = (ground.camera_centre_m() - stand.true_ground().camera_centre_m()).norm();
     assert!(cc < 0.003, "camera centre off by {cc} m");
@@ -84,7 +84,8 @@ fn sheet_check_at_4k_across_the_field() {
         for m in &img.markers {
             let t = truth.markers.iter().find(|t| t.id == m.id).unwrap();
             worst_m = worst_m.max((m.x_m - t.x_m).hypot(m.y_m - t.y_m));
-            worst_deg = worst_deg.max(omnitrack::trajectory::wrap_deg(m.yaw_deg - t.yaw_deg).abs());
+            worst_deg =
+                worst_deg.max(omnitrack::model::trajectory::wrap_deg(m.yaw_deg - t.yaw_deg).abs());
         }
     }
     eprintln!(
@@ -225,7 +226,8 @@ fn floor_frame_from_a_board_lying_on_the_floor() {
     let stand = StandConfig::default().at_resolution(1920, 1080);
     let cam = stand.camera();
     let map = RayMap::new(&cam).unwrap();
-    let board = omnitrack::board::Board::load(Path::new("calib/board.toml")).unwrap();
+    let board =
+        omnitrack::model::targets::board::Board::load(Path::new("calib/board.toml")).unwrap();
     let (_, h) = board.spec.size_m();
     // Face up in the middle of the field, its bottom-left outer corner at (x0, y0): board x
     // along floor x, board y (down the printed rows) along floor -y, board z into the floor.
@@ -251,9 +253,12 @@ fn floor_frame_from_a_board_lying_on_the_floor() {
         seed: 8,
     };
     let img = render_still(&cam, &map, &objects, &stand.floor_to_camera(), &opts).unwrap();
-    let g =
-        omnitrack::floor::ground_from_board(&cam, &board, &[("board_on_floor.png".into(), img)])
-            .unwrap();
+    let g = omnitrack::calib::floor::ground_from_board(
+        &cam,
+        &board,
+        &[("board_on_floor.png".into(), img)],
+    )
+    .unwrap();
     let truth = stand.true_ground();
     // The board's floor frame is the true one shifted to (x0, y0).
     let centre_err = (g.camera_centre_m()

@@ -1,9 +1,9 @@
 //! The other lens models and undistortion, against rendered ground truth.
 
 use nalgebra::Vector3;
-use omnitrack::board::Board;
-use omnitrack::calibrate::{self, CalibOptions, View};
-use omnitrack::camera::{Camera, LensModel};
+use omnitrack::calib::{self, CalibOptions, View};
+use omnitrack::model::camera::{Camera, LensModel};
+use omnitrack::model::targets::board::Board;
 use omnitrack::sim::render::RayMap;
 use omnitrack::sim::stand::{render_board_view, StandConfig};
 use std::path::Path;
@@ -16,7 +16,7 @@ fn views(stand: &StandConfig, n: usize) -> (Board, Vec<View>) {
         .iter()
         .enumerate()
         .map(|(k, p)| {
-            calibrate::detect_view(
+            calib::detect_view(
                 &board,
                 &render_board_view(stand, &map, &board.layout, p, k as u64).unwrap(),
                 &format!("v{k}"),
@@ -44,7 +44,7 @@ fn fisheye_and_rational_models_recover_their_cameras() {
         model: LensModel::Fisheye,
         ..CalibOptions::default()
     };
-    let cal = calibrate::calibrate_views(
+    let cal = calib::calibrate_views(
         &board.spec,
         v,
         opencv::core::Size::new(1280, 720),
@@ -75,7 +75,7 @@ fn fisheye_and_rational_models_recover_their_cameras() {
         model: LensModel::Rational,
         ..CalibOptions::default()
     };
-    let cal = calibrate::calibrate_views(
+    let cal = calib::calibrate_views(
         &board.spec,
         v,
         opencv::core::Size::new(1280, 720),
@@ -131,7 +131,7 @@ impl FisheyeStand {
                     &opts,
                 )
                 .unwrap();
-                calibrate::detect_view(&board, &img, &format!("f{k}")).unwrap()
+                calib::detect_view(&board, &img, &format!("f{k}")).unwrap()
             })
             .filter(|v| v.ids.len() >= 8)
             .collect();
@@ -149,13 +149,13 @@ fn undistorted_image_is_a_pinhole_image() {
     let board = Board::load(Path::new("calib/board.toml")).unwrap();
     let pose = stand.calibration_poses(board.spec.size_m(), 6, 4)[1];
     let img = render_board_view(&stand, &map, &board.layout, &pose, 1).unwrap();
-    let maps = omnitrack::undistort::UndistortMaps::new(&cam, 0.0).unwrap();
+    let maps = omnitrack::calib::undistort::UndistortMaps::new(&cam, 0.0).unwrap();
     let mut und = opencv::core::Mat::default();
     maps.apply(&img, &mut und).unwrap();
     use opencv::prelude::*;
     assert_eq!((und.cols(), und.rows()), (1280, 720));
-    let k = omnitrack::camera::mat_to_vec(&maps.new_camera_matrix);
-    let view = calibrate::detect_view(&board, &und, "und").unwrap();
+    let k = omnitrack::model::camera::mat_to_vec(&maps.new_camera_matrix);
+    let view = calib::detect_view(&board, &und, "und").unwrap();
     assert!(view.ids.len() > 20);
     let mut se = 0.0;
     for (id, c) in view.ids.iter().zip(&view.corners_px) {

@@ -2,7 +2,7 @@
 //! find the floor, check, track every run, statistics; the measured Table 4 must match
 //! the Table 4 of the true trajectories.
 
-use omnitrack::demo::{run_demo, DemoOptions};
+use omnitrack::app::demo::{run_demo, DemoOptions};
 use omnitrack::sim::dataset::SimConfig;
 
 #[test]

@@ -2,7 +2,7 @@
 //! and the same seed gives the same bytes.
 
 use nalgebra::Vector3;
-use omnitrack::board::Board;
+use omnitrack::model::targets::board::Board;
 use omnitrack::sim::dataset::{simulate, SimConfig};
 use omnitrack::sim::render::{
     render_still, rot_x, rot_y, PlanarObject, Pose, RayMap, Sensor, StillOptions,
@@ -133,7 +133,7 @@ fn charuco_corners_of_a_rendered_board_are_within_a_tenth_of_a_pixel() {
         let img =
             omnitrack::sim::stand::render_board_view(&stand, &map, &board.layout, p, k as u64)
                 .unwrap();
-        let view = omnitrack::calibrate::detect_view(&board, &img, "v").unwrap();
+        let view = omnitrack::calib::detect_view(&board, &img, "v").unwrap();
         for (id, c) in view.ids.iter().zip(&view.corners_px) {
             let (bx, by) = board.spec.corner_m(*id as usize);
             let (u, v) = cam.project_camera_point(&p.apply(&Vector3::new(bx, by, 0.0)));

@@ -3,12 +3,13 @@
 
 mod common;
 use common::*;
-use omnitrack::detect::{dictionary_by_name, DetectorOptions, MarkerDetector};
-use omnitrack::floor::{planar_marker_pose, pnp_marker_pose, PlaneProjector};
+use omnitrack::detect::{DetectorOptions, MarkerDetector};
+use omnitrack::model::targets::dictionary::dictionary_by_name;
 use omnitrack::sim::render::{render_still, rot_z, PlanarObject, Pose, RayMap, StillOptions};
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::surfaces::MarkerSurface;
 use omnitrack::sim::vehicle::TruePose;
+use omnitrack::track::plane::{planar_marker_pose, pnp_marker_pose, PlaneProjector};
 use omnitrack::track::{track, FrameSource, TrackOptions};
 use std::path::Path;
 use std::sync::Arc;
@@ -41,7 +42,10 @@ fn tracks_a_4k_run_to_2_mm_and_a_tenth_of_a_degree() {
 
 /// Position (mm) and heading (deg) RMS errors and the worst position error (mm) of
 /// tracked samples against the true poses of their frames.
-fn errors(samples: &[omnitrack::trajectory::PoseSample], truth: &[TruePose]) -> (f64, f64, f64) {
+fn errors(
+    samples: &[omnitrack::model::trajectory::PoseSample],
+    truth: &[TruePose],
+) -> (f64, f64, f64) {
     let (mut se, mut sa, mut worst) = (0.0, 0.0, 0.0f64);
     for s in samples {
         let t = &truth[s.frame as usize];
@@ -109,7 +113,7 @@ fn plane_constrained_fit_beats_solvepnp() {
     let map = Arc::new(RayMap::new(&cam).unwrap());
     let robot = robot();
     let dict = dictionary_by_name(&robot.dictionary).unwrap();
-    let bits = omnitrack::detect::marker_bits(&dict, robot.marker_id).unwrap();
+    let bits = omnitrack::model::targets::dictionary::marker_bits(&dict, robot.marker_id).unwrap();
     let mut det = MarkerDetector::new(&dict, DetectorOptions::default()).unwrap();
     det.set_camera(&cam).unwrap();
     let mut proj = PlaneProjector::new(&cam, &ground).unwrap();
@@ -255,13 +259,15 @@ fn hidden_or_leaving_marker_gives_gaps_not_wrong_poses() {
     let cam = stand.camera();
     let rr_corners = |p: &omnitrack::sim::vehicle::TruePose| {
         let (mx, my, myaw) = robot.marker_pose(p.x_p, p.y_p, p.phi_deg);
-        omnitrack::sheet::marker_corners(mx, my, robot.marker_size_m, myaw).map(|(x, y)| {
-            cam.project_camera_point(
-                &stand
-                    .floor_to_camera()
-                    .apply(&nalgebra::Vector3::new(x, y, h)),
-            )
-        })
+        omnitrack::model::targets::sheet::marker_corners(mx, my, robot.marker_size_m, myaw).map(
+            |(x, y)| {
+                cam.project_camera_point(
+                    &stand
+                        .floor_to_camera()
+                        .apply(&nalgebra::Vector3::new(x, y, h)),
+                )
+            },
+        )
     };
     for s in &samples {
         let t = &truth[s.frame as usize];

@@ -1,4 +1,4 @@
-//! Plot builders on top of `crate::draw`: data in, [`Canvas`] out (user unit = CSS pixel;
+//! Plot builders on top of `crate::report::canvas`: data in, [`Canvas`] out (user unit = CSS pixel;
 //! write with `WriteOptions::screen(2.0)` for a sharp PNG). They depend on no other
 //! omnitrack module.
 //!
@@ -11,7 +11,7 @@
 //! The axes helper ([`axes`], [`nice_ticks`], [`add_legend`]) is public for other plots.
 //! Plot coordinates are x right, y up; the canvas' y points down and [`Axes::map`] flips.
 
-use crate::draw::{text_width, Anchor, Canvas, Pt, Rgb, Stroke, Text};
+use crate::report::canvas::{text_width, Anchor, Canvas, Pt, Rgb, Stroke, Text};
 
 /// Distinct series colours (Tableau 10).
 pub const PALETTE: [Rgb; 10] = [
@@ -950,7 +950,7 @@ pub fn field_map(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::draw::Item;
+    use crate::report::canvas::Item;
 
     fn texts(c: &Canvas) -> Vec<String> {
         c.items

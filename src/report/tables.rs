@@ -9,8 +9,8 @@
 //! Markdown and LaTeX print 2 decimals, as the paper; CSV and JSON print every value in
 //! full (shortest representation that reads back exactly), so they round-trip unchanged.
 
-use crate::kinematics::{forward, DriveSpeeds, TABLE2};
-use crate::manifest::{fmt_angle_deg, Group};
+use crate::model::kinematics::{forward, DriveSpeeds, TABLE2};
+use crate::model::manifest::{fmt_angle_deg, Group};
 use crate::stats::{GroupStats, RunStats};
 use anyhow::{anyhow, bail, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -715,7 +715,7 @@ pub fn table2_markdown(groups: &[GroupReport]) -> String {
         };
         let diff = g
             .obtained_angle_mean_deg
-            .map(|m| crate::trajectory::wrap_deg(m - g.expected_angle_deg));
+            .map(|m| crate::model::trajectory::wrap_deg(m - g.expected_angle_deg));
         let _ = writeln!(
             s,
             "| {} | {} | {} | {} | {} | {} | {} | {} | {}/{} |",
@@ -736,7 +736,7 @@ pub fn table2_markdown(groups: &[GroupReport]) -> String {
 
 /// Text for `omnitrack kinematics --table2`: the paper's Table 2 (drive speeds, expected
 /// angle as printed, the simulation's obtained angle) beside the exact angle and speed
-/// computed by [`crate::kinematics::forward`].
+/// computed by [`crate::model::kinematics::forward`].
 pub fn kinematics_table2_text() -> String {
     let mut s = String::new();
     s.push_str(

@@ -13,17 +13,17 @@
 //! DIR/truth/runs.toml                       manifest of the true trajectories
 //! ```
 
-use crate::board::{Board, BoardSpec};
-use crate::manifest::{Defaults, Group, Manifest};
-use crate::robot::RobotSpec;
-use crate::sheet::SheetSpec;
+use crate::model::manifest::{Defaults, Group, Manifest};
+use crate::model::targets::board::{Board, BoardSpec};
+use crate::model::targets::robot::RobotSpec;
+use crate::model::targets::sheet::SheetSpec;
+use crate::model::trajectory::PoseSample;
 use crate::sim::render::{render_still, rot_z, PlanarObject, Pose, RayMap, StillOptions};
 use crate::sim::run_video::{exposure_span, RobotLook, RunRenderer};
 use crate::sim::stand::{render_board_view, StandConfig};
 use crate::sim::surfaces::{MarkerSurface, PlacedMarker, PAPER};
 use crate::sim::vehicle::{self, GroupOptions, VehicleParams};
 use crate::sim::video::{VideoSettings, VideoWriter};
-use crate::trajectory::PoseSample;
 use anyhow::{bail, Context, Result};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -167,7 +167,7 @@ pub fn sheet_placements(sheet: &SheetSpec, n: usize, field_m: (f64, f64)) -> Vec
 
 /// The sheet as a renderable surface.
 pub fn sheet_object(sheet: &SheetSpec, placement: &SheetPlacement) -> Result<PlanarObject> {
-    let dict = crate::detect::dictionary_by_name(&sheet.dictionary)?;
+    let dict = crate::model::targets::dictionary::dictionary_by_name(&sheet.dictionary)?;
     let markers = sheet
         .markers
         .iter()
@@ -176,7 +176,7 @@ pub fn sheet_object(sheet: &SheetSpec, placement: &SheetPlacement) -> Result<Pla
                 centre_m: (m.x_m, m.y_m),
                 size_m: m.size_m,
                 yaw_deg: m.yaw_deg,
-                bits: crate::detect::marker_bits(&dict, m.id)?,
+                bits: crate::model::targets::dictionary::marker_bits(&dict, m.id)?,
             })
         })
         .collect::<Result<Vec<_>>>()?;
@@ -301,7 +301,7 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
 
     // Calibration views.
     let poses = stand.calibration_poses(board.spec.size_m(), cfg.calib_views, cfg.seed ^ 0xCA1B);
-    let bar = crate::progress::bar(poses.len() as u64, "calibration views", progress);
+    let bar = crate::io::progress::bar(poses.len() as u64, "calibration views", progress);
     for (k, p) in poses.iter().enumerate() {
         let img = render_board_view(
             &stand,
@@ -379,7 +379,7 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
     let mut total_frames = 0;
     let mut runs = 0;
     let n_runs = rides.len() * 2 * cfg.runs_per_group;
-    let bar = crate::progress::bar(n_runs as u64, "run videos", progress);
+    let bar = crate::io::progress::bar(n_runs as u64, "run videos", progress);
     for (ri, ride) in rides.iter().enumerate() {
         for correction in [false, true] {
             let specs = vehicle::group_run_specs(
@@ -416,7 +416,7 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
                         residual_mm: 0.0,
                     })
                     .collect();
-                crate::trajectory::write_run_csv(
+                crate::model::trajectory::write_run_csv(
                     &dir.join(format!("truth/runs/{name}.csv")),
                     &samples,
                 )?;
@@ -448,13 +448,13 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
         },
         groups: video_groups,
     };
-    crate::manifest::write_manifest(&dir.join("runs.toml"), &videos)?;
+    crate::model::manifest::write_manifest(&dir.join("runs.toml"), &videos)?;
     let truths = Manifest {
         source: dir.join("truth/runs.toml"),
         defaults: Defaults::default(),
         groups: truth_groups,
     };
-    crate::manifest::write_manifest(&dir.join("truth/runs.toml"), &truths)?;
+    crate::model::manifest::write_manifest(&dir.join("truth/runs.toml"), &truths)?;
     Ok(DatasetSummary {
         dir: dir.to_path_buf(),
         calib_images: poses.len(),
@@ -479,7 +479,7 @@ pub fn true_sheet(sheet: &SheetSpec, pl: &SheetPlacement, image: &str) -> TrueSh
                     id: m.id,
                     x_m: x,
                     y_m: y,
-                    yaw_deg: crate::trajectory::wrap_deg(m.yaw_deg + pl.yaw_deg),
+                    yaw_deg: crate::model::trajectory::wrap_deg(m.yaw_deg + pl.yaw_deg),
                 }
             })
             .collect(),

@@ -14,10 +14,10 @@
 //! 8-bit quantisation. Noise is seeded per image and row: the same seed gives the same
 //! bytes regardless of thread count.
 
-use crate::camera::Camera;
+use crate::model::camera::Camera;
 use anyhow::Result;
 use nalgebra::{Matrix3, Vector3};
-use opencv::core::{self, Mat, Point2d, Rect, Size};
+use opencv::core::{self, Mat, Rect, Size};
 use opencv::prelude::*;
 use rand::SeedableRng;
 use rand_distr::{Distribution, StandardNormal};
@@ -109,34 +109,27 @@ pub struct RayMap {
 }
 
 impl RayMap {
-    /// Computes the map with OpenCV's iterative undistortion (converged to 1e-10 px).
+    /// Computes the map with the simulator's own lens inversion ([`super::lens`]),
+    /// converged to ~1e-11 px; points outside the invertible region are NaN.
     pub fn new(cam: &Camera) -> Result<RayMap> {
         let (w, h) = (cam.width as usize, cam.height as usize);
-        let k = cam.camera_matrix()?;
-        let d = cam.dist_coeffs()?;
         let rows: Vec<usize> = (0..=h).collect();
-        let chunks: Vec<Result<Vec<[f32; 2]>>> = rows
+        let chunks: Vec<Vec<[f32; 2]>> = rows
             .par_chunks(64)
             .map(|js| {
+                let mut row = Vec::with_capacity(w + 1);
                 let mut pts = Vec::with_capacity(js.len() * (w + 1));
                 for &j in js {
-                    for i in 0..=w {
-                        pts.push(Point2d::new(i as f64 - 0.5, j as f64 - 0.5));
-                    }
+                    row.clear();
+                    super::lens::undistort_row(cam, -0.5, j as f64 - 0.5, w + 1, &mut row);
+                    pts.extend(row.iter().map(|p| [p[0] as f32, p[1] as f32]));
                 }
-                let src = Mat::from_slice(&pts)?;
-                let mut dst = Mat::default();
-                crate::camera::undistort_points_raw(cam.model, &src, &mut dst, &k, &d)?;
-                Ok(dst
-                    .data_typed::<Point2d>()?
-                    .iter()
-                    .map(|p| [p.x as f32, p.y as f32])
-                    .collect())
+                pts
             })
             .collect();
         let mut grid = Vec::with_capacity((w + 1) * (h + 1));
         for c in chunks {
-            grid.extend(c?);
+            grid.extend(c);
         }
         Ok(RayMap {
             width: w,

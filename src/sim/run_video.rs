@@ -5,8 +5,8 @@
 //! casting plus one pass of noise. With a non-zero exposure time the robot's region is
 //! the average of renders along its path during the exposure (motion blur).
 
-use crate::camera::Camera;
-use crate::robot::RobotSpec;
+use crate::model::camera::Camera;
+use crate::model::targets::robot::RobotSpec;
 use crate::sim::render::{render_linear, rot_z, PlanarObject, Pose, RayMap, Sensor};
 use crate::sim::surfaces::{MarkerSurface, PlacedMarker};
 use crate::sim::vehicle::TruePose;
@@ -126,8 +126,8 @@ impl RunRenderer {
             .try_clone()?;
         sensor.blur(&mut m)?;
         let static_blurred = m.data_typed::<f32>()?.to_vec();
-        let dict = crate::detect::dictionary_by_name(&robot.dictionary)?;
-        let bits = crate::detect::marker_bits(&dict, robot.marker_id)?;
+        let dict = crate::model::targets::dictionary::dictionary_by_name(&robot.dictionary)?;
+        let bits = crate::model::targets::dictionary::marker_bits(&dict, robot.marker_id)?;
         // The marker in the body frame: centre at -p_offset, rotated by -yaw_offset.
         let marker = PlacedMarker {
             centre_m: (-robot.p_offset_m[0], -robot.p_offset_m[1]),
@@ -404,7 +404,8 @@ impl RunRenderer {
     /// The true image position of the marker's corners at a body pose, for tests.
     pub fn true_marker_corners_px(&self, x_p: f64, y_p: f64, phi_deg: f64) -> [(f64, f64); 4] {
         let (mx, my, myaw) = self.robot.marker_pose(x_p, y_p, phi_deg);
-        let c = crate::sheet::marker_corners(mx, my, self.robot.marker_size_m, myaw);
+        let c =
+            crate::model::targets::sheet::marker_corners(mx, my, self.robot.marker_size_m, myaw);
         c.map(|(x, y)| {
             let p = self
                 .floor_to_camera

@@ -9,7 +9,7 @@
 //! y along its 2.4 m side, z up. The camera frame is OpenCV's (x right, y down, z along
 //! the optical axis); [`StandConfig::floor_to_camera`] maps floor coordinates into it.
 
-use crate::camera::{Camera, LensModel};
+use crate::model::camera::{Camera, LensModel};
 use crate::sim::render::{rot_x, rot_y, rot_z, PlanarObject, Pose, Sensor};
 use crate::sim::surfaces::FloorSurface;
 use nalgebra::{Matrix3, Vector3};
@@ -125,9 +125,9 @@ impl StandConfig {
     }
 
     /// The true floor frame, in ground.yaml's terms.
-    pub fn true_ground(&self) -> crate::floor::Ground {
+    pub fn true_ground(&self) -> crate::model::frames::Ground {
         let p = self.floor_to_camera();
-        crate::floor::Ground {
+        crate::model::frames::Ground {
             r_floor_to_camera: p.r,
             t_floor_to_camera_m: p.t,
             reprojection_px: 0.0,
@@ -186,20 +186,17 @@ impl StandConfig {
     }
 }
 
-/// Undistorts one pixel with OpenCV (for placing objects; not a hot path).
+/// Undistorts one pixel with the simulator's own lens inversion (for placing objects).
 fn undistort_one(cam: &Camera, u: f64, v: f64) -> (f64, f64) {
-    let mut out = Vec::new();
-    match cam.undistort_to_normalized(&[opencv::core::Point2d::new(u, v)], &mut out) {
-        Ok(()) if !out.is_empty() => (out[0].x, out[0].y),
-        _ => ((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy),
-    }
+    super::lens::pixel_to_normalized(cam, u, v)
+        .unwrap_or(((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy))
 }
 
 /// Renders the board of `layout` held at `board_to_camera` over the stand's floor.
 pub fn render_board_view(
     stand: &StandConfig,
     map: &crate::sim::render::RayMap,
-    layout: &crate::board::BoardLayout,
+    layout: &crate::model::targets::board::BoardLayout,
     board_to_camera: &Pose,
     seed: u64,
 ) -> anyhow::Result<opencv::core::Mat> {

@@ -1,7 +1,7 @@
 //! What the simulated stand is made of: the textures of the floor, the ChArUco board, the
 //! A0 marker sheet and the robot's top plate, each a [`Surface`] in its own plane frame.
 
-use crate::board::BoardLayout;
+use crate::model::targets::board::BoardLayout;
 use crate::sim::render::Surface;
 
 /// Reflectance of black ink.

@@ -4,7 +4,7 @@
 //! A run is: the robot stands still for `hold_before_s`, the drives follow the paper's
 //! Fig. 5 STEP5 profile up to the cruise speed and back to 0 so that P travels
 //! `distance_m` along the commanded trajectory angle alpha (body frame), then it stands
-//! still for `hold_after_s`. Drive speeds come from [`crate::kinematics::inverse`]; an
+//! still for `hold_after_s`. Drive speeds come from [`crate::model::kinematics::inverse`]; an
 //! unwanted yaw disturbance (a drift in deg/m of travel with run-to-run spread, plus
 //! band-limited noise, also in deg/m) turns the body while it moves.
 //!
@@ -24,7 +24,7 @@
 //!
 //! # Conventions
 //! Floor frame as in the domain spec; phi is the yaw of body x from floor x, CCW, in
-//! degrees, unwrapped. Track speeds use the sign convention of [`crate::kinematics`]
+//! degrees, unwrapped. Track speeds use the sign convention of [`crate::model::kinematics`]
 //! (positive = belt towards body -y). Tracks 1, 2 form the left pair (body x < 0), tracks
 //! 3, 4 the right pair. The correction adds -v_k to the left pair and +v_k to the right
 //! pair, which (by [`four_track_twist`]) turns the body clockwise at 2 v_k / B rad/s, so a
@@ -35,7 +35,7 @@
 //! the IMU use separate streams, so a corrected and an uncorrected run with the same seed
 //! meet exactly the same disturbance.
 
-use crate::kinematics::{four_track_twist, inverse};
+use crate::model::kinematics::{four_track_twist, inverse};
 use anyhow::{bail, Result};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;

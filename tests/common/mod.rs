@@ -1,7 +1,7 @@
 //! Helpers shared by the integration tests: rendering short runs on the simulated stand.
 #![allow(dead_code)]
 
-use omnitrack::robot::RobotSpec;
+use omnitrack::model::targets::robot::RobotSpec;
 use omnitrack::sim::render::{PlanarObject, RayMap};
 use omnitrack::sim::run_video::{exposure_span, RobotLook, RunRenderer};
 use omnitrack::sim::stand::StandConfig;
@@ -89,7 +89,7 @@ pub fn write_truth(stand: &StandConfig, dir: &Path) -> (std::path::PathBuf, std:
 
 /// Angle difference wrapped to (-180, 180].
 pub fn dang(a: f64, b: f64) -> f64 {
-    omnitrack::trajectory::wrap_deg(a - b)
+    omnitrack::model::trajectory::wrap_deg(a - b)
 }
 
 /// Runs the omnitrack binary: (exit code, stdout, stderr).

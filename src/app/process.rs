@@ -6,13 +6,13 @@
 //! warning; it never silently changes the numbers (the warnings are printed and written
 //! into the JSON report).
 
-use crate::camera::Camera;
-use crate::floor::Ground;
-use crate::manifest::{run_kind, Manifest, RunKind};
+use crate::model::camera::Camera;
+use crate::model::frames::Ground;
+use crate::model::manifest::{run_kind, Manifest, RunKind};
+use crate::model::targets::robot::RobotSpec;
+use crate::model::trajectory::PoseSample;
 use crate::report::tables::{self, GroupInfo, GroupReport, Table4};
-use crate::robot::RobotSpec;
 use crate::stats::{group_stats, run_stats, RunStats};
-use crate::trajectory::PoseSample;
 use anyhow::{anyhow, bail, Result};
 use rayon::prelude::*;
 use std::path::{Path, PathBuf};
@@ -110,7 +110,7 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
             }
         }
     }
-    let bar = crate::progress::bar(jobs.len() as u64, "tracking runs", opts.progress);
+    let bar = crate::io::progress::bar(jobs.len() as u64, "tracking runs", opts.progress);
     // OpenCV's thread count is set once, here, before the videos are tracked in parallel.
     let _single = crate::track::SingleThreadedOpenCv::new()?;
     let failures: Vec<(PathBuf, String)> = jobs
@@ -129,7 +129,7 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
                     &robot,
                     &crate::track::TrackOptions::default(),
                 )?;
-                crate::trajectory::write_run_csv(&j.out, &samples)
+                crate::model::trajectory::write_run_csv(&j.out, &samples)
             })();
             bar.inc(1);
             r.err().map(|e| (j.video.clone(), format!("{e:#}")))
@@ -161,7 +161,7 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
                 RunKind::Video => track_path(&opts.tracks_dir, r),
                 RunKind::Trajectory => r.clone(),
             };
-            let samples = match crate::trajectory::read_run_csv(&traj) {
+            let samples = match crate::model::trajectory::read_run_csv(&traj) {
                 Ok(s) => s,
                 Err(e) => {
                     if run_kind(r) == RunKind::Trajectory {
@@ -214,7 +214,7 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
 /// Writes the tables (Markdown, CSV, LaTeX, JSON, Table 2) and the plots into `dir`;
 /// returns the files written.
 pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
-    use crate::draw::WriteOptions;
+    use crate::report::canvas::WriteOptions;
     use crate::report::plot;
     let mut written = Vec::new();
     let mut put = |name: &str, text: String| -> Result<()> {

@@ -7,7 +7,6 @@
 //! `p_offset_m` is P relative to the marker centre, in the body frame. So
 //! phi = marker yaw + yaw_offset and P = marker centre + R(phi) p_offset.
 
-use crate::detect;
 use anyhow::{anyhow, bail, Result};
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -50,9 +49,9 @@ impl RobotSpec {
 
     /// Checks the fields.
     pub fn validate(&self) -> Result<()> {
-        let d = detect::dictionary_by_name(&self.dictionary)
+        let d = crate::model::targets::dictionary::dictionary_by_name(&self.dictionary)
             .map_err(|e| anyhow!("field `dictionary`: {e}"))?;
-        let n = detect::dictionary_len(&d) as i32;
+        let n = crate::model::targets::dictionary::dictionary_len(&d) as i32;
         if self.marker_id < 0 || self.marker_id >= n {
             bail!(
                 "field `marker_id`: {} has ids 0..{}, found {}",

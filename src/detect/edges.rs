@@ -20,7 +20,7 @@
 //! edge is curved in the distorted image by up to a few tenths of a pixel over a marker),
 //! and the corners are mapped back into the distorted image.
 
-use crate::camera::PointUndistorter;
+use crate::detect::rays::PointUndistorter;
 use anyhow::Result;
 use opencv::core::{Mat, Point2d};
 use opencv::prelude::*;

@@ -5,14 +5,14 @@
 //! then the measured Table 4 beside the ground-truth Table 4 (computed by the same
 //! statistics from the true trajectories), so the only difference is the measurement.
 
-use crate::board::BoardSpec;
-use crate::calibrate::{self, CalibOptions};
-use crate::camera::Camera;
-use crate::floor::Ground;
-use crate::manifest::load_manifest;
-use crate::process::{process, write_outputs, ProcessOptions};
+use crate::app::process::{process, write_outputs, ProcessOptions};
+use crate::calib::{self, CalibOptions};
+use crate::model::camera::Camera;
+use crate::model::frames::Ground;
+use crate::model::manifest::load_manifest;
+use crate::model::targets::board::BoardSpec;
+use crate::model::targets::sheet::SheetSpec;
 use crate::report::tables;
-use crate::sheet::SheetSpec;
 use crate::sim::dataset::{simulate, SimConfig, TrueSheetImage};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
@@ -78,9 +78,9 @@ fn stage(log: &mut String, t: &Instant, what: &str) {
 
 fn read_images(dir: &Path) -> Result<Vec<(String, opencv::core::Mat)>> {
     let mut v = Vec::new();
-    for i in calibrate::collect_inputs(&[dir.to_path_buf()])? {
-        if let calibrate::Input::Image(p) = i {
-            v.push((p.display().to_string(), calibrate::read_gray(&p)?));
+    for i in crate::io::media::collect_inputs(&[dir.to_path_buf()])? {
+        if let crate::io::media::Input::Image(p) = i {
+            v.push((p.display().to_string(), crate::io::media::read_gray(&p)?));
         }
     }
     Ok(v)
@@ -138,7 +138,7 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
         progress: o.progress,
         ..CalibOptions::default()
     };
-    let cal = calibrate::calibrate_inputs(&board, &[dir.join("calib")], &copts)?;
+    let cal = calib::calibrate_inputs(&board, &[dir.join("calib")], &copts)?;
     cal.camera.save(&dir.join("camera.yaml"))?;
     cal.report.save(&results.join("calibration.json"))?;
     let c = &cal.camera;
@@ -165,7 +165,7 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
     // 2. Ground.
     let sheet = SheetSpec::load(&dir.join("sheet.toml"))?;
     let ground_imgs = read_images(&dir.join("ground"))?;
-    let ground = crate::floor::ground_from_sheet(&cal.camera, &sheet, &ground_imgs)?;
+    let ground = crate::calib::floor::ground_from_sheet(&cal.camera, &sheet, &ground_imgs)?;
     ground.save(&dir.join("ground.yaml"))?;
     let cc_err = (ground.camera_centre_m() - truth_ground.camera_centre_m()).norm() * 1000.0;
     stage(
@@ -188,9 +188,9 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
         &results.join("check.json"),
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
-    crate::check::field_map(&report, &sheet, cfg.stand.field_m).write(
+    crate::report::field_map::field_map(&report, &sheet, cfg.stand.field_m).write(
         &results.join("field_map.svg"),
-        &crate::draw::WriteOptions::screen(2.0),
+        &crate::report::canvas::WriteOptions::screen(2.0),
     )?;
     let truth_sheets: Vec<TrueSheetImage> =
         serde_json::from_str(&std::fs::read_to_string(dir.join("truth/sheets.json"))?)?;
@@ -205,8 +205,8 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
         for m in &img.markers {
             if let Some(tm) = ts.markers.iter().find(|tm| tm.id == m.id) {
                 sheet_err = sheet_err.max((m.x_m - tm.x_m).hypot(m.y_m - tm.y_m));
-                sheet_yaw_err =
-                    sheet_yaw_err.max(crate::trajectory::wrap_deg(m.yaw_deg - tm.yaw_deg).abs());
+                sheet_yaw_err = sheet_yaw_err
+                    .max(crate::model::trajectory::wrap_deg(m.yaw_deg - tm.yaw_deg).abs());
             }
         }
     }
@@ -253,7 +253,7 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
             .map(|s| s.to_string_lossy().to_string())
             .unwrap_or_default()
     };
-    let truth_runs: std::collections::BTreeMap<String, &crate::process::RunData> = truth
+    let truth_runs: std::collections::BTreeMap<String, &crate::app::process::RunData> = truth
         .runs
         .iter()
         .flatten()

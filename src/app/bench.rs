@@ -18,7 +18,7 @@
 //!   Last, the peak memory of `omnitrack track` on the video and on the same video four
 //!   times over (stream copy, no re-encoding), to show memory does not grow with length.
 
-use crate::board::Board;
+use crate::model::targets::board::Board;
 use crate::sim::render::RayMap;
 use crate::sim::stand::{render_board_view, StandConfig};
 use anyhow::{anyhow, bail, Context, Result};
@@ -150,7 +150,7 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
     )?;
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(o.out.join("report.json"))?)?;
-    let ours_cam = crate::camera::Camera::load(&cam_out)?;
+    let ours_cam = crate::model::camera::Camera::load(&cam_out)?;
     let (py_s, py_out) = run_timed(
         Command::new(&o.python)
             .arg(o.scripts.join("calib_baseline.py"))
@@ -202,7 +202,7 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
 /// Decodes a video with OpenCV and nothing else; returns (frames, seconds).
 pub fn decode_only(video: &Path) -> Result<(usize, f64)> {
     let t = Instant::now();
-    let mut cap = crate::calibrate::open_video(video)?;
+    let mut cap = crate::io::media::open_video(video)?;
     let mut m = opencv::core::Mat::default();
     let mut n = 0;
     while cap.read(&mut m)? && !m.empty() {
@@ -221,7 +221,7 @@ fn score(
     for (k, x, y, phi) in measured {
         let Some(t) = truth.get(k) else { continue };
         se += (x - t.0).powi(2) + (y - t.1).powi(2);
-        sa += crate::trajectory::wrap_deg(phi - t.2).powi(2);
+        sa += crate::model::trajectory::wrap_deg(phi - t.2).powi(2);
         n += 1;
     }
     let n = n as f64;
@@ -233,11 +233,11 @@ fn score(
 /// only the corners differ.
 fn python_poses(
     path: &Path,
-    camera: &crate::camera::Camera,
-    ground: &crate::floor::Ground,
-    robot: &crate::robot::RobotSpec,
+    camera: &crate::model::camera::Camera,
+    ground: &crate::model::frames::Ground,
+    robot: &crate::model::targets::robot::RobotSpec,
 ) -> Result<Vec<(usize, f64, f64, f64)>> {
-    let mut proj = crate::floor::PlaneProjector::new(camera, ground)?;
+    let mut proj = crate::track::plane::PlaneProjector::new(camera, ground)?;
     let mut buf = Vec::with_capacity(4);
     let mut out = Vec::new();
     let mut rd =
@@ -253,7 +253,7 @@ fn python_poses(
             bail!("{}: line {}: expected 9 fields", path.display(), line + 2);
         }
         let c = [(v[1], v[2]), (v[3], v[4]), (v[5], v[6]), (v[7], v[8])];
-        let pose = crate::floor::planar_marker_pose(
+        let pose = crate::track::plane::planar_marker_pose(
             &mut proj,
             &c,
             robot.marker_size_m,
@@ -362,14 +362,15 @@ fn track_memory(
 /// Number of frames OpenCV reports for a video (its frame-count property).
 #[cfg(unix)]
 fn frame_count(video: &Path) -> Result<usize> {
-    let cap = crate::calibrate::open_video(video)?;
+    let cap = crate::io::media::open_video(video)?;
     Ok(cap.get(opencv::videoio::CAP_PROP_FRAME_COUNT)?.max(0.0) as usize)
 }
 
 /// The tracking benchmark; returns the printed report.
 pub fn bench_track(o: &BenchOptions) -> Result<String> {
     let stand = StandConfig::default().at_resolution(o.resolution.0, o.resolution.1);
-    let robot: crate::robot::RobotSpec = toml::from_str(crate::sim::dataset::DEFAULT_ROBOT_TOML)?;
+    let robot: crate::model::targets::robot::RobotSpec =
+        toml::from_str(crate::sim::dataset::DEFAULT_ROBOT_TOML)?;
     let robot_file = o.out.join("robot.toml");
     crate::io::write_atomic(
         &robot_file,
@@ -464,7 +465,7 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
     )?;
     let py = json_line(&py_out, "track_baseline.py")?;
     let ours_acc = score(
-        crate::trajectory::read_run_csv(&o.out.join("run.csv"))?
+        crate::model::trajectory::read_run_csv(&o.out.join("run.csv"))?
             .iter()
             .map(|s| (s.frame as usize, s.x_p, s.y_p, s.phi_deg)),
         &truth,

@@ -9,7 +9,6 @@
 //! Marker corners are in OpenCV order as printed: 0 top-left, 1 top-right, 2 bottom-right,
 //! 3 bottom-left.
 
-use crate::detect;
 use anyhow::{anyhow, bail, Result};
 use opencv::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -76,7 +75,7 @@ impl SheetSpec {
     /// Checks the definition: sizes positive, ids unique and in the dictionary, markers
     /// inside the sheet and not overlapping (each keeps a white quiet zone of one cell).
     pub fn validate(&self) -> Result<()> {
-        let dict = detect::dictionary_by_name(&self.dictionary)
+        let dict = crate::model::targets::dictionary::dictionary_by_name(&self.dictionary)
             .map_err(|e| anyhow!("field `dictionary`: {e}"))?;
         for (name, v) in [("width_m", self.width_m), ("height_m", self.height_m)] {
             if !(v.is_finite() && v > 0.0) {
@@ -86,7 +85,7 @@ impl SheetSpec {
         if self.markers.is_empty() {
             bail!("no [[marker]] entries");
         }
-        let n = detect::dictionary_len(&dict) as i32;
+        let n = crate::model::targets::dictionary::dictionary_len(&dict) as i32;
         let cells = (dict.marker_size() + 2) as f64;
         for (i, m) in self.markers.iter().enumerate() {
             let what = format!("marker {} (entry {})", m.id, i + 1);
@@ -161,50 +160,6 @@ impl SheetSpec {
             m.y_m *= factor;
         }
         s
-    }
-
-    /// The printable sheet at 1:1 in millimetres, with the sheet name, the dictionary and
-    /// a scale bar, and each marker's id and size printed beside it.
-    pub fn printable(&self) -> Result<crate::draw::Canvas> {
-        use crate::draw::{Anchor, Canvas, Rgb, Stroke};
-        let dict = detect::dictionary_by_name(&self.dictionary)?;
-        let (w, h) = (self.width_m * 1000.0, self.height_m * 1000.0);
-        let mut c = Canvas::new(w, h);
-        c.background = Some(Rgb::WHITE);
-        c.rect(
-            0.5,
-            0.5,
-            w - 1.0,
-            h - 1.0,
-            None,
-            Some(Stroke::new(crate::draw::Rgb::grey(180), 0.3)),
-        );
-        for m in &self.markers {
-            let bits = detect::marker_bits(&dict, m.id)?;
-            let centre = crate::print::sheet_to_page_mm((m.x_m, m.y_m), self.height_m);
-            crate::print::add_marker(&mut c, &bits, centre, m.size_m * 1000.0, m.yaw_deg, false)?;
-            let label = format!(
-                "id {}  {:.0} mm  {:+.1} deg",
-                m.id,
-                m.size_m * 1000.0,
-                m.yaw_deg
-            );
-            c.text(
-                (centre.0, centre.1 + 0.5 * m.size_m * 1000.0 * 1.42 + 8.0),
-                &label,
-                6.0,
-                Anchor::Middle,
-                Rgb::grey(90),
-            );
-        }
-        let top = 20.0;
-        let text = format!(
-            "{} ({}, {:.0} x {:.0} mm)\nprint at 100 % (no scaling); check the scale bar with a ruler; origin = bottom-left corner",
-            self.name, self.dictionary, w, h
-        );
-        crate::print::add_caption(&mut c, (20.0, top), &text, 7.0, Anchor::Start);
-        crate::print::add_scale_bar(&mut c, (20.0, top + 16.0), 200.0_f64.min(w - 40.0))?;
-        Ok(c)
     }
 }
 

@@ -22,17 +22,27 @@
 //! ```
 //!
 //! With drive speeds the expected trajectory angle and speed come from
-//! [`crate::kinematics::forward`]; a commanded angle given as well must agree within
+//! [`crate::model::kinematics::forward`]; a commanded angle given as well must agree within
 //! [`ANGLE_TOLERANCE_DEG`]. The group's table angle (the row of Table 4) is the commanded
 //! angle when given, else the kinematic one.
 
-use crate::kinematics::{forward, DriveSpeeds};
-use crate::stats::ExpectedMotion;
+use crate::model::kinematics::{forward, DriveSpeeds};
 use anyhow::{anyhow, bail, Context, Result};
 use serde::Deserialize;
+use serde::Serialize;
 use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::path::{Component, Path, PathBuf};
+
+/// What a run was commanded to do.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct ExpectedMotion {
+    /// Expected trajectory angle in the body frame (deg), e.g. from
+    /// [`crate::model::kinematics::forward`].
+    pub trajectory_angle_deg: f64,
+    /// Expected speed of P (m/s), when known.
+    pub speed_m_s: Option<f64>,
+}
 
 /// A commanded angle and the kinematic angle from the drive speeds may differ this much.
 pub const ANGLE_TOLERANCE_DEG: f64 = 0.05;
@@ -151,7 +161,7 @@ impl Group {
         }
     }
 
-    /// The expected motion: angle and speed from [`crate::kinematics::forward`] when drive
+    /// The expected motion: angle and speed from [`crate::model::kinematics::forward`] when drive
     /// speeds are given, else the commanded angle and `speed_mm_s`. Errors when neither
     /// angle nor drive speeds are given, values are not finite, or the commanded angle or
     /// speed contradicts the drive speeds.
@@ -182,7 +192,7 @@ impl Group {
                     );
                 }
                 if let Some(a) = self.trajectory_angle_deg {
-                    let diff = crate::trajectory::wrap_deg(a - v.alpha_deg);
+                    let diff = crate::model::trajectory::wrap_deg(a - v.alpha_deg);
                     if diff.abs() > ANGLE_TOLERANCE_DEG {
                         bail!(
                             "trajectory_angle_deg = {a} disagrees with the drive speeds (v13 = {}, v24 = {} give {:.3} deg; tolerance {ANGLE_TOLERANCE_DEG} deg)",

@@ -1,8 +1,8 @@
 //! Whole-image undistortion for users (viewing, figures like the paper's Fig. 16). The
 //! measurement path never undistorts frames: it undistorts only detected corner points.
 
-use crate::calibrate::{open_video, Input};
-use crate::camera::{Camera, LensModel};
+use crate::io::media::{open_video, Input};
+use crate::model::camera::{Camera, LensModel};
 use anyhow::{anyhow, bail, Result};
 use opencv::core::{self, Mat, Size};
 use opencv::prelude::*;

@@ -48,7 +48,8 @@
 //!   each angle first taken within +-180 of the first kept run's so that angles near
 //!   +-180 average correctly.
 
-use crate::trajectory::{unwrap_deg, wrap_deg, PoseSample};
+use crate::model::manifest::ExpectedMotion;
+use crate::model::trajectory::{unwrap_deg, wrap_deg, PoseSample};
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
 
@@ -81,16 +82,6 @@ Per group (same trajectory angle and correction setting):
   n - ddof with --ddof) and its square root of delta_final over the kept runs.
   Obtained trajectory angle: mean and standard deviation over the kept runs.
 ";
-
-/// What a run was commanded to do.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-pub struct ExpectedMotion {
-    /// Expected trajectory angle in the body frame (deg), e.g. from
-    /// [`crate::kinematics::forward`].
-    pub trajectory_angle_deg: f64,
-    /// Expected speed of P (m/s), when known.
-    pub speed_m_s: Option<f64>,
-}
 
 /// Statistics of one run; floor frame, metres, degrees.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -9,7 +9,7 @@
 //!
 //! Seams: filled areas are even-odd multi-ring paths ([`Item::Polygon`]). A marker is drawn
 //! as ONE path whose rings are the outline of the union of its black cells (see
-//! `crate::print`), never as abutting squares, so no viewer or rasteriser can show a
+//! `crate::report::print`), never as abutting squares, so no viewer or rasteriser can show a
 //! hairline seam between adjacent black cells (anti-aliasing two abutting edges separately
 //! leaves a light line; one outline has no interior edges). No `shape-rendering` hints are
 //! needed, so rotated markers stay anti-aliased on screen.

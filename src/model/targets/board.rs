@@ -11,7 +11,6 @@
 //! `legacy_pattern = true` reproduces boards made by OpenCV before 4.6 with an even number
 //! of rows, whose top-left square is white (markers shifted by one square).
 
-use crate::detect;
 use anyhow::{anyhow, bail, Result};
 use opencv::aruco::{CharucoBoard, Dictionary};
 use opencv::core::{Point3f, Ptr, Vector};
@@ -91,7 +90,7 @@ impl BoardSpec {
 
     /// Checks the definition; the error names the offending field.
     pub fn validate(&self) -> Result<()> {
-        let d = detect::dictionary_by_name(&self.dictionary)
+        let d = crate::model::targets::dictionary::dictionary_by_name(&self.dictionary)
             .map_err(|e| anyhow!("field `dictionary`: {e}"))?;
         if self.squares_x < 2 || self.squares_y < 2 {
             bail!("fields `squares_x`, `squares_y`: a ChArUco board needs at least 2 x 2 squares");
@@ -116,11 +115,11 @@ impl BoardSpec {
             );
         }
         let n = self.n_markers();
-        if n > detect::dictionary_len(&d) {
+        if n > crate::model::targets::dictionary::dictionary_len(&d) {
             bail!(
                 "field `dictionary`: {} has {} markers, the board needs {n}",
                 self.dictionary,
-                detect::dictionary_len(&d)
+                crate::model::targets::dictionary::dictionary_len(&d)
             );
         }
         Ok(())
@@ -165,8 +164,9 @@ impl Board {
     /// Builds the layout and OpenCV board for a validated definition.
     pub fn new(spec: BoardSpec) -> Result<Board> {
         spec.validate()?;
-        let base = detect::dictionary_by_name(&spec.dictionary)?;
-        let dictionary = detect::sub_dictionary(&base, spec.n_markers())?;
+        let base = crate::model::targets::dictionary::dictionary_by_name(&spec.dictionary)?;
+        let dictionary =
+            crate::model::targets::dictionary::sub_dictionary(&base, spec.n_markers())?;
         let diff = 0.5 * (spec.square_m - spec.marker_m);
         let mut markers = Vec::with_capacity(spec.n_markers());
         let mut square_marker = Vec::with_capacity((spec.squares_x * spec.squares_y) as usize);
@@ -183,7 +183,7 @@ impl Board {
                             i as f64 * spec.square_m + diff,
                             j as f64 * spec.square_m + diff,
                         ),
-                        bits: detect::marker_bits(&dictionary, id)?,
+                        bits: crate::model::targets::dictionary::marker_bits(&dictionary, id)?,
                     });
                 }
             }
@@ -321,62 +321,6 @@ fn nearest_markers(
     (idx, corners)
 }
 
-impl BoardLayout {
-    /// The printable board at 1:1 in millimetres: squares and markers exactly as detected,
-    /// a paper margin, a caption naming the board and a scale bar to check the print.
-    pub fn printable(&self, margin_mm: f64) -> Result<crate::draw::Canvas> {
-        use crate::draw::{Anchor, Canvas, Rgb};
-        let s = &self.spec;
-        let (w_m, h_m) = s.size_m();
-        let (w, h) = (w_m * 1000.0, h_m * 1000.0);
-        let caption_h = 24.0;
-        let mut c = Canvas::new(w + 2.0 * margin_mm, h + 2.0 * margin_mm + caption_h);
-        c.background = Some(Rgb::WHITE);
-        let (ox, oy) = (margin_mm, margin_mm);
-        let sq = s.square_m * 1000.0;
-        let ink = if s.inverted { Rgb::WHITE } else { Rgb::BLACK };
-        if s.inverted {
-            c.rect(ox, oy, w, h, Some(Rgb::BLACK), None);
-        }
-        for j in 0..s.squares_y {
-            for i in 0..s.squares_x {
-                if self.square_marker[(j * s.squares_x + i) as usize] < 0 {
-                    c.rect(
-                        ox + i as f64 * sq,
-                        oy + j as f64 * sq,
-                        sq,
-                        sq,
-                        Some(ink),
-                        None,
-                    );
-                }
-            }
-        }
-        let m = s.marker_m * 1000.0;
-        for mk in &self.markers {
-            let centre = (
-                ox + mk.top_left_m.0 * 1000.0 + 0.5 * m,
-                oy + mk.top_left_m.1 * 1000.0 + 0.5 * m,
-            );
-            crate::print::add_marker(&mut c, &mk.bits, centre, m, 0.0, s.inverted)?;
-        }
-        let text = format!(
-            "omnitrack ChArUco board: {}, {} x {} squares of {:.1} mm, markers {:.1} mm{}{}\nprint at 100 % (no scaling); check the scale bar with a ruler",
-            s.dictionary,
-            s.squares_x,
-            s.squares_y,
-            sq,
-            m,
-            if s.inverted { ", inverted" } else { "" },
-            if s.legacy_pattern { ", legacy pattern" } else { "" }
-        );
-        let y = oy + h + 6.0;
-        crate::print::add_caption(&mut c, (ox, y), &text, 3.5, Anchor::Start);
-        crate::print::add_scale_bar(&mut c, (ox, y + 9.0), 100.0_f64.min(w))?;
-        Ok(c)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -399,8 +343,8 @@ mod tests {
         for (sx, sy) in [(9, 7), (4, 5), (5, 4)] {
             let s = spec(sx, sy, false);
             let b = Board::new(s.clone()).unwrap();
-            let d = detect::sub_dictionary(
-                &detect::dictionary_by_name("DICT_4X4_50").unwrap(),
+            let d = crate::model::targets::dictionary::sub_dictionary(
+                &crate::model::targets::dictionary::dictionary_by_name("DICT_4X4_50").unwrap(),
                 s.n_markers(),
             )
             .unwrap();

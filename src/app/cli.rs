@@ -4,11 +4,11 @@
 //! Exit codes: 0 ok, 1 the command ran but its verdict is "no" (e.g. `check` failed),
 //! 2 error.
 
-use crate::board::{Board, BoardSpec};
-use crate::calibrate::{self, CalibOptions};
-use crate::camera::{Camera, LensModel};
-use crate::draw::WriteOptions;
-use crate::kinematics;
+use crate::calib::{self, CalibOptions};
+use crate::model::camera::{Camera, LensModel};
+use crate::model::kinematics;
+use crate::model::targets::board::{Board, BoardSpec};
+use crate::report::canvas::WriteOptions;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use opencv::prelude::*;
@@ -49,7 +49,7 @@ pub fn run_board(a: &BoardArgs) -> Result<Outcome> {
     if !(a.dpi.is_finite() && a.dpi > 0.0) {
         bail!("--dpi must be positive, got {}", a.dpi);
     }
-    let page = board.layout.printable(a.margin_mm)?;
+    let page = crate::report::print::board_page(&board.layout, a.margin_mm)?;
     page.write(&a.out, &WriteOptions::print(a.dpi))?;
     println!(
         "wrote {} ({:.0} x {:.0} mm): {} x {} squares of {:.1} mm, {} markers of {}",
@@ -138,7 +138,7 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<Outcome> {
         progress: true,
         ..CalibOptions::default()
     };
-    let cal = calibrate::calibrate_inputs(&spec, &a.inputs, &opts)?;
+    let cal = calib::calibrate_inputs(&spec, &a.inputs, &opts)?;
     cal.camera.save(&a.out)?;
     if let Some(r) = &a.report {
         cal.report.save(r)?;
@@ -203,8 +203,8 @@ pub struct UndistortArgs {
 /// Undistorts images and videos.
 pub fn run_undistort(a: &UndistortArgs) -> Result<Outcome> {
     let cam = Camera::load(&a.camera)?;
-    let inputs = calibrate::collect_inputs(&a.inputs)?;
-    let written = crate::undistort::undistort_inputs(&cam, &inputs, &a.out, a.alpha)?;
+    let inputs = crate::io::media::collect_inputs(&a.inputs)?;
+    let written = crate::calib::undistort::undistort_inputs(&cam, &inputs, &a.out, a.alpha)?;
     for w in &written {
         println!("wrote {}", w.display());
     }
@@ -402,7 +402,7 @@ pub fn run_ground(a: &GroundArgs) -> Result<Outcome> {
     let cam = Camera::load(&a.camera)?;
     let mut images = Vec::new();
     for p in &a.images {
-        let g = calibrate::read_gray(p)?;
+        let g = crate::io::media::read_gray(p)?;
         if g.cols() as u32 != cam.width || g.rows() as u32 != cam.height {
             bail!(
                 "{}: image is {}x{}, the camera was calibrated at {}x{}",
@@ -416,10 +416,12 @@ pub fn run_ground(a: &GroundArgs) -> Result<Outcome> {
         images.push((p.display().to_string(), g));
     }
     let ground = match (&a.sheet, &a.board) {
-        (Some(s), None) => {
-            crate::floor::ground_from_sheet(&cam, &crate::sheet::SheetSpec::load(s)?, &images)?
-        }
-        (None, Some(b)) => crate::floor::ground_from_board(&cam, &Board::load(b)?, &images)?,
+        (Some(s), None) => crate::calib::floor::ground_from_sheet(
+            &cam,
+            &crate::model::targets::sheet::SheetSpec::load(s)?,
+            &images,
+        )?,
+        (None, Some(b)) => crate::calib::floor::ground_from_board(&cam, &Board::load(b)?, &images)?,
         _ => bail!("give --sheet or --board: the reference lying on the floor"),
     };
     ground.save(&a.out)?;
@@ -484,17 +486,17 @@ pub struct TrackArgs {
 /// Tracks one run.
 pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
     let cam = Camera::load(&a.camera)?;
-    let ground = crate::floor::Ground::load(&a.ground)?;
-    let robot = crate::robot::RobotSpec::load(&a.robot)?;
+    let ground = crate::model::frames::Ground::load(&a.ground)?;
+    let robot = crate::model::targets::robot::RobotSpec::load(&a.robot)?;
     let source = match (&a.device, &a.input) {
         (Some(d), _) => crate::track::FrameSource::Device(*d),
         (None, Some(p)) if p.is_dir() => {
-            let items = calibrate::collect_inputs(std::slice::from_ref(p))?;
+            let items = crate::io::media::collect_inputs(std::slice::from_ref(p))?;
             let imgs: Vec<PathBuf> = items
                 .into_iter()
                 .filter_map(|i| match i {
-                    calibrate::Input::Image(p) => Some(p),
-                    calibrate::Input::Video(_) => None,
+                    crate::io::media::Input::Image(p) => Some(p),
+                    crate::io::media::Input::Video(_) => None,
                 })
                 .collect();
             if imgs.is_empty() {
@@ -517,12 +519,12 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
     if let (Some(s), true) = (&report.stopped_early, a.strict) {
         bail!("{}: {s} (--strict: nothing written)", report.source);
     }
-    crate::trajectory::write_run_csv(&a.out, &samples)?;
+    crate::model::trajectory::write_run_csv(&a.out, &samples)?;
     if let Some(r) = &a.report {
         crate::io::write_atomic(r, serde_json::to_string_pretty(&report)?.as_bytes())?;
     }
     if let Some(t) = &a.tum {
-        crate::trajectory::write_tum(t, &samples, robot.marker_height_m)?;
+        crate::model::trajectory::write_tum(t, &samples, robot.marker_height_m)?;
     }
     if let Some(p) = &a.plot {
         let series = crate::report::plot::TrajectorySeries {
@@ -574,13 +576,11 @@ pub struct SheetArgs {
 
 /// Writes the printable sheet.
 pub fn run_sheet(a: &SheetArgs) -> Result<Outcome> {
-    let sheet = crate::sheet::SheetSpec::load(&a.sheet)?;
+    let sheet = crate::model::targets::sheet::SheetSpec::load(&a.sheet)?;
     if !(a.dpi.is_finite() && a.dpi > 0.0) {
         bail!("--dpi must be positive, got {}", a.dpi);
     }
-    sheet
-        .printable()?
-        .write(&a.out, &WriteOptions::print(a.dpi))?;
+    crate::report::print::sheet_page(&sheet)?.write(&a.out, &WriteOptions::print(a.dpi))?;
     println!(
         "wrote {} ({}: {} markers, {:.0} x {:.0} mm)",
         a.out.display(),
@@ -633,16 +633,16 @@ pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
     let ground = a
         .ground
         .as_ref()
-        .map(|g| crate::floor::Ground::load(g))
+        .map(|g| crate::model::frames::Ground::load(g))
         .transpose()?;
-    let sheet = crate::sheet::SheetSpec::load(&a.sheet)?;
+    let sheet = crate::model::targets::sheet::SheetSpec::load(&a.sheet)?;
     let mut images = Vec::new();
-    for i in calibrate::collect_inputs(&a.images)? {
+    for i in crate::io::media::collect_inputs(&a.images)? {
         match i {
-            calibrate::Input::Image(p) => {
-                images.push((p.display().to_string(), calibrate::read_gray(&p)?))
+            crate::io::media::Input::Image(p) => {
+                images.push((p.display().to_string(), crate::io::media::read_gray(&p)?))
             }
-            calibrate::Input::Video(p) => bail!(
+            crate::io::media::Input::Video(p) => bail!(
                 "{}: check takes images of the sheet, not videos",
                 p.display()
             ),
@@ -680,7 +680,8 @@ pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
         crate::io::write_atomic(j, serde_json::to_string_pretty(&r)?.as_bytes())?;
     }
     if let Some(m) = &a.map {
-        crate::check::field_map(&r, &sheet, a.field_m).write(m, &WriteOptions::screen(2.0))?;
+        crate::report::field_map::field_map(&r, &sheet, a.field_m)
+            .write(m, &WriteOptions::screen(2.0))?;
     }
     Ok(if r.overall.pass {
         Outcome::Ok
@@ -732,16 +733,16 @@ fn print_warnings(w: &[String]) {
 
 /// Computes the statistics of a manifest.
 pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
-    let m = crate::manifest::load_manifest(&a.runs)?;
+    let m = crate::model::manifest::load_manifest(&a.runs)?;
     let tracks = a.tracks.clone().unwrap_or_else(|| {
         a.out
             .parent()
             .unwrap_or(std::path::Path::new("."))
             .join("tracks")
     });
-    let out = crate::process::process(
+    let out = crate::app::process::process(
         &m,
-        &crate::process::ProcessOptions {
+        &crate::app::process::ProcessOptions {
             trim: a.trim,
             ddof: a.ddof,
             tracks_dir: tracks,
@@ -803,10 +804,10 @@ pub struct ProcessArgs {
 
 /// Processes a manifest.
 pub fn run_process(a: &ProcessArgs) -> Result<Outcome> {
-    let m = crate::manifest::load_manifest(&a.runs)?;
-    let out = crate::process::process(
+    let m = crate::model::manifest::load_manifest(&a.runs)?;
+    let out = crate::app::process::process(
         &m,
-        &crate::process::ProcessOptions {
+        &crate::app::process::ProcessOptions {
             trim: a.trim,
             ddof: a.ddof,
             tracks_dir: a.out.join("tracks"),
@@ -815,7 +816,7 @@ pub fn run_process(a: &ProcessArgs) -> Result<Outcome> {
         },
     )?;
     print_warnings(&out.warnings);
-    let files = crate::process::write_outputs(&out, &a.out)?;
+    let files = crate::app::process::write_outputs(&out, &a.out)?;
     print!("{}", crate::report::tables::table4_markdown(&out.table4));
     println!(
         "tracked {} videos; wrote {} files to {}",
@@ -848,7 +849,7 @@ pub struct DemoArgs {
 
 /// Runs the demo.
 pub fn run_demo(a: &DemoArgs) -> Result<Outcome> {
-    let r = crate::demo::run_demo(&crate::demo::DemoOptions {
+    let r = crate::app::demo::run_demo(&crate::app::demo::DemoOptions {
         out: a.out.clone(),
         full: a.full,
         seed: a.seed,
@@ -897,7 +898,7 @@ pub enum BenchWhich {
 
 /// Runs a benchmark.
 pub fn run_bench(a: &BenchArgs) -> Result<Outcome> {
-    let o = crate::bench::BenchOptions {
+    let o = crate::app::bench::BenchOptions {
         python: a.python.clone(),
         scripts: a.scripts.clone(),
         out: a.out.clone(),
@@ -909,8 +910,8 @@ pub fn run_bench(a: &BenchArgs) -> Result<Outcome> {
         }),
     };
     let s = match a.which {
-        BenchWhich::Calib => crate::bench::bench_calib(&o)?,
-        BenchWhich::Track => crate::bench::bench_track(&o)?,
+        BenchWhich::Calib => crate::app::bench::bench_calib(&o)?,
+        BenchWhich::Track => crate::app::bench::bench_track(&o)?,
     };
     print!("{s}");
     Ok(Outcome::Ok)

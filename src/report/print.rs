@@ -3,10 +3,12 @@
 //! bar and captions. The board and sheet commands compose their pages from these helpers.
 //!
 //! Markers are drawn as one even-odd path per colour whose rings are the outline of the
-//! union of the cells, so adjacent cells never show seams (see `crate::draw`). All cell
+//! union of the cells, so adjacent cells never show seams (see `crate::report::canvas`). All cell
 //! corners come from one shared lattice of points, so cells tile exactly.
 
-use crate::draw::{text_width, Anchor, Canvas, Pt, Rgb, Stroke, Text};
+use crate::model::targets::board::BoardLayout;
+use crate::model::targets::sheet::SheetSpec;
+use crate::report::canvas::{text_width, Anchor, Canvas, Pt, Rgb, Stroke, Text};
 use anyhow::{bail, Result};
 use std::collections::BTreeMap;
 
@@ -326,10 +328,106 @@ fn simplify(ring: Vec<(usize, usize)>) -> Vec<(usize, usize)> {
         .collect()
 }
 
+/// The printable board at 1:1 in millimetres: squares and markers exactly as detected,
+/// a paper margin, a caption naming the board and a scale bar to check the print.
+pub fn board_page(layout: &BoardLayout, margin_mm: f64) -> Result<Canvas> {
+    let s = &layout.spec;
+    let (w_m, h_m) = s.size_m();
+    let (w, h) = (w_m * 1000.0, h_m * 1000.0);
+    let caption_h = 24.0;
+    let mut c = Canvas::new(w + 2.0 * margin_mm, h + 2.0 * margin_mm + caption_h);
+    c.background = Some(Rgb::WHITE);
+    let (ox, oy) = (margin_mm, margin_mm);
+    let sq = s.square_m * 1000.0;
+    let ink = if s.inverted { Rgb::WHITE } else { Rgb::BLACK };
+    if s.inverted {
+        c.rect(ox, oy, w, h, Some(Rgb::BLACK), None);
+    }
+    for j in 0..s.squares_y {
+        for i in 0..s.squares_x {
+            if layout.square_marker[(j * s.squares_x + i) as usize] < 0 {
+                c.rect(
+                    ox + i as f64 * sq,
+                    oy + j as f64 * sq,
+                    sq,
+                    sq,
+                    Some(ink),
+                    None,
+                );
+            }
+        }
+    }
+    let m = s.marker_m * 1000.0;
+    for mk in &layout.markers {
+        let centre = (
+            ox + mk.top_left_m.0 * 1000.0 + 0.5 * m,
+            oy + mk.top_left_m.1 * 1000.0 + 0.5 * m,
+        );
+        add_marker(&mut c, &mk.bits, centre, m, 0.0, s.inverted)?;
+    }
+    let text = format!(
+        "omnitrack ChArUco board: {}, {} x {} squares of {:.1} mm, markers {:.1} mm{}{}\nprint at 100 % (no scaling); check the scale bar with a ruler",
+        s.dictionary,
+        s.squares_x,
+        s.squares_y,
+        sq,
+        m,
+        if s.inverted { ", inverted" } else { "" },
+        if s.legacy_pattern { ", legacy pattern" } else { "" }
+    );
+    let y = oy + h + 6.0;
+    add_caption(&mut c, (ox, y), &text, 3.5, Anchor::Start);
+    add_scale_bar(&mut c, (ox, y + 9.0), 100.0_f64.min(w))?;
+    Ok(c)
+}
+
+/// The printable sheet at 1:1 in millimetres, with the sheet name, the dictionary and
+/// a scale bar, and each marker's id and size printed beside it.
+pub fn sheet_page(sheet: &SheetSpec) -> Result<Canvas> {
+    let dict = crate::model::targets::dictionary::dictionary_by_name(&sheet.dictionary)?;
+    let (w, h) = (sheet.width_m * 1000.0, sheet.height_m * 1000.0);
+    let mut c = Canvas::new(w, h);
+    c.background = Some(Rgb::WHITE);
+    c.rect(
+        0.5,
+        0.5,
+        w - 1.0,
+        h - 1.0,
+        None,
+        Some(Stroke::new(crate::report::canvas::Rgb::grey(180), 0.3)),
+    );
+    for m in &sheet.markers {
+        let bits = crate::model::targets::dictionary::marker_bits(&dict, m.id)?;
+        let centre = sheet_to_page_mm((m.x_m, m.y_m), sheet.height_m);
+        add_marker(&mut c, &bits, centre, m.size_m * 1000.0, m.yaw_deg, false)?;
+        let label = format!(
+            "id {}  {:.0} mm  {:+.1} deg",
+            m.id,
+            m.size_m * 1000.0,
+            m.yaw_deg
+        );
+        c.text(
+            (centre.0, centre.1 + 0.5 * m.size_m * 1000.0 * 1.42 + 8.0),
+            &label,
+            6.0,
+            Anchor::Middle,
+            Rgb::grey(90),
+        );
+    }
+    let top = 20.0;
+    let text = format!(
+        "{} ({}, {:.0} x {:.0} mm)\nprint at 100 % (no scaling); check the scale bar with a ruler; origin = bottom-left corner",
+        sheet.name, sheet.dictionary, w, h
+    );
+    add_caption(&mut c, (20.0, top), &text, 7.0, Anchor::Start);
+    add_scale_bar(&mut c, (20.0, top + 16.0), 200.0_f64.min(w - 40.0))?;
+    Ok(c)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::draw::Item;
+    use crate::report::canvas::Item;
     use opencv::prelude::*;
 
     /// Signed shoelace area on a y-down page: positive for clockwise as viewed.

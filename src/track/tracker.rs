@@ -9,7 +9,7 @@
 //!    original pixels.
 //! 3. Undistort the four corner points (never the frame), intersect their rays with the
 //!    plane z = marker_height_m of the floor frame, and fit the marker's square by a
-//!    least-squares 2-D rigid transform ([`crate::floor::planar_marker_pose`]).
+//!    least-squares 2-D rigid transform ([`crate::track::plane::planar_marker_pose`]).
 //! 4. P and phi from the marker pose (robot.toml offsets); phi unwrapped.
 //!
 //! A fit whose corner residual exceeds a few millimetres (a partly hidden or mis-read
@@ -20,11 +20,12 @@
 //! Decoding runs on its own thread and hands frames over a bounded channel; frame
 //! buffers are recycled, so memory stays constant whatever the video length.
 
-use crate::camera::Camera;
 use crate::detect::{DetectedMarker, DetectorOptions, MarkerDetector};
-use crate::floor::{planar_marker_pose, Ground, PlaneProjector};
-use crate::robot::RobotSpec;
-use crate::trajectory::{unwrap_deg, PoseSample};
+use crate::model::camera::Camera;
+use crate::model::frames::Ground;
+use crate::model::targets::robot::RobotSpec;
+use crate::model::trajectory::{unwrap_deg, PoseSample};
+use crate::track::plane::{planar_marker_pose, PlaneProjector};
 use anyhow::{anyhow, bail, Context, Result};
 use opencv::core::{Mat, Rect};
 use opencv::prelude::*;
@@ -97,7 +98,7 @@ impl Tracker {
     /// A tracker for this camera, floor frame and robot.
     pub fn new(camera: &Camera, ground: &Ground, robot: &RobotSpec) -> Result<Tracker> {
         robot.validate()?;
-        let dict = crate::detect::dictionary_by_name(&robot.dictionary)?;
+        let dict = crate::model::targets::dictionary::dictionary_by_name(&robot.dictionary)?;
         // Whole-frame searches (first frame, after a gap) of 4K frames run at half resolution;
         // the corners are refined on the full frame either way.
         let opts = DetectorOptions {
@@ -186,7 +187,7 @@ impl Tracker {
         Ok(Some(Measurement {
             x_p,
             y_p,
-            phi_deg: crate::trajectory::wrap_deg(phi),
+            phi_deg: crate::model::trajectory::wrap_deg(phi),
             residual_mm: pose.residual_mm,
             centre_px: centre,
         }))
@@ -336,7 +337,7 @@ pub fn track(
     let size = (camera.width as i32, camera.height as i32);
     let decoder =
         std::thread::spawn(move || decode_loop(src, opened, tx, ret_rx, max_frames, size));
-    let bar = crate::progress::bar(expected as u64, "tracking", opts.progress);
+    let bar = crate::io::progress::bar(expected as u64, "tracking", opts.progress);
     let mut samples: Vec<PoseSample> = Vec::with_capacity(expected.max(16));
     let mut flagged = Vec::new();
     let mut last_trusted: Option<(u64, f64, f64, f64)> = None;
@@ -467,7 +468,7 @@ fn probe_source(
 ) -> Result<(f64, usize, Option<videoio::VideoCapture>)> {
     Ok(match source {
         FrameSource::Video(p) => {
-            let cap = crate::calibrate::open_video(p)?;
+            let cap = crate::io::media::open_video(p)?;
             let fps = opts
                 .fps
                 .unwrap_or_else(|| cap.get(videoio::CAP_PROP_FPS).unwrap_or(0.0));
@@ -512,7 +513,7 @@ fn decode_loop(
         FrameSource::Images(paths, _) => {
             let mut err = None;
             for p in paths {
-                match crate::calibrate::read_gray(&p) {
+                match crate::io::media::read_gray(&p) {
                     Ok(m) => {
                         if let Some(e) = check(&m, &p.display().to_string()) {
                             err = Some(e);
@@ -534,7 +535,7 @@ fn decode_loop(
         FrameSource::Video(_) | FrameSource::Device(_) => {
             let cap = match (&src, opened) {
                 (_, Some(c)) => Ok(c),
-                (FrameSource::Video(p), None) => crate::calibrate::open_video(p),
+                (FrameSource::Video(p), None) => crate::io::media::open_video(p),
                 (FrameSource::Device(i), None) => videoio::VideoCapture::new(*i, videoio::CAP_ANY)
                     .map_err(|e| anyhow!("camera device {i}: {}", e.message))
                     .and_then(|c| {

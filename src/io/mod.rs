@@ -2,6 +2,13 @@
 //! through [`write_atomic`] (temporary file in the same directory, fsync, rename), so a
 //! failure keeps the previous version of the output intact.
 
+//!
+//! The bottom layer: files and media with no domain knowledge (atomic writes, TOML
+//! loading, media input in [`media`], progress bars in [`progress`]); uses nothing of the crate.
+
+pub mod media;
+pub mod progress;
+
 use anyhow::{Context, Result};
 use std::io::Write;
 use std::path::{Path, PathBuf};

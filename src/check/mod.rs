@@ -15,10 +15,11 @@
 //! centre distance and relative orientation is compared as well. The verdict holds the
 //! largest position and orientation errors against the tolerances.
 
-use crate::camera::Camera;
-use crate::floor::{self, fit_rigid_2d, Ground, PlaneProjector, Rigid2};
-use crate::sheet::SheetSpec;
-use crate::trajectory::wrap_deg;
+use crate::model::camera::Camera;
+use crate::model::frames::Ground;
+use crate::model::targets::sheet::SheetSpec;
+use crate::model::trajectory::wrap_deg;
+use crate::track::plane::{fit_rigid_2d, PlaneProjector};
 use anyhow::{bail, Result};
 use nalgebra::{Matrix3, Vector3};
 use opencv::core::{self, Mat, Point2f, Point3f, Vector};
@@ -114,7 +115,7 @@ pub fn check_image(
     gray: &Mat,
     name: &str,
 ) -> Result<ImageCheck> {
-    let d = floor::detect_sheet(sheet, det, gray, name)?;
+    let d = crate::calib::floor::detect_sheet(sheet, det, gray, name)?;
     let missing: Vec<i32> = sheet
         .markers
         .iter()
@@ -147,7 +148,13 @@ pub fn check_image(
         let Some(def) = sheet.marker(m.id) else {
             continue;
         };
-        let p = floor::planar_marker_pose(&mut proj, &m.corners_px, def.size_m, 0.0, &mut buf)?;
+        let p = crate::track::plane::planar_marker_pose(
+            &mut proj,
+            &m.corners_px,
+            def.size_m,
+            0.0,
+            &mut buf,
+        )?;
         measured.push((def.clone(), p));
     }
     // Best rigid fit of the definition onto the measurement.
@@ -250,8 +257,8 @@ fn fit_sheet_plane(
     )?;
     let mut r = Mat::default();
     opencv::calib3d::rodrigues(&rvec, &mut r, &mut core::no_array())?;
-    let rv = crate::camera::mat_to_vec(&r);
-    let tv = crate::camera::mat_to_vec(&tvec);
+    let rv = crate::model::camera::mat_to_vec(&r);
+    let tv = crate::model::camera::mat_to_vec(&tvec);
     Ok(Ground {
         r_floor_to_camera: Matrix3::from_row_slice(&rv),
         t_floor_to_camera_m: Vector3::new(tv[0], tv[1], tv[2]),
@@ -273,7 +280,7 @@ pub fn check_images(
     if !(tol_m > 0.0 && tol_deg > 0.0) {
         bail!("tolerances must be positive (--tol-m {tol_m}, --tol-deg {tol_deg})");
     }
-    let mut det = floor::sheet_detector(sheet, cam)?;
+    let mut det = crate::calib::floor::sheet_detector(sheet, cam)?;
     let mut out = Vec::new();
     for (name, gray) in images {
         if gray.cols() as u32 != cam.width || gray.rows() as u32 != cam.height {
@@ -315,47 +322,4 @@ pub fn check_images(
         },
         images: out,
     })
-}
-
-/// The field map: each measured placement's sheet outline (floor frame) coloured by its
-/// largest position error.
-pub fn field_map(
-    report: &CheckReport,
-    sheet: &SheetSpec,
-    field_m: (f64, f64),
-) -> crate::draw::Canvas {
-    let placements: Vec<crate::report::plot::Placement> = report
-        .images
-        .iter()
-        .filter_map(|i| {
-            let [x, y, yaw] = i.sheet_pose?;
-            let t = Rigid2 {
-                theta_rad: yaw.to_radians(),
-                tx_m: x,
-                ty_m: y,
-            };
-            let (w, h) = (sheet.width_m, sheet.height_m);
-            let label = std::path::Path::new(&i.image)
-                .file_stem()
-                .map(|s| s.to_string_lossy().to_string())
-                .unwrap_or_default();
-            Some(crate::report::plot::Placement {
-                label,
-                corners_m: [
-                    t.apply((0.0, 0.0)),
-                    t.apply((w, 0.0)),
-                    t.apply((w, h)),
-                    t.apply((0.0, h)),
-                ],
-                value: i.errors.pos_err_max_m * 1000.0,
-            })
-        })
-        .collect();
-    crate::report::plot::field_map(
-        field_m.0,
-        field_m.1,
-        &placements,
-        report.overall.tol_m * 1000.0,
-        "Largest marker position error per sheet placement (mm)",
-    )
 }

@@ -1,0 +1,181 @@
+//! The floor frame from a sheet (or a ChArUco board) lying on the floor: `omnitrack ground`.
+
+use crate::detect::{DetectedMarker, MarkerDetector};
+use crate::model::camera::{self, Camera};
+use crate::model::frames::Ground;
+use crate::model::targets::sheet::SheetSpec;
+use anyhow::{anyhow, bail, Result};
+use nalgebra::{Matrix3, Vector3};
+use opencv::core::{self, Mat, Point2f, Point3f, Vector};
+
+/// Sheet markers detected in one image, with the image's name.
+pub struct SheetDetection {
+    /// Image name.
+    pub name: String,
+    /// Detected markers that belong to the sheet (each id at most once).
+    pub markers: Vec<DetectedMarker>,
+}
+
+/// Detects the sheet's markers in a grey image: ids not on the sheet are ignored; an id
+/// seen twice (two sheets in view, or a marker printed twice) is an error.
+pub fn detect_sheet(
+    sheet: &SheetSpec,
+    det: &mut MarkerDetector,
+    gray: &Mat,
+    name: &str,
+) -> Result<SheetDetection> {
+    let found = det.detect(gray, (0, 0))?;
+    let mut markers: Vec<DetectedMarker> = Vec::new();
+    for m in found {
+        if sheet.marker(m.id).is_none() {
+            continue;
+        }
+        if markers.iter().any(|o| o.id == m.id) {
+            bail!("{name}: marker {} of the sheet is seen twice (two sheets in view, or a duplicated marker)", m.id);
+        }
+        markers.push(*m);
+    }
+    markers.sort_by_key(|m| m.id);
+    Ok(SheetDetection {
+        name: name.to_string(),
+        markers,
+    })
+}
+
+/// A marker detector for a sheet seen by `cam`: its dictionary, corners refined from the
+/// marker edges in the undistorted image.
+pub fn sheet_detector(sheet: &SheetSpec, cam: &Camera) -> Result<MarkerDetector> {
+    let dict = crate::model::targets::dictionary::dictionary_by_name(&sheet.dictionary)?;
+    let mut d = MarkerDetector::new(&dict, crate::detect::DetectorOptions::default())?;
+    d.set_camera(cam)?;
+    Ok(d)
+}
+
+/// Finds the floor frame from images of the sheet lying on the floor (camera and sheet
+/// not moved between them): solvePnP over the corners of all sheet markers of all images.
+pub fn ground_from_sheet(
+    cam: &Camera,
+    sheet: &SheetSpec,
+    images: &[(String, Mat)],
+) -> Result<Ground> {
+    let mut det = sheet_detector(sheet, cam)?;
+    let mut obj = Vector::<Point3f>::new();
+    let mut img = Vector::<Point2f>::new();
+    let mut used_images = 0;
+    for (name, gray) in images {
+        let d = detect_sheet(sheet, &mut det, gray, name)?;
+        if d.markers.is_empty() {
+            bail!(
+                "{name}: none of the sheet's markers ({}) found",
+                sheet.dictionary
+            );
+        }
+        used_images += 1;
+        for m in &d.markers {
+            let sm = sheet
+                .marker(m.id)
+                .ok_or_else(|| anyhow!("marker {} not on the sheet", m.id))?;
+            for (c, p) in sm.corners_m().iter().zip(&m.corners_px) {
+                obj.push(Point3f::new(c.0 as f32, c.1 as f32, 0.0));
+                img.push(Point2f::new(p.0 as f32, p.1 as f32));
+            }
+        }
+    }
+    if obj.len() < 8 {
+        bail!(
+            "only {} sheet marker corners found; at least two markers are needed",
+            obj.len()
+        );
+    }
+    solve_ground(cam, &obj, &img, used_images)
+}
+
+/// Finds the floor frame from images of a ChArUco board lying face up on the floor. The
+/// floor frame is the board's, turned so that z points up: origin at the board's
+/// bottom-left outer corner as printed, x along its columns, y along its rows upwards.
+pub fn ground_from_board(
+    cam: &Camera,
+    board: &crate::model::targets::board::Board,
+    images: &[(String, Mat)],
+) -> Result<Ground> {
+    let (_, h) = board.spec.size_m();
+    let mut obj = Vector::<Point3f>::new();
+    let mut img = Vector::<Point2f>::new();
+    for (name, gray) in images {
+        let v = crate::calib::detect_view(board, gray, name)?;
+        if v.ids.len() < 4 {
+            bail!(
+                "{name}: only {} ChArUco corners of the board found",
+                v.ids.len()
+            );
+        }
+        for (id, p) in v.ids.iter().zip(&v.corners_px) {
+            let (x, y) = board.spec.corner_m(*id as usize);
+            obj.push(Point3f::new(x as f32, (h - y) as f32, 0.0));
+            img.push(Point2f::new(p.0, p.1));
+        }
+    }
+    solve_ground(cam, &obj, &img, images.len())
+}
+
+fn solve_ground(
+    cam: &Camera,
+    obj: &Vector<Point3f>,
+    img: &Vector<Point2f>,
+    images: usize,
+) -> Result<Ground> {
+    let k = cam.camera_matrix()?;
+    let d = cam.dist_coeffs()?;
+    let mut rvec = Mat::default();
+    let mut tvec = Mat::default();
+    if cam.model == crate::model::camera::LensModel::Fisheye {
+        bail!("ground: the fisheye model is not supported for the floor frame yet; calibrate with the standard or rational model");
+    }
+    opencv::calib3d::solve_pnp(
+        obj,
+        img,
+        &k,
+        &d,
+        &mut rvec,
+        &mut tvec,
+        false,
+        opencv::calib3d::SOLVEPNP_IPPE,
+    )?;
+    let crit = core::TermCriteria::new(
+        core::TermCriteria_Type::COUNT as i32 + core::TermCriteria_Type::EPS as i32,
+        100,
+        1e-12,
+    )?;
+    opencv::calib3d::solve_pnp_refine_lm(obj, img, &k, &d, &mut rvec, &mut tvec, crit)?;
+    let mut proj = Vector::<Point2f>::new();
+    opencv::calib3d::project_points(
+        obj,
+        &rvec,
+        &tvec,
+        &k,
+        &d,
+        &mut proj,
+        &mut core::no_array(),
+        0.0,
+    )?;
+    let se: f64 = proj
+        .iter()
+        .zip(img.iter())
+        .map(|(a, b)| ((a.x - b.x) as f64).powi(2) + ((a.y - b.y) as f64).powi(2))
+        .sum();
+    let mut rmat = Mat::default();
+    opencv::calib3d::rodrigues(&rvec, &mut rmat, &mut core::no_array())?;
+    let rv = camera::mat_to_vec(&rmat);
+    let tv = camera::mat_to_vec(&tvec);
+    let ground = Ground {
+        r_floor_to_camera: Matrix3::from_row_slice(&rv),
+        t_floor_to_camera_m: Vector3::new(tv[0], tv[1], tv[2]),
+        reprojection_px: (se / obj.len() as f64).sqrt(),
+        points: obj.len(),
+        images,
+    };
+    if ground.camera_centre_m().z <= 0.0 {
+        bail!("the floor frame puts the camera below the floor: the sheet was seen from its back?");
+    }
+    Ok(ground)
+}

@@ -1,0 +1,96 @@
+//! The floor frame as the camera sees it: floor-to-camera extrinsics and ground.yaml.
+//!
+//! Floor frame (docs/conventions.md): origin at the reference sheet's bottom-left corner,
+//! x along its width, y along its height, z up towards the camera, metres.
+//! `R_floor_to_camera`, `t_floor_to_camera` map floor coordinates into the camera frame:
+//! X_cam = R X_floor + t. Finding it from images is `calib::floor`'s job.
+
+use crate::model::camera::{self};
+use anyhow::{bail, Result};
+use nalgebra::{Matrix3, Vector3};
+use opencv::core::{self, FileStorage, Mat};
+use opencv::prelude::*;
+use std::path::Path;
+
+/// The floor frame as seen by the camera (ground.yaml).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Ground {
+    /// Rotation floor -> camera.
+    pub r_floor_to_camera: Matrix3<f64>,
+    /// Translation floor -> camera (m): the floor origin in the camera frame.
+    pub t_floor_to_camera_m: Vector3<f64>,
+    /// RMS reprojection error of the reference points (px).
+    pub reprojection_px: f64,
+    /// Number of reference points used.
+    pub points: usize,
+    /// Number of images combined.
+    pub images: usize,
+}
+
+impl Ground {
+    /// The camera centre in the floor frame (m).
+    pub fn camera_centre_m(&self) -> Vector3<f64> {
+        -(self.r_floor_to_camera.transpose() * self.t_floor_to_camera_m)
+    }
+
+    /// Writes ground.yaml through OpenCV's FileStorage, atomically.
+    pub fn save(&self, path: &Path) -> Result<()> {
+        let tmp = crate::io::temp_path_for(path)?;
+        {
+            let mut fs = FileStorage::new(tmp.path(), core::FileStorage_Mode::WRITE as i32, "")?;
+            let r = &self.r_floor_to_camera;
+            let rows = [
+                [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+                [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+                [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+            ];
+            fs.write_mat("R_floor_to_camera", &Mat::from_slice_2d(&rows)?)?;
+            let t = &self.t_floor_to_camera_m;
+            fs.write_mat(
+                "t_floor_to_camera",
+                &Mat::from_slice_2d(&[[t.x], [t.y], [t.z]])?,
+            )?;
+            fs.write_f64("reprojection_px", self.reprojection_px)?;
+            fs.write_i32("points", self.points as i32)?;
+            fs.write_i32("images", self.images as i32)?;
+            fs.write_f64("camera_height_m", self.camera_centre_m().z)?;
+            fs.release()?;
+        }
+        tmp.commit()
+    }
+
+    /// Reads ground.yaml; errors name the file and field.
+    pub fn load(path: &Path) -> Result<Ground> {
+        let fs = camera::open_storage(path)?;
+        let p = path.display();
+        let r = camera::read_mat(&fs, path, "R_floor_to_camera")?;
+        if r.rows() != 3 || r.cols() != 3 {
+            bail!("{p}: field `R_floor_to_camera` must be 3x3");
+        }
+        let rv = camera::mat_to_vec(&r);
+        let rm = Matrix3::from_row_slice(&rv);
+        let ortho = (rm * rm.transpose() - Matrix3::identity()).abs().max();
+        if ortho > 1e-6 || (rm.determinant() - 1.0).abs() > 1e-6 {
+            bail!("{p}: field `R_floor_to_camera` is not a rotation matrix");
+        }
+        let t = camera::read_mat(&fs, path, "t_floor_to_camera")?;
+        if t.total() != 3 {
+            bail!("{p}: field `t_floor_to_camera` must hold 3 numbers");
+        }
+        let tv = camera::mat_to_vec(&t);
+        let reprojection_px = camera::read_real(&fs, path, "reprojection_px")?;
+        let count = |k: &str| -> Result<usize> {
+            Ok(match camera::node(&fs, k)? {
+                Some(n) => n.to_i32()?.max(0) as usize,
+                None => 0,
+            })
+        };
+        Ok(Ground {
+            r_floor_to_camera: rm,
+            t_floor_to_camera_m: Vector3::new(tv[0], tv[1], tv[2]),
+            reprojection_px,
+            points: count("points")?,
+            images: count("images")?,
+        })
+    }
+}

@@ -1,0 +1,19 @@
+//! The model of the stand: what is measured and with what, with no image processing.
+//!
+//! Owns the camera (intrinsics, lens models, forward projection, camera.yaml), the floor
+//! frame (floor-to-camera extrinsics, ground.yaml), the targets (ChArUco board, A0 sheet,
+//! robot marker and the ArUco dictionaries they are drawn from: definitions and validation
+//! only), the kinematics of the omni-tracked vehicle (eq. 2.1-2.6), trajectories (pose
+//! samples, run CSV, TUM) and run-set manifests. May use `io` only. Detection, the
+//! measurement, the simulator and reports all build on it; it knows none of them.
+//!
+//! Deviation from a layering with `io` above `model`: `io` has no domain knowledge
+//! (atomic writes, TOML loading, media paths), and the model's own files are read and
+//! written through it, so `io` is the bottom layer.
+
+pub mod camera;
+pub mod frames;
+pub mod kinematics;
+pub mod manifest;
+pub mod targets;
+pub mod trajectory;

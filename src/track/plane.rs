@@ -1,0 +1,248 @@
+//! The plane-constrained pose of a marker: corner pixels -> rays -> intersection with the
+//! plane z = h of the floor frame -> least-squares 2-D rigid fit to the marker's model.
+
+use crate::model::camera::{self, Camera};
+use crate::model::frames::Ground;
+use anyhow::{bail, Result};
+use nalgebra::{Matrix3, Vector3};
+use opencv::core::{self, Mat, Point2d, Point2f, Point3f, Vector};
+
+/// Turns pixels into points on horizontal planes of the floor frame.
+pub struct PlaneProjector {
+    undistorter: crate::detect::rays::PointUndistorter,
+    r_cam_to_floor: Matrix3<f64>,
+    centre_m: Vector3<f64>,
+    src: Vec<Point2d>,
+    normalized: Vec<Point2d>,
+}
+
+impl PlaneProjector {
+    /// A projector for this camera and floor frame.
+    pub fn new(camera: &Camera, ground: &Ground) -> Result<PlaneProjector> {
+        Ok(PlaneProjector {
+            undistorter: crate::detect::rays::PointUndistorter::new(camera)?,
+            r_cam_to_floor: ground.r_floor_to_camera.transpose(),
+            centre_m: ground.camera_centre_m(),
+            src: Vec::with_capacity(64),
+            normalized: Vec::with_capacity(64),
+        })
+    }
+
+    /// The camera.
+    pub fn camera(&self) -> &Camera {
+        self.undistorter.camera()
+    }
+
+    /// Intersects the rays through `pixels` with the plane z = `z_m` of the floor frame;
+    /// `out` receives (x, y) in metres. Pixels whose ray does not reach the plane in front
+    /// of the camera give an error.
+    pub fn pixels_to_plane(
+        &mut self,
+        pixels: &[(f64, f64)],
+        z_m: f64,
+        out: &mut Vec<(f64, f64)>,
+    ) -> Result<()> {
+        self.src.clear();
+        self.src
+            .extend(pixels.iter().map(|&(x, y)| Point2d::new(x, y)));
+        self.undistorter
+            .undistort(&self.src, &mut self.normalized)?;
+        out.clear();
+        for n in &self.normalized {
+            let d = self.r_cam_to_floor * Vector3::new(n.x, n.y, 1.0);
+            let s = (z_m - self.centre_m.z) / d.z;
+            if !(s.is_finite() && s > 0.0) {
+                bail!("a ray does not meet the plane z = {z_m} m in front of the camera");
+            }
+            out.push((self.centre_m.x + s * d.x, self.centre_m.y + s * d.y));
+        }
+        Ok(())
+    }
+}
+
+/// A planar rigid transform p = R(theta) m + t.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Rigid2 {
+    /// Rotation (rad, counter-clockwise).
+    pub theta_rad: f64,
+    /// Translation x (m).
+    pub tx_m: f64,
+    /// Translation y (m).
+    pub ty_m: f64,
+}
+
+impl Rigid2 {
+    /// Applies the transform.
+    pub fn apply(&self, m: (f64, f64)) -> (f64, f64) {
+        let (s, c) = self.theta_rad.sin_cos();
+        (c * m.0 - s * m.1 + self.tx_m, s * m.0 + c * m.1 + self.ty_m)
+    }
+}
+
+/// Least-squares 2-D rigid fit of `model` onto `measured` (same order); returns the
+/// transform and the RMS residual (m). Closed form (2-D Kabsch).
+pub fn fit_rigid_2d(model: &[(f64, f64)], measured: &[(f64, f64)]) -> (Rigid2, f64) {
+    let n = model.len().min(measured.len()).max(1) as f64;
+    let mean = |v: &[(f64, f64)]| {
+        let (sx, sy) = v.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
+        (sx / n, sy / n)
+    };
+    let (mm, pm) = (mean(model), mean(measured));
+    let (mut sc, mut ss) = (0.0, 0.0);
+    for (m, p) in model.iter().zip(measured) {
+        let (a, b) = (m.0 - mm.0, m.1 - mm.1);
+        let (x, y) = (p.0 - pm.0, p.1 - pm.1);
+        sc += a * x + b * y;
+        ss += a * y - b * x;
+    }
+    let theta = ss.atan2(sc);
+    let (s, c) = theta.sin_cos();
+    let t = Rigid2 {
+        theta_rad: theta,
+        tx_m: pm.0 - (c * mm.0 - s * mm.1),
+        ty_m: pm.1 - (s * mm.0 + c * mm.1),
+    };
+    let se: f64 = model
+        .iter()
+        .zip(measured)
+        .map(|(m, p)| {
+            let q = t.apply(*m);
+            (q.0 - p.0).powi(2) + (q.1 - p.1).powi(2)
+        })
+        .sum();
+    (t, (se / n).sqrt())
+}
+
+/// A marker's pose on a horizontal plane of the floor frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanarMarkerPose {
+    /// Centre x (m).
+    pub x_m: f64,
+    /// Centre y (m).
+    pub y_m: f64,
+    /// Yaw of the marker's x axis from floor x, counter-clockwise (deg), in (-180, 180].
+    pub yaw_deg: f64,
+    /// RMS distance between the fitted model corners and the measured ones (mm).
+    pub residual_mm: f64,
+}
+
+/// Model corners of a marker of edge `size_m` in its own frame (x right, y up), OpenCV
+/// order as printed.
+pub fn marker_model(size_m: f64) -> [(f64, f64); 4] {
+    let h = 0.5 * size_m;
+    [(-h, h), (h, h), (h, -h), (-h, -h)]
+}
+
+/// The plane-constrained pose of a marker of edge `size_m` lying in the plane z = `z_m`,
+/// from its four refined corner pixels.
+pub fn planar_marker_pose(
+    proj: &mut PlaneProjector,
+    corners_px: &[(f64, f64); 4],
+    size_m: f64,
+    z_m: f64,
+    buf: &mut Vec<(f64, f64)>,
+) -> Result<PlanarMarkerPose> {
+    proj.pixels_to_plane(corners_px, z_m, buf)?;
+    let model = marker_model(size_m);
+    let (t, rms) = fit_rigid_2d(&model, buf);
+    Ok(PlanarMarkerPose {
+        x_m: t.tx_m,
+        y_m: t.ty_m,
+        yaw_deg: t.theta_rad.to_degrees(),
+        residual_mm: rms * 1000.0,
+    })
+}
+
+/// A marker pose from a full 6-DoF solvePnP, expressed in the floor frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PnpMarkerPose {
+    /// Centre x (m).
+    pub x_m: f64,
+    /// Centre y (m).
+    pub y_m: f64,
+    /// Centre height above the floor (m).
+    pub z_m: f64,
+    /// Yaw of the marker's x axis from floor x (deg).
+    pub yaw_deg: f64,
+    /// Angle between the marker's normal and the floor's vertical (deg).
+    pub tilt_deg: f64,
+}
+
+/// The marker's pose from solvePnP (IPPE_SQUARE) of its four corners, in the floor
+/// frame: the alternative to [`planar_marker_pose`], kept for comparison (see the module
+/// notes for why it is not the default).
+pub fn pnp_marker_pose(
+    cam: &Camera,
+    ground: &Ground,
+    corners_px: &[(f64, f64); 4],
+    size_m: f64,
+) -> Result<PnpMarkerPose> {
+    let h = 0.5 * size_m as f32;
+    // IPPE_SQUARE's object points, in the marker frame (y up): the printed corner order.
+    let obj: Vector<Point3f> = [(-h, h), (h, h), (h, -h), (-h, -h)]
+        .iter()
+        .map(|&(x, y)| Point3f::new(x, y, 0.0))
+        .collect();
+    let img: Vector<Point2f> = corners_px
+        .iter()
+        .map(|&(x, y)| Point2f::new(x as f32, y as f32))
+        .collect();
+    let mut rvec = Mat::default();
+    let mut tvec = Mat::default();
+    opencv::calib3d::solve_pnp(
+        &obj,
+        &img,
+        &cam.camera_matrix()?,
+        &cam.dist_coeffs()?,
+        &mut rvec,
+        &mut tvec,
+        false,
+        opencv::calib3d::SOLVEPNP_IPPE_SQUARE,
+    )?;
+    let mut r = Mat::default();
+    opencv::calib3d::rodrigues(&rvec, &mut r, &mut core::no_array())?;
+    let r_mc = Matrix3::from_row_slice(&camera::mat_to_vec(&r));
+    let tv = camera::mat_to_vec(&tvec);
+    let t_mc = Vector3::new(tv[0], tv[1], tv[2]);
+    let r_cf = ground.r_floor_to_camera.transpose();
+    let centre = r_cf * (t_mc - ground.t_floor_to_camera_m);
+    let r_mf = r_cf * r_mc;
+    let x_axis = r_mf * Vector3::new(1.0, 0.0, 0.0);
+    let normal = r_mf * Vector3::new(0.0, 0.0, 1.0);
+    Ok(PnpMarkerPose {
+        x_m: centre.x,
+        y_m: centre.y,
+        z_m: centre.z,
+        yaw_deg: x_axis.y.atan2(x_axis.x).to_degrees(),
+        tilt_deg: normal.z.abs().clamp(0.0, 1.0).acos().to_degrees(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rigid_fit_recovers_a_known_transform() {
+        let model = marker_model(0.15);
+        let t = Rigid2 {
+            theta_rad: 0.7,
+            tx_m: 1.2,
+            ty_m: -0.4,
+        };
+        let meas: Vec<(f64, f64)> = model.iter().map(|m| t.apply(*m)).collect();
+        let (f, rms) = fit_rigid_2d(&model, &meas);
+        assert!(
+            (f.theta_rad - 0.7).abs() < 1e-12
+                && (f.tx_m - 1.2).abs() < 1e-12
+                && (f.ty_m + 0.4).abs() < 1e-12
+        );
+        assert!(rms < 1e-12);
+        // One corner off by 4 mm along x: centre moves by 1 mm, residual sqrt(12)/4 mm... per corner.
+        let mut m2 = meas.clone();
+        m2[0].0 += 0.004;
+        let (f2, rms2) = fit_rigid_2d(&model, &m2);
+        assert!((f2.tx_m - 1.201).abs() < 1e-3 * 0.05 + 1e-4);
+        assert!(rms2 > 0.001 && rms2 < 0.002, "{rms2}");
+    }
+}
