@@ -18,7 +18,7 @@ pub mod io; // atomic writes, TOML, media input, progress
 pub mod model; // camera, floor frame, targets, kinematics, trajectories, manifests
 pub mod report; // tables, plots, field map, printables, drawing canvas
 pub mod sim; // the simulated stand with exact ground truth (judge: uses io, model only)
-pub mod stats; // per-run and per-group statistics (Table 4)
+pub mod stats; // per-run and per-group statistics (Table 4): arithmetic on trajectories
 pub mod track; // plane-constrained pose, per-frame tracker, runs // the commands, process, demo, benchmarks
 
 /// Silences OpenCV's and FFmpeg's own console logging (warnings about a corrupt file

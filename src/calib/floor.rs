@@ -4,7 +4,7 @@ use crate::detect::{DetectedMarker, MarkerDetector};
 use crate::model::camera::{self, Camera};
 use crate::model::frames::Ground;
 use crate::model::targets::sheet::SheetSpec;
-use anyhow::{anyhow, bail, Result};
+use anyhow::{bail, Result};
 use nalgebra::{Matrix3, Vector3};
 use opencv::core::{self, Mat, Point2f, Point3f, Vector};
 
@@ -71,15 +71,7 @@ pub fn ground_from_sheet(
             );
         }
         used_images += 1;
-        for m in &d.markers {
-            let sm = sheet
-                .marker(m.id)
-                .ok_or_else(|| anyhow!("marker {} not on the sheet", m.id))?;
-            for (c, p) in sm.corners_m().iter().zip(&m.corners_px) {
-                obj.push(Point3f::new(c.0 as f32, c.1 as f32, 0.0));
-                img.push(Point2f::new(p.0 as f32, p.1 as f32));
-            }
-        }
+        push_sheet_points(sheet, &d.markers, &mut obj, &mut img);
     }
     if obj.len() < 8 {
         bail!(
@@ -88,6 +80,38 @@ pub fn ground_from_sheet(
         );
     }
     solve_ground(cam, &obj, &img, used_images)
+}
+
+/// Adds the sheet-frame corners of every detected sheet marker and their pixels.
+fn push_sheet_points(
+    sheet: &SheetSpec,
+    markers: &[DetectedMarker],
+    obj: &mut Vector<Point3f>,
+    img: &mut Vector<Point2f>,
+) {
+    for m in markers {
+        if let Some(def) = sheet.marker(m.id) {
+            for (c, p) in def.corners_m().iter().zip(&m.corners_px) {
+                obj.push(Point3f::new(c.0 as f32, c.1 as f32, 0.0));
+                img.push(Point2f::new(p.0 as f32, p.1 as f32));
+            }
+        }
+    }
+}
+
+/// The frame of a sheet seen at an unknown place in one image (its markers already
+/// detected), by the same solver as the floor frame: a Ground whose frame is the sheet's.
+pub fn sheet_plane(cam: &Camera, sheet: &SheetSpec, markers: &[DetectedMarker]) -> Result<Ground> {
+    let mut obj = Vector::<Point3f>::new();
+    let mut img = Vector::<Point2f>::new();
+    push_sheet_points(sheet, markers, &mut obj, &mut img);
+    if obj.len() < 8 {
+        bail!(
+            "only {} sheet marker corners; at least two markers are needed",
+            obj.len()
+        );
+    }
+    solve_ground(cam, &obj, &img, 1)
 }
 
 /// Finds the floor frame from images of a ChArUco board lying face up on the floor. The

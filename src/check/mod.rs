@@ -7,7 +7,10 @@
 //! z = 0 of the floor frame. Without it, the sheet's plane is first fitted to all its
 //! marker corners (solvePnP), and markers are measured on that plane. (Without a known
 //! floor, the sheet's scale is not observable: a sheet printed 1 % too large, 1 % closer,
-//! gives the same image. Use `--ground` to check scale.)
+//! gives the same image. Use `--ground` to check scale.) The sheet's plane comes from the
+//! same solver as the floor frame (`calib::floor`).
+//!
+//! May use `io`, `model`, `detect`, `calib` and `track` (the plane-constrained pose).
 //!
 //! Per image, the definition's marker centres are fitted onto the measured ones by a best
 //! rigid 2-D transform; each marker's position error is its residual after that fit and
@@ -19,10 +22,9 @@ use crate::model::camera::Camera;
 use crate::model::frames::Ground;
 use crate::model::targets::sheet::SheetSpec;
 use crate::model::trajectory::wrap_deg;
-use crate::track::plane::{fit_rigid_2d, PlaneProjector};
+use crate::track::plane::{apply_2d, fit_rigid_2d, PlaneProjector};
 use anyhow::{bail, Result};
-use nalgebra::{Matrix3, Vector3};
-use opencv::core::{self, Mat, Point2f, Point3f, Vector};
+use opencv::core::Mat;
 use opencv::prelude::*;
 use serde::Serialize;
 
@@ -139,7 +141,7 @@ pub fn check_image(
     // The plane to measure on, as a Ground (floor frame or fitted sheet frame).
     let plane = match ground {
         Some(g) => g.clone(),
-        None => fit_sheet_plane(cam, sheet, &d.markers)?,
+        None => crate::calib::floor::sheet_plane(cam, sheet, &d.markers)?,
     };
     let mut proj = PlaneProjector::new(cam, &plane)?;
     let mut buf = Vec::new();
@@ -161,11 +163,11 @@ pub fn check_image(
     let model: Vec<(f64, f64)> = measured.iter().map(|(d, _)| (d.x_m, d.y_m)).collect();
     let meas: Vec<(f64, f64)> = measured.iter().map(|(_, p)| (p.x_m, p.y_m)).collect();
     let (fit, _) = fit_rigid_2d(&model, &meas);
-    let rot_deg = fit.theta_rad.to_degrees();
+    let rot_deg = fit.rotation.angle().to_degrees();
     let markers: Vec<MeasuredMarker> = measured
         .iter()
         .map(|(d, p)| {
-            let q = fit.apply((d.x_m, d.y_m));
+            let q = apply_2d(&fit, (d.x_m, d.y_m));
             MeasuredMarker {
                 id: d.id,
                 x_m: p.x_m,
@@ -200,7 +202,7 @@ pub fn check_image(
         errors,
         missing,
         note: None,
-        sheet_pose: Some([fit.tx_m, fit.ty_m, rot_deg]),
+        sheet_pose: Some([fit.translation.x, fit.translation.y, rot_deg]),
     })
 }
 
@@ -222,50 +224,6 @@ fn summarize<'a>(markers: impl Iterator<Item = &'a MeasuredMarker>) -> ErrorSumm
         pair_dist_err_max_m: 0.0,
         pair_ang_err_max_deg: 0.0,
     }
-}
-
-/// The plane of a sheet seen at an unknown place: solvePnP over all its marker corners,
-/// expressed as a Ground whose frame is the sheet frame.
-fn fit_sheet_plane(
-    cam: &Camera,
-    sheet: &SheetSpec,
-    markers: &[crate::detect::DetectedMarker],
-) -> Result<Ground> {
-    let mut obj = Vector::<Point3f>::new();
-    let mut img = Vector::<Point2f>::new();
-    for m in markers {
-        if let Some(def) = sheet.marker(m.id) {
-            for (c, p) in def.corners_m().iter().zip(&m.corners_px) {
-                obj.push(Point3f::new(c.0 as f32, c.1 as f32, 0.0));
-                img.push(Point2f::new(p.0 as f32, p.1 as f32));
-            }
-        }
-    }
-    let k = cam.camera_matrix()?;
-    let dcoef = cam.dist_coeffs()?;
-    let mut rvec = Mat::default();
-    let mut tvec = Mat::default();
-    opencv::calib3d::solve_pnp(
-        &obj,
-        &img,
-        &k,
-        &dcoef,
-        &mut rvec,
-        &mut tvec,
-        false,
-        opencv::calib3d::SOLVEPNP_IPPE,
-    )?;
-    let mut r = Mat::default();
-    opencv::calib3d::rodrigues(&rvec, &mut r, &mut core::no_array())?;
-    let rv = crate::model::camera::mat_to_vec(&r);
-    let tv = crate::model::camera::mat_to_vec(&tvec);
-    Ok(Ground {
-        r_floor_to_camera: Matrix3::from_row_slice(&rv),
-        t_floor_to_camera_m: Vector3::new(tv[0], tv[1], tv[2]),
-        reprojection_px: 0.0,
-        points: obj.len(),
-        images: 1,
-    })
 }
 
 /// Checks all images and gives the verdict.

@@ -2,7 +2,8 @@
 
 use crate::check::CheckReport;
 use crate::model::targets::sheet::SheetSpec;
-use crate::track::plane::Rigid2;
+use crate::track::plane::apply_2d;
+use nalgebra::{Isometry2, Vector2};
 
 /// The field map: each measured placement's sheet outline (floor frame) coloured by its
 /// largest position error.
@@ -16,11 +17,7 @@ pub fn field_map(
         .iter()
         .filter_map(|i| {
             let [x, y, yaw] = i.sheet_pose?;
-            let t = Rigid2 {
-                theta_rad: yaw.to_radians(),
-                tx_m: x,
-                ty_m: y,
-            };
+            let t = Isometry2::new(Vector2::new(x, y), yaw.to_radians());
             let (w, h) = (sheet.width_m, sheet.height_m);
             let label = std::path::Path::new(&i.image)
                 .file_stem()
@@ -29,10 +26,10 @@ pub fn field_map(
             Some(crate::report::plot::Placement {
                 label,
                 corners_m: [
-                    t.apply((0.0, 0.0)),
-                    t.apply((w, 0.0)),
-                    t.apply((w, h)),
-                    t.apply((0.0, h)),
+                    apply_2d(&t, (0.0, 0.0)),
+                    apply_2d(&t, (w, 0.0)),
+                    apply_2d(&t, (w, h)),
+                    apply_2d(&t, (0.0, h)),
                 ],
                 value: i.errors.pos_err_max_m * 1000.0,
             })

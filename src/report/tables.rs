@@ -438,8 +438,9 @@ pub fn table4_csv(t: &Table4) -> String {
         head.extend(CSV_COLS.iter().map(|c| format!("{side}_{c}")));
     }
     head.push("improvement_factor".into());
-    let mut s = head.join(",");
-    s.push('\n');
+    let mut w = csv::Writer::from_writer(Vec::new());
+    // Writing to memory cannot fail; an error here would be a bug in the csv crate.
+    w.write_record(&head).expect("CSV to memory");
     for r in &t.rows {
         let mut f = vec![r.trajectory_angle_deg.to_string()];
         for c in [r.no_correction, r.with_correction] {
@@ -459,10 +460,9 @@ pub fn table4_csv(t: &Table4) -> String {
                 .map(|v| v.to_string())
                 .unwrap_or_default(),
         );
-        s.push_str(&f.join(","));
-        s.push('\n');
+        w.write_record(&f).expect("CSV to memory");
     }
-    s
+    String::from_utf8(w.into_inner().expect("CSV to memory")).expect("CSV of ASCII numbers")
 }
 
 /// Reads a Table 4 CSV written by [`table4_csv`]; `name` is used in error messages

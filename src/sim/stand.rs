@@ -4,7 +4,7 @@
 //! with a small tilt.
 //!
 //! # Frames
-//! World = floor frame (domain.md): origin at the bottom-left corner of the field, which
+//! World = floor frame (docs/conventions.md): origin at the bottom-left corner of the field, which
 //! is where the reference sheet lies in the ground image; x along the field's 3 m side,
 //! y along its 2.4 m side, z up. The camera frame is OpenCV's (x right, y down, z along
 //! the optical axis); [`StandConfig::floor_to_camera`] maps floor coordinates into it.

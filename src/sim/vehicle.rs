@@ -23,7 +23,7 @@
 //! motor lag, slack, saturation, finite gains), never from a scaled-down disturbance.
 //!
 //! # Conventions
-//! Floor frame as in the domain spec; phi is the yaw of body x from floor x, CCW, in
+//! Floor frame as in docs/conventions.md; phi is the yaw of body x from floor x, CCW, in
 //! degrees, unwrapped. Track speeds use the sign convention of [`crate::model::kinematics`]
 //! (positive = belt towards body -y). Tracks 1, 2 form the left pair (body x < 0), tracks
 //! 3, 4 the right pair. The correction adds -v_k to the left pair and +v_k to the right

@@ -1,5 +1,5 @@
 //! The paper's run statistics (Table 4, and the obtained angle of Table 2), computed from
-//! measured trajectories exactly as ../shared/spec/domain.md defines them.
+//! measured trajectories exactly as docs/conventions.md defines them.
 //!
 //! # Per run (from the frames where the marker was measured)
 //! - Start segment: the frames until P first moves 5 mm from its first measured position.
@@ -47,6 +47,9 @@
 //! - The group's obtained angle is the mean (and spread, same ddof) over the kept runs,
 //!   each angle first taken within +-180 of the first kept run's so that angles near
 //!   +-180 average correctly.
+//!
+//! May use `io` and `model` only: no image processing, so detection and calibration may
+//! use it (calibration takes its median).
 
 use crate::model::manifest::ExpectedMotion;
 use crate::model::trajectory::{unwrap_deg, wrap_deg, PoseSample};
@@ -60,7 +63,7 @@ pub const RESAMPLE_STEP_M: f64 = 0.010;
 
 /// The definitions above as plain text, for `omnitrack stats --help`.
 pub const DEFINITIONS_HELP: &str = "\
-Statistics (as in the paper's Table 4; see domain.md):
+Statistics (as in the paper's Table 4; the full definitions are in docs/conventions.md):
 Per run, from the frames where the marker was measured:
   Start segment: the frames until P first moves 5 mm from its first measured position.
   End segment: the frames after P last moves 5 mm from its final measured position.

@@ -4,7 +4,7 @@
 use crate::model::camera::{self, Camera};
 use crate::model::frames::Ground;
 use anyhow::{bail, Result};
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Isometry2, Matrix3, Point2, Vector2, Vector3};
 use opencv::core::{self, Mat, Point2d, Point2f, Point3f, Vector};
 
 /// Turns pixels into points on horizontal planes of the floor frame.
@@ -60,28 +60,15 @@ impl PlaneProjector {
     }
 }
 
-/// A planar rigid transform p = R(theta) m + t.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Rigid2 {
-    /// Rotation (rad, counter-clockwise).
-    pub theta_rad: f64,
-    /// Translation x (m).
-    pub tx_m: f64,
-    /// Translation y (m).
-    pub ty_m: f64,
-}
-
-impl Rigid2 {
-    /// Applies the transform.
-    pub fn apply(&self, m: (f64, f64)) -> (f64, f64) {
-        let (s, c) = self.theta_rad.sin_cos();
-        (c * m.0 - s * m.1 + self.tx_m, s * m.0 + c * m.1 + self.ty_m)
-    }
+/// Applies a planar rigid transform (nalgebra's [`Isometry2`]) to a point given as (x, y).
+pub fn apply_2d(t: &Isometry2<f64>, m: (f64, f64)) -> (f64, f64) {
+    let q = t * Point2::new(m.0, m.1);
+    (q.x, q.y)
 }
 
 /// Least-squares 2-D rigid fit of `model` onto `measured` (same order); returns the
 /// transform and the RMS residual (m). Closed form (2-D Kabsch).
-pub fn fit_rigid_2d(model: &[(f64, f64)], measured: &[(f64, f64)]) -> (Rigid2, f64) {
+pub fn fit_rigid_2d(model: &[(f64, f64)], measured: &[(f64, f64)]) -> (Isometry2<f64>, f64) {
     let n = model.len().min(measured.len()).max(1) as f64;
     let mean = |v: &[(f64, f64)]| {
         let (sx, sy) = v.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
@@ -97,16 +84,15 @@ pub fn fit_rigid_2d(model: &[(f64, f64)], measured: &[(f64, f64)]) -> (Rigid2, f
     }
     let theta = ss.atan2(sc);
     let (s, c) = theta.sin_cos();
-    let t = Rigid2 {
-        theta_rad: theta,
-        tx_m: pm.0 - (c * mm.0 - s * mm.1),
-        ty_m: pm.1 - (s * mm.0 + c * mm.1),
-    };
+    let t = Isometry2::new(
+        Vector2::new(pm.0 - (c * mm.0 - s * mm.1), pm.1 - (s * mm.0 + c * mm.1)),
+        theta,
+    );
     let se: f64 = model
         .iter()
         .zip(measured)
         .map(|(m, p)| {
-            let q = t.apply(*m);
+            let q = apply_2d(&t, *m);
             (q.0 - p.0).powi(2) + (q.1 - p.1).powi(2)
         })
         .sum();
@@ -146,9 +132,9 @@ pub fn planar_marker_pose(
     let model = marker_model(size_m);
     let (t, rms) = fit_rigid_2d(&model, buf);
     Ok(PlanarMarkerPose {
-        x_m: t.tx_m,
-        y_m: t.ty_m,
-        yaw_deg: t.theta_rad.to_degrees(),
+        x_m: t.translation.x,
+        y_m: t.translation.y,
+        yaw_deg: t.rotation.angle().to_degrees(),
         residual_mm: rms * 1000.0,
     })
 }
@@ -225,24 +211,20 @@ mod tests {
     #[test]
     fn rigid_fit_recovers_a_known_transform() {
         let model = marker_model(0.15);
-        let t = Rigid2 {
-            theta_rad: 0.7,
-            tx_m: 1.2,
-            ty_m: -0.4,
-        };
-        let meas: Vec<(f64, f64)> = model.iter().map(|m| t.apply(*m)).collect();
+        let t = Isometry2::new(Vector2::new(1.2, -0.4), 0.7);
+        let meas: Vec<(f64, f64)> = model.iter().map(|m| apply_2d(&t, *m)).collect();
         let (f, rms) = fit_rigid_2d(&model, &meas);
         assert!(
-            (f.theta_rad - 0.7).abs() < 1e-12
-                && (f.tx_m - 1.2).abs() < 1e-12
-                && (f.ty_m + 0.4).abs() < 1e-12
+            (f.rotation.angle() - 0.7).abs() < 1e-12
+                && (f.translation.x - 1.2).abs() < 1e-12
+                && (f.translation.y + 0.4).abs() < 1e-12
         );
         assert!(rms < 1e-12);
         // One corner off by 4 mm along x: centre moves by 1 mm, residual sqrt(12)/4 mm... per corner.
         let mut m2 = meas.clone();
         m2[0].0 += 0.004;
         let (f2, rms2) = fit_rigid_2d(&model, &m2);
-        assert!((f2.tx_m - 1.201).abs() < 1e-3 * 0.05 + 1e-4);
+        assert!((f2.translation.x - 1.201).abs() < 1e-3 * 0.05 + 1e-4);
         assert!(rms2 > 0.001 && rms2 < 0.002, "{rms2}");
     }
 }

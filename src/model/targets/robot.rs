@@ -1,7 +1,7 @@
 //! The tracked robot's marker and body geometry (robot.toml): which marker, its size and
 //! height above the floor, and where point P and the body axes are relative to it.
 //!
-//! Body frame (domain.md): y along the main axis (the tracks), x transverse, origin at
+//! Body frame (docs/conventions.md): y along the main axis (the tracks), x transverse, origin at
 //! point P. The marker frame has x towards the marker's right edge, y towards its top edge.
 //! `yaw_offset_deg` rotates the body frame from the marker frame (counter-clockwise);
 //! `p_offset_m` is P relative to the marker centre, in the body frame. So
