@@ -147,3 +147,40 @@ fn kinematics_needs_speeds_or_angle() {
     assert!((v["alpha_deg"].as_f64().unwrap() - 71.565_051_177).abs() < 1e-6);
     assert!((v["v_x_mm_s"].as_f64().unwrap() - 25.0).abs() < 1e-9);
 }
+
+#[test]
+fn kinematics_rejects_flags_it_would_ignore() {
+    for args in [
+        &[
+            "kinematics",
+            "--v13",
+            "-100",
+            "--v24",
+            "50",
+            "--speed",
+            "80",
+        ][..],
+        &["kinematics", "--table2", "--json"][..],
+        &["kinematics", "--table2", "--v13", "-100", "--v24", "50"][..],
+    ] {
+        let (code, _, stderr) = omnitrack(args);
+        assert_eq!(code, 2, "{args:?}: {stderr}");
+        assert!(
+            stderr.contains("cannot be used with") || stderr.contains("required"),
+            "{args:?}: {stderr}"
+        );
+    }
+    let (code, _, stderr) = omnitrack(&["kinematics", "--angle", "NaN"]);
+    assert_eq!(code, 2);
+    assert!(
+        stderr.contains("--angle must be a finite angle"),
+        "{stderr}"
+    );
+    let (code, stdout, _) = omnitrack(&["kinematics", "--angle", "45", "--speed", "80", "--json"]);
+    assert_eq!(code, 0);
+    let v: serde_json::Value = serde_json::from_str(&stdout).unwrap();
+    assert!(
+        (v["speed_mm_s"].as_f64().unwrap() - 80.0).abs() < 1e-9,
+        "{v}"
+    );
+}

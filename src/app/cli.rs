@@ -226,14 +226,14 @@ pub struct KinematicsArgs {
     /// Inverse: trajectory angle alpha (deg).
     #[arg(long, allow_hyphen_values = true, conflicts_with_all = ["v13", "v24"])]
     pub angle: Option<f64>,
-    /// Inverse: speed of the body (mm/s).
-    #[arg(long, default_value_t = 100.0)]
-    pub speed: f64,
+    /// Inverse: speed of the body (mm/s) [default: 100].
+    #[arg(long, requires = "angle", conflicts_with_all = ["v13", "v24"])]
+    pub speed: Option<f64>,
     /// Print JSON.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "table2")]
     pub json: bool,
     /// Print the paper's Table 2 expected angles beside the exact values.
-    #[arg(long)]
+    #[arg(long, conflicts_with_all = ["v13", "v24", "angle", "speed"])]
     pub table2: bool,
 }
 
@@ -245,6 +245,11 @@ pub fn run_kinematics(a: &KinematicsArgs) -> Result<Outcome> {
     }
     let (drives, v) = match (a.v13, a.v24, a.angle) {
         (Some(v13), Some(v24), None) => {
+            for (name, v) in [("--v13", v13), ("--v24", v24)] {
+                if !v.is_finite() {
+                    bail!("{name} must be a finite speed in mm/s, got {v}");
+                }
+            }
             let d = kinematics::DriveSpeeds {
                 v13_mm_s: v13,
                 v24_mm_s: v24,
@@ -252,10 +257,14 @@ pub fn run_kinematics(a: &KinematicsArgs) -> Result<Outcome> {
             (None, kinematics::forward(d))
         }
         (None, None, Some(angle)) => {
-            if !(a.speed.is_finite() && a.speed > 0.0) {
-                bail!("--speed must be a positive speed in mm/s, got {}", a.speed);
+            let speed = a.speed.unwrap_or(100.0);
+            if !(speed.is_finite() && speed > 0.0) {
+                bail!("--speed must be a positive speed in mm/s, got {speed}");
             }
-            let d = kinematics::inverse(angle, a.speed);
+            if !angle.is_finite() {
+                bail!("--angle must be a finite angle in degrees, got {angle}");
+            }
+            let d = kinematics::inverse(angle, speed);
             (Some(d), kinematics::forward(d))
         }
         _ => bail!("give --v13 and --v24 (forward), or --angle and --speed (inverse), or --table2"),
