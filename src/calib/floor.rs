@@ -7,6 +7,7 @@ use crate::model::targets::sheet::SheetSpec;
 use anyhow::{bail, Result};
 use nalgebra::{Matrix3, Vector3};
 use opencv::core::{self, Mat, Point2f, Point3f, Vector};
+use opencv::prelude::*;
 
 /// Sheet markers detected in one image, with the image's name.
 pub struct SheetDetection {
@@ -148,16 +149,66 @@ fn solve_ground(
     img: &Vector<Point2f>,
     images: usize,
 ) -> Result<Ground> {
-    let k = cam.camera_matrix()?;
-    let d = cam.dist_coeffs()?;
+    let (rvec, tvec) = solve_floor_pose(cam, obj, img)?;
+    let mut rmat = Mat::default();
+    opencv::calib3d::rodrigues(&rvec, &mut rmat, &mut core::no_array())?;
+    let rv = camera::mat_to_vec(&rmat);
+    let tv = camera::mat_to_vec(&tvec);
+    let r = Matrix3::from_row_slice(&rv);
+    let t = Vector3::new(tv[0], tv[1], tv[2]);
+    // Reprojection through the camera's own lens model (any model).
+    let se: f64 = obj
+        .iter()
+        .zip(img.iter())
+        .map(|(o, p)| {
+            let q = r * Vector3::new(o.x as f64, o.y as f64, o.z as f64) + t;
+            let (u, v) = cam.project_camera_point(&q);
+            (u - p.x as f64).powi(2) + (v - p.y as f64).powi(2)
+        })
+        .sum();
+    let ground = Ground {
+        r_floor_to_camera: r,
+        t_floor_to_camera_m: t,
+        reprojection_px: (se / obj.len() as f64).sqrt(),
+        points: obj.len(),
+        images,
+    };
+    if ground.camera_centre_m().z <= 0.0 {
+        bail!("the floor frame puts the camera below the floor: the sheet was seen from its back?");
+    }
+    Ok(ground)
+}
+
+/// solvePnP (IPPE, then Levenberg-Marquardt) of the plane's points. OpenCV 4.6's solvePnP
+/// knows only the pinhole distortion models: for a fisheye camera the pixels are first
+/// undistorted with the fisheye model (`detect::rays`) and solved in normalized
+/// coordinates (identity camera matrix, no distortion).
+fn solve_floor_pose(
+    cam: &Camera,
+    obj: &Vector<Point3f>,
+    img: &Vector<Point2f>,
+) -> Result<(Mat, Mat)> {
+    let (k, d, pts) = if cam.model == crate::model::camera::LensModel::Fisheye {
+        let px: Vec<core::Point2d> = img
+            .iter()
+            .map(|p| core::Point2d::new(p.x as f64, p.y as f64))
+            .collect();
+        let mut n = Vec::new();
+        crate::detect::rays::undistort_to_normalized(cam, &px, &mut n)?;
+        let eye = Mat::eye(3, 3, core::CV_64F)?.to_mat()?;
+        (eye, Mat::default(), Vector::<core::Point2d>::from_iter(n))
+    } else {
+        let pts = img
+            .iter()
+            .map(|p| core::Point2d::new(p.x as f64, p.y as f64))
+            .collect();
+        (cam.camera_matrix()?, cam.dist_coeffs()?, pts)
+    };
     let mut rvec = Mat::default();
     let mut tvec = Mat::default();
-    if cam.model == crate::model::camera::LensModel::Fisheye {
-        bail!("ground: the fisheye model is not supported for the floor frame yet; calibrate with the standard or rational model");
-    }
     opencv::calib3d::solve_pnp(
         obj,
-        img,
+        &pts,
         &k,
         &d,
         &mut rvec,
@@ -170,36 +221,6 @@ fn solve_ground(
         100,
         1e-12,
     )?;
-    opencv::calib3d::solve_pnp_refine_lm(obj, img, &k, &d, &mut rvec, &mut tvec, crit)?;
-    let mut proj = Vector::<Point2f>::new();
-    opencv::calib3d::project_points(
-        obj,
-        &rvec,
-        &tvec,
-        &k,
-        &d,
-        &mut proj,
-        &mut core::no_array(),
-        0.0,
-    )?;
-    let se: f64 = proj
-        .iter()
-        .zip(img.iter())
-        .map(|(a, b)| ((a.x - b.x) as f64).powi(2) + ((a.y - b.y) as f64).powi(2))
-        .sum();
-    let mut rmat = Mat::default();
-    opencv::calib3d::rodrigues(&rvec, &mut rmat, &mut core::no_array())?;
-    let rv = camera::mat_to_vec(&rmat);
-    let tv = camera::mat_to_vec(&tvec);
-    let ground = Ground {
-        r_floor_to_camera: Matrix3::from_row_slice(&rv),
-        t_floor_to_camera_m: Vector3::new(tv[0], tv[1], tv[2]),
-        reprojection_px: (se / obj.len() as f64).sqrt(),
-        points: obj.len(),
-        images,
-    };
-    if ground.camera_centre_m().z <= 0.0 {
-        bail!("the floor frame puts the camera below the floor: the sheet was seen from its back?");
-    }
-    Ok(ground)
+    opencv::calib3d::solve_pnp_refine_lm(obj, &pts, &k, &d, &mut rvec, &mut tvec, crit)?;
+    Ok((rvec, tvec))
 }
