@@ -119,8 +119,11 @@ fn real_webcam_cam_0() {
     );
     assert!(r.views_used >= 30, "{} views", r.views_used);
     assert!(r.rms_px < 0.35, "rms {}", r.rms_px);
-    // OpenCV 5.1 in Python gets fx 877.5, the naive 4.6 pipeline 883.6 on this video.
-    assert!((cal.camera.fx - 880.0).abs() < 15.0, "fx {}", cal.camera.fx);
+    // Independent reference: bench/caliscope_reference.py (opencv-contrib-python 5.1.0's
+    // CharucoDetector on every frame, calibrateCamera with k3 fixed at 0, the model
+    // omnitrack picks here): 40 views, RMS 0.242 px, fx 877.04, fy 880.63 (the default
+    // 5-coefficient fit: fx 876.28). omnitrack's fx lies 0.7 % from it today.
+    assert!((cal.camera.fx - 877.04).abs() < 13.0, "fx {}", cal.camera.fx);
     assert!((cal.camera.fx / cal.camera.fy - 1.0).abs() < 0.01);
 }
 
@@ -135,8 +138,12 @@ fn real_webcam_cam_2_is_not_ruined() {
     );
     assert!(r.views_used >= 30, "{} views", r.views_used);
     assert!(r.rms_px < 0.35, "rms {}", r.rms_px);
-    // The naive pipeline: RMS 2.57 px, fx 582 / fy 541, k3 = -84.7.
-    assert!((c.fx - 639.4).abs() < 10.0, "fx {}", c.fx);
+    // The naive pipeline: RMS 2.57 px, fx 582 / fy 541, k3 = -84.7. Independent
+    // reference: bench/caliscope_reference.py (opencv-contrib-python 5.1.0, CharucoDetector,
+    // calibrateCamera with k3 fixed at 0): 33 views, RMS 0.149 px, fx 648.70, fy 649.67.
+    // (Its default fit overfits k3 = -81 and gets fx 636.4: the focal length of this
+    // video is known to about 1 % only.) omnitrack's fx lies 0.7 % from it today.
+    assert!((c.fx - 648.70).abs() < 10.0, "fx {}", c.fx);
     assert!((c.fx / c.fy - 1.0).abs() < 0.01, "aspect {}", c.fx / c.fy);
     assert!(c.dist[4].abs() < 5.0, "k3 {}", c.dist[4]);
     // Frame 42, whose corners a naive pipeline gets wrong by pixels, is measured right:
