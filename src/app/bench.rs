@@ -386,6 +386,33 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         o.resolution.0, o.resolution.1, o.count
     ));
     // The run's true poses (deterministic: also when the video is already there).
+    let truth = true_run_poses(o.count)?;
+    if !video.exists() {
+        eprintln!(
+            "rendering a {}-frame {}x{} 30 fps run video ...",
+            o.count, o.resolution.0, o.resolution.1
+        );
+        render_run_video(&stand, &camera, &robot, &truth, &video)?;
+    }
+    let files = [&cam_file, &ground_file, &robot_file];
+    let run = TrackRun {
+        video: &video,
+        files: &files,
+        camera: &camera,
+        ground: &ground,
+        robot: &robot,
+        truth: &truth,
+    };
+    let figures = measure_track(o, &run)?;
+    let s = track_report(o, &figures)?;
+    crate::io::write_atomic(&o.out.join("bench-track.md"), s.as_bytes())?;
+    Ok(s)
+}
+
+/// The true poses (x_p, y_p, phi) of the benchmark's run at its first `count` frames
+/// (the last pose repeated past the run's end): the first uncorrected run of the 90 deg
+/// ride type.
+fn true_run_poses(count: usize) -> Result<Vec<(f64, f64, f64)>> {
     let ride = &crate::sim::vehicle::paper_ride_types()[3];
     let specs = crate::sim::vehicle::group_run_specs(
         ride,
@@ -398,69 +425,120 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         &crate::sim::vehicle::VehicleParams::default(),
         &specs[0],
     )?;
-    let truth: Vec<(f64, f64, f64)> = (0..o.count)
+    Ok((0..count)
         .map(|k| {
             let p = &poses[k.min(poses.len() - 1)];
             (p.x_p, p.y_p, p.phi_deg)
         })
-        .collect();
-    if !video.exists() {
-        eprintln!(
-            "rendering a {}-frame {}x{} 30 fps run video ...",
-            o.count, o.resolution.0, o.resolution.1
-        );
-        let map = std::sync::Arc::new(RayMap::new(&camera)?);
-        let mut rr = crate::sim::run_video::RunRenderer::new(
-            &camera,
-            map,
-            stand.floor_to_camera(),
-            vec![stand.floor()],
-            &robot,
-            &crate::sim::run_video::RobotLook::default(),
-            &stand.sensor,
-            stand.samples,
-        )?;
-        let mut vw = crate::sim::video::VideoWriter::create(
-            &video,
-            camera.width,
-            camera.height,
-            30.0,
-            &crate::sim::video::VideoSettings::default(),
-        )?;
-        for (k, p) in truth.iter().enumerate() {
-            vw.write_frame(rr.frame(p.0, p.1, p.2, k as u64)?)?;
-        }
-        vw.finish()?;
+        .collect())
+}
+
+/// Renders the run video (30 fps H.264) of the robot at the poses `truth` on the
+/// stand's floor.
+fn render_run_video(
+    stand: &StandConfig,
+    camera: &crate::model::camera::Camera,
+    robot: &crate::model::targets::robot::RobotSpec,
+    truth: &[(f64, f64, f64)],
+    video: &Path,
+) -> Result<()> {
+    let map = std::sync::Arc::new(RayMap::new(camera)?);
+    let mut rr = crate::sim::run_video::RunRenderer::new(
+        camera,
+        map,
+        stand.floor_to_camera(),
+        vec![stand.floor()],
+        robot,
+        &crate::sim::run_video::RobotLook::default(),
+        &stand.sensor,
+        stand.samples,
+    )?;
+    let mut vw = crate::sim::video::VideoWriter::create(
+        video,
+        camera.width,
+        camera.height,
+        30.0,
+        &crate::sim::video::VideoSettings::default(),
+    )?;
+    for (k, p) in truth.iter().enumerate() {
+        vw.write_frame(rr.frame(p.0, p.1, p.2, k as u64)?)?;
     }
+    vw.finish()?;
+    Ok(())
+}
+
+/// The run video of the tracking benchmark and what it is tracked and scored with.
+struct TrackRun<'a> {
+    /// The run video.
+    video: &'a Path,
+    /// The camera, floor frame and robot files of `omnitrack track`.
+    files: &'a [&'a PathBuf; 3],
+    /// The true camera.
+    camera: &'a crate::model::camera::Camera,
+    /// The true floor frame.
+    ground: &'a crate::model::frames::Ground,
+    /// The robot.
+    robot: &'a crate::model::targets::robot::RobotSpec,
+    /// True poses (x_p, y_p, phi) of every frame.
+    truth: &'a [(f64, f64, f64)],
+}
+
+/// What the tracking benchmark measured.
+struct TrackFigures {
+    /// Frames OpenCV decoded.
+    frames: usize,
+    /// Best OpenCV decoding time (s).
+    decode_s: f64,
+    /// Best `omnitrack track` wall time (s).
+    ours_s: f64,
+    /// The report of `omnitrack track` (run.json).
+    ours_report: serde_json::Value,
+    /// RMS P (mm) and phi (deg) errors of omnitrack.
+    ours_acc: (f64, f64),
+    /// The Python baseline's JSON output line.
+    py: serde_json::Value,
+    /// RMS P (mm) and phi (deg) errors of the Python baseline.
+    py_acc: (f64, f64),
+    /// Best libavcodec decoding time with one thread (s).
+    ceiling_1_s: f64,
+    /// Best libavcodec decoding time on all cores (s).
+    ceiling_s: f64,
+    /// Peak memory figures (see [`track_memory`]).
+    memory: Option<(f64, usize, f64, f64)>,
+}
+
+/// Times every contender on the run video (best of [`RUNS`] each), scores omnitrack
+/// and the Python baseline against the true poses, and measures peak memory.
+fn measure_track(o: &BenchOptions, run: &TrackRun) -> Result<TrackFigures> {
+    let video = run.video;
     // Warm the file cache so no contender pays for the first read; best of RUNS.
-    let _ = decode_only(&video)?;
+    let _ = decode_only(video)?;
     let mut runs = Vec::new();
     for _ in 0..RUNS {
-        runs.push(decode_only(&video)?);
+        runs.push(decode_only(video)?);
     }
-    let (frames, dec_s) = runs
+    let (frames, decode_s) = runs
         .into_iter()
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .ok_or_else(|| anyhow!("no decode run"))?;
-    let files = [&cam_file, &ground_file, &robot_file];
     let (ours_s, _) = run_timed(
-        track_command(o, &files, &video, "run.csv")
+        track_command(o, run.files, video, "run.csv")
             .arg("--report")
             .arg(o.out.join("run.json")),
         "omnitrack track",
     )?;
-    let rep: serde_json::Value =
+    let ours_report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(o.out.join("run.json"))?)?;
     let (_, py_out) = run_timed(
         Command::new(&o.python)
             .arg(o.scripts.join("track_baseline.py"))
             .arg("--dictionary")
-            .arg(&robot.dictionary)
+            .arg(&run.robot.dictionary)
             .arg("--id")
-            .arg(robot.marker_id.to_string())
+            .arg(run.robot.marker_id.to_string())
             .arg("--corners")
             .arg(o.out.join("python_corners.csv"))
-            .arg(&video),
+            .arg(video),
         "bench/track_baseline.py",
     )?;
     let py = json_line(&py_out, "track_baseline.py")?;
@@ -468,21 +546,44 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         crate::model::trajectory::read_run_csv(&o.out.join("run.csv"))?
             .iter()
             .map(|s| (s.frame as usize, s.x_p, s.y_p, s.phi_deg)),
-        &truth,
+        run.truth,
     );
     let py_acc = score(
-        python_poses(&o.out.join("python_corners.csv"), &camera, &ground, &robot)?.into_iter(),
-        &truth,
+        python_poses(
+            &o.out.join("python_corners.csv"),
+            run.camera,
+            run.ground,
+            run.robot,
+        )?
+        .into_iter(),
+        run.truth,
     );
-    let ceiling_1_s = ffmpeg_decode_s(&video, 1)?;
-    let ceiling_s = ffmpeg_decode_s(&video, 0)?;
+    let ceiling_1_s = ffmpeg_decode_s(video, 1)?;
+    let ceiling_s = ffmpeg_decode_s(video, 0)?;
+    let memory = track_memory(o, video, run.files)?;
+    Ok(TrackFigures {
+        frames,
+        decode_s,
+        ours_s,
+        ours_report,
+        ours_acc,
+        py,
+        py_acc,
+        ceiling_1_s,
+        ceiling_s,
+        memory,
+    })
+}
+
+/// The tracking benchmark's report (Markdown table, ratios, memory) from its figures.
+fn track_report(o: &BenchOptions, f: &TrackFigures) -> Result<String> {
+    let frames = f.frames;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
-    let memory = track_memory(o, &video, &files)?;
-    let dec_fps = frames as f64 / dec_s;
-    let ceiling_fps = frames as f64 / ceiling_s;
-    let ceiling_1_fps = frames as f64 / ceiling_1_s;
-    let ours_fps = frames as f64 / ours_s;
-    let py_fps = frames as f64 / py["loop_s"].as_f64().unwrap_or(f64::NAN);
+    let dec_fps = frames as f64 / f.decode_s;
+    let ceiling_fps = frames as f64 / f.ceiling_s;
+    let ceiling_1_fps = frames as f64 / f.ceiling_1_s;
+    let ours_fps = frames as f64 / f.ours_s;
+    let py_fps = frames as f64 / f.py["loop_s"].as_f64().unwrap_or(f64::NAN);
     let mut s = String::new();
     use std::fmt::Write;
     writeln!(
@@ -510,15 +611,15 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
     writeln!(
         s,
         "| omnitrack track (whole process, wall time) | {ours_fps:.1} | {} | {:.3} | {:.4} |",
-        rep["measured"], ours_acc.0, ours_acc.1
+        f.ours_report["measured"], f.ours_acc.0, f.ours_acc.1
     )?;
     writeln!(
         s,
         "| Python ArucoDetector on every full frame (opencv-contrib-python {}), corners through omnitrack's plane fit | {py_fps:.1} | {} | {:.3} | {:.4} |",
-        py["opencv"].as_str().unwrap_or("?"),
-        py["found"],
-        py_acc.0,
-        py_acc.1
+        f.py["opencv"].as_str().unwrap_or("?"),
+        f.py["found"],
+        f.py_acc.0,
+        f.py_acc.1
     )?;
     writeln!(
         s,
@@ -535,12 +636,11 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         1e3 / ceiling_1_fps / cores as f64,
         1e3 / (3.0 * py_fps)
     )?;
-    if let Some((short_mib, long_frames, long_mib, long_fps)) = memory {
+    if let Some((short_mib, long_frames, long_mib, long_fps)) = f.memory {
         writeln!(
             s,
             "peak memory of omnitrack track: {short_mib:.0} MiB on {frames} frames, {long_mib:.0} MiB on {long_frames} frames ({long_fps:.1} frames/s)"
         )?;
     }
-    crate::io::write_atomic(&o.out.join("bench-track.md"), s.as_bytes())?;
     Ok(s)
 }

@@ -5,7 +5,7 @@
 //! then the measured Table 4 beside the ground-truth Table 4 (computed by the same
 //! statistics from the true trajectories), so the only difference is the measurement.
 
-use crate::app::process::{process, write_outputs, ProcessOptions};
+use crate::app::process::{process, write_outputs, ProcessOptions, ProcessOutput, RunData};
 use crate::calib::{self, CalibOptions};
 use crate::model::camera::Camera;
 use crate::model::frames::Ground;
@@ -69,13 +69,34 @@ pub struct DemoAccuracy {
     pub frames_measured: [usize; 2],
 }
 
-fn stage(log: &mut String, t: &Instant, what: &str) {
-    let line = format!("[{:>6.1} s] {what}", t.elapsed().as_secs_f64());
-    println!("{line}");
-    log.push_str(&line);
-    log.push('\n');
+/// The demo's log: each stage line, stamped with the time since the start, is printed
+/// and kept for the summary.
+struct Log {
+    /// When the demo started.
+    start: Instant,
+    /// The lines so far.
+    text: String,
 }
 
+impl Log {
+    /// An empty log starting now.
+    fn new() -> Log {
+        Log {
+            start: Instant::now(),
+            text: String::new(),
+        }
+    }
+
+    /// Prints and keeps one stage line.
+    fn stage(&mut self, what: &str) {
+        let line = format!("[{:>6.1} s] {what}", self.start.elapsed().as_secs_f64());
+        println!("{line}");
+        self.text.push_str(&line);
+        self.text.push('\n');
+    }
+}
+
+/// The images in `dir`, read as grey, with their paths.
 fn read_images(dir: &Path) -> Result<Vec<(String, opencv::core::Mat)>> {
     let mut v = Vec::new();
     for i in crate::io::media::collect_inputs(&[dir.to_path_buf()])? {
@@ -88,51 +109,103 @@ fn read_images(dir: &Path) -> Result<Vec<(String, opencv::core::Mat)>> {
 
 /// Runs the demo.
 pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
-    let t = Instant::now();
-    let mut log = String::new();
+    let mut log = Log::new();
+    let cfg = demo_config(o);
+    let dir = &o.out;
+    let results = dir.join("results");
+    ensure_dataset(o, &cfg, &mut log)?;
+    let truth_cam = Camera::load(&dir.join("truth/camera.yaml"))?;
+    let truth_ground = Ground::load(&dir.join("truth/ground.yaml"))?;
+    let (camera, focal_err_pct, principal_err_px) = calibrate(o, &truth_cam, &mut log)?;
+    let sheet = SheetSpec::load(&dir.join("sheet.toml"))?;
+    let (ground, camera_centre_err_mm) =
+        find_ground(dir, &camera, &sheet, &truth_ground, &mut log)?;
+    let (sheet_err, sheet_yaw_err) = check(&cfg, dir, &camera, &ground, &sheet, &mut log)?;
+    let (measured, truth) = track_and_process(o)?;
+    let (track_pos_rms_mm, track_phi_rms_deg, frames_measured) = tracking_errors(&measured, &truth);
+    let acc = DemoAccuracy {
+        focal_err_pct,
+        principal_err_px,
+        camera_centre_err_mm,
+        sheet_marker_err_max_mm: sheet_err * 1000.0,
+        sheet_marker_yaw_err_max_deg: sheet_yaw_err,
+        track_pos_rms_mm,
+        track_phi_rms_deg,
+        frames_measured,
+    };
+    log.stage(&format!(
+        "track: {} runs ({} tracked now), {} of {} frames measured; P error {:.2} mm RMS, phi error {:.3} deg RMS against the truth",
+        measured.runs.iter().map(|g| g.len()).sum::<usize>(),
+        measured.tracked,
+        frames_measured[0],
+        frames_measured[1],
+        acc.track_pos_rms_mm,
+        acc.track_phi_rms_deg
+    ));
+    for w in measured.warnings.iter().chain(&truth.warnings) {
+        log.stage(&format!("warning: {w}"));
+    }
+    crate::io::write_atomic(
+        &results.join("accuracy.json"),
+        serde_json::to_string_pretty(&acc)?.as_bytes(),
+    )?;
+    let s = summary_markdown(&log.text, &measured, &truth, &results)?;
+    crate::io::write_atomic(&results.join("summary.md"), s.as_bytes()).context("summary")?;
+    Ok(DemoResult {
+        measured: measured.table4,
+        truth: truth.table4,
+        accuracy: acc,
+        summary: s,
+    })
+}
+
+/// The simulation settings of the demo: the options' own, else the paper-scale or the
+/// reduced dataset; seeded with the options' seed.
+fn demo_config(o: &DemoOptions) -> SimConfig {
     let mut cfg = match (&o.config, o.full) {
         (Some(c), _) => c.clone(),
         (None, true) => SimConfig::default(),
         (None, false) => SimConfig::demo(),
     };
     cfg.seed = o.seed;
+    cfg
+}
+
+/// Simulates the dataset into the output folder, unless the one there was simulated
+/// with the same settings (and `--fresh` is not given).
+fn ensure_dataset(o: &DemoOptions, cfg: &SimConfig, log: &mut Log) -> Result<()> {
     let dir = &o.out;
-    let results = dir.join("results");
-    let wanted = toml::to_string_pretty(&cfg)?;
+    let wanted = toml::to_string_pretty(cfg)?;
     let have = std::fs::read_to_string(dir.join("sim.toml")).ok();
     if !o.fresh
         && have.as_deref() == Some(wanted.as_str())
         && dir.join("truth/runs.toml").exists()
         && dir.join("runs.toml").exists()
     {
-        stage(
-            &mut log,
-            &t,
-            &format!(
-                "reusing the simulated dataset in {} (--fresh to re-simulate)",
-                dir.display()
-            ),
-        );
+        log.stage(&format!(
+            "reusing the simulated dataset in {} (--fresh to re-simulate)",
+            dir.display()
+        ));
     } else {
-        stage(
-            &mut log,
-            &t,
-            &format!(
-                "simulating the stand at {}x{}: {} calibration views, {} sheet placements, {} runs per group ...",
-                cfg.resolution.0, cfg.resolution.1, cfg.calib_views, cfg.sheet_placements, cfg.runs_per_group
-            ),
-        );
-        let s = simulate(&cfg, dir, o.progress)?;
-        stage(
-            &mut log,
-            &t,
-            &format!("simulated {} runs, {} frames", s.runs, s.frames),
-        );
+        log.stage(&format!(
+            "simulating the stand at {}x{}: {} calibration views, {} sheet placements, {} runs per group ...",
+            cfg.resolution.0, cfg.resolution.1, cfg.calib_views, cfg.sheet_placements, cfg.runs_per_group
+        ));
+        let s = simulate(cfg, dir, o.progress)?;
+        log.stage(&format!("simulated {} runs, {} frames", s.runs, s.frames));
     }
-    let truth_cam = Camera::load(&dir.join("truth/camera.yaml"))?;
-    let truth_ground = Ground::load(&dir.join("truth/ground.yaml"))?;
+    Ok(())
+}
 
-    // 1. Calibrate.
+/// Stage 1: calibrates the camera from calib/ (writes camera.yaml and
+/// results/calibration.json); returns it with its focal length error (fx, fy, percent)
+/// and principal point error (px) against `truth`.
+fn calibrate(
+    o: &DemoOptions,
+    truth: &Camera,
+    log: &mut Log,
+) -> Result<(Camera, [f64; 2], [f64; 2])> {
+    let dir = &o.out;
     let board = BoardSpec::load(&dir.join("board.toml"))?;
     let copts = CalibOptions {
         progress: o.progress,
@@ -140,60 +213,96 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
     };
     let cal = calib::calibrate_inputs(&board, &[dir.join("calib")], &copts)?;
     cal.camera.save(&dir.join("camera.yaml"))?;
-    cal.report.save(&results.join("calibration.json"))?;
+    cal.report
+        .save(&dir.join("results").join("calibration.json"))?;
     let c = &cal.camera;
     let fe = [
-        100.0 * (c.fx / truth_cam.fx - 1.0),
-        100.0 * (c.fy / truth_cam.fy - 1.0),
+        100.0 * (c.fx / truth.fx - 1.0),
+        100.0 * (c.fy / truth.fy - 1.0),
     ];
-    let pe = [c.cx - truth_cam.cx, c.cy - truth_cam.cy];
-    stage(
-        &mut log,
-        &t,
-        &format!(
-            "calibrate: {} views, RMS {:.3} px, held-out {:.3} px; fx {:+.3} %, fy {:+.3} %, cx {:+.2} px, cy {:+.2} px against the truth",
-            cal.report.views_used,
-            cal.report.rms_px,
-            cal.report.holdout_rms_px.unwrap_or(f64::NAN),
-            fe[0],
-            fe[1],
-            pe[0],
-            pe[1]
-        ),
-    );
+    let pe = [c.cx - truth.cx, c.cy - truth.cy];
+    log.stage(&format!(
+        "calibrate: {} views, RMS {:.3} px, held-out {:.3} px; fx {:+.3} %, fy {:+.3} %, cx {:+.2} px, cy {:+.2} px against the truth",
+        cal.report.views_used,
+        cal.report.rms_px,
+        cal.report.holdout_rms_px.unwrap_or(f64::NAN),
+        fe[0],
+        fe[1],
+        pe[0],
+        pe[1]
+    ));
+    Ok((cal.camera, fe, pe))
+}
 
-    // 2. Ground.
-    let sheet = SheetSpec::load(&dir.join("sheet.toml"))?;
+/// Stage 2: the floor frame from the sheet image in ground/ (writes ground.yaml);
+/// returns it with its camera centre error against `truth` (mm).
+fn find_ground(
+    dir: &Path,
+    camera: &Camera,
+    sheet: &SheetSpec,
+    truth: &Ground,
+    log: &mut Log,
+) -> Result<(Ground, f64)> {
     let ground_imgs = read_images(&dir.join("ground"))?;
-    let ground = crate::calib::floor::ground_from_sheet(&cal.camera, &sheet, &ground_imgs)?;
+    let ground = crate::calib::floor::ground_from_sheet(camera, sheet, &ground_imgs)?;
     ground.save(&dir.join("ground.yaml"))?;
-    let cc_err = (ground.camera_centre_m() - truth_ground.camera_centre_m()).norm() * 1000.0;
-    stage(
-        &mut log,
-        &t,
-        &format!(
-            "ground: reprojection {:.3} px, camera {:.3} m above the floor (true {:.3}), centre off by {:.1} mm",
-            ground.reprojection_px,
-            ground.camera_centre_m().z,
-            truth_ground.camera_centre_m().z,
-            cc_err
-        ),
-    );
+    let cc_err = (ground.camera_centre_m() - truth.camera_centre_m()).norm() * 1000.0;
+    log.stage(&format!(
+        "ground: reprojection {:.3} px, camera {:.3} m above the floor (true {:.3}), centre off by {:.1} mm",
+        ground.reprojection_px,
+        ground.camera_centre_m().z,
+        truth.camera_centre_m().z,
+        cc_err
+    ));
+    Ok((ground, cc_err))
+}
 
-    // 3. Check.
+/// Stage 3: the accuracy check on the sheet images in check/ (writes
+/// results/check.json and results/field_map.svg); returns the largest marker position
+/// (m) and yaw (deg) errors against the true sheet placements.
+fn check(
+    cfg: &SimConfig,
+    dir: &Path,
+    camera: &Camera,
+    ground: &Ground,
+    sheet: &SheetSpec,
+    log: &mut Log,
+) -> Result<(f64, f64)> {
+    let results = dir.join("results");
     let check_imgs = read_images(&dir.join("check"))?;
-    let report =
-        crate::check::check_images(&cal.camera, Some(&ground), &sheet, &check_imgs, 0.002, 0.1)?;
+    let report = crate::check::check_images(camera, Some(ground), sheet, &check_imgs, 0.002, 0.1)?;
     crate::io::write_atomic(
         &results.join("check.json"),
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
-    crate::report::field_map::field_map(&report, &sheet, cfg.stand.field_m).write(
+    crate::report::field_map::field_map(&report, sheet, cfg.stand.field_m).write(
         &results.join("field_map.svg"),
         &crate::report::canvas::WriteOptions::screen(2.0),
     )?;
     let truth_sheets: Vec<TrueSheetImage> =
         serde_json::from_str(&std::fs::read_to_string(dir.join("truth/sheets.json"))?)?;
+    let (sheet_err, sheet_yaw_err) = sheet_marker_errors(&report, &truth_sheets);
+    let e = &report.overall.errors;
+    log.stage(&format!(
+        "check: {} placements, position error max {:.2} mm (rms {:.2}), orientation max {:.3} deg (rms {:.3}): {} at 2 mm / 0.1 deg; markers vs truth: {:.2} mm, {:.3} deg",
+        report.overall.images_measured,
+        e.pos_err_max_m * 1000.0,
+        e.pos_err_rms_m * 1000.0,
+        e.ang_err_max_deg,
+        e.ang_err_rms_deg,
+        if report.overall.pass { "PASS" } else { "FAIL" },
+        sheet_err * 1000.0,
+        sheet_yaw_err
+    ));
+    Ok((sheet_err, sheet_yaw_err))
+}
+
+/// The largest position (m) and yaw (deg) errors of the checked sheet markers against
+/// their true poses (markers of images without truth are skipped).
+fn sheet_marker_errors(
+    report: &crate::check::CheckReport,
+    truth_sheets: &[TrueSheetImage],
+) -> (f64, f64) {
     let (mut sheet_err, mut sheet_yaw_err) = (0.0f64, 0.0f64);
     for img in &report.images {
         let Some(ts) = truth_sheets
@@ -210,24 +319,14 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
             }
         }
     }
-    let e = &report.overall.errors;
-    stage(
-        &mut log,
-        &t,
-        &format!(
-            "check: {} placements, position error max {:.2} mm (rms {:.2}), orientation max {:.3} deg (rms {:.3}): {} at 2 mm / 0.1 deg; markers vs truth: {:.2} mm, {:.3} deg",
-            report.overall.images_measured,
-            e.pos_err_max_m * 1000.0,
-            e.pos_err_rms_m * 1000.0,
-            e.ang_err_max_deg,
-            e.ang_err_rms_deg,
-            if report.overall.pass { "PASS" } else { "FAIL" },
-            sheet_err * 1000.0,
-            sheet_yaw_err
-        ),
-    );
+    (sheet_err, sheet_yaw_err)
+}
 
-    // 4. Track and compute statistics.
+/// Stage 4: tracks every run video and computes the statistics (written to results/),
+/// and the same statistics from the true trajectories; returns (measured, truth).
+fn track_and_process(o: &DemoOptions) -> Result<(ProcessOutput, ProcessOutput)> {
+    let dir = &o.out;
+    let results = dir.join("results");
     let popts = ProcessOptions {
         trim: 1,
         ddof: 1,
@@ -246,14 +345,20 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
             ..popts.clone()
         },
     )?;
-    // Tracking accuracy over all runs.
+    Ok((measured, truth))
+}
+
+/// Tracking accuracy over all runs, matched to their true runs by file stem and frame:
+/// RMS position error of P (mm), RMS heading error (deg), and [frames measured, frames
+/// of all true runs].
+fn tracking_errors(measured: &ProcessOutput, truth: &ProcessOutput) -> (f64, f64, [usize; 2]) {
     let stem = |p: &str| {
         Path::new(p)
             .file_stem()
             .map(|s| s.to_string_lossy().to_string())
             .unwrap_or_default()
     };
-    let truth_runs: std::collections::BTreeMap<String, &crate::app::process::RunData> = truth
+    let truth_runs: std::collections::BTreeMap<String, &RunData> = truth
         .runs
         .iter()
         .flatten()
@@ -274,36 +379,21 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
             }
         }
     }
-    let acc = DemoAccuracy {
-        focal_err_pct: fe,
-        principal_err_px: pe,
-        camera_centre_err_mm: cc_err,
-        sheet_marker_err_max_mm: sheet_err * 1000.0,
-        sheet_marker_yaw_err_max_deg: sheet_yaw_err,
-        track_pos_rms_mm: (se / n.max(1) as f64).sqrt() * 1000.0,
-        track_phi_rms_deg: (sa / n.max(1) as f64).sqrt(),
-        frames_measured: [n, total],
-    };
-    stage(
-        &mut log,
-        &t,
-        &format!(
-            "track: {} runs ({} tracked now), {} of {} frames measured; P error {:.2} mm RMS, phi error {:.3} deg RMS against the truth",
-            measured.runs.iter().map(|g| g.len()).sum::<usize>(),
-            measured.tracked,
-            n,
-            total,
-            acc.track_pos_rms_mm,
-            acc.track_phi_rms_deg
-        ),
-    );
-    for w in measured.warnings.iter().chain(&truth.warnings) {
-        stage(&mut log, &t, &format!("warning: {w}"));
-    }
-    crate::io::write_atomic(
-        &results.join("accuracy.json"),
-        serde_json::to_string_pretty(&acc)?.as_bytes(),
-    )?;
+    (
+        (se / n.max(1) as f64).sqrt() * 1000.0,
+        (sa / n.max(1) as f64).sqrt(),
+        [n, total],
+    )
+}
+
+/// The summary (Markdown): the stage log, the measured and true Table 4 and their
+/// comparison, the measured Table 2, the paper's Table 4, and where the files are.
+fn summary_markdown(
+    log: &str,
+    measured: &ProcessOutput,
+    truth: &ProcessOutput,
+    results: &Path,
+) -> Result<String> {
     let mut s = String::new();
     writeln!(s, "# omnitrack demo: measured against ground truth\n")?;
     writeln!(s, "```text\n{log}```\n")?;
@@ -333,11 +423,5 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
         tables::table4_markdown(&tables::paper_table4())
     )?;
     writeln!(s, "Files: {}", results.display())?;
-    crate::io::write_atomic(&results.join("summary.md"), s.as_bytes()).context("summary")?;
-    Ok(DemoResult {
-        measured: measured.table4,
-        truth: truth.table4,
-        accuracy: acc,
-        summary: s,
-    })
+    Ok(s)
 }

@@ -282,11 +282,29 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
         bail!("sim config: `runs_per_group` and `fps` must be positive");
     }
     let stand = cfg.stand();
-    let cam = stand.camera();
     let board_spec: BoardSpec = toml::from_str(DEFAULT_BOARD_TOML)?;
     let sheet: SheetSpec = toml::from_str(DEFAULT_SHEET_TOML)?;
     let robot: RobotSpec = toml::from_str(DEFAULT_ROBOT_TOML)?;
     let board = Board::new(board_spec)?;
+    write_definitions(cfg, &stand, dir)?;
+    let map = Arc::new(RayMap::new(&stand.camera())?);
+    let calib_images = render_calibration_views(cfg, &stand, &map, &board, dir, progress)?;
+    let check_images = render_sheet_images(cfg, &stand, &map, &sheet, dir)?;
+    let runs = render_runs(cfg, &stand, map, &robot, dir, progress)?;
+    write_manifests(dir, runs.video_groups, runs.truth_groups)?;
+    Ok(DatasetSummary {
+        dir: dir.to_path_buf(),
+        calib_images,
+        check_images,
+        runs: runs.runs,
+        frames: runs.frames,
+        elapsed_s: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// Creates `dir` and writes the definitions the pipeline reads (board, sheet, robot),
+/// sim.toml, and the true camera and floor frame.
+fn write_definitions(cfg: &SimConfig, stand: &StandConfig, dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
     crate::io::write_atomic(&dir.join("board.toml"), DEFAULT_BOARD_TOML.as_bytes())?;
     crate::io::write_atomic(&dir.join("sheet.toml"), DEFAULT_SHEET_TOML.as_bytes())?;
@@ -295,17 +313,26 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
         &dir.join("sim.toml"),
         toml::to_string_pretty(cfg)?.as_bytes(),
     )?;
-    cam.save(&dir.join("truth/camera.yaml"))?;
+    stand.camera().save(&dir.join("truth/camera.yaml"))?;
     stand.true_ground().save(&dir.join("truth/ground.yaml"))?;
-    let map = Arc::new(RayMap::new(&cam)?);
+    Ok(())
+}
 
-    // Calibration views.
+/// Renders the calibration views (calib/view_NN.png); returns how many.
+fn render_calibration_views(
+    cfg: &SimConfig,
+    stand: &StandConfig,
+    map: &RayMap,
+    board: &Board,
+    dir: &Path,
+    progress: bool,
+) -> Result<usize> {
     let poses = stand.calibration_poses(board.spec.size_m(), cfg.calib_views, cfg.seed ^ 0xCA1B);
     let bar = crate::io::progress::bar(poses.len() as u64, "calibration views", progress);
     for (k, p) in poses.iter().enumerate() {
         let img = render_board_view(
-            &stand,
-            &map,
+            stand,
+            map,
             &board.layout,
             p,
             cfg.seed.wrapping_mul(1000) + k as u64,
@@ -314,24 +341,34 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
         bar.inc(1);
     }
     bar.finish_and_clear();
+    Ok(poses.len())
+}
 
-    // The sheet at the origin of the floor frame, then across the field.
+/// Renders the sheet at the origin of the floor frame (ground/ground.png), then across
+/// the field (check/sheet_NN.png), and writes their truth (truth/sheets.json); returns
+/// the number of check images.
+fn render_sheet_images(
+    cfg: &SimConfig,
+    stand: &StandConfig,
+    map: &RayMap,
+    sheet: &SheetSpec,
+    dir: &Path,
+) -> Result<usize> {
     let printed = sheet.scaled(cfg.sheet_print_scale);
-    let floor_to_camera = stand.floor_to_camera();
     let origin = SheetPlacement {
         x_m: 0.0,
         y_m: 0.0,
         yaw_deg: 0.0,
     };
-    let img = render_sheets(&stand, &map, &[(&printed, origin)], cfg.seed ^ 0x6120)?;
+    let img = render_sheets(stand, map, &[(&printed, origin)], cfg.seed ^ 0x6120)?;
     write_png(&dir.join("ground/ground.png"), &img)?;
     let mut truth_sheets = vec![true_sheet(&printed, &origin, "ground/ground.png")];
-    let placements = sheet_placements(&sheet, cfg.sheet_placements, stand.field_m);
+    let placements = sheet_placements(sheet, cfg.sheet_placements, stand.field_m);
     for (k, pl) in placements.iter().enumerate() {
         let name = format!("check/sheet_{k:02}.png");
         let img = render_sheets(
-            &stand,
-            &map,
+            stand,
+            map,
             &[(&printed, *pl)],
             cfg.seed ^ (0x5EE7 + k as u64),
         )?;
@@ -342,8 +379,12 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
         &dir.join("truth/sheets.json"),
         serde_json::to_string_pretty(&truth_sheets)?.as_bytes(),
     )?;
+    Ok(placements.len())
+}
 
-    // Runs.
+/// The ride types to simulate: the paper's, narrowed to `trajectory_angles_deg` when
+/// given, at `cruise_speed_mm_s` when given.
+fn ride_types(cfg: &SimConfig) -> Result<Vec<vehicle::RideType>> {
     let mut rides = vehicle::paper_ride_types();
     if !cfg.trajectory_angles_deg.is_empty() {
         rides.retain(|r| {
@@ -360,24 +401,53 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
             r.cruise_speed_mm_s = v;
         }
     }
+    Ok(rides)
+}
+
+/// The run videos and true trajectories of a dataset, by group.
+struct RenderedRuns {
+    /// Groups of run videos (runs.toml).
+    video_groups: Vec<Group>,
+    /// The same groups of true trajectories (truth/runs.toml).
+    truth_groups: Vec<Group>,
+    /// Runs rendered.
+    runs: usize,
+    /// Video frames rendered.
+    frames: usize,
+}
+
+/// Simulates and renders every run of every group (ride type x correction): the videos
+/// (runs/) and their true trajectories (truth/runs/).
+fn render_runs(
+    cfg: &SimConfig,
+    stand: &StandConfig,
+    map: Arc<RayMap>,
+    robot: &RobotSpec,
+    dir: &Path,
+    progress: bool,
+) -> Result<RenderedRuns> {
+    let rides = ride_types(cfg)?;
     let gopts = GroupOptions {
         fps: cfg.fps,
         ..GroupOptions::default()
     };
+    let cam = stand.camera();
     let mut renderer = RunRenderer::new(
         &cam,
-        map.clone(),
-        floor_to_camera,
+        map,
+        stand.floor_to_camera(),
         vec![stand.floor()],
-        &robot,
+        robot,
         &RobotLook::default(),
         &stand.sensor,
         stand.samples,
     )?;
-    let mut video_groups = Vec::new();
-    let mut truth_groups = Vec::new();
-    let mut total_frames = 0;
-    let mut runs = 0;
+    let mut out = RenderedRuns {
+        video_groups: Vec::new(),
+        truth_groups: Vec::new(),
+        runs: 0,
+        frames: 0,
+    };
     let n_runs = rides.len() * 2 * cfg.runs_per_group;
     let bar = crate::io::progress::bar(n_runs as u64, "run videos", progress);
     for (ri, ride) in rides.iter().enumerate() {
@@ -393,52 +463,78 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
             let mut videos = Vec::new();
             let mut truths = Vec::new();
             for (k, spec) in specs.iter().enumerate() {
-                let truth = vehicle::simulate_run(&cfg.vehicle, spec)?;
                 let name = format!("{stem}_{:02}", k + 1);
                 let video = dir.join(format!("runs/{name}.mp4"));
-                let mut vw =
-                    VideoWriter::create(&video, cam.width, cam.height, cfg.fps, &cfg.video)?;
-                for f in 0..truth.len() {
-                    let seed = cfg.seed ^ ((runs as u64) << 32) ^ f as u64;
-                    let (open, close) = exposure_span(&truth, f, stand.sensor.exposure_s);
-                    vw.write_frame(renderer.frame_moving(open, close, &[], seed)?)?;
-                }
-                total_frames += vw.finish()?;
-                let samples: Vec<PoseSample> = truth
-                    .iter()
-                    .enumerate()
-                    .map(|(f, p)| PoseSample {
-                        frame: f as u64,
-                        time_s: p.time_s,
-                        x_p: p.x_p,
-                        y_p: p.y_p,
-                        phi_deg: p.phi_deg,
-                        residual_mm: 0.0,
-                    })
-                    .collect();
-                crate::model::trajectory::write_run_csv(
-                    &dir.join(format!("truth/runs/{name}.csv")),
-                    &samples,
-                )?;
-                videos.push(video.clone());
-                truths.push(dir.join(format!("truth/runs/{name}.csv")));
-                runs += 1;
+                let truth = dir.join(format!("truth/runs/{name}.csv"));
+                out.frames +=
+                    render_run(cfg, stand, &mut renderer, spec, &video, &truth, out.runs)?;
+                videos.push(video);
+                truths.push(truth);
+                out.runs += 1;
                 bar.inc(1);
             }
-            let group = |runs: Vec<PathBuf>| Group {
-                name: Some(stem.clone()),
-                trajectory_angle_deg: Some(ride.alpha_deg),
-                drives: None,
-                speed_mm_s: Some(ride.cruise_speed_mm_s),
-                correction,
-                runs,
-                ..Group::default()
-            };
-            video_groups.push(group(videos));
-            truth_groups.push(group(truths));
+            out.video_groups
+                .push(run_group(&stem, ride, correction, videos));
+            out.truth_groups
+                .push(run_group(&stem, ride, correction, truths));
         }
     }
     bar.finish_and_clear();
+    Ok(out)
+}
+
+/// Simulates the run `spec`, writes its video to `video` (noise seeded by the dataset's
+/// seed, `run_index` and the frame) and its true trajectory to `truth` (run.csv
+/// format); returns the number of frames written.
+fn render_run(
+    cfg: &SimConfig,
+    stand: &StandConfig,
+    renderer: &mut RunRenderer,
+    spec: &vehicle::RunSpec,
+    video: &Path,
+    truth_csv: &Path,
+    run_index: usize,
+) -> Result<usize> {
+    let truth = vehicle::simulate_run(&cfg.vehicle, spec)?;
+    let mut vw = VideoWriter::create(video, stand.width, stand.height, cfg.fps, &cfg.video)?;
+    for f in 0..truth.len() {
+        let seed = cfg.seed ^ ((run_index as u64) << 32) ^ f as u64;
+        let (open, close) = exposure_span(&truth, f, stand.sensor.exposure_s);
+        vw.write_frame(renderer.frame_moving(open, close, &[], seed)?)?;
+    }
+    let frames = vw.finish()?;
+    let samples: Vec<PoseSample> = truth
+        .iter()
+        .enumerate()
+        .map(|(f, p)| PoseSample {
+            frame: f as u64,
+            time_s: p.time_s,
+            x_p: p.x_p,
+            y_p: p.y_p,
+            phi_deg: p.phi_deg,
+            residual_mm: 0.0,
+        })
+        .collect();
+    crate::model::trajectory::write_run_csv(truth_csv, &samples)?;
+    Ok(frames)
+}
+
+/// The manifest group of one ride type and correction setting, listing `runs`.
+fn run_group(stem: &str, ride: &vehicle::RideType, correction: bool, runs: Vec<PathBuf>) -> Group {
+    Group {
+        name: Some(stem.to_string()),
+        trajectory_angle_deg: Some(ride.alpha_deg),
+        drives: None,
+        speed_mm_s: Some(ride.cruise_speed_mm_s),
+        correction,
+        runs,
+        ..Group::default()
+    }
+}
+
+/// Writes the manifests of the run videos (runs.toml, with the pipeline's camera,
+/// floor frame and robot as defaults) and of the true trajectories (truth/runs.toml).
+fn write_manifests(dir: &Path, video_groups: Vec<Group>, truth_groups: Vec<Group>) -> Result<()> {
     let videos = Manifest {
         source: dir.join("runs.toml"),
         defaults: Defaults {
@@ -454,15 +550,7 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
         defaults: Defaults::default(),
         groups: truth_groups,
     };
-    crate::model::manifest::write_manifest(&dir.join("truth/runs.toml"), &truths)?;
-    Ok(DatasetSummary {
-        dir: dir.to_path_buf(),
-        calib_images: poses.len(),
-        check_images: placements.len(),
-        runs,
-        frames: total_frames,
-        elapsed_s: start.elapsed().as_secs_f64(),
-    })
+    crate::model::manifest::write_manifest(&dir.join("truth/runs.toml"), &truths)
 }
 
 /// The true floor-frame poses of the markers of `sheet` lying at `pl`.

@@ -250,10 +250,21 @@ impl RunRenderer {
         extra: &[PlanarObject],
         seed: u64,
     ) -> Result<&[u8]> {
+        self.restore_static();
+        let poses = self.exposure_poses(open, close);
+        if let Some(roi) = self.exposure_roi(&poses) {
+            self.render_exposure(roi, &poses, extra);
+            self.blur_region(roi)?;
+        }
         let w = self.cam.width as usize;
-        let h = self.cam.height as usize;
-        let blur_margin = (3.0 * self.sensor.blur_sigma_px).ceil() as i32 + 2;
-        // Restore the static scene where the robot was.
+        self.sensor
+            .expose(&self.frame_blurred, &self.gain, w, seed, &mut self.out);
+        Ok(&self.out)
+    }
+
+    /// Restores the static scene (linear and blurred) where the robot was drawn last.
+    fn restore_static(&mut self) {
+        let w = self.cam.width as usize;
         if let Some(d) = self.dirty.take() {
             for y in d.y as usize..(d.y + d.height) as usize {
                 let a = y * w + d.x as usize;
@@ -262,8 +273,13 @@ impl RunRenderer {
                 self.frame_blurred[a..b].copy_from_slice(&self.static_blurred[a..b]);
             }
         }
+    }
+
+    /// The plate's poses at the centres of the exposure's equal time slices, from `open`
+    /// to `close` (one pose for a still robot).
+    fn exposure_poses(&self, open: BodyPose, close: BodyPose) -> Vec<Pose> {
         let n = self.exposure_samples(open, close);
-        let poses: Vec<Pose> = (0..n)
+        (0..n)
             .map(|j| {
                 let s = (j as f64 + 0.5) / n as f64;
                 self.plate_pose(
@@ -272,8 +288,13 @@ impl RunRenderer {
                     open.2 + s * (close.2 - open.2),
                 )
             })
-            .collect();
-        let roi = poses
+            .collect()
+    }
+
+    /// The pixel region the plate covers at any of `poses` (the union of their boxes);
+    /// `None` when it is out of view at all of them.
+    fn exposure_roi(&self, poses: &[Pose]) -> Option<Rect> {
+        poses
             .iter()
             .filter_map(|p| self.plate_roi(p, 2))
             .reduce(|a, b| {
@@ -281,96 +302,109 @@ impl RunRenderer {
                 let x1 = (a.x + a.width).max(b.x + b.width);
                 let y1 = (a.y + a.height).max(b.y + b.height);
                 Rect::new(x0, y0, x1 - x0, y1 - y0)
-            });
-        if let Some(roi) = roi {
-            let (rx, ry) = (roi.x as usize, roi.y as usize);
-            let (rw, rh) = (roi.width as usize, roi.height as usize);
-            if n > 1 {
-                self.exposure_sum.clear();
-                self.exposure_sum.resize(rw * rh, 0.0);
-            }
-            // The scene once per frame; only the plate's pose changes between renders.
-            let plate = self.statics.len();
-            let mut objects = self.statics.clone();
-            objects.push(PlanarObject {
-                pose: poses[0],
-                surface: self.plate.clone(),
-            });
-            objects.extend_from_slice(extra);
-            for pose in &poses {
-                objects[plate].pose = *pose;
-                render_linear(
-                    &self.map,
-                    &objects,
-                    &self.floor_to_camera,
-                    roi,
-                    self.samples,
-                    0.3,
-                    &mut self.frame_linear,
-                );
-                if n > 1 {
-                    for y in 0..rh {
-                        let a = (ry + y) * w + rx;
-                        let row = &self.frame_linear[a..a + rw];
-                        for (acc, v) in self.exposure_sum[y * rw..(y + 1) * rw].iter_mut().zip(row)
-                        {
-                            *acc += *v;
-                        }
-                    }
-                }
-            }
-            if n > 1 {
-                let inv = 1.0 / n as f32;
-                for y in 0..rh {
-                    let a = (ry + y) * w + rx;
-                    for (v, acc) in self.frame_linear[a..a + rw]
-                        .iter_mut()
-                        .zip(&self.exposure_sum[y * rw..(y + 1) * rw])
-                    {
-                        *v = *acc * inv;
-                    }
-                }
-            }
-            // Blur the region plus a margin, write back the region grown by the blur reach.
-            let outer = crate::detect::clamp_rect(
-                Rect::new(
-                    roi.x - 2 * blur_margin,
-                    roi.y - 2 * blur_margin,
-                    roi.width + 4 * blur_margin,
-                    roi.height + 4 * blur_margin,
-                ),
-                w as i32,
-                h as i32,
-            )
-            .unwrap_or(roi);
-            let inner = crate::detect::clamp_rect(
-                Rect::new(
-                    roi.x - blur_margin,
-                    roi.y - blur_margin,
-                    roi.width + 2 * blur_margin,
-                    roi.height + 2 * blur_margin,
-                ),
-                w as i32,
-                h as i32,
-            )
-            .unwrap_or(roi);
-            let flat = Mat::from_slice(&self.frame_linear)?;
-            let full = flat.reshape(1, h as i32)?;
-            let mut region = Mat::roi(&full, outer)?.try_clone()?;
-            self.sensor.blur(&mut region)?;
-            let data = region.data_typed::<f32>()?;
-            for y in inner.y..inner.y + inner.height {
-                let ry = (y - outer.y) as usize;
-                let src = &data[ry * outer.width as usize + (inner.x - outer.x) as usize..]
-                    [..inner.width as usize];
-                let a = y as usize * w + inner.x as usize;
-                self.frame_blurred[a..a + inner.width as usize].copy_from_slice(src);
-            }
-            self.dirty = Some(outer);
+            })
+    }
+
+    /// Renders the linear image of `roi` with the plate at each of `poses` (and `extra`
+    /// in the scene), leaving the mean of the renders in the frame's linear image.
+    fn render_exposure(&mut self, roi: Rect, poses: &[Pose], extra: &[PlanarObject]) {
+        let n = poses.len();
+        let (rw, rh) = (roi.width as usize, roi.height as usize);
+        if n > 1 {
+            self.exposure_sum.clear();
+            self.exposure_sum.resize(rw * rh, 0.0);
         }
-        self.sensor
-            .expose(&self.frame_blurred, &self.gain, w, seed, &mut self.out);
-        Ok(&self.out)
+        // The scene once per frame; only the plate's pose changes between renders.
+        let plate = self.statics.len();
+        let mut objects = self.statics.clone();
+        objects.push(PlanarObject {
+            pose: poses[0],
+            surface: self.plate.clone(),
+        });
+        objects.extend_from_slice(extra);
+        for pose in poses {
+            objects[plate].pose = *pose;
+            render_linear(
+                &self.map,
+                &objects,
+                &self.floor_to_camera,
+                roi,
+                self.samples,
+                0.3,
+                &mut self.frame_linear,
+            );
+            if n > 1 {
+                self.accumulate_exposure(roi);
+            }
+        }
+        if n > 1 {
+            self.average_exposure(roi, n);
+        }
+    }
+
+    /// Adds the frame's linear image in `roi` to the exposure sum.
+    fn accumulate_exposure(&mut self, roi: Rect) {
+        let w = self.cam.width as usize;
+        let (rx, ry) = (roi.x as usize, roi.y as usize);
+        let rw = roi.width as usize;
+        for y in 0..roi.height as usize {
+            let a = (ry + y) * w + rx;
+            let row = &self.frame_linear[a..a + rw];
+            for (acc, v) in self.exposure_sum[y * rw..(y + 1) * rw].iter_mut().zip(row) {
+                *acc += *v;
+            }
+        }
+    }
+
+    /// Writes the exposure sum over `n` renders, as their mean, into the frame's linear
+    /// image in `roi`.
+    fn average_exposure(&mut self, roi: Rect, n: usize) {
+        let w = self.cam.width as usize;
+        let (rx, ry) = (roi.x as usize, roi.y as usize);
+        let rw = roi.width as usize;
+        let inv = 1.0 / n as f32;
+        for y in 0..roi.height as usize {
+            let a = (ry + y) * w + rx;
+            for (v, acc) in self.frame_linear[a..a + rw]
+                .iter_mut()
+                .zip(&self.exposure_sum[y * rw..(y + 1) * rw])
+            {
+                *v = *acc * inv;
+            }
+        }
+    }
+
+    /// Blurs the frame's linear image around `roi` (plus a margin) into its blurred
+    /// image, writing back `roi` grown by the blur's reach; marks the blurred region
+    /// dirty for the next frame.
+    fn blur_region(&mut self, roi: Rect) -> Result<()> {
+        let w = self.cam.width as usize;
+        let h = self.cam.height as usize;
+        let blur_margin = (3.0 * self.sensor.blur_sigma_px).ceil() as i32 + 2;
+        let grown = |m: i32| {
+            crate::detect::clamp_rect(
+                Rect::new(roi.x - m, roi.y - m, roi.width + 2 * m, roi.height + 2 * m),
+                w as i32,
+                h as i32,
+            )
+            .unwrap_or(roi)
+        };
+        let outer = grown(2 * blur_margin);
+        let inner = grown(blur_margin);
+        let flat = Mat::from_slice(&self.frame_linear)?;
+        let full = flat.reshape(1, h as i32)?;
+        let mut region = Mat::roi(&full, outer)?.try_clone()?;
+        self.sensor.blur(&mut region)?;
+        let data = region.data_typed::<f32>()?;
+        for y in inner.y..inner.y + inner.height {
+            let ry = (y - outer.y) as usize;
+            let src = &data[ry * outer.width as usize + (inner.x - outer.x) as usize..]
+                [..inner.width as usize];
+            let a = y as usize * w + inner.x as usize;
+            self.frame_blurred[a..a + inner.width as usize].copy_from_slice(src);
+        }
+        self.dirty = Some(outer);
+        Ok(())
     }
 
     /// How many renders one exposure from `open` to `close` averages: two per pixel the
