@@ -232,10 +232,12 @@ fn floor_frame_from_a_board_lying_on_the_floor() {
     // Face up in the middle of the field, its bottom-left outer corner at (x0, y0): board x
     // along floor x, board y (down the printed rows) along floor -y, board z into the floor.
     let (x0, y0) = (1.2, 1.0);
-    let board_to_floor = Pose {
-        r: nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0),
-        t: nalgebra::Vector3::new(x0, y0 + h, 0.0005),
-    };
+    let board_to_floor = Pose::from_parts(
+        nalgebra::Vector3::new(x0, y0 + h, 0.0005).into(),
+        nalgebra::Rotation3::from_matrix_unchecked(nalgebra::Matrix3::new(
+            1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0,
+        )),
+    );
     let objects = vec![
         stand.floor(),
         PlanarObject {

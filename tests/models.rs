@@ -1,6 +1,6 @@
 //! The other lens models and undistortion, against rendered ground truth.
 
-use nalgebra::Vector3;
+use nalgebra::Point3;
 use omnitrack::calib::{self, CalibOptions, View};
 use omnitrack::model::camera::{Camera, LensModel};
 use omnitrack::model::targets::board::Board;
@@ -160,7 +160,7 @@ fn undistorted_image_is_a_pinhole_image() {
     let mut se = 0.0;
     for (id, c) in view.ids.iter().zip(&view.corners_px) {
         let (x, y) = board.spec.corner_m(*id as usize);
-        let p = pose.apply(&Vector3::new(x, y, 0.0));
+        let p = pose * Point3::new(x, y, 0.0);
         let (u, v) = (k[0] * p.x / p.z + k[2], k[4] * p.y / p.z + k[5]);
         se += (c.0 as f64 - u).powi(2) + (c.1 as f64 - v).powi(2);
     }

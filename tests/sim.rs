@@ -1,7 +1,7 @@
 //! The simulated stand itself: rendered points land where the camera model projects them,
 //! and the same seed gives the same bytes.
 
-use nalgebra::Vector3;
+use nalgebra::{Point3, Vector3};
 use omnitrack::model::targets::board::Board;
 use omnitrack::sim::dataset::{simulate, SimConfig};
 use omnitrack::sim::render::{
@@ -55,10 +55,10 @@ fn rendered_corners_are_where_the_camera_projects_them() {
     .enumerate()
     {
         let r = rot_x(*tilt) * rot_y(0.5 * tilt);
-        let pose = Pose {
+        let pose = Pose::from_parts(
+            (Vector3::new(*x, *y, 1.3) - r * Vector3::new(0.2, 0.2, 0.0)).into(),
             r,
-            t: Vector3::new(*x, *y, 1.3) - r * Vector3::new(0.2, 0.2, 0.0),
-        };
+        );
         let objects = vec![PlanarObject {
             pose: Pose::identity(),
             surface: Arc::new(Checker {
@@ -80,11 +80,9 @@ fn rendered_corners_are_where_the_camera_projects_them() {
         let mut pts = Vector::<Point2f>::new();
         for j in 1..checker.n {
             for i in 1..checker.n {
-                let (u, v) = cam.project_camera_point(&pose.apply(&Vector3::new(
-                    i as f64 * checker.sq,
-                    j as f64 * checker.sq,
-                    0.0,
-                )));
+                let (u, v) = cam.project_camera_point(
+                    &(pose * Point3::new(i as f64 * checker.sq, j as f64 * checker.sq, 0.0)).coords,
+                );
                 truth.push((u, v));
                 pts.push(Point2f::new((u + 0.4) as f32, (v - 0.3) as f32));
             }
@@ -136,7 +134,7 @@ fn charuco_corners_of_a_rendered_board_are_within_a_tenth_of_a_pixel() {
         let view = omnitrack::calib::detect_view(&board, &img, "v").unwrap();
         for (id, c) in view.ids.iter().zip(&view.corners_px) {
             let (bx, by) = board.spec.corner_m(*id as usize);
-            let (u, v) = cam.project_camera_point(&p.apply(&Vector3::new(bx, by, 0.0)));
+            let (u, v) = cam.project_camera_point(&(p * Point3::new(bx, by, 0.0)).coords);
             se += (c.0 as f64 - u).powi(2) + (c.1 as f64 - v).powi(2);
             n += 1;
         }

@@ -128,10 +128,10 @@ fn plane_constrained_fit_beats_solvepnp() {
             -40.0 + 13.0 * k as f64,
         );
         let plate = PlanarObject {
-            pose: Pose {
-                r: rot_z(yaw),
-                t: nalgebra::Vector3::new(x, y, robot.marker_height_m),
-            },
+            pose: Pose::from_parts(
+                nalgebra::Vector3::new(x, y, robot.marker_height_m).into(),
+                rot_z(yaw),
+            ),
             surface: Arc::new(MarkerSurface::new(
                 (-0.48, -0.525, 0.48, 0.525),
                 0.18,
@@ -227,10 +227,10 @@ fn hidden_or_leaving_marker_gives_gaps_not_wrong_poses() {
         &|k, p| {
             if occluded.contains(&k) {
                 vec![PlanarObject {
-                    pose: Pose {
-                        r: rot_z(0.0),
-                        t: nalgebra::Vector3::new(p.x_p - 0.05, p.y_p, h + 0.02),
-                    },
+                    pose: Pose::from_parts(
+                        nalgebra::Vector3::new(p.x_p - 0.05, p.y_p, h + 0.02).into(),
+                        rot_z(0.0),
+                    ),
                     surface: Arc::new(MarkerSurface::new(
                         (-0.03, -0.12, 0.03, 0.12),
                         0.05,
@@ -262,9 +262,7 @@ fn hidden_or_leaving_marker_gives_gaps_not_wrong_poses() {
         omnitrack::model::targets::sheet::marker_corners(mx, my, robot.marker_size_m, myaw).map(
             |(x, y)| {
                 cam.project_camera_point(
-                    &stand
-                        .floor_to_camera()
-                        .apply(&nalgebra::Vector3::new(x, y, h)),
+                    &(stand.floor_to_camera() * nalgebra::Point3::new(x, y, h)).coords,
                 )
             },
         )

@@ -25,7 +25,7 @@ use crate::sim::surfaces::{MarkerSurface, PlacedMarker, PAPER};
 use crate::sim::vehicle::{self, GroupOptions, VehicleParams};
 use crate::sim::video::{VideoSettings, VideoWriter};
 use anyhow::{bail, Context, Result};
-use nalgebra::Vector3;
+use nalgebra::{Point3, Vector3};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -129,15 +129,15 @@ pub struct SheetPlacement {
 impl SheetPlacement {
     /// Sheet frame -> floor frame (the sheet lies 0.5 mm above the floor).
     pub fn pose(&self) -> Pose {
-        Pose {
-            r: rot_z(self.yaw_deg),
-            t: Vector3::new(self.x_m, self.y_m, 0.0005),
-        }
+        Pose::from_parts(
+            Vector3::new(self.x_m, self.y_m, 0.0005).into(),
+            rot_z(self.yaw_deg),
+        )
     }
 
     /// A point of the sheet frame in the floor frame (x, y).
     pub fn to_floor(&self, p: (f64, f64)) -> (f64, f64) {
-        let q = self.pose().apply(&Vector3::new(p.0, p.1, 0.0));
+        let q = self.pose() * Point3::new(p.0, p.1, 0.0);
         (q.x, q.y)
     }
 }

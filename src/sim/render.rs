@@ -16,7 +16,7 @@
 
 use crate::model::camera::Camera;
 use anyhow::Result;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use opencv::core::{self, Mat, Rect, Size};
 use opencv::prelude::*;
 use rand::SeedableRng;
@@ -24,63 +24,27 @@ use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 use std::sync::Arc;
 
-/// A rigid transform: X_b = r X_a + t (maps frame a coordinates into frame b).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Pose {
-    /// Rotation a -> b.
-    pub r: Matrix3<f64>,
-    /// Translation: origin of a expressed in b (m).
-    pub t: Vector3<f64>,
-}
-
-impl Pose {
-    /// The identity transform.
-    pub fn identity() -> Pose {
-        Pose {
-            r: Matrix3::identity(),
-            t: Vector3::zeros(),
-        }
-    }
-
-    /// Composition: (self * other) maps a -> c when other maps a -> b and self b -> c.
-    pub fn compose(&self, other: &Pose) -> Pose {
-        Pose {
-            r: self.r * other.r,
-            t: self.r * other.t + self.t,
-        }
-    }
-
-    /// The inverse transform.
-    pub fn inverse(&self) -> Pose {
-        let rt = self.r.transpose();
-        Pose {
-            r: rt,
-            t: -(rt * self.t),
-        }
-    }
-
-    /// Applies the transform to a point.
-    pub fn apply(&self, p: &Vector3<f64>) -> Vector3<f64> {
-        self.r * p + self.t
-    }
-}
+/// A rigid transform X_b = R X_a + t (maps frame a coordinates into frame b): nalgebra's
+/// isometry with its rotation held as a matrix, so composing and applying it is plain
+/// matrix arithmetic. `pose * Point3` maps a point, `a * b` composes (b first).
+pub type Pose = nalgebra::IsometryMatrix3<f64>;
 
 /// Rotation about z by `deg` degrees (counter-clockwise seen from +z).
-pub fn rot_z(deg: f64) -> Matrix3<f64> {
+pub fn rot_z(deg: f64) -> Rotation3<f64> {
     let (s, c) = deg.to_radians().sin_cos();
-    Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0)
+    Rotation3::from_matrix_unchecked(Matrix3::new(c, -s, 0.0, s, c, 0.0, 0.0, 0.0, 1.0))
 }
 
 /// Rotation about x by `deg` degrees.
-pub fn rot_x(deg: f64) -> Matrix3<f64> {
+pub fn rot_x(deg: f64) -> Rotation3<f64> {
     let (s, c) = deg.to_radians().sin_cos();
-    Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c)
+    Rotation3::from_matrix_unchecked(Matrix3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c))
 }
 
 /// Rotation about y by `deg` degrees.
-pub fn rot_y(deg: f64) -> Matrix3<f64> {
+pub fn rot_y(deg: f64) -> Rotation3<f64> {
     let (s, c) = deg.to_radians().sin_cos();
-    Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c)
+    Rotation3::from_matrix_unchecked(Matrix3::new(c, 0.0, s, 0.0, 1.0, 0.0, -s, 0.0, c))
 }
 
 /// Reflectance of a planar surface at local coordinates (u, v) in metres; `None` where
@@ -175,19 +139,20 @@ fn prepare(objects: &[PlanarObject], world_to_camera: &Pose) -> Vec<Prepared> {
     objects
         .iter()
         .map(|o| {
-            let oc = world_to_camera.compose(&o.pose);
+            let oc = world_to_camera * o.pose;
+            let (r, t) = (oc.rotation.matrix(), &oc.translation.vector);
             let (ex, ey, ez) = (
-                oc.r.column(0).into_owned(),
-                oc.r.column(1).into_owned(),
-                oc.r.column(2).into_owned(),
+                r.column(0).into_owned(),
+                r.column(1).into_owned(),
+                r.column(2).into_owned(),
             );
             Prepared {
                 n: ez,
-                d: ez.dot(&oc.t),
+                d: ez.dot(t),
                 au: ex,
-                bu: -ex.dot(&oc.t),
+                bu: -ex.dot(t),
                 av: ey,
-                bv: -ey.dot(&oc.t),
+                bv: -ey.dot(t),
                 surface: o.surface.clone(),
             }
         })

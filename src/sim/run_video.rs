@@ -11,7 +11,7 @@ use crate::sim::render::{render_linear, rot_z, PlanarObject, Pose, RayMap, Senso
 use crate::sim::surfaces::{MarkerSurface, PlacedMarker};
 use crate::sim::vehicle::TruePose;
 use anyhow::Result;
-use nalgebra::Vector3;
+use nalgebra::{Point3, Vector3};
 use opencv::core::{Mat, Rect};
 use opencv::prelude::*;
 use std::sync::Arc;
@@ -165,10 +165,10 @@ impl RunRenderer {
 
     /// The plate's pose (plate frame = body frame at the marker height -> floor).
     fn plate_pose(&self, x_p: f64, y_p: f64, phi_deg: f64) -> Pose {
-        Pose {
-            r: rot_z(phi_deg),
-            t: Vector3::new(x_p, y_p, self.robot.marker_height_m),
-        }
+        Pose::from_parts(
+            Vector3::new(x_p, y_p, self.robot.marker_height_m).into(),
+            rot_z(phi_deg),
+        )
     }
 
     /// Pixel bounding box of the plate at this pose, grown by `margin` px and clamped;
@@ -193,9 +193,7 @@ impl RunRenderer {
                 2 => (hw - 2.0 * hw * s, hl),
                 _ => (-hw, hl - 2.0 * hl * s),
             };
-            let pc = self
-                .floor_to_camera
-                .apply(&pose.apply(&Vector3::new(u, v, 0.0)));
+            let pc = (self.floor_to_camera * (pose * Point3::new(u, v, 0.0))).coords;
             if pc.z <= 0.0 {
                 continue;
             }
@@ -423,9 +421,9 @@ impl RunRenderer {
         );
         let mut motion_px = 0.0f64;
         for (u, v) in [(-hw, -hl), (hw, -hl), (hw, hl), (-hw, hl)] {
-            let c = Vector3::new(u, v, 0.0);
-            let pa = self.floor_to_camera.apply(&a.apply(&c));
-            let pb = self.floor_to_camera.apply(&b.apply(&c));
+            let c = Point3::new(u, v, 0.0);
+            let pa = (self.floor_to_camera * (a * c)).coords;
+            let pb = (self.floor_to_camera * (b * c)).coords;
             if pa.z > 0.0 && pb.z > 0.0 {
                 let (xa, ya) = self.cam.project_camera_point(&pa);
                 let (xb, yb) = self.cam.project_camera_point(&pb);
@@ -441,9 +439,7 @@ impl RunRenderer {
         let c =
             crate::model::targets::sheet::marker_corners(mx, my, self.robot.marker_size_m, myaw);
         c.map(|(x, y)| {
-            let p = self
-                .floor_to_camera
-                .apply(&Vector3::new(x, y, self.robot.marker_height_m));
+            let p = (self.floor_to_camera * Point3::new(x, y, self.robot.marker_height_m)).coords;
             self.cam.project_camera_point(&p)
         })
     }

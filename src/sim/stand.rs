@@ -12,7 +12,7 @@
 use crate::model::camera::{Camera, LensModel};
 use crate::sim::render::{rot_x, rot_y, rot_z, PlanarObject, Pose, Sensor};
 use crate::sim::surfaces::FloorSurface;
-use nalgebra::{Matrix3, Vector3};
+use nalgebra::{Matrix3, Rotation3, Vector3};
 use rand::{Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -107,29 +107,25 @@ impl StandConfig {
     /// Floor -> camera transform: the camera above the field centre looking down.
     pub fn floor_to_camera(&self) -> Pose {
         // Looking straight down: camera x = floor x, camera y = -floor y, camera z = -floor z.
-        let down = Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
-        let r_cam_to_floor = rot_z(self.yaw_deg)
-            * rot_x(self.tilt_x_deg)
-            * rot_y(self.tilt_y_deg)
-            * down.transpose();
+        let down = Rotation3::from_matrix_unchecked(Matrix3::new(
+            1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0,
+        ));
+        let r_cam_to_floor =
+            rot_z(self.yaw_deg) * rot_x(self.tilt_x_deg) * rot_y(self.tilt_y_deg) * down.inverse();
         let centre = Vector3::new(
             0.5 * self.field_m.0,
             0.5 * self.field_m.1,
             self.camera_height_m,
         );
-        let cam_to_floor = Pose {
-            r: r_cam_to_floor,
-            t: centre,
-        };
-        cam_to_floor.inverse()
+        Pose::from_parts(centre.into(), r_cam_to_floor).inverse()
     }
 
     /// The true floor frame, in ground.yaml's terms.
     pub fn true_ground(&self) -> crate::model::frames::Ground {
         let p = self.floor_to_camera();
         crate::model::frames::Ground {
-            r_floor_to_camera: p.r,
-            t_floor_to_camera_m: p.t,
+            r_floor_to_camera: p.rotation.into_inner(),
+            t_floor_to_camera_m: p.translation.vector,
             reprojection_px: 0.0,
             points: 0,
             images: 0,
@@ -177,10 +173,7 @@ impl StandConfig {
                 let spin = rng.gen_range(-30.0..30.0) + if k % 3 == 1 { 90.0 } else { 0.0 };
                 let r = rot_x(tilt_a) * rot_y(tilt_b) * rot_z(spin);
                 let half = Vector3::new(0.5 * size_m.0, 0.5 * size_m.1, 0.0);
-                Pose {
-                    r,
-                    t: centre - r * half,
-                }
+                Pose::from_parts((centre - r * half).into(), r)
             })
             .collect()
     }
@@ -201,7 +194,7 @@ pub fn render_board_view(
     seed: u64,
 ) -> anyhow::Result<opencv::core::Mat> {
     let floor_to_camera = stand.floor_to_camera();
-    let board_to_floor = floor_to_camera.inverse().compose(board_to_camera);
+    let board_to_floor = floor_to_camera.inverse() * board_to_camera;
     let objects = vec![
         stand.floor(),
         PlanarObject {
@@ -224,13 +217,14 @@ pub fn render_board_view(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Point3;
 
     #[test]
     fn camera_looks_down_at_field_centre() {
         let s = StandConfig::default();
         let f2c = s.floor_to_camera();
         let c = s.camera();
-        let centre = f2c.apply(&Vector3::new(1.5, 1.2, 0.0));
+        let centre = (f2c * Point3::new(1.5, 1.2, 0.0)).coords;
         assert!((centre.z - 4.07).abs() < 0.01, "{centre:?}");
         let (u, v) = c.project_camera_point(&centre);
         assert!(
@@ -238,12 +232,12 @@ mod tests {
             "{u} {v}"
         );
         // Floor +x runs to the image right, floor +y to the image top.
-        let px = c.project_camera_point(&f2c.apply(&Vector3::new(2.5, 1.2, 0.0)));
-        let py = c.project_camera_point(&f2c.apply(&Vector3::new(1.5, 2.2, 0.0)));
+        let px = c.project_camera_point(&(f2c * Point3::new(2.5, 1.2, 0.0)).coords);
+        let py = c.project_camera_point(&(f2c * Point3::new(1.5, 2.2, 0.0)).coords);
         assert!(px.0 > u + 500.0 && py.1 < v - 500.0);
         // The whole field is in view.
         for (x, y) in [(0.0, 0.0), (3.0, 0.0), (0.0, 2.4), (3.0, 2.4)] {
-            let (a, b) = c.project_camera_point(&f2c.apply(&Vector3::new(x, y, 0.0)));
+            let (a, b) = c.project_camera_point(&(f2c * Point3::new(x, y, 0.0)).coords);
             assert!(
                 a > 0.0 && b > 0.0 && a < c.width as f64 && b < c.height as f64,
                 "{x},{y}: {a},{b}"
