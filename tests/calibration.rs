@@ -123,7 +123,11 @@ fn real_webcam_cam_0() {
     // CharucoDetector on every frame, calibrateCamera with k3 fixed at 0, the model
     // omnitrack picks here): 40 views, RMS 0.242 px, fx 877.04, fy 880.63 (the default
     // 5-coefficient fit: fx 876.28). omnitrack's fx lies 0.7 % from it today.
-    assert!((cal.camera.fx - 877.04).abs() < 13.0, "fx {}", cal.camera.fx);
+    assert!(
+        (cal.camera.fx - 877.04).abs() < 13.0,
+        "fx {}",
+        cal.camera.fx
+    );
     assert!((cal.camera.fx / cal.camera.fy - 1.0).abs() < 0.01);
 }
 

@@ -212,7 +212,7 @@ impl RunRenderer {
             (x1 - x0).ceil() as i32 + 2 * margin + 1,
             (y1 - y0).ceil() as i32 + 2 * margin + 1,
         );
-        crate::detect::clamp_rect(r, self.cam.width as i32, self.cam.height as i32)
+        in_image(r, self.cam.width as i32, self.cam.height as i32)
     }
 
     /// Renders the frame with the robot's point P at (x_p, y_p) heading phi_deg (floor
@@ -380,7 +380,7 @@ impl RunRenderer {
         let h = self.cam.height as usize;
         let blur_margin = (3.0 * self.sensor.blur_sigma_px).ceil() as i32 + 2;
         let grown = |m: i32| {
-            crate::detect::clamp_rect(
+            in_image(
                 Rect::new(roi.x - m, roi.y - m, roi.width + 2 * m, roi.height + 2 * m),
                 w as i32,
                 h as i32,
@@ -456,6 +456,13 @@ pub fn frame_to_mat(gray: &[u8], width: u32, height: u32) -> Result<Mat> {
     Ok(Mat::from_slice(gray)?
         .reshape(1, height as i32)?
         .try_clone()?)
+}
+
+/// The part of `r` inside a `width` x `height` image (OpenCV's rectangle intersection);
+/// `None` if nothing is left.
+fn in_image(r: Rect, width: i32, height: i32) -> Option<Rect> {
+    let c = r & Rect::new(0, 0, width, height);
+    (c.width > 0 && c.height > 0).then_some(c)
 }
 
 #[cfg(test)]
