@@ -189,11 +189,15 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
         f(&py, "rms_px"),
         100.0 * (f(&py, "fx") / truth.fx - 1.0)
     )?;
+    // Like with like: the RMS columns are over different view sets (omnitrack drops
+    // outlier views, the script keeps all), so the comparison both can be scored on is
+    // the focal length against the rendered truth.
     writeln!(
         s,
-        "speed-up: {:.2}x (target >= 2x); RMS omnitrack / Python: {:.3}",
+        "speed-up: {:.2}x (target >= 2x); |fx error| omnitrack {:.3} %, Python {:.3} % (RMS columns are over each pipeline's own views)",
         py_s / ours_s,
-        f(&report, "rms_px") / f(&py, "rms_px")
+        100.0 * (ours_cam.fx / truth.fx - 1.0).abs(),
+        100.0 * (f(&py, "fx") / truth.fx - 1.0).abs()
     )?;
     crate::io::write_atomic(&o.out.join("bench-calib.md"), s.as_bytes())?;
     Ok(s)
@@ -295,6 +299,8 @@ fn track_command(o: &BenchOptions, files: &[&PathBuf; 3], video: &Path, csv: &st
         .arg(files[2])
         .arg("--out")
         .arg(o.out.join(csv))
+        .arg("--report")
+        .arg(o.out.join(csv).with_extension("json"))
         .arg(video);
     cmd
 }
@@ -344,7 +350,7 @@ fn track_memory(
         };
         let (_, short_mib) = track(video, "run_memory.csv")?;
         let (long_s, long_mib) = track(&long, "run_x4.csv")?;
-        let long_frames = frame_count(&long)?;
+        let long_frames = decoded_frames(&o.out.join("run_x4.json"))?;
         Ok(Some((
             short_mib,
             long_frames,
@@ -359,11 +365,18 @@ fn track_memory(
     }
 }
 
-/// Number of frames OpenCV reports for a video (its frame-count property).
+/// Number of frames `omnitrack track` decoded, from its run.json (`frames`): what was
+/// read, not what the container announces.
 #[cfg(unix)]
-fn frame_count(video: &Path) -> Result<usize> {
-    let cap = crate::io::media::open_video(video)?;
-    Ok(cap.get(opencv::videoio::CAP_PROP_FRAME_COUNT)?.max(0.0) as usize)
+fn decoded_frames(report: &Path) -> Result<usize> {
+    let text = std::fs::read_to_string(report)
+        .with_context(|| format!("{}: cannot read the track report", report.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", report.display()))?;
+    v["frames"]
+        .as_u64()
+        .map(|n| n as usize)
+        .ok_or_else(|| anyhow!("{}: no `frames` count", report.display()))
 }
 
 /// The tracking benchmark; returns the printed report.
