@@ -1,11 +1,35 @@
-//! A small vector drawing layer with three back-ends (SVG, PNG, PDF), used both for plots
-//! and for printable documents at exact physical scale.
+//! A small vector drawing layer with ONE drawing path, used both for plots and for
+//! printable documents at exact physical scale: a [`Canvas`] is written as SVG by the
+//! writer in this module, and PNG and PDF are made from that same SVG by maintained
+//! libraries (usvg parses it; resvg on tiny-skia rasterises it; svg2pdf converts it), so
+//! the three formats cannot disagree about geometry or text.
 //!
 //! A [`Canvas`] holds items in user units with the origin at the top-left corner and y
 //! pointing down, as on a page. For printables the user unit is the millimetre: the SVG
-//! gets `width="...mm"` and a `viewBox` in millimetres, the PDF page a MediaBox of
-//! `mm * 72 / 25.4` points, and the PNG a pHYs chunk with the print resolution, so every
-//! output prints at 1:1. For plots the user unit is the CSS pixel.
+//! gets `width="...mm"` and a `viewBox` in millimetres, the PDF page a MediaBox of exactly
+//! width x height x [`WriteOptions::pt_per_unit`] points (`mm * 72 / 25.4`), and the PNG a
+//! pHYs chunk with the print resolution, so every output prints at 1:1. For plots the user
+//! unit is the CSS pixel.
+//!
+//! Text is set in DejaVu Sans (Debian package `fonts-dejavu-core`, installed by
+//! `make deps`), read once from its font file into a font database that holds only that
+//! font. The SVG names it in `font-family`, resvg fills its glyph outlines in the PNG and
+//! svg2pdf embeds a subset of it in the PDF, so everything the font covers (`°`, `±`, `µ`,
+//! `×`, Greek) appears as written. [`text_width`] shapes with the same font (rustybuzz, as
+//! usvg does) for layout. Without the font file, PNG and PDF output fail with an error
+//! naming the file; SVG output still works and [`text_width`] falls back to 0.6 em per
+//! character.
+//!
+//! PNG: the SVG is parsed once and rendered in horizontal strips of at most
+//! [`STRIP_PIXELS`] pixels (32 MB of tiny-skia RGBA), each streamed into the `png` encoder,
+//! so memory stays bounded (writing an A0 sheet at 300 dpi, 9933 x 14043 px, peaks at
+//! ~115 MB for the whole command).
+//! The background is the strip's paper colour rather than a rectangle painted over it. The
+//! `png` crate writes the pHYs chunk (tiny-skia's own encoder does not). A canvas whose
+//! colours are all grey is written single-channel. tiny-skia anti-aliases by pixel
+//! coverage (4 sub-rows per pixel), so an edge located by its grey levels lies on the true
+//! outline to about 1/8 px: 0.012 mm at most at 300 dpi in the tests, rotated markers
+//! included. PDF: svg2pdf keeps the geometry in user units under one scale to points.
 //!
 //! Seams: filled areas are even-odd multi-ring paths ([`Item::Polygon`]). A marker is drawn
 //! as ONE path whose rings are the outline of the union of its black cells (see
@@ -13,21 +37,14 @@
 //! hairline seam between adjacent black cells (anti-aliasing two abutting edges separately
 //! leaves a light line; one outline has no interior edges). No `shape-rendering` hints are
 //! needed, so rotated markers stay anti-aliased on screen.
-//!
-//! PNG rasterisation uses OpenCV imgproc (anti-aliased fill_poly / polylines / circle with
-//! 8 sub-pixel bits, Hershey text) and the `png` crate for encoding. A canvas whose colours
-//! are all grey is rasterised single-channel (an A0 sheet at 300 dpi is ~140 MB, not 420).
-//! Note that OpenCV's anti-aliased fill spreads about 0.7 px outside the true outline
-//! (measured; 0.06 mm at 300 dpi, below printer accuracy): SVG and PDF are exact, use a
-//! high `px_per_unit` when a raster must be geometrically precise.
 
 use crate::io::write_atomic_with;
-use anyhow::{bail, Context, Result};
-use opencv::core::{self, Mat, Point, Scalar, Size, Vector};
-use opencv::imgproc;
-use opencv::prelude::*;
+use anyhow::{anyhow, bail, Context, Result};
+use resvg::tiny_skia;
 use std::fmt::Write as _;
+use std::io::Write as _;
 use std::path::Path;
+use std::sync::{Arc, OnceLock};
 
 /// A point in user units (x right, y down).
 pub type Pt = (f64, f64);
@@ -98,10 +115,11 @@ pub enum Anchor {
 pub struct Text {
     /// Anchor point on the baseline, user units.
     pub pos: Pt,
-    /// The text (one line; SVG and PDF use Helvetica, PNG a Hershey font, which has only
-    /// ASCII: `°`, `±`, `µ`, `×` and Greek phi are spelled out there).
+    /// The text (one line, set in [`FONT_FAMILY`] in every format; any character the font
+    /// covers, `°`, `±`, `µ`, `×` and Greek included). Runs of white space collapse to one
+    /// space, as SVG does.
     pub text: String,
-    /// Font size (em height) in user units; capital letters are ~0.72 of it.
+    /// Font size (em height) in user units; capital letters are ~0.73 of it.
     pub size: f64,
     /// Horizontal alignment.
     pub anchor: Anchor,
@@ -266,14 +284,42 @@ pub struct Canvas {
     pub items: Vec<Item>,
 }
 
-/// Largest PNG raster accepted, bytes (an A0 sheet at 600 dpi grey is ~0.56 GB).
+/// Largest PNG raster accepted, bytes of image data (an A0 sheet at 600 dpi grey is
+/// ~0.56 GB). The raster is streamed in strips, so this bounds the file and the time, not
+/// the memory.
 const MAX_RASTER_BYTES: f64 = 1.2e9;
-/// Sub-pixel bits used for OpenCV drawing.
-const SHIFT: i32 = 8;
-/// Hershey font used in PNG output.
-const FONT: i32 = imgproc::FONT_HERSHEY_SIMPLEX;
-/// Cap height of Helvetica as a fraction of the em size.
-const CAP_HEIGHT_EM: f64 = 0.718;
+/// Largest strip rasterised at once, pixels (tiny-skia's pixmap holds 4 bytes per pixel).
+pub const STRIP_PIXELS: usize = 1 << 23;
+/// The font family every text is set in, in every format.
+pub const FONT_FAMILY: &str = "DejaVu Sans";
+/// The font file read for [`FONT_FAMILY`] (Debian package `fonts-dejavu-core`).
+pub const FONT_FILE: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
+/// `font-family` written into the SVG: the font, then a generic family for other viewers.
+const SVG_FONT_FAMILY: &str = "'DejaVu Sans', sans-serif";
+/// Advance per character assumed by [`text_width`] when the font cannot be loaded, em
+/// (typical of DejaVu Sans: digits are 0.636 em, lower case 0.28 to 0.98 em).
+const FALLBACK_ADVANCE_EM: f64 = 0.6;
+
+/// A rendered raster: 8-bit grey (1 channel) or RGB (3 channels), rows top to bottom.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RasterImage {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// 1 (grey) or 3 (RGB).
+    pub channels: usize,
+    /// Row-major pixel data, `channels` bytes per pixel, no padding.
+    pub data: Vec<u8>,
+}
+
+impl RasterImage {
+    /// The channel values of pixel (x, y) (column, row).
+    pub fn pixel(&self, x: u32, y: u32) -> &[u8] {
+        let i = (y as usize * self.width as usize + x as usize) * self.channels;
+        &self.data[i..i + self.channels]
+    }
+}
 
 impl Canvas {
     /// An empty canvas of `width` x `height` user units with no background.
@@ -392,6 +438,12 @@ impl Canvas {
     /// for plots) and the viewBox is in user units, so one user unit is one `unit`.
     /// Items with non-finite coordinates are skipped.
     pub fn to_svg(&self, unit: &str) -> String {
+        self.svg_document(unit, true)
+    }
+
+    /// [`Canvas::to_svg`], with or without the background rectangle (rasters paint the
+    /// background as their paper instead: one pass fewer over every pixel).
+    fn svg_document(&self, unit: &str, with_background: bool) -> String {
         let mut s = String::with_capacity(256 + 120 * self.items.len());
         let _ = writeln!(
             s,
@@ -403,7 +455,7 @@ impl Canvas {
             w = num(self.width),
             h = num(self.height),
         );
-        if let Some(bg) = self.background {
+        if let Some(bg) = self.background.filter(|_| with_background) {
             let _ = writeln!(
                 s,
                 r#"<rect x="0" y="0" width="{}" height="{}" fill="{}"/>"#,
@@ -492,9 +544,10 @@ impl Canvas {
                     };
                     let _ = writeln!(
                         s,
-                        r#"<text x="{}" y="{}" font-family="Helvetica, Arial, sans-serif" font-size="{}" text-anchor="{}" fill="{}"{}>{}</text>"#,
+                        r#"<text x="{}" y="{}" font-family="{}" font-size="{}" text-anchor="{}" fill="{}"{}>{}</text>"#,
                         num(t.pos.0),
                         num(t.pos.1),
+                        SVG_FONT_FAMILY,
                         num(t.size),
                         anchor,
                         t.colour.hex(),
@@ -516,57 +569,109 @@ impl Canvas {
         write_atomic_with(path, |w| w.write_all(svg.as_bytes()).map_err(Into::into))
     }
 
-    // ------------------------------------------------------------------ PNG
+    // ------------------------------------------------------------------ PNG and PDF, from the SVG
 
-    /// Rasterises the canvas with OpenCV at `px_per_unit` pixels per user unit. The Mat is
-    /// CV_8UC1 when [`Canvas::is_greyscale`], else CV_8UC3 in **RGB** order (not BGR).
-    /// Size: round(width * px_per_unit) x round(height * px_per_unit), at least 1 x 1.
-    /// Pixel (i, j) covers user coordinates [i, i + 1) / px_per_unit.
-    pub fn rasterise(&self, px_per_unit: f64) -> Result<Mat> {
+    /// The canvas's SVG ([`Canvas::to_svg`] with one user unit per SVG pixel, so the tree
+    /// needs no unit conversion; the background rectangle only `with_background`) parsed by
+    /// usvg, text resolved against [`FONT_FAMILY`].
+    fn usvg_tree(&self, with_background: bool) -> Result<usvg::Tree> {
         self.check_size()?;
-        if !(px_per_unit.is_finite() && px_per_unit > 0.0) {
-            bail!("pixels per unit must be positive, got {px_per_unit}");
-        }
-        let w_px = (self.width * px_per_unit).round().max(1.0);
-        let h_px = (self.height * px_per_unit).round().max(1.0);
-        let grey = self.is_greyscale();
-        let channels = if grey { 1.0 } else { 3.0 };
-        if w_px > 100_000.0 || h_px > 100_000.0 || w_px * h_px * channels > MAX_RASTER_BYTES {
-            bail!(
-                "the image would be {} x {} px ({:.0} MB): lower the resolution",
-                w_px,
-                h_px,
-                w_px * h_px * channels / 1e6
-            );
-        }
-        let typ = if grey { core::CV_8UC1 } else { core::CV_8UC3 };
-        let bg = self.background.unwrap_or(Rgb::WHITE);
-        let mut img = Mat::new_rows_cols_with_default(h_px as i32, w_px as i32, typ, scalar(bg))?;
-        let r = Raster { ppu: px_per_unit };
-        for item in self.items.iter().filter(|i| i.is_finite()) {
-            r.draw(&mut img, item)?;
-        }
-        Ok(img)
+        let font = font()?;
+        let opt = usvg::Options {
+            font_family: FONT_FAMILY.to_string(),
+            fontdb: Arc::clone(&font.db),
+            ..usvg::Options::default()
+        };
+        usvg::Tree::from_str(&self.svg_document("px", with_background), &opt)
+            .context("usvg cannot parse the canvas's own SVG")
     }
 
-    /// Rasterises at `px_per_unit` and writes an 8-bit PNG (grey or RGB) atomically; with
-    /// `dpi`, a pHYs chunk of round(dpi / 0.0254) pixels per metre so printers print it at
-    /// scale (for millimetre canvases use px_per_unit = dpi / 25.4).
+    /// Pixel size and channel count of the raster at `px_per_unit`: round(width *
+    /// px_per_unit) x round(height * px_per_unit), at least 1 x 1; refused when too large.
+    fn raster_size(&self, px_per_unit: f64) -> Result<(u32, u32, usize)> {
+        self.check_size()?;
+        check_px_per_unit(px_per_unit)?;
+        let w_px = (self.width * px_per_unit).round().max(1.0);
+        let h_px = (self.height * px_per_unit).round().max(1.0);
+        let channels = if self.is_greyscale() { 1 } else { 3 };
+        check_raster_bytes(w_px, h_px, channels)?;
+        Ok((w_px as u32, h_px as u32, channels))
+    }
+
+    /// A job rendering the pixels `origin` + [0, size) of the raster at `px_per_unit`.
+    fn raster_job(
+        &self,
+        px_per_unit: f64,
+        origin: (i64, i64),
+        size: (u32, u32),
+    ) -> Result<RasterJob> {
+        Ok(RasterJob {
+            tree: self.usvg_tree(false)?,
+            px_per_unit,
+            origin,
+            size,
+            grey: self.is_greyscale(),
+            paper: self.background.unwrap_or(Rgb::WHITE),
+            strip_pixels: STRIP_PIXELS,
+        })
+    }
+
+    /// Rasterises the canvas at `px_per_unit` pixels per user unit (resvg on tiny-skia,
+    /// from [`Canvas::to_svg`], on white): grey when [`Canvas::is_greyscale`], else RGB.
+    /// Size as [`Canvas::write_png`]; pixel (i, j) covers user coordinates
+    /// [i, i + 1) / px_per_unit x [j, j + 1) / px_per_unit.
+    pub fn rasterise(&self, px_per_unit: f64) -> Result<RasterImage> {
+        let (w, h, _) = self.raster_size(px_per_unit)?;
+        self.rasterise_window(px_per_unit, (0, 0), (w, h))
+    }
+
+    /// The pixels [x0, x0 + w) x [y0, y0 + h) of the raster at `px_per_unit`, identical to
+    /// those of [`Canvas::rasterise`] (pixels beyond the canvas show the background, else
+    /// white): a detail of a large page without rendering all of it.
+    pub fn rasterise_window(
+        &self,
+        px_per_unit: f64,
+        (x0, y0): (i64, i64),
+        (w, h): (u32, u32),
+    ) -> Result<RasterImage> {
+        check_px_per_unit(px_per_unit)?;
+        let channels = if self.is_greyscale() { 1 } else { 3 };
+        if w == 0 || h == 0 {
+            bail!("the raster window {w} x {h} px is empty");
+        }
+        check_raster_bytes(w as f64, h as f64, channels)?;
+        let mut data = Vec::with_capacity(w as usize * h as usize * channels);
+        self.raster_job(px_per_unit, (x0, y0), (w, h))?
+            .run(|rows| {
+                data.extend_from_slice(rows);
+                Ok(())
+            })?;
+        Ok(RasterImage {
+            width: w,
+            height: h,
+            channels,
+            data,
+        })
+    }
+
+    /// Rasterises at `px_per_unit` (see [`Canvas::rasterise`]) and writes an 8-bit PNG
+    /// (grey or RGB) atomically, strip by strip, so memory stays bounded; with `dpi`, a
+    /// pHYs chunk of round(dpi / 0.0254) pixels per metre so printers print it at scale
+    /// (for millimetre canvases use px_per_unit = dpi / 25.4).
     pub fn write_png(&self, path: &Path, px_per_unit: f64, dpi: Option<f64>) -> Result<()> {
         if let Some(d) = dpi {
             if !(d.is_finite() && d > 0.0) {
                 bail!("{}: dpi must be positive, got {d}", path.display());
             }
         }
-        let img = self
-            .rasterise(px_per_unit)
+        let (job, channels) = self
+            .raster_size(px_per_unit)
+            .and_then(|(w, h, c)| Ok((self.raster_job(px_per_unit, (0, 0), (w, h))?, c)))
             .with_context(|| format!("{}: cannot rasterise", path.display()))?;
-        let (w, h) = (img.cols() as u32, img.rows() as u32);
-        let grey = img.channels() == 1;
-        let data = img.data_bytes()?;
+        let (w, h) = job.size;
         write_atomic_with(path, |out| {
             let mut enc = png::Encoder::new(out, w, h);
-            enc.set_color(if grey {
+            enc.set_color(if channels == 1 {
                 png::ColorType::Grayscale
             } else {
                 png::ColorType::Rgb
@@ -584,193 +689,28 @@ impl Canvas {
                 }));
             }
             let mut writer = enc.write_header()?;
-            writer.write_image_data(data)?;
+            let mut stream = writer.stream_writer()?;
+            job.run(|rows| stream.write_all(rows).map_err(Into::into))?;
+            stream.finish()?;
             writer.finish()?;
             Ok(())
         })
     }
 
-    // ------------------------------------------------------------------ PDF
-
-    /// The canvas as a one-page PDF 1.4 with `pt_per_unit` points per user unit (72 / 25.4
-    /// for millimetres). Text uses the base-14 Helvetica font (WinAnsiEncoding; characters
-    /// outside Latin-1 become `?`). Items with non-finite coordinates are skipped.
-    pub fn to_pdf(&self, pt_per_unit: f64) -> Vec<u8> {
-        let k = pt_per_unit;
-        let h_pt = self.height * k;
-        let tp = |p: &Pt| (p.0 * k, h_pt - p.1 * k);
-        let mut c = String::new();
-        c.push_str("1 j 1 J\n");
-        if let Some(bg) = self.background {
-            let _ = writeln!(
-                c,
-                "{} rg 0 0 {} {} re f",
-                pdf_rgb(bg),
-                pnum(self.width * k),
-                pnum(h_pt)
-            );
+    /// The canvas as a one-page PDF made by svg2pdf from [`Canvas::to_svg`]: the MediaBox is
+    /// width x height x `pt_per_unit` points (72 / 25.4 for millimetres), text is real text
+    /// in an embedded subset of [`FONT_FAMILY`], content streams are compressed.
+    pub fn to_pdf(&self, pt_per_unit: f64) -> Result<Vec<u8>> {
+        if !(pt_per_unit.is_finite() && pt_per_unit > 0.0) {
+            bail!("points per unit must be positive, got {pt_per_unit}");
         }
-        for item in self.items.iter().filter(|i| i.is_finite()) {
-            match item {
-                Item::Polygon {
-                    rings,
-                    fill,
-                    stroke,
-                } => {
-                    let mut path = String::new();
-                    for r in rings.iter().filter(|r| r.len() >= 2) {
-                        for (i, p) in r.iter().enumerate() {
-                            let (x, y) = tp(p);
-                            let _ = write!(
-                                path,
-                                "{} {} {} ",
-                                pnum(x),
-                                pnum(y),
-                                if i == 0 { "m" } else { "l" }
-                            );
-                        }
-                        path.push_str("h\n");
-                    }
-                    if path.is_empty() || (fill.is_none() && stroke.is_none()) {
-                        continue;
-                    }
-                    pdf_paint(&mut c, &path, *fill, *stroke, k, true);
-                }
-                Item::Polyline { points, stroke } => {
-                    if points.len() < 2 {
-                        continue;
-                    }
-                    let mut path = String::new();
-                    for (i, p) in points.iter().enumerate() {
-                        let (x, y) = tp(p);
-                        let _ = write!(
-                            path,
-                            "{} {} {} ",
-                            pnum(x),
-                            pnum(y),
-                            if i == 0 { "m" } else { "l" }
-                        );
-                    }
-                    path.push('\n');
-                    pdf_paint(&mut c, &path, None, Some(*stroke), k, false);
-                }
-                Item::Circle {
-                    centre,
-                    radius,
-                    fill,
-                    stroke,
-                } => {
-                    if fill.is_none() && stroke.is_none() {
-                        continue;
-                    }
-                    let (x, y) = tp(centre);
-                    let r = radius.abs() * k;
-                    let m = 0.552_284_749_8 * r;
-                    let mut path = format!("{} {} m\n", pnum(x + r), pnum(y));
-                    let quads = [
-                        ((x + r, y + m), (x + m, y + r), (x, y + r)),
-                        ((x - m, y + r), (x - r, y + m), (x - r, y)),
-                        ((x - r, y - m), (x - m, y - r), (x, y - r)),
-                        ((x + m, y - r), (x + r, y - m), (x + r, y)),
-                    ];
-                    for (a, b, e) in quads {
-                        let _ = writeln!(
-                            path,
-                            "{} {} {} {} {} {} c",
-                            pnum(a.0),
-                            pnum(a.1),
-                            pnum(b.0),
-                            pnum(b.1),
-                            pnum(e.0),
-                            pnum(e.1)
-                        );
-                    }
-                    path.push_str("h\n");
-                    pdf_paint(&mut c, &path, *fill, *stroke, k, true);
-                }
-                Item::Text(t) => {
-                    let bytes = win_ansi(&t.text);
-                    if bytes.is_empty() {
-                        continue;
-                    }
-                    let size = t.size * k;
-                    let width = helvetica_width(&bytes) * size;
-                    let off = match t.anchor {
-                        Anchor::Start => 0.0,
-                        Anchor::Middle => width / 2.0,
-                        Anchor::End => width,
-                    };
-                    let a = t.rotation_deg.to_radians();
-                    let (cs, sn) = (a.cos(), a.sin());
-                    let (x, y) = tp(&t.pos);
-                    let (x, y) = (x - cs * off, y - sn * off);
-                    let _ = write!(
-                        c,
-                        "BT {} rg /F1 {} Tf {} {} {} {} {} {} Tm (",
-                        pdf_rgb(t.colour),
-                        pnum(size),
-                        pnum(cs),
-                        pnum(sn),
-                        pnum(-sn),
-                        pnum(cs),
-                        pnum(x),
-                        pnum(y)
-                    );
-                    let mut esc = Vec::with_capacity(bytes.len());
-                    for b in bytes {
-                        if matches!(b, b'(' | b')' | b'\\') {
-                            esc.push(b'\\');
-                        }
-                        esc.push(b);
-                    }
-                    // Latin-1 bytes map 1:1 onto chars, so the string stays byte-exact.
-                    c.extend(esc.iter().map(|&b| b as char));
-                    c.push_str(") Tj ET\n");
-                }
-            }
-        }
-        // `c` holds only chars < 256: emit each as one byte.
-        let content: Vec<u8> = c.chars().map(|ch| ch as u32 as u8).collect();
-
-        let mut out: Vec<u8> = Vec::with_capacity(content.len() + 1024);
-        out.extend_from_slice(b"%PDF-1.4\n%\xE2\xE3\xCF\xD3\n");
-        let mut offsets = Vec::new();
-        let mut obj = |out: &mut Vec<u8>, body: &[u8]| {
-            offsets.push(out.len());
-            out.extend_from_slice(format!("{} 0 obj\n", offsets.len()).as_bytes());
-            out.extend_from_slice(body);
-            out.extend_from_slice(b"\nendobj\n");
+        let tree = self.usvg_tree(true)?;
+        // svg2pdf maps one SVG pixel to 72 / dpi points; one SVG pixel is one user unit.
+        let page = svg2pdf::PageOptions {
+            dpi: (72.0 / pt_per_unit) as f32,
         };
-        obj(&mut out, b"<< /Type /Catalog /Pages 2 0 R >>");
-        obj(&mut out, b"<< /Type /Pages /Kids [3 0 R] /Count 1 >>");
-        let page = format!(
-            "<< /Type /Page /Parent 2 0 R /MediaBox [0 0 {} {}] /Resources << /Font << /F1 4 0 R >> >> /Contents 5 0 R >>",
-            pnum(self.width * k),
-            pnum(h_pt)
-        );
-        obj(&mut out, page.as_bytes());
-        obj(
-            &mut out,
-            b"<< /Type /Font /Subtype /Type1 /BaseFont /Helvetica /Encoding /WinAnsiEncoding >>",
-        );
-        let mut stream = format!("<< /Length {} >>\nstream\n", content.len()).into_bytes();
-        stream.extend_from_slice(&content);
-        stream.extend_from_slice(b"\nendstream");
-        obj(&mut out, &stream);
-        obj(&mut out, b"<< /Producer (omnitrack) >>");
-        let xref_at = out.len();
-        let n = offsets.len() + 1;
-        out.extend_from_slice(format!("xref\n0 {n}\n0000000000 65535 f \n").as_bytes());
-        for off in &offsets {
-            out.extend_from_slice(format!("{off:010} 00000 n \n").as_bytes());
-        }
-        out.extend_from_slice(
-            format!(
-                "trailer\n<< /Size {n} /Root 1 0 R /Info 6 0 R >>\nstartxref\n{xref_at}\n%%EOF\n"
-            )
-            .as_bytes(),
-        );
-        out
+        svg2pdf::to_pdf(&tree, svg2pdf::ConversionOptions::default(), page)
+            .map_err(|e| anyhow!("svg2pdf cannot convert the canvas: {e}"))
     }
 
     /// Writes a PDF of a millimetre canvas (MediaBox = mm * 72 / 25.4 points) atomically.
@@ -782,13 +722,9 @@ impl Canvas {
     pub fn write_pdf_scaled(&self, path: &Path, pt_per_unit: f64) -> Result<()> {
         self.check_size()
             .with_context(|| format!("{}", path.display()))?;
-        if !(pt_per_unit.is_finite() && pt_per_unit > 0.0) {
-            bail!(
-                "{}: points per unit must be positive, got {pt_per_unit}",
-                path.display()
-            );
-        }
-        let pdf = self.to_pdf(pt_per_unit);
+        let pdf = self
+            .to_pdf(pt_per_unit)
+            .with_context(|| format!("{}: cannot make the PDF", path.display()))?;
         write_atomic_with(path, |w| w.write_all(&pdf).map_err(Into::into))
     }
 
@@ -817,226 +753,12 @@ impl Canvas {
     }
 }
 
-/// OpenCV rasteriser state.
-struct Raster {
-    ppu: f64,
-}
-
-impl Raster {
-    /// User point to a shifted OpenCV point (pixel centres at integer coordinates).
-    fn pt(&self, p: Pt) -> Point {
-        let f = |v: f64| {
-            ((v * self.ppu - 0.5).clamp(-4.0e6, 4.0e6) * (1 << SHIFT) as f64).round() as i32
-        };
-        Point::new(f(p.0), f(p.1))
-    }
-
-    fn thickness(&self, width: f64) -> i32 {
-        ((width * self.ppu).round() as i32).clamp(1, 10_000)
-    }
-
-    fn draw(&self, img: &mut Mat, item: &Item) -> Result<()> {
-        match item {
-            Item::Polygon {
-                rings,
-                fill,
-                stroke,
-            } => {
-                let mut pts: Vector<Vector<Point>> = Vector::new();
-                for r in rings.iter().filter(|r| r.len() >= 2) {
-                    pts.push(r.iter().map(|p| self.pt(*p)).collect());
-                }
-                if pts.is_empty() {
-                    return Ok(());
-                }
-                if let Some(f) = fill {
-                    imgproc::fill_poly(
-                        img,
-                        &pts,
-                        scalar(*f),
-                        imgproc::LINE_AA,
-                        SHIFT,
-                        Point::new(0, 0),
-                    )?;
-                }
-                if let Some(s) = stroke {
-                    let t = self.thickness(s.width);
-                    imgproc::polylines(
-                        img,
-                        &pts,
-                        true,
-                        scalar(s.colour),
-                        t,
-                        imgproc::LINE_AA,
-                        SHIFT,
-                    )?;
-                }
-            }
-            Item::Polyline { points, stroke } => {
-                if points.len() < 2 {
-                    return Ok(());
-                }
-                let mut pts: Vector<Vector<Point>> = Vector::new();
-                pts.push(points.iter().map(|p| self.pt(*p)).collect());
-                let t = self.thickness(stroke.width);
-                imgproc::polylines(
-                    img,
-                    &pts,
-                    false,
-                    scalar(stroke.colour),
-                    t,
-                    imgproc::LINE_AA,
-                    SHIFT,
-                )?;
-            }
-            Item::Circle {
-                centre,
-                radius,
-                fill,
-                stroke,
-            } => {
-                let c = self.pt(*centre);
-                let r = ((radius.abs() * self.ppu).min(4.0e6) * (1 << SHIFT) as f64).round() as i32;
-                if let Some(f) = fill {
-                    imgproc::circle(img, c, r, scalar(*f), -1, imgproc::LINE_AA, SHIFT)?;
-                }
-                if let Some(s) = stroke {
-                    let t = self.thickness(s.width);
-                    imgproc::circle(img, c, r, scalar(s.colour), t, imgproc::LINE_AA, SHIFT)?;
-                }
-            }
-            Item::Text(t) => self.text(img, t)?,
-        }
-        Ok(())
-    }
-
-    fn text(&self, img: &mut Mat, t: &Text) -> Result<()> {
-        let s = ascii_for_raster(&t.text);
-        let size_px = t.size * self.ppu;
-        if s.trim().is_empty() || !(1.0..=5000.0).contains(&size_px) {
-            return Ok(());
-        }
-        let mut base = 0;
-        let h1 = imgproc::get_text_size("H", FONT, 1.0, 1, &mut base)?
-            .height
-            .max(1) as f64;
-        let scale = CAP_HEIGHT_EM * size_px / h1;
-        let thick = ((size_px / 14.0).round() as i32).max(1);
-        let sz = imgproc::get_text_size(&s, FONT, scale, thick, &mut base)?;
-        let ax = match t.anchor {
-            Anchor::Start => 0.0,
-            Anchor::Middle => sz.width as f64 / 2.0,
-            Anchor::End => sz.width as f64,
-        };
-        let (x, y) = (t.pos.0 * self.ppu, t.pos.1 * self.ppu);
-        let colour = scalar(t.colour);
-        if t.rotation_deg == 0.0 {
-            let org = Point::new((x - ax).round() as i32, y.round() as i32);
-            imgproc::put_text(
-                img,
-                &s,
-                org,
-                FONT,
-                scale,
-                colour,
-                thick,
-                imgproc::LINE_AA,
-                false,
-            )?;
-            return Ok(());
-        }
-        // Rotated text: draw it into a mask, rotate the mask into place, blend.
-        let m = thick + 2;
-        let mut mask = Mat::new_rows_cols_with_default(
-            sz.height + base + 2 * m + thick,
-            sz.width + 2 * m,
-            core::CV_8UC1,
-            Scalar::all(0.0),
-        )?;
-        imgproc::put_text(
-            &mut mask,
-            &s,
-            Point::new(m, m + sz.height),
-            FONT,
-            scale,
-            Scalar::all(255.0),
-            thick,
-            imgproc::LINE_AA,
-            false,
-        )?;
-        let (am_x, am_y) = (m as f64 + ax, (m + sz.height) as f64);
-        let a = t.rotation_deg.to_radians();
-        let (cs, sn) = (a.cos(), a.sin());
-        // y-down page: counter-clockwise as viewed is [[c, s], [-s, c]].
-        let map = |u: f64, v: f64| {
-            let (du, dv) = (u - am_x, v - am_y);
-            (x + cs * du + sn * dv, y - sn * du + cs * dv)
-        };
-        let (mw, mh) = (mask.cols() as f64, mask.rows() as f64);
-        let corners = [map(0.0, 0.0), map(mw, 0.0), map(mw, mh), map(0.0, mh)];
-        let (mut x0, mut y0) = (f64::INFINITY, f64::INFINITY);
-        let (mut x1, mut y1) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
-        for &(cx, cy) in &corners {
-            (x0, y0, x1, y1) = (x0.min(cx), y0.min(cy), x1.max(cx), y1.max(cy));
-        }
-        let (x0, y0) = (x0.floor().max(0.0), y0.floor().max(0.0));
-        let (x1, y1) = (
-            x1.ceil().min(img.cols() as f64),
-            y1.ceil().min(img.rows() as f64),
-        );
-        if x1 <= x0 || y1 <= y0 {
-            return Ok(());
-        }
-        let (rw, rh) = ((x1 - x0) as i32, (y1 - y0) as i32);
-        let tx = x - cs * am_x - sn * am_y - x0;
-        let ty = y + sn * am_x - cs * am_y - y0;
-        let affine = Mat::from_slice_2d(&[[cs, sn, tx], [-sn, cs, ty]])?;
-        let mut warped = Mat::default();
-        imgproc::warp_affine(
-            &mask,
-            &mut warped,
-            &affine,
-            Size::new(rw, rh),
-            imgproc::INTER_LINEAR,
-            core::BORDER_CONSTANT,
-            Scalar::all(0.0),
-        )?;
-        let ch = img.channels() as usize;
-        let cols = img.cols() as usize;
-        let col = [t.colour.0 as f64, t.colour.1 as f64, t.colour.2 as f64];
-        let wdata = warped.data_bytes()?.to_vec();
-        let data = img.data_bytes_mut()?;
-        for j in 0..rh as usize {
-            for i in 0..rw as usize {
-                let alpha = wdata[j * rw as usize + i] as f64 / 255.0;
-                if alpha <= 0.0 {
-                    continue;
-                }
-                let idx = ((y0 as usize + j) * cols + x0 as usize + i) * ch;
-                for (k, c) in col.iter().enumerate().take(ch) {
-                    let d = data[idx + k] as f64;
-                    data[idx + k] = (d + (c - d) * alpha).round() as u8;
-                }
-            }
-        }
-        Ok(())
-    }
-}
-
-fn scalar(c: Rgb) -> Scalar {
-    Scalar::new(c.0 as f64, c.1 as f64, c.2 as f64, 0.0)
-}
-
 /// A number for SVG: at most 4 decimals, no trailing zeros.
 fn num(v: f64) -> String {
     trim_num(format!("{v:.4}"))
 }
 
 /// A number for PDF: at most 3 decimals, no trailing zeros.
-fn pnum(v: f64) -> String {
-    trim_num(format!("{v:.3}"))
-}
-
 fn trim_num(s: String) -> String {
     let s = if s.contains('.') {
         s.trim_end_matches('0').trim_end_matches('.').to_string()
@@ -1077,159 +799,205 @@ fn xml_escape(s: &str) -> String {
     o
 }
 
-fn pdf_rgb(c: Rgb) -> String {
-    format!(
-        "{} {} {}",
-        pnum(c.0 as f64 / 255.0),
-        pnum(c.1 as f64 / 255.0),
-        pnum(c.2 as f64 / 255.0)
-    )
-}
-
-/// Appends a path with its paint operator; `closed` paths may be filled.
-fn pdf_paint(
-    c: &mut String,
-    path: &str,
-    fill: Option<Rgb>,
-    stroke: Option<Stroke>,
-    k: f64,
-    closed: bool,
-) {
-    if let Some(f) = fill {
-        let _ = write!(c, "{} rg ", pdf_rgb(f));
+fn check_px_per_unit(px_per_unit: f64) -> Result<()> {
+    if !(px_per_unit.is_finite() && px_per_unit > 0.0) {
+        bail!("pixels per unit must be positive, got {px_per_unit}");
     }
-    if let Some(s) = stroke {
-        let _ = write!(c, "{} RG {} w ", pdf_rgb(s.colour), pnum(s.width * k));
+    Ok(())
+}
+
+fn check_raster_bytes(w_px: f64, h_px: f64, channels: usize) -> Result<()> {
+    let bytes = w_px * h_px * channels as f64;
+    if w_px > 100_000.0 || h_px > 100_000.0 || bytes > MAX_RASTER_BYTES {
+        bail!(
+            "the image would be {} x {} px ({:.0} MB): lower the resolution",
+            w_px,
+            h_px,
+            bytes / 1e6
+        );
     }
-    c.push('\n');
-    c.push_str(path);
-    let op = match (fill.is_some() && closed, stroke.is_some()) {
-        (true, true) => "B*",
-        (true, false) => "f*",
-        (false, true) => "S",
-        (false, false) => "n",
-    };
-    c.push_str(op);
-    c.push('\n');
+    Ok(())
 }
 
-/// Width of `text` set in Helvetica at `size` user units (the PDF and, closely, the SVG
-/// width; the PNG's Hershey font is within ~10 %), for layout.
-pub fn text_width(text: &str, size: f64) -> f64 {
-    helvetica_width(&win_ansi(text)) * size
+/// A raster to render: the pixels `origin` + [0, size) of `tree` (SVG pixels = user units,
+/// background left out) at `px_per_unit`, on `paper`.
+struct RasterJob {
+    tree: usvg::Tree,
+    px_per_unit: f64,
+    origin: (i64, i64),
+    size: (u32, u32),
+    /// Every colour is grey: one byte per pixel (red is the level), else RGB.
+    grey: bool,
+    paper: Rgb,
+    /// Largest strip rendered at once, pixels.
+    strip_pixels: usize,
 }
 
-/// Text as WinAnsi bytes: ASCII and Latin-1 kept, other characters become `?`.
-fn win_ansi(s: &str) -> Vec<u8> {
-    s.chars()
-        .map(|ch| match ch as u32 {
-            0x20..=0x7e | 0xa0..=0xff => ch as u32 as u8,
-            _ => b'?',
-        })
-        .collect()
-}
-
-/// Width of WinAnsi `bytes` in Helvetica, in em (AFM widths / 1000).
-fn helvetica_width(bytes: &[u8]) -> f64 {
-    #[rustfmt::skip]
-    const W: [u16; 95] = [
-        278, 278, 355, 556, 556, 889, 667, 191, 333, 333, 389, 584, 278, 333, 278, 278, // 32..47
-        556, 556, 556, 556, 556, 556, 556, 556, 556, 556, 278, 278, 584, 584, 584, 556, // 48..63
-        1015, 667, 667, 722, 722, 667, 611, 778, 722, 278, 500, 667, 556, 833, 722, 778, // 64..79
-        667, 778, 722, 667, 611, 722, 667, 944, 667, 667, 611, 278, 278, 278, 469, 556, // 80..95
-        333, 556, 556, 500, 556, 556, 278, 556, 556, 222, 222, 500, 222, 833, 556, 556, // 96..111
-        556, 556, 333, 500, 278, 556, 500, 722, 500, 500, 500, 334, 260, 334, 584,      // 112..126
-    ];
-    bytes
-        .iter()
-        .map(|&b| match b {
-            32..=126 => W[(b - 32) as usize] as f64,
-            0xb0 => 400.0,               // degree
-            0xb1 | 0xd7 | 0xf7 => 584.0, // plus-minus, multiply, divide
-            0xb2 | 0xb3 | 0xb9 => 333.0, // superscripts
-            0xb7 => 278.0,               // middle dot
-            _ => 556.0,
-        })
-        .sum::<f64>()
-        / 1000.0
-}
-
-/// Text for the Hershey font (ASCII only): common symbols spelled out.
-fn ascii_for_raster(s: &str) -> String {
-    let mut o = String::with_capacity(s.len());
-    for ch in s.chars() {
-        match ch {
-            ' '..='~' => o.push(ch),
-            '°' => o.push_str("deg"),
-            '±' => o.push_str("+/-"),
-            'µ' | 'μ' => o.push('u'),
-            '×' => o.push('x'),
-            'φ' | 'ϕ' => o.push_str("phi"),
-            'α' => o.push_str("alpha"),
-            '\t' => o.push(' '),
-            _ => o.push('?'),
+impl RasterJob {
+    /// Renders top to bottom in strips of at most `strip_pixels`, handing each strip's rows
+    /// to `sink` as grey or RGB bytes. Everything is opaque, so tiny-skia's premultiplied
+    /// RGBA is the plain colour.
+    fn run(&self, mut sink: impl FnMut(&[u8]) -> Result<()>) -> Result<()> {
+        let ((x0, y0), (w, h)) = (self.origin, self.size);
+        let rows = (self.strip_pixels / w as usize).clamp(1, h as usize) as u32;
+        let mut pixmap = tiny_skia::Pixmap::new(w, rows)
+            .ok_or_else(|| anyhow!("cannot allocate a {w} x {rows} px strip"))?;
+        let channels = if self.grey { 1 } else { 3 };
+        let mut out = Vec::with_capacity(w as usize * rows as usize * channels);
+        let paper = tiny_skia::Color::from_rgba8(self.paper.0, self.paper.1, self.paper.2, 255);
+        let s = self.px_per_unit as f32;
+        let mut done = 0;
+        while done < h {
+            let n = rows.min(h - done);
+            pixmap.fill(paper);
+            let top = y0 + done as i64;
+            let ts = tiny_skia::Transform::from_row(s, 0.0, 0.0, s, -(x0 as f32), -(top as f32));
+            resvg::render(&self.tree, ts, &mut pixmap.as_mut());
+            let px = &pixmap.data()[..w as usize * n as usize * 4];
+            out.clear();
+            if self.grey {
+                out.extend(px.chunks_exact(4).map(|p| p[0]));
+            } else {
+                for p in px.chunks_exact(4) {
+                    out.extend_from_slice(&p[..3]);
+                }
+            }
+            sink(&out)?;
+            done += n;
         }
+        Ok(())
+    }
+}
+
+/// The loaded font: a font database holding only [`FONT_FAMILY`] (shared by every usvg
+/// tree, so resvg and svg2pdf use it) and the same face for shaping in [`text_width`].
+struct Font {
+    db: Arc<usvg::fontdb::Database>,
+    face: rustybuzz::Face<'static>,
+}
+
+/// The font, read from [`FONT_FILE`] on first use (the outcome, error included, is kept).
+fn font() -> Result<&'static Font> {
+    static FONT: OnceLock<std::result::Result<Font, String>> = OnceLock::new();
+    FONT.get_or_init(|| load_font(Path::new(FONT_FILE)).map_err(|e| format!("{e:#}")))
+        .as_ref()
+        .map_err(|e| anyhow!("{e}"))
+}
+
+fn load_font(path: &Path) -> Result<Font> {
+    let data = std::fs::read(path).with_context(|| {
+        format!(
+            "cannot read the font file {} ({FONT_FAMILY}, needed for PNG and PDF output): \
+             install the Debian package fonts-dejavu-core (`make deps`)",
+            path.display()
+        )
+    })?;
+    // Read once and kept for the whole run, so the shaping face may borrow it.
+    let data: &'static [u8] = Box::leak(data.into_boxed_slice());
+    let face = rustybuzz::Face::from_slice(data, 0)
+        .ok_or_else(|| anyhow!("{}: not a readable TrueType font", path.display()))?;
+    let mut db = usvg::fontdb::Database::new();
+    db.load_font_source(usvg::fontdb::Source::Binary(Arc::new(data)));
+    if !db
+        .faces()
+        .any(|f| f.families.iter().any(|(name, _)| name == FONT_FAMILY))
+    {
+        bail!("{}: the font is not {FONT_FAMILY}", path.display());
+    }
+    db.set_sans_serif_family(FONT_FAMILY);
+    Ok(Font {
+        db: Arc::new(db),
+        face,
+    })
+}
+
+/// The text as SVG lays it out (default `xml:space`): ASCII white space and control
+/// characters become spaces, runs of them collapse to one, leading and trailing ones go.
+fn collapse_white_space(text: &str) -> String {
+    let mut o = String::with_capacity(text.len());
+    for word in text
+        .split(|c: char| c == ' ' || (c as u32) < 0x20)
+        .filter(|w| !w.is_empty())
+    {
+        if !o.is_empty() {
+            o.push(' ');
+        }
+        o.push_str(word);
     }
     o
+}
+
+/// Width of `text` set in [`FONT_FAMILY`] at `size` user units, for layout: the sum of the
+/// glyph advances after shaping with the font (rustybuzz, as usvg shapes, kerning
+/// included), white space collapsed as SVG does, so it is the width every format draws.
+/// When the font cannot be loaded (PNG and PDF output then fail with an error naming the
+/// font file; SVG output does not need it), 0.6 em per character.
+pub fn text_width(text: &str, size: f64) -> f64 {
+    let text = collapse_white_space(text);
+    match font() {
+        Ok(f) => {
+            let mut buf = rustybuzz::UnicodeBuffer::new();
+            buf.push_str(&text);
+            buf.guess_segment_properties();
+            let glyphs = rustybuzz::shape(&f.face, &[], buf);
+            let advance: i64 = glyphs
+                .glyph_positions()
+                .iter()
+                .map(|p| p.x_advance as i64)
+                .sum();
+            advance as f64 / f.face.units_per_em() as f64 * size
+        }
+        Err(_) => text.chars().count() as f64 * FALLBACK_ADVANCE_EM * size,
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
-    /// Parses the xref table and checks every in-use entry points at "N 0 obj"; returns
-    /// the object count.
     fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
         hay.windows(needle.len()).position(|w| w == needle)
     }
 
-    fn rfind(hay: &[u8], needle: &[u8]) -> Option<usize> {
-        hay.windows(needle.len()).rposition(|w| w == needle)
+    /// The four numbers of the PDF's `/MediaBox [...]` (svg2pdf writes the page dictionary
+    /// uncompressed; only content streams are compressed).
+    pub(crate) fn media_box(pdf: &[u8]) -> [f64; 4] {
+        let at = find(pdf, b"/MediaBox [").expect("no MediaBox") + 11;
+        let end = at + pdf[at..].iter().position(|&b| b == b']').unwrap();
+        let v: Vec<f64> = std::str::from_utf8(&pdf[at..end])
+            .unwrap()
+            .split_whitespace()
+            .map(|t| t.parse().unwrap())
+            .collect();
+        [v[0], v[1], v[2], v[3]]
     }
 
-    /// The ASCII number starting at `at`.
-    fn number_at(pdf: &[u8], at: usize) -> usize {
-        let end = pdf[at..].iter().position(|b| !b.is_ascii_digit()).unwrap() + at;
-        std::str::from_utf8(&pdf[at..end]).unwrap().parse().unwrap()
-    }
-
-    /// Parses the xref table and checks every in-use entry points at "N 0 obj"; returns
-    /// the object count. Works on bytes: the file holds non-UTF-8 bytes.
-    fn check_pdf_structure(pdf: &[u8]) -> usize {
-        assert!(pdf.starts_with(b"%PDF-1.4\n"));
-        assert!(pdf.ends_with(b"%%EOF\n"));
-        let sx = rfind(pdf, b"startxref\n").expect("startxref");
-        let xref_at = number_at(pdf, sx + 10);
-        assert!(
-            pdf[xref_at..].starts_with(b"xref\n0 "),
-            "startxref does not point at xref"
-        );
-        let n = number_at(pdf, xref_at + 7);
-        let entries_at = xref_at + 7 + n.to_string().len() + 1;
-        for i in 0..n {
-            let e =
-                std::str::from_utf8(&pdf[entries_at + i * 20..entries_at + (i + 1) * 20]).unwrap();
-            assert!(e.ends_with(" \n"), "xref entry {i} is not 20 bytes: {e:?}");
-            if i == 0 {
-                assert_eq!(e, "0000000000 65535 f \n");
-                continue;
+    /// Dark pixels (grey or red level below 128) of a raster inside the pixel box
+    /// [x0, x1) x [y0, y1).
+    fn dark_in(img: &RasterImage, (x0, y0): (u32, u32), (x1, y1): (u32, u32)) -> usize {
+        let mut n = 0;
+        for y in y0..y1.min(img.height) {
+            for x in x0..x1.min(img.width) {
+                n += (img.pixel(x, y)[0] < 128) as usize;
             }
-            assert!(e.ends_with(" 00000 n \n"), "{e:?}");
-            let off: usize = e[..10].parse().unwrap();
-            let want = format!("{i} 0 obj\n");
-            assert!(
-                pdf[off..].starts_with(want.as_bytes()),
-                "xref entry {i} points at the wrong place"
-            );
         }
-        assert!(
-            pdf[entries_at + n * 20..].starts_with(format!("trailer\n<< /Size {n} ").as_bytes())
-        );
-        // The content stream's /Length matches the bytes between stream and endstream.
-        let len = number_at(pdf, find(pdf, b"/Length ").unwrap() + 8);
-        let s0 = find(pdf, b"stream\n").unwrap() + 7;
-        assert_eq!(&pdf[s0 + len..s0 + len + 10], b"\nendstream");
         n
+    }
+
+    /// The bounding box (x0, y0, x1, y1), inclusive, of the dark pixels.
+    fn ink_box(img: &RasterImage) -> Option<(u32, u32, u32, u32)> {
+        let mut b: Option<(u32, u32, u32, u32)> = None;
+        for y in 0..img.height {
+            for x in 0..img.width {
+                if img.pixel(x, y)[0] < 128 {
+                    b = Some(match b {
+                        None => (x, y, x, y),
+                        Some((a, c, d, e)) => (a.min(x), c.min(y), d.max(x), e.max(y)),
+                    });
+                }
+            }
+        }
+        b
     }
 
     fn sample_canvas() -> Canvas {
@@ -1254,36 +1022,30 @@ mod tests {
     }
 
     #[test]
-    fn pdf_xref_offsets_point_at_objects() {
+    fn pdf_page_is_the_canvas_size_in_points_with_the_font_embedded() {
         let c = sample_canvas();
-        let pdf = c.to_pdf(72.0 / 25.4);
-        assert_eq!(check_pdf_structure(&pdf), 7);
-        // The checker is not vacuous: one byte inserted before the objects breaks it.
-        let mut bad = pdf.clone();
-        bad.insert(16, b' ');
-        assert!(std::panic::catch_unwind(|| check_pdf_structure(&bad)).is_err());
-        let text = String::from_utf8_lossy(&pdf);
-        // A4: 210 mm = 595.276 pt, 297 mm = 841.89 pt.
-        assert!(text.contains("/MediaBox [0 0 595.276 841.89]"), "{text}");
-        // Parentheses escaped, degree sign as WinAnsi 0xB0.
-        assert!(pdf.windows(9).any(|w| w == b"A \\(test\\"));
-        assert!(pdf.contains(&0xb0));
-        // The rectangle's top-left (10, 10) mm is at (28.346, 813.543) pt, y flipped.
-        assert!(text.contains("28.346 813.543 m"), "{text}");
-    }
-
-    #[test]
-    fn pdf_text_anchor_uses_helvetica_widths() {
-        // "H" is 0.722 em wide: centred 10-pt text at x = 100 starts at 96.39.
-        let mut c = Canvas::new(200.0, 100.0);
-        c.text((100.0, 50.0), "H", 10.0, Anchor::Middle, Rgb::BLACK);
-        let text = String::from_utf8_lossy(&c.to_pdf(1.0)).to_string();
-        assert!(text.contains("1 0 0 1 96.39 50 Tm"), "{text}");
-        let mut c = Canvas::new(200.0, 100.0);
-        c.text((100.0, 50.0), "Ab", 10.0, Anchor::End, Rgb::BLACK);
-        let text = String::from_utf8_lossy(&c.to_pdf(1.0)).to_string();
-        // A 667 + b 556 = 1.223 em = 12.23 pt.
-        assert!(text.contains("1 0 0 1 87.77 50 Tm"), "{text}");
+        let pdf = c.to_pdf(72.0 / 25.4).unwrap();
+        assert!(pdf.starts_with(b"%PDF-"));
+        // A4: 210 mm = 595.2756 pt, 297 mm = 841.8898 pt.
+        let mb = media_box(&pdf);
+        let want = [0.0, 0.0, 210.0 * 72.0 / 25.4, 297.0 * 72.0 / 25.4];
+        for k in 0..4 {
+            assert!(
+                (mb[k] - want[k]).abs() < 1e-3,
+                "MediaBox {mb:?}, want {want:?}"
+            );
+        }
+        // Text is real text in an embedded (subset) TrueType DejaVu Sans.
+        assert!(find(&pdf, b"/FontFile2").is_some(), "no embedded font");
+        assert!(find(&pdf, b"DejaVuSans").is_some(), "not DejaVu Sans");
+        // Plots: 0.75 pt per px.
+        let pdf = Canvas::new(800.0, 600.0).to_pdf(0.75).unwrap();
+        let mb = media_box(&pdf);
+        assert!(
+            (mb[2] - 600.0).abs() < 1e-3 && (mb[3] - 450.0).abs() < 1e-3,
+            "{mb:?}"
+        );
+        assert!(c.to_pdf(0.0).is_err());
     }
 
     #[test]
@@ -1298,6 +1060,7 @@ mod tests {
             r##"<path d="M10 10 L30 10 L30 40 L10 40 Z" fill="#000000" fill-rule="evenodd" stroke="none"/>"##
         ));
         assert!(svg.contains("A (test) 18.44°</text>"));
+        assert!(svg.contains(r#"font-family="'DejaVu Sans', sans-serif""#));
         assert!(svg.contains(r#"transform="rotate(-90 20 200)""#));
         let mut c = Canvas::new(10.0, 10.0);
         c.text((1.0, 1.0), "a<b & \"c\"", 2.0, Anchor::Start, Rgb::BLACK);
@@ -1309,27 +1072,90 @@ mod tests {
 
     #[test]
     fn raster_rectangle_covers_the_right_pixels() {
-        // 10 px per unit: the square [2, 5) x [1, 3) covers columns 20..49, rows 10..29.
+        // 10 px per unit: the square [2, 5) x [1, 3) covers columns 20..49, rows 10..29;
+        // its edges lie on pixel boundaries, so no pixel is partly covered.
         let mut c = Canvas::new(8.0, 4.0);
         c.rect(2.0, 1.0, 3.0, 2.0, Some(Rgb::BLACK), None);
         let img = c.rasterise(10.0).unwrap();
-        assert_eq!((img.cols(), img.rows(), img.channels()), (80, 40, 1));
-        let px = |x: i32, y: i32| *img.at_2d::<u8>(y, x).unwrap();
-        assert_eq!(px(20, 10), 0);
-        assert_eq!(px(49, 29), 0);
-        assert_eq!(px(35, 20), 0);
-        assert_eq!(px(17, 20), 255);
-        assert_eq!(px(52, 20), 255);
-        assert_eq!(px(35, 7), 255);
-        assert_eq!(px(35, 32), 255);
-        // Dark-pixel count within one pixel ring of the exact 30 x 20 = 600.
-        let dark = img
-            .data_bytes()
-            .unwrap()
-            .iter()
-            .filter(|&&v| v < 128)
-            .count() as i64;
-        assert!((dark - 600).abs() <= 100, "dark pixels {dark}");
+        assert_eq!((img.width, img.height, img.channels), (80, 40, 1));
+        for y in 0..40 {
+            for x in 0..80 {
+                let inside = (20..50).contains(&x) && (10..30).contains(&y);
+                assert_eq!(
+                    img.pixel(x, y)[0],
+                    if inside { 0 } else { 255 },
+                    "({x}, {y})"
+                );
+            }
+        }
+        // A window of the raster is the same pixels.
+        let win = c.rasterise_window(10.0, (15, 5), (10, 10)).unwrap();
+        for y in 0..10 {
+            for x in 0..10 {
+                assert_eq!(win.pixel(x, y), img.pixel(x + 15, y + 5));
+            }
+        }
+        // Beyond the canvas: white.
+        let out = c.rasterise_window(10.0, (-5, -5), (5, 5)).unwrap();
+        assert!(out.data.iter().all(|&v| v == 255));
+        assert!(c.rasterise(0.0).is_err());
+    }
+
+    #[test]
+    fn strips_join_seamlessly() {
+        // Rendered in strips of 7 rows (and a last, shorter strip), a raster matches the one
+        // rendered in one piece: straight fills exactly, curves and strokes to the
+        // renderer's own accuracy (clipping at a strip edge may flatten a curve a little
+        // differently: a few levels, never a seam), in grey and in colour.
+        let mut c = Canvas::new(40.0, 30.0);
+        c.rect(1.0, 1.3, 10.0, 27.1, Some(Rgb::BLACK), None);
+        c.circle((25.0, 15.0), 11.3, Some(Rgb::grey(40)), None);
+        c.line((0.0, 0.0), (40.0, 30.0), Stroke::new(Rgb::BLACK, 1.3));
+        c.push(Text::new((2.0, 28.0), "Ag ±φ", 6.0).rotation_deg(10.0));
+        for colour in [false, true] {
+            if colour {
+                c.rect(30.0, 3.3, 9.0, 9.0, Some(Rgb(200, 30, 0)), None);
+            }
+            let mut job = c.raster_job(3.0, (0, 0), (120, 90)).unwrap();
+            let ch = if job.grey { 1 } else { 3 };
+            let mut render = |strip: usize| {
+                let (mut pieces, mut data) = (Vec::new(), Vec::new());
+                job.strip_pixels = strip;
+                job.run(|rows| {
+                    pieces.push(rows.len());
+                    data.extend_from_slice(rows);
+                    Ok(())
+                })
+                .unwrap();
+                (pieces, data)
+            };
+            let (pieces, striped) = render(120 * 7);
+            assert_eq!(pieces.len(), 13);
+            assert_eq!(*pieces.last().unwrap(), 120 * 6 * ch);
+            let (one, whole) = render(STRIP_PIXELS);
+            assert_eq!(one, [120 * 90 * ch]);
+            assert_eq!(whole, c.rasterise(3.0).unwrap().data);
+            let at = |d: &[u8], x: usize, y: usize| d[(y * 120 + x) * ch];
+            // The rectangle's pixels (columns 0..36, rows above the text, clear of the
+            // line y = 0.75 x) are identical; elsewhere within a quarter of full coverage.
+            let mut worst = 0;
+            for y in 0..90 {
+                for x in 0..120 {
+                    let (a, b) = (at(&striped, x, y), at(&whole, x, y));
+                    if x < 36 && y < 60 && (y as f64 - 0.75 * x as f64).abs() > 6.0 {
+                        assert_eq!(a, b, "({x}, {y})");
+                    }
+                    worst = worst.max((a as i32 - b as i32).abs());
+                }
+            }
+            assert!(
+                worst <= 64,
+                "colour {colour}: a pixel differs by {worst} levels"
+            );
+            let ink = |d: &[u8]| d.iter().map(|&v| 255.0 - v as f64).sum::<f64>();
+            let rel = (ink(&striped) - ink(&whole)).abs() / ink(&whole);
+            assert!(rel < 1e-3, "colour {colour}: ink differs by {rel}");
+        }
     }
 
     #[test]
@@ -1337,11 +1163,19 @@ mod tests {
         let mut c = Canvas::new(10.0, 10.0);
         c.rect(0.0, 0.0, 10.0, 5.0, Some(Rgb(255, 0, 0)), None);
         let img = c.rasterise(4.0).unwrap();
-        assert_eq!(img.channels(), 3);
-        let p = img.at_2d::<core::Vec3b>(5, 20).unwrap();
-        assert_eq!((p[0], p[1], p[2]), (255, 0, 0));
-        let p = img.at_2d::<core::Vec3b>(35, 20).unwrap();
-        assert_eq!((p[0], p[1], p[2]), (255, 255, 255));
+        assert_eq!(img.channels, 3);
+        assert_eq!(img.pixel(20, 5), [255, 0, 0]);
+        assert_eq!(img.pixel(20, 35), [255, 255, 255]);
+        // The background is the paper under the items.
+        c.background = Some(Rgb(10, 20, 30));
+        let img = c.rasterise(4.0).unwrap();
+        assert_eq!(img.pixel(20, 5), [255, 0, 0]);
+        assert_eq!(img.pixel(20, 35), [10, 20, 30]);
+        c.background = Some(Rgb::grey(200));
+        c.items.clear();
+        let img = c.rasterise(4.0).unwrap();
+        assert_eq!(img.channels, 1);
+        assert!(img.data.iter().all(|&v| v == 200));
     }
 
     #[test]
@@ -1351,20 +1185,101 @@ mod tests {
         let mut c = Canvas::new(100.0, 100.0);
         c.push(Text::new((50.0, 90.0), "HHHHHH", 8.0).rotation_deg(90.0));
         let img = c.rasterise(2.0).unwrap();
-        let (mut xmin, mut xmax, mut ymin, mut ymax) = (i32::MAX, 0, i32::MAX, 0);
-        for y in 0..img.rows() {
-            for x in 0..img.cols() {
-                if *img.at_2d::<u8>(y, x).unwrap() < 128 {
-                    xmin = xmin.min(x);
-                    xmax = xmax.max(x);
-                    ymin = ymin.min(y);
-                    ymax = ymax.max(y);
-                }
-            }
-        }
+        let (xmin, ymin, xmax, ymax) = ink_box(&img).unwrap();
         assert!(ymax <= 181 && ymin < 140, "y {ymin}..{ymax}");
         assert!(xmax <= 101 && xmin >= 80, "x {xmin}..{xmax}");
         assert!(ymax - ymin > 3 * (xmax - xmin), "not vertical");
+        // Its length is the font's advance width (less the side bearings).
+        let len = (ymax - ymin + 1) as f64 / 2.0;
+        let w = text_width("HHHHHH", 8.0);
+        assert!(len < w && len > w - 2.0, "ink {len} units, advance {w}");
+    }
+
+    #[test]
+    fn text_is_drawn_in_the_real_font_with_non_ascii() {
+        // Plot-like canvas in px at 2 px per px: a label, a centred non-ASCII axis title.
+        let mut c = Canvas::new(300.0, 120.0);
+        c.background = Some(Rgb::WHITE);
+        let size = 20.0;
+        c.text((20.0, 40.0), "drift 0.25", size, Anchor::Start, Rgb::BLACK);
+        let label = "φ (°) ± 0.5 µm × 2";
+        c.text((150.0, 90.0), label, size, Anchor::Middle, Rgb::BLACK);
+        let img = c.rasterise(2.0).unwrap();
+        // The first text: ink inside its box (baseline 40, cap height ~0.73 em above it),
+        // and none left of its start or right of its advance.
+        let w = text_width("drift 0.25", size);
+        let bx = |x: f64| (x * 2.0) as u32;
+        let by = |y: f64| (y * 2.0) as u32;
+        let inside = dark_in(
+            &img,
+            (bx(20.0), by(40.0 - size)),
+            (bx(20.0 + w), by(40.0 + 1.0)),
+        );
+        assert!(inside > 500, "only {inside} dark pixels in the text box");
+        assert_eq!(dark_in(&img, (0, 0), (bx(19.0), by(60.0))), 0);
+        assert_eq!(dark_in(&img, (bx(21.0 + w), 0), (bx(300.0), by(60.0))), 0);
+        // Every character of the non-ASCII label is in the font (no .notdef box) ...
+        let face = &font().unwrap().face;
+        for ch in label.chars() {
+            assert!(
+                face.glyph_index(ch).is_some(),
+                "{ch:?} not in {FONT_FAMILY}"
+            );
+        }
+        // ... and it is drawn centred on its anchor with its shaped width.
+        let w = text_width(label, size);
+        let lower = RasterImage {
+            height: img.height - by(60.0),
+            data: img.data[by(60.0) as usize * img.width as usize..].to_vec(),
+            ..img.clone()
+        };
+        let (x0, _, x1, _) = ink_box(&lower).expect("the label left no ink");
+        let (l, r) = (x0 as f64 / 2.0, (x1 + 1) as f64 / 2.0);
+        assert!(
+            (l + r - 300.0).abs() < 2.0,
+            "label ink {l}..{r} not centred on 150"
+        );
+        assert!(
+            r - l < w && r - l > w - 4.0,
+            "ink {} wide, advance {w}",
+            r - l
+        );
+        // The SVG, PNG and PDF all accept it.
+        let dir = tempfile::tempdir().unwrap();
+        for ext in ["svg", "png", "pdf"] {
+            c.write(
+                &dir.path().join(format!("t.{ext}")),
+                &WriteOptions::screen(2.0),
+            )
+            .unwrap();
+        }
+    }
+
+    #[test]
+    fn text_width_uses_the_font_advances() {
+        // DejaVu Sans: "H" advances 1540 / 2048 em, a space 651 / 2048 em.
+        let h = text_width("H", 2048.0);
+        assert!((h - 1540.0).abs() < 1e-9, "H = {h}");
+        assert!((text_width("H H", 2048.0) - (2.0 * 1540.0 + 651.0)).abs() < 1e-9);
+        // White space collapses as SVG does.
+        assert_eq!(text_width("  H \t\n  H ", 10.0), text_width("H H", 10.0));
+        assert_eq!(text_width("", 10.0), 0.0);
+        // Wider than Helvetica's 0.722 em for H, and proportional to size.
+        assert!((text_width("100 mm", 5.0) * 2.0 - text_width("100 mm", 10.0)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn missing_font_is_a_clear_error() {
+        let e = format!(
+            "{:#}",
+            load_font(Path::new("/nonexistent/DejaVuSans.ttf"))
+                .err()
+                .unwrap()
+        );
+        assert!(
+            e.contains("/nonexistent/DejaVuSans.ttf") && e.contains("fonts-dejavu-core"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -1373,18 +1288,37 @@ mod tests {
         let p = dir.path().join("a.png");
         let mut c = Canvas::new(25.4, 50.8); // 1 x 2 inches
         c.rect(0.0, 0.0, 12.7, 12.7, Some(Rgb::BLACK), None);
-        c.write(&p, &WriteOptions::print(300.0)).unwrap();
+        for (dpi, ppm) in [(300.0, 11811), (150.0, 5906), (72.0, 2835), (600.0, 23622)] {
+            c.write(&p, &WriteOptions::print(dpi)).unwrap();
+            let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&p).unwrap()));
+            let mut reader = dec.read_info().unwrap();
+            let info = reader.info();
+            let px = (dpi / 25.4 * 25.4).round() as u32;
+            assert_eq!((info.width, info.height), (px, 2 * px));
+            assert_eq!(info.color_type, png::ColorType::Grayscale);
+            let dims = info.pixel_dims.unwrap();
+            assert_eq!((dpi / 0.0254).round() as u32, ppm);
+            assert_eq!(
+                (dims.xppu, dims.yppu, dims.unit),
+                (ppm, ppm, png::Unit::Meter),
+                "{dpi} dpi"
+            );
+            // The pixels decode: black top-left quarter, white elsewhere.
+            let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+            reader.next_frame(&mut buf).unwrap();
+            let w = px as usize;
+            assert_eq!(buf[(w / 4) * w + w / 4], 0);
+            assert_eq!(buf[(w / 4) * w + 3 * w / 4], 255);
+            assert_eq!(buf[(3 * w / 2) * w + w / 4], 255);
+        }
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        // Colour canvases are RGB; plots carry no pHYs.
+        c.rect(0.0, 20.0, 5.0, 5.0, Some(Rgb(0, 90, 200)), None);
+        c.write(&p, &WriteOptions::screen(2.0)).unwrap();
         let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&p).unwrap()));
         let reader = dec.read_info().unwrap();
-        let info = reader.info();
-        assert_eq!((info.width, info.height), (300, 600));
-        assert_eq!(info.color_type, png::ColorType::Grayscale);
-        let dims = info.pixel_dims.unwrap();
-        assert_eq!(
-            (dims.xppu, dims.yppu, dims.unit),
-            (11811, 11811, png::Unit::Meter)
-        );
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        assert_eq!(reader.info().color_type, png::ColorType::Rgb);
+        assert!(reader.info().pixel_dims.is_none());
     }
 
     #[test]
@@ -1399,7 +1333,7 @@ mod tests {
             .contains("<svg"));
         assert!(std::fs::read(dir.path().join("x.pdf"))
             .unwrap()
-            .starts_with(b"%PDF-1.4"));
+            .starts_with(b"%PDF-"));
         let e = c
             .write(&dir.path().join("x.jpg"), &o)
             .unwrap_err()
@@ -1430,7 +1364,6 @@ mod tests {
         assert_eq!(num(10.0), "10");
         assert_eq!(num(0.12345), "0.1235");
         assert_eq!(num(-0.00001), "0");
-        assert_eq!(pnum(595.2755905), "595.276");
         assert_eq!(Rgb(255, 16, 0).hex(), "#ff1000");
         assert_eq!(Rgb::BLACK.lerp(Rgb::WHITE, 0.5), Rgb::grey(128));
     }

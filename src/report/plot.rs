@@ -401,8 +401,8 @@ pub fn legend_width_px(entries: &[LegendEntry]) -> f64 {
             _ => text_width(&e.label, TICK_PX),
         })
         .fold(0.0, f64::max);
-    // The PNG's Hershey font runs ~15 % wider than Helvetica.
-    16.0 + LEGEND_SYMBOL + 6.0 + 1.15 * w.min(260.0) + 8.0
+    // text_width is the drawn width in every format (the font's own advances).
+    16.0 + LEGEND_SYMBOL + 6.0 + w.min(300.0) + 8.0
 }
 
 /// Draws a legend right of the frame (reserve [`legend_width_px`] with

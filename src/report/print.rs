@@ -172,9 +172,9 @@ pub fn add_scale_bar(canvas: &mut Canvas, origin_mm: Pt, length_mm: f64) -> Resu
     Ok(y0 + h + tick + label_size * 1.25)
 }
 
-/// Adds a caption in black Helvetica of `size_mm`, one page line per `\n`-separated line
-/// (line spacing 1.25 x size), the first baseline at `pos_mm`. Returns the page y (mm) of
-/// the last line's descender.
+/// Adds a caption in black of `size_mm` (in the canvas font, DejaVu Sans), one page line
+/// per `\n`-separated line (line spacing 1.25 x size), the first baseline at `pos_mm`.
+/// Returns the page y (mm) of the last line's descender.
 pub fn add_caption(
     canvas: &mut Canvas,
     pos_mm: Pt,
@@ -428,7 +428,7 @@ pub fn sheet_page(sheet: &SheetSpec) -> Result<Canvas> {
 mod tests {
     use super::*;
     use crate::report::canvas::Item;
-    use opencv::prelude::*;
+    use std::path::Path;
 
     /// Signed shoelace area on a y-down page: positive for clockwise as viewed.
     fn signed_area(ring: &[Pt]) -> f64 {
@@ -530,13 +530,13 @@ mod tests {
             let mut canvas = Canvas::new(80.0, 80.0);
             add_marker(&mut canvas, &g, (40.0, 40.0), 60.0, rot, inverted).unwrap();
             let img = canvas.rasterise(2.0).unwrap();
-            assert_eq!(img.channels(), 1);
+            assert_eq!(img.channels, 1);
+            let px = |x: u32, y: u32| img.pixel(x, y)[0];
             for pr in 0..n {
                 for pc in 0..n {
                     // Page cell (pr, pc) centre, 10 mm cells from (10, 10) mm.
-                    let x = ((10.0 + 10.0 * pc as f64 + 5.0) * 2.0) as i32;
-                    let y = ((10.0 + 10.0 * pr as f64 + 5.0) * 2.0) as i32;
-                    let v = *img.at_2d::<u8>(y, x).unwrap();
+                    let x = ((10.0 + 10.0 * pc as f64 + 5.0) * 2.0) as u32;
+                    let y = ((10.0 + 10.0 * pr as f64 + 5.0) * 2.0) as u32;
                     // Which image cell lands here for a CCW rotation.
                     let (r, c) = match rot as i32 {
                         0 => (pr, pc),
@@ -545,7 +545,7 @@ mod tests {
                     };
                     let want_black = g[r][c] != inverted;
                     assert_eq!(
-                        v,
+                        px(x, y),
                         if want_black { 0 } else { 255 },
                         "rot {rot} inv {inverted} cell {pr},{pc}"
                     );
@@ -555,11 +555,139 @@ mod tests {
             // for the non-inverted marker, and outside the marker is white.
             if !inverted {
                 for x in 21..139 {
-                    assert_eq!(*img.at_2d::<u8>(30, x).unwrap(), 0, "seam at x {x}");
+                    assert_eq!(px(x, 30), 0, "seam at x {x}");
                 }
             }
-            assert_eq!(*img.at_2d::<u8>(5, 5).unwrap(), 255);
+            assert_eq!(px(5, 5), 255);
         }
+    }
+
+    /// Where a straight edge crosses the segment from `outside` (white) to `inside` (black)
+    /// of page `c` rasterised at `dpi`, as the distance from `outside`, mm: the white area
+    /// along the segment (the integral of the grey level / 255, sampled bilinearly between
+    /// pixel centres every 1/20 px), which for a pixel-coverage anti-aliased edge is the
+    /// sub-pixel edge position. Rasterises only a window around the segment.
+    fn edge_distance_mm(c: &Canvas, dpi: f64, outside: Pt, inside: Pt) -> f64 {
+        let k = dpi / 25.4;
+        let x0 = (outside.0.min(inside.0) * k).floor() as i64 - 3;
+        let y0 = (outside.1.min(inside.1) * k).floor() as i64 - 3;
+        let x1 = (outside.0.max(inside.0) * k).ceil() as i64 + 3;
+        let y1 = (outside.1.max(inside.1) * k).ceil() as i64 + 3;
+        let img = c
+            .rasterise_window(k, (x0, y0), ((x1 - x0) as u32, (y1 - y0) as u32))
+            .unwrap();
+        let level = |p: Pt| {
+            let (fx, fy) = (p.0 * k - 0.5 - x0 as f64, p.1 * k - 0.5 - y0 as f64);
+            let (ix, iy) = (fx.floor(), fy.floor());
+            let (tx, ty) = (fx - ix, fy - iy);
+            let g = |dx: f64, dy: f64| img.pixel((ix + dx) as u32, (iy + dy) as u32)[0] as f64;
+            (g(0.0, 0.0) * (1.0 - tx) + g(1.0, 0.0) * tx) * (1.0 - ty)
+                + (g(0.0, 1.0) * (1.0 - tx) + g(1.0, 1.0) * tx) * ty
+        };
+        let len = ((inside.0 - outside.0).powi(2) + (inside.1 - outside.1).powi(2)).sqrt();
+        let n = (len * k * 20.0).ceil() as usize;
+        let at = |i: usize| {
+            let t = i as f64 / n as f64;
+            level((
+                outside.0 + t * (inside.0 - outside.0),
+                outside.1 + t * (inside.1 - outside.1),
+            )) / 255.0
+        };
+        // The segment must run from white to black for the area to be the edge position.
+        assert!(
+            at(0) > 0.999 && at(n) < 0.001,
+            "segment does not cross one edge"
+        );
+        let trapezoid: f64 = (0..n).map(|i| 0.5 * (at(i) + at(i + 1))).sum();
+        trapezoid * len / n as f64
+    }
+
+    /// Largest distance (mm) between the printed and the true outer edges of the black
+    /// squares `squares` (four corners, as [`marker_corners`]) on page `c` at `dpi`, measured
+    /// at a quarter, half and three quarters along each edge across +-1.5 mm.
+    fn max_edge_error_mm(c: &Canvas, dpi: f64, squares: &[[Pt; 4]]) -> f64 {
+        let probe = 1.5;
+        let mut worst: f64 = 0.0;
+        for sq in squares {
+            let centre = (
+                sq.iter().map(|p| p.0).sum::<f64>() / 4.0,
+                sq.iter().map(|p| p.1).sum::<f64>() / 4.0,
+            );
+            for e in 0..4 {
+                let (a, b) = (sq[e], sq[(e + 1) % 4]);
+                let len = ((b.0 - a.0).powi(2) + (b.1 - a.1).powi(2)).sqrt();
+                // Unit normal pointing away from the square's centre.
+                let (mut nx, mut ny) = ((b.1 - a.1) / len, -(b.0 - a.0) / len);
+                let mid = ((a.0 + b.0) / 2.0, (a.1 + b.1) / 2.0);
+                if (mid.0 - centre.0) * nx + (mid.1 - centre.1) * ny < 0.0 {
+                    (nx, ny) = (-nx, -ny);
+                }
+                for f in [0.25, 0.5, 0.75] {
+                    let q = (a.0 + f * (b.0 - a.0), a.1 + f * (b.1 - a.1));
+                    let out = (q.0 + probe * nx, q.1 + probe * ny);
+                    let ins = (q.0 - probe * nx, q.1 - probe * ny);
+                    let d = edge_distance_mm(c, dpi, out, ins);
+                    worst = worst.max((d - probe).abs());
+                }
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn printed_edges_at_300_dpi_lie_on_the_print_geometry() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+        let dpi = 300.0;
+        // The A0 sheet: every marker's black square, rotated ones included.
+        let sheet = SheetSpec::load(&root.join("calib/a0_sheet.toml")).unwrap();
+        let page = sheet_page(&sheet).unwrap();
+        let squares: Vec<[Pt; 4]> = sheet
+            .markers
+            .iter()
+            .map(|m| {
+                let centre = sheet_to_page_mm((m.x_m, m.y_m), sheet.height_m);
+                marker_corners(centre, m.size_m * 1000.0, m.yaw_deg)
+            })
+            .collect();
+        let sheet_err = max_edge_error_mm(&page, dpi, &squares);
+        // The board: every marker's black square and every black chessboard square.
+        let board =
+            crate::model::targets::board::Board::load(&root.join("calib/board.toml")).unwrap();
+        let margin = 10.0;
+        let page = board_page(&board.layout, margin).unwrap();
+        let s = &board.layout.spec;
+        let m = s.marker_m * 1000.0;
+        let sq = s.square_m * 1000.0;
+        let mut squares: Vec<[Pt; 4]> = board
+            .layout
+            .markers
+            .iter()
+            .map(|mk| {
+                let centre = (
+                    margin + mk.top_left_m.0 * 1000.0 + 0.5 * m,
+                    margin + mk.top_left_m.1 * 1000.0 + 0.5 * m,
+                );
+                marker_corners(centre, m, 0.0)
+            })
+            .collect();
+        assert_eq!(squares.len(), 31);
+        for j in 0..s.squares_y {
+            for i in 0..s.squares_x {
+                if board.layout.square_marker[(j * s.squares_x + i) as usize] < 0 {
+                    let centre = (
+                        margin + (i as f64 + 0.5) * sq,
+                        margin + (j as f64 + 0.5) * sq,
+                    );
+                    squares.push(marker_corners(centre, sq, 0.0));
+                }
+            }
+        }
+        let board_err = max_edge_error_mm(&page, dpi, &squares);
+        println!(
+            "edge error at {dpi} dpi: A0 sheet {sheet_err:.4} mm, board {board_err:.4} mm (max)"
+        );
+        assert!(sheet_err < 0.1, "A0 sheet: an edge is {sheet_err} mm off");
+        assert!(board_err < 0.1, "board: an edge is {board_err} mm off");
     }
 
     #[test]
