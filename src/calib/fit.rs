@@ -1,0 +1,386 @@
+//! The calibration fit: OpenCV's calibrateCamera (or fisheye::calibrate) on the detected
+//! views, iterative rejection of outlier views, the choice of k3 = 0 when the views do
+//! not constrain it, and the camera with its report from the final fit.
+
+use crate::calib::report::calib_report;
+use crate::calib::validate::{coverage, expert_warnings, holdout_rms, k3_unconstrained};
+use crate::calib::views::{detect_all, RejectedView, View};
+use crate::calib::{CalibOptions, CalibReport, Calibration};
+use crate::io::media::collect_inputs;
+use crate::model::camera::{mat_to_vec, Camera, LensModel};
+use crate::model::targets::board::BoardSpec;
+use anyhow::{anyhow, Result};
+use opencv::calib3d;
+use opencv::core::{self, Mat, Point2f, Point3f, Size, TermCriteria, Vector};
+use opencv::prelude::*;
+use std::path::PathBuf;
+
+/// The fewest views a calibration accepts.
+pub const MIN_VIEWS: usize = 4;
+
+/// One OpenCV calibration: intrinsics, per-view and overall RMS (px), and (not for the
+/// fisheye model) the standard deviations of the intrinsics.
+pub(crate) struct Fit {
+    pub(crate) k: Mat,
+    pub(crate) d: Mat,
+    pub(crate) per_view_rms: Vec<f64>,
+    pub(crate) rms: f64,
+    pub(crate) std_int: Option<Vec<f64>>,
+}
+
+/// The board positions (m) of a view's corners.
+pub(crate) fn object_points(spec: &BoardSpec, v: &View) -> Vector<Point3f> {
+    v.ids
+        .iter()
+        .map(|&id| {
+            let (x, y) = spec.corner_m(id as usize);
+            Point3f::new(x as f32, y as f32, 0.0)
+        })
+        .collect()
+}
+
+/// A view's corner pixels.
+pub(crate) fn image_points(v: &View) -> Vector<Point2f> {
+    v.corners_px
+        .iter()
+        .map(|&(x, y)| Point2f::new(x, y))
+        .collect()
+}
+
+/// Termination of OpenCV's iterations: 30 steps or a change below 1e-9.
+pub(crate) fn criteria() -> Result<TermCriteria> {
+    Ok(TermCriteria::new(
+        core::TermCriteria_Type::COUNT as i32 + core::TermCriteria_Type::EPS as i32,
+        30,
+        1e-9,
+    )?)
+}
+
+/// One OpenCV calibration of `views`; `guess` (a previous fit on similar views) starts
+/// the optimisation from its intrinsics, which saves most iterations.
+pub(crate) fn fit(
+    spec: &BoardSpec,
+    views: &[&View],
+    size: Size,
+    opts: &CalibOptions,
+    guess: Option<&Fit>,
+) -> Result<Fit> {
+    let obj: Vector<Vector<Point3f>> = views.iter().map(|v| object_points(spec, v)).collect();
+    let img: Vector<Vector<Point2f>> = views.iter().map(|v| image_points(v)).collect();
+    let (mut k, mut d) = match guess {
+        Some(g) => (g.k.try_clone()?, g.d.try_clone()?),
+        None => (Mat::default(), Mat::default()),
+    };
+    if opts.fix_k3 && opts.model == LensModel::Standard && d.total() >= 5 {
+        *d.at_mut::<f64>(4)? = 0.0;
+    }
+    match opts.model {
+        LensModel::Fisheye => {
+            if guess.is_none() {
+                // OpenCV's own fisheye initialisation fails on good data ("norm_u1 > 0",
+                // opencv#23962): start from a pinhole fit of the same views instead.
+                let pinhole = CalibOptions {
+                    model: LensModel::Standard,
+                    fix_k3: true,
+                    ..opts.clone()
+                };
+                k = fit(spec, views, size, &pinhole, None)?.k;
+                d = Mat::zeros(4, 1, core::CV_64F)?.to_mat()?;
+            }
+            fit_fisheye(&obj, &img, size, k, d)
+        }
+        _ => fit_pinhole(&obj, &img, size, opts, guess.is_some(), k, d),
+    }
+}
+
+/// fisheye::calibrate from the intrinsics `k`, `d`; the per-view RMS from reprojecting
+/// every view.
+fn fit_fisheye(
+    obj: &Vector<Vector<Point3f>>,
+    img: &Vector<Vector<Point2f>>,
+    size: Size,
+    mut k: Mat,
+    mut d: Mat,
+) -> Result<Fit> {
+    let mut rvecs = Vector::<Mat>::new();
+    let mut tvecs = Vector::<Mat>::new();
+    let flags = calib3d::Fisheye_CALIB_RECOMPUTE_EXTRINSIC
+        | calib3d::Fisheye_CALIB_FIX_SKEW
+        | calib3d::Fisheye_CALIB_USE_INTRINSIC_GUESS;
+    calib3d::calibrate(
+        obj,
+        img,
+        size,
+        &mut k,
+        &mut d,
+        &mut rvecs,
+        &mut tvecs,
+        flags,
+        criteria()?,
+    )
+    .map_err(|e| anyhow!("fisheye calibration failed: {}", e.message))?;
+    let mut per = Vec::new();
+    let (mut se, mut n) = (0.0, 0usize);
+    for i in 0..obj.len() {
+        let mut proj = Vector::<Point2f>::new();
+        calib3d::fisheye_project_points_vec(
+            &obj.get(i)?,
+            &mut proj,
+            &rvecs.get(i)?,
+            &tvecs.get(i)?,
+            &k,
+            &d,
+            0.0,
+            &mut core::no_array(),
+        )?;
+        let (s, m) = sq_err(&proj, &img.get(i)?);
+        per.push((s / m as f64).sqrt());
+        se += s;
+        n += m;
+    }
+    Ok(Fit {
+        k,
+        d,
+        per_view_rms: per,
+        rms: (se / n as f64).sqrt(),
+        std_int: None,
+    })
+}
+
+/// calibrateCamera (standard or rational model), from `k`, `d` when `use_guess`.
+fn fit_pinhole(
+    obj: &Vector<Vector<Point3f>>,
+    img: &Vector<Vector<Point2f>>,
+    size: Size,
+    opts: &CalibOptions,
+    use_guess: bool,
+    mut k: Mat,
+    mut d: Mat,
+) -> Result<Fit> {
+    let mut flags = 0;
+    if use_guess {
+        flags |= calib3d::CALIB_USE_INTRINSIC_GUESS;
+    }
+    if opts.model == LensModel::Rational {
+        flags |= calib3d::CALIB_RATIONAL_MODEL;
+    }
+    if opts.fix_k3 {
+        flags |= calib3d::CALIB_FIX_K3;
+    }
+    let mut rvecs = Vector::<Mat>::new();
+    let mut tvecs = Vector::<Mat>::new();
+    let mut std_int = Mat::default();
+    let mut std_ext = Mat::default();
+    let mut per_view = Mat::default();
+    let rms = calib3d::calibrate_camera_extended(
+        obj,
+        img,
+        size,
+        &mut k,
+        &mut d,
+        &mut rvecs,
+        &mut tvecs,
+        &mut std_int,
+        &mut std_ext,
+        &mut per_view,
+        flags,
+        criteria()?,
+    )
+    .map_err(|e| anyhow!("calibration failed: {}", e.message))?;
+    Ok(Fit {
+        k,
+        d,
+        per_view_rms: mat_to_vec(&per_view),
+        rms,
+        std_int: Some(mat_to_vec(&std_int)),
+    })
+}
+
+/// Sum of squared distances between corresponding points, and their number.
+pub(crate) fn sq_err(a: &Vector<Point2f>, b: &Vector<Point2f>) -> (f64, usize) {
+    let mut s = 0.0;
+    for (p, q) in a.iter().zip(b.iter()) {
+        let (dx, dy) = ((p.x - q.x) as f64, (p.y - q.y) as f64);
+        s += dx * dx + dy * dy;
+    }
+    (s, a.len())
+}
+
+/// Median (NaN when empty).
+fn median(v: &[f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    crate::stats::median(&mut v.to_vec())
+}
+
+/// Calibrates from detected views, rejecting outliers, and builds the report.
+pub fn calibrate_views(
+    spec: &BoardSpec,
+    views: Vec<View>,
+    size: Size,
+    mut rejected: Vec<RejectedView>,
+    opts: &CalibOptions,
+) -> Result<Calibration> {
+    if views.len() < MIN_VIEWS {
+        return Err(too_few_views(views.len(), &rejected));
+    }
+    let mut used: Vec<&View> = views.iter().collect();
+    let f = first_fit(spec, &used, size, opts)?;
+    let f = drop_outliers(spec, &mut used, size, opts, f, &mut rejected)?;
+    let (f, opts, notes) = prefer_k3_zero(spec, &used, size, opts, f)?;
+    let opts = &opts;
+    let camera = camera_of(&f, size, opts.model);
+    let holdout = if opts.folds >= 2 && used.len() >= opts.folds.max(MIN_VIEWS + 1) {
+        Some(holdout_rms(spec, &used, size, opts, &f)?)
+    } else {
+        None
+    };
+    let coverage = coverage(&used, size, 8, 6);
+    let report = calib_report(&camera, &f, &used, rejected, holdout, coverage, opts);
+    let mut warnings = notes;
+    warnings.extend(expert_warnings(&camera, &report, opts));
+    Ok(Calibration {
+        camera,
+        report: CalibReport { warnings, ..report },
+    })
+}
+
+/// The error of a calibration with only `usable` views, with the reasons views were
+/// rejected, counted.
+fn too_few_views(usable: usize, rejected: &[RejectedView]) -> anyhow::Error {
+    let mut why = String::new();
+    let mut counts: std::collections::BTreeMap<String, usize> = Default::default();
+    for r in rejected {
+        let key = if r.reason.contains("fewer than") {
+            "too few corners".to_string()
+        } else {
+            r.reason.clone()
+        };
+        *counts.entry(key).or_default() += 1;
+    }
+    for (k, n) in counts {
+        why.push_str(&format!("; {n} rejected: {k}"));
+    }
+    anyhow!("only {usable} usable views, at least {MIN_VIEWS} are needed{why}")
+}
+
+/// The fit of all views. It starts from a fit of a dozen views spread over the set:
+/// OpenCV 4.6's solver costs grow with the cube of the number of views per iteration,
+/// and from a close start the full fit needs only a few iterations.
+fn first_fit(spec: &BoardSpec, used: &[&View], size: Size, opts: &CalibOptions) -> Result<Fit> {
+    if used.len() > 16 {
+        let subset: Vec<&View> = (0..12).map(|k| used[k * used.len() / 12]).collect();
+        match fit(spec, &subset, size, opts, None) {
+            Ok(first) => fit(spec, used, size, opts, Some(&first)),
+            Err(_) => fit(spec, used, size, opts, None),
+        }
+    } else {
+        fit(spec, used, size, opts, None)
+    }
+}
+
+/// Iterative outlier rejection, worst view first: drops it from `used` (into `rejected`,
+/// with the reason) and refits while its RMS exceeds max(`outlier_factor` x median,
+/// median + 0.1 px), at most a third of the views and never below [`MIN_VIEWS`].
+fn drop_outliers(
+    spec: &BoardSpec,
+    used: &mut Vec<&View>,
+    size: Size,
+    opts: &CalibOptions,
+    mut f: Fit,
+    rejected: &mut Vec<RejectedView>,
+) -> Result<Fit> {
+    let max_drop = used.len() / 3;
+    let mut dropped = 0;
+    loop {
+        let med = median(&f.per_view_rms);
+        let thr = (opts.outlier_factor * med).max(med + 0.1);
+        let (worst, &r) = f
+            .per_view_rms
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.total_cmp(b.1))
+            .ok_or_else(|| anyhow!("no views"))?;
+        if r <= thr || dropped >= max_drop || used.len() <= MIN_VIEWS {
+            return Ok(f);
+        }
+        rejected.push(RejectedView {
+            input: used[worst].name.clone(),
+            reason: format!(
+                "outlier: per-view RMS {r:.3} px > {thr:.3} px ({}x the median {med:.3} px)",
+                opts.outlier_factor
+            ),
+        });
+        used.remove(worst);
+        dropped += 1;
+        f = fit(spec, used, size, opts, Some(&f))?;
+    }
+}
+
+/// An unconstrained k3 (the naive OpenCV result on poorly covering views) bends the
+/// model far outside the corners; if k3 = 0 explains the views as well (standard model,
+/// k3 free, `auto_fix_k3`), the fit with k3 = 0 is preferred. Returns the fit, the
+/// options it was made with, and a note when k3 was fixed.
+fn prefer_k3_zero(
+    spec: &BoardSpec,
+    used: &[&View],
+    size: Size,
+    opts: &CalibOptions,
+    f: Fit,
+) -> Result<(Fit, CalibOptions, Vec<String>)> {
+    let mut notes = Vec::new();
+    if opts.model != LensModel::Standard || opts.fix_k3 || !opts.auto_fix_k3 {
+        return Ok((f, opts.clone(), notes));
+    }
+    let k3 = mat_to_vec(&f.d).get(4).copied().unwrap_or(0.0);
+    let sd = f
+        .std_int
+        .as_ref()
+        .and_then(|s| s.get(8).copied())
+        .unwrap_or(0.0);
+    if k3_unconstrained(k3, Some(sd)) {
+        let mut fixed_opts = opts.clone();
+        fixed_opts.fix_k3 = true;
+        let fixed = fit(spec, used, size, &fixed_opts, Some(&f))?;
+        if fixed.rms <= 1.05 * f.rms + 0.005 {
+            notes.push(format!(
+                "k3 = {k3:.3} +- {sd:.3} was not constrained by these views; refitted with k3 = 0 (RMS {:.3} px instead of {:.3} px); --free-k3 keeps it",
+                fixed.rms, f.rms
+            ));
+            return Ok((fixed, fixed_opts, notes));
+        }
+    }
+    Ok((f, opts.clone(), notes))
+}
+
+/// The camera of a fit (image `size`, the model's distortion coefficients).
+fn camera_of(f: &Fit, size: Size, model: LensModel) -> Camera {
+    let kv = mat_to_vec(&f.k);
+    let dist: Vec<f64> = mat_to_vec(&f.d)
+        .into_iter()
+        .take(model.n_coeffs())
+        .collect();
+    Camera {
+        width: size.width as u32,
+        height: size.height as u32,
+        fx: kv[0],
+        fy: kv[4],
+        cx: kv[2],
+        cy: kv[5],
+        dist,
+        model,
+        rms_px: f.rms,
+    }
+}
+
+/// Calibrates from inputs (images, folders, videos) end to end.
+pub fn calibrate_inputs(
+    spec: &BoardSpec,
+    inputs: &[PathBuf],
+    opts: &CalibOptions,
+) -> Result<Calibration> {
+    let items = collect_inputs(inputs)?;
+    let (views, size, rejected) = detect_all(spec, &items, opts)?;
+    calibrate_views(spec, views, size, rejected, opts)
+}
