@@ -1,8 +1,11 @@
 //! Tracking the robot: the plane-constrained pose of its marker ([`plane`]), the per-frame
-//! tracker with its search region and jump gate, and whole runs (decoding thread, gaps,
-//! report) ([`tracker`]). May use `io`, `model`, `detect` and `calib`.
+//! tracker with its search region and residual limit ([`tracker`]), and whole runs
+//! (decoding thread, jump gate, gaps, report) ([`run`]). May use `io`, `model`, `detect`
+//! and `calib`.
 
 pub mod plane;
+pub mod run;
 pub mod tracker;
 
+pub use run::*;
 pub use tracker::*;
