@@ -109,6 +109,31 @@ fn intersect(a: ((f64, f64), (f64, f64)), b: ((f64, f64), (f64, f64))) -> Option
     Some((px + t * dx, py + t * dy))
 }
 
+/// An 8-bit grey image without row padding, sampled bilinearly.
+struct Grey<'a> {
+    data: &'a [u8],
+    w: usize,
+    h: usize,
+}
+
+impl Grey<'_> {
+    /// The bilinear sample at (x, y); `None` outside the image.
+    #[inline]
+    fn sample(&self, x: f64, y: f64) -> Option<f64> {
+        bilinear(self.data, self.w, self.w, self.h, x, y)
+    }
+}
+
+/// What one intensity profile across a side says about its edge.
+enum Across {
+    /// Too little contrast between its ends: no edge (not counted).
+    NoEdge,
+    /// Not flat at an end: the edge ramp may be clipped (counted, not used).
+    Clipped,
+    /// The edge at this offset (px) along the outward normal.
+    At(f64),
+}
+
 impl EdgeRefiner {
     /// Refines the four corners (pixels of `gray`, OpenCV order, clockwise on screen) of
     /// a marker whose printed grid has `cells` cells per side including the border.
@@ -129,89 +154,113 @@ impl EdgeRefiner {
         if !gray.is_continuous() || gray.typ() != opencv::core::CV_8UC1 {
             return Ok(EdgeFit::Unmeasurable);
         }
-        let step = w;
-        let data = gray.data_bytes()?;
+        let img = Grey {
+            data: gray.data_bytes()?,
+            w,
+            h,
+        };
         self.points.clear();
         for k in 0..4 {
             let start = self.points.len();
             let (a, b) = (corners[k], corners[(k + 1) % 4]);
-            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
-            let len = dx.hypot(dy);
-            let cell = len / cells as f64;
-            if len < 12.0 || cell < 2.0 {
+            let Some((measured, clipped)) = self.side_points(&img, a, b, cells, offset, check_ends)
+            else {
                 return Ok(EdgeFit::Unmeasurable);
-            }
-            let (ux, uy) = (dx / len, dy / len);
-            // Outward normal of a clockwise (on screen) polygon.
-            let (nx, ny) = (uy, -ux);
-            let reach = (0.4 * cell).clamp(1.5, 8.0);
-            let margin = 0.8 * cell;
-            let n_prof = ((2.0 * reach) / 0.25) as usize + 1;
-            let (mut measured, mut clipped) = (0usize, 0usize);
-            let mut t = margin;
-            while t <= len - margin {
-                let (px, py) = (a.0 + ux * t, a.1 + uy * t);
-                self.profile.clear();
-                let mut ok = true;
-                for s in 0..n_prof {
-                    let o = -reach + 0.25 * s as f64;
-                    match bilinear(data, step, w, h, px + nx * o, py + ny * o) {
-                        Some(v) => self.profile.push(v),
-                        None => {
-                            ok = false;
-                            break;
-                        }
-                    }
-                }
-                t += 1.0;
-                if !ok {
-                    continue;
-                }
-                let m = self.profile.len();
-                let inside = (self.profile[0] + self.profile[1] + self.profile[2]) / 3.0;
-                let outside =
-                    (self.profile[m - 1] + self.profile[m - 2] + self.profile[m - 3]) / 3.0;
-                if (outside - inside).abs() < 20.0 {
-                    continue;
-                }
-                measured += 1;
-                if check_ends && reach >= MIN_CHECKED_REACH_PX {
-                    let next_in = (self.profile[3] + self.profile[4] + self.profile[5]) / 3.0;
-                    let next_out =
-                        (self.profile[m - 4] + self.profile[m - 5] + self.profile[m - 6]) / 3.0;
-                    let span = (outside - inside).abs();
-                    if (next_in - inside).abs() > END_FLATNESS * span
-                        || (next_out - outside).abs() > END_FLATNESS * span
-                    {
-                        clipped += 1;
-                        continue;
-                    }
-                }
-                // Area method: for a step from `inside` to `outside` at offset e, the
-                // integral of the normalised profile over [-reach, end] is end - e.
-                // It is exact for pixel-area sampling and any symmetric blur (unlike
-                // interpolating the 50 % crossing, which is biased by the sub-pixel phase).
-                let span = outside - inside;
-                let mut area = 0.0;
-                for s in 0..m - 1 {
-                    let q0 = (self.profile[s] - inside) / span;
-                    let q1 = (self.profile[s + 1] - inside) / span;
-                    area += 0.125 * (q0 + q1);
-                }
-                let end = -reach + 0.25 * (m - 1) as f64;
-                let e = end - area;
-                if e.abs() < reach - 0.5 {
-                    self.points.push(Point2d::new(
-                        px + nx * e + offset.0 as f64,
-                        py + ny * e + offset.1 as f64,
-                    ));
-                }
-            }
+            };
             self.counts[k] = self.points.len() - start;
             if self.counts[k] < 5 || clipped as f64 > MAX_CLIPPED_FRACTION * measured as f64 {
                 return Ok(EdgeFit::Untrusted);
             }
         }
+        self.corners_from_points(corners, cells, offset, camera)
+    }
+
+    /// Locates the edge of the side from corner `a` to corner `b` at every pixel along it
+    /// (away from the corners) and appends the edge points (full-image pixels) to
+    /// `points`. Returns the profiles measured and those clipped, or `None` when the side
+    /// is too short for its edge to be measured.
+    fn side_points(
+        &mut self,
+        img: &Grey,
+        a: (f64, f64),
+        b: (f64, f64),
+        cells: usize,
+        offset: (i32, i32),
+        check_ends: bool,
+    ) -> Option<(usize, usize)> {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len = dx.hypot(dy);
+        let cell = len / cells as f64;
+        if len < 12.0 || cell < 2.0 {
+            return None;
+        }
+        let (ux, uy) = (dx / len, dy / len);
+        // Outward normal of a clockwise (on screen) polygon.
+        let (nx, ny) = (uy, -ux);
+        let reach = (0.4 * cell).clamp(1.5, 8.0);
+        let margin = 0.8 * cell;
+        let n_prof = ((2.0 * reach) / 0.25) as usize + 1;
+        let check = check_ends && reach >= MIN_CHECKED_REACH_PX;
+        let (mut measured, mut clipped) = (0usize, 0usize);
+        let mut t = margin;
+        while t <= len - margin {
+            let (px, py) = (a.0 + ux * t, a.1 + uy * t);
+            t += 1.0;
+            if !self.sample_profile(img, (px, py), (nx, ny), reach, n_prof) {
+                continue;
+            }
+            match edge_across(&self.profile, reach, check) {
+                Across::NoEdge => {}
+                Across::Clipped => {
+                    measured += 1;
+                    clipped += 1;
+                }
+                Across::At(e) => {
+                    measured += 1;
+                    if e.abs() < reach - 0.5 {
+                        self.points.push(Point2d::new(
+                            px + nx * e + offset.0 as f64,
+                            py + ny * e + offset.1 as f64,
+                        ));
+                    }
+                }
+            }
+        }
+        Some((measured, clipped))
+    }
+
+    /// Samples `n_prof` points every 0.25 px along the normal `n` through `p`, from
+    /// -`reach`, into `profile`; false when the profile leaves the image.
+    fn sample_profile(
+        &mut self,
+        img: &Grey,
+        p: (f64, f64),
+        n: (f64, f64),
+        reach: f64,
+        n_prof: usize,
+    ) -> bool {
+        self.profile.clear();
+        for s in 0..n_prof {
+            let o = -reach + 0.25 * s as f64;
+            match img.sample(p.0 + n.0 * o, p.1 + n.1 * o) {
+                Some(v) => self.profile.push(v),
+                None => return false,
+            }
+        }
+        true
+    }
+
+    /// The corners from the edge points of the four sides (`counts` of `points` each):
+    /// lines fitted in undistorted coordinates (with a camera), intersected, and mapped
+    /// back into pixels of the image given. A corner moved by more than a cell from
+    /// `corners` makes the fit untrusted.
+    fn corners_from_points(
+        &mut self,
+        corners: &[(f64, f64); 4],
+        cells: usize,
+        offset: (i32, i32),
+        camera: Option<&PointUndistorter>,
+    ) -> Result<EdgeFit> {
         // Into undistorted coordinates, where the edges are straight.
         let pts: &[Point2d] = match camera {
             Some(cam) => {
@@ -252,4 +301,39 @@ impl EdgeRefiner {
         }
         Ok(EdgeFit::Corners(out))
     }
+}
+
+/// The edge in a profile sampled every 0.25 px from -`reach`: none when its ends differ
+/// by less than 20 grey levels; with `check_ends`, clipped when an end is not flat.
+///
+/// Area method: for a step from `inside` to `outside` at offset e, the integral of the
+/// normalised profile over [-reach, end] is end - e. It is exact for pixel-area sampling
+/// and any symmetric blur (unlike interpolating the 50 % crossing, which is biased by the
+/// sub-pixel phase).
+fn edge_across(profile: &[f64], reach: f64, check_ends: bool) -> Across {
+    let m = profile.len();
+    let inside = (profile[0] + profile[1] + profile[2]) / 3.0;
+    let outside = (profile[m - 1] + profile[m - 2] + profile[m - 3]) / 3.0;
+    if (outside - inside).abs() < 20.0 {
+        return Across::NoEdge;
+    }
+    if check_ends {
+        let next_in = (profile[3] + profile[4] + profile[5]) / 3.0;
+        let next_out = (profile[m - 4] + profile[m - 5] + profile[m - 6]) / 3.0;
+        let span = (outside - inside).abs();
+        if (next_in - inside).abs() > END_FLATNESS * span
+            || (next_out - outside).abs() > END_FLATNESS * span
+        {
+            return Across::Clipped;
+        }
+    }
+    let span = outside - inside;
+    let mut area = 0.0;
+    for s in 0..m - 1 {
+        let q0 = (profile[s] - inside) / span;
+        let q1 = (profile[s + 1] - inside) / span;
+        area += 0.125 * (q0 + q1);
+    }
+    let end = -reach + 0.25 * (m - 1) as f64;
+    Across::At(end - area)
 }

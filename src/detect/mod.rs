@@ -151,6 +151,42 @@ impl MarkerDetector {
         self.corners.clear();
         self.ids.clear();
         self.untrusted.clear();
+        let half = self.find_quads(gray)?;
+        self.out.clear();
+        let cells = (self.dict.marker_size() + 2) as f64;
+        for i in 0..self.ids.len() {
+            let id = self.ids.get(i)?;
+            let quad = self.corners.get(i)?;
+            let mut c = [(0.0, 0.0); 4];
+            for (k, p) in quad.iter().enumerate().take(4) {
+                let q = scale_up(p, half);
+                c[k] = (q.x as f64, q.y as f64);
+            }
+            if self.opts.subpixel {
+                match self.edge_corners(gray, c, cells, offset)? {
+                    EdgeFit::Corners(e) => c = e,
+                    // Blurred past what the edges can hold, or an edge hidden: not used.
+                    EdgeFit::Untrusted if self.opts.drop_untrusted => {
+                        self.untrusted.push(id);
+                        continue;
+                    }
+                    EdgeFit::Untrusted | EdgeFit::Unmeasurable => {
+                        c = self.subpix_corners(gray, &quad, half, cells)?;
+                    }
+                }
+            }
+            for p in &mut c {
+                p.0 += offset.0 as f64;
+                p.1 += offset.1 as f64;
+            }
+            self.out.push(DetectedMarker { id, corners_px: c });
+        }
+        Ok(&self.out)
+    }
+
+    /// OpenCV's marker search (pixel-level quads into `corners`, `ids`), at half
+    /// resolution when `gray` is larger than `half_res_above_px`; returns whether it was.
+    fn find_quads(&mut self, gray: &Mat) -> Result<bool> {
         let half = gray.cols().max(gray.rows()) > self.opts.half_res_above_px;
         let search = if half {
             opencv::imgproc::resize(
@@ -173,84 +209,83 @@ impl MarkerDetector {
             &self.params,
             &mut self.rejected,
         )?;
-        let scale = |p: Point2f| {
-            if half {
-                Point2f::new(2.0 * p.x + 0.5, 2.0 * p.y + 0.5)
+        Ok(half)
+    }
+
+    /// Corners from the marker's edges, from the pixel-level quad `c` (pixels of `gray`)
+    /// of a marker with `cells` cells per side.
+    ///
+    /// The first pass starts from OpenCV's pixel-level quad; then passes centred on the
+    /// edges found by the one before, until the corners settle (two passes as a rule; a
+    /// few more where blur put the start far off). Profiles are checked for flat ends once
+    /// a pass starts on the edges, and only a checked pass gives the corners.
+    fn edge_corners(
+        &mut self,
+        gray: &Mat,
+        c: [(f64, f64); 4],
+        cells: f64,
+        offset: (i32, i32),
+    ) -> Result<EdgeFit> {
+        let mut from = c;
+        let mut moved = f64::INFINITY;
+        let mut fit = EdgeFit::Untrusted;
+        for pass in 0..MAX_EDGE_PASSES {
+            let check = moved < NEAR_EDGE_PX;
+            let (off, cam) = if pass == 0 {
+                ((0, 0), None)
             } else {
-                p
+                (offset, self.camera.as_ref())
+            };
+            fit = self
+                .edges
+                .refine(gray, &from, cells as usize, off, cam, check)?;
+            let EdgeFit::Corners(e) = fit else { break };
+            moved = from
+                .iter()
+                .zip(&e)
+                .map(|(a, b)| (a.0 - b.0).hypot(a.1 - b.1))
+                .fold(0.0, f64::max);
+            from = e;
+            if check && moved < SETTLED_PX {
+                break;
             }
-        };
-        self.out.clear();
-        let cells = (self.dict.marker_size() + 2) as f64;
-        for (i, id) in self.ids.iter().enumerate() {
-            let quad = self.corners.get(i)?;
-            let mut c = [(0.0, 0.0); 4];
-            for (k, p) in quad.iter().enumerate().take(4) {
-                let q = scale(p);
-                c[k] = (q.x as f64, q.y as f64);
+            if !check && pass + 1 == MAX_EDGE_PASSES {
+                fit = EdgeFit::Untrusted;
             }
-            if self.opts.subpixel {
-                // The first pass starts from OpenCV's pixel-level quad; then passes
-                // centred on the edges found by the one before, until the corners
-                // settle (two passes as a rule; a few more where blur put the start far
-                // off). Profiles are checked for flat ends once a pass starts on the edges,
-                // and only a checked pass gives the corners.
-                let mut from = c;
-                let mut moved = f64::INFINITY;
-                let mut fit = EdgeFit::Untrusted;
-                for pass in 0..MAX_EDGE_PASSES {
-                    let check = moved < NEAR_EDGE_PX;
-                    let (off, cam) = if pass == 0 {
-                        ((0, 0), None)
-                    } else {
-                        (offset, self.camera.as_ref())
-                    };
-                    fit = self
-                        .edges
-                        .refine(gray, &from, cells as usize, off, cam, check)?;
-                    let EdgeFit::Corners(e) = fit else { break };
-                    moved = from
-                        .iter()
-                        .zip(&e)
-                        .map(|(a, b)| (a.0 - b.0).hypot(a.1 - b.1))
-                        .fold(0.0, f64::max);
-                    from = e;
-                    if check && moved < SETTLED_PX {
-                        break;
-                    }
-                    if !check && pass + 1 == MAX_EDGE_PASSES {
-                        fit = EdgeFit::Untrusted;
-                    }
-                }
-                match fit {
-                    EdgeFit::Corners(e) => c = e,
-                    // Blurred past what the edges can hold, or an edge hidden: not used.
-                    EdgeFit::Untrusted if self.opts.drop_untrusted => {
-                        self.untrusted.push(id);
-                        continue;
-                    }
-                    EdgeFit::Untrusted | EdgeFit::Unmeasurable => {
-                        self.refine_pts.clear();
-                        for p in quad.iter() {
-                            self.refine_pts.push(scale(p));
-                        }
-                        let side = quad_side(&self.refine_pts);
-                        // Window inside the border cell: edges of the inner bits stay out.
-                        let win = ((0.5 * side / cells).floor() as i32).clamp(2, 12);
-                        refine_corners(gray, &mut self.refine_pts, win)?;
-                        for (k, p) in self.refine_pts.iter().enumerate().take(4) {
-                            c[k] = (p.x as f64, p.y as f64);
-                        }
-                    }
-                }
-            }
-            for p in &mut c {
-                p.0 += offset.0 as f64;
-                p.1 += offset.1 as f64;
-            }
-            self.out.push(DetectedMarker { id, corners_px: c });
         }
-        Ok(&self.out)
+        Ok(fit)
+    }
+
+    /// Corners refined with cornerSubPix from OpenCV's `quad` (found at half resolution
+    /// when `half`), in a window inside the border cell so the inner bits' edges stay out.
+    fn subpix_corners(
+        &mut self,
+        gray: &Mat,
+        quad: &Vector<Point2f>,
+        half: bool,
+        cells: f64,
+    ) -> Result<[(f64, f64); 4]> {
+        self.refine_pts.clear();
+        for p in quad.iter() {
+            self.refine_pts.push(scale_up(p, half));
+        }
+        let side = quad_side(&self.refine_pts);
+        let win = ((0.5 * side / cells).floor() as i32).clamp(2, 12);
+        refine_corners(gray, &mut self.refine_pts, win)?;
+        let mut c = [(0.0, 0.0); 4];
+        for (k, p) in self.refine_pts.iter().enumerate().take(4) {
+            c[k] = (p.x as f64, p.y as f64);
+        }
+        Ok(c)
+    }
+}
+
+/// A point found at half resolution (when `half`) in pixels of the full image.
+fn scale_up(p: Point2f, half: bool) -> Point2f {
+    if half {
+        Point2f::new(2.0 * p.x + 0.5, 2.0 * p.y + 0.5)
+    } else {
+        p
     }
 }
 
