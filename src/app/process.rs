@@ -8,7 +8,7 @@
 
 use crate::model::camera::Camera;
 use crate::model::frames::Ground;
-use crate::model::manifest::{run_kind, Manifest, RunKind};
+use crate::model::manifest::{run_kind, ExpectedMotion, Group, Manifest, RunKind};
 use crate::model::targets::robot::RobotSpec;
 use crate::model::trajectory::PoseSample;
 use crate::report::tables::{self, GroupInfo, GroupReport, Table4};
@@ -73,12 +73,57 @@ pub fn track_path(tracks_dir: &Path, video: &Path) -> PathBuf {
 
 /// Runs the statistics of a manifest, tracking its videos where needed.
 pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
-    // Tracking jobs: every video whose trajectory is missing or older than its inputs.
-    struct Job {
-        group: usize,
-        video: PathBuf,
-        out: PathBuf,
+    let jobs = tracking_jobs(m, opts)?;
+    let failed = track_jobs(m, &jobs, opts)?;
+    let mut warnings = Vec::new();
+    let mut groups = Vec::new();
+    let mut all_runs = Vec::new();
+    for g in &m.groups {
+        let info = GroupInfo::from_manifest(g)?;
+        let expected = g
+            .expected_motion()
+            .map_err(|e| anyhow!("{}: {}: {e}", m.source.display(), g.label()))?;
+        let runs = group_runs(g, &expected, &failed, opts, &mut warnings)?;
+        let stats: Vec<RunStats> = runs.iter().map(|r| r.stats.clone()).collect();
+        match group_stats(&stats, opts.trim, opts.ddof) {
+            Ok(gs) => {
+                let named = runs
+                    .iter()
+                    .map(|r| (r.name.clone(), r.stats.clone()))
+                    .collect();
+                groups.push(GroupReport::new(info, named, &gs));
+                all_runs.push(runs);
+            }
+            Err(e) => warnings.push(format!("group `{}` left out: {e:#}", g.label())),
+        }
     }
+    if groups.is_empty() {
+        bail!(
+            "{}: no group has enough usable runs: {}",
+            m.source.display(),
+            warnings.join("; ")
+        );
+    }
+    let table4 = tables::table4_from_reports(&groups)?;
+    Ok(ProcessOutput {
+        groups,
+        runs: all_runs,
+        table4,
+        warnings,
+        tracked: jobs.len(),
+    })
+}
+
+/// A video to track: its group, the video, and the trajectory file to write.
+struct Job {
+    group: usize,
+    video: PathBuf,
+    out: PathBuf,
+}
+
+/// Tracking jobs: every video whose trajectory is missing or older than its inputs (all
+/// with `force`). Errors when two videos would share a trajectory file.
+fn tracking_jobs(m: &Manifest, opts: &ProcessOptions) -> Result<Vec<Job>> {
     let mut jobs = Vec::new();
     let mut seen = std::collections::BTreeMap::new();
     for (gi, g) in m.groups.iter().enumerate() {
@@ -110,6 +155,16 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
             }
         }
     }
+    Ok(jobs)
+}
+
+/// Tracks the jobs' videos in parallel and writes their trajectories; returns the videos
+/// that failed, with the error.
+fn track_jobs(
+    m: &Manifest,
+    jobs: &[Job],
+    opts: &ProcessOptions,
+) -> Result<std::collections::BTreeMap<PathBuf, String>> {
     let bar = crate::io::progress::bar(jobs.len() as u64, "tracking runs", opts.progress);
     // OpenCV's thread count is set once, here, before the videos are tracked in parallel.
     let _single = crate::track::SingleThreadedOpenCv::new()?;
@@ -136,79 +191,56 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
         })
         .collect();
     bar.finish_and_clear();
-    let failed: std::collections::BTreeMap<PathBuf, String> = failures.into_iter().collect();
+    Ok(failures.into_iter().collect())
+}
 
-    let mut warnings = Vec::new();
-    let mut groups = Vec::new();
-    let mut all_runs = Vec::new();
-    for g in &m.groups {
-        let info = GroupInfo::from_manifest(g)?;
-        let expected = g
-            .expected_motion()
-            .map_err(|e| anyhow!("{}: {}: {e}", m.source.display(), g.label()))?;
-        let mut runs = Vec::new();
-        for r in &g.runs {
-            let name = r.display().to_string();
-            if let Some(e) = failed.get(r) {
-                warnings.push(format!(
-                    "{}: left out of `{}`: tracking failed: {e}",
-                    name,
-                    g.label()
-                ));
+/// The runs of group `g` with their statistics against the `expected` motion; a run whose
+/// tracking `failed`, or whose trajectory cannot be read (a tracked video's) or measured,
+/// is left out with a warning. An unreadable trajectory file given in the manifest is an
+/// error.
+fn group_runs(
+    g: &Group,
+    expected: &ExpectedMotion,
+    failed: &std::collections::BTreeMap<PathBuf, String>,
+    opts: &ProcessOptions,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<RunData>> {
+    let mut runs = Vec::new();
+    for r in &g.runs {
+        let name = r.display().to_string();
+        if let Some(e) = failed.get(r) {
+            warnings.push(format!(
+                "{}: left out of `{}`: tracking failed: {e}",
+                name,
+                g.label()
+            ));
+            continue;
+        }
+        let traj = match run_kind(r) {
+            RunKind::Video => track_path(&opts.tracks_dir, r),
+            RunKind::Trajectory => r.clone(),
+        };
+        let samples = match crate::model::trajectory::read_run_csv(&traj) {
+            Ok(s) => s,
+            Err(e) => {
+                if run_kind(r) == RunKind::Trajectory {
+                    return Err(e);
+                }
+                warnings.push(format!("{name}: left out of `{}`: {e:#}", g.label()));
                 continue;
             }
-            let traj = match run_kind(r) {
-                RunKind::Video => track_path(&opts.tracks_dir, r),
-                RunKind::Trajectory => r.clone(),
-            };
-            let samples = match crate::model::trajectory::read_run_csv(&traj) {
-                Ok(s) => s,
-                Err(e) => {
-                    if run_kind(r) == RunKind::Trajectory {
-                        return Err(e);
-                    }
-                    warnings.push(format!("{name}: left out of `{}`: {e:#}", g.label()));
-                    continue;
-                }
-            };
-            match run_stats(&samples, &expected) {
-                Ok(stats) => runs.push(RunData {
-                    name,
-                    trajectory: traj,
-                    samples,
-                    stats,
-                }),
-                Err(e) => warnings.push(format!("{name}: left out of `{}`: {e:#}", g.label())),
-            }
-        }
-        let stats: Vec<RunStats> = runs.iter().map(|r| r.stats.clone()).collect();
-        match group_stats(&stats, opts.trim, opts.ddof) {
-            Ok(gs) => {
-                let named = runs
-                    .iter()
-                    .map(|r| (r.name.clone(), r.stats.clone()))
-                    .collect();
-                groups.push(GroupReport::new(info, named, &gs));
-                all_runs.push(runs);
-            }
-            Err(e) => warnings.push(format!("group `{}` left out: {e:#}", g.label())),
+        };
+        match run_stats(&samples, expected) {
+            Ok(stats) => runs.push(RunData {
+                name,
+                trajectory: traj,
+                samples,
+                stats,
+            }),
+            Err(e) => warnings.push(format!("{name}: left out of `{}`: {e:#}", g.label())),
         }
     }
-    if groups.is_empty() {
-        bail!(
-            "{}: no group has enough usable runs: {}",
-            m.source.display(),
-            warnings.join("; ")
-        );
-    }
-    let table4 = tables::table4_from_reports(&groups)?;
-    Ok(ProcessOutput {
-        groups,
-        runs: all_runs,
-        table4,
-        warnings,
-        tracked: jobs.len(),
-    })
+    Ok(runs)
 }
 
 /// Writes the tables (Markdown, CSV, LaTeX, JSON, Table 2) and the plots into `dir`;
@@ -233,50 +265,7 @@ pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
     let screen = WriteOptions::screen(2.0);
     let mut bars: Vec<plot::DriftBar> = Vec::new();
     for (g, runs) in out.groups.iter().zip(&out.runs) {
-        let slug: String = g
-            .label
-            .chars()
-            .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-            .collect();
-        let series: Vec<plot::TrajectorySeries> = runs
-            .iter()
-            .map(|r| plot::TrajectorySeries {
-                label: Path::new(&r.name)
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().to_string())
-                    .unwrap_or_default(),
-                points: r
-                    .samples
-                    .iter()
-                    .map(|s| (s.x_p, s.y_p, s.phi_deg))
-                    .collect(),
-            })
-            .collect();
-        let p = dir.join(format!("trajectories_{slug}.svg"));
-        plot::trajectory_plot(&series, &format!("Point P, {}", g.label)).write(&p, &screen)?;
-        written.push(p);
-        let heading: Vec<(String, Vec<(f64, f64)>)> = runs
-            .iter()
-            .map(|r| {
-                let mut d = 0.0;
-                let mut pts = Vec::with_capacity(r.samples.len());
-                for w in r.samples.windows(2) {
-                    d += (w[1].x_p - w[0].x_p).hypot(w[1].y_p - w[0].y_p);
-                    pts.push((d, w[1].phi_deg));
-                }
-                (
-                    Path::new(&r.name)
-                        .file_stem()
-                        .map(|s| s.to_string_lossy().to_string())
-                        .unwrap_or_default(),
-                    pts,
-                )
-            })
-            .collect();
-        let p = dir.join(format!("heading_{slug}.svg"));
-        plot::heading_plot(&heading, &format!("Heading against distance, {}", g.label))
-            .write(&p, &screen)?;
-        written.push(p);
+        written.extend(write_group_plots(g, runs, dir, &screen)?);
         let entry = match bars
             .iter_mut()
             .find(|b| (b.trajectory_angle_deg - g.trajectory_angle_deg).abs() < 0.01)
@@ -303,4 +292,57 @@ pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
     plot::drift_plot(&bars).write(&p, &screen)?;
     written.push(p);
     Ok(written)
+}
+
+/// The run's name for legends: its file stem.
+fn run_label(r: &RunData) -> String {
+    Path::new(&r.name)
+        .file_stem()
+        .map(|s| s.to_string_lossy().to_string())
+        .unwrap_or_default()
+}
+
+/// Writes a group's trajectory plot and heading plot into `dir`; returns the files.
+fn write_group_plots(
+    g: &GroupReport,
+    runs: &[RunData],
+    dir: &Path,
+    screen: &crate::report::canvas::WriteOptions,
+) -> Result<Vec<PathBuf>> {
+    use crate::report::plot;
+    let slug: String = g
+        .label
+        .chars()
+        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
+        .collect();
+    let series: Vec<plot::TrajectorySeries> = runs
+        .iter()
+        .map(|r| plot::TrajectorySeries {
+            label: run_label(r),
+            points: r
+                .samples
+                .iter()
+                .map(|s| (s.x_p, s.y_p, s.phi_deg))
+                .collect(),
+        })
+        .collect();
+    let traj = dir.join(format!("trajectories_{slug}.svg"));
+    plot::trajectory_plot(&series, &format!("Point P, {}", g.label)).write(&traj, screen)?;
+    // Heading against the distance travelled along the measured path.
+    let heading: Vec<(String, Vec<(f64, f64)>)> = runs
+        .iter()
+        .map(|r| {
+            let mut d = 0.0;
+            let mut pts = Vec::with_capacity(r.samples.len());
+            for w in r.samples.windows(2) {
+                d += (w[1].x_p - w[0].x_p).hypot(w[1].y_p - w[0].y_p);
+                pts.push((d, w[1].phi_deg));
+            }
+            (run_label(r), pts)
+        })
+        .collect();
+    let head = dir.join(format!("heading_{slug}.svg"));
+    plot::heading_plot(&heading, &format!("Heading against distance, {}", g.label))
+        .write(&head, screen)?;
+    Ok(vec![traj, head])
 }
