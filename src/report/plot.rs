@@ -264,80 +264,17 @@ fn sane_range(r: (f64, f64)) -> (f64, f64) {
 /// Creates a white canvas with the axes drawn (grid, frame, ticks, tick labels, axis
 /// labels, title) and returns it with the placed [`Axes`] for drawing the data.
 pub fn axes(spec: &AxesSpec) -> (Canvas, Axes) {
-    let mut xr = sane_range(spec.x_range);
-    let mut yr = sane_range(spec.y_range);
-    let (mut fw, mut fh) = (spec.frame_w_px.max(50.0), spec.frame_h_px.max(50.0));
-    if spec.equal_aspect {
-        // Keep the frame within 1:3 so a straight run still gets a readable plot.
-        let (cx, cy) = ((xr.0 + xr.1) / 2.0, (yr.0 + yr.1) / 2.0);
-        let (mut sx, mut sy) = (xr.1 - xr.0, yr.1 - yr.0);
-        sx = sx.max(sy / 3.0);
-        sy = sy.max(sx / 3.0);
-        let s = (fw / sx).min(fh / sy);
-        fw = sx * s;
-        fh = sy * s;
-        xr = (cx - sx / 2.0, cx + sx / 2.0);
-        yr = (cy - sy / 2.0, cy + sy / 2.0);
-    }
-    let ax = Axes {
-        left: MARGIN_LEFT,
-        top: MARGIN_TOP,
-        width: fw,
-        height: fh,
-        x_range: xr,
-        y_range: yr,
-    };
+    let ax = place_axes(spec);
+    let (fw, fh) = (ax.width, ax.height);
     let width = MARGIN_LEFT + fw + MARGIN_RIGHT + spec.right_extra_px.max(0.0);
     let height = MARGIN_TOP + fh + MARGIN_BOTTOM;
     let mut c = Canvas::new(width, height);
     c.background = Some(Rgb::WHITE);
-
-    let grid = Stroke::new(GRID, 1.0);
-    let tick = Stroke::new(FRAME, 1.0);
-    let (bottom, right) = (ax.top + fh, ax.right());
-    // x ticks
-    let x_ticks: Vec<(f64, String)> = match &spec.x_ticks {
-        Some(t) => t.clone(),
-        None => {
-            let v = nice_ticks(xr.0, xr.1, (fw / 90.0).round().max(2.0) as usize);
-            let step = if v.len() > 1 { v[1] - v[0] } else { 1.0 };
-            v.into_iter().map(|x| (x, format_tick(x, step))).collect()
-        }
-    };
-    for (x, label) in &x_ticks {
-        let (px, _) = ax.map(*x, yr.0);
-        if !(px >= ax.left - 0.5 && px <= right + 0.5) {
-            continue;
-        }
-        if spec.x_ticks.is_none() {
-            c.line((px, ax.top), (px, bottom), grid);
-        }
-        c.line((px, bottom), (px, bottom + 5.0), tick);
-        c.text(
-            (px, bottom + 8.0 + TICK_PX * 0.75),
-            label.clone(),
-            TICK_PX,
-            Anchor::Middle,
-            INK,
-        );
-    }
-    // y ticks
-    let yv = nice_ticks(yr.0, yr.1, (fh / 60.0).round().max(2.0) as usize);
-    let ystep = if yv.len() > 1 { yv[1] - yv[0] } else { 1.0 };
-    for y in yv {
-        let (_, py) = ax.map(xr.0, y);
-        c.line((ax.left, py), (right, py), grid);
-        c.line((ax.left - 5.0, py), (ax.left, py), tick);
-        c.text(
-            (ax.left - 8.0, py + TICK_PX * 0.36),
-            format_tick(y, ystep),
-            TICK_PX,
-            Anchor::End,
-            INK,
-        );
-    }
+    draw_x_ticks(&mut c, &ax, spec);
+    draw_y_ticks(&mut c, &ax);
     c.rect(ax.left, ax.top, fw, fh, None, Some(Stroke::new(FRAME, 1.0)));
     // labels and title
+    let bottom = ax.top + fh;
     c.text(
         (
             ax.left + fw / 2.0,
@@ -362,6 +299,90 @@ pub fn axes(spec: &AxesSpec) -> (Canvas, Axes) {
         Rgb::BLACK,
     );
     (c, ax)
+}
+
+/// The frame and data ranges of `spec`'s axes: ranges made usable, and with
+/// `equal_aspect` widened to one scale on both axes (the frame kept within 1:3).
+fn place_axes(spec: &AxesSpec) -> Axes {
+    let mut xr = sane_range(spec.x_range);
+    let mut yr = sane_range(spec.y_range);
+    let (mut fw, mut fh) = (spec.frame_w_px.max(50.0), spec.frame_h_px.max(50.0));
+    if spec.equal_aspect {
+        // Keep the frame within 1:3 so a straight run still gets a readable plot.
+        let (cx, cy) = ((xr.0 + xr.1) / 2.0, (yr.0 + yr.1) / 2.0);
+        let (mut sx, mut sy) = (xr.1 - xr.0, yr.1 - yr.0);
+        sx = sx.max(sy / 3.0);
+        sy = sy.max(sx / 3.0);
+        let s = (fw / sx).min(fh / sy);
+        fw = sx * s;
+        fh = sy * s;
+        xr = (cx - sx / 2.0, cx + sx / 2.0);
+        yr = (cy - sy / 2.0, cy + sy / 2.0);
+    }
+    Axes {
+        left: MARGIN_LEFT,
+        top: MARGIN_TOP,
+        width: fw,
+        height: fh,
+        x_range: xr,
+        y_range: yr,
+    }
+}
+
+/// The x ticks with their labels below the frame (`spec.x_ticks`, or round numbers with
+/// vertical grid lines).
+fn draw_x_ticks(c: &mut Canvas, ax: &Axes, spec: &AxesSpec) {
+    let (xr, yr) = (ax.x_range, ax.y_range);
+    let grid = Stroke::new(GRID, 1.0);
+    let tick = Stroke::new(FRAME, 1.0);
+    let (bottom, right) = (ax.top + ax.height, ax.right());
+    let x_ticks: Vec<(f64, String)> = match &spec.x_ticks {
+        Some(t) => t.clone(),
+        None => {
+            let v = nice_ticks(xr.0, xr.1, (ax.width / 90.0).round().max(2.0) as usize);
+            let step = if v.len() > 1 { v[1] - v[0] } else { 1.0 };
+            v.into_iter().map(|x| (x, format_tick(x, step))).collect()
+        }
+    };
+    for (x, label) in &x_ticks {
+        let (px, _) = ax.map(*x, yr.0);
+        if !(px >= ax.left - 0.5 && px <= right + 0.5) {
+            continue;
+        }
+        if spec.x_ticks.is_none() {
+            c.line((px, ax.top), (px, bottom), grid);
+        }
+        c.line((px, bottom), (px, bottom + 5.0), tick);
+        c.text(
+            (px, bottom + 8.0 + TICK_PX * 0.75),
+            label.clone(),
+            TICK_PX,
+            Anchor::Middle,
+            INK,
+        );
+    }
+}
+
+/// Round-number y ticks with horizontal grid lines and labels left of the frame.
+fn draw_y_ticks(c: &mut Canvas, ax: &Axes) {
+    let (xr, yr) = (ax.x_range, ax.y_range);
+    let grid = Stroke::new(GRID, 1.0);
+    let tick = Stroke::new(FRAME, 1.0);
+    let right = ax.right();
+    let yv = nice_ticks(yr.0, yr.1, (ax.height / 60.0).round().max(2.0) as usize);
+    let ystep = if yv.len() > 1 { yv[1] - yv[0] } else { 1.0 };
+    for y in yv {
+        let (_, py) = ax.map(xr.0, y);
+        c.line((ax.left, py), (right, py), grid);
+        c.line((ax.left - 5.0, py), (ax.left, py), tick);
+        c.text(
+            (ax.left - 8.0, py + TICK_PX * 0.36),
+            format_tick(y, ystep),
+            TICK_PX,
+            Anchor::End,
+            INK,
+        );
+    }
 }
 
 /// How a legend entry is drawn.
@@ -505,21 +526,52 @@ const HEADING_TICK_M: f64 = 0.1;
 /// (sparser when the longest run would need more than ~150), a filled dot at the start and an
 /// open one at the end; runs overlaid in distinct colours with a legend (the paper's Fig. 6).
 pub fn trajectory_plot(runs: &[TrajectorySeries], title: &str) -> Canvas {
-    let finite = |p: &&(f64, f64, f64)| p.0.is_finite() && p.1.is_finite();
-    let all = || runs.iter().flat_map(|r| r.points.iter().filter(finite));
+    let all = || {
+        runs.iter()
+            .flat_map(|r| r.points.iter().filter(|p| finite_xy(p)))
+    };
     let xr = padded_range(all().map(|p| p.0), 0.06, 0.2).unwrap_or((0.0, 1.0));
     let yr = padded_range(all().map(|p| p.1), 0.06, 0.2).unwrap_or((0.0, 1.0));
-    // One tick spacing for all runs: 0.1 m, sparser when the longest run needs > 150 ticks.
+    let spacing = heading_tick_spacing(runs);
+    let entries = trajectory_legend(runs, spacing);
+    let mut spec = AxesSpec::new(title, "x_p [m]", "y_p [m]", xr, yr);
+    spec.equal_aspect = true;
+    spec.frame_w_px = 680.0;
+    spec.frame_h_px = 560.0;
+    spec.right_extra_px = legend_width_px(&entries);
+    let (mut c, ax) = axes(&spec);
+    if all().next().is_none() {
+        no_data(&mut c, &ax);
+    }
+    for (i, run) in runs.iter().enumerate() {
+        draw_trajectory(&mut c, &ax, run, series_colour(i), spacing);
+    }
+    add_legend(&mut c, &ax, &entries);
+    c
+}
+
+/// Whether a trajectory point has a finite position.
+fn finite_xy(p: &(f64, f64, f64)) -> bool {
+    p.0.is_finite() && p.1.is_finite()
+}
+
+/// One heading tick spacing (m) for all runs: 0.1 m, sparser when the longest run would
+/// need more than 150 ticks.
+fn heading_tick_spacing(runs: &[TrajectorySeries]) -> f64 {
     let longest = runs
         .iter()
         .map(|r| {
-            let good: Vec<_> = r.points.iter().filter(finite).collect();
+            let good: Vec<_> = r.points.iter().filter(|p| finite_xy(p)).collect();
             good.windows(2)
                 .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
                 .sum::<f64>()
         })
         .fold(0.0, f64::max);
-    let spacing = HEADING_TICK_M.max(nice_step(longest / 150.0));
+    HEADING_TICK_M.max(nice_step(longest / 150.0))
+}
+
+/// The trajectory plot's legend: one line per run, then notes on the dots and ticks.
+fn trajectory_legend(runs: &[TrajectorySeries], spacing: f64) -> Vec<LegendEntry> {
     let mut entries: Vec<LegendEntry> = runs
         .iter()
         .enumerate()
@@ -544,80 +596,76 @@ pub fn trajectory_plot(runs: &[TrajectorySeries], title: &str) -> Canvas {
             });
         }
     }
-    let mut spec = AxesSpec::new(title, "x_p [m]", "y_p [m]", xr, yr);
-    spec.equal_aspect = true;
-    spec.frame_w_px = 680.0;
-    spec.frame_h_px = 560.0;
-    spec.right_extra_px = legend_width_px(&entries);
-    let (mut c, ax) = axes(&spec);
-    if all().next().is_none() {
-        no_data(&mut c, &ax);
-    }
-    for (i, run) in runs.iter().enumerate() {
-        let colour = series_colour(i);
-        let pts: Vec<Pt> = run
-            .points
-            .iter()
-            .map(|p| {
-                if finite(&p) {
-                    ax.map(p.0, p.1)
-                } else {
-                    (f64::NAN, f64::NAN)
-                }
-            })
-            .collect();
-        for seg in finite_runs(&pts) {
-            c.polyline(seg, Stroke::new(colour, 1.8));
-        }
-        // Heading ticks along the arc length of the finite points with finite heading.
-        let good: Vec<(f64, f64, f64)> = run
-            .points
-            .iter()
-            .filter(|p| finite(p) && p.2.is_finite())
-            .copied()
-            .collect();
-        if let Some(first) = good.first() {
-            let mut tick_at = |x: f64, y: f64, phi_deg: f64| {
-                let a = phi_deg.to_radians();
-                // Body +y in the floor frame is (-sin phi, cos phi); canvas y is flipped.
-                let (dx, dy) = (-a.sin(), -a.cos());
-                let p = ax.map(x, y);
-                c.line(
-                    p,
-                    (p.0 + dx * HEADING_TICK_PX, p.1 + dy * HEADING_TICK_PX),
-                    Stroke::new(colour, 1.2),
-                );
-            };
-            tick_at(first.0, first.1, first.2);
-            let mut next = spacing;
-            let mut s = 0.0;
-            for w in good.windows(2) {
-                let d = (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1);
-                while d > 0.0 && s + d >= next - 1e-9 {
-                    let f = (next - s) / d;
-                    tick_at(
-                        w[0].0 + f * (w[1].0 - w[0].0),
-                        w[0].1 + f * (w[1].1 - w[0].1),
-                        w[0].2 + f * (w[1].2 - w[0].2),
-                    );
-                    next += spacing;
-                }
-                s += d;
+    entries
+}
+
+/// One run of the trajectory plot: its path (broken where a position is not finite),
+/// heading ticks every `spacing` m, a filled dot at the start and an open one at the end.
+fn draw_trajectory(c: &mut Canvas, ax: &Axes, run: &TrajectorySeries, colour: Rgb, spacing: f64) {
+    let pts: Vec<Pt> = run
+        .points
+        .iter()
+        .map(|p| {
+            if finite_xy(p) {
+                ax.map(p.0, p.1)
+            } else {
+                (f64::NAN, f64::NAN)
             }
-        }
-        let fin: Vec<&(f64, f64, f64)> = run.points.iter().filter(finite).collect();
-        if let (Some(a), Some(b)) = (fin.first(), fin.last()) {
-            c.circle(ax.map(a.0, a.1), 4.0, Some(colour), None);
-            c.circle(
-                ax.map(b.0, b.1),
-                4.0,
-                Some(Rgb::WHITE),
-                Some(Stroke::new(colour, 1.8)),
-            );
-        }
+        })
+        .collect();
+    for seg in finite_runs(&pts) {
+        c.polyline(seg, Stroke::new(colour, 1.8));
     }
-    add_legend(&mut c, &ax, &entries);
-    c
+    heading_ticks(c, ax, run, colour, spacing);
+    let fin: Vec<&(f64, f64, f64)> = run.points.iter().filter(|p| finite_xy(p)).collect();
+    if let (Some(a), Some(b)) = (fin.first(), fin.last()) {
+        c.circle(ax.map(a.0, a.1), 4.0, Some(colour), None);
+        c.circle(
+            ax.map(b.0, b.1),
+            4.0,
+            Some(Rgb::WHITE),
+            Some(Stroke::new(colour, 1.8)),
+        );
+    }
+}
+
+/// Heading ticks along the arc length of the run's points with finite position and
+/// heading: one at the start, then every `spacing` m, interpolated between points.
+fn heading_ticks(c: &mut Canvas, ax: &Axes, run: &TrajectorySeries, colour: Rgb, spacing: f64) {
+    let good: Vec<(f64, f64, f64)> = run
+        .points
+        .iter()
+        .filter(|p| finite_xy(p) && p.2.is_finite())
+        .copied()
+        .collect();
+    let Some(first) = good.first() else { return };
+    let mut tick_at = |x: f64, y: f64, phi_deg: f64| {
+        let a = phi_deg.to_radians();
+        // Body +y in the floor frame is (-sin phi, cos phi); canvas y is flipped.
+        let (dx, dy) = (-a.sin(), -a.cos());
+        let p = ax.map(x, y);
+        c.line(
+            p,
+            (p.0 + dx * HEADING_TICK_PX, p.1 + dy * HEADING_TICK_PX),
+            Stroke::new(colour, 1.2),
+        );
+    };
+    tick_at(first.0, first.1, first.2);
+    let mut next = spacing;
+    let mut s = 0.0;
+    for w in good.windows(2) {
+        let d = (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1);
+        while d > 0.0 && s + d >= next - 1e-9 {
+            let f = (next - s) / d;
+            tick_at(
+                w[0].0 + f * (w[1].0 - w[0].0),
+                w[0].1 + f * (w[1].1 - w[0].1),
+                w[0].2 + f * (w[1].2 - w[0].2),
+            );
+            next += spacing;
+        }
+        s += d;
+    }
 }
 
 /// Heading phi (deg) against distance travelled (m), one line per series with a legend.
@@ -672,23 +720,6 @@ pub const WITH_CORRECTION_COLOUR: Rgb = Rgb(76, 114, 176);
 /// Drift rate (deg/m) per trajectory angle: for each angle, a bar without and one with
 /// correction side by side, error bars of +/- std, the mean printed at the bar's end.
 pub fn drift_plot(groups: &[DriftBar]) -> Canvas {
-    let vals = || {
-        groups.iter().flat_map(|g| {
-            [g.no_correction, g.with_correction]
-                .into_iter()
-                .flatten()
-                .filter(|(m, _)| m.is_finite())
-                .flat_map(|(m, s)| {
-                    let s = if s.is_finite() { s.abs() } else { 0.0 };
-                    [m - s, m + s]
-                })
-        })
-    };
-    let lo = vals().fold(0.0, f64::min);
-    let hi = vals().fold(0.0, f64::max);
-    let span = (hi - lo).max(0.5);
-    let y0 = if lo < 0.0 { lo - 0.12 * span } else { 0.0 };
-    let yr = (y0, hi + 0.12 * span);
     let n = groups.len().max(1) as f64;
     let ticks: Vec<(f64, String)> = groups
         .iter()
@@ -722,7 +753,7 @@ pub fn drift_plot(groups: &[DriftBar]) -> Canvas {
         "trajectory angle",
         "drift rate [deg/m]",
         (0.0, n),
-        yr,
+        drift_range(groups),
     );
     spec.frame_w_px = (140.0 * n).clamp(360.0, 900.0);
     spec.x_ticks = Some(ticks);
@@ -737,7 +768,6 @@ pub fn drift_plot(groups: &[DriftBar]) -> Canvas {
         (ax.right(), zero_y),
         Stroke::new(Rgb::grey(60), 1.2),
     );
-    let bar_w = 0.32;
     for (k, g) in groups.iter().enumerate() {
         for (side, stat, colour) in [
             (-1.0, g.no_correction, NO_CORRECTION_COLOUR),
@@ -747,44 +777,74 @@ pub fn drift_plot(groups: &[DriftBar]) -> Canvas {
             if !mean.is_finite() {
                 continue;
             }
-            let xc = k as f64 + 0.5 + side * (bar_w / 2.0 + 0.02);
-            let (x0, y0) = ax.map(xc - bar_w / 2.0, 0.0_f64.max(mean));
-            let (x1, y1) = ax.map(xc + bar_w / 2.0, 0.0_f64.min(mean));
-            c.rect(
-                x0,
-                y0,
-                x1 - x0,
-                y1 - y0,
-                Some(colour),
-                Some(Stroke::new(Rgb::grey(60), 0.8)),
-            );
-            let (px, _) = ax.map(xc, 0.0);
-            let mut label_y = ax.map(xc, mean).1;
-            if std.is_finite() && std != 0.0 {
-                let (_, ya) = ax.map(xc, mean - std.abs());
-                let (_, yb) = ax.map(xc, mean + std.abs());
-                let st = Stroke::new(Rgb::grey(40), 1.4);
-                c.line((px, ya), (px, yb), st);
-                c.line((px - 6.0, ya), (px + 6.0, ya), st);
-                c.line((px - 6.0, yb), (px + 6.0, yb), st);
-                label_y = if mean >= 0.0 { yb } else { ya };
-            }
-            let ty = if mean >= 0.0 {
-                label_y - 5.0
-            } else {
-                label_y + 5.0 + TICK_PX * 0.72
-            };
-            c.text(
-                (px, ty),
-                format!("{mean:.2}"),
-                TICK_PX * 0.92,
-                Anchor::Middle,
-                INK,
-            );
+            let xc = k as f64 + 0.5 + side * (DRIFT_BAR_W / 2.0 + 0.02);
+            draw_drift_bar(&mut c, &ax, xc, mean, std, colour);
         }
     }
     add_legend(&mut c, &ax, &entries);
     c
+}
+
+/// Width of a drift bar (x units: one trajectory angle is 1 wide).
+const DRIFT_BAR_W: f64 = 0.32;
+
+/// The drift plot's y range: every mean +/- std (finite means) and 0, padded.
+fn drift_range(groups: &[DriftBar]) -> (f64, f64) {
+    let vals = || {
+        groups.iter().flat_map(|g| {
+            [g.no_correction, g.with_correction]
+                .into_iter()
+                .flatten()
+                .filter(|(m, _)| m.is_finite())
+                .flat_map(|(m, s)| {
+                    let s = if s.is_finite() { s.abs() } else { 0.0 };
+                    [m - s, m + s]
+                })
+        })
+    };
+    let lo = vals().fold(0.0, f64::min);
+    let hi = vals().fold(0.0, f64::max);
+    let span = (hi - lo).max(0.5);
+    let y0 = if lo < 0.0 { lo - 0.12 * span } else { 0.0 };
+    (y0, hi + 0.12 * span)
+}
+
+/// One drift bar centred at `xc`, from 0 to `mean`, with its +/- `std` error bar (when
+/// finite and non-zero) and the mean printed beyond its end.
+fn draw_drift_bar(c: &mut Canvas, ax: &Axes, xc: f64, mean: f64, std: f64, colour: Rgb) {
+    let (x0, y0) = ax.map(xc - DRIFT_BAR_W / 2.0, 0.0_f64.max(mean));
+    let (x1, y1) = ax.map(xc + DRIFT_BAR_W / 2.0, 0.0_f64.min(mean));
+    c.rect(
+        x0,
+        y0,
+        x1 - x0,
+        y1 - y0,
+        Some(colour),
+        Some(Stroke::new(Rgb::grey(60), 0.8)),
+    );
+    let (px, _) = ax.map(xc, 0.0);
+    let mut label_y = ax.map(xc, mean).1;
+    if std.is_finite() && std != 0.0 {
+        let (_, ya) = ax.map(xc, mean - std.abs());
+        let (_, yb) = ax.map(xc, mean + std.abs());
+        let st = Stroke::new(Rgb::grey(40), 1.4);
+        c.line((px, ya), (px, yb), st);
+        c.line((px - 6.0, ya), (px + 6.0, ya), st);
+        c.line((px - 6.0, yb), (px + 6.0, yb), st);
+        label_y = if mean >= 0.0 { yb } else { ya };
+    }
+    let ty = if mean >= 0.0 {
+        label_y - 5.0
+    } else {
+        label_y + 5.0 + TICK_PX * 0.72
+    };
+    c.text(
+        (px, ty),
+        format!("{mean:.2}"),
+        TICK_PX * 0.92,
+        Anchor::Middle,
+        INK,
+    );
 }
 
 /// Error colour for `ratio` = value / tolerance: green at 0, yellow at 0.5, red at 1 and
@@ -820,34 +880,11 @@ pub fn field_map(
             .flat_map(|p| p.corners_m.iter())
             .filter(|c| c.0.is_finite() && c.1.is_finite())
     };
-    let fw = if field_w_m.is_finite() && field_w_m > 0.0 {
-        field_w_m
-    } else {
-        1.0
-    };
-    let fh = if field_h_m.is_finite() && field_h_m > 0.0 {
-        field_h_m
-    } else {
-        1.0
-    };
+    let fw = positive_or_one(field_w_m);
+    let fh = positive_or_one(field_h_m);
     let xr = padded_range(corners().map(|c| c.0).chain([0.0, fw]), 0.04, 0.1).unwrap_or((0.0, fw));
     let yr = padded_range(corners().map(|c| c.1).chain([0.0, fh]), 0.04, 0.1).unwrap_or((0.0, fh));
-    let tol_ok = tol.is_finite() && tol > 0.0;
-    // Colour-bar labels: two significant digits of the tolerance.
-    let decimals = if tol_ok {
-        (1 - tol.log10().floor() as i32).max(0) as usize
-    } else {
-        0
-    };
-    let bar_labels: Vec<(f64, String)> = if tol_ok {
-        vec![
-            (0.0, format!("{:.*}", decimals, 0.0)),
-            (0.5, format!("{:.*}", decimals, tol / 2.0)),
-            (1.0, format!(">= {:.*} (tol)", decimals, tol)),
-        ]
-    } else {
-        Vec::new()
-    };
+    let bar_labels = colour_bar_labels(tol);
     let label_w = bar_labels
         .iter()
         .map(|l| text_width(&l.1, TICK_PX * 0.92))
@@ -868,7 +905,41 @@ pub fn field_map(
         Some(Rgb::grey(246)),
         Some(Stroke::new(Rgb::grey(110), 1.5)),
     );
-    // Outlines first, then all labels, so overlapping placements keep their labels visible.
+    draw_placements(&mut c, &ax, placements, tol);
+    if placements.is_empty() {
+        no_data(&mut c, &ax);
+    }
+    draw_colour_bar(&mut c, &ax, bar_labels);
+    c
+}
+
+/// A field dimension, 1 m when it is not a positive number.
+fn positive_or_one(v: f64) -> f64 {
+    if v.is_finite() && v > 0.0 {
+        v
+    } else {
+        1.0
+    }
+}
+
+/// The colour bar's labels at 0, half and all of `tol` (two significant digits of the
+/// tolerance); none when `tol` is not a positive number.
+fn colour_bar_labels(tol: f64) -> Vec<(f64, String)> {
+    if !(tol.is_finite() && tol > 0.0) {
+        return Vec::new();
+    }
+    let decimals = (1 - tol.log10().floor() as i32).max(0) as usize;
+    vec![
+        (0.0, format!("{:.*}", decimals, 0.0)),
+        (0.5, format!("{:.*}", decimals, tol / 2.0)),
+        (1.0, format!(">= {:.*} (tol)", decimals, tol)),
+    ]
+}
+
+/// The placements with finite corners: outlines filled by their error colour first, then
+/// all labels and values, so overlapping placements keep their labels visible.
+fn draw_placements(c: &mut Canvas, ax: &Axes, placements: &[Placement], tol: f64) {
+    let tol_ok = tol.is_finite() && tol > 0.0;
     let mut labels = Vec::new();
     for p in placements {
         if !p
@@ -907,10 +978,11 @@ pub fn field_map(
             Rgb::BLACK,
         );
     }
-    if placements.is_empty() {
-        no_data(&mut c, &ax);
-    }
-    // Colour bar: 0 at the bottom, tol at the top.
+}
+
+/// The colour bar right of the axes: 0 at the bottom, the tolerance at the top, with
+/// `labels` at their fractions of it.
+fn draw_colour_bar(c: &mut Canvas, ax: &Axes, labels: Vec<(f64, String)>) {
     let (bx, bw) = (ax.right() + 22.0, 16.0);
     let (bt, bh) = (ax.top + 10.0, (ax.height - 20.0).clamp(60.0, 320.0));
     let steps = 48;
@@ -929,7 +1001,7 @@ pub fn field_map(
         );
     }
     c.rect(bx, bt, bw, bh, None, Some(Stroke::new(Rgb::grey(60), 1.0)));
-    for (f, s) in bar_labels {
+    for (f, s) in labels {
         let y = bt + bh * (1.0 - f);
         c.line(
             (bx + bw, y),
@@ -944,7 +1016,6 @@ pub fn field_map(
             INK,
         );
     }
-    c
 }
 
 #[cfg(test)]
