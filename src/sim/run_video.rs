@@ -7,7 +7,7 @@
 
 use crate::model::camera::Camera;
 use crate::model::targets::robot::RobotSpec;
-use crate::sim::render::{render_linear, rot_z, PlanarObject, Pose, RayMap, Sensor};
+use crate::sim::render::{render_linear, rot_x, rot_y, rot_z, PlanarObject, Pose, RayMap, Sensor};
 use crate::sim::surfaces::{MarkerSurface, PlacedMarker};
 use crate::sim::vehicle::TruePose;
 use anyhow::Result;
@@ -27,6 +27,14 @@ pub struct RobotLook {
     pub plate: f32,
     /// White margin around the marker (m).
     pub backing_m: f64,
+    /// Tilt of the top plate about the body x axis (deg), through P at the marker
+    /// height: positive raises the plate's +y end (a right-handed rotation about +x).
+    /// 0 = flat, the plane z = `marker_height_m` the tracker assumes.
+    pub tilt_x_deg: f64,
+    /// Tilt of the top plate about the body y axis (deg), applied after `tilt_x_deg`
+    /// (plate -> body rotation `rot_x(tilt_x) * rot_y(tilt_y)`): positive lowers the
+    /// plate's +x side. 0 = flat.
+    pub tilt_y_deg: f64,
 }
 
 impl Default for RobotLook {
@@ -36,6 +44,8 @@ impl Default for RobotLook {
             frame_width_m: 0.960,
             plate: 0.18,
             backing_m: 0.03,
+            tilt_x_deg: 0.0,
+            tilt_y_deg: 0.0,
         }
     }
 }
@@ -163,12 +173,17 @@ impl RunRenderer {
         })
     }
 
-    /// The plate's pose (plate frame = body frame at the marker height -> floor).
+    /// The plate's pose (plate frame -> floor): the body frame at the marker height,
+    /// tilted by the look's plate tilt about P. A flat plate's pose is exactly
+    /// `rot_z(phi)` (no product with an identity tilt), so flat renders stay bit-exact.
     fn plate_pose(&self, x_p: f64, y_p: f64, phi_deg: f64) -> Pose {
-        Pose::from_parts(
-            Vector3::new(x_p, y_p, self.robot.marker_height_m).into(),
-            rot_z(phi_deg),
-        )
+        let (tx, ty) = (self.look.tilt_x_deg, self.look.tilt_y_deg);
+        let r = if tx == 0.0 && ty == 0.0 {
+            rot_z(phi_deg)
+        } else {
+            rot_z(phi_deg) * rot_x(tx) * rot_y(ty)
+        };
+        Pose::from_parts(Vector3::new(x_p, y_p, self.robot.marker_height_m).into(), r)
     }
 
     /// Pixel bounding box of the plate at this pose, grown by `margin` px and clamped;
@@ -433,7 +448,8 @@ impl RunRenderer {
         ((2.0 * motion_px).ceil() as usize).clamp(1, MAX_EXPOSURE_SAMPLES)
     }
 
-    /// The true image position of the marker's corners at a body pose, for tests.
+    /// The true image position of the marker's corners at a body pose, for tests (a
+    /// flat plate: the look's tilt is not applied).
     pub fn true_marker_corners_px(&self, x_p: f64, y_p: f64, phi_deg: f64) -> [(f64, f64); 4] {
         let (mx, my, myaw) = self.robot.marker_pose(x_p, y_p, phi_deg);
         let c =

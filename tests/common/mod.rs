@@ -2,7 +2,7 @@
 #![allow(dead_code)]
 
 use omnitrack::model::targets::robot::RobotSpec;
-use omnitrack::sim::render::{PlanarObject, RayMap};
+use omnitrack::sim::render::{PlanarObject, Pose, RayMap};
 use omnitrack::sim::run_video::{exposure_span, RobotLook, RunRenderer};
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::vehicle::{self, GroupOptions, TruePose, VehicleParams};
@@ -53,16 +53,39 @@ pub fn render_video(
     extra: &dyn Fn(usize, &TruePose) -> Vec<PlanarObject>,
     path: &Path,
 ) {
+    render_video_as(
+        stand,
+        &stand.floor_to_camera(),
+        &robot(),
+        &RobotLook::default(),
+        poses,
+        extra,
+        path,
+    );
+}
+
+/// Like [`render_video`], with the camera at `floor_to_camera` (a camera bumped after the
+/// ground image...) and the robot rendered as `robot` and `look` (its real marker height,
+/// a tilted plate...), which may differ from what the tracker is told.
+pub fn render_video_as(
+    stand: &StandConfig,
+    floor_to_camera: &Pose,
+    robot: &RobotSpec,
+    look: &RobotLook,
+    poses: &[TruePose],
+    extra: &dyn Fn(usize, &TruePose) -> Vec<PlanarObject>,
+    path: &Path,
+) {
     let fps = (poses.len() - 1) as f64 / (poses[poses.len() - 1].time_s - poses[0].time_s);
     let cam = stand.camera();
     let map = Arc::new(RayMap::new(&cam).unwrap());
     let mut rr = RunRenderer::new(
         &cam,
         map,
-        stand.floor_to_camera(),
+        *floor_to_camera,
         vec![stand.floor()],
-        &robot(),
-        &RobotLook::default(),
+        robot,
+        look,
         &stand.sensor,
         stand.samples,
     )
