@@ -8,7 +8,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 VENV := .venv-bench
 PY := $(VENV)/bin/python
 
-.PHONY: all deps build test demo demo-full bench bench-calib bench-track fmt clippy clean
+.PHONY: all deps build test demo demo-full bench bench-calib bench-track accuracy fmt clippy clean
 
 all: build
 
@@ -54,6 +54,17 @@ bench-track: build $(PY)
 	$(BIN) bench track --python $(PY) --out out/bench-track
 
 bench: bench-calib bench-track
+
+## README's accuracy and speed tables (and docs/accuracy.md) from the tests' and the
+## benchmarks' own output: every test with its figures, then both benchmarks (~30 min).
+accuracy: build $(PY)
+	mkdir -p out
+	$(CARGO) test --release -- --nocapture --test-threads 1 2> out/accuracy-tests.log
+	$(BIN) bench calib --python $(PY) --out out/bench-calib
+	$(BIN) bench track --python $(PY) --out out/bench-track
+	python3 bench/accuracy.py --tests out/accuracy-tests.log \
+	    --bench out/bench-calib/bench-calib.md out/bench-track/bench-track.md \
+	    --out docs/accuracy.md --readme README.md
 
 fmt:
 	$(CARGO) fmt

@@ -1,6 +1,7 @@
 //! Calibration against ground truth (rendered views through a known camera) and on the
 //! real caliscope webcam videos.
 
+mod common;
 use omnitrack::calib::{self, CalibOptions, View};
 use omnitrack::model::camera::Camera;
 use omnitrack::model::targets::board::{Board, BoardSpec};
@@ -92,15 +93,29 @@ fn rendered_views_recover_the_true_camera() {
         "rms {:.3} px, held-out {:?}, fx {:.2} ({:.3} %), fy {:.2} ({:.3} %), cx {:.2} (true {:.2}), cy {:.2} (true {:.2}), dist {:?}",
         cal.report.rms_px, cal.report.holdout_rms_px, c.fx, 100.0 * efx, c.fy, 100.0 * efy, c.cx, truth.cx, c.cy, truth.cy, c.dist
     );
+    let d = max_projection_difference(&truth, c);
+    common::figure(
+        "calibration",
+        "24 rendered views of the board",
+        "1920 x 1080",
+        &format!(
+            "fx {:+.3} %, fy {:+.3} %, cx {:+.2} px, cy {:+.2} px, max projection difference {d:.3} px, RMS {:.3} px",
+            100.0 * (c.fx / truth.fx - 1.0),
+            100.0 * (c.fy / truth.fy - 1.0),
+            c.cx - truth.cx,
+            c.cy - truth.cy,
+            cal.report.rms_px
+        ),
+    );
+    // Regression guards at about 2x today's figures (fx 0.017 %, fy 0.014 %, cx 0.40 px,
+    // cy 0.05 px, 0.219 px, RMS 0.050 px).
     assert!(
-        efx < 0.002 && efy < 0.002,
+        efx < 0.0004 && efy < 0.0004,
         "focal lengths off by {efx}, {efy}"
     );
-    assert!((c.cx - truth.cx).abs() < 2.0 && (c.cy - truth.cy).abs() < 2.0);
-    let d = max_projection_difference(&truth, c);
-    eprintln!("max projection difference {d:.3} px");
+    assert!((c.cx - truth.cx).abs() < 0.8 && (c.cy - truth.cy).abs() < 0.8);
     assert!(d < 0.3, "max projection difference {d} px");
-    assert!(cal.report.rms_px < 0.2, "rms {}", cal.report.rms_px);
+    assert!(cal.report.rms_px < 0.1, "rms {}", cal.report.rms_px);
 }
 
 fn calibrate_caliscope(name: &str) -> calib::Calibration {
@@ -113,12 +128,21 @@ fn calibrate_caliscope(name: &str) -> calib::Calibration {
 fn real_webcam_cam_0() {
     let cal = calibrate_caliscope("cam_0");
     let r = &cal.report;
-    eprintln!(
-        "cam_0: {} views, rms {:.3}, fx {:.1}, dist {:?}",
-        r.views_used, r.rms_px, cal.camera.fx, cal.camera.dist
+    common::figure(
+        "real video",
+        "cam_0 (1280 x 720, caliscope)",
+        "reference: opencv-contrib-python 5.1, 40 views, RMS 0.242 px, fx 877.0 (k3 = 0)",
+        &format!(
+            "{} views, RMS {:.3} px, held-out {:.3} px, fx {:.1}",
+            r.views_used,
+            r.rms_px,
+            r.holdout_rms_px.unwrap_or(f64::NAN),
+            cal.camera.fx
+        ),
     );
     assert!(r.views_used >= 30, "{} views", r.views_used);
-    assert!(r.rms_px < 0.35, "rms {}", r.rms_px);
+    // Regression guard at about 2x today's 0.104 px.
+    assert!(r.rms_px < 0.2, "rms {}", r.rms_px);
     // Independent reference: bench/caliscope_reference.py (opencv-contrib-python 5.1.0's
     // CharucoDetector on every frame, calibrateCamera with k3 fixed at 0, the model
     // omnitrack picks here): 40 views, RMS 0.242 px, fx 877.04, fy 880.63 (the default
@@ -136,12 +160,22 @@ fn real_webcam_cam_2_is_not_ruined() {
     let cal = calibrate_caliscope("cam_2");
     let r = &cal.report;
     let c = &cal.camera;
-    eprintln!(
-        "cam_2: {} views, rms {:.3}, fx {:.1} fy {:.1}, dist {:?}",
-        r.views_used, r.rms_px, c.fx, c.fy, c.dist
+    common::figure(
+        "real video",
+        "cam_2 (1280 x 720, caliscope)",
+        "reference: opencv-contrib-python 5.1, 33 views, RMS 0.149 px, fx 648.7 (k3 = 0); naive OpenCV 4.6: RMS 2.57 px, fx 582",
+        &format!(
+            "{} views, RMS {:.3} px, held-out {:.3} px, fx {:.1}, k3 {:.1}",
+            r.views_used,
+            r.rms_px,
+            r.holdout_rms_px.unwrap_or(f64::NAN),
+            c.fx,
+            c.dist[4]
+        ),
     );
     assert!(r.views_used >= 30, "{} views", r.views_used);
-    assert!(r.rms_px < 0.35, "rms {}", r.rms_px);
+    // Regression guard at about 2x today's 0.161 px.
+    assert!(r.rms_px < 0.3, "rms {}", r.rms_px);
     // The naive pipeline: RMS 2.57 px, fx 582 / fy 541, k3 = -84.7. Independent
     // reference: bench/caliscope_reference.py (opencv-contrib-python 5.1.0, CharucoDetector,
     // calibrateCamera with k3 fixed at 0): 33 views, RMS 0.149 px, fx 648.70, fy 649.67.
@@ -154,7 +188,7 @@ fn real_webcam_cam_2_is_not_ruined() {
     // no used view is far off.
     let worst = r.per_view.iter().map(|v| v.rms_px).fold(0.0, f64::max);
     assert!(worst < 0.6, "worst per-view RMS {worst}");
-    assert!(r.holdout_rms_px.unwrap() < 0.35);
+    assert!(r.holdout_rms_px.unwrap() < 0.3);
     assert!(
         r.warnings.iter().any(|w| w.contains("poor coverage")),
         "{:?}",

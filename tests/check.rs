@@ -2,6 +2,7 @@
 //! at the project's precision everywhere in the field, a sheet printed 1 % too large is
 //! caught, and bad images are reported, not crashed on.
 
+mod common;
 use omnitrack::check::check_images;
 use omnitrack::model::targets::sheet::SheetSpec;
 use omnitrack::sim::dataset::{render_sheets, sheet_placements, true_sheet, SheetPlacement};
@@ -30,6 +31,16 @@ fn sheet_check_at_4k_across_the_field() {
         omnitrack::calib::floor::ground_from_sheet(&cam, &sheet, &[("ground".into(), ground_img)])
             .unwrap();
     let cc = (ground.camera_centre_m() - stand.true_ground().camera_centre_m()).norm();
+    common::figure(
+        "accuracy",
+        "floor frame from the A0 sheet",
+        "4K, true camera",
+        &format!(
+            "camera centre {:.2} mm off, reprojection {:.3} px",
+            cc * 1e3,
+            ground.reprojection_px
+        ),
+    );
     assert!(cc < 0.003, "camera centre off by {cc} m");
 
     let placements = sheet_placements(&sheet, 6, stand.field_m);
@@ -55,17 +66,21 @@ fn sheet_check_at_4k_across_the_field() {
 
     let r = check_images(&cam, Some(&ground), &sheet, &with_empty, 0.002, 0.1).unwrap();
     let e = &r.overall.errors;
-    eprintln!(
-        "true sheet: position max {:.3} mm rms {:.3} mm, orientation max {:.4} deg rms {:.4} deg, pairs {:.3} mm {:.4} deg",
-        e.pos_err_max_m * 1e3,
-        e.pos_err_rms_m * 1e3,
-        e.ang_err_max_deg,
-        e.ang_err_rms_deg,
-        e.pair_dist_err_max_m * 1e3,
-        e.pair_ang_err_max_deg
+    common::figure(
+        "accuracy",
+        "A0 sheet check, 6 placements",
+        "4K, floor frame from the ground image",
+        &format!(
+            "position max {:.3} mm (RMS {:.3}), orientation max {:.4} deg (RMS {:.4})",
+            e.pos_err_max_m * 1e3,
+            e.pos_err_rms_m * 1e3,
+            e.ang_err_max_deg,
+            e.ang_err_rms_deg
+        ),
     );
     assert!(r.overall.pass);
-    assert!(e.pos_err_max_m <= 0.002 && e.ang_err_max_deg <= 0.1);
+    // Regression guards at about 2x today's figures (0.034 mm, 0.031 deg).
+    assert!(e.pos_err_max_m <= 0.00007 && e.ang_err_max_deg <= 0.06);
     assert_eq!(r.overall.images_measured, 6);
     let empty = r.images.iter().find(|i| i.image == "empty").unwrap();
     assert_eq!(empty.note.as_deref(), Some("sheet not found"));
@@ -88,12 +103,14 @@ fn sheet_check_at_4k_across_the_field() {
                 worst_deg.max(omnitrack::model::trajectory::wrap_deg(m.yaw_deg - t.yaw_deg).abs());
         }
     }
-    eprintln!(
-        "markers against the truth: {:.3} mm, {:.4} deg",
-        worst_m * 1e3,
-        worst_deg
+    common::figure(
+        "accuracy",
+        "sheet markers against the truth",
+        "4K, 6 placements",
+        &format!("{:.3} mm, {:.4} deg max", worst_m * 1e3, worst_deg),
     );
-    assert!(worst_m <= 0.002 && worst_deg <= 0.1);
+    // Regression guards at about 2x today's figures (0.081 mm, 0.029 deg).
+    assert!(worst_m <= 0.00016 && worst_deg <= 0.06);
 
     // The true sheet passes at 3 mm / 0.3 deg; the 1 % scaled print fails.
     assert!(
@@ -103,9 +120,14 @@ fn sheet_check_at_4k_across_the_field() {
             .pass
     );
     let s = check_images(&cam, Some(&ground), &sheet, &scaled_imgs, 0.003, 0.3).unwrap();
-    eprintln!(
-        "1 % scaled sheet: position max {:.2} mm",
-        s.overall.errors.pos_err_max_m * 1e3
+    common::figure(
+        "accuracy",
+        "sheet printed 1 % too large",
+        "4K, tolerance 3 mm / 0.3 deg",
+        &format!(
+            "position max {:.2} mm: fails (the true sheet passes)",
+            s.overall.errors.pos_err_max_m * 1e3
+        ),
     );
     assert!(!s.overall.pass, "a 1 % scaled print must fail");
 
@@ -267,7 +289,16 @@ fn floor_frame_from_a_board_lying_on_the_floor() {
         - (truth.camera_centre_m() - nalgebra::Vector3::new(x0, y0, 0.0)))
     .norm();
     let rot_err = (g.r_floor_to_camera - truth.r_floor_to_camera).abs().max();
-    eprintln!("floor frame from a board: camera centre off by {:.2} mm, rotation by {rot_err:.2e}, reprojection {:.3} px", centre_err * 1e3, g.reprojection_px);
+    common::figure(
+        "accuracy",
+        "floor frame from a 0.54 m board instead of the sheet",
+        "1920 x 1080",
+        &format!(
+            "camera centre {:.1} mm off, rotation {rot_err:.2e}, reprojection {:.3} px: prefer the sheet",
+            centre_err * 1e3,
+            g.reprojection_px
+        ),
+    );
     // A 0.54 m board seen face on from 4 m pins its tilt only to a few tenths of a degree
     // (0.05 px of corner noise over 200 px), which moves the camera centre by centimetres;
     // the larger A0 sheet with edge-fitted corners does 10x better (see the 4K test).

@@ -88,12 +88,17 @@ impl Figures {
 
     /// Prints the FIGURE line: the measurement, then what the geometry predicts.
     fn print(&self, case: &str, setting: &str) {
-        eprintln!(
-            "FIGURE\terror sources\t{case}\t{setting}\t{} (geometry predicts {:.3} / {:.3} mm, {:.4} deg)",
-            self.measured(),
-            self.pred_p_rms_mm,
-            self.pred_p_worst_mm,
-            self.pred_phi_rms_deg
+        common::figure(
+            "error sources",
+            case,
+            setting,
+            &format!(
+                "{} (geometry predicts {:.3} / {:.3} mm, {:.4} deg)",
+                self.measured(),
+                self.pred_p_rms_mm,
+                self.pred_p_worst_mm,
+                self.pred_phi_rms_deg
+            ),
         );
         eprintln!(
             "  {case}: measured - predicted {:.3} mm, {:.4} deg RMS",
@@ -410,10 +415,14 @@ fn reference_and_sheet_printed_0_5_percent_too_large() {
             (0.0, 0.0)
         };
         let case = format!("A0 sheet printed 0.5 % too large: check, {name}");
-        eprintln!(
-            "FIGURE\terror sources\t{case}\t4K, 6 placements across the field\t\
-             position max {max_mm:.3} mm, RMS {rms_mm:.3} mm; orientation max {ang:.4} deg \
-             (geometry predicts {pm:.3} / {pr:.3} mm, 0 deg)"
+        common::figure(
+            "error sources",
+            &case,
+            "4K, 6 placements across the field",
+            &format!(
+                "position max {max_mm:.3} mm, RMS {rms_mm:.3} mm; orientation max {ang:.4} deg \
+                 (geometry predicts {pm:.3} / {pr:.3} mm, 0 deg)"
+            ),
         );
         if what == "true" {
             // Measured 2.009 mm max, 1.741 mm RMS, 0.026 deg: the check sees the print's

@@ -115,6 +115,13 @@ fn fisheye_ground_check_and_track() {
     }
     let n = samples.len() as f64;
     let (pos_mm, phi_deg) = ((se / n).sqrt() * 1e3, (sa / n).sqrt());
-    eprintln!("fisheye track: P {pos_mm:.3} mm RMS, phi {phi_deg:.4} deg RMS");
+    common::figure(
+        "accuracy",
+        "fisheye lens end to end: floor frame, check, track",
+        "1080p, fisheye k1 = 0.08, floor frame from the sheet",
+        &format!(
+            "track P {pos_mm:.3} mm, phi {phi_deg:.4} deg RMS (camera centre {cc_mm:.2} mm off)"
+        ),
+    );
     assert!(pos_mm < 0.3 && phi_deg < 0.04);
 }

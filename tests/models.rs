@@ -1,5 +1,6 @@
 //! The other lens models and undistortion, against rendered ground truth.
 
+mod common;
 use nalgebra::Point3;
 use omnitrack::calib::{self, CalibOptions, View};
 use omnitrack::model::camera::{Camera, LensModel};
@@ -52,21 +53,28 @@ fn fisheye_and_rational_models_recover_their_cameras() {
         &opts,
     )
     .unwrap();
-    eprintln!(
-        "fisheye: rms {:.3}, fx {:.2} (true {:.2}), k {:?}",
-        cal.report.rms_px, cal.camera.fx, truth.fx, cal.camera.dist
+    let fx_err_pct = 100.0 * (cal.camera.fx / truth.fx - 1.0);
+    common::figure(
+        "calibration",
+        "fisheye model, 24 rendered views",
+        "1280 x 720",
+        &format!(
+            "fx {fx_err_pct:+.3} %, k1 {:.4} (true 0.08), RMS {:.3} px",
+            cal.camera.dist[0], cal.report.rms_px
+        ),
     );
     assert_eq!(cal.camera.model, LensModel::Fisheye);
+    // Regression guards at about 2x today's figures (fx 0.044 %, k1 0.0015 off, 0.056 px).
     assert!(
-        (cal.camera.fx / truth.fx - 1.0).abs() < 0.005
-            && (cal.camera.fy / truth.fy - 1.0).abs() < 0.005
+        fx_err_pct.abs() < 0.1 && (cal.camera.fy / truth.fy - 1.0).abs() < 0.001,
+        "fx {fx_err_pct} %"
     );
     assert!(
-        (cal.camera.dist[0] - 0.08).abs() < 0.02,
+        (cal.camera.dist[0] - 0.08).abs() < 0.004,
         "k1 {}",
         cal.camera.dist[0]
     );
-    assert!(cal.report.rms_px < 0.2);
+    assert!(cal.report.rms_px < 0.12);
 
     // The rational model on the standard lens: same camera, 8 coefficients.
     let stand = StandConfig::default().at_resolution(1280, 720);
@@ -83,13 +91,17 @@ fn fisheye_and_rational_models_recover_their_cameras() {
         &opts,
     )
     .unwrap();
-    eprintln!(
-        "rational: rms {:.3}, fx {:.2} (true {:.2})",
-        cal.report.rms_px, cal.camera.fx, stand.fx
+    let fx_err_pct = 100.0 * (cal.camera.fx / stand.fx - 1.0);
+    common::figure(
+        "calibration",
+        "rational model, 24 rendered views",
+        "1280 x 720",
+        &format!("fx {fx_err_pct:+.3} %, RMS {:.3} px", cal.report.rms_px),
     );
     assert_eq!(cal.camera.dist.len(), 8);
-    assert!((cal.camera.fx / stand.fx - 1.0).abs() < 0.005);
-    assert!(cal.report.rms_px < 0.2);
+    // Regression guards at about 2x today's figures (fx 0.134 %, 0.064 px).
+    assert!(fx_err_pct.abs() < 0.3, "fx {fx_err_pct} %");
+    assert!(cal.report.rms_px < 0.13);
 }
 
 /// The stand seen through a fisheye camera (rendering takes any camera model).
@@ -165,7 +177,12 @@ fn undistorted_image_is_a_pinhole_image() {
         se += (c.0 as f64 - u).powi(2) + (c.1 as f64 - v).powi(2);
     }
     let rms = (se / view.ids.len() as f64).sqrt();
-    eprintln!("undistorted corners vs pinhole projection: {rms:.3} px RMS");
+    common::figure(
+        "calibration",
+        "undistorted image against a pinhole projection (ChArUco corners)",
+        "1280 x 720",
+        &format!("{rms:.3} px RMS"),
+    );
     assert!(rms < 0.15, "{rms}");
 
     // The command: images and videos, same size out.

@@ -1,6 +1,7 @@
 //! The simulated stand itself: rendered points land where the camera model projects them,
 //! and the same seed gives the same bytes.
 
+mod common;
 use nalgebra::{Point3, Vector3};
 use omnitrack::model::targets::board::Board;
 use omnitrack::sim::dataset::{simulate, SimConfig};
@@ -100,11 +101,16 @@ fn rendered_corners_are_where_the_camera_projects_them() {
         errs.iter().map(|e| e.0).sum::<f64>() / n,
         errs.iter().map(|e| e.1).sum::<f64>() / n,
     );
-    eprintln!(
-        "{} corners: RMS {rms:.4} px, mean ({:.4}, {:.4}) px",
-        errs.len(),
-        bias.0,
-        bias.1
+    common::figure(
+        "simulator",
+        "rendered corners against the camera's projection (cornerSubPix)",
+        "sharp render",
+        &format!(
+            "{} corners: RMS {rms:.4} px, mean ({:.4}, {:.4}) px",
+            errs.len(),
+            bias.0,
+            bias.1
+        ),
     );
     assert!(
         rms < 0.05,
@@ -140,7 +146,12 @@ fn charuco_corners_of_a_rendered_board_are_within_a_tenth_of_a_pixel() {
         }
     }
     let rms = (se / n as f64).sqrt();
-    eprintln!("{n} ChArUco corners with sensor noise: RMS {rms:.4} px");
+    common::figure(
+        "simulator",
+        "ChArUco corners of a rendered board (omnitrack's detection)",
+        "with sensor noise",
+        &format!("{n} corners: RMS {rms:.4} px"),
+    );
     assert!(n > 100 && rms < 0.1);
 }
 

@@ -15,7 +15,7 @@ use std::path::Path;
 use std::sync::Arc;
 
 #[test]
-fn tracks_a_4k_run_to_2_mm_and_a_tenth_of_a_degree() {
+fn tracks_a_4k_run_to_hundredths_of_a_millimetre_and_a_degree() {
     let stand = StandConfig::default();
     let dir = tempfile::tempdir().unwrap();
     let video = dir.path().join("run.mp4");
@@ -32,12 +32,18 @@ fn tracks_a_4k_run_to_2_mm_and_a_tenth_of_a_degree() {
     assert_eq!(report.frames, 30);
     assert_eq!(report.measured, 30, "gaps: {:?}", report.gaps);
     let (pos_rms_mm, phi_rms_deg, worst_mm) = errors(&samples, &truth);
-    eprintln!(
-        "4K: P {pos_rms_mm:.3} mm RMS (worst {worst_mm:.3} mm), phi {phi_rms_deg:.4} deg RMS"
+    figure(
+        "accuracy",
+        "P and phi, tracking a run (image-processing floor)",
+        "4K, true camera and floor frame, 30 frames",
+        &format!("P {pos_rms_mm:.3} mm RMS (worst {worst_mm:.3} mm), phi {phi_rms_deg:.4} deg RMS"),
     );
-    assert!(pos_rms_mm < 2.0 && phi_rms_deg < 0.1);
-    // No false detection: every measured frame is where the robot really is.
-    assert!(worst_mm < 5.0, "worst position error {worst_mm} mm");
+    // Regression guards at about 2x today's figures (0.014 mm, worst 0.032 mm, 0.0126 deg).
+    assert!(
+        pos_rms_mm < 0.03 && phi_rms_deg < 0.025,
+        "{pos_rms_mm} mm, {phi_rms_deg} deg"
+    );
+    assert!(worst_mm < 0.07, "worst position error {worst_mm} mm");
 }
 
 /// Position (mm) and heading (deg) RMS errors and the worst position error (mm) of
@@ -67,7 +73,14 @@ fn motion_blur_is_measured_at_mid_exposure_or_not_at_all() {
     stand.sensor.exposure_s = 1.0 / 30.0;
     let dir = tempfile::tempdir().unwrap();
     let frames = 8;
-    for (speed_m_s, min_measured) in [(0.25, frames), (0.5, frames / 2), (1.0, 0)] {
+    // (speed, frames that must be measured, P RMS bound mm, worst P bound mm, phi RMS bound
+    // deg): about 2x today's figures (0.25 m/s: 0.030 / 0.058 mm, 0.0196 deg; 0.5 m/s:
+    // 0.065 / 0.097 mm, 0.050 deg; 1 m/s: nothing measured).
+    for (speed_m_s, min_measured, pos_max, worst_max, phi_max) in [
+        (0.25, frames, 0.06, 0.12, 0.04),
+        (0.5, frames, 0.13, 0.2, 0.1),
+        (1.0, 0, 0.0, 0.0, 0.0),
+    ] {
         let truth = straight_run(speed_m_s, 30.0, frames);
         let video = dir.path().join(format!("blur_{speed_m_s}.mp4"));
         render_video(&stand, &truth, &|_, _| vec![], &video);
@@ -83,7 +96,12 @@ fn motion_blur_is_measured_at_mid_exposure_or_not_at_all() {
             // Blurred beyond measurement in every frame: the marker is never trusted.
             Err(e) if min_measured == 0 => {
                 let msg = e.to_string();
-                eprintln!("motion blur at {speed_m_s} m/s, exposure 1/30 s: {msg}");
+                figure(
+                    "accuracy",
+                    "P and phi with motion blur, shutter open the whole frame (1/30 s)",
+                    &format!("4K, {speed_m_s} m/s"),
+                    "no frame measured (the marker's edges are never trusted): gaps, not wrong poses",
+                );
                 assert!(
                     msg.contains("seen in") && msg.contains("never measured"),
                     "{msg}"
@@ -93,14 +111,22 @@ fn motion_blur_is_measured_at_mid_exposure_or_not_at_all() {
             Err(e) => panic!("{e:#}"),
         };
         let (pos_mm, phi_deg, worst_mm) = errors(&samples, &truth);
-        eprintln!(
-            "motion blur at {speed_m_s} m/s, exposure 1/30 s: {}/{} frames, P {pos_mm:.3} mm RMS (worst {worst_mm:.3}), phi {phi_deg:.4} deg RMS",
-            report.measured, report.frames
+        figure(
+            "accuracy",
+            "P and phi with motion blur, shutter open the whole frame (1/30 s)",
+            &format!("4K, {speed_m_s} m/s"),
+            &format!(
+                "{}/{} frames, P {pos_mm:.3} mm RMS (worst {worst_mm:.3}), phi {phi_deg:.4} deg RMS",
+                report.measured, report.frames
+            ),
         );
         assert!(report.measured >= min_measured, "gaps: {:?}", report.gaps);
-        // What is measured is right: mid-exposure pose to the accuracy targets.
-        assert!(pos_mm < 2.0 && phi_deg < 0.1, "{pos_mm} mm, {phi_deg} deg");
-        assert!(worst_mm < 2.0, "worst {worst_mm} mm");
+        // What is measured is right: the mid-exposure pose.
+        assert!(
+            pos_mm < pos_max && phi_deg < phi_max,
+            "{pos_mm} mm, {phi_deg} deg"
+        );
+        assert!(worst_mm < worst_max, "worst {worst_mm} mm");
     }
 }
 
@@ -180,14 +206,21 @@ fn plane_constrained_fit_beats_solvepnp() {
         pnp_tilt = pnp_tilt.max(b.tilt_deg);
     }
     let r = |s: f64| (s / n as f64).sqrt();
-    eprintln!(
-        "plane-constrained: {:.3} mm, {:.4} deg; solvePnP IPPE_SQUARE: {:.3} mm, {:.4} deg, tilt up to {:.2} deg",
-        r(plane_pos) * 1000.0,
-        r(plane_yaw),
-        r(pnp_pos) * 1000.0,
-        r(pnp_yaw),
-        pnp_tilt
+    figure(
+        "accuracy",
+        "plane-constrained pose vs solvePnP on the same corners",
+        "1080p stills across the field",
+        &format!(
+            "plane-constrained {:.3} mm, {:.4} deg RMS; solvePnP IPPE_SQUARE {:.3} mm, {:.4} deg RMS, tilt up to {:.2} deg",
+            r(plane_pos) * 1000.0,
+            r(plane_yaw),
+            r(pnp_pos) * 1000.0,
+            r(pnp_yaw),
+            pnp_tilt
+        ),
     );
+    // Regression guard at about 2x today's plane-constrained figures (0.034 mm, 0.019 deg).
+    assert!(r(plane_pos) < 0.00007 && r(plane_yaw) < 0.04);
     assert!(
         r(plane_pos) < r(pnp_pos),
         "position: plane {} vs PnP {}",
