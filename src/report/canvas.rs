@@ -465,97 +465,7 @@ impl Canvas {
             );
         }
         for item in self.items.iter().filter(|i| i.is_finite()) {
-            match item {
-                Item::Polygon {
-                    rings,
-                    fill,
-                    stroke,
-                } => {
-                    let mut d = String::new();
-                    for r in rings.iter().filter(|r| r.len() >= 2) {
-                        for (i, p) in r.iter().enumerate() {
-                            let _ = write!(
-                                d,
-                                "{}{} {} ",
-                                if i == 0 { "M" } else { "L" },
-                                num(p.0),
-                                num(p.1)
-                            );
-                        }
-                        d.push_str("Z ");
-                    }
-                    if d.is_empty() {
-                        continue;
-                    }
-                    let _ = writeln!(
-                        s,
-                        r#"<path d="{}" fill="{}" fill-rule="evenodd"{}/>"#,
-                        d.trim_end(),
-                        fill.map_or("none".to_string(), |f| f.hex()),
-                        svg_stroke(stroke)
-                    );
-                }
-                Item::Polyline { points, stroke } => {
-                    if points.len() < 2 {
-                        continue;
-                    }
-                    let pts: Vec<String> = points
-                        .iter()
-                        .map(|p| format!("{},{}", num(p.0), num(p.1)))
-                        .collect();
-                    let _ = writeln!(
-                        s,
-                        r#"<polyline points="{}" fill="none"{}/>"#,
-                        pts.join(" "),
-                        svg_stroke(&Some(*stroke))
-                    );
-                }
-                Item::Circle {
-                    centre,
-                    radius,
-                    fill,
-                    stroke,
-                } => {
-                    let _ = writeln!(
-                        s,
-                        r#"<circle cx="{}" cy="{}" r="{}" fill="{}"{}/>"#,
-                        num(centre.0),
-                        num(centre.1),
-                        num(radius.abs()),
-                        fill.map_or("none".to_string(), |f| f.hex()),
-                        svg_stroke(stroke)
-                    );
-                }
-                Item::Text(t) => {
-                    let anchor = match t.anchor {
-                        Anchor::Start => "start",
-                        Anchor::Middle => "middle",
-                        Anchor::End => "end",
-                    };
-                    let rot = if t.rotation_deg != 0.0 {
-                        format!(
-                            r#" transform="rotate({} {} {})""#,
-                            num(-t.rotation_deg),
-                            num(t.pos.0),
-                            num(t.pos.1)
-                        )
-                    } else {
-                        String::new()
-                    };
-                    let _ = writeln!(
-                        s,
-                        r#"<text x="{}" y="{}" font-family="{}" font-size="{}" text-anchor="{}" fill="{}"{}>{}</text>"#,
-                        num(t.pos.0),
-                        num(t.pos.1),
-                        SVG_FONT_FAMILY,
-                        num(t.size),
-                        anchor,
-                        t.colour.hex(),
-                        rot,
-                        xml_escape(&t.text)
-                    );
-                }
-            }
+            svg_item(&mut s, item);
         }
         s.push_str("</svg>\n");
         s
@@ -749,6 +659,101 @@ impl Canvas {
                 "{}: unsupported output format `.{other}`; use .svg, .png or .pdf",
                 path.display()
             ),
+        }
+    }
+}
+
+/// Appends one item's SVG element to `s` (empty paths and polylines are left out).
+fn svg_item(s: &mut String, item: &Item) {
+    match item {
+        Item::Polygon {
+            rings,
+            fill,
+            stroke,
+        } => {
+            let mut d = String::new();
+            for r in rings.iter().filter(|r| r.len() >= 2) {
+                for (i, p) in r.iter().enumerate() {
+                    let _ = write!(
+                        d,
+                        "{}{} {} ",
+                        if i == 0 { "M" } else { "L" },
+                        num(p.0),
+                        num(p.1)
+                    );
+                }
+                d.push_str("Z ");
+            }
+            if d.is_empty() {
+                return;
+            }
+            let _ = writeln!(
+                s,
+                r#"<path d="{}" fill="{}" fill-rule="evenodd"{}/>"#,
+                d.trim_end(),
+                fill.map_or("none".to_string(), |f| f.hex()),
+                svg_stroke(stroke)
+            );
+        }
+        Item::Polyline { points, stroke } => {
+            if points.len() < 2 {
+                return;
+            }
+            let pts: Vec<String> = points
+                .iter()
+                .map(|p| format!("{},{}", num(p.0), num(p.1)))
+                .collect();
+            let _ = writeln!(
+                s,
+                r#"<polyline points="{}" fill="none"{}/>"#,
+                pts.join(" "),
+                svg_stroke(&Some(*stroke))
+            );
+        }
+        Item::Circle {
+            centre,
+            radius,
+            fill,
+            stroke,
+        } => {
+            let _ = writeln!(
+                s,
+                r#"<circle cx="{}" cy="{}" r="{}" fill="{}"{}/>"#,
+                num(centre.0),
+                num(centre.1),
+                num(radius.abs()),
+                fill.map_or("none".to_string(), |f| f.hex()),
+                svg_stroke(stroke)
+            );
+        }
+        Item::Text(t) => {
+            let anchor = match t.anchor {
+                Anchor::Start => "start",
+                Anchor::Middle => "middle",
+                Anchor::End => "end",
+            };
+            let rot = if t.rotation_deg != 0.0 {
+                format!(
+                    r#" transform="rotate({} {} {})""#,
+                    num(-t.rotation_deg),
+                    num(t.pos.0),
+                    num(t.pos.1)
+                )
+            } else {
+                String::new()
+            };
+            let _ = writeln!(
+                s,
+                r#"<text x="{}" y="{}" font-family="{}" font-size="{}" text-anchor="{}" fill="{}"{}>{}</text>"#,
+                num(t.pos.0),
+                num(t.pos.1),
+                SVG_FONT_FAMILY,
+                num(t.size),
+                anchor,
+                t.colour.hex(),
+                rot,
+                xml_escape(&t.text)
+            );
         }
     }
 }
