@@ -5,6 +5,7 @@
 //! 2 error.
 
 use crate::calib::{self, CalibOptions};
+use crate::io::outputs::{check_outputs, OutKind, Output, DRAWING_FORMATS};
 use crate::model::camera::{Camera, LensModel};
 use crate::model::kinematics;
 use crate::model::targets::board::{Board, BoardSpec};
@@ -12,7 +13,7 @@ use crate::report::canvas::WriteOptions;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use opencv::prelude::*;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// What a command's run amounts to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -45,6 +46,11 @@ pub struct BoardArgs {
 
 /// Writes a printable board.
 pub fn run_board(a: &BoardArgs) -> Result<Outcome> {
+    check_outputs(
+        &[("--board", &a.board)],
+        &[out("--out", &a.out, OutKind::FileAs(DRAWING_FORMATS))],
+    )?;
+    in_range("--margin-mm", a.margin_mm, 0.0, 1000.0, "mm")?;
     let board = Board::load(&a.board)?;
     if !(a.dpi.is_finite() && a.dpi > 0.0) {
         bail!("--dpi must be positive, got {}", a.dpi);
@@ -119,6 +125,11 @@ pub struct CalibrateArgs {
 
 /// Calibrates the camera.
 pub fn run_calibrate(a: &CalibrateArgs) -> Result<Outcome> {
+    let mut inputs: Vec<(&str, &Path)> = vec![("--board", &a.board)];
+    inputs.extend(a.inputs.iter().map(|p| ("input", p.as_path())));
+    let mut outputs = vec![out("--out", &a.out, OutKind::File)];
+    outputs.extend(given(&[("--report", &a.report, OutKind::File)]));
+    check_outputs(&inputs, &outputs)?;
     let spec = BoardSpec::load(&a.board)?;
     if a.every == 0 || a.max_views == 0 {
         bail!("--every and --max-views must be at least 1");
@@ -202,13 +213,48 @@ pub struct UndistortArgs {
 
 /// Undistorts images and videos.
 pub fn run_undistort(a: &UndistortArgs) -> Result<Outcome> {
+    check_outputs(
+        &[("--camera", &a.camera)],
+        &[out("--out", &a.out, OutKind::Dir)],
+    )?;
     let cam = Camera::load(&a.camera)?;
     let inputs = crate::io::media::collect_inputs(&a.inputs)?;
+    undistort_targets_are_new(&inputs, &a.out)?;
+    in_range("--alpha", a.alpha, 0.0, 1.0, "")?;
     let written = crate::calib::undistort::undistort_inputs(&cam, &inputs, &a.out, a.alpha)?;
     for w in &written {
         println!("wrote {}", w.display());
     }
     Ok(Outcome::Ok)
+}
+
+/// Each undistorted copy is written as `<out>/<file name>`: none may be an input, and no
+/// two inputs may share a file name (the second would replace the first).
+fn undistort_targets_are_new(inputs: &[crate::io::media::Input], out_dir: &Path) -> Result<()> {
+    let paths: Vec<&Path> = inputs
+        .iter()
+        .map(|i| match i {
+            crate::io::media::Input::Image(p) | crate::io::media::Input::Video(p) => p.as_path(),
+        })
+        .collect();
+    let mut targets: Vec<(PathBuf, &Path)> = Vec::new();
+    for p in &paths {
+        let Some(name) = p.file_name() else { continue };
+        let t = out_dir.join(name);
+        if let Some(q) = paths.iter().find(|q| crate::io::outputs::same_file(&t, q)) {
+            bail!("--out {}: the undistorted copy of {} would replace the input {}; choose another folder", out_dir.display(), p.display(), q.display());
+        }
+        if let Some((_, first)) = targets.iter().find(|(u, _)| *u == t) {
+            bail!(
+                "{} and {} have the same file name: their undistorted copies would both be {}",
+                first.display(),
+                p.display(),
+                t.display()
+            );
+        }
+        targets.push((t, p));
+    }
+    Ok(())
 }
 
 /// `omnitrack kinematics`: drive speeds <-> trajectory angle (paper eq. 2.1-2.6).
@@ -305,6 +351,9 @@ pub struct SimulateArgs {
     /// Simulation settings (sim.toml); defaults when absent.
     #[arg(long)]
     pub config: Option<PathBuf>,
+    /// Replace an earlier simulated dataset in --out (the folder is cleared first).
+    #[arg(long)]
+    pub force: bool,
     /// Seed of all random draws.
     #[arg(long)]
     pub seed: Option<u64>,
@@ -366,7 +415,15 @@ pub fn sim_config(a: &SimulateArgs) -> Result<crate::sim::dataset::SimConfig> {
 
 /// Writes a simulated dataset.
 pub fn run_simulate(a: &SimulateArgs) -> Result<Outcome> {
+    check_outputs(
+        &a.config
+            .iter()
+            .map(|p| ("--config", p.as_path()))
+            .collect::<Vec<_>>(),
+        &[out("--out", &a.out, OutKind::Dir)],
+    )?;
     let cfg = sim_config(a)?;
+    prepare_dataset_dir(&a.out, a.force)?;
     let s = crate::sim::dataset::simulate(&cfg, &a.out, true)?;
     println!(
         "simulated {}x{}: {} calibration images, {} sheet images, {} runs ({} frames) in {:.0} s -> {}",
@@ -380,6 +437,31 @@ pub fn run_simulate(a: &SimulateArgs) -> Result<Outcome> {
         s.dir.display()
     );
     Ok(Outcome::Ok)
+}
+
+/// A dataset goes into an empty folder, so files of an older dataset are never mixed with
+/// the new one; `--force` clears a folder that holds an earlier simulated dataset (one
+/// with sim.toml and runs.toml) first, and nothing else.
+fn prepare_dataset_dir(dir: &Path, force: bool) -> Result<()> {
+    let Ok(mut entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    if entries.next().is_none() {
+        return Ok(());
+    }
+    let is_dataset = dir.join("sim.toml").is_file() && dir.join("runs.toml").is_file();
+    match (force, is_dataset) {
+        (false, _) => bail!(
+            "--out {}: folder is not empty; give an empty or new folder, or --force to replace an earlier dataset there",
+            dir.display()
+        ),
+        (true, false) => bail!(
+            "--out {}: folder is not empty and holds no simulated dataset (sim.toml, runs.toml); refusing to clear it",
+            dir.display()
+        ),
+        (true, true) => std::fs::remove_dir_all(dir)
+            .map_err(|e| anyhow::anyhow!("--out {}: cannot clear the folder: {e}", dir.display())),
+    }
 }
 
 /// `omnitrack ground`: the floor frame from a sheet (or board) lying on the floor.
@@ -408,6 +490,11 @@ pub struct GroundArgs {
 
 /// Finds the floor frame.
 pub fn run_ground(a: &GroundArgs) -> Result<Outcome> {
+    let mut inputs: Vec<(&str, &Path)> = vec![("--camera", &a.camera)];
+    inputs.extend(a.sheet.as_deref().map(|p| ("--sheet", p)));
+    inputs.extend(a.board.as_deref().map(|p| ("--board", p)));
+    inputs.extend(a.images.iter().map(|p| ("image", p.as_path())));
+    check_outputs(&inputs, &[out("--out", &a.out, OutKind::File)])?;
     let cam = Camera::load(&a.camera)?;
     let mut images = Vec::new();
     for p in &a.images {
@@ -494,6 +581,25 @@ pub struct TrackArgs {
 
 /// Tracks one run.
 pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
+    let mut inputs: Vec<(&str, &Path)> = vec![
+        ("--camera", &a.camera),
+        ("--ground", &a.ground),
+        ("--robot", &a.robot),
+    ];
+    inputs.extend(a.input.as_deref().map(|p| ("input", p)));
+    let mut outputs = vec![out("--out", &a.out, OutKind::File)];
+    outputs.extend(given(&[
+        ("--report", &a.report, OutKind::File),
+        ("--tum", &a.tum, OutKind::File),
+        ("--plot", &a.plot, OutKind::FileAs(DRAWING_FORMATS)),
+    ]));
+    check_outputs(&inputs, &outputs)?;
+    if let Some(f) = a.fps {
+        in_range("--fps", f, 1e-3, 1e4, "frames/s")?;
+    }
+    if a.max_frames == Some(0) {
+        bail!("--max-frames must be at least 1");
+    }
     let cam = Camera::load(&a.camera)?;
     let ground = crate::model::frames::Ground::load(&a.ground)?;
     let robot = crate::model::targets::robot::RobotSpec::load(&a.robot)?;
@@ -585,6 +691,10 @@ pub struct SheetArgs {
 
 /// Writes the printable sheet.
 pub fn run_sheet(a: &SheetArgs) -> Result<Outcome> {
+    check_outputs(
+        &[("--sheet", &a.sheet)],
+        &[out("--out", &a.out, OutKind::FileAs(DRAWING_FORMATS))],
+    )?;
     let sheet = crate::model::targets::sheet::SheetSpec::load(&a.sheet)?;
     if !(a.dpi.is_finite() && a.dpi > 0.0) {
         bail!("--dpi must be positive, got {}", a.dpi);
@@ -638,6 +748,16 @@ pub struct CheckArgs {
 
 /// Checks the stand's accuracy.
 pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
+    let mut inputs: Vec<(&str, &Path)> = vec![("--camera", &a.camera), ("--sheet", &a.sheet)];
+    inputs.extend(a.ground.as_deref().map(|p| ("--ground", p)));
+    inputs.extend(a.images.iter().map(|p| ("image", p.as_path())));
+    check_outputs(
+        &inputs,
+        &given(&[
+            ("--json", &a.json, OutKind::File),
+            ("--map", &a.map, OutKind::FileAs(DRAWING_FORMATS)),
+        ]),
+    )?;
     let cam = Camera::load(&a.camera)?;
     let ground = a
         .ground
@@ -657,6 +777,10 @@ pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
             ),
         }
     }
+    in_range("--tol-m", a.tol_m, 0.0, 10.0, "m")?;
+    in_range("--tol-deg", a.tol_deg, 0.0, 180.0, "deg")?;
+    in_range("--field-m (width)", a.field_m.0, 1e-3, 1e3, "m")?;
+    in_range("--field-m (height)", a.field_m.1, 1e-3, 1e3, "m")?;
     let r = crate::check::check_images(&cam, ground.as_ref(), &sheet, &images, a.tol_m, a.tol_deg)?;
     for i in &r.images {
         match &i.note {
@@ -724,14 +848,57 @@ pub struct StatsArgs {
     #[arg(long)]
     pub table2: Option<PathBuf>,
     /// Runs dropped at each end of the drift ranking (the paper: 1).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=1000))]
     pub trim: usize,
     /// Delta degrees of freedom of the variance (1 = sample variance).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=1000))]
     pub ddof: usize,
     /// Where trajectories of video runs are kept (tracked when missing or outdated).
     #[arg(long)]
     pub tracks: Option<PathBuf>,
+}
+
+/// `v` as the value of `flag` if it is finite and within [min, max], else a one-line error.
+fn in_range(flag: &str, v: f64, min: f64, max: f64, unit: &str) -> Result<f64> {
+    if !(v.is_finite() && v >= min && v <= max) {
+        bail!("{flag} must be between {min} and {max} {unit}, got {v}");
+    }
+    Ok(v)
+}
+
+/// An output for [`check_outputs`].
+fn out<'a>(flag: &'a str, path: &'a Path, kind: OutKind) -> Output<'a> {
+    Output { flag, path, kind }
+}
+
+/// The optional outputs that were given.
+fn given<'a>(list: &[(&'a str, &'a Option<PathBuf>, OutKind)]) -> Vec<Output<'a>> {
+    list.iter()
+        .filter_map(|(flag, p, kind)| p.as_deref().map(|p| out(flag, p, *kind)))
+        .collect()
+}
+
+/// Every file a manifest reads: its own file, the camera, ground and robot files and the
+/// runs.
+fn manifest_inputs(m: &crate::model::manifest::Manifest) -> Vec<(&'static str, &Path)> {
+    let d = &m.defaults;
+    let mut v: Vec<(&'static str, &Path)> = vec![("--runs", m.source.as_path())];
+    for g in &m.groups {
+        for p in [
+            &g.camera, &g.ground, &g.robot, &d.camera, &d.ground, &d.robot,
+        ]
+        .into_iter()
+        .flatten()
+        {
+            v.push(("a file of the manifest", p.as_path()));
+        }
+        v.extend(
+            g.runs
+                .iter()
+                .map(|r| ("a run of the manifest", r.as_path())),
+        );
+    }
+    v
 }
 
 fn print_warnings(w: &[String]) {
@@ -743,6 +910,15 @@ fn print_warnings(w: &[String]) {
 /// Computes the statistics of a manifest.
 pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
     let m = crate::model::manifest::load_manifest(&a.runs)?;
+    let mut outputs = vec![out("--out", &a.out, OutKind::File)];
+    outputs.extend(given(&[
+        ("--json", &a.json, OutKind::File),
+        ("--csv", &a.csv, OutKind::File),
+        ("--latex", &a.latex, OutKind::File),
+        ("--table2", &a.table2, OutKind::File),
+        ("--tracks", &a.tracks, OutKind::Dir),
+    ]));
+    check_outputs(&manifest_inputs(&m), &outputs)?;
     let tracks = a.tracks.clone().unwrap_or_else(|| {
         a.out
             .parent()
@@ -801,10 +977,10 @@ pub struct ProcessArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// Runs dropped at each end of the drift ranking.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=1000))]
     pub trim: usize,
     /// Delta degrees of freedom of the variance.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=1000))]
     pub ddof: usize,
     /// Re-track every video.
     #[arg(long)]
@@ -814,6 +990,7 @@ pub struct ProcessArgs {
 /// Processes a manifest.
 pub fn run_process(a: &ProcessArgs) -> Result<Outcome> {
     let m = crate::model::manifest::load_manifest(&a.runs)?;
+    check_outputs(&manifest_inputs(&m), &[out("--out", &a.out, OutKind::Dir)])?;
     let out = crate::app::process::process(
         &m,
         &crate::app::process::ProcessOptions {

@@ -7,6 +7,7 @@
 //! loading, media input in [`media`], progress bars in [`progress`]); uses nothing of the crate.
 
 pub mod media;
+pub mod outputs;
 pub mod progress;
 
 use anyhow::{Context, Result};

@@ -181,6 +181,12 @@ impl Group {
                 bail!("field `speed_mm_s` = {s} must be positive");
             }
         }
+        if let Some(a) = self.trajectory_angle_deg {
+            // A direction of motion in the body frame: one turn at most.
+            if !(-180.0..=180.0).contains(&a) {
+                bail!("field `trajectory_angle_deg` = {a} must be between -180 and 180 deg");
+            }
+        }
         match self.drives {
             Some(d) => {
                 let v = forward(d);

@@ -1,0 +1,206 @@
+//! Checks of a command's outputs before any work starts: each output's kind (file or
+//! folder) and format (by extension, where the extension chooses the format), its parent
+//! folder, and that no output is the same file as one of the command's inputs or another
+//! of its outputs (same path after resolving links, or the same inode). A clash is an
+//! error naming both flags and the file, so `track --out run.mp4 run.mp4` never turns the
+//! video into a CSV.
+
+use anyhow::{bail, Result};
+use std::path::{Path, PathBuf};
+
+/// What an output must be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutKind {
+    /// A file of any name (the command writes one format).
+    File,
+    /// A file whose extension chooses the format: one of these (lower case, no dot).
+    FileAs(&'static [&'static str]),
+    /// A folder (created when missing).
+    Dir,
+}
+
+/// Plot and printable formats written by the drawing canvas.
+pub const DRAWING_FORMATS: &[&str] = &["svg", "png", "pdf"];
+
+/// One output of a command: the flag that names it, its path, what it must be.
+#[derive(Debug, Clone, Copy)]
+pub struct Output<'a> {
+    /// Command-line flag, e.g. `--out`.
+    pub flag: &'a str,
+    /// The path given.
+    pub path: &'a Path,
+    /// What it must be.
+    pub kind: OutKind,
+}
+
+/// One input of a command: the flag (or "input") and its path.
+pub type Input<'a> = (&'a str, &'a Path);
+
+/// Checks every output against its kind and format, and against every input and every
+/// other output; the error names the flags and the file.
+pub fn check_outputs(inputs: &[Input], outputs: &[Output]) -> Result<()> {
+    for o in outputs {
+        check_kind(o)?;
+    }
+    for (i, o) in outputs.iter().enumerate() {
+        for (flag, p) in inputs {
+            if same_file(o.path, p) {
+                bail!(
+                    "{} {}: is also the input {} {}; refusing to overwrite an input",
+                    o.flag,
+                    o.path.display(),
+                    flag,
+                    p.display()
+                );
+            }
+        }
+        for other in &outputs[..i] {
+            if same_file(o.path, other.path) {
+                bail!(
+                    "{} {} and {} {} are the same file; give each output its own path",
+                    other.flag,
+                    other.path.display(),
+                    o.flag,
+                    o.path.display()
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The output's kind, format and parent folder.
+fn check_kind(o: &Output) -> Result<()> {
+    let shown = o.path.display();
+    match o.kind {
+        OutKind::Dir => {
+            if o.path.exists() && !o.path.is_dir() {
+                bail!("{} {shown}: is a file, not a folder", o.flag);
+            }
+            return Ok(());
+        }
+        OutKind::File | OutKind::FileAs(_) if o.path.is_dir() => {
+            bail!("{} {shown}: is a folder; give a file name", o.flag);
+        }
+        OutKind::FileAs(exts) => {
+            let ext = o
+                .path
+                .extension()
+                .map(|e| e.to_string_lossy().to_lowercase())
+                .unwrap_or_default();
+            if !exts.contains(&ext.as_str()) {
+                bail!(
+                    "{} {shown}: unknown format `.{ext}`; use one of: {}",
+                    o.flag,
+                    exts.iter()
+                        .map(|e| format!(".{e}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                );
+            }
+        }
+        OutKind::File => {}
+    }
+    if let Some(parent) = o.path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        let mut a = Some(parent);
+        while let Some(p) = a {
+            if p.exists() {
+                if !p.is_dir() {
+                    bail!(
+                        "{} {shown}: {} is a file, not a folder",
+                        o.flag,
+                        p.display()
+                    );
+                }
+                break;
+            }
+            a = p.parent();
+        }
+    }
+    Ok(())
+}
+
+/// The path with its folder resolved (links, `..`), for a file that may not exist yet.
+fn resolved(p: &Path) -> PathBuf {
+    if let Ok(c) = p.canonicalize() {
+        return c;
+    }
+    match (p.parent(), p.file_name()) {
+        (Some(dir), Some(name)) => {
+            let dir = if dir.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                dir
+            };
+            dir.canonicalize()
+                .map(|d| d.join(name))
+                .unwrap_or_else(|_| p.to_path_buf())
+        }
+        _ => p.to_path_buf(),
+    }
+}
+
+/// Whether two paths name the same file: same inode when both exist, else the same
+/// resolved path.
+pub fn same_file(a: &Path, b: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let (Ok(ma), Ok(mb)) = (std::fs::metadata(a), std::fs::metadata(b)) {
+            return ma.dev() == mb.dev() && ma.ino() == mb.ino();
+        }
+    }
+    resolved(a) == resolved(b)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn out<'a>(flag: &'a str, path: &'a Path, kind: OutKind) -> Output<'a> {
+        Output { flag, path, kind }
+    }
+
+    #[test]
+    fn clashes_formats_and_kinds_are_refused() {
+        let d = tempfile::tempdir().unwrap();
+        let video = d.path().join("run.mp4");
+        std::fs::write(&video, b"v").unwrap();
+        let link = d.path().join("link.mp4");
+        #[cfg(unix)]
+        std::os::unix::fs::symlink(&video, &link).unwrap();
+        let inputs = [("input", video.as_path())];
+        let e = check_outputs(&inputs, &[out("--out", &video, OutKind::File)]).unwrap_err();
+        assert!(e.to_string().contains("is also the input input"), "{e}");
+        #[cfg(unix)]
+        assert!(check_outputs(&inputs, &[out("--out", &link, OutKind::File)]).is_err());
+        let dotted = d.path().join("sub/../run.mp4");
+        std::fs::create_dir(d.path().join("sub")).unwrap();
+        assert!(check_outputs(&inputs, &[out("--out", &dotted, OutKind::File)]).is_err());
+        let a = d.path().join("c.yaml");
+        let e = check_outputs(
+            &[],
+            &[
+                out("--out", &a, OutKind::File),
+                out("--report", &a, OutKind::File),
+            ],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("are the same file"), "{e}");
+        let gif = d.path().join("p.gif");
+        let e = check_outputs(
+            &[],
+            &[out("--plot", &gif, OutKind::FileAs(DRAWING_FORMATS))],
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("unknown format `.gif`"), "{e}");
+        let e = check_outputs(&[], &[out("--json", d.path(), OutKind::File)]).unwrap_err();
+        assert!(e.to_string().contains("is a folder"), "{e}");
+        let e = check_outputs(&[], &[out("--out", &video, OutKind::Dir)]).unwrap_err();
+        assert!(e.to_string().contains("is a file, not a folder"), "{e}");
+        let under_file = video.join("x.csv");
+        assert!(check_outputs(&[], &[out("--out", &under_file, OutKind::File)]).is_err());
+        let fine = d.path().join("new/run.csv");
+        assert!(check_outputs(&inputs, &[out("--out", &fine, OutKind::File)]).is_ok());
+    }
+}

@@ -1,0 +1,345 @@
+//! What omnitrack guarantees about the user's files, whatever they type: no output
+//! overwrites an input or another output, every output is checked before any work,
+//! out-of-range numbers are refused with a line naming them, and a dataset folder is never
+//! a mixture. Each case drives the binary and checks the exit code, that the message
+//! names the right flag or file, and that no file in the folder changed.
+
+mod common;
+use common::omnitrack;
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+/// Every file under `dir` with its bytes (the folder's state).
+fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    let mut m = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                m.insert(p.clone(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    m
+}
+
+/// A folder with a camera, floor frame, robot, video stand-in and a stats manifest.
+fn workspace() -> tempfile::TempDir {
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let stand = omnitrack::sim::stand::StandConfig::default().at_resolution(640, 360);
+    stand.camera().save(&p.join("c.yaml")).unwrap();
+    stand.true_ground().save(&p.join("g.yaml")).unwrap();
+    std::fs::copy("data/robot.toml", p.join("robot.toml")).unwrap();
+    std::fs::write(
+        p.join("run.mp4"),
+        b"not really a video, but an input all the same",
+    )
+    .unwrap();
+    std::fs::write(p.join("img.png"), b"an image stand-in").unwrap();
+    let mut csv = String::from("frame,time_s,x_p,y_p,phi_deg,residual_mm\n");
+    for k in 0..60 {
+        let x = 0.5 + 0.02 * k.clamp(10, 50) as f64;
+        csv.push_str(&format!("{k},{:.3},{x:.4},1.0,0.0,0.1\n", k as f64 / 10.0));
+    }
+    for k in 1..=3 {
+        std::fs::write(p.join(format!("r{k}.csv")), &csv).unwrap();
+    }
+    std::fs::write(
+        p.join("runs.toml"),
+        "[[group]]\ntrajectory_angle_deg = 0.0\ncorrection = false\nruns = [\"r1.csv\", \"r2.csv\", \"r3.csv\"]\n",
+    )
+    .unwrap();
+    d
+}
+
+/// Runs omnitrack in `dir` and checks: exit code 2, a one-line message containing every
+/// one of `needles`, and no file of the folder changed or added.
+fn refused(dir: &Path, args: &[&str], needles: &[&str]) {
+    let before = snapshot(dir);
+    let args: Vec<String> = args
+        .iter()
+        .map(|a| {
+            if a.starts_with('-') || a.contains('=') || a.starts_with("calib/") {
+                a.to_string()
+            } else {
+                let p = dir.join(a);
+                if p.exists() || a.contains('.') || a.ends_with('/') {
+                    p.to_string_lossy().into_owned()
+                } else {
+                    a.to_string()
+                }
+            }
+        })
+        .collect();
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, _, err) = omnitrack(&argv);
+    assert_eq!(code, 2, "{argv:?}: {err}");
+    let first = err.lines().next().unwrap_or("");
+    for n in needles {
+        assert!(first.contains(n), "{argv:?}: `{n}` not in: {err}");
+    }
+    assert_eq!(snapshot(dir), before, "{argv:?} changed the folder");
+}
+
+#[test]
+fn an_output_never_overwrites_an_input_or_another_output() {
+    let w = workspace();
+    let d = w.path();
+    let base = [
+        "--camera",
+        "c.yaml",
+        "--ground",
+        "g.yaml",
+        "--robot",
+        "robot.toml",
+    ];
+    let mut track = vec!["track"];
+    track.extend(base);
+    let cases: Vec<(Vec<&str>, Vec<&str>)> = vec![
+        (
+            [track.clone(), vec!["--out", "run.mp4", "run.mp4"]].concat(),
+            vec!["--out", "run.mp4", "is also the input"],
+        ),
+        (
+            [track.clone(), vec!["--out", "g.yaml", "run.mp4"]].concat(),
+            vec!["--out", "g.yaml", "--ground"],
+        ),
+        (
+            [
+                track.clone(),
+                vec!["--out", "a.csv", "--report", "a.csv", "run.mp4"],
+            ]
+            .concat(),
+            vec!["--out", "--report", "same file"],
+        ),
+        (
+            vec!["stats", "--runs", "runs.toml", "--out", "runs.toml"],
+            vec!["--out", "runs.toml", "--runs"],
+        ),
+        (
+            vec![
+                "stats",
+                "--runs",
+                "runs.toml",
+                "--out",
+                "t.md",
+                "--csv",
+                "r2.csv",
+            ],
+            vec!["--csv", "r2.csv", "a run of the manifest"],
+        ),
+        (
+            vec![
+                "ground",
+                "--camera",
+                "c.yaml",
+                "--sheet",
+                "calib/a0_sheet.toml",
+                "--out",
+                "c.yaml",
+                "img.png",
+            ],
+            vec!["--out", "c.yaml", "--camera"],
+        ),
+        (
+            vec![
+                "calibrate",
+                "--board",
+                "calib/board.toml",
+                "--out",
+                "x.yaml",
+                "--report",
+                "x.yaml",
+                "img.png",
+            ],
+            vec!["--out", "--report", "same file"],
+        ),
+    ];
+    for (args, needles) in cases {
+        refused(d, &args, &needles);
+    }
+    // Through a link, too.
+    #[cfg(unix)]
+    {
+        std::os::unix::fs::symlink(d.join("run.mp4"), d.join("link.csv")).unwrap();
+        refused(
+            d,
+            &[track.clone(), vec!["--out", "link.csv", "run.mp4"]].concat(),
+            &["--out", "is also the input"],
+        );
+    }
+}
+
+#[test]
+fn every_output_is_checked_before_any_work() {
+    let w = workspace();
+    let d = w.path();
+    std::fs::create_dir(d.join("adir")).unwrap();
+    let base = [
+        "--camera",
+        "c.yaml",
+        "--ground",
+        "g.yaml",
+        "--robot",
+        "robot.toml",
+    ];
+    let mut track = vec!["track"];
+    track.extend(base);
+    refused(
+        d,
+        &[
+            track.clone(),
+            vec!["--out", "o.csv", "--plot", "x.gif", "run.mp4"],
+        ]
+        .concat(),
+        &["--plot", "x.gif", "unknown format `.gif`"],
+    );
+    refused(
+        d,
+        &[
+            track.clone(),
+            vec!["--out", "o.csv", "--report", "adir", "run.mp4"],
+        ]
+        .concat(),
+        &["--report", "is a folder"],
+    );
+    refused(
+        d,
+        &[
+            "check",
+            "--camera",
+            "c.yaml",
+            "--ground",
+            "g.yaml",
+            "--sheet",
+            "calib/a0_sheet.toml",
+            "--map",
+            "m.txt",
+            "img.png",
+        ],
+        &["--map", "m.txt", "unknown format"],
+    );
+    refused(
+        d,
+        &["process", "--runs", "runs.toml", "--out", "r1.csv"],
+        &["--out", "is a file, not a folder"],
+    );
+    refused(
+        d,
+        &["stats", "--runs", "runs.toml", "--out", "run.mp4/t.md"],
+        &["--out", "is a file, not a folder"],
+    );
+}
+
+#[test]
+fn out_of_range_numbers_are_refused_with_their_name() {
+    let w = workspace();
+    let d = w.path();
+    refused(
+        d,
+        &[
+            "stats",
+            "--runs",
+            "runs.toml",
+            "--out",
+            "t.md",
+            "--trim",
+            "9223372036854775808",
+        ],
+        &["--trim"],
+    );
+    refused(
+        d,
+        &[
+            "stats",
+            "--runs",
+            "runs.toml",
+            "--out",
+            "t.md",
+            "--ddof",
+            "18446744073709551615",
+        ],
+        &["--ddof"],
+    );
+    refused(
+        d,
+        &[
+            "track",
+            "--camera",
+            "c.yaml",
+            "--ground",
+            "g.yaml",
+            "--robot",
+            "robot.toml",
+            "--out",
+            "o.csv",
+            "--fps",
+            "0",
+            "run.mp4",
+        ],
+        &["--fps must be between"],
+    );
+    refused(
+        d,
+        &[
+            "board",
+            "--board",
+            "calib/board.toml",
+            "--out",
+            "b.svg",
+            "--margin-mm=-50",
+        ],
+        &["--margin-mm must be between"],
+    );
+    refused(
+        d,
+        &["kinematics", "--angle", "NaN"],
+        &["--angle must be a finite angle"],
+    );
+    std::fs::write(
+        d.join("bad.toml"),
+        "[[group]]\ntrajectory_angle_deg = 1000.0\ncorrection = false\nruns = [\"r1.csv\", \"r2.csv\", \"r3.csv\"]\n",
+    )
+    .unwrap();
+    refused(
+        d,
+        &["stats", "--runs", "bad.toml", "--out", "t.md"],
+        &["trajectory_angle_deg", "1000"],
+    );
+}
+
+#[test]
+fn a_dataset_folder_is_never_a_mixture() {
+    let w = workspace();
+    let d = w.path();
+    let args = |force: bool| {
+        let mut v = vec![
+            "simulate",
+            "--out",
+            "",
+            "--resolution",
+            "320x180",
+            "--runs-per-group",
+            "1",
+        ];
+        if force {
+            v.push("--force");
+        }
+        v
+    };
+    // A folder with other files: refused, with or without --force, and left as it was.
+    let s = d.to_string_lossy().into_owned();
+    for force in [false, true] {
+        let mut a = args(force);
+        a[2] = &s;
+        let before = snapshot(d);
+        let (code, _, err) = omnitrack(&a);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("folder is not empty"), "{err}");
+        assert_eq!(snapshot(d), before);
+    }
+}
