@@ -343,3 +343,70 @@ fn a_dataset_folder_is_never_a_mixture() {
         assert_eq!(snapshot(d), before);
     }
 }
+
+#[test]
+fn physically_impossible_rows_are_named_and_dropped() {
+    let w = workspace();
+    let d = w.path();
+    let s = |p: &str| d.join(p).to_string_lossy().into_owned();
+    let json = |name: &str| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join(name)).unwrap()).unwrap()
+    };
+    let (code, _, err) = omnitrack(&[
+        "stats",
+        "--runs",
+        &s("runs.toml"),
+        "--trim",
+        "0",
+        "--out",
+        &s("clean.md"),
+        "--json",
+        &s("clean.json"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // One row 100 m away: dropped with a warning naming the file and line; the figures are
+    // those of the clean run.
+    let csv = std::fs::read_to_string(d.join("r2.csv")).unwrap();
+    let mut rows: Vec<&str> = csv.lines().collect();
+    rows[31] = "30,3.000,100.0,1.0,0.0,0.1";
+    std::fs::write(d.join("r2.csv"), rows.join("\n") + "\n").unwrap();
+    let (code, _, err) = omnitrack(&[
+        "stats",
+        "--runs",
+        &s("runs.toml"),
+        "--trim",
+        "0",
+        "--out",
+        &s("wild.md"),
+        "--json",
+        &s("wild.json"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("r2.csv: line 32:") && err.contains("row dropped as an outlier"),
+        "{err}"
+    );
+    let (a, b) = (json("clean.json"), json("wild.json"));
+    let path = |v: &serde_json::Value| v["groups"][0]["per_run"][1]["path_length_m"].as_f64();
+    assert!(path(&a).is_some(), "{a}");
+    assert!(
+        (path(&a).unwrap() - path(&b).unwrap()).abs() < 0.02,
+        "{a} {b}"
+    );
+    // Time running backwards is an error naming the line and field.
+    rows[31] = "30,0.500,1.1,1.0,0.0,0.1";
+    std::fs::write(d.join("r2.csv"), rows.join("\n") + "\n").unwrap();
+    refused(
+        d,
+        &[
+            "stats",
+            "--runs",
+            "runs.toml",
+            "--trim",
+            "0",
+            "--out",
+            "t.md",
+        ],
+        &["r2.csv", "line 32", "time_s", "does not increase"],
+    );
+}

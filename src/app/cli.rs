@@ -856,6 +856,9 @@ pub struct StatsArgs {
     /// Where trajectories of video runs are kept (tracked when missing or outdated).
     #[arg(long)]
     pub tracks: Option<PathBuf>,
+    /// Fastest plausible speed of P (m/s): faster steps between rows are outliers.
+    #[arg(long, default_value_t = crate::model::targets::robot::DEFAULT_MAX_SPEED_M_S)]
+    pub max_speed: f64,
 }
 
 /// `v` as the value of `flag` if it is finite and within [min, max], else a one-line error.
@@ -919,6 +922,7 @@ pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
         ("--tracks", &a.tracks, OutKind::Dir),
     ]));
     check_outputs(&manifest_inputs(&m), &outputs)?;
+    in_range("--max-speed", a.max_speed, 1e-3, 100.0, "m/s")?;
     let tracks = a.tracks.clone().unwrap_or_else(|| {
         a.out
             .parent()
@@ -933,6 +937,7 @@ pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
             tracks_dir: tracks,
             force: false,
             progress: true,
+            max_speed_m_s: a.max_speed,
         },
     )?;
     print_warnings(&out.warnings);
@@ -985,12 +990,16 @@ pub struct ProcessArgs {
     /// Re-track every video.
     #[arg(long)]
     pub force: bool,
+    /// Fastest plausible speed of P (m/s): faster steps between rows are outliers.
+    #[arg(long, default_value_t = crate::model::targets::robot::DEFAULT_MAX_SPEED_M_S)]
+    pub max_speed: f64,
 }
 
 /// Processes a manifest.
 pub fn run_process(a: &ProcessArgs) -> Result<Outcome> {
     let m = crate::model::manifest::load_manifest(&a.runs)?;
     check_outputs(&manifest_inputs(&m), &[out("--out", &a.out, OutKind::Dir)])?;
+    in_range("--max-speed", a.max_speed, 1e-3, 100.0, "m/s")?;
     let out = crate::app::process::process(
         &m,
         &crate::app::process::ProcessOptions {
@@ -999,6 +1008,7 @@ pub fn run_process(a: &ProcessArgs) -> Result<Outcome> {
             tracks_dir: a.out.join("tracks"),
             force: a.force,
             progress: true,
+            max_speed_m_s: a.max_speed,
         },
     )?;
     print_warnings(&out.warnings);

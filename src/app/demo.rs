@@ -333,6 +333,7 @@ fn track_and_process(o: &DemoOptions) -> Result<(ProcessOutput, ProcessOutput)> 
         tracks_dir: dir.join("tracks"),
         force: false,
         progress: o.progress,
+        max_speed_m_s: crate::model::targets::robot::DEFAULT_MAX_SPEED_M_S,
     };
     let manifest = load_manifest(&dir.join("runs.toml"))?;
     let measured = process(&manifest, &popts)?;

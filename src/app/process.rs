@@ -30,7 +30,14 @@ pub struct ProcessOptions {
     pub force: bool,
     /// Show progress.
     pub progress: bool,
+    /// Fastest plausible speed of P (m/s): a step faster than this between two rows of a
+    /// trajectory is an outlier, dropped with a warning.
+    pub max_speed_m_s: f64,
 }
+
+/// Largest share of a run's rows that may be dropped as impossible before the whole run
+/// is left out.
+const MAX_IMPOSSIBLE_SHARE: f64 = 0.05;
 
 /// One run of a group after tracking (or reading) it.
 pub struct RunData {
@@ -220,8 +227,20 @@ fn group_runs(
             RunKind::Video => track_path(&opts.tracks_dir, r),
             RunKind::Trajectory => r.clone(),
         };
-        let samples = match crate::model::trajectory::read_run_csv(&traj) {
-            Ok(s) => s,
+        let samples = match crate::model::trajectory::read_run_csv_lines(&traj) {
+            Ok((s, lines)) => match drop_impossible(&traj, s, &lines, opts.max_speed_m_s, warnings)
+            {
+                Some(s) => s,
+                None => {
+                    warnings.push(format!(
+                        "{name}: left out of `{}`: more than {:.0} % of its rows are faster than {} m/s",
+                        g.label(),
+                        100.0 * MAX_IMPOSSIBLE_SHARE,
+                        opts.max_speed_m_s
+                    ));
+                    continue;
+                }
+            },
             Err(e) => {
                 if run_kind(r) == RunKind::Trajectory {
                     return Err(e);
@@ -241,6 +260,41 @@ fn group_runs(
         }
     }
     Ok(runs)
+}
+
+/// The samples without the rows no robot could have reached (each named with its file and
+/// line in a warning), or None when there are too many of them.
+fn drop_impossible(
+    file: &Path,
+    samples: Vec<PoseSample>,
+    lines: &[u64],
+    max_speed_m_s: f64,
+    warnings: &mut Vec<String>,
+) -> Option<Vec<PoseSample>> {
+    let bad = crate::model::trajectory::impossible_steps(&samples, max_speed_m_s);
+    if bad.is_empty() {
+        return Some(samples);
+    }
+    for &i in &bad {
+        warnings.push(format!(
+            "{}: line {}: P at ({:.3}, {:.3}) m is reached faster than {max_speed_m_s} m/s: row dropped as an outlier",
+            file.display(),
+            lines[i],
+            samples[i].x_p,
+            samples[i].y_p
+        ));
+    }
+    if bad.len() as f64 > MAX_IMPOSSIBLE_SHARE * samples.len() as f64 {
+        return None;
+    }
+    Some(
+        samples
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| bad.binary_search(i).is_err())
+            .map(|(_, s)| s)
+            .collect(),
+    )
 }
 
 /// Writes the tables (Markdown, CSV, LaTeX, JSON, Table 2) and the plots into `dir`;

@@ -38,13 +38,23 @@ pub const RUN_CSV_REQUIRED: [&str; 5] = ["frame", "time_s", "x_p", "y_p", "phi_d
 /// row. Errors are one line naming the file, the line and the field, e.g.
 /// "runs/a.csv: line 17: field `phi_deg`: `abc` is not a number".
 pub fn read_run_csv(path: &Path) -> Result<Vec<PoseSample>> {
+    Ok(read_run_csv_lines(path)?.0)
+}
+
+/// [`read_run_csv`], with the file's line number of every sample (for messages).
+pub fn read_run_csv_lines(path: &Path) -> Result<(Vec<PoseSample>, Vec<u64>)> {
     let text = std::fs::read(path).with_context(|| format!("{}: cannot read", path.display()))?;
-    parse_run_csv(&text, &path.display().to_string())
+    parse_run_csv_lines(&text, &path.display().to_string())
 }
 
 /// Parses run.csv content; `name` is the file name used in error messages.
 /// See [`read_run_csv`] for the format and the checks.
 pub fn parse_run_csv(bytes: &[u8], name: &str) -> Result<Vec<PoseSample>> {
+    Ok(parse_run_csv_lines(bytes, name)?.0)
+}
+
+/// [`parse_run_csv`], with the line number of every sample.
+pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>, Vec<u64>)> {
     let mut rdr = csv::ReaderBuilder::new()
         .has_headers(true)
         .trim(csv::Trim::All)
@@ -83,6 +93,7 @@ pub fn parse_run_csv(bytes: &[u8], name: &str) -> Result<Vec<PoseSample>> {
     let ncols = header.len();
 
     let mut out: Vec<PoseSample> = Vec::new();
+    let mut lines: Vec<u64> = Vec::new();
     let mut prev: Option<(u64, u64)> = None; // (frame, line)
     for rec in rdr.records() {
         let rec = rec.map_err(|e| {
@@ -135,9 +146,38 @@ pub fn parse_run_csv(bytes: &[u8], name: &str) -> Result<Vec<PoseSample>> {
                 None => 0.0,
             },
         };
+        if let (Some(last), Some(&pl)) = (out.last(), lines.last()) {
+            if sample.time_s <= last.time_s {
+                bail!(
+                    "{name}: line {line}: field `time_s`: {} does not increase (line {pl} has {})",
+                    sample.time_s,
+                    last.time_s
+                );
+            }
+        }
         out.push(sample);
+        lines.push(line);
     }
-    Ok(out)
+    Ok((out, lines))
+}
+
+/// Indices of the samples that no robot could have reached: the step from the last
+/// plausible sample is faster than `max_speed_m_s` (with 5 mm of measurement slack).
+/// One wild row is flagged alone; the rows after it are measured against the row before.
+pub fn impossible_steps(samples: &[PoseSample], max_speed_m_s: f64) -> Vec<usize> {
+    let mut flagged = Vec::new();
+    let mut last: Option<&PoseSample> = None;
+    for (i, s) in samples.iter().enumerate() {
+        if let Some(l) = last {
+            let step_m = (s.x_p - l.x_p).hypot(s.y_p - l.y_p);
+            if step_m > max_speed_m_s * (s.time_s - l.time_s) + 0.005 {
+                flagged.push(i);
+                continue;
+            }
+        }
+        last = Some(s);
+    }
+    flagged
 }
 
 /// Checks that `samples` can be written and read back: finite values, frames increasing.

@@ -34,8 +34,12 @@ pub struct RobotSpec {
     pub max_speed_m_s: f64,
 }
 
+/// The default fastest plausible speed of P (m/s), for robot.toml and trajectories
+/// without a robot file.
+pub const DEFAULT_MAX_SPEED_M_S: f64 = 1.5;
+
 fn default_max_speed() -> f64 {
-    1.5
+    DEFAULT_MAX_SPEED_M_S
 }
 
 impl RobotSpec {
