@@ -57,9 +57,10 @@ pub struct TrajectorySeries {
 pub struct DriftBar {
     /// Trajectory angle, degrees (the category label).
     pub trajectory_angle_deg: f64,
-    /// (mean, std) of the drift rate without correction, deg/m, if measured.
+    /// (mean, standard deviation) of the drift rate without correction over the kept runs,
+    /// both deg/m, if measured; a NaN standard deviation (unknown) draws no error bar.
     pub no_correction: Option<(f64, f64)>,
-    /// (mean, std) of the drift rate with correction, deg/m, if measured.
+    /// (mean, standard deviation) of the drift rate with correction, deg/m, if measured.
     pub with_correction: Option<(f64, f64)>,
 }
 
@@ -687,7 +688,7 @@ pub fn heading_plot(series: &[(String, Vec<(f64, f64)>)], title: &str) -> Canvas
             kind: LegendKind::Line,
         })
         .collect();
-    let mut spec = AxesSpec::new(title, "distance travelled [m]", "phi [deg]", xr, yr);
+    let mut spec = AxesSpec::new(title, "distance travelled [m]", "phi [°]", xr, yr);
     spec.right_extra_px = legend_width_px(&entries);
     let (mut c, ax) = axes(&spec);
     if all().next().is_none() {
@@ -718,7 +719,8 @@ pub const NO_CORRECTION_COLOUR: Rgb = Rgb(221, 132, 82);
 pub const WITH_CORRECTION_COLOUR: Rgb = Rgb(76, 114, 176);
 
 /// Drift rate (deg/m) per trajectory angle: for each angle, a bar without and one with
-/// correction side by side, error bars of +/- std, the mean printed at the bar's end.
+/// correction side by side, error bars of ± the drift rate's standard deviation (deg/m,
+/// [`DriftBar`]), the mean printed at the bar's end.
 pub fn drift_plot(groups: &[DriftBar]) -> Canvas {
     let n = groups.len().max(1) as f64;
     let ticks: Vec<(f64, String)> = groups
@@ -727,7 +729,7 @@ pub fn drift_plot(groups: &[DriftBar]) -> Canvas {
         .map(|(k, g)| {
             (
                 k as f64 + 0.5,
-                format!("{} deg", format_sig(g.trajectory_angle_deg, 4)),
+                format!("{}°", format_sig(g.trajectory_angle_deg, 4)),
             )
         })
         .collect();
@@ -743,7 +745,7 @@ pub fn drift_plot(groups: &[DriftBar]) -> Canvas {
             kind: LegendKind::Swatch,
         },
         LegendEntry {
-            label: "error bar: +/- std".into(),
+            label: "error bar: ± std".into(),
             colour: Rgb::grey(40),
             kind: LegendKind::Line,
         },
@@ -751,7 +753,7 @@ pub fn drift_plot(groups: &[DriftBar]) -> Canvas {
     let mut spec = AxesSpec::new(
         "Orientation drift rate per trajectory angle",
         "trajectory angle",
-        "drift rate [deg/m]",
+        "drift rate [°/m]",
         (0.0, n),
         drift_range(groups),
     );
@@ -778,7 +780,7 @@ pub fn drift_plot(groups: &[DriftBar]) -> Canvas {
                 continue;
             }
             let xc = k as f64 + 0.5 + side * (DRIFT_BAR_W / 2.0 + 0.02);
-            draw_drift_bar(&mut c, &ax, xc, mean, std, colour);
+            draw_drift_bar(&mut c, &ax, xc, mean, error_bar_ends(mean, std), colour);
         }
     }
     add_legend(&mut c, &ax, &entries);
@@ -788,7 +790,13 @@ pub fn drift_plot(groups: &[DriftBar]) -> Canvas {
 /// Width of a drift bar (x units: one trajectory angle is 1 wide).
 const DRIFT_BAR_W: f64 = 0.32;
 
-/// The drift plot's y range: every mean +/- std (finite means) and 0, padded.
+/// The ends (low, high) of a drift bar's error bar, deg/m: `mean` ± `std`; None when the
+/// standard deviation is unknown (not finite) or 0.
+pub fn error_bar_ends(mean: f64, std: f64) -> Option<(f64, f64)> {
+    (std.is_finite() && std != 0.0).then(|| (mean - std.abs(), mean + std.abs()))
+}
+
+/// The drift plot's y range: every mean and error bar end (finite means) and 0, padded.
 fn drift_range(groups: &[DriftBar]) -> (f64, f64) {
     let vals = || {
         groups.iter().flat_map(|g| {
@@ -797,8 +805,8 @@ fn drift_range(groups: &[DriftBar]) -> (f64, f64) {
                 .flatten()
                 .filter(|(m, _)| m.is_finite())
                 .flat_map(|(m, s)| {
-                    let s = if s.is_finite() { s.abs() } else { 0.0 };
-                    [m - s, m + s]
+                    let (lo, hi) = error_bar_ends(m, s).unwrap_or((m, m));
+                    [lo, hi]
                 })
         })
     };
@@ -809,9 +817,16 @@ fn drift_range(groups: &[DriftBar]) -> (f64, f64) {
     (y0, hi + 0.12 * span)
 }
 
-/// One drift bar centred at `xc`, from 0 to `mean`, with its +/- `std` error bar (when
-/// finite and non-zero) and the mean printed beyond its end.
-fn draw_drift_bar(c: &mut Canvas, ax: &Axes, xc: f64, mean: f64, std: f64, colour: Rgb) {
+/// One drift bar centred at `xc`, from 0 to `mean`, with its error bar from `ends.0` to
+/// `ends.1` (when given) and the mean printed beyond its end.
+fn draw_drift_bar(
+    c: &mut Canvas,
+    ax: &Axes,
+    xc: f64,
+    mean: f64,
+    ends: Option<(f64, f64)>,
+    colour: Rgb,
+) {
     let (x0, y0) = ax.map(xc - DRIFT_BAR_W / 2.0, 0.0_f64.max(mean));
     let (x1, y1) = ax.map(xc + DRIFT_BAR_W / 2.0, 0.0_f64.min(mean));
     c.rect(
@@ -824,9 +839,9 @@ fn draw_drift_bar(c: &mut Canvas, ax: &Axes, xc: f64, mean: f64, std: f64, colou
     );
     let (px, _) = ax.map(xc, 0.0);
     let mut label_y = ax.map(xc, mean).1;
-    if std.is_finite() && std != 0.0 {
-        let (_, ya) = ax.map(xc, mean - std.abs());
-        let (_, yb) = ax.map(xc, mean + std.abs());
+    if let Some((lo, hi)) = ends {
+        let (_, ya) = ax.map(xc, lo);
+        let (_, yb) = ax.map(xc, hi);
         let st = Stroke::new(Rgb::grey(40), 1.4);
         c.line((px, ya), (px, yb), st);
         c.line((px - 6.0, ya), (px + 6.0, ya), st);
@@ -845,6 +860,25 @@ fn draw_drift_bar(c: &mut Canvas, ax: &Axes, xc: f64, mean: f64, std: f64, colou
         Anchor::Middle,
         INK,
     );
+}
+
+/// Lengths (px) of the drift plot's vertical error-bar lines, in drawing order.
+#[cfg(test)]
+pub(crate) fn error_bar_lengths(c: &Canvas) -> Vec<f64> {
+    c.items
+        .iter()
+        .filter_map(|i| match i {
+            crate::report::canvas::Item::Polyline { points, stroke }
+                if stroke.colour == Rgb::grey(40)
+                    && (stroke.width - 1.4).abs() < 1e-9
+                    && points.len() == 2
+                    && (points[0].0 - points[1].0).abs() < 1e-9 =>
+            {
+                Some((points[1].1 - points[0].1).abs())
+            }
+            _ => None,
+        })
+        .collect()
 }
 
 /// Error colour for `ratio` = value / tolerance: green at 0, yellow at 0.5, red at 1 and
@@ -1176,8 +1210,10 @@ mod tests {
             "0.81",
             "3.79",
             "-0.50",
-            "18.44 deg",
-            "90.00 deg",
+            "18.44°",
+            "90.00°",
+            "drift rate [°/m]",
+            "error bar: ± std",
             "with correction",
         ] {
             assert!(t.contains(&want.to_string()), "missing {want} in {t:?}");
@@ -1200,6 +1236,27 @@ mod tests {
         assert_eq!(bars.len(), 6, "4 bars and 2 legend swatches");
         assert!((bars[2] / bars[0] - 3.79 / 2.60).abs() < 1e-9);
         assert!((bars[3] / bars[0] - 0.50 / 2.60).abs() < 1e-9);
+        // Error bars: 2 std long in the axis' unit (deg/m), the px per deg/m from the first bar.
+        let px_per_unit = bars[0] / 2.60;
+        let err = error_bar_lengths(&c);
+        assert_eq!(err.len(), 4, "{err:?}");
+        for (len, std) in err.iter().zip([0.22, 0.47, 0.74, 0.28]) {
+            assert!(
+                (len / px_per_unit - 2.0 * std).abs() < 1e-9,
+                "{len} px for std {std}"
+            );
+        }
+        assert_eq!(error_bar_ends(1.0, 0.25), Some((0.75, 1.25)));
+        assert_eq!(error_bar_ends(-1.0, -0.25), Some((-1.25, -0.75)));
+        assert_eq!(error_bar_ends(1.0, f64::NAN), None);
+        assert_eq!(error_bar_ends(1.0, 0.0), None);
+        // An unknown std draws no error bar.
+        let c = drift_plot(&[DriftBar {
+            trajectory_angle_deg: 45.0,
+            no_correction: Some((1.3, f64::NAN)),
+            with_correction: None,
+        }]);
+        assert!(error_bar_lengths(&c).is_empty());
     }
 
     #[test]

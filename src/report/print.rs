@@ -401,7 +401,7 @@ pub fn sheet_page(sheet: &SheetSpec) -> Result<Canvas> {
         let centre = sheet_to_page_mm((m.x_m, m.y_m), sheet.height_m);
         add_marker(&mut c, &bits, centre, m.size_m * 1000.0, m.yaw_deg, false)?;
         let label = format!(
-            "id {}  {:.0} mm  {:+.1} deg",
+            "id {}  {:.0} mm  {:+.1}°",
             m.id,
             m.size_m * 1000.0,
             m.yaw_deg

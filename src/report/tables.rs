@@ -24,6 +24,9 @@ pub const ANGLE_MERGE_DEG: f64 = 0.01;
 pub struct Table4Cell {
     /// Average orientation error: mean drift rate of the kept runs (deg/m).
     pub drift_mean_deg_per_m: f64,
+    /// Standard deviation of the drift rate over the kept runs (deg/m); None where it
+    /// is not known (the paper does not print it).
+    pub drift_std_deg_per_m: Option<f64>,
     /// Variance of the final orientation error over the kept runs (deg^2).
     pub final_err_var_deg2: f64,
     /// Standard deviation of the final orientation error over the kept runs (deg).
@@ -39,6 +42,7 @@ impl Table4Cell {
     pub fn from_stats(g: &GroupStats) -> Self {
         Table4Cell {
             drift_mean_deg_per_m: g.drift_mean_deg_per_m,
+            drift_std_deg_per_m: Some(g.drift_std_deg_per_m),
             final_err_var_deg2: g.final_err_var_deg2,
             final_err_std_deg: g.final_err_std_deg,
             runs: g.runs,
@@ -160,6 +164,7 @@ pub fn paper_table4() -> Table4 {
     let cell = |d: f64, v: f64, s: f64| {
         Some(Table4Cell {
             drift_mean_deg_per_m: d,
+            drift_std_deg_per_m: None,
             final_err_var_deg2: v,
             final_err_std_deg: s,
             runs: 10,
@@ -246,6 +251,9 @@ pub struct GroupReport {
     pub ddof: Option<usize>,
     /// Average orientation error: mean drift rate of the kept runs (deg/m).
     pub drift_mean_deg_per_m: f64,
+    /// Standard deviation of the drift rate over the kept runs (deg/m, same ddof as the
+    /// variance); None (null) for printed tables without it.
+    pub drift_std_deg_per_m: Option<f64>,
     /// Mean least-squares slope of phi against distance of the kept runs (deg/m).
     pub drift_slope_mean_deg_per_m: Option<f64>,
     /// Mean final orientation error of the kept runs (deg).
@@ -298,6 +306,7 @@ impl GroupReport {
             trim: Some(stats.trim),
             ddof: Some(stats.ddof),
             drift_mean_deg_per_m: stats.drift_mean_deg_per_m,
+            drift_std_deg_per_m: Some(stats.drift_std_deg_per_m),
             drift_slope_mean_deg_per_m: Some(stats.drift_slope_mean_deg_per_m),
             final_err_mean_deg: Some(stats.final_err_mean_deg),
             final_err_var_deg2: stats.final_err_var_deg2,
@@ -335,6 +344,7 @@ impl GroupReport {
                     trim: None,
                     ddof: None,
                     drift_mean_deg_per_m: c.drift_mean_deg_per_m,
+                    drift_std_deg_per_m: c.drift_std_deg_per_m,
                     drift_slope_mean_deg_per_m: None,
                     final_err_mean_deg: None,
                     final_err_var_deg2: c.final_err_var_deg2,
@@ -359,6 +369,7 @@ impl GroupReport {
     pub fn cell(&self) -> Table4Cell {
         Table4Cell {
             drift_mean_deg_per_m: self.drift_mean_deg_per_m,
+            drift_std_deg_per_m: self.drift_std_deg_per_m,
             final_err_var_deg2: self.final_err_var_deg2,
             final_err_std_deg: self.final_err_std_deg,
             runs: self.runs,
@@ -420,8 +431,9 @@ Improvement factor: |δ no correction| / |δ with correction|.\n",
     s
 }
 
-const CSV_COLS: [&str; 5] = [
+const CSV_COLS: [&str; 6] = [
     "drift_mean_deg_per_m",
+    "drift_std_deg_per_m",
     "final_err_var_deg2",
     "final_err_std_deg",
     "runs",
@@ -430,8 +442,9 @@ const CSV_COLS: [&str; 5] = [
 
 /// CSV Table 4, one row per trajectory angle: `trajectory_angle_deg`, then
 /// `no_correction_<field>` and `with_correction_<field>` for drift_mean_deg_per_m,
-/// final_err_var_deg2, final_err_std_deg, runs, kept, then `improvement_factor`. Values
-/// in full precision; a missing group or factor is an empty field.
+/// drift_std_deg_per_m, final_err_var_deg2, final_err_std_deg, runs, kept, then
+/// `improvement_factor`. Values in full precision; a missing group, factor or drift
+/// standard deviation (printed tables) is an empty field.
 pub fn table4_csv(t: &Table4) -> String {
     let mut head = vec!["trajectory_angle_deg".to_string()];
     for side in ["no_correction", "with_correction"] {
@@ -447,6 +460,9 @@ pub fn table4_csv(t: &Table4) -> String {
             match c {
                 Some(c) => f.extend([
                     c.drift_mean_deg_per_m.to_string(),
+                    c.drift_std_deg_per_m
+                        .map(|v| v.to_string())
+                        .unwrap_or_default(),
                     c.final_err_var_deg2.to_string(),
                     c.final_err_std_deg.to_string(),
                     c.runs.to_string(),
@@ -466,7 +482,9 @@ pub fn table4_csv(t: &Table4) -> String {
 }
 
 /// Reads a Table 4 CSV written by [`table4_csv`]; `name` is used in error messages
-/// (which name the line and the column). The improvement factor is recomputed.
+/// (which name the line and the column). The improvement factor is recomputed. The
+/// `*_drift_std_deg_per_m` columns may be missing (CSVs written before they existed) or
+/// empty: the drift standard deviation is then unknown (None).
 pub fn parse_table4_csv(text: &str, name: &str) -> Result<Table4> {
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
@@ -482,11 +500,17 @@ pub fn parse_table4_csv(text: &str, name: &str) -> Result<Table4> {
             .ok_or_else(|| anyhow!("{name}: missing column `{c}`"))
     };
     let angle_i = col("trajectory_angle_deg")?;
+    // Column indices per side, in CSV_COLS order; the drift std (index 1) is optional.
     let mut side_idx = Vec::new();
     for side in ["no_correction", "with_correction"] {
-        let mut v = [0usize; 5];
-        for (slot, c) in v.iter_mut().zip(CSV_COLS) {
-            *slot = col(&format!("{side}_{c}"))?;
+        let mut v = [None; 6];
+        for (k, (slot, c)) in v.iter_mut().zip(CSV_COLS).enumerate() {
+            let name = format!("{side}_{c}");
+            *slot = match col(&name) {
+                Ok(i) => Some(i),
+                Err(_) if k == 1 => None,
+                Err(e) => return Err(e),
+            };
         }
         side_idx.push(v);
     }
@@ -518,15 +542,22 @@ pub fn parse_table4_csv(text: &str, name: &str) -> Result<Table4> {
         };
         let angle = num(angle_i)?;
         for (correction, idx) in [(false, side_idx[0]), (true, side_idx[1])] {
-            if idx.iter().all(|&i| get(i).is_empty()) {
+            if idx.iter().flatten().all(|&i| get(i).is_empty()) {
                 continue;
             }
+            // Required columns were found above; only the drift std may be None.
+            let req = |k: usize| idx[k].expect("required column");
+            let drift_std = match idx[1] {
+                Some(i) if !get(i).is_empty() => Some(num(i)?),
+                _ => None,
+            };
             let cell = Table4Cell {
-                drift_mean_deg_per_m: num(idx[0])?,
-                final_err_var_deg2: num(idx[1])?,
-                final_err_std_deg: num(idx[2])?,
-                runs: count(idx[3])?,
-                kept: count(idx[4])?,
+                drift_mean_deg_per_m: num(req(0))?,
+                drift_std_deg_per_m: drift_std,
+                final_err_var_deg2: num(req(2))?,
+                final_err_std_deg: num(req(3))?,
+                runs: count(req(4))?,
+                kept: count(req(5))?,
             };
             entries.push((angle, correction, cell));
         }
@@ -572,7 +603,7 @@ struct JsonOut<'a> {
 
 /// JSON report: `{"groups": [...]}` with one object per group (see [`GroupReport`]:
 /// `trajectory_angle_deg`, `correction`, `runs`, `kept`, `drift_mean_deg_per_m`,
-/// `final_err_var_deg2`, `final_err_std_deg`, `obtained_angle_mean_deg`,
+/// `drift_std_deg_per_m`, `final_err_var_deg2`, `final_err_std_deg`, `obtained_angle_mean_deg`,
 /// `expected_angle_deg`, ..., and `per_run`, the per-run figures). Pretty-printed.
 pub fn groups_json(groups: &[GroupReport]) -> Result<String> {
     let mut s = serde_json::to_string_pretty(&JsonOut { groups })
@@ -588,6 +619,8 @@ struct JsonGroup {
     runs: usize,
     kept: usize,
     drift_mean_deg_per_m: f64,
+    #[serde(default)]
+    drift_std_deg_per_m: Option<f64>,
     final_err_var_deg2: f64,
     final_err_std_deg: f64,
 }
@@ -610,6 +643,7 @@ pub fn parse_table4_json(text: &str, name: &str) -> Result<Table4> {
                     g.correction,
                     Table4Cell {
                         drift_mean_deg_per_m: g.drift_mean_deg_per_m,
+                        drift_std_deg_per_m: g.drift_std_deg_per_m,
                         final_err_var_deg2: g.final_err_var_deg2,
                         final_err_std_deg: g.final_err_std_deg,
                         runs: g.runs,
@@ -864,7 +898,7 @@ mod tests {
             csv.lines()
                 .nth(4)
                 .unwrap()
-                .starts_with("90,3.79,0.55,0.74,10,8,-0.5,0.08,0.28,10,8,7.58"),
+                .starts_with("90,3.79,,0.55,0.74,10,8,-0.5,,0.08,0.28,10,8,7.58"),
             "{csv}"
         );
         assert_eq!(parse_table4_csv(&csv, "t.csv").unwrap(), paper);
@@ -876,6 +910,12 @@ mod tests {
             serde_json::json!(-0.5)
         );
         assert_eq!(v["groups"][7]["correction"], serde_json::json!(true));
+        // The paper prints no spread of the drift rate: null, not 0.
+        assert!(v["groups"][7]["drift_std_deg_per_m"].is_null());
+        assert!(v["groups"][7]
+            .as_object()
+            .unwrap()
+            .contains_key("drift_std_deg_per_m"));
         assert!(v["groups"][0]["per_run"].as_array().unwrap().is_empty());
         assert_eq!(parse_table4_json(&json, "t.json").unwrap(), paper);
     }
@@ -885,7 +925,7 @@ mod tests {
         let mut t = paper_table4();
         t.rows[1].with_correction = None;
         let csv = table4_csv(&t);
-        assert!(csv.lines().nth(2).unwrap().ends_with(",,,,,,"), "{csv}");
+        assert!(csv.lines().nth(2).unwrap().ends_with(",,,,,,,"), "{csv}");
         assert_eq!(parse_table4_csv(&csv, "t.csv").unwrap(), t);
         let bad = csv.replace("3.02", "x3");
         let e = parse_table4_csv(&bad, "t.csv").unwrap_err().to_string();
@@ -895,6 +935,69 @@ mod tests {
         );
         let e = parse_table4_csv("a,b\n", "t.csv").unwrap_err().to_string();
         assert_eq!(e, "t.csv: missing column `trajectory_angle_deg`");
+    }
+
+    #[test]
+    fn drift_std_round_trips_and_old_csvs_still_parse() {
+        let (a, b) = (stats(3.0, 0.25), stats(0.5, 0.04));
+        let t = table4_from_groups(&[(18.44, false, &a), (18.44, true, &b)]).unwrap();
+        assert_eq!(
+            t.rows[0].no_correction.unwrap().drift_std_deg_per_m,
+            Some(0.75)
+        );
+        let csv = table4_csv(&t);
+        let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        assert_eq!(head[2], "no_correction_drift_std_deg_per_m");
+        assert_eq!(head[8], "with_correction_drift_std_deg_per_m");
+        assert!(
+            csv.lines()
+                .nth(1)
+                .unwrap()
+                .starts_with("18.44,3,0.75,0.25,0.5,10,8,0.5,0.125,"),
+            "{csv}"
+        );
+        assert_eq!(parse_table4_csv(&csv, "t.csv").unwrap(), t);
+        // A CSV from before the column existed: same figures, drift std unknown.
+        let old: String = csv
+            .lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                let keep: Vec<&str> = f
+                    .iter()
+                    .enumerate()
+                    .filter(|(i, _)| *i != 2 && *i != 8)
+                    .map(|(_, v)| *v)
+                    .collect();
+                keep.join(",") + "\n"
+            })
+            .collect();
+        let mut want = t.clone();
+        for r in &mut want.rows {
+            r.no_correction.as_mut().unwrap().drift_std_deg_per_m = None;
+            r.with_correction.as_mut().unwrap().drift_std_deg_per_m = None;
+        }
+        assert_eq!(parse_table4_csv(&old, "old.csv").unwrap(), want);
+        // The JSON carries it too, and reads back.
+        let rep = GroupReport::new(
+            GroupInfo {
+                label: "a".into(),
+                trajectory_angle_deg: 18.44,
+                expected_angle_deg: 18.44,
+                expected_speed_m_s: None,
+                correction: false,
+                drives: None,
+            },
+            vec![],
+            &a,
+        );
+        let json = groups_json(&[rep]).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(v["groups"][0]["drift_std_deg_per_m"], 0.75);
+        let back = parse_table4_json(&json, "t.json").unwrap();
+        assert_eq!(
+            back.rows[0].no_correction.unwrap().drift_std_deg_per_m,
+            Some(0.75)
+        );
     }
 
     fn stats(drift: f64, var: f64) -> GroupStats {
@@ -907,6 +1010,7 @@ mod tests {
             dropped_low: vec![0],
             dropped_high: vec![9],
             drift_mean_deg_per_m: drift,
+            drift_std_deg_per_m: drift.abs() / 4.0,
             drift_slope_mean_deg_per_m: drift,
             final_err_mean_deg: 2.0 * drift,
             final_err_var_deg2: var,
@@ -1001,6 +1105,7 @@ mod tests {
             "runs",
             "kept",
             "drift_mean_deg_per_m",
+            "drift_std_deg_per_m",
             "final_err_var_deg2",
             "final_err_std_deg",
             "obtained_angle_mean_deg",

@@ -17,7 +17,8 @@
 //! # Per group (same trajectory angle and correction setting, 10 runs in the paper)
 //! - Sort the runs by drift rate, drop the `trim` highest and `trim` lowest (trim = 1 in
 //!   the paper), keep the rest.
-//! - Average orientation error [deg/m] = mean drift rate of the kept runs.
+//! - Average orientation error [deg/m] = mean drift rate of the kept runs; its spread is
+//!   the standard deviation of the drift rate over the kept runs (same ddof as below).
 //! - Final orientation error variance and standard deviation = variance (sample, n - 1,
 //!   unless told otherwise) and its square root of delta_final over the kept runs.
 //!
@@ -80,7 +81,8 @@ Per run, from the frames where the marker was measured:
 Per group (same trajectory angle and correction setting):
   Sort the runs by drift rate (stable: of equal rates the run listed first is the lower),
   drop the `trim` highest and `trim` lowest (--trim, 1 in the paper), keep the rest.
-  Average orientation error [deg/m] = mean drift rate of the kept runs.
+  Average orientation error [deg/m] = mean drift rate of the kept runs; its spread is
+  the standard deviation of the drift rate over the kept runs (same ddof) [deg/m].
   Final orientation error variance and standard deviation = variance (sample, n - 1, or
   n - ddof with --ddof) and its square root of delta_final over the kept runs.
   Obtained trajectory angle: mean and standard deviation over the kept runs.
@@ -283,6 +285,9 @@ pub struct GroupStats {
     pub dropped_high: Vec<usize>,
     /// Average orientation error: mean drift rate of the kept runs (deg/m).
     pub drift_mean_deg_per_m: f64,
+    /// Standard deviation of the drift rate over the kept runs (deg/m, n - ddof): the
+    /// spread of the average orientation error's runs, in its own unit.
+    pub drift_std_deg_per_m: f64,
     /// Mean regression slope of the kept runs (deg/m).
     pub drift_slope_mean_deg_per_m: f64,
     /// Mean delta_final of the kept runs (deg).
@@ -310,8 +315,8 @@ fn mean_var(v: &[f64], ddof: usize) -> (f64, f64) {
 }
 
 /// Group statistics: sort by drift rate (stable, ties keep input order), drop the `trim`
-/// lowest and `trim` highest, then the mean drift rate and the variance (n - `ddof`) and
-/// standard deviation of delta_final over the kept runs, and the mean obtained angle with
+/// lowest and `trim` highest, then the mean drift rate and its standard deviation, the
+/// variance (n - `ddof`) and standard deviation of delta_final over the kept runs, and the mean obtained angle with
 /// its standard deviation. Errors: fewer than 2 * trim + 1 runs, fewer than ddof + 1 kept,
 /// non-finite drift rates.
 pub fn group_stats(runs: &[RunStats], trim: usize, ddof: usize) -> Result<GroupStats> {
@@ -341,7 +346,7 @@ pub fn group_stats(runs: &[RunStats], trim: usize, ddof: usize) -> Result<GroupS
     let pick = |f: &dyn Fn(&RunStats) -> f64| -> Vec<f64> {
         kept_indices.iter().map(|&i| f(&runs[i])).collect()
     };
-    let (drift_mean, _) = mean_var(&pick(&|r| r.drift_deg_per_m), ddof);
+    let (drift_mean, drift_var) = mean_var(&pick(&|r| r.drift_deg_per_m), ddof);
     let (slope_mean, _) = mean_var(&pick(&|r| r.drift_slope_deg_per_m), ddof);
     let (err_mean, err_var) = mean_var(&pick(&|r| r.delta_final_deg), ddof);
     let (len_mean, _) = mean_var(&pick(&|r| r.path_length_m), ddof);
@@ -361,6 +366,7 @@ pub fn group_stats(runs: &[RunStats], trim: usize, ddof: usize) -> Result<GroupS
         dropped_low,
         dropped_high,
         drift_mean_deg_per_m: drift_mean,
+        drift_std_deg_per_m: drift_var.sqrt(),
         drift_slope_mean_deg_per_m: slope_mean,
         final_err_mean_deg: err_mean,
         final_err_var_deg2: err_var,
@@ -697,6 +703,11 @@ mod tests {
         // Kept drift rates sum to 21.0 over 8 runs.
         assert!((g.drift_mean_deg_per_m - 2.625).abs() < 1e-12);
         assert!((g.drift_slope_mean_deg_per_m - 2.725).abs() < 1e-12);
+        // Kept drift rates: squared deviations from 2.625 sum to 0.195, / 7. These runs
+        // are 2 m long (delta_final = 2 x drift), so the drift rate's spread is half the
+        // final error's (deg), not equal to it.
+        assert!((g.drift_std_deg_per_m - (0.195f64 / 7.0).sqrt()).abs() < 1e-12);
+        assert!((2.0 * g.drift_std_deg_per_m - g.final_err_std_deg).abs() < 1e-12);
         // Kept delta_final: mean 5.25, squared deviations sum to 0.78.
         assert!((g.final_err_mean_deg - 5.25).abs() < 1e-12);
         assert!((g.final_err_var_deg2 - 0.78 / 7.0).abs() < 1e-12);
@@ -708,6 +719,7 @@ mod tests {
         let g0 = group_stats(&runs, 1, 0).unwrap();
         assert!((g0.final_err_var_deg2 - 0.0975).abs() < 1e-12);
         assert!((g0.final_err_std_deg - 0.312_249_899_919_920).abs() < 1e-12);
+        assert!((g0.drift_std_deg_per_m - (0.195f64 / 8.0).sqrt()).abs() < 1e-12);
         // No trimming keeps all ten: drift sum 25.5.
         let g = group_stats(&runs, 0, 1).unwrap();
         assert_eq!(g.kept, 10);
