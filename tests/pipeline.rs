@@ -29,11 +29,13 @@ fn measured_table4_matches_the_truth_for_every_group() {
     .unwrap();
     let a = &r.accuracy;
     eprintln!(
-        "focal {:?} %, camera centre {:.2} mm, sheet {:.3} mm / {:.4} deg, track {:.3} mm / {:.4} deg RMS ({} of {} frames)",
+        "focal {:?} %, camera centre {:.2} mm, sheet {:?} mm / {:?} deg, track {:?} mm / {:?} deg RMS ({} of {} frames)",
         a.focal_err_pct, a.camera_centre_err_mm, a.sheet_marker_err_max_mm, a.sheet_marker_yaw_err_max_deg, a.track_pos_rms_mm, a.track_phi_rms_deg, a.frames_measured[0], a.frames_measured[1]
     );
     assert!(a.focal_err_pct.iter().all(|e| e.abs() < 0.2));
-    assert!(a.track_pos_rms_mm < 2.0 && a.track_phi_rms_deg < 0.1);
+    // Every figure measured: the sheet markers and the tracked frames were compared.
+    assert!(a.sheet_marker_err_max_mm.is_some() && a.sheet_marker_yaw_err_max_deg.is_some());
+    assert!(a.track_pos_rms_mm.unwrap() < 2.0 && a.track_phi_rms_deg.unwrap() < 0.1);
     assert!(a.frames_measured[0] as f64 >= 0.99 * a.frames_measured[1] as f64);
     assert_eq!(r.measured.rows.len(), 4);
     assert_eq!(r.truth.rows.len(), 4);
@@ -47,6 +49,17 @@ fn measured_table4_matches_the_truth_for_every_group() {
             let dd = mc.drift_mean_deg_per_m - tc.drift_mean_deg_per_m;
             let ds = mc.final_err_std_deg - tc.final_err_std_deg;
             eprintln!("{:>6.2} deg {what:>15}: drift {:+.3} deg/m (truth {:.3}), std {:+.3} deg (truth {:.3})", m.trajectory_angle_deg, dd, tc.drift_mean_deg_per_m, ds, tc.final_err_std_deg);
+            // drift.svg's error bar (the drift rate's std, deg/m) beside what it used to
+            // draw there (the final error's std, deg).
+            let dstd = mc.drift_std_deg_per_m.unwrap();
+            eprintln!(
+                "FIGURE\t{:.2} deg {what}: drift std {:.4} deg/m (truth {:.4}); old bar {:.4} (final error std, deg), {:.2}x",
+                m.trajectory_angle_deg,
+                dstd,
+                tc.drift_std_deg_per_m.unwrap(),
+                mc.final_err_std_deg,
+                mc.final_err_std_deg / dstd
+            );
             assert!(
                 dd.abs() < 0.05,
                 "{} deg {what}: trimmed mean drift off by {dd} deg/m",

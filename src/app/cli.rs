@@ -659,16 +659,17 @@ pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
     }
     let r = crate::check::check_images(&cam, ground.as_ref(), &sheet, &images, a.tol_m, a.tol_deg)?;
     for i in &r.images {
-        match &i.note {
-            Some(n) => println!("{}: {n}", i.image),
-            None => println!(
+        match (&i.note, &i.errors) {
+            (Some(n), _) => println!("{}: {n}", i.image),
+            (None, None) => println!("{}: no marker measured", i.image),
+            (None, Some(e)) => println!(
                 "{}: {} markers, position error max {:.2} mm (rms {:.2}), orientation max {:.3} deg (rms {:.3}){}",
                 i.image,
                 i.markers.len(),
-                i.errors.pos_err_max_m * 1000.0,
-                i.errors.pos_err_rms_m * 1000.0,
-                i.errors.ang_err_max_deg,
-                i.errors.ang_err_rms_deg,
+                e.pos_err_max_m * 1000.0,
+                e.pos_err_rms_m * 1000.0,
+                e.ang_err_max_deg,
+                e.ang_err_rms_deg,
                 if i.missing.is_empty() { String::new() } else { format!(", missing {:?}", i.missing) }
             ),
         }

@@ -12,6 +12,7 @@ use crate::model::frames::Ground;
 use crate::model::manifest::load_manifest;
 use crate::model::targets::board::BoardSpec;
 use crate::model::targets::sheet::SheetSpec;
+use crate::model::trajectory::{wrap_deg, PoseSample};
 use crate::report::tables;
 use crate::sim::dataset::{simulate, SimConfig, TrueSheetImage};
 use anyhow::{Context, Result};
@@ -57,16 +58,32 @@ pub struct DemoAccuracy {
     pub principal_err_px: [f64; 2],
     /// Camera centre error of the floor frame (mm).
     pub camera_centre_err_mm: f64,
-    /// Largest sheet-marker position error against the truth (mm).
-    pub sheet_marker_err_max_mm: f64,
-    /// Largest sheet-marker yaw error against the truth (deg).
-    pub sheet_marker_yaw_err_max_deg: f64,
-    /// RMS position error of P over all tracked frames (mm).
-    pub track_pos_rms_mm: f64,
-    /// RMS heading error over all tracked frames (deg).
-    pub track_phi_rms_deg: f64,
-    /// Tracked frames / frames of all runs.
+    /// Largest sheet-marker position error against the truth (mm); None (null) when no
+    /// checked marker had a true pose to compare with.
+    pub sheet_marker_err_max_mm: Option<f64>,
+    /// Largest sheet-marker yaw error against the truth (deg); None as above.
+    pub sheet_marker_yaw_err_max_deg: Option<f64>,
+    /// RMS position error of P over all tracked frames with a true pose (mm); None
+    /// (null) when no frame was compared.
+    pub track_pos_rms_mm: Option<f64>,
+    /// RMS heading error over the same frames (deg, wrapped into (-180, 180]); None as
+    /// above.
+    pub track_phi_rms_deg: Option<f64>,
+    /// Tracked frames compared with the truth / frames of all true runs.
     pub frames_measured: [usize; 2],
+}
+
+/// A figure for the log: `v` with `decimals` decimals, "n/a" when there is none.
+fn fmt_opt(v: Option<f64>, decimals: usize) -> String {
+    match v {
+        Some(v) if v.is_finite() => format!("{v:.decimals$}"),
+        _ => "n/a".into(),
+    }
+}
+
+/// Root mean square of `n` values whose squares sum to `sum_sq`; None for no values.
+fn rms(sum_sq: f64, n: usize) -> Option<f64> {
+    (n > 0).then(|| (sum_sq / n as f64).sqrt())
 }
 
 /// The demo's log: each stage line, stamped with the time since the start, is printed
@@ -127,20 +144,20 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
         focal_err_pct,
         principal_err_px,
         camera_centre_err_mm,
-        sheet_marker_err_max_mm: sheet_err * 1000.0,
+        sheet_marker_err_max_mm: sheet_err.map(|e| e * 1000.0),
         sheet_marker_yaw_err_max_deg: sheet_yaw_err,
         track_pos_rms_mm,
         track_phi_rms_deg,
         frames_measured,
     };
     log.stage(&format!(
-        "track: {} runs ({} tracked now), {} of {} frames measured; P error {:.2} mm RMS, phi error {:.3} deg RMS against the truth",
+        "track: {} runs ({} tracked now), {} of {} frames measured; P error {} mm RMS, phi error {} deg RMS against the truth",
         measured.runs.iter().map(|g| g.len()).sum::<usize>(),
         measured.tracked,
         frames_measured[0],
         frames_measured[1],
-        acc.track_pos_rms_mm,
-        acc.track_phi_rms_deg
+        fmt_opt(acc.track_pos_rms_mm, 2),
+        fmt_opt(acc.track_phi_rms_deg, 3)
     ));
     for w in measured.warnings.iter().chain(&truth.warnings) {
         log.stage(&format!("warning: {w}"));
@@ -222,10 +239,10 @@ fn calibrate(
     ];
     let pe = [c.cx - truth.cx, c.cy - truth.cy];
     log.stage(&format!(
-        "calibrate: {} views, RMS {:.3} px, held-out {:.3} px; fx {:+.3} %, fy {:+.3} %, cx {:+.2} px, cy {:+.2} px against the truth",
+        "calibrate: {} views, RMS {:.3} px, held-out {} px; fx {:+.3} %, fy {:+.3} %, cx {:+.2} px, cy {:+.2} px against the truth",
         cal.report.views_used,
         cal.report.rms_px,
-        cal.report.holdout_rms_px.unwrap_or(f64::NAN),
+        fmt_opt(cal.report.holdout_rms_px, 3),
         fe[0],
         fe[1],
         pe[0],
@@ -259,7 +276,8 @@ fn find_ground(
 
 /// Stage 3: the accuracy check on the sheet images in check/ (writes
 /// results/check.json and results/field_map.svg); returns the largest marker position
-/// (m) and yaw (deg) errors against the true sheet placements.
+/// (m) and yaw (deg) errors against the true sheet placements (None without any marker
+/// to compare).
 fn check(
     cfg: &SimConfig,
     dir: &Path,
@@ -267,7 +285,7 @@ fn check(
     ground: &Ground,
     sheet: &SheetSpec,
     log: &mut Log,
-) -> Result<(f64, f64)> {
+) -> Result<(Option<f64>, Option<f64>)> {
     let results = dir.join("results");
     let check_imgs = read_images(&dir.join("check"))?;
     let report = crate::check::check_images(camera, Some(ground), sheet, &check_imgs, 0.002, 0.1)?;
@@ -284,26 +302,27 @@ fn check(
     let (sheet_err, sheet_yaw_err) = sheet_marker_errors(&report, &truth_sheets);
     let e = &report.overall.errors;
     log.stage(&format!(
-        "check: {} placements, position error max {:.2} mm (rms {:.2}), orientation max {:.3} deg (rms {:.3}): {} at 2 mm / 0.1 deg; markers vs truth: {:.2} mm, {:.3} deg",
+        "check: {} placements, position error max {:.2} mm (rms {:.2}), orientation max {:.3} deg (rms {:.3}): {} at 2 mm / 0.1 deg; markers vs truth: {} mm, {} deg",
         report.overall.images_measured,
         e.pos_err_max_m * 1000.0,
         e.pos_err_rms_m * 1000.0,
         e.ang_err_max_deg,
         e.ang_err_rms_deg,
         if report.overall.pass { "PASS" } else { "FAIL" },
-        sheet_err * 1000.0,
-        sheet_yaw_err
+        fmt_opt(sheet_err.map(|e| e * 1000.0), 2),
+        fmt_opt(sheet_yaw_err, 3)
     ));
     Ok((sheet_err, sheet_yaw_err))
 }
 
 /// The largest position (m) and yaw (deg) errors of the checked sheet markers against
-/// their true poses (markers of images without truth are skipped).
+/// their true poses (markers of images without truth, and markers without a true marker
+/// of their id, are skipped); None when no marker was compared.
 fn sheet_marker_errors(
     report: &crate::check::CheckReport,
     truth_sheets: &[TrueSheetImage],
-) -> (f64, f64) {
-    let (mut sheet_err, mut sheet_yaw_err) = (0.0f64, 0.0f64);
+) -> (Option<f64>, Option<f64>) {
+    let (mut sheet_err, mut sheet_yaw_err) = (None::<f64>, None::<f64>);
     for img in &report.images {
         let Some(ts) = truth_sheets
             .iter()
@@ -313,9 +332,10 @@ fn sheet_marker_errors(
         };
         for m in &img.markers {
             if let Some(tm) = ts.markers.iter().find(|tm| tm.id == m.id) {
-                sheet_err = sheet_err.max((m.x_m - tm.x_m).hypot(m.y_m - tm.y_m));
-                sheet_yaw_err = sheet_yaw_err
-                    .max(crate::model::trajectory::wrap_deg(m.yaw_deg - tm.yaw_deg).abs());
+                let e = (m.x_m - tm.x_m).hypot(m.y_m - tm.y_m);
+                let a = wrap_deg(m.yaw_deg - tm.yaw_deg).abs();
+                sheet_err = Some(sheet_err.map_or(e, |s| s.max(e)));
+                sheet_yaw_err = Some(sheet_yaw_err.map_or(a, |s| s.max(a)));
             }
         }
     }
@@ -348,10 +368,15 @@ fn track_and_process(o: &DemoOptions) -> Result<(ProcessOutput, ProcessOutput)> 
     Ok((measured, truth))
 }
 
-/// Tracking accuracy over all runs, matched to their true runs by file stem and frame:
-/// RMS position error of P (mm), RMS heading error (deg), and [frames measured, frames
-/// of all true runs].
-fn tracking_errors(measured: &ProcessOutput, truth: &ProcessOutput) -> (f64, f64, [usize; 2]) {
+/// Tracking accuracy over all runs, matched to their true runs by file stem and frame
+/// number: RMS position error of P (mm), RMS heading error (deg, each difference wrapped
+/// into (-180, 180]: phi is unwrapped, and two unwrappings may differ by turns), and
+/// [frames compared, frames of all true runs]. The RMS figures are None when no frame
+/// was compared.
+fn tracking_errors(
+    measured: &ProcessOutput,
+    truth: &ProcessOutput,
+) -> (Option<f64>, Option<f64>, [usize; 2]) {
     let stem = |p: &str| {
         Path::new(p)
             .file_stem()
@@ -364,26 +389,35 @@ fn tracking_errors(measured: &ProcessOutput, truth: &ProcessOutput) -> (f64, f64
         .flatten()
         .map(|r| (stem(&r.name), r))
         .collect();
-    let (mut se, mut sa, mut n, mut total) = (0.0, 0.0, 0usize, 0usize);
-    for tr in truth_runs.values() {
-        total += tr.samples.len();
-    }
-    for mr in measured.runs.iter().flatten() {
-        if let Some(tr) = truth_runs.get(&stem(&mr.name)) {
-            for s in &mr.samples {
-                if let Some(ts) = tr.samples.get(s.frame as usize) {
-                    se += (s.x_p - ts.x_p).powi(2) + (s.y_p - ts.y_p).powi(2);
-                    sa += (s.phi_deg - ts.phi_deg).powi(2);
-                    n += 1;
-                }
-            }
+    let total = truth_runs.values().map(|r| r.samples.len()).sum();
+    let pairs = measured.runs.iter().flatten().filter_map(|mr| {
+        truth_runs
+            .get(&stem(&mr.name))
+            .map(|tr| (mr.samples.as_slice(), tr.samples.as_slice()))
+    });
+    pose_errors(pairs, total)
+}
+
+/// The core of [`tracking_errors`]: over (measured, true) sample series, each measured
+/// sample compared with the true sample of the same frame number (true series sorted by
+/// frame; frames without a true sample are skipped).
+fn pose_errors<'a>(
+    pairs: impl Iterator<Item = (&'a [PoseSample], &'a [PoseSample])>,
+    total: usize,
+) -> (Option<f64>, Option<f64>, [usize; 2]) {
+    let (mut se, mut sa, mut n) = (0.0, 0.0, 0usize);
+    for (meas, truth) in pairs {
+        for s in meas {
+            let Ok(k) = truth.binary_search_by_key(&s.frame, |t| t.frame) else {
+                continue;
+            };
+            let ts = &truth[k];
+            se += (s.x_p - ts.x_p).powi(2) + (s.y_p - ts.y_p).powi(2);
+            sa += wrap_deg(s.phi_deg - ts.phi_deg).powi(2);
+            n += 1;
         }
     }
-    (
-        (se / n.max(1) as f64).sqrt() * 1000.0,
-        (sa / n.max(1) as f64).sqrt(),
-        [n, total],
-    )
+    (rms(se, n).map(|e| e * 1000.0), rms(sa, n), [n, total])
 }
 
 /// The summary (Markdown): the stage log, the measured and true Table 4 and their
@@ -424,4 +458,115 @@ fn summary_markdown(
     )?;
     writeln!(s, "Files: {}", results.display())?;
     Ok(s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::check::{CheckReport, ErrorSummary, ImageCheck, MeasuredMarker, Overall};
+    use crate::sim::dataset::{SheetPlacement, TrueMarker};
+
+    fn sample(frame: u64, x: f64, phi: f64) -> PoseSample {
+        PoseSample {
+            frame,
+            time_s: frame as f64 / 10.0,
+            x_p: x,
+            y_p: 0.5,
+            phi_deg: phi,
+            residual_mm: 0.1,
+        }
+    }
+
+    #[test]
+    fn pose_errors_match_frames_wrap_headings_and_say_when_nothing_was_compared() {
+        // Nothing to compare: no figure, not 0.
+        assert_eq!(pose_errors(std::iter::empty(), 0), (None, None, [0, 0]));
+        let truth = vec![
+            sample(0, 1.0, 179.0),
+            sample(2, 1.0, 10.0),
+            sample(3, 1.0, 0.0),
+        ];
+        let none: Vec<PoseSample> = vec![sample(1, 1.0, 0.0)];
+        assert_eq!(
+            pose_errors([(none.as_slice(), truth.as_slice())].into_iter(), 3),
+            (None, None, [0, 3])
+        );
+        // Frame 0: heading 180.5 - 720 (unwrapped two turns away) vs 179: 1.5 deg, not
+        // 718.5. Frame 2 is matched by its number (index 1 of the truth): 3 mm, 0.5 deg.
+        let meas = vec![sample(0, 1.0, 180.5 - 720.0), sample(2, 1.003, 10.5)];
+        let (p, a, n) = pose_errors([(meas.as_slice(), truth.as_slice())].into_iter(), 3);
+        assert_eq!(n, [2, 3]);
+        assert!((p.unwrap() - (9.0f64 / 2.0).sqrt()).abs() < 1e-9, "{p:?}");
+        assert!(
+            (a.unwrap() - ((1.5f64.powi(2) + 0.25) / 2.0).sqrt()).abs() < 1e-9,
+            "{a:?}"
+        );
+        assert_eq!(rms(0.0, 0), None);
+        assert_eq!(fmt_opt(None, 2), "n/a");
+        assert_eq!(fmt_opt(Some(f64::NAN), 2), "n/a");
+        assert_eq!(fmt_opt(Some(0.123), 2), "0.12");
+    }
+
+    fn image(name: &str, markers: Vec<MeasuredMarker>) -> ImageCheck {
+        ImageCheck {
+            image: name.into(),
+            markers,
+            errors: None,
+            missing: vec![],
+            note: None,
+            sheet_pose: None,
+        }
+    }
+
+    fn marker(id: i32, x: f64, yaw: f64) -> MeasuredMarker {
+        MeasuredMarker {
+            id,
+            x_m: x,
+            y_m: 0.0,
+            yaw_deg: yaw,
+            pos_err_m: 0.0,
+            ang_err_deg: 0.0,
+            residual_mm: 0.0,
+        }
+    }
+
+    #[test]
+    fn sheet_marker_errors_are_none_without_matching_truth() {
+        let report = CheckReport {
+            images: vec![
+                image("check/a.png", vec![marker(1, 1.001, 179.9)]),
+                image("check/b.png", vec![marker(2, 2.0, 0.0)]),
+            ],
+            overall: Overall {
+                errors: ErrorSummary::default(),
+                images_measured: 2,
+                tol_m: 0.002,
+                tol_deg: 0.1,
+                pass: true,
+            },
+        };
+        let truth = |image: &str, id: i32| TrueSheetImage {
+            image: image.into(),
+            placement: SheetPlacement {
+                x_m: 0.0,
+                y_m: 0.0,
+                yaw_deg: 0.0,
+            },
+            markers: vec![TrueMarker {
+                id,
+                x_m: 1.0,
+                y_m: 0.0,
+                yaw_deg: -179.9,
+            }],
+        };
+        // No truth for any image, or truth without the measured ids: nothing measured.
+        assert_eq!(sheet_marker_errors(&report, &[]), (None, None));
+        assert_eq!(
+            sheet_marker_errors(&report, &[truth("a.png", 7)]),
+            (None, None)
+        );
+        // a.png's marker 1: 1 mm off, yaw 179.9 vs -179.9 is 0.2 deg (wrapped).
+        let (e, a) = sheet_marker_errors(&report, &[truth("a.png", 1)]);
+        assert!((e.unwrap() - 0.001).abs() < 1e-9 && (a.unwrap() - 0.2).abs() < 1e-9);
+    }
 }

@@ -71,9 +71,10 @@ pub struct ImageCheck {
     pub image: String,
     /// Measured markers.
     pub markers: Vec<MeasuredMarker>,
-    /// Error figures.
-    #[serde(flatten)]
-    pub errors: ErrorSummary,
+    /// Error figures; None when the sheet was not measured (see `note`): in JSON the
+    /// same keys, null.
+    #[serde(flatten, serialize_with = "errors_or_nulls")]
+    pub errors: Option<ErrorSummary>,
     /// Sheet markers not found.
     pub missing: Vec<i32>,
     /// Set when the sheet was not found in the image.
@@ -81,6 +82,35 @@ pub struct ImageCheck {
     /// Where the sheet lay: the fitted transform sheet frame -> measurement frame
     /// (x_m, y_m, yaw_deg).
     pub sheet_pose: Option<[f64; 3]>,
+}
+
+/// Serializes an image's error figures, or the same keys with null values when there are
+/// none (never zeros for a sheet that was not measured).
+fn errors_or_nulls<S: serde::Serializer>(
+    e: &Option<ErrorSummary>,
+    s: S,
+) -> std::result::Result<S::Ok, S::Error> {
+    #[derive(Serialize)]
+    struct Nulls {
+        pos_err_max_m: Option<f64>,
+        pos_err_rms_m: Option<f64>,
+        ang_err_max_deg: Option<f64>,
+        ang_err_rms_deg: Option<f64>,
+        pair_dist_err_max_m: Option<f64>,
+        pair_ang_err_max_deg: Option<f64>,
+    }
+    match e {
+        Some(e) => e.serialize(s),
+        None => Nulls {
+            pos_err_max_m: None,
+            pos_err_rms_m: None,
+            ang_err_max_deg: None,
+            ang_err_rms_deg: None,
+            pair_dist_err_max_m: None,
+            pair_ang_err_max_deg: None,
+        }
+        .serialize(s),
+    }
 }
 
 /// The whole check (report.json).
@@ -128,7 +158,7 @@ pub fn check_image(
         return Ok(ImageCheck {
             image: name.to_string(),
             markers: vec![],
-            errors: ErrorSummary::default(),
+            errors: None,
             missing,
             note: Some(if d.markers.is_empty() {
                 "sheet not found".into()
@@ -193,9 +223,11 @@ pub fn check_image(
             pair_a = pair_a.max(wrap_deg(am - ad).abs());
         }
     }
-    let mut errors = summarize(markers.iter());
-    errors.pair_dist_err_max_m = pair_d;
-    errors.pair_ang_err_max_deg = pair_a;
+    let errors = summarize(markers.iter()).map(|e| ErrorSummary {
+        pair_dist_err_max_m: pair_d,
+        pair_ang_err_max_deg: pair_a,
+        ..e
+    });
     Ok(ImageCheck {
         image: name.to_string(),
         markers,
@@ -206,7 +238,9 @@ pub fn check_image(
     })
 }
 
-fn summarize<'a>(markers: impl Iterator<Item = &'a MeasuredMarker>) -> ErrorSummary {
+/// Largest and RMS position and orientation errors of `markers` (pair errors 0, filled in
+/// by the caller); None for no markers: an RMS over nothing is no figure, not 0.
+fn summarize<'a>(markers: impl Iterator<Item = &'a MeasuredMarker>) -> Option<ErrorSummary> {
     let (mut n, mut sp, mut sa, mut mp, mut ma) = (0usize, 0.0, 0.0, 0.0f64, 0.0f64);
     for m in markers {
         n += 1;
@@ -215,15 +249,18 @@ fn summarize<'a>(markers: impl Iterator<Item = &'a MeasuredMarker>) -> ErrorSumm
         mp = mp.max(m.pos_err_m);
         ma = ma.max(m.ang_err_deg.abs());
     }
-    let n = n.max(1) as f64;
-    ErrorSummary {
+    if n == 0 {
+        return None;
+    }
+    let n = n as f64;
+    Some(ErrorSummary {
         pos_err_max_m: mp,
         pos_err_rms_m: (sp / n).sqrt(),
         ang_err_max_deg: ma,
         ang_err_rms_deg: (sa / n).sqrt(),
         pair_dist_err_max_m: 0.0,
         pair_ang_err_max_deg: 0.0,
-    }
+    })
 }
 
 /// Checks all images and gives the verdict.
@@ -260,14 +297,19 @@ pub fn check_images(
             images.len()
         );
     }
-    let mut errors = summarize(measured.iter().flat_map(|i| i.markers.iter()));
-    errors.pair_dist_err_max_m = measured
-        .iter()
-        .map(|i| i.errors.pair_dist_err_max_m)
+    let Some(mut errors) = summarize(measured.iter().flat_map(|i| i.markers.iter())) else {
+        bail!(
+            "no marker of the sheet ({}) was measured in the {} images",
+            sheet.name,
+            images.len()
+        );
+    };
+    let per_image = || measured.iter().filter_map(|i| i.errors.as_ref());
+    errors.pair_dist_err_max_m = per_image()
+        .map(|e| e.pair_dist_err_max_m)
         .fold(0.0, f64::max);
-    errors.pair_ang_err_max_deg = measured
-        .iter()
-        .map(|i| i.errors.pair_ang_err_max_deg)
+    errors.pair_ang_err_max_deg = per_image()
+        .map(|e| e.pair_ang_err_max_deg)
         .fold(0.0, f64::max);
     let pass = errors.pos_err_max_m <= tol_m && errors.ang_err_max_deg <= tol_deg;
     Ok(CheckReport {
@@ -280,4 +322,56 @@ pub fn check_images(
         },
         images: out,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn marker(pos_err_m: f64, ang_err_deg: f64) -> MeasuredMarker {
+        MeasuredMarker {
+            id: 1,
+            x_m: 0.0,
+            y_m: 0.0,
+            yaw_deg: 0.0,
+            pos_err_m,
+            ang_err_deg,
+            residual_mm: 0.0,
+        }
+    }
+
+    #[test]
+    fn no_markers_give_no_figures_not_zeros() {
+        assert!(summarize(std::iter::empty()).is_none());
+        let m = [marker(0.003, -0.4), marker(0.004, 0.3)];
+        let e = summarize(m.iter()).unwrap();
+        assert_eq!((e.pos_err_max_m, e.ang_err_max_deg), (0.004, 0.4));
+        assert!((e.pos_err_rms_m - (12.5e-6f64).sqrt()).abs() < 1e-12);
+        assert!((e.ang_err_rms_deg - (0.125f64).sqrt()).abs() < 1e-12);
+        // An image whose sheet was not found: the error keys are there, null.
+        let img = ImageCheck {
+            image: "a.png".into(),
+            markers: vec![],
+            errors: None,
+            missing: vec![1, 2],
+            note: Some("sheet not found".into()),
+            sheet_pose: None,
+        };
+        let v = serde_json::to_value(&img).unwrap();
+        for k in [
+            "pos_err_max_m",
+            "pos_err_rms_m",
+            "ang_err_max_deg",
+            "ang_err_rms_deg",
+        ] {
+            assert!(v.as_object().unwrap().contains_key(k), "{k} missing: {v}");
+            assert!(v[k].is_null(), "{k}: {v}");
+        }
+        let v = serde_json::to_value(ImageCheck {
+            errors: Some(e),
+            ..img
+        })
+        .unwrap();
+        assert_eq!(v["pos_err_max_m"], 0.004);
+    }
 }

@@ -31,7 +31,7 @@ pub fn field_map(
                     apply_2d(&t, (w, h)),
                     apply_2d(&t, (0.0, h)),
                 ],
-                value: i.errors.pos_err_max_m * 1000.0,
+                value: i.errors.as_ref()?.pos_err_max_m * 1000.0,
             })
         })
         .collect();
