@@ -232,7 +232,7 @@ pub fn calibrate_views(
     let opts = &opts;
     let camera = camera_of(&f, size, opts.model);
     let holdout = if opts.folds >= 2 && used.len() >= opts.folds.max(MIN_VIEWS + 1) {
-        Some(holdout_rms(spec, &used, size, opts, &f)?)
+        holdout_rms(spec, &used, size, opts)?
     } else {
         None
     };
@@ -267,8 +267,14 @@ fn too_few_views(usable: usize, rejected: &[RejectedView]) -> anyhow::Error {
 
 /// The fit of all views. It starts from a fit of a dozen views spread over the set:
 /// OpenCV 4.6's solver costs grow with the cube of the number of views per iteration,
-/// and from a close start the full fit needs only a few iterations.
-fn first_fit(spec: &BoardSpec, used: &[&View], size: Size, opts: &CalibOptions) -> Result<Fit> {
+/// and from a close start the full fit needs only a few iterations. Uses `used` only
+/// (the held-out folds fit their training views this way).
+pub(crate) fn first_fit(
+    spec: &BoardSpec,
+    used: &[&View],
+    size: Size,
+    opts: &CalibOptions,
+) -> Result<Fit> {
     if used.len() > 16 {
         let subset: Vec<&View> = (0..12).map(|k| used[k * used.len() / 12]).collect();
         match fit(spec, &subset, size, opts, None) {
