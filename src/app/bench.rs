@@ -60,7 +60,7 @@ fn run_timed(cmd: &mut Command, what: &str) -> Result<(f64, String)> {
                 String::from_utf8_lossy(&out.stderr).trim()
             );
         }
-        if best.as_ref().map_or(true, |b| secs < b.0) {
+        if best.as_ref().is_none_or(|b| secs < b.0) {
             best = Some((secs, String::from_utf8_lossy(&out.stdout).into_owned()));
         }
     }

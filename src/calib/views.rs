@@ -62,7 +62,7 @@ pub fn read_video_frames(
                 }
                 w.contains(&idx)
             }
-            None => idx % every == 0,
+            None => idx.is_multiple_of(every),
         };
         if take {
             if !cap.read(&mut frame)? || frame.empty() {

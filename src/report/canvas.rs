@@ -207,7 +207,7 @@ impl Item {
     /// True when every coordinate and size is finite; the back-ends skip other items.
     fn is_finite(&self) -> bool {
         let pts_ok = |p: &[Pt]| p.iter().all(|q| q.0.is_finite() && q.1.is_finite());
-        let stroke_ok = |s: &Option<Stroke>| s.map_or(true, |s| s.width.is_finite());
+        let stroke_ok = |s: &Option<Stroke>| s.is_none_or(|s| s.width.is_finite());
         match self {
             Item::Polygon { rings, stroke, .. } => {
                 rings.iter().all(|r| pts_ok(r)) && stroke_ok(stroke)
@@ -406,8 +406,8 @@ impl Canvas {
 
     /// True when every colour on the canvas is grey (the PNG is then single-channel).
     pub fn is_greyscale(&self) -> bool {
-        let s_ok = |s: &Option<Stroke>| s.map_or(true, |s| s.colour.is_grey());
-        let f_ok = |f: &Option<Rgb>| f.map_or(true, |f| f.is_grey());
+        let s_ok = |s: &Option<Stroke>| s.is_none_or(|s| s.colour.is_grey());
+        let f_ok = |f: &Option<Rgb>| f.is_none_or(|f| f.is_grey());
         f_ok(&self.background)
             && self.items.iter().all(|it| match it {
                 Item::Polygon { fill, stroke, .. } => f_ok(fill) && s_ok(stroke),

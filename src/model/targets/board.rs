@@ -137,7 +137,7 @@ impl BoardSpec {
 
     /// Whether square (i, j) (column, row from the top) holds a marker.
     pub fn has_marker(&self, i: u32, j: u32) -> bool {
-        let shifted = self.legacy_pattern && self.squares_y % 2 == 0;
+        let shifted = self.legacy_pattern && self.squares_y.is_multiple_of(2);
         ((i + j) % 2 == 1) != shifted
     }
 
