@@ -337,3 +337,227 @@ fn edge_across(profile: &[f64], reach: f64, check_ends: bool) -> Across {
     let end = -reach + 0.25 * (m - 1) as f64;
     Across::At(end - area)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use opencv::core::{self, Size, Vector};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+
+    /// Grey levels of the synthetic edges: the black square and the white margin.
+    const INK: f64 = 40.0;
+    const PAPER: f64 = 200.0;
+
+    /// How a synthetic edge image is degraded after pixel-area sampling.
+    #[derive(Clone, Copy)]
+    struct Degrade {
+        blur_sigma_px: f64,
+        noise_sigma: f64,
+        /// JPEG quality (imencode/imdecode); 0 = none.
+        jpeg_quality: i32,
+        seed: u64,
+    }
+
+    const CLEAN: Degrade = Degrade {
+        blur_sigma_px: 0.0,
+        noise_sigma: 0.0,
+        jpeg_quality: 0,
+        seed: 0,
+    };
+
+    /// A `w` x `h` 8-bit image of a straight edge, ink left of the line x = x0 + slope *
+    /// (y - h / 2), paper right of it: each pixel is the mean over its square (exact
+    /// across the line, 64 sub-rows along it), then blurred, noisy and JPEG-compressed
+    /// as `d` says.
+    fn edge_image(w: usize, h: usize, x0: f64, slope: f64, d: Degrade) -> Mat {
+        let mut lin = vec![0f32; w * h];
+        for j in 0..h {
+            for i in 0..w {
+                let mut ink = 0.0;
+                for s in 0..64 {
+                    let y = j as f64 - 0.5 + (s as f64 + 0.5) / 64.0;
+                    let xe = x0 + slope * (y - 0.5 * h as f64);
+                    ink += (xe - (i as f64 - 0.5)).clamp(0.0, 1.0);
+                }
+                ink /= 64.0;
+                lin[j * w + i] = (PAPER + (INK - PAPER) * ink) as f32;
+            }
+        }
+        let mut m = Mat::from_slice(&lin)
+            .unwrap()
+            .reshape(1, h as i32)
+            .unwrap()
+            .try_clone()
+            .unwrap();
+        if d.blur_sigma_px > 0.0 {
+            let k = (2.0 * (3.0 * d.blur_sigma_px).ceil() + 1.0) as i32;
+            let mut b = Mat::default();
+            opencv::imgproc::gaussian_blur(
+                &m,
+                &mut b,
+                Size::new(k, k),
+                d.blur_sigma_px,
+                d.blur_sigma_px,
+                core::BORDER_REPLICATE,
+            )
+            .unwrap();
+            m = b;
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(d.seed);
+        let noise = Normal::new(0.0, d.noise_sigma.max(1e-12)).unwrap();
+        let bytes: Vec<u8> = m
+            .data_typed::<f32>()
+            .unwrap()
+            .iter()
+            .map(|&v| {
+                let n = if d.noise_sigma > 0.0 {
+                    noise.sample(&mut rng)
+                } else {
+                    0.0
+                };
+                (v as f64 + n).round().clamp(0.0, 255.0) as u8
+            })
+            .collect();
+        let img = Mat::from_slice(&bytes)
+            .unwrap()
+            .reshape(1, h as i32)
+            .unwrap()
+            .try_clone()
+            .unwrap();
+        if d.jpeg_quality == 0 {
+            return img;
+        }
+        let mut buf = Vector::<u8>::new();
+        let params = Vector::from_slice(&[opencv::imgcodecs::IMWRITE_JPEG_QUALITY, d.jpeg_quality]);
+        assert!(opencv::imgcodecs::imencode(".jpg", &img, &mut buf, &params).unwrap());
+        opencv::imgcodecs::imdecode(&buf, opencv::imgcodecs::IMREAD_GRAYSCALE).unwrap()
+    }
+
+    /// The edge points of the image's edge as the refinement finds them along a side of
+    /// a marker with 20 px cells (profiles reaching 8 px to each side), started from a
+    /// guess 0.4 px off the true line: their signed distances (px) from the true line,
+    /// and the profiles measured and clipped.
+    fn located(img: &Mat, x0: f64, slope: f64, check_ends: bool) -> (Vec<f64>, usize, usize) {
+        let (w, h) = (img.cols() as usize, img.rows() as usize);
+        let grey = Grey {
+            data: img.data_bytes().unwrap(),
+            w,
+            h,
+        };
+        let hc = 0.5 * h as f64;
+        // The side runs downwards (its outward normal points to +x, into the paper).
+        let guess = |y: f64| (x0 + 0.4 + slope * (y - hc), y);
+        let (a, b) = (guess(hc - 60.0), guess(hc + 60.0));
+        let mut r = EdgeRefiner::default();
+        let (measured, clipped) = r
+            .side_points(&grey, a, b, 6, (0, 0), check_ends)
+            .expect("a side long enough");
+        let norm = slope.hypot(1.0);
+        let d = r
+            .points
+            .iter()
+            .map(|p| (p.x - (x0 + slope * (p.y - hc))) / norm)
+            .collect();
+        (d, measured, clipped)
+    }
+
+    fn mean_rms(d: &[f64]) -> (f64, f64) {
+        let n = d.len() as f64;
+        let mean = d.iter().sum::<f64>() / n;
+        (mean, (d.iter().map(|e| e * e).sum::<f64>() / n).sqrt())
+    }
+
+    fn figure(what: &str, setting: &str, measured: &str) {
+        let test = std::thread::current()
+            .name()
+            .unwrap_or("unnamed")
+            .to_string();
+        eprintln!("FIGURE\tcorner accuracy\t{what}\t{setting}\t{measured}\t{test}");
+    }
+
+    /// Fractional edge positions: tenths of a pixel.
+    fn phases() -> impl Iterator<Item = f64> {
+        (0..10).map(|k| 0.1 * k as f64)
+    }
+
+    #[test]
+    fn area_method_is_exact_for_pixel_area_sampled_edges_at_any_phase() {
+        // Clean and blurred (the stand's optics), upright and at 20 deg, at every tenth
+        // of a pixel of sub-pixel phase: the worst edge point and the worst line bias (the
+        // mean over a side's points).
+        for slope_deg in [0.0f64, 20.0] {
+            let slope = slope_deg.to_radians().tan();
+            for blur in [0.0, 0.7] {
+                let (mut worst_point, mut worst_bias) = (0.0f64, 0.0f64);
+                for f in phases() {
+                    let x0 = 40.0 + f;
+                    let d = Degrade {
+                        blur_sigma_px: blur,
+                        ..CLEAN
+                    };
+                    let img = edge_image(80, 160, x0, slope, d);
+                    let (e, measured, clipped) = located(&img, x0, slope, true);
+                    assert!(e.len() > 80 && clipped == 0, "{measured} {clipped}");
+                    worst_point = e.iter().fold(worst_point, |m, v| m.max(v.abs()));
+                    worst_bias = worst_bias.max(mean_rms(&e).0.abs());
+                }
+                figure(
+                    "edge point error, worst; line bias, worst (area method)",
+                    &format!(
+                        "pixel-area step edge at {slope_deg} deg, phases 0..0.9 px, blur {blur} px, 8-bit"
+                    ),
+                    &format!("{worst_point:.4} px; {worst_bias:.4} px"),
+                );
+                // Upright: exact to the 8-bit rounding; slanted, the bilinear samples
+                // along the normal err by a few hundredths that cancel along the side.
+                let point_bound = if slope_deg == 0.0 { 0.015 } else { 0.08 };
+                assert!(
+                    worst_point < point_bound && worst_bias < 0.015,
+                    "{slope_deg} deg, blur {blur}: {worst_point} {worst_bias}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn area_method_under_noise_and_jpeg_has_no_phase_bias() {
+        // Blur 0.7 px, noise of 2 levels, JPEG at quality 90 and 75 (and none): the RMS
+        // error of one edge point, and the worst bias of a side's line (the mean over its
+        // points) over the phases, upright and at 20 deg, four noise seeds each.
+        for quality in [0, 90, 75] {
+            let (mut all, mut worst_bias) = (Vec::new(), 0.0f64);
+            for (s, f) in phases().enumerate() {
+                for slope_deg in [0.0f64, 20.0] {
+                    let slope = slope_deg.to_radians().tan();
+                    for seed in 0..4 {
+                        let x0 = 40.0 + f;
+                        let d = Degrade {
+                            blur_sigma_px: 0.7,
+                            noise_sigma: 2.0,
+                            jpeg_quality: quality,
+                            seed: 10 * s as u64 + seed,
+                        };
+                        let img = edge_image(80, 160, x0, slope, d);
+                        let (e, measured, clipped) = located(&img, x0, slope, true);
+                        // JPEG ringing may leave a profile not quite flat at an end.
+                        assert!(e.len() > 80 && clipped <= 2, "{measured} {clipped}");
+                        worst_bias = worst_bias.max(mean_rms(&e).0.abs());
+                        all.extend(e);
+                    }
+                }
+            }
+            let (_, rms) = mean_rms(&all);
+            let jpeg = match quality {
+                0 => "no JPEG".to_string(),
+                q => format!("JPEG quality {q}"),
+            };
+            figure(
+                "edge point error RMS; line bias, worst",
+                &format!("blur 0.7 px, noise 2 levels, {jpeg}, 0 and 20 deg, 80 sides"),
+                &format!("{rms:.4} px; {worst_bias:.4} px"),
+            );
+            assert!(rms < 0.2 && worst_bias < 0.1, "{jpeg}: {rms} {worst_bias}");
+        }
+    }
+}

@@ -1,0 +1,248 @@
+//! Marker corners against the simulated stand's ground truth: cornerSubPix (the
+//! detector's fallback) and the edge fit on the same rendered markers at angles from 0 to
+//! 90 deg.
+
+mod common;
+use common::*;
+use omnitrack::detect::{refine_corners, DetectorOptions, MarkerDetector};
+use omnitrack::model::targets::dictionary::dictionary_by_name;
+use omnitrack::sim::render::RayMap;
+use omnitrack::sim::run_video::{frame_to_mat, RobotLook, RunRenderer};
+use omnitrack::sim::stand::StandConfig;
+use omnitrack::track::plane::{planar_marker_pose, PlaneProjector};
+use opencv::core::{Point2f, Vector};
+use opencv::prelude::*;
+use std::sync::Arc;
+
+/// The renderer of the stand's robot on its floor (no video: frames in memory).
+fn renderer(stand: &StandConfig) -> RunRenderer {
+    let cam = stand.camera();
+    RunRenderer::new(
+        &cam,
+        Arc::new(RayMap::new(&cam).unwrap()),
+        stand.floor_to_camera(),
+        vec![stand.floor()],
+        &robot(),
+        &RobotLook::default(),
+        &stand.sensor,
+        stand.samples,
+    )
+    .unwrap()
+}
+
+/// The image point (px) of the floor-frame point (x, y) at the marker's height.
+fn project(stand: &StandConfig, x: f64, y: f64) -> (f64, f64) {
+    let h = robot().marker_height_m;
+    let p = (stand.floor_to_camera() * nalgebra::Point3::new(x, y, h)).coords;
+    stand.camera().project_camera_point(&p)
+}
+
+/// The robot's pose (x_p, y_p) that puts its marker's centre at image point `target`
+/// (Newton's method on the projection).
+fn pose_at_pixel(stand: &StandConfig, target: (f64, f64), phi_deg: f64) -> (f64, f64) {
+    let robot = robot();
+    let centre = |x: f64, y: f64| {
+        let (mx, my, _) = robot.marker_pose(x, y, phi_deg);
+        project(stand, mx, my)
+    };
+    let (mut x, mut y) = (0.5 * stand.field_m.0, 0.5 * stand.field_m.1);
+    for _ in 0..20 {
+        let e = 1e-4;
+        let p = centre(x, y);
+        let (px, py) = (centre(x + e, y), centre(x, y + e));
+        let (a, b, c, d) = (
+            (px.0 - p.0) / e,
+            (py.0 - p.0) / e,
+            (px.1 - p.1) / e,
+            (py.1 - p.1) / e,
+        );
+        let (r0, r1) = (target.0 - p.0, target.1 - p.1);
+        let det = a * d - b * c;
+        x += (d * r0 - b * r1) / det;
+        y += (a * r1 - c * r0) / det;
+    }
+    (x, y)
+}
+
+/// Per-angle corner errors of one corner method, summed over stills.
+#[derive(Default, Clone, Copy)]
+struct CornerErrors {
+    /// Sum of the corners' error components along the marker's rotation (px, clockwise
+    /// on screen positive): a bias here turns the marker.
+    tangential: f64,
+    /// Sum of the squared corner errors (px^2).
+    squared: f64,
+    /// Sum of the yaw errors of the plane-constrained pose (deg).
+    yaw: f64,
+    corners: usize,
+    stills: usize,
+}
+
+impl CornerErrors {
+    fn add(
+        &mut self,
+        found: &[(f64, f64); 4],
+        truth: &[(f64, f64); 4],
+        proj: &mut PlaneProjector,
+        phi_deg: f64,
+        buf: &mut Vec<(f64, f64)>,
+    ) {
+        let robot = robot();
+        let c = truth.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
+        let c = (c.0 / 4.0, c.1 / 4.0);
+        for &f in found {
+            // The true corner nearest to the found one.
+            let t = *truth
+                .iter()
+                .min_by(|a, b| {
+                    let da = (a.0 - f.0).hypot(a.1 - f.1);
+                    let db = (b.0 - f.0).hypot(b.1 - f.1);
+                    da.total_cmp(&db)
+                })
+                .unwrap();
+            let (ex, ey) = (f.0 - t.0, f.1 - t.1);
+            let (rx, ry) = (t.0 - c.0, t.1 - c.1);
+            let r = rx.hypot(ry);
+            // Image y points down: (-ry, rx) turns clockwise on screen.
+            self.tangential += (-ry * ex + rx * ey) / r;
+            self.squared += ex * ex + ey * ey;
+            self.corners += 1;
+        }
+        let pose = planar_marker_pose(proj, found, robot.marker_size_m, robot.marker_height_m, buf)
+            .unwrap();
+        let (_, _, yaw) = robot.body_pose(pose.x_m, pose.y_m, pose.yaw_deg);
+        self.yaw += dang(yaw, phi_deg);
+        self.stills += 1;
+    }
+
+    fn bias_px(&self) -> f64 {
+        self.tangential / self.corners as f64
+    }
+
+    fn rms_px(&self) -> f64 {
+        (self.squared / self.corners as f64).sqrt()
+    }
+
+    fn yaw_deg(&self) -> f64 {
+        self.yaw / self.stills as f64
+    }
+}
+
+#[test]
+fn edge_fit_removes_the_angle_dependent_bias_of_corner_subpix() {
+    // 1080p: the robot's marker is about 60 px (10 px cells). The same stills through
+    // both corner methods: cornerSubPix as the detector's fallback runs it (from
+    // OpenCV's pixel-level quad, half window half a cell) and the edge fit (the
+    // detector's default, with the camera).
+    let stand = StandConfig::default().at_resolution(1920, 1080);
+    let cam = stand.camera();
+    let mut rr = renderer(&stand);
+    let robot = robot();
+    let dict = dictionary_by_name(&robot.dictionary).unwrap();
+    let cells = (dict.marker_size() + 2) as f64;
+    let mut edge = MarkerDetector::new(&dict, DetectorOptions::default()).unwrap();
+    edge.set_camera(&cam).unwrap();
+    let raw_opts = DetectorOptions {
+        subpixel: false,
+        ..DetectorOptions::default()
+    };
+    let mut raw = MarkerDetector::new(&dict, raw_opts).unwrap();
+    let mut proj = PlaneProjector::new(&cam, &stand.true_ground()).unwrap();
+    let mut buf = Vec::new();
+    let (mut csp_all, mut edge_all) = (CornerErrors::default(), CornerErrors::default());
+    let mut rows = Vec::new();
+    for angle in (0..=90).step_by(10) {
+        let phi = angle as f64;
+        let (mut csp, mut fit) = (CornerErrors::default(), CornerErrors::default());
+        for seed in 0..8u64 {
+            // Sub-pixel positions spread over the pixel grid, near the image centre.
+            let target = (
+                960.0 + 0.37 * seed as f64 + 3.0 * (seed % 3) as f64,
+                540.0 + 0.61 * seed as f64 - 2.0 * (seed % 2) as f64,
+            );
+            let (x, y) = pose_at_pixel(&stand, target, phi);
+            let truth = rr.true_marker_corners_px(x, y, phi);
+            let frame = rr
+                .frame(x, y, phi, 1000 + 10 * angle as u64 + seed)
+                .unwrap();
+            let img = frame_to_mat(frame, cam.width, cam.height).unwrap();
+            let m = *raw
+                .detect(&img, (0, 0))
+                .unwrap()
+                .iter()
+                .find(|m| m.id == robot.marker_id)
+                .unwrap();
+            let mut pts: Vector<Point2f> = m
+                .corners_px
+                .iter()
+                .map(|&(u, v)| Point2f::new(u as f32, v as f32))
+                .collect();
+            let win = ((0.5 * m.side_px() / cells).floor() as i32).clamp(2, 12);
+            refine_corners(&img, &mut pts, win).unwrap();
+            let mut sub = [(0.0, 0.0); 4];
+            for (k, p) in pts.iter().enumerate() {
+                sub[k] = (p.x as f64, p.y as f64);
+            }
+            csp.add(&sub, &truth, &mut proj, phi, &mut buf);
+            let e = *edge
+                .detect(&img, (0, 0))
+                .unwrap()
+                .iter()
+                .find(|m| m.id == robot.marker_id)
+                .unwrap();
+            fit.add(&e.corners_px, &truth, &mut proj, phi, &mut buf);
+        }
+        figure(
+            "corner accuracy",
+            "rotation bias of the corners (px along the marker's turn), cornerSubPix / edge fit",
+            &format!("1080p, 60 px marker at {angle} deg, 8 stills"),
+            &format!(
+                "{:+.3} px / {:+.3} px (yaw {:+.3} / {:+.3} deg; corner RMS {:.3} / {:.3} px)",
+                csp.bias_px(),
+                fit.bias_px(),
+                csp.yaw_deg(),
+                fit.yaw_deg(),
+                csp.rms_px(),
+                fit.rms_px()
+            ),
+        );
+        rows.push((angle, csp.bias_px(), fit.bias_px()));
+        for (all, one) in [(&mut csp_all, csp), (&mut edge_all, fit)] {
+            all.tangential += one.tangential.abs();
+            all.squared += one.squared;
+            all.yaw += one.yaw.abs();
+            all.corners += one.corners;
+            all.stills += one.stills;
+        }
+    }
+    let worst =
+        |f: fn(&(i32, f64, f64)) -> f64| rows.iter().map(f).fold(0.0f64, |m, v| m.max(v.abs()));
+    let (csp_worst, edge_worst) = (worst(|r| r.1), worst(|r| r.2));
+    figure(
+        "corner accuracy",
+        "worst rotation bias over angles 0..90 deg, cornerSubPix / edge fit",
+        "1080p, 60 px marker, 10 angles x 8 stills",
+        &format!(
+            "{csp_worst:.3} px / {edge_worst:.3} px (corner RMS {:.3} / {:.3} px)",
+            csp_all.rms_px(),
+            edge_all.rms_px()
+        ),
+    );
+    // cornerSubPix: about a tenth of a pixel, turning the marker one way at some angles
+    // and the other way at others.
+    assert!(
+        (0.05..0.25).contains(&csp_worst),
+        "cornerSubPix bias {csp_worst} px"
+    );
+    assert!(
+        rows.iter().any(|r| r.1 > 0.03) && rows.iter().any(|r| r.1 < -0.03),
+        "cornerSubPix bias does not change sign with the angle: {rows:?}"
+    );
+    // The edge fit: several times smaller, at every angle.
+    assert!(
+        edge_worst < csp_worst / 3.0,
+        "edge fit {edge_worst} px vs cornerSubPix {csp_worst} px"
+    );
+    assert!(edge_worst < 0.015, "edge fit {edge_worst} px");
+    assert!(edge_all.rms_px() < csp_all.rms_px());
+}
