@@ -1,15 +1,18 @@
 //! Marker corners against the simulated stand's ground truth: cornerSubPix (the
 //! detector's fallback) and the edge fit on the same rendered markers at angles from 0 to
-//! 90 deg.
+//! 90 deg, and whole markers at the image border (measured, as accurately as in the
+//! centre) or cut by it (not measured).
 
 mod common;
 use common::*;
 use omnitrack::detect::{refine_corners, DetectorOptions, MarkerDetector};
 use omnitrack::model::targets::dictionary::dictionary_by_name;
+use omnitrack::model::targets::sheet::marker_corners;
 use omnitrack::sim::render::RayMap;
 use omnitrack::sim::run_video::{frame_to_mat, RobotLook, RunRenderer};
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::track::plane::{planar_marker_pose, PlaneProjector};
+use omnitrack::track::tracker::Tracker;
 use opencv::core::{Point2f, Vector};
 use opencv::prelude::*;
 use std::sync::Arc;
@@ -62,6 +65,192 @@ fn pose_at_pixel(stand: &StandConfig, target: (f64, f64), phi_deg: f64) -> (f64,
         y += (a * r1 - c * r0) / det;
     }
     (x, y)
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Border {
+    Top,
+    Bottom,
+    Left,
+    Right,
+}
+
+/// How far (px) the marker's black square lies inside the image at the given border: the
+/// least distance of its outline (the projected square, 50 points a side, so the curve
+/// the lens gives its sides counts) from the image's outer edge at that border; negative
+/// when the square is cut by it.
+fn inset_px(stand: &StandConfig, border: Border, x_p: f64, y_p: f64, phi_deg: f64) -> f64 {
+    let robot = robot();
+    let (mx, my, myaw) = robot.marker_pose(x_p, y_p, phi_deg);
+    let c = marker_corners(mx, my, robot.marker_size_m, myaw);
+    let (w, h) = (stand.width as f64, stand.height as f64);
+    let mut least = f64::INFINITY;
+    for k in 0..4 {
+        let (a, b) = (c[k], c[(k + 1) % 4]);
+        for s in 0..50 {
+            let t = s as f64 / 50.0;
+            let (u, v) = project(stand, a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1));
+            let d = match border {
+                Border::Top => v + 0.5,
+                Border::Bottom => h - 0.5 - v,
+                Border::Left => u + 0.5,
+                Border::Right => w - 0.5 - u,
+            };
+            least = least.min(d);
+        }
+    }
+    least
+}
+
+/// The robot's pose with its marker's black square `inset` px inside the image at
+/// `border` (negative: cut by it), half way along that border, heading `phi_deg`.
+fn pose_at_border(stand: &StandConfig, border: Border, inset: f64, phi_deg: f64) -> (f64, f64) {
+    let (w, h) = (stand.width as f64, stand.height as f64);
+    // From the centre of the image towards the border, by bisection on the marker centre's
+    // image position.
+    let (from, to) = match border {
+        Border::Top => ((0.5 * w, 0.5 * h), (0.5 * w, -0.2 * h)),
+        Border::Bottom => ((0.5 * w, 0.5 * h), (0.5 * w, 1.2 * h)),
+        Border::Left => ((0.5 * w, 0.5 * h), (-0.2 * w, 0.5 * h)),
+        Border::Right => ((0.5 * w, 0.5 * h), (1.2 * w, 0.5 * h)),
+    };
+    let at = |s: f64| {
+        let p = (from.0 + s * (to.0 - from.0), from.1 + s * (to.1 - from.1));
+        pose_at_pixel(stand, p, phi_deg)
+    };
+    let (mut lo, mut hi) = (0.0, 1.0);
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        let (x, y) = at(mid);
+        if inset_px(stand, border, x, y, phi_deg) > inset {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    at(0.5 * (lo + hi))
+}
+
+/// Tracks one still frame of the robot at (x_p, y_p, phi_deg) with a fresh tracker (a
+/// whole-frame search, as on a run's first frame): the position (mm) and heading (deg)
+/// errors when it is measured, and whether the frame was counted as untrusted.
+fn track_still(
+    stand: &StandConfig,
+    rr: &mut RunRenderer,
+    pose: (f64, f64, f64),
+    seed: u64,
+) -> (Option<(f64, f64)>, bool) {
+    let cam = stand.camera();
+    let frame = rr.frame(pose.0, pose.1, pose.2, seed).unwrap();
+    let img = frame_to_mat(frame, cam.width, cam.height).unwrap();
+    let mut tracker = Tracker::new(&cam, &stand.true_ground(), &robot()).unwrap();
+    let m = tracker.process(&img).unwrap();
+    let err = m.map(|m| {
+        (
+            1000.0 * (m.x_p - pose.0).hypot(m.y_p - pose.1),
+            dang(m.phi_deg, pose.2),
+        )
+    });
+    (err, tracker.untrusted_frames > 0)
+}
+
+#[test]
+fn whole_markers_at_the_image_border_are_measured_cut_ones_are_not() {
+    // 4K, the robot's 150 mm marker (about 120 px, 20 px cells): its black square 4 to
+    // 30 px inside each border of the image, its white margin (24 px) and plate cut by it.
+    let stand = StandConfig::default();
+    let mut rr = renderer(&stand);
+    let phis = [3.0, 30.0];
+    // The same marker in the centre of the image: the reference accuracy.
+    let (mut se, mut sa, mut n) = (0.0, 0.0, 0.0);
+    for (k, &phi) in phis.iter().enumerate() {
+        for seed in 0..6u64 {
+            let (x, y) = pose_at_pixel(
+                &stand,
+                (0.5 * stand.width as f64, 0.5 * stand.height as f64),
+                phi,
+            );
+            let (err, _) = track_still(&stand, &mut rr, (x, y, phi), 10 * k as u64 + seed);
+            let (e, a) = err.expect("the marker in the centre is measured");
+            se += e * e;
+            sa += a * a;
+            n += 1.0;
+        }
+    }
+    let (centre_mm, centre_deg) = ((se / n).sqrt(), (sa / n).sqrt());
+    figure(
+        "corner accuracy",
+        "marker in the image centre: P, phi RMS",
+        "4K, 150 mm marker, yaw 3 and 30 deg, 12 stills",
+        &format!("{centre_mm:.3} mm, {centre_deg:.4} deg"),
+    );
+    let insets = [4.0, 8.0, 12.0, 20.0, 30.0];
+    let (mut worst_mm, mut worst_deg) = (0.0f64, 0.0f64);
+    let (mut se, mut sa, mut n) = (0.0, 0.0, 0.0);
+    let mut lost = Vec::new();
+    for border in [Border::Top, Border::Bottom, Border::Left, Border::Right] {
+        for (k, &phi) in phis.iter().enumerate() {
+            for (j, &inset) in insets.iter().enumerate() {
+                let (x, y) = pose_at_border(&stand, border, inset, phi);
+                let seed = 100 + 10 * k as u64 + j as u64;
+                let (err, untrusted) = track_still(&stand, &mut rr, (x, y, phi), seed);
+                eprintln!(
+                    "{border:?} border, black square {inset} px inside, yaw {phi} deg: {err:?}{}",
+                    if untrusted { " (untrusted)" } else { "" }
+                );
+                let Some((e, a)) = err else {
+                    lost.push(format!("{border:?} {inset} px yaw {phi}"));
+                    continue;
+                };
+                worst_mm = worst_mm.max(e);
+                worst_deg = worst_deg.max(a.abs());
+                se += e * e;
+                sa += a * a;
+                n += 1.0;
+            }
+        }
+    }
+    assert!(lost.is_empty(), "whole markers not measured: {lost:?}");
+    let (border_mm, border_deg) = ((se / n).sqrt(), (sa / n).sqrt());
+    figure(
+        "corner accuracy",
+        "marker 4-30 px from the image border: P, phi RMS (worst)",
+        "4K, each border, yaw 3 and 30 deg, 40 stills",
+        &format!(
+            "{border_mm:.3} mm, {border_deg:.4} deg (worst {worst_mm:.3} mm, {worst_deg:.4} deg)"
+        ),
+    );
+    assert!(
+        border_mm < 2.0 * centre_mm && border_deg < 2.0 * centre_deg,
+        "border {border_mm} mm, {border_deg} deg vs centre {centre_mm} mm, {centre_deg} deg"
+    );
+    // One still's error against the centre's RMS: position errors near the border are
+    // larger wherever the marker is there (30 px inside as 4 px), from where it is in the
+    // image, not from the border's cut.
+    assert!(
+        worst_mm < 4.0 * centre_mm && worst_deg < 4.0 * centre_deg,
+        "worst {worst_mm} mm, {worst_deg} deg vs centre {centre_mm} mm, {centre_deg} deg"
+    );
+
+    // A black square cut by the border is not measured.
+    for border in [Border::Top, Border::Bottom, Border::Left, Border::Right] {
+        for &phi in &phis {
+            for inset in [-3.0, -12.0] {
+                let (x, y) = pose_at_border(&stand, border, inset, phi);
+                let (err, untrusted) = track_still(&stand, &mut rr, (x, y, phi), 7);
+                eprintln!(
+                    "{border:?} border, black square cut by {} px, yaw {phi} deg: {err:?}{}",
+                    -inset,
+                    if untrusted { " (untrusted)" } else { "" }
+                );
+                assert!(
+                    err.is_none(),
+                    "{border:?} border, black square cut by {} px, yaw {phi}: measured",
+                    -inset
+                );
+            }
+        }
+    }
 }
 
 /// Per-angle corner errors of one corner method, summed over stills.

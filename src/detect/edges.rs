@@ -33,10 +33,11 @@ pub enum EdgeFit {
     /// The marker is too small in the image (or the image is not 8-bit grey) for its
     /// edges to be measured: another refinement may be used.
     Unmeasurable,
-    /// The edges were measured but cannot be trusted: too few edge points (an edge hidden
-    /// or out of the image), profiles not flat at their ends (blur wider than a profile,
-    /// something crossing the edge), or a corner moved by more than a cell. The marker
-    /// should not be used.
+    /// The edges were measured but cannot be trusted: too few edge points (an edge hidden,
+    /// out of the image or too close to its border to be measured), profiles not flat at
+    /// their ends (blur wider than a profile, something crossing the edge), a corner
+    /// moved by more than a cell, or a corner outside the image (the black square cut by
+    /// the image border). The marker should not be used.
     Untrusted,
 }
 
@@ -53,6 +54,13 @@ const MIN_CHECKED_REACH_PX: f64 = 3.0;
 /// Largest fraction of a side's profiles that may fail the end-flatness check.
 const MAX_CLIPPED_FRACTION: f64 = 0.25;
 
+/// Where the image border cuts a profile on its outer side (a whole marker next to the
+/// border, its white margin cut), the profile is used up to the border if it still
+/// reaches this far (px) beyond the side (or its full reach, if shorter): room for the
+/// blurred edge ramp and the flat end the check needs (about 2 px at the stand's 0.7 px
+/// optical blur, and 1.5 px).
+const MIN_OUTER_REACH_PX: f64 = 2.5;
+
 /// Reusable buffers of the edge refinement (no allocation per frame once warm).
 #[derive(Default)]
 pub struct EdgeRefiner {
@@ -64,13 +72,11 @@ pub struct EdgeRefiner {
 
 #[inline]
 fn bilinear(data: &[u8], step: usize, w: usize, h: usize, x: f64, y: f64) -> Option<f64> {
-    if x < 0.0 || y < 0.0 {
+    // Up to the centres of the last column and row (the last cell's far corner).
+    if x < 0.0 || y < 0.0 || x > (w - 1) as f64 || y > (h - 1) as f64 || w < 2 || h < 2 {
         return None;
     }
-    let (i, j) = (x as usize, y as usize);
-    if i + 1 >= w || j + 1 >= h {
-        return None;
-    }
+    let (i, j) = ((x as usize).min(w - 2), (y as usize).min(h - 2));
     let (fx, fy) = (x - i as f64, y - j as f64);
     let a = data[j * step + i] as f64;
     let b = data[j * step + i + 1] as f64;
@@ -141,6 +147,10 @@ impl EdgeRefiner {
     /// undistorts the edge points. With `check_ends` (a pass started from corners already
     /// on the edges), profiles that are not flat at both ends are left out, and a side
     /// losing more than a quarter of them makes the fit untrusted.
+    ///
+    /// Next to the image border (a whole marker, its white margin cut), the profiles of
+    /// the side facing the border end at the border: they are used as long as they reach
+    /// [`MIN_OUTER_REACH_PX`] beyond the side, and checked like the others.
     pub fn refine(
         &mut self,
         gray: &Mat,
@@ -172,7 +182,7 @@ impl EdgeRefiner {
                 return Ok(EdgeFit::Untrusted);
             }
         }
-        self.corners_from_points(corners, cells, offset, camera)
+        self.corners_from_points(corners, cells, offset, camera, (w, h))
     }
 
     /// Locates the edge of the side from corner `a` to corner `b` at every pixel along it
@@ -200,15 +210,21 @@ impl EdgeRefiner {
         let reach = (0.4 * cell).clamp(1.5, 8.0);
         let margin = 0.8 * cell;
         let n_prof = ((2.0 * reach) / 0.25) as usize + 1;
+        // A profile cut by the image border on its outer side is used if it still holds
+        // the whole inner reach and MIN_OUTER_REACH_PX beyond the side.
+        let n_min = ((reach + MIN_OUTER_REACH_PX.min(reach)) / 0.25) as usize + 1;
         let check = check_ends && reach >= MIN_CHECKED_REACH_PX;
         let (mut measured, mut clipped) = (0usize, 0usize);
         let mut t = margin;
         while t <= len - margin {
             let (px, py) = (a.0 + ux * t, a.1 + uy * t);
             t += 1.0;
-            if !self.sample_profile(img, (px, py), (nx, ny), reach, n_prof) {
+            let n = self.sample_profile(img, (px, py), (nx, ny), reach, n_prof);
+            if n < n_min {
+                // The inside (the marker) or too much of the outside is out of the image.
                 continue;
             }
+            let end = -reach + 0.25 * (n - 1) as f64;
             match edge_across(&self.profile, reach, check) {
                 Across::NoEdge => {}
                 Across::Clipped => {
@@ -217,7 +233,7 @@ impl EdgeRefiner {
                 }
                 Across::At(e) => {
                     measured += 1;
-                    if e.abs() < reach - 0.5 {
+                    if e > -reach + 0.5 && e < end - 0.5 {
                         self.points.push(Point2d::new(
                             px + nx * e + offset.0 as f64,
                             py + ny * e + offset.1 as f64,
@@ -229,8 +245,9 @@ impl EdgeRefiner {
         Some((measured, clipped))
     }
 
-    /// Samples `n_prof` points every 0.25 px along the normal `n` through `p`, from
-    /// -`reach`, into `profile`; false when the profile leaves the image.
+    /// Samples up to `n_prof` points every 0.25 px along the normal `n` through `p`,
+    /// from -`reach`, into `profile`, stopping where the profile leaves the image;
+    /// returns the number sampled (0 when its inner end is out of the image).
     fn sample_profile(
         &mut self,
         img: &Grey,
@@ -238,28 +255,29 @@ impl EdgeRefiner {
         n: (f64, f64),
         reach: f64,
         n_prof: usize,
-    ) -> bool {
+    ) -> usize {
         self.profile.clear();
         for s in 0..n_prof {
             let o = -reach + 0.25 * s as f64;
             match img.sample(p.0 + n.0 * o, p.1 + n.1 * o) {
                 Some(v) => self.profile.push(v),
-                None => return false,
+                None => break,
             }
         }
-        true
+        self.profile.len()
     }
 
     /// The corners from the edge points of the four sides (`counts` of `points` each):
     /// lines fitted in undistorted coordinates (with a camera), intersected, and mapped
-    /// back into pixels of the image given. A corner moved by more than a cell from
-    /// `corners` makes the fit untrusted.
+    /// back into pixels of the image given (`size` wide and high). A corner moved by more
+    /// than a cell from `corners`, or outside the image, makes the fit untrusted.
     fn corners_from_points(
         &mut self,
         corners: &[(f64, f64); 4],
         cells: usize,
         offset: (i32, i32),
         camera: Option<&PointUndistorter>,
+        size: (usize, usize),
     ) -> Result<EdgeFit> {
         // Into undistorted coordinates, where the edges are straight.
         let pts: &[Point2d] = match camera {
@@ -299,12 +317,22 @@ impl EdgeRefiner {
                 return Ok(EdgeFit::Untrusted);
             }
         }
+        // A corner beyond the image's outer edge: the black square is cut by the border
+        // (its sides' lines may still meet there, but the marker is not whole).
+        let (w, h) = (size.0 as f64 - 0.5, size.1 as f64 - 0.5);
+        if out
+            .iter()
+            .any(|&(x, y)| !(-0.5..=w).contains(&x) || !(-0.5..=h).contains(&y))
+        {
+            return Ok(EdgeFit::Untrusted);
+        }
         Ok(EdgeFit::Corners(out))
     }
 }
 
-/// The edge in a profile sampled every 0.25 px from -`reach`: none when its ends differ
-/// by less than 20 grey levels; with `check_ends`, clipped when an end is not flat.
+/// The edge in a profile sampled every 0.25 px from -`reach` (to +`reach`, or less where
+/// the image border cuts it): none when its ends differ by less than 20 grey levels;
+/// with `check_ends`, clipped when an end is not flat.
 ///
 /// Area method: for a step from `inside` to `outside` at offset e, the integral of the
 /// normalised profile over [-reach, end] is end - e. It is exact for pixel-area sampling
@@ -559,5 +587,49 @@ mod tests {
             );
             assert!(rms < 0.2 && worst_bias < 0.1, "{jpeg}: {rms} {worst_bias}");
         }
+    }
+
+    #[test]
+    fn an_edge_next_to_the_image_border_is_located_from_the_part_in_the_image() {
+        // The paper side cut by the image border 4 to 9 px beyond the edge (profiles
+        // reach 8 px): every profile is used up to the border, as accurately as a whole
+        // one; an edge under 2.5 px from the last pixel's centre is not measured.
+        let mut worst = 0.0f64;
+        for inset in [4.0, 6.0, 8.0] {
+            for f in phases() {
+                // The edge `inset + f` px inside the image's outer edge.
+                let w = 60usize;
+                let x0 = w as f64 - 0.5 - inset - f;
+                let d = Degrade {
+                    blur_sigma_px: 0.7,
+                    ..CLEAN
+                };
+                let img = edge_image(w, 160, x0, 0.0, d);
+                let (e, measured, clipped) = located(&img, x0, 0.0, true);
+                assert!(
+                    e.len() > 80 && clipped == 0,
+                    "{inset} px: {measured} {clipped}"
+                );
+                worst = e.iter().fold(worst, |m, v| m.max(v.abs()));
+            }
+        }
+        figure(
+            "edge point error next to the image border, worst",
+            "edge 4-9 px inside the image, profiles cut there, blur 0.7 px, 8-bit",
+            &format!("{worst:.4} px"),
+        );
+        assert!(worst < 0.02, "{worst}");
+        let img = edge_image(
+            60,
+            160,
+            60.0 - 0.5 - 2.0,
+            0.0,
+            Degrade {
+                blur_sigma_px: 0.7,
+                ..CLEAN
+            },
+        );
+        let (e, _, _) = located(&img, 57.5, 0.0, true);
+        assert!(e.is_empty(), "{} points 2 px from the border", e.len());
     }
 }
