@@ -188,6 +188,8 @@ fn whole_markers_at_the_image_border_are_measured_cut_ones_are_not() {
     let (mut worst_mm, mut worst_deg) = (0.0f64, 0.0f64);
     let (mut se, mut sa, mut n) = (0.0, 0.0, 0.0);
     let mut lost = Vec::new();
+    // Per inset: sums of squared position (mm) and heading (deg) errors, and the count.
+    let mut per_inset = [(0.0, 0.0, 0.0); 5];
     for border in [Border::Top, Border::Bottom, Border::Left, Border::Right] {
         for (k, &phi) in phis.iter().enumerate() {
             for (j, &inset) in insets.iter().enumerate() {
@@ -207,8 +209,19 @@ fn whole_markers_at_the_image_border_are_measured_cut_ones_are_not() {
                 se += e * e;
                 sa += a * a;
                 n += 1.0;
+                per_inset[j].0 += e * e;
+                per_inset[j].1 += a * a;
+                per_inset[j].2 += 1.0;
             }
         }
+    }
+    for (&inset, &(e, a, n)) in insets.iter().zip(&per_inset) {
+        figure(
+            "corner accuracy",
+            "marker at the image border: P, phi RMS",
+            &format!("4K, black square {inset} px inside, 4 borders x yaw 3 and 30 deg"),
+            &format!("{:.3} mm, {:.4} deg", (e / n).sqrt(), (a / n).sqrt()),
+        );
     }
     assert!(lost.is_empty(), "whole markers not measured: {lost:?}");
     let (border_mm, border_deg) = ((se / n).sqrt(), (sa / n).sqrt());
