@@ -558,7 +558,7 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
     }
     if report.untrusted_frames > 0 {
         eprintln!(
-            "omnitrack: warning: {}: in {} frames the marker was seen but not measured: its edges could not be trusted (motion blur wider than the marker's border cell, or the marker partly hidden)",
+            "omnitrack: warning: {}: in {} frames the marker was seen but not measured: its edges could not be trusted (motion blur wider than the marker's border cell, or the marker partly hidden or cut by the image border)",
             report.source, report.untrusted_frames
         );
     }

@@ -73,7 +73,7 @@ pub struct EdgeRefiner {
 #[inline]
 fn bilinear(data: &[u8], step: usize, w: usize, h: usize, x: f64, y: f64) -> Option<f64> {
     // Up to the centres of the last column and row (the last cell's far corner).
-    if x < 0.0 || y < 0.0 || x > (w - 1) as f64 || y > (h - 1) as f64 || w < 2 || h < 2 {
+    if w < 2 || h < 2 || x < 0.0 || y < 0.0 || x > (w - 1) as f64 || y > (h - 1) as f64 {
         return None;
     }
     let (i, j) = ((x as usize).min(w - 2), (y as usize).min(h - 2));

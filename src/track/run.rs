@@ -259,7 +259,7 @@ impl RunSamples {
         if self.samples.is_empty() {
             if tracker.untrusted_frames > 0 {
                 bail!(
-                    "marker {} seen in {} of {frames} frames but never measured: its edges could not be trusted (motion blur wider than the marker's border cell, or the marker partly hidden); shorten the exposure or drive slower",
+                    "marker {} seen in {} of {frames} frames but never measured: its edges could not be trusted (motion blur wider than the marker's border cell, or the marker partly hidden or cut by the image border); shorten the exposure or drive slower",
                     robot.marker_id,
                     tracker.untrusted_frames
                 );
