@@ -2,6 +2,7 @@
 //! find the floor, check, track every run, statistics; the measured Table 4 must match
 //! the Table 4 of the true trajectories.
 
+mod common;
 use omnitrack::app::demo::{run_demo, DemoOptions};
 use omnitrack::sim::dataset::SimConfig;
 
@@ -32,13 +33,34 @@ fn measured_table4_matches_the_truth_for_every_group() {
         "focal {:?} %, camera centre {:.2} mm, sheet {:?} mm / {:?} deg, track {:?} mm / {:?} deg RMS ({} of {} frames)",
         a.focal_err_pct, a.camera_centre_err_mm, a.sheet_marker_err_max_mm, a.sheet_marker_yaw_err_max_deg, a.track_pos_rms_mm, a.track_phi_rms_deg, a.frames_measured[0], a.frames_measured[1]
     );
-    assert!(a.focal_err_pct.iter().all(|e| e.abs() < 0.2));
     // Every figure measured: the sheet markers and the tracked frames were compared.
     assert!(a.sheet_marker_err_max_mm.is_some() && a.sheet_marker_yaw_err_max_deg.is_some());
-    assert!(a.track_pos_rms_mm.unwrap() < 2.0 && a.track_phi_rms_deg.unwrap() < 0.1);
+    let (pos_mm, phi_deg) = (a.track_pos_rms_mm.unwrap(), a.track_phi_rms_deg.unwrap());
+    common::figure(
+        "accuracy",
+        "P and phi, whole pipeline (own calibration and floor frame): the honest figure",
+        "1280 x 720, 40 runs, 6 fps",
+        &format!(
+            "P {pos_mm:.3} mm, phi {phi_deg:.4} deg RMS over {} of {} frames; focal {:+.3} % / {:+.3} %, camera centre {:.2} mm off",
+            a.frames_measured[0],
+            a.frames_measured[1],
+            a.focal_err_pct[0],
+            a.focal_err_pct[1],
+            a.camera_centre_err_mm
+        ),
+    );
+    // Regression guards at about 2x today's figures (focal 0.069 %, camera centre 3.5 mm,
+    // P 0.215 mm, phi 0.022 deg).
+    assert!(a.focal_err_pct.iter().all(|e| e.abs() < 0.15));
+    assert!(a.camera_centre_err_mm < 7.0);
+    assert!(
+        pos_mm < 0.45 && phi_deg < 0.045,
+        "{pos_mm} mm, {phi_deg} deg"
+    );
     assert!(a.frames_measured[0] as f64 >= 0.99 * a.frames_measured[1] as f64);
     assert_eq!(r.measured.rows.len(), 4);
     assert_eq!(r.truth.rows.len(), 4);
+    let (mut worst_dd, mut worst_ds) = (0.0f64, 0.0f64);
     for (m, t) in r.measured.rows.iter().zip(&r.truth.rows) {
         assert!((m.trajectory_angle_deg - t.trajectory_angle_deg).abs() < 1e-9);
         for (mc, tc, what) in [
@@ -53,15 +75,18 @@ fn measured_table4_matches_the_truth_for_every_group() {
             // draw there (the final error's std, deg).
             let dstd = mc.drift_std_deg_per_m.unwrap();
             eprintln!(
-                "FIGURE\t{:.2} deg {what}: drift std {:.4} deg/m (truth {:.4}); old bar {:.4} (final error std, deg), {:.2}x",
+                "{:.2} deg {what}: drift std {:.4} deg/m (truth {:.4}); old bar {:.4} (final error std, deg), {:.2}x",
                 m.trajectory_angle_deg,
                 dstd,
                 tc.drift_std_deg_per_m.unwrap(),
                 mc.final_err_std_deg,
                 mc.final_err_std_deg / dstd
             );
+            worst_dd = worst_dd.max(dd.abs());
+            worst_ds = worst_ds.max(ds.abs());
+            // Regression guards at about 2x today's worst (0.008 deg/m, 0.027 deg).
             assert!(
-                dd.abs() < 0.05,
+                dd.abs() < 0.02,
                 "{} deg {what}: trimmed mean drift off by {dd} deg/m",
                 m.trajectory_angle_deg
             );
@@ -73,6 +98,12 @@ fn measured_table4_matches_the_truth_for_every_group() {
             assert_eq!(mc.kept, 3);
         }
     }
+    common::figure(
+        "accuracy",
+        "Table 4 from measured vs true trajectories",
+        "1280 x 720, all 8 groups, 5 runs each",
+        &format!("trimmed mean drift within {worst_dd:.3} deg/m, final error std within {worst_ds:.3} deg"),
+    );
     // The controller's effect survives the measurement: several-fold less drift except 45 deg.
     for row in &r.measured.rows {
         let f = row.improvement_factor().unwrap();
