@@ -410,3 +410,82 @@ fn physically_impossible_rows_are_named_and_dropped() {
         &["r2.csv", "line 32", "time_s", "does not increase"],
     );
 }
+
+#[test]
+fn an_inconsistent_floor_frame_is_refused_and_per_image_errors_are_kept() {
+    use omnitrack::sim::dataset::{render_sheets, SheetPlacement};
+    let d = tempfile::tempdir().unwrap();
+    let p = d.path();
+    let stand = omnitrack::sim::stand::StandConfig::default().at_resolution(1920, 1080);
+    let map = omnitrack::sim::render::RayMap::new(&stand.camera()).unwrap();
+    let sheet = omnitrack::model::targets::sheet::SheetSpec::load(Path::new("calib/a0_sheet.toml"))
+        .unwrap();
+    stand.camera().save(&p.join("c.yaml")).unwrap();
+    for (name, x_m, seed) in [("a.png", 0.2, 1), ("b.png", 0.2, 2), ("moved.png", 1.4, 3)] {
+        let pl = SheetPlacement {
+            x_m,
+            y_m: 0.3,
+            yaw_deg: 0.0,
+        };
+        let img = render_sheets(&stand, &map, &[(&sheet, pl)], seed).unwrap();
+        opencv::imgcodecs::imwrite(
+            p.join(name).to_str().unwrap(),
+            &img,
+            &opencv::core::Vector::new(),
+        )
+        .unwrap();
+    }
+    let s = |f: &str| p.join(f).to_string_lossy().into_owned();
+    let ground = |out: &str, imgs: &[&str]| {
+        let mut args = vec![
+            "ground".to_string(),
+            "--camera".into(),
+            s("c.yaml"),
+            "--sheet".into(),
+            "calib/a0_sheet.toml".into(),
+            "--out".into(),
+            s(out),
+        ];
+        args.extend(imgs.iter().map(|i| s(i)));
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        omnitrack(&argv)
+    };
+    // The same sheet twice: accepted, each image's error in ground.yaml.
+    let (code, _, err) = ground("g.yaml", &["a.png", "b.png"]);
+    assert_eq!(code, 0, "{err}");
+    let g = omnitrack::model::frames::Ground::load(&p.join("g.yaml")).unwrap();
+    assert_eq!(g.image_reprojection_px.len(), 2);
+    assert!(g.image_reprojection_px.iter().all(|e| *e < 0.2), "{g:?}");
+    // The sheet moved between the images: refused, naming the worst image; nothing written.
+    let (code, _, err) = ground("bad.yaml", &["a.png", "moved.png"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("moved") || err.contains("did not move"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(!p.join("bad.yaml").exists());
+    // A threshold below what good images give: refused with the flag and the worst image.
+    let args = [
+        "ground",
+        "--camera",
+        &s("c.yaml"),
+        "--sheet",
+        "calib/a0_sheet.toml",
+        "--max-reprojection-px",
+        "0.0001",
+        "--out",
+        &s("t.yaml"),
+        &s("a.png"),
+        &s("b.png"),
+    ];
+    let (code, _, err) = omnitrack(&args);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("floor frame refused")
+            && err.contains("--max-reprojection-px 0.0001")
+            && err.contains("worst image"),
+        "{err}"
+    );
+    assert!(!p.join("t.yaml").exists());
+}

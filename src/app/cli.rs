@@ -483,6 +483,10 @@ pub struct GroundArgs {
     /// Output ground.yaml.
     #[arg(long)]
     pub out: PathBuf,
+    /// Largest RMS reprojection error accepted (px); a larger one means the images or
+    /// files do not agree (typically 0.02-0.1 px).
+    #[arg(long, default_value_t = 1.0)]
+    pub max_reprojection_px: f64,
     /// Images of the sheet on the floor (camera and sheet not moved between them).
     #[arg(required = true)]
     pub images: Vec<PathBuf>,
@@ -495,6 +499,13 @@ pub fn run_ground(a: &GroundArgs) -> Result<Outcome> {
     inputs.extend(a.board.as_deref().map(|p| ("--board", p)));
     inputs.extend(a.images.iter().map(|p| ("image", p.as_path())));
     check_outputs(&inputs, &[out("--out", &a.out, OutKind::File)])?;
+    in_range(
+        "--max-reprojection-px",
+        a.max_reprojection_px,
+        0.0,
+        1e3,
+        "px",
+    )?;
     let cam = Camera::load(&a.camera)?;
     let mut images = Vec::new();
     for p in &a.images {
@@ -520,6 +531,7 @@ pub fn run_ground(a: &GroundArgs) -> Result<Outcome> {
         (None, Some(b)) => crate::calib::floor::ground_from_board(&cam, &Board::load(b)?, &images)?,
         _ => bail!("give --sheet or --board: the reference lying on the floor"),
     };
+    refuse_inconsistent_ground(&ground, &a.images, a.max_reprojection_px)?;
     ground.save(&a.out)?;
     let c = ground.camera_centre_m();
     println!(
@@ -533,6 +545,29 @@ pub fn run_ground(a: &GroundArgs) -> Result<Outcome> {
         a.out.display()
     );
     Ok(Outcome::Ok)
+}
+
+/// A floor frame whose points do not fit one plane pose (the sheet moved between images,
+/// a wrong sheet definition, a wrong camera file) is refused with what to check.
+fn refuse_inconsistent_ground(
+    g: &crate::model::frames::Ground,
+    images: &[PathBuf],
+    max_px: f64,
+) -> Result<()> {
+    if g.reprojection_px <= max_px {
+        return Ok(());
+    }
+    let worst = g
+        .image_reprojection_px
+        .iter()
+        .zip(images)
+        .max_by(|a, b| a.0.total_cmp(b.0))
+        .map(|(e, p)| format!("; worst image {} at {e:.2} px", p.display()))
+        .unwrap_or_default();
+    bail!(
+        "floor frame refused: reprojection {:.2} px is above --max-reprojection-px {max_px}{worst}: check that the sheet did not move between the images, that the sheet file matches the print, and that the camera file is this camera's",
+        g.reprojection_px
+    )
 }
 
 /// `omnitrack track`: x_p, y_p, phi of the robot in every frame of a run.

@@ -62,7 +62,7 @@ pub fn ground_from_sheet(
     let mut det = sheet_detector(sheet, cam)?;
     let mut obj = Vector::<Point3f>::new();
     let mut img = Vector::<Point2f>::new();
-    let mut used_images = 0;
+    let mut ends = Vec::new();
     for (name, gray) in images {
         let d = detect_sheet(sheet, &mut det, gray, name)?;
         if d.markers.is_empty() {
@@ -71,8 +71,8 @@ pub fn ground_from_sheet(
                 sheet.dictionary
             );
         }
-        used_images += 1;
         push_sheet_points(sheet, &d.markers, &mut obj, &mut img);
+        ends.push(obj.len());
     }
     if obj.len() < 8 {
         bail!(
@@ -80,7 +80,7 @@ pub fn ground_from_sheet(
             obj.len()
         );
     }
-    solve_ground(cam, &obj, &img, used_images)
+    solve_ground(cam, &obj, &img, &ends)
 }
 
 /// Adds the sheet-frame corners of every detected sheet marker and their pixels.
@@ -112,7 +112,8 @@ pub fn sheet_plane(cam: &Camera, sheet: &SheetSpec, markers: &[DetectedMarker]) 
             obj.len()
         );
     }
-    solve_ground(cam, &obj, &img, 1)
+    let n = obj.len();
+    solve_ground(cam, &obj, &img, &[n])
 }
 
 /// Finds the floor frame from images of a ChArUco board lying face up on the floor. The
@@ -126,6 +127,7 @@ pub fn ground_from_board(
     let (_, h) = board.spec.size_m();
     let mut obj = Vector::<Point3f>::new();
     let mut img = Vector::<Point2f>::new();
+    let mut ends = Vec::new();
     for (name, gray) in images {
         let v = crate::calib::detect_view(board, gray, name)?;
         if v.ids.len() < 4 {
@@ -139,15 +141,16 @@ pub fn ground_from_board(
             obj.push(Point3f::new(x as f32, (h - y) as f32, 0.0));
             img.push(Point2f::new(p.0, p.1));
         }
+        ends.push(obj.len());
     }
-    solve_ground(cam, &obj, &img, images.len())
+    solve_ground(cam, &obj, &img, &ends)
 }
 
 fn solve_ground(
     cam: &Camera,
     obj: &Vector<Point3f>,
     img: &Vector<Point2f>,
-    images: usize,
+    image_ends: &[usize],
 ) -> Result<Ground> {
     let (rvec, tvec) = solve_floor_pose(cam, obj, img)?;
     let mut rmat = Mat::default();
@@ -156,8 +159,8 @@ fn solve_ground(
     let tv = camera::mat_to_vec(&tvec);
     let r = Matrix3::from_row_slice(&rv);
     let t = Vector3::new(tv[0], tv[1], tv[2]);
-    // Reprojection through the camera's own lens model (any model).
-    let se: f64 = obj
+    // Reprojection through the camera's own lens model (any model), per image.
+    let sq: Vec<f64> = obj
         .iter()
         .zip(img.iter())
         .map(|(o, p)| {
@@ -165,16 +168,30 @@ fn solve_ground(
             let (u, v) = cam.project_camera_point(&q);
             (u - p.x as f64).powi(2) + (v - p.y as f64).powi(2)
         })
-        .sum();
+        .collect();
+    let rms = |s: &[f64]| (s.iter().sum::<f64>() / s.len().max(1) as f64).sqrt();
+    let mut start = 0;
+    let image_reprojection_px = image_ends
+        .iter()
+        .map(|&end| {
+            let e = rms(&sq[start..end]);
+            start = end;
+            e
+        })
+        .collect();
     let ground = Ground {
         r_floor_to_camera: r,
         t_floor_to_camera_m: t,
-        reprojection_px: (se / obj.len() as f64).sqrt(),
+        reprojection_px: rms(&sq),
         points: obj.len(),
-        images,
+        images: image_ends.len(),
+        image_reprojection_px,
     };
     if ground.camera_centre_m().z <= 0.0 {
-        bail!("the floor frame puts the camera below the floor: the sheet was seen from its back?");
+        bail!(
+            "the floor frame puts the camera below the floor (reprojection {:.2} px): the sheet seen from its back, or images that disagree (the sheet moved between them)",
+            ground.reprojection_px
+        );
     }
     Ok(ground)
 }

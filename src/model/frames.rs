@@ -25,6 +25,9 @@ pub struct Ground {
     pub points: usize,
     /// Number of images combined.
     pub images: usize,
+    /// RMS reprojection error of each image's points (px), in the order given; empty
+    /// when unknown (the true floor frame of the simulator, older files).
+    pub image_reprojection_px: Vec<f64>,
 }
 
 impl Ground {
@@ -54,6 +57,13 @@ impl Ground {
             fs.write_i32("points", self.points as i32)?;
             fs.write_i32("images", self.images as i32)?;
             fs.write_f64("camera_height_m", self.camera_centre_m().z)?;
+            if !self.image_reprojection_px.is_empty() {
+                let row: Vec<f64> = self.image_reprojection_px.clone();
+                fs.write_mat(
+                    "image_reprojection_px",
+                    &Mat::from_slice(&row)?.try_clone()?,
+                )?;
+            }
             fs.release()?;
         }
         tmp.commit()
@@ -85,12 +95,17 @@ impl Ground {
                 None => 0,
             })
         };
+        let image_reprojection_px = match camera::node(&fs, "image_reprojection_px")? {
+            Some(_) => camera::mat_to_vec(&camera::read_mat(&fs, path, "image_reprojection_px")?),
+            None => Vec::new(),
+        };
         Ok(Ground {
             r_floor_to_camera: rm,
             t_floor_to_camera_m: Vector3::new(tv[0], tv[1], tv[2]),
             reprojection_px,
             points: count("points")?,
             images: count("images")?,
+            image_reprojection_px,
         })
     }
 }

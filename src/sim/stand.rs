@@ -129,6 +129,7 @@ impl StandConfig {
             reprojection_px: 0.0,
             points: 0,
             images: 0,
+            image_reprojection_px: Vec::new(),
         }
     }
 
