@@ -59,7 +59,7 @@ bench: bench-calib bench-track
 ## benchmarks' own output: every test with its figures, then both benchmarks (~30 min).
 accuracy: build $(PY)
 	mkdir -p out
-	$(CARGO) test --release -- --nocapture --test-threads 1 2> out/accuracy-tests.log
+	$(CARGO) test --release -- --nocapture 2> out/accuracy-tests.log
 	$(BIN) bench calib --python $(PY) --out out/bench-calib
 	$(BIN) bench track --python $(PY) --out out/bench-track
 	python3 bench/accuracy.py --tests out/accuracy-tests.log \

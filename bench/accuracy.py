@@ -41,7 +41,12 @@ def read_figures(path):
 
 def render(tables, benches):
     out = []
-    for table, rows in tables.items():
+    order = ["accuracy", "error sources", "corner accuracy", "calibration", "real video", "simulator"]
+    rank = lambda t: (order.index(t) if t in order else len(order), t)
+    for table, rows in sorted(tables.items(), key=lambda kv: rank(kv[0])):
+        # Tests run in parallel: order rows by test (stable within a test) so the tables
+        # do not change with the scheduling.
+        rows = sorted(rows, key=lambda r: r[3])
         out.append(f"### {table[0].upper() + table[1:]}\n")
         out.append("| what | setting | measured | test |")
         out.append("|---|---|---|---|")
