@@ -238,3 +238,34 @@ fn one_bad_view_does_not_ruin_the_calibration() {
     );
     assert!(r.rms_px < 0.2);
 }
+
+#[test]
+fn an_input_given_twice_is_used_once() {
+    let spec = BoardSpec::load(Path::new("data/caliscope/board.toml")).unwrap();
+    let once = calib::calibrate_inputs(
+        &spec,
+        &["data/caliscope/cam_0.mp4".into()],
+        &CalibOptions::default(),
+    )
+    .unwrap();
+    let twice = calib::calibrate_inputs(
+        &spec,
+        &[
+            "data/caliscope/cam_0.mp4".into(),
+            "data/caliscope/../caliscope/cam_0.mp4".into(),
+        ],
+        &CalibOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(twice.report.views_used, once.report.views_used);
+    assert_eq!(twice.camera, once.camera);
+    assert!(
+        twice
+            .report
+            .warnings
+            .iter()
+            .any(|w| w.contains("cam_0.mp4: given more than once")),
+        "{:?}",
+        twice.report.warnings
+    );
+}

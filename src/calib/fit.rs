@@ -386,7 +386,38 @@ pub fn calibrate_inputs(
     inputs: &[PathBuf],
     opts: &CalibOptions,
 ) -> Result<Calibration> {
-    let items = collect_inputs(inputs)?;
+    let (items, repeated) = once_each(collect_inputs(inputs)?);
     let (views, size, rejected) = detect_all(spec, &items, opts)?;
-    calibrate_views(spec, views, size, rejected, opts)
+    let mut cal = calibrate_views(spec, views, size, rejected, opts)?;
+    for p in repeated {
+        cal.report.warnings.push(format!(
+            "{}: given more than once (directly, through a folder or a link); used once",
+            p.display()
+        ));
+    }
+    Ok(cal)
+}
+
+/// The inputs with each file once (the same file after resolving links counts once), and
+/// the repeats left out: a view counted twice would hide a too-few-views warning and sit
+/// in both the training and the held-out folds.
+fn once_each(items: Vec<crate::io::media::Input>) -> (Vec<crate::io::media::Input>, Vec<PathBuf>) {
+    use crate::io::media::Input;
+    let path = |i: &Input| match i {
+        Input::Image(p) | Input::Video(p) => p.clone(),
+    };
+    let mut kept: Vec<Input> = Vec::new();
+    let mut repeated = Vec::new();
+    for i in items {
+        let p = path(&i);
+        if kept
+            .iter()
+            .any(|k| crate::io::outputs::same_file(&path(k), &p))
+        {
+            repeated.push(p);
+        } else {
+            kept.push(i);
+        }
+    }
+    (kept, repeated)
 }
