@@ -203,13 +203,33 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
     Ok(s)
 }
 
-/// Decodes a video with OpenCV and nothing else; returns (frames, seconds).
+/// Decodes a video with OpenCV's VideoCapture (BGR frames) and nothing else; returns
+/// (frames, seconds). The baseline omnitrack's own reader is compared with: omnitrack
+/// itself reads videos through [`crate::io::video`].
 pub fn decode_only(video: &Path) -> Result<(usize, f64)> {
     let t = Instant::now();
-    let mut cap = crate::io::media::open_video(video)?;
+    let mut cap = opencv::videoio::VideoCapture::from_file(
+        video.to_string_lossy().as_ref(),
+        opencv::videoio::CAP_FFMPEG,
+    )?;
+    if !cap.is_opened()? {
+        bail!("{}: OpenCV cannot open the video", video.display());
+    }
     let mut m = opencv::core::Mat::default();
     let mut n = 0;
     while cap.read(&mut m)? && !m.empty() {
+        n += 1;
+    }
+    Ok((n, t.elapsed().as_secs_f64()))
+}
+
+/// Decodes a video with omnitrack's own reader (luma planes, no conversion) and nothing
+/// else; returns (frames, seconds).
+pub fn decode_only_luma(video: &Path) -> Result<(usize, f64)> {
+    let t = Instant::now();
+    let mut r = crate::io::video::VideoReader::open(video)?;
+    let mut n = 0;
+    while r.next_frame()?.is_some() {
         n += 1;
     }
     Ok((n, t.elapsed().as_secs_f64()))
@@ -502,6 +522,8 @@ struct TrackFigures {
     frames: usize,
     /// Best OpenCV decoding time (s).
     decode_s: f64,
+    /// Best decoding time of omnitrack's own reader, luma planes only (s).
+    luma_s: f64,
     /// Best `omnitrack track` wall time (s).
     ours_s: f64,
     /// The report of `omnitrack track` (run.json).
@@ -534,6 +556,11 @@ fn measure_track(o: &BenchOptions, run: &TrackRun) -> Result<TrackFigures> {
         .into_iter()
         .min_by(|a, b| a.1.total_cmp(&b.1))
         .ok_or_else(|| anyhow!("no decode run"))?;
+    let luma_s = (0..RUNS)
+        .map(|_| decode_only_luma(video).map(|r| r.1))
+        .collect::<Result<Vec<f64>>>()?
+        .into_iter()
+        .fold(f64::INFINITY, f64::min);
     let (ours_s, _) = run_timed(
         track_command(o, run.files, video, "run.csv")
             .arg("--report")
@@ -577,6 +604,7 @@ fn measure_track(o: &BenchOptions, run: &TrackRun) -> Result<TrackFigures> {
     Ok(TrackFigures {
         frames,
         decode_s,
+        luma_s,
         ours_s,
         ours_report,
         ours_acc,
@@ -593,6 +621,7 @@ fn track_report(o: &BenchOptions, f: &TrackFigures) -> Result<String> {
     let frames = f.frames;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let dec_fps = frames as f64 / f.decode_s;
+    let luma_fps = frames as f64 / f.luma_s;
     let ceiling_fps = frames as f64 / f.ceiling_s;
     let ceiling_1_fps = frames as f64 / f.ceiling_1_s;
     let ours_fps = frames as f64 / f.ours_s;
@@ -619,7 +648,11 @@ fn track_report(o: &BenchOptions, f: &TrackFigures) -> Result<String> {
     )?;
     writeln!(
         s,
-        "| OpenCV decoding alone (baseline) | {dec_fps:.1} | - | - | - |"
+        "| OpenCV decoding alone, VideoCapture to BGR (baseline) | {dec_fps:.1} | - | - | - |"
+    )?;
+    writeln!(
+        s,
+        "| omnitrack's reader alone (FFmpeg in process, luma planes, io/video.rs) | {luma_fps:.1} | - | - | - |"
     )?;
     writeln!(
         s,

@@ -597,7 +597,8 @@ pub struct TrackArgs {
     /// Plot of the trajectory with heading ticks (.svg, .png or .pdf).
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Frame rate (image folders; overrides a video's).
+    /// Frame rate for image folders and for videos without time stamps (a video's times
+    /// come from its time stamps).
     #[arg(long)]
     pub fps: Option<f64>,
     /// Exit with an error if the video ends early (truncated or corrupt).
@@ -696,6 +697,25 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
     );
     if let Some(s) = &report.stopped_early {
         eprintln!("omnitrack: warning: {}: {s}", report.source);
+    }
+    if report.dropped_frames > 0 {
+        let first = report.time_gaps.first().copied().unwrap_or([0.0, 0.0]);
+        eprintln!(
+            "omnitrack: warning: {}: {} frames dropped in {} time gaps of the stream's time stamps (the first from {:.3} s to {:.3} s)",
+            report.source,
+            report.dropped_frames,
+            report.time_gaps.len(),
+            first[0],
+            first[1]
+        );
+    }
+    if report.decode_errors > 0 || !report.damaged_frames.is_empty() {
+        eprintln!(
+            "omnitrack: warning: {}: {} decoding errors; {} frames damaged and not measured",
+            report.source,
+            report.decode_errors,
+            report.damaged_frames.len()
+        );
     }
     if report.untrusted_frames > 0 {
         eprintln!(

@@ -1,7 +1,8 @@
 //! Whole-image undistortion for users (viewing, figures like the paper's Fig. 16). The
 //! measurement path never undistorts frames: it undistorts only detected corner points.
 
-use crate::io::media::{open_video, Input};
+use crate::io::media::Input;
+use crate::io::video::VideoReader;
 use crate::model::camera::{Camera, LensModel};
 use anyhow::{anyhow, bail, Result};
 use opencv::core::{self, Mat, Size};
@@ -128,9 +129,8 @@ pub fn undistort_inputs(
                 written.push(out);
             }
             Input::Video(p) => {
-                let mut cap = open_video(p)?;
-                let fps = cap.get(videoio::CAP_PROP_FPS).unwrap_or(30.0);
-                let fps = if fps > 0.0 { fps } else { 30.0 };
+                let mut reader = VideoReader::open(p)?;
+                let fps = reader.nominal_fps().unwrap_or(30.0);
                 let out = out_dir.join(file_name(p)?).with_extension("mp4");
                 let tmp = crate::io::temp_path_for(&out)?;
                 let fourcc = videoio::VideoWriter::fourcc('m', 'p', '4', 'v')?;
@@ -145,10 +145,21 @@ pub fn undistort_inputs(
                 if !writer.is_opened()? {
                     bail!("{}: cannot open a video writer", out.display());
                 }
+                let (w, h) = reader.size();
                 let mut frame = Mat::default();
                 let mut dst = Mat::default();
+                let mut buf = Vec::new();
                 let mut n = 0usize;
-                while cap.read(&mut frame)? && !frame.empty() {
+                while reader.next_frame()?.is_some() {
+                    // Colour output: this is the one place frames are converted to BGR.
+                    let bgr = reader.bgr()?;
+                    buf.resize(w * h * 3, 0);
+                    for (r, row) in buf.chunks_exact_mut(w * 3).enumerate() {
+                        let s = r * bgr.stride;
+                        row.copy_from_slice(&bgr.data[s..s + w * 3]);
+                    }
+                    let m = Mat::new_rows_cols_with_data(h as i32, (w * 3) as i32, buf.as_slice())?;
+                    m.reshape(3, h as i32)?.copy_to(&mut frame)?;
                     check_size(cam, &frame, p)?;
                     maps.apply(&frame, &mut dst)?;
                     writer.write(&dst)?;

@@ -4,12 +4,13 @@
 
 use crate::calib::CalibOptions;
 use crate::detect::{self, DetectedMarker};
-use crate::io::media::{open_video, read_gray, Input};
+use crate::io::media::{read_gray, Input};
+use crate::io::video::VideoReader;
 use crate::model::targets::board::{Board, BoardSpec};
 use anyhow::{anyhow, bail, Context, Result};
+use opencv::aruco;
 use opencv::core::{self, Mat, Point2f, Size, Vector};
 use opencv::prelude::*;
-use opencv::{aruco, imgproc, videoio};
 use rayon::prelude::*;
 use serde::Serialize;
 use std::collections::BTreeSet;
@@ -37,24 +38,24 @@ pub struct RejectedView {
     pub reason: String,
 }
 
-/// Grey frames selected from a video: `every`-th frames, at most `max_views`, evenly spread.
+/// Grey frames selected from a video: `every`-th frames, at most `max_views`, evenly
+/// spread. Frames are the decoded luma planes ([`crate::io::video`]); frames the decoder
+/// flagged damaged are skipped.
 pub fn read_video_frames(
     path: &Path,
     every: usize,
     max_views: usize,
 ) -> Result<(Vec<(usize, Mat)>, Size)> {
-    let mut cap = open_video(path)?;
-    let count = cap
-        .get(videoio::CAP_PROP_FRAME_COUNT)
-        .unwrap_or(0.0)
-        .max(0.0) as usize;
+    let mut reader = VideoReader::open(path)?;
+    let count = reader.frames_announced();
     let every = every.max(1);
     let wanted = wanted_frames(count, every, max_views);
+    let (w, h) = reader.size();
+    let size = Size::new(w as i32, h as i32);
     let mut frames = Vec::new();
-    let mut frame = Mat::default();
-    let mut idx = 0usize;
-    let mut size = Size::new(0, 0);
-    loop {
+    let mut buf = Vec::new();
+    while let Some(info) = reader.next_frame()? {
+        let idx = info.index;
         let take = match &wanted {
             Some(w) => {
                 if idx > *w.iter().next_back().unwrap_or(&0) {
@@ -64,22 +65,12 @@ pub fn read_video_frames(
             }
             None => idx.is_multiple_of(every),
         };
-        if take {
-            if !cap.read(&mut frame)? || frame.empty() {
-                break;
-            }
-            size = frame.size()?;
-            let mut gray = Mat::default();
-            if frame.channels() == 1 {
-                gray = frame.try_clone()?;
-            } else {
-                imgproc::cvt_color(&frame, &mut gray, imgproc::COLOR_BGR2GRAY, 0)?;
-            }
+        if take && !info.damaged {
+            reader.luma().copy_compact(&mut buf);
+            let gray = Mat::new_rows_cols_with_data(size.height, size.width, buf.as_slice())?
+                .try_clone()?;
             frames.push((idx, gray));
-        } else if !cap.grab()? {
-            break;
         }
-        idx += 1;
     }
     if frames.is_empty() {
         bail!(

@@ -1,9 +1,10 @@
-//! Media input: command-line paths to images and videos, grey images, videos.
+//! Media input: command-line paths to images and videos, grey images (videos are read by
+//! [`crate::io::video`]).
 
 use anyhow::{anyhow, bail, Context, Result};
 use opencv::core::Mat;
+use opencv::imgcodecs;
 use opencv::prelude::*;
-use opencv::{imgcodecs, videoio};
 use std::path::{Path, PathBuf};
 
 /// File extensions read as still images.
@@ -96,21 +97,4 @@ pub fn read_gray(path: &Path) -> Result<Mat> {
         );
     }
     Ok(m)
-}
-
-/// Opens a video with OpenCV, with an error naming the file.
-pub fn open_video(path: &Path) -> Result<videoio::VideoCapture> {
-    if !path.is_file() {
-        bail!("{}: no such file", path.display());
-    }
-    let cap =
-        videoio::VideoCapture::from_file(path.to_string_lossy().to_string(), videoio::CAP_FFMPEG)
-            .map_err(|e| anyhow!("{}: cannot open as a video: {}", path.display(), e.message))?;
-    if !cap.is_opened()? {
-        bail!(
-            "{}: cannot open as a video (not a video file, or no decoder for it)",
-            path.display()
-        );
-    }
-    Ok(cap)
 }

@@ -4,11 +4,13 @@
 
 //!
 //! The bottom layer: files and media with no domain knowledge (atomic writes, TOML
-//! loading, media input in [`media`], progress bars in [`progress`]); uses nothing of the crate.
+//! loading, media input in [`media`], video decoding through FFmpeg in [`video`], progress
+//! bars in [`progress`]); uses nothing of the crate.
 
 pub mod media;
 pub mod outputs;
 pub mod progress;
+pub mod video;
 
 use anyhow::{Context, Result};
 use std::io::Write;

@@ -1,12 +1,20 @@
-//! Whole tracking runs: frames decoded on their own thread and handed over a bounded
-//! channel (frame buffers are recycled, so memory stays constant whatever the video
-//! length), each measured by the [`Tracker`], the jump gate, heading unwrapping, gaps and
-//! the run's report.
+//! Whole tracking runs: frames decoded on their own thread (videos through FFmpeg's
+//! libraries, [`crate::io::video`]: the luma plane only, with the stream's time stamps)
+//! and handed over a bounded channel (frame buffers are recycled, so memory stays
+//! constant whatever the video length), each measured by the [`Tracker`], the jump gate,
+//! heading unwrapping, gaps, dropped frames and the run's report.
+//!
+//! time_s is the frame's presentation time stamp minus the first frame's; `--fps` gives
+//! the times only for image folders and streams without time stamps. A step between
+//! consecutive time stamps of more than 1.5 nominal frame periods is a time gap: the
+//! frames missing in it are counted as dropped. A frame the decoder flagged damaged is
+//! not measured.
 //!
 //! A measurement that jumps faster than `max_speed_m_s` from the last trusted pose is left
 //! out (and flagged in the report). Frames without a measurement get no row: gaps are
 //! listed, never filled in.
 
+use crate::io::video::VideoReader;
 use crate::model::camera::Camera;
 use crate::model::frames::Ground;
 use crate::model::targets::robot::RobotSpec;
@@ -27,7 +35,7 @@ pub enum FrameSource {
     Video(PathBuf),
     /// Image files in order, at a given frame rate.
     Images(Vec<PathBuf>, f64),
-    /// A camera device index (live).
+    /// A camera device index (live, read through OpenCV's VideoCapture).
     Device(i32),
 }
 
@@ -50,7 +58,7 @@ impl FrameSource {
 pub struct TrackOptions {
     /// Show a progress bar.
     pub progress: bool,
-    /// Frame rate for image folders, or to override a video's (frames per second).
+    /// Frame rate for image folders and videos without time stamps (frames per second).
     pub fps: Option<f64>,
     /// Stop after this many frames (live cameras).
     pub max_frames: Option<usize>,
@@ -73,8 +81,21 @@ pub struct TrackReport {
     pub mean_residual_mm: f64,
     /// Largest corner-fit residual (mm).
     pub max_residual_mm: f64,
-    /// Frame rate used for time_s.
+    /// Nominal frame rate (the stream's, else `--fps`): the period time gaps are
+    /// measured in, and time_s = frame / fps where there are no time stamps.
     pub fps: f64,
+    /// Where time_s comes from: "stream" (presentation time stamps minus the first) or
+    /// "fps" (frame index / fps).
+    pub time_source: String,
+    /// Frames missing in the time stamps (round(gap / period) - 1 per time gap).
+    pub dropped_frames: usize,
+    /// Time gaps [start_s, end_s]: consecutive frames more than 1.5 periods apart.
+    pub time_gaps: Vec<[f64; 2]>,
+    /// Decoding errors: packets that failed to decode and frames flagged corrupt.
+    pub decode_errors: usize,
+    /// Frames not measured because the decoder flagged them damaged (or they depend on a
+    /// damaged frame, until the next intact key frame).
+    pub damaged_frames: Vec<u64>,
     /// Frames the container announced (0 when unknown).
     pub frames_expected: usize,
     /// Set when reading stopped before the announced end (truncated or corrupt video).
@@ -124,9 +145,80 @@ impl Drop for SingleThreadedOpenCv {
     }
 }
 
+/// A frame's pixels: a decoded luma plane (row after row, no padding) or an image.
+enum Pixels {
+    Luma(Vec<u8>),
+    Image(Mat),
+}
+
+/// One frame for the tracker.
+struct FrameMsg {
+    idx: usize,
+    /// Presentation time stamp (s), when the stream has one.
+    pts_s: Option<f64>,
+    damaged: bool,
+    pixels: Pixels,
+}
+
 enum Msg {
-    Frame(usize, Mat),
-    End { read: usize, error: Option<String> },
+    Frame(FrameMsg),
+    End {
+        read: usize,
+        error: Option<String>,
+        decode_errors: usize,
+    },
+}
+
+/// Frame times of a run: from the time stamps where there are any, else index / fps;
+/// time gaps and dropped frames against the nominal period.
+struct Clock {
+    /// Frame rate for frames without time stamps.
+    fps: Option<f64>,
+    /// Nominal period (s) time gaps are measured in.
+    period: Option<f64>,
+    first_pts: Option<f64>,
+    last: Option<f64>,
+    from_stream: bool,
+    dropped: usize,
+    gaps: Vec<[f64; 2]>,
+}
+
+impl Clock {
+    fn new(fps: Option<f64>, nominal: Option<f64>) -> Self {
+        Clock {
+            fps,
+            period: nominal.or(fps).map(|f| 1.0 / f),
+            first_pts: None,
+            last: None,
+            from_stream: false,
+            dropped: 0,
+            gaps: Vec::new(),
+        }
+    }
+
+    /// time_s of frame `idx` with time stamp `pts_s`; `None` when it has neither a time
+    /// stamp nor a frame rate to count with.
+    fn time(&mut self, idx: usize, pts_s: Option<f64>) -> Option<f64> {
+        let t = match (pts_s, self.first_pts) {
+            (Some(p), Some(f)) => p - f,
+            (Some(p), None) => {
+                self.first_pts = Some(p);
+                self.from_stream = true;
+                0.0
+            }
+            (None, Some(_)) => self.last? + self.period?,
+            (None, None) => idx as f64 / self.fps?,
+        };
+        if let (Some(l), Some(p)) = (self.last, self.period) {
+            let step = t - l;
+            if step > 1.5 * p {
+                self.dropped += ((step / p).round() as usize).saturating_sub(1);
+                self.gaps.push([l, t]);
+            }
+        }
+        self.last = Some(t);
+        Some(t)
+    }
 }
 
 /// Tracks a whole source. Returns the measured samples and the report; errors when the
@@ -143,32 +235,58 @@ pub fn track(
     // pool, whose threads would compete with the decoder's for the cores.
     let _single = SingleThreadedOpenCv::new()?;
     let mut tracker = Tracker::new(camera, ground, robot)?;
-    let (fps, expected, opened) = probe_source(source, opts)?;
+    let probe = probe_source(source, opts)?;
+    let expected = probe.expected;
+    let mut clock = Clock::new(probe.fps, probe.nominal_fps);
     let (tx, rx) = mpsc::sync_channel::<Msg>(2);
-    let (ret_tx, ret_rx) = mpsc::channel::<Mat>();
+    let (ret_tx, ret_rx) = mpsc::channel::<Pixels>();
+    let opened = probe.reader;
     let src = source.clone();
     let max_frames = opts.max_frames;
     let size = (camera.width as i32, camera.height as i32);
     let decoder =
         std::thread::spawn(move || decode_loop(src, opened, tx, ret_rx, max_frames, size));
-    let bar = crate::io::progress::bar(expected as u64, "tracking", opts.progress);
+    let bar = crate::io::progress::bar(probe.progress_len as u64, "tracking", opts.progress);
     let mut run = RunSamples::new(expected);
+    let (w, h) = (camera.width as i32, camera.height as i32);
     for msg in rx {
         match msg {
-            Msg::Frame(idx, mat) => {
+            Msg::Frame(f) => {
                 run.frames += 1;
-                let m = tracker
-                    .process(&mat)
-                    .with_context(|| format!("{}: frame {idx}", source.name()))?;
-                let _ = ret_tx.send(mat);
                 bar.inc(1);
+                let idx = f.idx;
+                let Some(t) = clock.time(idx, f.pts_s) else {
+                    bail!(
+                        "{}: the video has neither time stamps nor a frame rate; give --fps",
+                        source.name()
+                    );
+                };
+                if f.damaged {
+                    run.damaged.push(idx as u64);
+                    let _ = ret_tx.send(f.pixels);
+                    continue;
+                }
+                let m = match &f.pixels {
+                    Pixels::Image(mat) => tracker.process(mat),
+                    Pixels::Luma(buf) => {
+                        let mat = Mat::new_rows_cols_with_data(h, w, buf.as_slice())?;
+                        tracker.process(&mat)
+                    }
+                }
+                .with_context(|| format!("{}: frame {idx}", source.name()))?;
+                let _ = ret_tx.send(f.pixels);
                 if let Some(m) = m {
-                    run.add(idx, &m, fps, robot.max_speed_m_s);
+                    run.add(idx, t, &m, robot.max_speed_m_s);
                 }
             }
-            Msg::End { read, error } => {
+            Msg::End {
+                read,
+                error,
+                decode_errors,
+            } => {
                 run.read = read;
                 run.end_error = error;
+                run.decode_errors = decode_errors;
             }
         }
     }
@@ -177,7 +295,16 @@ pub fn track(
         .join()
         .map_err(|_| anyhow!("the decoding thread panicked"))?;
     run.check_measured(source, robot, &tracker)?;
-    let report = run.report(source, &tracker, fps, expected, start);
+    let mut report = run.report(
+        source,
+        &tracker,
+        clock.period.map_or(0.0, |p| 1.0 / p),
+        expected,
+        start,
+    );
+    report.time_source = if clock.from_stream { "stream" } else { "fps" }.to_string();
+    report.dropped_frames = clock.dropped;
+    report.time_gaps = clock.gaps;
     Ok((run.samples, report))
 }
 
@@ -196,6 +323,10 @@ struct RunSamples {
     read: usize,
     /// Why decoding stopped, if not at the end.
     end_error: Option<String>,
+    /// Frames flagged damaged (not measured).
+    damaged: Vec<u64>,
+    /// Decoding errors the reader counted.
+    decode_errors: usize,
 }
 
 impl RunSamples {
@@ -209,13 +340,15 @@ impl RunSamples {
             frames: 0,
             read: 0,
             end_error: None,
+            damaged: Vec::new(),
+            decode_errors: 0,
         }
     }
 
-    /// Adds the measurement of frame `idx`, unless it jumped faster than `max_speed_m_s`
-    /// from the last accepted one (then it is flagged); the heading is unwrapped.
-    fn add(&mut self, idx: usize, m: &Measurement, fps: f64, max_speed_m_s: f64) {
-        let t = idx as f64 / fps;
+    /// Adds the measurement of frame `idx` at time `t` (s), unless it jumped faster than
+    /// `max_speed_m_s` from the last accepted one (then it is flagged); the heading is
+    /// unwrapped.
+    fn add(&mut self, idx: usize, t: f64, m: &Measurement, max_speed_m_s: f64) {
         if let Some((_, lt, lx, ly)) = self.last_trusted {
             let v = (m.x_p - lx).hypot(m.y_p - ly) / (t - lt).max(1e-9);
             if v > max_speed_m_s {
@@ -314,6 +447,11 @@ impl RunSamples {
             mean_residual_mm: res.iter().sum::<f64>() / res.len() as f64,
             max_residual_mm: res.iter().cloned().fold(0.0, f64::max),
             fps,
+            time_source: String::new(),
+            dropped_frames: 0,
+            time_gaps: Vec::new(),
+            decode_errors: self.decode_errors,
+            damaged_frames: self.damaged.clone(),
             frames_expected: expected,
             stopped_early,
             full_searches: tracker.full_searches,
@@ -340,32 +478,55 @@ fn gaps_of(samples: &[PoseSample], frames: u64) -> Vec<[u64; 2]> {
     gaps
 }
 
-/// Frame rate, announced frame count, and (for a video) the already opened capture, which
-/// the decoding thread then reads (the file is opened once).
-fn probe_source(
-    source: &FrameSource,
-    opts: &TrackOptions,
-) -> Result<(f64, usize, Option<videoio::VideoCapture>)> {
+/// What is known of a source before decoding.
+struct Probe {
+    /// Frame rate for frames without time stamps (`--fps`, else the stream's).
+    fps: Option<f64>,
+    /// The stream's nominal frame rate (time gaps), else `--fps`.
+    nominal_fps: Option<f64>,
+    /// Frames announced (0 when unknown).
+    expected: usize,
+    /// Frames for the progress bar (announced or estimated).
+    progress_len: usize,
+    /// The opened video, which the decoding thread then reads (the file is opened once).
+    reader: Option<VideoReader>,
+}
+
+/// Frame rates, announced frame count, and (for a video) the opened reader.
+fn probe_source(source: &FrameSource, opts: &TrackOptions) -> Result<Probe> {
     Ok(match source {
         FrameSource::Video(p) => {
-            let cap = crate::io::media::open_video(p)?;
-            let fps = opts
-                .fps
-                .unwrap_or_else(|| cap.get(videoio::CAP_PROP_FPS).unwrap_or(0.0));
-            if !(fps.is_finite() && fps > 0.0) {
-                bail!(
-                    "{}: the video does not state its frame rate; give --fps",
-                    p.display()
-                );
+            let r = VideoReader::open(p)?;
+            let nominal = r.nominal_fps();
+            Probe {
+                fps: opts.fps.or(nominal),
+                nominal_fps: nominal.or(opts.fps),
+                expected: r.frames_announced(),
+                progress_len: r.frames_estimated(),
+                reader: Some(r),
             }
-            let n = cap
-                .get(videoio::CAP_PROP_FRAME_COUNT)
-                .unwrap_or(0.0)
-                .max(0.0) as usize;
-            (fps, n, Some(cap))
         }
-        FrameSource::Images(v, fps) => (opts.fps.unwrap_or(*fps), v.len(), None),
-        FrameSource::Device(_) => (opts.fps.unwrap_or(30.0), opts.max_frames.unwrap_or(0), None),
+        FrameSource::Images(v, fps) => {
+            let f = opts.fps.unwrap_or(*fps);
+            Probe {
+                fps: Some(f),
+                nominal_fps: Some(f),
+                expected: v.len(),
+                progress_len: v.len(),
+                reader: None,
+            }
+        }
+        FrameSource::Device(_) => {
+            let f = opts.fps.unwrap_or(30.0);
+            let n = opts.max_frames.unwrap_or(0);
+            Probe {
+                fps: Some(f),
+                nominal_fps: Some(f),
+                expected: n,
+                progress_len: n,
+                reader: None,
+            }
+        }
     })
 }
 
@@ -373,22 +534,39 @@ fn probe_source(
 /// `size`), then how reading ended; stops quietly when the tracker hangs up.
 fn decode_loop(
     src: FrameSource,
-    opened: Option<videoio::VideoCapture>,
+    opened: Option<VideoReader>,
     tx: mpsc::SyncSender<Msg>,
-    ret: mpsc::Receiver<Mat>,
+    ret: mpsc::Receiver<Pixels>,
     max_frames: Option<usize>,
     size: (i32, i32),
 ) {
     let mut read = 0usize;
+    let mut decode_errors = 0usize;
     let ended = match &src {
         FrameSource::Images(paths, _) => send_images(paths, &tx, size, &mut read),
-        FrameSource::Video(_) | FrameSource::Device(_) => match open_capture(&src, opened) {
+        FrameSource::Video(p) => match opened.map_or_else(|| VideoReader::open(p), Ok) {
+            Err(e) => Ok(Some(format!("{e:#}"))),
+            Ok(r) => send_decoded(
+                r,
+                &tx,
+                &ret,
+                max_frames,
+                size,
+                &mut read,
+                &mut decode_errors,
+            ),
+        },
+        FrameSource::Device(i) => match open_device(*i) {
             Err(e) => Ok(Some(format!("{e:#}"))),
             Ok(cap) => send_captured(cap, &src, &tx, &ret, max_frames, size, &mut read),
         },
     };
     if let Ok(error) = ended {
-        let _ = tx.send(Msg::End { read, error });
+        let _ = tx.send(Msg::End {
+            read,
+            error,
+            decode_errors,
+        });
     }
 }
 
@@ -397,12 +575,18 @@ struct HungUp;
 
 /// Why a frame of `m`'s size cannot be tracked with a camera calibrated at `size`.
 fn wrong_size(m: &Mat, size: (i32, i32), name: impl FnOnce() -> String) -> Option<String> {
-    (m.cols() != size.0 || m.rows() != size.1).then(|| {
+    wrong_dims((m.cols(), m.rows()), size, name)
+}
+
+/// Why a frame of `dims` (width, height) cannot be tracked with a camera calibrated at
+/// `size`.
+fn wrong_dims(dims: (i32, i32), size: (i32, i32), name: impl FnOnce() -> String) -> Option<String> {
+    (dims != size).then(|| {
         format!(
             "{}: frame is {}x{}, the camera was calibrated at {}x{}",
             name(),
-            m.cols(),
-            m.rows(),
+            dims.0,
+            dims.1,
             size.0,
             size.1
         )
@@ -423,7 +607,13 @@ fn send_images(
                 if let Some(e) = wrong_size(&m, size, || p.display().to_string()) {
                     return Ok(Some(e));
                 }
-                tx.send(Msg::Frame(*read, m)).map_err(|_| HungUp)?;
+                let f = FrameMsg {
+                    idx: *read,
+                    pts_s: None,
+                    damaged: false,
+                    pixels: Pixels::Image(m),
+                };
+                tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
                 *read += 1;
             }
             Err(e) => return Ok(Some(format!("{e:#}"))),
@@ -432,34 +622,73 @@ fn send_images(
     Ok(None)
 }
 
-/// The capture of a video or camera device (`opened` when the video is already open).
-fn open_capture(
-    src: &FrameSource,
-    opened: Option<videoio::VideoCapture>,
-) -> Result<videoio::VideoCapture> {
-    match (src, opened) {
-        (_, Some(c)) => Ok(c),
-        (FrameSource::Video(p), None) => crate::io::media::open_video(p),
-        (FrameSource::Device(i), None) => videoio::VideoCapture::new(*i, videoio::CAP_ANY)
-            .map_err(|e| anyhow!("camera device {i}: {}", e.message))
-            .and_then(|c| {
-                if c.is_opened().unwrap_or(false) {
-                    Ok(c)
-                } else {
-                    Err(anyhow!("camera device {i} cannot be opened"))
-                }
-            }),
-        (FrameSource::Images(..), None) => unreachable!("images are not captured"),
+/// Sends the decoded frames of a video (at most `max_frames`), their luma planes copied
+/// into buffers the tracker returned over `ret`, counting them in `read` and the decoding
+/// errors in `errors`; the error that stopped reading, if any.
+fn send_decoded(
+    mut r: VideoReader,
+    tx: &mpsc::SyncSender<Msg>,
+    ret: &mpsc::Receiver<Pixels>,
+    max_frames: Option<usize>,
+    size: (i32, i32),
+    read: &mut usize,
+    errors: &mut usize,
+) -> Result<Option<String>, HungUp> {
+    let name = || r.path().display().to_string();
+    let (w, h) = r.size();
+    if let Some(e) = wrong_dims((w as i32, h as i32), size, name) {
+        return Ok(Some(e));
+    }
+    loop {
+        if max_frames.is_some_and(|n| *read >= n) {
+            return Ok(None);
+        }
+        let info = match r.next_frame() {
+            Ok(Some(i)) => i,
+            Ok(None) => {
+                *errors = r.decode_errors();
+                return Ok(r.stop_reason().map(str::to_string));
+            }
+            Err(e) => {
+                *errors = r.decode_errors();
+                return Ok(Some(format!("{e:#}")));
+            }
+        };
+        *errors = r.decode_errors();
+        let mut buf = match ret.try_recv() {
+            Ok(Pixels::Luma(b)) => b,
+            _ => Vec::with_capacity(w * h),
+        };
+        r.luma().copy_compact(&mut buf);
+        let f = FrameMsg {
+            idx: *read,
+            pts_s: info.pts_s,
+            damaged: info.damaged,
+            pixels: Pixels::Luma(buf),
+        };
+        tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
+        *read += 1;
     }
 }
 
-/// Sends the frames of a capture (at most `max_frames`) in buffers the tracker returned
+/// A live camera device through OpenCV's VideoCapture.
+fn open_device(i: i32) -> Result<videoio::VideoCapture> {
+    let c = videoio::VideoCapture::new(i, videoio::CAP_ANY)
+        .map_err(|e| anyhow!("camera device {i}: {}", e.message))?;
+    if c.is_opened().unwrap_or(false) {
+        Ok(c)
+    } else {
+        Err(anyhow!("camera device {i} cannot be opened"))
+    }
+}
+
+/// Sends the frames of a camera (at most `max_frames`) in buffers the tracker returned
 /// over `ret`, counting them in `read`; the error that stopped reading, if any.
 fn send_captured(
     mut cap: videoio::VideoCapture,
     src: &FrameSource,
     tx: &mpsc::SyncSender<Msg>,
-    ret: &mpsc::Receiver<Mat>,
+    ret: &mpsc::Receiver<Pixels>,
     max_frames: Option<usize>,
     size: (i32, i32),
     read: &mut usize,
@@ -468,7 +697,10 @@ fn send_captured(
         if max_frames.is_some_and(|n| *read >= n) {
             return Ok(None);
         }
-        let mut m = ret.try_recv().unwrap_or_default();
+        let mut m = match ret.try_recv() {
+            Ok(Pixels::Image(m)) => m,
+            _ => Mat::default(),
+        };
         match cap.read(&mut m) {
             Ok(true) if !m.empty() => {}
             Ok(_) => return Ok(None),
@@ -477,7 +709,13 @@ fn send_captured(
         if let Some(e) = wrong_size(&m, size, || src.name()) {
             return Ok(Some(e));
         }
-        tx.send(Msg::Frame(*read, m)).map_err(|_| HungUp)?;
+        let f = FrameMsg {
+            idx: *read,
+            pts_s: None,
+            damaged: false,
+            pixels: Pixels::Image(m),
+        };
+        tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
         *read += 1;
     }
 }

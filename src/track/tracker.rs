@@ -113,7 +113,10 @@ impl Tracker {
 
     /// Processes one frame (BGR or grey, full size); `None` when the marker is not
     /// measured in it.
-    pub fn process(&mut self, frame: &Mat) -> Result<Option<Measurement>> {
+    pub fn process(
+        &mut self,
+        frame: &(impl MatTraitConst + opencv::core::ToInputArray),
+    ) -> Result<Option<Measurement>> {
         let (w, h) = (frame.cols(), frame.rows());
         let mut found: Option<DetectedMarker> = None;
         if let (Some(c), true) = (self.last, self.roi_side > 0) {
