@@ -189,6 +189,15 @@ fn every_container_and_codec_decodes_and_tracks_like_the_original() {
             "{label}: {} frames decoded, {} measured, P {p:.4} mm, phi {a:.4} deg RMS",
             rep.frames, rep.measured
         );
+        figure(
+            "accuracy",
+            &format!("P / phi, the same run re-encoded as {label}"),
+            "1280 x 720, 12 frames, against the MP4/H.264 original",
+            &format!(
+                "{} of {N} frames decoded and measured; P {p:.3} mm, phi {a:.3} deg RMS (original {p0:.3} / {a0:.3})",
+                rep.measured
+            ),
+        );
         assert_eq!((rep.frames, rep.measured), (N, N), "{label}: {rep:?}");
         assert_eq!((rep.dropped_frames, rep.decode_errors), (0, 0), "{label}");
         assert!(
@@ -239,6 +248,17 @@ fn time_s_is_the_streams_time_stamps_and_dropped_frames_are_counted() {
         worst * 1e3,
         rep.dropped_frames,
         rep.time_gaps
+    );
+    figure(
+        "accuracy",
+        "time_s against the stream's time stamps (ffprobe)",
+        "MKV/FFV1, frames 3, 4 and 8 dropped, every other frame 4 ms late",
+        &format!(
+            "worst {:.3} ms; dropped_frames {}, {} time gaps",
+            worst * 1e3,
+            rep.dropped_frames,
+            rep.time_gaps.len()
+        ),
     );
     assert!(worst < 1e-3, "time_s off the stream's PTS by {worst} s");
     assert_eq!(rep.dropped_frames, 3);
