@@ -562,9 +562,8 @@ fn measure_track(o: &BenchOptions, run: &TrackRun) -> Result<TrackFigures> {
         .into_iter()
         .fold(f64::INFINITY, f64::min);
     let (ours_s, _) = run_timed(
-        track_command(o, run.files, video, "run.csv")
-            .arg("--report")
-            .arg(o.out.join("run.json")),
+        // track_command writes the report beside the CSV: run.json.
+        &mut track_command(o, run.files, video, "run.csv"),
         "omnitrack track",
     )?;
     let ours_report: serde_json::Value =
