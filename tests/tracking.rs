@@ -74,12 +74,14 @@ fn motion_blur_is_measured_at_mid_exposure_or_not_at_all() {
     let dir = tempfile::tempdir().unwrap();
     let frames = 8;
     // (speed, frames that must be measured, P RMS bound mm, worst P bound mm, phi RMS bound
-    // deg): about 2x today's figures (0.25 m/s: 0.030 / 0.058 mm, 0.0196 deg; 0.5 m/s:
-    // 0.065 / 0.097 mm, 0.050 deg; 1 m/s: nothing measured).
+    // deg): about 2x today's figures (0.25 m/s: 0.032 / 0.061 mm, 0.017 deg; 0.5 m/s:
+    // 0.063 / 0.096 mm, 0.050 deg).
     for (speed_m_s, min_measured, pos_max, worst_max, phi_max) in [
         (0.25, frames, 0.06, 0.12, 0.04),
         (0.5, frames, 0.13, 0.2, 0.1),
-        (1.0, 0, 0.0, 0.0, 0.0),
+        // At 1 m/s the marker is dropped in (nearly) every frame; a frame that passes the
+        // edge checks must still be right (one of 8 today: 0.121 mm, 0.082 deg).
+        (1.0, 0, 0.25, 0.25, 0.17),
     ] {
         let truth = straight_run(speed_m_s, 30.0, frames);
         let video = dir.path().join(format!("blur_{speed_m_s}.mp4"));

@@ -639,7 +639,25 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
     let cam = Camera::load(&a.camera)?;
     let ground = crate::model::frames::Ground::load(&a.ground)?;
     let robot = crate::model::targets::robot::RobotSpec::load(&a.robot)?;
-    let source = match (&a.device, &a.input) {
+    let source = frame_source(a)?;
+    let opts = crate::track::TrackOptions {
+        progress: true,
+        fps: a.fps,
+        max_frames: a.max_frames,
+    };
+    let (samples, report) = crate::track::track(&source, &cam, &ground, &robot, &opts)?;
+    if let (Some(s), true) = (&report.stopped_early, a.strict) {
+        bail!("{}: {s} (--strict: nothing written)", report.source);
+    }
+    write_track_outputs(a, &source, &samples, &report, robot.marker_height_m)?;
+    print_track_summary(&report);
+    println!("wrote {}", a.out.display());
+    Ok(Outcome::Ok)
+}
+
+/// The frames to track: a device, a folder of images (with --fps) or a video.
+fn frame_source(a: &TrackArgs) -> Result<crate::track::FrameSource> {
+    Ok(match (&a.device, &a.input) {
         (Some(d), _) => crate::track::FrameSource::Device(*d),
         (None, Some(p)) if p.is_dir() => {
             let items = crate::io::media::collect_inputs(std::slice::from_ref(p))?;
@@ -660,22 +678,23 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
         }
         (None, Some(p)) => crate::track::FrameSource::Video(p.clone()),
         (None, None) => bail!("give a video, a folder of images, or --device"),
-    };
-    let opts = crate::track::TrackOptions {
-        progress: true,
-        fps: a.fps,
-        max_frames: a.max_frames,
-    };
-    let (samples, report) = crate::track::track(&source, &cam, &ground, &robot, &opts)?;
-    if let (Some(s), true) = (&report.stopped_early, a.strict) {
-        bail!("{}: {s} (--strict: nothing written)", report.source);
-    }
-    crate::model::trajectory::write_run_csv(&a.out, &samples)?;
+    })
+}
+
+/// Writes run.csv and the optional report, TUM file and plot of a tracked run.
+fn write_track_outputs(
+    a: &TrackArgs,
+    source: &crate::track::FrameSource,
+    samples: &[crate::model::trajectory::PoseSample],
+    report: &crate::track::TrackReport,
+    marker_height_m: f64,
+) -> Result<()> {
+    crate::model::trajectory::write_run_csv(&a.out, samples)?;
     if let Some(r) = &a.report {
-        crate::io::write_atomic(r, serde_json::to_string_pretty(&report)?.as_bytes())?;
+        crate::io::write_atomic(r, serde_json::to_string_pretty(report)?.as_bytes())?;
     }
     if let Some(t) = &a.tum {
-        crate::model::trajectory::write_tum(t, &samples, robot.marker_height_m)?;
+        crate::model::trajectory::write_tum(t, samples, marker_height_m)?;
     }
     if let Some(p) = &a.plot {
         let series = crate::report::plot::TrajectorySeries {
@@ -685,6 +704,11 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
         crate::report::plot::trajectory_plot(&[series], &format!("Point P: {}", source.name()))
             .write(p, &WriteOptions::screen(2.0))?;
     }
+    Ok(())
+}
+
+/// The one-line summary of a tracked run, and a warning for each kind of frame lost.
+fn print_track_summary(report: &crate::track::TrackReport) {
     println!(
         "tracked {}: {} of {} frames measured, {} gaps, {} flagged jumps, mean residual {:.2} mm, {:.0} frames/s",
         report.source,
@@ -723,8 +747,6 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
             report.source, report.untrusted_frames
         );
     }
-    println!("wrote {}", a.out.display());
-    Ok(Outcome::Ok)
 }
 
 /// `omnitrack sheet`: the printable A0 accuracy sheet.

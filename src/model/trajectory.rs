@@ -94,7 +94,6 @@ pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>,
 
     let mut out: Vec<PoseSample> = Vec::new();
     let mut lines: Vec<u64> = Vec::new();
-    let mut prev: Option<(u64, u64)> = None; // (frame, line)
     for rec in rdr.records() {
         let rec = rec.map_err(|e| {
             let line = e.position().map(|p| p.line()).unwrap_or(0);
@@ -127,14 +126,6 @@ pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>,
                 "{name}: line {line}: field `frame`: `{frame_s}` is not a frame index (a non-negative integer)"
             )
         })?;
-        if let Some((pf, pl)) = prev {
-            if frame <= pf {
-                bail!(
-                    "{name}: line {line}: field `frame`: {frame} does not increase (line {pl} has frame {pf})"
-                );
-            }
-        }
-        prev = Some((frame, line));
         let sample = PoseSample {
             frame,
             time_s: number(idx[1], "time_s")?,
@@ -146,19 +137,39 @@ pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>,
                 None => 0.0,
             },
         };
-        if let (Some(last), Some(&pl)) = (out.last(), lines.last()) {
-            if sample.time_s <= last.time_s {
-                bail!(
-                    "{name}: line {line}: field `time_s`: {} does not increase (line {pl} has {})",
-                    sample.time_s,
-                    last.time_s
-                );
-            }
-        }
+        check_order(name, line, &sample, out.last().zip(lines.last().copied()))?;
         out.push(sample);
         lines.push(line);
     }
     Ok((out, lines))
+}
+
+/// Frames and times must increase from row to row (`prev`: the previous sample and its
+/// line).
+fn check_order(
+    name: &str,
+    line: u64,
+    s: &PoseSample,
+    prev: Option<(&PoseSample, u64)>,
+) -> Result<()> {
+    let Some((p, pl)) = prev else {
+        return Ok(());
+    };
+    if s.frame <= p.frame {
+        bail!(
+            "{name}: line {line}: field `frame`: {} does not increase (line {pl} has frame {})",
+            s.frame,
+            p.frame
+        );
+    }
+    if s.time_s <= p.time_s {
+        bail!(
+            "{name}: line {line}: field `time_s`: {} does not increase (line {pl} has {})",
+            s.time_s,
+            p.time_s
+        );
+    }
+    Ok(())
 }
 
 /// Indices of the samples that no robot could have reached: the step from the last
