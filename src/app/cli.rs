@@ -964,15 +964,17 @@ fn given<'a>(list: &[(&'a str, &'a Option<PathBuf>, OutKind)]) -> Vec<Output<'a>
 fn manifest_inputs(m: &crate::model::manifest::Manifest) -> Vec<(&'static str, &Path)> {
     let d = &m.defaults;
     let mut v: Vec<(&'static str, &Path)> = vec![("--runs", m.source.as_path())];
+    let files = [&d.camera, &d.ground, &d.robot].into_iter().chain(
+        m.groups
+            .iter()
+            .flat_map(|g| [&g.camera, &g.ground, &g.robot]),
+    );
+    v.extend(
+        files
+            .flatten()
+            .map(|p| ("a file of the manifest", p.as_path())),
+    );
     for g in &m.groups {
-        for p in [
-            &g.camera, &g.ground, &g.robot, &d.camera, &d.ground, &d.robot,
-        ]
-        .into_iter()
-        .flatten()
-        {
-            v.push(("a file of the manifest", p.as_path()));
-        }
         v.extend(
             g.runs
                 .iter()

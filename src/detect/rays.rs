@@ -82,21 +82,7 @@ pub fn undistort_points_raw(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::model::camera::{Camera, LensModel};
-
-    fn cam(model: LensModel, dist: Vec<f64>) -> Camera {
-        Camera {
-            width: 3840,
-            height: 2160,
-            fx: 3000.0,
-            fy: 3001.0,
-            cx: 1925.0,
-            cy: 1075.0,
-            dist,
-            model,
-            rms_px: 0.0,
-        }
-    }
+    use crate::model::camera::{test_camera_4k as cam, LensModel};
 
     #[test]
     fn undistortion_inverts_projection_to_1e6_px() {

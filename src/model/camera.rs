@@ -358,23 +358,26 @@ pub fn points_to_vec(v: &Vector<core::Point2f>) -> Vec<(f64, f64)> {
     v.iter().map(|p| (p.x as f64, p.y as f64)).collect()
 }
 
+/// A 4K camera of the stand's kind for unit tests (fx 3000, fy 3001, principal point near
+/// the centre) with the given lens model and coefficients.
+#[cfg(test)]
+pub(crate) fn test_camera_4k(model: LensModel, dist: Vec<f64>) -> Camera {
+    Camera {
+        width: 3840,
+        height: 2160,
+        fx: 3000.0,
+        fy: 3001.0,
+        cx: 1925.0,
+        cy: 1075.0,
+        dist,
+        model,
+        rms_px: 0.0,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn cam(model: LensModel, dist: Vec<f64>) -> Camera {
-        Camera {
-            width: 3840,
-            height: 2160,
-            fx: 3000.0,
-            fy: 3001.0,
-            cx: 1925.0,
-            cy: 1075.0,
-            dist,
-            model,
-            rms_px: 0.0,
-        }
-    }
 
     #[test]
     fn yaml_round_trip_and_errors() {
@@ -382,7 +385,7 @@ mod tests {
         let p = dir.path().join("camera.yaml");
         let c = Camera {
             rms_px: 0.21,
-            ..cam(
+            ..test_camera_4k(
                 LensModel::Standard,
                 vec![-0.3, 0.09, 0.0005, -0.0003, -0.01],
             )

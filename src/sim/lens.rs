@@ -76,17 +76,10 @@ mod tests {
 
     #[test]
     fn inverts_the_forward_model() {
-        let cam = Camera {
-            width: 3840,
-            height: 2160,
-            fx: 3000.0,
-            fy: 3001.0,
-            cx: 1925.0,
-            cy: 1075.0,
-            dist: vec![-0.3, 0.09, 0.0005, -0.0003, -0.01],
-            model: LensModel::Standard,
-            rms_px: 0.0,
-        };
+        let cam = crate::model::camera::test_camera_4k(
+            LensModel::Standard,
+            vec![-0.3, 0.09, 0.0005, -0.0003, -0.01],
+        );
         for (x, y) in [(0.0, 0.0), (0.6, -0.3), (-0.55, 0.33)] {
             let (u, v) = cam.project_normalized(x, y);
             let (a, b) = pixel_to_normalized(&cam, u, v).unwrap();
