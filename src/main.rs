@@ -47,20 +47,16 @@ enum Command {
 fn main() {
     let args = Cli::parse();
     omnitrack::quiet_native_logs();
+    if let Err(e) = omnitrack::io::install_cleanup_on_signals() {
+        eprintln!("omnitrack: warning: {e:#}");
+    }
+    // A command's outputs appear together once it has succeeded; the simulator, the demo
+    // and the benchmarks read back what they wrote, so their files land one by one.
     let result = match &args.command {
-        Command::Board(a) => cli::run_board(a),
-        Command::Calibrate(a) => cli::run_calibrate(a),
-        Command::Undistort(a) => cli::run_undistort(a),
-        Command::Kinematics(a) => cli::run_kinematics(a),
-        Command::Ground(a) => cli::run_ground(a),
-        Command::Track(a) => cli::run_track(a),
         Command::Simulate(a) => cli::run_simulate(a),
-        Command::Sheet(a) => cli::run_sheet(a),
-        Command::Check(a) => cli::run_check(a),
-        Command::Stats(a) => cli::run_stats(a),
-        Command::Process(a) => cli::run_process(a),
         Command::Demo(a) => cli::run_demo(a),
         Command::Bench(a) => cli::run_bench(a),
+        c => omnitrack::io::as_one_set(|| run_with_outputs_as_a_set(c)),
     };
     match result {
         Ok(cli::Outcome::Ok) => {}
@@ -69,5 +65,24 @@ fn main() {
             eprintln!("omnitrack: error: {e:#}");
             std::process::exit(2);
         }
+    }
+}
+
+/// The commands whose outputs are written as one set.
+fn run_with_outputs_as_a_set(c: &Command) -> anyhow::Result<cli::Outcome> {
+    match c {
+        Command::Board(a) => cli::run_board(a),
+        Command::Calibrate(a) => cli::run_calibrate(a),
+        Command::Undistort(a) => cli::run_undistort(a),
+        Command::Kinematics(a) => cli::run_kinematics(a),
+        Command::Ground(a) => cli::run_ground(a),
+        Command::Track(a) => cli::run_track(a),
+        Command::Sheet(a) => cli::run_sheet(a),
+        Command::Check(a) => cli::run_check(a),
+        Command::Stats(a) => cli::run_stats(a),
+        Command::Process(a) => cli::run_process(a),
+        Command::Simulate(a) => cli::run_simulate(a),
+        Command::Demo(a) => cli::run_demo(a),
+        Command::Bench(a) => cli::run_bench(a),
     }
 }

@@ -601,7 +601,8 @@ pub struct TrackArgs {
     /// come from its time stamps).
     #[arg(long)]
     pub fps: Option<f64>,
-    /// Exit with an error if the video ends early (truncated or corrupt).
+    /// Exit with an error, writing nothing, if reading had problems: the video ended early
+    /// (truncated or corrupt), the decoder flagged damaged frames, or frames were dropped.
     #[arg(long)]
     pub strict: bool,
     /// Track a live camera device instead of a file.
@@ -645,9 +646,15 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
         fps: a.fps,
         max_frames: a.max_frames,
     };
-    let (samples, report) = crate::track::track(&source, &cam, &ground, &robot, &opts)?;
-    if let (Some(s), true) = (&report.stopped_early, a.strict) {
-        bail!("{}: {s} (--strict: nothing written)", report.source);
+    let (samples, report) = crate::track::track(&source, &cam, &ground, &robot, &opts)
+        .map_err(|e| crate::track::name_inputs(e, &a.robot, &a.ground, &a.camera))?;
+    let problems = report.reading_problems();
+    if a.strict && !problems.is_empty() {
+        bail!(
+            "{}: {} (--strict: nothing written)",
+            report.source,
+            problems.join("; ")
+        );
     }
     write_track_outputs(a, &source, &samples, &report, robot.marker_height_m)?;
     print_track_summary(&report);
@@ -937,6 +944,11 @@ pub struct StatsArgs {
     /// Fastest plausible speed of P (m/s): faster steps between rows are outliers.
     #[arg(long, default_value_t = crate::model::targets::robot::DEFAULT_MAX_SPEED_M_S)]
     pub max_speed: f64,
+    /// Refuse (write nothing) when a run's video had reading problems: it ended early,
+    /// the decoder flagged damaged frames, or frames were dropped. Without it they are
+    /// warnings and listed per run in the JSON report.
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// `v` as the value of `flag` if it is finite and within [min, max], else a one-line error.
@@ -1018,6 +1030,7 @@ pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
             force: false,
             progress: true,
             max_speed_m_s: a.max_speed,
+            strict: a.strict,
         },
     )?;
     print_warnings(&out.warnings);
@@ -1073,6 +1086,11 @@ pub struct ProcessArgs {
     /// Fastest plausible speed of P (m/s): faster steps between rows are outliers.
     #[arg(long, default_value_t = crate::model::targets::robot::DEFAULT_MAX_SPEED_M_S)]
     pub max_speed: f64,
+    /// Refuse (write nothing) when a run's video had reading problems: it ended early,
+    /// the decoder flagged damaged frames, or frames were dropped. Without it they are
+    /// warnings and listed per run in the JSON report.
+    #[arg(long)]
+    pub strict: bool,
 }
 
 /// Processes a manifest.
@@ -1089,6 +1107,7 @@ pub fn run_process(a: &ProcessArgs) -> Result<Outcome> {
             force: a.force,
             progress: true,
             max_speed_m_s: a.max_speed,
+            strict: a.strict,
         },
     )?;
     print_warnings(&out.warnings);

@@ -354,6 +354,7 @@ fn track_and_process(o: &DemoOptions) -> Result<(ProcessOutput, ProcessOutput)> 
         force: false,
         progress: o.progress,
         max_speed_m_s: crate::model::targets::robot::DEFAULT_MAX_SPEED_M_S,
+        strict: false,
     };
     let manifest = load_manifest(&dir.join("runs.toml"))?;
     let measured = process(&manifest, &popts)?;

@@ -33,6 +33,10 @@ pub struct ProcessOptions {
     /// Fastest plausible speed of P (m/s): a step faster than this between two rows of a
     /// trajectory is an outlier, dropped with a warning.
     pub max_speed_m_s: f64,
+    /// Refuse to compute anything when a run's video had reading problems (ended early,
+    /// damaged frames, dropped frames); without it they are warnings and in the per-run
+    /// report.
+    pub strict: bool,
 }
 
 /// Largest share of a run's rows that may be dropped as impossible before the whole run
@@ -49,6 +53,8 @@ pub struct RunData {
     pub samples: Vec<PoseSample>,
     /// Its statistics.
     pub stats: RunStats,
+    /// Problems reading its video (empty for a clean read or a trajectory file).
+    pub reading_problems: Vec<String>,
 }
 
 /// Everything a statistics run produced.
@@ -65,10 +71,6 @@ pub struct ProcessOutput {
     pub tracked: usize,
 }
 
-fn mtime(p: &Path) -> Option<std::time::SystemTime> {
-    std::fs::metadata(p).and_then(|m| m.modified()).ok()
-}
-
 /// The trajectory file of a video run.
 pub fn track_path(tracks_dir: &Path, video: &Path) -> PathBuf {
     let stem = video
@@ -82,6 +84,9 @@ pub fn track_path(tracks_dir: &Path, video: &Path) -> PathBuf {
 pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
     let jobs = tracking_jobs(m, opts)?;
     let failed = track_jobs(m, &jobs, opts)?;
+    if opts.strict {
+        refuse_reading_problems(m, opts)?;
+    }
     let mut warnings = Vec::new();
     let mut groups = Vec::new();
     let mut all_runs = Vec::new();
@@ -98,7 +103,11 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
                     .iter()
                     .map(|r| (r.name.clone(), r.stats.clone()))
                     .collect();
-                groups.push(GroupReport::new(info, named, &gs));
+                let mut report = GroupReport::new(info, named, &gs);
+                for (pr, r) in report.per_run.iter_mut().zip(&runs) {
+                    pr.reading_problems = r.reading_problems.clone();
+                }
+                groups.push(report);
                 all_runs.push(runs);
             }
             Err(e) => warnings.push(format!("group `{}` left out: {e:#}", g.label())),
@@ -121,15 +130,17 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
     })
 }
 
-/// A video to track: its group, the video, and the trajectory file to write.
+/// A video to track: its group, the video, the trajectory file to write, and what the
+/// trajectory is made from.
 struct Job {
     group: usize,
     video: PathBuf,
     out: PathBuf,
+    made_from: crate::app::track_cache::MadeFrom,
 }
 
-/// Tracking jobs: every video whose trajectory is missing or older than its inputs (all
-/// with `force`). Errors when two videos would share a trajectory file.
+/// Tracking jobs: every video without a current cached trajectory (all with `force`; see
+/// [`crate::app::track_cache`]). Errors when two videos would share a trajectory file.
 fn tracking_jobs(m: &Manifest, opts: &ProcessOptions) -> Result<Vec<Job>> {
     let mut jobs = Vec::new();
     let mut seen = std::collections::BTreeMap::new();
@@ -147,16 +158,19 @@ fn tracking_jobs(m: &Manifest, opts: &ProcessOptions) -> Result<Vec<Job>> {
                     );
                 }
                 let inputs = m.tracking_inputs(gi)?;
-                let newest = [r, &inputs.camera, &inputs.ground, &inputs.robot]
-                    .iter()
-                    .filter_map(|p| mtime(p))
-                    .max();
-                let fresh = matches!((mtime(&out), newest), (Some(o), Some(n)) if o >= n);
-                if opts.force || !fresh {
+                let made_from = crate::app::track_cache::made_from(
+                    r,
+                    &inputs.camera,
+                    &inputs.ground,
+                    &inputs.robot,
+                    &crate::track::TrackOptions::default(),
+                )?;
+                if opts.force || !crate::app::track_cache::is_current(&out, &made_from) {
                     jobs.push(Job {
                         group: gi,
                         video: r.clone(),
                         out,
+                        made_from,
                     });
                 }
             }
@@ -184,14 +198,27 @@ fn track_jobs(
                 let cam = Camera::load(&inputs.camera)?;
                 let ground = Ground::load(&inputs.ground)?;
                 let robot = RobotSpec::load(&inputs.robot)?;
-                let (samples, _report) = crate::track::track(
+                let (samples, report) = crate::track::track(
                     &crate::track::FrameSource::Video(j.video.clone()),
                     &cam,
                     &ground,
                     &robot,
                     &crate::track::TrackOptions::default(),
-                )?;
-                crate::model::trajectory::write_run_csv(&j.out, &samples)
+                )
+                .map_err(|e| {
+                    crate::track::name_inputs(e, &inputs.robot, &inputs.ground, &inputs.camera)
+                })?;
+                let record = crate::app::track_cache::TrackRecord {
+                    made_from: j.made_from.clone(),
+                    video: j.video.clone(),
+                    frames: report.frames,
+                    measured: report.measured,
+                    reading_problems: report.reading_problems(),
+                };
+                // A cache: it stays even when the command fails later.
+                crate::io::unstaged(|| {
+                    crate::app::track_cache::write_cached(&j.out, &samples, &record)
+                })
             })();
             bar.inc(1);
             r.err().map(|e| (j.video.clone(), format!("{e:#}")))
@@ -249,17 +276,58 @@ fn group_runs(
                 continue;
             }
         };
+        let reading_problems = match run_kind(r) {
+            RunKind::Video => crate::app::track_cache::read_record(&traj)
+                .map(|rec| rec.reading_problems)
+                .unwrap_or_default(),
+            RunKind::Trajectory => Vec::new(),
+        };
+        if !reading_problems.is_empty() {
+            warnings.push(format!(
+                "{name}: kept in `{}` despite reading problems: {}",
+                g.label(),
+                reading_problems.join("; ")
+            ));
+        }
         match run_stats(&samples, expected) {
             Ok(stats) => runs.push(RunData {
                 name,
                 trajectory: traj,
                 samples,
                 stats,
+                reading_problems,
             }),
             Err(e) => warnings.push(format!("{name}: left out of `{}`: {e:#}", g.label())),
         }
     }
     Ok(runs)
+}
+
+/// Under `--strict`: an error listing every video of the manifest whose tracking had
+/// reading problems.
+fn refuse_reading_problems(m: &Manifest, opts: &ProcessOptions) -> Result<()> {
+    let mut bad = Vec::new();
+    for r in m.groups.iter().flat_map(|g| &g.runs) {
+        if run_kind(r) != RunKind::Video {
+            continue;
+        }
+        let rec = crate::app::track_cache::read_record(&track_path(&opts.tracks_dir, r));
+        if let Some(rec) = rec.filter(|rec| !rec.reading_problems.is_empty()) {
+            bad.push(format!(
+                "{}: {}",
+                r.display(),
+                rec.reading_problems.join(", ")
+            ));
+        }
+    }
+    if !bad.is_empty() {
+        bail!(
+            "--strict: {} runs had reading problems, nothing written: {}",
+            bad.len(),
+            bad.join("; ")
+        );
+    }
+    Ok(())
 }
 
 /// The samples without the rows no robot could have reached (each named with its file and

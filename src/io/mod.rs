@@ -1,6 +1,9 @@
 //! File output that never leaves a half-written file: every writer in omnitrack goes
 //! through [`write_atomic`] (temporary file in the same directory, fsync, rename), so a
-//! failure keeps the previous version of the output intact.
+//! failure keeps the previous version of the output intact. Inside [`as_one_set`] the
+//! renames wait until the whole command has succeeded, so a command's outputs appear
+//! together or not at all; temporary files are removed on SIGINT and SIGTERM
+//! ([`install_cleanup_on_signals`]).
 
 //!
 //! The bottom layer: files and media with no domain knowledge (atomic writes, TOML
@@ -11,6 +14,10 @@ pub mod media;
 pub mod outputs;
 pub mod progress;
 pub mod video;
+
+mod staging;
+
+pub use staging::{as_one_set, install_cleanup_on_signals, unstaged};
 
 use anyhow::{Context, Result};
 use std::io::Write;
@@ -34,6 +41,7 @@ where
         .suffix(".tmp")
         .tempfile_in(&dir)
         .with_context(|| format!("{}: cannot create a temporary file", path.display()))?;
+    let _live = staging::Live::new(tmp.path());
     {
         let mut buf = std::io::BufWriter::new(tmp.as_file_mut());
         fill(&mut buf).with_context(|| format!("{}: writing failed", path.display()))?;
@@ -44,13 +52,7 @@ where
         .sync_all()
         .with_context(|| format!("{}: cannot sync", path.display()))?;
     set_public_mode(tmp.path());
-    tmp.persist(path).map_err(|e| e.error).with_context(|| {
-        format!(
-            "{}: cannot move the finished file into place",
-            path.display()
-        )
-    })?;
-    Ok(())
+    staging::finish(tmp.into_temp_path(), path)
 }
 
 /// A temporary path beside `path` (same directory, so a rename is atomic) for writers that
@@ -68,9 +70,11 @@ pub fn temp_path_for(path: &Path) -> Result<TempOutput> {
         .suffix(&ext)
         .tempfile_in(&dir)
         .with_context(|| format!("{}: cannot create a temporary file", path.display()))?;
+    let live = staging::Live::new(tmp.path());
     Ok(TempOutput {
         tmp: Some(tmp.into_temp_path()),
         target: path.to_path_buf(),
+        _live: live,
     })
 }
 
@@ -79,6 +83,7 @@ pub fn temp_path_for(path: &Path) -> Result<TempOutput> {
 pub struct TempOutput {
     tmp: Option<tempfile::TempPath>,
     target: PathBuf,
+    _live: staging::Live,
 }
 
 impl TempOutput {
@@ -91,14 +96,7 @@ impl TempOutput {
     pub fn commit(mut self) -> Result<()> {
         if let Some(tmp) = self.tmp.take() {
             set_public_mode(&tmp);
-            tmp.persist(&self.target)
-                .map_err(|e| e.error)
-                .with_context(|| {
-                    format!(
-                        "{}: cannot move the finished file into place",
-                        self.target.display()
-                    )
-                })?;
+            staging::finish(tmp, &self.target)?;
         }
         Ok(())
     }

@@ -196,6 +196,9 @@ pub struct RunReport {
     /// The run's statistics.
     #[serde(flatten)]
     pub stats: RunStats,
+    /// Problems reading the run's video (ended early, damaged or dropped frames); empty
+    /// for a clean read or a trajectory file.
+    pub reading_problems: Vec<String>,
 }
 
 /// What the reports need to know about a group besides its statistics.
@@ -295,6 +298,7 @@ impl GroupReport {
                 run,
                 kept: stats.kept_indices.contains(&i),
                 stats: s,
+                reading_problems: Vec::new(),
             })
             .collect();
         GroupReport {

@@ -25,7 +25,7 @@ use opencv::core::Mat;
 use opencv::prelude::*;
 use opencv::videoio;
 use serde::Serialize;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 
 /// Where frames come from.
@@ -308,6 +308,90 @@ pub fn track(
     Ok((run.samples, report))
 }
 
+impl TrackReport {
+    /// What went wrong while reading the frames, one phrase each (empty for a clean read):
+    /// reading stopped early, frames the decoder flagged as damaged, frames dropped by the
+    /// camera (gaps in the time stamps).
+    pub fn reading_problems(&self) -> Vec<String> {
+        let mut v: Vec<String> = self.stopped_early.iter().cloned().collect();
+        if self.decode_errors > 0 || !self.damaged_frames.is_empty() {
+            v.push(format!(
+                "{} decoder errors, {} damaged frames not measured",
+                self.decode_errors,
+                self.damaged_frames.len()
+            ));
+        }
+        if self.dropped_frames > 0 {
+            v.push(format!(
+                "{} frames dropped (gaps in the time stamps)",
+                self.dropped_frames
+            ));
+        }
+        v
+    }
+}
+
+/// Gives a [`NeverMeasured`] error the names of the files it points at; other errors pass
+/// unchanged.
+pub fn name_inputs(e: anyhow::Error, robot: &Path, ground: &Path, camera: &Path) -> anyhow::Error {
+    match e.downcast_ref::<NeverMeasured>() {
+        Some(n) => anyhow!("{}", n.naming(robot, ground, camera)),
+        None => e,
+    }
+}
+
+/// The robot's marker was seen and fitted but never measured: its corners do not make the
+/// robot file's square on the marker's plane. The likely causes, in order: the robot file's
+/// marker size or height, the floor frame (ground file), the camera file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NeverMeasured {
+    /// The robot's marker id.
+    pub marker_id: i32,
+    /// Frames read.
+    pub frames: usize,
+    /// The refused fits.
+    pub misfit: crate::track::tracker::Misfit,
+    /// The robot file's marker size (mm).
+    pub marker_size_mm: f64,
+    /// The robot file's marker height (m).
+    pub marker_height_m: f64,
+}
+
+impl NeverMeasured {
+    /// The message, naming the robot, ground and camera files the figures point at.
+    pub fn naming(&self, robot: &Path, ground: &Path, camera: &Path) -> String {
+        let m = &self.misfit;
+        format!(
+            "marker {} seen in {} of {} frames but never measured: its corners fit the {:.1} mm square of {} at height {} m only to {:.2} mm RMS at best (limit {:.2} mm), and measure {:.1} mm a side on that plane; check marker_size_m and marker_height_m in {}, then that {} is this stand's floor frame and {} this camera's calibration",
+            self.marker_id,
+            m.frames,
+            self.frames,
+            self.marker_size_mm,
+            robot.display(),
+            self.marker_height_m,
+            m.min_residual_mm,
+            m.limit_mm,
+            m.mean_side_mm,
+            robot.display(),
+            ground.display(),
+            camera.display()
+        )
+    }
+}
+
+impl std::fmt::Display for NeverMeasured {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = self.naming(
+            Path::new("the robot file"),
+            Path::new("the ground file"),
+            Path::new("the camera file"),
+        );
+        f.write_str(&s)
+    }
+}
+
+impl std::error::Error for NeverMeasured {}
+
 /// What a run gathered from its frames: the accepted samples, the flagged jumps, and how
 /// decoding ended.
 struct RunSamples {
@@ -390,6 +474,17 @@ impl RunSamples {
             bail!("{}: no frame could be read", source.name());
         }
         if self.samples.is_empty() {
+            let misfit = tracker.misfit;
+            if misfit.frames > 0 && misfit.frames >= tracker.untrusted_frames {
+                return Err(NeverMeasured {
+                    marker_id: robot.marker_id,
+                    frames,
+                    misfit,
+                    marker_size_mm: 1000.0 * robot.marker_size_m,
+                    marker_height_m: robot.marker_height_m,
+                }
+                .into());
+            }
             if tracker.untrusted_frames > 0 {
                 bail!(
                     "marker {} seen in {} of {frames} frames but never measured: its edges could not be trusted (motion blur wider than the marker's border cell, or the marker partly hidden or cut by the image border); shorten the exposure or drive slower",
@@ -501,7 +596,11 @@ fn probe_source(source: &FrameSource, opts: &TrackOptions) -> Result<Probe> {
             Probe {
                 fps: opts.fps.or(nominal),
                 nominal_fps: nominal.or(opts.fps),
-                expected: r.frames_announced(),
+                // A limit the user set is not a truncation.
+                expected: match opts.max_frames {
+                    Some(n) => r.frames_announced().min(n),
+                    None => r.frames_announced(),
+                },
                 progress_len: r.frames_estimated(),
                 reader: Some(r),
             }

@@ -68,6 +68,49 @@ pub struct Tracker {
     /// Frames where the robot's marker was found but dropped because its edges could not
     /// be trusted (motion blur wider than the marker's border, the marker partly hidden).
     pub untrusted_frames: usize,
+    /// Frames where the robot's marker was found and fitted, but its corners did not fit
+    /// the robot file's square on the marker's plane (the fit's residual above the limit).
+    pub misfit: Misfit,
+}
+
+/// What the frames whose fit was refused for its residual looked like: the evidence for a
+/// wrong marker size or height, a wrong floor frame or a wrong camera file.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Misfit {
+    /// Frames refused.
+    pub frames: usize,
+    /// Smallest residual among them (mm).
+    pub min_residual_mm: f64,
+    /// Mean side of the marker's corners projected onto its plane in those frames (mm),
+    /// against the robot file's marker size.
+    pub mean_side_mm: f64,
+    /// The residual limit (mm).
+    pub limit_mm: f64,
+}
+
+impl Misfit {
+    fn add(&mut self, residual_mm: f64, side_mm: f64) {
+        let n = self.frames as f64;
+        self.mean_side_mm = (self.mean_side_mm * n + side_mm) / (n + 1.0);
+        self.min_residual_mm = if self.frames == 0 {
+            residual_mm
+        } else {
+            self.min_residual_mm.min(residual_mm)
+        };
+        self.frames += 1;
+    }
+}
+
+/// Mean edge length of a quadrilateral given corner by corner (same units as the points).
+fn mean_side(q: &[(f64, f64)]) -> f64 {
+    let n = q.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (q[i], q[(i + 1) % n]);
+            (a.0 - b.0).hypot(a.1 - b.1)
+        })
+        .sum::<f64>()
+        / n.max(1) as f64
 }
 
 impl Tracker {
@@ -97,6 +140,10 @@ impl Tracker {
             ids_seen: Default::default(),
             full_searches: 0,
             untrusted_frames: 0,
+            misfit: Misfit {
+                limit_mm: (0.02 * robot.marker_size_m * 1000.0).max(1.5),
+                ..Misfit::default()
+            },
         })
     }
 
@@ -160,6 +207,8 @@ impl Tracker {
             self.roi_side = ((2.5 * m.side_px()) as i32 + 48).max(96);
         }
         if pose.residual_mm > self.max_residual_mm {
+            self.misfit
+                .add(pose.residual_mm, 1000.0 * mean_side(&self.plane_buf));
             return Ok(None);
         }
         let (x_p, y_p, phi) = self.robot.body_pose(pose.x_m, pose.y_m, pose.yaw_deg);
