@@ -45,7 +45,7 @@ enum Command {
 }
 
 fn main() {
-    let args = Cli::parse();
+    let args = parse_args();
     omnitrack::quiet_native_logs();
     if let Err(e) = omnitrack::io::install_cleanup_on_signals() {
         eprintln!("omnitrack: warning: {e:#}");
@@ -63,6 +63,32 @@ fn main() {
         Ok(cli::Outcome::Fail) => std::process::exit(1),
         Err(e) => {
             eprintln!("omnitrack: error: {e:#}");
+            std::process::exit(2);
+        }
+    }
+}
+
+/// The parsed command line; a bad one is one line on stderr and exit status 2 (help and
+/// version are printed as clap gives them).
+fn parse_args() -> Cli {
+    use clap::error::ErrorKind;
+    match Cli::try_parse() {
+        Ok(a) => a,
+        Err(e)
+            if matches!(
+                e.kind(),
+                ErrorKind::DisplayHelp
+                    | ErrorKind::DisplayVersion
+                    | ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            ) =>
+        {
+            e.exit()
+        }
+        Err(e) => {
+            let text = e.render().to_string();
+            let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
+            let first = first.trim_start_matches("error: ");
+            eprintln!("omnitrack: error: {first} (see omnitrack --help)");
             std::process::exit(2);
         }
     }

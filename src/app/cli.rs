@@ -1037,10 +1037,7 @@ pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
     let md = crate::report::tables::table4_markdown(&out.table4);
     crate::io::write_atomic(&a.out, md.as_bytes())?;
     if let Some(p) = &a.json {
-        crate::io::write_atomic(
-            p,
-            crate::report::tables::groups_json(&out.groups)?.as_bytes(),
-        )?;
+        crate::io::write_atomic(p, crate::app::process::report_json(&out)?.as_bytes())?;
     }
     if let Some(p) = &a.csv {
         crate::io::write_atomic(p, crate::report::tables::table4_csv(&out.table4).as_bytes())?;

@@ -365,6 +365,14 @@ fn drop_impossible(
     )
 }
 
+/// The JSON report of a statistics run: the groups with their per-run figures, and the
+/// warnings (runs left out, rows dropped, reading problems).
+pub fn report_json(out: &ProcessOutput) -> Result<String> {
+    let mut json: serde_json::Value = serde_json::from_str(&tables::groups_json(&out.groups)?)?;
+    json["warnings"] = serde_json::json!(out.warnings);
+    Ok(serde_json::to_string_pretty(&json)? + "\n")
+}
+
 /// Writes the tables (Markdown, CSV, LaTeX, JSON, Table 2) and the plots into `dir`;
 /// returns the files written.
 pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
@@ -380,9 +388,7 @@ pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
     put("table4.md", tables::table4_markdown(&out.table4))?;
     put("table4.csv", tables::table4_csv(&out.table4))?;
     put("table4.tex", tables::table4_latex(&out.table4))?;
-    let mut json: serde_json::Value = serde_json::from_str(&tables::groups_json(&out.groups)?)?;
-    json["warnings"] = serde_json::json!(out.warnings);
-    put("table4.json", serde_json::to_string_pretty(&json)?)?;
+    put("table4.json", report_json(out)?)?;
     put("table2.md", tables::table2_markdown(&out.groups))?;
     let screen = WriteOptions::screen(2.0);
     for (g, runs) in out.groups.iter().zip(&out.runs) {

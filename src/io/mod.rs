@@ -17,7 +17,7 @@ pub mod video;
 
 mod staging;
 
-pub use staging::{as_one_set, install_cleanup_on_signals, unstaged};
+pub use staging::{as_one_set, install_cleanup_on_signals, unstaged, ChildGuard};
 
 use anyhow::{Context, Result};
 use std::io::Write;

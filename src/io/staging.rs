@@ -15,6 +15,50 @@ use std::sync::Mutex;
 /// Temporary files that exist now (removed on a signal).
 static LIVE: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
 
+/// Child processes writing into temporary files (killed on a signal before the files are
+/// removed, so none of them recreates one).
+static CHILDREN: Mutex<BTreeSet<u32>> = Mutex::new(BTreeSet::new());
+
+/// A child process (by pid) killed on SIGINT/SIGTERM while this guard lives.
+#[derive(Debug)]
+pub struct ChildGuard(u32);
+
+impl ChildGuard {
+    /// Lists the child with this pid.
+    pub fn new(pid: u32) -> ChildGuard {
+        if let Ok(mut c) = CHILDREN.lock() {
+            c.insert(pid);
+        }
+        ChildGuard(pid)
+    }
+}
+
+impl Drop for ChildGuard {
+    fn drop(&mut self) {
+        if let Ok(mut c) = CHILDREN.lock() {
+            c.remove(&self.0);
+        }
+    }
+}
+
+/// Kills and reaps the listed children.
+fn kill_children() {
+    let pids: Vec<u32> = CHILDREN
+        .lock()
+        .map(|c| c.iter().copied().collect())
+        .unwrap_or_default();
+    #[cfg(unix)]
+    for pid in pids {
+        // SAFETY: plain system calls on a pid this process spawned and has not reaped.
+        unsafe {
+            libc::kill(pid as libc::pid_t, libc::SIGKILL);
+            libc::waitpid(pid as libc::pid_t, std::ptr::null_mut(), 0);
+        }
+    }
+    #[cfg(not(unix))]
+    let _ = pids;
+}
+
 thread_local! {
     /// Finished temporary files waiting for their rename, when a set is open on this thread.
     static STAGED: RefCell<Option<Vec<(tempfile::TempPath, PathBuf)>>> = const { RefCell::new(None) };
@@ -37,9 +81,10 @@ impl Drop for Live {
     fn drop(&mut self) {
         // A staged file stays listed until it is renamed or deleted.
         let staged = STAGED.with(|s| {
-            s.borrow()
-                .as_ref()
-                .is_some_and(|v| v.iter().any(|(t, _)| AsRef::<Path>::as_ref(t) == self.0.as_path()))
+            s.borrow().as_ref().is_some_and(|v| {
+                v.iter()
+                    .any(|(t, _)| AsRef::<Path>::as_ref(t) == self.0.as_path())
+            })
         });
         if !staged {
             if let Ok(mut l) = LIVE.lock() {
@@ -118,10 +163,11 @@ pub fn unstaged<T>(work: impl FnOnce() -> T) -> T {
     r
 }
 
-/// Installs a SIGINT/SIGTERM handler that deletes every temporary file omnitrack has open
-/// and exits with status 130. Call once, early in `main`.
+/// Installs a SIGINT/SIGTERM handler that kills the child processes writing outputs,
+/// deletes every temporary file omnitrack has open and exits with status 130. Call once, early in `main`.
 pub fn install_cleanup_on_signals() -> Result<()> {
     ctrlc::set_handler(|| {
+        kill_children();
         let files: Vec<PathBuf> = match LIVE.lock() {
             Ok(l) => l.iter().cloned().collect(),
             Err(_) => Vec::new(),
@@ -156,7 +202,11 @@ mod tests {
         assert!(r.is_err());
         assert_eq!(std::fs::read(&a).unwrap(), b"old a");
         assert!(!b.exists());
-        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1, "leftovers");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            1,
+            "leftovers"
+        );
         as_one_set(|| {
             crate::io::write_atomic(&a, b"new a")?;
             let t = crate::io::temp_path_for(&b)?;

@@ -88,6 +88,7 @@ pub struct VideoReader {
     fps: Option<f64>,
     announced: usize,
     estimated: usize,
+    duration_s: f64,
     width: usize,
     height: usize,
     packet: ffmpeg::Packet,
@@ -218,6 +219,7 @@ impl VideoReader {
             fps,
             announced,
             estimated,
+            duration_s,
             width,
             height,
             packet: ffmpeg::Packet::empty(),
@@ -243,6 +245,11 @@ impl VideoReader {
     /// Frames the container announces (0 when it does not say).
     pub fn frames_announced(&self) -> usize {
         self.announced
+    }
+
+    /// The duration the container or stream states (s), 0 when it states none.
+    pub fn duration_s(&self) -> f64 {
+        self.duration_s
     }
 
     /// Frames announced, or estimated from the duration and frame rate (progress bars).

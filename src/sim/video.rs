@@ -37,6 +37,7 @@ pub struct VideoWriter {
     child: Child,
     stdin: Option<ChildStdin>,
     tmp: Option<crate::io::TempOutput>,
+    _killed_on_signal: crate::io::ChildGuard,
     frame_bytes: usize,
     frames: usize,
 }
@@ -112,6 +113,7 @@ impl VideoWriter {
             .with_context(|| format!("{}: cannot start ffmpeg", path.display()))?;
         let stdin = child.stdin.take();
         Ok(VideoWriter {
+            _killed_on_signal: crate::io::ChildGuard::new(child.id()),
             child,
             stdin,
             tmp: Some(tmp),

@@ -248,6 +248,7 @@ pub fn track(
         std::thread::spawn(move || decode_loop(src, opened, tx, ret_rx, max_frames, size));
     let bar = crate::io::progress::bar(probe.progress_len as u64, "tracking", opts.progress);
     let mut run = RunSamples::new(expected);
+    run.announced_duration_s = probe.duration_s;
     let (w, h) = (camera.width as i32, camera.height as i32);
     for msg in rx {
         match msg {
@@ -261,6 +262,7 @@ pub fn track(
                         source.name()
                     );
                 };
+                run.last_time_s = t;
                 if f.damaged {
                     run.damaged.push(idx as u64);
                     let _ = ret_tx.send(f.pixels);
@@ -294,6 +296,7 @@ pub fn track(
     decoder
         .join()
         .map_err(|_| anyhow!("the decoding thread panicked"))?;
+    run.period_s = clock.period;
     run.check_measured(source, robot, &tracker)?;
     let mut report = run.report(
         source,
@@ -411,6 +414,12 @@ struct RunSamples {
     damaged: Vec<u64>,
     /// Decoding errors the reader counted.
     decode_errors: usize,
+    /// Time of the last frame received (s).
+    last_time_s: f64,
+    /// The duration the container states (s; 0 when unknown).
+    announced_duration_s: f64,
+    /// The nominal frame period (s), when known.
+    period_s: Option<f64>,
 }
 
 impl RunSamples {
@@ -425,6 +434,9 @@ impl RunSamples {
             read: 0,
             end_error: None,
             damaged: Vec::new(),
+            last_time_s: 0.0,
+            announced_duration_s: 0.0,
+            period_s: None,
             decode_errors: 0,
         }
     }
@@ -515,6 +527,20 @@ impl RunSamples {
                     "video ended at frame {read_total} of {expected} announced (truncated or corrupt)"
                 ))
             }
+            // No frame count, but a duration: the last frame more than 1.5 periods before
+            // its announced end (a frame lasts one period).
+            None if expected == 0
+                && matches!(source, FrameSource::Video(_))
+                && self.announced_duration_s > 0.0
+                && self
+                    .period_s
+                    .is_some_and(|p| self.last_time_s + 2.5 * p < self.announced_duration_s) =>
+            {
+                Some(format!(
+                    "video ended at {:.3} s of {:.3} s announced (truncated or corrupt)",
+                    self.last_time_s, self.announced_duration_s
+                ))
+            }
             None => None,
         }
     }
@@ -581,6 +607,8 @@ struct Probe {
     nominal_fps: Option<f64>,
     /// Frames announced (0 when unknown).
     expected: usize,
+    /// Duration the container states (s; 0 when unknown or when a frame limit was set).
+    duration_s: f64,
     /// Frames for the progress bar (announced or estimated).
     progress_len: usize,
     /// The opened video, which the decoding thread then reads (the file is opened once).
@@ -601,6 +629,10 @@ fn probe_source(source: &FrameSource, opts: &TrackOptions) -> Result<Probe> {
                     Some(n) => r.frames_announced().min(n),
                     None => r.frames_announced(),
                 },
+                duration_s: match opts.max_frames {
+                    Some(_) => 0.0,
+                    None => r.duration_s(),
+                },
                 progress_len: r.frames_estimated(),
                 reader: Some(r),
             }
@@ -611,6 +643,7 @@ fn probe_source(source: &FrameSource, opts: &TrackOptions) -> Result<Probe> {
                 fps: Some(f),
                 nominal_fps: Some(f),
                 expected: v.len(),
+                duration_s: 0.0,
                 progress_len: v.len(),
                 reader: None,
             }
@@ -622,6 +655,7 @@ fn probe_source(source: &FrameSource, opts: &TrackOptions) -> Result<Probe> {
                 fps: Some(f),
                 nominal_fps: Some(f),
                 expected: n,
+                duration_s: 0.0,
                 progress_len: n,
                 reader: None,
             }

@@ -1,0 +1,427 @@
+//! No stale cache, no damaged run entering the tables unannounced, no misleading message,
+//! no leftovers: `stats`/`process` and `track` on rendered run videos, driving the binary.
+//!
+//! The videos: the simulated stand at 960 x 540, 40 frames at 30 fps, P moving at
+//! 0.25 m/s; one run turning at 20 deg/s (78.4 deg/m), one not turning at all, so a
+//! trajectory reused for the wrong video shows in the drift at once.
+
+mod common;
+use common::*;
+use omnitrack::sim::stand::StandConfig;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+const FRAMES: usize = 40;
+const TURN_DEG_S: f64 = 20.0;
+
+struct Fixture {
+    dir: PathBuf,
+    turning: PathBuf,
+    straight: PathBuf,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let stand = StandConfig::default().at_resolution(960, 540);
+        let dir = tempfile::tempdir().unwrap().keep();
+        write_truth(&stand, &dir);
+        std::fs::copy("data/robot.toml", dir.join("robot.toml")).unwrap();
+        let turning = dir.join("turning.mp4");
+        let straight = dir.join("straight.mp4");
+        let none = |_: usize, _: &_| vec![];
+        render_video(
+            &stand,
+            &straight_run(0.25, TURN_DEG_S, FRAMES),
+            &none,
+            &turning,
+        );
+        render_video(&stand, &straight_run(0.25, 0.0, FRAMES), &none, &straight);
+        Fixture {
+            dir,
+            turning,
+            straight,
+        }
+    })
+}
+
+/// A fresh folder with the stand's camera, ground and robot files, the `videos` copied in
+/// under the given names, and a manifest of one group of them.
+fn workdir(videos: &[(&str, &Path)]) -> tempfile::TempDir {
+    let f = fixture();
+    let d = tempfile::tempdir().unwrap();
+    for n in ["camera.yaml", "ground.yaml", "robot.toml"] {
+        std::fs::copy(f.dir.join(n), d.path().join(n)).unwrap();
+    }
+    write_manifest(d.path(), "runs.toml", videos);
+    d
+}
+
+/// Copies the videos into `dir` and writes a manifest `name` of one group of them.
+fn write_manifest(dir: &Path, name: &str, videos: &[(&str, &Path)]) {
+    let mut runs = Vec::new();
+    for (n, src) in videos {
+        let dst = dir.join(n);
+        std::fs::create_dir_all(dst.parent().unwrap()).unwrap();
+        std::fs::copy(src, &dst).unwrap();
+        runs.push(format!("\"{n}\""));
+    }
+    let camera = if dir.join("camera.yaml").exists() {
+        "camera.yaml"
+    } else {
+        "../camera.yaml"
+    };
+    let files = |f: &str| camera.replace("camera.yaml", f);
+    std::fs::write(
+        dir.join(name),
+        format!(
+            "[defaults]\ncamera = \"{}\"\nground = \"{}\"\nrobot = \"{}\"\n\n[[group]]\ntrajectory_angle_deg = 11.31\ncorrection = false\nruns = [{}]\n",
+            files("camera.yaml"),
+            files("ground.yaml"),
+            files("robot.toml"),
+            runs.join(", ")
+        ),
+    )
+    .unwrap();
+}
+
+/// `omnitrack stats` on `manifest` with --trim 0, writing table.md and table.json beside
+/// it: (exit code, stderr, the JSON's per-run drift rates by run name).
+fn stats(manifest: &Path, extra: &[&str]) -> (i32, String, Vec<(String, f64)>) {
+    let dir = manifest.parent().unwrap();
+    let json = dir.join("table.json");
+    let _ = std::fs::remove_file(&json);
+    let mut args = vec![
+        "stats",
+        "--runs",
+        manifest.to_str().unwrap(),
+        "--trim",
+        "0",
+        "--out",
+    ];
+    let out = dir.join("table.md");
+    args.push(out.to_str().unwrap());
+    args.extend(["--json", json.to_str().unwrap()]);
+    args.extend_from_slice(extra);
+    let (code, _, err) = omnitrack(&args);
+    let drifts = match std::fs::read_to_string(&json) {
+        Ok(text) => {
+            let j: serde_json::Value = serde_json::from_str(&text).unwrap();
+            j["groups"][0]["per_run"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|r| {
+                    (
+                        r["run"].as_str().unwrap().to_string(),
+                        r["drift_deg_per_m"].as_f64().unwrap(),
+                    )
+                })
+                .collect()
+        }
+        Err(_) => Vec::new(),
+    };
+    (code, err, drifts)
+}
+
+fn drift_of(drifts: &[(String, f64)], run: &str) -> f64 {
+    drifts
+        .iter()
+        .find(|(n, _)| n.ends_with(run))
+        .unwrap_or_else(|| panic!("{run} not in {drifts:?}"))
+        .1
+}
+
+/// Sets a file's modification time `age_s` into the past (as `cp -p` from a camera's card
+/// would leave it).
+fn make_old(p: &Path, age_s: u64) {
+    let t = std::time::SystemTime::now() - std::time::Duration::from_secs(age_s);
+    std::fs::File::options()
+        .write(true)
+        .open(p)
+        .unwrap()
+        .set_modified(t)
+        .unwrap();
+}
+
+#[test]
+fn a_cached_trajectory_is_reused_only_for_the_same_video_and_files() {
+    let f = fixture();
+    let w = workdir(&[
+        ("a.mp4", &f.turning),
+        ("b.mp4", &f.straight),
+        ("c.mp4", &f.straight),
+    ]);
+    let m = w.path().join("runs.toml");
+    let (code, err, d1) = stats(&m, &[]);
+    assert_eq!(code, 0, "{err}");
+    let turning = drift_of(&d1, "a.mp4");
+    let straight = drift_of(&d1, "b.mp4");
+    figure(
+        "Reliability",
+        "drift of the rendered runs (deg/m)",
+        "turning 20 deg/s at 0.25 m/s / straight",
+        &format!("{turning:.2} / {straight:.4}"),
+    );
+    assert!(
+        (turning - 78.4).abs() < 4.0,
+        "turning run: {turning} deg/m (true 78.4)"
+    );
+    assert!(straight.abs() < 0.5, "straight run: {straight} deg/m");
+    // Another video under a.mp4's name, older than the cached trajectory.
+    let a = w.path().join("a.mp4");
+    std::fs::copy(&f.straight, &a).unwrap();
+    make_old(&a, 86_400);
+    let (code, err, d2) = stats(&m, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        drift_of(&d2, "a.mp4").abs() < 0.5,
+        "the old trajectory was reused for a new video: {d2:?}"
+    );
+    // A changed robot file (another marker height) invalidates every trajectory.
+    let robot = w.path().join("robot.toml");
+    let text = std::fs::read_to_string(&robot).unwrap();
+    std::fs::write(&robot, format!("{text}\n# edited\n")).unwrap();
+    make_old(&robot, 86_400);
+    let rec = w.path().join("tracks/b.track.json");
+    let before = std::fs::read_to_string(&rec).unwrap();
+    let (code, err, _) = stats(&m, &[]);
+    assert_eq!(code, 0, "{err}");
+    let after = std::fs::read_to_string(&rec).unwrap();
+    assert_ne!(
+        before, after,
+        "b.mp4 not tracked again after robot.toml changed"
+    );
+    assert!(after.contains("robot_sha256"), "{after}");
+    // A second manifest in the same folder (same tracks/ folder) with the same video names
+    // for other videos: its own runs, not the first manifest's.
+    let sub = w.path().join("other");
+    std::fs::create_dir_all(&sub).unwrap();
+    write_manifest(
+        &sub,
+        "runs.toml",
+        &[
+            ("a.mp4", &f.turning),
+            ("b.mp4", &f.turning),
+            ("c.mp4", &f.turning),
+        ],
+    );
+    let tracks = w.path().join("tracks");
+    let (code, err, d3) = stats(
+        &sub.join("runs.toml"),
+        &["--tracks", tracks.to_str().unwrap()],
+    );
+    assert_eq!(code, 0, "{err}");
+    for r in ["a.mp4", "b.mp4", "c.mp4"] {
+        let d = drift_of(&d3, r);
+        assert!((d - turning).abs() < 1e-9, "{r}: {d} against {turning}");
+    }
+}
+
+#[test]
+fn a_damaged_run_is_named_in_the_summary_and_refused_under_strict() {
+    let f = fixture();
+    let w = workdir(&[("b.mp4", &f.straight), ("c.mp4", &f.straight)]);
+    // A truncated MKV: the container states 1.333 s (no frame count), the file holds the
+    // first 17 frames.
+    let full = w.path().join("full.mkv");
+    let st = std::process::Command::new("ffmpeg")
+        .args(["-hide_banner", "-loglevel", "error", "-y", "-i"])
+        .arg(&f.turning)
+        .args(["-c", "copy"])
+        .arg(&full)
+        .status()
+        .unwrap();
+    assert!(st.success());
+    let bytes = std::fs::read(&full).unwrap();
+    let cut = w.path().join("cut-source.mkv");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    write_manifest(
+        w.path(),
+        "runs.toml",
+        &[
+            ("cut.mkv", &cut),
+            ("b.mp4", &f.straight),
+            ("c.mp4", &f.straight),
+        ],
+    );
+    let m = w.path().join("runs.toml");
+    let (code, err, drifts) = stats(&m, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(drifts.len(), 3, "{drifts:?}: {err}");
+    let warning = err
+        .lines()
+        .find(|l| l.contains("cut.mkv") && l.contains("reading problems"))
+        .unwrap_or_else(|| panic!("no warning naming cut.mkv: {err}"));
+    assert!(warning.contains("of 1.333 s announced"), "{warning}");
+    let json = std::fs::read_to_string(w.path().join("table.json")).unwrap();
+    let j: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let cut = j["groups"][0]["per_run"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["run"].as_str().unwrap().ends_with("cut.mkv"))
+        .unwrap();
+    let problems = cut["reading_problems"].as_array().unwrap();
+    assert!(
+        problems
+            .iter()
+            .any(|p| p.as_str().unwrap().contains("announced")),
+        "{cut}"
+    );
+    // The second time the trajectory comes from the cache: the problem is still reported.
+    let (code, err, _) = stats(&m, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("cut.mkv") && err.contains("reading problems"),
+        "{err}"
+    );
+    // --strict: exit 2 naming the run, and the earlier tables are left as they were.
+    let md = std::fs::read(w.path().join("table.md")).unwrap();
+    let (code, err, _) = stats(&m, &["--strict"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.lines().count() == 1 && err.contains("--strict") && err.contains("cut.mkv"),
+        "{err}"
+    );
+    assert!(
+        !w.path().join("table.json").exists(),
+        "--json written under a refusal"
+    );
+    assert_eq!(std::fs::read(w.path().join("table.md")).unwrap(), md);
+}
+
+#[test]
+fn a_marker_seen_but_never_measured_names_the_robot_file_and_why() {
+    let f = fixture();
+    let w = workdir(&[]);
+    let robot = w.path().join("robot.toml");
+    let text = std::fs::read_to_string(&robot).unwrap();
+    let size_line = text
+        .lines()
+        .find(|l| l.trim_start().starts_with("marker_size_m"))
+        .unwrap();
+    std::fs::write(&robot, text.replace(size_line, "marker_size_m = 0.12")).unwrap();
+    let out = w.path().join("run.csv");
+    let (code, _, err) = omnitrack(&[
+        "track",
+        "--camera",
+        w.path().join("camera.yaml").to_str().unwrap(),
+        "--ground",
+        w.path().join("ground.yaml").to_str().unwrap(),
+        "--robot",
+        robot.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        f.straight.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    let line = err.lines().last().unwrap();
+    figure(
+        "Reliability",
+        "wrong marker size (120 mm for 150 mm)",
+        "message",
+        line,
+    );
+    for needle in [
+        "never measured",
+        "120.0 mm square",
+        "robot.toml",
+        "marker_size_m",
+        "ground.yaml",
+        "camera.yaml",
+    ] {
+        assert!(line.contains(needle), "`{needle}` not in: {line}");
+    }
+    // The side it measures on the marker's plane: the printed 150 mm.
+    let side: f64 = line
+        .split(" mm a side")
+        .next()
+        .and_then(|s| s.rsplit(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no side in: {line}"));
+    assert!(
+        (side - 150.0).abs() < 1.0,
+        "measured side {side} mm: {line}"
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_frame_limit_the_user_set_is_not_a_truncation() {
+    let f = fixture();
+    let w = workdir(&[]);
+    let out = w.path().join("run.csv");
+    let (code, stdout, err) = omnitrack(&[
+        "track",
+        "--camera",
+        w.path().join("camera.yaml").to_str().unwrap(),
+        "--ground",
+        w.path().join("ground.yaml").to_str().unwrap(),
+        "--robot",
+        w.path().join("robot.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--max-frames",
+        "5",
+        "--strict",
+        f.straight.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("truncated"), "{err}");
+    assert!(stdout.contains("5 of 5 frames"), "{stdout}");
+    let rows = std::fs::read_to_string(&out).unwrap().lines().count();
+    assert_eq!(rows, 6, "header + 5 rows");
+}
+
+/// Every `.omnitrack-*` temporary file under `dir`.
+fn temporaries(dir: &Path) -> Vec<PathBuf> {
+    let mut v = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else if p
+                .file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with(".omnitrack-"))
+            {
+                v.push(p);
+            }
+        }
+    }
+    v
+}
+
+#[test]
+fn an_interrupted_command_leaves_no_temporary_file() {
+    for signal in [libc::SIGINT, libc::SIGTERM] {
+        let d = tempfile::tempdir().unwrap();
+        let out = d.path().join("ds");
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+            .args(["simulate", "--resolution", "1280x720", "--out"])
+            .arg(&out)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        // Wait until it is writing (a temporary file exists), then interrupt it.
+        let t0 = std::time::Instant::now();
+        while (!out.exists() || temporaries(&out).is_empty()) && t0.elapsed().as_secs() < 60 {
+            std::thread::sleep(std::time::Duration::from_millis(20));
+        }
+        assert!(
+            !temporaries(&out).is_empty(),
+            "no temporary file seen in 60 s"
+        );
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe { libc::kill(child.id() as i32, signal) };
+        let status = child.wait().unwrap();
+        let mut err = String::new();
+        std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+        assert_eq!(status.code(), Some(130), "signal {signal}: {err}");
+        assert!(err.contains("interrupted"), "{err}");
+        assert_eq!(temporaries(&out), Vec::<PathBuf>::new(), "signal {signal}");
+    }
+}
