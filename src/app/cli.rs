@@ -51,10 +51,8 @@ pub fn run_board(a: &BoardArgs) -> Result<Outcome> {
         &[out("--out", &a.out, OutKind::FileAs(DRAWING_FORMATS))],
     )?;
     in_range("--margin-mm", a.margin_mm, 0.0, 1000.0, "mm")?;
+    in_range("--dpi", a.dpi, 1.0, 2400.0, "dots per inch")?;
     let board = Board::load(&a.board)?;
-    if !(a.dpi.is_finite() && a.dpi > 0.0) {
-        bail!("--dpi must be positive, got {}", a.dpi);
-    }
     let page = crate::report::print::board_page(&board.layout, a.margin_mm)?;
     page.write(&a.out, &WriteOptions::print(a.dpi))?;
     println!(
@@ -107,16 +105,16 @@ pub struct CalibrateArgs {
     #[arg(long, conflicts_with = "fix_k3")]
     pub free_k3: bool,
     /// Use every N-th frame of videos.
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
     pub every: usize,
     /// At most K frames per video, spread evenly over it.
-    #[arg(long, default_value_t = 80)]
+    #[arg(long, default_value_t = 80, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=100_000))]
     pub max_views: usize,
-    /// Reject views with fewer ChArUco corners.
-    #[arg(long, default_value_t = 8)]
+    /// Reject views with fewer ChArUco corners (at least 4: a view's pose needs them).
+    #[arg(long, default_value_t = 8, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(4..=100_000))]
     pub min_corners: usize,
     /// Folds of the held-out error (0 to skip).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 5, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(0..=100))]
     pub folds: usize,
     /// Images, folders of images, videos.
     #[arg(required = true)]
@@ -304,12 +302,11 @@ pub fn run_kinematics(a: &KinematicsArgs) -> Result<Outcome> {
         }
         (None, None, Some(angle)) => {
             let speed = a.speed.unwrap_or(100.0);
-            if !(speed.is_finite() && speed > 0.0) {
-                bail!("--speed must be a positive speed in mm/s, got {speed}");
-            }
             if !angle.is_finite() {
                 bail!("--angle must be a finite angle in degrees, got {angle}");
             }
+            in_range("--angle", angle, -360.0, 360.0, "deg")?;
+            in_range("--speed", speed, 1e-3, 1e5, "mm/s")?;
             let d = kinematics::inverse(angle, speed);
             (Some(d), kinematics::forward(d))
         }
@@ -361,9 +358,9 @@ pub struct SimulateArgs {
     #[arg(long, value_parser = parse_resolution)]
     pub resolution: Option<(u32, u32)>,
     /// Runs per group.
-    #[arg(long)]
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..=1000))]
     pub runs_per_group: Option<usize>,
-    /// Video frame rate.
+    /// Video frame rate (0.1 to 1000 frames/s).
     #[arg(long)]
     pub fps: Option<f64>,
 }
@@ -408,6 +405,7 @@ pub fn sim_config(a: &SimulateArgs) -> Result<crate::sim::dataset::SimConfig> {
         cfg.runs_per_group = n;
     }
     if let Some(f) = a.fps {
+        in_range("--fps", f, 0.1, 1000.0, "frames/s")?;
         cfg.fps = f;
     }
     Ok(cfg)
@@ -779,10 +777,8 @@ pub fn run_sheet(a: &SheetArgs) -> Result<Outcome> {
         &[("--sheet", &a.sheet)],
         &[out("--out", &a.out, OutKind::FileAs(DRAWING_FORMATS))],
     )?;
+    in_range("--dpi", a.dpi, 1.0, 2400.0, "dots per inch")?;
     let sheet = crate::model::targets::sheet::SheetSpec::load(&a.sheet)?;
-    if !(a.dpi.is_finite() && a.dpi > 0.0) {
-        bail!("--dpi must be positive, got {}", a.dpi);
-    }
     crate::report::print::sheet_page(&sheet)?.write(&a.out, &WriteOptions::print(a.dpi))?;
     println!(
         "wrote {} ({}: {} markers, {:.0} x {:.0} mm)",
@@ -842,6 +838,10 @@ pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
             ("--map", &a.map, OutKind::FileAs(DRAWING_FORMATS)),
         ]),
     )?;
+    in_range("--tol-m", a.tol_m, 0.0, 10.0, "m")?;
+    in_range("--tol-deg", a.tol_deg, 0.0, 180.0, "deg")?;
+    in_range("--field-m (width)", a.field_m.0, 1e-3, 1e3, "m")?;
+    in_range("--field-m (height)", a.field_m.1, 1e-3, 1e3, "m")?;
     let cam = Camera::load(&a.camera)?;
     let ground = a
         .ground
@@ -861,10 +861,6 @@ pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
             ),
         }
     }
-    in_range("--tol-m", a.tol_m, 0.0, 10.0, "m")?;
-    in_range("--tol-deg", a.tol_deg, 0.0, 180.0, "deg")?;
-    in_range("--field-m (width)", a.field_m.0, 1e-3, 1e3, "m")?;
-    in_range("--field-m (height)", a.field_m.1, 1e-3, 1e3, "m")?;
     let r = crate::check::check_images(&cam, ground.as_ref(), &sheet, &images, a.tol_m, a.tol_deg)?;
     for i in &r.images {
         match (&i.note, &i.errors) {
