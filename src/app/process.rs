@@ -440,6 +440,10 @@ mod tests {
             duration_s: 20.0,
             mean_speed_m_s: Some(0.1),
             expected_speed_m_s: None,
+            phi_start_se_deg: None,
+            phi_end_se_deg: None,
+            path_length_se_m: None,
+            drift_se_deg_per_m: None,
         }
     }
 

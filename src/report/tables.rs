@@ -11,6 +11,7 @@
 
 use crate::model::kinematics::{forward, DriveSpeeds, TABLE2};
 use crate::model::manifest::{fmt_angle_deg, Group};
+use crate::stats::intervals::{welch, Summary, CONFIDENCE};
 use crate::stats::{GroupStats, RunStats};
 use anyhow::{anyhow, bail, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -35,6 +36,13 @@ pub struct Table4Cell {
     pub runs: usize,
     /// Runs kept after trimming.
     pub kept: usize,
+    /// 95 % Student t interval of the mean drift rate (deg/m); None where unknown or
+    /// with fewer than 2 kept runs.
+    pub drift_mean_ci95_deg_per_m: Option<[f64; 2]>,
+    /// 95 % bootstrap percentile interval of the mean drift rate (deg/m).
+    pub drift_mean_boot_ci95_deg_per_m: Option<[f64; 2]>,
+    /// 95 % chi-square interval of the final orientation error's variance (deg^2).
+    pub final_err_var_ci95_deg2: Option<[f64; 2]>,
 }
 
 impl Table4Cell {
@@ -47,8 +55,43 @@ impl Table4Cell {
             final_err_std_deg: g.final_err_std_deg,
             runs: g.runs,
             kept: g.kept,
+            drift_mean_ci95_deg_per_m: g.drift_mean_ci95_deg_per_m,
+            drift_mean_boot_ci95_deg_per_m: g.drift_mean_boot_ci95_deg_per_m,
+            final_err_var_ci95_deg2: g.final_err_var_ci95_deg2,
         }
     }
+
+    /// A cell of printed figures only (no intervals).
+    fn printed(d: f64, v: f64, s: f64, runs: usize, kept: usize) -> Self {
+        Table4Cell {
+            drift_mean_deg_per_m: d,
+            drift_std_deg_per_m: None,
+            final_err_var_deg2: v,
+            final_err_std_deg: s,
+            runs,
+            kept,
+            drift_mean_ci95_deg_per_m: None,
+            drift_mean_boot_ci95_deg_per_m: None,
+            final_err_var_ci95_deg2: None,
+        }
+    }
+}
+
+/// The effect of the dynamic correction at one trajectory angle: the difference of mean
+/// drift rate without minus with correction, and Welch's t-test of it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct CorrectionEffect {
+    /// Trajectory angle of the row (deg).
+    pub trajectory_angle_deg: f64,
+    /// Mean drift rate without minus with correction (deg/m).
+    pub drift_diff_deg_per_m: f64,
+    /// 95 % Welch–Satterthwaite interval of that difference (deg/m); None where the
+    /// drift rates' spreads are unknown (printed tables) or a group keeps < 2 runs.
+    pub drift_diff_ci95_deg_per_m: Option<[f64; 2]>,
+    /// Two-sided p-value of Welch's t-test of equal mean drift rates.
+    pub p_value: Option<f64>,
+    /// Welch–Satterthwaite degrees of freedom.
+    pub welch_df: Option<f64>,
 }
 
 /// One row of Table 4: a trajectory angle, without and with correction.
@@ -60,6 +103,8 @@ pub struct Table4Row {
     pub no_correction: Option<Table4Cell>,
     /// The group with the dynamic correction, if any.
     pub with_correction: Option<Table4Cell>,
+    /// Without minus with correction, when the row has both groups.
+    pub correction_effect: Option<CorrectionEffect>,
 }
 
 impl Table4Row {
@@ -71,26 +116,113 @@ impl Table4Row {
         f.is_finite().then_some(f)
     }
 
-    /// The row's numbers in table order, each formatted by `fmt` or `missing` where there
-    /// is no value: trajectory angle, drift (no corr., with corr.), variance (both),
+    /// The row's numbers in table order, each formatted by `style` or `style.missing`
+    /// where there is no value: trajectory angle, drift (no corr., with corr.) with the
+    /// half-width of its t interval, variance (both) with its chi-square interval,
     /// standard deviation (both), improvement factor.
-    fn value_cells(&self, fmt: fn(f64) -> String, missing: &str) -> [String; 8] {
+    fn value_cells(&self, style: &CellStyle) -> [String; 8] {
         let (nc, wc) = (self.no_correction, self.with_correction);
         let f = |c: Option<Table4Cell>, g: fn(&Table4Cell) -> f64| {
-            c.map(|c| fmt(g(&c))).unwrap_or_else(|| missing.into())
+            c.map(|c| (style.num)(g(&c)))
+                .unwrap_or_else(|| style.missing.into())
+        };
+        let drift = |c: Option<Table4Cell>| match c {
+            None => style.missing.to_string(),
+            Some(c) => style.plus_minus(
+                c.drift_mean_deg_per_m,
+                c.drift_mean_ci95_deg_per_m,
+                c.drift_std_deg_per_m.is_some(),
+            ),
+        };
+        let var = |c: Option<Table4Cell>| match c {
+            None => style.missing.to_string(),
+            Some(c) => style.bracketed(
+                c.final_err_var_deg2,
+                c.final_err_var_ci95_deg2,
+                c.drift_std_deg_per_m.is_some(),
+            ),
         };
         [
             fmt_angle_deg(self.trajectory_angle_deg),
-            f(nc, |c| c.drift_mean_deg_per_m),
-            f(wc, |c| c.drift_mean_deg_per_m),
-            f(nc, |c| c.final_err_var_deg2),
-            f(wc, |c| c.final_err_var_deg2),
+            drift(nc),
+            drift(wc),
+            var(nc),
+            var(wc),
             f(nc, |c| c.final_err_std_deg),
             f(wc, |c| c.final_err_std_deg),
             self.improvement_factor()
-                .map(fmt)
-                .unwrap_or_else(|| missing.into()),
+                .map(style.num)
+                .unwrap_or_else(|| style.missing.into()),
         ]
+    }
+
+    /// The correction-effect cells: the difference of mean drift rate (without minus
+    /// with) ± the half-width of its Welch interval, and the p-value.
+    fn effect_cells(&self, style: &CellStyle) -> [String; 2] {
+        match self.correction_effect {
+            None => [style.missing.into(), style.missing.into()],
+            Some(e) => [
+                style.plus_minus(e.drift_diff_deg_per_m, e.drift_diff_ci95_deg_per_m, true),
+                e.p_value
+                    .map(style.p)
+                    .unwrap_or_else(|| NOT_AVAILABLE.into()),
+            ],
+        }
+    }
+}
+
+/// How the Markdown and LaTeX tables write their cells.
+struct CellStyle {
+    /// A number (2 decimals).
+    num: fn(f64) -> String,
+    /// A p-value.
+    p: fn(f64) -> String,
+    /// The ± sign between a value and its half-width.
+    pm: &'static str,
+    /// A cell without a value.
+    missing: &'static str,
+}
+
+/// An interval that cannot be computed (fewer than 2 kept runs).
+const NOT_AVAILABLE: &str = "n/a";
+
+impl CellStyle {
+    /// `v ± h` with h the half-width of `ci`; `v ± n/a` when `measured` but without an
+    /// interval; `v` alone for printed figures.
+    fn plus_minus(&self, v: f64, ci: Option<[f64; 2]>, measured: bool) -> String {
+        match ci {
+            Some([lo, hi]) => format!(
+                "{}{}{}",
+                (self.num)(v),
+                self.pm,
+                (self.num)(0.5 * (hi - lo))
+            ),
+            None if measured => format!("{}{}{NOT_AVAILABLE}", (self.num)(v), self.pm),
+            None => (self.num)(v),
+        }
+    }
+
+    /// `v [lo, hi]`; `v [n/a]` when `measured` but without an interval; `v` alone for
+    /// printed figures.
+    fn bracketed(&self, v: f64, ci: Option<[f64; 2]>, measured: bool) -> String {
+        match ci {
+            Some([lo, hi]) => format!("{} [{}, {}]", (self.num)(v), (self.num)(lo), (self.num)(hi)),
+            None if measured => format!("{} [{NOT_AVAILABLE}]", (self.num)(v)),
+            None => (self.num)(v),
+        }
+    }
+}
+
+impl Table4 {
+    /// Whether the table has measured groups (figures with intervals, or with too few
+    /// runs for one), as opposed to printed figures only.
+    fn is_measured(&self) -> bool {
+        self.rows.iter().any(|r| {
+            [r.no_correction, r.with_correction]
+                .iter()
+                .flatten()
+                .any(|c| c.drift_std_deg_per_m.is_some())
+        })
     }
 }
 
@@ -101,16 +233,23 @@ pub struct Table4 {
     pub rows: Vec<Table4Row>,
 }
 
-/// Builds Table 4 from (trajectory angle, correction, cell) entries: sorted by angle,
-/// angles within [`ANGLE_MERGE_DEG`] of a row's first (smallest) angle share that row.
-/// Two groups for the same row and correction setting are an error.
-fn build_table4(mut entries: Vec<(f64, bool, Table4Cell)>) -> Result<Table4> {
+/// One group of a Table 4 being built: its row angle, correction setting, figures and,
+/// when known, the summary of its kept runs' drift rates (for Welch's test).
+type Entry = (f64, bool, Table4Cell, Option<Summary>);
+
+/// Builds Table 4 from entries: sorted by angle, angles within [`ANGLE_MERGE_DEG`] of a
+/// row's first (smallest) angle share that row. Two groups for the same row and
+/// correction setting are an error. Rows with both groups get their
+/// [`CorrectionEffect`]: Welch's test where both drift summaries are known, else the
+/// difference alone.
+fn build_table4(mut entries: Vec<Entry>) -> Result<Table4> {
     if let Some(e) = entries.iter().find(|e| !e.0.is_finite()) {
         bail!("Table 4: trajectory angle {} is not a finite number", e.0);
     }
     entries.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut rows: Vec<Table4Row> = Vec::new();
-    for (angle, correction, cell) in entries {
+    let mut summaries: Vec<[Option<Summary>; 2]> = Vec::new();
+    for (angle, correction, cell, summary) in entries {
         let row = match rows.last_mut() {
             Some(r) if (angle - r.trajectory_angle_deg).abs() <= ANGLE_MERGE_DEG => r,
             _ => {
@@ -118,7 +257,9 @@ fn build_table4(mut entries: Vec<(f64, bool, Table4Cell)>) -> Result<Table4> {
                     trajectory_angle_deg: angle,
                     no_correction: None,
                     with_correction: None,
+                    correction_effect: None,
                 });
+                summaries.push([None, None]);
                 rows.last_mut().expect("just pushed")
             }
         };
@@ -135,8 +276,30 @@ fn build_table4(mut entries: Vec<(f64, bool, Table4Cell)>) -> Result<Table4> {
             );
         }
         *slot = Some(cell);
+        summaries.last_mut().expect("one per row")[usize::from(correction)] = summary;
+    }
+    for (row, [nc, wc]) in rows.iter_mut().zip(summaries) {
+        row.correction_effect = correction_effect(row, nc, wc);
     }
     Ok(Table4 { rows })
+}
+
+/// The correction effect of a row with both groups (Welch's test when both drift
+/// summaries are given).
+fn correction_effect(
+    row: &Table4Row,
+    nc: Option<Summary>,
+    wc: Option<Summary>,
+) -> Option<CorrectionEffect> {
+    let (n, w) = (row.no_correction?, row.with_correction?);
+    let test = nc.zip(wc).and_then(|(a, b)| welch(&a, &b, CONFIDENCE));
+    Some(CorrectionEffect {
+        trajectory_angle_deg: row.trajectory_angle_deg,
+        drift_diff_deg_per_m: n.drift_mean_deg_per_m - w.drift_mean_deg_per_m,
+        drift_diff_ci95_deg_per_m: test.map(|t| t.ci),
+        p_value: test.map(|t| t.p_value),
+        welch_df: test.map(|t| t.df),
+    })
 }
 
 /// Table 4 from (trajectory angle deg, correction, group statistics) triples.
@@ -144,7 +307,7 @@ pub fn table4_from_groups(groups: &[(f64, bool, &GroupStats)]) -> Result<Table4>
     build_table4(
         groups
             .iter()
-            .map(|(a, c, g)| (*a, *c, Table4Cell::from_stats(g)))
+            .map(|(a, c, g)| (*a, *c, Table4Cell::from_stats(g), Some(g.drift_summary())))
             .collect(),
     )
 }
@@ -154,36 +317,32 @@ pub fn table4_from_reports(groups: &[GroupReport]) -> Result<Table4> {
     build_table4(
         groups
             .iter()
-            .map(|g| (g.trajectory_angle_deg, g.correction, g.cell()))
+            .map(|g| {
+                (
+                    g.trajectory_angle_deg,
+                    g.correction,
+                    g.cell(),
+                    g.drift_summary(),
+                )
+            })
             .collect(),
     )
 }
 
 /// The paper's Table 4 as printed (10 runs per group, highest and lowest dropped).
 pub fn paper_table4() -> Table4 {
-    let cell = |d: f64, v: f64, s: f64| {
-        Some(Table4Cell {
-            drift_mean_deg_per_m: d,
-            drift_std_deg_per_m: None,
-            final_err_var_deg2: v,
-            final_err_std_deg: s,
-            runs: 10,
-            kept: 8,
-        })
-    };
-    let row = |a: f64, nc, wc| Table4Row {
-        trajectory_angle_deg: a,
-        no_correction: nc,
-        with_correction: wc,
-    };
-    Table4 {
-        rows: vec![
-            row(18.44, cell(2.60, 0.05, 0.22), cell(0.81, 0.22, 0.47)),
-            row(45.0, cell(1.30, 0.29, 0.54), cell(0.65, 0.19, 0.43)),
-            row(71.56, cell(3.02, 0.67, 0.82), cell(0.04, 0.25, 0.50)),
-            row(90.0, cell(3.79, 0.55, 0.74), cell(-0.50, 0.08, 0.28)),
-        ],
-    }
+    let cell = |d: f64, v: f64, s: f64| (Table4Cell::printed(d, v, s, 10, 8), None);
+    let rows = [
+        (18.44, cell(2.60, 0.05, 0.22), cell(0.81, 0.22, 0.47)),
+        (45.0, cell(1.30, 0.29, 0.54), cell(0.65, 0.19, 0.43)),
+        (71.56, cell(3.02, 0.67, 0.82), cell(0.04, 0.25, 0.50)),
+        (90.0, cell(3.79, 0.55, 0.74), cell(-0.50, 0.08, 0.28)),
+    ];
+    let entries = rows
+        .into_iter()
+        .flat_map(|(a, nc, wc)| [(a, false, nc.0, nc.1), (a, true, wc.0, wc.1)])
+        .collect();
+    build_table4(entries).expect("the paper's table has one group per angle and setting")
 }
 
 /// One run's figures in the JSON report.
@@ -276,6 +435,16 @@ pub struct GroupReport {
     pub v13_mm_s: Option<f64>,
     /// Speed of tracks 2 and 4 (mm/s), when given.
     pub v24_mm_s: Option<f64>,
+    /// 95 % Student t interval of the mean drift rate over the kept runs (deg/m).
+    pub drift_mean_ci95_deg_per_m: Option<[f64; 2]>,
+    /// 95 % bootstrap percentile interval of the mean drift rate (deg/m).
+    pub drift_mean_boot_ci95_deg_per_m: Option<[f64; 2]>,
+    /// 95 % chi-square interval of the final orientation error's variance (deg^2).
+    pub final_err_var_ci95_deg2: Option<[f64; 2]>,
+    /// Seed of the bootstrap resampling (None for printed tables).
+    pub bootstrap_seed: Option<u64>,
+    /// Bootstrap resamples (None for printed tables).
+    pub bootstrap_resamples: Option<usize>,
     /// Indices into `per_run` of the runs dropped for the lowest drift rates.
     pub dropped_low: Vec<usize>,
     /// Indices into `per_run` of the runs dropped for the highest drift rates.
@@ -318,6 +487,11 @@ impl GroupReport {
             expected_speed_m_s: info.expected_speed_m_s,
             v13_mm_s: info.drives.map(|d| d.v13_mm_s),
             v24_mm_s: info.drives.map(|d| d.v24_mm_s),
+            drift_mean_ci95_deg_per_m: stats.drift_mean_ci95_deg_per_m,
+            drift_mean_boot_ci95_deg_per_m: stats.drift_mean_boot_ci95_deg_per_m,
+            final_err_var_ci95_deg2: stats.final_err_var_ci95_deg2,
+            bootstrap_seed: Some(stats.bootstrap_seed),
+            bootstrap_resamples: Some(stats.bootstrap_resamples),
             dropped_low: stats.dropped_low.clone(),
             dropped_high: stats.dropped_high.clone(),
             per_run,
@@ -356,6 +530,11 @@ impl GroupReport {
                     expected_speed_m_s: None,
                     v13_mm_s: None,
                     v24_mm_s: None,
+                    drift_mean_ci95_deg_per_m: c.drift_mean_ci95_deg_per_m,
+                    drift_mean_boot_ci95_deg_per_m: c.drift_mean_boot_ci95_deg_per_m,
+                    final_err_var_ci95_deg2: c.final_err_var_ci95_deg2,
+                    bootstrap_seed: None,
+                    bootstrap_resamples: None,
                     dropped_low: Vec::new(),
                     dropped_high: Vec::new(),
                     per_run: Vec::new(),
@@ -374,7 +553,22 @@ impl GroupReport {
             final_err_std_deg: self.final_err_std_deg,
             runs: self.runs,
             kept: self.kept,
+            drift_mean_ci95_deg_per_m: self.drift_mean_ci95_deg_per_m,
+            drift_mean_boot_ci95_deg_per_m: self.drift_mean_boot_ci95_deg_per_m,
+            final_err_var_ci95_deg2: self.final_err_var_ci95_deg2,
         }
+    }
+
+    /// Count, mean and sample variance of the kept runs' drift rates, when the drift
+    /// spread and ddof are known (measured groups).
+    pub fn drift_summary(&self) -> Option<Summary> {
+        let (sd, ddof) = (self.drift_std_deg_per_m?, self.ddof?);
+        Some(Summary::from_ddof(
+            self.kept,
+            self.drift_mean_deg_per_m,
+            sd * sd,
+            ddof,
+        ))
     }
 }
 
@@ -403,31 +597,62 @@ fn fmt_signed(v: f64, n: usize) -> String {
 
 const DASH: &str = "—";
 
+/// A p-value with 3 decimals, "<0.001" below that.
+fn fmt_p(p: f64) -> String {
+    if p < 0.001 {
+        "<0.001".into()
+    } else {
+        format!("{p:.3}")
+    }
+}
+
+/// The footnote of a measured Table 4: what the intervals are.
+const INTERVALS_NOTE: &str = "±: half-width of the 95 % Student t confidence interval of the mean over the n kept runs \
+(mean ± t(0.975, n − 1) s / √n). [a, b] after σ²: 95 % chi-square confidence interval of the variance \
+((n − 1) s² / χ²(0.975, n − 1), (n − 1) s² / χ²(0.025, n − 1)). Δδ: mean drift rate without minus with correction \
+± the half-width of its 95 % Welch–Satterthwaite interval; p: two-sided p-value of Welch's t-test of equal mean drift rates. \
+n/a: fewer than 2 kept runs. Bootstrap intervals of δ are in table4.json and table4.csv.";
+
 /// Markdown Table 4 in the paper's layout: one row per trajectory angle, each quantity
 /// without and with correction side by side, then the improvement factor and the run
-/// counts; 2 decimals; a legend below.
+/// counts; 2 decimals; a legend below. A measured table (not printed figures) shows δ as
+/// `mean ± half-width` of its t interval and σ² with its chi-square interval, adds the
+/// columns Δδ (no − with, ± Welch half-width) and p (Welch), and a footnote saying so.
 pub fn table4_markdown(t: &Table4) -> String {
+    let measured = t.is_measured();
+    let style = CellStyle {
+        num: fmt2,
+        p: fmt_p,
+        pm: " ± ",
+        missing: DASH,
+    };
     let mut s = String::new();
-    s.push_str("| Trajectory angle [°] | δ [°/m] no correction | δ [°/m] with correction | σ² [°²] no correction | σ² [°²] with correction | σ [°] no correction | σ [°] with correction | Improvement factor | Runs kept/total no correction | Runs kept/total with correction |\n");
-    s.push_str("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    s.push_str("| Trajectory angle [°] | δ [°/m] no correction | δ [°/m] with correction | σ² [°²] no correction | σ² [°²] with correction | σ [°] no correction | σ [°] with correction | Improvement factor | Runs kept/total no correction | Runs kept/total with correction |");
+    s.push_str(if measured {
+        " Δδ [°/m] no − with correction | p (Welch) |\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+    } else {
+        "\n|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+    });
     let runs = |c: Option<Table4Cell>| {
         c.map(|c| format!("{}/{}", c.kept, c.runs))
             .unwrap_or_else(|| DASH.into())
     };
     for r in &t.rows {
-        let _ = writeln!(
-            s,
-            "| {} | {} | {} |",
-            r.value_cells(fmt2, DASH).join(" | "),
-            runs(r.no_correction),
-            runs(r.with_correction),
-        );
+        let mut cells = r.value_cells(&style).to_vec();
+        cells.extend([runs(r.no_correction), runs(r.with_correction)]);
+        if measured {
+            cells.extend(r.effect_cells(&style));
+        }
+        let _ = writeln!(s, "| {} |", cells.join(" | "));
     }
     s.push_str(
         "\nδ: average orientation error, the mean drift rate (final orientation error / path length) of the kept runs. \
 σ², σ: variance and standard deviation of the final orientation error over the kept runs. \
 Improvement factor: |δ no correction| / |δ with correction|.\n",
     );
+    if measured {
+        let _ = writeln!(s, "\n{INTERVALS_NOTE}");
+    }
     s
 }
 
@@ -440,51 +665,185 @@ const CSV_COLS: [&str; 6] = [
     "kept",
 ];
 
+/// The interval columns of each side (after `improvement_factor`), as (low, high) pairs.
+const CSV_CI_COLS: [[&str; 2]; 3] = [
+    [
+        "drift_mean_ci95_low_deg_per_m",
+        "drift_mean_ci95_high_deg_per_m",
+    ],
+    [
+        "drift_mean_boot_ci95_low_deg_per_m",
+        "drift_mean_boot_ci95_high_deg_per_m",
+    ],
+    [
+        "final_err_var_ci95_low_deg2",
+        "final_err_var_ci95_high_deg2",
+    ],
+];
+
+/// The correction-effect columns of a row, last.
+const CSV_EFFECT_COLS: [&str; 5] = [
+    "drift_diff_deg_per_m",
+    "drift_diff_ci95_low_deg_per_m",
+    "drift_diff_ci95_high_deg_per_m",
+    "p_value",
+    "welch_df",
+];
+
+/// A value in full precision, or an empty field.
+fn csv_opt(v: Option<f64>) -> String {
+    v.map(|v| v.to_string()).unwrap_or_default()
+}
+
+/// The fields of one CSV row of Table 4 (see [`table4_csv`]).
+fn csv_row(r: &Table4Row) -> Vec<String> {
+    let mut f = vec![r.trajectory_angle_deg.to_string()];
+    for c in [r.no_correction, r.with_correction] {
+        match c {
+            Some(c) => f.extend([
+                c.drift_mean_deg_per_m.to_string(),
+                csv_opt(c.drift_std_deg_per_m),
+                c.final_err_var_deg2.to_string(),
+                c.final_err_std_deg.to_string(),
+                c.runs.to_string(),
+                c.kept.to_string(),
+            ]),
+            None => f.extend(vec![String::new(); CSV_COLS.len()]),
+        }
+    }
+    f.push(csv_opt(r.improvement_factor()));
+    for c in [r.no_correction, r.with_correction] {
+        let cis = c.map(|c| {
+            [
+                c.drift_mean_ci95_deg_per_m,
+                c.drift_mean_boot_ci95_deg_per_m,
+                c.final_err_var_ci95_deg2,
+            ]
+        });
+        for ci in cis.unwrap_or([None; 3]) {
+            f.extend([csv_opt(ci.map(|c| c[0])), csv_opt(ci.map(|c| c[1]))]);
+        }
+    }
+    let e = r.correction_effect;
+    let ci = e.and_then(|e| e.drift_diff_ci95_deg_per_m);
+    f.extend([
+        csv_opt(e.map(|e| e.drift_diff_deg_per_m)),
+        csv_opt(ci.map(|c| c[0])),
+        csv_opt(ci.map(|c| c[1])),
+        csv_opt(e.and_then(|e| e.p_value)),
+        csv_opt(e.and_then(|e| e.welch_df)),
+    ]);
+    f
+}
+
 /// CSV Table 4, one row per trajectory angle: `trajectory_angle_deg`, then
 /// `no_correction_<field>` and `with_correction_<field>` for drift_mean_deg_per_m,
 /// drift_std_deg_per_m, final_err_var_deg2, final_err_std_deg, runs, kept, then
-/// `improvement_factor`. Values in full precision; a missing group, factor or drift
-/// standard deviation (printed tables) is an empty field.
+/// `improvement_factor`; then each side's interval bounds
+/// (`<side>_drift_mean_ci95_low_deg_per_m`, `..._high_...`, the bootstrap's
+/// `<side>_drift_mean_boot_ci95_{low,high}_deg_per_m`, `<side>_final_err_var_ci95_{low,high}_deg2`)
+/// and the correction effect (`drift_diff_deg_per_m`, `drift_diff_ci95_{low,high}_deg_per_m`,
+/// `p_value`, `welch_df`). Values in full precision; a missing group, factor, drift
+/// standard deviation or interval (printed tables, fewer than 2 kept runs) is an empty
+/// field.
 pub fn table4_csv(t: &Table4) -> String {
     let mut head = vec!["trajectory_angle_deg".to_string()];
     for side in ["no_correction", "with_correction"] {
         head.extend(CSV_COLS.iter().map(|c| format!("{side}_{c}")));
     }
     head.push("improvement_factor".into());
+    for side in ["no_correction", "with_correction"] {
+        head.extend(CSV_CI_COLS.iter().flatten().map(|c| format!("{side}_{c}")));
+    }
+    head.extend(CSV_EFFECT_COLS.iter().map(|c| c.to_string()));
     let mut w = csv::Writer::from_writer(Vec::new());
     // Writing to memory cannot fail; an error here would be a bug in the csv crate.
     w.write_record(&head).expect("CSV to memory");
     for r in &t.rows {
-        let mut f = vec![r.trajectory_angle_deg.to_string()];
-        for c in [r.no_correction, r.with_correction] {
-            match c {
-                Some(c) => f.extend([
-                    c.drift_mean_deg_per_m.to_string(),
-                    c.drift_std_deg_per_m
-                        .map(|v| v.to_string())
-                        .unwrap_or_default(),
-                    c.final_err_var_deg2.to_string(),
-                    c.final_err_std_deg.to_string(),
-                    c.runs.to_string(),
-                    c.kept.to_string(),
-                ]),
-                None => f.extend(vec![String::new(); CSV_COLS.len()]),
-            }
-        }
-        f.push(
-            r.improvement_factor()
-                .map(|v| v.to_string())
-                .unwrap_or_default(),
-        );
-        w.write_record(&f).expect("CSV to memory");
+        w.write_record(&csv_row(r)).expect("CSV to memory");
     }
     String::from_utf8(w.into_inner().expect("CSV to memory")).expect("CSV of ASCII numbers")
 }
 
+/// One record of a Table 4 CSV being read, for error messages naming file, line and
+/// column.
+struct CsvRecord<'a> {
+    name: &'a str,
+    header: &'a csv::StringRecord,
+    rec: csv::StringRecord,
+    line: u64,
+}
+
+impl CsvRecord<'_> {
+    fn get(&self, i: usize) -> &str {
+        self.rec.get(i).unwrap_or("")
+    }
+
+    fn num(&self, i: usize) -> Result<f64> {
+        let s = self.get(i);
+        s.parse::<f64>()
+            .ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| {
+                anyhow!(
+                    "{}: line {}: field `{}`: `{s}` is not a number",
+                    self.name,
+                    self.line,
+                    &self.header[i]
+                )
+            })
+    }
+
+    fn count(&self, i: usize) -> Result<usize> {
+        let s = self.get(i);
+        s.parse::<usize>().map_err(|_| {
+            anyhow!(
+                "{}: line {}: field `{}`: `{s}` is not a count",
+                self.name,
+                self.line,
+                &self.header[i]
+            )
+        })
+    }
+
+    /// A number of an optional column: None when the column is absent or the field empty.
+    fn opt(&self, i: Option<usize>) -> Result<Option<f64>> {
+        match i {
+            Some(i) if !self.get(i).is_empty() => Ok(Some(self.num(i)?)),
+            _ => Ok(None),
+        }
+    }
+
+    /// An interval from optional (low, high) columns: both given, or neither.
+    fn pair(&self, cols: [Option<usize>; 2]) -> Result<Option<[f64; 2]>> {
+        match (self.opt(cols[0])?, self.opt(cols[1])?) {
+            (Some(lo), Some(hi)) => Ok(Some([lo, hi])),
+            (None, None) => Ok(None),
+            _ => {
+                let i = cols.into_iter().flatten().next().expect("one is given");
+                bail!(
+                    "{}: line {}: field `{}`: an interval needs both its low and high bound",
+                    self.name,
+                    self.line,
+                    &self.header[i]
+                )
+            }
+        }
+    }
+}
+
+/// Column indices of one side of a Table 4 CSV: the CSV_COLS (the drift std optional)
+/// and the interval pairs (optional).
+struct SideCols {
+    base: [Option<usize>; 6],
+    ci: [[Option<usize>; 2]; 3],
+}
+
 /// Reads a Table 4 CSV written by [`table4_csv`]; `name` is used in error messages
-/// (which name the line and the column). The improvement factor is recomputed. The
-/// `*_drift_std_deg_per_m` columns may be missing (CSVs written before they existed) or
-/// empty: the drift standard deviation is then unknown (None).
+/// (which name the line and the column). The improvement factor and the drift
+/// difference are recomputed. The `*_drift_std_deg_per_m` columns, the interval columns
+/// and the correction-effect columns may be missing (CSVs written before they existed)
+/// or empty: those figures are then unknown (None).
 pub fn parse_table4_csv(text: &str, name: &str) -> Result<Table4> {
     let mut rdr = csv::ReaderBuilder::new()
         .trim(csv::Trim::All)
@@ -493,76 +852,85 @@ pub fn parse_table4_csv(text: &str, name: &str) -> Result<Table4> {
         .headers()
         .map_err(|e| anyhow!("{name}: cannot read the header: {e}"))?
         .clone();
+    let find = |c: &str| header.iter().position(|h| h == c);
     let col = |c: &str| -> Result<usize> {
-        header
-            .iter()
-            .position(|h| h == c)
-            .ok_or_else(|| anyhow!("{name}: missing column `{c}`"))
+        find(c).ok_or_else(|| anyhow!("{name}: missing column `{c}`"))
     };
     let angle_i = col("trajectory_angle_deg")?;
-    // Column indices per side, in CSV_COLS order; the drift std (index 1) is optional.
-    let mut side_idx = Vec::new();
+    let mut sides = Vec::new();
     for side in ["no_correction", "with_correction"] {
-        let mut v = [None; 6];
-        for (k, (slot, c)) in v.iter_mut().zip(CSV_COLS).enumerate() {
-            let name = format!("{side}_{c}");
-            *slot = match col(&name) {
-                Ok(i) => Some(i),
-                Err(_) if k == 1 => None,
-                Err(e) => return Err(e),
-            };
+        let mut base = [None; 6];
+        for (k, (slot, c)) in base.iter_mut().zip(CSV_COLS).enumerate() {
+            let c = format!("{side}_{c}");
+            *slot = if k == 1 { find(&c) } else { Some(col(&c)?) };
         }
-        side_idx.push(v);
+        let ci = CSV_CI_COLS.map(|p| p.map(|c| find(&format!("{side}_{c}"))));
+        sides.push(SideCols { base, ci });
     }
+    let effect_cols = CSV_EFFECT_COLS.map(find);
     let mut entries = Vec::new();
+    let mut effects = Vec::new();
     for rec in rdr.records() {
         let rec = rec.map_err(|e| anyhow!("{name}: {e}"))?;
         let line = rec.position().map(|p| p.line()).unwrap_or(0);
-        let get = |i: usize| rec.get(i).unwrap_or("");
-        let num = |i: usize| -> Result<f64> {
-            let s = get(i);
-            s.parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    anyhow!(
-                        "{name}: line {line}: field `{}`: `{s}` is not a number",
-                        &header[i]
-                    )
-                })
+        let r = CsvRecord {
+            name,
+            header: &header,
+            rec,
+            line,
         };
-        let count = |i: usize| -> Result<usize> {
-            let s = get(i);
-            s.parse::<usize>().map_err(|_| {
-                anyhow!(
-                    "{name}: line {line}: field `{}`: `{s}` is not a count",
-                    &header[i]
-                )
-            })
-        };
-        let angle = num(angle_i)?;
-        for (correction, idx) in [(false, side_idx[0]), (true, side_idx[1])] {
-            if idx.iter().flatten().all(|&i| get(i).is_empty()) {
+        let angle = r.num(angle_i)?;
+        for (correction, side) in [(false, &sides[0]), (true, &sides[1])] {
+            if side.base.iter().flatten().all(|&i| r.get(i).is_empty()) {
                 continue;
             }
             // Required columns were found above; only the drift std may be None.
-            let req = |k: usize| idx[k].expect("required column");
-            let drift_std = match idx[1] {
-                Some(i) if !get(i).is_empty() => Some(num(i)?),
-                _ => None,
-            };
+            let req = |k: usize| side.base[k].expect("required column");
             let cell = Table4Cell {
-                drift_mean_deg_per_m: num(req(0))?,
-                drift_std_deg_per_m: drift_std,
-                final_err_var_deg2: num(req(2))?,
-                final_err_std_deg: num(req(3))?,
-                runs: count(req(4))?,
-                kept: count(req(5))?,
+                drift_mean_deg_per_m: r.num(req(0))?,
+                drift_std_deg_per_m: r.opt(side.base[1])?,
+                final_err_var_deg2: r.num(req(2))?,
+                final_err_std_deg: r.num(req(3))?,
+                runs: r.count(req(4))?,
+                kept: r.count(req(5))?,
+                drift_mean_ci95_deg_per_m: r.pair(side.ci[0])?,
+                drift_mean_boot_ci95_deg_per_m: r.pair(side.ci[1])?,
+                final_err_var_ci95_deg2: r.pair(side.ci[2])?,
             };
-            entries.push((angle, correction, cell));
+            entries.push((angle, correction, cell, None));
         }
+        effects.push((
+            angle,
+            r.pair([effect_cols[1], effect_cols[2]])?,
+            r.opt(effect_cols[3])?,
+            r.opt(effect_cols[4])?,
+        ));
     }
-    build_table4(entries).with_context(|| name.to_string())
+    let mut t = build_table4(entries).with_context(|| name.to_string())?;
+    for (angle, ci, p, df) in effects {
+        set_effect_test(&mut t, angle, ci, p, df);
+    }
+    Ok(t)
+}
+
+/// Sets the Welch interval, p-value and degrees of freedom of the row at `angle` (read
+/// from a file) where the row has a correction effect.
+fn set_effect_test(
+    t: &mut Table4,
+    angle: f64,
+    ci: Option<[f64; 2]>,
+    p: Option<f64>,
+    df: Option<f64>,
+) {
+    let row = t
+        .rows
+        .iter_mut()
+        .find(|r| (r.trajectory_angle_deg - angle).abs() <= ANGLE_MERGE_DEG);
+    if let Some(e) = row.and_then(|r| r.correction_effect.as_mut()) {
+        e.drift_diff_ci95_deg_per_m = ci;
+        e.p_value = p;
+        e.welch_df = df;
+    }
 }
 
 /// A LaTeX number: 2 decimals, negatives in math mode for a proper minus sign.
@@ -575,39 +943,90 @@ fn tex2(v: f64) -> String {
     }
 }
 
+/// A LaTeX p-value: 3 decimals, `$<0.001$` below that.
+fn tex_p(p: f64) -> String {
+    if p < 0.001 {
+        "$<0.001$".into()
+    } else {
+        format!("{p:.3}")
+    }
+}
+
 /// LaTeX Table 4 (booktabs: \toprule, \midrule, \bottomrule; \multicolumn headers for
 /// the no / with correction pairs), 2 decimals, as a `table` float with the paper's
-/// caption.
+/// caption. A measured table shows the intervals as [`table4_markdown`] does (δ ± t
+/// half-width, σ² [chi-square interval], Δδ and p columns) with the footnote below the
+/// tabular.
 pub fn table4_latex(t: &Table4) -> String {
+    let measured = t.is_measured();
+    let style = CellStyle {
+        num: tex2,
+        p: tex_p,
+        pm: " $\\pm$ ",
+        missing: "--",
+    };
+    let (cols, extra_head, extra_unit) = if measured {
+        (
+            "rrrrrrrrrr",
+            " & $\\Delta\\delta$ [$^\\circ$/m] & $p$",
+            " & no $-$ with & (Welch)",
+        )
+    } else {
+        ("rrrrrrrr", "", "")
+    };
     let mut s = String::new();
     s.push_str("% Requires \\usepackage{booktabs}\n");
     s.push_str("\\begin{table}[htbp]\n\\centering\n");
     s.push_str("\\caption{Average angular orientation errors with respect to distance traveled, without and with the dynamic direction correction. The highest and lowest scores were discarded.}\n");
     s.push_str("\\label{tab:orientation-drift}\n");
-    s.push_str("\\begin{tabular}{rrrrrrrr}\n\\toprule\n");
-    s.push_str("Trajectory & \\multicolumn{2}{c}{Average orientation} & \\multicolumn{2}{c}{Final orientation error} & \\multicolumn{2}{c}{Std.\\ deviation of final} & Improvement \\\\\n");
-    s.push_str("angle & \\multicolumn{2}{c}{error $\\delta$ [$^\\circ$/m]} & \\multicolumn{2}{c}{variance $\\sigma^2$ [$^\\circ{}^2$]} & \\multicolumn{2}{c}{orientation error $\\sigma$ [$^\\circ$]} & factor \\\\\n");
+    let _ = writeln!(s, "\\begin{{tabular}}{{{cols}}}\n\\toprule");
+    let _ = writeln!(s, "Trajectory & \\multicolumn{{2}}{{c}}{{Average orientation}} & \\multicolumn{{2}}{{c}}{{Final orientation error}} & \\multicolumn{{2}}{{c}}{{Std.\\ deviation of final}} & Improvement{extra_head} \\\\");
+    let _ = writeln!(s, "angle & \\multicolumn{{2}}{{c}}{{error $\\delta$ [$^\\circ$/m]}} & \\multicolumn{{2}}{{c}}{{variance $\\sigma^2$ [$^\\circ{{}}^2$]}} & \\multicolumn{{2}}{{c}}{{orientation error $\\sigma$ [$^\\circ$]}} & factor{extra_unit} \\\\");
     s.push_str("\\cmidrule(lr){2-3} \\cmidrule(lr){4-5} \\cmidrule(lr){6-7}\n");
-    s.push_str("$\\alpha$ [$^\\circ$] & no corr. & with corr. & no corr. & with corr. & no corr. & with corr. & \\\\\n\\midrule\n");
+    let extra = if measured { " & &" } else { "" };
+    let _ = writeln!(s, "$\\alpha$ [$^\\circ$] & no corr. & with corr. & no corr. & with corr. & no corr. & with corr. &{extra} \\\\\n\\midrule");
     for r in &t.rows {
-        let _ = writeln!(s, "{} \\\\", r.value_cells(tex2, "--").join(" & "));
+        let mut cells = r.value_cells(&style).to_vec();
+        if measured {
+            cells.extend(r.effect_cells(&style));
+        }
+        let _ = writeln!(s, "{} \\\\", cells.join(" & "));
     }
-    s.push_str("\\bottomrule\n\\end{tabular}\n\\end{table}\n");
+    s.push_str("\\bottomrule\n\\end{tabular}\n");
+    if measured {
+        s.push_str("\\par\\smallskip\\footnotesize $\\pm$: half-width of the 95\\,\\% Student $t$ confidence interval of the mean over the $n$ kept runs, $t_{0.975,n-1}\\,s/\\sqrt{n}$. $[a, b]$ after $\\sigma^2$: 95\\,\\% $\\chi^2$ confidence interval of the variance. $\\Delta\\delta$: mean drift rate without minus with correction, $\\pm$ the half-width of its 95\\,\\% Welch--Satterthwaite interval; $p$: two-sided $p$-value of Welch's $t$-test. n/a: fewer than 2 kept runs.\n");
+    }
+    s.push_str("\\end{table}\n");
     s
 }
 
 #[derive(Serialize)]
 struct JsonOut<'a> {
     groups: &'a [GroupReport],
+    corrections: Vec<CorrectionEffect>,
 }
 
-/// JSON report: `{"groups": [...]}` with one object per group (see [`GroupReport`]:
-/// `trajectory_angle_deg`, `correction`, `runs`, `kept`, `drift_mean_deg_per_m`,
-/// `drift_std_deg_per_m`, `final_err_var_deg2`, `final_err_std_deg`, `obtained_angle_mean_deg`,
-/// `expected_angle_deg`, ..., and `per_run`, the per-run figures). Pretty-printed.
+/// JSON report: `{"groups": [...], "corrections": [...]}` with one object per group (see
+/// [`GroupReport`]: `trajectory_angle_deg`, `correction`, `runs`, `kept`,
+/// `drift_mean_deg_per_m`, `drift_std_deg_per_m`, `final_err_var_deg2`,
+/// `final_err_std_deg`, the intervals `drift_mean_ci95_deg_per_m`,
+/// `drift_mean_boot_ci95_deg_per_m`, `final_err_var_ci95_deg2` ([low, high] or null),
+/// `bootstrap_seed`, `obtained_angle_mean_deg`, `expected_angle_deg`, ..., and `per_run`,
+/// the per-run figures) and one per trajectory angle with both correction settings (see
+/// [`CorrectionEffect`]: `trajectory_angle_deg`, `drift_diff_deg_per_m`,
+/// `drift_diff_ci95_deg_per_m`, `p_value`, `welch_df`). Pretty-printed. Errors as
+/// [`table4_from_reports`].
 pub fn groups_json(groups: &[GroupReport]) -> Result<String> {
-    let mut s = serde_json::to_string_pretty(&JsonOut { groups })
-        .context("cannot format the JSON report")?;
+    let corrections = table4_from_reports(groups)?
+        .rows
+        .iter()
+        .filter_map(|r| r.correction_effect)
+        .collect();
+    let mut s = serde_json::to_string_pretty(&JsonOut {
+        groups,
+        corrections,
+    })
+    .context("cannot format the JSON report")?;
     s.push('\n');
     Ok(s)
 }
@@ -623,18 +1042,28 @@ struct JsonGroup {
     drift_std_deg_per_m: Option<f64>,
     final_err_var_deg2: f64,
     final_err_std_deg: f64,
+    #[serde(default)]
+    drift_mean_ci95_deg_per_m: Option<[f64; 2]>,
+    #[serde(default)]
+    drift_mean_boot_ci95_deg_per_m: Option<[f64; 2]>,
+    #[serde(default)]
+    final_err_var_ci95_deg2: Option<[f64; 2]>,
 }
 
 #[derive(Deserialize)]
 struct JsonIn {
     groups: Vec<JsonGroup>,
+    #[serde(default)]
+    corrections: Vec<CorrectionEffect>,
 }
 
 /// Reads the Table 4 figures back from a JSON report written by [`groups_json`]; `name`
-/// is used in error messages.
+/// is used in error messages. Reports written before the intervals existed read with
+/// them unknown (None); the drift difference is recomputed, its interval, p-value and
+/// degrees of freedom are taken from `corrections`.
 pub fn parse_table4_json(text: &str, name: &str) -> Result<Table4> {
     let j: JsonIn = serde_json::from_str(text).map_err(|e| anyhow!("{name}: {e}"))?;
-    build_table4(
+    let mut t = build_table4(
         j.groups
             .iter()
             .map(|g| {
@@ -648,12 +1077,26 @@ pub fn parse_table4_json(text: &str, name: &str) -> Result<Table4> {
                         final_err_std_deg: g.final_err_std_deg,
                         runs: g.runs,
                         kept: g.kept,
+                        drift_mean_ci95_deg_per_m: g.drift_mean_ci95_deg_per_m,
+                        drift_mean_boot_ci95_deg_per_m: g.drift_mean_boot_ci95_deg_per_m,
+                        final_err_var_ci95_deg2: g.final_err_var_ci95_deg2,
                     },
+                    None,
                 )
             })
             .collect(),
     )
-    .with_context(|| name.to_string())
+    .with_context(|| name.to_string())?;
+    for c in j.corrections {
+        set_effect_test(
+            &mut t,
+            c.trajectory_angle_deg,
+            c.drift_diff_ci95_deg_per_m,
+            c.p_value,
+            c.welch_df,
+        );
+    }
+    Ok(t)
 }
 
 /// Markdown comparison of a measured Table 4 with a ground-truth one (the simulated
@@ -924,6 +1367,7 @@ mod tests {
     fn csv_with_missing_cells_and_bad_values() {
         let mut t = paper_table4();
         t.rows[1].with_correction = None;
+        t.rows[1].correction_effect = None;
         let csv = table4_csv(&t);
         assert!(csv.lines().nth(2).unwrap().ends_with(",,,,,,,"), "{csv}");
         assert_eq!(parse_table4_csv(&csv, "t.csv").unwrap(), t);
@@ -1000,6 +1444,133 @@ mod tests {
         );
     }
 
+    #[test]
+    fn measured_tables_show_intervals_and_round_trip() {
+        let (a, b) = (stats(3.0, 0.25), stats(0.5, 0.04));
+        let t = table4_from_groups(&[(18.44, false, &a), (18.44, true, &b)]).unwrap();
+        // Welch on (mean 3, sd 0.75, n 8) against (0.5, 0.125, 8), from scipy 1.17.1:
+        // scipy.stats.ttest_ind_from_stats(3.0, 0.75, 8, 0.5, 0.125, 8, equal_var=False)
+        // -> p = 2.446058414015065e-05; df (Welch–Satterthwaite) = 7.3885890516576715,
+        // half-width t.ppf(0.975, df) * se = 0.6289497819674337.
+        let e = t.rows[0].correction_effect.unwrap();
+        assert!((e.drift_diff_deg_per_m - 2.5).abs() < 1e-12);
+        assert!((e.p_value.unwrap() / 2.446058414015065e-05 - 1.0).abs() < 1e-6);
+        assert!((e.welch_df.unwrap() - 7.3885890516576715).abs() < 1e-9);
+        let ci = e.drift_diff_ci95_deg_per_m.unwrap();
+        assert!((0.5 * (ci[1] - ci[0]) - 0.6289497819674337).abs() < 1e-9);
+        let md = table4_markdown(&t);
+        let rows = md_rows(&md);
+        assert_eq!(
+            rows[0],
+            [
+                "18.44",
+                "3.00 ± 0.25",
+                "0.50 ± 0.25",
+                "0.25 [0.12, 1.00]",
+                "0.04 [0.02, 0.16]",
+                "0.50",
+                "0.20",
+                "6.00",
+                "8/10",
+                "8/10",
+                "2.50 ± 0.63",
+                "<0.001"
+            ],
+            "{md}"
+        );
+        assert!(md.contains("95 % Student t confidence interval of the mean over the n kept runs"));
+        let tex = table4_latex(&t);
+        assert!(
+            tex.contains("18.44 & 3.00 $\\pm$ 0.25 & 0.50 $\\pm$ 0.25 & 0.25 [0.12, 1.00]"),
+            "{tex}"
+        );
+        assert!(tex.contains("& 2.50 $\\pm$ 0.63 & $<0.001$ \\\\"), "{tex}");
+        assert!(tex.contains("{rrrrrrrrrr}") && tex.contains("Welch--Satterthwaite"));
+        // CSV: the bounds as numbers, and back.
+        let csv = table4_csv(&t);
+        let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+        let field = |name: &str| row[head.iter().position(|h| *h == name).unwrap()];
+        assert_eq!(field("no_correction_drift_mean_ci95_low_deg_per_m"), "2.75");
+        assert_eq!(
+            field("with_correction_drift_mean_boot_ci95_high_deg_per_m"),
+            "0.625"
+        );
+        assert_eq!(
+            field("with_correction_final_err_var_ci95_high_deg2"),
+            "0.16"
+        );
+        assert_eq!(field("drift_diff_deg_per_m"), "2.5");
+        assert_eq!(field("p_value").parse::<f64>().unwrap(), e.p_value.unwrap());
+        assert_eq!(parse_table4_csv(&csv, "t.csv").unwrap(), t);
+        // One bound without the other is an error naming the field.
+        let bad = csv.replacen(",2.75,", ",,", 1);
+        let err = parse_table4_csv(&bad, "t.csv").unwrap_err().to_string();
+        assert!(
+            err.contains("line 2: field `no_correction_drift_mean_ci95_low_deg_per_m`")
+                && err.contains("both its low and high bound"),
+            "{err}"
+        );
+        // JSON: the group intervals and the top-level corrections list, and back.
+        let info = |correction| GroupInfo {
+            label: "g".into(),
+            trajectory_angle_deg: 18.44,
+            expected_angle_deg: 18.44,
+            expected_speed_m_s: None,
+            correction,
+            drives: None,
+        };
+        let reps = [
+            GroupReport::new(info(false), vec![], &a),
+            GroupReport::new(info(true), vec![], &b),
+        ];
+        let json = groups_json(&reps).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+        assert_eq!(
+            v["groups"][0]["drift_mean_ci95_deg_per_m"],
+            serde_json::json!([2.75, 3.25])
+        );
+        assert_eq!(
+            v["groups"][1]["final_err_var_ci95_deg2"],
+            serde_json::json!([0.02, 0.16])
+        );
+        assert_eq!(v["groups"][0]["bootstrap_seed"], 14);
+        let c = &v["corrections"][0];
+        assert_eq!(c["trajectory_angle_deg"], 18.44);
+        assert_eq!(c["drift_diff_deg_per_m"], 2.5);
+        assert_eq!(c["p_value"].as_f64(), e.p_value);
+        assert_eq!(c["drift_diff_ci95_deg_per_m"][1].as_f64(), Some(ci[1]));
+        assert_eq!(
+            parse_table4_json(&json, "t.json").unwrap(),
+            table4_from_reports(&reps).unwrap()
+        );
+        // The paper's printed table has no spreads: the difference alone, null test.
+        let paper = groups_json(&GroupReport::from_table4(&paper_table4())).unwrap();
+        let v: serde_json::Value = serde_json::from_str(&paper).unwrap();
+        assert_eq!(v["corrections"].as_array().unwrap().len(), 4);
+        assert!(v["corrections"][0]["p_value"].is_null());
+        assert!(v["corrections"][0]["drift_diff_ci95_deg_per_m"].is_null());
+        assert!(v["groups"][0]["drift_mean_ci95_deg_per_m"].is_null());
+    }
+
+    #[test]
+    fn too_few_kept_runs_show_not_available() {
+        let mut g = stats(1.0, 0.1);
+        g.kept = 1;
+        g.drift_mean_ci95_deg_per_m = None;
+        g.final_err_var_ci95_deg2 = None;
+        g.drift_mean_boot_ci95_deg_per_m = None;
+        let t = table4_from_groups(&[(45.0, false, &g), (45.0, true, &stats(0.5, 0.04))]).unwrap();
+        let rows = md_rows(&table4_markdown(&t));
+        assert_eq!(rows[0][1], "1.00 ± n/a");
+        assert_eq!(rows[0][3], "0.10 [n/a]");
+        // ddof 1 with one kept run: no sample variance, so no Welch test either.
+        assert_eq!(rows[0][10], "0.50 ± n/a");
+        assert_eq!(rows[0][11], "n/a");
+        let csv = table4_csv(&t);
+        assert_eq!(parse_table4_csv(&csv, "t.csv").unwrap(), t);
+    }
+
     fn stats(drift: f64, var: f64) -> GroupStats {
         GroupStats {
             runs: 10,
@@ -1019,6 +1590,11 @@ mod tests {
             obtained_angle_std_deg: 0.2031,
             path_length_mean_m: 2.0,
             mean_speed_m_s: Some(0.0791),
+            drift_mean_ci95_deg_per_m: Some([drift - 0.25, drift + 0.25]),
+            drift_mean_boot_ci95_deg_per_m: Some([drift - 0.2, drift + 0.125]),
+            final_err_var_ci95_deg2: Some([0.5 * var, 4.0 * var]),
+            bootstrap_seed: 14,
+            bootstrap_resamples: 10_000,
         }
     }
 
@@ -1087,6 +1663,10 @@ mod tests {
             duration_s: 25.3,
             mean_speed_m_s: Some(0.079),
             expected_speed_m_s: Some(0.0791),
+            phi_start_se_deg: Some(0.01),
+            phi_end_se_deg: Some(0.02),
+            path_length_se_m: Some(0.0001),
+            drift_se_deg_per_m: Some(0.011),
         };
         let runs = (0..10)
             .map(|i| (format!("runs/r{i}.csv"), run.clone()))

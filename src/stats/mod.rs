@@ -52,9 +52,12 @@
 //! May use `io` and `model` only: no image processing, so detection and calibration may
 //! use it (calibration takes its median).
 
+pub mod intervals;
+
 use crate::model::manifest::ExpectedMotion;
 use crate::model::trajectory::{unwrap_deg, wrap_deg, PoseSample};
 use anyhow::{bail, Result};
+use intervals::{Summary, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CONFIDENCE};
 use serde::{Deserialize, Serialize};
 
 /// P must move this far (m) from the first / final position to leave the segment.
@@ -125,6 +128,20 @@ pub struct RunStats {
     pub mean_speed_m_s: Option<f64>,
     /// Expected speed (m/s), when known.
     pub expected_speed_m_s: Option<f64>,
+    /// Standard error of phi_start (deg) from the heading's scatter over the start
+    /// segment; None for a segment of one frame.
+    #[serde(default)]
+    pub phi_start_se_deg: Option<f64>,
+    /// Standard error of phi_end (deg), likewise over the end segment.
+    #[serde(default)]
+    pub phi_end_se_deg: Option<f64>,
+    /// Standard error of the path length L (m) from the scatter of P over both segments.
+    #[serde(default)]
+    pub path_length_se_m: Option<f64>,
+    /// Standard error of this run's drift rate (deg/m) from the three above: how
+    /// precisely the stand measured it (not the run-to-run spread).
+    #[serde(default)]
+    pub drift_se_deg_per_m: Option<f64>,
 }
 
 /// Median of a non-empty slice (average of the two middle values for an even count);
@@ -181,6 +198,76 @@ fn resample(
     }
     nodes.push(end);
     nodes
+}
+
+/// Standard errors of one run's figures (see [`RunStats`]).
+struct RunSe {
+    phi_start_deg: Option<f64>,
+    phi_end_deg: Option<f64>,
+    path_length_m: Option<f64>,
+    drift_deg_per_m: Option<f64>,
+}
+
+/// Standard error of each coordinate's segment median (x, y, phi), by
+/// [`intervals::median_se`].
+fn segment_se(rows: &[(f64, f64, f64)]) -> Option<(f64, f64, f64)> {
+    let col = |f: fn(&(f64, f64, f64)) -> f64| -> Vec<f64> { rows.iter().map(f).collect() };
+    Some((
+        intervals::median_se(&col(|r| r.0))?,
+        intervals::median_se(&col(|r| r.1))?,
+        intervals::median_se(&col(|r| r.2))?,
+    ))
+}
+
+/// The standard errors of phi_start, phi_end, L and the drift rate from the start and
+/// end segments' rows and the resampled nodes (docs/conventions.md, section 5): L moves
+/// with the segment medians' errors along the first and last polyline steps, and
+/// `var(drift) = (se_start^2 + se_end^2) / L^2 + (drift / L)^2 se_L^2`.
+fn run_se(
+    start_rows: &[(f64, f64, f64)],
+    end_rows: &[(f64, f64, f64)],
+    nodes: &[(f64, f64, f64)],
+    path_length_m: f64,
+    drift_deg_per_m: f64,
+) -> RunSe {
+    let (ss, se) = (segment_se(start_rows), segment_se(end_rows));
+    let unit = |a: (f64, f64, f64), b: (f64, f64, f64)| {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let d = dx.hypot(dy);
+        if d > 0.0 {
+            (dx / d, dy / d)
+        } else {
+            (0.0, 0.0)
+        }
+    };
+    let k = nodes.len();
+    let path_length_se_m = match (ss, se) {
+        (Some(s), Some(e)) if k >= 2 => {
+            let (us, ue) = (unit(nodes[0], nodes[1]), unit(nodes[k - 2], nodes[k - 1]));
+            Some(
+                ((us.0 * s.0).powi(2)
+                    + (us.1 * s.1).powi(2)
+                    + (ue.0 * e.0).powi(2)
+                    + (ue.1 * e.1).powi(2))
+                .sqrt(),
+            )
+        }
+        _ => None,
+    };
+    let drift = match (ss, se, path_length_se_m) {
+        (Some(s), Some(e), Some(sl)) => Some(
+            ((s.2 * s.2 + e.2 * e.2) / path_length_m.powi(2)
+                + (drift_deg_per_m / path_length_m * sl).powi(2))
+            .sqrt(),
+        ),
+        _ => None,
+    };
+    RunSe {
+        phi_start_deg: ss.map(|s| s.2),
+        phi_end_deg: se.map(|e| e.2),
+        path_length_m: path_length_se_m,
+        drift_deg_per_m: drift,
+    }
 }
 
 /// Statistics of one run from its measured samples (in frame order) and the commanded
@@ -245,6 +332,14 @@ pub fn run_stats(samples: &[PoseSample], expected: &ExpectedMotion) -> Result<Ru
     let (dx, dy) = (end.0 - start.0, end.1 - start.1);
     let obtained_angle_deg = wrap_deg(dy.atan2(dx).to_degrees() - start.2);
     let duration_s = samples[m + 1].time_s - samples[k - 1].time_s;
+    let drift_deg_per_m = delta_final_deg / path_length_m;
+    let se = run_se(
+        &rows[..k],
+        &rows[m + 1..],
+        &nodes,
+        path_length_m,
+        drift_deg_per_m,
+    );
     Ok(RunStats {
         samples: n,
         start_frames: [samples[0].frame, samples[k - 1].frame],
@@ -255,7 +350,7 @@ pub fn run_stats(samples: &[PoseSample], expected: &ExpectedMotion) -> Result<Ru
         phi_end_deg: end.2,
         path_length_m,
         delta_final_deg,
-        drift_deg_per_m: delta_final_deg / path_length_m,
+        drift_deg_per_m,
         drift_slope_deg_per_m,
         obtained_angle_deg,
         expected_angle_deg: expected.trajectory_angle_deg,
@@ -263,6 +358,10 @@ pub fn run_stats(samples: &[PoseSample], expected: &ExpectedMotion) -> Result<Ru
         duration_s,
         mean_speed_m_s: (duration_s > 0.0).then(|| path_length_m / duration_s),
         expected_speed_m_s: expected.speed_m_s,
+        phi_start_se_deg: se.phi_start_deg,
+        phi_end_se_deg: se.phi_end_deg,
+        path_length_se_m: se.path_length_m,
+        drift_se_deg_per_m: se.drift_deg_per_m,
     })
 }
 
@@ -304,6 +403,31 @@ pub struct GroupStats {
     pub path_length_mean_m: f64,
     /// Mean of the kept runs' mean speeds (m/s), if all of them have one.
     pub mean_speed_m_s: Option<f64>,
+    /// 95 % Student t interval of the mean drift rate over the kept runs (deg/m);
+    /// None with fewer than 2 kept runs.
+    pub drift_mean_ci95_deg_per_m: Option<[f64; 2]>,
+    /// 95 % bootstrap percentile interval of the mean drift rate over the kept runs
+    /// (deg/m; [`BOOTSTRAP_RESAMPLES`] resamples, seed [`BOOTSTRAP_SEED`]).
+    pub drift_mean_boot_ci95_deg_per_m: Option<[f64; 2]>,
+    /// 95 % chi-square interval of the variance of delta_final (deg^2).
+    pub final_err_var_ci95_deg2: Option<[f64; 2]>,
+    /// Seed of the bootstrap resampling.
+    pub bootstrap_seed: u64,
+    /// Number of bootstrap resamples.
+    pub bootstrap_resamples: usize,
+}
+
+impl GroupStats {
+    /// Count, mean and sample variance (n - 1, whatever `ddof`) of the kept runs' drift
+    /// rates: the input of the t interval and of Welch's test.
+    pub fn drift_summary(&self) -> Summary {
+        Summary::from_ddof(
+            self.kept,
+            self.drift_mean_deg_per_m,
+            self.drift_std_deg_per_m.powi(2),
+            self.ddof,
+        )
+    }
 }
 
 /// Mean and variance (n - ddof) of `v`; the caller guarantees `v.len() > ddof`.
@@ -346,7 +470,10 @@ pub fn group_stats(runs: &[RunStats], trim: usize, ddof: usize) -> Result<GroupS
     let pick = |f: &dyn Fn(&RunStats) -> f64| -> Vec<f64> {
         kept_indices.iter().map(|&i| f(&runs[i])).collect()
     };
-    let (drift_mean, drift_var) = mean_var(&pick(&|r| r.drift_deg_per_m), ddof);
+    let drifts = pick(&|r| r.drift_deg_per_m);
+    let (drift_mean, drift_var) = mean_var(&drifts, ddof);
+    let drift_summary = Summary::of(&drifts);
+    let err_summary = Summary::of(&pick(&|r| r.delta_final_deg));
     let (slope_mean, _) = mean_var(&pick(&|r| r.drift_slope_deg_per_m), ddof);
     let (err_mean, err_var) = mean_var(&pick(&|r| r.delta_final_deg), ddof);
     let (len_mean, _) = mean_var(&pick(&|r| r.path_length_m), ddof);
@@ -375,6 +502,16 @@ pub fn group_stats(runs: &[RunStats], trim: usize, ddof: usize) -> Result<GroupS
         obtained_angle_std_deg: angle_var.sqrt(),
         path_length_mean_m: len_mean,
         mean_speed_m_s: speeds.map(|s| s.iter().sum::<f64>() / s.len() as f64),
+        drift_mean_ci95_deg_per_m: intervals::t_interval_mean(&drift_summary, CONFIDENCE),
+        drift_mean_boot_ci95_deg_per_m: intervals::bootstrap_mean_interval(
+            &drifts,
+            BOOTSTRAP_RESAMPLES,
+            BOOTSTRAP_SEED,
+            CONFIDENCE,
+        ),
+        final_err_var_ci95_deg2: intervals::chi2_variance_interval(&err_summary, CONFIDENCE),
+        bootstrap_seed: BOOTSTRAP_SEED,
+        bootstrap_resamples: BOOTSTRAP_RESAMPLES,
     })
 }
 
@@ -684,6 +821,10 @@ mod tests {
             duration_s: 20.0,
             mean_speed_m_s: Some(0.1),
             expected_speed_m_s: None,
+            phi_start_se_deg: None,
+            phi_end_se_deg: None,
+            path_length_se_m: None,
+            drift_se_deg_per_m: None,
         }
     }
 
