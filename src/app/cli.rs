@@ -937,6 +937,9 @@ pub struct StatsArgs {
     /// Fastest plausible speed of P (m/s): faster steps between rows are outliers.
     #[arg(long, default_value_t = crate::model::targets::robot::DEFAULT_MAX_SPEED_M_S)]
     pub max_speed: f64,
+    /// Also print every run's drift rate with its standard error (and whether it was kept).
+    #[arg(long)]
+    pub per_run: bool,
 }
 
 /// `v` as the value of `flag` if it is finite and within [min, max], else a one-line error.
@@ -1045,6 +1048,10 @@ pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
         )?;
     }
     print!("{md}");
+    if a.per_run {
+        println!();
+        print!("{}", crate::report::tables::per_run_markdown(&out.groups));
+    }
     println!("wrote {}", a.out.display());
     Ok(Outcome::Ok)
 }

@@ -11,7 +11,7 @@
 
 use crate::model::kinematics::{forward, DriveSpeeds, TABLE2};
 use crate::model::manifest::{fmt_angle_deg, Group};
-use crate::stats::intervals::{welch, Summary, CONFIDENCE};
+use crate::stats::intervals::{welch, Trimmed, CONFIDENCE};
 use crate::stats::{GroupStats, RunStats};
 use anyhow::{anyhow, bail, Context, Result};
 use serde::{Deserialize, Serialize};
@@ -235,7 +235,7 @@ pub struct Table4 {
 
 /// One group of a Table 4 being built: its row angle, correction setting, figures and,
 /// when known, the summary of its kept runs' drift rates (for Welch's test).
-type Entry = (f64, bool, Table4Cell, Option<Summary>);
+type Entry = (f64, bool, Table4Cell, Option<Trimmed>);
 
 /// Builds Table 4 from entries: sorted by angle, angles within [`ANGLE_MERGE_DEG`] of a
 /// row's first (smallest) angle share that row. Two groups for the same row and
@@ -248,7 +248,7 @@ fn build_table4(mut entries: Vec<Entry>) -> Result<Table4> {
     }
     entries.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut rows: Vec<Table4Row> = Vec::new();
-    let mut summaries: Vec<[Option<Summary>; 2]> = Vec::new();
+    let mut summaries: Vec<[Option<Trimmed>; 2]> = Vec::new();
     for (angle, correction, cell, summary) in entries {
         let row = match rows.last_mut() {
             Some(r) if (angle - r.trajectory_angle_deg).abs() <= ANGLE_MERGE_DEG => r,
@@ -288,8 +288,8 @@ fn build_table4(mut entries: Vec<Entry>) -> Result<Table4> {
 /// summaries are given).
 fn correction_effect(
     row: &Table4Row,
-    nc: Option<Summary>,
-    wc: Option<Summary>,
+    nc: Option<Trimmed>,
+    wc: Option<Trimmed>,
 ) -> Option<CorrectionEffect> {
     let (n, w) = (row.no_correction?, row.with_correction?);
     let test = nc.zip(wc).and_then(|(a, b)| welch(&a, &b, CONFIDENCE));
@@ -307,7 +307,7 @@ pub fn table4_from_groups(groups: &[(f64, bool, &GroupStats)]) -> Result<Table4>
     build_table4(
         groups
             .iter()
-            .map(|(a, c, g)| (*a, *c, Table4Cell::from_stats(g), Some(g.drift_summary())))
+            .map(|(a, c, g)| (*a, *c, Table4Cell::from_stats(g), Some(g.drift_trimmed())))
             .collect(),
     )
 }
@@ -322,7 +322,7 @@ pub fn table4_from_reports(groups: &[GroupReport]) -> Result<Table4> {
                     g.trajectory_angle_deg,
                     g.correction,
                     g.cell(),
-                    g.drift_summary(),
+                    g.drift_trimmed(),
                 )
             })
             .collect(),
@@ -435,7 +435,11 @@ pub struct GroupReport {
     pub v13_mm_s: Option<f64>,
     /// Speed of tracks 2 and 4 (mm/s), when given.
     pub v24_mm_s: Option<f64>,
-    /// 95 % Student t interval of the mean drift rate over the kept runs (deg/m).
+    /// Winsorized standard deviation of the drift rate over the group's runs (deg/m).
+    pub drift_winsor_std_deg_per_m: Option<f64>,
+    /// Standard error of the mean drift rate (Tukey–McLaughlin), deg/m.
+    pub drift_mean_se_deg_per_m: Option<f64>,
+    /// 95 % Student t interval of the mean drift rate (deg/m).
     pub drift_mean_ci95_deg_per_m: Option<[f64; 2]>,
     /// 95 % bootstrap percentile interval of the mean drift rate (deg/m).
     pub drift_mean_boot_ci95_deg_per_m: Option<[f64; 2]>,
@@ -487,6 +491,8 @@ impl GroupReport {
             expected_speed_m_s: info.expected_speed_m_s,
             v13_mm_s: info.drives.map(|d| d.v13_mm_s),
             v24_mm_s: info.drives.map(|d| d.v24_mm_s),
+            drift_winsor_std_deg_per_m: Some(stats.drift_winsor_std_deg_per_m),
+            drift_mean_se_deg_per_m: stats.drift_mean_se_deg_per_m,
             drift_mean_ci95_deg_per_m: stats.drift_mean_ci95_deg_per_m,
             drift_mean_boot_ci95_deg_per_m: stats.drift_mean_boot_ci95_deg_per_m,
             final_err_var_ci95_deg2: stats.final_err_var_ci95_deg2,
@@ -530,6 +536,8 @@ impl GroupReport {
                     expected_speed_m_s: None,
                     v13_mm_s: None,
                     v24_mm_s: None,
+                    drift_winsor_std_deg_per_m: None,
+                    drift_mean_se_deg_per_m: None,
                     drift_mean_ci95_deg_per_m: c.drift_mean_ci95_deg_per_m,
                     drift_mean_boot_ci95_deg_per_m: c.drift_mean_boot_ci95_deg_per_m,
                     final_err_var_ci95_deg2: c.final_err_var_ci95_deg2,
@@ -559,16 +567,16 @@ impl GroupReport {
         }
     }
 
-    /// Count, mean and sample variance of the kept runs' drift rates, when the drift
-    /// spread and ddof are known (measured groups).
-    pub fn drift_summary(&self) -> Option<Summary> {
-        let (sd, ddof) = (self.drift_std_deg_per_m?, self.ddof?);
-        Some(Summary::from_ddof(
-            self.kept,
-            self.drift_mean_deg_per_m,
-            sd * sd,
-            ddof,
-        ))
+    /// The trimmed sample of the group's drift rates, when its winsorized spread is
+    /// known (measured groups).
+    pub fn drift_trimmed(&self) -> Option<Trimmed> {
+        let sw = self.drift_winsor_std_deg_per_m?;
+        Some(Trimmed {
+            n: self.runs,
+            kept: self.kept,
+            mean: self.drift_mean_deg_per_m,
+            winsor_var: sw * sw,
+        })
     }
 }
 
@@ -607,10 +615,12 @@ fn fmt_p(p: f64) -> String {
 }
 
 /// The footnote of a measured Table 4: what the intervals are.
-const INTERVALS_NOTE: &str = "±: half-width of the 95 % Student t confidence interval of the mean over the n kept runs \
-(mean ± t(0.975, n − 1) s / √n). [a, b] after σ²: 95 % chi-square confidence interval of the variance \
-((n − 1) s² / χ²(0.975, n − 1), (n − 1) s² / χ²(0.025, n − 1)). Δδ: mean drift rate without minus with correction \
-± the half-width of its 95 % Welch–Satterthwaite interval; p: two-sided p-value of Welch's t-test of equal mean drift rates. \
+const INTERVALS_NOTE: &str = "±: half-width of the 95 % confidence interval of δ, the trimmed mean of the n runs: \
+Student t with h − 1 degrees of freedom over the h kept runs, standard error s_w √n / h from the winsorized standard deviation s_w \
+(Tukey–McLaughlin; a plain t interval over the kept runs alone would be too narrow). \
+[a, b] after σ²: 95 % chi-square confidence interval of the variance over the kept runs \
+((h − 1) s² / χ²(0.975, h − 1), (h − 1) s² / χ²(0.025, h − 1)). Δδ: δ without minus with correction \
+± the half-width of its 95 % Welch–Satterthwaite interval; p: two-sided p-value of Welch's t-test of equal δ (Yuen's form for trimmed means). \
 n/a: fewer than 2 kept runs. Bootstrap intervals of δ are in table4.json and table4.csv.";
 
 /// Markdown Table 4 in the paper's layout: one row per trajectory angle, each quantity
@@ -994,7 +1004,7 @@ pub fn table4_latex(t: &Table4) -> String {
     }
     s.push_str("\\bottomrule\n\\end{tabular}\n");
     if measured {
-        s.push_str("\\par\\smallskip\\footnotesize $\\pm$: half-width of the 95\\,\\% Student $t$ confidence interval of the mean over the $n$ kept runs, $t_{0.975,n-1}\\,s/\\sqrt{n}$. $[a, b]$ after $\\sigma^2$: 95\\,\\% $\\chi^2$ confidence interval of the variance. $\\Delta\\delta$: mean drift rate without minus with correction, $\\pm$ the half-width of its 95\\,\\% Welch--Satterthwaite interval; $p$: two-sided $p$-value of Welch's $t$-test. n/a: fewer than 2 kept runs.\n");
+        s.push_str("\\par\\smallskip\\footnotesize $\\pm$: half-width of the 95\\,\\% confidence interval of the trimmed mean $\\delta$, $t_{0.975,h-1}\\,s_w\\sqrt{n}/h$ ($h$ of $n$ runs kept, $s_w$ the winsorized standard deviation; Tukey--McLaughlin). $[a, b]$ after $\\sigma^2$: 95\\,\\% $\\chi^2$ confidence interval of the variance. $\\Delta\\delta$: mean drift rate without minus with correction, $\\pm$ the half-width of its 95\\,\\% Welch--Satterthwaite interval; $p$: two-sided $p$-value of Welch's $t$-test (Yuen's form for trimmed means). n/a: fewer than 2 kept runs.\n");
     }
     s.push_str("\\end{table}\n");
     s
@@ -1208,6 +1218,38 @@ pub fn table2_markdown(groups: &[GroupReport]) -> String {
             g.runs,
         );
     }
+    s
+}
+
+/// Markdown per-run table (`omnitrack stats --per-run`): per group and run, whether it
+/// was kept, the drift rate ± its standard error (from the heading noise of the start and
+/// end segments and the path length's error; "n/a" for a one-frame segment), the final
+/// orientation error, the path length and the number of samples; 3 decimals.
+pub fn per_run_markdown(groups: &[GroupReport]) -> String {
+    let mut s = String::new();
+    s.push_str("| Group | Run | Kept | Drift [°/m] ± SE | Final orientation error [°] | Path length [m] | Samples |\n");
+    s.push_str("|---|---|:-:|---:|---:|---:|---:|\n");
+    for g in groups {
+        for r in &g.per_run {
+            let st = &r.stats;
+            let se = st
+                .drift_se_deg_per_m
+                .map(|v| format!("{v:.3}"))
+                .unwrap_or_else(|| NOT_AVAILABLE.into());
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.3} ± {se} | {:.3} | {:.3} | {} |",
+                g.label,
+                r.run,
+                if r.kept { "yes" } else { "no" },
+                st.drift_deg_per_m,
+                st.delta_final_deg,
+                st.path_length_m,
+                st.samples,
+            );
+        }
+    }
+    s.push_str("\nSE: standard error of the run's drift rate from the measurement noise: the scatter of phi over the start and end segments (per segment sqrt(pi/2) s / sqrt(n_eff), n_eff the lag-1 autocorrelation-corrected count) and the path length's error; not the run-to-run spread.\n");
     s
 }
 
@@ -1448,16 +1490,17 @@ mod tests {
     fn measured_tables_show_intervals_and_round_trip() {
         let (a, b) = (stats(3.0, 0.25), stats(0.5, 0.04));
         let t = table4_from_groups(&[(18.44, false, &a), (18.44, true, &b)]).unwrap();
-        // Welch on (mean 3, sd 0.75, n 8) against (0.5, 0.125, 8), from scipy 1.17.1:
-        // scipy.stats.ttest_ind_from_stats(3.0, 0.75, 8, 0.5, 0.125, 8, equal_var=False)
-        // -> p = 2.446058414015065e-05; df (Welch–Satterthwaite) = 7.3885890516576715,
-        // half-width t.ppf(0.975, df) * se = 0.6289497819674337.
+        // Yuen–Welch on (trimmed mean 3, winsorized sd 0.75) against (0.5, 0.125), 8 of
+        // 10 kept each: d = 9 sd^2 / (8 * 7) per side; with numpy/scipy 1.17.1:
+        // se = sqrt(da + db); df = (da + db)**2 / (da**2 / 7 + db**2 / 7)
+        // -> 7.388589051657671; p = 2 * stats.t.sf(2.5 / se, df) -> 5.75099451486225e-05;
+        // half-width stats.t.ppf(0.975, df) * se -> 0.713162018671768.
         let e = t.rows[0].correction_effect.unwrap();
         assert!((e.drift_diff_deg_per_m - 2.5).abs() < 1e-12);
-        assert!((e.p_value.unwrap() / 2.446058414015065e-05 - 1.0).abs() < 1e-6);
-        assert!((e.welch_df.unwrap() - 7.3885890516576715).abs() < 1e-9);
+        assert!((e.p_value.unwrap() / 5.75099451486225e-05 - 1.0).abs() < 1e-6);
+        assert!((e.welch_df.unwrap() - 7.388589051657671).abs() < 1e-9);
         let ci = e.drift_diff_ci95_deg_per_m.unwrap();
-        assert!((0.5 * (ci[1] - ci[0]) - 0.6289497819674337).abs() < 1e-9);
+        assert!((0.5 * (ci[1] - ci[0]) - 0.713162018671768).abs() < 1e-9);
         let md = table4_markdown(&t);
         let rows = md_rows(&md);
         assert_eq!(
@@ -1473,18 +1516,18 @@ mod tests {
                 "6.00",
                 "8/10",
                 "8/10",
-                "2.50 ± 0.63",
+                "2.50 ± 0.71",
                 "<0.001"
             ],
             "{md}"
         );
-        assert!(md.contains("95 % Student t confidence interval of the mean over the n kept runs"));
+        assert!(md.contains("95 % confidence interval of δ, the trimmed mean of the n runs"));
         let tex = table4_latex(&t);
         assert!(
             tex.contains("18.44 & 3.00 $\\pm$ 0.25 & 0.50 $\\pm$ 0.25 & 0.25 [0.12, 1.00]"),
             "{tex}"
         );
-        assert!(tex.contains("& 2.50 $\\pm$ 0.63 & $<0.001$ \\\\"), "{tex}");
+        assert!(tex.contains("& 2.50 $\\pm$ 0.71 & $<0.001$ \\\\"), "{tex}");
         assert!(tex.contains("{rrrrrrrrrr}") && tex.contains("Welch--Satterthwaite"));
         // CSV: the bounds as numbers, and back.
         let csv = table4_csv(&t);
@@ -1554,6 +1597,26 @@ mod tests {
     }
 
     #[test]
+    fn per_run_table_shows_drift_and_its_standard_error() {
+        let md = per_run_markdown(&[report()]);
+        let rows = md_rows(&md);
+        assert_eq!(rows.len(), 10);
+        assert_eq!(
+            rows[1],
+            [
+                "18.44 deg, no correction",
+                "runs/r1.csv",
+                "yes",
+                "2.600 ± 0.011",
+                "5.200",
+                "2.000",
+                "600"
+            ]
+        );
+        assert_eq!(rows[0][2], "no");
+    }
+
+    #[test]
     fn too_few_kept_runs_show_not_available() {
         let mut g = stats(1.0, 0.1);
         g.kept = 1;
@@ -1590,6 +1653,8 @@ mod tests {
             obtained_angle_std_deg: 0.2031,
             path_length_mean_m: 2.0,
             mean_speed_m_s: Some(0.0791),
+            drift_winsor_std_deg_per_m: drift.abs() / 4.0,
+            drift_mean_se_deg_per_m: Some(drift.abs() / 16.0),
             drift_mean_ci95_deg_per_m: Some([drift - 0.25, drift + 0.25]),
             drift_mean_boot_ci95_deg_per_m: Some([drift - 0.2, drift + 0.125]),
             final_err_var_ci95_deg2: Some([0.5 * var, 4.0 * var]),

@@ -49,6 +49,15 @@
 //!   each angle first taken within +-180 of the first kept run's so that angles near
 //!   +-180 average correctly.
 //!
+//! # Uncertainty
+//! - [`intervals`]: the 95 % Student t interval (Tukey–McLaughlin) and a seeded
+//!   bootstrap interval of the mean drift rate (a trimmed mean), the chi-square interval
+//!   of the final error's variance over the kept runs (all in [`GroupStats`]), and
+//!   Welch's test (Yuen's form) of two groups' mean drift.
+//! - Per run: standard errors of phi_start and phi_end (the segments' heading scatter,
+//!   corrected for lag-1 autocorrelation), of L, and so of the drift rate
+//!   ([`RunStats::drift_se_deg_per_m`]).
+//!
 //! May use `io` and `model` only: no image processing, so detection and calibration may
 //! use it (calibration takes its median).
 
@@ -57,7 +66,7 @@ pub mod intervals;
 use crate::model::manifest::ExpectedMotion;
 use crate::model::trajectory::{unwrap_deg, wrap_deg, PoseSample};
 use anyhow::{bail, Result};
-use intervals::{Summary, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CONFIDENCE};
+use intervals::{Summary, Trimmed, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CONFIDENCE};
 use serde::{Deserialize, Serialize};
 
 /// P must move this far (m) from the first / final position to leave the segment.
@@ -89,6 +98,19 @@ Per group (same trajectory angle and correction setting):
   Final orientation error variance and standard deviation = variance (sample, n - 1, or
   n - ddof with --ddof) and its square root of delta_final over the kept runs.
   Obtained trajectory angle: mean and standard deviation over the kept runs.
+Uncertainty (95 % intervals; n runs, h kept):
+  delta: trimmed mean +- t(0.975, h - 1) s_w sqrt(n) / h, s_w the winsorized standard
+     deviation (the dropped runs set to the nearest kept drift rate; Tukey-McLaughlin);
+     also a bootstrap percentile interval (10 000 resamples of the n runs, each trimmed
+     alike, seed 14) in the JSON and CSV.
+  sigma^2: [(h - 1) s^2 / chi2(0.975, h - 1), (h - 1) s^2 / chi2(0.025, h - 1)] over the
+     kept runs (s^2 with h - 1 whatever --ddof).
+  Per trajectory angle: delta(no correction) - delta(with correction) with its
+     Welch-Satterthwaite interval and the two-sided p-value of Welch's t-test (Yuen's
+     form for trimmed means: d = (n - 1) s_w^2 / (h (h - 1)) per group).
+  Per run (--per-run, JSON drift_se_deg_per_m): the drift rate's standard error from
+     the heading scatter over the start and end segments and the path length's error.
+  Fewer than 2 kept runs: no interval (n/a, null).
 ";
 
 /// Statistics of one run; floor frame, metres, degrees.
@@ -403,11 +425,18 @@ pub struct GroupStats {
     pub path_length_mean_m: f64,
     /// Mean of the kept runs' mean speeds (m/s), if all of them have one.
     pub mean_speed_m_s: Option<f64>,
-    /// 95 % Student t interval of the mean drift rate over the kept runs (deg/m);
-    /// None with fewer than 2 kept runs.
+    /// Winsorized standard deviation of the drift rate over all the group's runs (n - 1;
+    /// the dropped runs set to the nearest kept drift rate), deg/m.
+    pub drift_winsor_std_deg_per_m: f64,
+    /// Standard error of the mean drift rate (the trimmed mean), Tukey–McLaughlin:
+    /// winsorized std * sqrt(runs) / kept (deg/m); None with fewer than 2 kept runs.
+    pub drift_mean_se_deg_per_m: Option<f64>,
+    /// 95 % Student t interval of the mean drift rate (kept - 1 degrees of freedom, the
+    /// standard error above), deg/m; None with fewer than 2 kept runs.
     pub drift_mean_ci95_deg_per_m: Option<[f64; 2]>,
-    /// 95 % bootstrap percentile interval of the mean drift rate over the kept runs
-    /// (deg/m; [`BOOTSTRAP_RESAMPLES`] resamples, seed [`BOOTSTRAP_SEED`]).
+    /// 95 % bootstrap percentile interval of the mean drift rate (deg/m): resamples of
+    /// all the group's runs, each trimmed as the group ([`BOOTSTRAP_RESAMPLES`]
+    /// resamples, seed [`BOOTSTRAP_SEED`]).
     pub drift_mean_boot_ci95_deg_per_m: Option<[f64; 2]>,
     /// 95 % chi-square interval of the variance of delta_final (deg^2).
     pub final_err_var_ci95_deg2: Option<[f64; 2]>,
@@ -418,15 +447,15 @@ pub struct GroupStats {
 }
 
 impl GroupStats {
-    /// Count, mean and sample variance (n - 1, whatever `ddof`) of the kept runs' drift
-    /// rates: the input of the t interval and of Welch's test.
-    pub fn drift_summary(&self) -> Summary {
-        Summary::from_ddof(
-            self.kept,
-            self.drift_mean_deg_per_m,
-            self.drift_std_deg_per_m.powi(2),
-            self.ddof,
-        )
+    /// The trimmed sample of the group's drift rates (runs, kept, trimmed mean,
+    /// winsorized variance): the input of the t interval and of Welch's test.
+    pub fn drift_trimmed(&self) -> Trimmed {
+        Trimmed {
+            n: self.runs,
+            kept: self.kept,
+            mean: self.drift_mean_deg_per_m,
+            winsor_var: self.drift_winsor_std_deg_per_m.powi(2),
+        }
     }
 }
 
@@ -472,7 +501,14 @@ pub fn group_stats(runs: &[RunStats], trim: usize, ddof: usize) -> Result<GroupS
     };
     let drifts = pick(&|r| r.drift_deg_per_m);
     let (drift_mean, drift_var) = mean_var(&drifts, ddof);
-    let drift_summary = Summary::of(&drifts);
+    let all_drifts: Vec<f64> = runs.iter().map(|r| r.drift_deg_per_m).collect();
+    let sorted: Vec<f64> = order.iter().map(|&i| all_drifts[i]).collect();
+    let trimmed = Trimmed {
+        n,
+        kept,
+        mean: drift_mean,
+        winsor_var: intervals::winsorized_var(&sorted, trim),
+    };
     let err_summary = Summary::of(&pick(&|r| r.delta_final_deg));
     let (slope_mean, _) = mean_var(&pick(&|r| r.drift_slope_deg_per_m), ddof);
     let (err_mean, err_var) = mean_var(&pick(&|r| r.delta_final_deg), ddof);
@@ -502,9 +538,12 @@ pub fn group_stats(runs: &[RunStats], trim: usize, ddof: usize) -> Result<GroupS
         obtained_angle_std_deg: angle_var.sqrt(),
         path_length_mean_m: len_mean,
         mean_speed_m_s: speeds.map(|s| s.iter().sum::<f64>() / s.len() as f64),
-        drift_mean_ci95_deg_per_m: intervals::t_interval_mean(&drift_summary, CONFIDENCE),
-        drift_mean_boot_ci95_deg_per_m: intervals::bootstrap_mean_interval(
-            &drifts,
+        drift_winsor_std_deg_per_m: trimmed.winsor_var.sqrt(),
+        drift_mean_se_deg_per_m: trimmed.se_mean(),
+        drift_mean_ci95_deg_per_m: intervals::t_interval_trimmed_mean(&trimmed, CONFIDENCE),
+        drift_mean_boot_ci95_deg_per_m: intervals::bootstrap_trimmed_mean_interval(
+            &all_drifts,
+            trim,
             BOOTSTRAP_RESAMPLES,
             BOOTSTRAP_SEED,
             CONFIDENCE,
