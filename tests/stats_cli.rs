@@ -142,3 +142,169 @@ fn stats_from_csv_runs_and_bad_input() {
         "{stderr}"
     );
 }
+
+/// A 2 m run along x at drift rate `drift_deg_per_m`, resting 10 frames at each end with
+/// heading noise +-`noise_deg` alternating frame to frame (segment medians unchanged).
+fn write_noisy_run(path: &Path, drift_deg_per_m: f64, noise_deg: f64) {
+    let mut s = String::from("frame,time_s,x_p,y_p,phi_deg,residual_mm\n");
+    let mut rows: Vec<(f64, f64)> = Vec::new();
+    for i in 0..10 {
+        rows.push((0.5, if i % 2 == 0 { noise_deg } else { -noise_deg }));
+    }
+    for k in 1..200 {
+        let d = 0.01 * k as f64;
+        rows.push((0.5 + d, drift_deg_per_m * d));
+    }
+    for i in 0..10 {
+        let e = if i % 2 == 0 { noise_deg } else { -noise_deg };
+        rows.push((2.5, 2.0 * drift_deg_per_m + e));
+    }
+    for (f, (x, phi)) in rows.iter().enumerate() {
+        s.push_str(&format!(
+            "{f},{:.4},{x:.6},1.2,{phi:.6},0.1\n",
+            f as f64 / 20.0
+        ));
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+/// `omnitrack stats` on crafted runs: Table 4's intervals in the Markdown cells and as
+/// numbers in the JSON and CSV, Welch's test of the correction, and each run's drift
+/// standard error in `--per-run` and the JSON. Reference values from scipy 1.17.1
+/// (numpy 2), 5 runs per group trimmed 1 at each end (scipy's proportion 0.2):
+///
+/// ```text
+/// a = np.array([1, 2, 3, 4, 5.]); b = a / 10                       (drift rates)
+/// mstats.trimmed_mean_ci(a, limits=(0.2, 0.2), alpha=0.05)  -> [-0.20700799576494244, 6.207007995764942]
+/// r = stats.ttest_ind(a, b, equal_var=False, trim=0.2)
+/// r.pvalue -> 0.0791274526978689, r.df -> 2.03999600039996,
+/// r.confidence_interval(0.95) -> (-0.7651116324058349, 6.165111632405836)
+/// x = [4, 6, 8.] (kept final errors); v = np.var(x, ddof=1)
+/// (2*v/stats.chi2.ppf(0.975, 2), 2*v/stats.chi2.ppf(0.025, 2)) -> (1.0843401227272675, 157.99156082082885)
+/// ```
+///
+/// The per-run SE by hand: each 10-frame segment alternates +-0.03 deg (s^2 = 10 *
+/// 0.03^2 / 9, n_eff = 10 as the lag-1 correlation is negative), so the median's SE is
+/// sqrt(pi/2 * s^2 / 10) and the drift's sqrt(2) SE / 2 m = 0.03 sqrt(pi / 9) / 2.
+#[test]
+fn stats_reports_intervals_welch_and_per_run_se() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let (mut a, mut b) = (Vec::new(), Vec::new());
+    for k in 1..=5 {
+        write_noisy_run(&dir.join(format!("a{k}.csv")), k as f64, 0.03);
+        a.push(format!("\"a{k}.csv\""));
+        write_noisy_run(&dir.join(format!("b{k}.csv")), 0.1 * k as f64, 0.03);
+        b.push(format!("\"b{k}.csv\""));
+    }
+    let manifest = format!(
+        "[[group]]\ntrajectory_angle_deg = 45.0\ncorrection = false\nruns = [{}]\n\n[[group]]\ntrajectory_angle_deg = 45.0\ncorrection = true\nruns = [{}]\n",
+        a.join(", "),
+        b.join(", ")
+    );
+    std::fs::write(dir.join("runs.toml"), &manifest).unwrap();
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let (code, stdout, stderr) = omnitrack(&[
+        "stats",
+        "--runs",
+        &s(&dir.join("runs.toml")),
+        "--out",
+        &s(&dir.join("t4.md")),
+        "--json",
+        &s(&dir.join("t4.json")),
+        "--csv",
+        &s(&dir.join("t4.csv")),
+        "--per-run",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let close = |got: f64, want: f64| (got - want).abs() <= 1e-6 * want.abs().max(1.0);
+    // Markdown: δ ± t half-width, σ² [chi-square interval], Δδ ± Welch half-width, p.
+    let md = std::fs::read_to_string(dir.join("t4.md")).unwrap();
+    let row: Vec<&str> = md
+        .lines()
+        .find(|l| l.starts_with("| 45 |"))
+        .unwrap()
+        .trim_matches('|')
+        .split('|')
+        .map(str::trim)
+        .collect();
+    assert_eq!(row[1], "3.00 ± 3.21", "{md}");
+    assert_eq!(row[2], "0.30 ± 0.32", "{md}");
+    assert_eq!(row[3], "4.00 [1.08, 157.99]", "{md}");
+    assert_eq!(row[10], "2.70 ± 3.47", "{md}");
+    assert_eq!(row[11], "0.079", "{md}");
+    assert!(
+        md.contains("±: half-width of the 95 % confidence interval"),
+        "{md}"
+    );
+    assert!(stdout.contains(&md), "stdout repeats the table");
+
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("t4.json")).unwrap()).unwrap();
+    let g = &j["groups"][0];
+    let pair = |v: &serde_json::Value| [v[0].as_f64().unwrap(), v[1].as_f64().unwrap()];
+    let ci = pair(&g["drift_mean_ci95_deg_per_m"]);
+    assert!(
+        close(ci[0], -0.20700799576494244) && close(ci[1], 6.207007995764942),
+        "{ci:?}"
+    );
+    let v = pair(&g["final_err_var_ci95_deg2"]);
+    assert!(
+        close(v[0], 1.0843401227272675) && close(v[1], 157.99156082082885),
+        "{v:?}"
+    );
+    let boot = pair(&g["drift_mean_boot_ci95_deg_per_m"]);
+    assert!(
+        boot[0] >= 1.0 && boot[0] < 3.0 && boot[1] > 3.0 && boot[1] <= 5.0,
+        "{boot:?}"
+    );
+    assert_eq!(g["bootstrap_seed"], 14);
+    let c = &j["corrections"][0];
+    assert_eq!(c["trajectory_angle_deg"], 45.0);
+    assert!(close(c["drift_diff_deg_per_m"].as_f64().unwrap(), 2.7));
+    assert!(
+        close(c["p_value"].as_f64().unwrap(), 0.0791274526978689),
+        "{c}"
+    );
+    let dci = pair(&c["drift_diff_ci95_deg_per_m"]);
+    assert!(
+        close(dci[0], -0.7651116324058349) && close(dci[1], 6.165111632405836),
+        "{dci:?}"
+    );
+    let se_want = 0.03 * (std::f64::consts::PI / 9.0).sqrt() / 2.0;
+    for r in g["per_run"].as_array().unwrap() {
+        let se = r["drift_se_deg_per_m"].as_f64().unwrap();
+        assert!(close(se, se_want), "{se} vs {se_want}");
+    }
+    // CSV: the same bounds as numbers.
+    let csv = std::fs::read_to_string(dir.join("t4.csv")).unwrap();
+    let head: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let vals: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    let field = |n: &str| -> f64 {
+        vals[head.iter().position(|h| *h == n).unwrap()]
+            .parse()
+            .unwrap()
+    };
+    assert!(close(
+        field("no_correction_drift_mean_ci95_low_deg_per_m"),
+        -0.20700799576494244
+    ));
+    assert!(close(
+        field("with_correction_drift_mean_ci95_high_deg_per_m"),
+        0.6207007995764942
+    ));
+    assert!(close(field("p_value"), 0.0791274526978689));
+    // --per-run: every run's drift with its SE, kept or not.
+    let per_run: Vec<&str> = stdout.lines().filter(|l| l.contains(".csv |")).collect();
+    assert_eq!(per_run.len(), 10, "{stdout}");
+    assert!(
+        per_run[0].contains("a1.csv | no | 1.000 ± 0.009 |"),
+        "{}",
+        per_run[0]
+    );
+    assert!(
+        per_run[2].contains("a3.csv | yes | 3.000 ± 0.009 |"),
+        "{}",
+        per_run[2]
+    );
+}
