@@ -770,7 +770,7 @@ pub fn table4_csv(t: &Table4) -> String {
     // Writing to memory cannot fail; an error here would be a bug in the csv crate.
     w.write_record(&head).expect("CSV to memory");
     for r in &t.rows {
-        w.write_record(&csv_row(r)).expect("CSV to memory");
+        w.write_record(csv_row(r)).expect("CSV to memory");
     }
     String::from_utf8(w.into_inner().expect("CSV to memory")).expect("CSV of ASCII numbers")
 }
