@@ -840,6 +840,48 @@ mod tests {
         assert!((r.path_length_m - 0.010).abs() < 1e-12);
     }
 
+    #[test]
+    fn per_run_standard_errors_from_the_segments() {
+        // 10 resting frames at each end with x and phi alternating +-e and +-a (negative
+        // lag-1 correlation: n_eff = 10; medians unchanged), moving 10 mm per frame
+        // along x in between: L = 2 m, delta_final = 4 deg, drift 2 deg/m.
+        let (e, a) = (0.001, 0.02);
+        let alt = |i: usize, v: f64| if i % 2 == 0 { v } else { -v };
+        let mut rows: Vec<(f64, f64)> = (0..10).map(|i| (0.5 + alt(i, e), alt(i, a))).collect();
+        rows.extend((1..200).map(|k| (0.5 + 0.01 * k as f64, 0.02 * k as f64)));
+        rows.extend((0..10).map(|i| (2.5 + alt(i, e), 4.0 + alt(i, a))));
+        let run: Vec<PoseSample> = rows
+            .iter()
+            .enumerate()
+            .map(|(f, &(x, phi))| PoseSample {
+                frame: f as u64,
+                time_s: f as f64 / FPS,
+                x_p: x,
+                y_p: 1.0,
+                phi_deg: phi,
+                residual_mm: 0.0,
+            })
+            .collect();
+        let r = run_stats(&run, &EXP).unwrap();
+        assert_eq!((r.start_frames, r.end_frames), ([0, 9], [209, 218]));
+        assert!((r.path_length_m - 2.0).abs() < 1e-12 && (r.drift_deg_per_m - 2.0).abs() < 1e-12);
+        // Each segment: s^2 = 10 v^2 / 9, SE of the median sqrt(pi/2 s^2 / 10) = v sqrt(pi/18).
+        let k = (std::f64::consts::PI / 18.0).sqrt();
+        assert!((r.phi_start_se_deg.unwrap() - a * k).abs() < 1e-12);
+        assert!((r.phi_end_se_deg.unwrap() - a * k).abs() < 1e-12);
+        // Both segments move L along x: se_L = sqrt(2) e sqrt(pi/18).
+        let se_l = 2f64.sqrt() * e * k;
+        assert!((r.path_length_se_m.unwrap() - se_l).abs() < 1e-12);
+        // se_drift^2 = 2 (a k)^2 / L^2 + (drift / L)^2 se_L^2.
+        let want = (2.0 * (a * k).powi(2) / 4.0 + (2.0f64 / 2.0 * se_l).powi(2)).sqrt();
+        assert!((r.drift_se_deg_per_m.unwrap() - want).abs() < 1e-12);
+        // A one-frame segment has no scatter: no standard errors.
+        // (10 mm per frame: each segment is one frame.)
+        let r = run_stats(&line_run(0.0, 1.0, 0.3, 0.0, 1.0, 0), &EXP).unwrap();
+        assert_eq!(r.end_frames[0], r.end_frames[1]);
+        assert_eq!((r.phi_end_se_deg, r.drift_se_deg_per_m), (None, None));
+    }
+
     /// A run with only the figures the group statistics use set.
     fn fake(drift: f64, delta: f64, angle: f64) -> RunStats {
         RunStats {
