@@ -1587,6 +1587,26 @@ mod tests {
             parse_table4_json(&json, "t.json").unwrap(),
             table4_from_reports(&reps).unwrap()
         );
+        // A report written before the intervals existed still reads, intervals unknown.
+        let mut old: serde_json::Value = serde_json::from_str(&json).unwrap();
+        old.as_object_mut().unwrap().remove("corrections");
+        for g in old["groups"].as_array_mut().unwrap() {
+            for k in [
+                "drift_mean_ci95_deg_per_m",
+                "drift_mean_boot_ci95_deg_per_m",
+                "final_err_var_ci95_deg2",
+            ] {
+                g.as_object_mut().unwrap().remove(k);
+            }
+        }
+        let back = parse_table4_json(&old.to_string(), "old.json").unwrap();
+        let (nc, e) = (
+            back.rows[0].no_correction.unwrap(),
+            back.rows[0].correction_effect.unwrap(),
+        );
+        assert_eq!(nc.drift_mean_ci95_deg_per_m, None);
+        assert_eq!(nc.final_err_var_ci95_deg2, None);
+        assert_eq!((e.drift_diff_deg_per_m, e.p_value), (2.5, None));
         // The paper's printed table has no spreads: the difference alone, null test.
         let paper = groups_json(&GroupReport::from_table4(&paper_table4())).unwrap();
         let v: serde_json::Value = serde_json::from_str(&paper).unwrap();
