@@ -621,7 +621,7 @@ Student t with h − 1 degrees of freedom over the h kept runs, standard error s
 [a, b] after σ²: 95 % chi-square confidence interval of the variance over the kept runs \
 ((h − 1) s² / χ²(0.975, h − 1), (h − 1) s² / χ²(0.025, h − 1)). Δδ: δ without minus with correction \
 ± the half-width of its 95 % Welch–Satterthwaite interval; p: two-sided p-value of Welch's t-test of equal δ (Yuen's form for trimmed means). \
-n/a: fewer than 2 kept runs. Bootstrap intervals of δ are in table4.json and table4.csv.";
+n/a: not available (fewer than 2 kept runs, or not in the file read). Bootstrap intervals of δ are in table4.json and table4.csv.";
 
 /// Markdown Table 4 in the paper's layout: one row per trajectory angle, each quantity
 /// without and with correction side by side, then the improvement factor and the run
@@ -1004,7 +1004,7 @@ pub fn table4_latex(t: &Table4) -> String {
     }
     s.push_str("\\bottomrule\n\\end{tabular}\n");
     if measured {
-        s.push_str("\\par\\smallskip\\footnotesize $\\pm$: half-width of the 95\\,\\% confidence interval of the trimmed mean $\\delta$, $t_{0.975,h-1}\\,s_w\\sqrt{n}/h$ ($h$ of $n$ runs kept, $s_w$ the winsorized standard deviation; Tukey--McLaughlin). $[a, b]$ after $\\sigma^2$: 95\\,\\% $\\chi^2$ confidence interval of the variance. $\\Delta\\delta$: mean drift rate without minus with correction, $\\pm$ the half-width of its 95\\,\\% Welch--Satterthwaite interval; $p$: two-sided $p$-value of Welch's $t$-test (Yuen's form for trimmed means). n/a: fewer than 2 kept runs.\n");
+        s.push_str("\\par\\smallskip\\footnotesize $\\pm$: half-width of the 95\\,\\% confidence interval of the trimmed mean $\\delta$, $t_{0.975,h-1}\\,s_w\\sqrt{n}/h$ ($h$ of $n$ runs kept, $s_w$ the winsorized standard deviation; Tukey--McLaughlin). $[a, b]$ after $\\sigma^2$: 95\\,\\% $\\chi^2$ confidence interval of the variance. $\\Delta\\delta$: mean drift rate without minus with correction, $\\pm$ the half-width of its 95\\,\\% Welch--Satterthwaite interval; $p$: two-sided $p$-value of Welch's $t$-test (Yuen's form for trimmed means). n/a: not available (fewer than 2 kept runs, or not in the file read).\n");
     }
     s.push_str("\\end{table}\n");
     s
