@@ -846,7 +846,7 @@ mod tests {
         // lag-1 correlation: n_eff = 10; medians unchanged), moving 10 mm per frame
         // along x in between: L = 2 m, delta_final = 4 deg, drift 2 deg/m.
         let (e, a) = (0.001, 0.02);
-        let alt = |i: usize, v: f64| if i % 2 == 0 { v } else { -v };
+        let alt = |i: usize, v: f64| if i.is_multiple_of(2) { v } else { -v };
         let mut rows: Vec<(f64, f64)> = (0..10).map(|i| (0.5 + alt(i, e), alt(i, a))).collect();
         rows.extend((1..200).map(|k| (0.5 + 0.01 * k as f64, 0.02 * k as f64)));
         rows.extend((0..10).map(|i| (2.5 + alt(i, e), 4.0 + alt(i, a))));
