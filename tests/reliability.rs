@@ -269,12 +269,35 @@ fn a_damaged_run_is_named_in_the_summary_and_refused_under_strict() {
             .any(|p| p.as_str().unwrap().contains("announced")),
         "{cut}"
     );
-    // The second time the trajectory comes from the cache: the problem is still reported.
-    let (code, err, _) = stats(&m, &[]);
+    // The second time the trajectory comes from the cache: the problem is still reported,
+    // in the warnings and in the per-run table.
+    let out = w.path().join("table.md");
+    let (code, stdout, err) = omnitrack(&[
+        "stats",
+        "--runs",
+        m.to_str().unwrap(),
+        "--trim",
+        "0",
+        "--per-run",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     assert!(
         err.contains("cut.mkv") && err.contains("reading problems"),
         "{err}"
+    );
+    let row = stdout
+        .lines()
+        .find(|l| l.starts_with('|') && l.contains("cut.mkv"))
+        .unwrap_or_else(|| panic!("no per-run row of cut.mkv: {stdout}"));
+    assert!(row.contains("of 1.333 s announced"), "{row}");
+    assert!(
+        stdout
+            .lines()
+            .filter(|l| l.starts_with('|') && (l.contains("b.mp4") || l.contains("c.mp4")))
+            .all(|l| l.ends_with("| none |")),
+        "{stdout}"
     );
     // --strict: exit 2 naming the run, and the earlier tables are left as they were.
     let md = std::fs::read(w.path().join("table.md")).unwrap();

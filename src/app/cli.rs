@@ -945,6 +945,9 @@ pub struct StatsArgs {
     /// warnings and listed per run in the JSON report.
     #[arg(long)]
     pub strict: bool,
+    /// Also print every run's drift rate with its standard error (and whether it was kept).
+    #[arg(long)]
+    pub per_run: bool,
 }
 
 /// `v` as the value of `flag` if it is finite and within [min, max], else a one-line error.
@@ -1051,6 +1054,10 @@ pub fn run_stats(a: &StatsArgs) -> Result<Outcome> {
         )?;
     }
     print!("{md}");
+    if a.per_run {
+        println!();
+        print!("{}", crate::report::tables::per_run_markdown(&out.groups));
+    }
     println!("wrote {}", a.out.display());
     Ok(Outcome::Ok)
 }

@@ -49,12 +49,24 @@
 //!   each angle first taken within +-180 of the first kept run's so that angles near
 //!   +-180 average correctly.
 //!
+//! # Uncertainty
+//! - [`intervals`]: the 95 % Student t interval (Tukey–McLaughlin) and a seeded
+//!   bootstrap interval of the mean drift rate (a trimmed mean), the chi-square interval
+//!   of the final error's variance over the kept runs (all in [`GroupStats`]), and
+//!   Welch's test (Yuen's form) of two groups' mean drift.
+//! - Per run: standard errors of phi_start and phi_end (the segments' heading scatter,
+//!   corrected for lag-1 autocorrelation), of L, and so of the drift rate
+//!   ([`RunStats::drift_se_deg_per_m`]).
+//!
 //! May use `io` and `model` only: no image processing, so detection and calibration may
 //! use it (calibration takes its median).
+
+pub mod intervals;
 
 use crate::model::manifest::ExpectedMotion;
 use crate::model::trajectory::{unwrap_deg, wrap_deg, PoseSample};
 use anyhow::{bail, Result};
+use intervals::{Summary, Trimmed, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CONFIDENCE};
 use serde::{Deserialize, Serialize};
 
 /// P must move this far (m) from the first / final position to leave the segment.
@@ -86,6 +98,19 @@ Per group (same trajectory angle and correction setting):
   Final orientation error variance and standard deviation = variance (sample, n - 1, or
   n - ddof with --ddof) and its square root of delta_final over the kept runs.
   Obtained trajectory angle: mean and standard deviation over the kept runs.
+Uncertainty (95 % intervals; n runs, h kept):
+  delta: trimmed mean +- t(0.975, h - 1) s_w sqrt(n) / h, s_w the winsorized standard
+     deviation (the dropped runs set to the nearest kept drift rate; Tukey-McLaughlin);
+     also a bootstrap percentile interval (10 000 resamples of the n runs, each trimmed
+     alike, seed 14) in the JSON and CSV.
+  sigma^2: [(h - 1) s^2 / chi2(0.975, h - 1), (h - 1) s^2 / chi2(0.025, h - 1)] over the
+     kept runs (s^2 with h - 1 whatever --ddof).
+  Per trajectory angle: delta(no correction) - delta(with correction) with its
+     Welch-Satterthwaite interval and the two-sided p-value of Welch's t-test (Yuen's
+     form for trimmed means: d = (n - 1) s_w^2 / (h (h - 1)) per group).
+  Per run (--per-run, JSON drift_se_deg_per_m): the drift rate's standard error from
+     the heading scatter over the start and end segments and the path length's error.
+  Fewer than 2 kept runs: no interval (n/a, null).
 ";
 
 /// Statistics of one run; floor frame, metres, degrees.
@@ -125,6 +150,20 @@ pub struct RunStats {
     pub mean_speed_m_s: Option<f64>,
     /// Expected speed (m/s), when known.
     pub expected_speed_m_s: Option<f64>,
+    /// Standard error of phi_start (deg) from the heading's scatter over the start
+    /// segment; None for a segment of one frame.
+    #[serde(default)]
+    pub phi_start_se_deg: Option<f64>,
+    /// Standard error of phi_end (deg), likewise over the end segment.
+    #[serde(default)]
+    pub phi_end_se_deg: Option<f64>,
+    /// Standard error of the path length L (m) from the scatter of P over both segments.
+    #[serde(default)]
+    pub path_length_se_m: Option<f64>,
+    /// Standard error of this run's drift rate (deg/m) from the three above: how
+    /// precisely the stand measured it (not the run-to-run spread).
+    #[serde(default)]
+    pub drift_se_deg_per_m: Option<f64>,
 }
 
 /// Median of a non-empty slice (average of the two middle values for an even count);
@@ -181,6 +220,76 @@ fn resample(
     }
     nodes.push(end);
     nodes
+}
+
+/// Standard errors of one run's figures (see [`RunStats`]).
+struct RunSe {
+    phi_start_deg: Option<f64>,
+    phi_end_deg: Option<f64>,
+    path_length_m: Option<f64>,
+    drift_deg_per_m: Option<f64>,
+}
+
+/// Standard error of each coordinate's segment median (x, y, phi), by
+/// [`intervals::median_se`].
+fn segment_se(rows: &[(f64, f64, f64)]) -> Option<(f64, f64, f64)> {
+    let col = |f: fn(&(f64, f64, f64)) -> f64| -> Vec<f64> { rows.iter().map(f).collect() };
+    Some((
+        intervals::median_se(&col(|r| r.0))?,
+        intervals::median_se(&col(|r| r.1))?,
+        intervals::median_se(&col(|r| r.2))?,
+    ))
+}
+
+/// The standard errors of phi_start, phi_end, L and the drift rate from the start and
+/// end segments' rows and the resampled nodes (docs/conventions.md, section 5): L moves
+/// with the segment medians' errors along the first and last polyline steps, and
+/// `var(drift) = (se_start^2 + se_end^2) / L^2 + (drift / L)^2 se_L^2`.
+fn run_se(
+    start_rows: &[(f64, f64, f64)],
+    end_rows: &[(f64, f64, f64)],
+    nodes: &[(f64, f64, f64)],
+    path_length_m: f64,
+    drift_deg_per_m: f64,
+) -> RunSe {
+    let (ss, se) = (segment_se(start_rows), segment_se(end_rows));
+    let unit = |a: (f64, f64, f64), b: (f64, f64, f64)| {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let d = dx.hypot(dy);
+        if d > 0.0 {
+            (dx / d, dy / d)
+        } else {
+            (0.0, 0.0)
+        }
+    };
+    let k = nodes.len();
+    let path_length_se_m = match (ss, se) {
+        (Some(s), Some(e)) if k >= 2 => {
+            let (us, ue) = (unit(nodes[0], nodes[1]), unit(nodes[k - 2], nodes[k - 1]));
+            Some(
+                ((us.0 * s.0).powi(2)
+                    + (us.1 * s.1).powi(2)
+                    + (ue.0 * e.0).powi(2)
+                    + (ue.1 * e.1).powi(2))
+                .sqrt(),
+            )
+        }
+        _ => None,
+    };
+    let drift = match (ss, se, path_length_se_m) {
+        (Some(s), Some(e), Some(sl)) => Some(
+            ((s.2 * s.2 + e.2 * e.2) / path_length_m.powi(2)
+                + (drift_deg_per_m / path_length_m * sl).powi(2))
+            .sqrt(),
+        ),
+        _ => None,
+    };
+    RunSe {
+        phi_start_deg: ss.map(|s| s.2),
+        phi_end_deg: se.map(|e| e.2),
+        path_length_m: path_length_se_m,
+        drift_deg_per_m: drift,
+    }
 }
 
 /// Statistics of one run from its measured samples (in frame order) and the commanded
@@ -245,6 +354,14 @@ pub fn run_stats(samples: &[PoseSample], expected: &ExpectedMotion) -> Result<Ru
     let (dx, dy) = (end.0 - start.0, end.1 - start.1);
     let obtained_angle_deg = wrap_deg(dy.atan2(dx).to_degrees() - start.2);
     let duration_s = samples[m + 1].time_s - samples[k - 1].time_s;
+    let drift_deg_per_m = delta_final_deg / path_length_m;
+    let se = run_se(
+        &rows[..k],
+        &rows[m + 1..],
+        &nodes,
+        path_length_m,
+        drift_deg_per_m,
+    );
     Ok(RunStats {
         samples: n,
         start_frames: [samples[0].frame, samples[k - 1].frame],
@@ -255,7 +372,7 @@ pub fn run_stats(samples: &[PoseSample], expected: &ExpectedMotion) -> Result<Ru
         phi_end_deg: end.2,
         path_length_m,
         delta_final_deg,
-        drift_deg_per_m: delta_final_deg / path_length_m,
+        drift_deg_per_m,
         drift_slope_deg_per_m,
         obtained_angle_deg,
         expected_angle_deg: expected.trajectory_angle_deg,
@@ -263,6 +380,10 @@ pub fn run_stats(samples: &[PoseSample], expected: &ExpectedMotion) -> Result<Ru
         duration_s,
         mean_speed_m_s: (duration_s > 0.0).then(|| path_length_m / duration_s),
         expected_speed_m_s: expected.speed_m_s,
+        phi_start_se_deg: se.phi_start_deg,
+        phi_end_se_deg: se.phi_end_deg,
+        path_length_se_m: se.path_length_m,
+        drift_se_deg_per_m: se.drift_deg_per_m,
     })
 }
 
@@ -304,6 +425,38 @@ pub struct GroupStats {
     pub path_length_mean_m: f64,
     /// Mean of the kept runs' mean speeds (m/s), if all of them have one.
     pub mean_speed_m_s: Option<f64>,
+    /// Winsorized standard deviation of the drift rate over all the group's runs (n - 1;
+    /// the dropped runs set to the nearest kept drift rate), deg/m.
+    pub drift_winsor_std_deg_per_m: f64,
+    /// Standard error of the mean drift rate (the trimmed mean), Tukey–McLaughlin:
+    /// winsorized std * sqrt(runs) / kept (deg/m); None with fewer than 2 kept runs.
+    pub drift_mean_se_deg_per_m: Option<f64>,
+    /// 95 % Student t interval of the mean drift rate (kept - 1 degrees of freedom, the
+    /// standard error above), deg/m; None with fewer than 2 kept runs.
+    pub drift_mean_ci95_deg_per_m: Option<[f64; 2]>,
+    /// 95 % bootstrap percentile interval of the mean drift rate (deg/m): resamples of
+    /// all the group's runs, each trimmed as the group ([`BOOTSTRAP_RESAMPLES`]
+    /// resamples, seed [`BOOTSTRAP_SEED`]).
+    pub drift_mean_boot_ci95_deg_per_m: Option<[f64; 2]>,
+    /// 95 % chi-square interval of the variance of delta_final (deg^2).
+    pub final_err_var_ci95_deg2: Option<[f64; 2]>,
+    /// Seed of the bootstrap resampling.
+    pub bootstrap_seed: u64,
+    /// Number of bootstrap resamples.
+    pub bootstrap_resamples: usize,
+}
+
+impl GroupStats {
+    /// The trimmed sample of the group's drift rates (runs, kept, trimmed mean,
+    /// winsorized variance): the input of the t interval and of Welch's test.
+    pub fn drift_trimmed(&self) -> Trimmed {
+        Trimmed {
+            n: self.runs,
+            kept: self.kept,
+            mean: self.drift_mean_deg_per_m,
+            winsor_var: self.drift_winsor_std_deg_per_m.powi(2),
+        }
+    }
 }
 
 /// Mean and variance (n - ddof) of `v`; the caller guarantees `v.len() > ddof`.
@@ -346,7 +499,17 @@ pub fn group_stats(runs: &[RunStats], trim: usize, ddof: usize) -> Result<GroupS
     let pick = |f: &dyn Fn(&RunStats) -> f64| -> Vec<f64> {
         kept_indices.iter().map(|&i| f(&runs[i])).collect()
     };
-    let (drift_mean, drift_var) = mean_var(&pick(&|r| r.drift_deg_per_m), ddof);
+    let drifts = pick(&|r| r.drift_deg_per_m);
+    let (drift_mean, drift_var) = mean_var(&drifts, ddof);
+    let all_drifts: Vec<f64> = runs.iter().map(|r| r.drift_deg_per_m).collect();
+    let sorted: Vec<f64> = order.iter().map(|&i| all_drifts[i]).collect();
+    let trimmed = Trimmed {
+        n,
+        kept,
+        mean: drift_mean,
+        winsor_var: intervals::winsorized_var(&sorted, trim),
+    };
+    let err_summary = Summary::of(&pick(&|r| r.delta_final_deg));
     let (slope_mean, _) = mean_var(&pick(&|r| r.drift_slope_deg_per_m), ddof);
     let (err_mean, err_var) = mean_var(&pick(&|r| r.delta_final_deg), ddof);
     let (len_mean, _) = mean_var(&pick(&|r| r.path_length_m), ddof);
@@ -375,6 +538,19 @@ pub fn group_stats(runs: &[RunStats], trim: usize, ddof: usize) -> Result<GroupS
         obtained_angle_std_deg: angle_var.sqrt(),
         path_length_mean_m: len_mean,
         mean_speed_m_s: speeds.map(|s| s.iter().sum::<f64>() / s.len() as f64),
+        drift_winsor_std_deg_per_m: trimmed.winsor_var.sqrt(),
+        drift_mean_se_deg_per_m: trimmed.se_mean(),
+        drift_mean_ci95_deg_per_m: intervals::t_interval_trimmed_mean(&trimmed, CONFIDENCE),
+        drift_mean_boot_ci95_deg_per_m: intervals::bootstrap_trimmed_mean_interval(
+            &all_drifts,
+            trim,
+            BOOTSTRAP_RESAMPLES,
+            BOOTSTRAP_SEED,
+            CONFIDENCE,
+        ),
+        final_err_var_ci95_deg2: intervals::chi2_variance_interval(&err_summary, CONFIDENCE),
+        bootstrap_seed: BOOTSTRAP_SEED,
+        bootstrap_resamples: BOOTSTRAP_RESAMPLES,
     })
 }
 
@@ -664,6 +840,48 @@ mod tests {
         assert!((r.path_length_m - 0.010).abs() < 1e-12);
     }
 
+    #[test]
+    fn per_run_standard_errors_from_the_segments() {
+        // 10 resting frames at each end with x and phi alternating +-e and +-a (negative
+        // lag-1 correlation: n_eff = 10; medians unchanged), moving 10 mm per frame
+        // along x in between: L = 2 m, delta_final = 4 deg, drift 2 deg/m.
+        let (e, a) = (0.001, 0.02);
+        let alt = |i: usize, v: f64| if i.is_multiple_of(2) { v } else { -v };
+        let mut rows: Vec<(f64, f64)> = (0..10).map(|i| (0.5 + alt(i, e), alt(i, a))).collect();
+        rows.extend((1..200).map(|k| (0.5 + 0.01 * k as f64, 0.02 * k as f64)));
+        rows.extend((0..10).map(|i| (2.5 + alt(i, e), 4.0 + alt(i, a))));
+        let run: Vec<PoseSample> = rows
+            .iter()
+            .enumerate()
+            .map(|(f, &(x, phi))| PoseSample {
+                frame: f as u64,
+                time_s: f as f64 / FPS,
+                x_p: x,
+                y_p: 1.0,
+                phi_deg: phi,
+                residual_mm: 0.0,
+            })
+            .collect();
+        let r = run_stats(&run, &EXP).unwrap();
+        assert_eq!((r.start_frames, r.end_frames), ([0, 9], [209, 218]));
+        assert!((r.path_length_m - 2.0).abs() < 1e-12 && (r.drift_deg_per_m - 2.0).abs() < 1e-12);
+        // Each segment: s^2 = 10 v^2 / 9, SE of the median sqrt(pi/2 s^2 / 10) = v sqrt(pi/18).
+        let k = (std::f64::consts::PI / 18.0).sqrt();
+        assert!((r.phi_start_se_deg.unwrap() - a * k).abs() < 1e-12);
+        assert!((r.phi_end_se_deg.unwrap() - a * k).abs() < 1e-12);
+        // Both segments move L along x: se_L = sqrt(2) e sqrt(pi/18).
+        let se_l = 2f64.sqrt() * e * k;
+        assert!((r.path_length_se_m.unwrap() - se_l).abs() < 1e-12);
+        // se_drift^2 = 2 (a k)^2 / L^2 + (drift / L)^2 se_L^2.
+        let want = (2.0 * (a * k).powi(2) / 4.0 + (2.0f64 / 2.0 * se_l).powi(2)).sqrt();
+        assert!((r.drift_se_deg_per_m.unwrap() - want).abs() < 1e-12);
+        // A one-frame segment has no scatter: no standard errors.
+        // (10 mm per frame: each segment is one frame.)
+        let r = run_stats(&line_run(0.0, 1.0, 0.3, 0.0, 1.0, 0), &EXP).unwrap();
+        assert_eq!(r.end_frames[0], r.end_frames[1]);
+        assert_eq!((r.phi_end_se_deg, r.drift_se_deg_per_m), (None, None));
+    }
+
     /// A run with only the figures the group statistics use set.
     fn fake(drift: f64, delta: f64, angle: f64) -> RunStats {
         RunStats {
@@ -684,6 +902,10 @@ mod tests {
             duration_s: 20.0,
             mean_speed_m_s: Some(0.1),
             expected_speed_m_s: None,
+            phi_start_se_deg: None,
+            phi_end_se_deg: None,
+            path_length_se_m: None,
+            drift_se_deg_per_m: None,
         }
     }
 
