@@ -335,7 +335,11 @@ fn track_memory(
 ) -> Result<Option<(f64, usize, f64, f64)>> {
     #[cfg(unix)]
     {
-        let long = video.with_extension("x4.mp4");
+        let ext = video
+            .extension()
+            .map_or("mp4".into(), |e| e.to_string_lossy());
+        let long = video.with_extension(format!("x4.{ext}"));
+        let format = if ext == "mkv" { "matroska" } else { "mp4" };
         if !long.exists() {
             let tmp = crate::io::temp_path_for(&long)?;
             let out = Command::new("ffmpeg")
@@ -349,7 +353,7 @@ fn track_memory(
                     "-i",
                 ])
                 .arg(video)
-                .args(["-c", "copy", "-f", "mp4"])
+                .args(["-c", "copy", "-f", format])
                 .arg(tmp.path())
                 .output()
                 .context("cannot run ffmpeg")?;
@@ -437,9 +441,51 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         truth: &truth,
     };
     let figures = measure_track(o, &run)?;
-    let s = track_report(o, &figures)?;
+    let mut s = track_report(o, &figures, "H.264")?;
+    // The same run as a UVC camera records it: Motion JPEG, 4:2:2, in Matroska.
+    let mjpeg = video.with_extension("mjpeg.mkv");
+    if !mjpeg.exists() {
+        to_mjpeg(&video, &mjpeg)?;
+    }
+    let frame_kib = std::fs::metadata(&mjpeg)?.len() as f64 / 1024.0 / o.count as f64;
+    let figures = measure_track(
+        o,
+        &TrackRun {
+            video: &mjpeg,
+            ..run
+        },
+    )?;
+    s.push('\n');
+    s += &track_report(
+        o,
+        &figures,
+        &format!("Motion-JPEG 4:2:2 (MKV, {frame_kib:.0} KiB a frame)"),
+    )?;
     crate::io::write_atomic(&o.out.join("bench-track.md"), s.as_bytes())?;
     Ok(s)
+}
+
+/// Re-encodes `video` as a UVC camera's recording: Motion JPEG, 4:2:2 full-range luma,
+/// quality 2 (about what such cameras give), in Matroska.
+fn to_mjpeg(video: &Path, out: &Path) -> Result<()> {
+    let tmp = crate::io::temp_path_for(out)?;
+    let r = Command::new("ffmpeg")
+        .args(["-hide_banner", "-loglevel", "error", "-y", "-i"])
+        .arg(video)
+        .args([
+            "-c:v", "mjpeg", "-q:v", "2", "-pix_fmt", "yuvj422p", "-f", "matroska",
+        ])
+        .arg(tmp.path())
+        .output()
+        .context("cannot run ffmpeg")?;
+    if !r.status.success() {
+        bail!(
+            "ffmpeg could not write {}: {}",
+            out.display(),
+            String::from_utf8_lossy(&r.stderr).trim()
+        );
+    }
+    tmp.commit()
 }
 
 /// The true poses (x_p, y_p, phi) of the benchmark's run at its first `count` frames
@@ -501,6 +547,7 @@ fn render_run_video(
 }
 
 /// The run video of the tracking benchmark and what it is tracked and scored with.
+#[derive(Clone, Copy)]
 struct TrackRun<'a> {
     /// The run video.
     video: &'a Path,
@@ -616,7 +663,7 @@ fn measure_track(o: &BenchOptions, run: &TrackRun) -> Result<TrackFigures> {
 }
 
 /// The tracking benchmark's report (Markdown table, ratios, memory) from its figures.
-fn track_report(o: &BenchOptions, f: &TrackFigures) -> Result<String> {
+fn track_report(o: &BenchOptions, f: &TrackFigures, codec: &str) -> Result<String> {
     let frames = f.frames;
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let dec_fps = frames as f64 / f.decode_s;
@@ -629,9 +676,10 @@ fn track_report(o: &BenchOptions, f: &TrackFigures) -> Result<String> {
     use std::fmt::Write;
     writeln!(
         s,
-        "tracking a {frames}-frame {}x{} 30 fps H.264 run video ({cores} cores)",
+        "tracking a {frames}-frame {}x{} 30 fps {codec} run video ({cores} cores)",
         o.resolution.0, o.resolution.1
     )?;
+    writeln!(s)?;
     writeln!(
         s,
         "| contender | frames/s | measured frames | P error RMS (mm) | phi error RMS (deg) |"
@@ -666,20 +714,23 @@ fn track_report(o: &BenchOptions, f: &TrackFigures) -> Result<String> {
         f.py_acc.0,
         f.py_acc.1
     )?;
+    let (t_dec, t_ff, t_py) = if codec.starts_with("H.264") {
+        (1.25, 0.85, 3.0)
+    } else {
+        (6.0, 1.0, 8.0)
+    };
     writeln!(
         s,
-        "track / decode-only: {:.2}x (target >= 0.9x); track / Python: {:.2}x (target >= 3x)",
+        "track / OpenCV decode-only: {:.2}x (target >= {t_dec}x); track / FFmpeg decoding alone: {:.2}x (target >= {t_ff}x); track / Python: {:.2}x (target >= {t_py}x)",
         ours_fps / dec_fps,
+        ours_fps / ceiling_fps,
         ours_fps / py_fps
     )?;
     writeln!(
         s,
-        "decoder ceiling / Python: {:.2}x: no tracker that decodes every frame can beat the Python loop by more here; \
-         one decoding thread needs {:.1} ms of CPU per frame, {:.1} ms per frame on {cores} cores at best (3x the loop needs {:.1} ms)",
-        ceiling_fps / py_fps,
+        "one libavcodec decoding thread needs {:.1} ms of CPU per frame ({:.1} ms per frame on {cores} cores at best)",
         1e3 / ceiling_1_fps,
         1e3 / ceiling_1_fps / cores as f64,
-        1e3 / (3.0 * py_fps)
     )?;
     if let Some((short_mib, long_frames, long_mib, long_fps)) = f.memory {
         writeln!(

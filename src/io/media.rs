@@ -73,7 +73,12 @@ pub fn read_gray(path: &Path) -> Result<Mat> {
         .extension()
         .map(|e| e.to_string_lossy().to_lowercase())
         .unwrap_or_default();
-    if matches!(ext.as_str(), "png" | "jpg" | "jpeg") {
+    if matches!(ext.as_str(), "jpg" | "jpeg") {
+        // libjpeg-turbo straight to the luma plane: no colour decoding at all.
+        let (_w, h, px) = crate::io::jpeg::read_gray_file(path)?;
+        return Ok(Mat::from_slice(&px)?.reshape(1, h as i32)?.try_clone()?);
+    }
+    if ext == "png" {
         let img = image::open(path)
             .map_err(|e| anyhow!("{}: cannot read as an image: {e}", path.display()))?;
         let g = img.into_luma8();

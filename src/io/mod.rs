@@ -10,6 +10,7 @@
 //! loading, media input in [`media`], video decoding through FFmpeg in [`video`], progress
 //! bars in [`progress`]); uses nothing of the crate.
 
+pub mod jpeg;
 pub mod media;
 pub mod outputs;
 pub mod progress;

@@ -89,6 +89,7 @@ pub struct VideoReader {
     announced: usize,
     estimated: usize,
     duration_s: f64,
+    mjpeg: bool,
     width: usize,
     height: usize,
     packet: ffmpeg::Packet,
@@ -220,6 +221,7 @@ impl VideoReader {
             announced,
             estimated,
             duration_s,
+            mjpeg: codec_id == ffmpeg::codec::Id::MJPEG,
             width,
             height,
             packet: ffmpeg::Packet::empty(),
@@ -275,6 +277,62 @@ impl VideoReader {
     /// The file.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Whether the video stream is Motion JPEG: every packet is a whole JPEG image, which
+    /// [`VideoReader::next_packet`] hands out undecoded (for [`crate::io::jpeg`]).
+    pub fn is_mjpeg(&self) -> bool {
+        self.mjpeg
+    }
+
+    /// The next packet of the video stream, undecoded, copied into `data` (reused);
+    /// returns its index among the packets read and its time stamp (s: the presentation
+    /// time stamp, else the decoding one), or `None` at the end of the stream. Read
+    /// errors are counted as decoding errors; too many in a row end the stream with a
+    /// stop reason, as for [`VideoReader::next_frame`].
+    pub fn next_packet(&mut self, data: &mut Vec<u8>) -> Result<Option<(usize, Option<f64>)>> {
+        loop {
+            if self.state == State::Done {
+                return Ok(None);
+            }
+            match self.packet.read(&mut self.input) {
+                Ok(()) => {
+                    self.read_errors = 0;
+                    if self.packet.stream() != self.stream {
+                        self.unref_packet();
+                        continue;
+                    }
+                }
+                Err(ffmpeg::Error::Eof) => {
+                    self.state = State::Done;
+                    return Ok(None);
+                }
+                Err(e) => {
+                    self.read_errors += 1;
+                    self.count_error();
+                    if self.read_errors >= MAX_READ_ERRORS {
+                        self.stop_reason = Some(format!("the container cannot be read: {e}"));
+                        self.state = State::Done;
+                    }
+                    continue;
+                }
+            }
+            data.clear();
+            data.extend_from_slice(self.packet.data().unwrap_or(&[]));
+            let ts = self.packet.pts().or_else(|| self.packet.dts());
+            let pts_s = ts
+                .filter(|_| self.time_base > 0.0)
+                .map(|t| t as f64 * self.time_base);
+            self.unref_packet();
+            let index = self.decoded;
+            self.decoded += 1;
+            return Ok(Some((index, pts_s)));
+        }
+    }
+
+    /// Counts a frame that failed to decode outside the reader (a JPEG packet).
+    pub fn count_decode_error(&mut self) {
+        self.count_error();
     }
 
     /// Decodes the next frame; `None` at the end of the stream. Its luma plane is

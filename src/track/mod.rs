@@ -3,6 +3,7 @@
 //! (decoding thread, jump gate, gaps, report) ([`run`]). May use `io`, `model`, `detect`
 //! and `calib`.
 
+pub mod jpeg_frame;
 pub mod plane;
 pub mod run;
 pub mod tracker;

@@ -149,6 +149,8 @@ impl Drop for SingleThreadedOpenCv {
 enum Pixels {
     Luma(Vec<u8>),
     Image(Mat),
+    /// A Motion-JPEG frame, still encoded (decoded by the tracker as far as it needs).
+    Jpeg(Vec<u8>),
 }
 
 /// One frame for the tracker.
@@ -248,6 +250,7 @@ pub fn track(
         std::thread::spawn(move || decode_loop(src, opened, tx, ret_rx, max_frames, size));
     let bar = crate::io::progress::bar(probe.progress_len as u64, "tracking", opts.progress);
     let mut run = RunSamples::new(expected);
+    let mut jpeg = JpegState::default();
     run.announced_duration_s = probe.duration_s;
     let (w, h) = (camera.width as i32, camera.height as i32);
     for msg in rx {
@@ -274,6 +277,16 @@ pub fn track(
                         let mat = Mat::new_rows_cols_with_data(h, w, buf.as_slice())?;
                         tracker.process(&mat)
                     }
+                    Pixels::Jpeg(data) => match jpeg.process(&mut tracker, data, (w, h)) {
+                        Ok(m) => Ok(m),
+                        Err(JpegOutcome::Damaged) => {
+                            run.damaged.push(idx as u64);
+                            run.jpeg_errors += 1;
+                            let _ = ret_tx.send(f.pixels);
+                            continue;
+                        }
+                        Err(JpegOutcome::Failed(e)) => Err(e),
+                    },
                 }
                 .with_context(|| format!("{}: frame {idx}", source.name()))?;
                 let _ = ret_tx.send(f.pixels);
@@ -297,6 +310,7 @@ pub fn track(
         .join()
         .map_err(|_| anyhow!("the decoding thread panicked"))?;
     run.period_s = clock.period;
+    run.decode_errors += run.jpeg_errors;
     run.check_measured(source, robot, &tracker)?;
     let mut report = run.report(
         source,
@@ -395,6 +409,47 @@ impl std::fmt::Display for NeverMeasured {
 
 impl std::error::Error for NeverMeasured {}
 
+/// The Motion-JPEG decoder of a run and its scratch buffer (created on the first frame).
+#[derive(Default)]
+struct JpegState {
+    decoder: Option<crate::io::jpeg::JpegDecoder>,
+    scratch: Vec<u8>,
+}
+
+/// Why a Motion-JPEG frame gave no measurement and no error of the tracker's.
+enum JpegOutcome {
+    /// The frame did not decode (damaged): not measured, counted.
+    Damaged,
+    /// Any other failure.
+    Failed(anyhow::Error),
+}
+
+impl JpegState {
+    /// Tracks one encoded frame, decoding only what the tracker asks for.
+    fn process(
+        &mut self,
+        tracker: &mut Tracker,
+        data: &[u8],
+        size: (i32, i32),
+    ) -> std::result::Result<Option<Measurement>, JpegOutcome> {
+        if self.decoder.is_none() {
+            self.decoder = Some(crate::io::jpeg::JpegDecoder::new().map_err(JpegOutcome::Failed)?);
+        }
+        let mut frame = crate::track::jpeg_frame::JpegFrame {
+            data,
+            size,
+            decoder: self.decoder.as_mut().expect("created above"),
+            scratch: &mut self.scratch,
+            failed: false,
+        };
+        match tracker.process_frame(&mut frame) {
+            Ok(m) => Ok(m),
+            Err(_) if frame.failed => Err(JpegOutcome::Damaged),
+            Err(e) => Err(JpegOutcome::Failed(e)),
+        }
+    }
+}
+
 /// What a run gathered from its frames: the accepted samples, the flagged jumps, and how
 /// decoding ended.
 struct RunSamples {
@@ -414,6 +469,8 @@ struct RunSamples {
     damaged: Vec<u64>,
     /// Decoding errors the reader counted.
     decode_errors: usize,
+    /// Motion-JPEG frames that failed to decode in the tracker.
+    jpeg_errors: usize,
     /// Time of the last frame received (s).
     last_time_s: f64,
     /// The duration the container states (s; 0 when unknown).
@@ -434,6 +491,7 @@ impl RunSamples {
             read: 0,
             end_error: None,
             damaged: Vec::new(),
+            jpeg_errors: 0,
             last_time_s: 0.0,
             announced_duration_s: 0.0,
             period_s: None,
@@ -772,6 +830,9 @@ fn send_decoded(
     if let Some(e) = wrong_dims((w as i32, h as i32), size, name) {
         return Ok(Some(e));
     }
+    if r.is_mjpeg() {
+        return send_packets(r, tx, ret, max_frames, read, errors);
+    }
     loop {
         if max_frames.is_some_and(|n| *read >= n) {
             return Ok(None);
@@ -812,6 +873,42 @@ fn open_device(i: i32) -> Result<videoio::VideoCapture> {
         Ok(c)
     } else {
         Err(anyhow!("camera device {i} cannot be opened"))
+    }
+}
+
+/// Sends the packets of a Motion-JPEG video (at most `max_frames`) undecoded, in buffers
+/// the tracker returned; the tracker decodes them.
+fn send_packets(
+    mut r: VideoReader,
+    tx: &mpsc::SyncSender<Msg>,
+    ret: &mpsc::Receiver<Pixels>,
+    max_frames: Option<usize>,
+    read: &mut usize,
+    errors: &mut usize,
+) -> Result<Option<String>, HungUp> {
+    loop {
+        if max_frames.is_some_and(|n| *read >= n) {
+            return Ok(None);
+        }
+        let mut buf = match ret.try_recv() {
+            Ok(Pixels::Jpeg(b)) => b,
+            _ => Vec::with_capacity(1 << 20),
+        };
+        let next = r.next_packet(&mut buf);
+        *errors = r.decode_errors();
+        let (_, pts_s) = match next {
+            Ok(Some(p)) => p,
+            Ok(None) => return Ok(r.stop_reason().map(str::to_string)),
+            Err(e) => return Ok(Some(format!("{e:#}"))),
+        };
+        let f = FrameMsg {
+            idx: *read,
+            pts_s,
+            damaged: false,
+            pixels: Pixels::Jpeg(buf),
+        };
+        tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
+        *read += 1;
     }
 }
 

@@ -164,7 +164,13 @@ impl Tracker {
         &mut self,
         frame: &(impl MatTraitConst + opencv::core::ToInputArray),
     ) -> Result<Option<Measurement>> {
-        let (w, h) = (frame.cols(), frame.rows());
+        self.process_frame(&mut MatFrame(frame))
+    }
+
+    /// Processes one frame that gives its grey pixels on request: the region around the
+    /// predicted position first, the whole frame only when the marker is not found there.
+    pub fn process_frame(&mut self, frame: &mut impl GrayFrame) -> Result<Option<Measurement>> {
+        let (w, h) = frame.size();
         let mut found: Option<DetectedMarker> = None;
         if let (Some(c), true) = (self.last, self.roi_side > 0) {
             let (px, py) = (c.0 + self.velocity_px.0, c.1 + self.velocity_px.1);
@@ -172,14 +178,13 @@ impl Tracker {
             let x = ((px as i32) - side / 2).clamp(0, w - side);
             let y = ((py as i32) - side / 2).clamp(0, h - side);
             let rect = Rect::new(x, y, side, side);
-            let roi = Mat::roi(frame, rect)?;
-            to_gray(&roi, &mut self.gray_roi)?;
+            frame.gray_roi(rect, &mut self.gray_roi)?;
             found = self.find(true, (x, y))?;
         }
         let mut untrusted = found.is_none() && self.robot_untrusted();
         if found.is_none() {
             self.full_searches += 1;
-            to_gray(frame, &mut self.gray_full)?;
+            frame.gray_full(&mut self.gray_full)?;
             found = self.find(false, (0, 0))?;
             untrusted |= found.is_none() && self.robot_untrusted();
         }
@@ -247,6 +252,34 @@ impl Tracker {
             }
         }
         Ok(hit)
+    }
+}
+
+/// A frame as the tracker reads it: its size, and the grey pixels of a rectangle or of the
+/// whole frame, produced on request (an encoded frame decodes only what is asked for).
+pub trait GrayFrame {
+    /// Width and height (px).
+    fn size(&self) -> (i32, i32);
+    /// The grey pixels of `rect` (inside the frame) into `dst`.
+    fn gray_roi(&mut self, rect: Rect, dst: &mut Mat) -> Result<()>;
+    /// The whole frame's grey pixels into `dst`.
+    fn gray_full(&mut self, dst: &mut Mat) -> Result<()>;
+}
+
+/// A decoded frame in memory (BGR or grey).
+struct MatFrame<'a, M>(&'a M);
+
+impl<M: MatTraitConst + opencv::core::ToInputArray> GrayFrame for MatFrame<'_, M> {
+    fn size(&self) -> (i32, i32) {
+        (self.0.cols(), self.0.rows())
+    }
+
+    fn gray_roi(&mut self, rect: Rect, dst: &mut Mat) -> Result<()> {
+        to_gray(&Mat::roi(self.0, rect)?, dst)
+    }
+
+    fn gray_full(&mut self, dst: &mut Mat) -> Result<()> {
+        to_gray(self.0, dst)
     }
 }
 

@@ -1,0 +1,313 @@
+//! JPEG decoding through libjpeg-turbo (TurboJPEG 3, built with its SIMD code): straight to
+//! grey (the luma component only: no chroma upsampling, no colour conversion), optionally
+//! only a rectangle of the image (TurboJPEG's cropping: rows above it are entropy-decoded
+//! but not transformed, rows below it not read at all; columns outside it not transformed)
+//! and optionally at a reduced scale (1/2 to 1/8, in the DCT).
+//!
+//! Used for MJPEG video frames (each packet is a JPEG image) and for JPEG photos. A
+//! warning from the library (a damaged or truncated image that decoded partly) is an
+//! error here: such pixels are never measured.
+
+use anyhow::{anyhow, bail, Result};
+use turbojpeg::raw;
+
+/// A rectangle of an image (pixels).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct PixelRect {
+    /// Left column.
+    pub x: usize,
+    /// Top row.
+    pub y: usize,
+    /// Columns.
+    pub width: usize,
+    /// Rows.
+    pub height: usize,
+}
+
+/// A JPEG image's size and the horizontal block size a crop must start on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct JpegHeader {
+    /// Width (px).
+    pub width: usize,
+    /// Height (px).
+    pub height: usize,
+    /// Width of the image's MCU (8 or 16 px): a cropped decode starts on a multiple of it.
+    pub mcu_width: usize,
+}
+
+/// A TurboJPEG decompressor (one per thread).
+pub struct JpegDecoder {
+    handle: raw::tjhandle,
+}
+
+// SAFETY: a TurboJPEG handle may move between threads; it is used by one at a time (&mut).
+unsafe impl Send for JpegDecoder {}
+
+impl Drop for JpegDecoder {
+    fn drop(&mut self) {
+        // SAFETY: the handle came from tj3Init and is destroyed once.
+        unsafe { raw::tj3Destroy(self.handle) }
+    }
+}
+
+impl JpegDecoder {
+    /// A new decompressor.
+    pub fn new() -> Result<JpegDecoder> {
+        // SAFETY: plain constructor call.
+        let handle = unsafe { raw::tj3Init(raw::TJINIT_TJINIT_DECOMPRESS as libc::c_int) };
+        if handle.is_null() {
+            bail!("cannot create a libjpeg-turbo decompressor");
+        }
+        let d = JpegDecoder { handle };
+        // Stop on warnings (corrupt data): a partly decoded image is an error.
+        // SAFETY: valid handle, documented parameter.
+        unsafe { raw::tj3Set(d.handle, raw::TJPARAM_TJPARAM_STOPONWARNING as i32, 1) };
+        Ok(d)
+    }
+
+    fn error(&self) -> anyhow::Error {
+        // SAFETY: the handle is valid; the string is owned by the handle and copied here.
+        let msg = unsafe { std::ffi::CStr::from_ptr(raw::tj3GetErrorStr(self.handle)) };
+        anyhow!("JPEG: {}", msg.to_string_lossy())
+    }
+
+    /// Reads the header of `data`.
+    pub fn header(&mut self, data: &[u8]) -> Result<JpegHeader> {
+        // SAFETY: data is a valid slice for the call.
+        let r = unsafe { raw::tj3DecompressHeader(self.handle, data.as_ptr(), data.len() as _) };
+        if r != 0 {
+            return Err(self.error());
+        }
+        // SAFETY: valid handle; read-only parameters set by the header call.
+        let get = |p: raw::TJPARAM| unsafe { raw::tj3Get(self.handle, p as i32) };
+        let (w, h) = (
+            get(raw::TJPARAM_TJPARAM_JPEGWIDTH),
+            get(raw::TJPARAM_TJPARAM_JPEGHEIGHT),
+        );
+        if w <= 0 || h <= 0 {
+            bail!("JPEG: no image size in the header");
+        }
+        let subsamp = get(raw::TJPARAM_TJPARAM_SUBSAMP);
+        // 4:2:2 and 4:2:0 (and 4:1:1) have 16 or 32 px wide MCUs; 4:4:4, 4:4:0 and grey 8.
+        let mcu_width = match subsamp as raw::TJSAMP {
+            raw::TJSAMP_TJSAMP_422 | raw::TJSAMP_TJSAMP_420 => 16,
+            raw::TJSAMP_TJSAMP_411 | raw::TJSAMP_TJSAMP_441 => 32,
+            _ => 8,
+        };
+        Ok(JpegHeader {
+            width: w as usize,
+            height: h as usize,
+            mcu_width,
+        })
+    }
+
+    /// Decodes the luma of `data` into `out` (rows of `rect.width` bytes, no padding; `out`
+    /// is resized and reused) at 1/`scale_denom` of its size (1, 2, 4 or 8), or only the
+    /// rectangle `crop` at full scale. Returns the rectangle decoded, in the full-scale
+    /// image's pixels for a crop (its left edge moved down to a multiple of the MCU width),
+    /// in scaled pixels otherwise.
+    pub fn decode_gray(
+        &mut self,
+        data: &[u8],
+        scale_denom: usize,
+        crop: Option<PixelRect>,
+        out: &mut Vec<u8>,
+    ) -> Result<PixelRect> {
+        let region = self.prepare(data, scale_denom, crop)?;
+        out.resize(region.width * region.height, 0);
+        self.decompress(data, out, region.width)?;
+        Ok(region)
+    }
+
+    /// Like [`JpegDecoder::decode_gray`] of the whole image at full scale, into `out`
+    /// (exactly width x height bytes, rows `width` apart), e.g. an OpenCV matrix's buffer.
+    pub fn decode_gray_full_into(&mut self, data: &[u8], out: &mut [u8]) -> Result<PixelRect> {
+        let region = self.prepare(data, 1, None)?;
+        if out.len() != region.width * region.height {
+            bail!(
+                "JPEG: a {}x{} image for a buffer of {} bytes",
+                region.width,
+                region.height,
+                out.len()
+            );
+        }
+        self.decompress(data, out, region.width)?;
+        Ok(region)
+    }
+
+    /// Reads the header and sets the scale and crop; returns the rectangle to decode.
+    fn prepare(
+        &mut self,
+        data: &[u8],
+        scale_denom: usize,
+        crop: Option<PixelRect>,
+    ) -> Result<PixelRect> {
+        let hdr = self.header(data)?;
+        if !matches!(scale_denom, 1 | 2 | 4 | 8) || (crop.is_some() && scale_denom != 1) {
+            bail!("JPEG: scale 1/{scale_denom} with a crop {crop:?} is not supported");
+        }
+        let sf = raw::tjscalingfactor {
+            num: 1,
+            denom: scale_denom as i32,
+        };
+        // SAFETY: valid handle and scaling factor.
+        if unsafe { raw::tj3SetScalingFactor(self.handle, sf) } != 0 {
+            return Err(self.error());
+        }
+        let scaled = |d: usize| d.div_ceil(scale_denom);
+        let region = match crop {
+            Some(c) => clamp_crop(c, &hdr)?,
+            None => PixelRect {
+                x: 0,
+                y: 0,
+                width: scaled(hdr.width),
+                height: scaled(hdr.height),
+            },
+        };
+        let tjr = match crop {
+            Some(_) => raw::tjregion {
+                x: region.x as i32,
+                y: region.y as i32,
+                w: region.width as i32,
+                h: region.height as i32,
+            },
+            None => raw::tjregion {
+                x: 0,
+                y: 0,
+                w: 0,
+                h: 0,
+            },
+        };
+        // SAFETY: valid handle; the region was checked against the header.
+        if unsafe { raw::tj3SetCroppingRegion(self.handle, tjr) } != 0 {
+            return Err(self.error());
+        }
+        Ok(region)
+    }
+
+    /// Decompresses into `out` (rows of `pitch` bytes) as set up by `prepare`.
+    fn decompress(&mut self, data: &[u8], out: &mut [u8], pitch: usize) -> Result<()> {
+        // SAFETY: `out` holds the prepared region's width * height bytes, pitch = width.
+        let r = unsafe {
+            raw::tj3Decompress8(
+                self.handle,
+                data.as_ptr(),
+                data.len() as _,
+                out.as_mut_ptr(),
+                pitch as i32,
+                raw::TJPF_TJPF_GRAY as i32,
+            )
+        };
+        if r != 0 {
+            return Err(self.error());
+        }
+        Ok(())
+    }
+}
+
+/// The crop inside the image, its left edge moved down to a multiple of the MCU width.
+fn clamp_crop(c: PixelRect, hdr: &JpegHeader) -> Result<PixelRect> {
+    let x0 = (c.x.min(hdr.width.saturating_sub(1)) / hdr.mcu_width) * hdr.mcu_width;
+    let x1 = (c.x + c.width).min(hdr.width);
+    let y0 = c.y.min(hdr.height);
+    let y1 = (c.y + c.height).min(hdr.height);
+    if x1 <= x0 || y1 <= y0 {
+        bail!(
+            "JPEG: crop {c:?} lies outside the {}x{} image",
+            hdr.width,
+            hdr.height
+        );
+    }
+    Ok(PixelRect {
+        x: x0,
+        y: y0,
+        width: x1 - x0,
+        height: y1 - y0,
+    })
+}
+
+/// Decodes a JPEG file's luma at full size: (width, height, pixels).
+pub fn read_gray_file(path: &std::path::Path) -> Result<(usize, usize, Vec<u8>)> {
+    let data = std::fs::read(path).map_err(|e| anyhow!("{}: cannot read: {e}", path.display()))?;
+    let mut d = JpegDecoder::new()?;
+    let mut out = Vec::new();
+    let r = d
+        .decode_gray(&data, 1, None, &mut out)
+        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
+    Ok((r.width, r.height, out))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 4:2:2 colour JPEG of a known luma pattern, written by the image crate's encoder...
+    /// the image crate writes 4:2:0; the check below needs only that the luma matches.
+    fn test_jpeg(w: u32, h: u32) -> (Vec<u8>, Vec<u8>) {
+        let mut rgb = image::RgbImage::new(w, h);
+        let mut luma = Vec::with_capacity((w * h) as usize);
+        for y in 0..h {
+            for x in 0..w {
+                let v = (((x / 16 + y / 16) % 2) * 200 + 28) as u8;
+                rgb.put_pixel(x, y, image::Rgb([v, v, v]));
+                luma.push(v);
+            }
+        }
+        let mut bytes = Vec::new();
+        let enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 95);
+        image::DynamicImage::ImageRgb8(rgb)
+            .write_with_encoder(enc)
+            .unwrap();
+        (bytes, luma)
+    }
+
+    fn mean_abs(a: &[u8], b: &[u8]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (*x as f64 - *y as f64).abs())
+            .sum::<f64>()
+            / a.len() as f64
+    }
+
+    #[test]
+    fn grey_full_cropped_and_scaled_agree_with_the_image() {
+        let (jpeg, luma) = test_jpeg(320, 240);
+        let mut d = JpegDecoder::new().unwrap();
+        let hdr = d.header(&jpeg).unwrap();
+        assert_eq!((hdr.width, hdr.height), (320, 240));
+        let mut out = Vec::new();
+        let full = d.decode_gray(&jpeg, 1, None, &mut out).unwrap();
+        assert_eq!((full.width, full.height), (320, 240));
+        assert!(mean_abs(&out, &luma) < 3.0, "{}", mean_abs(&out, &luma));
+        let whole = out.clone();
+        // A crop: the same pixels as the full decode, from an MCU-aligned left edge.
+        let want = PixelRect {
+            x: 37,
+            y: 51,
+            width: 90,
+            height: 70,
+        };
+        let r = d.decode_gray(&jpeg, 1, Some(want), &mut out).unwrap();
+        assert_eq!(r.x % hdr.mcu_width, 0);
+        assert!(r.x <= want.x && r.x + r.width >= want.x + want.width);
+        assert_eq!((r.y, r.height), (51, 70));
+        for row in 0..r.height {
+            let a = &out[row * r.width..(row + 1) * r.width];
+            let s = (r.y + row) * 320 + r.x;
+            assert_eq!(a, &whole[s..s + r.width], "row {row}");
+        }
+        // 1/4 scale.
+        let q = d.decode_gray(&jpeg, 4, None, &mut out).unwrap();
+        assert_eq!((q.width, q.height), (80, 60));
+    }
+
+    #[test]
+    fn damaged_data_is_an_error() {
+        let (mut jpeg, _) = test_jpeg(320, 240);
+        let mut d = JpegDecoder::new().unwrap();
+        let mut out = Vec::new();
+        jpeg.truncate(jpeg.len() / 2);
+        assert!(d.decode_gray(&jpeg, 1, None, &mut out).is_err());
+        assert!(d.decode_gray(b"not a jpeg", 1, None, &mut out).is_err());
+    }
+}
