@@ -195,7 +195,7 @@ impl JpegDecoder {
                 data.len() as _,
                 out.as_mut_ptr(),
                 pitch as i32,
-                raw::TJPF_TJPF_GRAY as i32,
+                raw::TJPF_TJPF_GRAY,
             )
         };
         if r != 0 {
