@@ -416,13 +416,15 @@ fn corrupt_packets_are_counted_and_their_frames_not_measured() {
     for s in &samples {
         assert!(!rep.damaged_frames.contains(&s.frame));
     }
-    // The broken frame fails to decode: one error, one frame missing in the time stamps.
+    // The broken frame fails to decode in libjpeg-turbo: one error, the frame kept in the
+    // count (its packet was read) and listed damaged, never measured; no time gap.
     assert!(rep.decode_errors > 0, "{rep:?}");
     assert_eq!(
         (rep.frames, rep.measured, rep.dropped_frames),
-        (N - 1, N - 1, 1),
+        (N, N - 1, 0),
         "{rep:?}"
     );
+    assert_eq!(rep.damaged_frames, vec![6], "{rep:?}");
     let by_time = |k: u64| {
         let s = samples.iter().find(|s| s.frame == k).unwrap();
         (s.time_s * 30.0).round() as usize
