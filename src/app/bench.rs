@@ -134,18 +134,54 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
             tmp.commit()?;
         }
     }
+    // The same views as a camera writes photos: JPEG, quality 95.
+    let jpegs: Vec<PathBuf> = images
+        .iter()
+        .map(|p| o.out.join("calib-jpeg").join(p.with_extension("jpg").file_name().unwrap()))
+        .collect();
+    for (png, jpg) in images.iter().zip(&jpegs) {
+        if !jpg.exists() {
+            let img = opencv::imgcodecs::imread(
+                png,
+                opencv::imgcodecs::IMREAD_UNCHANGED,
+            )?;
+            let tmp = crate::io::temp_path_for(jpg)?;
+            let params = opencv::core::Vector::from_slice(&[
+                opencv::imgcodecs::IMWRITE_JPEG_QUALITY,
+                95,
+            ]);
+            opencv::imgcodecs::imwrite(tmp.path(), &img, &params)?;
+            tmp.commit()?;
+        }
+    }
     let truth = stand.camera();
+    let mut s = calib_table(o, &board_file, &images, &truth, "PNG")?;
+    s.push('\n');
+    s += &calib_table(o, &board_file, &jpegs, &truth, "JPEG (quality 95)")?;
+    crate::io::write_atomic(&o.out.join("bench-calib.md"), s.as_bytes())?;
+    Ok(s)
+}
+
+/// Calibrates from `images` with omnitrack and with the Python script; the report's
+/// table for these images (`format` names their file format).
+fn calib_table(
+    o: &BenchOptions,
+    board_file: &Path,
+    images: &[PathBuf],
+    truth: &crate::model::camera::Camera,
+    format: &str,
+) -> Result<String> {
     let cam_out = o.out.join("camera.yaml");
     let (ours_s, _) = run_timed(
         Command::new(&o.omnitrack)
             .arg("calibrate")
             .arg("--board")
-            .arg(&board_file)
+            .arg(board_file)
             .arg("--out")
             .arg(&cam_out)
             .arg("--report")
             .arg(o.out.join("report.json"))
-            .args(&images),
+            .args(images),
         "omnitrack calibrate",
     )?;
     let report: serde_json::Value =
@@ -155,8 +191,8 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
         Command::new(&o.python)
             .arg(o.scripts.join("calib_baseline.py"))
             .arg("--board")
-            .arg(&board_file)
-            .args(&images),
+            .arg(board_file)
+            .args(images),
         "bench/calib_baseline.py",
     )?;
     let py = json_line(&py_out, "calib_baseline.py")?;
@@ -165,8 +201,8 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
     use std::fmt::Write;
     writeln!(
         s,
-        "calibration of {} rendered {}x{} ChArUco images (2 cores)",
-        o.count, o.resolution.0, o.resolution.1
+        "calibration of {} rendered {}x{} ChArUco images, {format} (2 cores)",
+        images.len(), o.resolution.0, o.resolution.1
     )?;
     writeln!(
         s,
@@ -199,9 +235,9 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
         100.0 * (ours_cam.fx / truth.fx - 1.0).abs(),
         100.0 * (f(&py, "fx") / truth.fx - 1.0).abs()
     )?;
-    crate::io::write_atomic(&o.out.join("bench-calib.md"), s.as_bytes())?;
     Ok(s)
 }
+
 
 /// Decodes a video with OpenCV's VideoCapture (BGR frames) and nothing else; returns
 /// (frames, seconds). The baseline omnitrack's own reader is compared with: omnitrack
