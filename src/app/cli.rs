@@ -585,7 +585,7 @@ pub struct TrackArgs {
     /// Robot marker definition (robot.toml).
     #[arg(long)]
     pub robot: PathBuf,
-    /// Output trajectory (run.csv: frame,time_s,x_p,y_p,phi_deg,residual_mm).
+    /// Output trajectory (run.csv: frame,time_s,x_p,y_p,phi_deg,residual_mm,sigma_xy_mm,sigma_phi_deg).
     #[arg(long)]
     pub out: PathBuf,
     /// Summary JSON: frames, measured, gaps, flagged jumps, residuals.

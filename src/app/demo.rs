@@ -475,6 +475,8 @@ mod tests {
             y_p: 0.5,
             phi_deg: phi,
             residual_mm: 0.1,
+            sigma_xy_mm: None,
+            sigma_phi_deg: None,
         }
     }
 

@@ -23,17 +23,27 @@ pub struct PoseSample {
     pub phi_deg: f64,
     /// RMS residual of the marker fit (mm); 0 when unknown.
     pub residual_mm: f64,
+    /// Radial standard error of P (mm): the square root of the trace of its 2x2
+    /// covariance; `None` when unknown (older files, corners not from the edges).
+    #[serde(default)]
+    pub sigma_xy_mm: Option<f64>,
+    /// Standard error of phi (deg); `None` when unknown.
+    #[serde(default)]
+    pub sigma_phi_deg: Option<f64>,
 }
 
 /// The header written by [`write_run_csv`].
-pub const RUN_CSV_HEADER: &str = "frame,time_s,x_p,y_p,phi_deg,residual_mm";
+pub const RUN_CSV_HEADER: &str =
+    "frame,time_s,x_p,y_p,phi_deg,residual_mm,sigma_xy_mm,sigma_phi_deg";
 
-/// Columns [`read_run_csv`] requires (any order; `residual_mm` and extra columns optional).
+/// Columns [`read_run_csv`] requires (any order; `residual_mm`, `sigma_xy_mm`,
+/// `sigma_phi_deg` and extra columns optional).
 pub const RUN_CSV_REQUIRED: [&str; 5] = ["frame", "time_s", "x_p", "y_p", "phi_deg"];
 
 /// Reads a run.csv trajectory. The header line is required and must name at least
 /// `frame,time_s,x_p,y_p,phi_deg` (any order); `residual_mm` is optional (0.0 when
-/// absent); other columns are ignored; lines starting with `#` are comments. Every value
+/// absent), `sigma_xy_mm` and `sigma_phi_deg` too (unknown when absent or empty, as in
+/// files written before they existed); other columns are ignored; lines starting with `#` are comments. Every value
 /// must be a finite number, frames non-negative integers increasing strictly from row to
 /// row. Errors are one line naming the file, the line and the field, e.g.
 /// "runs/a.csv: line 17: field `phi_deg`: `abc` is not a number".
@@ -90,6 +100,7 @@ pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>,
         })?;
     }
     let residual_idx = find("residual_mm")?;
+    let sigma_idx = [find("sigma_xy_mm")?, find("sigma_phi_deg")?];
     let ncols = header.len();
 
     let mut out: Vec<PoseSample> = Vec::new();
@@ -120,6 +131,19 @@ pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>,
             }
             Ok(v)
         };
+        // An optional column: empty or absent is unknown; a value must be a number >= 0.
+        let optional = |i: Option<usize>, col: &str| -> Result<Option<f64>> {
+            match i.and_then(|i| rec.get(i)) {
+                None | Some("") => Ok(None),
+                Some(_) => {
+                    let v = number(i.unwrap_or(0), col)?;
+                    if v < 0.0 {
+                        bail!("{name}: line {line}: field `{col}`: {v} is negative");
+                    }
+                    Ok(Some(v))
+                }
+            }
+        };
         let frame_s = cell(idx[0], "frame")?;
         let frame: u64 = frame_s.parse().map_err(|_| {
             anyhow::anyhow!(
@@ -136,6 +160,8 @@ pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>,
                 Some(i) => number(i, "residual_mm")?,
                 None => 0.0,
             },
+            sigma_xy_mm: optional(sigma_idx[0], "sigma_xy_mm")?,
+            sigma_phi_deg: optional(sigma_idx[1], "sigma_phi_deg")?,
         };
         check_order(name, line, &sample, out.last().zip(lines.last().copied()))?;
         out.push(sample);
@@ -200,6 +226,8 @@ fn check_writable(path: &Path, samples: &[PoseSample]) -> Result<()> {
             ("y_p", s.y_p),
             ("phi_deg", s.phi_deg),
             ("residual_mm", s.residual_mm),
+            ("sigma_xy_mm", s.sigma_xy_mm.unwrap_or(0.0)),
+            ("sigma_phi_deg", s.sigma_phi_deg.unwrap_or(0.0)),
         ];
         if let Some((col, v)) = vals.iter().find(|(_, v)| !v.is_finite()) {
             bail!(
@@ -221,8 +249,8 @@ fn check_writable(path: &Path, samples: &[PoseSample]) -> Result<()> {
 }
 
 /// Writes a run.csv atomically with the header [`RUN_CSV_HEADER`]: time 6 decimals (s),
-/// x_p and y_p 6 decimals (m, i.e. micrometres), phi_deg and residual_mm 4 decimals.
-/// Non-finite values or non-increasing frames are an error and nothing is written.
+/// x_p and y_p 6 decimals (m, i.e. micrometres), phi_deg and residual_mm 4 decimals,
+/// sigma_xy_mm 4 and sigma_phi_deg 5 decimals (empty when unknown). Non-finite values or non-increasing frames are an error and nothing is written.
 pub fn write_run_csv(path: &Path, samples: &[PoseSample]) -> Result<()> {
     check_writable(path, samples)?;
     crate::io::write_atomic_with(path, |w| {
@@ -230,8 +258,15 @@ pub fn write_run_csv(path: &Path, samples: &[PoseSample]) -> Result<()> {
         for s in samples {
             writeln!(
                 w,
-                "{},{:.6},{:.6},{:.6},{:.4},{:.4}",
-                s.frame, s.time_s, s.x_p, s.y_p, s.phi_deg, s.residual_mm
+                "{},{:.6},{:.6},{:.6},{:.4},{:.4},{},{}",
+                s.frame,
+                s.time_s,
+                s.x_p,
+                s.y_p,
+                s.phi_deg,
+                s.residual_mm,
+                s.sigma_xy_mm.map_or(String::new(), |v| format!("{v:.4}")),
+                s.sigma_phi_deg.map_or(String::new(), |v| format!("{v:.5}"))
             )?;
         }
         Ok(())
@@ -313,13 +348,17 @@ mod tests {
                 y_p: -1.5 + 0.001 * i as f64,
                 phi_deg: 179.0 + 0.37 * i as f64,
                 residual_mm: 0.12 + 0.001 * i as f64,
+                sigma_xy_mm: (i % 2 == 0).then_some(0.0123 * i as f64),
+                sigma_phi_deg: (i % 2 == 0).then_some(0.00456 * i as f64),
             })
             .collect();
         write_run_csv(&p, &samples).unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
-        assert!(text.starts_with("frame,time_s,x_p,y_p,phi_deg,residual_mm\n"));
+        assert!(text
+            .starts_with("frame,time_s,x_p,y_p,phi_deg,residual_mm,sigma_xy_mm,sigma_phi_deg\n"));
         assert!(
-            text.contains("\n1,0.000000,0.123457,-1.500000,179.0000,0.1200\n"),
+            text.contains("\n1,0.000000,0.123457,-1.500000,179.0000,0.1200,0.0000,0.00000\n")
+                && text.contains("\n4,0.033367,0.126757,-1.499000,179.3700,0.1210,,\n"),
             "{text}"
         );
         let back = read_run_csv(&p).unwrap();
@@ -330,7 +369,16 @@ mod tests {
             assert!((a.x_p - b.x_p).abs() <= 5e-7 && (a.y_p - b.y_p).abs() <= 5e-7);
             assert!((a.phi_deg - b.phi_deg).abs() <= 5e-5);
             assert!((a.residual_mm - b.residual_mm).abs() <= 5e-5);
+            assert_eq!(a.sigma_xy_mm.is_some(), b.sigma_xy_mm.is_some());
+            let d = |x: Option<f64>, y: Option<f64>| (x.unwrap_or(0.0) - y.unwrap_or(0.0)).abs();
+            assert!(d(a.sigma_xy_mm, b.sigma_xy_mm) <= 5e-5);
+            assert!(d(a.sigma_phi_deg, b.sigma_phi_deg) <= 5e-6);
         }
+        let bad = "frame,time_s,x_p,y_p,phi_deg,sigma_xy_mm\n0,0,0,0,0,-1\n";
+        assert_eq!(
+            parse_err(bad),
+            "runs/a.csv: line 2: field `sigma_xy_mm`: -1 is negative"
+        );
     }
 
     #[test]
@@ -346,7 +394,9 @@ mod tests {
                 x_p: 1.0,
                 y_p: 2.0,
                 phi_deg: 10.5,
-                residual_mm: 0.0
+                residual_mm: 0.0,
+                sigma_xy_mm: None,
+                sigma_phi_deg: None,
             }
         );
         assert_eq!(s[1].frame, 7);
@@ -420,6 +470,8 @@ mod tests {
             y_p: 0.0,
             phi_deg: 0.0,
             residual_mm: 0.0,
+            sigma_xy_mm: None,
+            sigma_phi_deg: None,
         };
         write_run_csv(&p, &[good]).unwrap();
         let bad = PoseSample {
@@ -446,6 +498,8 @@ mod tests {
                 y_p: 2.0,
                 phi_deg: 90.0,
                 residual_mm: 0.0,
+                sigma_xy_mm: None,
+                sigma_phi_deg: None,
             },
             PoseSample {
                 frame: 1,
@@ -454,6 +508,8 @@ mod tests {
                 y_p: 2.0,
                 phi_deg: 180.0,
                 residual_mm: 0.0,
+                sigma_xy_mm: None,
+                sigma_phi_deg: None,
             },
         ];
         write_tum(&p, &s, 0.35).unwrap();

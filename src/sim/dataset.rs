@@ -513,6 +513,8 @@ fn render_run(
             y_p: p.y_p,
             phi_deg: p.phi_deg,
             residual_mm: 0.0,
+            sigma_xy_mm: None,
+            sigma_phi_deg: None,
         })
         .collect();
     crate::model::trajectory::write_run_csv(truth_csv, &samples)?;

@@ -409,6 +409,8 @@ mod tests {
                 y_p: 0.2 + s * d,
                 phi_deg: phi0 + rate_deg_per_m * d,
                 residual_mm: 0.1,
+                sigma_xy_mm: None,
+                sigma_phi_deg: None,
             });
         };
         for _ in 0..still {
@@ -511,6 +513,8 @@ mod tests {
                     y_p: a.sin(),
                     phi_deg: 30.0,
                     residual_mm: 0.0,
+                    sigma_xy_mm: None,
+                    sigma_phi_deg: None,
                 }
             })
             .collect();
@@ -605,6 +609,8 @@ mod tests {
                 y_p: y,
                 phi_deg: p,
                 residual_mm: 0.0,
+                sigma_xy_mm: None,
+                sigma_phi_deg: None,
             })
             .collect();
         let r = run_stats(&run, &EXP).unwrap();
@@ -635,6 +641,8 @@ mod tests {
             y_p: 0.0,
             phi_deg: 0.0,
             residual_mm: 0.0,
+            sigma_xy_mm: None,
+            sigma_phi_deg: None,
         };
         let e = run_stats(&[s(0, 0.0)], &EXP).unwrap_err().to_string();
         assert!(e.contains("too few samples: 1"), "{e}");

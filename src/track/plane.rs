@@ -110,6 +110,56 @@ pub struct PlanarMarkerPose {
     pub yaw_deg: f64,
     /// RMS distance between the fitted model corners and the measured ones (mm).
     pub residual_mm: f64,
+    /// The fit's corner residuals split by side ([`side_residuals`]): the sums of squares
+    /// of the four sides' residual offsets and of their residual tilts (m²).
+    pub side_residual_ss_m2: SideResiduals,
+}
+
+/// Sums of squares of a square's per-side fit residuals (m²): `offset` of the sides'
+/// offsets along their outward normals (2 degrees of freedom left after the fit's
+/// translation), `tilt` of their tilts (3 left after its rotation).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SideResiduals {
+    /// Sum over the 4 sides of the squared residual offset (m²).
+    pub offset: f64,
+    /// Sum over the 4 sides of the squared residual tilt (m²).
+    pub tilt: f64,
+}
+
+/// The residuals of the rigid fit `fit` of the square `model` (corners in order around
+/// it) onto `measured`, split by side: the residual r_i = R^T (p_i - t) - m_i of each
+/// corner in the marker frame; for side k (corner k to k + 1, outward normal n_k) its
+/// offset (n_k.r_k + n_k.r_k+1) / 2 and tilt (n_k.r_k+1 - n_k.r_k) / 2. The 8 corner
+/// coordinates are exactly the 4 offsets and 4 tilts; sum |r_i|² = 2 (offsets² + tilts²).
+/// A side's offset moves the fitted translation, its tilt the fitted rotation.
+pub fn side_residuals(
+    model: &[(f64, f64); 4],
+    measured: &[(f64, f64)],
+    fit: &Isometry2<f64>,
+) -> SideResiduals {
+    let inv = fit.inverse();
+    let r: Vec<(f64, f64)> = model
+        .iter()
+        .zip(measured)
+        .map(|(m, p)| {
+            let q = apply_2d(&inv, *p);
+            (q.0 - m.0, q.1 - m.1)
+        })
+        .collect();
+    let mut out = SideResiduals::default();
+    for k in 0..4 {
+        let (a, b) = (model[k], model[(k + 1) % 4]);
+        let len = (b.0 - a.0).hypot(b.1 - a.1).max(f64::MIN_POSITIVE);
+        // Outward normal of a clockwise (y up) square: the side's direction turned -90 deg.
+        let n = ((b.1 - a.1) / len, -(b.0 - a.0) / len);
+        let (ea, eb) = (
+            n.0 * r[k].0 + n.1 * r[k].1,
+            n.0 * r[(k + 1) % 4].0 + n.1 * r[(k + 1) % 4].1,
+        );
+        out.offset += (0.5 * (ea + eb)).powi(2);
+        out.tilt += (0.5 * (eb - ea)).powi(2);
+    }
+    out
 }
 
 /// Model corners of a marker of edge `size_m` in its own frame (x right, y up), OpenCV
@@ -136,6 +186,7 @@ pub fn planar_marker_pose(
         y_m: t.translation.y,
         yaw_deg: t.rotation.angle().to_degrees(),
         residual_mm: rms * 1000.0,
+        side_residual_ss_m2: side_residuals(&model, buf, &t),
     })
 }
 
@@ -226,5 +277,32 @@ mod tests {
         let (f2, rms2) = fit_rigid_2d(&model, &m2);
         assert!((f2.translation.x - 1.201).abs() < 1e-3 * 0.05 + 1e-4);
         assert!(rms2 > 0.001 && rms2 < 0.002, "{rms2}");
+    }
+
+    #[test]
+    fn side_residuals_split_the_corner_residuals_exactly() {
+        let model = marker_model(0.2);
+        let t = Isometry2::new(Vector2::new(0.3, 0.9), -1.1);
+        // Top side (corners 0, 1) pushed out by 1 mm: after the fit, offsets of +0.5 mm on
+        // top and bottom (the square looks 1 mm taller, the translation takes the rest),
+        // no tilt.
+        let mut meas: Vec<(f64, f64)> = model.iter().map(|m| apply_2d(&t, (m.0, m.1))).collect();
+        for i in [0, 1] {
+            let q = apply_2d(&t, (model[i].0, model[i].1 + 0.001));
+            meas[i] = q;
+        }
+        let (f, rms) = fit_rigid_2d(&model, &meas);
+        let s = side_residuals(&model, &meas, &f);
+        assert!((s.offset - 2.0 * 0.0005f64.powi(2)).abs() < 1e-12, "{s:?}");
+        assert!(s.tilt < 1e-12, "{s:?}");
+        assert!((2.0 * (s.offset + s.tilt) - 4.0 * rms * rms).abs() < 1e-12);
+        // Corner 1 alone moved 1 mm up along the right side... a tilt of the top side and
+        // a shift: the split still sums to the corner residuals.
+        let mut m2: Vec<(f64, f64)> = model.iter().map(|m| apply_2d(&t, *m)).collect();
+        m2[1] = apply_2d(&t, (model[1].0 + 0.0007, model[1].1 - 0.0004));
+        let (f2, rms2) = fit_rigid_2d(&model, &m2);
+        let s2 = side_residuals(&model, &m2, &f2);
+        assert!((2.0 * (s2.offset + s2.tilt) - 4.0 * rms2 * rms2).abs() < 1e-12);
+        assert!(s2.offset > 0.0 && s2.tilt > 0.0);
     }
 }

@@ -105,6 +105,9 @@ pub struct TrackReport {
     /// Frames where the marker was found but its edges could not be trusted (motion blur
     /// wider than the marker's border cell, the marker partly hidden): gaps, not guesses.
     pub untrusted_frames: usize,
+    /// The run's corner noise per side of the marker (px), from which run.csv's
+    /// `sigma_xy_mm` and `sigma_phi_deg` come ([`crate::track::sigma`]).
+    pub corner_noise: Option<crate::track::sigma::CornerNoise>,
     /// Wall time (s) and processing rate (frames per second).
     pub elapsed_s: f64,
     /// Frames processed per second of wall time.
@@ -295,6 +298,7 @@ pub fn track(
         .join()
         .map_err(|_| anyhow!("the decoding thread panicked"))?;
     run.check_measured(source, robot, &tracker)?;
+    let corner_noise = crate::track::sigma::fill_sigmas(&mut run.samples, &run.residuals, robot);
     let mut report = run.report(
         source,
         &tracker,
@@ -305,6 +309,7 @@ pub fn track(
     report.time_source = if clock.from_stream { "stream" } else { "fps" }.to_string();
     report.dropped_frames = clock.dropped;
     report.time_gaps = clock.gaps;
+    report.corner_noise = corner_noise;
     Ok((run.samples, report))
 }
 
@@ -312,6 +317,8 @@ pub fn track(
 /// decoding ended.
 struct RunSamples {
     samples: Vec<PoseSample>,
+    /// The residuals of each sample's fit (for the per-frame standard errors).
+    residuals: Vec<crate::track::sigma::FrameResiduals>,
     flagged: Vec<u64>,
     /// Frame, time (s), x_p and y_p of the last accepted sample.
     last_trusted: Option<(u64, f64, f64, f64)>,
@@ -334,6 +341,7 @@ impl RunSamples {
     fn new(expected: usize) -> Self {
         RunSamples {
             samples: Vec::with_capacity(expected.max(16)),
+            residuals: Vec::with_capacity(expected.max(16)),
             flagged: Vec::new(),
             last_trusted: None,
             last_phi: None,
@@ -369,7 +377,10 @@ impl RunSamples {
             y_p: m.y_p,
             phi_deg: phi,
             residual_mm: m.residual_mm,
+            sigma_xy_mm: None,
+            sigma_phi_deg: None,
         });
+        self.residuals.push(m.residuals);
     }
 
     /// Errors when no frame was read, or the marker was never measured (saying whether it
@@ -456,6 +467,7 @@ impl RunSamples {
             stopped_early,
             full_searches: tracker.full_searches,
             untrusted_frames: tracker.untrusted_frames,
+            corner_noise: None,
             elapsed_s: elapsed,
             processing_fps: frames as f64 / elapsed.max(1e-9),
         }

@@ -19,7 +19,9 @@
 //! 3. Undistort the four corner points (never the frame), intersect their rays with the
 //!    plane z = marker_height_m of the floor frame, and fit the marker's square by a
 //!    least-squares 2-D rigid transform ([`crate::track::plane::planar_marker_pose`]).
-//! 4. P and phi from the marker pose (robot.toml offsets), phi wrapped to (-180, 180].
+//! 4. P and phi from the marker pose (robot.toml offsets), phi wrapped to (-180, 180];
+//!    the fit's residuals split by side are kept for the run's standard errors
+//!    ([`crate::track::sigma`]).
 //!
 //! A fit whose RMS corner residual exceeds max(2 % of the marker size, 1.5 mm) (a partly
 //! hidden or mis-read marker) is not a measurement; the marker's position still guides the
@@ -48,6 +50,9 @@ pub struct Measurement {
     pub residual_mm: f64,
     /// Image position of the marker centre (px).
     pub centre_px: (f64, f64),
+    /// The marker's scale and the fit's residuals split by side, for the run's corner
+    /// noise ([`crate::track::sigma`]).
+    pub residuals: crate::track::sigma::FrameResiduals,
 }
 
 /// The per-frame tracker (state between frames and reusable buffers).
@@ -169,6 +174,10 @@ impl Tracker {
             phi_deg: crate::model::trajectory::wrap_deg(phi),
             residual_mm: pose.residual_mm,
             centre_px: centre,
+            residuals: crate::track::sigma::FrameResiduals {
+                m_per_px: self.robot.marker_size_m / m.side_px(),
+                sides: pose.side_residual_ss_m2,
+            },
         }))
     }
 

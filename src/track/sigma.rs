@@ -1,0 +1,192 @@
+//! Per-frame standard errors of P and phi (run.csv's `sigma_xy_mm`, `sigma_phi_deg`).
+//!
+//! The noise of a marker's corners is modelled per side: each of the square's four sides
+//! is displaced along its outward normal by an offset (variance sigma_o²) and tilted (its
+//! two corners moved oppositely by +-a, variance sigma_a²), all independent. A side's
+//! offset moves the plane-constrained fit's translation, its tilt the fitted rotation:
+//!
+//! ```text
+//! var(t_x) = var(t_y) = sigma_o² / 2      var(yaw) = sigma_a² / s²      (s: marker edge)
+//! ```
+//!
+//! The two variances are estimated per run from the fits' residuals split by side
+//! ([`crate::track::plane::side_residuals`]): after the fit 2 of the 4 offsets and 3 of the
+//! 4 tilts remain, so `sigma_o² = sum(offset²) / 2N` and `sigma_a² = sum(tilt²) / 3N` over
+//! the N measured frames, each frame's residuals first divided by its metres per pixel
+//! (pooled in pixels, applied per frame at its own scale). One frame's 5 residual degrees
+//! of freedom are too few for a per-frame estimate; the per-run one follows the corner
+//! noise where the image noise is uniform over the run. Measured on the simulated stand
+//! (1080p, H.264): the side offsets are about half as noisy as the tilts, which is why
+//! independent corners (one variance for both) overstate the error of P.
+//!
+//! The covariance of P follows from P = t + R(phi) o (o: `p_offset_m`); these are the
+//! errors of one frame from its image only, not of the camera calibration or the floor
+//! frame (`omnitrack uncertainty`).
+
+use crate::model::targets::robot::RobotSpec;
+use crate::model::trajectory::PoseSample;
+use crate::track::plane::SideResiduals;
+use nalgebra::Matrix3;
+use serde::Serialize;
+
+/// The corner noise of a run, per side of the marker, in pixels.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CornerNoise {
+    /// Standard deviation of a side's offset along its normal (px).
+    pub side_offset_noise_px: f64,
+    /// Standard deviation of a side's tilt, as the displacement of its corners (px).
+    pub side_tilt_noise_px: f64,
+    /// Frames the estimate pools.
+    pub frames: usize,
+}
+
+/// One measured frame's scale and split residuals.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FrameResiduals {
+    /// Metres on the marker plane per image pixel at the marker (marker edge / its side
+    /// in pixels).
+    pub m_per_px: f64,
+    /// The fit's residuals split by side (m²).
+    pub sides: SideResiduals,
+}
+
+/// The run's corner noise pooled from its frames' residuals; `None` without frames.
+pub fn pooled_corner_noise(frames: &[FrameResiduals]) -> Option<CornerNoise> {
+    let usable: Vec<&FrameResiduals> = frames
+        .iter()
+        .filter(|f| f.m_per_px.is_finite() && f.m_per_px > 0.0)
+        .collect();
+    if usable.is_empty() {
+        return None;
+    }
+    let n = usable.len() as f64;
+    let (mut so, mut sa) = (0.0, 0.0);
+    for f in &usable {
+        let k = f.m_per_px * f.m_per_px;
+        so += f.sides.offset / k;
+        sa += f.sides.tilt / k;
+    }
+    Some(CornerNoise {
+        side_offset_noise_px: (so / (2.0 * n)).sqrt(),
+        side_tilt_noise_px: (sa / (3.0 * n)).sqrt(),
+        frames: usable.len(),
+    })
+}
+
+/// The covariance of (x_p, y_p, phi) (m², rad²) of a frame at scale `m_per_px` with the
+/// heading `phi_deg`, from the corner noise.
+pub fn pose_covariance(
+    noise: &CornerNoise,
+    m_per_px: f64,
+    robot: &RobotSpec,
+    phi_deg: f64,
+) -> Matrix3<f64> {
+    let var_o = (noise.side_offset_noise_px * m_per_px).powi(2);
+    let var_a = (noise.side_tilt_noise_px * m_per_px).powi(2);
+    let marker = Matrix3::from_diagonal(&nalgebra::Vector3::new(
+        0.5 * var_o,
+        0.5 * var_o,
+        var_a / robot.marker_size_m.powi(2),
+    ));
+    body_covariance(&marker, robot.p_offset_m, phi_deg)
+}
+
+/// The covariance of (x_p, y_p, phi) from that of the marker's (x, y, yaw) `marker_cov`
+/// (m², rad²), for P at `p_offset_m` (body frame) from the marker centre and heading
+/// `phi_deg`: P = t + R(phi) o, so dP/dyaw = R'(phi) o.
+pub fn body_covariance(
+    marker_cov: &Matrix3<f64>,
+    p_offset_m: [f64; 2],
+    phi_deg: f64,
+) -> Matrix3<f64> {
+    let (s, c) = phi_deg.to_radians().sin_cos();
+    let [ox, oy] = p_offset_m;
+    let j = Matrix3::new(
+        1.0,
+        0.0,
+        -s * ox - c * oy,
+        0.0,
+        1.0,
+        c * ox - s * oy,
+        0.0,
+        0.0,
+        1.0,
+    );
+    j * marker_cov * j.transpose()
+}
+
+/// (sigma_xy_mm, sigma_phi_deg) of a covariance of (x, y, phi) in m², rad²: the square
+/// root of the trace of the position block, and the heading's standard deviation.
+pub fn sigmas(cov: &Matrix3<f64>) -> (f64, f64) {
+    (
+        (cov[(0, 0)] + cov[(1, 1)]).max(0.0).sqrt() * 1000.0,
+        cov[(2, 2)].max(0.0).sqrt().to_degrees(),
+    )
+}
+
+/// Fills `sigma_xy_mm` and `sigma_phi_deg` of a run's samples (`frames[i]` belongs to
+/// `samples[i]`) from the run's pooled corner noise, which it returns.
+pub fn fill_sigmas(
+    samples: &mut [PoseSample],
+    frames: &[FrameResiduals],
+    robot: &RobotSpec,
+) -> Option<CornerNoise> {
+    let noise = pooled_corner_noise(frames)?;
+    for (s, f) in samples.iter_mut().zip(frames) {
+        let (sxy, sphi) = sigmas(&pose_covariance(&noise, f.m_per_px, robot, s.phi_deg));
+        s.sigma_xy_mm = Some(sxy);
+        s.sigma_phi_deg = Some(sphi);
+    }
+    Some(noise)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn offset_moves_p_with_the_marker_and_yaw_through_the_lever_arm() {
+        // sigma_o 0.2 px, sigma_a 0.1 px at 0.5 mm/px: var(t_x) = (0.1 mm)² / 2 each, var(yaw)
+        // = (0.05 mm)² / (150 mm)².
+        let noise = CornerNoise {
+            side_offset_noise_px: 0.2,
+            side_tilt_noise_px: 0.1,
+            frames: 10,
+        };
+        let mut robot = RobotSpec {
+            dictionary: "DICT_4X4_50".into(),
+            marker_id: 7,
+            marker_size_m: 0.15,
+            marker_height_m: 0.35,
+            p_offset_m: [0.0, 0.0],
+            yaw_offset_deg: 0.0,
+            max_speed_m_s: 1.5,
+        };
+        let (sxy, sphi) = sigmas(&pose_covariance(&noise, 0.0005, &robot, 30.0));
+        assert!((sxy - 0.1).abs() < 1e-12, "{sxy}");
+        assert!(
+            (sphi - (0.05f64 / 150.0).to_degrees()).abs() < 1e-12,
+            "{sphi}"
+        );
+        // P 0.3 m from the marker: the yaw's error adds (0.3 m * sigma_yaw)² to the trace.
+        robot.p_offset_m = [0.0, 0.3];
+        let (sxy2, _) = sigmas(&pose_covariance(&noise, 0.0005, &robot, 30.0));
+        let lever_mm = 300.0 * 0.05 / 150.0;
+        assert!((sxy2 - (0.01f64 + lever_mm * lever_mm).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn pooling_divides_by_the_residual_degrees_of_freedom() {
+        let f = |k: f64| FrameResiduals {
+            m_per_px: 0.001 * k,
+            sides: SideResiduals {
+                offset: 2.0 * (0.001 * k * 0.3f64).powi(2),
+                tilt: 3.0 * (0.001 * k * 0.5f64).powi(2),
+            },
+        };
+        let n = pooled_corner_noise(&[f(1.0), f(2.0)]).unwrap();
+        assert!((n.side_offset_noise_px - 0.3).abs() < 1e-12);
+        assert!((n.side_tilt_noise_px - 0.5).abs() < 1e-12);
+        assert!(pooled_corner_noise(&[]).is_none());
+    }
+}
