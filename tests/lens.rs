@@ -17,6 +17,7 @@ fn cam(model: LensModel, dist: Vec<f64>) -> Camera {
         dist,
         model,
         rms_px: 0.0,
+        intrinsics_cov: None,
     }
 }
 

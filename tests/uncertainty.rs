@@ -66,3 +66,263 @@ fn per_frame_sigmas_match_the_errors_against_the_truth() {
     assert!((0.7..=1.4).contains(&zp), "P: RMS error / sigma {zp}");
     assert!((0.7..=1.4).contains(&za), "phi: RMS error / sigma {za}");
 }
+
+mod stand_uncertainty {
+    use super::common::*;
+    use nalgebra::{DMatrix, DVector, Vector3};
+    use omnitrack::calib::{self, CalibOptions, View};
+    use omnitrack::model::camera::Camera;
+    use omnitrack::model::frames::Ground;
+    use omnitrack::model::targets::board::Board;
+    use omnitrack::model::targets::sheet::SheetSpec;
+    use omnitrack::sim::render::RayMap;
+    use omnitrack::sim::stand::{render_board_view, StandConfig};
+    use omnitrack::track::field::{marker_pixels, Propagator};
+    use opencv::core::{Point2f, Point3f, Vector};
+    use rand::SeedableRng;
+    use rand_distr::{Distribution, Normal};
+    use std::path::Path;
+
+    /// Noise of the sheet's corner pixels (px): about what the edge refinement gives.
+    const SHEET_NOISE_PX: f64 = 0.05;
+
+    fn stand() -> StandConfig {
+        StandConfig::default().at_resolution(960, 540)
+    }
+
+    /// Calibrates from `n` board views rendered with `seed` (no held-out folds).
+    fn calibrate(stand: &StandConfig, n: usize, seed: u64) -> Camera {
+        let truth = stand.camera();
+        let map = RayMap::new(&truth).unwrap();
+        let board = Board::load(Path::new("calib/board.toml")).unwrap();
+        let poses = stand.calibration_poses(board.spec.size_m(), n, seed);
+        let views: Vec<View> = poses
+            .iter()
+            .enumerate()
+            .map(|(k, p)| {
+                let img = render_board_view(stand, &map, &board.layout, p, 1000 * seed + k as u64)
+                    .unwrap();
+                calib::detect_view(&board, &img, &format!("view {k}")).unwrap()
+            })
+            .filter(|v| v.ids.len() >= 8)
+            .collect();
+        let size = opencv::core::Size::new(stand.width as i32, stand.height as i32);
+        let opts = CalibOptions {
+            folds: 0,
+            ..CalibOptions::default()
+        };
+        let cal = calib::calibrate_views(&board.spec, views, size, vec![], &opts).unwrap();
+        cal.camera
+    }
+
+    /// The A0 sheet's marker corners in the middle of the field (floor frame), and their
+    /// true pixels.
+    fn sheet_points(stand: &StandConfig) -> (Vector<Point3f>, Vec<(f64, f64)>) {
+        // Twice the A0 sheet (2.4 x 1.7 m): seen head-on from 4 m, one A0 sheet fixes the
+        // floor's tilt so loosely (0.4 deg at 960x540) that noise flips solvePnP between
+        // its two mirror solutions, and no linear model holds.
+        let sheet = SheetSpec::load(Path::new("calib/a0_sheet.toml"))
+            .unwrap()
+            .scaled(2.0);
+        let off = (
+            0.5 * (stand.field_m.0 - sheet.width_m),
+            0.5 * (stand.field_m.1 - sheet.height_m),
+        );
+        let (cam, g) = (stand.camera(), stand.true_ground());
+        let mut obj = Vector::new();
+        let mut px = Vec::new();
+        for m in &sheet.markers {
+            for (x, y) in m.corners_m() {
+                let f = Vector3::new(x + off.0, y + off.1, 0.0);
+                obj.push(Point3f::new(f.x as f32, f.y as f32, 0.0));
+                px.push(
+                    cam.project_camera_point(&(g.r_floor_to_camera * f + g.t_floor_to_camera_m)),
+                );
+            }
+        }
+        (obj, px)
+    }
+
+    /// The floor frame solved with `cam` from the sheet pixels `px` plus `noise`.
+    fn ground(cam: &Camera, obj: &Vector<Point3f>, px: &[(f64, f64)], noise: &[f64]) -> Ground {
+        let img: Vector<Point2f> = px
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                Point2f::new((p.0 + noise[2 * i]) as f32, (p.1 + noise[2 * i + 1]) as f32)
+            })
+            .collect();
+        calib::floor::solve_ground(cam, obj, &img, &[obj.len()]).unwrap()
+    }
+
+    fn gaussian(n: usize, sd: f64, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<f64> {
+        let d = Normal::new(0.0, sd).unwrap();
+        (0..n).map(|_| d.sample(rng)).collect()
+    }
+
+    /// The field's centre and four points near its corners (m).
+    const POINTS: [(f64, f64); 5] = [(1.5, 1.2), (0.2, 0.2), (2.8, 0.2), (2.8, 2.2), (0.2, 2.2)];
+
+    #[test]
+    fn linear_propagation_agrees_with_monte_carlo() {
+        // One calibration and floor frame; Monte Carlo: intrinsics drawn from their
+        // covariance and sheet pixels with their noise, the floor frame re-solved
+        // (solvePnP) with them, the fixed marker pixels measured with both.
+        let stand = stand();
+        let cam = calibrate(&stand, 10, 1);
+        let (obj, px) = sheet_points(&stand);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let noise0 = gaussian(2 * px.len(), SHEET_NOISE_PX, &mut rng);
+        let observed: Vec<(f64, f64)> = px
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (p.0 + noise0[2 * i], p.1 + noise0[2 * i + 1]))
+            .collect();
+        let g0 = ground(&cam, &obj, &observed, &vec![0.0; 2 * px.len()]);
+        let robot = robot();
+        let mut prop = Propagator::new(&cam, &g0, &robot).unwrap();
+        let cov = cam.intrinsics_cov.clone().unwrap();
+        let eig = cov.clone().symmetric_eigen();
+        let root =
+            &eig.eigenvectors * DMatrix::from_diagonal(&eig.eigenvalues.map(|l| l.max(0.0).sqrt()));
+        // The sheet noise the floor frame's covariance assumes: its residual variance.
+        let n = px.len() as f64;
+        let sd_sheet = g0.reprojection_px * (n / (2.0 * n - 6.0)).sqrt();
+        let normal = Normal::new(0.0, 1.0).unwrap();
+        let trials = 300;
+        for &p in &POINTS {
+            let pix = marker_pixels(&stand.camera(), &stand.true_ground(), &robot, p);
+            let (sxy_lin, sphi_lin) =
+                omnitrack::track::sigma::sigmas(&prop.covariance_at_pixels(&pix).unwrap());
+            let m0 = prop.measure(&pix).unwrap();
+            let (mut se, mut sa) = (0.0, 0.0);
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(77);
+            for _ in 0..trials {
+                let z = DVector::from_fn(cov.nrows(), |_, _| normal.sample(&mut rng));
+                let d = &root * z;
+                let mut c = cam.clone();
+                c.fx += d[0];
+                c.fy += d[1];
+                c.cx += d[2];
+                c.cy += d[3];
+                for (k, v) in c.dist.iter_mut().enumerate() {
+                    *v += d[4 + k];
+                }
+                // Around the observed sheet pixels, with their noise.
+                let g = ground(
+                    &c,
+                    &obj,
+                    &observed,
+                    &gaussian(2 * px.len(), sd_sheet, &mut rng),
+                );
+                let mut pr = Propagator::new(&c, &g, &robot).unwrap();
+                let m = pr.measure(&pix).unwrap();
+                se += (m.x - m0.x).powi(2) + (m.y - m0.y).powi(2);
+                sa += omnitrack::model::trajectory::wrap_deg((m.z - m0.z).to_degrees()).powi(2);
+            }
+            let (sxy_mc, sphi_mc) = (
+                (se / trials as f64).sqrt() * 1000.0,
+                (sa / trials as f64).sqrt(),
+            );
+            figure(
+                "uncertainty",
+                "stand uncertainty: linear propagation vs Monte Carlo (300 draws, floor frame re-solved)",
+                &format!("960x540, 10 views, point ({:.1}, {:.1}) m", p.0, p.1),
+                &format!(
+                    "linear {sxy_lin:.3} mm, {sphi_lin:.4} deg; Monte Carlo {sxy_mc:.3} mm, {sphi_mc:.4} deg"
+                ),
+            );
+            // Within 4 % today; 300 draws estimate a deviation to about 4 %.
+            assert!(
+                (sxy_lin / sxy_mc - 1.0).abs() < 0.15,
+                "{sxy_lin} vs {sxy_mc}"
+            );
+            assert!(
+                (sphi_lin / sphi_mc - 1.0).abs() < 0.15,
+                "{sphi_lin} vs {sphi_mc}"
+            );
+        }
+    }
+
+    #[test]
+    fn predicted_uncertainty_matches_the_spread_of_independent_calibrations() {
+        // Ten independent stands: each calibrated from its own 16 rendered views and its
+        // floor frame solved from its own noisy sheet pixels; the same true marker
+        // pixels measured through each. The spread of the results about the truth
+        // against the uncertainty each stand predicts for itself.
+        let stand = stand();
+        let (obj, px) = sheet_points(&stand);
+        let robot = robot();
+        let seeds = 10u64;
+        let cams: Vec<Camera> = (0..seeds).map(|s| calibrate(&stand, 16, 100 + s)).collect();
+        // A fit stuck in a wrong minimum (every view's RMS raised: seed 101 today, RMS
+        // 0.148 px against 0.07 px, fx 8 % off) is a failed calibration that no covariance
+        // describes; it is left out, and may be the only one.
+        let mut rms: Vec<f64> = cams.iter().map(|c| c.rms_px).collect();
+        rms.sort_by(f64::total_cmp);
+        let median = 0.5 * (rms[4] + rms[5]);
+        let good: Vec<(u64, &Camera)> = (0..seeds)
+            .zip(&cams)
+            .filter(|(_, c)| c.rms_px < 1.5 * median)
+            .collect();
+        assert!(good.len() >= 9, "{} failed calibrations", 10 - good.len());
+        let mut err2 = vec![(0.0, 0.0); POINTS.len()];
+        let mut pred2 = vec![(0.0, 0.0); POINTS.len()];
+        for &(seed, cam) in &good {
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(200 + seed);
+            let g = ground(
+                cam,
+                &obj,
+                &px,
+                &gaussian(2 * px.len(), SHEET_NOISE_PX, &mut rng),
+            );
+            let mut prop = Propagator::new(cam, &g, &robot).unwrap();
+            for (k, &p) in POINTS.iter().enumerate() {
+                let pix = marker_pixels(&stand.camera(), &stand.true_ground(), &robot, p);
+                let m = prop.measure(&pix).unwrap();
+                let (sxy, sphi) =
+                    omnitrack::track::sigma::sigmas(&prop.covariance_at_pixels(&pix).unwrap());
+                err2[k].0 += ((m.x - p.0).powi(2) + (m.y - p.1).powi(2)) * 1e6;
+                err2[k].1 +=
+                    omnitrack::model::trajectory::wrap_deg(m.z.to_degrees() - robot.yaw_offset_deg)
+                        .powi(2);
+                pred2[k].0 += sxy * sxy;
+                pred2[k].1 += sphi * sphi;
+            }
+        }
+        let n_good = good.len();
+        let r = |v: f64| (v / n_good as f64).sqrt();
+        let (mut all_e, mut all_p) = ((0.0, 0.0), (0.0, 0.0));
+        for (k, p) in POINTS.iter().enumerate() {
+            figure(
+                "uncertainty",
+                "stand uncertainty: predicted vs spread of independent calibrations and floor frames",
+                &format!("960x540, {n_good} stands of 16 views, point ({:.1}, {:.1}) m", p.0, p.1),
+                &format!(
+                    "P predicted {:.2} mm, spread {:.2} mm; phi predicted {:.4} deg, spread {:.4} deg",
+                    r(pred2[k].0),
+                    r(err2[k].0),
+                    r(pred2[k].1),
+                    r(err2[k].1)
+                ),
+            );
+            all_e = (all_e.0 + err2[k].0, all_e.1 + err2[k].1);
+            all_p = (all_p.0 + pred2[k].0, all_p.1 + pred2[k].1);
+        }
+        let (rp, ra) = ((all_e.0 / all_p.0).sqrt(), (all_e.1 / all_p.1).sqrt());
+        figure(
+            "uncertainty",
+            "stand uncertainty: spread / predicted over the 5 points",
+            &format!("960x540, {n_good} stands of 16 views"),
+            &format!("P {rp:.2}, phi {ra:.2}"),
+        );
+        assert!(
+            (1.0 / 1.5..=1.5).contains(&rp),
+            "P: spread / predicted {rp}"
+        );
+        assert!(
+            (1.0 / 1.5..=1.5).contains(&ra),
+            "phi: spread / predicted {ra}"
+        );
+    }
+}

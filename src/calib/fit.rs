@@ -26,6 +26,8 @@ pub(crate) struct Fit {
     pub(crate) per_view_rms: Vec<f64>,
     pub(crate) rms: f64,
     pub(crate) std_int: Option<Vec<f64>>,
+    /// Each view's pose (rotation vector, translation of board -> camera).
+    pub(crate) poses: Vec<(Mat, Mat)>,
 }
 
 /// The board positions (m) of a view's corners.
@@ -144,6 +146,7 @@ fn fit_fisheye(
         per_view_rms: per,
         rms: (se / n as f64).sqrt(),
         std_int: None,
+        poses: Vec::new(),
     })
 }
 
@@ -193,6 +196,7 @@ fn fit_pinhole(
         per_view_rms: mat_to_vec(&per_view),
         rms,
         std_int: Some(mat_to_vec(&std_int)),
+        poses: rvecs.iter().zip(tvecs.iter()).collect(),
     })
 }
 
@@ -230,7 +234,8 @@ pub fn calibrate_views(
     let f = drop_outliers(spec, &mut used, size, opts, f, &mut rejected)?;
     let (f, opts, notes) = prefer_k3_zero(spec, &used, size, opts, f)?;
     let opts = &opts;
-    let camera = camera_of(&f, size, opts.model);
+    let mut camera = camera_of(&f, size, opts.model);
+    camera.intrinsics_cov = fit_covariance(spec, &used, &f, &camera, opts.fix_k3)?;
     let holdout = if opts.folds >= 2 && used.len() >= opts.folds.max(MIN_VIEWS + 1) {
         holdout_rms(spec, &used, size, opts)?
     } else {
@@ -244,6 +249,37 @@ pub fn calibrate_views(
         camera,
         report: CalibReport { warnings, ..report },
     })
+}
+
+/// The covariance of the intrinsics of the fit `f` of the `used` views (see
+/// [`crate::calib::covariance`]); `None` without view poses (fisheye).
+fn fit_covariance(
+    spec: &BoardSpec,
+    used: &[&View],
+    f: &Fit,
+    camera: &Camera,
+    fix_k3: bool,
+) -> Result<Option<nalgebra::DMatrix<f64>>> {
+    if f.poses.len() != used.len() {
+        return Ok(None);
+    }
+    let views: Vec<_> = used
+        .iter()
+        .zip(&f.poses)
+        .map(|(v, (r, t))| {
+            (
+                object_points(spec, v),
+                image_points(v),
+                r.clone(),
+                t.clone(),
+            )
+        })
+        .collect();
+    crate::calib::covariance::intrinsics_covariance(
+        camera,
+        &views,
+        &crate::calib::covariance::free_intrinsics(camera, fix_k3),
+    )
 }
 
 /// The error of a calibration with only `usable` views, with the reasons views were
@@ -377,6 +413,7 @@ fn camera_of(f: &Fit, size: Size, model: LensModel) -> Camera {
         dist,
         model,
         rms_px: f.rms,
+        intrinsics_cov: None,
     }
 }
 

@@ -146,7 +146,10 @@ pub fn ground_from_board(
     solve_ground(cam, &obj, &img, &ends)
 }
 
-fn solve_ground(
+/// The floor frame from reference points `obj` (floor frame, z = 0) seen at `img`, the
+/// points of image k ending at `image_ends[k]`: solvePnP, per-image errors, and the
+/// pose's covariance ([`crate::calib::covariance`]).
+pub fn solve_ground(
     cam: &Camera,
     obj: &Vector<Point3f>,
     img: &Vector<Point2f>,
@@ -186,6 +189,11 @@ fn solve_ground(
         points: obj.len(),
         images: image_ends.len(),
         image_reprojection_px,
+        pose_cov: crate::calib::covariance::floor_pose_covariance(cam, obj, img, &rvec, &tvec)?
+            .map(|(pose, sens)| crate::model::frames::GroundCovariance {
+                pose: nalgebra::DMatrix::from_column_slice(6, 6, pose.as_slice()),
+                intrinsics_sensitivity: sens,
+            }),
     };
     if ground.camera_centre_m().z <= 0.0 {
         bail!(

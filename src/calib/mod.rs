@@ -28,12 +28,16 @@
 //! - [`validate`]: held-out error, pose residuals, coverage and the expert's warnings
 //!   (step 4);
 //! - [`report`]: what a calibration returns and writes (report.json);
+//! - [`covariance`]: the covariances of the intrinsics and of the floor frame, from the
+//!   fits' Jacobians (camera.yaml's `intrinsics_covariance`, ground.yaml's
+//!   `pose_covariance`);
 //! - [`floor`]: the floor frame from a sheet or board;
 //! - [`undistort`]: undistortion of images and videos.
 //!
 //! Callers use the re-exports here (`crate::calib::detect_view`, ...). May use `io`,
 //! `model` and `detect`.
 
+pub mod covariance;
 pub mod fit;
 pub mod floor;
 pub mod report;

@@ -264,6 +264,7 @@ mod tests {
             dist: vec![-0.30, 0.12, 0.0005, -0.0005, -0.03],
             model: LensModel::Standard,
             rms_px: 0.0,
+            intrinsics_cov: None,
         };
         let [a, b, c] = tilt.map(f64::to_radians);
         let r = Rotation3::from_euler_angles(a, b, c);

@@ -88,6 +88,11 @@ pub struct Camera {
     /// RMS reprojection error of the calibration that produced this camera (px); 0 for a
     /// camera that was not calibrated (e.g. the simulator's true camera).
     pub rms_px: f64,
+    /// Covariance of the intrinsics [fx, fy, cx, cy, dist...] from the calibration's
+    /// Jacobian (px², ...; fixed parameters have zero rows), camera.yaml's
+    /// `intrinsics_covariance`; `None` when unknown (older files, fisheye, the
+    /// simulator's true camera).
+    pub intrinsics_cov: Option<nalgebra::DMatrix<f64>>,
 }
 
 impl Camera {
@@ -165,6 +170,9 @@ impl Camera {
             fs.write_i32("image_height", self.height as i32)?;
             fs.write_f64("rms_px", self.rms_px)?;
             fs.write_str("model", self.model.name())?;
+            if let Some(c) = &self.intrinsics_cov {
+                write_matrix(&mut fs, "intrinsics_covariance", c)?;
+            }
             fs.release()?;
         }
         tmp.commit()
@@ -215,6 +223,12 @@ impl Camera {
             dist,
             model,
             rms_px,
+            intrinsics_cov: None,
+        };
+        let n = 4 + cam.dist.len();
+        let cam = Camera {
+            intrinsics_cov: read_optional_matrix(&fs, path, "intrinsics_covariance", n, n)?,
+            ..cam
         };
         cam.validate().with_context(|| format!("{p}"))?;
         Ok(cam)
@@ -256,6 +270,43 @@ fn k_at(k: &Mat, r: usize, c: usize) -> f64 {
     k.at_2d::<f64>(r as i32, c as i32)
         .copied()
         .unwrap_or(f64::NAN)
+}
+
+/// Writes a matrix field (CV_64F) to a FileStorage.
+pub fn write_matrix(fs: &mut FileStorage, key: &str, m: &nalgebra::DMatrix<f64>) -> Result<()> {
+    let rows: Vec<Vec<f64>> = (0..m.nrows())
+        .map(|r| m.row(r).iter().copied().collect())
+        .collect();
+    fs.write_mat(key, &Mat::from_slice_2d(&rows)?)?;
+    Ok(())
+}
+
+/// Reads an optional `rows` x `cols` matrix field (absent: `None`); a field of another
+/// shape or with non-finite values is an error naming the file and the field.
+pub fn read_optional_matrix(
+    fs: &FileStorage,
+    path: &Path,
+    key: &str,
+    rows: usize,
+    cols: usize,
+) -> Result<Option<nalgebra::DMatrix<f64>>> {
+    if node(fs, key)?.is_none() {
+        return Ok(None);
+    }
+    let m = read_mat(fs, path, key)?;
+    if m.rows() as usize != rows || m.cols() as usize != cols {
+        bail!(
+            "{}: field `{key}` must be {rows}x{cols}, found {}x{}",
+            path.display(),
+            m.rows(),
+            m.cols()
+        );
+    }
+    Ok(Some(nalgebra::DMatrix::from_row_slice(
+        rows,
+        cols,
+        &mat_to_vec(&m),
+    )))
 }
 
 /// Opens an OpenCV FileStorage for reading, with an error naming the file.
@@ -372,6 +423,7 @@ pub(crate) fn test_camera_4k(model: LensModel, dist: Vec<f64>) -> Camera {
         dist,
         model,
         rms_px: 0.0,
+        intrinsics_cov: None,
     }
 }
 
@@ -409,5 +461,37 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("nope.yaml: file not found"), "{e}");
+    }
+
+    #[test]
+    fn intrinsics_covariance_round_trips_and_is_optional() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("camera.yaml");
+        let mut c = test_camera_4k(LensModel::Standard, vec![-0.3, 0.09, 0.0005, -0.0003, 0.0]);
+        let cov = nalgebra::DMatrix::from_fn(9, 9, |r, k| {
+            if r == k {
+                0.25 + r as f64
+            } else {
+                0.01 * (r + k) as f64
+            }
+        });
+        c.intrinsics_cov = Some(cov);
+        c.save(&p).unwrap();
+        let back = Camera::load(&p).unwrap();
+        let (a, b) = (c.intrinsics_cov.unwrap(), back.intrinsics_cov.unwrap());
+        assert!((a - b).abs().max() < 1e-12);
+        // A file without it (older, or the simulator's camera) reads as unknown.
+        c.intrinsics_cov = None;
+        c.save(&p).unwrap();
+        assert!(Camera::load(&p).unwrap().intrinsics_cov.is_none());
+        // A matrix of the wrong size names the file and the field.
+        let text = std::fs::read_to_string(&p).unwrap()
+            + "intrinsics_covariance: !!opencv-matrix\n   rows: 2\n   cols: 2\n   dt: d\n   data: [ 1., 0., 0., 1. ]\n";
+        std::fs::write(&p, text).unwrap();
+        let e = Camera::load(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("camera.yaml: field `intrinsics_covariance` must be 9x9, found 2x2"),
+            "{e}"
+        );
     }
 }

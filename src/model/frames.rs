@@ -28,6 +28,21 @@ pub struct Ground {
     /// RMS reprojection error of each image's points (px), in the order given; empty
     /// when unknown (the true floor frame of the simulator, older files).
     pub image_reprojection_px: Vec<f64>,
+    /// The pose's covariance and sensitivity to the intrinsics, from its fit; `None`
+    /// when unknown (older files, fisheye cameras, the simulator's true floor frame).
+    pub pose_cov: Option<GroundCovariance>,
+}
+
+/// The uncertainty of a floor frame's pose, parametrised as OpenCV's rotation vector
+/// (Rodrigues) and translation of floor -> camera: (rx, ry, rz, tx, ty, tz), rad and m.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GroundCovariance {
+    /// Covariance of the pose from the reference points' noise (ground.yaml's
+    /// `pose_covariance`, 6 x 6).
+    pub pose: nalgebra::DMatrix<f64>,
+    /// d(pose)/d(intrinsics [fx, fy, cx, cy, dist...]): how the pose solved from the same
+    /// points moves with the intrinsics (`pose_intrinsics_sensitivity`, 6 x (4 + dist)).
+    pub intrinsics_sensitivity: nalgebra::DMatrix<f64>,
 }
 
 impl Ground {
@@ -62,6 +77,14 @@ impl Ground {
                 fs.write_mat(
                     "image_reprojection_px",
                     &Mat::from_slice(&row)?.try_clone()?,
+                )?;
+            }
+            if let Some(c) = &self.pose_cov {
+                camera::write_matrix(&mut fs, "pose_covariance", &c.pose)?;
+                camera::write_matrix(
+                    &mut fs,
+                    "pose_intrinsics_sensitivity",
+                    &c.intrinsics_sensitivity,
                 )?;
             }
             fs.release()?;
@@ -106,6 +129,43 @@ impl Ground {
             points: count("points")?,
             images: count("images")?,
             image_reprojection_px,
+            pose_cov: read_ground_covariance(&fs, path)?,
         })
+    }
+}
+
+/// ground.yaml's optional `pose_covariance` (6 x 6) and `pose_intrinsics_sensitivity`
+/// (6 rows): both or neither.
+fn read_ground_covariance(fs: &FileStorage, path: &Path) -> Result<Option<GroundCovariance>> {
+    let pose = camera::read_optional_matrix(fs, path, "pose_covariance", 6, 6)?;
+    let sens = match camera::node(fs, "pose_intrinsics_sensitivity")? {
+        Some(_) => {
+            let m = camera::read_mat(fs, path, "pose_intrinsics_sensitivity")?;
+            if m.rows() != 6 {
+                bail!(
+                    "{}: field `pose_intrinsics_sensitivity` must have 6 rows, found {}",
+                    path.display(),
+                    m.rows()
+                );
+            }
+            let cols = m.cols() as usize;
+            Some(nalgebra::DMatrix::from_row_slice(
+                6,
+                cols,
+                &camera::mat_to_vec(&m),
+            ))
+        }
+        None => None,
+    };
+    match (pose, sens) {
+        (Some(pose), Some(intrinsics_sensitivity)) => Ok(Some(GroundCovariance {
+            pose,
+            intrinsics_sensitivity,
+        })),
+        (None, None) => Ok(None),
+        _ => bail!(
+            "{}: fields `pose_covariance` and `pose_intrinsics_sensitivity` go together; one is missing",
+            path.display()
+        ),
     }
 }

@@ -101,6 +101,7 @@ impl StandConfig {
             dist: self.dist.clone(),
             model: LensModel::Standard,
             rms_px: 0.0,
+            intrinsics_cov: None,
         }
     }
 
@@ -130,6 +131,7 @@ impl StandConfig {
             points: 0,
             images: 0,
             image_reprojection_px: Vec::new(),
+            pose_cov: None,
         }
     }
 

@@ -1,9 +1,11 @@
 //! Tracking the robot: the plane-constrained pose of its marker ([`plane`]), the per-frame
 //! tracker with its search region and residual limit ([`tracker`]), and whole runs
 //! (decoding thread, jump gate, gaps, report) ([`run`]), and the per-frame standard errors of
-//! P and phi from the run's corner noise ([`sigma`]). May use `io`, `model`, `detect`
+//! P and phi from the run's corner noise ([`sigma`]); the stand's uncertainty over the field
+//! from the calibration's and floor frame's covariances ([`field`]). May use `io`, `model`, `detect`
 //! and `calib`.
 
+pub mod field;
 pub mod plane;
 pub mod run;
 pub mod sigma;
