@@ -31,6 +31,8 @@ enum Command {
     Sheet(cli::SheetArgs),
     /// Check the stand's accuracy with images of the A0 sheet across the field.
     Check(cli::CheckArgs),
+    /// Map the standard uncertainty of a measured position and heading over the field.
+    Uncertainty(omnitrack::app::uncertainty::UncertaintyArgs),
     /// Table 4 (drift statistics) and Table 2 from a runs manifest.
     #[command(long_about = omnitrack::stats::DEFINITIONS_HELP)]
     Stats(cli::StatsArgs),
@@ -57,6 +59,7 @@ fn main() {
         Command::Simulate(a) => cli::run_simulate(a),
         Command::Sheet(a) => cli::run_sheet(a),
         Command::Check(a) => cli::run_check(a),
+        Command::Uncertainty(a) => omnitrack::app::uncertainty::run_uncertainty(a),
         Command::Stats(a) => cli::run_stats(a),
         Command::Process(a) => cli::run_process(a),
         Command::Demo(a) => cli::run_demo(a),

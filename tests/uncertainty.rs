@@ -326,3 +326,149 @@ mod stand_uncertainty {
         );
     }
 }
+
+#[test]
+fn uncertainty_command_writes_the_map_and_json_and_names_a_file_without_covariance() {
+    let dir = tempfile::tempdir().unwrap();
+    let stand = StandConfig::default();
+    let (cam_path, ground_path) = write_truth(&stand, dir.path());
+    let out = dir.path().join("map.svg");
+    let json = dir.path().join("map.json");
+    let args = |c: &std::path::Path, g: &std::path::Path| {
+        vec![
+            "uncertainty".to_string(),
+            "--camera".into(),
+            c.display().to_string(),
+            "--ground".into(),
+            g.display().to_string(),
+            "--robot".into(),
+            "data/robot.toml".into(),
+            "--out".into(),
+            out.display().to_string(),
+            "--json".into(),
+            json.display().to_string(),
+        ]
+    };
+    // The simulator's true camera has no covariance: one line naming the file.
+    let a = args(&cam_path, &ground_path);
+    let (code, _, err) = omnitrack(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains(&format!(
+            "{}: no `intrinsics_covariance`",
+            cam_path.display()
+        )),
+        "{err}"
+    );
+    // With covariances: fx, fy, cx, cy known to 1 px, the floor frame from a nominal sheet.
+    let mut cam = stand.camera();
+    let mut cov = nalgebra::DMatrix::zeros(9, 9);
+    for i in 0..4 {
+        cov[(i, i)] = 1.0;
+    }
+    cam.intrinsics_cov = Some(cov);
+    cam.save(&cam_path).unwrap();
+    let a = args(&cam_path, &ground_path);
+    let (code, _, err) = omnitrack(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(&format!("{}: no `pose_covariance`", ground_path.display())),
+        "{err}"
+    );
+    let g = omnitrack::calib::floor::nominal_ground(&cam, (3.0, 2.4), 4.07, 0.1).unwrap();
+    g.save(&ground_path).unwrap();
+    let (code, stdout, err) = omnitrack(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("centre (1.50, 1.20) m"), "{stdout}");
+    let svg = std::fs::read_to_string(&out).unwrap();
+    assert!(svg.contains("<svg") && svg.contains(" mm"), "map");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let points = j["points"].as_array().unwrap();
+    assert_eq!(points.len(), 31 * 25);
+    let max_xy = j["max_sigma_xy_mm"].as_f64().unwrap();
+    let max_phi = j["max_sigma_phi_deg"].as_f64().unwrap();
+    for p in points {
+        for k in ["x_m", "y_m", "sigma_xy_mm", "sigma_phi_deg"] {
+            assert!(p[k].as_f64().unwrap().is_finite(), "{p}");
+        }
+        assert!(p["sigma_xy_mm"].as_f64().unwrap() <= max_xy);
+        assert!(p["sigma_phi_deg"].as_f64().unwrap() <= max_phi);
+    }
+    // A pinhole-scale check: about (4.07 - 0.35) m / 3010 px per px of error, a little
+    // less where the floor frame, re-solved with the intrinsics, compensates.
+    let c = &points[12 * 31 + 15];
+    assert_eq!(
+        (c["x_m"].as_f64().unwrap(), c["y_m"].as_f64().unwrap()),
+        (1.5, 1.2)
+    );
+    let s = c["sigma_xy_mm"].as_f64().unwrap();
+    assert!(
+        s > 0.0 && s < 2.0 * 1000.0 * 3.72 / 3010.0 * 2f64.sqrt(),
+        "{s}"
+    );
+}
+
+#[test]
+fn calibrate_report_gives_the_stand_uncertainty_at_the_centre_and_corners() {
+    use omnitrack::model::targets::board::Board;
+    use omnitrack::sim::render::RayMap;
+    use omnitrack::sim::stand::render_board_view;
+    let dir = tempfile::tempdir().unwrap();
+    let stand = StandConfig::default().at_resolution(960, 540);
+    let map = RayMap::new(&stand.camera()).unwrap();
+    let board = Board::load(std::path::Path::new("calib/board.toml")).unwrap();
+    let views = dir.path().join("views");
+    std::fs::create_dir(&views).unwrap();
+    for (k, p) in stand
+        .calibration_poses(board.spec.size_m(), 12, 3)
+        .iter()
+        .enumerate()
+    {
+        let img = render_board_view(&stand, &map, &board.layout, p, k as u64).unwrap();
+        let path = views.join(format!("v{k:02}.png"));
+        opencv::imgcodecs::imwrite(path.to_str().unwrap(), &img, &opencv::core::Vector::new())
+            .unwrap();
+    }
+    let cam = dir.path().join("camera.yaml");
+    let report = dir.path().join("report.json");
+    let (code, stdout, err) = omnitrack(&[
+        "calibrate",
+        "--out",
+        cam.to_str().unwrap(),
+        "--report",
+        report.to_str().unwrap(),
+        "--folds",
+        "0",
+        "--camera-height-m",
+        "4.07",
+        views.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("stand uncertainty (nominal"), "{stdout}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let u = &j["stand_uncertainty"];
+    assert!(u["floor_frame"].as_str().unwrap().starts_with("nominal"));
+    let pts = u["points"].as_array().unwrap();
+    assert_eq!(pts.len(), 5);
+    let xy: Vec<(f64, f64)> = pts
+        .iter()
+        .map(|p| (p["x_m"].as_f64().unwrap(), p["y_m"].as_f64().unwrap()))
+        .collect();
+    assert_eq!(
+        xy,
+        [(1.5, 1.2), (0.0, 0.0), (3.0, 0.0), (3.0, 2.4), (0.0, 2.4)]
+    );
+    let s: Vec<f64> = pts
+        .iter()
+        .map(|p| p["sigma_xy_mm"].as_f64().unwrap())
+        .collect();
+    // Straight down over the centre: the centre is the best-known point of the field.
+    assert!(s.iter().all(|v| v.is_finite() && *v > 0.0), "{s:?}");
+    assert!(s[1..].iter().all(|v| *v > s[0]), "{s:?}");
+    // The camera file carries the covariance the report was computed from.
+    let c = omnitrack::model::camera::Camera::load(&cam).unwrap();
+    assert_eq!(c.intrinsics_cov.unwrap().nrows(), 9);
+}

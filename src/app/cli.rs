@@ -118,6 +118,21 @@ pub struct CalibrateArgs {
     /// Folds of the held-out error (0 to skip).
     #[arg(long, default_value_t = 5)]
     pub folds: usize,
+    /// With --report: the floor frame (ground.yaml with its covariance) for the stand's
+    /// uncertainty at the field's centre and corners; without it, a nominal stand (the
+    /// camera --camera-height-m above the field's centre, looking straight down).
+    #[arg(long, requires = "report")]
+    pub ground: Option<PathBuf>,
+    /// With --report: the robot (marker size and height) for the stand's uncertainty;
+    /// without it a 0.15 m marker 0.35 m above the floor.
+    #[arg(long, requires = "report")]
+    pub robot: Option<PathBuf>,
+    /// Height of the nominal stand's camera above the floor (m), without --ground.
+    #[arg(long, default_value_t = 4.0)]
+    pub camera_height_m: f64,
+    /// Size of the field for the stand's uncertainty, WIDTHxHEIGHT in metres.
+    #[arg(long, value_parser = parse_field, default_value = "3.0x2.4")]
+    pub field_m: (f64, f64),
     /// Images, folders of images, videos.
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
@@ -126,7 +141,10 @@ pub struct CalibrateArgs {
 /// Calibrates the camera.
 pub fn run_calibrate(a: &CalibrateArgs) -> Result<Outcome> {
     let mut inputs: Vec<(&str, &Path)> = vec![("--board", &a.board)];
+    inputs.extend(a.ground.as_deref().map(|p| ("--ground", p)));
+    inputs.extend(a.robot.as_deref().map(|p| ("--robot", p)));
     inputs.extend(a.inputs.iter().map(|p| ("input", p.as_path())));
+    in_range("--camera-height-m", a.camera_height_m, 0.1, 100.0, "m")?;
     let mut outputs = vec![out("--out", &a.out, OutKind::File)];
     outputs.extend(given(&[("--report", &a.report, OutKind::File)]));
     check_outputs(&inputs, &outputs)?;
@@ -149,9 +167,16 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<Outcome> {
         progress: true,
         ..CalibOptions::default()
     };
-    let cal = calib::calibrate_inputs(&spec, &a.inputs, &opts)?;
+    let mut cal = calib::calibrate_inputs(&spec, &a.inputs, &opts)?;
     cal.camera.save(&a.out)?;
     if let Some(r) = &a.report {
+        cal.report.stand_uncertainty = crate::app::uncertainty::calibration_stand_uncertainty(
+            &cal.camera,
+            a.ground.as_deref(),
+            a.robot.as_deref(),
+            a.camera_height_m,
+            a.field_m,
+        )?;
         cal.report.save(r)?;
     }
     let c = &cal.camera;
@@ -177,6 +202,15 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<Outcome> {
         c.dist.iter().map(|d| format!("{d:.5}")).collect::<Vec<_>>()
     );
     println!("  coverage {:.0} % of the image", 100.0 * r.coverage);
+    if let Some(u) = &r.stand_uncertainty {
+        println!("  stand uncertainty ({}; {}):", u.floor_frame, u.marker);
+        for p in &u.points {
+            println!(
+                "    at ({:.2}, {:.2}) m: position {:.3} mm, heading {:.4} deg",
+                p.x_m, p.y_m, p.sigma_xy_mm, p.sigma_phi_deg
+            );
+        }
+    }
     for w in &r.warnings {
         println!("  warning: {w}");
     }
@@ -368,7 +402,7 @@ pub struct SimulateArgs {
     pub fps: Option<f64>,
 }
 
-fn parse_field(s: &str) -> std::result::Result<(f64, f64), String> {
+pub(crate) fn parse_field(s: &str) -> std::result::Result<(f64, f64), String> {
     let (w, h) = s
         .split_once('x')
         .ok_or_else(|| format!("`{s}`: expected WIDTHxHEIGHT in metres, e.g. 3.0x2.4"))?;
@@ -940,7 +974,7 @@ pub struct StatsArgs {
 }
 
 /// `v` as the value of `flag` if it is finite and within [min, max], else a one-line error.
-fn in_range(flag: &str, v: f64, min: f64, max: f64, unit: &str) -> Result<f64> {
+pub(crate) fn in_range(flag: &str, v: f64, min: f64, max: f64, unit: &str) -> Result<f64> {
     if !(v.is_finite() && v >= min && v <= max) {
         bail!("{flag} must be between {min} and {max} {unit}, got {v}");
     }
@@ -953,7 +987,7 @@ fn out<'a>(flag: &'a str, path: &'a Path, kind: OutKind) -> Output<'a> {
 }
 
 /// The optional outputs that were given.
-fn given<'a>(list: &[(&'a str, &'a Option<PathBuf>, OutKind)]) -> Vec<Output<'a>> {
+pub(crate) fn given<'a>(list: &[(&'a str, &'a Option<PathBuf>, OutKind)]) -> Vec<Output<'a>> {
     list.iter()
         .filter_map(|(flag, p, kind)| p.as_deref().map(|p| out(flag, p, *kind)))
         .collect()

@@ -116,14 +116,17 @@ pub fn intrinsics_covariance(
 
 /// The floor frame's pose covariance (6 x 6 over rvec, tvec of floor -> camera) and its
 /// sensitivity to the intrinsics (6 x (4 + dist)), from the sheet's points `obj`, `img`
-/// at the solved pose. `None` for the fisheye model or a degenerate set of points.
+/// at the solved pose, with the pixel noise `noise_px` (per coordinate), or, when `None`,
+/// the residuals' (sum of squares / (2 N - 6)). `None` for the fisheye model or a
+/// degenerate set of points.
 pub fn floor_pose_covariance(
     cam: &Camera,
     obj: &Vector<Point3f>,
     img: &Vector<Point2f>,
-    rvec: &Mat,
-    tvec: &Mat,
+    pose: (&Mat, &Mat),
+    noise_px: Option<f64>,
 ) -> Result<Option<(SMatrix<f64, 6, 6>, DMatrix<f64>)>> {
+    let (rvec, tvec) = pose;
     if cam.model == LensModel::Fisheye {
         return Ok(None);
     }
@@ -138,7 +141,10 @@ pub fn floor_pose_covariance(
     let Some(ni) = n.try_inverse() else {
         return Ok(None);
     };
-    let var = res.iter().map(|r| r * r).sum::<f64>() / dof;
+    let var = match noise_px {
+        Some(s) => s * s,
+        None => res.iter().map(|r| r * r).sum::<f64>() / dof,
+    };
     let nid = DMatrix::from_column_slice(6, 6, ni.as_slice());
     let sens = -(nid * je.transpose() * ji);
     Ok(Some((ni * var, sens)))

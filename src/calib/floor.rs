@@ -189,11 +189,17 @@ pub fn solve_ground(
         points: obj.len(),
         images: image_ends.len(),
         image_reprojection_px,
-        pose_cov: crate::calib::covariance::floor_pose_covariance(cam, obj, img, &rvec, &tvec)?
-            .map(|(pose, sens)| crate::model::frames::GroundCovariance {
-                pose: nalgebra::DMatrix::from_column_slice(6, 6, pose.as_slice()),
-                intrinsics_sensitivity: sens,
-            }),
+        pose_cov: crate::calib::covariance::floor_pose_covariance(
+            cam,
+            obj,
+            img,
+            (&rvec, &tvec),
+            None,
+        )?
+        .map(|(pose, sens)| crate::model::frames::GroundCovariance {
+            pose: nalgebra::DMatrix::from_column_slice(6, 6, pose.as_slice()),
+            intrinsics_sensitivity: sens,
+        }),
     };
     if ground.camera_centre_m().z <= 0.0 {
         bail!(
@@ -248,4 +254,62 @@ fn solve_floor_pose(
     )?;
     opencv::calib3d::solve_pnp_refine_lm(obj, &pts, &k, &d, &mut rvec, &mut tvec, crit)?;
     Ok((rvec, tvec))
+}
+
+/// The nominal floor frame of a stand whose floor was not measured yet: the camera
+/// `height_m` above the centre of a `field_m` field, looking straight down (camera x along
+/// floor x), the floor frame at the field's corner; its pose covariance and sensitivity to
+/// the intrinsics as if solved from a nominal A0 sheet (20 markers of 0.1 m on a 5 x 4 grid
+/// over 1.189 x 0.841 m) at the field's centre with pixel noise `noise_px`.
+pub fn nominal_ground(
+    cam: &Camera,
+    field_m: (f64, f64),
+    height_m: f64,
+    noise_px: f64,
+) -> Result<Ground> {
+    let r = Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
+    let centre = Vector3::new(0.5 * field_m.0, 0.5 * field_m.1, height_m);
+    let t = -(r * centre);
+    let (sw, sh) = (1.189, 0.841);
+    let mut obj = Vector::<Point3f>::new();
+    let mut img = Vector::<Point2f>::new();
+    for j in 0..4 {
+        for i in 0..5 {
+            let x = 0.5 * (field_m.0 - sw) + (i as f64 + 0.5) * sw / 5.0;
+            let y = 0.5 * (field_m.1 - sh) + (j as f64 + 0.5) * sh / 4.0;
+            for (dx, dy) in [(-0.05, 0.05), (0.05, 0.05), (0.05, -0.05), (-0.05, -0.05)] {
+                let f = Vector3::new(x + dx, y + dy, 0.0);
+                let (u, v) = cam.project_camera_point(&(r * f + t));
+                obj.push(Point3f::new(f.x as f32, f.y as f32, 0.0));
+                img.push(Point2f::new(u as f32, v as f32));
+            }
+        }
+    }
+    let rmat = Mat::from_slice_2d(&[
+        [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+        [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+        [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+    ])?;
+    let mut rvec = Mat::default();
+    opencv::calib3d::rodrigues(&rmat, &mut rvec, &mut core::no_array())?;
+    let tvec = Mat::from_slice_2d(&[[t.x], [t.y], [t.z]])?;
+    let cov = crate::calib::covariance::floor_pose_covariance(
+        cam,
+        &obj,
+        &img,
+        (&rvec, &tvec),
+        Some(noise_px),
+    )?;
+    Ok(Ground {
+        r_floor_to_camera: r,
+        t_floor_to_camera_m: t,
+        reprojection_px: 0.0,
+        points: obj.len(),
+        images: 0,
+        image_reprojection_px: Vec::new(),
+        pose_cov: cov.map(|(pose, sens)| crate::model::frames::GroundCovariance {
+            pose: nalgebra::DMatrix::from_column_slice(6, 6, pose.as_slice()),
+            intrinsics_sensitivity: sens,
+        }),
+    })
 }

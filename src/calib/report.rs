@@ -52,6 +52,35 @@ pub struct CalibReport {
     pub coverage: f64,
     /// What a calibration expert would point out.
     pub warnings: Vec<String>,
+    /// The standard uncertainty this calibration gives a measured position and heading
+    /// at the field's centre and corners (filled by `omnitrack calibrate --report`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stand_uncertainty: Option<StandUncertainty>,
+}
+
+/// The stand's uncertainty from a calibration: at the field's centre and corners, for an
+/// assumed floor frame and marker.
+#[derive(Debug, Clone, Serialize)]
+pub struct StandUncertainty {
+    /// The floor frame assumed: a ground.yaml, or the nominal stand.
+    pub floor_frame: String,
+    /// The marker assumed (size and height).
+    pub marker: String,
+    /// Centre first, then the corners (0, 0), (w, 0), (w, h), (0, h).
+    pub points: Vec<PointUncertainty>,
+}
+
+/// The standard uncertainty of P measured at one floor point.
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct PointUncertainty {
+    /// Floor x (m).
+    pub x_m: f64,
+    /// Floor y (m).
+    pub y_m: f64,
+    /// Radial standard uncertainty of the position (mm).
+    pub sigma_xy_mm: f64,
+    /// Standard uncertainty of the heading (deg).
+    pub sigma_phi_deg: f64,
 }
 
 /// Standard deviations of the intrinsics.
@@ -124,6 +153,7 @@ pub(crate) fn calib_report(
         holdout_folds: if holdout.is_some() { opts.folds } else { 0 },
         coverage,
         warnings: vec![],
+        stand_uncertainty: None,
     }
 }
 

@@ -1,5 +1,5 @@
 //! Everything drawn or tabulated for a person: Table 4 / Table 2 tables, plots, the
-//! check's field map, printables (board, sheet) and the drawing canvas behind them. May use
+//! check's field map, the stand's uncertainty map, printables (board, sheet) and the drawing canvas behind them. May use
 //! every measurement layer (`io`, `model`, `detect`, `calib`, `track`, `check`, `stats`);
 //! nothing below it draws.
 
@@ -8,3 +8,4 @@ pub mod field_map;
 pub mod plot;
 pub mod print;
 pub mod tables;
+pub mod uncertainty_map;

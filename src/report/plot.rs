@@ -1016,7 +1016,7 @@ fn draw_placements(c: &mut Canvas, ax: &Axes, placements: &[Placement], tol: f64
 
 /// The colour bar right of the axes: 0 at the bottom, the tolerance at the top, with
 /// `labels` at their fractions of it.
-fn draw_colour_bar(c: &mut Canvas, ax: &Axes, labels: Vec<(f64, String)>) {
+pub(crate) fn draw_colour_bar(c: &mut Canvas, ax: &Axes, labels: Vec<(f64, String)>) {
     let (bx, bw) = (ax.right() + 22.0, 16.0);
     let (bt, bh) = (ax.top + 10.0, (ax.height - 20.0).clamp(60.0, 320.0));
     let steps = 48;

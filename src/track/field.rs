@@ -265,3 +265,64 @@ fn wrap_rad(a: f64) -> f64 {
         w
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::camera::LensModel;
+
+    fn robot() -> RobotSpec {
+        RobotSpec {
+            dictionary: "DICT_4X4_50".into(),
+            marker_id: 7,
+            marker_size_m: 0.15,
+            marker_height_m: 0.35,
+            p_offset_m: [0.0, 0.0],
+            yaw_offset_deg: 0.0,
+            max_speed_m_s: 1.5,
+        }
+    }
+
+    #[test]
+    fn a_principal_point_error_shifts_the_floor_by_depth_over_focal_length() {
+        // A pinhole camera 4 m above the field's centre looking straight down, the floor
+        // frame known exactly and not re-solved: cx uncertain by 1 px moves every ray by
+        // 1/fx, i.e. the marker plane point by (4 - 0.35) / fx along x, and turns nothing.
+        let mut cam = crate::model::camera::test_camera_4k(LensModel::Standard, vec![0.0; 5]);
+        let mut cov = DMatrix::zeros(9, 9);
+        cov[(2, 2)] = 1.0;
+        cam.intrinsics_cov = Some(cov);
+        let mut g = crate::calib::floor::nominal_ground(&cam, (3.0, 2.4), 4.0, 0.0).unwrap();
+        let gc = g.pose_cov.as_mut().unwrap();
+        gc.intrinsics_sensitivity = DMatrix::zeros(6, 9);
+        gc.pose = DMatrix::zeros(6, 6);
+        let mut prop = Propagator::new(&cam, &g, &robot()).unwrap();
+        let p = prop.at_point((1.5, 1.2)).unwrap();
+        let expected_mm = 1000.0 * 3.65 / cam.fx;
+        assert!(
+            (p.sigma_xy_mm - expected_mm).abs() < 1e-6 * expected_mm,
+            "{p:?}"
+        );
+        assert!(p.sigma_phi_deg < 1e-9, "{p:?}");
+        // The floor frame's translation uncertain by 1 mm along camera x (floor x): P by
+        // 1 mm too, wherever it is.
+        cam.intrinsics_cov = Some(DMatrix::zeros(9, 9));
+        g.pose_cov.as_mut().unwrap().pose[(3, 3)] = 1e-6;
+        let mut prop = Propagator::new(&cam, &g, &robot()).unwrap();
+        for q in [(1.5, 1.2), (0.1, 2.3)] {
+            let p = prop.at_point(q).unwrap();
+            assert!((p.sigma_xy_mm - 1.0).abs() < 1e-6, "{p:?}");
+        }
+    }
+
+    #[test]
+    fn missing_covariances_are_named() {
+        let cam = crate::model::camera::test_camera_4k(LensModel::Standard, vec![0.0; 5]);
+        let g = crate::calib::floor::nominal_ground(&cam, (3.0, 2.4), 4.0, 0.1).unwrap();
+        let e = Propagator::new(&cam, &g, &robot())
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("no `intrinsics_covariance`"), "{e}");
+    }
+}

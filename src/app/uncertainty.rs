@@ -1,0 +1,178 @@
+//! `omnitrack uncertainty`: the stand's uncertainty map from camera.yaml's and
+//! ground.yaml's covariances ([`crate::track::field`]).
+
+use crate::app::cli::{given, in_range, parse_field, Outcome};
+use crate::io::outputs::{check_outputs, OutKind, DRAWING_FORMATS};
+use crate::model::camera::Camera;
+use crate::model::frames::Ground;
+use crate::model::targets::robot::RobotSpec;
+use crate::report::canvas::WriteOptions;
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+/// `omnitrack uncertainty`: the standard uncertainty of a measured position and heading
+/// over the field.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  omnitrack uncertainty --camera camera.yaml --ground ground.yaml --robot data/robot.toml --out map.svg\n  omnitrack uncertainty --camera camera.yaml --ground ground.yaml --robot data/robot.toml --out map.png --json map.json --step-m 0.05\n\nLinear propagation: at each grid point the robot's marker (P at the point, heading = yaw_offset_deg) is projected into the image, and its pixels are measured back with each intrinsic of camera.yaml's `intrinsics_covariance` and each floor-pose parameter of ground.yaml's `pose_covariance` moved by one standard deviation (central differences); the floor frame follows the intrinsics through ground.yaml's `pose_intrinsics_sensitivity` (it is solved with them). sigma_xy_mm is sqrt of the trace of P's 2x2 covariance, sigma_phi_deg the heading's standard deviation. Not included: the per-frame corner noise (run.csv's sigmas). See docs/conventions.md, section 7."
+)]
+pub struct UncertaintyArgs {
+    /// Camera file from `calibrate` (with `intrinsics_covariance`).
+    #[arg(long)]
+    pub camera: PathBuf,
+    /// Floor frame from `ground` (with `pose_covariance`).
+    #[arg(long)]
+    pub ground: PathBuf,
+    /// Robot file: the marker's size and height, P's offset.
+    #[arg(long)]
+    pub robot: PathBuf,
+    /// The map (.svg, .png, .pdf).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// The grid as JSON: `points` (x_m, y_m, sigma_xy_mm, sigma_phi_deg),
+    /// `max_sigma_xy_mm`, `max_sigma_phi_deg`.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Size of the field, WIDTHxHEIGHT in metres (floor frame, from its origin).
+    #[arg(long, value_parser = parse_field, default_value = "3.0x2.4")]
+    pub field_m: (f64, f64),
+    /// Grid step (m).
+    #[arg(long, default_value_t = 0.1)]
+    pub step_m: f64,
+}
+
+/// Writes the uncertainty map (and JSON) and prints the largest and the centre's figures.
+pub fn run_uncertainty(a: &UncertaintyArgs) -> Result<Outcome> {
+    let inputs = [
+        ("--camera", a.camera.as_path()),
+        ("--ground", a.ground.as_path()),
+        ("--robot", a.robot.as_path()),
+    ];
+    let out = Some(a.out.clone());
+    check_outputs(
+        &inputs,
+        &given(&[
+            ("--out", &out, OutKind::FileAs(DRAWING_FORMATS)),
+            ("--json", &a.json, OutKind::File),
+        ]),
+    )?;
+    in_range("--step-m", a.step_m, 0.005, 10.0, "m")?;
+    let cam = Camera::load(&a.camera)?;
+    let ground = Ground::load(&a.ground)?;
+    let robot = RobotSpec::load(&a.robot)?;
+    if cam.intrinsics_cov.is_none() {
+        anyhow::bail!(
+            "{}: no `intrinsics_covariance` (written by omnitrack calibrate since it computes it; not for fisheye cameras): calibrate again to map the uncertainty",
+            a.camera.display()
+        );
+    }
+    if ground.pose_cov.is_none() {
+        anyhow::bail!(
+            "{}: no `pose_covariance` (written by omnitrack ground since it computes it; not for fisheye cameras): run ground again to map the uncertainty",
+            a.ground.display()
+        );
+    }
+    let u = crate::track::field::field_uncertainty(&cam, &ground, &robot, a.field_m, a.step_m)
+        .with_context(|| format!("{} with {}", a.camera.display(), a.ground.display()))?;
+    let centre = u
+        .points
+        .iter()
+        .min_by(|p, q| {
+            let d = |f: &crate::track::field::FieldPoint| {
+                (f.x_m - 0.5 * a.field_m.0).hypot(f.y_m - 0.5 * a.field_m.1)
+            };
+            d(p).total_cmp(&d(q))
+        })
+        .copied();
+    if let Some(c) = centre {
+        println!(
+            "centre ({:.2}, {:.2}) m: {:.3} mm, {:.4} deg; largest over the field: {:.3} mm, {:.4} deg ({} x {} grid, {})",
+            c.x_m, c.y_m, c.sigma_xy_mm, c.sigma_phi_deg, u.max_sigma_xy_mm, u.max_sigma_phi_deg, u.grid.0, u.grid.1, u.method
+        );
+    }
+    if let Some(j) = &a.json {
+        crate::io::write_atomic(j, serde_json::to_string_pretty(&u)?.as_bytes())?;
+    }
+    crate::report::uncertainty_map::uncertainty_map(&u)
+        .write(&a.out, &WriteOptions::screen(2.0))?;
+    Ok(Outcome::Ok)
+}
+
+/// The marker assumed without a robot file: data/robot.toml's (0.15 m at 0.35 m).
+fn nominal_robot() -> RobotSpec {
+    RobotSpec {
+        dictionary: "DICT_4X4_50".into(),
+        marker_id: 7,
+        marker_size_m: 0.15,
+        marker_height_m: 0.35,
+        p_offset_m: [0.0, 0.0],
+        yaw_offset_deg: 0.0,
+        max_speed_m_s: crate::model::targets::robot::DEFAULT_MAX_SPEED_M_S,
+    }
+}
+
+/// What `calibrate --report` says of the stand: the uncertainty at the field's centre and
+/// corners with this camera, for the floor frame of `ground` (its `pose_covariance`
+/// required) or, without one, the nominal stand ([`crate::calib::floor::nominal_ground`]:
+/// the camera `height_m` above the field's centre looking straight down, an A0 sheet at
+/// the centre, pixel noise = the calibration's RMS); the marker of `robot` or 0.15 m at
+/// 0.35 m. `None` for a camera without a covariance (fisheye).
+pub fn calibration_stand_uncertainty(
+    cam: &Camera,
+    ground: Option<&std::path::Path>,
+    robot: Option<&std::path::Path>,
+    height_m: f64,
+    field_m: (f64, f64),
+) -> Result<Option<crate::calib::report::StandUncertainty>> {
+    if cam.intrinsics_cov.is_none() {
+        return Ok(None);
+    }
+    let (g, floor_frame) = match ground {
+        Some(p) => {
+            let g = Ground::load(p)?;
+            if g.pose_cov.is_none() {
+                anyhow::bail!(
+                    "{}: no `pose_covariance` (written by omnitrack ground since it computes it): run ground again",
+                    p.display()
+                );
+            }
+            (g, p.display().to_string())
+        }
+        None => (
+            crate::calib::floor::nominal_ground(cam, field_m, height_m, cam.rms_px)?,
+            format!(
+                "nominal: camera {height_m} m above the centre of the {} x {} m field looking straight down, floor frame from an A0 sheet at the centre, pixel noise {:.3} px (the calibration's RMS)",
+                field_m.0, field_m.1, cam.rms_px
+            ),
+        ),
+    };
+    let r = match robot {
+        Some(p) => RobotSpec::load(p)?,
+        None => nominal_robot(),
+    };
+    let mut prop = crate::track::field::Propagator::new(cam, &g, &r)?;
+    let (w, h) = field_m;
+    let points = [(0.5 * w, 0.5 * h), (0.0, 0.0), (w, 0.0), (w, h), (0.0, h)]
+        .iter()
+        .map(|&p| {
+            let f = prop.at_point(p)?;
+            Ok(crate::calib::report::PointUncertainty {
+                x_m: f.x_m,
+                y_m: f.y_m,
+                sigma_xy_mm: f.sigma_xy_mm,
+                sigma_phi_deg: f.sigma_phi_deg,
+            })
+        })
+        .collect::<Result<Vec<_>>>()?;
+    Ok(Some(crate::calib::report::StandUncertainty {
+        floor_frame,
+        marker: format!(
+            "{} m marker {} m above the floor{}",
+            r.marker_size_m,
+            r.marker_height_m,
+            robot.map_or(" (nominal)".to_string(), |p| format!(" ({})", p.display()))
+        ),
+        points,
+    }))
+}
