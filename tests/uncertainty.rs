@@ -270,12 +270,18 @@ mod stand_uncertainty {
         let mut pred2 = vec![(0.0, 0.0); POINTS.len()];
         for &(seed, cam) in &good {
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(200 + seed);
-            let g = ground(
+            let mut g = ground(
                 cam,
                 &obj,
                 &px,
                 &gaussian(2 * px.len(), SHEET_NOISE_PX, &mut rng),
             );
+            if std::env::var("DBG").is_ok() {
+                let n = px.len() as f64;
+                let var = g.reprojection_px.powi(2) * n / (2.0 * n - 6.0);
+                g.pose_cov.as_mut().unwrap().pose *= SHEET_NOISE_PX.powi(2) / var;
+                eprintln!("scale {}", SHEET_NOISE_PX.powi(2) / var);
+            }
             let mut prop = Propagator::new(cam, &g, &robot).unwrap();
             for (k, &p) in POINTS.iter().enumerate() {
                 let pix = marker_pixels(&stand.camera(), &stand.true_ground(), &robot, p);
