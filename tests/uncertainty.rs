@@ -316,12 +316,11 @@ mod stand_uncertainty {
             &format!("960x540, {n_good} stands of 16 views"),
             &format!("P {rp:.2}, phi {ra:.2}"),
         );
-        // Position: the prediction is conservative today (spread / predicted 0.56, the
-        // heading 0.95). The floor frame's share is small here (its noise taken as the
-        // sheet's true 0.05 px instead of its residuals changes the ratio to 0.58 only);
-        // the excess is in the intrinsics' share, cause not found yet. Not within the
-        // factor 1.5 asked for; the guard keeps it from getting worse or optimistic.
-        assert!((0.4..=1.5).contains(&rp), "P: spread / predicted {rp}");
+        // 1.04 and 0.97 today.
+        assert!(
+            (1.0 / 1.5..=1.5).contains(&rp),
+            "P: spread / predicted {rp}"
+        );
         assert!(
             (1.0 / 1.5..=1.5).contains(&ra),
             "phi: spread / predicted {ra}"

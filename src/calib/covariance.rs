@@ -6,7 +6,8 @@
 //!   extrinsics, the intrinsics' marginal block of its inverse (the Schur complement of
 //!   the extrinsics), times sigma² = sum of squared residuals / (2 N - parameters). Fixed
 //!   parameters (k3 = 0) have zero rows and columns.
-//! - The floor frame's pose (rotation vector and translation of floor -> camera) from the
+//! - The floor frame's pose (a small rotation in the camera frame, R' = exp([d]x) R, and
+//!   the translation of floor -> camera) from the
 //!   sheet's corners: sigma² (J_p^T J_p)^-1, sigma² the same residual variance; and its
 //!   sensitivity to the intrinsics, d(pose)/d(intrinsics) = -(J_p^T J_p)^-1 J_p^T J_i
 //!   (the floor frame re-solved from the same corners with other intrinsics), which the
@@ -114,7 +115,55 @@ pub fn intrinsics_covariance(
     Ok(Some(cov))
 }
 
-/// The floor frame's pose covariance (6 x 6 over rvec, tvec of floor -> camera) and its
+/// The Jacobian (2 per point, 6 columns) of the projections of `obj` over the pose's
+/// local parameters: a small rotation d applied in the camera frame, R' = exp([d]x) R, and
+/// the translation t of floor -> camera. Unlike the rotation vector, this has no branch
+/// where the camera looks straight down (rotation angle near 180 deg). Central
+/// differences of 1e-6 rad and m.
+pub fn local_pose_jacobian(
+    cam: &Camera,
+    obj: &Vector<Point3f>,
+    rvec: &Mat,
+    tvec: &Mat,
+) -> Result<DMatrix<f64>> {
+    let mut rm = Mat::default();
+    opencv::calib3d::rodrigues(rvec, &mut rm, &mut opencv::core::no_array())?;
+    let r = nalgebra::Matrix3::from_row_slice(&mat_to_vec(&rm));
+    let tv = mat_to_vec(tvec);
+    let t = nalgebra::Vector3::new(tv[0], tv[1], tv[2]);
+    let project = |r: &nalgebra::Matrix3<f64>, t: &nalgebra::Vector3<f64>| -> Vec<f64> {
+        obj.iter()
+            .flat_map(|o| {
+                let p = r * nalgebra::Vector3::new(o.x as f64, o.y as f64, o.z as f64) + t;
+                let (u, v) = cam.project_camera_point(&p);
+                [u, v]
+            })
+            .collect()
+    };
+    let h = 1e-6;
+    let mut j = DMatrix::<f64>::zeros(2 * obj.len(), 6);
+    for k in 0..6 {
+        let moved = |s: f64| {
+            let mut d = nalgebra::Vector3::zeros();
+            if k < 3 {
+                d[k] = s;
+                let rr = nalgebra::Rotation3::from_scaled_axis(d).into_inner() * r;
+                project(&rr, &t)
+            } else {
+                d[k - 3] = s;
+                project(&r, &(t + d))
+            }
+        };
+        let (a, b) = (moved(h), moved(-h));
+        for i in 0..a.len() {
+            j[(i, k)] = (a[i] - b[i]) / (2.0 * h);
+        }
+    }
+    Ok(j)
+}
+
+/// The floor frame's pose covariance (6 x 6 over the local rotation and the translation
+/// of floor -> camera, see [`local_pose_jacobian`]) and its
 /// sensitivity to the intrinsics (6 x (4 + dist)), from the sheet's points `obj`, `img`
 /// at the solved pose, with the pixel noise `noise_px` (per coordinate), or, when `None`,
 /// the residuals' (sum of squares / (2 N - 6)). `None` for the fisheye model or a
@@ -135,7 +184,7 @@ pub fn floor_pose_covariance(
     if dof <= 0.0 {
         return Ok(None);
     }
-    let je = j.columns(0, 6).into_owned();
+    let je = local_pose_jacobian(cam, obj, rvec, tvec)?;
     let ji = j.columns(6, j.ncols() - 6).into_owned();
     let n: SMatrix<f64, 6, 6> = (je.transpose() * &je).fixed_view::<6, 6>(0, 0).into_owned();
     let Some(ni) = n.try_inverse() else {

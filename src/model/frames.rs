@@ -33,8 +33,9 @@ pub struct Ground {
     pub pose_cov: Option<GroundCovariance>,
 }
 
-/// The uncertainty of a floor frame's pose, parametrised as OpenCV's rotation vector
-/// (Rodrigues) and translation of floor -> camera: (rx, ry, rz, tx, ty, tz), rad and m.
+/// The uncertainty of a floor frame's pose, parametrised as a small rotation (dx, dy, dz)
+/// about the camera's axes applied after R_floor_to_camera (R' = exp([d]x) R) and the
+/// translation (tx, ty, tz) of floor -> camera: rad and m.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GroundCovariance {
     /// Covariance of the pose from the reference points' noise (ground.yaml's

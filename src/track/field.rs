@@ -6,8 +6,8 @@
 //! 0, P at the point) is projected into the image with the camera and floor frame as
 //! estimated; those corner pixels are then held fixed and measured back (rays, plane
 //! z = marker_height_m, rigid fit, P) with perturbed parameters. With theta the
-//! intrinsics [fx, fy, cx, cy, dist...] and q the floor pose (rotation vector, translation
-//! of floor -> camera), the measured (x_p, y_p, phi) = m(theta, q) and
+//! intrinsics [fx, fy, cx, cy, dist...] and q the floor pose (a small rotation in the camera
+//! frame, R' = exp([d]x) R, and the translation of floor -> camera), the measured (x_p, y_p, phi) = m(theta, q) and
 //!
 //! ```text
 //! G = dm/dtheta + dm/dq . dq/dtheta       (dq/dtheta: the floor frame re-solved from the
@@ -71,13 +71,15 @@ fn camera_moved(cam: &Camera, i: usize, d: f64) -> Camera {
     c
 }
 
-/// The floor frame with pose parameter `i` (rx, ry, rz, tx, ty, tz) moved by `d`.
+/// The floor frame with pose parameter `i` moved by `d`: for i < 3 a rotation by `d` (rad)
+/// about camera axis i applied after R (R' = exp([d e_i]x) R), else the translation's
+/// component i - 3 (m): the parameters of ground.yaml's `pose_covariance`.
 fn ground_moved(g: &Ground, i: usize, d: f64) -> Ground {
     let mut out = g.clone();
     if i < 3 {
-        let mut w = Rotation3::from_matrix(&g.r_floor_to_camera).scaled_axis();
-        w[i] += d;
-        out.r_floor_to_camera = *Rotation3::from_scaled_axis(w).matrix();
+        let mut w = Vector3::zeros();
+        w[i] = d;
+        out.r_floor_to_camera = Rotation3::from_scaled_axis(w).into_inner() * g.r_floor_to_camera;
     } else {
         out.t_floor_to_camera_m[i - 3] += d;
     }
