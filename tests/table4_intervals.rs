@@ -143,6 +143,8 @@ fn measured(poses: &[TruePose], xy_m: f64, phi_deg: f64, rho: f64, seed: u64) ->
                 y_p: p.y_p + xy_m * n.sample(&mut rng),
                 phi_deg: p.phi_deg + e_phi,
                 residual_mm: 0.0,
+                sigma_xy_mm: None,
+                sigma_phi_deg: None,
             }
         })
         .collect()

@@ -137,19 +137,18 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
     // The same views as a camera writes photos: JPEG, quality 95.
     let jpegs: Vec<PathBuf> = images
         .iter()
-        .map(|p| o.out.join("calib-jpeg").join(p.with_extension("jpg").file_name().unwrap()))
+        .map(|p| {
+            o.out
+                .join("calib-jpeg")
+                .join(p.with_extension("jpg").file_name().unwrap())
+        })
         .collect();
     for (png, jpg) in images.iter().zip(&jpegs) {
         if !jpg.exists() {
-            let img = opencv::imgcodecs::imread(
-                png,
-                opencv::imgcodecs::IMREAD_UNCHANGED,
-            )?;
+            let img = opencv::imgcodecs::imread(png, opencv::imgcodecs::IMREAD_UNCHANGED)?;
             let tmp = crate::io::temp_path_for(jpg)?;
-            let params = opencv::core::Vector::from_slice(&[
-                opencv::imgcodecs::IMWRITE_JPEG_QUALITY,
-                95,
-            ]);
+            let params =
+                opencv::core::Vector::from_slice(&[opencv::imgcodecs::IMWRITE_JPEG_QUALITY, 95]);
             opencv::imgcodecs::imwrite(tmp.path(), &img, &params)?;
             tmp.commit()?;
         }
@@ -202,7 +201,9 @@ fn calib_table(
     writeln!(
         s,
         "calibration of {} rendered {}x{} ChArUco images, {format} (2 cores)",
-        images.len(), o.resolution.0, o.resolution.1
+        images.len(),
+        o.resolution.0,
+        o.resolution.1
     )?;
     writeln!(
         s,
@@ -237,7 +238,6 @@ fn calib_table(
     )?;
     Ok(s)
 }
-
 
 /// Decodes a video with OpenCV's VideoCapture (BGR frames) and nothing else; returns
 /// (frames, seconds). The baseline omnitrack's own reader is compared with: omnitrack
