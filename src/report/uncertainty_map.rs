@@ -1,6 +1,8 @@
 //! The stand's uncertainty map (`omnitrack uncertainty --out`): the field coloured by the
-//! standard uncertainty of a measured position, with the field's outline, a colour bar in
-//! mm and the position and heading uncertainties printed at the centre and the corners.
+//! standard uncertainty of a measured position, contour lines at a quarter, half and three
+//! quarters of its largest value (marching squares over the grid), the field's outline, a
+//! colour bar in mm and the position and heading uncertainties printed at the centre and
+//! the corners.
 
 use crate::report::canvas::{Anchor, Canvas, Rgb, Stroke};
 use crate::report::plot::{axes, draw_colour_bar, error_colour, format_sig, AxesSpec};
@@ -50,6 +52,15 @@ pub fn uncertainty_map(u: &FieldUncertainty) -> Canvas {
             None,
         );
     }
+    let sigmas: Vec<f64> = u.points.iter().map(|p| p.sigma_xy_mm).collect();
+    if sigmas.len() == nx * ny && nx >= 2 && ny >= 2 {
+        for frac in [0.25, 0.5, 0.75] {
+            for (a, b) in contour_segments(&sigmas, nx, ny, frac * max) {
+                let m = |g: (f64, f64)| ax.map(g.0 * dx, g.1 * dy);
+                c.line(m(a), m(b), Stroke::new(Rgb::grey(40), 1.0));
+            }
+        }
+    }
     let (o0, o1) = (ax.map(0.0, fh), ax.map(fw, 0.0));
     c.rect(
         o0.0,
@@ -84,6 +95,41 @@ pub fn uncertainty_map(u: &FieldUncertainty) -> Canvas {
     c
 }
 
+/// The line segments where a field sampled on an `nx` x `ny` grid (row by row) crosses
+/// `level`, by marching squares with linear interpolation along the cell edges; points in
+/// grid units (column, row). A saddle cell joins its crossings in edge order.
+pub fn contour_segments(
+    v: &[f64],
+    nx: usize,
+    ny: usize,
+    level: f64,
+) -> Vec<((f64, f64), (f64, f64))> {
+    let at = |i: usize, j: usize| v[j * nx + i];
+    let mut out = Vec::new();
+    for j in 0..ny.saturating_sub(1) {
+        for i in 0..nx.saturating_sub(1) {
+            // Corners counter-clockwise from (i, j); edge k runs from corner k to k + 1.
+            let c = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
+            let mut cross = Vec::with_capacity(4);
+            for k in 0..4 {
+                let (p, q) = (c[k], c[(k + 1) % 4]);
+                let (a, b) = (at(p.0, p.1), at(q.0, q.1));
+                if (a < level) != (b < level) {
+                    let t = (level - a) / (b - a);
+                    cross.push((
+                        p.0 as f64 + t * (q.0 as f64 - p.0 as f64),
+                        p.1 as f64 + t * (q.1 as f64 - p.1 as f64),
+                    ));
+                }
+            }
+            for pair in cross.chunks_exact(2) {
+                out.push((pair[0], pair[1]));
+            }
+        }
+    }
+    out
+}
+
 /// The grid point nearest to `q` (m).
 fn nearest(u: &FieldUncertainty, q: (f64, f64)) -> Option<&crate::track::field::FieldPoint> {
     u.points.iter().min_by(|a, b| {
@@ -97,6 +143,25 @@ mod tests {
     use super::*;
     use crate::report::canvas::Item;
     use crate::track::field::FieldPoint;
+
+    #[test]
+    fn contours_of_a_linear_field_are_straight_at_the_level() {
+        // v = column + 0.5 row on a 5 x 4 grid: the level 2 line runs from (2, 0) to (0.5, 3).
+        let (nx, ny) = (5, 4);
+        let v: Vec<f64> = (0..ny)
+            .flat_map(|j| (0..nx).map(move |i| i as f64 + 0.5 * j as f64))
+            .collect();
+        let segs = contour_segments(&v, nx, ny, 2.0);
+        assert!(!segs.is_empty());
+        for (a, b) in &segs {
+            for p in [a, b] {
+                assert!((p.0 + 0.5 * p.1 - 2.0).abs() < 1e-12, "{p:?} not on the level");
+            }
+        }
+        let ends: Vec<f64> = segs.iter().flat_map(|(a, b)| [a.1, b.1]).collect();
+        assert!(ends.iter().any(|&y| y == 0.0) && ends.iter().any(|&y| y == 3.0));
+        assert!(contour_segments(&v, nx, ny, 100.0).is_empty());
+    }
 
     #[test]
     fn map_has_outline_colour_bar_and_labels_in_mm_and_deg() {
