@@ -155,7 +155,10 @@ mod tests {
         assert!(!segs.is_empty());
         for (a, b) in &segs {
             for p in [a, b] {
-                assert!((p.0 + 0.5 * p.1 - 2.0).abs() < 1e-12, "{p:?} not on the level");
+                assert!(
+                    (p.0 + 0.5 * p.1 - 2.0).abs() < 1e-12,
+                    "{p:?} not on the level"
+                );
             }
         }
         let ends: Vec<f64> = segs.iter().flat_map(|(a, b)| [a.1, b.1]).collect();
