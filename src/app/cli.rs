@@ -605,7 +605,7 @@ fn refuse_inconsistent_ground(
 /// `omnitrack track`: x_p, y_p, phi of the robot in every frame of a run.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  omnitrack track --camera camera.yaml --ground ground.yaml --robot data/robot.toml --out run.csv run.mp4\n  omnitrack track ... --report run.json --tum run.tum --plot run.svg run.mp4\n  omnitrack track ... --fps 30 --out run.csv frames/          # a folder of images\n  omnitrack track ... --device 0 --max-frames 600 --out live.csv  # a live camera"
+    after_help = "Examples:\n  omnitrack track --camera camera.yaml --ground ground.yaml --robot data/robot.toml --out run.csv run.mp4\n  omnitrack track ... --report run.json --tum run.tum --plot run.svg run.mp4\n  omnitrack track ... --fps 30 --out run.csv frames/          # a folder of images\n  omnitrack track ... --device /dev/video0 --out live.csv    # the ELP 4K camera: MJPEG 3840x2160 at 30 frames/s\n  omnitrack track ... --realtime --out run.csv run.mkv       # a recording, paced as the camera delivered it\n\nLive runs (--device, --realtime) append each measured row to <out>.partial as it is measured (flushed\nevery quarter second); Ctrl-C ends the run cleanly: run.csv and the report are written with the frames\nso far, and <out>.partial is removed. A second Ctrl-C aborts."
 )]
 pub struct TrackArgs {
     /// Camera file from `calibrate`.
@@ -637,9 +637,25 @@ pub struct TrackArgs {
     /// (truncated or corrupt), the decoder flagged damaged frames, or frames were dropped.
     #[arg(long)]
     pub strict: bool,
-    /// Track a live camera device instead of a file.
+    /// Track a live camera (e.g. /dev/video0) through libavdevice instead of a file.
     #[arg(long, conflicts_with = "input")]
-    pub device: Option<i32>,
+    pub device: Option<String>,
+    /// The camera's frame size (with --device).
+    #[arg(long, default_value = "3840x2160", requires = "device")]
+    pub video_size: String,
+    /// The camera's frame rate (with --device).
+    #[arg(long, default_value = "30", requires = "device")]
+    pub framerate: String,
+    /// The camera's pixel format (with --device): mjpeg, yuyv422, h264...
+    #[arg(long, default_value = "mjpeg", requires = "device")]
+    pub input_format: String,
+    /// libavdevice's input for --device (v4l2 on Linux).
+    #[arg(long, default_value = "v4l2", requires = "device")]
+    pub device_format: String,
+    /// Read a video no faster than its time stamps, as a camera would deliver it (the live
+    /// path on a recording: rows appear in <out>.partial, Ctrl-C ends the run cleanly).
+    #[arg(long, conflicts_with = "device")]
+    pub realtime: bool,
     /// Stop after this many frames.
     #[arg(long)]
     pub max_frames: Option<usize>,
@@ -656,7 +672,12 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
         ("--robot", &a.robot),
     ];
     inputs.extend(a.input.as_deref().map(|p| ("input", p)));
+    let live = a.device.is_some() || a.realtime;
+    let partial = PathBuf::from(format!("{}.partial", a.out.display()));
     let mut outputs = vec![out("--out", &a.out, OutKind::File)];
+    if live {
+        outputs.push(out("--out (its live rows)", &partial, OutKind::File));
+    }
     outputs.extend(given(&[
         ("--report", &a.report, OutKind::File),
         ("--tum", &a.tum, OutKind::File),
@@ -677,7 +698,12 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
         progress: true,
         fps: a.fps,
         max_frames: a.max_frames,
+        realtime: a.realtime,
+        live_csv: live.then(|| partial.clone()),
     };
+    if live {
+        crate::io::stop_gracefully_on_signal();
+    }
     let (samples, report) = crate::track::track(&source, &cam, &ground, &robot, &opts)
         .map_err(|e| crate::track::name_inputs(e, &a.robot, &a.ground, &a.camera))?;
     let problems = report.reading_problems();
@@ -689,6 +715,10 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
         );
     }
     write_track_outputs(a, &source, &samples, &report, robot.marker_height_m)?;
+    if live {
+        // The live rows are in run.csv now (renamed into place with the other outputs).
+        let _ = std::fs::remove_file(&partial);
+    }
     print_track_summary(&report);
     println!("wrote {}", a.out.display());
     Ok(Outcome::Ok)
@@ -697,7 +727,15 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
 /// The frames to track: a device, a folder of images (with --fps) or a video.
 fn frame_source(a: &TrackArgs) -> Result<crate::track::FrameSource> {
     Ok(match (&a.device, &a.input) {
-        (Some(d), _) => crate::track::FrameSource::Device(*d),
+        (Some(d), _) => crate::track::FrameSource::Device(crate::io::video::DeviceSpec {
+            path: d.clone(),
+            format: a.device_format.clone(),
+            options: vec![
+                ("video_size".into(), a.video_size.clone()),
+                ("framerate".into(), a.framerate.clone()),
+                ("input_format".into(), a.input_format.clone()),
+            ],
+        }),
         (None, Some(p)) if p.is_dir() => {
             let items = crate::io::media::collect_inputs(std::slice::from_ref(p))?;
             let imgs: Vec<PathBuf> = items

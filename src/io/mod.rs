@@ -18,7 +18,10 @@ pub mod video;
 
 mod staging;
 
-pub use staging::{as_one_set, install_cleanup_on_signals, unstaged, ChildGuard};
+pub use staging::{
+    as_one_set, install_cleanup_on_signals, stop_gracefully_on_signal, stop_requested, unstaged,
+    ChildGuard,
+};
 
 use anyhow::{Context, Result};
 use std::io::Write;

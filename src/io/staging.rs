@@ -15,6 +15,25 @@ use std::sync::Mutex;
 /// Temporary files that exist now (removed on a signal).
 static LIVE: Mutex<BTreeSet<PathBuf>> = Mutex::new(BTreeSet::new());
 
+/// Whether a signal ends the current run cleanly instead of aborting (live tracking).
+static GRACEFUL: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Set by the first SIGINT/SIGTERM while [`GRACEFUL`]: the run stops after the frame in hand.
+static STOP: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Makes the first SIGINT/SIGTERM a request to finish (see [`stop_requested`]) rather
+/// than an abort; a second one aborts as usual. For live runs, whose data so far is the
+/// result.
+pub fn stop_gracefully_on_signal() {
+    GRACEFUL.store(true, std::sync::atomic::Ordering::SeqCst);
+}
+
+/// Whether a graceful stop was requested (always false unless
+/// [`stop_gracefully_on_signal`] was called).
+pub fn stop_requested() -> bool {
+    STOP.load(std::sync::atomic::Ordering::SeqCst)
+}
+
 /// Child processes writing into temporary files (killed on a signal before the files are
 /// removed, so none of them recreates one).
 static CHILDREN: Mutex<BTreeSet<u32>> = Mutex::new(BTreeSet::new());
@@ -167,6 +186,13 @@ pub fn unstaged<T>(work: impl FnOnce() -> T) -> T {
 /// deletes every temporary file omnitrack has open and exits with status 130. Call once, early in `main`.
 pub fn install_cleanup_on_signals() -> Result<()> {
     ctrlc::set_handler(|| {
+        use std::sync::atomic::Ordering::SeqCst;
+        if GRACEFUL.load(SeqCst) && !STOP.swap(true, SeqCst) {
+            eprintln!(
+                "omnitrack: stopping: finishing the run with the frames so far (again to abort)"
+            );
+            return;
+        }
         kill_children();
         let files: Vec<PathBuf> = match LIVE.lock() {
             Ok(l) => l.iter().cloned().collect(),

@@ -153,6 +153,18 @@ fn has_luma_plane(f: Pixel) -> bool {
     )
 }
 
+/// A live camera for libavdevice: the device (`/dev/video0`), its input format (`v4l2`)
+/// and the format's options (`video_size`, `framerate`, `input_format`...).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct DeviceSpec {
+    /// The device's path.
+    pub path: String,
+    /// libavdevice's input format name.
+    pub format: String,
+    /// Options of the input format, in order.
+    pub options: Vec<(String, String)>,
+}
+
 impl VideoReader {
     /// Opens `path` and its best video stream; errors are one line naming the file.
     pub fn open(path: &Path) -> Result<VideoReader> {
@@ -160,9 +172,38 @@ impl VideoReader {
         if !path.is_file() {
             bail!("{}: no such file", path.display());
         }
-        let name = path.display();
         let input = ffmpeg::format::input(&path)
-            .map_err(|e| anyhow!("{name}: cannot open as a video: {e}"))?;
+            .map_err(|e| anyhow!("{}: cannot open as a video: {e}", path.display()))?;
+        Self::from_input(path, input)
+    }
+
+    /// Opens a live camera through libavdevice (e.g. V4L2), asking it for the spec's
+    /// options; its time stamps are the driver's.
+    pub fn open_device(dev: &DeviceSpec) -> Result<VideoReader> {
+        init();
+        ffmpeg::device::register_all();
+        let fmt = ffmpeg::device::input::video()
+            .find(|f| f.name().split(',').any(|n| n == dev.format))
+            .ok_or_else(|| {
+                anyhow!(
+                    "{}: libavdevice has no `{}` input on this machine",
+                    dev.path,
+                    dev.format
+                )
+            })?;
+        let mut opts = ffmpeg::Dictionary::new();
+        for (k, v) in &dev.options {
+            opts.set(k, v);
+        }
+        let input = ffmpeg::format::open_with(&dev.path, &fmt, opts)
+            .map_err(|e| anyhow!("{}: cannot open the camera: {e}", dev.path))?
+            .input();
+        Self::from_input(Path::new(&dev.path), input)
+    }
+
+    /// The reader of an opened input's best video stream.
+    fn from_input(path: &Path, input: ffmpeg::format::context::Input) -> Result<VideoReader> {
+        let name = path.display();
         let st = input
             .streams()
             .best(ffmpeg::media::Type::Video)

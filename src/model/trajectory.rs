@@ -256,21 +256,27 @@ pub fn write_run_csv(path: &Path, samples: &[PoseSample]) -> Result<()> {
     crate::io::write_atomic_with(path, |w| {
         writeln!(w, "{RUN_CSV_HEADER}")?;
         for s in samples {
-            writeln!(
-                w,
-                "{},{:.6},{:.6},{:.6},{:.4},{:.4},{},{}",
-                s.frame,
-                s.time_s,
-                s.x_p,
-                s.y_p,
-                s.phi_deg,
-                s.residual_mm,
-                s.sigma_xy_mm.map_or(String::new(), |v| format!("{v:.4}")),
-                s.sigma_phi_deg.map_or(String::new(), |v| format!("{v:.5}"))
-            )?;
+            write_run_csv_row(w, s)?;
         }
         Ok(())
     })
+}
+
+/// Writes one row of a run CSV (the format of [`write_run_csv`], after its header
+/// [`RUN_CSV_HEADER`]).
+pub fn write_run_csv_row(w: &mut dyn std::io::Write, s: &PoseSample) -> std::io::Result<()> {
+    writeln!(
+        w,
+        "{},{:.6},{:.6},{:.6},{:.4},{:.4},{},{}",
+        s.frame,
+        s.time_s,
+        s.x_p,
+        s.y_p,
+        s.phi_deg,
+        s.residual_mm,
+        s.sigma_xy_mm.map_or(String::new(), |v| format!("{v:.4}")),
+        s.sigma_phi_deg.map_or(String::new(), |v| format!("{v:.5}"))
+    )
 }
 
 /// Unit quaternion (qx, qy, qz, qw) of a rotation by `yaw_deg` about the floor's z axis.

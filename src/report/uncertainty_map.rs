@@ -162,7 +162,7 @@ mod tests {
             }
         }
         let ends: Vec<f64> = segs.iter().flat_map(|(a, b)| [a.1, b.1]).collect();
-        assert!(ends.iter().any(|&y| y == 0.0) && ends.iter().any(|&y| y == 3.0));
+        assert!(ends.contains(&0.0) && ends.contains(&3.0));
         assert!(contour_segments(&v, nx, ny, 100.0).is_empty());
     }
 

@@ -23,7 +23,6 @@ use crate::track::tracker::{Measurement, Tracker};
 use anyhow::{anyhow, bail, Context, Result};
 use opencv::core::Mat;
 use opencv::prelude::*;
-use opencv::videoio;
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
@@ -35,8 +34,8 @@ pub enum FrameSource {
     Video(PathBuf),
     /// Image files in order, at a given frame rate.
     Images(Vec<PathBuf>, f64),
-    /// A camera device index (live, read through OpenCV's VideoCapture).
-    Device(i32),
+    /// A live camera through libavdevice (V4L2...), with the driver's time stamps.
+    Device(crate::io::video::DeviceSpec),
 }
 
 impl FrameSource {
@@ -48,7 +47,7 @@ impl FrameSource {
                 .first()
                 .map(|p| p.parent().unwrap_or(p).display().to_string())
                 .unwrap_or_default(),
-            FrameSource::Device(i) => format!("camera device {i}"),
+            FrameSource::Device(d) => d.path.clone(),
         }
     }
 }
@@ -62,6 +61,12 @@ pub struct TrackOptions {
     pub fps: Option<f64>,
     /// Stop after this many frames (live cameras).
     pub max_frames: Option<usize>,
+    /// Hand a video's frames to the tracker no faster than their time stamps (a file read
+    /// as a camera would deliver it: the live path's test).
+    pub realtime: bool,
+    /// Append every measured row to this CSV as it is measured, flushed at least every
+    /// quarter second (live runs; the final run.csv is written at the end as usual).
+    pub live_csv: Option<PathBuf>,
 }
 
 /// Summary of a tracking run (run.json).
@@ -100,6 +105,9 @@ pub struct TrackReport {
     pub frames_expected: usize,
     /// Set when reading stopped before the announced end (truncated or corrupt video).
     pub stopped_early: Option<String>,
+    /// The run was ended by the user (SIGINT/SIGTERM during a live run): complete up to
+    /// the last frame read, not truncated.
+    pub interrupted: bool,
     /// Frames searched in full rather than in the region of interest.
     pub full_searches: usize,
     /// Frames where the marker was found but its edges could not be trusted (motion blur
@@ -171,6 +179,7 @@ enum Msg {
         read: usize,
         error: Option<String>,
         decode_errors: usize,
+        interrupted: bool,
     },
 }
 
@@ -247,12 +256,14 @@ pub fn track(
     let (ret_tx, ret_rx) = mpsc::channel::<Pixels>();
     let opened = probe.reader;
     let src = source.clone();
-    let max_frames = opts.max_frames;
+    let limits = (opts.max_frames, opts.realtime);
     let size = (camera.width as i32, camera.height as i32);
-    let decoder =
-        std::thread::spawn(move || decode_loop(src, opened, tx, ret_rx, max_frames, size));
+    let decoder = std::thread::spawn(move || decode_loop(src, opened, tx, ret_rx, limits, size));
     let bar = crate::io::progress::bar(probe.progress_len as u64, "tracking", opts.progress);
     let mut run = RunSamples::new(expected);
+    if let Some(p) = &opts.live_csv {
+        run.live = Some(LiveCsv::create(p)?);
+    }
     let mut jpeg = JpegState::default();
     run.announced_duration_s = probe.duration_s;
     let (w, h) = (camera.width as i32, camera.height as i32);
@@ -301,10 +312,12 @@ pub fn track(
                 read,
                 error,
                 decode_errors,
+                interrupted,
             } => {
                 run.read = read;
                 run.end_error = error;
                 run.decode_errors = decode_errors;
+                run.interrupted = interrupted;
             }
         }
     }
@@ -414,6 +427,54 @@ impl std::fmt::Display for NeverMeasured {
 
 impl std::error::Error for NeverMeasured {}
 
+/// A run CSV written row by row as the rows are measured, flushed at least every quarter
+/// second, so a live run can be followed (and survives a crash up to the last flush).
+struct LiveCsv {
+    path: PathBuf,
+    w: std::io::BufWriter<std::fs::File>,
+    flushed: std::time::Instant,
+    failed: bool,
+}
+
+impl LiveCsv {
+    fn create(path: &Path) -> Result<LiveCsv> {
+        use std::io::Write;
+        let f = std::fs::File::create(path)
+            .with_context(|| format!("{}: cannot create the live CSV", path.display()))?;
+        let mut w = std::io::BufWriter::new(f);
+        writeln!(w, "{}", crate::model::trajectory::RUN_CSV_HEADER)
+            .and_then(|_| w.flush())
+            .with_context(|| format!("{}: cannot write", path.display()))?;
+        Ok(LiveCsv {
+            path: path.to_path_buf(),
+            w,
+            flushed: std::time::Instant::now(),
+            failed: false,
+        })
+    }
+
+    /// Appends a row; a write error is reported once and the live file abandoned (the
+    /// final run.csv is still written).
+    fn write(&mut self, s: &PoseSample) {
+        use std::io::Write;
+        if self.failed {
+            return;
+        }
+        let mut r = crate::model::trajectory::write_run_csv_row(&mut self.w, s);
+        if r.is_ok() && self.flushed.elapsed().as_secs_f64() >= 0.25 {
+            r = self.w.flush();
+            self.flushed = std::time::Instant::now();
+        }
+        if let Err(e) = r {
+            eprintln!(
+                "omnitrack: warning: {}: live rows no longer written: {e}",
+                self.path.display()
+            );
+            self.failed = true;
+        }
+    }
+}
+
 /// The Motion-JPEG decoder of a run and its scratch buffer (created on the first frame).
 #[derive(Default)]
 struct JpegState {
@@ -478,6 +539,10 @@ struct RunSamples {
     decode_errors: usize,
     /// Motion-JPEG frames that failed to decode in the tracker.
     jpeg_errors: usize,
+    /// The user ended the run (live).
+    interrupted: bool,
+    /// Rows written as they are measured (live runs).
+    live: Option<LiveCsv>,
     /// Time of the last frame received (s).
     last_time_s: f64,
     /// The duration the container states (s; 0 when unknown).
@@ -500,6 +565,8 @@ impl RunSamples {
             end_error: None,
             damaged: Vec::new(),
             jpeg_errors: 0,
+            interrupted: false,
+            live: None,
             last_time_s: 0.0,
             announced_duration_s: 0.0,
             period_s: None,
@@ -535,6 +602,9 @@ impl RunSamples {
             sigma_phi_deg: None,
         });
         self.residuals.push(m.residuals);
+        if let (Some(l), Some(s)) = (self.live.as_mut(), self.samples.last()) {
+            l.write(s);
+        }
     }
 
     /// Errors when no frame was read, or the marker was never measured (saying whether it
@@ -585,6 +655,9 @@ impl RunSamples {
     /// Why reading stopped before the end: a decoding error, or a video shorter than the
     /// `expected` frames its container announced.
     fn stopped_early(&self, source: &FrameSource, expected: usize) -> Option<String> {
+        if self.interrupted {
+            return None;
+        }
         let read_total = self.read;
         match &self.end_error {
             Some(e) => Some(format!("reading stopped at frame {read_total}: {e}")),
@@ -644,6 +717,7 @@ impl RunSamples {
             damaged_frames: self.damaged.clone(),
             frames_expected: expected,
             stopped_early,
+            interrupted: self.interrupted,
             full_searches: tracker.full_searches,
             untrusted_frames: tracker.untrusted_frames,
             corner_noise: None,
@@ -718,58 +792,116 @@ fn probe_source(source: &FrameSource, opts: &TrackOptions) -> Result<Probe> {
                 reader: None,
             }
         }
-        FrameSource::Device(_) => {
-            let f = opts.fps.unwrap_or(30.0);
+        FrameSource::Device(d) => {
+            let r = VideoReader::open_device(d)?;
+            let nominal = r.nominal_fps();
             let n = opts.max_frames.unwrap_or(0);
             Probe {
-                fps: Some(f),
-                nominal_fps: Some(f),
+                fps: opts.fps.or(nominal),
+                nominal_fps: nominal.or(opts.fps),
                 expected: n,
                 duration_s: 0.0,
                 progress_len: n,
-                reader: None,
+                reader: Some(r),
             }
         }
     })
 }
 
-/// The decoding thread: sends every frame of `src` (checked against the calibrated
-/// `size`), then how reading ended; stops quietly when the tracker hangs up.
+/// The decoding thread: reads the source and sends its frames (at most `max_frames`,
+/// paced by their time stamps when `realtime`) until the end, an error, or a graceful stop
+/// ([`crate::io::stop_requested`]); then the end message.
 fn decode_loop(
     src: FrameSource,
     opened: Option<VideoReader>,
     tx: mpsc::SyncSender<Msg>,
     ret: mpsc::Receiver<Pixels>,
-    max_frames: Option<usize>,
+    limits: (Option<usize>, bool),
     size: (i32, i32),
 ) {
-    let mut read = 0usize;
-    let mut decode_errors = 0usize;
+    let mut sink = Sink {
+        tx: &tx,
+        ret: &ret,
+        max_frames: limits.0,
+        pacer: limits.1.then(Pacer::default),
+        read: 0,
+        errors: 0,
+    };
     let ended = match &src {
-        FrameSource::Images(paths, _) => send_images(paths, &tx, size, &mut read),
-        FrameSource::Video(p) => match opened.map_or_else(|| VideoReader::open(p), Ok) {
-            Err(e) => Ok(Some(format!("{e:#}"))),
-            Ok(r) => send_decoded(
-                r,
-                &tx,
-                &ret,
-                max_frames,
-                size,
-                &mut read,
-                &mut decode_errors,
-            ),
-        },
-        FrameSource::Device(i) => match open_device(*i) {
-            Err(e) => Ok(Some(format!("{e:#}"))),
-            Ok(cap) => send_captured(cap, &src, &tx, &ret, max_frames, size, &mut read),
-        },
+        FrameSource::Images(paths, _) => send_images(paths, &tx, size, &mut sink.read),
+        FrameSource::Video(_) | FrameSource::Device(_) => {
+            let r = match (opened, &src) {
+                (Some(r), _) => Ok(r),
+                (None, FrameSource::Video(p)) => VideoReader::open(p),
+                (None, FrameSource::Device(d)) => VideoReader::open_device(d),
+                (None, FrameSource::Images(..)) => unreachable!("handled above"),
+            };
+            match r {
+                Err(e) => Ok(Some(format!("{e:#}"))),
+                Ok(r) => send_decoded(r, &mut sink, size),
+            }
+        }
     };
     if let Ok(error) = ended {
         let _ = tx.send(Msg::End {
-            read,
+            read: sink.read,
             error,
-            decode_errors,
+            decode_errors: sink.errors,
+            interrupted: crate::io::stop_requested(),
         });
+    }
+}
+
+/// Where the decoding thread sends frames, and what it counts.
+struct Sink<'a> {
+    tx: &'a mpsc::SyncSender<Msg>,
+    ret: &'a mpsc::Receiver<Pixels>,
+    max_frames: Option<usize>,
+    pacer: Option<Pacer>,
+    /// Frames sent.
+    read: usize,
+    /// Decoding errors so far.
+    errors: usize,
+}
+
+impl Sink<'_> {
+    /// Whether to stop before the next frame: the frame limit, or a graceful stop.
+    fn done(&self) -> bool {
+        self.max_frames.is_some_and(|n| self.read >= n) || crate::io::stop_requested()
+    }
+
+    /// Sends a frame (after waiting for its time under real-time pacing).
+    fn send(&mut self, pts_s: Option<f64>, damaged: bool, pixels: Pixels) -> Result<(), HungUp> {
+        if let (Some(p), Some(t)) = (self.pacer.as_mut(), pts_s) {
+            p.wait(t);
+        }
+        let f = FrameMsg {
+            idx: self.read,
+            pts_s,
+            damaged,
+            pixels,
+        };
+        self.tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
+        self.read += 1;
+        Ok(())
+    }
+}
+
+/// Real-time pacing: frame k is handed on no earlier than its time stamp after the first
+/// frame's, counted from when the first frame was handed on.
+#[derive(Default)]
+struct Pacer {
+    start: Option<(std::time::Instant, f64)>,
+}
+
+impl Pacer {
+    fn wait(&mut self, pts_s: f64) {
+        let (t0, p0) = *self.start.get_or_insert((std::time::Instant::now(), pts_s));
+        let due = t0 + std::time::Duration::from_secs_f64((pts_s - p0).max(0.0));
+        let now = std::time::Instant::now();
+        if due > now {
+            std::thread::sleep(due - now);
+        }
     }
 }
 
@@ -825,17 +957,13 @@ fn send_images(
     Ok(None)
 }
 
-/// Sends the decoded frames of a video (at most `max_frames`), their luma planes copied
-/// into buffers the tracker returned over `ret`, counting them in `read` and the decoding
-/// errors in `errors`; the error that stopped reading, if any.
+/// Sends the decoded frames of a video or camera, their luma planes copied into buffers
+/// the tracker returned; the error that stopped reading, if any. Motion JPEG goes to
+/// [`send_packets`].
 fn send_decoded(
     mut r: VideoReader,
-    tx: &mpsc::SyncSender<Msg>,
-    ret: &mpsc::Receiver<Pixels>,
-    max_frames: Option<usize>,
+    sink: &mut Sink,
     size: (i32, i32),
-    read: &mut usize,
-    errors: &mut usize,
 ) -> Result<Option<String>, HungUp> {
     let name = || r.path().display().to_string();
     let (w, h) = r.size();
@@ -843,121 +971,46 @@ fn send_decoded(
         return Ok(Some(e));
     }
     if r.is_mjpeg() {
-        return send_packets(r, tx, ret, max_frames, read, errors);
+        return send_packets(r, sink);
     }
     loop {
-        if max_frames.is_some_and(|n| *read >= n) {
+        if sink.done() {
             return Ok(None);
         }
-        let info = match r.next_frame() {
+        let next = r.next_frame();
+        sink.errors = r.decode_errors();
+        let info = match next {
             Ok(Some(i)) => i,
-            Ok(None) => {
-                *errors = r.decode_errors();
-                return Ok(r.stop_reason().map(str::to_string));
-            }
-            Err(e) => {
-                *errors = r.decode_errors();
-                return Ok(Some(format!("{e:#}")));
-            }
+            Ok(None) => return Ok(r.stop_reason().map(str::to_string)),
+            Err(e) => return Ok(Some(format!("{e:#}"))),
         };
-        *errors = r.decode_errors();
-        let mut buf = match ret.try_recv() {
+        let mut buf = match sink.ret.try_recv() {
             Ok(Pixels::Luma(b)) => b,
             _ => Vec::with_capacity(w * h),
         };
         r.luma().copy_compact(&mut buf);
-        let f = FrameMsg {
-            idx: *read,
-            pts_s: info.pts_s,
-            damaged: info.damaged,
-            pixels: Pixels::Luma(buf),
-        };
-        tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
-        *read += 1;
+        sink.send(info.pts_s, info.damaged, Pixels::Luma(buf))?;
     }
 }
 
-/// A live camera device through OpenCV's VideoCapture.
-fn open_device(i: i32) -> Result<videoio::VideoCapture> {
-    let c = videoio::VideoCapture::new(i, videoio::CAP_ANY)
-        .map_err(|e| anyhow!("camera device {i}: {}", e.message))?;
-    if c.is_opened().unwrap_or(false) {
-        Ok(c)
-    } else {
-        Err(anyhow!("camera device {i} cannot be opened"))
-    }
-}
-
-/// Sends the packets of a Motion-JPEG video (at most `max_frames`) undecoded, in buffers
-/// the tracker returned; the tracker decodes them.
-fn send_packets(
-    mut r: VideoReader,
-    tx: &mpsc::SyncSender<Msg>,
-    ret: &mpsc::Receiver<Pixels>,
-    max_frames: Option<usize>,
-    read: &mut usize,
-    errors: &mut usize,
-) -> Result<Option<String>, HungUp> {
+/// Sends the packets of a Motion-JPEG video or camera undecoded, in buffers the tracker
+/// returned; the tracker decodes them.
+fn send_packets(mut r: VideoReader, sink: &mut Sink) -> Result<Option<String>, HungUp> {
     loop {
-        if max_frames.is_some_and(|n| *read >= n) {
+        if sink.done() {
             return Ok(None);
         }
-        let mut buf = match ret.try_recv() {
+        let mut buf = match sink.ret.try_recv() {
             Ok(Pixels::Jpeg(b)) => b,
             _ => Vec::with_capacity(1 << 20),
         };
         let next = r.next_packet(&mut buf);
-        *errors = r.decode_errors();
+        sink.errors = r.decode_errors();
         let (_, pts_s) = match next {
             Ok(Some(p)) => p,
             Ok(None) => return Ok(r.stop_reason().map(str::to_string)),
             Err(e) => return Ok(Some(format!("{e:#}"))),
         };
-        let f = FrameMsg {
-            idx: *read,
-            pts_s,
-            damaged: false,
-            pixels: Pixels::Jpeg(buf),
-        };
-        tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
-        *read += 1;
-    }
-}
-
-/// Sends the frames of a camera (at most `max_frames`) in buffers the tracker returned
-/// over `ret`, counting them in `read`; the error that stopped reading, if any.
-fn send_captured(
-    mut cap: videoio::VideoCapture,
-    src: &FrameSource,
-    tx: &mpsc::SyncSender<Msg>,
-    ret: &mpsc::Receiver<Pixels>,
-    max_frames: Option<usize>,
-    size: (i32, i32),
-    read: &mut usize,
-) -> Result<Option<String>, HungUp> {
-    loop {
-        if max_frames.is_some_and(|n| *read >= n) {
-            return Ok(None);
-        }
-        let mut m = match ret.try_recv() {
-            Ok(Pixels::Image(m)) => m,
-            _ => Mat::default(),
-        };
-        match cap.read(&mut m) {
-            Ok(true) if !m.empty() => {}
-            Ok(_) => return Ok(None),
-            Err(e) => return Ok(Some(e.message)),
-        }
-        if let Some(e) = wrong_size(&m, size, || src.name()) {
-            return Ok(Some(e));
-        }
-        let f = FrameMsg {
-            idx: *read,
-            pts_s: None,
-            damaged: false,
-            pixels: Pixels::Image(m),
-        };
-        tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
-        *read += 1;
+        sink.send(pts_s, false, Pixels::Jpeg(buf))?;
     }
 }

@@ -1,0 +1,202 @@
+//! The live path without a camera: a recording read through the same code at its own
+//! frame rate (`track --realtime`). Rows appear in `<out>.partial` while the run goes on,
+//! Ctrl-C ends it cleanly with a complete run.csv and report, and a camera that is not
+//! there is one clear line.
+
+mod common;
+use common::*;
+use omnitrack::sim::stand::StandConfig;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+/// Frames of the recording (30 fps: 2 s).
+const FRAMES: usize = 60;
+
+struct Fixture {
+    dir: PathBuf,
+    video: PathBuf,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let stand = StandConfig::default().at_resolution(960, 540);
+        let dir = tempfile::tempdir().unwrap().keep();
+        write_truth(&stand, &dir);
+        std::fs::copy("data/robot.toml", dir.join("robot.toml")).unwrap();
+        let video = dir.join("run.mp4");
+        let none = |_: usize, _: &_| vec![];
+        render_video(&stand, &straight_run(0.25, 5.0, FRAMES), &none, &video);
+        Fixture { dir, video }
+    })
+}
+
+fn track_args(out: &Path) -> Vec<String> {
+    let f = fixture();
+    let p = |n: &str| f.dir.join(n).to_string_lossy().into_owned();
+    vec![
+        "track".into(),
+        "--camera".into(),
+        p("camera.yaml"),
+        "--ground".into(),
+        p("ground.yaml"),
+        "--robot".into(),
+        p("robot.toml"),
+        "--out".into(),
+        out.to_string_lossy().into_owned(),
+        "--report".into(),
+        out.with_extension("json").to_string_lossy().into_owned(),
+        "--realtime".into(),
+        f.video.to_string_lossy().into_owned(),
+    ]
+}
+
+fn data_rows(p: &Path) -> usize {
+    std::fs::read_to_string(p)
+        .map(|t| t.lines().count().saturating_sub(1))
+        .unwrap_or(0)
+}
+
+#[test]
+fn a_live_run_shows_its_rows_as_it_goes_and_ends_cleanly_on_ctrl_c() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run.csv");
+    let partial = d.path().join("run.csv.partial");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(track_args(&out))
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while data_rows(&partial) < 10 && t0.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let seen = data_rows(&partial);
+    assert!(seen >= 10, "only {seen} live rows after 30 s");
+    assert!(!out.exists(), "run.csv written before the run ended");
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(0), "{err}");
+    assert!(err.contains("stopping"), "{err}");
+    let rows = data_rows(&out);
+    figure(
+        "Live input",
+        "rows when Ctrl-C came / in run.csv (of 60 frames, 2 s at 30 fps)",
+        "track --realtime, 960x540 H.264",
+        &format!("{seen} / {rows}"),
+    );
+    assert!(
+        rows >= seen && rows < FRAMES,
+        "{rows} rows ({seen} seen live)"
+    );
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.with_extension("json")).unwrap())
+            .unwrap();
+    assert_eq!(rep["interrupted"], true, "{rep}");
+    assert!(
+        rep["stopped_early"].is_null(),
+        "an interrupted run is not a truncated one: {rep}"
+    );
+    assert_eq!(rep["measured"].as_u64(), Some(rows as u64), "{rep}");
+    assert!(!partial.exists(), "the live rows' file is left behind");
+    let names: Vec<String> = std::fs::read_dir(d.path())
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(
+        names.iter().all(|n| !n.starts_with(".omnitrack-")),
+        "{names:?}"
+    );
+}
+
+#[test]
+fn realtime_reading_follows_the_time_stamps() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run.csv");
+    let t0 = std::time::Instant::now();
+    let args = track_args(&out);
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, _, err) = omnitrack(&argv);
+    let wall_s = t0.elapsed().as_secs_f64();
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(data_rows(&out), FRAMES);
+    // The last frame's time stamp is 59/30 s after the first: not handed on earlier.
+    let span_s = (FRAMES - 1) as f64 / 30.0;
+    figure(
+        "Live input",
+        "wall time of a paced 60-frame recording (s)",
+        "track --realtime; time stamps span 1.967 s",
+        &format!("{wall_s:.2}"),
+    );
+    assert!(wall_s >= span_s, "{wall_s} s for {span_s} s of video");
+}
+
+#[test]
+fn a_camera_that_is_not_there_is_one_line() {
+    let f = fixture();
+    let d = tempfile::tempdir().unwrap();
+    let p = |n: &str| f.dir.join(n).to_string_lossy().into_owned();
+    let out = d.path().join("live.csv");
+    let (code, _, err) = omnitrack(&[
+        "track",
+        "--camera",
+        &p("camera.yaml"),
+        "--ground",
+        &p("ground.yaml"),
+        "--robot",
+        &p("robot.toml"),
+        "--out",
+        out.to_str().unwrap(),
+        "--device",
+        "/dev/video-none",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("/dev/video-none"), "{err}");
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_libavdevice_input_is_tracked_like_the_file() {
+    // libavdevice's lavfi input reading the recording through a `movie` source: the
+    // --device code path (libavdevice, options, the driver's time stamps) without a camera.
+    let f = fixture();
+    let d = tempfile::tempdir().unwrap();
+    let p = |n: &str| f.dir.join(n).to_string_lossy().into_owned();
+    let run = |out: &Path, source: &[&str]| {
+        let mut args = vec![
+            "track".to_string(),
+            "--camera".into(),
+            p("camera.yaml"),
+            "--ground".into(),
+            p("ground.yaml"),
+            "--robot".into(),
+            p("robot.toml"),
+            "--out".into(),
+            out.to_string_lossy().into_owned(),
+        ];
+        args.extend(source.iter().map(|s| s.to_string()));
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (code, _, err) = omnitrack(&argv);
+        assert_eq!(code, 0, "{source:?}: {err}");
+        omnitrack::model::trajectory::read_run_csv(out).unwrap()
+    };
+    let movie = format!("movie={}", f.video.display());
+    let live = run(
+        &d.path().join("live.csv"),
+        &["--device", &movie, "--device-format", "lavfi"],
+    );
+    let file = run(&d.path().join("file.csv"), &[f.video.to_str().unwrap()]);
+    assert_eq!(live.len(), FRAMES);
+    assert_eq!(live.len(), file.len());
+    for (a, b) in live.iter().zip(&file) {
+        assert_eq!(a.frame, b.frame);
+        assert!((a.time_s - b.time_s).abs() < 1e-6, "{a:?} {b:?}");
+        assert!((a.x_p - b.x_p).abs() < 1e-9 && (a.y_p - b.y_p).abs() < 1e-9);
+        assert!((a.phi_deg - b.phi_deg).abs() < 1e-9, "{a:?} {b:?}");
+    }
+}
