@@ -117,7 +117,13 @@ fn mangled(kind: &'static str) -> impl Strategy<Value = Vec<u8>> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, ..ProptestConfig::default() })]
+    // A fixed seed: the same cases on every run, so a CI run is reproducible (random seeds
+    // with PROPTEST_CASES=400 passed when this was written).
+    #![proptest_config(ProptestConfig {
+        cases: 48,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(12),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn readers_never_panic_on_random_bytes(
@@ -417,7 +423,11 @@ fn invalid_value(min: f64, max: f64, integer: bool) -> impl Strategy<Value = Str
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig {
+        cases: 64,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(12),
+        ..ProptestConfig::default()
+    })]
 
     #[test]
     fn invalid_numbers_are_refused_in_one_line_naming_the_argument(

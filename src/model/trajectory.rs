@@ -63,18 +63,19 @@ pub fn parse_run_csv(bytes: &[u8], name: &str) -> Result<Vec<PoseSample>> {
     Ok(parse_run_csv_lines(bytes, name)?.0)
 }
 
-/// [`parse_run_csv`], with the line number of every sample.
-pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>, Vec<u64>)> {
-    let mut rdr = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .trim(csv::Trim::All)
-        .flexible(true)
-        .comment(Some(b'#'))
-        .from_reader(bytes);
-    let header = rdr
-        .headers()
-        .map_err(|e| anyhow::anyhow!("{name}: cannot read the header line: {e}"))?
-        .clone();
+/// Where a run CSV's columns are, from its header.
+struct RunCsvColumns {
+    /// frame, time_s, x_p, y_p, phi_deg.
+    idx: [usize; 5],
+    residual_idx: Option<usize>,
+    /// sigma_xy_mm, sigma_phi_deg.
+    sigma_idx: [Option<usize>; 2],
+    ncols: usize,
+}
+
+/// The columns of a run CSV's header; errors name the file and the missing or repeated
+/// column.
+fn run_csv_columns(header: &csv::StringRecord, name: &str) -> Result<RunCsvColumns> {
     if header.iter().all(|h| h.is_empty()) {
         bail!(
             "{name}: no header line (expected at least `{}`)",
@@ -99,9 +100,32 @@ pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>,
             )
         })?;
     }
-    let residual_idx = find("residual_mm")?;
-    let sigma_idx = [find("sigma_xy_mm")?, find("sigma_phi_deg")?];
-    let ncols = header.len();
+    Ok(RunCsvColumns {
+        idx,
+        residual_idx: find("residual_mm")?,
+        sigma_idx: [find("sigma_xy_mm")?, find("sigma_phi_deg")?],
+        ncols: header.len(),
+    })
+}
+
+/// [`parse_run_csv`], with the line number of every sample.
+pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>, Vec<u64>)> {
+    let mut rdr = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .trim(csv::Trim::All)
+        .flexible(true)
+        .comment(Some(b'#'))
+        .from_reader(bytes);
+    let header = rdr
+        .headers()
+        .map_err(|e| anyhow::anyhow!("{name}: cannot read the header line: {e}"))?
+        .clone();
+    let RunCsvColumns {
+        idx,
+        residual_idx,
+        sigma_idx,
+        ncols,
+    } = run_csv_columns(&header, name)?;
 
     let mut out: Vec<PoseSample> = Vec::new();
     let mut lines: Vec<u64> = Vec::new();

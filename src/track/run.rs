@@ -285,27 +285,16 @@ pub fn track(
                     let _ = ret_tx.send(f.pixels);
                     continue;
                 }
-                let m = match &f.pixels {
-                    Pixels::Image(mat) => tracker.process(mat),
-                    Pixels::Luma(buf) => {
-                        let mat = Mat::new_rows_cols_with_data(h, w, buf.as_slice())?;
-                        tracker.process(&mat)
-                    }
-                    Pixels::Jpeg(data) => match jpeg.process(&mut tracker, data, (w, h)) {
-                        Ok(m) => Ok(m),
-                        Err(JpegOutcome::Damaged) => {
-                            run.damaged.push(idx as u64);
-                            run.jpeg_errors += 1;
-                            let _ = ret_tx.send(f.pixels);
-                            continue;
-                        }
-                        Err(JpegOutcome::Failed(e)) => Err(e),
-                    },
-                }
-                .with_context(|| format!("{}: frame {idx}", source.name()))?;
+                let m = measure(&mut tracker, &mut jpeg, &f.pixels, (w, h))
+                    .with_context(|| format!("{}: frame {idx}", source.name()))?;
                 let _ = ret_tx.send(f.pixels);
-                if let Some(m) = m {
-                    run.add(idx, t, &m, robot.max_speed_m_s);
+                match m {
+                    Measured::Pose(m) => run.add(idx, t, &m, robot.max_speed_m_s),
+                    Measured::Nothing => {}
+                    Measured::Damaged => {
+                        run.damaged.push(idx as u64);
+                        run.jpeg_errors += 1;
+                    }
                 }
             }
             Msg::End {
@@ -473,6 +462,38 @@ impl LiveCsv {
             self.failed = true;
         }
     }
+}
+
+/// What one frame gave.
+enum Measured {
+    /// The robot's pose.
+    Pose(Measurement),
+    /// No measurement (not found, not trusted).
+    Nothing,
+    /// The frame did not decode (a damaged Motion-JPEG frame): not measured, counted.
+    Damaged,
+}
+
+/// Tracks one frame's pixels of a `size` frame.
+fn measure(
+    tracker: &mut Tracker,
+    jpeg: &mut JpegState,
+    pixels: &Pixels,
+    size: (i32, i32),
+) -> Result<Measured> {
+    let m = match pixels {
+        Pixels::Image(mat) => tracker.process(mat)?,
+        Pixels::Luma(buf) => {
+            let mat = Mat::new_rows_cols_with_data(size.1, size.0, buf.as_slice())?;
+            tracker.process(&mat)?
+        }
+        Pixels::Jpeg(data) => match jpeg.process(tracker, data, size) {
+            Ok(m) => m,
+            Err(JpegOutcome::Damaged) => return Ok(Measured::Damaged),
+            Err(JpegOutcome::Failed(e)) => return Err(e),
+        },
+    };
+    Ok(m.map_or(Measured::Nothing, Measured::Pose))
 }
 
 /// The Motion-JPEG decoder of a run and its scratch buffer (created on the first frame).
