@@ -750,14 +750,16 @@ fn track_report(o: &BenchOptions, f: &TrackFigures, codec: &str) -> Result<Strin
         f.py_acc.0,
         f.py_acc.1
     )?;
+    // The targets: H.264 1.25x OpenCV's decode-only and 0.85x FFmpeg alone; Motion JPEG
+    // 6x OpenCV's decode-only and 8x the Python loop.
     let (t_dec, t_ff, t_py) = if codec.starts_with("H.264") {
-        (1.25, 0.85, 3.0)
+        ("1.25x", "0.85x", "none")
     } else {
-        (6.0, 1.0, 8.0)
+        ("6x", "none", "8x")
     };
     writeln!(
         s,
-        "track / OpenCV decode-only: {:.2}x (target >= {t_dec}x); track / FFmpeg decoding alone: {:.2}x (target >= {t_ff}x); track / Python: {:.2}x (target >= {t_py}x)",
+        "track / OpenCV decode-only: {:.2}x (target {t_dec}); track / FFmpeg decoding alone: {:.2}x (target {t_ff}); track / Python: {:.2}x (target {t_py})",
         ours_fps / dec_fps,
         ours_fps / ceiling_fps,
         ours_fps / py_fps
