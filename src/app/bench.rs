@@ -377,30 +377,12 @@ fn track_memory(
         let long = video.with_extension(format!("x4.{ext}"));
         let format = if ext == "mkv" { "matroska" } else { "mp4" };
         if !long.exists() {
-            let tmp = crate::io::temp_path_for(&long)?;
-            let out = Command::new("ffmpeg")
-                .args([
-                    "-hide_banner",
-                    "-loglevel",
-                    "error",
-                    "-y",
-                    "-stream_loop",
-                    "3",
-                    "-i",
-                ])
-                .arg(video)
-                .args(["-c", "copy", "-f", format])
-                .arg(tmp.path())
-                .output()
-                .context("cannot run ffmpeg")?;
-            if !out.status.success() {
-                bail!(
-                    "ffmpeg could not lengthen {}: {}",
-                    video.display(),
-                    String::from_utf8_lossy(&out.stderr).trim()
-                );
-            }
-            tmp.commit()?;
+            ffmpeg_into(
+                &["-stream_loop", "3"],
+                video,
+                &["-c", "copy", "-f", format],
+                &long,
+            )?;
         }
         let track = |v: &Path, csv: &str| {
             run_peak_rss(
@@ -504,20 +486,34 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
 /// Re-encodes `video` as a UVC camera's recording: Motion JPEG, 4:2:2 full-range luma,
 /// quality 2 (about what such cameras give), in Matroska.
 fn to_mjpeg(video: &Path, out: &Path) -> Result<()> {
+    ffmpeg_into(
+        &[],
+        video,
+        &[
+            "-c:v", "mjpeg", "-q:v", "2", "-pix_fmt", "yuvj422p", "-f", "matroska",
+        ],
+        out,
+    )
+}
+
+/// Runs the ffmpeg command line on `input` (`before` its -i, `after` it) into `out`,
+/// written atomically; its error output in the message when it fails.
+fn ffmpeg_into(before: &[&str], input: &Path, after: &[&str], out: &Path) -> Result<()> {
     let tmp = crate::io::temp_path_for(out)?;
     let r = Command::new("ffmpeg")
-        .args(["-hide_banner", "-loglevel", "error", "-y", "-i"])
-        .arg(video)
-        .args([
-            "-c:v", "mjpeg", "-q:v", "2", "-pix_fmt", "yuvj422p", "-f", "matroska",
-        ])
+        .args(["-hide_banner", "-loglevel", "error", "-y"])
+        .args(before)
+        .arg("-i")
+        .arg(input)
+        .args(after)
         .arg(tmp.path())
         .output()
         .context("cannot run ffmpeg")?;
     if !r.status.success() {
         bail!(
-            "ffmpeg could not write {}: {}",
+            "ffmpeg could not write {} from {}: {}",
             out.display(),
+            input.display(),
             String::from_utf8_lossy(&r.stderr).trim()
         );
     }

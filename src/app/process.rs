@@ -145,6 +145,7 @@ fn tracking_jobs(m: &Manifest, opts: &ProcessOptions) -> Result<Vec<Job>> {
     let mut jobs = Vec::new();
     let mut seen = std::collections::BTreeMap::new();
     for (gi, g) in m.groups.iter().enumerate() {
+        let mut inputs_key = None;
         for r in &g.runs {
             if run_kind(r) == RunKind::Video {
                 let out = track_path(&opts.tracks_dir, r);
@@ -157,14 +158,17 @@ fn tracking_jobs(m: &Manifest, opts: &ProcessOptions) -> Result<Vec<Job>> {
                         out.display()
                     );
                 }
-                let inputs = m.tracking_inputs(gi)?;
-                let made_from = crate::app::track_cache::made_from(
-                    r,
-                    &inputs.camera,
-                    &inputs.ground,
-                    &inputs.robot,
-                    &crate::track::TrackOptions::default(),
-                )?;
+                if inputs_key.is_none() {
+                    let inputs = m.tracking_inputs(gi)?;
+                    inputs_key = Some(crate::app::track_cache::inputs_key(
+                        &inputs.camera,
+                        &inputs.ground,
+                        &inputs.robot,
+                        &crate::track::TrackOptions::default(),
+                    )?);
+                }
+                let key = inputs_key.as_ref().expect("set above");
+                let made_from = crate::app::track_cache::made_from(r, key)?;
                 if opts.force || !crate::app::track_cache::is_current(&out, &made_from) {
                     jobs.push(Job {
                         group: gi,

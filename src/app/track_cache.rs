@@ -86,27 +86,49 @@ fn video_ends(p: &Path) -> Result<(u64, String)> {
     Ok((len, hex(h.finalize())))
 }
 
-/// What tracking `video` with these files and options would be made from.
-pub fn made_from(
-    video: &Path,
+/// The part of a [`MadeFrom`] that every video of a group shares: omnitrack's version,
+/// the tracking options and the camera, ground and robot files (hashed once per group).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct InputsKey {
+    omnitrack_version: String,
+    tracking_options: String,
+    camera_sha256: String,
+    ground_sha256: String,
+    robot_sha256: String,
+}
+
+/// The key of tracking with these files and options.
+pub fn inputs_key(
     camera: &Path,
     ground: &Path,
     robot: &Path,
     options: &crate::track::TrackOptions,
-) -> Result<MadeFrom> {
-    let (video_bytes, video_ends_sha256) = video_ends(video)?;
+) -> Result<InputsKey> {
     let options = crate::track::TrackOptions {
         progress: false,
         ..options.clone()
     };
-    Ok(MadeFrom {
+    Ok(InputsKey {
         omnitrack_version: env!("CARGO_PKG_VERSION").to_string(),
         tracking_options: format!("{options:?}"),
-        video_bytes,
-        video_ends_sha256,
         camera_sha256: file_sha256(camera)?,
         ground_sha256: file_sha256(ground)?,
         robot_sha256: file_sha256(robot)?,
+    })
+}
+
+/// What tracking `video` with the `inputs` would be made from.
+pub fn made_from(video: &Path, inputs: &InputsKey) -> Result<MadeFrom> {
+    let (video_bytes, video_ends_sha256) = video_ends(video)?;
+    let k = inputs.clone();
+    Ok(MadeFrom {
+        omnitrack_version: k.omnitrack_version,
+        tracking_options: k.tracking_options,
+        video_bytes,
+        video_ends_sha256,
+        camera_sha256: k.camera_sha256,
+        ground_sha256: k.ground_sha256,
+        robot_sha256: k.robot_sha256,
     })
 }
 
@@ -155,7 +177,8 @@ mod tests {
     }
 
     fn key(p: &[PathBuf; 4]) -> MadeFrom {
-        made_from(&p[0], &p[1], &p[2], &p[3], &Default::default()).unwrap()
+        let inputs = inputs_key(&p[1], &p[2], &p[3], &Default::default()).unwrap();
+        made_from(&p[0], &inputs).unwrap()
     }
 
     #[test]

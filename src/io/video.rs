@@ -371,11 +371,6 @@ impl VideoReader {
         }
     }
 
-    /// Counts a frame that failed to decode outside the reader (a JPEG packet).
-    pub fn count_decode_error(&mut self) {
-        self.count_error();
-    }
-
     /// Decodes the next frame; `None` at the end of the stream. Its luma plane is
     /// [`VideoReader::luma`] until the next call.
     pub fn next_frame(&mut self) -> Result<Option<FrameInfo>> {
