@@ -116,14 +116,18 @@ fn mangled(kind: &'static str) -> impl Strategy<Value = Vec<u8>> {
     })
 }
 
-proptest! {
-    // A fixed seed: the same cases on every run, so a CI run is reproducible (random seeds
-    // with PROPTEST_CASES=400 passed when this was written).
-    #![proptest_config(ProptestConfig {
-        cases: 48,
+/// `cases` cases from a fixed seed: the same cases on every run, so a CI run is
+/// reproducible (random seeds with PROPTEST_CASES=400 passed when this was written).
+fn fixed_seed(cases: u32) -> ProptestConfig {
+    ProptestConfig {
+        cases,
         rng_seed: proptest::test_runner::RngSeed::Fixed(12),
         ..ProptestConfig::default()
-    })]
+    }
+}
+
+proptest! {
+    #![proptest_config(fixed_seed(48))]
 
     #[test]
     fn readers_never_panic_on_random_bytes(
@@ -154,6 +158,40 @@ struct NumericArg {
     integer: bool,
 }
 
+/// Command lines shared by several numeric arguments.
+const CALIBRATE: &[&str] = &[
+    "calibrate",
+    "--board",
+    "board.toml",
+    "--out",
+    "o/c.yaml",
+    "img.png",
+];
+const TRACK: &[&str] = &[
+    "track",
+    "--camera",
+    "camera.yaml",
+    "--ground",
+    "ground.yaml",
+    "--robot",
+    "robot.toml",
+    "--out",
+    "o/r.csv",
+    "run.mp4",
+];
+const CHECK: &[&str] = &[
+    "check",
+    "--camera",
+    "camera.yaml",
+    "--ground",
+    "ground.yaml",
+    "--sheet",
+    "sheet.toml",
+    "img.png",
+];
+const STATS: &[&str] = &["stats", "--runs", "runs.toml", "--out", "o/t.md"];
+const SIMULATE: &[&str] = &["simulate", "--out", "o/sim"];
+
 const NUMERIC_ARGS: &[NumericArg] = &[
     NumericArg {
         args: &["board", "--board", "board.toml", "--out", "o/b.png"],
@@ -177,56 +215,28 @@ const NUMERIC_ARGS: &[NumericArg] = &[
         integer: false,
     },
     NumericArg {
-        args: &[
-            "calibrate",
-            "--board",
-            "board.toml",
-            "--out",
-            "o/c.yaml",
-            "img.png",
-        ],
+        args: CALIBRATE,
         flag: "--every",
         min: 1.0,
         max: 100000.0,
         integer: true,
     },
     NumericArg {
-        args: &[
-            "calibrate",
-            "--board",
-            "board.toml",
-            "--out",
-            "o/c.yaml",
-            "img.png",
-        ],
+        args: CALIBRATE,
         flag: "--max-views",
         min: 1.0,
         max: 100000.0,
         integer: true,
     },
     NumericArg {
-        args: &[
-            "calibrate",
-            "--board",
-            "board.toml",
-            "--out",
-            "o/c.yaml",
-            "img.png",
-        ],
+        args: CALIBRATE,
         flag: "--min-corners",
         min: 4.0,
         max: 100000.0,
         integer: true,
     },
     NumericArg {
-        args: &[
-            "calibrate",
-            "--board",
-            "board.toml",
-            "--out",
-            "o/c.yaml",
-            "img.png",
-        ],
+        args: CALIBRATE,
         flag: "--folds",
         min: 0.0,
         max: 100.0,
@@ -263,36 +273,14 @@ const NUMERIC_ARGS: &[NumericArg] = &[
         integer: false,
     },
     NumericArg {
-        args: &[
-            "track",
-            "--camera",
-            "camera.yaml",
-            "--ground",
-            "ground.yaml",
-            "--robot",
-            "robot.toml",
-            "--out",
-            "o/r.csv",
-            "run.mp4",
-        ],
+        args: TRACK,
         flag: "--fps",
         min: 1e-3,
         max: 1e4,
         integer: false,
     },
     NumericArg {
-        args: &[
-            "track",
-            "--camera",
-            "camera.yaml",
-            "--ground",
-            "ground.yaml",
-            "--robot",
-            "robot.toml",
-            "--out",
-            "o/r.csv",
-            "run.mp4",
-        ],
+        args: TRACK,
         flag: "--max-frames",
         min: 1.0,
         max: 1e12,
@@ -313,53 +301,35 @@ const NUMERIC_ARGS: &[NumericArg] = &[
         integer: false,
     },
     NumericArg {
-        args: &[
-            "check",
-            "--camera",
-            "camera.yaml",
-            "--ground",
-            "ground.yaml",
-            "--sheet",
-            "sheet.toml",
-            "img.png",
-        ],
+        args: CHECK,
         flag: "--tol-m",
         min: 0.0,
         max: 10.0,
         integer: false,
     },
     NumericArg {
-        args: &[
-            "check",
-            "--camera",
-            "camera.yaml",
-            "--ground",
-            "ground.yaml",
-            "--sheet",
-            "sheet.toml",
-            "img.png",
-        ],
+        args: CHECK,
         flag: "--tol-deg",
         min: 0.0,
         max: 180.0,
         integer: false,
     },
     NumericArg {
-        args: &["stats", "--runs", "runs.toml", "--out", "o/t.md"],
+        args: STATS,
         flag: "--trim",
         min: 0.0,
         max: 1000.0,
         integer: true,
     },
     NumericArg {
-        args: &["stats", "--runs", "runs.toml", "--out", "o/t.md"],
+        args: STATS,
         flag: "--ddof",
         min: 0.0,
         max: 1000.0,
         integer: true,
     },
     NumericArg {
-        args: &["stats", "--runs", "runs.toml", "--out", "o/t.md"],
+        args: STATS,
         flag: "--max-speed",
         min: 1e-3,
         max: 100.0,
@@ -373,21 +343,21 @@ const NUMERIC_ARGS: &[NumericArg] = &[
         integer: false,
     },
     NumericArg {
-        args: &["simulate", "--out", "o/sim"],
+        args: SIMULATE,
         flag: "--runs-per-group",
         min: 1.0,
         max: 1000.0,
         integer: true,
     },
     NumericArg {
-        args: &["simulate", "--out", "o/sim"],
+        args: SIMULATE,
         flag: "--fps",
         min: 0.1,
         max: 1000.0,
         integer: false,
     },
     NumericArg {
-        args: &["simulate", "--out", "o/sim"],
+        args: SIMULATE,
         flag: "--seed",
         min: 0.0,
         max: 1.8446744073709552e19,
@@ -423,11 +393,7 @@ fn invalid_value(min: f64, max: f64, integer: bool) -> impl Strategy<Value = Str
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig {
-        cases: 64,
-        rng_seed: proptest::test_runner::RngSeed::Fixed(12),
-        ..ProptestConfig::default()
-    })]
+    #![proptest_config(fixed_seed(64))]
 
     #[test]
     fn invalid_numbers_are_refused_in_one_line_naming_the_argument(
