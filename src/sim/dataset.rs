@@ -19,7 +19,7 @@ use crate::model::targets::robot::RobotSpec;
 use crate::model::targets::sheet::SheetSpec;
 use crate::model::trajectory::PoseSample;
 use crate::sim::render::{render_still, rot_z, PlanarObject, Pose, RayMap, StillOptions};
-use crate::sim::run_video::{exposure_span, RobotLook, RunRenderer};
+use crate::sim::run_video::{RobotLook, RunRenderer};
 use crate::sim::stand::{render_board_view, StandConfig};
 use crate::sim::surfaces::{MarkerSurface, PlacedMarker, PAPER};
 use crate::sim::vehicle::{self, GroupOptions, VehicleParams};
@@ -485,7 +485,9 @@ fn render_runs(
 
 /// Simulates the run `spec`, writes its video to `video` (noise seeded by the dataset's
 /// seed, `run_index` and the frame) and its true trajectory to `truth` (run.csv
-/// format); returns the number of frames written.
+/// format: for every stored frame the time the camera read the marker's centre and the
+/// pose then; with a global shutter the frame's time stamp and its pose); returns the
+/// number of frames written.
 fn render_run(
     cfg: &SimConfig,
     stand: &StandConfig,
@@ -496,27 +498,25 @@ fn render_run(
     run_index: usize,
 ) -> Result<usize> {
     let truth = vehicle::simulate_run(&cfg.vehicle, spec)?;
+    let stamps: Vec<f64> = truth.iter().map(|p| p.time_s).collect();
     let mut vw = VideoWriter::create(video, stand.width, stand.height, cfg.fps, &cfg.video)?;
-    for f in 0..truth.len() {
+    let mut samples = Vec::with_capacity(stamps.len());
+    for (f, &stamp) in stamps.iter().enumerate() {
         let seed = cfg.seed ^ ((run_index as u64) << 32) ^ f as u64;
-        let (open, close) = exposure_span(&truth, f, stand.sensor.exposure_s);
-        vw.write_frame(renderer.frame_moving(open, close, &[], seed)?)?;
-    }
-    let frames = vw.finish()?;
-    let samples: Vec<PoseSample> = truth
-        .iter()
-        .enumerate()
-        .map(|(f, p)| PoseSample {
+        vw.write_frame(renderer.frame_at(&truth, stamp, &[], seed)?)?;
+        let (time_s, (x_p, y_p, phi_deg)) = renderer.marker_readout(&truth, stamp);
+        samples.push(PoseSample {
             frame: f as u64,
-            time_s: p.time_s,
-            x_p: p.x_p,
-            y_p: p.y_p,
-            phi_deg: p.phi_deg,
+            time_s,
+            x_p,
+            y_p,
+            phi_deg,
             residual_mm: 0.0,
             sigma_xy_mm: None,
             sigma_phi_deg: None,
-        })
-        .collect();
+        });
+    }
+    let frames = vw.finish()?;
     crate::model::trajectory::write_run_csv(truth_csv, &samples)?;
     Ok(frames)
 }

@@ -280,6 +280,10 @@ pub struct Sensor {
     /// plus half of it, so a moving robot is blurred along its path and its frame-time
     /// pose is the pose at mid-exposure; 0 = an instantaneous shutter.
     pub exposure_s: f64,
+    /// Rolling shutter: the time from the first row's exposure to the last row's (s).
+    /// Row y (0-based) is exposed around the frame's time stamp plus
+    /// `readout_s * y / (height - 1)`; 0 = a global shutter.
+    pub readout_s: f64,
 }
 
 impl Default for Sensor {
@@ -291,6 +295,7 @@ impl Default for Sensor {
             black_level: 12.0,
             white_level: 235.0,
             exposure_s: 0.0,
+            readout_s: 0.0,
         }
     }
 }
@@ -305,6 +310,7 @@ impl Sensor {
             black_level: 0.0,
             white_level: 255.0,
             exposure_s: 0.0,
+            readout_s: 0.0,
         }
     }
 

@@ -56,35 +56,50 @@ pub type BodyPose = (f64, f64, f64);
 /// Most renders averaged for one motion-blurred frame.
 const MAX_EXPOSURE_SAMPLES: usize = 64;
 
+/// The robot's pose at time `t_s`, linearly interpolated between the run's poses
+/// (`poses` ascending in time) and extrapolated at constant velocity beyond its first and
+/// last poses.
+pub fn pose_at(poses: &[TruePose], t_s: f64) -> BodyPose {
+    if poses.len() < 2 {
+        let p = &poses[0];
+        return (p.x_p, p.y_p, p.phi_deg);
+    }
+    let i = poses
+        .partition_point(|q| q.time_s <= t_s)
+        .clamp(1, poses.len() - 1);
+    let (a, b) = (&poses[i - 1], &poses[i]);
+    let dt = b.time_s - a.time_s;
+    let w = if dt > 0.0 { (t_s - a.time_s) / dt } else { 0.0 };
+    (
+        a.x_p + w * (b.x_p - a.x_p),
+        a.y_p + w * (b.y_p - a.y_p),
+        a.phi_deg + w * (b.phi_deg - a.phi_deg),
+    )
+}
+
+/// The robot's poses at the opening and the closing of a shutter open from
+/// `t_s - exposure_s / 2` to `t_s + exposure_s / 2` ([`pose_at`] both).
+pub fn span_at(poses: &[TruePose], t_s: f64, exposure_s: f64) -> (BodyPose, BodyPose) {
+    let h = 0.5 * exposure_s.max(0.0);
+    (pose_at(poses, t_s - h), pose_at(poses, t_s + h))
+}
+
 /// The robot's poses at the opening and the closing of the shutter for frame `k` of a
-/// run (`poses` ascending in time): at the frame's time -/+ `exposure_s` / 2, linearly
-/// interpolated between the run's poses, and extrapolated at constant velocity beyond
-/// its first and last poses (so frame `k`'s pose is always the mid-exposure pose). With
-/// `exposure_s` 0 both are frame `k`'s pose exactly.
+/// run (`poses` ascending in time): [`span_at`] the frame's time, so frame `k`'s pose is
+/// always the mid-exposure pose. With `exposure_s` 0 both are frame `k`'s pose exactly.
 pub fn exposure_span(poses: &[TruePose], k: usize, exposure_s: f64) -> (BodyPose, BodyPose) {
     let p = &poses[k];
     if exposure_s <= 0.0 || poses.len() < 2 {
         let b = (p.x_p, p.y_p, p.phi_deg);
         return (b, b);
     }
-    let at = |t: f64| -> BodyPose {
-        let i = poses
-            .partition_point(|q| q.time_s <= t)
-            .clamp(1, poses.len() - 1);
-        let (a, b) = (&poses[i - 1], &poses[i]);
-        let dt = b.time_s - a.time_s;
-        let w = if dt > 0.0 { (t - a.time_s) / dt } else { 0.0 };
-        (
-            a.x_p + w * (b.x_p - a.x_p),
-            a.y_p + w * (b.y_p - a.y_p),
-            a.phi_deg + w * (b.phi_deg - a.phi_deg),
-        )
-    };
-    (
-        at(p.time_s - 0.5 * exposure_s),
-        at(p.time_s + 0.5 * exposure_s),
-    )
+    span_at(poses, p.time_s, exposure_s)
 }
+
+/// Largest motion of the robot's image during one read-out between two rows of a band
+/// (px): the rolling shutter is rendered in bands of rows sharing one time, small enough
+/// that the image moves no more than this from one band to the next.
+const BAND_MOTION_PX: f64 = 0.02;
 
 /// Renders the frames of runs over one static scene.
 pub struct RunRenderer {
@@ -275,6 +290,108 @@ impl RunRenderer {
         Ok(&self.out)
     }
 
+    /// Renders the frame whose time stamp is `stamp_s`, the robot following the run's
+    /// `poses`: each row exposed for the sensor's `exposure_s` around its own time, the
+    /// stamp plus `readout_s * y / (height - 1)` for row y (a rolling shutter; with
+    /// `readout_s` 0 every row at the stamp). Returns the 8-bit grey frame.
+    pub fn frame_at(
+        &mut self,
+        poses: &[TruePose],
+        stamp_s: f64,
+        extra: &[PlanarObject],
+        seed: u64,
+    ) -> Result<&[u8]> {
+        self.render_at(poses, stamp_s, extra)?;
+        let w = self.cam.width as usize;
+        self.sensor
+            .expose(&self.frame_blurred, &self.gain, w, seed, &mut self.out);
+        Ok(&self.out)
+    }
+
+    /// Leaves the frame of [`RunRenderer::frame_at`] in the linear, blurred image
+    /// ([`RunRenderer::blurred`]) without exposing it (for a camera's own image chain).
+    pub fn render_at(
+        &mut self,
+        poses: &[TruePose],
+        stamp_s: f64,
+        extra: &[PlanarObject],
+    ) -> Result<()> {
+        self.restore_static();
+        let (exposure, readout) = (self.sensor.exposure_s, self.sensor.readout_s);
+        if readout <= 0.0 {
+            let (open, close) = span_at(poses, stamp_s, exposure);
+            let ex = self.exposure_poses(open, close);
+            if let Some(roi) = self.exposure_roi(&ex) {
+                self.render_exposure(roi, &ex, extra);
+                self.blur_region(roi)?;
+            }
+            return Ok(());
+        }
+        let first = pose_at(poses, stamp_s - 0.5 * exposure);
+        let last = pose_at(poses, stamp_s + readout + 0.5 * exposure);
+        let reach = self.exposure_poses(first, last);
+        let Some(roi) = self.exposure_roi(&reach) else {
+            return Ok(());
+        };
+        let rows = self.band_rows(poses, stamp_s);
+        let h = self.cam.height as f64;
+        let mut y = roi.y;
+        while y < roi.y + roi.height {
+            let band = Rect::new(roi.x, y, roi.width, rows.min(roi.y + roi.height - y));
+            let mid_row = band.y as f64 + 0.5 * (band.height - 1) as f64;
+            let t = stamp_s + readout * mid_row / (h - 1.0);
+            let (open, close) = span_at(poses, t, exposure);
+            let ex = self.exposure_poses(open, close);
+            self.render_exposure(band, &ex, extra);
+            y += band.height;
+        }
+        self.blur_region(roi)?;
+        Ok(())
+    }
+
+    /// The frame's linear image after the optical blur, before exposure (row-major,
+    /// reflectance units): what a camera's own image chain starts from.
+    pub fn blurred(&self) -> &[f32] {
+        &self.frame_blurred
+    }
+
+    /// The per-pixel gain of the sensor (white level minus black level, vignetting).
+    pub fn gain(&self) -> &[f32] {
+        &self.gain
+    }
+
+    /// The rolling shutter's time of image row `row` (px, may be fractional) in the frame
+    /// stamped `stamp_s`.
+    pub fn row_time_s(&self, stamp_s: f64, row: f64) -> f64 {
+        stamp_s + self.sensor.readout_s * row / (self.cam.height as f64 - 1.0)
+    }
+
+    /// The time the rolling shutter reads the marker's centre in the frame stamped
+    /// `stamp_s`, and the robot's pose then: the truth a rolling-shutter measurement is
+    /// compared with (the stamp and the stamp's pose for a global shutter).
+    pub fn marker_readout(&self, poses: &[TruePose], stamp_s: f64) -> (f64, BodyPose) {
+        let mut t = stamp_s;
+        for _ in 0..4 {
+            let (x, y, phi) = pose_at(poses, t);
+            let (mx, my, _) = self.robot.marker_pose(x, y, phi);
+            let pc =
+                (self.floor_to_camera * Point3::new(mx, my, self.robot.marker_height_m)).coords;
+            let (_, row) = self.cam.project_camera_point(&pc);
+            t = self.row_time_s(stamp_s, row);
+        }
+        (t, pose_at(poses, t))
+    }
+
+    /// Rows per band of the rolling shutter's render: the image of the robot moves at
+    /// most [`BAND_MOTION_PX`] between bands.
+    fn band_rows(&self, poses: &[TruePose], stamp_s: f64) -> i32 {
+        let a = pose_at(poses, stamp_s);
+        let b = pose_at(poses, stamp_s + self.sensor.readout_s);
+        let motion = self.motion_px(a, b);
+        let rows = BAND_MOTION_PX * (self.cam.height as f64 - 1.0) / motion.max(1e-9);
+        rows.floor().clamp(1.0, 64.0) as i32
+    }
+
     /// Restores the static scene (linear and blurred) where the robot was drawn last.
     fn restore_static(&mut self) {
         let w = self.cam.width as usize;
@@ -426,9 +543,14 @@ impl RunRenderer {
         if open == close {
             return 1;
         }
+        ((2.0 * self.motion_px(open, close)).ceil() as usize).clamp(1, MAX_EXPOSURE_SAMPLES)
+    }
+
+    /// Largest image motion of the plate's corners from pose `a` to pose `b` (px).
+    fn motion_px(&self, a: BodyPose, b: BodyPose) -> f64 {
         let (a, b) = (
-            self.plate_pose(open.0, open.1, open.2),
-            self.plate_pose(close.0, close.1, close.2),
+            self.plate_pose(a.0, a.1, a.2),
+            self.plate_pose(b.0, b.1, b.2),
         );
         let (hw, hl) = (
             0.5 * self.look.frame_width_m,
@@ -445,7 +567,7 @@ impl RunRenderer {
                 motion_px = motion_px.max((xb - xa).hypot(yb - ya));
             }
         }
-        ((2.0 * motion_px).ceil() as usize).clamp(1, MAX_EXPOSURE_SAMPLES)
+        motion_px
     }
 
     /// The true image position of the marker's corners at a body pose, for tests (a
@@ -484,6 +606,7 @@ fn in_image(r: Rect, width: i32, height: i32) -> Option<Rect> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::render::RayMap;
 
     fn pose(t: f64, x: f64, phi: f64) -> TruePose {
         TruePose {
@@ -512,6 +635,73 @@ mod tests {
             assert!((close.2 - (p.phi_deg + 0.5)).abs() < 1e-12);
             assert!((0.5 * (open.2 + close.2) - p.phi_deg).abs() < 1e-12);
         }
+    }
+
+    /// A renderer of the default stand at 640 x 360 without blur or noise.
+    fn small_renderer(readout_s: f64) -> RunRenderer {
+        let mut stand = crate::sim::stand::StandConfig::default().at_resolution(640, 360);
+        stand.sensor = Sensor {
+            readout_s,
+            ..Sensor::ideal()
+        };
+        let cam = stand.camera();
+        let robot: RobotSpec = toml::from_str(crate::sim::dataset::DEFAULT_ROBOT_TOML).unwrap();
+        RunRenderer::new(
+            &cam,
+            Arc::new(RayMap::new(&cam).unwrap()),
+            stand.floor_to_camera(),
+            vec![stand.floor()],
+            &robot,
+            &RobotLook::default(),
+            &stand.sensor,
+            4,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn a_rolling_shutter_exposes_each_row_at_its_own_time() {
+        // 2 m/s along floor x: 60 mm over the 30 ms read-out, about 6 px at 640 x 360.
+        let run: Vec<TruePose> = (0..4)
+            .map(|k| {
+                let t = k as f64 / 30.0;
+                TruePose {
+                    time_s: t,
+                    x_p: 1.2 + 2.0 * t,
+                    y_p: 1.2,
+                    phi_deg: 10.0,
+                }
+            })
+            .collect();
+        let stamp = 1.0 / 30.0;
+        let mut rolling = small_renderer(0.030);
+        let frame = rolling.frame_at(&run, stamp, &[], 1).unwrap().to_vec();
+        let mut global = small_renderer(0.0);
+        let at_stamp = global.frame_at(&run, stamp, &[], 1).unwrap().to_vec();
+        let w = 640;
+        let (mut worst_own, mut worst_stamp) = (0i32, 0i32);
+        for y in (120..240).step_by(7) {
+            let t = rolling.row_time_s(stamp, y as f64);
+            let (x, yy, phi) = pose_at(&run, t);
+            let still = global.frame(x, yy, phi, 1).unwrap();
+            let row = |img: &[u8], k: usize| img[y * w + k] as i32;
+            for k in 0..w {
+                worst_own = worst_own.max((row(&frame, k) - row(still, k)).abs());
+                worst_stamp = worst_stamp.max((row(&frame, k) - row(&at_stamp, k)).abs());
+            }
+        }
+        // Bands of rows share one time (here single rows: the image moves 6 px over the
+        // read-out), so each row is its own time's still render to the level.
+        assert!(worst_own <= 2, "row vs its own time: {worst_own} levels");
+        assert!(
+            worst_stamp > 100,
+            "row vs the stamp's time: {worst_stamp} levels"
+        );
+        // The marker's centre row is read 30 ms * row / 359 after the stamp.
+        let (t, pose) = rolling.marker_readout(&run, stamp);
+        assert!(t > stamp + 0.005 && t < stamp + 0.030, "{t}");
+        assert!((pose.0 - (1.2 + 2.0 * t)).abs() < 1e-12);
+        assert_eq!(global.marker_readout(&run, stamp).0, stamp);
     }
 
     #[test]

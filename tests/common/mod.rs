@@ -3,7 +3,7 @@
 
 use omnitrack::model::targets::robot::RobotSpec;
 use omnitrack::sim::render::{PlanarObject, Pose, RayMap};
-use omnitrack::sim::run_video::{exposure_span, RobotLook, RunRenderer};
+use omnitrack::sim::run_video::{RobotLook, RunRenderer};
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::vehicle::{self, GroupOptions, TruePose, VehicleParams};
 use omnitrack::sim::video::{VideoSettings, VideoWriter};
@@ -46,7 +46,8 @@ pub fn spread(poses: &[TruePose], n: usize) -> Vec<TruePose> {
 }
 
 /// Renders the poses (with per-frame extra objects) into an H.264 video whose frame rate
-/// matches the poses' times; the robot is motion-blurred over the stand's exposure time.
+/// matches the poses' times; the robot is motion-blurred over the stand's exposure time
+/// and, with the stand's `readout_s`, read out row by row (a rolling shutter).
 pub fn render_video(
     stand: &StandConfig,
     poses: &[TruePose],
@@ -94,8 +95,7 @@ pub fn render_video_as(
         VideoWriter::create(path, cam.width, cam.height, fps, &VideoSettings::default()).unwrap();
     for (k, p) in poses.iter().enumerate() {
         let ex = extra(k, p);
-        let (open, close) = exposure_span(poses, k, stand.sensor.exposure_s);
-        vw.write_frame(rr.frame_moving(open, close, &ex, 77 + k as u64).unwrap())
+        vw.write_frame(rr.frame_at(poses, p.time_s, &ex, 77 + k as u64).unwrap())
             .unwrap();
     }
     vw.finish().unwrap();
