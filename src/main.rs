@@ -33,6 +33,8 @@ enum Command {
     Check(cli::CheckArgs),
     /// Map the standard uncertainty of a measured position and heading over the field.
     Uncertainty(omnitrack::app::uncertainty::UncertaintyArgs),
+    /// Estimate the rolling shutter's read-out time from run videos of a moving robot.
+    Readout(omnitrack::app::readout::ReadoutArgs),
     /// Table 4 (drift statistics) and Table 2 from a runs manifest.
     #[command(long_about = omnitrack::stats::DEFINITIONS_HELP)]
     Stats(cli::StatsArgs),
@@ -108,6 +110,7 @@ fn run_with_outputs_as_a_set(c: &Command) -> anyhow::Result<cli::Outcome> {
         Command::Sheet(a) => cli::run_sheet(a),
         Command::Check(a) => cli::run_check(a),
         Command::Uncertainty(a) => omnitrack::app::uncertainty::run_uncertainty(a),
+        Command::Readout(a) => omnitrack::app::readout::run_readout(a),
         Command::Stats(a) => cli::run_stats(a),
         Command::Process(a) => cli::run_process(a),
         Command::Simulate(a) => cli::run_simulate(a),

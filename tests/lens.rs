@@ -18,6 +18,7 @@ fn cam(model: LensModel, dist: Vec<f64>) -> Camera {
         model,
         rms_px: 0.0,
         intrinsics_cov: None,
+        readout_s: 0.0,
     }
 }
 

@@ -659,6 +659,10 @@ pub struct TrackArgs {
     /// Stop after this many frames.
     #[arg(long)]
     pub max_frames: Option<usize>,
+    /// The rolling shutter's read-out time, first row to last (s), overriding camera.yaml's
+    /// `readout_s`; 0 = treat the camera as a global shutter. See `omnitrack readout`.
+    #[arg(long, value_name = "S")]
+    pub readout_s: Option<f64>,
     /// Video file or folder of images.
     #[arg(required_unless_present = "device")]
     pub input: Option<PathBuf>,
@@ -690,6 +694,9 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
     if a.max_frames == Some(0) {
         bail!("--max-frames must be at least 1");
     }
+    if let Some(r) = a.readout_s {
+        in_range("--readout-s", r, 0.0, 1.0, "s")?;
+    }
     let cam = Camera::load(&a.camera)?;
     let ground = crate::model::frames::Ground::load(&a.ground)?;
     let robot = crate::model::targets::robot::RobotSpec::load(&a.robot)?;
@@ -700,6 +707,7 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
         max_frames: a.max_frames,
         realtime: a.realtime,
         live_csv: live.then(|| partial.clone()),
+        readout_s: a.readout_s,
     };
     if live {
         crate::io::stop_gracefully_on_signal();

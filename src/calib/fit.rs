@@ -414,6 +414,7 @@ fn camera_of(f: &Fit, size: Size, model: LensModel) -> Camera {
         model,
         rms_px: f.rms,
         intrinsics_cov: None,
+        readout_s: 0.0,
     }
 }
 

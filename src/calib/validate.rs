@@ -265,6 +265,7 @@ mod tests {
             model: LensModel::Standard,
             rms_px: 0.0,
             intrinsics_cov: None,
+            readout_s: 0.0,
         };
         let [a, b, c] = tilt.map(f64::to_radians);
         let r = Rotation3::from_euler_angles(a, b, c);

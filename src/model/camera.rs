@@ -93,6 +93,10 @@ pub struct Camera {
     /// `intrinsics_covariance`; `None` when unknown (older files, fisheye, the
     /// simulator's true camera).
     pub intrinsics_cov: Option<nalgebra::DMatrix<f64>>,
+    /// Rolling shutter: the time from reading the first image row to reading the last
+    /// (s), camera.yaml's `readout_s`; 0 (or absent) for a global shutter. Row y is read
+    /// `readout_s * y / (height - 1)` after the frame's time stamp.
+    pub readout_s: f64,
 }
 
 impl Camera {
@@ -173,6 +177,9 @@ impl Camera {
             if let Some(c) = &self.intrinsics_cov {
                 write_matrix(&mut fs, "intrinsics_covariance", c)?;
             }
+            if self.readout_s != 0.0 {
+                fs.write_f64("readout_s", self.readout_s)?;
+            }
             fs.release()?;
         }
         tmp.commit()
@@ -212,6 +219,10 @@ impl Camera {
             Some(n) => n.real()?,
             None => 0.0,
         };
+        let readout_s = match node(&fs, "readout_s")? {
+            Some(n) => n.real()?,
+            None => 0.0,
+        };
         let at = |r: usize, c: usize| k_at(&k, r, c);
         let cam = Camera {
             width: positive(width, path, "image_width")?,
@@ -224,6 +235,7 @@ impl Camera {
             model,
             rms_px,
             intrinsics_cov: None,
+            readout_s,
         };
         let n = 4 + cam.dist.len();
         let cam = Camera {
@@ -248,6 +260,12 @@ impl Camera {
         }
         if self.dist.iter().any(|v| !v.is_finite()) {
             bail!("field `distortion_coefficients`: contains a non-finite value");
+        }
+        if !(self.readout_s.is_finite() && (0.0..=1.0).contains(&self.readout_s)) {
+            bail!(
+                "field `readout_s`: {} s is not a rolling shutter's read-out time (0 to 1 s; 0 = global shutter)",
+                self.readout_s
+            );
         }
         let n = self.model.n_coeffs();
         let ok = match self.model {
@@ -424,6 +442,7 @@ pub(crate) fn test_camera_4k(model: LensModel, dist: Vec<f64>) -> Camera {
         model,
         rms_px: 0.0,
         intrinsics_cov: None,
+        readout_s: 0.0,
     }
 }
 

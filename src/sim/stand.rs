@@ -89,7 +89,7 @@ impl StandConfig {
         c
     }
 
-    /// The true camera.
+    /// The true camera (with the sensor's rolling-shutter read-out time).
     pub fn camera(&self) -> Camera {
         Camera {
             width: self.width,
@@ -102,6 +102,7 @@ impl StandConfig {
             model: LensModel::Standard,
             rms_px: 0.0,
             intrinsics_cov: None,
+            readout_s: self.sensor.readout_s,
         }
     }
 

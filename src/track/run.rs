@@ -65,8 +65,12 @@ pub struct TrackOptions {
     /// as a camera would deliver it: the live path's test).
     pub realtime: bool,
     /// Append every measured row to this CSV as it is measured, flushed at least every
-    /// quarter second (live runs; the final run.csv is written at the end as usual).
+    /// quarter second (live runs; the final run.csv is written at the end as usual). These
+    /// rows are not yet corrected for a rolling shutter; run.csv's are.
     pub live_csv: Option<PathBuf>,
+    /// The rolling shutter's read-out time (s), overriding the camera file's `readout_s`;
+    /// 0 = a global shutter (no correction).
+    pub readout_s: Option<f64>,
 }
 
 /// Summary of a tracking run (run.json).
@@ -113,6 +117,11 @@ pub struct TrackReport {
     /// Frames where the marker was found but its edges could not be trusted (motion blur
     /// wider than the marker's border cell, the marker partly hidden): gaps, not guesses.
     pub untrusted_frames: usize,
+    /// The rolling shutter's read-out time the run was corrected with (s; 0 = a global
+    /// shutter, no correction): time_s is then the read-out time of the marker's centre.
+    pub readout_s: f64,
+    /// Frames corrected for the rolling shutter (corners moved to a common time).
+    pub rolling_shutter_corrected: usize,
     /// The run's corner noise per side of the marker (px), from which run.csv's
     /// `sigma_xy_mm` and `sigma_phi_deg` come ([`crate::track::sigma`]).
     pub corner_noise: Option<crate::track::sigma::CornerNoise>,
@@ -244,6 +253,30 @@ pub fn track(
     robot: &RobotSpec,
     opts: &TrackOptions,
 ) -> Result<(Vec<PoseSample>, TrackReport)> {
+    let run = track_run(source, camera, ground, robot, opts)?;
+    Ok((run.samples, run.report))
+}
+
+/// A tracked run with what the samples were measured from.
+pub struct TrackedRun {
+    /// The measured samples (run.csv's rows).
+    pub samples: Vec<PoseSample>,
+    /// The report (run.json).
+    pub report: TrackReport,
+    /// Each sample's frame time stamp (s; time_s before a rolling shutter's correction).
+    pub stamps_s: Vec<f64>,
+    /// Each sample's marker corners as measured (px, before any correction).
+    pub corners: Vec<crate::track::rolling::Corners>,
+}
+
+/// Like [`track`], also giving each sample's time stamp and corners.
+pub fn track_run(
+    source: &FrameSource,
+    camera: &Camera,
+    ground: &Ground,
+    robot: &RobotSpec,
+    opts: &TrackOptions,
+) -> Result<TrackedRun> {
     let start = std::time::Instant::now();
     // Detection in a small region is faster on one thread than split by OpenCV's own
     // pool, whose threads would compete with the decoder's for the cores.
@@ -317,6 +350,25 @@ pub fn track(
     run.period_s = clock.period;
     run.decode_errors += run.jpeg_errors;
     run.check_measured(source, robot, &tracker)?;
+    let stamps_s: Vec<f64> = run.samples.iter().map(|s| s.time_s).collect();
+    let readout_s = opts.readout_s.unwrap_or(camera.readout_s);
+    let rolling = if readout_s > 0.0 {
+        let shutter = crate::track::rolling::RollingShutter {
+            readout_s,
+            height_px: camera.height,
+        };
+        crate::track::rolling::correct_run(
+            &shutter,
+            &mut crate::track::plane::PlaneProjector::new(camera, ground)?,
+            robot,
+            clock.period.unwrap_or(1.0 / 30.0),
+            &mut run.samples,
+            &run.corners,
+            &mut run.residuals,
+        )?
+    } else {
+        crate::track::rolling::Correction::default()
+    };
     let corner_noise = crate::track::sigma::fill_sigmas(&mut run.samples, &run.residuals, robot);
     let mut report = run.report(
         source,
@@ -329,7 +381,14 @@ pub fn track(
     report.dropped_frames = clock.dropped;
     report.time_gaps = clock.gaps;
     report.corner_noise = corner_noise;
-    Ok((run.samples, report))
+    report.readout_s = readout_s;
+    report.rolling_shutter_corrected = rolling.corrected;
+    Ok(TrackedRun {
+        samples: run.samples,
+        report,
+        stamps_s,
+        corners: run.corners,
+    })
 }
 
 impl TrackReport {
@@ -543,6 +602,8 @@ struct RunSamples {
     samples: Vec<PoseSample>,
     /// The residuals of each sample's fit (for the per-frame standard errors).
     residuals: Vec<crate::track::sigma::FrameResiduals>,
+    /// The corners of each sample's marker (for the rolling shutter's correction).
+    corners: Vec<crate::track::rolling::Corners>,
     flagged: Vec<u64>,
     /// Frame, time (s), x_p and y_p of the last accepted sample.
     last_trusted: Option<(u64, f64, f64, f64)>,
@@ -578,6 +639,7 @@ impl RunSamples {
         RunSamples {
             samples: Vec::with_capacity(expected.max(16)),
             residuals: Vec::with_capacity(expected.max(16)),
+            corners: Vec::with_capacity(expected.max(16)),
             flagged: Vec::new(),
             last_trusted: None,
             last_phi: None,
@@ -623,6 +685,7 @@ impl RunSamples {
             sigma_phi_deg: None,
         });
         self.residuals.push(m.residuals);
+        self.corners.push(m.corners_px);
         if let (Some(l), Some(s)) = (self.live.as_mut(), self.samples.last()) {
             l.write(s);
         }
@@ -742,6 +805,8 @@ impl RunSamples {
             full_searches: tracker.full_searches,
             untrusted_frames: tracker.untrusted_frames,
             corner_noise: None,
+            readout_s: 0.0,
+            rolling_shutter_corrected: 0,
             elapsed_s: elapsed,
             processing_fps: frames as f64 / elapsed.max(1e-9),
         }

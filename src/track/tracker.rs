@@ -50,6 +50,8 @@ pub struct Measurement {
     pub residual_mm: f64,
     /// Image position of the marker centre (px).
     pub centre_px: (f64, f64),
+    /// The marker's four refined corners (px), for the rolling shutter's correction.
+    pub corners_px: crate::track::rolling::Corners,
     /// The marker's scale and the fit's residuals split by side, for the run's corner
     /// noise ([`crate::track::sigma`]).
     pub residuals: crate::track::sigma::FrameResiduals,
@@ -228,6 +230,7 @@ impl Tracker {
             phi_deg: crate::model::trajectory::wrap_deg(phi),
             residual_mm: pose.residual_mm,
             centre_px: centre,
+            corners_px: m.corners_px,
             residuals: crate::track::sigma::FrameResiduals {
                 m_per_px: self.robot.marker_size_m / m.side_px(),
                 sides: pose.side_residual_ss_m2,

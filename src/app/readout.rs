@@ -1,0 +1,134 @@
+//! `omnitrack readout`: the rolling shutter's read-out time from run videos in which the
+//! robot moves ([`crate::track::rolling::estimate_readout`]), printed with its standard
+//! uncertainty and, with `--write`, put into camera.yaml.
+
+use crate::app::cli::{given, Outcome};
+use crate::io::outputs::{check_outputs, OutKind};
+use crate::model::camera::Camera;
+use crate::model::frames::Ground;
+use crate::model::targets::robot::RobotSpec;
+use crate::track::rolling::{estimate_readout, MovingRun, ReadoutEstimate};
+use crate::track::{FrameSource, TrackOptions};
+use anyhow::{bail, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+/// `omnitrack readout`: estimate the camera's rolling-shutter read-out time.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Examples:\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml runs/0deg_01.mkv runs/90deg_01.mkv\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml runs/*.mkv --json readout.json --write\n\nA rolling shutter reads row y at the frame's time stamp plus readout_s * y / (height - 1): a moving marker's square is sheared (motion along the rows) and stretched (along the columns). The estimate is the readout_s whose correction leaves the moving frames' corners closest to a square (least squares of rigid fits on the marker's plane with the square's size fitted once per run, so an error in the marker's size or height does not bias it); its standard uncertainty is a jackknife over 10 blocks of frames. Runs driving in different directions (along the rows and along the columns) give the best estimate. See docs/conventions.md, section 'Rolling shutter'."
+)]
+pub struct ReadoutArgs {
+    /// Camera file from `calibrate`.
+    #[arg(long)]
+    pub camera: PathBuf,
+    /// Floor frame from `ground`.
+    #[arg(long)]
+    pub ground: PathBuf,
+    /// Robot file: the marker's size and height, P's offset.
+    #[arg(long)]
+    pub robot: PathBuf,
+    /// The estimate as JSON: `readout_s`, `readout_std_s`, `frames`, `videos`.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
+    /// Put the estimate into the --camera file (its `readout_s` field; the rest of the
+    /// file is rewritten unchanged).
+    #[arg(long)]
+    pub write: bool,
+    /// Run videos in which the robot moves.
+    #[arg(required = true)]
+    pub videos: Vec<PathBuf>,
+}
+
+/// What `--json` writes.
+#[derive(Debug, serde::Serialize)]
+struct ReadoutJson<'a> {
+    #[serde(flatten)]
+    estimate: ReadoutEstimate,
+    videos: &'a [PathBuf],
+}
+
+/// Estimates the read-out time and prints it (and writes it with --json / --write).
+pub fn run_readout(a: &ReadoutArgs) -> Result<Outcome> {
+    let mut inputs = vec![
+        ("--camera", a.camera.as_path()),
+        ("--ground", a.ground.as_path()),
+        ("--robot", a.robot.as_path()),
+    ];
+    inputs.extend(a.videos.iter().map(|v| ("video", v.as_path())));
+    check_outputs(&inputs, &given(&[("--json", &a.json, OutKind::File)]))?;
+    let mut cam = Camera::load(&a.camera)?;
+    let ground = Ground::load(&a.ground)?;
+    let robot = RobotSpec::load(&a.robot)?;
+    let runs = moving_runs(a, &cam, &ground, &robot)?;
+    let period_s = runs.iter().map(|r| r.period_s).fold(0.0, f64::max);
+    let est = estimate_readout(
+        &mut crate::track::plane::PlaneProjector::new(&cam, &ground)?,
+        &robot,
+        &runs,
+        cam.height,
+        period_s,
+    )?;
+    println!(
+        "readout_s = {:.5} s +- {:.5} s (standard uncertainty), from {} moving frames of {} video(s)",
+        est.readout_s,
+        est.readout_std_s,
+        est.frames,
+        runs.len()
+    );
+    if est.readout_s < -2.0 * est.readout_std_s {
+        eprintln!("omnitrack: warning: the estimate is negative: rows read bottom to top, or the runs barely move");
+    }
+    if let Some(j) = &a.json {
+        let body = ReadoutJson {
+            estimate: est,
+            videos: &a.videos,
+        };
+        crate::io::write_atomic(j, serde_json::to_string_pretty(&body)?.as_bytes())?;
+    }
+    if a.write {
+        cam.readout_s = est.readout_s.max(0.0);
+        cam.save(&a.camera)?;
+        println!(
+            "wrote readout_s = {:.5} s into {}",
+            cam.readout_s,
+            a.camera.display()
+        );
+    }
+    Ok(Outcome::Ok)
+}
+
+/// Tracks each video as a global shutter and keeps its measured frames' stamps and corners.
+fn moving_runs(
+    a: &ReadoutArgs,
+    cam: &Camera,
+    ground: &Ground,
+    robot: &RobotSpec,
+) -> Result<Vec<MovingRun>> {
+    let opts = TrackOptions {
+        progress: true,
+        readout_s: Some(0.0),
+        ..TrackOptions::default()
+    };
+    let mut runs = Vec::with_capacity(a.videos.len());
+    for v in &a.videos {
+        if v.is_dir() {
+            bail!(
+                "{}: give videos (a folder of images has no time stamps of its own)",
+                v.display()
+            );
+        }
+        let run =
+            crate::track::track_run(&FrameSource::Video(v.clone()), cam, ground, robot, &opts)
+                .map_err(|e| crate::track::name_inputs(e, &a.robot, &a.ground, &a.camera))?;
+        if run.report.fps <= 0.0 {
+            bail!("{}: no frame rate known", v.display());
+        }
+        runs.push(MovingRun {
+            stamps_s: run.stamps_s,
+            corners: run.corners,
+            period_s: 1.0 / run.report.fps,
+        });
+    }
+    Ok(runs)
+}

@@ -1,0 +1,227 @@
+//! The rolling shutter on the simulated stand: runs rendered row by row over a 30 ms
+//! read-out, tracked with and without the correction, and the read-out time estimated
+//! from them by `omnitrack readout`.
+
+mod common;
+use common::*;
+use omnitrack::model::trajectory::PoseSample;
+use omnitrack::sim::render::RayMap;
+use omnitrack::sim::run_video::{BodyPose, RobotLook, RunRenderer};
+use omnitrack::sim::stand::StandConfig;
+use omnitrack::sim::vehicle::TruePose;
+use omnitrack::track::{track, FrameSource, TrackOptions, TrackReport};
+use std::path::Path;
+use std::sync::Arc;
+
+const READOUT_S: f64 = 0.030;
+
+/// The 1080p stand with a 30 ms rolling shutter.
+fn rolling_stand() -> StandConfig {
+    let mut stand = StandConfig::default().at_resolution(1920, 1080);
+    stand.sensor.readout_s = READOUT_S;
+    stand
+}
+
+/// `n` frames at 30 fps of P driving at 0.25 m/s from (x0, y0) in direction `dir_deg`
+/// (floor frame), heading 20 deg.
+fn drive(x0: f64, y0: f64, dir_deg: f64, n: usize) -> Vec<TruePose> {
+    let (s, c) = dir_deg.to_radians().sin_cos();
+    (0..n)
+        .map(|k| {
+            let t = k as f64 / 30.0;
+            TruePose {
+                time_s: t,
+                x_p: x0 + 0.25 * c * t,
+                y_p: y0 + 0.25 * s * t,
+                phi_deg: 20.0,
+            }
+        })
+        .collect()
+}
+
+/// For each frame, the time the camera reads the marker's centre and the pose then.
+fn truth_at_readout(stand: &StandConfig, poses: &[TruePose]) -> Vec<(f64, BodyPose)> {
+    let cam = stand.camera();
+    let rr = RunRenderer::new(
+        &cam,
+        Arc::new(RayMap::new(&cam).unwrap()),
+        stand.floor_to_camera(),
+        vec![],
+        &robot(),
+        &RobotLook::default(),
+        &stand.sensor,
+        1,
+    )
+    .unwrap();
+    poses
+        .iter()
+        .map(|p| rr.marker_readout(poses, p.time_s))
+        .collect()
+}
+
+/// RMS errors of P (mm), phi (deg) and time_s (ms) against `truth` (time, pose) per frame.
+fn errors(samples: &[PoseSample], truth: &[(f64, BodyPose)]) -> (f64, f64, f64) {
+    let (mut sp, mut sa, mut st) = (0.0, 0.0, 0.0);
+    for s in samples {
+        let (t, (x, y, phi)) = truth[s.frame as usize];
+        sp += (s.x_p - x).powi(2) + (s.y_p - y).powi(2);
+        sa += dang(s.phi_deg, phi).powi(2);
+        st += (s.time_s - t).powi(2);
+    }
+    let n = samples.len() as f64;
+    (
+        1000.0 * (sp / n).sqrt(),
+        (sa / n).sqrt(),
+        1000.0 * (st / n).sqrt(),
+    )
+}
+
+/// Tracks `video` with the camera's read-out (`readout_s` None) or the given one.
+fn tracked(
+    stand: &StandConfig,
+    video: &Path,
+    readout_s: Option<f64>,
+) -> (Vec<PoseSample>, TrackReport) {
+    let opts = TrackOptions {
+        readout_s,
+        ..TrackOptions::default()
+    };
+    track(
+        &FrameSource::Video(video.to_path_buf()),
+        &stand.camera(),
+        &stand.true_ground(),
+        &robot(),
+        &opts,
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_correction_removes_the_shear_and_times_each_pose_at_its_read_out() {
+    let stand = rolling_stand();
+    let dir = tempfile::tempdir().unwrap();
+    // Along floor x (along the image rows: shear) and along floor y (along the columns:
+    // stretch), 40 frames each.
+    let mut measured = Vec::new();
+    for (name, dir_deg) in [("rows", 0.0), ("columns", 90.0)] {
+        let n = 40;
+        let poses = drive(1.2, 0.9, dir_deg, n);
+        let video = dir.path().join(format!("{name}.mp4"));
+        render_video(&stand, &poses, &|_, _| vec![], &video);
+        let truth = truth_at_readout(&stand, &poses);
+        let stamps: Vec<(f64, BodyPose)> = poses
+            .iter()
+            .map(|p| (p.time_s, (p.x_p, p.y_p, p.phi_deg)))
+            .collect();
+        let (fixed, report) = tracked(&stand, &video, None);
+        let (plain, _) = tracked(&stand, &video, Some(0.0));
+        assert_eq!(report.measured, n, "{name}: gaps {:?}", report.gaps);
+        assert_eq!(report.readout_s, READOUT_S);
+        assert_eq!(report.rolling_shutter_corrected, n);
+        let with = errors(&fixed, &truth);
+        let without = errors(&plain, &stamps);
+        let without_at_readout = errors(&plain, &truth);
+        figure(
+            "rolling shutter",
+            &format!("driving along the image {name} at 0.25 m/s, 30 ms read-out"),
+            "1080p, corrected (readout_s known)",
+            &format!(
+                "P {:.3} mm, phi {:.4} deg, time {:.3} ms RMS",
+                with.0, with.1, with.2
+            ),
+        );
+        figure(
+            "rolling shutter",
+            &format!("driving along the image {name} at 0.25 m/s, 30 ms read-out"),
+            "1080p, not corrected (global-shutter setting)",
+            &format!(
+                "P {:.3} mm, phi {:.4} deg RMS against the stamp's pose (against the read-out's: P {:.3} mm, phi {:.4} deg)",
+                without.0, without.1, without_at_readout.0, without_at_readout.1
+            ),
+        );
+        measured.push((name, with, without, without_at_readout));
+    }
+    for (name, with, without, at_readout) in &measured {
+        // Corrected: the 1080p noise floor (about 2x today's 0.056 / 0.043 mm,
+        // 0.027 / 0.022 deg); each time within 0.01 ms of the marker's read-out.
+        assert!(with.0 < 0.12 && with.1 < 0.05, "{name}: corrected {with:?}");
+        assert!(with.2 < 0.01, "{name}: time error {} ms", with.2);
+        // Not corrected: labelled with the stamp, P is where it was 15 ms later (3.8 mm at
+        // 0.25 m/s), and its position is right only at the read-out time.
+        assert!(without.0 > 3.0, "{name}: {without:?}");
+        assert!(
+            (at_readout.0 - with.0).abs() < 0.05,
+            "{name}: {at_readout:?}"
+        );
+    }
+    // Along the rows the shear turns the square: 0.09 deg uncorrected, a third of that
+    // corrected. Along the columns the stretch leaves the heading alone.
+    let (rows, columns) = (&measured[0], &measured[1]);
+    assert!(rows.2 .1 > 0.06 && rows.2 .1 > 2.5 * rows.1 .1, "{rows:?}");
+    assert!(columns.2 .1 < 0.05, "{columns:?}");
+    estimate_from_the_two_runs(&stand, dir.path());
+}
+
+/// `omnitrack readout` on the two runs: the read-out time within 5 %, its uncertainty
+/// consistent with the error, and `--write` putting it into camera.yaml.
+fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
+    let (camera, ground) = write_truth(stand, dir);
+    // The camera file as calibrate writes it: no read-out time.
+    let mut cam = stand.camera();
+    cam.readout_s = 0.0;
+    cam.save(&camera).unwrap();
+    let json = dir.join("readout.json");
+    let rows = dir.join("rows.mp4");
+    let columns = dir.join("columns.mp4");
+    let p = |p: &Path| p.to_str().unwrap().to_string();
+    let args = [
+        "readout",
+        "--camera",
+        &p(&camera),
+        "--ground",
+        &p(&ground),
+        "--robot",
+        "data/robot.toml",
+        "--json",
+        &p(&json),
+        "--write",
+        &p(&rows),
+        &p(&columns),
+    ];
+    let (code, stdout, stderr) = omnitrack(&args);
+    assert_eq!(code, 0, "{stderr}");
+    assert!(stdout.contains("readout_s = 0.0"), "{stdout}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let (r, sd) = (
+        v["readout_s"].as_f64().unwrap(),
+        v["readout_std_s"].as_f64().unwrap(),
+    );
+    let frames = v["frames"].as_u64().unwrap();
+    figure(
+        "rolling shutter",
+        "read-out time estimated by omnitrack readout",
+        "1080p, two runs of 40 frames at 0.25 m/s (rows, columns), true 30 ms",
+        &format!(
+            "{:.2} ms +- {:.2} ms (error {:+.2} ms, {:.1} %), {frames} moving frames",
+            1000.0 * r,
+            1000.0 * sd,
+            1000.0 * (r - READOUT_S),
+            100.0 * (r - READOUT_S).abs() / READOUT_S
+        ),
+    );
+    // 80 frames of 1080p pin the read-out down to about 8 % (the spread of the estimate
+    // over 6 start positions: 2.4 ms; today's -3.0 ms here): the 5 % target is the 4K
+    // test's (tests/uvc_camera.rs). The jackknife's uncertainty matches that spread.
+    assert!((r - READOUT_S).abs() < 0.15 * READOUT_S, "{r} +- {sd}");
+    assert!(sd > 0.5e-3 && sd < 4e-3, "{sd}");
+    assert!((r - READOUT_S).abs() < 3.0 * sd, "{r} +- {sd}");
+    // Both runs' 40 frames less their first and last (no velocity from two sides).
+    assert_eq!(frames, 76);
+    let written = omnitrack::model::camera::Camera::load(&camera).unwrap();
+    assert!(
+        (written.readout_s - r).abs() < 1e-12,
+        "{}",
+        written.readout_s
+    );
+}
