@@ -169,9 +169,36 @@ impl Drop for SingleThreadedOpenCv {
 enum Pixels {
     Luma(Vec<u8>),
     Image(Mat),
-    /// A Motion-JPEG frame, still encoded (decoded by the tracker as far as it needs).
-    Jpeg(Vec<u8>),
+    /// A Motion-JPEG frame, still encoded (decoded by the tracker as far as it needs), with
+    /// the search region the decoding thread decoded ahead.
+    Jpeg(JpegPacket),
 }
+
+/// A Motion-JPEG frame and the part of it decoded ahead on the decoding thread: the
+/// region where the tracker's search will look, predicted from the last frame it measured
+/// ([`Lookahead`]), so that decoding and tracking run on two cores.
+struct JpegPacket {
+    data: Vec<u8>,
+    /// The rectangle decoded ahead (px), if any.
+    ahead: Option<crate::io::jpeg::PixelRect>,
+    /// Its grey pixels, rows of `ahead.width`.
+    grey: Vec<u8>,
+}
+
+/// The tracker's last search state, published after each frame for the decoding thread:
+/// the frame's index and where the tracker will look next.
+#[derive(Debug, Clone, Copy)]
+struct Lookahead {
+    idx: usize,
+    prediction: crate::track::tracker::SearchPrediction,
+}
+
+/// The shared [`Lookahead`] (`None`: the next frame is searched in full).
+type SharedLookahead = std::sync::Arc<std::sync::Mutex<Option<Lookahead>>>;
+
+/// Pixels added around a search region decoded ahead, besides the motion of the frames
+/// the decoding thread is ahead by.
+const AHEAD_MARGIN_PX: i32 = 16;
 
 /// One frame for the tracker.
 struct FrameMsg {
@@ -291,7 +318,10 @@ pub fn track_run(
     let src = source.clone();
     let limits = (opts.max_frames, opts.realtime);
     let size = (camera.width as i32, camera.height as i32);
-    let decoder = std::thread::spawn(move || decode_loop(src, opened, tx, ret_rx, limits, size));
+    let lookahead = SharedLookahead::default();
+    let ahead = lookahead.clone();
+    let decoder =
+        std::thread::spawn(move || decode_loop(src, opened, tx, ret_rx, limits, size, ahead));
     let bar = crate::io::progress::bar(probe.progress_len as u64, "tracking", opts.progress);
     let mut run = RunSamples::new(expected);
     if let Some(p) = &opts.live_csv {
@@ -320,6 +350,7 @@ pub fn track_run(
                 }
                 let m = measure(&mut tracker, &mut jpeg, &f.pixels, (w, h))
                     .with_context(|| format!("{}: frame {idx}", source.name()))?;
+                publish(&lookahead, idx, &tracker);
                 let _ = ret_tx.send(f.pixels);
                 match m {
                     Measured::Pose(m) => run.add(idx, t, &m, robot.max_speed_m_s),
@@ -546,7 +577,7 @@ fn measure(
             let mat = Mat::new_rows_cols_with_data(size.1, size.0, buf.as_slice())?;
             tracker.process(&mat)?
         }
-        Pixels::Jpeg(data) => match jpeg.process(tracker, data, size) {
+        Pixels::Jpeg(packet) => match jpeg.process(tracker, packet, size) {
             Ok(m) => m,
             Err(JpegOutcome::Damaged) => return Ok(Measured::Damaged),
             Err(JpegOutcome::Failed(e)) => return Err(e),
@@ -575,14 +606,15 @@ impl JpegState {
     fn process(
         &mut self,
         tracker: &mut Tracker,
-        data: &[u8],
+        packet: &JpegPacket,
         size: (i32, i32),
     ) -> std::result::Result<Option<Measurement>, JpegOutcome> {
         if self.decoder.is_none() {
             self.decoder = Some(crate::io::jpeg::JpegDecoder::new().map_err(JpegOutcome::Failed)?);
         }
         let mut frame = crate::track::jpeg_frame::JpegFrame {
-            data,
+            data: &packet.data,
+            ahead: packet.ahead.map(|r| (r, packet.grey.as_slice())),
             size,
             decoder: self.decoder.as_mut().expect("created above"),
             scratch: &mut self.scratch,
@@ -904,6 +936,7 @@ fn decode_loop(
     ret: mpsc::Receiver<Pixels>,
     limits: (Option<usize>, bool),
     size: (i32, i32),
+    lookahead: SharedLookahead,
 ) {
     let mut sink = Sink {
         tx: &tx,
@@ -924,7 +957,7 @@ fn decode_loop(
             };
             match r {
                 Err(e) => Ok(Some(format!("{e:#}"))),
-                Ok(r) => send_decoded(r, &mut sink, size),
+                Ok(r) => send_decoded(r, &mut sink, size, &lookahead),
             }
         }
     };
@@ -1050,6 +1083,7 @@ fn send_decoded(
     mut r: VideoReader,
     sink: &mut Sink,
     size: (i32, i32),
+    lookahead: &SharedLookahead,
 ) -> Result<Option<String>, HungUp> {
     let name = || r.path().display().to_string();
     let (w, h) = r.size();
@@ -1057,7 +1091,7 @@ fn send_decoded(
         return Ok(Some(e));
     }
     if r.is_mjpeg() {
-        return send_packets(r, sink);
+        return send_packets(r, sink, size, lookahead);
     }
     loop {
         if sink.done() {
@@ -1079,24 +1113,79 @@ fn send_decoded(
     }
 }
 
-/// Sends the packets of a Motion-JPEG video or camera undecoded, in buffers the tracker
-/// returned; the tracker decodes them.
-fn send_packets(mut r: VideoReader, sink: &mut Sink) -> Result<Option<String>, HungUp> {
+/// Sends the packets of a Motion-JPEG video or camera in buffers the tracker returned,
+/// each with the region the tracker's search will look at decoded ahead
+/// ([`decode_ahead`]); the tracker decodes anything else it needs.
+fn send_packets(
+    mut r: VideoReader,
+    sink: &mut Sink,
+    size: (i32, i32),
+    lookahead: &SharedLookahead,
+) -> Result<Option<String>, HungUp> {
+    let mut decoder = crate::io::jpeg::JpegDecoder::new().ok();
     loop {
         if sink.done() {
             return Ok(None);
         }
-        let mut buf = match sink.ret.try_recv() {
-            Ok(Pixels::Jpeg(b)) => b,
-            _ => Vec::with_capacity(1 << 20),
+        let mut packet = match sink.ret.try_recv() {
+            Ok(Pixels::Jpeg(p)) => p,
+            _ => JpegPacket {
+                data: Vec::with_capacity(1 << 20),
+                ahead: None,
+                grey: Vec::new(),
+            },
         };
-        let next = r.next_packet(&mut buf);
+        let next = r.next_packet(&mut packet.data);
         sink.errors = r.decode_errors();
         let (_, pts_s) = match next {
             Ok(Some(p)) => p,
             Ok(None) => return Ok(r.stop_reason().map(str::to_string)),
             Err(e) => return Ok(Some(format!("{e:#}"))),
         };
-        sink.send(pts_s, false, Pixels::Jpeg(buf))?;
+        let state = *lookahead.lock().unwrap_or_else(|e| e.into_inner());
+        packet.ahead = match (decoder.as_mut(), state) {
+            (Some(d), Some(l)) => decode_ahead(d, &mut packet, l, sink.read, size),
+            _ => None,
+        };
+        sink.send(pts_s, false, Pixels::Jpeg(packet))?;
     }
+}
+
+/// Decodes the region frame `idx`'s search will look at, predicted from the tracker's
+/// state after frame `l.idx` (its motion per frame carried over the frames between, the
+/// region grown by that motion and [`AHEAD_MARGIN_PX`]); `None` when the frame does not
+/// decode (the tracker then decodes it and reports the damage).
+fn decode_ahead(
+    decoder: &mut crate::io::jpeg::JpegDecoder,
+    packet: &mut JpegPacket,
+    l: Lookahead,
+    idx: usize,
+    size: (i32, i32),
+) -> Option<crate::io::jpeg::PixelRect> {
+    let p = l.prediction;
+    let steps = idx.saturating_sub(l.idx).max(1) as f64;
+    let centre = (
+        p.centre_px.0 + steps * p.velocity_px.0,
+        p.centre_px.1 + steps * p.velocity_px.1,
+    );
+    let drift = (steps - 1.0) * p.velocity_px.0.hypot(p.velocity_px.1);
+    let side = p.side_px + 2 * (drift.ceil() as i32 + AHEAD_MARGIN_PX);
+    let rect = crate::track::tracker::search_rect(centre, side, size);
+    let want = crate::io::jpeg::PixelRect {
+        x: rect.x as usize,
+        y: rect.y as usize,
+        width: rect.width as usize,
+        height: rect.height as usize,
+    };
+    decoder
+        .decode_gray(&packet.data, 1, Some(want), &mut packet.grey)
+        .ok()
+}
+
+/// Publishes the tracker's search state after frame `idx` for the decoding thread.
+fn publish(lookahead: &SharedLookahead, idx: usize, tracker: &Tracker) {
+    let next = tracker
+        .next_search()
+        .map(|prediction| Lookahead { idx, prediction });
+    *lookahead.lock().unwrap_or_else(|e| e.into_inner()) = next;
 }

@@ -179,14 +179,14 @@ impl Tracker {
     pub fn process_frame(&mut self, frame: &mut impl GrayFrame) -> Result<Option<Measurement>> {
         let (w, h) = frame.size();
         let mut found: Option<DetectedMarker> = None;
-        if let (Some(c), true) = (self.last, self.roi_side > 0) {
-            let (px, py) = (c.0 + self.velocity_px.0, c.1 + self.velocity_px.1);
-            let side = self.roi_side.min(w).min(h);
-            let x = ((px as i32) - side / 2).clamp(0, w - side);
-            let y = ((py as i32) - side / 2).clamp(0, h - side);
-            let rect = Rect::new(x, y, side, side);
+        if let Some(p) = self.next_search() {
+            let centre = (
+                p.centre_px.0 + p.velocity_px.0,
+                p.centre_px.1 + p.velocity_px.1,
+            );
+            let rect = search_rect(centre, p.side_px, (w, h));
             frame.gray_roi(rect, &mut self.gray_roi)?;
-            found = self.find(true, (x, y))?;
+            found = self.find(true, (rect.x, rect.y))?;
         }
         let mut untrusted = found.is_none() && self.robot_untrusted();
         if found.is_none() {
@@ -238,6 +238,20 @@ impl Tracker {
         }))
     }
 
+    /// Where the next frame's search starts: the marker's last image position and motion
+    /// per frame, and the search region's side; `None` when the next frame is searched in
+    /// full (no last position).
+    pub fn next_search(&self) -> Option<SearchPrediction> {
+        match (self.last, self.roi_side > 0) {
+            (Some(c), true) => Some(SearchPrediction {
+                centre_px: c,
+                velocity_px: self.velocity_px,
+                side_px: self.roi_side,
+            }),
+            _ => None,
+        }
+    }
+
     /// Whether the last search dropped the robot's marker as untrusted.
     fn robot_untrusted(&self) -> bool {
         self.detector
@@ -265,6 +279,27 @@ impl Tracker {
         }
         Ok(hit)
     }
+}
+
+/// The state a search region is predicted from ([`Tracker::next_search`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchPrediction {
+    /// The marker's centre in the last frame (px).
+    pub centre_px: (f64, f64),
+    /// Its motion from the frame before (px per frame).
+    pub velocity_px: (f64, f64),
+    /// The search region's side (px).
+    pub side_px: i32,
+}
+
+/// The square search region of side `side_px` centred on `centre_px`, moved inside a
+/// frame of `size` (and no larger than it).
+pub fn search_rect(centre_px: (f64, f64), side_px: i32, size: (i32, i32)) -> Rect {
+    let (w, h) = size;
+    let side = side_px.min(w).min(h);
+    let x = ((centre_px.0 as i32) - side / 2).clamp(0, w - side);
+    let y = ((centre_px.1 as i32) - side / 2).clamp(0, h - side);
+    Rect::new(x, y, side, side)
 }
 
 /// A frame as the tracker reads it: its size, and the grey pixels of a rectangle or of the
