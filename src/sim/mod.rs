@@ -1,6 +1,7 @@
 //! The simulated measurement stand: renderer, scene surfaces, vehicle model, datasets.
 
 pub mod dataset;
+pub mod isp;
 pub mod lens;
 pub mod render;
 pub mod run_video;

@@ -380,7 +380,7 @@ impl Sensor {
 }
 
 /// SplitMix64: a fast, well-mixed hash of a 64-bit value.
-fn splitmix64(mut z: u64) -> u64 {
+pub(crate) fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9E37_79B9_7F4A_7C15);
     z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
     z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
@@ -388,7 +388,7 @@ fn splitmix64(mut z: u64) -> u64 {
 }
 
 /// 2^21 standard normal samples drawn once from a fixed seed.
-fn noise_table() -> &'static [f32] {
+pub(crate) fn noise_table() -> &'static [f32] {
     static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
     TABLE.get_or_init(|| {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x0A11_7AC4);
