@@ -243,3 +243,91 @@ fn collect(root: &Path, dir: &Path, out: &mut Vec<String>) {
         }
     }
 }
+
+/// Packet time stamps of a video's first video stream (ms), as ffprobe reads them.
+fn ffprobe_stamps_ms(video: &Path) -> Vec<i64> {
+    let out = std::process::Command::new("ffprobe")
+        .args(["-v", "error", "-select_streams", "v:0", "-show_entries"])
+        .args(["packet=pts_time", "-of", "csv=p=0"])
+        .arg(video)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "ffprobe failed");
+    let mut ms: Vec<i64> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| (l.trim().parse::<f64>().unwrap() * 1000.0).round() as i64)
+        .collect();
+    ms.sort_unstable();
+    ms
+}
+
+#[test]
+fn a_4k_uvc_frame_is_about_a_megabyte_of_mjpeg_and_keeps_its_stamp() {
+    use omnitrack::sim::isp::Isp;
+    use omnitrack::sim::run_video::{RobotLook, RunRenderer};
+    use omnitrack::sim::uvc::MkvWriter;
+    let cfg = SimConfig::default().with_camera_preset("uvc").unwrap();
+    let stand = cfg.stand();
+    let cam = stand.camera();
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let mut renderer = RunRenderer::new(
+        &cam,
+        Arc::new(RayMap::new(&cam).unwrap()),
+        stand.floor_to_camera(),
+        vec![stand.floor()],
+        &common::robot(),
+        &RobotLook::default(),
+        &stand.sensor,
+        stand.samples,
+    )
+    .unwrap();
+    let mut isp = Isp::new(
+        cfg.camera.isp.as_ref().unwrap(),
+        &stand.sensor,
+        w,
+        h,
+        renderer.gain(),
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let video = dir.path().join("run.mkv");
+    let mut mkv =
+        MkvWriter::create(&video, (w, h), 30.0, cfg.camera.jpeg_quality, false, None).unwrap();
+    let poses = common::straight_run(0.25, 10.0, 12);
+    // A drop after the second frame: 0, 34, (67 dropped), 101, 132 ms.
+    let stamps = [0i64, 34, 101, 132];
+    let (mut t_render, mut t_isp, mut t_jpeg, mut bytes) = (0.0, 0.0, 0.0, 0usize);
+    for (k, &ms) in stamps.iter().enumerate() {
+        let stamp = ms as f64 / 1000.0;
+        let t0 = std::time::Instant::now();
+        renderer.render_at(&poses, stamp, &[]).unwrap();
+        let t1 = std::time::Instant::now();
+        let bgr = isp.process(renderer.blurred(), stamp, k as u64).unwrap();
+        let t2 = std::time::Instant::now();
+        bytes += mkv.write_frame(bgr, ms).unwrap();
+        let t3 = std::time::Instant::now();
+        if k > 0 {
+            t_render += (t1 - t0).as_secs_f64();
+            t_isp += (t2 - t1).as_secs_f64();
+            t_jpeg += (t3 - t2).as_secs_f64();
+        }
+    }
+    mkv.finish().unwrap();
+    let n = (stamps.len() - 1) as f64;
+    let mean_mb = bytes as f64 / stamps.len() as f64 / 1e6;
+    common::figure(
+        "simulator",
+        "4K UVC frame (MJPEG 4:2:2, colour chain, rolling shutter)",
+        &format!("quality {}", cfg.camera.jpeg_quality),
+        &format!(
+            "{mean_mb:.3} MB/frame; render {:.0} ms, ISP {:.0} ms, JPEG+mux {:.0} ms",
+            1e3 * t_render / n,
+            1e3 * t_isp / n,
+            1e3 * t_jpeg / n
+        ),
+    );
+    assert!((0.7..1.5).contains(&mean_mb), "{mean_mb} MB per frame");
+    // The stamps read back are the ones written, the dropped frame a gap.
+    assert_eq!(ffprobe_stamps_ms(&video), stamps);
+}

@@ -373,7 +373,7 @@ pub fn run_kinematics(a: &KinematicsArgs) -> Result<Outcome> {
 /// `omnitrack simulate`: a simulated stand dataset with exact ground truth.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  omnitrack simulate --out sim/                      # paper scale: 4K, 10 runs per group\n  omnitrack simulate --out sim/ --resolution 1920x1080 --runs-per-group 5 --fps 10\n  omnitrack simulate --out sim/ --config sim.toml --seed 7"
+    after_help = "Examples:\n  omnitrack simulate --out sim/                      # paper scale: 4K, 10 runs per group\n  omnitrack simulate --out sim/ --resolution 1920x1080 --runs-per-group 5 --fps 10\n  omnitrack simulate --out sim/ --config sim.toml --seed 7\n  omnitrack simulate --out sim/ --camera uvc                 # MJPEG MKV like the ELP 4K USB camera"
 )]
 pub struct SimulateArgs {
     /// Output folder.
@@ -397,6 +397,12 @@ pub struct SimulateArgs {
     /// Video frame rate (0.1 to 1000 frames/s).
     #[arg(long)]
     pub fps: Option<f64>,
+    /// Camera preset: ideal (the default camera: grey frames, global shutter, H.264 MP4),
+    /// uvc (the ELP 4K USB camera: 30 ms rolling shutter, colour chain, MJPEG in
+    /// Matroska with jittered time stamps and dropped frames), uvc-h264 (the same frames
+    /// and time stamps as H.264 in Matroska).
+    #[arg(long, value_parser = ["ideal", "uvc", "uvc-h264"])]
+    pub camera: Option<String>,
 }
 
 pub(crate) fn parse_field(s: &str) -> std::result::Result<(f64, f64), String> {
@@ -429,6 +435,9 @@ pub fn sim_config(a: &SimulateArgs) -> Result<crate::sim::dataset::SimConfig> {
         Some(p) => crate::sim::dataset::SimConfig::load(p)?,
         None => crate::sim::dataset::SimConfig::default(),
     };
+    if let Some(c) = &a.camera {
+        cfg = cfg.with_camera_preset(c)?;
+    }
     if let Some(s) = a.seed {
         cfg.seed = s;
     }

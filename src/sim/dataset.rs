@@ -18,10 +18,12 @@ use crate::model::targets::board::{Board, BoardSpec};
 use crate::model::targets::robot::RobotSpec;
 use crate::model::targets::sheet::SheetSpec;
 use crate::model::trajectory::PoseSample;
+use crate::sim::isp::Isp;
 use crate::sim::render::{render_still, rot_z, PlanarObject, Pose, RayMap, StillOptions};
 use crate::sim::run_video::{RobotLook, RunRenderer};
 use crate::sim::stand::{render_board_view, StandConfig};
 use crate::sim::surfaces::{MarkerSurface, PlacedMarker, PAPER};
+use crate::sim::uvc::{capture_schedule, CameraSettings, MkvWriter, Recording};
 use crate::sim::vehicle::{self, GroupOptions, VehicleParams};
 use crate::sim::video::{VideoSettings, VideoWriter};
 use anyhow::{bail, Context, Result};
@@ -66,6 +68,9 @@ pub struct SimConfig {
     /// Scale of the printed sheet as rendered (1.0 = true; 1.01 renders a sheet printed
     /// 1 % too large, which the accuracy check must catch).
     pub sheet_print_scale: f64,
+    /// The camera's image chain and recording (`[camera]`): the ideal grey camera with
+    /// H.264 MP4 at the nominal frame times by default.
+    pub camera: CameraSettings,
 }
 
 impl Default for SimConfig {
@@ -83,6 +88,7 @@ impl Default for SimConfig {
             video: VideoSettings::default(),
             vehicle: VehicleParams::default(),
             sheet_print_scale: 1.0,
+            camera: CameraSettings::default(),
         }
     }
 }
@@ -106,6 +112,24 @@ impl SimConfig {
     /// Reads sim.toml (missing fields take their defaults).
     pub fn load(path: &Path) -> Result<SimConfig> {
         crate::io::load_toml(path)
+    }
+
+    /// Applies a camera preset of `simulate --camera`: "ideal" (the defaults: grey
+    /// frames, global shutter, MP4), "uvc" (the ELP 4K USB camera: rolling shutter with a
+    /// 30 ms read-out, 5 ms exposure, the colour chain, MJPEG in Matroska at about 1 MB a
+    /// 4K frame, 2 ms time-stamp jitter, dropped frames) or "uvc-h264" (the same frames
+    /// and time stamps stored as H.264 in Matroska).
+    pub fn with_camera_preset(mut self, name: &str) -> Result<SimConfig> {
+        let (camera, readout_s, exposure_s) = match name {
+            "ideal" => (CameraSettings::default(), 0.0, 0.0),
+            "uvc" => (CameraSettings::uvc(Recording::MkvMjpeg), 0.030, 0.005),
+            "uvc-h264" => (CameraSettings::uvc(Recording::MkvH264), 0.030, 0.005),
+            _ => bail!("camera preset `{name}`: expected ideal, uvc or uvc-h264"),
+        };
+        self.camera = camera;
+        self.stand.sensor.readout_s = readout_s;
+        self.stand.sensor.exposure_s = exposure_s;
+        Ok(self)
     }
 
     /// The stand at the configured resolution.
@@ -281,6 +305,7 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
     if cfg.runs_per_group == 0 || !cfg.fps.is_finite() || cfg.fps <= 0.0 {
         bail!("sim config: `runs_per_group` and `fps` must be positive");
     }
+    cfg.camera.validate()?;
     let stand = cfg.stand();
     let board_spec: BoardSpec = toml::from_str(DEFAULT_BOARD_TOML)?;
     let sheet: SheetSpec = toml::from_str(DEFAULT_SHEET_TOML)?;
@@ -442,6 +467,20 @@ fn render_runs(
         &stand.sensor,
         stand.samples,
     )?;
+    let mut isp = match &cfg.camera.isp {
+        Some(s) => Some(Isp::new(
+            s,
+            &stand.sensor,
+            cam.width as usize,
+            cam.height as usize,
+            renderer.gain(),
+        )?),
+        None => None,
+    };
+    let ext = match cfg.camera.recording {
+        Recording::Mp4 => "mp4",
+        Recording::MkvMjpeg | Recording::MkvH264 => "mkv",
+    };
     let mut out = RenderedRuns {
         video_groups: Vec::new(),
         truth_groups: Vec::new(),
@@ -464,10 +503,17 @@ fn render_runs(
             let mut truths = Vec::new();
             for (k, spec) in specs.iter().enumerate() {
                 let name = format!("{stem}_{:02}", k + 1);
-                let video = dir.join(format!("runs/{name}.mp4"));
+                let video = dir.join(format!("runs/{name}.{ext}"));
                 let truth = dir.join(format!("truth/runs/{name}.csv"));
-                out.frames +=
-                    render_run(cfg, stand, &mut renderer, spec, &video, &truth, out.runs)?;
+                let run = RunOutput {
+                    video: &video,
+                    truth_csv: &truth,
+                    run_index: out.runs,
+                };
+                out.frames += match cfg.camera.recording {
+                    Recording::Mp4 => render_run(cfg, stand, &mut renderer, spec, &run)?,
+                    _ => render_run_mkv(cfg, &mut renderer, isp.as_mut(), spec, &run)?,
+                };
                 videos.push(video);
                 truths.push(truth);
                 out.runs += 1;
@@ -483,6 +529,121 @@ fn render_runs(
     Ok(out)
 }
 
+/// Where one run's files go.
+struct RunOutput<'a> {
+    /// The video.
+    video: &'a Path,
+    /// The true trajectory (run.csv format); beside it `<name>.frames.csv` and
+    /// `<name>.json` for recordings with time stamps of their own.
+    truth_csv: &'a Path,
+    /// The run's index in the dataset (seeds).
+    run_index: usize,
+}
+
+/// The truth of a recording's time line (truth/runs/<name>.json).
+#[derive(Debug, Clone, Serialize)]
+pub struct RecordingTruth {
+    /// Nominal frame rate.
+    pub fps: f64,
+    /// Frames captured.
+    pub captures: usize,
+    /// Frames stored in the video.
+    pub frames: usize,
+    /// Capture indices (0-based) of the dropped frames.
+    pub dropped: Vec<usize>,
+    /// Frames missing in the time stamps: the dropped frames.
+    pub dropped_frames: usize,
+    /// The bursts of drops as time gaps [stamp before, stamp after] (s).
+    pub time_gaps: Vec<[f64; 2]>,
+    /// Mean size of a stored frame's JPEG (bytes; before any re-encoding to H.264).
+    pub mean_jpeg_bytes: f64,
+}
+
+/// Simulates the run `spec` as the camera records it (Matroska, time stamps from the
+/// capture schedule: jitter and drops): every stored frame rendered at exactly its
+/// stamp (ms), through the colour chain when there is one. Writes the video, the true
+/// trajectory of the stored frames (frame = index among them, time_s = the marker's
+/// read-out time, the pose then), `<name>.frames.csv` (frame, capture, stamp_s,
+/// marker_time_s) and `<name>.json` ([`RecordingTruth`]); returns the frames stored.
+fn render_run_mkv(
+    cfg: &SimConfig,
+    renderer: &mut RunRenderer,
+    mut isp: Option<&mut Isp>,
+    spec: &vehicle::RunSpec,
+    run: &RunOutput,
+) -> Result<usize> {
+    let cam = &cfg.camera;
+    let truth = vehicle::simulate_run(&cfg.vehicle, spec)?;
+    let run_seed = crate::sim::render::splitmix64(cfg.seed ^ ((run.run_index as u64) << 40));
+    let schedule = capture_schedule(truth.len(), cfg.fps, cam, run_seed ^ 0x7141_4E67);
+    if let Some(isp) = isp.as_deref_mut() {
+        let phase = (run_seed >> 11) as f64 / (1u64 << 53) as f64;
+        isp.set_flicker_phase(2.0 * std::f64::consts::PI * phase);
+    }
+    let h264 = (cam.recording == Recording::MkvH264).then_some(cfg.video);
+    let size = (cfg.resolution.0 as usize, cfg.resolution.1 as usize);
+    let mut vw = MkvWriter::create(
+        run.video,
+        size,
+        cfg.fps,
+        cam.jpeg_quality,
+        isp.is_none(),
+        h264,
+    )?;
+    let mut samples = Vec::with_capacity(schedule.stamps_ms.len());
+    let mut frames_csv = String::from("frame,capture,stamp_s,marker_time_s\n");
+    for (f, (&ms, &capture)) in schedule
+        .stamps_ms
+        .iter()
+        .zip(&schedule.captures)
+        .enumerate()
+    {
+        let stamp = ms as f64 / 1000.0;
+        let seed = cfg.seed ^ ((run.run_index as u64) << 32) ^ capture as u64;
+        match isp.as_deref_mut() {
+            Some(isp) => {
+                renderer.render_at(&truth, stamp, &[])?;
+                vw.write_frame(isp.process(renderer.blurred(), stamp, seed)?, ms)?;
+            }
+            None => {
+                vw.write_frame(renderer.frame_at(&truth, stamp, &[], seed)?, ms)?;
+            }
+        }
+        let (time_s, (x_p, y_p, phi_deg)) = renderer.marker_readout(&truth, stamp);
+        frames_csv.push_str(&format!("{f},{capture},{stamp:.3},{time_s}\n"));
+        samples.push(PoseSample {
+            frame: f as u64,
+            time_s,
+            x_p,
+            y_p,
+            phi_deg,
+            residual_mm: 0.0,
+            sigma_xy_mm: None,
+            sigma_phi_deg: None,
+        });
+    }
+    let stats = vw.finish()?;
+    crate::model::trajectory::write_run_csv(run.truth_csv, &samples)?;
+    crate::io::write_atomic(
+        &run.truth_csv.with_extension("frames.csv"),
+        frames_csv.as_bytes(),
+    )?;
+    let summary = RecordingTruth {
+        fps: cfg.fps,
+        captures: truth.len(),
+        frames: stats.frames,
+        dropped_frames: schedule.dropped.len(),
+        time_gaps: schedule.time_gaps_s(),
+        dropped: schedule.dropped,
+        mean_jpeg_bytes: stats.jpeg_bytes as f64 / stats.frames.max(1) as f64,
+    };
+    crate::io::write_atomic(
+        &run.truth_csv.with_extension("json"),
+        serde_json::to_string_pretty(&summary)?.as_bytes(),
+    )?;
+    Ok(stats.frames)
+}
+
 /// Simulates the run `spec`, writes its video to `video` (noise seeded by the dataset's
 /// seed, `run_index` and the frame) and its true trajectory to `truth` (run.csv
 /// format: for every stored frame the time the camera read the marker's centre and the
@@ -493,10 +654,9 @@ fn render_run(
     stand: &StandConfig,
     renderer: &mut RunRenderer,
     spec: &vehicle::RunSpec,
-    video: &Path,
-    truth_csv: &Path,
-    run_index: usize,
+    run: &RunOutput,
 ) -> Result<usize> {
+    let (video, truth_csv, run_index) = (run.video, run.truth_csv, run.run_index);
     let truth = vehicle::simulate_run(&cfg.vehicle, spec)?;
     let stamps: Vec<f64> = truth.iter().map(|p| p.time_s).collect();
     let mut vw = VideoWriter::create(video, stand.width, stand.height, cfg.fps, &cfg.video)?;

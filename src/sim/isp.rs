@@ -172,7 +172,10 @@ impl Isp {
     ) -> Result<Isp> {
         settings.validate()?;
         if gain.len() != width * height || width < 2 || height < 2 {
-            bail!("ISP: gain map of {} values for {width} x {height}", gain.len());
+            bail!(
+                "ISP: gain map of {} values for {width} x {height}",
+                gain.len()
+            );
         }
         let s = settings.clone();
         let mut pre = uneven_field(width, height, s.uneven_light);
@@ -250,7 +253,15 @@ impl Isp {
             sigma,
             core::BORDER_REPLICATE,
         )?;
-        core::add_weighted(&self.bgr8, 1.0 + a, &self.soft, -a, 0.0, &mut self.sharp, -1)?;
+        core::add_weighted(
+            &self.bgr8,
+            1.0 + a,
+            &self.soft,
+            -a,
+            0.0,
+            &mut self.sharp,
+            -1,
+        )?;
         Ok(self.sharp.data_bytes()?)
     }
 
@@ -458,7 +469,11 @@ mod tests {
         let bgr = isp.process(&grey, 0.0, 7).unwrap();
         let m = |c| mean(bgr, w, c, (8, 248), (8, 248));
         let expect = 1.05f64.powf(1.0 / 2.2);
-        assert!((m(2) / m(1) - expect).abs() < 0.006, "{} vs {expect}", m(2) / m(1));
+        assert!(
+            (m(2) / m(1) - expect).abs() < 0.006,
+            "{} vs {expect}",
+            m(2) / m(1)
+        );
         // Green: 255 (0.5 * 0.9)^(1 / 2.2) = 177.3.
         assert!((m(1) - 177.3).abs() < 1.0, "G {}", m(1));
     }
@@ -489,10 +504,14 @@ mod tests {
         let mut isp = isp(&s, &sensor(exposure, readout), w, h);
         isp.set_flicker_phase(0.7);
         let grey = vec![0.5f32; w * h];
-        let times: Vec<f64> = (0..h).map(|y| readout * y as f64 / (h - 1) as f64).collect();
+        let times: Vec<f64> = (0..h)
+            .map(|y| readout * y as f64 / (h - 1) as f64)
+            .collect();
         let mut bands = |stamp: f64| {
             let bgr = isp.process(&grey, stamp, 3).unwrap();
-            let rows: Vec<f64> = (0..h).map(|y| mean(bgr, w, 1, (0, w), (y, y + 1))).collect();
+            let rows: Vec<f64> = (0..h)
+                .map(|y| mean(bgr, w, 1, (0, w), (y, y + 1)))
+                .collect();
             let m = rows.iter().sum::<f64>() / h as f64;
             rows.iter().map(|v| v / m - 1.0).collect::<Vec<f64>>()
         };
@@ -541,7 +560,10 @@ mod tests {
         eprintln!("sharpening 0.8: plateaus {lo} {hi}, overshoot {over}, undershoot {under}");
         assert_eq!((lo, hi), (51, 153));
         // A hard step of 102 levels: the halo is ~0.8 * 102 * 0.31 = 25 levels either side.
-        assert!((15..=40).contains(&over) && (15..=40).contains(&under), "{over} {under}");
+        assert!(
+            (15..=40).contains(&over) && (15..=40).contains(&under),
+            "{over} {under}"
+        );
         let (_, _, over0, under0) = run(0.0);
         assert_eq!((over0, under0), (0, 0));
     }
@@ -560,6 +582,9 @@ mod tests {
         // 0.8 * 255 = 204 under the lamp, 0.7 of it (142.8) at the far corner.
         assert_eq!(hi, 204);
         assert!((lo as f64 - 142.8).abs() <= 1.0, "{lo}");
-        assert!(g[0] > g[w * h - 1] && g[w * h - 1] == lo, "darkest at the far corner");
+        assert!(
+            g[0] > g[w * h - 1] && g[w * h - 1] == lo,
+            "darkest at the far corner"
+        );
     }
 }

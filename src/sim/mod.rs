@@ -7,5 +7,6 @@ pub mod render;
 pub mod run_video;
 pub mod stand;
 pub mod surfaces;
+pub mod uvc;
 pub mod vehicle;
 pub mod video;

@@ -32,6 +32,11 @@ const PRESETS: [&str; 6] = [
     "medium",
 ];
 
+/// The x264 preset of a [`VideoSettings::preset`] index (the slowest known beyond the end).
+pub fn preset_name(index: u32) -> &'static str {
+    PRESETS[(index as usize).min(PRESETS.len() - 1)]
+}
+
 /// An H.264 video being written by an ffmpeg child process.
 pub struct VideoWriter {
     child: Child,
@@ -66,7 +71,7 @@ impl VideoWriter {
             bail!("ffmpeg not found: it encodes the simulated videos (apt-get install ffmpeg, or `make deps`)");
         }
         let tmp = crate::io::temp_path_for(path)?;
-        let preset = PRESETS[(s.preset as usize).min(PRESETS.len() - 1)];
+        let preset = preset_name(s.preset);
         let mut child = Command::new("ffmpeg")
             .args([
                 "-hide_banner",
