@@ -331,3 +331,173 @@ fn a_4k_uvc_frame_is_about_a_megabyte_of_mjpeg_and_keeps_its_stamp() {
     // The stamps read back are the ones written, the dropped frame a gap.
     assert_eq!(ffprobe_stamps_ms(&video), stamps);
 }
+
+/// The stamps (ms) and marker read-out times of a recording's frames.csv.
+fn read_frames_csv(path: &Path) -> (Vec<i64>, Vec<f64>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("frame,capture,stamp_s,marker_time_s"));
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let stamp: f64 = f[2].parse().unwrap();
+            (
+                (stamp * 1000.0).round() as i64,
+                f[3].parse::<f64>().unwrap(),
+            )
+        })
+        .unzip()
+}
+
+/// Simulates a tiny dataset with `args` (after `simulate --out DIR --config sim.toml`)
+/// and, for every run video, checks the stamps ffprobe reads against the truth's and that
+/// `omnitrack track` reports the true dropped frames and time gaps; returns the total of
+/// dropped frames and of frames stored and measured, and the P and phi RMS (mm, deg).
+fn simulate_and_track(sim_toml: &str, args: &[&str]) -> ([usize; 3], f64, f64) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("in.toml"), sim_toml).unwrap();
+    let out = d.join("sim");
+    let (o, i) = (out.to_str().unwrap(), d.join("in.toml"));
+    let mut all = vec!["simulate", "--out", o, "--config", i.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let (code, _, err) = common::omnitrack(&all);
+    assert_eq!(code, 0, "{err}");
+    let (mut totals, mut se, mut sa) = ([0usize; 3], 0.0, 0.0);
+    for e in std::fs::read_dir(out.join("runs")).unwrap() {
+        let video = e.unwrap().path();
+        assert_eq!(video.extension().unwrap(), "mkv");
+        let stem = video.file_stem().unwrap().to_string_lossy().to_string();
+        let truth = out.join("truth/runs");
+        let json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(truth.join(format!("{stem}.json"))).unwrap())
+                .unwrap();
+        let (stamps, _) = read_frames_csv(&truth.join(format!("{stem}.frames.csv")));
+        assert_eq!(ffprobe_stamps_ms(&video), stamps, "{stem}");
+        assert_eq!(stamps[0], 0);
+        let (csv, report) = (
+            d.join(format!("{stem}.csv")),
+            d.join(format!("{stem}.json")),
+        );
+        let (code, _, err) = common::omnitrack(&[
+            "track",
+            "--camera",
+            out.join("truth/camera.yaml").to_str().unwrap(),
+            "--ground",
+            out.join("truth/ground.yaml").to_str().unwrap(),
+            "--robot",
+            out.join("robot.toml").to_str().unwrap(),
+            "--out",
+            csv.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+            video.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let r: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+        assert_eq!(r["time_source"], "stream");
+        assert_eq!(r["frames"], json["frames"], "{stem}");
+        assert_eq!(r["dropped_frames"], json["dropped_frames"], "{stem}");
+        let gaps = |v: &serde_json::Value| -> Vec<f64> {
+            let a = v
+                .as_array()
+                .unwrap()
+                .iter()
+                .flat_map(|g| g.as_array().unwrap().clone());
+            a.map(|x| x.as_f64().unwrap()).collect()
+        };
+        let (tg, rg) = (gaps(&json["time_gaps"]), gaps(&r["time_gaps"]));
+        assert_eq!(tg.len(), rg.len(), "{stem}: time gaps {rg:?}, truth {tg:?}");
+        assert!(
+            tg.iter().zip(&rg).all(|(a, b)| (a - b).abs() < 1e-9),
+            "{rg:?} vs {tg:?}"
+        );
+        let measured = omnitrack::model::trajectory::read_run_csv(&csv).unwrap();
+        let truth_rows =
+            omnitrack::model::trajectory::read_run_csv(&truth.join(format!("{stem}.csv"))).unwrap();
+        for s in &measured {
+            let t = &truth_rows[s.frame as usize];
+            // The tracker's time is the frame's stamp.
+            assert_eq!((s.time_s * 1000.0).round() as i64, stamps[s.frame as usize]);
+            se += (s.x_p - t.x_p).powi(2) + (s.y_p - t.y_p).powi(2);
+            sa += common::dang(s.phi_deg, t.phi_deg).powi(2);
+        }
+        totals[0] += json["dropped_frames"].as_u64().unwrap() as usize;
+        totals[1] += stamps.len();
+        totals[2] += measured.len();
+    }
+    let n = totals[2].max(1) as f64;
+    (totals, 1000.0 * (se / n).sqrt(), (sa / n).sqrt())
+}
+
+const TINY_SIM: &str = "resolution = [1280, 720]\nfps = 10.0\nruns_per_group = 1\n\
+    calib_views = 0\nsheet_placements = 0\ntrajectory_angles_deg = [90.0]\n\
+    cruise_speed_mm_s = 280.0\nseed = 3\n";
+
+#[test]
+fn simulate_camera_uvc_records_mkv_whose_drops_track_reports_as_the_truth_says() {
+    let (n, p_rms, phi_rms) = simulate_and_track(TINY_SIM, &["--camera", "uvc"]);
+    common::figure(
+        "simulator",
+        "UVC preset at 1280x720, 10 fps, uncorrected 30 ms read-out: tracked vs truth",
+        &format!("{} frames stored, {} dropped", n[1], n[0]),
+        &format!(
+            "{} measured, P RMS {p_rms:.2} mm, phi RMS {phi_rms:.3} deg",
+            n[2]
+        ),
+    );
+    assert!(n[0] >= 1, "no dropped frame to check");
+    assert!(
+        n[2] as f64 >= 0.9 * n[1] as f64,
+        "{} of {} measured",
+        n[2],
+        n[1]
+    );
+}
+
+#[test]
+fn h264_from_the_same_frames_keeps_the_stamps_and_the_drops() {
+    let toml = format!(
+        "{TINY_SIM}[camera]\nrecording = \"mkv-h264\"\njitter_ms = 3.0\ndrop_rate = 0.05\n\
+         drop_burst_mean = 2.0\n[camera.isp]\n[stand.sensor]\nreadout_s = 0.03\n"
+    );
+    let (n, p_rms, phi_rms) = simulate_and_track(&toml.replace("1280, 720", "960, 540"), &[]);
+    eprintln!("H.264: {n:?}, P RMS {p_rms:.2} mm, phi RMS {phi_rms:.3} deg");
+    assert!(n[0] >= 3, "{} dropped", n[0]);
+    assert!(
+        n[2] as f64 >= 0.9 * n[1] as f64,
+        "{} of {} measured",
+        n[2],
+        n[1]
+    );
+}
+
+#[test]
+fn uvc_recordings_are_reproducible_from_the_seed() {
+    let cfg = SimConfig {
+        resolution: (480, 270),
+        fps: 4.0,
+        runs_per_group: 1,
+        calib_views: 1,
+        sheet_placements: 1,
+        trajectory_angles_deg: vec![90.0],
+        ..SimConfig::default()
+    }
+    .with_camera_preset("uvc")
+    .unwrap();
+    let (d1, d2) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    simulate(&cfg, d1.path(), false).unwrap();
+    simulate(&cfg, d2.path(), false).unwrap();
+    let mut files = Vec::new();
+    collect(d1.path(), d1.path(), &mut files);
+    assert!(files.iter().any(|f| f.ends_with(".mkv")));
+    assert!(files.iter().any(|f| f.ends_with(".frames.csv")));
+    for f in files.iter().filter(|f| !f.ends_with("runs.toml")) {
+        let (x, y) = (
+            std::fs::read(d1.path().join(f)).unwrap(),
+            std::fs::read(d2.path().join(f)).unwrap(),
+        );
+        assert!(x == y, "{f} differs between two runs with the same seed");
+    }
+}

@@ -370,7 +370,8 @@ fn open_mkv(
 }
 
 /// Re-encodes the MJPEG Matroska file `src` to H.264 in Matroska at `dst`, every frame
-/// kept with its time stamp (`-fps_mode passthrough`), bit-exact.
+/// kept with its time stamp (`-fps_mode passthrough`, the encoder on the 1 ms time
+/// base: otherwise ffmpeg snaps the stamps to the nominal frame rate), bit-exact.
 fn transcode_h264(src: &Path, dst: &Path, v: &VideoSettings) -> Result<()> {
     let preset = crate::sim::video::preset_name(v.preset);
     let child = Command::new("ffmpeg")
@@ -378,7 +379,8 @@ fn transcode_h264(src: &Path, dst: &Path, v: &VideoSettings) -> Result<()> {
         .arg(src)
         .args(["-map", "0:v:0", "-c:v", "libx264", "-preset", preset])
         .args(["-crf", &v.crf.to_string(), "-pix_fmt", "yuv420p"])
-        .args(["-fps_mode", "passthrough", "-fflags", "+bitexact"])
+        .args(["-fps_mode", "passthrough", "-enc_time_base:v", "1:1000"])
+        .args(["-fflags", "+bitexact"])
         .args([
             "-flags:v",
             "+bitexact",
