@@ -69,7 +69,9 @@ pub struct SimConfig {
     /// 1 % too large, which the accuracy check must catch).
     pub sheet_print_scale: f64,
     /// The camera's image chain and recording (`[camera]`): the ideal grey camera with
-    /// H.264 MP4 at the nominal frame times by default.
+    /// H.264 MP4 at the nominal frame times by default (and then not written into a
+    /// dataset's sim.toml, which stays as it was before the camera could be chosen).
+    #[serde(skip_serializing_if = "CameraSettings::is_ideal")]
     pub camera: CameraSettings,
 }
 

@@ -88,6 +88,11 @@ impl CameraSettings {
         }
     }
 
+    /// Whether these are the defaults: the ideal camera.
+    pub fn is_ideal(&self) -> bool {
+        *self == CameraSettings::default()
+    }
+
     /// Checks the settings (one line naming the field on error).
     pub fn validate(&self) -> Result<()> {
         if !(1..=100).contains(&self.jpeg_quality) {
