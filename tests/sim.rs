@@ -418,8 +418,15 @@ fn simulate_and_track(sim_toml: &str, args: &[&str]) -> ([usize; 3], f64, f64) {
             omnitrack::model::trajectory::read_run_csv(&truth.join(format!("{stem}.csv"))).unwrap();
         for s in &measured {
             let t = &truth_rows[s.frame as usize];
-            // The tracker's time is the frame's stamp.
-            assert_eq!((s.time_s * 1000.0).round() as i64, stamps[s.frame as usize]);
+            // truth/camera.yaml carries the read-out time, so the tracker dates each
+            // pose at the marker's read-out, as the truth does (the stamp plus up to
+            // 30 ms).
+            let dt = s.time_s - t.time_s;
+            assert!(
+                dt.abs() < 5e-4,
+                "{stem} frame {}: time_s off by {dt} s",
+                s.frame
+            );
             se += (s.x_p - t.x_p).powi(2) + (s.y_p - t.y_p).powi(2);
             sa += common::dang(s.phi_deg, t.phi_deg).powi(2);
         }
@@ -440,7 +447,7 @@ fn simulate_camera_uvc_records_mkv_whose_drops_track_reports_as_the_truth_says()
     let (n, p_rms, phi_rms) = simulate_and_track(TINY_SIM, &["--camera", "uvc"]);
     common::figure(
         "simulator",
-        "UVC preset at 1280x720, 10 fps, uncorrected 30 ms read-out: tracked vs truth",
+        "UVC preset at 1280x720, 10 fps, 30 ms read-out (camera.yaml): tracked vs truth",
         &format!("{} frames stored, {} dropped", n[1], n[0]),
         &format!(
             "{} measured, P RMS {p_rms:.2} mm, phi RMS {phi_rms:.3} deg",
@@ -453,6 +460,11 @@ fn simulate_camera_uvc_records_mkv_whose_drops_track_reports_as_the_truth_says()
         "{} of {} measured",
         n[2],
         n[1]
+    );
+    // Measured: 0.11 mm, 0.086 deg.
+    assert!(
+        p_rms < 0.25 && phi_rms < 0.2,
+        "P RMS {p_rms} mm, phi RMS {phi_rms} deg"
     );
 }
 
@@ -470,6 +482,11 @@ fn h264_from_the_same_frames_keeps_the_stamps_and_the_drops() {
         "{} of {} measured",
         n[2],
         n[1]
+    );
+    // Measured: 0.33 mm, 0.24 deg (960 x 540, x264 CRF 18).
+    assert!(
+        p_rms < 0.7 && phi_rms < 0.5,
+        "P RMS {p_rms} mm, phi RMS {phi_rms} deg"
     );
 }
 
