@@ -243,3 +243,278 @@ fn collect(root: &Path, dir: &Path, out: &mut Vec<String>) {
         }
     }
 }
+
+/// Packet time stamps of a video's first video stream (ms), as ffprobe reads them.
+fn ffprobe_stamps_ms(video: &Path) -> Vec<i64> {
+    let out = std::process::Command::new("ffprobe")
+        .args(["-v", "error", "-select_streams", "v:0", "-show_entries"])
+        .args(["packet=pts_time", "-of", "csv=p=0"])
+        .arg(video)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "ffprobe failed");
+    let mut ms: Vec<i64> = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| (l.trim().parse::<f64>().unwrap() * 1000.0).round() as i64)
+        .collect();
+    ms.sort_unstable();
+    ms
+}
+
+#[test]
+fn a_4k_uvc_frame_is_about_a_megabyte_of_mjpeg_and_keeps_its_stamp() {
+    use omnitrack::sim::isp::Isp;
+    use omnitrack::sim::run_video::{RobotLook, RunRenderer};
+    use omnitrack::sim::uvc::MkvWriter;
+    let cfg = SimConfig::default().with_camera_preset("uvc").unwrap();
+    let stand = cfg.stand();
+    let cam = stand.camera();
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let mut renderer = RunRenderer::new(
+        &cam,
+        Arc::new(RayMap::new(&cam).unwrap()),
+        stand.floor_to_camera(),
+        vec![stand.floor()],
+        &common::robot(),
+        &RobotLook::default(),
+        &stand.sensor,
+        stand.samples,
+    )
+    .unwrap();
+    let mut isp = Isp::new(
+        cfg.camera.isp.as_ref().unwrap(),
+        &stand.sensor,
+        w,
+        h,
+        renderer.gain(),
+    )
+    .unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let video = dir.path().join("run.mkv");
+    let mut mkv =
+        MkvWriter::create(&video, (w, h), 30.0, cfg.camera.jpeg_quality, false, None).unwrap();
+    let poses = common::straight_run(0.25, 10.0, 12);
+    // A drop after the second frame: 0, 34, (67 dropped), 101, 132 ms.
+    let stamps = [0i64, 34, 101, 132];
+    let (mut t_render, mut t_isp, mut t_jpeg, mut bytes) = (0.0, 0.0, 0.0, 0usize);
+    for (k, &ms) in stamps.iter().enumerate() {
+        let stamp = ms as f64 / 1000.0;
+        let t0 = std::time::Instant::now();
+        renderer.render_at(&poses, stamp, &[]).unwrap();
+        let t1 = std::time::Instant::now();
+        let bgr = isp.process(renderer.blurred(), stamp, k as u64).unwrap();
+        let t2 = std::time::Instant::now();
+        bytes += mkv.write_frame(bgr, ms).unwrap();
+        let t3 = std::time::Instant::now();
+        if k > 0 {
+            t_render += (t1 - t0).as_secs_f64();
+            t_isp += (t2 - t1).as_secs_f64();
+            t_jpeg += (t3 - t2).as_secs_f64();
+        }
+    }
+    mkv.finish().unwrap();
+    let n = (stamps.len() - 1) as f64;
+    let mean_mb = bytes as f64 / stamps.len() as f64 / 1e6;
+    common::figure(
+        "simulator",
+        "4K UVC frame (MJPEG 4:2:2, colour chain, rolling shutter)",
+        &format!("quality {}", cfg.camera.jpeg_quality),
+        &format!(
+            "{mean_mb:.3} MB/frame; render {:.0} ms, ISP {:.0} ms, JPEG+mux {:.0} ms",
+            1e3 * t_render / n,
+            1e3 * t_isp / n,
+            1e3 * t_jpeg / n
+        ),
+    );
+    assert!((0.7..1.5).contains(&mean_mb), "{mean_mb} MB per frame");
+    // The stamps read back are the ones written, the dropped frame a gap.
+    assert_eq!(ffprobe_stamps_ms(&video), stamps);
+}
+
+/// The stamps (ms) and marker read-out times of a recording's frames.csv.
+fn read_frames_csv(path: &Path) -> (Vec<i64>, Vec<f64>) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("frame,capture,stamp_s,marker_time_s"));
+    lines
+        .map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let stamp: f64 = f[2].parse().unwrap();
+            (
+                (stamp * 1000.0).round() as i64,
+                f[3].parse::<f64>().unwrap(),
+            )
+        })
+        .unzip()
+}
+
+/// Simulates a tiny dataset with `args` (after `simulate --out DIR --config sim.toml`)
+/// and, for every run video, checks the stamps ffprobe reads against the truth's and that
+/// `omnitrack track` reports the true dropped frames and time gaps; returns the total of
+/// dropped frames and of frames stored and measured, and the P and phi RMS (mm, deg).
+fn simulate_and_track(sim_toml: &str, args: &[&str]) -> ([usize; 3], f64, f64) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    std::fs::write(d.join("in.toml"), sim_toml).unwrap();
+    let out = d.join("sim");
+    let (o, i) = (out.to_str().unwrap(), d.join("in.toml"));
+    let mut all = vec!["simulate", "--out", o, "--config", i.to_str().unwrap()];
+    all.extend_from_slice(args);
+    let (code, _, err) = common::omnitrack(&all);
+    assert_eq!(code, 0, "{err}");
+    let (mut totals, mut se, mut sa) = ([0usize; 3], 0.0, 0.0);
+    for e in std::fs::read_dir(out.join("runs")).unwrap() {
+        let video = e.unwrap().path();
+        assert_eq!(video.extension().unwrap(), "mkv");
+        let stem = video.file_stem().unwrap().to_string_lossy().to_string();
+        let truth = out.join("truth/runs");
+        let json: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(truth.join(format!("{stem}.json"))).unwrap())
+                .unwrap();
+        let (stamps, _) = read_frames_csv(&truth.join(format!("{stem}.frames.csv")));
+        assert_eq!(ffprobe_stamps_ms(&video), stamps, "{stem}");
+        assert_eq!(stamps[0], 0);
+        let (csv, report) = (
+            d.join(format!("{stem}.csv")),
+            d.join(format!("{stem}.json")),
+        );
+        let (code, _, err) = common::omnitrack(&[
+            "track",
+            "--camera",
+            out.join("truth/camera.yaml").to_str().unwrap(),
+            "--ground",
+            out.join("truth/ground.yaml").to_str().unwrap(),
+            "--robot",
+            out.join("robot.toml").to_str().unwrap(),
+            "--out",
+            csv.to_str().unwrap(),
+            "--report",
+            report.to_str().unwrap(),
+            video.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let r: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&report).unwrap()).unwrap();
+        assert_eq!(r["time_source"], "stream");
+        assert_eq!(r["frames"], json["frames"], "{stem}");
+        assert_eq!(r["dropped_frames"], json["dropped_frames"], "{stem}");
+        let gaps = |v: &serde_json::Value| -> Vec<f64> {
+            let a = v
+                .as_array()
+                .unwrap()
+                .iter()
+                .flat_map(|g| g.as_array().unwrap().clone());
+            a.map(|x| x.as_f64().unwrap()).collect()
+        };
+        let (tg, rg) = (gaps(&json["time_gaps"]), gaps(&r["time_gaps"]));
+        assert_eq!(tg.len(), rg.len(), "{stem}: time gaps {rg:?}, truth {tg:?}");
+        assert!(
+            tg.iter().zip(&rg).all(|(a, b)| (a - b).abs() < 1e-9),
+            "{rg:?} vs {tg:?}"
+        );
+        let measured = omnitrack::model::trajectory::read_run_csv(&csv).unwrap();
+        let truth_rows =
+            omnitrack::model::trajectory::read_run_csv(&truth.join(format!("{stem}.csv"))).unwrap();
+        for s in &measured {
+            let t = &truth_rows[s.frame as usize];
+            // truth/camera.yaml carries the read-out time, so the tracker dates each
+            // pose at the marker's read-out, as the truth does (the stamp plus up to
+            // 30 ms).
+            let dt = s.time_s - t.time_s;
+            assert!(
+                dt.abs() < 5e-4,
+                "{stem} frame {}: time_s off by {dt} s",
+                s.frame
+            );
+            se += (s.x_p - t.x_p).powi(2) + (s.y_p - t.y_p).powi(2);
+            sa += common::dang(s.phi_deg, t.phi_deg).powi(2);
+        }
+        totals[0] += json["dropped_frames"].as_u64().unwrap() as usize;
+        totals[1] += stamps.len();
+        totals[2] += measured.len();
+    }
+    let n = totals[2].max(1) as f64;
+    (totals, 1000.0 * (se / n).sqrt(), (sa / n).sqrt())
+}
+
+const TINY_SIM: &str = "resolution = [1280, 720]\nfps = 10.0\nruns_per_group = 1\n\
+    calib_views = 0\nsheet_placements = 0\ntrajectory_angles_deg = [90.0]\n\
+    cruise_speed_mm_s = 280.0\nseed = 3\n";
+
+#[test]
+fn simulate_camera_uvc_records_mkv_whose_drops_track_reports_as_the_truth_says() {
+    let (n, p_rms, phi_rms) = simulate_and_track(TINY_SIM, &["--camera", "uvc"]);
+    common::figure(
+        "simulator",
+        "UVC preset at 1280x720, 10 fps, 30 ms read-out (camera.yaml): tracked vs truth",
+        &format!("{} frames stored, {} dropped", n[1], n[0]),
+        &format!(
+            "{} measured, P RMS {p_rms:.2} mm, phi RMS {phi_rms:.3} deg",
+            n[2]
+        ),
+    );
+    assert!(n[0] >= 1, "no dropped frame to check");
+    assert!(
+        n[2] as f64 >= 0.9 * n[1] as f64,
+        "{} of {} measured",
+        n[2],
+        n[1]
+    );
+    // Measured: 0.11 mm, 0.086 deg.
+    assert!(
+        p_rms < 0.25 && phi_rms < 0.2,
+        "P RMS {p_rms} mm, phi RMS {phi_rms} deg"
+    );
+}
+
+#[test]
+fn h264_from_the_same_frames_keeps_the_stamps_and_the_drops() {
+    let toml = format!(
+        "{TINY_SIM}[camera]\nrecording = \"mkv-h264\"\njitter_ms = 3.0\ndrop_rate = 0.05\n\
+         drop_burst_mean = 2.0\n[camera.isp]\n[stand.sensor]\nreadout_s = 0.03\n"
+    );
+    let (n, p_rms, phi_rms) = simulate_and_track(&toml.replace("1280, 720", "960, 540"), &[]);
+    eprintln!("H.264: {n:?}, P RMS {p_rms:.2} mm, phi RMS {phi_rms:.3} deg");
+    assert!(n[0] >= 3, "{} dropped", n[0]);
+    assert!(
+        n[2] as f64 >= 0.9 * n[1] as f64,
+        "{} of {} measured",
+        n[2],
+        n[1]
+    );
+    // Measured: 0.33 mm, 0.24 deg (960 x 540, x264 CRF 18).
+    assert!(
+        p_rms < 0.7 && phi_rms < 0.5,
+        "P RMS {p_rms} mm, phi RMS {phi_rms} deg"
+    );
+}
+
+#[test]
+fn uvc_recordings_are_reproducible_from_the_seed() {
+    let cfg = SimConfig {
+        resolution: (480, 270),
+        fps: 4.0,
+        runs_per_group: 1,
+        calib_views: 1,
+        sheet_placements: 1,
+        trajectory_angles_deg: vec![90.0],
+        ..SimConfig::default()
+    }
+    .with_camera_preset("uvc")
+    .unwrap();
+    let (d1, d2) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    simulate(&cfg, d1.path(), false).unwrap();
+    simulate(&cfg, d2.path(), false).unwrap();
+    let mut files = Vec::new();
+    collect(d1.path(), d1.path(), &mut files);
+    assert!(files.iter().any(|f| f.ends_with(".mkv")));
+    assert!(files.iter().any(|f| f.ends_with(".frames.csv")));
+    for f in files.iter().filter(|f| !f.ends_with("runs.toml")) {
+        let (x, y) = (
+            std::fs::read(d1.path().join(f)).unwrap(),
+            std::fs::read(d2.path().join(f)).unwrap(),
+        );
+        assert!(x == y, "{f} differs between two runs with the same seed");
+    }
+}
