@@ -18,8 +18,21 @@ use std::path::PathBuf;
 /// The fewest views a calibration accepts.
 pub const MIN_VIEWS: usize = 4;
 
-/// One OpenCV calibration: intrinsics, per-view and overall RMS (px), and (not for the
-/// fisheye model) the standard deviations of the intrinsics.
+/// What a fit computes besides the intrinsics and the view poses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum FitOutputs {
+    /// The intrinsics and poses only (a fit that starts another, a held-out fold's fit):
+    /// no per-view RMS, no standard deviations, whose inversion of the whole normal matrix
+    /// (an SVD over all the views' parameters) costs as much as the rest of a fit.
+    Intrinsics,
+    /// The per-view RMS and (not for the fisheye model) the standard deviations of the
+    /// intrinsics too.
+    Full,
+}
+
+/// One OpenCV calibration: intrinsics, per-view (empty for [`FitOutputs::Intrinsics`])
+/// and overall RMS (px), and (only for [`FitOutputs::Full`], not for the fisheye model)
+/// the standard deviations of the intrinsics.
 pub(crate) struct Fit {
     pub(crate) k: Mat,
     pub(crate) d: Mat,
@@ -59,13 +72,15 @@ pub(crate) fn criteria() -> Result<TermCriteria> {
 }
 
 /// One OpenCV calibration of `views`; `guess` (a previous fit on similar views) starts
-/// the optimisation from its intrinsics, which saves most iterations.
+/// the optimisation from its intrinsics, which saves most iterations; `outputs` says
+/// what else it computes.
 pub(crate) fn fit(
     spec: &BoardSpec,
     views: &[&View],
     size: Size,
     opts: &CalibOptions,
     guess: Option<&Fit>,
+    outputs: FitOutputs,
 ) -> Result<Fit> {
     let obj: Vector<Vector<Point3f>> = views.iter().map(|v| object_points(spec, v)).collect();
     let img: Vector<Vector<Point2f>> = views.iter().map(|v| image_points(v)).collect();
@@ -86,12 +101,12 @@ pub(crate) fn fit(
                     fix_k3: true,
                     ..opts.clone()
                 };
-                k = fit(spec, views, size, &pinhole, None)?.k;
+                k = fit(spec, views, size, &pinhole, None, FitOutputs::Intrinsics)?.k;
                 d = Mat::zeros(4, 1, core::CV_64F)?.to_mat()?;
             }
             fit_fisheye(&obj, &img, size, k, d)
         }
-        _ => fit_pinhole(&obj, &img, size, opts, guess.is_some(), k, d),
+        _ => fit_pinhole(&obj, &img, size, opts, (guess.is_some(), outputs), k, d),
     }
 }
 
@@ -151,16 +166,21 @@ fn fit_fisheye(
 }
 
 /// calibrateCamera (standard or rational model), from `k`, `d` when `use_guess`.
+///
+/// Its Levenberg-Marquardt steps are solved by LU decomposition instead of OpenCV's
+/// default SVD: the damped normal matrix is symmetric positive definite, so both give the
+/// same step (the intrinsics agree to 12 digits on the benchmark's views), and LU is many
+/// times faster on the few hundred parameters of tens of views.
 fn fit_pinhole(
     obj: &Vector<Vector<Point3f>>,
     img: &Vector<Vector<Point2f>>,
     size: Size,
     opts: &CalibOptions,
-    use_guess: bool,
+    (use_guess, outputs): (bool, FitOutputs),
     mut k: Mat,
     mut d: Mat,
 ) -> Result<Fit> {
-    let mut flags = 0;
+    let mut flags = calib3d::CALIB_USE_LU;
     if use_guess {
         flags |= calib3d::CALIB_USE_INTRINSIC_GUESS;
     }
@@ -172,6 +192,28 @@ fn fit_pinhole(
     }
     let mut rvecs = Vector::<Mat>::new();
     let mut tvecs = Vector::<Mat>::new();
+    if outputs == FitOutputs::Intrinsics {
+        let rms = calib3d::calibrate_camera(
+            obj,
+            img,
+            size,
+            &mut k,
+            &mut d,
+            &mut rvecs,
+            &mut tvecs,
+            flags,
+            criteria()?,
+        )
+        .map_err(|e| anyhow!("calibration failed: {}", e.message))?;
+        return Ok(Fit {
+            k,
+            d,
+            per_view_rms: Vec::new(),
+            rms,
+            std_int: None,
+            poses: rvecs.iter().zip(tvecs.iter()).collect(),
+        });
+    }
     let mut std_int = Mat::default();
     let mut std_ext = Mat::default();
     let mut per_view = Mat::default();
@@ -229,8 +271,9 @@ pub fn calibrate_views(
     if views.len() < MIN_VIEWS {
         return Err(too_few_views(views.len(), &rejected));
     }
+    single_threaded_blas();
     let mut used: Vec<&View> = views.iter().collect();
-    let f = first_fit(spec, &used, size, opts)?;
+    let f = first_fit(spec, &used, size, opts, FitOutputs::Full)?;
     let f = drop_outliers(spec, &mut used, size, opts, f, &mut rejected)?;
     let (f, opts, notes) = prefer_k3_zero(spec, &used, size, opts, f)?;
     let opts = &opts;
@@ -301,25 +344,46 @@ fn too_few_views(usable: usize, rejected: &[RejectedView]) -> anyhow::Error {
     anyhow!("only {usable} usable views, at least {MIN_VIEWS} are needed{why}")
 }
 
-/// The fit of all views. It starts from a fit of a dozen views spread over the set:
-/// OpenCV 4.6's solver costs grow with the cube of the number of views per iteration,
-/// and from a close start the full fit needs only a few iterations. Uses `used` only
-/// (the held-out folds fit their training views this way).
+/// The fit of all views (computing `outputs`). It starts from a fit of a dozen views
+/// spread over the set: OpenCV 4.6's solver costs grow with the cube of the number of
+/// views per iteration, and from a close start the full fit needs only a few iterations.
+/// Uses `used` only (the held-out folds fit their training views this way).
 pub(crate) fn first_fit(
     spec: &BoardSpec,
     used: &[&View],
     size: Size,
     opts: &CalibOptions,
+    outputs: FitOutputs,
 ) -> Result<Fit> {
     if used.len() > 16 {
         let subset: Vec<&View> = (0..12).map(|k| used[k * used.len() / 12]).collect();
-        match fit(spec, &subset, size, opts, None) {
-            Ok(first) => fit(spec, used, size, opts, Some(&first)),
-            Err(_) => fit(spec, used, size, opts, None),
+        match fit(spec, &subset, size, opts, None, FitOutputs::Intrinsics) {
+            Ok(first) => fit(spec, used, size, opts, Some(&first), outputs),
+            Err(_) => fit(spec, used, size, opts, None, outputs),
         }
     } else {
-        fit(spec, used, size, opts, None)
+        fit(spec, used, size, opts, None, outputs)
     }
+}
+
+/// Runs BLAS on the calling thread only (OpenBLAS: `openblas_set_num_threads(1)`, looked
+/// up at run time, so nothing happens with another BLAS). OpenCV's calibration hands
+/// BLAS matrices of a few hundred rows, too small to gain from more threads; OpenBLAS's
+/// threads instead spin between calls, taking a core from the held-out folds (fitted in
+/// parallel) and from anything else running. Process-wide, set once.
+fn single_threaded_blas() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // SAFETY: dlsym with RTLD_DEFAULT and a NUL-terminated name only looks a symbol
+        // up; when found it is OpenBLAS's `void openblas_set_num_threads(int)`.
+        unsafe {
+            let f = libc::dlsym(libc::RTLD_DEFAULT, c"openblas_set_num_threads".as_ptr());
+            if !f.is_null() {
+                let set: extern "C" fn(libc::c_int) = std::mem::transmute(f);
+                set(1);
+            }
+        }
+    });
 }
 
 /// Iterative outlier rejection, worst view first: drops it from `used` (into `rejected`,
@@ -356,7 +420,7 @@ fn drop_outliers(
         });
         used.remove(worst);
         dropped += 1;
-        f = fit(spec, used, size, opts, Some(&f))?;
+        f = fit(spec, used, size, opts, Some(&f), FitOutputs::Full)?;
     }
 }
 
@@ -384,7 +448,7 @@ fn prefer_k3_zero(
     if k3_unconstrained(k3, Some(sd)) {
         let mut fixed_opts = opts.clone();
         fixed_opts.fix_k3 = true;
-        let fixed = fit(spec, used, size, &fixed_opts, Some(&f))?;
+        let fixed = fit(spec, used, size, &fixed_opts, Some(&f), FitOutputs::Full)?;
         if fixed.rms <= 1.05 * f.rms + 0.005 {
             notes.push(format!(
                 "k3 = {k3:.3} +- {sd:.3} was not constrained by these views; refitted with k3 = 0 (RMS {:.3} px instead of {:.3} px); --free-k3 keeps it",

@@ -2,7 +2,9 @@
 //! intrinsics fitted without them), the coverage of the image by corners, whether a
 //! high-order coefficient is constrained, and the warnings an expert would give.
 
-use crate::calib::fit::{criteria, first_fit, image_points, object_points, sq_err, Fit};
+use crate::calib::fit::{
+    criteria, first_fit, image_points, object_points, sq_err, Fit, FitOutputs,
+};
 use crate::calib::views::View;
 use crate::calib::{CalibOptions, CalibReport};
 use crate::model::camera::{Camera, LensModel};
@@ -11,6 +13,7 @@ use anyhow::Result;
 use opencv::calib3d;
 use opencv::core::{self, Mat, Point2f, Size, Vector};
 use opencv::prelude::*;
+use rayon::prelude::*;
 
 /// RMS (px) of the held-out views' residuals over `opts.folds` folds (view i is in fold
 /// i mod folds): each fold's views posed with the intrinsics fitted without them. Each
@@ -42,9 +45,10 @@ fn fold_errors(
     opts: &CalibOptions,
 ) -> Result<Vec<(f64, usize)>> {
     let k = opts.folds;
-    // Sequential: each fit's linear algebra (LAPACK/BLAS) already uses the cores, and two
-    // fits side by side would fight over them.
+    // In parallel: each fold's fit runs on one core (BLAS single-threaded, see
+    // `calibrate_views`), and only its intrinsics are computed.
     let results: Vec<Result<(f64, usize)>> = (0..k)
+        .into_par_iter()
         .map(|fold| {
             let train: Vec<&View> = used
                 .iter()
@@ -58,7 +62,7 @@ fn fold_errors(
                 .filter(|(i, _)| i % k == fold)
                 .map(|(_, v)| *v)
                 .collect();
-            let f = first_fit(spec, &train, size, opts)?;
+            let f = first_fit(spec, &train, size, opts, FitOutputs::Intrinsics)?;
             let (mut se, mut n) = (0.0, 0usize);
             for v in test {
                 let (s, m) = pose_residual(spec, v, &f, opts.model)?;
@@ -332,7 +336,7 @@ mod tests {
                 .filter(|i| i % opts.folds != fold)
                 .map(|i| used[i])
                 .collect();
-            let scratch = fit(&spec, &train, size, &opts, None).unwrap();
+            let scratch = fit(&spec, &train, size, &opts, None, FitOutputs::Full).unwrap();
             let (mut se_ref, mut n_ref) = (0.0, 0usize);
             for i in (0..used.len()).filter(|i| i % opts.folds == fold) {
                 let (s, m) = pose_residual(&spec, used[i], &scratch, opts.model).unwrap();
