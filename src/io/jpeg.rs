@@ -226,15 +226,31 @@ fn clamp_crop(c: PixelRect, hdr: &JpegHeader) -> Result<PixelRect> {
     })
 }
 
-/// Decodes a JPEG file's luma at full size: (width, height, pixels).
-pub fn read_gray_file(path: &std::path::Path) -> Result<(usize, usize, Vec<u8>)> {
+/// Decodes a JPEG file's luma at full size straight into a new 8-bit grey matrix (no
+/// copy of the pixels).
+pub fn read_gray_mat(path: &std::path::Path) -> Result<opencv::core::Mat> {
+    use opencv::prelude::*;
     let data = std::fs::read(path).map_err(|e| anyhow!("{}: cannot read: {e}", path.display()))?;
+    let named = |e: anyhow::Error| anyhow!("{}: {e}", path.display());
     let mut d = JpegDecoder::new()?;
-    let mut out = Vec::new();
-    let r = d
-        .decode_gray(&data, 1, None, &mut out)
-        .map_err(|e| anyhow!("{}: {e}", path.display()))?;
-    Ok((r.width, r.height, out))
+    let hdr = d.header(&data).map_err(named)?;
+    let (Ok(rows), Ok(cols)) = (i32::try_from(hdr.height), i32::try_from(hdr.width)) else {
+        bail!(
+            "{}: JPEG of {}x{} px",
+            path.display(),
+            hdr.width,
+            hdr.height
+        );
+    };
+    let mut m = opencv::core::Mat::new_rows_cols_with_default(
+        rows,
+        cols,
+        opencv::core::CV_8UC1,
+        opencv::core::Scalar::all(0.0),
+    )?;
+    d.decode_gray_full_into(&data, m.data_bytes_mut()?)
+        .map_err(named)?;
+    Ok(m)
 }
 
 #[cfg(test)]
@@ -299,6 +315,24 @@ mod tests {
         // 1/4 scale.
         let q = d.decode_gray(&jpeg, 4, None, &mut out).unwrap();
         assert_eq!((q.width, q.height), (80, 60));
+    }
+
+    #[test]
+    fn a_file_decodes_into_a_matrix_like_the_buffer_decode() {
+        use opencv::prelude::*;
+        let (jpeg, _) = test_jpeg(320, 240);
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.jpg");
+        std::fs::write(&path, &jpeg).unwrap();
+        let m = read_gray_mat(&path).unwrap();
+        assert_eq!((m.cols(), m.rows()), (320, 240));
+        let mut out = Vec::new();
+        JpegDecoder::new()
+            .unwrap()
+            .decode_gray(&jpeg, 1, None, &mut out)
+            .unwrap();
+        assert_eq!(m.data_bytes().unwrap(), &out[..]);
+        assert!(read_gray_mat(&dir.path().join("none.jpg")).is_err());
     }
 
     #[test]

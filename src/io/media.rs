@@ -62,9 +62,10 @@ fn classify(p: &Path) -> Option<Input> {
     }
 }
 
-/// Reads an image as 8-bit grey, with an error naming the file. PNG and JPEG are decoded
-/// with the `image` crate (several times faster than OpenCV 4.6's libpng path on large
-/// images), other formats with OpenCV.
+/// Reads an image as 8-bit grey, with an error naming the file. PNG is decoded with the
+/// `image` crate (several times faster than OpenCV 4.6's libpng path on large images),
+/// JPEG with libjpeg-turbo ([`crate::io::jpeg`], the luma only), other formats with
+/// OpenCV.
 pub fn read_gray(path: &Path) -> Result<Mat> {
     if !path.is_file() {
         bail!("{}: no such file", path.display());
@@ -74,9 +75,9 @@ pub fn read_gray(path: &Path) -> Result<Mat> {
         .map(|e| e.to_string_lossy().to_lowercase())
         .unwrap_or_default();
     if matches!(ext.as_str(), "jpg" | "jpeg") {
-        // libjpeg-turbo straight to the luma plane: no colour decoding at all.
-        let (_w, h, px) = crate::io::jpeg::read_gray_file(path)?;
-        return Ok(Mat::from_slice(&px)?.reshape(1, h as i32)?.try_clone()?);
+        // libjpeg-turbo straight to the luma plane (no colour decoding at all), into the
+        // matrix's own buffer.
+        return crate::io::jpeg::read_gray_mat(path);
     }
     if ext == "png" {
         let img = image::open(path)
