@@ -4,8 +4,9 @@
 //!
 //! # Pipeline
 //! 1. Every view: ArUco markers of the board's dictionary (restricted to the board's ids,
-//!    inverted markers allowed when the board is; searched at half resolution in images
-//!    over 2000 px, corners refined on the full image), then interpolateCornersCharuco for
+//!    inverted markers allowed when the board is; in images over 2000 px searched at half
+//!    resolution, only in the board's region located at quarter resolution, corners
+//!    refined on the full image), then interpolateCornersCharuco for
 //!    the set of visible corners. Each ChArUco corner is then started at the midpoint of
 //!    the two marker corners flanking it (OpenCV 4.6's homography interpolation misses by
 //!    pixels where the lens distorts, and its own refinement stops at 0.1 px) and refined

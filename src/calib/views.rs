@@ -9,7 +9,8 @@ use crate::io::video::VideoReader;
 use crate::model::targets::board::{Board, BoardSpec};
 use anyhow::{anyhow, bail, Context, Result};
 use opencv::aruco;
-use opencv::core::{self, Mat, Point2f, Size, Vector};
+use opencv::core::{self, Mat, Point2f, Rect, Size, Vector};
+use opencv::imgproc;
 use opencv::prelude::*;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -160,20 +161,193 @@ pub fn detect_view(board: &Board, gray: &Mat, name: &str) -> Result<View> {
     })
 }
 
+/// Views whose larger side exceeds this (px) are searched for markers at half resolution
+/// (corners refined on the full-resolution image), and the board is located first.
+const HALF_RES_ABOVE_PX: i32 = 2000;
+
+/// OpenCV's minMarkerPerimeterRate of the search, as a fraction of the view's larger
+/// side: small markers are found.
+const MIN_PERIMETER_RATE: f64 = 0.01;
+
+/// Margin (px of the view) added around the board's region: more than half of OpenCV's
+/// largest adaptive threshold window (23 px at half resolution), so that the threshold
+/// around every marker is the one of the whole view.
+const REGION_MARGIN_PX: f64 = 32.0;
+
+/// The adaptive threshold window (px of the quarter-resolution image) of the search that
+/// locates the board: about three cells of a marker 70 px wide in the view.
+const LOCATE_WINDOW_PX: i32 = 7;
+
 /// The board's markers in a grey view (inverted ones too when the board is; small
 /// markers found; corners refined, none dropped).
+///
+/// In a large view the board is located first ([`board_region`]) and only its region is
+/// searched: the same markers as a search of the whole view, in about a fifth of the time
+/// (a board fills a tenth of a typical calibration view). The whole view is searched when
+/// the board is not located, or when its region yields fewer markers than were located.
 fn board_markers(board: &Board, gray: &Mat) -> Result<Vec<DetectedMarker>> {
+    let whole = Rect::new(0, 0, gray.cols(), gray.rows());
+    if whole.width.max(whole.height) > HALF_RES_ABOVE_PX {
+        if let Some((region, located)) = board_region(board, gray)? {
+            let found = markers_in(board, gray, region)?;
+            if found.len() >= located {
+                return Ok(found);
+            }
+        }
+    }
+    markers_in(board, gray, whole)
+}
+
+/// The markers found in the rectangle `roi` of the view `gray` (the whole view or a region
+/// of it with even corners), corners in pixels of the view. A region is searched as the
+/// whole view would be: on the same half-resolution grid (for a large view), with the
+/// same smallest marker perimeter.
+fn markers_in(board: &Board, gray: &Mat, roi: Rect) -> Result<Vec<DetectedMarker>> {
+    let side = gray.cols().max(gray.rows());
+    let region;
+    let img = if roi.width == gray.cols() && roi.height == gray.rows() {
+        gray
+    } else {
+        // A copy: the edge refinement reads continuous images.
+        region = Mat::roi(gray, roi)?.try_clone()?;
+        &region
+    };
     let mut det = detect::MarkerDetector::new(
         &board.dictionary,
         detect::DetectorOptions {
             inverted: board.spec.inverted,
             subpixel: true,
             drop_untrusted: false,
-            min_perimeter_rate: 0.01,
-            half_res_above_px: 2000,
+            // OpenCV's rate is of the searched image's larger side.
+            min_perimeter_rate: MIN_PERIMETER_RATE * side as f64 / roi.width.max(roi.height) as f64,
+            half_res_above_px: if side > HALF_RES_ABOVE_PX {
+                0
+            } else {
+                i32::MAX
+            },
         },
     )?;
-    Ok(det.detect(gray, (0, 0))?.to_vec())
+    Ok(det.detect(img, (roi.x, roi.y))?.to_vec())
+}
+
+/// Where the board lies in a large view, and how many of its markers were found locating
+/// it. The markers are searched at quarter resolution (pixel-level corners, one threshold
+/// window); the board's outline, a square wider on every side, is projected through the
+/// homography of the markers found (lens distortion bends the board by far less than a
+/// square between the markers and its edge); the region covers it and the markers with a
+/// margin, its corners even (the view's half-resolution grid). `None` (search the whole
+/// view) when fewer than two markers are found, the homography does not explain them,
+/// the board's outline does not lie in front of the camera, or the region is most of the
+/// view.
+fn board_region(board: &Board, gray: &Mat) -> Result<Option<(Rect, usize)>> {
+    // Halved twice: OpenCV's area resize by 2 is several times faster than by 4.
+    let (mut half, mut small) = (Mat::default(), Mat::default());
+    let halve = |from: &Mat, to: &mut Mat| {
+        imgproc::resize(from, to, Size::new(0, 0), 0.5, 0.5, imgproc::INTER_AREA)
+    };
+    halve(gray, &mut half)?;
+    halve(&half, &mut small)?;
+    let mut det = detect::MarkerDetector::new(
+        &board.dictionary,
+        detect::DetectorOptions {
+            inverted: board.spec.inverted,
+            subpixel: false,
+            drop_untrusted: false,
+            min_perimeter_rate: MIN_PERIMETER_RATE,
+            half_res_above_px: i32::MAX,
+        },
+    )?;
+    // One adaptive threshold window (OpenCV's default tries three) suffices to locate
+    // the board; a view where it does not is searched whole.
+    let p = det.params_mut();
+    p.set_adaptive_thresh_win_size_min(LOCATE_WINDOW_PX);
+    p.set_adaptive_thresh_win_size_max(LOCATE_WINDOW_PX);
+    let found = det.detect(&small, (0, 0))?;
+    let Some(h) = board_homography(board, found)? else {
+        return Ok(None);
+    };
+    let (bw, bh) = board.spec.size_m();
+    let sq = board.spec.square_m;
+    let mut pts: Vec<(f64, f64)> = Vec::new();
+    for (x, y) in [
+        (-sq, -sq),
+        (bw + sq, -sq),
+        (bw + sq, bh + sq),
+        (-sq, bh + sq),
+    ] {
+        let w = h[(2, 0)] * x + h[(2, 1)] * y + h[(2, 2)];
+        if w <= 1e-9 {
+            return Ok(None);
+        }
+        pts.push((
+            (h[(0, 0)] * x + h[(0, 1)] * y + h[(0, 2)]) / w,
+            (h[(1, 0)] * x + h[(1, 1)] * y + h[(1, 2)]) / w,
+        ));
+    }
+    pts.extend(found.iter().flat_map(|m| m.corners_px.map(quarter_to_full)));
+    let (cols, rows) = (gray.cols(), gray.rows());
+    let lo = |v: f64, max: i32| (((v - REGION_MARGIN_PX).max(0.0) as i32) & !1).min(max);
+    let hi = |v: f64, max: i32| ((v + REGION_MARGIN_PX).ceil().min(max as f64) as i32 + 1) & !1;
+    let x0 = lo(pts.iter().map(|p| p.0).fold(f64::MAX, f64::min), cols);
+    let y0 = lo(pts.iter().map(|p| p.1).fold(f64::MAX, f64::min), rows);
+    let x1 = hi(pts.iter().map(|p| p.0).fold(f64::MIN, f64::max), cols).min(cols);
+    let y1 = hi(pts.iter().map(|p| p.1).fold(f64::MIN, f64::max), rows).min(rows);
+    let area = (x1 - x0) as f64 * (y1 - y0) as f64;
+    if x1 <= x0 || y1 <= y0 || area > 0.6 * cols as f64 * rows as f64 {
+        return Ok(None);
+    }
+    Ok(Some((Rect::new(x0, y0, x1 - x0, y1 - y0), found.len())))
+}
+
+/// A pixel of the quarter-resolution image in pixels of the view.
+fn quarter_to_full(p: (f64, f64)) -> (f64, f64) {
+    (4.0 * p.0 + 1.5, 4.0 * p.1 + 1.5)
+}
+
+/// The homography from the board plane (m) to the view (px) of markers found at quarter
+/// resolution; `None` for fewer than two markers, or when it misses one of their corners
+/// by more than a quarter of the markers' mean side (a false marker, a wrong id).
+fn board_homography(
+    board: &Board,
+    found: &[DetectedMarker],
+) -> Result<Option<nalgebra::Matrix3<f64>>> {
+    let mut on_board = Vector::<Point2f>::new();
+    let mut in_view = Vector::<Point2f>::new();
+    let s = board.spec.marker_m;
+    for m in found {
+        let Some(bm) = board.layout.markers.get(m.id as usize) else {
+            continue;
+        };
+        let (x, y) = bm.top_left_m;
+        for ((bx, by), c) in [(x, y), (x + s, y), (x + s, y + s), (x, y + s)]
+            .into_iter()
+            .zip(m.corners_px)
+        {
+            let (u, v) = quarter_to_full(c);
+            on_board.push(Point2f::new(bx as f32, by as f32));
+            in_view.push(Point2f::new(u as f32, v as f32));
+        }
+    }
+    if on_board.len() < 8 {
+        return Ok(None);
+    }
+    let hm = opencv::calib3d::find_homography(&on_board, &in_view, &mut core::no_array(), 0, 3.0)?;
+    if hm.rows() != 3 || hm.cols() != 3 {
+        return Ok(None);
+    }
+    let h = nalgebra::Matrix3::from_fn(|r, c| {
+        *hm.at_2d::<f64>(r as i32, c as i32).unwrap_or(&f64::NAN)
+    });
+    let side = 4.0 * found.iter().map(|m| m.side_px()).sum::<f64>() / found.len() as f64;
+    for (b, q) in on_board.iter().zip(in_view.iter()) {
+        let p = h * nalgebra::Vector3::new(b.x as f64, b.y as f64, 1.0);
+        let miss = (p.x / p.z - q.x as f64).hypot(p.y / p.z - q.y as f64);
+        // NaN (a degenerate homography) fails too.
+        if miss.is_nan() || miss > 0.25 * side {
+            return Ok(None);
+        }
+    }
+    Ok(Some(h))
 }
 
 /// The detected marker corners that flank ChArUco corner `id` (two when both are seen).
@@ -364,4 +538,81 @@ fn collinear(v: &View, spec: &BoardSpec) -> bool {
     let rows: BTreeSet<i32> = v.ids.iter().map(|i| i / nx).collect();
     let cols: BTreeSet<i32> = v.ids.iter().map(|i| i % nx).collect();
     rows.len() < 2 || cols.len() < 2
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use opencv::aruco::CharucoBoardTrait;
+    use opencv::core::{Scalar, BORDER_CONSTANT};
+
+    /// A 4K grey view of the repository's board, printed 100 px a square on white paper
+    /// and seen in perspective in the upper right of a mid-grey scene, slightly blurred.
+    fn view_4k(board: &mut Board) -> Mat {
+        let mut print = Mat::default();
+        board
+            .cv_board
+            .draw(Size::new(1000, 800), &mut print, 50, 1)
+            .unwrap();
+        let from: Vector<Point2f> = [(0.0, 0.0), (1000.0, 0.0), (1000.0, 800.0), (0.0, 800.0)]
+            .iter()
+            .map(|&(x, y)| Point2f::new(x, y))
+            .collect();
+        let to: Vector<Point2f> = [
+            (2300.0, 250.0),
+            (3500.0, 420.0),
+            (3380.0, 1350.0),
+            (2200.0, 1150.0),
+        ]
+        .iter()
+        .map(|&(x, y)| Point2f::new(x, y))
+        .collect();
+        let h = imgproc::get_perspective_transform(&from, &to, core::DECOMP_LU).unwrap();
+        let mut scene = Mat::default();
+        imgproc::warp_perspective(
+            &print,
+            &mut scene,
+            &h,
+            Size::new(3840, 2160),
+            imgproc::INTER_AREA,
+            BORDER_CONSTANT,
+            Scalar::all(110.0),
+        )
+        .unwrap();
+        let mut out = Mat::default();
+        imgproc::gaussian_blur_def(&scene, &mut out, Size::new(5, 5), 0.8).unwrap();
+        out
+    }
+
+    #[test]
+    fn a_large_view_searched_in_the_board_region_finds_what_the_whole_view_search_finds() {
+        let mut board = Board::load(Path::new("calib/board.toml")).unwrap();
+        let gray = view_4k(&mut board);
+        let (region, located) = board_region(&board, &gray).unwrap().expect("board located");
+        assert!(located >= 2);
+        assert_eq!((region.x % 2, region.y % 2), (0, 0));
+        let area = (region.width * region.height) as f64 / (3840.0 * 2160.0);
+        assert!(area < 0.3, "region {region:?}");
+        let whole = markers_in(&board, &gray, Rect::new(0, 0, 3840, 2160)).unwrap();
+        let found = board_markers(&board, &gray).unwrap();
+        assert_eq!(found.len(), board.spec.n_markers());
+        assert_eq!(found.len(), whole.len());
+        for (a, b) in found.iter().zip(&whole) {
+            assert_eq!(a.id, b.id);
+            for (p, q) in a.corners_px.iter().zip(&b.corners_px) {
+                assert!((p.0 - q.0).abs() < 1e-9 && (p.1 - q.1).abs() < 1e-9);
+            }
+        }
+        let v = detect_view(&board, &gray, "4k").unwrap();
+        assert_eq!(v.ids.len(), board.spec.n_corners());
+    }
+
+    #[test]
+    fn a_large_view_without_the_board_is_searched_whole() {
+        let board = Board::load(Path::new("calib/board.toml")).unwrap();
+        let gray =
+            Mat::new_rows_cols_with_default(2160, 3840, core::CV_8UC1, Scalar::all(90.0)).unwrap();
+        assert!(board_region(&board, &gray).unwrap().is_none());
+        assert!(board_markers(&board, &gray).unwrap().is_empty());
+    }
 }
