@@ -16,7 +16,7 @@ use std::path::PathBuf;
 /// `omnitrack readout`: estimate the camera's rolling-shutter read-out time.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml runs/0deg_01.mkv runs/90deg_01.mkv\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml runs/*.mkv --json readout.json --write\n\nA rolling shutter reads row y at the frame's time stamp plus readout_s * y / (height - 1): a moving marker's square is sheared (motion along the rows) and stretched (along the columns). The estimate is the readout_s whose correction leaves the moving frames' corners closest to a square (least squares of rigid fits on the marker's plane with the square's size fitted once per run, so an error in the marker's size or height does not bias it); its standard uncertainty is a jackknife over 10 blocks of frames. Runs driving in different directions (along the rows and along the columns) give the best estimate. See docs/conventions.md, section 'Rolling shutter'."
+    after_help = "Examples:\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml runs/0deg_01.mkv runs/0deg_02.mkv\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml runs/*.mkv --json readout.json --write\n\nA rolling shutter reads row y at the frame's time stamp plus readout_s * y / (height - 1): a moving marker's square is sheared (motion along the rows) and stretched (along the columns). The estimate is the readout_s whose correction leaves the moving frames' corners closest to a square (least squares of rigid fits on the marker's plane with the square's size fitted once per run, so an error in the marker's size or height does not bias it, and with a stretch along the motion fitted per run, which motion blur through the camera's tone curve causes); its standard uncertainty is a jackknife over 10 blocks of frames. Drive along the image rows: the shear is what carries the information (a run along the columns is only stretched, which the per-run stretch takes up). The estimate drops frames slower than 20 px/s and the first and last of each stretch. See docs/conventions.md, section 'Rolling shutter'."
 )]
 pub struct ReadoutArgs {
     /// Camera file from `calibrate`.
@@ -70,11 +70,12 @@ pub fn run_readout(a: &ReadoutArgs) -> Result<Outcome> {
         period_s,
     )?;
     println!(
-        "readout_s = {:.5} s +- {:.5} s (standard uncertainty), from {} moving frames of {} video(s)",
+        "readout_s = {:.5} s +- {:.5} s (standard uncertainty), from {} moving frames of {} video(s); motion stretch {:.5} s",
         est.readout_s,
         est.readout_std_s,
         est.frames,
-        runs.len()
+        runs.len(),
+        est.motion_stretch_s
     );
     if est.readout_s < -2.0 * est.readout_std_s {
         eprintln!("omnitrack: warning: the estimate is negative: rows read bottom to top, or the runs barely move");

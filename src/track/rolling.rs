@@ -22,7 +22,10 @@
 //! on the marker's plane, closest to a square: the least squares over all moving frames
 //! of the residuals of rigid fits of the square, its size fitted once per run (so an
 //! error in the marker's size or height, the same in every frame, does not bias the
-//! estimate). Its standard uncertainty is a delete-one-block jackknife over 10 blocks of
+//! estimate) and, per run, a stretch along the motion (motion blur through a camera's
+//! non-linear tone curve moves the edges across the motion apart or together: a global
+//! shutter's UVC recordings gave 2 ms of apparent read-out without it, 1 ms with it). Only
+//! the shear of motion along the rows is then left to measure the read-out. Its standard uncertainty is a delete-one-block jackknife over 10 blocks of
 //! consecutive frames; on the simulated stand it matches the spread of the estimate over
 //! repeated runs (formal least squares would claim 3x less: the corner errors of one
 //! frame are not independent, a side's tilt moves two corners as a shear would).
@@ -51,7 +54,12 @@ pub struct RollingShutter {
 impl RollingShutter {
     /// The time row `y` (px) of the frame stamped `stamp_s` is read.
     pub fn row_time_s(&self, stamp_s: f64, y: f64) -> f64 {
-        stamp_s + self.readout_s * y / (self.height_px as f64 - 1.0).max(1.0)
+        stamp_s + self.readout_s * y / self.rows_span()
+    }
+
+    /// Rows from the first to the last (height - 1, at least 1).
+    pub fn rows_span(&self) -> f64 {
+        (self.height_px as f64 - 1.0).max(1.0)
     }
 
     /// The read-out time of the marker's centre row (the mean of its corners' rows).
@@ -175,6 +183,11 @@ pub struct ReadoutEstimate {
     pub readout_s: f64,
     /// Its standard uncertainty (s), delete-one-block jackknife.
     pub readout_std_s: f64,
+    /// The nuisance fitted with it (s): the marker's image stretched along its motion by
+    /// this time times its image speed over the image's height - 1, as a rolling shutter
+    /// reading along the motion would (motion blur through a camera's non-linear tone
+    /// curve and sharpening moves the edges across the motion apart or together).
+    pub motion_stretch_s: f64,
     /// Moving frames used.
     pub frames: usize,
 }
@@ -211,9 +224,15 @@ pub fn estimate_readout(
             2 * JACKKNIFE_BLOCKS
         );
     }
-    let mut cost = |fr: &[&Moving], r: f64| sum_of_squares(projector, robot, height_px, fr, r);
     let all: Vec<&Moving> = frames.iter().collect();
-    let r_hat = minimise(&mut cost, &all, max_readout_s)?;
+    let mut fit = |fr: &[&Moving]| -> Result<(f64, f64)> {
+        let mut cost =
+            |r: f64| Ok(stretch_fitted(projector, robot, height_px, fr, r, max_readout_s)?.0);
+        let r = minimise(&mut cost, max_readout_s)?;
+        let stretch = stretch_fitted(projector, robot, height_px, fr, r, max_readout_s)?.1;
+        Ok((r, stretch))
+    };
+    let (r_hat, stretch_s) = fit(&all)?;
     let block = frames.len().div_ceil(JACKKNIFE_BLOCKS);
     let mut leave_out = Vec::with_capacity(JACKKNIFE_BLOCKS);
     for b in 0..JACKKNIFE_BLOCKS {
@@ -223,7 +242,7 @@ pub fn estimate_readout(
             .filter(|(i, _)| i / block != b)
             .map(|(_, m)| *m)
             .collect();
-        leave_out.push(minimise(&mut cost, &kept, max_readout_s)?);
+        leave_out.push(fit(&kept)?.0);
     }
     let n = leave_out.len() as f64;
     let mean = leave_out.iter().sum::<f64>() / n;
@@ -231,6 +250,7 @@ pub fn estimate_readout(
     Ok(ReadoutEstimate {
         readout_s: r_hat,
         readout_std_s: var.sqrt(),
+        motion_stretch_s: stretch_s,
         frames: frames.len(),
     })
 }
@@ -266,6 +286,33 @@ fn moving_frames(runs: &[MovingRun], height_px: u32) -> Vec<Moving> {
     out
 }
 
+/// The sum of squares of [`sum_of_squares`] at read-out `readout_s` with each run's
+/// motion stretch fitted, and the frames' mean stretch (s). The stretch is a nuisance
+/// of each run: how motion blur through the camera's tone curve moves the edges depends on
+/// the run's direction and the light.
+fn stretch_fitted(
+    projector: &mut PlaneProjector,
+    robot: &RobotSpec,
+    height_px: u32,
+    frames: &[&Moving],
+    readout_s: f64,
+    max_s: f64,
+) -> Result<(f64, f64)> {
+    let runs = frames.iter().map(|f| f.run + 1).max().unwrap_or(0);
+    let (mut total, mut stretch_sum) = (0.0, 0.0);
+    for run in 0..runs {
+        let mine: Vec<&Moving> = frames.iter().copied().filter(|f| f.run == run).collect();
+        if mine.is_empty() {
+            continue;
+        }
+        let mut cost = |k: f64| sum_of_squares(projector, robot, height_px, &mine, readout_s, k);
+        let (k, ss) = minimise_quadratic(&mut cost, max_s / 20.0)?;
+        total += ss;
+        stretch_sum += k * mine.len() as f64;
+    }
+    Ok((total, stretch_sum / frames.len().max(1) as f64))
+}
+
 /// Sum over `frames` of the squared residuals (m²) of rigid fits of the marker's square
 /// to its corners, moved to a common time with read-out `readout_s`, the square's size
 /// fitted once per run (so an error in the marker's size or height, the same in every
@@ -277,6 +324,7 @@ fn sum_of_squares(
     height_px: u32,
     frames: &[&Moving],
     readout_s: f64,
+    motion_stretch_s: f64,
 ) -> Result<f64> {
     let shutter = RollingShutter {
         readout_s,
@@ -287,7 +335,8 @@ fn sum_of_squares(
     // Per run: sum of |p|², sum of the fits' |a + ib| and frames (see `ScaledFit`).
     let mut per_run: Vec<ScaledFit> = Vec::new();
     for f in frames {
-        let moved = shutter.to_common_time(f.stamp_s, &f.corners, &f.v);
+        let mut moved = shutter.to_common_time(f.stamp_s, &f.corners, &f.v);
+        unstretch(&mut moved, &f.v, motion_stretch_s / shutter.rows_span());
         projector.pixels_to_plane(&moved, robot.marker_height_m, &mut buf)?;
         if per_run.len() <= f.run {
             per_run.resize(f.run + 1, ScaledFit::default());
@@ -295,6 +344,27 @@ fn sum_of_squares(
         per_run[f.run].add(&model, &buf);
     }
     Ok(per_run.iter().map(ScaledFit::residual_ss).sum())
+}
+
+/// Removes a stretch of the corners along their mean image velocity v: each corner's
+/// offset from their centre, along v's direction, shrinks by `stretch_s` |v|.
+fn unstretch(c: &mut Corners, v: &Corners, stretch_s: f64) {
+    let (vx, vy) = v
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p.0 / 4.0, a.1 + p.1 / 4.0));
+    let speed = vx.hypot(vy);
+    if stretch_s == 0.0 || speed == 0.0 {
+        return;
+    }
+    let (ux, uy) = (vx / speed, vy / speed);
+    let (cx, cy) = c
+        .iter()
+        .fold((0.0, 0.0), |a, p| (a.0 + p.0 / 4.0, a.1 + p.1 / 4.0));
+    for p in c.iter_mut() {
+        let along = (p.0 - cx) * ux + (p.1 - cy) * uy;
+        let shift = stretch_s * speed * along / (1.0 + stretch_s * speed);
+        *p = (p.0 - shift * ux, p.1 - shift * uy);
+    }
 }
 
 /// Rigid fits of a square scaled by one factor s to many frames' points, in closed form:
@@ -350,25 +420,21 @@ fn centred_sums(model: &[(f64, f64)], measured: &[(f64, f64)]) -> (f64, f64, f64
     (pp2, a.hypot(b), mm2)
 }
 
-/// The read-out time within +-`max_s` minimising `cost` over `frames`: a grid of 41
-/// values, then parabolas through the best and its neighbours at shrinking steps.
-fn minimise(
-    cost: &mut impl FnMut(&[&Moving], f64) -> Result<f64>,
-    frames: &[&Moving],
-    max_s: f64,
-) -> Result<f64> {
+/// The value within +-`max_s` minimising `cost`: a grid of 41 values, then parabolas
+/// through the best and its neighbours at shrinking steps.
+fn minimise(cost: &mut impl FnMut(f64) -> Result<f64>, max_s: f64) -> Result<f64> {
     let mut step = max_s / 20.0;
     let mut best = (0.0, f64::INFINITY);
     for i in -20..=20 {
         let r = i as f64 * step;
-        let c = cost(frames, r)?;
+        let c = cost(r)?;
         if c < best.1 {
             best = (r, c);
         }
     }
     for _ in 0..6 {
         let (r, c0) = best;
-        let (cm, cp) = (cost(frames, r - step)?, cost(frames, r + step)?);
+        let (cm, cp) = (cost(r - step)?, cost(r + step)?);
         let curvature = cm + cp - 2.0 * c0;
         let shift = if curvature > 0.0 {
             (0.5 * step * (cm - cp) / curvature).clamp(-step, step)
@@ -376,11 +442,31 @@ fn minimise(
             0.0
         };
         let rn = r + shift;
-        let cn = cost(frames, rn)?;
+        let cn = cost(rn)?;
         best = if cn < c0 { (rn, cn) } else { (r, c0) };
         step *= 0.25;
     }
     Ok(best.0)
+}
+
+/// The minimum over x of a `cost` quadratic in x near 0 (a motion stretch): parabolas
+/// through x and x +- `h`, twice. Returns (x, cost).
+fn minimise_quadratic(cost: &mut impl FnMut(f64) -> Result<f64>, h: f64) -> Result<(f64, f64)> {
+    let mut best = (0.0, cost(0.0)?);
+    for _ in 0..2 {
+        let (x, c0) = best;
+        let (cm, cp) = (cost(x - h)?, cost(x + h)?);
+        let curvature = cm + cp - 2.0 * c0;
+        if curvature <= 0.0 {
+            break;
+        }
+        let xn = x + (0.5 * h * (cm - cp) / curvature).clamp(-20.0 * h, 20.0 * h);
+        let cn = cost(xn)?;
+        if cn < c0 {
+            best = (xn, cn);
+        }
+    }
+    Ok(best)
 }
 
 #[cfg(test)]
