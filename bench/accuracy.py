@@ -41,7 +41,7 @@ def read_figures(path):
 
 def render(tables, benches):
     out = []
-    order = ["accuracy", "error sources", "corner accuracy", "calibration", "real video", "simulator"]
+    order = ["accuracy", "UVC camera", "rolling shutter", "error sources", "corner accuracy", "calibration", "real video", "simulator"]
     rank = lambda t: (order.index(t) if t in order else len(order), t)
     for table, rows in sorted(tables.items(), key=lambda kv: rank(kv[0])):
         # Tests run in parallel: order rows by test (stable within a test) so the tables

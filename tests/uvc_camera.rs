@@ -195,7 +195,7 @@ fn the_uvc_camera_at_4k_every_frame_measured_to_tenths_of_a_millimetre_and_hundr
         let at_readout = errors(&plain, &truth, true);
         let setting = format!("4K UVC camera, 30 ms read-out, driving along {name} at 0.25 m/s, {} frames ({} dropped)", truth.len(), schedule.dropped.len());
         figure(
-            "uvc",
+            "UVC camera",
             "P, phi and time_s with readout_s known (corrected)",
             &setting,
             &format!(
@@ -204,7 +204,7 @@ fn the_uvc_camera_at_4k_every_frame_measured_to_tenths_of_a_millimetre_and_hundr
             ),
         );
         figure(
-            "uvc",
+            "UVC camera",
             "P, phi and time_s as a global shutter (not corrected)",
             &setting,
             &format!(
@@ -265,7 +265,7 @@ fn readout_from_the_two_runs(stand: &StandConfig, dir: &Path, videos: &[std::pat
     );
     let frames = v["frames"].as_u64().unwrap();
     figure(
-        "uvc",
+        "UVC camera",
         "read-out time estimated by omnitrack readout",
         "4K UVC camera, the two runs (rows, diagonal), true 30 ms",
         &format!(

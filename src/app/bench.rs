@@ -436,18 +436,25 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
     let (camera, ground) = (stand.camera(), stand.true_ground());
     camera.save(&cam_file)?;
     ground.save(&ground_file)?;
-    let video = o.out.join(format!(
-        "run_{}x{}_{}.mp4",
+    // The run as the UVC camera records it (colour chain, Motion JPEG 4:2:2 at about
+    // 1 MB a 4K frame, in Matroska; a global shutter and no drops, so that every
+    // contender sees the same frames at k / 30 s), and H.264 from the same frames.
+    let mjpeg = o.out.join(format!(
+        "run_{}x{}_{}.uvc.mkv",
         o.resolution.0, o.resolution.1, o.count
     ));
+    let video = mjpeg.with_extension("h264.mp4");
     // The run's true poses (deterministic: also when the video is already there).
     let truth = true_run_poses(o.count)?;
-    if !video.exists() {
+    if !mjpeg.exists() {
         eprintln!(
-            "rendering a {}-frame {}x{} 30 fps run video ...",
+            "rendering a {}-frame {}x{} 30 fps run as the UVC camera records it ...",
             o.count, o.resolution.0, o.resolution.1
         );
-        render_run_video(&stand, &camera, &robot, &truth, &video)?;
+        render_run_video(&stand, &camera, &robot, &truth, &mjpeg)?;
+    }
+    if !video.exists() {
+        to_h264(&mjpeg, &video)?;
     }
     let files = [&cam_file, &ground_file, &robot_file];
     let run = TrackRun {
@@ -459,12 +466,8 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
         truth: &truth,
     };
     let figures = measure_track(o, &run)?;
-    let mut s = track_report(o, &figures, "H.264")?;
-    // The same run as a UVC camera records it: Motion JPEG, 4:2:2, in Matroska.
-    let mjpeg = video.with_extension("mjpeg.mkv");
-    if !mjpeg.exists() {
-        to_mjpeg(&video, &mjpeg)?;
-    }
+    let mbit = std::fs::metadata(&video)?.len() as f64 * 8.0 / 1e6 / (o.count as f64 / 30.0);
+    let mut s = track_report(o, &figures, &format!("H.264 ({mbit:.0} Mbit/s)"))?;
     let frame_kib = std::fs::metadata(&mjpeg)?.len() as f64 / 1024.0 / o.count as f64;
     let figures = measure_track(
         o,
@@ -477,20 +480,23 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
     s += &track_report(
         o,
         &figures,
-        &format!("Motion-JPEG 4:2:2 (MKV, {frame_kib:.0} KiB a frame)"),
+        &format!(
+            "Motion-JPEG 4:2:2 of the UVC camera's colour chain (MKV, {frame_kib:.0} KiB a frame)"
+        ),
     )?;
     crate::io::write_atomic(&o.out.join("bench-track.md"), s.as_bytes())?;
     Ok(s)
 }
 
-/// Re-encodes `video` as a UVC camera's recording: Motion JPEG, 4:2:2 full-range luma,
-/// quality 2 (about what such cameras give), in Matroska.
-fn to_mjpeg(video: &Path, out: &Path) -> Result<()> {
+/// Re-encodes the UVC camera's recording as H.264 (x264 CRF 18, as a lab would to save
+/// disk), in MP4.
+fn to_h264(video: &Path, out: &Path) -> Result<()> {
     ffmpeg_into(
         &[],
         video,
         &[
-            "-c:v", "mjpeg", "-q:v", "2", "-pix_fmt", "yuvj422p", "-f", "matroska",
+            "-c:v", "libx264", "-crf", "18", "-preset", "veryfast", "-pix_fmt", "yuv420p", "-f",
+            "mp4",
         ],
         out,
     )
@@ -544,8 +550,9 @@ fn true_run_poses(count: usize) -> Result<Vec<(f64, f64, f64)>> {
         .collect())
 }
 
-/// Renders the run video (30 fps H.264) of the robot at the poses `truth` on the
-/// stand's floor.
+/// Renders the run of the robot at the poses `truth` on the stand's floor as the UVC
+/// camera records it: its colour chain (the simulator's [`crate::sim::isp`]), Motion JPEG
+/// 4:2:2 at quality 89 in Matroska, frame k stamped at k / 30 s (on the 1 ms grid).
 fn render_run_video(
     stand: &StandConfig,
     camera: &crate::model::camera::Camera,
@@ -564,15 +571,31 @@ fn render_run_video(
         &stand.sensor,
         stand.samples,
     )?;
-    let mut vw = crate::sim::video::VideoWriter::create(
-        video,
-        camera.width,
-        camera.height,
-        30.0,
-        &crate::sim::video::VideoSettings::default(),
+    let settings = crate::sim::uvc::CameraSettings::uvc(crate::sim::uvc::Recording::MkvMjpeg);
+    let size = (camera.width as usize, camera.height as usize);
+    let mut isp = crate::sim::isp::Isp::new(
+        &settings.isp.unwrap_or_default(),
+        &stand.sensor,
+        size.0,
+        size.1,
+        rr.gain(),
     )?;
-    for (k, p) in truth.iter().enumerate() {
-        vw.write_frame(rr.frame(p.0, p.1, p.2, k as u64)?)?;
+    let mut vw =
+        crate::sim::uvc::MkvWriter::create(video, size, 30.0, settings.jpeg_quality, false, None)?;
+    let poses: Vec<crate::sim::vehicle::TruePose> = truth
+        .iter()
+        .enumerate()
+        .map(|(k, p)| crate::sim::vehicle::TruePose {
+            time_s: k as f64 / 30.0,
+            x_p: p.0,
+            y_p: p.1,
+            phi_deg: p.2,
+        })
+        .collect();
+    for (k, p) in poses.iter().enumerate() {
+        rr.render_at(&poses, p.time_s, &[])?;
+        let ms = (1000.0 * p.time_s).round() as i64;
+        vw.write_frame(isp.process(rr.blurred(), p.time_s, k as u64)?, ms)?;
     }
     vw.finish()?;
     Ok(())

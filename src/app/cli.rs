@@ -816,6 +816,12 @@ fn print_track_summary(report: &crate::track::TrackReport) {
     if let Some(s) = &report.stopped_early {
         eprintln!("omnitrack: warning: {}: {s}", report.source);
     }
+    if report.readout_s > 0.0 {
+        println!(
+            "rolling shutter: readout_s {:.5} s, {} of {} measured frames corrected (time_s = the marker's read-out)",
+            report.readout_s, report.rolling_shutter_corrected, report.measured
+        );
+    }
     if report.dropped_frames > 0 {
         let first = report.time_gaps.first().copied().unwrap_or([0.0, 0.0]);
         eprintln!(

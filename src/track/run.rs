@@ -1115,7 +1115,10 @@ fn send_decoded(
 
 /// Sends the packets of a Motion-JPEG video or camera in buffers the tracker returned,
 /// each with the region the tracker's search will look at decoded ahead
-/// ([`decode_ahead`]); the tracker decodes anything else it needs.
+/// ([`decode_ahead`]); the tracker decodes anything else it needs. Frames go in pairs:
+/// a helper thread decodes the first while this thread decodes the second, so that
+/// decoding (the larger part of a frame's work on a camera's 1 MB frames) has both cores
+/// while the tracker waits.
 fn send_packets(
     mut r: VideoReader,
     sink: &mut Sink,
@@ -1123,31 +1126,76 @@ fn send_packets(
     lookahead: &SharedLookahead,
 ) -> Result<Option<String>, HungUp> {
     let mut decoder = crate::io::jpeg::JpegDecoder::new().ok();
-    loop {
-        if sink.done() {
-            return Ok(None);
+    std::thread::scope(|scope| {
+        let (to_helper, jobs) = mpsc::sync_channel::<(JpegPacket, Option<Lookahead>, usize)>(1);
+        let (done, from_helper) = mpsc::sync_channel::<JpegPacket>(1);
+        scope.spawn(move || {
+            let mut d = crate::io::jpeg::JpegDecoder::new().ok();
+            for (mut p, state, idx) in jobs {
+                p.ahead = match (d.as_mut(), state) {
+                    (Some(d), Some(l)) => decode_ahead(d, &mut p, l, idx, size),
+                    _ => None,
+                };
+                if done.send(p).is_err() {
+                    break;
+                }
+            }
+        });
+        loop {
+            if sink.done() {
+                return Ok(None);
+            }
+            let (first, pts_first) = match next_jpeg(&mut r, sink) {
+                Ok(p) => p,
+                Err(end) => return Ok(end),
+            };
+            let state = *lookahead.lock().unwrap_or_else(|e| e.into_inner());
+            let idx = sink.read;
+            to_helper.send((first, state, idx)).map_err(|_| HungUp)?;
+            let last = sink.max_frames.is_some_and(|n| idx + 1 >= n) || crate::io::stop_requested();
+            let second = if last {
+                Err(None)
+            } else {
+                next_jpeg(&mut r, sink)
+            };
+            let second = second.map(|(mut p, pts)| {
+                p.ahead = match (decoder.as_mut(), state) {
+                    (Some(d), Some(l)) => decode_ahead(d, &mut p, l, idx + 1, size),
+                    _ => None,
+                };
+                (p, pts)
+            });
+            let first = from_helper.recv().map_err(|_| HungUp)?;
+            sink.send(pts_first, false, Pixels::Jpeg(first))?;
+            match second {
+                Ok((p, pts)) => sink.send(pts, false, Pixels::Jpeg(p))?,
+                Err(_) if last => {}
+                Err(end) => return Ok(end),
+            }
         }
-        let mut packet = match sink.ret.try_recv() {
-            Ok(Pixels::Jpeg(p)) => p,
-            _ => JpegPacket {
-                data: Vec::with_capacity(1 << 20),
-                ahead: None,
-                grey: Vec::new(),
-            },
-        };
-        let next = r.next_packet(&mut packet.data);
-        sink.errors = r.decode_errors();
-        let (_, pts_s) = match next {
-            Ok(Some(p)) => p,
-            Ok(None) => return Ok(r.stop_reason().map(str::to_string)),
-            Err(e) => return Ok(Some(format!("{e:#}"))),
-        };
-        let state = *lookahead.lock().unwrap_or_else(|e| e.into_inner());
-        packet.ahead = match (decoder.as_mut(), state) {
-            (Some(d), Some(l)) => decode_ahead(d, &mut packet, l, sink.read, size),
-            _ => None,
-        };
-        sink.send(pts_s, false, Pixels::Jpeg(packet))?;
+    })
+}
+
+/// The next Motion-JPEG packet, in a buffer the tracker returned, and its time stamp;
+/// `Err` with why reading ended (`None`: the end of the stream).
+fn next_jpeg(
+    r: &mut VideoReader,
+    sink: &mut Sink,
+) -> std::result::Result<(JpegPacket, Option<f64>), Option<String>> {
+    let mut packet = match sink.ret.try_recv() {
+        Ok(Pixels::Jpeg(p)) => p,
+        _ => JpegPacket {
+            data: Vec::with_capacity(1 << 20),
+            ahead: None,
+            grey: Vec::new(),
+        },
+    };
+    let next = r.next_packet(&mut packet.data);
+    sink.errors = r.decode_errors();
+    match next {
+        Ok(Some((_, pts_s))) => Ok((packet, pts_s)),
+        Ok(None) => Err(r.stop_reason().map(str::to_string)),
+        Err(e) => Err(Some(format!("{e:#}"))),
     }
 }
 
