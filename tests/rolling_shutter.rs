@@ -9,7 +9,6 @@ use omnitrack::sim::render::RayMap;
 use omnitrack::sim::run_video::{BodyPose, RobotLook, RunRenderer};
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::vehicle::TruePose;
-use omnitrack::track::{track, FrameSource, TrackOptions, TrackReport};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -76,26 +75,6 @@ fn errors(samples: &[PoseSample], truth: &[(f64, BodyPose)]) -> (f64, f64, f64) 
     )
 }
 
-/// Tracks `video` with the camera's read-out (`readout_s` None) or the given one.
-fn tracked(
-    stand: &StandConfig,
-    video: &Path,
-    readout_s: Option<f64>,
-) -> (Vec<PoseSample>, TrackReport) {
-    let opts = TrackOptions {
-        readout_s,
-        ..TrackOptions::default()
-    };
-    track(
-        &FrameSource::Video(video.to_path_buf()),
-        &stand.camera(),
-        &stand.true_ground(),
-        &robot(),
-        &opts,
-    )
-    .unwrap()
-}
-
 #[test]
 fn the_correction_removes_the_shear_and_times_each_pose_at_its_read_out() {
     let stand = rolling_stand();
@@ -113,8 +92,8 @@ fn the_correction_removes_the_shear_and_times_each_pose_at_its_read_out() {
             .iter()
             .map(|p| (p.time_s, (p.x_p, p.y_p, p.phi_deg)))
             .collect();
-        let (fixed, report) = tracked(&stand, &video, None);
-        let (plain, _) = tracked(&stand, &video, Some(0.0));
+        let (fixed, report) = tracked_with_readout(&stand, &video, None);
+        let (plain, _) = tracked_with_readout(&stand, &video, Some(0.0));
         assert_eq!(report.measured, n, "{name}: gaps {:?}", report.gaps);
         assert_eq!(report.readout_s, READOUT_S);
         assert_eq!(report.rolling_shutter_corrected, n);

@@ -15,7 +15,6 @@ use omnitrack::sim::uvc::{
     capture_schedule, CameraSettings, CaptureSchedule, MkvWriter, Recording,
 };
 use omnitrack::sim::vehicle::TruePose;
-use omnitrack::track::{track, FrameSource, TrackOptions, TrackReport};
 use std::path::Path;
 use std::sync::Arc;
 
@@ -133,26 +132,6 @@ fn errors(samples: &[PoseSample], truth: &[FrameTruth], at_readout: bool) -> (f6
     (1000.0 * (sp / n).sqrt(), (sa / n).sqrt(), 1000.0 * worst_t)
 }
 
-/// Tracks `video` with the true camera (its readout_s) or the given read-out time.
-fn tracked(
-    stand: &StandConfig,
-    video: &Path,
-    readout_s: Option<f64>,
-) -> (Vec<PoseSample>, TrackReport) {
-    let opts = TrackOptions {
-        readout_s,
-        ..TrackOptions::default()
-    };
-    track(
-        &FrameSource::Video(video.to_path_buf()),
-        &stand.camera(),
-        &stand.true_ground(),
-        &robot(),
-        &opts,
-    )
-    .unwrap()
-}
-
 #[test]
 fn the_uvc_camera_at_4k_every_frame_measured_to_tenths_of_a_millimetre_and_hundredths_of_a_degree()
 {
@@ -167,8 +146,8 @@ fn the_uvc_camera_at_4k_every_frame_measured_to_tenths_of_a_millimetre_and_hundr
         let poses = drive(x0, y0, dir_deg);
         let video = dir.path().join(format!("{name}.mkv"));
         let (schedule, truth) = record(&stand, &poses, &video, seed);
-        let (fixed, report) = tracked(&stand, &video, None);
-        let (plain, _) = tracked(&stand, &video, Some(0.0));
+        let (fixed, report) = tracked_with_readout(&stand, &video, None);
+        let (plain, _) = tracked_with_readout(&stand, &video, Some(0.0));
         // Every stored frame measured; the drops found where the camera made them.
         assert_eq!(report.frames, truth.len(), "{name}");
         assert_eq!(

@@ -138,3 +138,27 @@ pub fn figure(table: &str, what: &str, setting: &str, measured: &str) {
         .to_string();
     eprintln!("FIGURE\t{table}\t{what}\t{setting}\t{measured}\t{test}");
 }
+
+/// Tracks `video` with the stand's true camera (and its `readout_s`), or with the given
+/// read-out time, and floor frame.
+pub fn tracked_with_readout(
+    stand: &StandConfig,
+    video: &Path,
+    readout_s: Option<f64>,
+) -> (
+    Vec<omnitrack::model::trajectory::PoseSample>,
+    omnitrack::track::TrackReport,
+) {
+    let opts = omnitrack::track::TrackOptions {
+        readout_s,
+        ..omnitrack::track::TrackOptions::default()
+    };
+    omnitrack::track::track(
+        &omnitrack::track::FrameSource::Video(video.to_path_buf()),
+        &stand.camera(),
+        &stand.true_ground(),
+        &robot(),
+        &opts,
+    )
+    .unwrap()
+}
