@@ -281,6 +281,13 @@ const NUMERIC_ARGS: &[NumericArg] = &[
     },
     NumericArg {
         args: TRACK,
+        flag: "--readout-s",
+        min: 0.0,
+        max: 1.0,
+        integer: false,
+    },
+    NumericArg {
+        args: TRACK,
         flag: "--max-frames",
         min: 1.0,
         max: 1e12,
