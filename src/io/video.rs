@@ -71,6 +71,17 @@ impl Plane<'_> {
     }
 }
 
+/// The luma plane of a frame handed over by [`VideoReader::take_frame`] (its first
+/// plane).
+pub fn luma_of(f: &ffmpeg::frame::Video) -> Plane<'_> {
+    Plane {
+        data: f.data(0),
+        stride: f.stride(0),
+        width: f.width() as usize,
+        height: f.height() as usize,
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum State {
     Reading,
@@ -537,6 +548,20 @@ impl VideoReader {
             width: f.width() as usize,
             height: f.height() as usize,
         }
+    }
+
+    /// Hands over the last decoded frame itself, its luma plane being the frame's first
+    /// plane (read it with [`luma_of`]), and keeps `spare` to decode the next frame into;
+    /// `Err(spare)` when the frame has no luma plane of its own (it was converted: use
+    /// [`VideoReader::luma`]). No pixel is copied.
+    pub fn take_frame(
+        &mut self,
+        spare: ffmpeg::frame::Video,
+    ) -> std::result::Result<ffmpeg::frame::Video, ffmpeg::frame::Video> {
+        if !has_luma_plane(self.frame.format()) {
+            return Err(spare);
+        }
+        Ok(std::mem::replace(&mut self.frame, spare))
     }
 
     /// The last decoded frame converted to BGR24 (3 bytes per pixel) with swscale.

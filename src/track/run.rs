@@ -168,6 +168,9 @@ impl Drop for SingleThreadedOpenCv {
 /// A frame's pixels: a decoded luma plane (row after row, no padding) or an image.
 enum Pixels {
     Luma(Vec<u8>),
+    /// A decoded frame handed over whole by the decoder (its luma plane is the first
+    /// plane, rows `stride` apart): no copy.
+    Frame(ffmpeg_next::frame::Video),
     Image(Mat),
     /// A Motion-JPEG frame, still encoded (decoded by the tracker as far as it needs), with
     /// the search region the decoding thread decoded ahead.
@@ -573,6 +576,32 @@ fn measure(
 ) -> Result<Measured> {
     let m = match pixels {
         Pixels::Image(mat) => tracker.process(mat)?,
+        Pixels::Frame(f) => {
+            let p = crate::io::video::luma_of(f);
+            if (p.width, p.height) != (size.0 as usize, size.1 as usize)
+                || p.data.len() < p.stride * (p.height - 1) + p.width
+            {
+                anyhow::bail!(
+                    "a decoded frame of {}x{} for {}x{}",
+                    p.width,
+                    p.height,
+                    size.0,
+                    size.1
+                );
+            }
+            // SAFETY: the Mat borrows the frame's plane (checked above to hold height rows of
+            // width bytes, stride apart) only while the frame lives, read-only, in this call.
+            let mat = unsafe {
+                Mat::new_rows_cols_with_data_unsafe(
+                    size.1,
+                    size.0,
+                    opencv::core::CV_8UC1,
+                    p.data.as_ptr() as *mut std::ffi::c_void,
+                    p.stride,
+                )?
+            };
+            tracker.process(&mat)?
+        }
         Pixels::Luma(buf) => {
             let mat = Mat::new_rows_cols_with_data(size.1, size.0, buf.as_slice())?;
             tracker.process(&mat)?
@@ -1104,12 +1133,22 @@ fn send_decoded(
             Ok(None) => return Ok(r.stop_reason().map(str::to_string)),
             Err(e) => return Ok(Some(format!("{e:#}"))),
         };
-        let mut buf = match sink.ret.try_recv() {
-            Ok(Pixels::Luma(b)) => b,
-            _ => Vec::with_capacity(w * h),
+        // The tracker's returned frames are decoded into again; planes without a luma
+        // plane of their own are converted and copied into returned buffers.
+        let (spare, mut buf) = match sink.ret.try_recv() {
+            Ok(Pixels::Frame(f)) => (f, Vec::new()),
+            Ok(Pixels::Luma(b)) => (ffmpeg_next::frame::Video::empty(), b),
+            _ => (ffmpeg_next::frame::Video::empty(), Vec::new()),
         };
-        r.luma().copy_compact(&mut buf);
-        sink.send(info.pts_s, info.damaged, Pixels::Luma(buf))?;
+        let pixels = match r.take_frame(spare) {
+            Ok(frame) => Pixels::Frame(frame),
+            Err(_) => {
+                buf.reserve(w * h);
+                r.luma().copy_compact(&mut buf);
+                Pixels::Luma(buf)
+            }
+        };
+        sink.send(info.pts_s, info.damaged, pixels)?;
     }
 }
 
