@@ -40,12 +40,13 @@ where
     F: FnOnce(&mut dyn Write) -> Result<()>,
 {
     let dir = created_parent_dir(path)?;
-    let mut tmp = tempfile::Builder::new()
-        .prefix(".omnitrack-")
-        .suffix(".tmp")
-        .tempfile_in(&dir)
-        .with_context(|| format!("{}: cannot create a temporary file", path.display()))?;
-    let _live = staging::Live::new(tmp.path());
+    let (mut tmp, _live) = staging::Live::create(|| {
+        tempfile::Builder::new()
+            .prefix(".omnitrack-")
+            .suffix(".tmp")
+            .tempfile_in(&dir)
+            .with_context(|| format!("{}: cannot create a temporary file", path.display()))
+    })?;
     {
         let mut buf = std::io::BufWriter::new(tmp.as_file_mut());
         fill(&mut buf).with_context(|| format!("{}: writing failed", path.display()))?;
@@ -69,12 +70,13 @@ pub fn temp_path_for(path: &Path) -> Result<TempOutput> {
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
-    let tmp = tempfile::Builder::new()
-        .prefix(".omnitrack-")
-        .suffix(&ext)
-        .tempfile_in(&dir)
-        .with_context(|| format!("{}: cannot create a temporary file", path.display()))?;
-    let live = staging::Live::new(tmp.path());
+    let (tmp, live) = staging::Live::create(|| {
+        tempfile::Builder::new()
+            .prefix(".omnitrack-")
+            .suffix(&ext)
+            .tempfile_in(&dir)
+            .with_context(|| format!("{}: cannot create a temporary file", path.display()))
+    })?;
     Ok(TempOutput {
         tmp: Some(tmp.into_temp_path()),
         target: path.to_path_buf(),

@@ -88,11 +88,16 @@ thread_local! {
 pub(crate) struct Live(PathBuf);
 
 impl Live {
-    pub(crate) fn new(p: &Path) -> Live {
-        if let Ok(mut l) = LIVE.lock() {
-            l.insert(p.to_path_buf());
-        }
-        Live(p.to_path_buf())
+    /// Creates a temporary file with `make` and lists it, both under the list's lock: the
+    /// signal handler, which holds that lock from listing the files until the process
+    /// exits, never misses a file created just before it runs, and no file is created
+    /// after it.
+    pub(crate) fn create<T: AsRef<Path>>(make: impl FnOnce() -> Result<T>) -> Result<(T, Live)> {
+        let mut list = LIVE.lock().unwrap_or_else(|e| e.into_inner());
+        let made = make()?;
+        let p = made.as_ref().to_path_buf();
+        list.insert(p.clone());
+        Ok((made, Live(p)))
     }
 }
 
@@ -194,18 +199,22 @@ pub fn install_cleanup_on_signals() -> Result<()> {
             return;
         }
         kill_children();
-        let files: Vec<PathBuf> = match LIVE.lock() {
-            Ok(l) => l.iter().cloned().collect(),
-            Err(_) => Vec::new(),
-        };
-        for f in &files {
-            let _ = std::fs::remove_file(f);
-        }
+        // Held until the exit: no temporary file is created, renamed or unlisted meanwhile.
+        let list = LIVE.lock().unwrap_or_else(|e| e.into_inner());
         eprintln!(
             "omnitrack: interrupted: {} temporary files removed; earlier outputs are unchanged",
-            files.len()
+            list.len()
         );
-        std::process::exit(130);
+        // Another thread may be opening a listed file again by its name (an encoder that
+        // writes to a path): remove twice, then end at once, without running the exit
+        // handlers and library destructors, which would leave it time to.
+        for _ in 0..2 {
+            for f in list.iter() {
+                let _ = std::fs::remove_file(f);
+            }
+        }
+        // SAFETY: _exit ends the process immediately; nothing is used after it.
+        unsafe { libc::_exit(130) };
     })
     .context("cannot install the SIGINT/SIGTERM handler")
 }
