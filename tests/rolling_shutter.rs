@@ -149,46 +149,17 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
     let mut cam = stand.camera();
     cam.readout_s = 0.0;
     cam.save(&camera).unwrap();
-    let json = dir.join("readout.json");
-    let rows = dir.join("rows.mp4");
-    let columns = dir.join("columns.mp4");
-    let p = |p: &Path| p.to_str().unwrap().to_string();
-    let args = [
-        "readout",
-        "--camera",
-        &p(&camera),
-        "--ground",
-        &p(&ground),
-        "--robot",
-        "data/robot.toml",
-        "--json",
-        &p(&json),
-        "--write",
-        &p(&rows),
-        &p(&columns),
-    ];
-    let (code, stdout, stderr) = omnitrack(&args);
-    assert_eq!(code, 0, "{stderr}");
-    assert!(stdout.contains("readout_s = 0.0"), "{stdout}");
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    let (r, sd) = (
-        v["readout_s"].as_f64().unwrap(),
-        v["readout_std_s"].as_f64().unwrap(),
+    let videos = [dir.join("rows.mp4"), dir.join("columns.mp4")];
+    let setting = "1080p, two runs of 40 frames at 0.25 m/s (rows, columns), true 30 ms";
+    let out = run_readout(
+        &camera,
+        &ground,
+        &["--write"],
+        &videos,
+        ("rolling shutter", setting, READOUT_S),
     );
-    let frames = v["frames"].as_u64().unwrap();
-    figure(
-        "rolling shutter",
-        "read-out time estimated by omnitrack readout",
-        "1080p, two runs of 40 frames at 0.25 m/s (rows, columns), true 30 ms",
-        &format!(
-            "{:.2} ms +- {:.2} ms (error {:+.2} ms, {:.1} %), {frames} moving frames",
-            1000.0 * r,
-            1000.0 * sd,
-            1000.0 * (r - READOUT_S),
-            100.0 * (r - READOUT_S).abs() / READOUT_S
-        ),
-    );
+    let (r, sd, frames, v) = (out.readout_s, out.readout_std_s, out.frames, &out.json);
+    assert!(out.stdout.contains("readout_s = 0.0"), "{}", out.stdout);
     // At 1080p, 38 moving frames along the rows (the columns run carries no information:
     // its stretch is fitted as motion blur's) pin the read-out down only to several ms;
     // the 5 % target is the 4K test's (tests/uvc_camera.rs). Here: the command's output.

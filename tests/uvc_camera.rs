@@ -219,42 +219,15 @@ fn the_uvc_camera_at_4k_every_frame_measured_to_tenths_of_a_millimetre_and_hundr
 /// `omnitrack readout` on the two recordings: within 5 % of the true 30 ms.
 fn readout_from_the_two_runs(stand: &StandConfig, dir: &Path, videos: &[std::path::PathBuf]) {
     let (camera, ground) = write_truth(stand, dir);
-    let json = dir.join("readout.json");
-    let p = |p: &Path| p.to_str().unwrap().to_string();
-    let mut args = vec![
-        "readout".to_string(),
-        "--camera".into(),
-        p(&camera),
-        "--ground".into(),
-        p(&ground),
-        "--robot".into(),
-        "data/robot.toml".into(),
-        "--json".into(),
-        p(&json),
-    ];
-    args.extend(videos.iter().map(|v| p(v)));
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let (code, _, stderr) = omnitrack(&args);
-    assert_eq!(code, 0, "{stderr}");
-    let v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
-    let (r, sd) = (
-        v["readout_s"].as_f64().unwrap(),
-        v["readout_std_s"].as_f64().unwrap(),
+    let setting = "4K UVC camera, the two runs (rows, diagonal), true 30 ms";
+    let out = run_readout(
+        &camera,
+        &ground,
+        &[],
+        videos,
+        ("UVC camera", setting, READOUT_S),
     );
-    let frames = v["frames"].as_u64().unwrap();
-    figure(
-        "UVC camera",
-        "read-out time estimated by omnitrack readout",
-        "4K UVC camera, the two runs (rows, diagonal), true 30 ms",
-        &format!(
-            "{:.2} ms +- {:.2} ms (error {:+.2} ms, {:.1} %), {frames} moving frames",
-            1000.0 * r,
-            1000.0 * sd,
-            1000.0 * (r - READOUT_S),
-            100.0 * (r - READOUT_S).abs() / READOUT_S
-        ),
-    );
+    let (r, sd, frames) = (out.readout_s, out.readout_std_s, out.frames);
     // The target: within 5 % (today +0.84 ms, 2.8 %; the jackknife says 0.47 ms).
     // Part of that error is not noise: with a global shutter the same runs give 1.1 ms,
     // from motion blur through the camera's tone curve (README, "What was not tested").

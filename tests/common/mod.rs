@@ -162,3 +162,66 @@ pub fn tracked_with_readout(
     )
     .unwrap()
 }
+
+/// What `omnitrack readout --json` said.
+pub struct Readout {
+    /// Its stdout.
+    pub stdout: String,
+    /// The JSON it wrote.
+    pub json: serde_json::Value,
+    /// `readout_s`, `readout_std_s` (s) and `frames`.
+    pub readout_s: f64,
+    pub readout_std_s: f64,
+    pub frames: u64,
+}
+
+/// Runs `omnitrack readout` on `videos` with the camera and ground files (`extra` flags
+/// before the videos), asserts it succeeded, and prints its figure for `table` against
+/// the true read-out `true_s`.
+pub fn run_readout(
+    camera: &Path,
+    ground: &Path,
+    extra: &[&str],
+    videos: &[std::path::PathBuf],
+    (table, setting, true_s): (&str, &str, f64),
+) -> Readout {
+    let json_path = camera.with_file_name("readout.json");
+    let p = |p: &Path| p.to_str().unwrap().to_string();
+    let mut args: Vec<String> = ["readout", "--camera", &p(camera), "--ground", &p(ground)]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    args.extend(["--robot", "data/robot.toml", "--json"].map(String::from));
+    args.push(p(&json_path));
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args.extend(videos.iter().map(|v| p(v)));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, stdout, stderr) = omnitrack(&args);
+    assert_eq!(code, 0, "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json_path).unwrap()).unwrap();
+    let (r, sd) = (
+        json["readout_s"].as_f64().unwrap(),
+        json["readout_std_s"].as_f64().unwrap(),
+    );
+    let frames = json["frames"].as_u64().unwrap();
+    figure(
+        table,
+        "read-out time estimated by omnitrack readout",
+        setting,
+        &format!(
+            "{:.2} ms +- {:.2} ms (error {:+.2} ms, {:.1} %), {frames} moving frames",
+            1000.0 * r,
+            1000.0 * sd,
+            1000.0 * (r - true_s),
+            100.0 * (r - true_s).abs() / true_s
+        ),
+    );
+    Readout {
+        stdout,
+        json,
+        readout_s: r,
+        readout_std_s: sd,
+        frames,
+    }
+}
