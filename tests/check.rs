@@ -167,12 +167,7 @@ fn check_command_exit_codes_and_sheet_errors() {
     let pl = sheet_placements(&sheet, 2, stand.field_m);
     for (k, p) in pl.iter().enumerate() {
         let img = render_sheets(&stand, &map, &[(&sheet, *p)], k as u64).unwrap();
-        opencv::imgcodecs::imwrite(
-            d.join(format!("s{k}.png")).to_str().unwrap(),
-            &img,
-            &opencv::core::Vector::new(),
-        )
-        .unwrap();
+        omnitrack::io::media::write_image(&d.join(format!("s{k}.png")), &img, 95).unwrap();
     }
     let run = |sheet_file: &str, tol_mm: &str| {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))

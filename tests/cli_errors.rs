@@ -110,15 +110,14 @@ fn board_file_errors() {
 
 #[test]
 fn folder_without_a_board() {
-    use opencv::core::{Mat, Scalar, Vector, CV_8UC1};
+    use opencv::core::{Mat, Scalar, CV_8UC1};
     let d = tempfile::tempdir().unwrap();
     let shots = d.path().join("shots");
     std::fs::create_dir(&shots).unwrap();
     for i in 0..5 {
         let m = Mat::new_rows_cols_with_default(240, 320, CV_8UC1, Scalar::all(40.0 * i as f64))
             .unwrap();
-        opencv::imgcodecs::imwrite(s(&shots.join(format!("blank{i}.png"))), &m, &Vector::new())
-            .unwrap();
+        omnitrack::io::media::write_image(&shots.join(format!("blank{i}.png")), &m, 95).unwrap();
     }
     expect_calibrate_error(
         d.path(),

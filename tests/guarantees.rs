@@ -428,12 +428,7 @@ fn an_inconsistent_floor_frame_is_refused_and_per_image_errors_are_kept() {
             yaw_deg: 0.0,
         };
         let img = render_sheets(&stand, &map, &[(&sheet, pl)], seed).unwrap();
-        opencv::imgcodecs::imwrite(
-            p.join(name).to_str().unwrap(),
-            &img,
-            &opencv::core::Vector::new(),
-        )
-        .unwrap();
+        omnitrack::io::media::write_image(&p.join(name), &img, 95).unwrap();
     }
     let s = |f: &str| p.join(f).to_string_lossy().into_owned();
     let ground = |out: &str, imgs: &[&str]| {

@@ -188,18 +188,28 @@ fn undistorted_image_is_a_pinhole_image() {
     // The command: images and videos, same size out.
     let d = tempfile::tempdir().unwrap();
     cam.save(&d.path().join("camera.yaml")).unwrap();
-    opencv::imgcodecs::imwrite(
-        d.path().join("board.png").to_str().unwrap(),
-        &img,
-        &opencv::core::Vector::new(),
+    omnitrack::io::media::write_image(&d.path().join("board.png"), &img, 95).unwrap();
+    // The same view as a grey MJPEG recording with a dropped frame's gap in its stamps.
+    let stamps_ms = [0i64, 33, 67, 167];
+    let mut w = omnitrack::io::mkv::MjpegWriter::create(
+        &d.path().join("board.mkv"),
+        (1280, 720),
+        30.0,
+        95,
+        true,
     )
     .unwrap();
+    for t in stamps_ms {
+        w.write_frame(img.data_bytes().unwrap(), t).unwrap();
+    }
+    w.finish().unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
         .args(["undistort", "--camera"])
         .arg(d.path().join("camera.yaml"))
         .arg("--out")
         .arg(d.path().join("und"))
         .arg(d.path().join("board.png"))
+        .arg(d.path().join("board.mkv"))
         .output()
         .unwrap();
     assert!(
@@ -207,7 +217,36 @@ fn undistorted_image_is_a_pinhole_image() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    let back =
-        opencv::imgcodecs::imread(d.path().join("und/board.png").to_str().unwrap(), 0).unwrap();
+    let back = omnitrack::io::media::read_gray(&d.path().join("und/board.png")).unwrap();
     assert_eq!((back.cols(), back.rows()), (1280, 720));
+    // The video: colour MJPEG in Matroska, every frame with its stamp, each the
+    // undistorted view (up to JPEG's losses).
+    let mut r = omnitrack::io::video::VideoReader::open(&d.path().join("und/board.mkv")).unwrap();
+    assert_eq!(r.size(), (1280, 720));
+    let und_px = und.data_bytes().unwrap();
+    let mut worst = 0.0f64;
+    for t in stamps_ms {
+        let f = r.next_frame().unwrap().expect("a frame per source frame");
+        assert!((f.pts_s.unwrap() - t as f64 / 1000.0).abs() < 1e-6, "{f:?}");
+        let y = r.luma();
+        let mut sad = 0.0;
+        for row in 0..720 {
+            let a = &y.data[row * y.stride..row * y.stride + 1280];
+            let b = &und_px[row * 1280..(row + 1) * 1280];
+            sad += a
+                .iter()
+                .zip(b)
+                .map(|(p, q)| (*p as f64 - *q as f64).abs())
+                .sum::<f64>();
+        }
+        worst = worst.max(sad / (1280.0 * 720.0));
+    }
+    assert!(r.next_frame().unwrap().is_none());
+    common::figure(
+        "calibration",
+        "undistorted video (MJPEG out) against the undistorted image, mean |difference|",
+        "1280 x 720, 4 frames",
+        &format!("{worst:.2} grey levels"),
+    );
+    assert!(worst < 1.8, "{worst}");
 }

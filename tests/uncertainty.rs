@@ -429,8 +429,7 @@ fn calibrate_report_gives_the_stand_uncertainty_at_the_centre_and_corners() {
     {
         let img = render_board_view(&stand, &map, &board.layout, p, k as u64).unwrap();
         let path = views.join(format!("v{k:02}.png"));
-        opencv::imgcodecs::imwrite(path.to_str().unwrap(), &img, &opencv::core::Vector::new())
-            .unwrap();
+        omnitrack::io::media::write_image(&path, &img, 95).unwrap();
     }
     let cam = dir.path().join("camera.yaml");
     let report = dir.path().join("report.json");

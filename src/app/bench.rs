@@ -22,7 +22,6 @@ use crate::model::targets::board::Board;
 use crate::sim::render::RayMap;
 use crate::sim::stand::{render_board_view, StandConfig};
 use anyhow::{anyhow, bail, Context, Result};
-use opencv::prelude::*;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
@@ -129,9 +128,7 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
             .enumerate()
         {
             let img = render_board_view(&stand, &map, &board.layout, &pose, 500 + k as u64)?;
-            let tmp = crate::io::temp_path_for(p)?;
-            opencv::imgcodecs::imwrite(tmp.path(), &img, &opencv::core::Vector::new())?;
-            tmp.commit()?;
+            crate::io::media::write_image(p, &img, 95)?;
         }
     }
     // The same views as a camera writes photos: JPEG, quality 95.
@@ -145,12 +142,8 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
         .collect();
     for (png, jpg) in images.iter().zip(&jpegs) {
         if !jpg.exists() {
-            let img = opencv::imgcodecs::imread(png, opencv::imgcodecs::IMREAD_UNCHANGED)?;
-            let tmp = crate::io::temp_path_for(jpg)?;
-            let params =
-                opencv::core::Vector::from_slice(&[opencv::imgcodecs::IMWRITE_JPEG_QUALITY, 95]);
-            opencv::imgcodecs::imwrite(tmp.path(), &img, &params)?;
-            tmp.commit()?;
+            let img = crate::io::media::read_image(png)?;
+            crate::io::media::write_image(jpg, &img, 95)?;
         }
     }
     let truth = stand.camera();
@@ -240,23 +233,32 @@ fn calib_table(
 }
 
 /// Decodes a video with OpenCV's VideoCapture (BGR frames) and nothing else; returns
-/// (frames, seconds). The baseline omnitrack's own reader is compared with: omnitrack
-/// itself reads videos through [`crate::io::video`].
+/// (frames, seconds). The baseline omnitrack's own reader is compared with, run as the
+/// `omnitrack-opencv-decode` binary beside this one (omnitrack itself reads videos
+/// through [`crate::io::video`] and does not link OpenCV's videoio).
 pub fn decode_only(video: &Path) -> Result<(usize, f64)> {
-    let t = Instant::now();
-    let mut cap = opencv::videoio::VideoCapture::from_file(
-        video.to_string_lossy().as_ref(),
-        opencv::videoio::CAP_FFMPEG,
-    )?;
-    if !cap.is_opened()? {
-        bail!("{}: OpenCV cannot open the video", video.display());
+    let exe = std::env::current_exe()?.with_file_name("omnitrack-opencv-decode");
+    if !exe.is_file() {
+        bail!(
+            "{}: not found (the OpenCV baseline; `cargo build --release` builds it)",
+            exe.display()
+        );
     }
-    let mut m = opencv::core::Mat::default();
-    let mut n = 0;
-    while cap.read(&mut m)? && !m.empty() {
-        n += 1;
+    let out = Command::new(&exe).arg(video).output()?;
+    let text = String::from_utf8_lossy(&out.stdout);
+    let mut words = text.split_whitespace();
+    match (
+        out.status.success(),
+        words.next().map(str::parse),
+        words.next().map(str::parse),
+    ) {
+        (true, Some(Ok(frames)), Some(Ok(seconds))) => Ok((frames, seconds)),
+        _ => bail!(
+            "{}: {}",
+            exe.display(),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ),
     }
-    Ok((n, t.elapsed().as_secs_f64()))
 }
 
 /// Decodes a video with omnitrack's own reader (luma planes, no conversion) and nothing

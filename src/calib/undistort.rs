@@ -7,7 +7,7 @@ use crate::model::camera::{Camera, LensModel};
 use anyhow::{anyhow, bail, Result};
 use opencv::core::{self, Mat, Size};
 use opencv::prelude::*;
-use opencv::{calib3d, imgcodecs, imgproc, videoio};
+use opencv::{calib3d, imgproc};
 use std::path::{Path, PathBuf};
 
 /// Pixel maps that undistort a whole frame of `camera` into an image of the same size.
@@ -94,7 +94,8 @@ impl UndistortMaps {
 }
 
 /// Undistorts every input (images and videos) into `out_dir`, keeping file names; returns
-/// the written paths. Videos are re-encoded (MPEG-4) at the source frame rate.
+/// the written paths. Images keep their format (8 bits a channel); videos are written
+/// as colour Motion JPEG in Matroska (quality 95) with the source's time stamps.
 pub fn undistort_inputs(
     cam: &Camera,
     inputs: &[Input],
@@ -106,84 +107,85 @@ pub fn undistort_inputs(
     for inp in inputs {
         match inp {
             Input::Image(p) => {
-                let src = imgcodecs::imread(
-                    p.to_string_lossy().to_string(),
-                    imgcodecs::IMREAD_UNCHANGED,
-                )?;
-                if src.empty() {
-                    bail!("{}: cannot read as an image", p.display());
-                }
-                check_size(cam, &src, p)?;
+                let src = crate::io::media::read_image(p)?;
+                check_size(cam, (src.cols() as usize, src.rows() as usize), p)?;
                 let mut dst = Mat::default();
                 maps.apply(&src, &mut dst)?;
                 let out = out_dir.join(file_name(p)?);
-                let tmp = crate::io::temp_path_for(&out)?;
-                if !imgcodecs::imwrite(
-                    tmp.path().to_string_lossy().to_string(),
-                    &dst,
-                    &core::Vector::new(),
-                )? {
-                    bail!("{}: cannot write the image", out.display());
-                }
-                tmp.commit()?;
+                let out = if matches!(
+                    out.extension()
+                        .and_then(|e| e.to_str())
+                        .map(str::to_lowercase)
+                        .as_deref(),
+                    Some("png" | "jpg" | "jpeg")
+                ) {
+                    out
+                } else {
+                    out.with_extension("png")
+                };
+                crate::io::media::write_image(&out, &dst, 95)?;
                 written.push(out);
             }
-            Input::Video(p) => {
-                let mut reader = VideoReader::open(p)?;
-                let fps = reader.nominal_fps().unwrap_or(30.0);
-                let out = out_dir.join(file_name(p)?).with_extension("mp4");
-                let tmp = crate::io::temp_path_for(&out)?;
-                let fourcc = videoio::VideoWriter::fourcc('m', 'p', '4', 'v')?;
-                let size = Size::new(cam.width as i32, cam.height as i32);
-                let mut writer = videoio::VideoWriter::new(
-                    tmp.path().to_string_lossy().to_string(),
-                    fourcc,
-                    fps,
-                    size,
-                    true,
-                )?;
-                if !writer.is_opened()? {
-                    bail!("{}: cannot open a video writer", out.display());
-                }
-                let (w, h) = reader.size();
-                let mut frame = Mat::default();
-                let mut dst = Mat::default();
-                let mut buf = Vec::new();
-                let mut n = 0usize;
-                while reader.next_frame()?.is_some() {
-                    // Colour output: this is the one place frames are converted to BGR.
-                    let bgr = reader.bgr()?;
-                    buf.resize(w * h * 3, 0);
-                    for (r, row) in buf.chunks_exact_mut(w * 3).enumerate() {
-                        let s = r * bgr.stride;
-                        row.copy_from_slice(&bgr.data[s..s + w * 3]);
-                    }
-                    let m = Mat::new_rows_cols_with_data(h as i32, (w * 3) as i32, buf.as_slice())?;
-                    m.reshape(3, h as i32)?.copy_to(&mut frame)?;
-                    check_size(cam, &frame, p)?;
-                    maps.apply(&frame, &mut dst)?;
-                    writer.write(&dst)?;
-                    n += 1;
-                }
-                writer.release()?;
-                if n == 0 {
-                    bail!("{}: no frame could be decoded", p.display());
-                }
-                tmp.commit()?;
-                written.push(out);
-            }
+            Input::Video(p) => written.push(undistort_video(cam, &maps, p, out_dir)?),
         }
     }
     Ok(written)
 }
 
-fn check_size(cam: &Camera, m: &Mat, p: &Path) -> Result<()> {
-    if m.cols() != cam.width as i32 || m.rows() != cam.height as i32 {
+/// One video undistorted into `out_dir` as `<name>.mkv` (see [`undistort_inputs`]).
+fn undistort_video(
+    cam: &Camera,
+    maps: &UndistortMaps,
+    p: &Path,
+    out_dir: &Path,
+) -> Result<PathBuf> {
+    let mut reader = VideoReader::open(p)?;
+    let fps = reader.nominal_fps().unwrap_or(30.0);
+    let out = out_dir.join(file_name(p)?).with_extension("mkv");
+    if out == p {
+        bail!("{}: the output would replace the input", out.display());
+    }
+    let (w, h) = reader.size();
+    check_size(cam, (w, h), p)?;
+    let mut writer = crate::io::mkv::MjpegWriter::create(&out, (w, h), fps, 95, false)?;
+    let mut frame =
+        Mat::new_rows_cols_with_default(h as i32, w as i32, core::CV_8UC3, core::Scalar::all(0.0))?;
+    let mut dst = Mat::default();
+    let mut last_ms = None;
+    let mut first_s = None;
+    while let Some(info) = reader.next_frame()? {
+        // Colour output: this is the one place frames are converted to BGR.
+        let bgr = reader.bgr()?;
+        let rows = frame.data_bytes_mut()?;
+        for (r, row) in rows.chunks_exact_mut(w * 3).enumerate() {
+            let s = r * bgr.stride;
+            row.copy_from_slice(&bgr.data[s..s + w * 3]);
+        }
+        maps.apply(&frame, &mut dst)?;
+        let nominal_ms = (info.index as f64 * 1000.0 / fps).round() as i64;
+        let stamp_ms = info.pts_s.map_or(nominal_ms, |t| {
+            let t0 = *first_s.get_or_insert(t);
+            ((t - t0) * 1000.0).round() as i64
+        });
+        // Stamps strictly increase in the file; a repeated millisecond moves on by one.
+        let stamp_ms = last_ms.map_or(stamp_ms, |l: i64| stamp_ms.max(l + 1));
+        writer.write_frame(dst.data_bytes()?, stamp_ms)?;
+        last_ms = Some(stamp_ms);
+    }
+    if last_ms.is_none() {
+        bail!("{}: no frame could be decoded", p.display());
+    }
+    writer.finish()?;
+    Ok(out)
+}
+
+fn check_size(cam: &Camera, (w, h): (usize, usize), p: &Path) -> Result<()> {
+    if w != cam.width as usize || h != cam.height as usize {
         bail!(
             "{}: image is {}x{}, the camera was calibrated at {}x{}",
             p.display(),
-            m.cols(),
-            m.rows(),
+            w,
+            h,
             cam.width,
             cam.height
         );

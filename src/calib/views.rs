@@ -179,7 +179,9 @@ const REGION_MARGIN_PX: f64 = 32.0;
 const LOCATE_WINDOW_PX: i32 = 7;
 
 /// The board's markers in a grey view (inverted ones too when the board is; small
-/// markers found; corners refined, none dropped).
+/// markers found; corners at pixel level: they only seed the ChArUco corners, which are
+/// refined on the image by cornerSubPix, so refining them too would change nothing but the
+/// time: 14 % of calibrate's CPU time on 40 4K views).
 ///
 /// In a large view the board is located first ([`board_region`]) and only its region is
 /// searched: the same markers as a search of the whole view, in about a fifth of the time
@@ -216,7 +218,7 @@ fn markers_in(board: &Board, gray: &Mat, roi: Rect) -> Result<Vec<DetectedMarker
         &board.dictionary,
         detect::DetectorOptions {
             inverted: board.spec.inverted,
-            subpixel: true,
+            subpixel: false,
             drop_untrusted: false,
             // OpenCV's rate is of the searched image's larger side.
             min_perimeter_rate: MIN_PERIMETER_RATE * side as f64 / roi.width.max(roi.height) as f64,

@@ -61,8 +61,8 @@ pub struct DetectorOptions {
     pub half_res_above_px: i32,
     /// Drop a marker whose edges cannot be trusted ([`EdgeFit::Untrusted`]: blurred past
     /// what its border can hold, partly hidden) instead of refining its corners with
-    /// cornerSubPix. On for measurements; calibration, which only needs the markers' ids
-    /// and rough corners to find the ChArUco corners, keeps them.
+    /// cornerSubPix. On for measurements. (Calibration needs only the markers' ids and
+    /// pixel-level corners to find the ChArUco corners, and does not refine them.)
     pub drop_untrusted: bool,
     /// Smallest marker perimeter as a fraction of the image's larger side (OpenCV
     /// minMarkerPerimeterRate); lower finds smaller markers, at some cost.

@@ -1,9 +1,10 @@
-//! Media input: command-line paths to images and videos, grey images (videos are read by
-//! [`crate::io::video`]).
+//! Media input: command-line paths to images and videos; still images read and written
+//! (PNG by the `png`/`image` crates, JPEG by libjpeg-turbo, the rest by `image`). Videos
+//! are read by [`crate::io::video`]. OpenCV's imgcodecs is not used: loading it and the
+//! ~80 libraries it links (GDAL...) cost every command 0.12 s at start-up.
 
 use anyhow::{anyhow, bail, Context, Result};
 use opencv::core::Mat;
-use opencv::imgcodecs;
 use opencv::prelude::*;
 use std::path::{Path, PathBuf};
 
@@ -62,45 +63,144 @@ fn classify(p: &Path) -> Option<Input> {
     }
 }
 
-/// Reads an image as 8-bit grey, with an error naming the file. PNG is decoded with the
-/// `image` crate (several times faster than OpenCV 4.6's libpng path on large images),
-/// JPEG with libjpeg-turbo ([`crate::io::jpeg`], the luma only), other formats with
-/// OpenCV.
+/// Reads an image as 8-bit grey, with an error naming the file. JPEG is decoded with
+/// libjpeg-turbo ([`crate::io::jpeg`], the luma only), the rest with the `image` crate
+/// (several times faster than OpenCV 4.6's libpng path on large PNGs).
 pub fn read_gray(path: &Path) -> Result<Mat> {
     if !path.is_file() {
         bail!("{}: no such file", path.display());
     }
-    let ext = path
-        .extension()
-        .map(|e| e.to_string_lossy().to_lowercase())
-        .unwrap_or_default();
-    if matches!(ext.as_str(), "jpg" | "jpeg") {
+    if matches!(extension(path).as_str(), "jpg" | "jpeg") {
         // libjpeg-turbo straight to the luma plane (no colour decoding at all), into the
         // matrix's own buffer.
         return crate::io::jpeg::read_gray_mat(path);
     }
-    if ext == "png" {
-        let img = image::open(path)
-            .map_err(|e| anyhow!("{}: cannot read as an image: {e}", path.display()))?;
-        let g = img.into_luma8();
-        let (w, h) = g.dimensions();
-        if w == 0 || h == 0 {
-            bail!("{}: empty image", path.display());
-        }
-        return Ok(Mat::from_slice(g.as_raw())?
-            .reshape(1, h as i32)?
-            .try_clone()?);
+    let g = decode(path)?.into_luma8();
+    mat_from_bytes(g.as_raw(), g.height(), 1)
+}
+
+/// Reads an image as stored, 8 bits a channel: grey images one channel, colour ones
+/// three in OpenCV's BGR order (alpha dropped). For whole-image work (undistort).
+pub fn read_image(path: &Path) -> Result<Mat> {
+    if !path.is_file() {
+        bail!("{}: no such file", path.display());
     }
-    let m = imgcodecs::imread(
-        path.to_string_lossy().to_string(),
-        imgcodecs::IMREAD_GRAYSCALE,
-    )
-    .map_err(|e| anyhow!("{}: cannot read as an image: {}", path.display(), e.message))?;
-    if m.empty() {
+    let img = decode(path)?;
+    if !img.color().has_color() {
+        let g = img.into_luma8();
+        return mat_from_bytes(g.as_raw(), g.height(), 1);
+    }
+    let mut bgr = img.into_rgb8();
+    for p in bgr.pixels_mut() {
+        p.0.swap(0, 2);
+    }
+    mat_from_bytes(bgr.as_raw(), bgr.height(), 3)
+}
+
+/// Writes an 8-bit grey or BGR matrix to `path`, atomically: PNG (fast compression) or
+/// JPEG at `jpeg_quality` (1-100; grey or 4:2:0), by the extension.
+pub fn write_image(path: &Path, m: &Mat, jpeg_quality: i32) -> Result<()> {
+    let named = |e: anyhow::Error| anyhow!("{}: cannot write the image: {e}", path.display());
+    let channels = m.channels();
+    if m.depth() != opencv::core::CV_8U || !(channels == 1 || channels == 3) || m.empty() {
         bail!(
-            "{}: cannot read as an image (unknown format or corrupt file)",
+            "{}: cannot write the image: not an 8-bit grey or BGR image",
             path.display()
         );
     }
-    Ok(m)
+    let owned;
+    let m = if m.is_continuous() {
+        m
+    } else {
+        owned = m.try_clone()?;
+        &owned
+    };
+    let (w, h) = (m.cols() as usize, m.rows() as usize);
+    let bytes = m.data_bytes()?;
+    match extension(path).as_str() {
+        "jpg" | "jpeg" => {
+            let jpeg = encode_jpeg(bytes, (w, h), channels, jpeg_quality).map_err(named)?;
+            crate::io::write_atomic(path, &jpeg)
+        }
+        "png" => crate::io::write_atomic_with(path, |out| {
+            let mut enc = png::Encoder::new(out, w as u32, h as u32);
+            enc.set_color(if channels == 1 {
+                png::ColorType::Grayscale
+            } else {
+                png::ColorType::Rgb
+            });
+            enc.set_depth(png::BitDepth::Eight);
+            enc.set_compression(png::Compression::Fast);
+            let mut writer = enc.write_header()?;
+            if channels == 1 {
+                writer.write_image_data(bytes)?;
+            } else {
+                let rgb: Vec<u8> = bytes
+                    .chunks_exact(3)
+                    .flat_map(|p| [p[2], p[1], p[0]])
+                    .collect();
+                writer.write_image_data(&rgb)?;
+            }
+            writer.finish()?;
+            Ok(())
+        }),
+        other => bail!(
+            "{}: cannot write images as `.{other}` (PNG or JPEG)",
+            path.display()
+        ),
+    }
+}
+
+/// JPEG of 8-bit grey (one channel) or BGR (three) pixels by libjpeg-turbo.
+fn encode_jpeg(
+    pixels: &[u8],
+    (w, h): (usize, usize),
+    channels: i32,
+    quality: i32,
+) -> Result<Vec<u8>> {
+    if !(1..=100).contains(&quality) {
+        bail!("JPEG quality must be 1-100, got {quality}");
+    }
+    let (format, subsamp) = if channels == 1 {
+        (turbojpeg::PixelFormat::GRAY, turbojpeg::Subsamp::Gray)
+    } else {
+        (turbojpeg::PixelFormat::BGR, turbojpeg::Subsamp::Sub2x2)
+    };
+    let image = turbojpeg::Image {
+        pixels,
+        width: w,
+        pitch: w * channels as usize,
+        height: h,
+        format,
+    };
+    let mut c = turbojpeg::Compressor::new()?;
+    c.set_quality(quality)?;
+    c.set_subsamp(subsamp)?;
+    Ok(c.compress_to_vec(image)?)
+}
+
+fn extension(path: &Path) -> String {
+    path.extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default()
+}
+
+/// Decodes any image format the `image` crate reads, naming the file on failure.
+fn decode(path: &Path) -> Result<image::DynamicImage> {
+    let img = image::ImageReader::open(path)
+        .and_then(|r| r.with_guessed_format())
+        .map_err(|e| anyhow!("{}: cannot read as an image: {e}", path.display()))?
+        .decode()
+        .map_err(|e| anyhow!("{}: cannot read as an image: {e}", path.display()))?;
+    if img.width() == 0 || img.height() == 0 {
+        bail!("{}: empty image", path.display());
+    }
+    Ok(img)
+}
+
+/// A new matrix of `rows` rows of `channels`-channel 8-bit pixels copied from `bytes`.
+fn mat_from_bytes(bytes: &[u8], rows: u32, channels: i32) -> Result<Mat> {
+    Ok(Mat::from_slice(bytes)?
+        .reshape(channels, rows as i32)?
+        .try_clone()?)
 }

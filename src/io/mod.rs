@@ -7,11 +7,13 @@
 
 //!
 //! The bottom layer: files and media with no domain knowledge (atomic writes, TOML
-//! loading, media input in [`media`], video decoding through FFmpeg in [`video`], progress
+//! loading, media input in [`media`], video decoding through FFmpeg in [`video`], Motion JPEG
+//! writing in [`mkv`], progress
 //! bars in [`progress`]); uses nothing of the crate.
 
 pub mod jpeg;
 pub mod media;
+pub mod mkv;
 pub mod outputs;
 pub mod progress;
 pub mod video;

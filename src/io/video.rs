@@ -164,6 +164,51 @@ fn has_luma_plane(f: Pixel) -> bool {
     )
 }
 
+/// Registers libavdevice's inputs (V4L2, lavfi...) with libavformat, loading the library
+/// at its first use: omnitrack does not link it, because libavdevice and the ~70
+/// libraries it links (SDL, X11, PulseAudio...) would cost every command tens of
+/// milliseconds at start-up, and only `track --device` needs them. The library's major
+/// version is libavformat's (they are released together).
+fn register_devices() -> Result<()> {
+    static REGISTERED: std::sync::OnceLock<std::result::Result<(), String>> =
+        std::sync::OnceLock::new();
+    REGISTERED
+        .get_or_init(load_and_register_devices)
+        .clone()
+        .map_err(|e| anyhow!(e))
+}
+
+#[cfg(unix)]
+fn load_and_register_devices() -> std::result::Result<(), String> {
+    // SAFETY: avformat_version only returns a constant.
+    let major = unsafe { ffmpeg::ffi::avformat_version() } >> 16;
+    let lib = format!("libavdevice.so.{major}");
+    let c_lib = std::ffi::CString::new(lib.as_str()).map_err(|e| e.to_string())?;
+    // SAFETY: dlopen/dlsym with NUL-terminated names; the symbol is libavdevice's
+    // `void avdevice_register_all(void)`, called once (OnceLock), and the library is
+    // never closed.
+    unsafe {
+        let h = libc::dlopen(c_lib.as_ptr(), libc::RTLD_NOW | libc::RTLD_GLOBAL);
+        if h.is_null() {
+            return Err(format!(
+                "cannot load {lib} (live input needs FFmpeg's libavdevice: apt-get install libavdevice{major})"
+            ));
+        }
+        let f = libc::dlsym(h, c"avdevice_register_all".as_ptr());
+        if f.is_null() {
+            return Err(format!("{lib} has no avdevice_register_all"));
+        }
+        let register: extern "C" fn() = std::mem::transmute(f);
+        register();
+    }
+    Ok(())
+}
+
+#[cfg(not(unix))]
+fn load_and_register_devices() -> std::result::Result<(), String> {
+    Err("live input (libavdevice) is supported on Linux only".into())
+}
+
 /// A live camera for libavdevice: the device (`/dev/video0`), its input format (`v4l2`)
 /// and the format's options (`video_size`, `framerate`, `input_format`...).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -192,16 +237,23 @@ impl VideoReader {
     /// options; its time stamps are the driver's.
     pub fn open_device(dev: &DeviceSpec) -> Result<VideoReader> {
         init();
-        ffmpeg::device::register_all();
-        let fmt = ffmpeg::device::input::video()
-            .find(|f| f.name().split(',').any(|n| n == dev.format))
-            .ok_or_else(|| {
-                anyhow!(
-                    "{}: libavdevice has no `{}` input on this machine",
-                    dev.path,
-                    dev.format
-                )
-            })?;
+        register_devices().map_err(|e| anyhow!("{}: {e}", dev.path))?;
+        let name = std::ffi::CString::new(dev.format.as_str())
+            .map_err(|_| anyhow!("{}: bad input format name `{}`", dev.path, dev.format))?;
+        // SAFETY: a look-up by a NUL-terminated name in libavformat's static table; the
+        // result, when not null, points to a static AVInputFormat.
+        let fmt = unsafe { ffmpeg::ffi::av_find_input_format(name.as_ptr()) };
+        if fmt.is_null() {
+            bail!(
+                "{}: libavdevice has no `{}` input on this machine",
+                dev.path,
+                dev.format
+            );
+        }
+        // SAFETY: fmt is a valid static input format (checked non-null above).
+        let fmt = ffmpeg::format::format::Format::Input(unsafe {
+            ffmpeg::format::format::Input::wrap(fmt as *mut _)
+        });
         let mut opts = ffmpeg::Dictionary::new();
         for (k, v) in &dev.options {
             opts.set(k, v);

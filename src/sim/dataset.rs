@@ -294,11 +294,7 @@ pub fn group_stem(angle_deg: f64, correction: bool) -> String {
 }
 
 fn write_png(path: &Path, m: &opencv::core::Mat) -> Result<()> {
-    let tmp = crate::io::temp_path_for(path)?;
-    if !opencv::imgcodecs::imwrite(tmp.path(), m, &opencv::core::Vector::new())? {
-        bail!("{}: cannot write the image", path.display());
-    }
-    tmp.commit()
+    crate::io::media::write_image(path, m, 95)
 }
 
 /// Writes the whole dataset into `dir`.

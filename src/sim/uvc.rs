@@ -11,8 +11,7 @@
 
 use crate::sim::isp::IspSettings;
 use crate::sim::video::VideoSettings;
-use anyhow::{anyhow, bail, Context, Result};
-use ffmpeg_next as ffmpeg;
+use anyhow::{bail, Context, Result};
 use rand::{Rng, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
@@ -193,28 +192,13 @@ pub fn capture_schedule(
     out
 }
 
-/// What a finished recording holds.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct RecordingStats {
-    /// Frames stored.
-    pub frames: usize,
-    /// Bytes of JPEG data in all (the MJPEG stream before any re-encoding).
-    pub jpeg_bytes: u64,
-}
+pub use crate::io::mkv::RecordingStats;
 
-/// A run recorded as Motion JPEG in Matroska (time base 1/1000 s, each packet's time
-/// stamp the frame's stamp in ms), optionally re-encoded to H.264 when finished.
+/// A run recorded as Motion JPEG in Matroska ([`crate::io::mkv::MjpegWriter`]),
+/// optionally re-encoded to H.264 when finished.
 pub struct MkvWriter {
-    octx: Option<ffmpeg::format::context::Output>,
-    mjpeg: Option<crate::io::TempOutput>,
+    mjpeg: crate::io::mkv::MjpegWriter,
     h264: Option<(crate::io::TempOutput, VideoSettings)>,
-    compressor: turbojpeg::Compressor,
-    jpeg: Vec<u8>,
-    width: usize,
-    height: usize,
-    grey: bool,
-    last_ms: Option<i64>,
-    stats: RecordingStats,
 }
 
 impl MkvWriter {
@@ -223,13 +207,12 @@ impl MkvWriter {
     /// the finished MJPEG recording is re-encoded to H.264 with those settings.
     pub fn create(
         path: &Path,
-        (width, height): (usize, usize),
+        size: (usize, usize),
         fps: f64,
         quality: i32,
         grey: bool,
         h264: Option<VideoSettings>,
     ) -> Result<MkvWriter> {
-        ffmpeg::init().map_err(|e| anyhow!("FFmpeg: {e}"))?;
         let h264 = match h264 {
             Some(v) => {
                 if !crate::sim::video::ffmpeg_available() {
@@ -239,139 +222,29 @@ impl MkvWriter {
             }
             None => None,
         };
-        let mjpeg = crate::io::temp_path_for(path)?;
-        let octx = open_mkv(mjpeg.path(), width, height, fps, grey)
-            .with_context(|| format!("{}: cannot start the Matroska file", path.display()))?;
-        let mut compressor = turbojpeg::Compressor::new()?;
-        compressor.set_quality(quality)?;
-        compressor.set_subsamp(if grey {
-            turbojpeg::Subsamp::Gray
-        } else {
-            turbojpeg::Subsamp::Sub2x1
-        })?;
-        let cap = compressor.buf_len(width, height)?;
-        Ok(MkvWriter {
-            octx: Some(octx),
-            mjpeg: Some(mjpeg),
-            h264,
-            compressor,
-            jpeg: vec![0; cap],
-            width,
-            height,
-            grey,
-            last_ms: None,
-            stats: RecordingStats {
-                frames: 0,
-                jpeg_bytes: 0,
-            },
-        })
+        let mjpeg = crate::io::mkv::MjpegWriter::create(path, size, fps, quality, grey)?;
+        Ok(MkvWriter { mjpeg, h264 })
     }
 
     /// Appends one frame stamped `stamp_ms` (after the previous frame's): `pixels` are
     /// BGR (3 bytes per pixel) for a colour recording, grey (1 byte) for a grey one,
     /// row-major without padding. Returns the JPEG's size (bytes).
     pub fn write_frame(&mut self, pixels: &[u8], stamp_ms: i64) -> Result<usize> {
-        let (format, bpp) = if self.grey {
-            (turbojpeg::PixelFormat::GRAY, 1)
-        } else {
-            (turbojpeg::PixelFormat::BGR, 3)
-        };
-        if pixels.len() != self.width * self.height * bpp {
-            bail!(
-                "frame has {} bytes, expected {}",
-                pixels.len(),
-                self.width * self.height * bpp
-            );
-        }
-        if self.last_ms.is_some_and(|l| stamp_ms <= l) {
-            bail!(
-                "time stamp {stamp_ms} ms does not follow {} ms",
-                self.last_ms.unwrap_or(0)
-            );
-        }
-        let image = turbojpeg::Image {
-            pixels,
-            width: self.width,
-            pitch: self.width * bpp,
-            height: self.height,
-            format,
-        };
-        let n = self.compressor.compress_to_slice(image, &mut self.jpeg)?;
-        let octx = self
-            .octx
-            .as_mut()
-            .ok_or_else(|| anyhow!("recording already finished"))?;
-        let mut pkt = ffmpeg::Packet::copy(&self.jpeg[..n]);
-        pkt.set_stream(0);
-        pkt.set_pts(Some(stamp_ms));
-        pkt.set_dts(Some(stamp_ms));
-        pkt.set_flags(ffmpeg::codec::packet::Flags::KEY);
-        pkt.write_interleaved(octx)
-            .map_err(|e| anyhow!("cannot write a frame: {e}"))?;
-        self.last_ms = Some(stamp_ms);
-        self.stats.frames += 1;
-        self.stats.jpeg_bytes += n as u64;
-        Ok(n)
+        self.mjpeg.write_frame(pixels, stamp_ms)
     }
 
     /// Finishes the recording (re-encoding it to H.264 if asked) and moves it into place.
-    pub fn finish(mut self) -> Result<RecordingStats> {
-        let mut octx = self
-            .octx
-            .take()
-            .ok_or_else(|| anyhow!("recording already finished"))?;
-        octx.write_trailer()
-            .map_err(|e| anyhow!("cannot finish the Matroska file: {e}"))?;
-        drop(octx);
-        let mjpeg = self
-            .mjpeg
-            .take()
-            .ok_or_else(|| anyhow!("recording already finished"))?;
-        match self.h264.take() {
-            None => mjpeg.commit()?,
+    pub fn finish(self) -> Result<RecordingStats> {
+        match self.h264 {
+            None => self.mjpeg.finish(),
             Some((out, v)) => {
+                let (mjpeg, stats) = self.mjpeg.finish_uncommitted()?;
                 transcode_h264(mjpeg.path(), out.path(), &v)?;
                 out.commit()?;
+                Ok(stats)
             }
         }
-        Ok(self.stats)
     }
-}
-
-/// Opens a Matroska file with one Motion JPEG stream (time base 1/1000 s, nominal
-/// frame rate `fps`), header written; bit-exact (no random ids, no dates).
-fn open_mkv(
-    path: &Path,
-    width: usize,
-    height: usize,
-    fps: f64,
-    grey: bool,
-) -> Result<ffmpeg::format::context::Output> {
-    let mut octx = ffmpeg::format::output_as(&path, "matroska")?;
-    // SAFETY: plain fields of the freshly allocated output context and its new stream's
-    // codec parameters, set before the header is written.
-    unsafe {
-        (*octx.as_mut_ptr()).flags |= ffmpeg::ffi::AVFMT_FLAG_BITEXACT;
-    }
-    let mut st = octx.add_stream(None::<ffmpeg::Codec>)?;
-    st.set_time_base((1, 1000));
-    st.set_avg_frame_rate(ffmpeg::Rational::from(fps));
-    st.set_rate(ffmpeg::Rational::from(fps));
-    unsafe {
-        let par = (*st.as_mut_ptr()).codecpar;
-        (*par).codec_type = ffmpeg::ffi::AVMediaType::AVMEDIA_TYPE_VIDEO;
-        (*par).codec_id = ffmpeg::ffi::AVCodecID::AV_CODEC_ID_MJPEG;
-        (*par).width = width as i32;
-        (*par).height = height as i32;
-        (*par).format = if grey {
-            ffmpeg::ffi::AVPixelFormat::AV_PIX_FMT_GRAY8 as i32
-        } else {
-            ffmpeg::ffi::AVPixelFormat::AV_PIX_FMT_YUVJ422P as i32
-        };
-        (*par).color_range = ffmpeg::ffi::AVColorRange::AVCOL_RANGE_JPEG;
-    }
-    octx.write_header()?;
-    Ok(octx)
 }
 
 /// Re-encodes the MJPEG Matroska file `src` to H.264 in Matroska at `dst`, every frame

@@ -1,0 +1,180 @@
+//! Motion JPEG in Matroska, written: every frame a JPEG from libjpeg-turbo (grey, or
+//! 4:2:2 from BGR), muxed by libavformat at millisecond time stamps, into a temporary
+//! file renamed into place when complete. What `undistort` writes videos as, and what
+//! the simulator's UVC camera records.
+
+use anyhow::{anyhow, bail, Context, Result};
+use ffmpeg_next as ffmpeg;
+use std::path::Path;
+
+/// What a finished recording holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct RecordingStats {
+    /// Frames stored.
+    pub frames: usize,
+    /// Bytes of JPEG data in all.
+    pub jpeg_bytes: u64,
+}
+
+/// A Motion JPEG recording in Matroska (time base 1/1000 s, each packet's time stamp the
+/// frame's stamp in ms), bit-exact (no random ids, no dates).
+pub struct MjpegWriter {
+    octx: Option<ffmpeg::format::context::Output>,
+    out: Option<crate::io::TempOutput>,
+    compressor: turbojpeg::Compressor,
+    jpeg: Vec<u8>,
+    width: usize,
+    height: usize,
+    grey: bool,
+    last_ms: Option<i64>,
+    stats: RecordingStats,
+}
+
+impl MjpegWriter {
+    /// Starts writing `path` (.mkv): `width` x `height` frames, nominally at `fps`, JPEG
+    /// `quality` (1-100), grey (one-channel JPEG) or colour (4:2:2 from BGR) frames.
+    pub fn create(
+        path: &Path,
+        (width, height): (usize, usize),
+        fps: f64,
+        quality: i32,
+        grey: bool,
+    ) -> Result<MjpegWriter> {
+        ffmpeg::init().map_err(|e| anyhow!("FFmpeg: {e}"))?;
+        if !(1..=100).contains(&quality) {
+            bail!(
+                "{}: JPEG quality must be 1-100, got {quality}",
+                path.display()
+            );
+        }
+        let out = crate::io::temp_path_for(path)?;
+        let octx = open_mkv(out.path(), width, height, fps, grey)
+            .with_context(|| format!("{}: cannot start the Matroska file", path.display()))?;
+        let mut compressor = turbojpeg::Compressor::new()?;
+        compressor.set_quality(quality)?;
+        compressor.set_subsamp(if grey {
+            turbojpeg::Subsamp::Gray
+        } else {
+            turbojpeg::Subsamp::Sub2x1
+        })?;
+        let cap = compressor.buf_len(width, height)?;
+        Ok(MjpegWriter {
+            octx: Some(octx),
+            out: Some(out),
+            compressor,
+            jpeg: vec![0; cap],
+            width,
+            height,
+            grey,
+            last_ms: None,
+            stats: RecordingStats {
+                frames: 0,
+                jpeg_bytes: 0,
+            },
+        })
+    }
+
+    /// Appends one frame stamped `stamp_ms` (after the previous frame's): `pixels` are
+    /// BGR (3 bytes per pixel) for a colour recording, grey (1 byte) for a grey one,
+    /// row-major without padding. Returns the JPEG's size (bytes).
+    pub fn write_frame(&mut self, pixels: &[u8], stamp_ms: i64) -> Result<usize> {
+        let (format, bpp) = if self.grey {
+            (turbojpeg::PixelFormat::GRAY, 1)
+        } else {
+            (turbojpeg::PixelFormat::BGR, 3)
+        };
+        if pixels.len() != self.width * self.height * bpp {
+            bail!(
+                "frame has {} bytes, expected {}",
+                pixels.len(),
+                self.width * self.height * bpp
+            );
+        }
+        if let Some(last) = self.last_ms.filter(|&l| stamp_ms <= l) {
+            bail!("time stamp {stamp_ms} ms does not follow {last} ms");
+        }
+        let image = turbojpeg::Image {
+            pixels,
+            width: self.width,
+            pitch: self.width * bpp,
+            height: self.height,
+            format,
+        };
+        let n = self.compressor.compress_to_slice(image, &mut self.jpeg)?;
+        let octx = self
+            .octx
+            .as_mut()
+            .ok_or_else(|| anyhow!("recording already finished"))?;
+        let mut pkt = ffmpeg::Packet::copy(&self.jpeg[..n]);
+        pkt.set_stream(0);
+        pkt.set_pts(Some(stamp_ms));
+        pkt.set_dts(Some(stamp_ms));
+        pkt.set_flags(ffmpeg::codec::packet::Flags::KEY);
+        pkt.write_interleaved(octx)
+            .map_err(|e| anyhow!("cannot write a frame: {e}"))?;
+        self.last_ms = Some(stamp_ms);
+        self.stats.frames += 1;
+        self.stats.jpeg_bytes += n as u64;
+        Ok(n)
+    }
+
+    /// Finishes the file and moves it into place.
+    pub fn finish(self) -> Result<RecordingStats> {
+        let (out, stats) = self.finish_uncommitted()?;
+        out.commit()?;
+        Ok(stats)
+    }
+
+    /// Finishes the file but leaves it in its temporary place (for a writer that makes
+    /// something else of it, like the simulator's H.264 re-encoding).
+    pub fn finish_uncommitted(mut self) -> Result<(crate::io::TempOutput, RecordingStats)> {
+        let mut octx = self
+            .octx
+            .take()
+            .ok_or_else(|| anyhow!("recording already finished"))?;
+        octx.write_trailer()
+            .map_err(|e| anyhow!("cannot finish the Matroska file: {e}"))?;
+        drop(octx);
+        let out = self
+            .out
+            .take()
+            .ok_or_else(|| anyhow!("recording already finished"))?;
+        Ok((out, self.stats))
+    }
+}
+
+/// Opens a Matroska file with one Motion JPEG stream (time base 1/1000 s, nominal
+/// frame rate `fps`), header written; bit-exact (no random ids, no dates).
+fn open_mkv(
+    path: &Path,
+    width: usize,
+    height: usize,
+    fps: f64,
+    grey: bool,
+) -> Result<ffmpeg::format::context::Output> {
+    let mut octx = ffmpeg::format::output_as(&path, "matroska")?;
+    // SAFETY: plain fields of the freshly allocated output context and its new stream's
+    // codec parameters, set before the header is written.
+    unsafe {
+        (*octx.as_mut_ptr()).flags |= ffmpeg::ffi::AVFMT_FLAG_BITEXACT;
+    }
+    let mut st = octx.add_stream(None::<ffmpeg::Codec>)?;
+    st.set_time_base((1, 1000));
+    st.set_avg_frame_rate(ffmpeg::Rational::from(fps));
+    st.set_rate(ffmpeg::Rational::from(fps));
+    unsafe {
+        let par = (*st.as_mut_ptr()).codecpar;
+        (*par).codec_type = ffmpeg::ffi::AVMediaType::AVMEDIA_TYPE_VIDEO;
+        (*par).codec_id = ffmpeg::ffi::AVCodecID::AV_CODEC_ID_MJPEG;
+        (*par).width = width as i32;
+        (*par).height = height as i32;
+        (*par).format = if grey {
+            ffmpeg::ffi::AVPixelFormat::AV_PIX_FMT_GRAY8 as i32
+        } else {
+            ffmpeg::ffi::AVPixelFormat::AV_PIX_FMT_YUVJ422P as i32
+        };
+        (*par).color_range = ffmpeg::ffi::AVColorRange::AVCOL_RANGE_JPEG;
+    }
+    octx.write_header()?;
+    Ok(octx)
+}
