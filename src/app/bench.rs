@@ -47,9 +47,20 @@ pub struct BenchOptions {
 /// by the rest of the machine.
 pub const RUNS: usize = 3;
 
+/// Runs of each calibration contender: a run takes seconds, and this machine's wall times
+/// move by up to 20 % between runs of seconds (best of 3 gave 1.15-1.41 s for the same
+/// calibration).
+pub const CALIB_RUNS: usize = 5;
+
+/// The best wall time (s) of [`RUNS`] runs of `cmd`, and that run's standard output.
 fn run_timed(cmd: &mut Command, what: &str) -> Result<(f64, String)> {
+    run_timed_n(cmd, what, RUNS)
+}
+
+/// The best wall time (s) of `runs` runs of `cmd`, and that run's standard output.
+fn run_timed_n(cmd: &mut Command, what: &str, runs: usize) -> Result<(f64, String)> {
     let mut best: Option<(f64, String)> = None;
-    for _ in 0..RUNS {
+    for _ in 0..runs {
         let t = Instant::now();
         let out = cmd.output().with_context(|| format!("cannot run {what}"))?;
         let secs = t.elapsed().as_secs_f64();
@@ -164,7 +175,7 @@ fn calib_table(
     format: &str,
 ) -> Result<String> {
     let cam_out = o.out.join("camera.yaml");
-    let (ours_s, _) = run_timed(
+    let (ours_s, _) = run_timed_n(
         Command::new(&o.omnitrack)
             .arg("calibrate")
             .arg("--board")
@@ -175,17 +186,19 @@ fn calib_table(
             .arg(o.out.join("report.json"))
             .args(images),
         "omnitrack calibrate",
+        CALIB_RUNS,
     )?;
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(o.out.join("report.json"))?)?;
     let ours_cam = crate::model::camera::Camera::load(&cam_out)?;
-    let (py_s, py_out) = run_timed(
+    let (py_s, py_out) = run_timed_n(
         Command::new(&o.python)
             .arg(o.scripts.join("calib_baseline.py"))
             .arg("--board")
             .arg(board_file)
             .args(images),
         "bench/calib_baseline.py",
+        CALIB_RUNS,
     )?;
     let py = json_line(&py_out, "calib_baseline.py")?;
     let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
@@ -193,7 +206,7 @@ fn calib_table(
     use std::fmt::Write;
     writeln!(
         s,
-        "calibration of {} rendered {}x{} ChArUco images, {format} (2 cores)",
+        "calibration of {} rendered {}x{} ChArUco images, {format} (2 cores, best of {CALIB_RUNS} runs each)",
         images.len(),
         o.resolution.0,
         o.resolution.1

@@ -242,12 +242,10 @@ pub fn read_gray_mat(path: &std::path::Path) -> Result<opencv::core::Mat> {
             hdr.height
         );
     };
-    let mut m = opencv::core::Mat::new_rows_cols_with_default(
-        rows,
-        cols,
-        opencv::core::CV_8UC1,
-        opencv::core::Scalar::all(0.0),
-    )?;
+    // SAFETY: an 8-bit matrix with no destructor-relevant content; every byte is written
+    // by the decoder below before it is read, and the matrix is dropped unread if
+    // decoding fails.
+    let mut m = unsafe { opencv::core::Mat::new_rows_cols(rows, cols, opencv::core::CV_8UC1)? };
     d.decode_gray_full_into(&data, m.data_bytes_mut()?)
         .map_err(named)?;
     Ok(m)
