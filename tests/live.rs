@@ -200,3 +200,64 @@ fn a_libavdevice_input_is_tracked_like_the_file() {
         assert!((a.phi_deg - b.phi_deg).abs() < 1e-9, "{a:?} {b:?}");
     }
 }
+
+#[test]
+fn live_rows_are_corrected_for_the_rolling_shutter_like_run_csv() {
+    // With a read-out time, each live row waits for its next frame and is corrected as
+    // run.csv's row will be: the rows seen while the run goes on are run.csv's rows.
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run.csv");
+    let partial = d.path().join("run.csv.partial");
+    let mut args = track_args(&out);
+    args.extend(["--readout-s".to_string(), "0.03".to_string()]);
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(&args)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    while data_rows(&partial) < 20 && t0.elapsed().as_secs() < 30 {
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let mut text = std::fs::read_to_string(&partial).unwrap_or_default();
+    // SAFETY: kill(2) on our own child's pid.
+    unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    assert_eq!(status.code(), Some(0), "{err}");
+    // The snapshot may end inside a row being written.
+    text.truncate(text.rfind('\n').map_or(0, |i| i + 1));
+    let snapshot = d.path().join("snapshot.csv");
+    std::fs::write(&snapshot, &text).unwrap();
+    let live = omnitrack::model::trajectory::read_run_csv(&snapshot).unwrap();
+    let run = omnitrack::model::trajectory::read_run_csv(&out).unwrap();
+    assert!(
+        live.len() >= 20 && live.len() <= run.len(),
+        "{} / {}",
+        live.len(),
+        run.len()
+    );
+    let mut worst_mm = 0.0f64;
+    let mut shift_ms = 0.0f64;
+    for (a, b) in live.iter().zip(&run) {
+        assert_eq!(a.frame, b.frame);
+        assert!((a.time_s - b.time_s).abs() < 1e-9, "{a:?} {b:?}");
+        assert!((a.phi_deg - b.phi_deg).abs() < 1e-9, "{a:?} {b:?}");
+        worst_mm = worst_mm.max(1000.0 * (a.x_p - b.x_p).hypot(a.y_p - b.y_p));
+        shift_ms = shift_ms.max(1000.0 * (a.time_s - a.frame as f64 / 30.0));
+    }
+    figure(
+        "Live input",
+        "live rows against run.csv's, with --readout-s 0.03 (largest difference)",
+        "track --realtime, 960x540 H.264",
+        &format!(
+            "{} rows: {worst_mm:.1e} mm; time_s up to {shift_ms:.1} ms after the stamp in both",
+            live.len()
+        ),
+    );
+    assert!(worst_mm < 1e-6, "{worst_mm}");
+    // The rows are corrected: time_s is the marker's read-out, after the stamp.
+    assert!(shift_ms > 5.0, "{shift_ms}");
+}

@@ -32,7 +32,7 @@
 
 use crate::model::targets::robot::RobotSpec;
 use crate::model::trajectory::{unwrap_deg, wrap_deg, PoseSample};
-use crate::track::plane::{marker_model, planar_marker_pose, PlaneProjector};
+use crate::track::plane::{marker_model, planar_marker_pose, PlaneProjector, SideResiduals};
 use crate::track::sigma::FrameResiduals;
 use anyhow::{bail, Result};
 
@@ -134,34 +134,84 @@ pub fn correct_run(
     residuals: &mut [FrameResiduals],
 ) -> Result<Correction> {
     let stamps: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
-    let max_gap = MAX_NEIGHBOUR_PERIODS * period_s;
-    let mut buf = Vec::with_capacity(4);
+    let max_gap_s = max_neighbour_gap_s(period_s);
     let mut out = Correction::default();
     for k in 0..samples.len() {
-        let s = &mut samples[k];
-        s.time_s = shutter.centre_time_s(stamps[k], &corners[k]);
-        let Some(v) = corner_velocities(shutter, &stamps, corners, k, max_gap) else {
-            out.without_velocity += 1;
-            continue;
+        let window = Window {
+            stamps_s: &stamps,
+            corners,
+            k,
         };
-        let moved = shutter.to_common_time(stamps[k], &corners[k], &v);
-        let pose = planar_marker_pose(
+        let sides = correct_sample(
+            shutter,
             projector,
-            &moved,
-            robot.marker_size_m,
-            robot.marker_height_m,
-            &mut buf,
+            robot,
+            max_gap_s,
+            window,
+            &mut samples[k],
         )?;
-        let (x_p, y_p, phi) = robot.body_pose(pose.x_m, pose.y_m, pose.yaw_deg);
-        // phi_deg is unwrapped along the run: keep its branch.
-        s.phi_deg = unwrap_deg(s.phi_deg, wrap_deg(phi));
-        s.x_p = x_p;
-        s.y_p = y_p;
-        s.residual_mm = pose.residual_mm;
-        residuals[k].sides = pose.side_residual_ss_m2;
-        out.corrected += 1;
+        match sides {
+            Some(sides) => {
+                residuals[k].sides = sides;
+                out.corrected += 1;
+            }
+            None => out.without_velocity += 1,
+        }
     }
     Ok(out)
+}
+
+/// Measured frames around the one to correct: stamps and corners in order (a whole run,
+/// or the few frames a live run has so far), and the frame's index among them.
+#[derive(Debug, Clone, Copy)]
+pub struct Window<'a> {
+    /// Frame time stamps (s).
+    pub stamps_s: &'a [f64],
+    /// Corners (px).
+    pub corners: &'a [Corners],
+    /// The frame to correct.
+    pub k: usize,
+}
+
+/// Corrects one sample (see [`correct_run`]): time_s becomes the marker centre's
+/// read-out time, and with a velocity from the window's neighbours the pose is refitted
+/// to the corners moved to that time. Returns the refit's side residuals (m², for the
+/// sample's sigmas), or `None` when the frame had no neighbour within `max_gap_s`.
+pub fn correct_sample(
+    shutter: &RollingShutter,
+    projector: &mut PlaneProjector,
+    robot: &RobotSpec,
+    max_gap_s: f64,
+    w: Window,
+    s: &mut PoseSample,
+) -> Result<Option<SideResiduals>> {
+    let (stamp, c) = (w.stamps_s[w.k], &w.corners[w.k]);
+    s.time_s = shutter.centre_time_s(stamp, c);
+    let Some(v) = corner_velocities(shutter, w.stamps_s, w.corners, w.k, max_gap_s) else {
+        return Ok(None);
+    };
+    let moved = shutter.to_common_time(stamp, c, &v);
+    let mut buf = Vec::with_capacity(4);
+    let pose = planar_marker_pose(
+        projector,
+        &moved,
+        robot.marker_size_m,
+        robot.marker_height_m,
+        &mut buf,
+    )?;
+    let (x_p, y_p, phi) = robot.body_pose(pose.x_m, pose.y_m, pose.yaw_deg);
+    // phi_deg is unwrapped along the run: keep its branch.
+    s.phi_deg = unwrap_deg(s.phi_deg, wrap_deg(phi));
+    s.x_p = x_p;
+    s.y_p = y_p;
+    s.residual_mm = pose.residual_mm;
+    Ok(Some(pose.side_residual_ss_m2))
+}
+
+/// Neighbouring frames further apart than this many nominal periods give no velocity
+/// (the `max_gap_s` of [`correct_sample`] is this times the period).
+pub fn max_neighbour_gap_s(period_s: f64) -> f64 {
+    MAX_NEIGHBOUR_PERIODS * period_s
 }
 
 /// One video's moving frames for the read-out estimate: stamps and corners of its measured

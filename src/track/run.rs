@@ -249,6 +249,13 @@ impl Clock {
         }
     }
 
+    /// The report's time source, dropped frames and time gaps.
+    fn fill(self, report: &mut TrackReport) {
+        report.time_source = if self.from_stream { "stream" } else { "fps" }.to_string();
+        report.dropped_frames = self.dropped;
+        report.time_gaps = self.gaps;
+    }
+
     /// time_s of frame `idx` with time stamp `pts_s`; `None` when it has neither a time
     /// stamp nor a frame rate to count with.
     fn time(&mut self, idx: usize, pts_s: Option<f64>) -> Option<f64> {
@@ -299,6 +306,30 @@ pub struct TrackedRun {
     pub corners: Vec<crate::track::rolling::Corners>,
 }
 
+/// The decoding thread reading `source` (opened as `reader`): its frames, the channel
+/// returning their buffers, and its handle.
+fn spawn_decoder(
+    source: &FrameSource,
+    reader: Option<VideoReader>,
+    opts: &TrackOptions,
+    camera: &Camera,
+    lookahead: &SharedLookahead,
+) -> (
+    mpsc::Receiver<Msg>,
+    mpsc::Sender<Pixels>,
+    std::thread::JoinHandle<()>,
+) {
+    let (tx, rx) = mpsc::sync_channel::<Msg>(2);
+    let (ret_tx, ret_rx) = mpsc::channel::<Pixels>();
+    let src = source.clone();
+    let limits = (opts.max_frames, opts.realtime);
+    let size = (camera.width as i32, camera.height as i32);
+    let ahead = lookahead.clone();
+    let decoder =
+        std::thread::spawn(move || decode_loop(src, reader, tx, ret_rx, limits, size, ahead));
+    (rx, ret_tx, decoder)
+}
+
 /// Like [`track`], also giving each sample's time stamp and corners.
 pub fn track_run(
     source: &FrameSource,
@@ -315,20 +346,19 @@ pub fn track_run(
     let probe = probe_source(source, opts)?;
     let expected = probe.expected;
     let mut clock = Clock::new(probe.fps, probe.nominal_fps);
-    let (tx, rx) = mpsc::sync_channel::<Msg>(2);
-    let (ret_tx, ret_rx) = mpsc::channel::<Pixels>();
-    let opened = probe.reader;
-    let src = source.clone();
-    let limits = (opts.max_frames, opts.realtime);
-    let size = (camera.width as i32, camera.height as i32);
     let lookahead = SharedLookahead::default();
-    let ahead = lookahead.clone();
-    let decoder =
-        std::thread::spawn(move || decode_loop(src, opened, tx, ret_rx, limits, size, ahead));
+    let (rx, ret_tx, decoder) = spawn_decoder(source, probe.reader, opts, camera, &lookahead);
     let bar = crate::io::progress::bar(probe.progress_len as u64, "tracking", opts.progress);
     let mut run = RunSamples::new(expected);
+    let readout_s = opts.readout_s.unwrap_or(camera.readout_s);
+    let shutter = crate::track::rolling::RollingShutter {
+        readout_s,
+        height_px: camera.height,
+    };
+    // The period run.csv's correction uses, for the live rows' too.
+    let period_s = clock.period.unwrap_or(1.0 / 30.0);
     if let Some(p) = &opts.live_csv {
-        run.live = Some(LiveCsv::create(p)?);
+        run.start_live(p, shutter, (camera, ground, robot), period_s)?;
     }
     let mut jpeg = JpegState::default();
     run.announced_duration_s = probe.duration_s;
@@ -378,6 +408,7 @@ pub fn track_run(
         }
     }
     bar.finish_and_clear();
+    run.write_live(run.samples.len());
     decoder
         .join()
         .map_err(|_| anyhow!("the decoding thread panicked"))?;
@@ -385,24 +416,7 @@ pub fn track_run(
     run.decode_errors += run.jpeg_errors;
     run.check_measured(source, robot, &tracker)?;
     let stamps_s: Vec<f64> = run.samples.iter().map(|s| s.time_s).collect();
-    let readout_s = opts.readout_s.unwrap_or(camera.readout_s);
-    let rolling = if readout_s > 0.0 {
-        let shutter = crate::track::rolling::RollingShutter {
-            readout_s,
-            height_px: camera.height,
-        };
-        crate::track::rolling::correct_run(
-            &shutter,
-            &mut crate::track::plane::PlaneProjector::new(camera, ground)?,
-            robot,
-            clock.period.unwrap_or(1.0 / 30.0),
-            &mut run.samples,
-            &run.corners,
-            &mut run.residuals,
-        )?
-    } else {
-        crate::track::rolling::Correction::default()
-    };
+    let rolling = run.correct_rolling(&shutter, (camera, ground, robot), period_s)?;
     let corner_noise = crate::track::sigma::fill_sigmas(&mut run.samples, &run.residuals, robot);
     let mut report = run.report(
         source,
@@ -411,9 +425,7 @@ pub fn track_run(
         expected,
         start,
     );
-    report.time_source = if clock.from_stream { "stream" } else { "fps" }.to_string();
-    report.dropped_frames = clock.dropped;
-    report.time_gaps = clock.gaps;
+    clock.fill(&mut report);
     report.corner_noise = corner_noise;
     report.readout_s = readout_s;
     report.rolling_shutter_corrected = rolling.corrected;
@@ -535,6 +547,17 @@ impl LiveCsv {
         })
     }
 
+    /// Stops writing rows, saying why once (the final run.csv is still written).
+    fn abandon(&mut self, why: &str) {
+        if !self.failed {
+            eprintln!(
+                "omnitrack: warning: {}: live rows no longer written: {why}",
+                self.path.display()
+            );
+            self.failed = true;
+        }
+    }
+
     /// Appends a row; a write error is reported once and the live file abandoned (the
     /// final run.csv is still written).
     fn write(&mut self, s: &PoseSample) {
@@ -548,12 +571,33 @@ impl LiveCsv {
             self.flushed = std::time::Instant::now();
         }
         if let Err(e) = r {
-            eprintln!(
-                "omnitrack: warning: {}: live rows no longer written: {e}",
-                self.path.display()
-            );
-            self.failed = true;
+            self.abandon(&e.to_string());
         }
+    }
+}
+
+/// The rolling-shutter correction of live rows: the one run.csv's rows get at the end
+/// ([`crate::track::rolling::correct_run`]), applied to each row as soon as its next
+/// measured frame is in.
+struct LiveShutter {
+    shutter: crate::track::rolling::RollingShutter,
+    projector: crate::track::plane::PlaneProjector,
+    robot: RobotSpec,
+    max_gap_s: f64,
+}
+
+impl LiveShutter {
+    /// Corrects `row`, the window's frame.
+    fn correct(&mut self, w: crate::track::rolling::Window, row: &mut PoseSample) -> Result<()> {
+        crate::track::rolling::correct_sample(
+            &self.shutter,
+            &mut self.projector,
+            &self.robot,
+            self.max_gap_s,
+            w,
+            row,
+        )
+        .map(|_| ())
     }
 }
 
@@ -686,6 +730,10 @@ struct RunSamples {
     interrupted: bool,
     /// Rows written as they are measured (live runs).
     live: Option<LiveCsv>,
+    /// The live rows' rolling-shutter correction (a live run with readout_s).
+    live_shutter: Option<LiveShutter>,
+    /// Samples written to the live rows so far.
+    live_written: usize,
     /// Time of the last frame received (s).
     last_time_s: f64,
     /// The duration the container states (s; 0 when unknown).
@@ -711,6 +759,8 @@ impl RunSamples {
             jpeg_errors: 0,
             interrupted: false,
             live: None,
+            live_shutter: None,
+            live_written: 0,
             last_time_s: 0.0,
             announced_duration_s: 0.0,
             period_s: None,
@@ -747,8 +797,77 @@ impl RunSamples {
         });
         self.residuals.push(m.residuals);
         self.corners.push(m.corners_px);
-        if let (Some(l), Some(s)) = (self.live.as_mut(), self.samples.last()) {
-            l.write(s);
+        // With a rolling shutter a row waits for the next measured frame, its neighbour.
+        let ready = self.samples.len() - usize::from(self.live_shutter.is_some());
+        self.write_live(ready);
+    }
+
+    /// Starts the live rows at `path`; with a read-out time in `shutter`, corrected for
+    /// the rolling shutter with neighbours up to 2.5 `period_s` apart.
+    fn start_live(
+        &mut self,
+        path: &Path,
+        shutter: crate::track::rolling::RollingShutter,
+        (camera, ground, robot): (&Camera, &Ground, &RobotSpec),
+        period_s: f64,
+    ) -> Result<()> {
+        self.live = Some(LiveCsv::create(path)?);
+        if shutter.readout_s > 0.0 {
+            self.live_shutter = Some(LiveShutter {
+                shutter,
+                projector: crate::track::plane::PlaneProjector::new(camera, ground)?,
+                robot: robot.clone(),
+                max_gap_s: crate::track::rolling::max_neighbour_gap_s(period_s),
+            });
+        }
+        Ok(())
+    }
+
+    /// Corrects the run for the rolling shutter (nothing for a global shutter,
+    /// readout_s = 0); see [`crate::track::rolling::correct_run`].
+    fn correct_rolling(
+        &mut self,
+        shutter: &crate::track::rolling::RollingShutter,
+        (camera, ground, robot): (&Camera, &Ground, &RobotSpec),
+        period_s: f64,
+    ) -> Result<crate::track::rolling::Correction> {
+        if shutter.readout_s <= 0.0 {
+            return Ok(crate::track::rolling::Correction::default());
+        }
+        crate::track::rolling::correct_run(
+            shutter,
+            &mut crate::track::plane::PlaneProjector::new(camera, ground)?,
+            robot,
+            period_s,
+            &mut self.samples,
+            &self.corners,
+            &mut self.residuals,
+        )
+    }
+
+    /// Writes the live rows of samples up to `upto` not yet written, corrected for the
+    /// rolling shutter as run.csv's rows will be (from the same neighbours).
+    fn write_live(&mut self, upto: usize) {
+        let Some(live) = self.live.as_mut() else {
+            return;
+        };
+        while self.live_written < upto {
+            let k = self.live_written;
+            let mut row = self.samples[k];
+            if let Some(ls) = self.live_shutter.as_mut() {
+                let (lo, hi) = (k.saturating_sub(1), (k + 2).min(self.samples.len()));
+                let stamps: Vec<f64> = self.samples[lo..hi].iter().map(|s| s.time_s).collect();
+                let window = crate::track::rolling::Window {
+                    stamps_s: &stamps,
+                    corners: &self.corners[lo..hi],
+                    k: k - lo,
+                };
+                if let Err(e) = ls.correct(window, &mut row) {
+                    live.abandon(&format!("rolling-shutter correction: {e}"));
+                }
+            }
+            live.write(&row);
+            self.live_written += 1;
         }
     }
 
