@@ -162,6 +162,20 @@ fn an_output_never_overwrites_an_input_or_another_output() {
     for (args, needles) in cases {
         refused(d, &args, &needles);
     }
+    // undistort: a copy onto its original (images keep their name), and two videos whose
+    // copies are both <stem>.mkv.
+    std::fs::write(d.join("run.avi"), b"another video stand-in").unwrap();
+    let und = ["undistort", "--camera", "c.yaml", "--out"];
+    refused(
+        d,
+        &[&und[..], &["./", "img.png"]].concat(),
+        &["img.png", "would replace the input"],
+    );
+    refused(
+        d,
+        &[&und[..], &["und/", "run.mp4", "run.avi"]].concat(),
+        &["run.mp4", "run.avi", "same undistorted copy", "run.mkv"],
+    );
     // Through a link, too.
     #[cfg(unix)]
     {

@@ -260,8 +260,9 @@ pub fn run_undistort(a: &UndistortArgs) -> Result<Outcome> {
     Ok(Outcome::Ok)
 }
 
-/// Each undistorted copy is written as `<out>/<file name>`: none may be an input, and no
-/// two inputs may share a file name (the second would replace the first).
+/// Each undistorted copy is written to [`crate::calib::undistort::output_path`]: none may
+/// be an input, and no two inputs may have the same copy (the second would replace the
+/// first).
 fn undistort_targets_are_new(inputs: &[crate::io::media::Input], out_dir: &Path) -> Result<()> {
     let paths: Vec<&Path> = inputs
         .iter()
@@ -270,15 +271,14 @@ fn undistort_targets_are_new(inputs: &[crate::io::media::Input], out_dir: &Path)
         })
         .collect();
     let mut targets: Vec<(PathBuf, &Path)> = Vec::new();
-    for p in &paths {
-        let Some(name) = p.file_name() else { continue };
-        let t = out_dir.join(name);
+    for (inp, p) in inputs.iter().zip(&paths) {
+        let t = crate::calib::undistort::output_path(inp, out_dir)?;
         if let Some(q) = paths.iter().find(|q| crate::io::outputs::same_file(&t, q)) {
             bail!("--out {}: the undistorted copy of {} would replace the input {}; choose another folder", out_dir.display(), p.display(), q.display());
         }
         if let Some((_, first)) = targets.iter().find(|(u, _)| *u == t) {
             bail!(
-                "{} and {} have the same file name: their undistorted copies would both be {}",
+                "{} and {} would have the same undistorted copy {}",
                 first.display(),
                 p.display(),
                 t.display()

@@ -111,43 +111,46 @@ pub fn undistort_inputs(
                 check_size(cam, (src.cols() as usize, src.rows() as usize), p)?;
                 let mut dst = Mat::default();
                 maps.apply(&src, &mut dst)?;
-                let out = out_dir.join(file_name(p)?);
-                let out = if matches!(
-                    out.extension()
-                        .and_then(|e| e.to_str())
-                        .map(str::to_lowercase)
-                        .as_deref(),
-                    Some("png" | "jpg" | "jpeg")
-                ) {
-                    out
-                } else {
-                    out.with_extension("png")
-                };
+                let out = output_path(inp, out_dir)?;
                 crate::io::media::write_image(&out, &dst, 95)?;
                 written.push(out);
             }
-            Input::Video(p) => written.push(undistort_video(cam, &maps, p, out_dir)?),
+            Input::Video(p) => {
+                let out = output_path(inp, out_dir)?;
+                undistort_video(cam, &maps, p, &out)?;
+                written.push(out);
+            }
         }
     }
     Ok(written)
 }
 
-/// One video undistorted into `out_dir` as `<name>.mkv` (see [`undistort_inputs`]).
-fn undistort_video(
-    cam: &Camera,
-    maps: &UndistortMaps,
-    p: &Path,
-    out_dir: &Path,
-) -> Result<PathBuf> {
+/// Where the undistorted copy of `input` goes in `out_dir`: a PNG or JPEG image under
+/// its own name, another image as `<stem>.png`, a video as `<stem>.mkv`.
+pub fn output_path(input: &Input, out_dir: &Path) -> Result<PathBuf> {
+    let (p, video) = match input {
+        Input::Image(p) => (p, false),
+        Input::Video(p) => (p, true),
+    };
+    let out = out_dir.join(file_name(p)?);
+    let ext = out
+        .extension()
+        .map(|e| e.to_string_lossy().to_lowercase())
+        .unwrap_or_default();
+    Ok(match (video, ext.as_str()) {
+        (true, _) => out.with_extension("mkv"),
+        (false, "png" | "jpg" | "jpeg") => out,
+        (false, _) => out.with_extension("png"),
+    })
+}
+
+/// One video undistorted into `out` (see [`undistort_inputs`]).
+fn undistort_video(cam: &Camera, maps: &UndistortMaps, p: &Path, out: &Path) -> Result<()> {
     let mut reader = VideoReader::open(p)?;
     let fps = reader.nominal_fps().unwrap_or(30.0);
-    let out = out_dir.join(file_name(p)?).with_extension("mkv");
-    if out == p {
-        bail!("{}: the output would replace the input", out.display());
-    }
     let (w, h) = reader.size();
     check_size(cam, (w, h), p)?;
-    let mut writer = crate::io::mkv::MjpegWriter::create(&out, (w, h), fps, 95, false)?;
+    let mut writer = crate::io::mkv::MjpegWriter::create(out, (w, h), fps, 95, false)?;
     let mut frame =
         Mat::new_rows_cols_with_default(h as i32, w as i32, core::CV_8UC3, core::Scalar::all(0.0))?;
     let mut dst = Mat::default();
@@ -176,7 +179,7 @@ fn undistort_video(
         bail!("{}: no frame could be decoded", p.display());
     }
     writer.finish()?;
-    Ok(out)
+    Ok(())
 }
 
 fn check_size(cam: &Camera, (w, h): (usize, usize), p: &Path) -> Result<()> {
