@@ -174,14 +174,21 @@ const MIN_PERIMETER_RATE: f64 = 0.01;
 /// around every marker is the one of the whole view.
 const REGION_MARGIN_PX: f64 = 32.0;
 
+/// Markers at least this wide (px) keep their pixel-level corners: they only seed the
+/// ChArUco corners, and cornerSubPix, whose window grows with the marker, refines those
+/// from such a seed as well as from edge-refined corners (same calibration to 0.001 % in
+/// fx on 4K views, where this saves 14 % of calibrate's CPU time). Smaller markers'
+/// corners are refined: from their pixel-level seeds the calibration's uncertainty at
+/// 960x540 was 5x larger.
+const UNREFINED_SIDE_PX: f64 = 40.0;
+
 /// The adaptive threshold window (px of the quarter-resolution image) of the search that
 /// locates the board: about three cells of a marker 70 px wide in the view.
 const LOCATE_WINDOW_PX: i32 = 7;
 
 /// The board's markers in a grey view (inverted ones too when the board is; small
-/// markers found; corners at pixel level: they only seed the ChArUco corners, which are
-/// refined on the image by cornerSubPix, so refining them too would change nothing but the
-/// time: 14 % of calibrate's CPU time on 40 4K views).
+/// markers found; corners refined, none dropped, except that markers of
+/// [`UNREFINED_SIDE_PX`] or more keep pixel-level corners).
 ///
 /// In a large view the board is located first ([`board_region`]) and only its region is
 /// searched: the same markers as a search of the whole view, in about a fifth of the time
@@ -218,7 +225,8 @@ fn markers_in(board: &Board, gray: &Mat, roi: Rect) -> Result<Vec<DetectedMarker
         &board.dictionary,
         detect::DetectorOptions {
             inverted: board.spec.inverted,
-            subpixel: false,
+            subpixel: true,
+            refine_below_side_px: UNREFINED_SIDE_PX,
             drop_untrusted: false,
             // OpenCV's rate is of the searched image's larger side.
             min_perimeter_rate: MIN_PERIMETER_RATE * side as f64 / roi.width.max(roi.height) as f64,
@@ -254,6 +262,7 @@ fn board_region(board: &Board, gray: &Mat) -> Result<Option<(Rect, usize)>> {
         detect::DetectorOptions {
             inverted: board.spec.inverted,
             subpixel: false,
+            refine_below_side_px: f64::INFINITY,
             drop_untrusted: false,
             min_perimeter_rate: MIN_PERIMETER_RATE,
             half_res_above_px: i32::MAX,

@@ -56,6 +56,12 @@ pub struct DetectorOptions {
     /// edges to be measured (and, see `drop_untrusted`, for one whose edges cannot be
     /// trusted).
     pub subpixel: bool,
+    /// With `subpixel`, markers whose pixel-level quad has a mean side of at least this
+    /// (px of the full image) are left at pixel level (infinite: every marker refined).
+    /// For calibration, whose marker corners only seed the ChArUco corners: a large
+    /// marker's pixel-level corners seed them as well as refined ones, a small one's do
+    /// not (at 960x540 they made the calibration's uncertainty 5x larger).
+    pub refine_below_side_px: f64,
     /// Images whose larger side exceeds this many pixels are searched for markers at half
     /// resolution (4x less work); corners are then refined on the full-resolution image.
     pub half_res_above_px: i32,
@@ -74,6 +80,7 @@ impl Default for DetectorOptions {
         DetectorOptions {
             inverted: false,
             subpixel: true,
+            refine_below_side_px: f64::INFINITY,
             drop_untrusted: true,
             min_perimeter_rate: 0.02,
             half_res_above_px: i32::MAX,
@@ -162,7 +169,7 @@ impl MarkerDetector {
                 let q = scale_up(p, half);
                 c[k] = (q.x as f64, q.y as f64);
             }
-            if self.opts.subpixel {
+            if self.opts.subpixel && mean_side_px(&c) < self.opts.refine_below_side_px {
                 match self.edge_corners(gray, c, cells, offset)? {
                     EdgeFit::Corners(e) => c = e,
                     // Blurred past what the edges can hold, or an edge hidden: not used.
@@ -341,4 +348,15 @@ pub fn clamp_rect(r: Rect, width: i32, height: i32) -> Option<Rect> {
     let x1 = (r.x + r.width).min(width);
     let y1 = (r.y + r.height).min(height);
     (x1 > x0 && y1 > y0).then(|| Rect::new(x0, y0, x1 - x0, y1 - y0))
+}
+
+/// The mean side (px) of a quad.
+fn mean_side_px(c: &[(f64, f64); 4]) -> f64 {
+    (0..4)
+        .map(|k| {
+            let (a, b) = (c[k], c[(k + 1) % 4]);
+            (b.0 - a.0).hypot(b.1 - a.1)
+        })
+        .sum::<f64>()
+        / 4.0
 }
