@@ -278,12 +278,19 @@ pub fn calibrate_views(
     let (f, opts, notes) = prefer_k3_zero(spec, &used, size, opts, f)?;
     let opts = &opts;
     let mut camera = camera_of(&f, size, opts.model);
-    camera.intrinsics_cov = fit_covariance(spec, &used, &f, &camera, opts.fix_k3)?;
-    let holdout = if opts.folds >= 2 && used.len() >= opts.folds.max(MIN_VIEWS + 1) {
-        holdout_rms(spec, &used, size, opts)?
-    } else {
-        None
-    };
+    // The covariance and the held-out folds are independent: on their cores together.
+    let (cov, holdout) = rayon::join(
+        || fit_covariance(spec, &used, &f, &camera, opts.fix_k3),
+        || {
+            if opts.folds >= 2 && used.len() >= opts.folds.max(MIN_VIEWS + 1) {
+                holdout_rms(spec, &used, size, opts)
+            } else {
+                Ok(None)
+            }
+        },
+    );
+    camera.intrinsics_cov = cov?;
+    let holdout = holdout?;
     let coverage = coverage(&used, size, 8, 6);
     let report = calib_report(&camera, &f, &used, rejected, holdout, coverage, opts);
     let mut warnings = notes;
