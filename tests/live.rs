@@ -57,21 +57,28 @@ fn data_rows(p: &Path) -> usize {
         .unwrap_or(0)
 }
 
-#[test]
-fn a_live_run_shows_its_rows_as_it_goes_and_ends_cleanly_on_ctrl_c() {
-    let d = tempfile::tempdir().unwrap();
-    let out = d.path().join("run.csv");
-    let partial = d.path().join("run.csv.partial");
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
-        .args(track_args(&out))
+/// Starts omnitrack with `args` (a live run writing `partial`) and waits until the
+/// partial file holds `rows` data rows or 30 s have passed.
+fn start_live(args: &[String], partial: &Path, rows: usize) -> std::process::Child {
+    let child = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(args)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
     let t0 = std::time::Instant::now();
-    while data_rows(&partial) < 10 && t0.elapsed().as_secs() < 30 {
+    while data_rows(partial) < rows && t0.elapsed().as_secs() < 30 {
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
+    child
+}
+
+#[test]
+fn a_live_run_shows_its_rows_as_it_goes_and_ends_cleanly_on_ctrl_c() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run.csv");
+    let partial = d.path().join("run.csv.partial");
+    let mut child = start_live(&track_args(&out), &partial, 10);
     let seen = data_rows(&partial);
     assert!(seen >= 10, "only {seen} live rows after 30 s");
     assert!(!out.exists(), "run.csv written before the run ended");
@@ -210,16 +217,7 @@ fn live_rows_are_corrected_for_the_rolling_shutter_like_run_csv() {
     let partial = d.path().join("run.csv.partial");
     let mut args = track_args(&out);
     args.extend(["--readout-s".to_string(), "0.03".to_string()]);
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
-        .args(&args)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let t0 = std::time::Instant::now();
-    while data_rows(&partial) < 20 && t0.elapsed().as_secs() < 30 {
-        std::thread::sleep(std::time::Duration::from_millis(20));
-    }
+    let mut child = start_live(&args, &partial, 20);
     let mut text = std::fs::read_to_string(&partial).unwrap_or_default();
     // SAFETY: kill(2) on our own child's pid.
     unsafe { libc::kill(child.id() as i32, libc::SIGINT) };

@@ -35,14 +35,7 @@ impl DetectedMarker {
 
     /// Mean edge length (px).
     pub fn side_px(&self) -> f64 {
-        let c = &self.corners_px;
-        (0..4)
-            .map(|i| {
-                let (a, b) = (c[i], c[(i + 1) % 4]);
-                (a.0 - b.0).hypot(a.1 - b.1)
-            })
-            .sum::<f64>()
-            / 4.0
+        mean_side_px(&self.corners_px)
     }
 }
 
