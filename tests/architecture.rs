@@ -199,3 +199,26 @@ fn rust_files_any(dir: &Path, out: &mut Vec<PathBuf>) {
         }
     }
 }
+
+#[test]
+fn omnitrack_does_not_load_the_libraries_it_has_no_use_for() {
+    // OpenCV's imgcodecs and videoio and FFmpeg's libavdevice pull in some 170 shared
+    // libraries (GDAL, GStreamer, SDL...): 0.2 s of dynamic linking before any command
+    // did anything. omnitrack reads images with the image crate and libjpeg-turbo, and
+    // loads libavdevice only for --device; the OpenCV baseline of `bench track` is a
+    // binary of its own.
+    let out = std::process::Command::new("ldd")
+        .arg(env!("CARGO_BIN_EXE_omnitrack"))
+        .output()
+        .expect("ldd (Debian's libc-bin) lists the shared libraries");
+    let libs = String::from_utf8_lossy(&out.stdout);
+    assert!(libs.contains("libopencv_core"), "{libs}");
+    for unwanted in ["libopencv_imgcodecs", "libopencv_videoio", "libavdevice"] {
+        assert!(!libs.contains(unwanted), "omnitrack links {unwanted}");
+    }
+    let baseline = std::process::Command::new("ldd")
+        .arg(env!("CARGO_BIN_EXE_omnitrack-opencv-decode"))
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&baseline.stdout).contains("libopencv_videoio"));
+}
