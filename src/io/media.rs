@@ -99,7 +99,7 @@ pub fn read_image(path: &Path) -> Result<Mat> {
 
 /// Writes an 8-bit grey or BGR matrix to `path`, atomically: PNG (fast compression) or
 /// JPEG at `jpeg_quality` (1-100; grey or 4:2:0), by the extension.
-pub fn write_image(path: &Path, m: &Mat, jpeg_quality: i32) -> Result<()> {
+pub fn write_image(path: &Path, m: &impl MatTraitConst, jpeg_quality: i32) -> Result<()> {
     let named = |e: anyhow::Error| anyhow!("{}: cannot write the image: {e}", path.display());
     let channels = m.channels();
     if m.depth() != opencv::core::CV_8U || !(channels == 1 || channels == 3) || m.empty() {
@@ -108,15 +108,14 @@ pub fn write_image(path: &Path, m: &Mat, jpeg_quality: i32) -> Result<()> {
             path.display()
         );
     }
-    let owned;
-    let m = if m.is_continuous() {
-        m
+    let owned: Mat;
+    let bytes = if m.is_continuous() {
+        m.data_bytes()?
     } else {
         owned = m.try_clone()?;
-        &owned
+        owned.data_bytes()?
     };
     let (w, h) = (m.cols() as usize, m.rows() as usize);
-    let bytes = m.data_bytes()?;
     match extension(path).as_str() {
         "jpg" | "jpeg" => {
             let jpeg = encode_jpeg(bytes, (w, h), channels, jpeg_quality).map_err(named)?;
@@ -203,4 +202,86 @@ fn mat_from_bytes(bytes: &[u8], rows: u32, channels: i32) -> Result<Mat> {
     Ok(Mat::from_slice(bytes)?
         .reshape(channels, rows as i32)?
         .try_clone()?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use opencv::core::{Scalar, Vec3b, CV_8UC1, CV_8UC3};
+
+    /// A 64 x 48 BGR image: pure blue left half, a grey ramp right half.
+    fn bgr() -> Mat {
+        let mut m = Mat::new_rows_cols_with_default(48, 64, CV_8UC3, Scalar::all(0.0)).unwrap();
+        for y in 0..48 {
+            for x in 0..64 {
+                let v = (4 * x) as u8;
+                *m.at_2d_mut::<Vec3b>(y, x).unwrap() = if x < 32 {
+                    Vec3b::from([255, 0, 0])
+                } else {
+                    Vec3b::from([v, v, v])
+                };
+            }
+        }
+        m
+    }
+
+    #[test]
+    fn png_round_trips_exactly_in_grey_and_in_bgr_order() {
+        let d = tempfile::tempdir().unwrap();
+        let colour = bgr();
+        write_image(&d.path().join("c.png"), &colour, 95).unwrap();
+        let back = read_image(&d.path().join("c.png")).unwrap();
+        assert_eq!(back.typ(), CV_8UC3);
+        assert_eq!(back.data_bytes().unwrap(), colour.data_bytes().unwrap());
+        let mut grey = Mat::new_rows_cols_with_default(48, 64, CV_8UC1, Scalar::all(0.0)).unwrap();
+        for (i, p) in grey.data_bytes_mut().unwrap().iter_mut().enumerate() {
+            *p = (i % 251) as u8;
+        }
+        write_image(&d.path().join("g.png"), &grey, 95).unwrap();
+        let back = read_image(&d.path().join("g.png")).unwrap();
+        assert_eq!(back.typ(), CV_8UC1, "a grey PNG is read as one channel");
+        assert_eq!(back.data_bytes().unwrap(), grey.data_bytes().unwrap());
+        assert_eq!(
+            read_gray(&d.path().join("g.png"))
+                .unwrap()
+                .data_bytes()
+                .unwrap(),
+            grey.data_bytes().unwrap()
+        );
+    }
+
+    #[test]
+    fn jpeg_keeps_colours_and_a_part_of_a_matrix_is_written_as_itself() {
+        let d = tempfile::tempdir().unwrap();
+        let colour = bgr();
+        write_image(&d.path().join("c.jpg"), &colour, 95).unwrap();
+        let back = read_image(&d.path().join("c.jpg")).unwrap();
+        let p = *back.at_2d::<Vec3b>(24, 8).unwrap();
+        assert!(
+            p[0] > 240 && p[1] < 15 && p[2] < 15,
+            "blue stays blue: {p:?}"
+        );
+        // A region of a larger matrix (not continuous) is written as the region.
+        let part = Mat::roi(&colour, opencv::core::Rect::new(32, 0, 32, 48)).unwrap();
+        write_image(&d.path().join("p.png"), &part, 95).unwrap();
+        let back = read_image(&d.path().join("p.png")).unwrap();
+        assert_eq!((back.cols(), back.rows()), (32, 48));
+        assert_eq!(
+            *back.at_2d::<Vec3b>(0, 31).unwrap(),
+            Vec3b::from([252, 252, 252])
+        );
+    }
+
+    #[test]
+    fn unwritable_formats_and_bad_files_are_one_line_naming_the_file() {
+        let d = tempfile::tempdir().unwrap();
+        let e = write_image(&d.path().join("x.gif"), &bgr(), 95).unwrap_err();
+        assert!(format!("{e}").contains("x.gif") && format!("{e}").contains("PNG or JPEG"));
+        assert!(!d.path().join("x.gif").exists());
+        let e = write_image(&d.path().join("x.jpg"), &bgr(), 0).unwrap_err();
+        assert!(format!("{e:#}").contains("quality"), "{e:#}");
+        std::fs::write(d.path().join("bad.png"), b"not a png").unwrap();
+        let e = read_image(&d.path().join("bad.png")).unwrap_err();
+        assert!(format!("{e}").contains("bad.png"), "{e}");
+    }
 }
