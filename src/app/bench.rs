@@ -47,9 +47,9 @@ pub struct BenchOptions {
 /// by the rest of the machine.
 pub const RUNS: usize = 3;
 
-/// Runs of each calibration contender: a run takes seconds, and this machine's wall times
-/// move by up to 20 % between runs of seconds (best of 3 gave 1.15-1.41 s for the same
-/// calibration).
+/// Runs of each calibration contender, alternating between the two: a run takes
+/// seconds, and this machine's wall times move by up to 20 % between runs of seconds
+/// (best of 3 gave 1.15-1.41 s for the same calibration).
 pub const CALIB_RUNS: usize = 5;
 
 /// The best wall time (s) of [`RUNS`] runs of `cmd`, and that run's standard output.
@@ -61,20 +61,50 @@ fn run_timed(cmd: &mut Command, what: &str) -> Result<(f64, String)> {
 fn run_timed_n(cmd: &mut Command, what: &str, runs: usize) -> Result<(f64, String)> {
     let mut best: Option<(f64, String)> = None;
     for _ in 0..runs {
-        let t = Instant::now();
-        let out = cmd.output().with_context(|| format!("cannot run {what}"))?;
-        let secs = t.elapsed().as_secs_f64();
-        if !out.status.success() {
-            bail!(
-                "{what} failed: {}",
-                String::from_utf8_lossy(&out.stderr).trim()
-            );
-        }
-        if best.as_ref().is_none_or(|b| secs < b.0) {
-            best = Some((secs, String::from_utf8_lossy(&out.stdout).into_owned()));
+        let run = time_once(cmd, what)?;
+        if best.as_ref().is_none_or(|b| run.0 < b.0) {
+            best = Some(run);
         }
     }
     best.ok_or_else(|| anyhow!("{what}: no run"))
+}
+
+/// The best wall times (s) of two commands run alternately, `runs` times each (a, b,
+/// a, b...), so that a slow spell of the machine falls on both; with their best runs'
+/// standard outputs.
+fn run_timed_alternately(
+    (a, what_a): (&mut Command, &str),
+    (b, what_b): (&mut Command, &str),
+    runs: usize,
+) -> Result<((f64, String), (f64, String))> {
+    let mut best: [Option<(f64, String)>; 2] = [None, None];
+    for _ in 0..runs {
+        for (k, (cmd, what)) in [(&mut *a, what_a), (&mut *b, what_b)].into_iter().enumerate() {
+            let run = time_once(cmd, what)?;
+            if best[k].as_ref().is_none_or(|b| run.0 < b.0) {
+                best[k] = Some(run);
+            }
+        }
+    }
+    let [Some(ba), Some(bb)] = best else {
+        bail!("{what_a}, {what_b}: no run");
+    };
+    Ok((ba, bb))
+}
+
+/// One run of `cmd`: its wall time (s) and standard output; an error with its standard
+/// error when it fails.
+fn time_once(cmd: &mut Command, what: &str) -> Result<(f64, String)> {
+    let t = Instant::now();
+    let out = cmd.output().with_context(|| format!("cannot run {what}"))?;
+    let secs = t.elapsed().as_secs_f64();
+    if !out.status.success() {
+        bail!(
+            "{what} failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    Ok((secs, String::from_utf8_lossy(&out.stdout).into_owned()))
 }
 
 /// Runs a command to completion, its output discarded; returns the wall time in seconds
@@ -175,38 +205,36 @@ fn calib_table(
     format: &str,
 ) -> Result<String> {
     let cam_out = o.out.join("camera.yaml");
-    let (ours_s, _) = run_timed_n(
-        Command::new(&o.omnitrack)
-            .arg("calibrate")
-            .arg("--board")
-            .arg(board_file)
-            .arg("--out")
-            .arg(&cam_out)
-            .arg("--report")
-            .arg(o.out.join("report.json"))
-            .args(images),
-        "omnitrack calibrate",
+    let mut ours = Command::new(&o.omnitrack);
+    ours.arg("calibrate")
+        .arg("--board")
+        .arg(board_file)
+        .arg("--out")
+        .arg(&cam_out)
+        .arg("--report")
+        .arg(o.out.join("report.json"))
+        .args(images);
+    let mut python = Command::new(&o.python);
+    python
+        .arg(o.scripts.join("calib_baseline.py"))
+        .arg("--board")
+        .arg(board_file)
+        .args(images);
+    let ((ours_s, _), (py_s, py_out)) = run_timed_alternately(
+        (&mut ours, "omnitrack calibrate"),
+        (&mut python, "bench/calib_baseline.py"),
         CALIB_RUNS,
     )?;
     let report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(o.out.join("report.json"))?)?;
     let ours_cam = crate::model::camera::Camera::load(&cam_out)?;
-    let (py_s, py_out) = run_timed_n(
-        Command::new(&o.python)
-            .arg(o.scripts.join("calib_baseline.py"))
-            .arg("--board")
-            .arg(board_file)
-            .args(images),
-        "bench/calib_baseline.py",
-        CALIB_RUNS,
-    )?;
     let py = json_line(&py_out, "calib_baseline.py")?;
     let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap_or(f64::NAN);
     let mut s = String::new();
     use std::fmt::Write;
     writeln!(
         s,
-        "calibration of {} rendered {}x{} ChArUco images, {format} (2 cores, best of {CALIB_RUNS} runs each)",
+        "calibration of {} rendered {}x{} ChArUco images, {format} (2 cores, best of {CALIB_RUNS} runs each, alternating)",
         images.len(),
         o.resolution.0,
         o.resolution.1
