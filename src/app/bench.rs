@@ -79,7 +79,10 @@ fn run_timed_alternately(
 ) -> Result<((f64, String), (f64, String))> {
     let mut best: [Option<(f64, String)>; 2] = [None, None];
     for _ in 0..runs {
-        for (k, (cmd, what)) in [(&mut *a, what_a), (&mut *b, what_b)].into_iter().enumerate() {
+        for (k, (cmd, what)) in [(&mut *a, what_a), (&mut *b, what_b)]
+            .into_iter()
+            .enumerate()
+        {
             let run = time_once(cmd, what)?;
             if best[k].as_ref().is_none_or(|b| run.0 < b.0) {
                 best[k] = Some(run);

@@ -226,13 +226,13 @@ pub fn run_calibrate(a: &CalibrateArgs) -> Result<Outcome> {
 /// `omnitrack undistort`: undistorted copies of images and videos.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Example:\n  omnitrack undistort --camera camera.yaml --out undistorted/ field.png run.mp4"
+    after_help = "Example:\n  omnitrack undistort --camera camera.yaml --out undistorted/ field.png run.mp4\n\nPNG and JPEG images keep their names (other image formats become <name>.png); videos become\n<name>.mkv, colour Motion JPEG (quality 95) with the source's time stamps."
 )]
 pub struct UndistortArgs {
     /// Camera file from `calibrate`.
     #[arg(long)]
     pub camera: PathBuf,
-    /// Output folder.
+    /// Output folder (created if missing).
     #[arg(long)]
     pub out: PathBuf,
     /// 0 = only valid pixels (zoomed), 1 = all source pixels (black borders).
