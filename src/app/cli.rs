@@ -662,7 +662,7 @@ pub struct TrackArgs {
     #[arg(long, default_value = "v4l2", requires = "device")]
     pub device_format: String,
     /// Read a video no faster than its time stamps, as a camera would deliver it (the live
-    /// path on a recording: rows appear in <out>.partial, Ctrl-C ends the run cleanly).
+    /// path on a recording: rows appear in `<out>.partial`, Ctrl-C ends the run cleanly).
     #[arg(long, conflicts_with = "device")]
     pub realtime: bool,
     /// Stop after this many frames.

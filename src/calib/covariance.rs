@@ -6,7 +6,7 @@
 //!   extrinsics, the intrinsics' marginal block of its inverse (the Schur complement of
 //!   the extrinsics), times sigma² = sum of squared residuals / (2 N - parameters). Fixed
 //!   parameters (k3 = 0) have zero rows and columns.
-//! - The floor frame's pose (a small rotation in the camera frame, R' = exp([d]x) R, and
+//! - The floor frame's pose (a small rotation in the camera frame, R' = exp(\[d\]x) R, and
 //!   the translation of floor -> camera) from the
 //!   sheet's corners: sigma² (J_p^T J_p)^-1, sigma² the same residual variance; and its
 //!   sensitivity to the intrinsics, d(pose)/d(intrinsics) = -(J_p^T J_p)^-1 J_p^T J_i
@@ -116,7 +116,7 @@ pub fn intrinsics_covariance(
 }
 
 /// The Jacobian (2 per point, 6 columns) of the projections of `obj` over the pose's
-/// local parameters: a small rotation d applied in the camera frame, R' = exp([d]x) R, and
+/// local parameters: a small rotation d applied in the camera frame, R' = exp(\[d\]x) R, and
 /// the translation t of floor -> camera. Unlike the rotation vector, this has no branch
 /// where the camera looks straight down (rotation angle near 180 deg). Central
 /// differences of 1e-6 rad and m.

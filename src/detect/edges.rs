@@ -150,7 +150,7 @@ impl EdgeRefiner {
     ///
     /// Next to the image border (a whole marker, its white margin cut), the profiles of
     /// the side facing the border end at the border: they are used as long as they reach
-    /// [`MIN_OUTER_REACH_PX`] beyond the side, and checked like the others.
+    /// `MIN_OUTER_REACH_PX` beyond the side, and checked like the others.
     pub fn refine(
         &mut self,
         gray: &Mat,

@@ -18,7 +18,7 @@ pub fn undistort_to_normalized(
 }
 
 /// Point undistortion for one camera with its OpenCV matrices built once: the per-frame
-/// form of [`Camera::undistort_to_normalized`].
+/// form of [`undistort_to_normalized`].
 pub struct PointUndistorter {
     camera: Camera,
     k: Mat,

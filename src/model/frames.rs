@@ -34,7 +34,7 @@ pub struct Ground {
 }
 
 /// The uncertainty of a floor frame's pose, parametrised as a small rotation (dx, dy, dz)
-/// about the camera's axes applied after R_floor_to_camera (R' = exp([d]x) R) and the
+/// about the camera's axes applied after R_floor_to_camera (R' = exp(\[d\]x) R) and the
 /// translation (tx, ty, tz) of floor -> camera: rad and m.
 #[derive(Debug, Clone, PartialEq)]
 pub struct GroundCovariance {

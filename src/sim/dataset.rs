@@ -538,7 +538,7 @@ struct RunOutput<'a> {
     run_index: usize,
 }
 
-/// The truth of a recording's time line (truth/runs/<name>.json).
+/// The truth of a recording's time line (`truth/runs/<name>.json`).
 #[derive(Debug, Clone, Serialize)]
 pub struct RecordingTruth {
     /// Nominal frame rate.

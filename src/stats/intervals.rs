@@ -106,7 +106,7 @@ impl Trimmed {
 }
 
 /// Winsorized variance (n - 1) of `sorted` (ascending): the `trim` lowest set to
-/// sorted[trim], the `trim` highest to sorted[n - 1 - trim]. NaN for fewer than 2 values.
+/// `sorted[trim]`, the `trim` highest to `sorted[n - 1 - trim]`. NaN for fewer than 2 values.
 pub fn winsorized_var(sorted: &[f64], trim: usize) -> f64 {
     let n = sorted.len();
     if n < 2 || n < 2 * trim + 1 {

@@ -7,7 +7,7 @@
 //! estimated; those corner pixels are then held fixed and measured back (rays, plane
 //! z = marker_height_m, rigid fit, P) with perturbed parameters. With theta the
 //! intrinsics [fx, fy, cx, cy, dist...] and q the floor pose (a small rotation in the camera
-//! frame, R' = exp([d]x) R, and the translation of floor -> camera), the measured (x_p, y_p, phi) = m(theta, q) and
+//! frame, R' = exp(\[d\]x) R, and the translation of floor -> camera), the measured (x_p, y_p, phi) = m(theta, q) and
 //!
 //! ```text
 //! G = dm/dtheta + dm/dq . dq/dtheta       (dq/dtheta: the floor frame re-solved from the
