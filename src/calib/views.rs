@@ -225,7 +225,6 @@ fn markers_in(board: &Board, gray: &Mat, roi: Rect) -> Result<Vec<DetectedMarker
         &board.dictionary,
         detect::DetectorOptions {
             inverted: board.spec.inverted,
-            subpixel: true,
             refine_below_side_px: UNREFINED_SIDE_PX,
             drop_untrusted: false,
             // OpenCV's rate is of the searched image's larger side.
@@ -261,8 +260,7 @@ fn board_region(board: &Board, gray: &Mat) -> Result<Option<(Rect, usize)>> {
         &board.dictionary,
         detect::DetectorOptions {
             inverted: board.spec.inverted,
-            subpixel: false,
-            refine_below_side_px: f64::INFINITY,
+            refine_below_side_px: 0.0,
             drop_untrusted: false,
             min_perimeter_rate: MIN_PERIMETER_RATE,
             half_res_above_px: i32::MAX,

@@ -44,16 +44,14 @@ impl DetectedMarker {
 pub struct DetectorOptions {
     /// Also detect markers printed with black and white swapped.
     pub inverted: bool,
-    /// Refine corners to sub-pixel precision: from the marker's edges (see
-    /// [`crate::detect::edges`]), falling back to cornerSubPix for a marker too small for its
-    /// edges to be measured (and, see `drop_untrusted`, for one whose edges cannot be
-    /// trusted).
-    pub subpixel: bool,
-    /// With `subpixel`, markers whose pixel-level quad has a mean side of at least this
-    /// (px of the full image) are left at pixel level (infinite: every marker refined).
-    /// For calibration, whose marker corners only seed the ChArUco corners: a large
-    /// marker's pixel-level corners seed them as well as refined ones, a small one's do
-    /// not (at 960x540 they made the calibration's uncertainty 5x larger).
+    /// Markers whose pixel-level quad has a mean side below this (px of the full image)
+    /// get sub-pixel corners: from the marker's edges (see [`crate::detect::edges`]),
+    /// falling back to cornerSubPix for a marker too small for its edges to be measured
+    /// (and, see `drop_untrusted`, for one whose edges cannot be trusted). Larger ones
+    /// keep pixel-level corners. Infinite (the default): every marker refined; 0: none.
+    /// A finite threshold is for calibration, whose marker corners only seed the ChArUco
+    /// corners: a large marker's pixel-level corners seed them as well as refined ones, a
+    /// small one's do not (at 960x540 they made the calibration's uncertainty 5x larger).
     pub refine_below_side_px: f64,
     /// Images whose larger side exceeds this many pixels are searched for markers at half
     /// resolution (4x less work); corners are then refined on the full-resolution image.
@@ -72,7 +70,6 @@ impl Default for DetectorOptions {
     fn default() -> Self {
         DetectorOptions {
             inverted: false,
-            subpixel: true,
             refine_below_side_px: f64::INFINITY,
             drop_untrusted: true,
             min_perimeter_rate: 0.02,
@@ -162,7 +159,7 @@ impl MarkerDetector {
                 let q = scale_up(p, half);
                 c[k] = (q.x as f64, q.y as f64);
             }
-            if self.opts.subpixel && mean_side_px(&c) < self.opts.refine_below_side_px {
+            if mean_side_px(&c) < self.opts.refine_below_side_px {
                 match self.edge_corners(gray, c, cells, offset)? {
                     EdgeFit::Corners(e) => c = e,
                     // Blurred past what the edges can hold, or an edge hidden: not used.

@@ -35,6 +35,22 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     write_atomic_with(path, |w| w.write_all(bytes).map_err(Into::into))
 }
 
+/// A new temporary file `.omnitrack-*<suffix>` in `dir` for the output `path`, listed for
+/// removal on SIGINT/SIGTERM (see [`staging::Live::create`]).
+fn listed_temp_file(
+    dir: &Path,
+    path: &Path,
+    suffix: &str,
+) -> Result<(tempfile::NamedTempFile, staging::Live)> {
+    staging::Live::create(|| {
+        tempfile::Builder::new()
+            .prefix(".omnitrack-")
+            .suffix(suffix)
+            .tempfile_in(dir)
+            .with_context(|| format!("{}: cannot create a temporary file", path.display()))
+    })
+}
+
 /// Like [`write_atomic`], but the content is produced by `fill`, which writes into the
 /// temporary file. If `fill` fails, the temporary file is removed and `path` is untouched.
 pub fn write_atomic_with<F>(path: &Path, fill: F) -> Result<()>
@@ -42,13 +58,7 @@ where
     F: FnOnce(&mut dyn Write) -> Result<()>,
 {
     let dir = created_parent_dir(path)?;
-    let (mut tmp, _live) = staging::Live::create(|| {
-        tempfile::Builder::new()
-            .prefix(".omnitrack-")
-            .suffix(".tmp")
-            .tempfile_in(&dir)
-            .with_context(|| format!("{}: cannot create a temporary file", path.display()))
-    })?;
+    let (mut tmp, _live) = listed_temp_file(&dir, path, ".tmp")?;
     {
         let mut buf = std::io::BufWriter::new(tmp.as_file_mut());
         fill(&mut buf).with_context(|| format!("{}: writing failed", path.display()))?;
@@ -72,13 +82,7 @@ pub fn temp_path_for(path: &Path) -> Result<TempOutput> {
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
         .unwrap_or_default();
-    let (tmp, live) = staging::Live::create(|| {
-        tempfile::Builder::new()
-            .prefix(".omnitrack-")
-            .suffix(&ext)
-            .tempfile_in(&dir)
-            .with_context(|| format!("{}: cannot create a temporary file", path.display()))
-    })?;
+    let (tmp, live) = listed_temp_file(&dir, path, &ext)?;
     Ok(TempOutput {
         tmp: Some(tmp.into_temp_path()),
         target: path.to_path_buf(),

@@ -607,18 +607,9 @@ fn render_run_mkv(
                 vw.write_frame(renderer.frame_at(&truth, stamp, &[], seed)?, ms)?;
             }
         }
-        let (time_s, (x_p, y_p, phi_deg)) = renderer.marker_readout(&truth, stamp);
-        frames_csv.push_str(&format!("{f},{capture},{stamp:.3},{time_s}\n"));
-        samples.push(PoseSample {
-            frame: f as u64,
-            time_s,
-            x_p,
-            y_p,
-            phi_deg,
-            residual_mm: 0.0,
-            sigma_xy_mm: None,
-            sigma_phi_deg: None,
-        });
+        let row = readout_row(renderer, &truth, stamp, f);
+        frames_csv.push_str(&format!("{f},{capture},{stamp:.3},{}\n", row.time_s));
+        samples.push(row);
     }
     let stats = vw.finish()?;
     crate::model::trajectory::write_run_csv(run.truth_csv, &samples)?;
@@ -642,6 +633,27 @@ fn render_run_mkv(
     Ok(stats.frames)
 }
 
+/// The truth row of stored frame `frame`, stamped `stamp_s`: the time the camera read
+/// the marker's centre and the pose then.
+fn readout_row(
+    renderer: &RunRenderer,
+    truth: &[vehicle::TruePose],
+    stamp_s: f64,
+    frame: usize,
+) -> PoseSample {
+    let (time_s, (x_p, y_p, phi_deg)) = renderer.marker_readout(truth, stamp_s);
+    PoseSample {
+        frame: frame as u64,
+        time_s,
+        x_p,
+        y_p,
+        phi_deg,
+        residual_mm: 0.0,
+        sigma_xy_mm: None,
+        sigma_phi_deg: None,
+    }
+}
+
 /// Simulates the run `spec`, writes its video to `video` (noise seeded by the dataset's
 /// seed, `run_index` and the frame) and its true trajectory to `truth` (run.csv
 /// format: for every stored frame the time the camera read the marker's centre and the
@@ -662,17 +674,7 @@ fn render_run(
     for (f, &stamp) in stamps.iter().enumerate() {
         let seed = cfg.seed ^ ((run_index as u64) << 32) ^ f as u64;
         vw.write_frame(renderer.frame_at(&truth, stamp, &[], seed)?)?;
-        let (time_s, (x_p, y_p, phi_deg)) = renderer.marker_readout(&truth, stamp);
-        samples.push(PoseSample {
-            frame: f as u64,
-            time_s,
-            x_p,
-            y_p,
-            phi_deg,
-            residual_mm: 0.0,
-            sigma_xy_mm: None,
-            sigma_phi_deg: None,
-        });
+        samples.push(readout_row(renderer, &truth, stamp, f));
     }
     let frames = vw.finish()?;
     crate::model::trajectory::write_run_csv(truth_csv, &samples)?;

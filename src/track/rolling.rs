@@ -136,6 +136,7 @@ pub fn correct_run(
     let stamps: Vec<f64> = samples.iter().map(|s| s.time_s).collect();
     let max_gap_s = max_neighbour_gap_s(period_s);
     let mut out = Correction::default();
+    let mut buf = Vec::with_capacity(4);
     for k in 0..samples.len() {
         let window = Window {
             stamps_s: &stamps,
@@ -149,6 +150,7 @@ pub fn correct_run(
             max_gap_s,
             window,
             &mut samples[k],
+            &mut buf,
         )?;
         match sides {
             Some(sides) => {
@@ -177,6 +179,7 @@ pub struct Window<'a> {
 /// read-out time, and with a velocity from the window's neighbours the pose is refitted
 /// to the corners moved to that time. Returns the refit's side residuals (m², for the
 /// sample's sigmas), or `None` when the frame had no neighbour within `max_gap_s`.
+/// `buf` is the plane fit's scratch space, kept by the caller from call to call.
 pub fn correct_sample(
     shutter: &RollingShutter,
     projector: &mut PlaneProjector,
@@ -184,6 +187,7 @@ pub fn correct_sample(
     max_gap_s: f64,
     w: Window,
     s: &mut PoseSample,
+    buf: &mut Vec<(f64, f64)>,
 ) -> Result<Option<SideResiduals>> {
     let (stamp, c) = (w.stamps_s[w.k], &w.corners[w.k]);
     s.time_s = shutter.centre_time_s(stamp, c);
@@ -191,13 +195,12 @@ pub fn correct_sample(
         return Ok(None);
     };
     let moved = shutter.to_common_time(stamp, c, &v);
-    let mut buf = Vec::with_capacity(4);
     let pose = planar_marker_pose(
         projector,
         &moved,
         robot.marker_size_m,
         robot.marker_height_m,
-        &mut buf,
+        buf,
     )?;
     let (x_p, y_p, phi) = robot.body_pose(pose.x_m, pose.y_m, pose.yaw_deg);
     // phi_deg is unwrapped along the run: keep its branch.

@@ -584,6 +584,8 @@ struct LiveShutter {
     projector: crate::track::plane::PlaneProjector,
     robot: RobotSpec,
     max_gap_s: f64,
+    /// The plane fit's scratch space.
+    buf: Vec<(f64, f64)>,
 }
 
 impl LiveShutter {
@@ -596,6 +598,7 @@ impl LiveShutter {
             self.max_gap_s,
             w,
             row,
+            &mut self.buf,
         )
         .map(|_| ())
     }
@@ -818,6 +821,7 @@ impl RunSamples {
                 projector: crate::track::plane::PlaneProjector::new(camera, ground)?,
                 robot: robot.clone(),
                 max_gap_s: crate::track::rolling::max_neighbour_gap_s(period_s),
+                buf: Vec::with_capacity(4),
             });
         }
         Ok(())
@@ -856,9 +860,13 @@ impl RunSamples {
             let mut row = self.samples[k];
             if let Some(ls) = self.live_shutter.as_mut() {
                 let (lo, hi) = (k.saturating_sub(1), (k + 2).min(self.samples.len()));
-                let stamps: Vec<f64> = self.samples[lo..hi].iter().map(|s| s.time_s).collect();
+                // The row and its neighbours' stamps (time_s is still the stamp here).
+                let mut stamps = [0.0; 3];
+                for (t, s) in stamps.iter_mut().zip(&self.samples[lo..hi]) {
+                    *t = s.time_s;
+                }
                 let window = crate::track::rolling::Window {
-                    stamps_s: &stamps,
+                    stamps_s: &stamps[..hi - lo],
                     corners: &self.corners[lo..hi],
                     k: k - lo,
                 };
@@ -1290,10 +1298,7 @@ fn send_packets(
         scope.spawn(move || {
             let mut d = crate::io::jpeg::JpegDecoder::new().ok();
             for (mut p, state, idx) in jobs {
-                p.ahead = match (d.as_mut(), state) {
-                    (Some(d), Some(l)) => decode_ahead(d, &mut p, l, idx, size),
-                    _ => None,
-                };
+                p.ahead = decode_ahead(d.as_mut(), &mut p, state, idx, size);
                 if done.send(p).is_err() {
                     break;
                 }
@@ -1317,10 +1322,7 @@ fn send_packets(
                 next_jpeg(&mut r, sink)
             };
             let second = second.map(|(mut p, pts)| {
-                p.ahead = match (decoder.as_mut(), state) {
-                    (Some(d), Some(l)) => decode_ahead(d, &mut p, l, idx + 1, size),
-                    _ => None,
-                };
+                p.ahead = decode_ahead(decoder.as_mut(), &mut p, state, idx + 1, size);
                 (p, pts)
             });
             let first = from_helper.recv().map_err(|_| HungUp)?;
@@ -1360,14 +1362,16 @@ fn next_jpeg(
 /// Decodes the region frame `idx`'s search will look at, predicted from the tracker's
 /// state after frame `l.idx` (its motion per frame carried over the frames between, the
 /// region grown by that motion and [`AHEAD_MARGIN_PX`]); `None` when the frame does not
-/// decode (the tracker then decodes it and reports the damage).
+/// decode (the tracker then decodes it and reports the damage), and when there is no
+/// decoder or no state yet.
 fn decode_ahead(
-    decoder: &mut crate::io::jpeg::JpegDecoder,
+    decoder: Option<&mut crate::io::jpeg::JpegDecoder>,
     packet: &mut JpegPacket,
-    l: Lookahead,
+    l: Option<Lookahead>,
     idx: usize,
     size: (i32, i32),
 ) -> Option<crate::io::jpeg::PixelRect> {
+    let (decoder, l) = (decoder?, l?);
     let p = l.prediction;
     let steps = idx.saturating_sub(l.idx).max(1) as f64;
     let centre = (
