@@ -8,29 +8,16 @@ use common::*;
 use omnitrack::detect::{refine_corners, DetectorOptions, MarkerDetector};
 use omnitrack::model::targets::dictionary::dictionary_by_name;
 use omnitrack::model::targets::sheet::marker_corners;
-use omnitrack::sim::render::RayMap;
-use omnitrack::sim::run_video::{frame_to_mat, RobotLook, RunRenderer};
+use omnitrack::sim::run_video::{frame_to_mat, RunRenderer};
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::track::plane::{planar_marker_pose, PlaneProjector};
 use omnitrack::track::tracker::Tracker;
 use opencv::core::{Point2f, Vector};
 use opencv::prelude::*;
-use std::sync::Arc;
 
 /// The renderer of the stand's robot on its floor (no video: frames in memory).
 fn renderer(stand: &StandConfig) -> RunRenderer {
-    let cam = stand.camera();
-    RunRenderer::new(
-        &cam,
-        Arc::new(RayMap::new(&cam).unwrap()),
-        stand.floor_to_camera(),
-        vec![stand.floor()],
-        &robot(),
-        &RobotLook::default(),
-        &stand.sensor,
-        stand.samples,
-    )
-    .unwrap()
+    stand_renderer(stand)
 }
 
 /// The image point (px) of the floor-frame point (x, y) at the marker's height.
@@ -345,7 +332,7 @@ fn edge_fit_removes_the_angle_dependent_bias_of_corner_subpix() {
     let mut edge = MarkerDetector::new(&dict, DetectorOptions::default()).unwrap();
     edge.set_camera(&cam).unwrap();
     let raw_opts = DetectorOptions {
-        subpixel: false,
+        refine_below_side_px: 0.0,
         ..DetectorOptions::default()
     };
     let mut raw = MarkerDetector::new(&dict, raw_opts).unwrap();

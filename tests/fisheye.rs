@@ -5,13 +5,13 @@
 
 mod common;
 
-use common::{dang, robot, run_poses, spread};
+use common::{dang, robot, run_poses, spread, stand_renderer_with};
 use omnitrack::check::check_images;
 use omnitrack::model::camera::{Camera, LensModel};
 use omnitrack::model::targets::sheet::SheetSpec;
 use omnitrack::sim::dataset::{render_sheets, sheet_placements, SheetPlacement};
 use omnitrack::sim::render::RayMap;
-use omnitrack::sim::run_video::{exposure_span, RobotLook, RunRenderer};
+use omnitrack::sim::run_video::exposure_span;
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::video::{VideoSettings, VideoWriter};
 use omnitrack::track::{track, FrameSource, TrackOptions};
@@ -72,17 +72,7 @@ fn fisheye_ground_check_and_track() {
     let truth = spread(&run_poses(5), 12);
     let dir = tempfile::tempdir().unwrap();
     let video = dir.path().join("run.mp4");
-    let mut rr = RunRenderer::new(
-        &cam,
-        map,
-        stand.floor_to_camera(),
-        vec![stand.floor()],
-        &robot(),
-        &RobotLook::default(),
-        &stand.sensor,
-        stand.samples,
-    )
-    .unwrap();
+    let mut rr = stand_renderer_with(&stand, map);
     let fps = (truth.len() - 1) as f64 / (truth[truth.len() - 1].time_s - truth[0].time_s);
     let mut vw = VideoWriter::create(
         &video,

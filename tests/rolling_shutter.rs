@@ -21,23 +21,6 @@ fn rolling_stand() -> StandConfig {
     stand
 }
 
-/// `n` frames at 30 fps of P driving at 0.25 m/s from (x0, y0) in direction `dir_deg`
-/// (floor frame), heading 20 deg.
-fn drive(x0: f64, y0: f64, dir_deg: f64, n: usize) -> Vec<TruePose> {
-    let (s, c) = dir_deg.to_radians().sin_cos();
-    (0..n)
-        .map(|k| {
-            let t = k as f64 / 30.0;
-            TruePose {
-                time_s: t,
-                x_p: x0 + 0.25 * c * t,
-                y_p: y0 + 0.25 * s * t,
-                phi_deg: 20.0,
-            }
-        })
-        .collect()
-}
-
 /// For each frame, the time the camera reads the marker's centre and the pose then.
 fn truth_at_readout(stand: &StandConfig, poses: &[TruePose]) -> Vec<(f64, BodyPose)> {
     let cam = stand.camera();
@@ -84,7 +67,8 @@ fn the_correction_removes_the_shear_and_times_each_pose_at_its_read_out() {
     let mut measured = Vec::new();
     for (name, dir_deg) in [("rows", 0.0), ("columns", 90.0)] {
         let n = 40;
-        let poses = drive(1.2, 0.9, dir_deg, n);
+        // At 0.25 m/s, heading 20 deg.
+        let poses = drive((1.2, 0.9), dir_deg, n, 20.0, 0.0);
         let video = dir.path().join(format!("{name}.mp4"));
         render_video(&stand, &poses, &|_, _| vec![], &video);
         let truth = truth_at_readout(&stand, &poses);

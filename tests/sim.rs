@@ -265,23 +265,12 @@ fn ffprobe_stamps_ms(video: &Path) -> Vec<i64> {
 #[test]
 fn a_4k_uvc_frame_is_about_a_megabyte_of_mjpeg_and_keeps_its_stamp() {
     use omnitrack::sim::isp::Isp;
-    use omnitrack::sim::run_video::{RobotLook, RunRenderer};
     use omnitrack::sim::uvc::MkvWriter;
     let cfg = SimConfig::default().with_camera_preset("uvc").unwrap();
     let stand = cfg.stand();
     let cam = stand.camera();
     let (w, h) = (cam.width as usize, cam.height as usize);
-    let mut renderer = RunRenderer::new(
-        &cam,
-        Arc::new(RayMap::new(&cam).unwrap()),
-        stand.floor_to_camera(),
-        vec![stand.floor()],
-        &common::robot(),
-        &RobotLook::default(),
-        &stand.sensor,
-        stand.samples,
-    )
-    .unwrap();
+    let mut renderer = common::stand_renderer(&stand);
     let mut isp = Isp::new(
         cfg.camera.isp.as_ref().unwrap(),
         &stand.sensor,
@@ -455,15 +444,21 @@ fn simulate_camera_uvc_records_mkv_whose_drops_track_reports_as_the_truth_says()
         ),
     );
     assert!(n[0] >= 1, "no dropped frame to check");
+    // Measured: 0.11 mm, 0.086 deg.
+    assert_tracked(n, (p_rms, phi_rms), (0.25, 0.2));
+}
+
+/// At least 90 % of the `n[1]` stored frames measured (`n[2]`), and the RMS errors
+/// (mm, deg) within `bounds`.
+fn assert_tracked(n: [usize; 3], (p_rms, phi_rms): (f64, f64), bounds: (f64, f64)) {
     assert!(
         n[2] as f64 >= 0.9 * n[1] as f64,
         "{} of {} measured",
         n[2],
         n[1]
     );
-    // Measured: 0.11 mm, 0.086 deg.
     assert!(
-        p_rms < 0.25 && phi_rms < 0.2,
+        p_rms < bounds.0 && phi_rms < bounds.1,
         "P RMS {p_rms} mm, phi RMS {phi_rms} deg"
     );
 }
@@ -477,17 +472,8 @@ fn h264_from_the_same_frames_keeps_the_stamps_and_the_drops() {
     let (n, p_rms, phi_rms) = simulate_and_track(&toml.replace("1280, 720", "960, 540"), &[]);
     eprintln!("H.264: {n:?}, P RMS {p_rms:.2} mm, phi RMS {phi_rms:.3} deg");
     assert!(n[0] >= 3, "{} dropped", n[0]);
-    assert!(
-        n[2] as f64 >= 0.9 * n[1] as f64,
-        "{} of {} measured",
-        n[2],
-        n[1]
-    );
     // Measured: 0.33 mm, 0.24 deg (960 x 540, x264 CRF 18).
-    assert!(
-        p_rms < 0.7 && phi_rms < 0.5,
-        "P RMS {p_rms} mm, phi RMS {phi_rms} deg"
-    );
+    assert_tracked(n, (p_rms, phi_rms), (0.7, 0.5));
 }
 
 #[test]

@@ -8,15 +8,13 @@ mod common;
 use common::*;
 use omnitrack::model::trajectory::PoseSample;
 use omnitrack::sim::isp::Isp;
-use omnitrack::sim::render::RayMap;
-use omnitrack::sim::run_video::{BodyPose, RobotLook, RunRenderer};
+use omnitrack::sim::run_video::BodyPose;
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::uvc::{
     capture_schedule, CameraSettings, CaptureSchedule, MkvWriter, Recording,
 };
 use omnitrack::sim::vehicle::TruePose;
 use std::path::Path;
-use std::sync::Arc;
 
 const READOUT_S: f64 = 0.030;
 const CAPTURES: usize = 120;
@@ -39,22 +37,6 @@ fn uvc_stand() -> StandConfig {
     stand
 }
 
-/// P driving at 0.25 m/s from (x0, y0) in direction `dir_deg`, turning at 3 deg/s.
-fn drive(x0: f64, y0: f64, dir_deg: f64) -> Vec<TruePose> {
-    let (s, c) = dir_deg.to_radians().sin_cos();
-    (0..CAPTURES)
-        .map(|k| {
-            let t = k as f64 / 30.0;
-            TruePose {
-                time_s: t,
-                x_p: x0 + 0.25 * c * t,
-                y_p: y0 + 0.25 * s * t,
-                phi_deg: 30.0 + 3.0 * t,
-            }
-        })
-        .collect()
-}
-
 /// Records `poses` as the UVC camera would (its schedule from `seed`) into `video`.
 fn record(
     stand: &StandConfig,
@@ -63,17 +45,7 @@ fn record(
     seed: u64,
 ) -> (CaptureSchedule, Vec<FrameTruth>) {
     let cam = stand.camera();
-    let mut rr = RunRenderer::new(
-        &cam,
-        Arc::new(RayMap::new(&cam).unwrap()),
-        stand.floor_to_camera(),
-        vec![stand.floor()],
-        &robot(),
-        &RobotLook::default(),
-        &stand.sensor,
-        stand.samples,
-    )
-    .unwrap();
+    let mut rr = stand_renderer(stand);
     let settings = CameraSettings {
         drop_rate: 0.03,
         ..CameraSettings::uvc(Recording::MkvMjpeg)
@@ -143,7 +115,8 @@ fn the_uvc_camera_at_4k_every_frame_measured_to_tenths_of_a_millimetre_and_hundr
     ];
     let (mut videos, mut measured) = (Vec::new(), Vec::new());
     for (name, x0, y0, dir_deg, seed) in runs {
-        let poses = drive(x0, y0, dir_deg);
+        // At 0.25 m/s, heading 30 deg turning at 3 deg/s.
+        let poses = drive((x0, y0), dir_deg, CAPTURES, 30.0, 3.0);
         let video = dir.path().join(format!("{name}.mkv"));
         let (schedule, truth) = record(&stand, &poses, &video, seed);
         let (fixed, report) = tracked_with_readout(&stand, &video, None);

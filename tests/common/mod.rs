@@ -38,6 +38,50 @@ pub fn straight_run(speed_m_s: f64, yaw_rate_deg_s: f64, n: usize) -> Vec<TruePo
         .collect()
 }
 
+/// The renderer of the stand's robot (data/robot.toml, default look) on its floor, seen
+/// by the stand's camera and sensor.
+pub fn stand_renderer(stand: &StandConfig) -> RunRenderer {
+    stand_renderer_with(stand, Arc::new(RayMap::new(&stand.camera()).unwrap()))
+}
+
+/// Like [`stand_renderer`], with the camera's ray map already made.
+pub fn stand_renderer_with(stand: &StandConfig, map: Arc<RayMap>) -> RunRenderer {
+    RunRenderer::new(
+        &stand.camera(),
+        map,
+        stand.floor_to_camera(),
+        vec![stand.floor()],
+        &robot(),
+        &RobotLook::default(),
+        &stand.sensor,
+        stand.samples,
+    )
+    .unwrap()
+}
+
+/// `n` frames at 30 fps of P driving at 0.25 m/s from (x0, y0) (m) in direction
+/// `dir_deg` (floor frame), the heading `phi0_deg` turning at `yaw_rate_deg_s`.
+pub fn drive(
+    (x0, y0): (f64, f64),
+    dir_deg: f64,
+    n: usize,
+    phi0_deg: f64,
+    yaw_rate_deg_s: f64,
+) -> Vec<TruePose> {
+    let (s, c) = dir_deg.to_radians().sin_cos();
+    (0..n)
+        .map(|k| {
+            let t = k as f64 / 30.0;
+            TruePose {
+                time_s: t,
+                x_p: x0 + 0.25 * c * t,
+                y_p: y0 + 0.25 * s * t,
+                phi_deg: phi0_deg + yaw_rate_deg_s * t,
+            }
+        })
+        .collect()
+}
+
 /// `n` poses spread evenly over a run.
 pub fn spread(poses: &[TruePose], n: usize) -> Vec<TruePose> {
     (0..n)
