@@ -15,5 +15,6 @@ pub mod camera;
 pub mod frames;
 pub mod kinematics;
 pub mod manifest;
+pub mod stand;
 pub mod targets;
 pub mod trajectory;
