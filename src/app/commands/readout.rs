@@ -2,10 +2,11 @@
 //! robot moves ([`crate::track::rolling::estimate_readout`]), printed with its standard
 //! uncertainty and, with `--write`, put into camera.yaml.
 
-use crate::app::cli::{given, Outcome};
+use crate::app::args::{given, Outcome, StandArgs};
 use crate::io::outputs::{check_outputs, OutKind};
 use crate::model::camera::Camera;
 use crate::model::frames::Ground;
+use crate::model::stand::{Field, Stand};
 use crate::model::targets::robot::RobotSpec;
 use crate::track::rolling::{estimate_readout, MovingRun, ReadoutEstimate};
 use crate::track::{FrameSource, TrackOptions};
@@ -19,15 +20,9 @@ use std::path::PathBuf;
     after_help = "Examples:\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml runs/0deg_01.mkv runs/0deg_02.mkv\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml runs/*.mkv --json readout.json --write\n\nA rolling shutter reads row y at the frame's time stamp plus readout_s * y / (height - 1): a moving marker's square is sheared (motion along the rows) and stretched (along the columns). The estimate is the readout_s whose correction leaves the moving frames' corners closest to a square (least squares of rigid fits on the marker's plane with the square's size fitted once per run, so an error in the marker's size or height does not bias it, and with a stretch along the motion fitted per run, which motion blur through the camera's tone curve causes); its standard uncertainty is a jackknife over 10 blocks of frames. Drive along the image rows: the shear is what carries the information (a run along the columns is only stretched, which the per-run stretch takes up). The estimate drops frames slower than 20 px/s and the first and last of each stretch. See docs/conventions.md, section 'Rolling shutter'."
 )]
 pub struct ReadoutArgs {
-    /// Camera file from `calibrate`.
-    #[arg(long)]
-    pub camera: PathBuf,
-    /// Floor frame from `ground`.
-    #[arg(long)]
-    pub ground: PathBuf,
-    /// Robot file: the marker's size and height, P's offset.
-    #[arg(long)]
-    pub robot: PathBuf,
+    /// The stand: camera, floor frame and robot files.
+    #[command(flatten)]
+    pub stand: StandArgs,
     /// The estimate as JSON: `readout_s`, `readout_std_s`, `frames`, `videos`.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -49,22 +44,18 @@ struct ReadoutJson<'a> {
 }
 
 /// Estimates the read-out time and prints it (and writes it with --json / --write).
-pub fn run_readout(a: &ReadoutArgs) -> Result<Outcome> {
-    let mut inputs = vec![
-        ("--camera", a.camera.as_path()),
-        ("--ground", a.ground.as_path()),
-        ("--robot", a.robot.as_path()),
-    ];
+pub fn run(a: &ReadoutArgs) -> Result<Outcome> {
+    let mut inputs = a.stand.inputs();
     inputs.extend(a.videos.iter().map(|v| ("video", v.as_path())));
     check_outputs(&inputs, &given(&[("--json", &a.json, OutKind::File)]))?;
-    let mut cam = Camera::load(&a.camera)?;
-    let ground = Ground::load(&a.ground)?;
-    let robot = RobotSpec::load(&a.robot)?;
-    let runs = moving_runs(a, &cam, &ground, &robot)?;
+    let stand = Stand::load(&a.stand.files(), Field::PAPER)?;
+    let (ground, robot) = (&stand.floor, &stand.robot);
+    let mut cam = stand.camera.clone();
+    let runs = moving_runs(a, &cam, ground, robot)?;
     let period_s = runs.iter().map(|r| r.period_s).fold(0.0, f64::max);
     let est = estimate_readout(
-        &mut crate::track::plane::PlaneProjector::new(&cam, &ground)?,
-        &robot,
+        &mut crate::track::plane::PlaneProjector::new(&cam, ground)?,
+        robot,
         &runs,
         cam.height,
         period_s,
@@ -89,11 +80,11 @@ pub fn run_readout(a: &ReadoutArgs) -> Result<Outcome> {
     }
     if a.write {
         cam.readout_s = est.readout_s.max(0.0);
-        cam.save(&a.camera)?;
+        cam.save(&a.stand.camera)?;
         println!(
             "wrote readout_s = {:.5} s into {}",
             cam.readout_s,
-            a.camera.display()
+            a.stand.camera.display()
         );
     }
     Ok(Outcome::Ok)
@@ -121,7 +112,9 @@ fn moving_runs(
         }
         let run =
             crate::track::track_run(&FrameSource::Video(v.clone()), cam, ground, robot, &opts)
-                .map_err(|e| crate::track::name_inputs(e, &a.robot, &a.ground, &a.camera))?;
+                .map_err(|e| {
+                    crate::track::name_inputs(e, &a.stand.robot, &a.stand.ground, &a.stand.camera)
+                })?;
         if run.report.fps <= 0.0 {
             bail!("{}: no frame rate known", v.display());
         }

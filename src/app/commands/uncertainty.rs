@@ -1,10 +1,11 @@
 //! `omnitrack uncertainty`: the stand's uncertainty map from camera.yaml's and
 //! ground.yaml's covariances ([`crate::track::field`]).
 
-use crate::app::cli::{given, in_range, parse_field, Outcome};
+use crate::app::args::{f64_in, given, parse_field, Outcome, StandArgs};
 use crate::io::outputs::{check_outputs, OutKind, DRAWING_FORMATS};
 use crate::model::camera::Camera;
 use crate::model::frames::Ground;
+use crate::model::stand::{Field, Stand};
 use crate::model::targets::robot::RobotSpec;
 use crate::report::canvas::WriteOptions;
 use anyhow::{Context, Result};
@@ -18,15 +19,10 @@ use std::path::PathBuf;
     after_help = "Examples:\n  omnitrack uncertainty --camera camera.yaml --ground ground.yaml --robot data/robot.toml --out map.svg\n  omnitrack uncertainty --camera camera.yaml --ground ground.yaml --robot data/robot.toml --out map.png --json map.json --step-m 0.05\n\nLinear propagation: at each grid point the robot's marker (P at the point, heading = yaw_offset_deg) is projected into the image, and its pixels are measured back with each intrinsic of camera.yaml's `intrinsics_covariance` and each floor-pose parameter of ground.yaml's `pose_covariance` moved by one standard deviation (central differences); the floor frame follows the intrinsics through ground.yaml's `pose_intrinsics_sensitivity` (it is solved with them). sigma_xy_mm is sqrt of the trace of P's 2x2 covariance, sigma_phi_deg the heading's standard deviation. Not included: the per-frame corner noise (run.csv's sigmas). See docs/conventions.md, section 7."
 )]
 pub struct UncertaintyArgs {
-    /// Camera file from `calibrate` (with `intrinsics_covariance`).
-    #[arg(long)]
-    pub camera: PathBuf,
-    /// Floor frame from `ground` (with `pose_covariance`).
-    #[arg(long)]
-    pub ground: PathBuf,
-    /// Robot file: the marker's size and height, P's offset.
-    #[arg(long)]
-    pub robot: PathBuf,
+    /// Camera file (with `intrinsics_covariance`), floor frame (with `pose_covariance`)
+    /// and robot file.
+    #[command(flatten)]
+    pub stand: StandArgs,
     /// The map (.svg, .png, .pdf).
     #[arg(long)]
     pub out: PathBuf,
@@ -38,17 +34,13 @@ pub struct UncertaintyArgs {
     #[arg(long, value_parser = parse_field, default_value = "3.0x2.4")]
     pub field_m: (f64, f64),
     /// Grid step (m).
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true, value_parser = f64_in(0.005, 10.0, "m"))]
     pub step_m: f64,
 }
 
 /// Writes the uncertainty map (and JSON) and prints the largest and the centre's figures.
-pub fn run_uncertainty(a: &UncertaintyArgs) -> Result<Outcome> {
-    let inputs = [
-        ("--camera", a.camera.as_path()),
-        ("--ground", a.ground.as_path()),
-        ("--robot", a.robot.as_path()),
-    ];
+pub fn run(a: &UncertaintyArgs) -> Result<Outcome> {
+    let inputs = a.stand.inputs();
     let out = Some(a.out.clone());
     check_outputs(
         &inputs,
@@ -57,24 +49,28 @@ pub fn run_uncertainty(a: &UncertaintyArgs) -> Result<Outcome> {
             ("--json", &a.json, OutKind::File),
         ]),
     )?;
-    in_range("--step-m", a.step_m, 0.005, 10.0, "m")?;
-    let cam = Camera::load(&a.camera)?;
-    let ground = Ground::load(&a.ground)?;
-    let robot = RobotSpec::load(&a.robot)?;
+    let stand = Stand::load(&a.stand.files(), Field::new(a.field_m)?)?;
+    let (cam, ground, robot) = (&stand.camera, &stand.floor, &stand.robot);
     if cam.intrinsics_cov.is_none() {
         anyhow::bail!(
             "{}: no `intrinsics_covariance` (written by omnitrack calibrate since it computes it; not for fisheye cameras): calibrate again to map the uncertainty",
-            a.camera.display()
+            a.stand.camera.display()
         );
     }
     if ground.pose_cov.is_none() {
         anyhow::bail!(
             "{}: no `pose_covariance` (written by omnitrack ground since it computes it; not for fisheye cameras): run ground again to map the uncertainty",
-            a.ground.display()
+            a.stand.ground.display()
         );
     }
-    let u = crate::track::field::field_uncertainty(&cam, &ground, &robot, a.field_m, a.step_m)
-        .with_context(|| format!("{} with {}", a.camera.display(), a.ground.display()))?;
+    let u = crate::track::field::field_uncertainty(cam, ground, robot, a.field_m, a.step_m)
+        .with_context(|| {
+            format!(
+                "{} with {}",
+                a.stand.camera.display(),
+                a.stand.ground.display()
+            )
+        })?;
     let centre = u
         .points
         .iter()

@@ -1,0 +1,47 @@
+//! `omnitrack process`: tracks every run of a manifest (reusing up-to-date trajectories),
+//! then writes Table 4 and Table 2 in every format and the plots.
+
+use crate::app::args::{manifest_inputs, out, print_warnings, GroupStatsArgs, Outcome};
+use crate::io::outputs::{check_outputs, OutKind};
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+
+/// `omnitrack process`: track every run of a manifest, then tables and plots.
+#[derive(Debug, Args)]
+#[command(
+    after_help = "Example:\n  omnitrack process --runs runs.toml --out results/\n\nWrites results/table4.{md,csv,tex,json}, table2.md, trajectories_*.svg, heading_*.svg, drift.svg;\ntrajectories of the videos go to results/tracks/ and are reused while up to date."
+)]
+pub struct ProcessArgs {
+    /// Runs manifest (runs.toml).
+    #[arg(long)]
+    pub runs: PathBuf,
+    /// Output folder.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// How the runs become Table 4.
+    #[command(flatten)]
+    pub group_stats: GroupStatsArgs,
+    /// Re-track every video.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// The top-level entry point of `omnitrack process`: tracks, computes and writes every
+/// table and plot of a manifest.
+pub fn run(a: &ProcessArgs) -> Result<Outcome> {
+    let m = crate::model::manifest::load_manifest(&a.runs)?;
+    check_outputs(&manifest_inputs(&m), &[out("--out", &a.out, OutKind::Dir)])?;
+    let out =
+        crate::app::process::process(&m, &a.group_stats.options(a.out.join("tracks"), a.force))?;
+    print_warnings(&out.warnings);
+    let files = crate::app::process::write_outputs(&out, &a.out)?;
+    print!("{}", crate::report::tables::table4_markdown(&out.table4));
+    println!(
+        "tracked {} videos; wrote {} files to {}",
+        out.tracked,
+        files.len(),
+        a.out.display()
+    );
+    Ok(Outcome::Ok)
+}
