@@ -16,6 +16,7 @@ pub mod media;
 pub mod mkv;
 pub mod outputs;
 pub mod progress;
+pub mod record;
 pub mod video;
 
 mod staging;

@@ -115,6 +115,63 @@ pub struct VideoReader {
     read_errors: usize,
     stop_reason: Option<String>,
     state: State,
+    /// What the stream is, for recording it.
+    stream_info: crate::io::record::StreamInfo,
+    /// Every packet (or, for a raw stream, every decoded frame) is also recorded here.
+    recorder: Option<SharedRecorder>,
+    /// With a recorder: time stamps as the recording will have them (1 ms steps).
+    restamp: Option<crate::io::record::Stamping>,
+    /// Ends a blocked read: a stop request, or a camera that stopped delivering.
+    interrupt: Option<Box<Interrupt>>,
+}
+
+/// A recording shared by the reader, which writes into it, and whoever finishes it.
+pub type SharedRecorder = std::sync::Arc<std::sync::Mutex<crate::io::record::Recorder>>;
+
+/// What FFmpeg's interrupt callback looks at while a read blocks: a stop request, and how
+/// long ago the last packet arrived.
+struct Interrupt {
+    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    start: std::time::Instant,
+    /// Nanoseconds after `start` at which the last packet arrived.
+    last_ns: std::sync::atomic::AtomicU64,
+    /// A read blocked longer than this ends the stream (nanoseconds; 0 = no limit).
+    stall_ns: u64,
+}
+
+impl Interrupt {
+    fn stopped(&self) -> bool {
+        self.stop.load(std::sync::atomic::Ordering::Relaxed) || crate::io::stop_requested()
+    }
+
+    fn stalled(&self) -> bool {
+        let now = self.start.elapsed().as_nanos() as u64;
+        let last = self.last_ns.load(std::sync::atomic::Ordering::Relaxed);
+        self.stall_ns > 0 && now.saturating_sub(last) > self.stall_ns
+    }
+
+    fn arrived(&self) {
+        let now = self.start.elapsed().as_nanos() as u64;
+        self.last_ns.store(now, std::sync::atomic::Ordering::Relaxed);
+    }
+}
+
+/// FFmpeg's interrupt callback: non-zero ends the blocked call.
+extern "C" fn interrupt_callback(opaque: *mut std::ffi::c_void) -> std::ffi::c_int {
+    // SAFETY: `opaque` is the reader's boxed Interrupt, which outlives the input context
+    // (the reader clears the callback before dropping it).
+    let i = unsafe { &*(opaque as *const Interrupt) };
+    std::ffi::c_int::from(i.stopped() || i.stalled())
+}
+
+impl Drop for VideoReader {
+    fn drop(&mut self) {
+        // SAFETY: a plain field of the input context, which is dropped after this.
+        unsafe {
+            (*self.input.as_mut_ptr()).interrupt_callback.callback = None;
+            (*self.input.as_mut_ptr()).interrupt_callback.opaque = std::ptr::null_mut();
+        }
+    }
 }
 
 // SAFETY: every FFmpeg object in the reader (format context, decoder, packet, frames,
@@ -315,6 +372,11 @@ impl VideoReader {
         if width == 0 || height == 0 {
             bail!("{name}: the video stream has no frame size");
         }
+        let stream_info = crate::io::record::StreamInfo {
+            parameters: st.parameters(),
+            time_base: st.time_base(),
+            avg_frame_rate: st.avg_frame_rate(),
+        };
         Ok(VideoReader {
             path: path.to_path_buf(),
             input,
@@ -340,6 +402,10 @@ impl VideoReader {
             read_errors: 0,
             stop_reason: None,
             state: State::Reading,
+            stream_info,
+            recorder: None,
+            restamp: None,
+            interrupt: None,
         })
     }
 
@@ -383,6 +449,88 @@ impl VideoReader {
         &self.path
     }
 
+    /// What the stream is (codec parameters, time base, nominal frame rate), for
+    /// recording it.
+    pub fn stream_info(&self) -> &crate::io::record::StreamInfo {
+        &self.stream_info
+    }
+
+    /// Records every packet read from now on into `recorder` (for a raw stream: every
+    /// decoded frame), and gives time stamps as the recording will have them
+    /// ([`crate::io::record::Recorder::stamp_s`]), so what is measured live is what a
+    /// later reading of the file measures.
+    pub fn record_into(&mut self, recorder: SharedRecorder) {
+        self.restamp = Some(
+            recorder
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .stamping(),
+        );
+        self.recorder = Some(recorder);
+    }
+
+    /// Ends a read that blocks when `stop` is set (or omnitrack is asked to stop), and,
+    /// with `stall_s`, when no packet has arrived for that long: the camera stopped
+    /// delivering, which ends the stream with that reason.
+    pub fn set_interrupt(
+        &mut self,
+        stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+        stall_s: Option<f64>,
+    ) {
+        let i = Box::new(Interrupt {
+            stop,
+            start: std::time::Instant::now(),
+            last_ns: std::sync::atomic::AtomicU64::new(0),
+            stall_ns: stall_s.map_or(0, |s| (s.max(0.0) * 1e9) as u64),
+        });
+        // SAFETY: plain fields of the input context; the box lives in the reader, at a
+        // fixed address, until the callback is cleared in Drop.
+        unsafe {
+            let ctx = self.input.as_mut_ptr();
+            (*ctx).interrupt_callback.callback = Some(interrupt_callback);
+            (*ctx).interrupt_callback.opaque = &*i as *const Interrupt as *mut std::ffi::c_void;
+        }
+        self.interrupt = Some(i);
+    }
+
+    /// After a failed read: whether the interrupt ended it (then the stream ends, with
+    /// the reason when the camera stalled).
+    fn interrupted(&mut self) -> bool {
+        let Some(i) = self.interrupt.as_ref() else {
+            return false;
+        };
+        if i.stopped() {
+            return true;
+        }
+        if i.stalled() {
+            self.stop_reason = Some(format!(
+                "the camera delivered no frame for {:.1} s",
+                i.stall_ns as f64 / 1e9
+            ));
+            return true;
+        }
+        false
+    }
+
+    /// Hands the packet just read to the recorder, and notes its arrival.
+    fn record_packet(&mut self) {
+        if let Some(i) = &self.interrupt {
+            i.arrived();
+        }
+        if let Some(r) = &self.recorder {
+            r.lock().unwrap_or_else(|e| e.into_inner()).packet(&self.packet);
+        }
+    }
+
+    /// A time stamp in the stream's time base, in seconds (as the recording will have it
+    /// when one is being made).
+    fn seconds(&self, ts: i64) -> Option<f64> {
+        match &self.restamp {
+            Some(s) => Some(s.stamp_s(ts)),
+            None => (self.time_base > 0.0).then(|| ts as f64 * self.time_base),
+        }
+    }
+
     /// Whether the video stream is Motion JPEG: every packet is a whole JPEG image, which
     /// [`VideoReader::next_packet`] hands out undecoded (for [`crate::io::jpeg`]).
     pub fn is_mjpeg(&self) -> bool {
@@ -412,6 +560,10 @@ impl VideoReader {
                     return Ok(None);
                 }
                 Err(e) => {
+                    if self.interrupted() {
+                        self.state = State::Done;
+                        return Ok(None);
+                    }
                     self.read_errors += 1;
                     self.count_error();
                     if self.read_errors >= MAX_READ_ERRORS {
@@ -423,10 +575,9 @@ impl VideoReader {
             }
             data.clear();
             data.extend_from_slice(self.packet.data().unwrap_or(&[]));
+            self.record_packet();
             let ts = self.packet.pts().or_else(|| self.packet.dts());
-            let pts_s = ts
-                .filter(|_| self.time_base > 0.0)
-                .map(|t| t as f64 * self.time_base);
+            let pts_s = ts.and_then(|t| self.seconds(t));
             self.unref_packet();
             let index = self.decoded;
             self.decoded += 1;
@@ -482,6 +633,7 @@ impl VideoReader {
                             self.unref_packet();
                             continue;
                         }
+                        self.record_packet();
                     }
                     Err(ffmpeg::Error::Eof) => {
                         let _ = self.decoder.send_eof();
@@ -489,6 +641,11 @@ impl VideoReader {
                         return;
                     }
                     Err(e) => {
+                        if self.interrupted() {
+                            let _ = self.decoder.send_eof();
+                            self.state = State::Draining;
+                            return;
+                        }
                         self.read_errors += 1;
                         self.count_error();
                         if self.read_errors >= MAX_READ_ERRORS {
@@ -527,9 +684,10 @@ impl VideoReader {
         let index = self.decoded;
         self.decoded += 1;
         let ts = self.frame.pts().or_else(|| self.frame.timestamp());
-        let pts_s = ts
-            .filter(|_| self.time_base > 0.0)
-            .map(|t| t as f64 * self.time_base);
+        let pts_s = ts.and_then(|t| self.seconds(t));
+        if let Some(r) = &self.recorder {
+            r.lock().unwrap_or_else(|e| e.into_inner()).frame(&self.frame);
+        }
         // SAFETY: reading a plain field of the frame just decoded.
         let error_flags = unsafe { (*self.frame.as_ptr()).decode_error_flags };
         let corrupt = self.frame.is_corrupt() || error_flags != 0;
