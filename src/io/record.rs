@@ -286,7 +286,7 @@ fn rescale(ts: i64, from: ffmpeg::Rational, to: ffmpeg::Rational) -> i64 {
 
 /// A rational as the video reader turns it into seconds.
 fn rational_f64(r: ffmpeg::Rational) -> f64 {
-    f64::from(r.numerator()) / f64::from(r.denominator())
+    f64::from(r)
 }
 
 impl Ffv1 {
