@@ -302,9 +302,8 @@ impl Ffv1 {
             (p.width as u32, p.height as u32, p.format)
         };
         // SAFETY: the parameters' format is an AVPixelFormat value.
-        let input = Pixel::from(unsafe {
-            std::mem::transmute::<i32, ffmpeg::ffi::AVPixelFormat>(fmt)
-        });
+        let input =
+            Pixel::from(unsafe { std::mem::transmute::<i32, ffmpeg::ffi::AVPixelFormat>(fmt) });
         let (stored, range) = stored_format(input);
         let mut ctx = ffmpeg::codec::context::Context::new_with_codec(codec)
             .encoder()
@@ -380,7 +379,11 @@ impl Ffv1 {
     }
 
     /// The encoder's remaining packets.
-    fn flush(&mut self, _in: ffmpeg::Rational, _out: ffmpeg::Rational) -> Result<Vec<ffmpeg::Packet>> {
+    fn flush(
+        &mut self,
+        _in: ffmpeg::Rational,
+        _out: ffmpeg::Rational,
+    ) -> Result<Vec<ffmpeg::Packet>> {
         self.encoder.send_eof()?;
         self.drain()
     }
@@ -439,13 +442,19 @@ mod tests {
             avg_frame_rate: (30, 1).into(),
         };
         let e = Recorder::create(&p, &info).err().unwrap();
-        assert!(format!("{e:#}").contains("cannot create the recording"), "{e:#}");
+        assert!(
+            format!("{e:#}").contains("cannot create the recording"),
+            "{e:#}"
+        );
         assert_eq!(std::fs::read(&p).unwrap(), b"the camera's earlier run");
     }
 
     #[test]
     fn stamps_are_rescaled_to_whole_milliseconds_as_the_reader_reads_them() {
-        let (us, ms) = (ffmpeg::Rational::new(1, 1_000_000), ffmpeg::Rational::new(1, 1000));
+        let (us, ms) = (
+            ffmpeg::Rational::new(1, 1_000_000),
+            ffmpeg::Rational::new(1, 1000),
+        );
         assert_eq!(rescale(1_234_567_499, us, ms), 1_234_567);
         assert_eq!(rescale(1_234_567_500, us, ms), 1_234_568);
         assert_eq!(rational_f64(ms), 0.001);

@@ -152,7 +152,8 @@ impl Interrupt {
 
     fn arrived(&self) {
         let now = self.start.elapsed().as_nanos() as u64;
-        self.last_ns.store(now, std::sync::atomic::Ordering::Relaxed);
+        self.last_ns
+            .store(now, std::sync::atomic::Ordering::Relaxed);
     }
 }
 
@@ -518,7 +519,9 @@ impl VideoReader {
             i.arrived();
         }
         if let Some(r) = &self.recorder {
-            r.lock().unwrap_or_else(|e| e.into_inner()).packet(&self.packet);
+            r.lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .packet(&self.packet);
         }
     }
 
@@ -686,7 +689,9 @@ impl VideoReader {
         let ts = self.frame.pts().or_else(|| self.frame.timestamp());
         let pts_s = ts.and_then(|t| self.seconds(t));
         if let Some(r) = &self.recorder {
-            r.lock().unwrap_or_else(|e| e.into_inner()).frame(&self.frame);
+            r.lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .frame(&self.frame);
         }
         // SAFETY: reading a plain field of the frame just decoded.
         let error_flags = unsafe { (*self.frame.as_ptr()).decode_error_flags };

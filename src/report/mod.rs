@@ -5,6 +5,7 @@
 
 pub mod canvas;
 pub mod field_map;
+pub mod overlay;
 pub mod plot;
 pub mod print;
 pub mod tables;

@@ -73,6 +73,87 @@ pub struct TrackOptions {
     pub readout_s: Option<f64>,
 }
 
+/// What a caller may add to a run beyond its options: a stop it controls, a look at the
+/// opened video before decoding starts (to record it), and an observer of every frame
+/// (a live view). None of these changes what is measured.
+#[derive(Default)]
+pub struct RunHooks<'a> {
+    /// Ends the run after the frame in hand when set (as a graceful stop does).
+    pub stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    /// Called once with the opened video or camera, before its first frame is read.
+    #[allow(clippy::type_complexity)]
+    pub on_open: Option<Box<dyn FnOnce(&mut VideoReader) -> Result<()> + 'a>>,
+    /// Sees every frame after it was measured.
+    pub observer: Option<&'a mut dyn FrameObserver>,
+}
+
+/// A frame's pixels as an observer sees them.
+#[derive(Debug, Clone, Copy)]
+pub enum FramePixels<'a> {
+    /// A Motion-JPEG frame, still encoded.
+    Jpeg(&'a [u8]),
+    /// The decoded luma plane.
+    Luma(crate::io::video::Plane<'a>),
+}
+
+/// What the tracker made of a frame.
+#[derive(Debug, Clone, Copy)]
+pub enum FrameOutcome<'a> {
+    /// Measured; `accepted` is false when the jump gate left it out.
+    Measured {
+        /// The measurement (P, phi, corners, residuals).
+        measurement: &'a Measurement,
+        /// Whether it became a sample (false: it jumped faster than the robot can move).
+        accepted: bool,
+    },
+    /// The marker was not found.
+    NotFound,
+    /// The marker was seen, but its edges could not be trusted (motion blur, partly
+    /// hidden).
+    Untrusted,
+    /// The frame was damaged (the decoder flagged it, or it did not decode).
+    Damaged,
+}
+
+impl FrameOutcome<'_> {
+    /// Why the frame gave no sample, in a few words; `None` for an accepted measurement.
+    pub fn reason(&self) -> Option<&'static str> {
+        match self {
+            FrameOutcome::Measured { accepted: true, .. } => None,
+            FrameOutcome::Measured {
+                accepted: false, ..
+            } => Some("jump faster than the robot"),
+            FrameOutcome::NotFound => Some("marker not found"),
+            FrameOutcome::Untrusted => Some("marker edges not trusted"),
+            FrameOutcome::Damaged => Some("damaged frame"),
+        }
+    }
+}
+
+/// One frame as an observer sees it.
+#[derive(Debug, Clone, Copy)]
+pub struct ObservedFrame<'a> {
+    /// 0-based index among the frames read.
+    pub index: usize,
+    /// Its time (s), as run.csv's time_s before a rolling shutter's correction.
+    pub time_s: f64,
+    /// The frame's size (px).
+    pub size: (u32, u32),
+    /// Its pixels, when [`FrameObserver::wants_pixels`] asked for them.
+    pub pixels: Option<FramePixels<'a>>,
+    /// What the tracker made of it.
+    pub outcome: FrameOutcome<'a>,
+}
+
+/// Sees the frames of a run as they are measured (on the tracking thread: keep it short).
+pub trait FrameObserver {
+    /// Whether the next frame's pixels are wanted (handing them is free; looking at them
+    /// is the observer's cost).
+    fn wants_pixels(&mut self, index: usize) -> bool;
+    /// One frame, after it was measured.
+    fn frame(&mut self, frame: &ObservedFrame<'_>);
+}
+
 /// Summary of a tracking run (run.json).
 #[derive(Debug, Clone, Serialize)]
 pub struct TrackReport {
@@ -312,6 +393,7 @@ fn spawn_decoder(
     source: &FrameSource,
     reader: Option<VideoReader>,
     opts: &TrackOptions,
+    stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     camera: &Camera,
     lookahead: &SharedLookahead,
 ) -> (
@@ -325,8 +407,9 @@ fn spawn_decoder(
     let limits = (opts.max_frames, opts.realtime);
     let size = (camera.width as i32, camera.height as i32);
     let ahead = lookahead.clone();
-    let decoder =
-        std::thread::spawn(move || decode_loop(src, reader, tx, ret_rx, limits, size, ahead));
+    let decoder = std::thread::spawn(move || {
+        decode_loop(src, reader, tx, ret_rx, (limits, stop), size, ahead)
+    });
     (rx, ret_tx, decoder)
 }
 
@@ -338,16 +421,38 @@ pub fn track_run(
     robot: &RobotSpec,
     opts: &TrackOptions,
 ) -> Result<TrackedRun> {
+    track_run_with(source, camera, ground, robot, opts, RunHooks::default())
+}
+
+/// Like [`track_run`], with the caller's [`RunHooks`].
+pub fn track_run_with(
+    source: &FrameSource,
+    camera: &Camera,
+    ground: &Ground,
+    robot: &RobotSpec,
+    opts: &TrackOptions,
+    mut hooks: RunHooks,
+) -> Result<TrackedRun> {
     let start = std::time::Instant::now();
     // Detection in a small region is faster on one thread than split by OpenCV's own
     // pool, whose threads would compete with the decoder's for the cores.
     let _single = SingleThreadedOpenCv::new()?;
     let mut tracker = Tracker::new(camera, ground, robot)?;
-    let probe = probe_source(source, opts)?;
+    let mut probe = probe_source(source, opts)?;
+    if let (Some(f), Some(r)) = (hooks.on_open.take(), probe.reader.as_mut()) {
+        f(r)?;
+    }
     let expected = probe.expected;
     let mut clock = Clock::new(probe.fps, probe.nominal_fps);
     let lookahead = SharedLookahead::default();
-    let (rx, ret_tx, decoder) = spawn_decoder(source, probe.reader, opts, camera, &lookahead);
+    let (rx, ret_tx, decoder) = spawn_decoder(
+        source,
+        probe.reader,
+        opts,
+        hooks.stop.clone(),
+        camera,
+        &lookahead,
+    );
     let bar = crate::io::progress::bar(probe.progress_len as u64, "tracking", opts.progress);
     let mut run = RunSamples::new(expected);
     let readout_s = opts.readout_s.unwrap_or(camera.readout_s);
@@ -378,21 +483,36 @@ pub fn track_run(
                 run.last_time_s = t;
                 if f.damaged {
                     run.damaged.push(idx as u64);
+                    observe(
+                        &mut hooks,
+                        (idx, t, (w, h)),
+                        &f.pixels,
+                        FrameOutcome::Damaged,
+                    );
                     let _ = ret_tx.send(f.pixels);
                     continue;
                 }
+                let untrusted_before = tracker.untrusted_frames;
                 let m = measure(&mut tracker, &mut jpeg, &f.pixels, (w, h))
                     .with_context(|| format!("{}: frame {idx}", source.name()))?;
                 publish(&lookahead, idx, &tracker);
-                let _ = ret_tx.send(f.pixels);
-                match m {
-                    Measured::Pose(m) => run.add(idx, t, &m, robot.max_speed_m_s),
-                    Measured::Nothing => {}
+                let outcome = match &m {
+                    Measured::Pose(m) => FrameOutcome::Measured {
+                        measurement: m,
+                        accepted: run.add(idx, t, m, robot.max_speed_m_s),
+                    },
+                    Measured::Nothing if tracker.untrusted_frames > untrusted_before => {
+                        FrameOutcome::Untrusted
+                    }
+                    Measured::Nothing => FrameOutcome::NotFound,
                     Measured::Damaged => {
                         run.damaged.push(idx as u64);
                         run.jpeg_errors += 1;
+                        FrameOutcome::Damaged
                     }
-                }
+                };
+                observe(&mut hooks, (idx, t, (w, h)), &f.pixels, outcome);
+                let _ = ret_tx.send(f.pixels);
             }
             Msg::End {
                 read,
@@ -774,12 +894,12 @@ impl RunSamples {
     /// Adds the measurement of frame `idx` at time `t` (s), unless it jumped faster than
     /// `max_speed_m_s` from the last accepted one (then it is flagged); the heading is
     /// unwrapped.
-    fn add(&mut self, idx: usize, t: f64, m: &Measurement, max_speed_m_s: f64) {
+    fn add(&mut self, idx: usize, t: f64, m: &Measurement, max_speed_m_s: f64) -> bool {
         if let Some((_, lt, lx, ly)) = self.last_trusted {
             let v = (m.x_p - lx).hypot(m.y_p - ly) / (t - lt).max(1e-9);
             if v > max_speed_m_s {
                 self.flagged.push(idx as u64);
-                return;
+                return false;
             }
         }
         let phi = match self.last_phi {
@@ -803,6 +923,7 @@ impl RunSamples {
         // With a rolling shutter a row waits for the next measured frame, its neighbour.
         let ready = self.samples.len() - usize::from(self.live_shutter.is_some());
         self.write_live(ready);
+        true
     }
 
     /// Starts the live rows at `path`; with a read-out time in `shutter`, corrected for
@@ -1090,7 +1211,10 @@ fn decode_loop(
     opened: Option<VideoReader>,
     tx: mpsc::SyncSender<Msg>,
     ret: mpsc::Receiver<Pixels>,
-    limits: (Option<usize>, bool),
+    (limits, stop): (
+        (Option<usize>, bool),
+        Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+    ),
     size: (i32, i32),
     lookahead: SharedLookahead,
 ) {
@@ -1101,6 +1225,7 @@ fn decode_loop(
         pacer: limits.1.then(Pacer::default),
         read: 0,
         errors: 0,
+        stop,
     };
     let ended = match &src {
         FrameSource::Images(paths, _) => send_images(paths, &tx, size, &mut sink.read),
@@ -1122,7 +1247,7 @@ fn decode_loop(
             read: sink.read,
             error,
             decode_errors: sink.errors,
-            interrupted: crate::io::stop_requested(),
+            interrupted: sink.stopped(),
         });
     }
 }
@@ -1137,12 +1262,23 @@ struct Sink<'a> {
     read: usize,
     /// Decoding errors so far.
     errors: usize,
+    /// The caller's stop ([`RunHooks::stop`]).
+    stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
 }
 
 impl Sink<'_> {
     /// Whether to stop before the next frame: the frame limit, or a graceful stop.
     fn done(&self) -> bool {
-        self.max_frames.is_some_and(|n| self.read >= n) || crate::io::stop_requested()
+        self.max_frames.is_some_and(|n| self.read >= n) || self.stopped()
+    }
+
+    /// Whether a graceful stop was asked for (by a signal or the caller).
+    fn stopped(&self) -> bool {
+        crate::io::stop_requested()
+            || self
+                .stop
+                .as_ref()
+                .is_some_and(|s| s.load(std::sync::atomic::Ordering::SeqCst))
     }
 
     /// Sends a frame (after waiting for its time under real-time pacing).
@@ -1315,7 +1451,7 @@ fn send_packets(
             let state = *lookahead.lock().unwrap_or_else(|e| e.into_inner());
             let idx = sink.read;
             to_helper.send((first, state, idx)).map_err(|_| HungUp)?;
-            let last = sink.max_frames.is_some_and(|n| idx + 1 >= n) || crate::io::stop_requested();
+            let last = sink.max_frames.is_some_and(|n| idx + 1 >= n) || sink.stopped();
             let second = if last {
                 Err(None)
             } else {
@@ -1390,6 +1526,50 @@ fn decode_ahead(
     decoder
         .decode_gray(&packet.data, 1, Some(want), &mut packet.grey)
         .ok()
+}
+
+/// Shows a frame to the hooks' observer, with its pixels when it wants them.
+fn observe(
+    hooks: &mut RunHooks,
+    (index, time_s, (w, h)): (usize, f64, (i32, i32)),
+    pixels: &Pixels,
+    outcome: FrameOutcome,
+) {
+    let Some(o) = hooks.observer.as_deref_mut() else {
+        return;
+    };
+    let px = if o.wants_pixels(index) {
+        pixels_of(pixels, (w as usize, h as usize))
+    } else {
+        None
+    };
+    o.frame(&ObservedFrame {
+        index,
+        time_s,
+        size: (w as u32, h as u32),
+        pixels: px,
+        outcome,
+    });
+}
+
+/// A frame's pixels as an observer sees them.
+fn pixels_of(pixels: &Pixels, (w, h): (usize, usize)) -> Option<FramePixels<'_>> {
+    Some(match pixels {
+        Pixels::Jpeg(p) => FramePixels::Jpeg(&p.data),
+        Pixels::Frame(f) => FramePixels::Luma(crate::io::video::luma_of(f)),
+        Pixels::Luma(buf) => FramePixels::Luma(crate::io::video::Plane {
+            data: buf,
+            stride: w,
+            width: w,
+            height: h,
+        }),
+        Pixels::Image(m) => FramePixels::Luma(crate::io::video::Plane {
+            data: m.data_bytes().ok()?,
+            stride: m.step1(0).ok()?,
+            width: w,
+            height: h,
+        }),
+    })
 }
 
 /// Publishes the tracker's search state after frame `idx` for the decoding thread.
