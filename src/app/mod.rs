@@ -7,6 +7,7 @@
 pub mod args;
 pub mod bench;
 pub mod commands;
+pub mod console;
 pub mod demo;
 pub mod process;
 pub mod track_cache;

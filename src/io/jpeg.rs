@@ -135,6 +135,35 @@ impl JpegDecoder {
         Ok(region)
     }
 
+    /// Decodes `data` in colour (BGR, 3 bytes per pixel, rows of `3 * width` bytes; `out`
+    /// is resized and reused) at 1/`scale_denom` of its size (1, 2, 4 or 8; scaled in the
+    /// DCT, so a quarter-size preview costs a fraction of a full decode). Returns the
+    /// decoded size.
+    pub fn decode_bgr(
+        &mut self,
+        data: &[u8],
+        scale_denom: usize,
+        out: &mut Vec<u8>,
+    ) -> Result<PixelRect> {
+        let region = self.prepare(data, scale_denom, None)?;
+        out.resize(region.width * region.height * 3, 0);
+        // SAFETY: `out` holds width * height * 3 bytes, pitch = 3 * width.
+        let r = unsafe {
+            raw::tj3Decompress8(
+                self.handle,
+                data.as_ptr(),
+                data.len() as _,
+                out.as_mut_ptr(),
+                (region.width * 3) as i32,
+                raw::TJPF_TJPF_BGR,
+            )
+        };
+        if r != 0 {
+            return Err(self.error());
+        }
+        Ok(region)
+    }
+
     /// Reads the header and sets the scale and crop; returns the rectangle to decode.
     fn prepare(
         &mut self,

@@ -530,7 +530,7 @@ impl VideoReader {
     fn seconds(&self, ts: i64) -> Option<f64> {
         match &self.restamp {
             Some(s) => Some(s.stamp_s(ts)),
-            None => (self.time_base > 0.0).then(|| ts as f64 * self.time_base),
+            None => (self.time_base > 0.0).then_some(ts as f64 * self.time_base),
         }
     }
 

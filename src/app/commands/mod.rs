@@ -13,6 +13,7 @@ pub mod ground;
 pub mod kinematics;
 pub mod process;
 pub mod readout;
+pub mod serve;
 pub mod sheet;
 pub mod simulate;
 pub mod stats;
@@ -58,17 +59,20 @@ pub enum Command {
     Demo(demo::DemoArgs),
     /// Benchmarks against baselines measured in the same run.
     Bench(bench::BenchArgs),
+    /// The stand's console in the browser: record, watch and judge every run.
+    Serve(serve::ServeArgs),
 }
 
 impl Command {
     /// Runs the command. A command's outputs appear together once it has succeeded; the
-    /// simulator, the demo and the benchmarks read back what they wrote, so their files
-    /// land one by one.
+    /// simulator, the demo and the benchmarks read back what they wrote, and the console
+    /// runs for hours, so their files land one by one.
     pub fn run(&self) -> Result<Outcome> {
         match self {
             Command::Simulate(a) => simulate::run(a),
             Command::Demo(a) => demo::run(a),
             Command::Bench(a) => bench::run(a),
+            Command::Serve(a) => serve::run(a),
             c => crate::io::as_one_set(|| c.run_as_one_set()),
         }
     }
@@ -88,7 +92,7 @@ impl Command {
             Command::Readout(a) => readout::run(a),
             Command::Stats(a) => stats::run(a),
             Command::Process(a) => process::run(a),
-            Command::Simulate(_) | Command::Demo(_) | Command::Bench(_) => {
+            Command::Simulate(_) | Command::Demo(_) | Command::Bench(_) | Command::Serve(_) => {
                 unreachable!("run file by file in Command::run")
             }
         }
