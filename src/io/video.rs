@@ -131,23 +131,58 @@ pub type SharedRecorder = std::sync::Arc<std::sync::Mutex<crate::io::record::Rec
 /// What FFmpeg's interrupt callback looks at while a read blocks: a stop request, and how
 /// long ago the last packet arrived.
 struct Interrupt {
-    stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    /// The caller's stop, once set ([`VideoReader::set_interrupt`]).
+    stop: std::sync::OnceLock<std::sync::Arc<std::sync::atomic::AtomicBool>>,
     start: std::time::Instant,
     /// Nanoseconds after `start` at which the last packet arrived.
     last_ns: std::sync::atomic::AtomicU64,
     /// A read blocked longer than this ends the stream (nanoseconds; 0 = no limit).
-    stall_ns: u64,
+    stall_ns: std::sync::atomic::AtomicU64,
+    /// Set when the callback ended a call because of a stall: FFmpeg may still hand out
+    /// a frame it had buffered (which resets the stall clock), and the stream stays ended.
+    fired: std::sync::atomic::AtomicBool,
 }
 
 impl Interrupt {
+    fn new() -> Box<Interrupt> {
+        Box::new(Interrupt {
+            stop: std::sync::OnceLock::new(),
+            start: std::time::Instant::now(),
+            last_ns: std::sync::atomic::AtomicU64::new(0),
+            stall_ns: std::sync::atomic::AtomicU64::new(0),
+            fired: std::sync::atomic::AtomicBool::new(false),
+        })
+    }
+
+    /// Installs the callback on a format context (before it is opened, for protocols
+    /// that copy it, such as TCP).
+    ///
+    /// # Safety
+    /// `ctx` must be a valid format context that this box outlives (or whose callback is
+    /// cleared before the box goes).
+    unsafe fn install(&self, ctx: *mut ffmpeg::ffi::AVFormatContext) {
+        (*ctx).interrupt_callback.callback = Some(interrupt_callback);
+        (*ctx).interrupt_callback.opaque = self as *const Interrupt as *mut std::ffi::c_void;
+    }
+
     fn stopped(&self) -> bool {
-        self.stop.load(std::sync::atomic::Ordering::Relaxed) || crate::io::stop_requested()
+        use std::sync::atomic::Ordering::Relaxed;
+        self.stop.get().is_some_and(|s| s.load(Relaxed)) || crate::io::stop_requested()
     }
 
     fn stalled(&self) -> bool {
+        use std::sync::atomic::Ordering::Relaxed;
+        if self.fired.load(Relaxed) {
+            return true;
+        }
         let now = self.start.elapsed().as_nanos() as u64;
-        let last = self.last_ns.load(std::sync::atomic::Ordering::Relaxed);
-        self.stall_ns > 0 && now.saturating_sub(last) > self.stall_ns
+        let last = self.last_ns.load(Relaxed);
+        let stall = self.stall_ns.load(Relaxed);
+        let stalled = stall > 0 && now.saturating_sub(last) > stall;
+        if stalled {
+            self.fired.store(true, Relaxed);
+        }
+        stalled
     }
 
     fn arrived(&self) {
@@ -267,6 +302,53 @@ fn load_and_register_devices() -> std::result::Result<(), String> {
     Err("live input (libavdevice) is supported on Linux only".into())
 }
 
+/// Opens a live input in non-blocking mode (as FFmpeg's own command-line tool opens
+/// every input): a read with no frame ready returns EAGAIN instead of blocking, so a
+/// camera that stops delivering (V4L2 blocks in VIDIOC_DQBUF otherwise) never hangs the
+/// reader: [`VideoReader`] waits and retries, and its interrupt ends the wait.
+fn open_nonblocking(
+    path: &str,
+    fmt: *const ffmpeg::ffi::AVInputFormat,
+    opts: ffmpeg::Dictionary,
+    interrupt: &Interrupt,
+) -> std::result::Result<ffmpeg::format::context::Input, ffmpeg::Error> {
+    let c_path = std::ffi::CString::new(path).map_err(|_| ffmpeg::Error::InvalidData)?;
+    // SAFETY: the context is allocated here and handed to avformat_open_input, which
+    // frees it on failure; on success it is owned by the returned Input. The dictionary
+    // is disowned for the call and owned (freed) again after it.
+    unsafe {
+        let mut ctx = ffmpeg::ffi::avformat_alloc_context();
+        if ctx.is_null() {
+            return Err(ffmpeg::Error::Other {
+                errno: libc::ENOMEM,
+            });
+        }
+        (*ctx).flags |= ffmpeg::ffi::AVFMT_FLAG_NONBLOCK;
+        interrupt.install(ctx);
+        let mut d = opts.disown();
+        let r = ffmpeg::ffi::avformat_open_input(&mut ctx, c_path.as_ptr(), fmt, &mut d);
+        ffmpeg::Dictionary::own(d);
+        if r < 0 {
+            return Err(ffmpeg::Error::from(r));
+        }
+        let mut input = ffmpeg::format::context::Input::wrap(ctx);
+        let r = ffmpeg::ffi::avformat_find_stream_info(ctx, std::ptr::null_mut());
+        if r < 0 {
+            (*input.as_mut_ptr()).interrupt_callback.callback = None;
+            return Err(ffmpeg::Error::from(r));
+        }
+        Ok(input)
+    }
+}
+
+/// Whether a read error means "no frame ready yet" (a non-blocking live input).
+fn is_again(e: &ffmpeg::Error) -> bool {
+    matches!(e, ffmpeg::Error::Other { errno } if *errno == ffmpeg::util::error::EAGAIN)
+}
+
+/// How long a non-blocking live input is left before it is asked again.
+const AGAIN_WAIT: std::time::Duration = std::time::Duration::from_millis(2);
+
 /// A live camera for libavdevice: the device (`/dev/video0`), its input format (`v4l2`)
 /// and the format's options (`video_size`, `framerate`, `input_format`...).
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -308,18 +390,16 @@ impl VideoReader {
                 dev.format
             );
         }
-        // SAFETY: fmt is a valid static input format (checked non-null above).
-        let fmt = ffmpeg::format::format::Format::Input(unsafe {
-            ffmpeg::format::format::Input::wrap(fmt as *mut _)
-        });
         let mut opts = ffmpeg::Dictionary::new();
         for (k, v) in &dev.options {
             opts.set(k, v);
         }
-        let input = ffmpeg::format::open_with(&dev.path, &fmt, opts)
-            .map_err(|e| anyhow!("{}: cannot open the camera: {e}", dev.path))?
-            .input();
-        Self::from_input(Path::new(&dev.path), input)
+        let interrupt = Interrupt::new();
+        let input = open_nonblocking(&dev.path, fmt, opts, &interrupt)
+            .map_err(|e| anyhow!("{}: cannot open the camera: {e}", dev.path))?;
+        let mut r = Self::from_input(Path::new(&dev.path), input)?;
+        r.interrupt = Some(interrupt);
+        Ok(r)
     }
 
     /// The reader of an opened input's best video stream.
@@ -478,36 +558,34 @@ impl VideoReader {
         stop: std::sync::Arc<std::sync::atomic::AtomicBool>,
         stall_s: Option<f64>,
     ) {
-        let i = Box::new(Interrupt {
-            stop,
-            start: std::time::Instant::now(),
-            last_ns: std::sync::atomic::AtomicU64::new(0),
-            stall_ns: stall_s.map_or(0, |s| (s.max(0.0) * 1e9) as u64),
-        });
-        // SAFETY: plain fields of the input context; the box lives in the reader, at a
-        // fixed address, until the callback is cleared in Drop.
-        unsafe {
-            let ctx = self.input.as_mut_ptr();
-            (*ctx).interrupt_callback.callback = Some(interrupt_callback);
-            (*ctx).interrupt_callback.opaque = &*i as *const Interrupt as *mut std::ffi::c_void;
+        if self.interrupt.is_none() {
+            let i = Interrupt::new();
+            // SAFETY: the box lives in the reader, at a fixed address, until the callback
+            // is cleared in Drop.
+            unsafe { i.install(self.input.as_mut_ptr()) };
+            self.interrupt = Some(i);
         }
-        self.interrupt = Some(i);
+        let i = self.interrupt.as_ref().expect("set above");
+        let _ = i.stop.set(stop);
+        i.arrived();
+        let stall_ns = stall_s.map_or(0, |s| (s.max(0.0) * 1e9) as u64);
+        i.stall_ns
+            .store(stall_ns, std::sync::atomic::Ordering::Relaxed);
     }
 
     /// After a failed read: whether the interrupt ended it (then the stream ends, with
     /// the reason when the camera stalled).
     fn interrupted(&mut self) -> bool {
         let Some(i) = self.interrupt.as_ref() else {
-            return false;
+            return crate::io::stop_requested();
         };
+
         if i.stopped() {
             return true;
         }
         if i.stalled() {
-            self.stop_reason = Some(format!(
-                "the camera delivered no frame for {:.1} s",
-                i.stall_ns as f64 / 1e9
-            ));
+            let s = i.stall_ns.load(std::sync::atomic::Ordering::Relaxed) as f64 / 1e9;
+            self.stop_reason = Some(format!("the camera delivered no frame for {s:.1} s"));
             return true;
         }
         false
@@ -566,6 +644,10 @@ impl VideoReader {
                     if self.interrupted() {
                         self.state = State::Done;
                         return Ok(None);
+                    }
+                    if is_again(&e) {
+                        std::thread::sleep(AGAIN_WAIT);
+                        continue;
                     }
                     self.read_errors += 1;
                     self.count_error();
@@ -648,6 +730,10 @@ impl VideoReader {
                             let _ = self.decoder.send_eof();
                             self.state = State::Draining;
                             return;
+                        }
+                        if is_again(&e) {
+                            std::thread::sleep(AGAIN_WAIT);
+                            continue;
                         }
                         self.read_errors += 1;
                         self.count_error();

@@ -89,8 +89,8 @@ async fn serve(
         .await
         .map_err(|e| anyhow!("--bind {}: cannot listen: {e}", access.bind))?;
     let local = listener.local_addr()?;
-    println!("omnitrack console: {}", access.url(local));
-    println!("  runs folder: {}", console_dir(&console));
+    say(&format!("omnitrack console: {}", access.url(local)));
+    say(&format!("  runs folder: {}", console_dir(&console)));
     let app = crate::app::console::server::router(console.clone(), access);
     let stopping = async move {
         while !crate::io::stop_requested() {
@@ -98,13 +98,22 @@ async fn serve(
         }
         let c = console.clone();
         if let Ok(Some(name)) = tokio::task::spawn_blocking(move || c.stop_and_wait()).await {
-            println!("stopped: {name} recorded; keep or discard it in the console next time");
+            say(&format!(
+                "stopped: {name} recorded; keep or discard it in the console next time"
+            ));
         }
     };
     axum::serve(listener, app)
         .with_graceful_shutdown(stopping)
         .await
         .map_err(|e| anyhow!("the server stopped: {e}"))
+}
+
+/// A line on stdout; a closed stdout (the terminal went away) does not stop the console.
+fn say(line: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    let _ = writeln!(out, "{line}").and_then(|_| out.flush());
 }
 
 fn console_dir(c: &Console) -> String {

@@ -412,7 +412,7 @@ fn next_event(c: &mut Cursor) -> Event {
         "figures": l.figures(),
         "from": from,
         "points": points,
-        "preview": l.preview().map(|p| p.seq),
+        "preview": l.preview().map(|p| serde_json::json!({ "seq": p.seq, "frame": p.frame })),
         "preview_cost": l.preview_cost(),
     });
     Event::default().event("live").data(body.to_string())

@@ -210,10 +210,14 @@ function listen() {
     if (d.from === 0) trajectory = [];
     if (d.from === trajectory.length) trajectory.push(...d.points);
     showFigures(d.figures);
-    if (d.preview !== null && d.preview !== lastPreview) {
-      lastPreview = d.preview;
-      $("preview").src = "/api/preview.jpg?seq=" + d.preview;
-      $("preview").dataset.seq = d.preview;
+    if (d.preview !== null && d.preview.seq !== lastPreview) {
+      lastPreview = d.preview.seq;
+      const img = $("preview");
+      img.onload = () => {
+        img.dataset.seq = d.preview.seq;
+        img.dataset.frame = d.preview.frame;
+      };
+      img.src = "/api/preview.jpg?seq=" + d.preview.seq;
     }
     drawField();
   });
