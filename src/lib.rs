@@ -6,20 +6,33 @@
 //! Frames, signs and the statistics' definitions: docs/conventions.md.
 //!
 //! One folder per pipeline stage; each may use only the folders before it in this list
-//! (checked by tests/architecture.rs), except `sim`, which may use `io` and `model` only.
+//! (checked by tests/architecture.rs), except `sim`, which may use `numeric`, `io` and
+//! `model` only.
 
 #![warn(missing_docs)]
 
-pub mod app;
-pub mod calib; // camera calibration, floor frame from a sheet or board, undistortion
-pub mod check; // the A0 sheet accuracy check
-pub mod detect; // ArUco detection, edge-based corners, pixels to rays
+// The folders in layer order (each line its own group, so rustfmt keeps the order).
+pub mod numeric; // generic numeric helpers (median, mean and variance, slope, quantile)
+
 pub mod io; // atomic writes, TOML, media input, progress
+
 pub mod model; // camera, floor frame, targets, kinematics, trajectories, manifests
-pub mod report; // tables, plots, field map, printables, drawing canvas
-pub mod sim; // the simulated stand with exact ground truth (judge: uses io, model only)
-pub mod stats; // per-run and per-group statistics (Table 4): arithmetic on trajectories
-pub mod track; // plane-constrained pose, per-frame tracker, runs // the commands, process, demo, benchmarks
+
+pub mod stats; // per-run and per-group statistics, Table 4 and its tests
+
+pub mod detect; // ArUco detection, edge-based corners, pixels to rays
+
+pub mod calib; // camera calibration, floor frame from a sheet or board, undistortion
+
+pub mod track; // plane-constrained pose, per-frame tracker, runs
+
+pub mod check; // the A0 sheet accuracy check
+
+pub mod report; // table writers, plots, field map, printables, canvas: formats and draws
+
+pub mod app; // the commands, process, demo, benchmarks
+
+pub mod sim; // the simulated stand with exact ground truth (uses numeric, io, model only)
 
 /// Silences OpenCV's and FFmpeg's own console logging (warnings about a corrupt file
 /// would otherwise precede omnitrack's one-line error). Call once at start-up, before

@@ -7,8 +7,8 @@ mod common;
 
 use omnitrack::model::manifest::ExpectedMotion;
 use omnitrack::model::trajectory::PoseSample;
-use omnitrack::report::tables::table4_from_groups;
 use omnitrack::sim::vehicle::{self, GroupOptions, RideType, TruePose, VehicleParams};
+use omnitrack::stats::table4::table4_from_groups;
 use omnitrack::stats::{group_stats, run_stats, RunStats};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;

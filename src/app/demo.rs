@@ -15,6 +15,7 @@ use crate::model::targets::sheet::SheetSpec;
 use crate::model::trajectory::{wrap_deg, PoseSample};
 use crate::report::tables;
 use crate::sim::dataset::{simulate, SimConfig, TrueSheetImage};
+use crate::stats::table4::{paper_table4, Table4};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -40,9 +41,9 @@ pub struct DemoOptions {
 /// What the demo measured, beside the truth.
 pub struct DemoResult {
     /// Table 4 from the vision pipeline.
-    pub measured: tables::Table4,
+    pub measured: Table4,
     /// Table 4 from the true trajectories.
-    pub truth: tables::Table4,
+    pub truth: Table4,
     /// Accuracy figures of every stage.
     pub accuracy: DemoAccuracy,
     /// The summary (Markdown), also in `out/results/summary.md`.
@@ -456,7 +457,7 @@ fn summary_markdown(
     writeln!(
         s,
         "## The paper's Table 4, for reference\n\n{}",
-        tables::table4_markdown(&tables::paper_table4())
+        tables::table4_markdown(&paper_table4())
     )?;
     writeln!(s, "Files: {}", results.display())?;
     Ok(s)

@@ -11,7 +11,9 @@ use crate::model::frames::Ground;
 use crate::model::manifest::{run_kind, ExpectedMotion, Group, Manifest, RunKind};
 use crate::model::targets::robot::RobotSpec;
 use crate::model::trajectory::PoseSample;
-use crate::report::tables::{self, GroupInfo, GroupReport, Table4};
+use crate::report::tables;
+use crate::stats::group_report::{GroupInfo, GroupReport};
+use crate::stats::table4::{table4_from_reports, Table4};
 use crate::stats::{group_stats, run_stats, RunStats};
 use anyhow::{anyhow, bail, Result};
 use rayon::prelude::*;
@@ -120,7 +122,7 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
             warnings.join("; ")
         );
     }
-    let table4 = tables::table4_from_reports(&groups)?;
+    let table4 = table4_from_reports(&groups)?;
     Ok(ProcessOutput {
         groups,
         runs: all_runs,
@@ -372,7 +374,8 @@ fn drop_impossible(
 /// The JSON report of a statistics run: the groups with their per-run figures, and the
 /// warnings (runs left out, rows dropped, reading problems).
 pub fn report_json(out: &ProcessOutput) -> Result<String> {
-    let mut json: serde_json::Value = serde_json::from_str(&tables::groups_json(&out.groups)?)?;
+    let mut json: serde_json::Value =
+        serde_json::from_str(&tables::groups_json(&out.groups, &out.table4)?)?;
     json["warnings"] = serde_json::json!(out.warnings);
     Ok(serde_json::to_string_pretty(&json)? + "\n")
 }
@@ -530,6 +533,7 @@ mod tests {
         let stats = group_stats(&runs, 1, 1).unwrap();
         let info = GroupInfo {
             label: format!("45 deg, {correction}"),
+            name: None,
             trajectory_angle_deg: 45.0,
             expected_angle_deg: 45.0,
             expected_speed_m_s: None,

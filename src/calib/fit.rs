@@ -9,6 +9,7 @@ use crate::calib::{CalibOptions, CalibReport, Calibration};
 use crate::io::media::collect_inputs;
 use crate::model::camera::{mat_to_vec, Camera, LensModel};
 use crate::model::targets::board::BoardSpec;
+use crate::numeric::median;
 use anyhow::{anyhow, Result};
 use opencv::calib3d;
 use opencv::core::{self, Mat, Point2f, Point3f, Size, TermCriteria, Vector};
@@ -252,14 +253,6 @@ pub(crate) fn sq_err(a: &Vector<Point2f>, b: &Vector<Point2f>) -> (f64, usize) {
     (s, a.len())
 }
 
-/// Median (NaN when empty).
-fn median(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    crate::stats::median(&mut v.to_vec())
-}
-
 /// Calibrates from detected views, rejecting outliers, and builds the report.
 pub fn calibrate_views(
     spec: &BoardSpec,
@@ -407,7 +400,7 @@ fn drop_outliers(
     let max_drop = used.len() / 3;
     let mut dropped = 0;
     loop {
-        let med = median(&f.per_view_rms);
+        let med = median(&mut f.per_view_rms.clone());
         let thr = (opts.outlier_factor * med).max(med + 0.1);
         let (worst, &r) = f
             .per_view_rms

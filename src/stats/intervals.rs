@@ -5,7 +5,8 @@
 //! chi-square interval of a variance, and Welch's unequal-variance t-test of two trimmed
 //! means (Yuen–Welch) with its Welch–Satterthwaite interval of their difference. With
 //! nothing trimmed they are the textbook t interval, bootstrap of the mean and Welch test.
-//! The distributions are statrs'; nothing here knows about runs or drift.
+//! The distributions are statrs'; nothing here knows about runs or drift. The quantiles of
+//! the bootstrap are [`crate::numeric::quantile_sorted`].
 //!
 //! Why not a plain t interval over the kept values: they are the middle of the sample, so
 //! their spread understates the population's. For 10 normal values with the lowest and
@@ -16,6 +17,7 @@
 //! Every interval needs at least 2 kept values (one degree of freedom): with fewer they
 //! are `None`, never a zero-width interval.
 
+use crate::numeric::{mean_var, quantile_sorted};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use statrs::distribution::{ChiSquared, ContinuousCDF, StudentsT};
@@ -42,16 +44,11 @@ impl Summary {
     /// The summary of `values`.
     pub fn of(values: &[f64]) -> Summary {
         let n = values.len();
-        let mean = values.iter().sum::<f64>() / n as f64;
-        let ss: f64 = values.iter().map(|v| (v - mean).powi(2)).sum();
+        let (mean, var) = mean_var(values, 1);
         Summary {
             n,
             mean,
-            var: if n >= 2 {
-                ss / (n - 1) as f64
-            } else {
-                f64::NAN
-            },
+            var: if n >= 2 { var } else { f64::NAN },
         }
     }
 }
@@ -147,18 +144,6 @@ pub fn chi2_variance_interval(s: &Summary, level: f64) -> Option<[f64; 2]> {
         ss / chi2.inverse_cdf(0.5 + 0.5 * level),
         ss / chi2.inverse_cdf(0.5 - 0.5 * level),
     ])
-}
-
-/// Quantile of sorted values, linear between order statistics (numpy's default, "type
-/// 7"): position p (n - 1) from 0.
-fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
-    let pos = p * (sorted.len() - 1) as f64;
-    let i = pos.floor() as usize;
-    let frac = pos - i as f64;
-    match sorted.get(i + 1) {
-        Some(next) => sorted[i] + frac * (next - sorted[i]),
-        None => sorted[i],
-    }
 }
 
 /// Bootstrap percentile interval of the trimmed mean: `resamples` resamples of all the
@@ -310,7 +295,7 @@ mod tests {
     }
 
     #[test]
-    fn winsorizing_and_quantiles() {
+    fn winsorizing() {
         // 1, 2, 3, 6, 10 trimmed 1: kept 2, 3, 6 (mean 11/3); winsorized 2, 2, 3, 6, 6
         // (mean 3.8, squared deviations 3.24 + 3.24 + 0.64 + 4.84 + 4.84 = 16.8, / 4).
         let t = Trimmed::of(&[6.0, 1.0, 10.0, 3.0, 2.0], 1).unwrap();
@@ -325,11 +310,6 @@ mod tests {
         assert!((t0.winsor_var - 14.0 / 3.0).abs() < 1e-12);
         assert!((t0.yuen_d().unwrap() - 14.0 / 12.0).abs() < 1e-12);
         assert!((t0.se_mean().unwrap() - (14.0f64 / 12.0).sqrt()).abs() < 1e-12);
-        // Type-7 quantiles of 1..5: 0.25 -> 2, 0.1 -> 1.4.
-        let v = [1.0, 2.0, 3.0, 4.0, 5.0];
-        assert!((quantile_sorted(&v, 0.25) - 2.0).abs() < 1e-12);
-        assert!((quantile_sorted(&v, 0.1) - 1.4).abs() < 1e-12);
-        assert_eq!(quantile_sorted(&v, 1.0), 5.0);
     }
 
     #[test]

@@ -1,0 +1,86 @@
+//! Generic numeric helpers on slices of `f64`: the median, the mean with a variance of
+//! chosen degrees of freedom, the least-squares slope of points and the quantile of sorted
+//! values. They know nothing about robots, images or runs, so every folder may use them
+//! (the bottom of the layer rule in tests/architecture.rs); this folder uses nothing of
+//! omnitrack.
+
+/// Median of `values` (the average of the two middle values for an even count); NaN for
+/// an empty slice. Sorts the slice (by `f64::total_cmp`).
+pub fn median(values: &mut [f64]) -> f64 {
+    values.sort_by(f64::total_cmp);
+    let n = values.len();
+    if n == 0 {
+        f64::NAN
+    } else if n % 2 == 1 {
+        values[n / 2]
+    } else {
+        0.5 * (values[n / 2 - 1] + values[n / 2])
+    }
+}
+
+/// Mean and variance of `v` with `ddof` delta degrees of freedom: the sum of squared
+/// deviations from the mean over (n - ddof); the caller guarantees `v.len() > ddof`
+/// (otherwise the variance is infinite or negative, and the mean of nothing is NaN).
+pub fn mean_var(v: &[f64], ddof: usize) -> (f64, f64) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let ss: f64 = v.iter().map(|x| (x - mean).powi(2)).sum();
+    (mean, ss / (n - ddof as f64))
+}
+
+/// Least-squares slope of y against x over `points` (x, y); None when all x are equal
+/// (or there are no points).
+pub fn ls_slope(points: &[(f64, f64)]) -> Option<f64> {
+    let n = points.len() as f64;
+    let mx = points.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = points.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = points.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    (sxx > 0.0).then(|| sxy / sxx)
+}
+
+/// Quantile `p` (0 to 1) of non-empty `sorted` values (ascending), linear between order
+/// statistics (numpy's default, "type 7"): position p (n - 1) from 0.
+pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
+    let pos = p * (sorted.len() - 1) as f64;
+    let i = pos.floor() as usize;
+    let frac = pos - i as f64;
+    match sorted.get(i + 1) {
+        Some(next) => sorted[i] + frac * (next - sorted[i]),
+        None => sorted[i],
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn median_of_odd_even_and_empty() {
+        assert_eq!(median(&mut [3.0, 1.0, 2.0]), 2.0);
+        let mut v = [4.0, 1.0, 3.0, 2.0];
+        assert_eq!(median(&mut v), 2.5);
+        assert_eq!(v, [1.0, 2.0, 3.0, 4.0], "sorted in place");
+        assert!(median(&mut []).is_nan());
+    }
+
+    #[test]
+    fn mean_and_variance_by_ddof() {
+        let v = [1.0, 2.0, 3.0, 6.0];
+        let (m, s1) = mean_var(&v, 1);
+        assert_eq!(m, 3.0);
+        assert!((s1 - 14.0 / 3.0).abs() < 1e-12);
+        assert!((mean_var(&v, 0).1 - 3.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn slope_and_quantiles() {
+        assert_eq!(ls_slope(&[(0.0, 1.0), (1.0, 3.0), (2.0, 5.0)]), Some(2.0));
+        assert_eq!(ls_slope(&[(1.0, 1.0), (1.0, 3.0)]), None);
+        // Type-7 quantiles of 1..5: 0.25 -> 2, 0.1 -> 1.4.
+        let v = [1.0, 2.0, 3.0, 4.0, 5.0];
+        assert!((quantile_sorted(&v, 0.25) - 2.0).abs() < 1e-12);
+        assert!((quantile_sorted(&v, 0.1) - 1.4).abs() < 1e-12);
+        assert_eq!(quantile_sorted(&v, 1.0), 5.0);
+    }
+}
