@@ -989,7 +989,7 @@ pub fn run_check(a: &CheckArgs) -> Result<Outcome> {
         crate::io::write_atomic(j, serde_json::to_string_pretty(&r)?.as_bytes())?;
     }
     if let Some(m) = &a.map {
-        crate::report::field_map::field_map(&r, &sheet, a.field_m)
+        crate::report::plot::field_map(&r, &sheet, a.field_m)
             .write(m, &WriteOptions::screen(2.0))?;
     }
     Ok(if r.overall.pass {

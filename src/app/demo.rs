@@ -294,7 +294,7 @@ fn check(
         &results.join("check.json"),
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
-    crate::report::field_map::field_map(&report, sheet, cfg.stand.field_m).write(
+    crate::report::plot::field_map(&report, sheet, cfg.stand.field_m).write(
         &results.join("field_map.svg"),
         &crate::report::canvas::WriteOptions::screen(2.0),
     )?;

@@ -11,6 +11,7 @@ use crate::model::frames::Ground;
 use crate::model::manifest::{run_kind, ExpectedMotion, Group, Manifest, RunKind};
 use crate::model::targets::robot::RobotSpec;
 use crate::model::trajectory::PoseSample;
+use crate::report::plot::{results_plots, PlotRun};
 use crate::report::tables;
 use crate::stats::group_report::{GroupInfo, GroupReport};
 use crate::stats::table4::{table4_from_reports, Table4};
@@ -384,7 +385,6 @@ pub fn report_json(out: &ProcessOutput) -> Result<String> {
 /// returns the files written.
 pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
     use crate::report::canvas::WriteOptions;
-    use crate::report::plot;
     let mut written = Vec::new();
     let mut put = |name: &str, text: String| -> Result<()> {
         let p = dir.join(name);
@@ -398,193 +398,19 @@ pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
     put("table4.json", report_json(out)?)?;
     put("table2.md", tables::table2_markdown(&out.groups))?;
     let screen = WriteOptions::screen(2.0);
-    for (g, runs) in out.groups.iter().zip(&out.runs) {
-        written.extend(write_group_plots(g, runs, dir, &screen)?);
+    let runs: Vec<Vec<PlotRun>> = out
+        .runs
+        .iter()
+        .map(|runs| {
+            runs.iter()
+                .map(|r| (r.name.as_str(), r.samples.as_slice()))
+                .collect()
+        })
+        .collect();
+    for (name, canvas) in results_plots(&out.groups, &runs) {
+        let p = dir.join(name);
+        canvas.write(&p, &screen)?;
+        written.push(p);
     }
-    let bars = drift_bars(&out.groups);
-    let p = dir.join("drift.svg");
-    plot::drift_plot(&bars).write(&p, &screen)?;
-    written.push(p);
     Ok(written)
-}
-
-/// The drift plot's bars: per trajectory angle (groups within 0.01 deg share one), the
-/// mean drift rate of each correction setting with its error bar, the standard deviation
-/// of the drift rate (deg/m, NaN when unknown: no error bar), ascending angle.
-pub fn drift_bars(groups: &[GroupReport]) -> Vec<crate::report::plot::DriftBar> {
-    use crate::report::plot::DriftBar;
-    let mut bars: Vec<DriftBar> = Vec::new();
-    for g in groups {
-        let i = match bars
-            .iter()
-            .position(|b| (b.trajectory_angle_deg - g.trajectory_angle_deg).abs() < 0.01)
-        {
-            Some(i) => i,
-            None => {
-                bars.push(DriftBar {
-                    trajectory_angle_deg: g.trajectory_angle_deg,
-                    no_correction: None,
-                    with_correction: None,
-                });
-                bars.len() - 1
-            }
-        };
-        let v = Some((
-            g.drift_mean_deg_per_m,
-            g.drift_std_deg_per_m.unwrap_or(f64::NAN),
-        ));
-        if g.correction {
-            bars[i].with_correction = v;
-        } else {
-            bars[i].no_correction = v;
-        }
-    }
-    bars.sort_by(|a, b| a.trajectory_angle_deg.total_cmp(&b.trajectory_angle_deg));
-    bars
-}
-
-/// The run's name for legends: its file stem.
-fn run_label(r: &RunData) -> String {
-    Path::new(&r.name)
-        .file_stem()
-        .map(|s| s.to_string_lossy().to_string())
-        .unwrap_or_default()
-}
-
-/// Writes a group's trajectory plot and heading plot into `dir`; returns the files.
-fn write_group_plots(
-    g: &GroupReport,
-    runs: &[RunData],
-    dir: &Path,
-    screen: &crate::report::canvas::WriteOptions,
-) -> Result<Vec<PathBuf>> {
-    use crate::report::plot;
-    let slug: String = g
-        .label
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c } else { '_' })
-        .collect();
-    let series: Vec<plot::TrajectorySeries> = runs
-        .iter()
-        .map(|r| plot::TrajectorySeries {
-            label: run_label(r),
-            points: r
-                .samples
-                .iter()
-                .map(|s| (s.x_p, s.y_p, s.phi_deg))
-                .collect(),
-        })
-        .collect();
-    let traj = dir.join(format!("trajectories_{slug}.svg"));
-    plot::trajectory_plot(&series, &format!("Point P, {}", g.label)).write(&traj, screen)?;
-    // Heading against the distance travelled along the measured path.
-    let heading: Vec<(String, Vec<(f64, f64)>)> = runs
-        .iter()
-        .map(|r| {
-            let mut d = 0.0;
-            let mut pts = Vec::with_capacity(r.samples.len());
-            for w in r.samples.windows(2) {
-                d += (w[1].x_p - w[0].x_p).hypot(w[1].y_p - w[0].y_p);
-                pts.push((d, w[1].phi_deg));
-            }
-            (run_label(r), pts)
-        })
-        .collect();
-    let head = dir.join(format!("heading_{slug}.svg"));
-    plot::heading_plot(&heading, &format!("Heading against distance, {}", g.label))
-        .write(&head, screen)?;
-    Ok(vec![traj, head])
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::report::plot;
-
-    /// A 2 m run with drift rate `drift` (deg/m): delta_final = 2 x drift.
-    fn run(drift: f64) -> RunStats {
-        RunStats {
-            samples: 100,
-            start_frames: [0, 5],
-            end_frames: [90, 99],
-            p_start_m: [0.0, 0.0],
-            p_end_m: [2.0, 0.0],
-            phi_start_deg: 0.0,
-            phi_end_deg: 2.0 * drift,
-            path_length_m: 2.0,
-            delta_final_deg: 2.0 * drift,
-            drift_deg_per_m: drift,
-            drift_slope_deg_per_m: drift,
-            obtained_angle_deg: 45.0,
-            expected_angle_deg: 45.0,
-            angle_error_deg: 0.0,
-            duration_s: 20.0,
-            mean_speed_m_s: Some(0.1),
-            expected_speed_m_s: None,
-            phi_start_se_deg: None,
-            phi_end_se_deg: None,
-            path_length_se_m: None,
-            drift_se_deg_per_m: None,
-        }
-    }
-
-    fn group(correction: bool, drifts: &[f64]) -> GroupReport {
-        let runs: Vec<RunStats> = drifts.iter().map(|&d| run(d)).collect();
-        let stats = group_stats(&runs, 1, 1).unwrap();
-        let info = GroupInfo {
-            label: format!("45 deg, {correction}"),
-            name: None,
-            trajectory_angle_deg: 45.0,
-            expected_angle_deg: 45.0,
-            expected_speed_m_s: None,
-            correction,
-            drives: None,
-        };
-        let named = runs
-            .into_iter()
-            .enumerate()
-            .map(|(i, r)| (format!("r{i}.csv"), r))
-            .collect();
-        GroupReport::new(info, named, &stats)
-    }
-
-    /// drift.svg's error bars are the drift rate's standard deviation (deg/m) on its deg/m
-    /// axis, not the final orientation error's (deg), which on 2 m runs is twice as long.
-    #[test]
-    fn drift_plot_error_bars_are_the_drift_rate_std() {
-        let groups = [
-            group(false, &[1.0, 1.2, 1.4, 1.1, 1.6, 1.3]),
-            group(true, &[0.5, 0.55, 0.7, 0.6, 0.8, 0.65]),
-        ];
-        let bars = drift_bars(&groups);
-        assert_eq!(bars.len(), 1);
-        let c = plot::drift_plot(&bars);
-        let heights: Vec<f64> = c
-            .items
-            .iter()
-            .filter_map(|i| match i {
-                crate::report::canvas::Item::Polygon {
-                    rings,
-                    fill: Some(f),
-                    ..
-                } if *f == plot::NO_CORRECTION_COLOUR || *f == plot::WITH_CORRECTION_COLOUR => {
-                    Some(rings[0][2].1 - rings[0][0].1)
-                }
-                _ => None,
-            })
-            .collect();
-        let err = plot::error_bar_lengths(&c);
-        assert_eq!(err.len(), 2, "{err:?}");
-        for (k, g) in groups.iter().enumerate() {
-            let px_per_unit = heights[k] / g.drift_mean_deg_per_m;
-            let len = err[k] / px_per_unit;
-            let std = g.drift_std_deg_per_m.unwrap();
-            assert!(
-                (len - 2.0 * std).abs() < 1e-9,
-                "bar {len} for drift std {std}"
-            );
-            // The runs are 2 m long: the final error's std is twice the drift rate's.
-            assert!((g.final_err_std_deg - 2.0 * std).abs() < 1e-12);
-        }
-    }
 }

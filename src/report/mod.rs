@@ -1,10 +1,19 @@
-//! Everything drawn or tabulated for a person: Table 4 / Table 2 tables, plots, the
-//! check's field map, the stand's uncertainty map, printables (board, sheet) and the drawing canvas behind them. May use
-//! every measurement layer (`io`, `model`, `detect`, `calib`, `track`, `check`, `stats`);
-//! nothing below it draws.
+//! Everything drawn or tabulated for a person, formatted from the results of the layers
+//! below: the table writers (Table 4, Table 2, per-run; Markdown, CSV, LaTeX, JSON), the
+//! plots (trajectories, heading, drift, the check's field map) with the shaping of results
+//! into plot data, the stand's uncertainty map, printables (board, sheet) and the drawing
+//! canvas behind them. It computes no statistic: figures, intervals and tests come from
+//! `stats`, and report names from `stats` only its types and constants (checked by
+//! tests/architecture.rs). May use every measurement layer (`numeric`, `io`, `model`,
+//! `stats`, `detect`, `calib`, `track`, `check`); nothing below it draws.
+//!
+//! - [`canvas`]: the drawing model and its SVG, PNG and PDF writers;
+//! - [`plot`]: plots and the shaping of results into their data;
+//! - [`print`]: printable pages at exact physical scale;
+//! - [`tables`]: the table writers, one output format a file;
+//! - [`uncertainty_map`]: the stand's uncertainty map.
 
 pub mod canvas;
-pub mod field_map;
 pub mod plot;
 pub mod print;
 pub mod tables;
