@@ -3,8 +3,8 @@
 //! and with correction and, where it has both, the correction's effect with Welch's test
 //! of it ([`crate::stats::intervals::welch`]). Built from group statistics or group
 //! reports, or as the paper printed it ([`paper_table4`]); independent of how the numbers
-//! were obtained (the paper's printed values, measured runs, ground truth). The writers
-//! in `crate::report::tables` format it.
+//! were obtained (the paper's printed values, measured runs, ground truth). The table
+//! writers of `report` format it.
 
 use crate::model::manifest::fmt_angle_deg;
 use crate::stats::group_report::GroupReport;
