@@ -6,7 +6,7 @@
 //! ([`install_cleanup_on_signals`]).
 
 //!
-//! The bottom layer: files and media with no domain knowledge (atomic writes, TOML
+//! The layer above `numeric`: files and media with no domain knowledge (atomic writes, TOML
 //! loading, media input in [`media`], video decoding through FFmpeg in [`video`], Motion JPEG
 //! writing in [`mkv`], progress
 //! bars in [`progress`]); uses nothing of the crate.

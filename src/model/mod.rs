@@ -9,7 +9,7 @@
 //!
 //! Deviation from a layering with `io` above `model`: `io` has no domain knowledge
 //! (atomic writes, TOML loading, media paths), and the model's own files are read and
-//! written through it, so `io` is the bottom layer.
+//! written through it, so `io` is below it (only `numeric` is lower).
 
 pub mod camera;
 pub mod frames;
