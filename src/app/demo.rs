@@ -15,7 +15,7 @@ use crate::model::targets::sheet::SheetSpec;
 use crate::model::trajectory::{wrap_deg, PoseSample};
 use crate::report::tables;
 use crate::sim::dataset::{simulate, SimConfig, TrueSheetImage};
-use crate::stats::table4::{paper_table4, Table4};
+use crate::stats::table4::{compare_table4, paper_table4, Table4};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -447,7 +447,7 @@ fn summary_markdown(
     writeln!(
         s,
         "## Measured against truth\n\n{}",
-        tables::table4_comparison_markdown(&measured.table4, &truth.table4)
+        tables::table4_comparison_markdown(&compare_table4(&measured.table4, &truth.table4))
     )?;
     writeln!(
         s,

@@ -9,7 +9,7 @@
 //!
 //! - [`canvas`]: the drawing model and its SVG, PNG and PDF writers;
 //! - [`plot`]: plots and the shaping of results into their data;
-//! - [`print`]: printable pages at exact physical scale;
+//! - [`print`](mod@print): printable pages at exact physical scale;
 //! - [`tables`]: the table writers, one output format a file;
 //! - [`uncertainty_map`]: the stand's uncertainty map.
 

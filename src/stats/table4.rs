@@ -246,6 +246,117 @@ pub fn paper_table4() -> Table4 {
     build_table4(entries).expect("the paper's table has one group per angle and setting")
 }
 
+/// One figure of a Table 4 compared with the ground truth's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ComparedFigure {
+    /// The measured table's figure, if it has the group.
+    pub measured: Option<f64>,
+    /// The true table's figure, if it has the group.
+    pub truth: Option<f64>,
+    /// measured - truth, when both are there.
+    pub diff: Option<f64>,
+}
+
+/// One trajectory angle of a [`Table4Comparison`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ComparedRow {
+    /// Trajectory angle of the row (deg): the measured table's, else the truth's.
+    pub trajectory_angle_deg: f64,
+    /// The figures per quantity (δ, σ², σ: [`COMPARED_QUANTITIES`]), each without and with
+    /// correction.
+    pub figures: [[ComparedFigure; 2]; 3],
+}
+
+/// The quantities a [`Table4Comparison`] compares, in order: the mean drift rate
+/// (deg/m), the final orientation error's variance (deg^2) and standard deviation (deg).
+pub const COMPARED_QUANTITIES: [&str; 3] = [
+    "drift_mean_deg_per_m",
+    "final_err_var_deg2",
+    "final_err_std_deg",
+];
+
+/// A measured Table 4 beside a ground-truth one (the simulated stand).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table4Comparison {
+    /// The rows of both tables, matched by angle, ascending.
+    pub rows: Vec<ComparedRow>,
+    /// The largest |measured - truth| per quantity over all rows and both settings.
+    pub max_abs_diff: [Option<f64>; 3],
+}
+
+/// Compares a measured Table 4 with a ground-truth one: rows matched by angle (within
+/// [`ANGLE_MERGE_DEG`]; the measured table's angles, then the truth's others), ascending,
+/// each figure as measured, truth and difference, and the largest absolute differences
+/// per quantity.
+pub fn compare_table4(measured: &Table4, truth: &Table4) -> Table4Comparison {
+    let mut angles: Vec<f64> = measured
+        .rows
+        .iter()
+        .map(|r| r.trajectory_angle_deg)
+        .collect();
+    for r in &truth.rows {
+        if !angles
+            .iter()
+            .any(|a| (a - r.trajectory_angle_deg).abs() <= ANGLE_MERGE_DEG)
+        {
+            angles.push(r.trajectory_angle_deg);
+        }
+    }
+    angles.sort_by(f64::total_cmp);
+    let find = |t: &Table4, a: f64| {
+        t.rows
+            .iter()
+            .find(|r| (r.trajectory_angle_deg - a).abs() <= ANGLE_MERGE_DEG)
+            .copied()
+    };
+    let mut max_abs_diff = [None::<f64>; 3];
+    let getters: [fn(&Table4Cell) -> f64; 3] = [
+        |c| c.drift_mean_deg_per_m,
+        |c| c.final_err_var_deg2,
+        |c| c.final_err_std_deg,
+    ];
+    let mut rows = Vec::with_capacity(angles.len());
+    for a in angles {
+        let (m, t) = (find(measured, a), find(truth, a));
+        let empty = ComparedFigure {
+            measured: None,
+            truth: None,
+            diff: None,
+        };
+        let mut figures = [[empty; 2]; 3];
+        for (q, get) in getters.iter().enumerate() {
+            for (k, correction) in [false, true].into_iter().enumerate() {
+                let pick = |r: Option<Table4Row>| {
+                    r.and_then(|r| {
+                        if correction {
+                            r.with_correction
+                        } else {
+                            r.no_correction
+                        }
+                    })
+                    .map(|c| get(&c))
+                };
+                let (mv, tv) = (pick(m), pick(t));
+                let diff = mv.zip(tv).map(|(x, y)| x - y);
+                if let Some(d) = diff {
+                    max_abs_diff[q] =
+                        Some(max_abs_diff[q].map_or(d.abs(), |m: f64| m.max(d.abs())));
+                }
+                figures[q][k] = ComparedFigure {
+                    measured: mv,
+                    truth: tv,
+                    diff,
+                };
+            }
+        }
+        rows.push(ComparedRow {
+            trajectory_angle_deg: a,
+            figures,
+        });
+    }
+    Table4Comparison { rows, max_abs_diff }
+}
+
 #[cfg(test)]
 pub(crate) mod tests {
     use super::*;
@@ -371,5 +482,36 @@ pub(crate) mod tests {
             t.rows[3].with_correction.unwrap().drift_mean_deg_per_m,
             -0.5
         );
+    }
+
+    #[test]
+    fn comparison_matches_rows_by_angle_and_finds_the_largest_differences() {
+        let truth = paper_table4();
+        let mut measured = paper_table4();
+        measured.rows[0]
+            .no_correction
+            .as_mut()
+            .unwrap()
+            .drift_mean_deg_per_m = 2.65;
+        measured.rows[3]
+            .with_correction
+            .as_mut()
+            .unwrap()
+            .final_err_std_deg = 0.25;
+        measured.rows.remove(2);
+        let c = compare_table4(&measured, &truth);
+        assert_eq!(c.rows.len(), 4);
+        let f = c.rows[0].figures[0][0];
+        assert_eq!((f.measured, f.truth), (Some(2.65), Some(2.60)));
+        assert!((f.diff.unwrap() - 0.05).abs() < 1e-12);
+        // 71.56 deg only in the truth.
+        let f = c.rows[2].figures[0][0];
+        assert_eq!((f.measured, f.truth, f.diff), (None, Some(3.02), None));
+        assert_eq!(c.rows[2].trajectory_angle_deg, 71.56);
+        assert!((c.max_abs_diff[0].unwrap() - 0.05).abs() < 1e-12);
+        assert_eq!(c.max_abs_diff[1], Some(0.0));
+        assert!((c.max_abs_diff[2].unwrap() - 0.03).abs() < 1e-12);
+        let none = compare_table4(&Table4 { rows: vec![] }, &Table4 { rows: vec![] });
+        assert_eq!(none.max_abs_diff, [None; 3]);
     }
 }

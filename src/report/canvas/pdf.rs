@@ -9,7 +9,8 @@ use std::path::Path;
 impl Canvas {
     /// The canvas as a one-page PDF made by svg2pdf from [`Canvas::to_svg`]: the MediaBox is
     /// width x height x `pt_per_unit` points (72 / 25.4 for millimetres), text is real text
-    /// in an embedded subset of [`FONT_FAMILY`], content streams are compressed.
+    /// in an embedded subset of [`FONT_FAMILY`](super::FONT_FAMILY), content streams are
+    /// compressed.
     pub fn to_pdf(&self, pt_per_unit: f64) -> Result<Vec<u8>> {
         if !(pt_per_unit.is_finite() && pt_per_unit > 0.0) {
             bail!("points per unit must be positive, got {pt_per_unit}");

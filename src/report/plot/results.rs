@@ -109,8 +109,9 @@ fn file_stem(text: &str) -> String {
 
 /// The file-name stem of each group's plots (`trajectories_<stem>.svg`,
 /// `heading_<stem>.svg`): the group's manifest name when given ("a18_nc"), else its label
-/// ("18_44_deg_no_correction"), made typable by [`file_stem`]; a stem that an earlier
-/// group already has gets `_2`, `_3`... so no plot overwrites another.
+/// ("18_44_deg_no_correction"), made typable (ASCII letters, digits, `-` and `_` kept,
+/// every run of other characters one `_`); a stem that an earlier group already has gets
+/// `_2`, `_3`... so no plot overwrites another.
 pub fn plot_file_stems(groups: &[GroupReport]) -> Vec<String> {
     let mut stems: Vec<String> = Vec::with_capacity(groups.len());
     for g in groups {

@@ -26,7 +26,7 @@ fn tex_p(p: f64) -> String {
 
 /// LaTeX Table 4 (booktabs: \toprule, \midrule, \bottomrule; \multicolumn headers for
 /// the no / with correction pairs), 2 decimals, as a `table` float with the paper's
-/// caption. A measured table shows the intervals as [`table4_markdown`] does (δ ± t
+/// caption. A measured table shows the intervals as [`table4_markdown`](super::table4_markdown) does (δ ± t
 /// half-width, σ² [chi-square interval], Δδ and p columns) with the footnote below the
 /// tabular.
 pub fn table4_latex(t: &Table4) -> String {

@@ -7,7 +7,7 @@ use crate::report::tables::cells::{
     effect_cells, fmt2, fmt_p, fmt_signed, value_cells, CellStyle, DASH, NOT_AVAILABLE,
 };
 use crate::stats::group_report::GroupReport;
-use crate::stats::table4::{Table4, Table4Cell, Table4Row, ANGLE_MERGE_DEG};
+use crate::stats::table4::{Table4, Table4Cell, Table4Comparison};
 use std::fmt::Write as _;
 
 /// The footnote of a measured Table 4: what the intervals are.
@@ -63,78 +63,37 @@ Improvement factor: |δ no correction| / |δ with correction|.\n",
 }
 
 /// Markdown comparison of a measured Table 4 with a ground-truth one (the simulated
-/// stand): rows matched by angle (within [`ANGLE_MERGE_DEG`]), each value as
-/// "measured / truth / difference" with 3 decimals, then the largest absolute
-/// differences per quantity.
-pub fn table4_comparison_markdown(measured: &Table4, truth: &Table4) -> String {
+/// stand, compared by [`crate::stats::table4::compare_table4`]): one row per trajectory
+/// angle, each value as "measured / truth / difference" with 3 decimals, then the
+/// largest absolute differences per quantity.
+pub fn table4_comparison_markdown(c: &Table4Comparison) -> String {
     let mut s = String::new();
     s.push_str("Each cell: measured / truth / difference (measured - truth).\n\n");
     s.push_str("| Trajectory angle [°] | δ [°/m] no correction | δ [°/m] with correction | σ² [°²] no correction | σ² [°²] with correction | σ [°] no correction | σ [°] with correction |\n");
     s.push_str("|---:|---:|---:|---:|---:|---:|---:|\n");
-    let mut angles: Vec<f64> = measured
-        .rows
-        .iter()
-        .map(|r| r.trajectory_angle_deg)
-        .collect();
-    for r in &truth.rows {
-        if !angles
-            .iter()
-            .any(|a| (a - r.trajectory_angle_deg).abs() <= ANGLE_MERGE_DEG)
-        {
-            angles.push(r.trajectory_angle_deg);
-        }
-    }
-    angles.sort_by(f64::total_cmp);
-    let find = |t: &Table4, a: f64| {
-        t.rows
-            .iter()
-            .find(|r| (r.trajectory_angle_deg - a).abs() <= ANGLE_MERGE_DEG)
-            .copied()
-    };
-    let mut max_diff = [None::<f64>; 3];
-    let getters: [fn(&Table4Cell) -> f64; 3] = [
-        |c| c.drift_mean_deg_per_m,
-        |c| c.final_err_var_deg2,
-        |c| c.final_err_std_deg,
-    ];
-    for a in angles {
-        let (m, t) = (find(measured, a), find(truth, a));
-        let mut cells = vec![fmt_angle_deg(a)];
-        for (q, get) in getters.iter().enumerate() {
-            for correction in [false, true] {
-                let pick = |r: Option<Table4Row>| {
-                    r.and_then(|r| {
-                        if correction {
-                            r.with_correction
-                        } else {
-                            r.no_correction
-                        }
-                    })
-                    .map(|c| get(&c))
-                };
-                let (mv, tv) = (pick(m), pick(t));
-                let show =
-                    |v: Option<f64>| v.map(|v| format!("{v:.3}")).unwrap_or_else(|| DASH.into());
-                let diff = match (mv, tv) {
-                    (Some(x), Some(y)) => {
-                        let d = x - y;
-                        max_diff[q] = Some(max_diff[q].map_or(d.abs(), |m: f64| m.max(d.abs())));
-                        fmt_signed(d, 3)
-                    }
-                    _ => DASH.into(),
-                };
-                cells.push(format!("{} / {} / {}", show(mv), show(tv), diff));
-            }
+    let show = |v: Option<f64>| v.map(|v| format!("{v:.3}")).unwrap_or_else(|| DASH.into());
+    for r in &c.rows {
+        let mut cells = vec![fmt_angle_deg(r.trajectory_angle_deg)];
+        for f in r.figures.iter().flatten() {
+            let diff = f
+                .diff
+                .map(|d| fmt_signed(d, 3))
+                .unwrap_or_else(|| DASH.into());
+            cells.push(format!(
+                "{} / {} / {}",
+                show(f.measured),
+                show(f.truth),
+                diff
+            ));
         }
         let _ = writeln!(s, "| {} |", cells.join(" | "));
     }
-    let show = |v: Option<f64>| v.map(|v| format!("{v:.3}")).unwrap_or_else(|| DASH.into());
     let _ = writeln!(
         s,
         "\nLargest |difference|: δ {} °/m, σ² {} °², σ {} °.",
-        show(max_diff[0]),
-        show(max_diff[1]),
-        show(max_diff[2])
+        show(c.max_abs_diff[0]),
+        show(c.max_abs_diff[1]),
+        show(c.max_abs_diff[2])
     );
     s
 }
@@ -180,7 +139,7 @@ pub fn per_run_markdown(groups: &[GroupReport]) -> String {
 mod tests {
     use super::*;
     use crate::report::tables::test_data::{md_rows, measured, report, stats, PRINTED};
-    use crate::stats::table4::{paper_table4, table4_from_groups};
+    use crate::stats::table4::{compare_table4, paper_table4, table4_from_groups};
 
     #[test]
     fn paper_markdown_shows_printed_values() {
@@ -273,7 +232,7 @@ mod tests {
             .unwrap()
             .final_err_std_deg = 0.25;
         measured.rows.remove(2);
-        let md = table4_comparison_markdown(&measured, &truth);
+        let md = table4_comparison_markdown(&compare_table4(&measured, &truth));
         let rows = md_rows(&md);
         assert_eq!(rows.len(), 4, "{md}");
         assert_eq!(rows[0][1], "2.650 / 2.600 / +0.050");
