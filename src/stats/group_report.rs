@@ -81,14 +81,14 @@ pub struct GroupReport {
     pub runs: usize,
     /// Runs kept after trimming.
     pub kept: usize,
-    /// Runs dropped at each end (None for printed tables).
+    /// Runs dropped at each end (None when unknown).
     pub trim: Option<usize>,
-    /// Delta degrees of freedom of the variances (None for printed tables).
+    /// Delta degrees of freedom of the variances (None when unknown).
     pub ddof: Option<usize>,
     /// Average orientation error: mean drift rate of the kept runs (deg/m).
     pub drift_mean_deg_per_m: f64,
     /// Standard deviation of the drift rate over the kept runs (deg/m, same ddof as the
-    /// variance); None (null) for printed tables without it.
+    /// variance); None (null) when unknown.
     pub drift_std_deg_per_m: Option<f64>,
     /// Mean least-squares slope of phi against distance of the kept runs (deg/m).
     pub drift_slope_mean_deg_per_m: Option<f64>,
@@ -122,9 +122,9 @@ pub struct GroupReport {
     pub drift_mean_boot_ci95_deg_per_m: Option<[f64; 2]>,
     /// 95 % chi-square interval of the final orientation error's variance (deg^2).
     pub final_err_var_ci95_deg2: Option<[f64; 2]>,
-    /// Seed of the bootstrap resampling (None for printed tables).
+    /// Seed of the bootstrap resampling (None when unknown).
     pub bootstrap_seed: Option<u64>,
-    /// Bootstrap resamples (None for printed tables).
+    /// Bootstrap resamples (None when unknown).
     pub bootstrap_resamples: Option<usize>,
     /// Indices into `per_run` of the runs dropped for the lowest drift rates.
     pub dropped_low: Vec<usize>,
