@@ -227,21 +227,25 @@ async fn click(c: &Client, id: &str) {
         .unwrap();
 }
 
-async fn attr(c: &Client, id: &str, name: &str) -> Option<String> {
-    c.find(Locator::Id(id))
-        .await
-        .unwrap()
-        .attr(name)
-        .await
-        .unwrap()
-}
-
 /// Records one take in the selected group: Start, until `frames` frames were seen, Stop,
 /// until its verdict is shown; its name.
 async fn record_take(c: &Client, frames: usize) -> String {
-    click(c, "start").await;
-    wait_text(c, "status", 10, |t| t.starts_with("recording")).await;
+    start_take(c).await;
     finish_take(c, frames).await
+}
+
+/// Clicks Start and waits until the take records (saying why not, if it does not).
+async fn start_take(c: &Client) {
+    click(c, "start").await;
+    let t0 = Instant::now();
+    while !text(c, "status").await.starts_with("recording") {
+        let msg = text(c, "message").await;
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "not recording: {msg:?}"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
 }
 
 /// The end of [`record_take`]: until `frames` frames were seen, Stop, until the verdict
@@ -277,7 +281,32 @@ async fn choose_group(c: &Client, angle: &str, correction: bool) {
         cb.click().await.unwrap();
     }
     click(c, "add-group").await;
-    tokio::time::sleep(Duration::from_millis(500)).await;
+    let want = format!(
+        "{angle} deg, {}",
+        if correction {
+            "with correction"
+        } else {
+            "no correction"
+        }
+    );
+    let t0 = Instant::now();
+    loop {
+        let chosen = c
+            .execute(
+                "const o = document.getElementById('group').selectedOptions[0]; return o ? o.textContent : '';",
+                vec![],
+            )
+            .await
+            .unwrap();
+        if chosen.as_str().is_some_and(|s| s.contains(&want)) {
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(20),
+            "group {want} not chosen: {chosen}"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
 }
 
 /// The video packets (data and time stamps) of a recording, by FFmpeg's own reader.
@@ -382,8 +411,7 @@ async fn takes_are_recorded_judged_kept_and_discarded_in_the_browser() {
     // Take 1, kept: while it records, a second browser watches and closes, and the first
     // reloads the page; the recording goes on undisturbed.
     choose_group(&c, "18.44", false).await;
-    click(&c, "start").await;
-    wait_text(&c, "status", 10, |t| t.starts_with("recording")).await;
+    start_take(&c).await;
     let second = browser(&driver, &w.join("profile2")).await;
     second.goto(&server.url).await.unwrap();
     wait_text(&second, "frames", 20, |t| {
@@ -396,11 +424,16 @@ async fn takes_are_recorded_judged_kept_and_discarded_in_the_browser() {
     let kept = finish_take(&c, 25).await;
     assert_eq!(kept, "a18_nc_03.mkv", "the next free name of the group");
     let drift_shown = text(&c, "drift").await;
-    let preview_frame: u64 = attr(&c, "preview", "data-frame")
+    // The preview shown: the last one of the take, loaded (its number in the src).
+    tokio::time::sleep(Duration::from_millis(600)).await;
+    let shown = c
+        .execute(
+            "const i = document.getElementById('preview'); return i.complete && i.currentSrc.endsWith('seq=' + i.dataset.seq) ? i.dataset.frame : null;",
+            vec![],
+        )
         .await
-        .unwrap()
-        .parse()
         .unwrap();
+    let preview_frame: u64 = shown.as_str().expect("the preview loaded").parse().unwrap();
     let shot = c
         .find(Locator::Id("preview"))
         .await
@@ -825,4 +858,63 @@ fn a_camera_that_stops_delivering_ends_the_take_with_a_reading_problem() {
         Some(rec.len() as u64)
     );
     sender.join().unwrap();
+}
+
+#[test]
+fn track_overlay_draws_every_frame_where_the_simulator_put_the_marker() {
+    let f = fixture();
+    let work = tempfile::tempdir().unwrap();
+    let w = work.path();
+    let video = f.dir.join("runs/a18_nc_03.mkv");
+    let track = |out: &Path, overlay: Option<&Path>| {
+        let mut args: Vec<String> = vec!["track".into()];
+        args.extend(f.stand_args());
+        args.extend(["--out".into(), out.to_str().unwrap().into()]);
+        if let Some(o) = overlay {
+            args.extend(["--overlay".into(), o.to_str().unwrap().into()]);
+        }
+        args.extend(["--report".into(), w.join("r.json").to_str().unwrap().into()]);
+        args.push(video.to_str().unwrap().into());
+        run_ok(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    };
+    let overlay = w.join("run_overlay.mkv");
+    track(&w.join("with.csv"), Some(&overlay));
+    track(&w.join("without.csv"), None);
+    assert_eq!(
+        std::fs::read(w.join("with.csv")).unwrap(),
+        std::fs::read(w.join("without.csv")).unwrap(),
+        "drawing changes nothing measured"
+    );
+    // Every frame of the run, with its stamp.
+    let src = packets(&video);
+    let drawn = packets(&overlay);
+    assert_eq!(drawn.len(), src.len());
+    assert!(drawn.iter().zip(&src).all(|(a, b)| a.1 == b.1), "stamps");
+    // The outline where the simulator put the marker, in the middle of the run.
+    let samples = read_run_csv(&w.join("with.csv")).unwrap();
+    let k = samples[samples.len() / 2].frame as usize;
+    let mut r = omnitrack::io::video::VideoReader::open(&overlay).unwrap();
+    for _ in 0..k {
+        r.next_frame().unwrap().unwrap();
+    }
+    r.next_frame().unwrap().unwrap();
+    let p = r.bgr().unwrap();
+    let mut rgb = image::RgbImage::new(p.width as u32, p.height as u32);
+    for (x, y, px) in rgb.enumerate_pixels_mut() {
+        let o = y as usize * p.stride + 3 * x as usize;
+        *px = image::Rgb([p.data[o + 2], p.data[o + 1], p.data[o]]);
+    }
+    let mut png = Vec::new();
+    rgb.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .unwrap();
+    let (gx, gy, n) = green_centroid(&png, 960);
+    let (ux, uy) = true_marker_px(f, "a18_nc_03", k as u64);
+    let off = (gx - ux).hypot(gy - uy);
+    println!(
+        "track --overlay: frame {k}: outline centre {off:.2} px from the true marker ({n} px)"
+    );
+    assert!(
+        n > 50 && off < 0.3,
+        "outline at ({gx:.1}, {gy:.1}), marker at ({ux:.1}, {uy:.1})"
+    );
 }

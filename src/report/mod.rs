@@ -10,13 +10,14 @@
 //! - [`canvas`]: the drawing model and its SVG, PNG and PDF writers;
 //! - [`plot`]: plots and the shaping of results into their data;
 //! - [`overlay`]: what the tracker saw, drawn on the camera's image (the console's
-//!   preview, `track --overlay`);
+//!   preview), and [`overlay_video`]: the run's video with it (`track --overlay`);
 //! - [`print`](mod@print): printable pages at exact physical scale;
 //! - [`tables`]: the table writers, one output format a file;
 //! - [`uncertainty_map`]: the stand's uncertainty map.
 
 pub mod canvas;
 pub mod overlay;
+pub mod overlay_video;
 pub mod plot;
 pub mod print;
 pub mod tables;

@@ -228,6 +228,90 @@ fn text(img: &mut Mat, s: &str, at: (i32, i32), colour: (f64, f64, f64)) -> Resu
     Ok(())
 }
 
+/// Turns a tracked frame's pixels into a BGR image scaled down by 1, 2, 4 or 8 to at
+/// most `max_width` pixels (Motion JPEG scaled in the DCT by libjpeg-turbo: a quarter-size
+/// image costs a fraction of a full decode), keeping its buffers between frames.
+pub struct FrameImager {
+    max_width: u32,
+    jpeg: Option<crate::io::jpeg::JpegDecoder>,
+    pixels: Vec<u8>,
+}
+
+impl FrameImager {
+    /// An imager of images at most `max_width` pixels wide.
+    pub fn new(max_width: u32) -> FrameImager {
+        FrameImager {
+            max_width,
+            jpeg: None,
+            pixels: Vec::new(),
+        }
+    }
+
+    /// The frame of `width` pixels, scaled, as BGR.
+    pub fn bgr(&mut self, width: u32, pixels: crate::track::FramePixels) -> Result<Mat> {
+        let mut denom = 1usize;
+        while denom < 8 && width as usize / denom > self.max_width as usize {
+            denom *= 2;
+        }
+        match pixels {
+            crate::track::FramePixels::Jpeg(data) => {
+                let d = match self.jpeg.as_mut() {
+                    Some(d) => d,
+                    None => self.jpeg.insert(crate::io::jpeg::JpegDecoder::new()?),
+                };
+                let r = d.decode_bgr(data, denom, &mut self.pixels)?;
+                let m = Mat::new_rows_cols_with_data(
+                    r.height as i32,
+                    (r.width * 3) as i32,
+                    &self.pixels,
+                )?;
+                Ok(m.reshape(3, r.height as i32)?.try_clone()?)
+            }
+            crate::track::FramePixels::Luma(p) => {
+                // SAFETY: the Mat borrows the plane (height rows of width bytes, stride
+                // apart) only within this call, read-only.
+                let src = unsafe {
+                    Mat::new_rows_cols_with_data_unsafe(
+                        p.height as i32,
+                        p.width as i32,
+                        opencv::core::CV_8UC1,
+                        p.data.as_ptr() as *mut std::ffi::c_void,
+                        p.stride,
+                    )?
+                };
+                let size =
+                    opencv::core::Size::new((p.width / denom) as i32, (p.height / denom) as i32);
+                let mut small = Mat::default();
+                let src = if denom == 1 {
+                    src.try_clone()?
+                } else {
+                    imgproc::resize(&src, &mut small, size, 0.0, 0.0, imgproc::INTER_AREA)?;
+                    small
+                };
+                let mut bgr = Mat::default();
+                imgproc::cvt_color_def(&src, &mut bgr, imgproc::COLOR_GRAY2BGR)?;
+                Ok(bgr)
+            }
+        }
+    }
+}
+
+/// The mark of a frame from what the tracker made of it.
+pub fn mark_of<'a>(outcome: &crate::track::FrameOutcome<'a>) -> FrameMark<'a> {
+    match *outcome {
+        crate::track::FrameOutcome::Measured {
+            measurement: m,
+            accepted: true,
+        } => FrameMark::Measured {
+            corners_px: &m.corners_px,
+            x_p: m.x_p,
+            y_p: m.y_p,
+            phi_deg: m.phi_deg,
+        },
+        other => FrameMark::NotMeasured(other.reason().unwrap_or("not measured")),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

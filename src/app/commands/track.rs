@@ -12,7 +12,7 @@ use std::path::{Path, PathBuf};
 /// `omnitrack track`: x_p, y_p, phi of the robot in every frame of a run.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  omnitrack track --camera camera.yaml --ground ground.yaml --robot data/robot.toml --out run.csv run.mp4\n  omnitrack track ... --report run.json --tum run.tum --plot run.svg run.mp4\n  omnitrack track ... --fps 30 --out run.csv frames/          # a folder of images\n  omnitrack track ... --device /dev/video0 --out live.csv    # the ELP 4K camera: MJPEG 3840x2160 at 30 frames/s\n  omnitrack track ... --realtime --out run.csv run.mkv       # a recording, paced as the camera delivered it\n\nLive runs (--device, --realtime) append each measured row to <out>.partial as it is measured (flushed\nevery quarter second; with a read-out time, one frame later, corrected for the rolling shutter); Ctrl-C ends the run cleanly: run.csv and the report are written with the frames\nso far, and <out>.partial is removed. A second Ctrl-C aborts."
+    after_help = "Examples:\n  omnitrack track --camera camera.yaml --ground ground.yaml --robot data/robot.toml --out run.csv run.mp4\n  omnitrack track ... --report run.json --tum run.tum --plot run.svg run.mp4\n  omnitrack track ... --fps 30 --out run.csv frames/          # a folder of images\n  omnitrack track ... --device /dev/video0 --out live.csv    # the ELP 4K camera: MJPEG 3840x2160 at 30 frames/s\n  omnitrack track ... --realtime --out run.csv run.mkv       # a recording, paced as the camera delivered it\n  omnitrack track ... --out run.csv --overlay run_overlay.mkv run.mkv   # what the tracker saw, frame by frame\n\nLive runs (--device, --realtime) append each measured row to <out>.partial as it is measured (flushed\nevery quarter second; with a read-out time, one frame later, corrected for the rolling shutter); Ctrl-C ends the run cleanly: run.csv and the report are written with the frames\nso far, and <out>.partial is removed. A second Ctrl-C aborts."
 )]
 pub struct TrackArgs {
     /// The stand: camera, floor frame and robot files.
@@ -30,6 +30,11 @@ pub struct TrackArgs {
     /// Plot of the trajectory with heading ticks (.svg, .png or .pdf).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// The run's video with what the tracker saw drawn on every frame (.mkv: colour
+    /// Motion JPEG with the frames' stamps; the marker's outline, P, the heading, P's
+    /// trail, and why a frame was not measured).
+    #[arg(long)]
+    pub overlay: Option<PathBuf>,
     /// Frame rate for image folders and for videos without time stamps (a video's times
     /// come from its time stamps).
     #[arg(long, allow_negative_numbers = true, value_parser = f64_in(1e-3, 1e4, "frames/s"))]
@@ -72,6 +77,7 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
         ("--report", &a.report, OutKind::File),
         ("--tum", &a.tum, OutKind::File),
         ("--plot", &a.plot, OutKind::FileAs(DRAWING_FORMATS)),
+        ("--overlay", &a.overlay, OutKind::FileAs(&["mkv"])),
     ]));
     check_outputs(&inputs, &outputs)?;
     let stand = Stand::load(&a.stand.files(), Field::PAPER)?;
@@ -87,10 +93,14 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
     if live {
         crate::io::stop_gracefully_on_signal();
     }
+    let mut overlay = a
+        .overlay
+        .as_ref()
+        .map(|p| crate::report::overlay_video::OverlayVideo::new(p, &stand, a.fps.unwrap_or(0.0)));
     let (samples, report) =
-        crate::track::track(&source, &stand.camera, &stand.floor, &stand.robot, &opts).map_err(
-            |e| crate::track::name_inputs(e, &a.stand.robot, &a.stand.ground, &a.stand.camera),
-        )?;
+        track_with_overlay(&source, &stand, &opts, overlay.as_mut()).map_err(|e| {
+            crate::track::name_inputs(e, &a.stand.robot, &a.stand.ground, &a.stand.camera)
+        })?;
     let problems = report.reading_problems();
     if a.strict && !problems.is_empty() {
         bail!(
@@ -100,6 +110,10 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
         );
     }
     write_track_outputs(a, &source, &samples, &report, stand.robot.marker_height_m)?;
+    if let Some(o) = overlay {
+        let n = o.finish()?;
+        println!("overlay: {n} frames");
+    }
     if live {
         // The live rows are in run.csv now (renamed into place with the other outputs).
         let _ = std::fs::remove_file(&partial);
@@ -107,6 +121,36 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
     print_track_summary(&report);
     println!("wrote {}", a.out.display());
     Ok(Outcome::Ok)
+}
+
+/// Tracks the run, drawing every frame into `overlay` when given.
+fn track_with_overlay(
+    source: &crate::track::FrameSource,
+    stand: &Stand,
+    opts: &crate::track::TrackOptions,
+    overlay: Option<&mut crate::report::overlay_video::OverlayVideo>,
+) -> Result<(
+    Vec<crate::model::trajectory::PoseSample>,
+    crate::track::TrackReport,
+)> {
+    let mut hooks = crate::track::RunHooks::default();
+    if let Some(o) = overlay {
+        let cell = o.nominal_fps_cell();
+        hooks.on_open = Some(Box::new(move |r: &mut crate::io::video::VideoReader| {
+            let _ = cell.set(r.nominal_fps().unwrap_or(0.0));
+            Ok(())
+        }));
+        hooks.observer = Some(o);
+    }
+    let run = crate::track::track_run_with(
+        source,
+        &stand.camera,
+        &stand.floor,
+        &stand.robot,
+        opts,
+        hooks,
+    )?;
+    Ok((run.samples, run.report))
 }
 
 /// The frames to track: a device, a folder of images (with --fps) or a video.

@@ -11,9 +11,8 @@
 //! ground.yaml carry their covariances.
 
 use crate::model::stand::Stand;
-use crate::report::overlay::{FrameMark, Overlay};
+use crate::report::overlay::{FrameImager, Overlay};
 use crate::track::{FrameObserver, FrameOutcome, FramePixels, ObservedFrame};
-use opencv::core::Mat;
 use opencv::prelude::*;
 use serde::Serialize;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -160,9 +159,8 @@ pub struct LiveObserver {
     recent: std::collections::VecDeque<(f64, f64, f64)>,
     started: Instant,
     last_preview: Option<Instant>,
-    jpeg: Option<crate::io::jpeg::JpegDecoder>,
+    imager: FrameImager,
     compressor: Option<turbojpeg::Compressor>,
-    pixels: Vec<u8>,
     propagator: Option<crate::track::field::Propagator>,
 }
 
@@ -186,9 +184,8 @@ impl LiveObserver {
             recent: std::collections::VecDeque::new(),
             started: Instant::now(),
             last_preview: None,
-            jpeg: None,
+            imager: FrameImager::new(settings.max_width),
             compressor: None,
-            pixels: Vec::new(),
             propagator,
         }
     }
@@ -278,19 +275,8 @@ impl LiveObserver {
 
     /// The preview of frame `f` (its pixels given), with the overlay.
     fn make_preview(&mut self, f: &ObservedFrame, pixels: FramePixels) -> anyhow::Result<Preview> {
-        let mut img = self.scaled_bgr(f.size, pixels)?;
-        let mark = match f.outcome {
-            FrameOutcome::Measured {
-                measurement: m,
-                accepted: true,
-            } => FrameMark::Measured {
-                corners_px: &m.corners_px,
-                x_p: m.x_p,
-                y_p: m.y_p,
-                phi_deg: m.phi_deg,
-            },
-            other => FrameMark::NotMeasured(other.reason().unwrap_or("not measured")),
-        };
+        let mut img = self.imager.bgr(f.size.0, pixels)?;
+        let mark = crate::report::overlay::mark_of(&f.outcome);
         let label = format!("frame {}  t {:.2} s", f.index, f.time_s);
         self.overlay.draw(&mut img, &mark, &label)?;
         let (w, h) = (img.cols() as usize, img.rows() as usize);
@@ -316,56 +302,6 @@ impl LiveObserver {
             jpeg,
             size: (w as u32, h as u32),
         })
-    }
-
-    /// The frame scaled down by 1, 2, 4 or 8 to fit the preview, as BGR.
-    fn scaled_bgr(&mut self, (w, _h): (u32, u32), pixels: FramePixels) -> anyhow::Result<Mat> {
-        let mut denom = 1usize;
-        while denom < 8 && w as usize / denom > self.settings.max_width as usize {
-            denom *= 2;
-        }
-        match pixels {
-            FramePixels::Jpeg(data) => {
-                let d = match self.jpeg.as_mut() {
-                    Some(d) => d,
-                    None => self.jpeg.insert(crate::io::jpeg::JpegDecoder::new()?),
-                };
-                let r = d.decode_bgr(data, denom, &mut self.pixels)?;
-                let m = Mat::new_rows_cols_with_data(
-                    r.height as i32,
-                    (r.width * 3) as i32,
-                    &self.pixels,
-                )?;
-                Ok(m.reshape(3, r.height as i32)?.try_clone()?)
-            }
-            FramePixels::Luma(p) => {
-                // SAFETY: the Mat borrows the plane (height rows of width bytes, stride
-                // apart) only within this call, read-only.
-                let src = unsafe {
-                    Mat::new_rows_cols_with_data_unsafe(
-                        p.height as i32,
-                        p.width as i32,
-                        opencv::core::CV_8UC1,
-                        p.data.as_ptr() as *mut std::ffi::c_void,
-                        p.stride,
-                    )?
-                };
-                let size =
-                    opencv::core::Size::new((p.width / denom) as i32, (p.height / denom) as i32);
-                let mut small = Mat::default();
-                opencv::imgproc::resize(
-                    &src,
-                    &mut small,
-                    size,
-                    0.0,
-                    0.0,
-                    opencv::imgproc::INTER_AREA,
-                )?;
-                let mut bgr = Mat::default();
-                opencv::imgproc::cvt_color_def(&small, &mut bgr, opencv::imgproc::COLOR_GRAY2BGR)?;
-                Ok(bgr)
-            }
-        }
     }
 
     /// The stand's uncertainty at the last P (at the preview's rate: it costs a few

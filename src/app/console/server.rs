@@ -258,10 +258,20 @@ async fn uncertainty(State(app): State<App>) -> Response {
     }
 }
 
-async fn preview(State(app): State<App>) -> Response {
+/// The latest preview (JPEG); with `?seq=N`, only if it is preview N (410 Gone when a
+/// newer one replaced it), so a page knows which frame it shows.
+async fn preview(State(app): State<App>, Query(q): Query<HashMap<String, String>>) -> Response {
     let Some(p) = app.console.live().and_then(|l| l.preview()) else {
         return error(StatusCode::NOT_FOUND, "no preview yet");
     };
+    if let Some(want) = q.get("seq") {
+        if want.parse::<u64>().ok() != Some(p.seq) {
+            return error(
+                StatusCode::GONE,
+                format!("preview {want} was replaced by {}", p.seq),
+            );
+        }
+    }
     let mut h = HeaderMap::new();
     h.insert(header::CONTENT_TYPE, HeaderValue::from_static("image/jpeg"));
     h.insert(header::CACHE_CONTROL, HeaderValue::from_static("no-store"));

@@ -211,13 +211,20 @@ function listen() {
     if (d.from === trajectory.length) trajectory.push(...d.points);
     showFigures(d.figures);
     if (d.preview !== null && d.preview.seq !== lastPreview) {
+      // Loaded aside and shown once complete, with its frame number: the server answers
+      // only for its latest preview, so the image shown and its number always agree.
       lastPreview = d.preview.seq;
-      const img = $("preview");
-      img.onload = () => {
-        img.dataset.seq = d.preview.seq;
-        img.dataset.frame = d.preview.frame;
+      const { seq, frame } = d.preview;
+      const next = new Image();
+      next.onload = () => {
+        const img = $("preview");
+        if (seq > (Number(img.dataset.seq) || 0)) {
+          img.src = next.src;
+          img.dataset.seq = seq;
+          img.dataset.frame = frame;
+        }
       };
-      img.src = "/api/preview.jpg?seq=" + d.preview.seq;
+      next.src = "/api/preview.jpg?seq=" + seq;
     }
     drawField();
   });
