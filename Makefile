@@ -8,7 +8,7 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 VENV := .venv-bench
 PY := $(VENV)/bin/python
 
-.PHONY: all deps build test demo demo-full bench bench-calib bench-track accuracy fmt clippy clean
+.PHONY: all deps build test demo demo-full bench bench-calib bench-track bench-console accuracy fmt clippy clean
 
 all: build
 
@@ -53,7 +53,12 @@ bench-calib: build $(PY)
 bench-track: build $(PY)
 	$(BIN) bench track --python $(PY) --out out/bench-track
 
-bench: bench-calib bench-track
+## Console benchmark: the UVC camera's 4K MJPEG at 30 frames/s through `omnitrack serve`,
+## preview off and on: frames tracked live, the preview's CPU cost.
+bench-console: build
+	$(BIN) bench console --out out/bench-console
+
+bench: bench-calib bench-track bench-console
 
 ## README's accuracy and speed tables (and docs/accuracy.md) from the tests' and the
 ## benchmarks' own output: every test with its figures, then both benchmarks (~30 min).

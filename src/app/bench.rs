@@ -575,7 +575,7 @@ fn ffmpeg_into(before: &[&str], input: &Path, after: &[&str], out: &Path) -> Res
 /// The true poses (x_p, y_p, phi) of the benchmark's run at its first `count` frames
 /// (the last pose repeated past the run's end): the first uncorrected run of the 90 deg
 /// ride type.
-fn true_run_poses(count: usize) -> Result<Vec<(f64, f64, f64)>> {
+pub(crate) fn true_run_poses(count: usize) -> Result<Vec<(f64, f64, f64)>> {
     let ride = &crate::sim::vehicle::paper_ride_types()[3];
     let specs = crate::sim::vehicle::group_run_specs(
         ride,
@@ -599,7 +599,7 @@ fn true_run_poses(count: usize) -> Result<Vec<(f64, f64, f64)>> {
 /// Renders the run of the robot at the poses `truth` on the stand's floor as the UVC
 /// camera records it: its colour chain (the simulator's [`crate::sim::isp`]), Motion JPEG
 /// 4:2:2 at quality 89 in Matroska, frame k stamped at k / 30 s (on the 1 ms grid).
-fn render_run_video(
+pub(crate) fn render_run_video(
     stand: &StandConfig,
     camera: &crate::model::camera::Camera,
     robot: &crate::model::targets::robot::RobotSpec,

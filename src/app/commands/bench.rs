@@ -39,6 +39,8 @@ pub enum BenchWhich {
     Calib,
     /// Tracking a rendered run video.
     Track,
+    /// The console: a rendered 4K Motion-JPEG run at 30 frames/s as its camera.
+    Console,
 }
 
 /// The top-level entry point of `omnitrack bench`: runs one benchmark and prints its
@@ -52,12 +54,13 @@ pub fn run(a: &BenchArgs) -> Result<Outcome> {
         resolution: a.resolution,
         count: a.count.unwrap_or(match a.which {
             BenchWhich::Calib => 40,
-            BenchWhich::Track => 300,
+            BenchWhich::Track | BenchWhich::Console => 300,
         }),
     };
     let s = match a.which {
         BenchWhich::Calib => crate::app::bench::bench_calib(&o)?,
         BenchWhich::Track => crate::app::bench::bench_track(&o)?,
+        BenchWhich::Console => crate::app::console::bench::bench_console(&o)?,
     };
     print!("{s}");
     Ok(Outcome::Ok)

@@ -54,6 +54,13 @@ pub struct LiveFigures {
     pub outside_field: usize,
     /// Wall time since the take started (s).
     pub elapsed_s: f64,
+    /// How far the tracker is behind the camera: wall time since the first frame minus
+    /// the stream time since it (s; 0 when every frame is measured as it arrives).
+    pub lag_s: f64,
+    /// The largest lag so far (s).
+    pub max_lag_s: f64,
+    /// Frames measured more than three frame periods (or 0.1 s) after they were due.
+    pub late_frames: usize,
 }
 
 /// A preview image: a JPEG of the downscaled camera image with the overlay.
@@ -154,6 +161,8 @@ pub struct LiveObserver {
     /// The camera's nominal frame rate, set when it is opened (0: unknown).
     nominal: Arc<std::sync::OnceLock<f64>>,
     last_time_s: Option<f64>,
+    /// When the first frame was seen, and its time (s).
+    first: Option<(Instant, f64)>,
     was_measuring: bool,
     noise: NoiseSums,
     recent: std::collections::VecDeque<(f64, f64, f64)>,
@@ -179,6 +188,7 @@ impl LiveObserver {
             settings,
             nominal: Arc::default(),
             last_time_s: None,
+            first: None,
             was_measuring: false,
             noise: NoiseSums::default(),
             recent: std::collections::VecDeque::new(),
@@ -209,6 +219,12 @@ impl LiveObserver {
             }
         }
         self.last_time_s = Some(f.time_s);
+        let (t0, s0) = *self.first.get_or_insert((Instant::now(), f.time_s));
+        fig.lag_s = (t0.elapsed().as_secs_f64() - (f.time_s - s0)).max(0.0);
+        fig.max_lag_s = fig.max_lag_s.max(fig.lag_s);
+        if fig.lag_s > period.map_or(0.1, |p| (3.0 * p).max(0.1)) {
+            fig.late_frames += 1;
+        }
         match f.outcome {
             FrameOutcome::Measured {
                 measurement: m,

@@ -12,6 +12,7 @@
 //! token). This module holds the console's state, shared by the server's handlers and
 //! the take's thread.
 
+pub mod bench;
 pub mod live;
 pub mod runs;
 pub mod server;

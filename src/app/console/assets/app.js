@@ -155,6 +155,8 @@ function showFigures(f) {
   $("speed").textContent = fmt(f.speed_m_s, 3);
   $("stand-sigma").textContent = fmt(f.stand_sigma_xy_mm, 3);
   $("time").textContent = fmt(f.time_s, 2);
+  $("lag").textContent = fmt(f.lag_s, 3);
+  $("late").textContent = f.late_frames;
   $("reason").textContent = f.last_reason || (f.frames ? "measured" : "–");
 }
 
