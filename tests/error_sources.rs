@@ -20,6 +20,7 @@ use common::*;
 use nalgebra::{Point3, Rotation3, Vector3};
 use omnitrack::check::check_images;
 use omnitrack::model::frames::Ground;
+use omnitrack::model::stand::Stand;
 use omnitrack::model::targets::robot::RobotSpec;
 use omnitrack::model::targets::sheet::{marker_corners, SheetSpec};
 use omnitrack::model::trajectory::PoseSample;
@@ -186,9 +187,10 @@ fn score(
 ) -> Figures {
     let (samples, report) = track(
         &FrameSource::Video(video.to_path_buf()),
-        &stand.camera(),
-        ground,
-        &robot(),
+        &Stand {
+            floor: ground.clone(),
+            ..stand.true_stand(&robot())
+        },
         &TrackOptions::default(),
     )
     .unwrap();

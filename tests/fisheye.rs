@@ -8,6 +8,7 @@ mod common;
 use common::{dang, robot, run_poses, spread, stand_renderer_with};
 use omnitrack::check::check_images;
 use omnitrack::model::camera::{Camera, LensModel};
+use omnitrack::model::stand::{Field, Stand};
 use omnitrack::model::targets::sheet::SheetSpec;
 use omnitrack::sim::dataset::{render_sheets, sheet_placements, SheetPlacement};
 use omnitrack::sim::render::RayMap;
@@ -90,9 +91,7 @@ fn fisheye_ground_check_and_track() {
     vw.finish().unwrap();
     let (samples, report) = track(
         &FrameSource::Video(video),
-        &cam,
-        &ground,
-        &robot(),
+        &Stand::new(cam.clone(), ground.clone(), robot(), Field::default()),
         &TrackOptions::default(),
     )
     .unwrap();

@@ -23,9 +23,7 @@ fn tracks_a_4k_run_to_hundredths_of_a_millimetre_and_a_degree() {
     render_video(&stand, &truth, &|_, _| vec![], &video);
     let (samples, report) = track(
         &FrameSource::Video(video),
-        &stand.camera(),
-        &stand.true_ground(),
-        &robot(),
+        &stand.true_stand(&robot()),
         &TrackOptions::default(),
     )
     .unwrap();
@@ -88,9 +86,7 @@ fn motion_blur_is_measured_at_mid_exposure_or_not_at_all() {
         render_video(&stand, &truth, &|_, _| vec![], &video);
         let res = track(
             &FrameSource::Video(video),
-            &stand.camera(),
-            &stand.true_ground(),
-            &robot(),
+            &stand.true_stand(&robot()),
             &TrackOptions::default(),
         );
         let (samples, report) = match res {
@@ -281,9 +277,7 @@ fn hidden_or_leaving_marker_gives_gaps_not_wrong_poses() {
     );
     let (samples, report) = track(
         &FrameSource::Video(video),
-        &stand.camera(),
-        &stand.true_ground(),
-        &robot,
+        &stand.true_stand(&robot),
         &TrackOptions::default(),
     )
     .unwrap();

@@ -26,9 +26,7 @@ fn per_frame_sigmas_match_the_errors_against_the_truth() {
     robot.max_speed_m_s = 1e3;
     let (samples, report) = track(
         &FrameSource::Video(video),
-        &stand.camera(),
-        &stand.true_ground(),
-        &robot,
+        &stand.true_stand(&robot),
         &TrackOptions::default(),
     )
     .unwrap();

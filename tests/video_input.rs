@@ -98,9 +98,7 @@ fn track_video(video: &Path) -> (Vec<PoseSample>, TrackReport) {
     let f = fixture();
     track(
         &FrameSource::Video(video.to_path_buf()),
-        &f.stand.camera(),
-        &f.stand.true_ground(),
-        &robot(),
+        &f.stand.true_stand(&robot()),
         &TrackOptions::default(),
     )
     .unwrap_or_else(|e| panic!("{}: {e:#}", video.display()))

@@ -551,16 +551,8 @@ pub fn run_ground(a: &GroundArgs) -> Result<Outcome> {
     let mut images = Vec::new();
     for p in &a.images {
         let g = crate::io::media::read_gray(p)?;
-        if g.cols() as u32 != cam.width || g.rows() as u32 != cam.height {
-            bail!(
-                "{}: image is {}x{}, the camera was calibrated at {}x{}",
-                p.display(),
-                g.cols(),
-                g.rows(),
-                cam.width,
-                cam.height
-            );
-        }
+        let dims = (g.cols() as u32, g.rows() as u32);
+        crate::model::stand::check_size(&cam, &p.display().to_string(), "image", dims)?;
         images.push((p.display().to_string(), g));
     }
     let ground = match (&a.sheet, &a.board) {
@@ -706,9 +698,12 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
     if let Some(r) = a.readout_s {
         in_range("--readout-s", r, 0.0, 1.0, "s")?;
     }
-    let cam = Camera::load(&a.camera)?;
-    let ground = crate::model::frames::Ground::load(&a.ground)?;
-    let robot = crate::model::targets::robot::RobotSpec::load(&a.robot)?;
+    let files = crate::model::stand::StandFiles {
+        camera: a.camera.clone(),
+        ground: a.ground.clone(),
+        robot: a.robot.clone(),
+    };
+    let stand = crate::model::stand::Stand::load(&files, Default::default())?;
     let source = frame_source(a)?;
     let opts = crate::track::TrackOptions {
         progress: true,
@@ -721,8 +716,7 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
     if live {
         crate::io::stop_gracefully_on_signal();
     }
-    let (samples, report) = crate::track::track(&source, &cam, &ground, &robot, &opts)
-        .map_err(|e| crate::track::name_inputs(e, &a.robot, &a.ground, &a.camera))?;
+    let (samples, report) = crate::track::track(&source, &stand, &opts)?;
     let problems = report.reading_problems();
     if a.strict && !problems.is_empty() {
         bail!(
@@ -731,7 +725,7 @@ pub fn run_track(a: &TrackArgs) -> Result<Outcome> {
             problems.join("; ")
         );
     }
-    write_track_outputs(a, &source, &samples, &report, robot.marker_height_m)?;
+    write_track_outputs(a, &source, &samples, &report, stand.robot.marker_height_m)?;
     if live {
         // The live rows are in run.csv now (renamed into place with the other outputs).
         let _ = std::fs::remove_file(&partial);

@@ -6,10 +6,8 @@
 //! warning; it never silently changes the numbers (the warnings are printed and written
 //! into the JSON report).
 
-use crate::model::camera::Camera;
-use crate::model::frames::Ground;
 use crate::model::manifest::{run_kind, ExpectedMotion, Group, Manifest, RunKind};
-use crate::model::targets::robot::RobotSpec;
+use crate::model::stand::{Field, Stand};
 use crate::model::trajectory::PoseSample;
 use crate::report::tables::{self, GroupInfo, GroupReport, Table4};
 use crate::stats::{group_stats, run_stats, RunStats};
@@ -198,20 +196,12 @@ fn track_jobs(
         .with_max_len(1)
         .filter_map(|j| {
             let r = (|| -> Result<()> {
-                let inputs = m.tracking_inputs(j.group)?;
-                let cam = Camera::load(&inputs.camera)?;
-                let ground = Ground::load(&inputs.ground)?;
-                let robot = RobotSpec::load(&inputs.robot)?;
+                let stand = Stand::load(&m.tracking_inputs(j.group)?, Field::default())?;
                 let (samples, report) = crate::track::track(
                     &crate::track::FrameSource::Video(j.video.clone()),
-                    &cam,
-                    &ground,
-                    &robot,
+                    &stand,
                     &crate::track::TrackOptions::default(),
-                )
-                .map_err(|e| {
-                    crate::track::name_inputs(e, &inputs.robot, &inputs.ground, &inputs.camera)
-                })?;
+                )?;
                 let record = crate::app::track_cache::TrackRecord {
                     made_from: j.made_from.clone(),
                     video: j.video.clone(),

@@ -4,9 +4,7 @@
 
 use crate::app::cli::{given, Outcome};
 use crate::io::outputs::{check_outputs, OutKind};
-use crate::model::camera::Camera;
-use crate::model::frames::Ground;
-use crate::model::targets::robot::RobotSpec;
+use crate::model::stand::{Field, Stand, StandFiles};
 use crate::track::rolling::{estimate_readout, MovingRun, ReadoutEstimate};
 use crate::track::{FrameSource, TrackOptions};
 use anyhow::{bail, Result};
@@ -57,16 +55,19 @@ pub fn run_readout(a: &ReadoutArgs) -> Result<Outcome> {
     ];
     inputs.extend(a.videos.iter().map(|v| ("video", v.as_path())));
     check_outputs(&inputs, &given(&[("--json", &a.json, OutKind::File)]))?;
-    let mut cam = Camera::load(&a.camera)?;
-    let ground = Ground::load(&a.ground)?;
-    let robot = RobotSpec::load(&a.robot)?;
-    let runs = moving_runs(a, &cam, &ground, &robot)?;
+    let files = StandFiles {
+        camera: a.camera.clone(),
+        ground: a.ground.clone(),
+        robot: a.robot.clone(),
+    };
+    let stand = Stand::load(&files, Field::default())?;
+    let runs = moving_runs(a, &stand)?;
     let period_s = runs.iter().map(|r| r.period_s).fold(0.0, f64::max);
     let est = estimate_readout(
-        &mut crate::track::plane::PlaneProjector::new(&cam, &ground)?,
-        &robot,
+        &mut crate::track::plane::PlaneProjector::new(&stand.camera, &stand.floor)?,
+        &stand.robot,
         &runs,
-        cam.height,
+        stand.camera.height,
         period_s,
     )?;
     println!(
@@ -88,6 +89,7 @@ pub fn run_readout(a: &ReadoutArgs) -> Result<Outcome> {
         crate::io::write_atomic(j, serde_json::to_string_pretty(&body)?.as_bytes())?;
     }
     if a.write {
+        let mut cam = stand.camera;
         cam.readout_s = est.readout_s.max(0.0);
         cam.save(&a.camera)?;
         println!(
@@ -100,12 +102,7 @@ pub fn run_readout(a: &ReadoutArgs) -> Result<Outcome> {
 }
 
 /// Tracks each video as a global shutter and keeps its measured frames' stamps and corners.
-fn moving_runs(
-    a: &ReadoutArgs,
-    cam: &Camera,
-    ground: &Ground,
-    robot: &RobotSpec,
-) -> Result<Vec<MovingRun>> {
+fn moving_runs(a: &ReadoutArgs, stand: &Stand) -> Result<Vec<MovingRun>> {
     let opts = TrackOptions {
         progress: true,
         readout_s: Some(0.0),
@@ -119,9 +116,7 @@ fn moving_runs(
                 v.display()
             );
         }
-        let run =
-            crate::track::track_run(&FrameSource::Video(v.clone()), cam, ground, robot, &opts)
-                .map_err(|e| crate::track::name_inputs(e, &a.robot, &a.ground, &a.camera))?;
+        let run = crate::track::track_run(&FrameSource::Video(v.clone()), stand, &opts)?;
         if run.report.fps <= 0.0 {
             bail!("{}: no frame rate known", v.display());
         }

@@ -182,18 +182,10 @@ fn undistort_video(cam: &Camera, maps: &UndistortMaps, p: &Path, out: &Path) -> 
     Ok(())
 }
 
+/// Errors when an image of `(w, h)` px from `p` is not the size `cam` was calibrated at.
 fn check_size(cam: &Camera, (w, h): (usize, usize), p: &Path) -> Result<()> {
-    if w != cam.width as usize || h != cam.height as usize {
-        bail!(
-            "{}: image is {}x{}, the camera was calibrated at {}x{}",
-            p.display(),
-            w,
-            h,
-            cam.width,
-            cam.height
-        );
-    }
-    Ok(())
+    let dims = (w as u32, h as u32);
+    crate::model::stand::check_size(cam, &p.display().to_string(), "image", dims)
 }
 
 fn file_name(p: &Path) -> Result<&std::ffi::OsStr> {

@@ -278,15 +278,8 @@ pub fn check_images(
     let mut det = crate::calib::floor::sheet_detector(sheet, cam)?;
     let mut out = Vec::new();
     for (name, gray) in images {
-        if gray.cols() as u32 != cam.width || gray.rows() as u32 != cam.height {
-            bail!(
-                "{name}: image is {}x{}, the camera was calibrated at {}x{}",
-                gray.cols(),
-                gray.rows(),
-                cam.width,
-                cam.height
-            );
-        }
+        let dims = (gray.cols() as u32, gray.rows() as u32);
+        crate::model::stand::check_size(cam, name, "image", dims)?;
         out.push(check_image(cam, ground, sheet, &mut det, gray, name)?);
     }
     let measured: Vec<&ImageCheck> = out.iter().filter(|i| i.note.is_none()).collect();

@@ -27,6 +27,7 @@
 //! angle when given, else the kinematic one.
 
 use crate::model::kinematics::{forward, DriveSpeeds};
+use crate::model::stand::StandFiles;
 use anyhow::{anyhow, bail, Context, Result};
 use serde::Deserialize;
 use serde::Serialize;
@@ -110,17 +111,6 @@ pub fn run_kind(path: &Path) -> RunKind {
         Some(e) if e.eq_ignore_ascii_case("csv") => RunKind::Trajectory,
         _ => RunKind::Video,
     }
-}
-
-/// The files needed to track a group's videos.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrackingInputs {
-    /// camera.yaml.
-    pub camera: PathBuf,
-    /// ground.yaml.
-    pub ground: PathBuf,
-    /// robot.toml.
-    pub robot: PathBuf,
 }
 
 /// Formats an angle as the paper prints it: up to 2 decimals, trailing zeros dropped
@@ -246,7 +236,7 @@ impl Manifest {
     /// The camera, ground and robot files for tracking the videos of group `index`
     /// (0-based): the group's overrides, else the defaults. Errors (naming the manifest
     /// and the group) when one is not given or does not exist.
-    pub fn tracking_inputs(&self, index: usize) -> Result<TrackingInputs> {
+    pub fn tracking_inputs(&self, index: usize) -> Result<StandFiles> {
         let g = self
             .groups
             .get(index)
@@ -274,7 +264,7 @@ impl Manifest {
             }
             Ok(p.clone())
         };
-        Ok(TrackingInputs {
+        Ok(StandFiles {
             camera: pick("camera", &g.camera, &self.defaults.camera)?,
             ground: pick("ground", &g.ground, &self.defaults.ground)?,
             robot: pick("robot", &g.robot, &self.defaults.robot)?,

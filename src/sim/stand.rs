@@ -10,6 +10,7 @@
 //! the optical axis); [`StandConfig::floor_to_camera`] maps floor coordinates into it.
 
 use crate::model::camera::{Camera, LensModel};
+use crate::model::stand::{Field, Stand};
 use crate::sim::render::{rot_x, rot_y, rot_z, PlanarObject, Pose, Sensor};
 use crate::sim::surfaces::FloorSurface;
 use nalgebra::{Matrix3, Rotation3, Vector3};
@@ -134,6 +135,16 @@ impl StandConfig {
             image_reprojection_px: Vec::new(),
             pose_cov: None,
         }
+    }
+
+    /// The true stand as the measurement sees it: the true camera and floor frame, the
+    /// `robot`, the field (no files: errors name "the camera file"...).
+    pub fn true_stand(&self, robot: &crate::model::targets::robot::RobotSpec) -> Stand {
+        let field = Field {
+            width_m: self.field_m.0,
+            height_m: self.field_m.1,
+        };
+        Stand::new(self.camera(), self.true_ground(), robot.clone(), field)
     }
 
     /// The floor with the field's outline taped on it.

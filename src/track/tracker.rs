@@ -28,8 +28,7 @@
 //! next frame's search region.
 
 use crate::detect::{DetectedMarker, DetectorOptions, MarkerDetector};
-use crate::model::camera::Camera;
-use crate::model::frames::Ground;
+use crate::model::stand::Stand;
 use crate::model::targets::robot::RobotSpec;
 use crate::track::plane::{planar_marker_pose, PlaneProjector};
 use anyhow::Result;
@@ -121,8 +120,9 @@ fn mean_side(q: &[(f64, f64)]) -> f64 {
 }
 
 impl Tracker {
-    /// A tracker for this camera, floor frame and robot.
-    pub fn new(camera: &Camera, ground: &Ground, robot: &RobotSpec) -> Result<Tracker> {
+    /// A tracker for the stand's camera, floor frame and robot.
+    pub fn new(stand: &Stand) -> Result<Tracker> {
+        let (camera, ground, robot) = (&stand.camera, &stand.floor, &stand.robot);
         robot.validate()?;
         let dict = crate::model::targets::dictionary::dictionary_by_name(&robot.dictionary)?;
         // Whole-frame searches (first frame, after a gap) of 4K frames run at half resolution;

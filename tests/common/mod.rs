@@ -199,9 +199,7 @@ pub fn tracked_with_readout(
     };
     omnitrack::track::track(
         &omnitrack::track::FrameSource::Video(video.to_path_buf()),
-        &stand.camera(),
-        &stand.true_ground(),
-        &robot(),
+        &stand.true_stand(&robot()),
         &opts,
     )
     .unwrap()

@@ -1,0 +1,435 @@
+//! The decoding thread of a run and its look-ahead: frames read from the source (videos
+//! through FFmpeg's libraries, [`crate::io::video`]: the luma plane only, with the stream's
+//! time stamps) and handed over a bounded channel; frame buffers come back to be decoded
+//! into again, so memory stays constant whatever the video length. Under `--realtime` a
+//! video's frames are paced by their time stamps ([`Pacer`]). Motion-JPEG frames travel
+//! encoded, with the region the tracker's search will look at decoded ahead on this
+//! thread ([`decode_ahead`]), predicted from the tracker's last state ([`Lookahead`]).
+
+use crate::io::video::VideoReader;
+use crate::model::camera::Camera;
+use crate::model::stand::size_mismatch;
+use crate::track::run::{FrameSource, TrackOptions};
+use crate::track::tracker::Tracker;
+use anyhow::Result;
+use opencv::core::Mat;
+use opencv::prelude::*;
+use std::path::PathBuf;
+use std::sync::mpsc;
+
+/// A frame's pixels: a decoded luma plane (row after row, no padding) or an image.
+pub(super) enum Pixels {
+    Luma(Vec<u8>),
+    /// A decoded frame handed over whole by the decoder (its luma plane is the first
+    /// plane, rows `stride` apart): no copy.
+    Frame(ffmpeg_next::frame::Video),
+    Image(Mat),
+    /// A Motion-JPEG frame, still encoded (decoded by the tracker as far as it needs), with
+    /// the search region the decoding thread decoded ahead.
+    Jpeg(JpegPacket),
+}
+
+/// A Motion-JPEG frame and the part of it decoded ahead on the decoding thread: the
+/// region where the tracker's search will look, predicted from the last frame it measured
+/// ([`Lookahead`]), so that decoding and tracking run on two cores.
+pub(super) struct JpegPacket {
+    pub(super) data: Vec<u8>,
+    /// The rectangle decoded ahead (px), if any.
+    pub(super) ahead: Option<crate::io::jpeg::PixelRect>,
+    /// Its grey pixels, rows of `ahead.width`.
+    pub(super) grey: Vec<u8>,
+}
+
+/// The tracker's last search state, published after each frame for the decoding thread:
+/// the frame's index and where the tracker will look next.
+#[derive(Debug, Clone, Copy)]
+struct Lookahead {
+    idx: usize,
+    prediction: crate::track::tracker::SearchPrediction,
+}
+
+/// The shared [`Lookahead`] (`None`: the next frame is searched in full).
+type SharedLookahead = std::sync::Arc<std::sync::Mutex<Option<Lookahead>>>;
+
+/// Pixels added around a search region decoded ahead, besides the motion of the frames
+/// the decoding thread is ahead by.
+const AHEAD_MARGIN_PX: i32 = 16;
+
+/// One frame for the tracker.
+pub(super) struct FrameMsg {
+    pub(super) idx: usize,
+    /// Presentation time stamp (s), when the stream has one.
+    pub(super) pts_s: Option<f64>,
+    pub(super) damaged: bool,
+    pub(super) pixels: Pixels,
+}
+
+/// What the decoding thread sends: a frame, then how reading ended.
+pub(super) enum Msg {
+    Frame(FrameMsg),
+    End {
+        read: usize,
+        error: Option<String>,
+        decode_errors: usize,
+        interrupted: bool,
+    },
+}
+
+/// The decoding thread of a run, seen from the tracker: its frames, the channel returning
+/// their buffers, the search state it decodes ahead by, and its handle.
+pub(super) struct Decoder {
+    /// The frames, then the end message.
+    pub(super) frames: mpsc::Receiver<Msg>,
+    /// Buffers handed back to be decoded into again.
+    returned: mpsc::Sender<Pixels>,
+    lookahead: SharedLookahead,
+    thread: std::thread::JoinHandle<()>,
+}
+
+impl Decoder {
+    /// Starts the decoding thread reading `source` (opened as `reader`) for frames of
+    /// `camera`'s size.
+    pub(super) fn spawn(
+        source: &FrameSource,
+        reader: Option<VideoReader>,
+        opts: &TrackOptions,
+        camera: &Camera,
+    ) -> Decoder {
+        let (tx, frames) = mpsc::sync_channel::<Msg>(2);
+        let (returned, ret_rx) = mpsc::channel::<Pixels>();
+        let src = source.clone();
+        let limits = (opts.max_frames, opts.realtime);
+        let camera = camera.clone();
+        let lookahead = SharedLookahead::default();
+        let ahead = lookahead.clone();
+        let thread =
+            std::thread::spawn(move || decode_loop(src, reader, tx, ret_rx, limits, camera, ahead));
+        Decoder {
+            frames,
+            returned,
+            lookahead,
+            thread,
+        }
+    }
+
+    /// Hands a frame's buffer back to be decoded into again.
+    pub(super) fn give_back(&self, pixels: Pixels) {
+        let _ = self.returned.send(pixels);
+    }
+
+    /// Publishes the tracker's search state after frame `idx` for the decoding thread.
+    pub(super) fn publish(&self, idx: usize, tracker: &Tracker) {
+        let next = tracker
+            .next_search()
+            .map(|prediction| Lookahead { idx, prediction });
+        *self.lookahead.lock().unwrap_or_else(|e| e.into_inner()) = next;
+    }
+
+    /// Waits for the thread to end.
+    pub(super) fn join(self) -> Result<()> {
+        self.thread
+            .join()
+            .map_err(|_| anyhow::anyhow!("the decoding thread panicked"))
+    }
+}
+
+/// The decoding thread: reads the source and sends its frames (at most `max_frames`,
+/// paced by their time stamps when `realtime`) until the end, an error, or a graceful stop
+/// ([`crate::io::stop_requested`]); then the end message.
+fn decode_loop(
+    src: FrameSource,
+    opened: Option<VideoReader>,
+    tx: mpsc::SyncSender<Msg>,
+    ret: mpsc::Receiver<Pixels>,
+    limits: (Option<usize>, bool),
+    camera: Camera,
+    lookahead: SharedLookahead,
+) {
+    let mut sink = Sink {
+        tx: &tx,
+        ret: &ret,
+        max_frames: limits.0,
+        pacer: limits.1.then(Pacer::default),
+        read: 0,
+        errors: 0,
+    };
+    let ended = match &src {
+        FrameSource::Images(paths, _) => send_images(paths, &tx, &camera, &mut sink.read),
+        FrameSource::Video(_) | FrameSource::Device(_) => {
+            let r = match (opened, &src) {
+                (Some(r), _) => Ok(r),
+                (None, FrameSource::Video(p)) => VideoReader::open(p),
+                (None, FrameSource::Device(d)) => VideoReader::open_device(d),
+                (None, FrameSource::Images(..)) => unreachable!("handled above"),
+            };
+            match r {
+                Err(e) => Ok(Some(format!("{e:#}"))),
+                Ok(r) => send_decoded(r, &mut sink, &camera, &lookahead),
+            }
+        }
+    };
+    if let Ok(error) = ended {
+        let _ = tx.send(Msg::End {
+            read: sink.read,
+            error,
+            decode_errors: sink.errors,
+            interrupted: crate::io::stop_requested(),
+        });
+    }
+}
+
+/// Where the decoding thread sends frames, and what it counts.
+struct Sink<'a> {
+    tx: &'a mpsc::SyncSender<Msg>,
+    ret: &'a mpsc::Receiver<Pixels>,
+    max_frames: Option<usize>,
+    pacer: Option<Pacer>,
+    /// Frames sent.
+    read: usize,
+    /// Decoding errors so far.
+    errors: usize,
+}
+
+impl Sink<'_> {
+    /// Whether to stop before the next frame: the frame limit, or a graceful stop.
+    fn done(&self) -> bool {
+        self.max_frames.is_some_and(|n| self.read >= n) || crate::io::stop_requested()
+    }
+
+    /// Sends a frame (after waiting for its time under real-time pacing).
+    fn send(&mut self, pts_s: Option<f64>, damaged: bool, pixels: Pixels) -> Result<(), HungUp> {
+        if let (Some(p), Some(t)) = (self.pacer.as_mut(), pts_s) {
+            p.wait(t);
+        }
+        let f = FrameMsg {
+            idx: self.read,
+            pts_s,
+            damaged,
+            pixels,
+        };
+        self.tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
+        self.read += 1;
+        Ok(())
+    }
+}
+
+/// Real-time pacing: frame k is handed on no earlier than its time stamp after the first
+/// frame's, counted from when the first frame was handed on.
+#[derive(Default)]
+struct Pacer {
+    start: Option<(std::time::Instant, f64)>,
+}
+
+impl Pacer {
+    fn wait(&mut self, pts_s: f64) {
+        let (t0, p0) = *self.start.get_or_insert((std::time::Instant::now(), pts_s));
+        let due = t0 + std::time::Duration::from_secs_f64((pts_s - p0).max(0.0));
+        let now = std::time::Instant::now();
+        if due > now {
+            std::thread::sleep(due - now);
+        }
+    }
+}
+
+/// The tracker stopped receiving frames.
+struct HungUp;
+
+/// Why a frame of `dims` (width, height) cannot be tracked with `camera`
+/// ([`size_mismatch`]); the name is made only then.
+fn wrong_size(camera: &Camera, dims: (u32, u32), name: impl FnOnce() -> String) -> Option<String> {
+    if dims == (camera.width, camera.height) {
+        return None;
+    }
+    size_mismatch(camera, &name(), "frame", dims)
+}
+
+/// Sends the image files in order, counting them in `read`; the error that stopped
+/// reading, if any.
+fn send_images(
+    paths: &[PathBuf],
+    tx: &mpsc::SyncSender<Msg>,
+    camera: &Camera,
+    read: &mut usize,
+) -> Result<Option<String>, HungUp> {
+    for p in paths {
+        match crate::io::media::read_gray(p) {
+            Ok(m) => {
+                let dims = (m.cols() as u32, m.rows() as u32);
+                if let Some(e) = wrong_size(camera, dims, || p.display().to_string()) {
+                    return Ok(Some(e));
+                }
+                let f = FrameMsg {
+                    idx: *read,
+                    pts_s: None,
+                    damaged: false,
+                    pixels: Pixels::Image(m),
+                };
+                tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
+                *read += 1;
+            }
+            Err(e) => return Ok(Some(format!("{e:#}"))),
+        }
+    }
+    Ok(None)
+}
+
+/// Sends the decoded frames of a video or camera, their luma planes copied into buffers
+/// the tracker returned; the error that stopped reading, if any. Motion JPEG goes to
+/// [`send_packets`].
+fn send_decoded(
+    mut r: VideoReader,
+    sink: &mut Sink,
+    camera: &Camera,
+    lookahead: &SharedLookahead,
+) -> Result<Option<String>, HungUp> {
+    let name = || r.path().display().to_string();
+    let (w, h) = r.size();
+    let size = (camera.width as i32, camera.height as i32);
+    if let Some(e) = wrong_size(camera, (w as u32, h as u32), name) {
+        return Ok(Some(e));
+    }
+    if r.is_mjpeg() {
+        return send_packets(r, sink, size, lookahead);
+    }
+    loop {
+        if sink.done() {
+            return Ok(None);
+        }
+        let next = r.next_frame();
+        sink.errors = r.decode_errors();
+        let info = match next {
+            Ok(Some(i)) => i,
+            Ok(None) => return Ok(r.stop_reason().map(str::to_string)),
+            Err(e) => return Ok(Some(format!("{e:#}"))),
+        };
+        // The tracker's returned frames are decoded into again; planes without a luma
+        // plane of their own are converted and copied into returned buffers.
+        let (spare, mut buf) = match sink.ret.try_recv() {
+            Ok(Pixels::Frame(f)) => (f, Vec::new()),
+            Ok(Pixels::Luma(b)) => (ffmpeg_next::frame::Video::empty(), b),
+            _ => (ffmpeg_next::frame::Video::empty(), Vec::new()),
+        };
+        let pixels = match r.take_frame(spare) {
+            Ok(frame) => Pixels::Frame(frame),
+            Err(_) => {
+                buf.reserve(w * h);
+                r.luma().copy_compact(&mut buf);
+                Pixels::Luma(buf)
+            }
+        };
+        sink.send(info.pts_s, info.damaged, pixels)?;
+    }
+}
+
+/// Sends the packets of a Motion-JPEG video or camera in buffers the tracker returned,
+/// each with the region the tracker's search will look at decoded ahead
+/// ([`decode_ahead`]); the tracker decodes anything else it needs. Frames go in pairs:
+/// a helper thread decodes the first while this thread decodes the second, so that
+/// decoding (the larger part of a frame's work on a camera's 1 MB frames) has both cores
+/// while the tracker waits.
+fn send_packets(
+    mut r: VideoReader,
+    sink: &mut Sink,
+    size: (i32, i32),
+    lookahead: &SharedLookahead,
+) -> Result<Option<String>, HungUp> {
+    let mut decoder = crate::io::jpeg::JpegDecoder::new().ok();
+    std::thread::scope(|scope| {
+        let (to_helper, jobs) = mpsc::sync_channel::<(JpegPacket, Option<Lookahead>, usize)>(1);
+        let (done, from_helper) = mpsc::sync_channel::<JpegPacket>(1);
+        scope.spawn(move || {
+            let mut d = crate::io::jpeg::JpegDecoder::new().ok();
+            for (mut p, state, idx) in jobs {
+                p.ahead = decode_ahead(d.as_mut(), &mut p, state, idx, size);
+                if done.send(p).is_err() {
+                    break;
+                }
+            }
+        });
+        loop {
+            if sink.done() {
+                return Ok(None);
+            }
+            let (first, pts_first) = match next_jpeg(&mut r, sink) {
+                Ok(p) => p,
+                Err(end) => return Ok(end),
+            };
+            let state = *lookahead.lock().unwrap_or_else(|e| e.into_inner());
+            let idx = sink.read;
+            to_helper.send((first, state, idx)).map_err(|_| HungUp)?;
+            let last = sink.max_frames.is_some_and(|n| idx + 1 >= n) || crate::io::stop_requested();
+            let second = if last {
+                Err(None)
+            } else {
+                next_jpeg(&mut r, sink)
+            };
+            let second = second.map(|(mut p, pts)| {
+                p.ahead = decode_ahead(decoder.as_mut(), &mut p, state, idx + 1, size);
+                (p, pts)
+            });
+            let first = from_helper.recv().map_err(|_| HungUp)?;
+            sink.send(pts_first, false, Pixels::Jpeg(first))?;
+            match second {
+                Ok((p, pts)) => sink.send(pts, false, Pixels::Jpeg(p))?,
+                Err(_) if last => {}
+                Err(end) => return Ok(end),
+            }
+        }
+    })
+}
+
+/// The next Motion-JPEG packet, in a buffer the tracker returned, and its time stamp;
+/// `Err` with why reading ended (`None`: the end of the stream).
+fn next_jpeg(
+    r: &mut VideoReader,
+    sink: &mut Sink,
+) -> std::result::Result<(JpegPacket, Option<f64>), Option<String>> {
+    let mut packet = match sink.ret.try_recv() {
+        Ok(Pixels::Jpeg(p)) => p,
+        _ => JpegPacket {
+            data: Vec::with_capacity(1 << 20),
+            ahead: None,
+            grey: Vec::new(),
+        },
+    };
+    let next = r.next_packet(&mut packet.data);
+    sink.errors = r.decode_errors();
+    match next {
+        Ok(Some((_, pts_s))) => Ok((packet, pts_s)),
+        Ok(None) => Err(r.stop_reason().map(str::to_string)),
+        Err(e) => Err(Some(format!("{e:#}"))),
+    }
+}
+
+/// Decodes the region frame `idx`'s search will look at, predicted from the tracker's
+/// state after frame `l.idx` (its motion per frame carried over the frames between, the
+/// region grown by that motion and [`AHEAD_MARGIN_PX`]); `None` when the frame does not
+/// decode (the tracker then decodes it and reports the damage), and when there is no
+/// decoder or no state yet.
+fn decode_ahead(
+    decoder: Option<&mut crate::io::jpeg::JpegDecoder>,
+    packet: &mut JpegPacket,
+    l: Option<Lookahead>,
+    idx: usize,
+    size: (i32, i32),
+) -> Option<crate::io::jpeg::PixelRect> {
+    let (decoder, l) = (decoder?, l?);
+    let p = l.prediction;
+    let steps = idx.saturating_sub(l.idx).max(1) as f64;
+    let centre = (
+        p.centre_px.0 + steps * p.velocity_px.0,
+        p.centre_px.1 + steps * p.velocity_px.1,
+    );
+    let drift = (steps - 1.0) * p.velocity_px.0.hypot(p.velocity_px.1);
+    let side = p.side_px + 2 * (drift.ceil() as i32 + AHEAD_MARGIN_PX);
+    let rect = crate::track::tracker::search_rect(centre, side, size);
+    let want = crate::io::jpeg::PixelRect {
+        x: rect.x as usize,
+        y: rect.y as usize,
+        width: rect.width as usize,
+        height: rect.height as usize,
+    };
+    decoder
+        .decode_gray(&packet.data, 1, Some(want), &mut packet.grey)
+        .ok()
+}
