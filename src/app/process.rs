@@ -8,7 +8,7 @@
 
 use crate::model::manifest::{run_kind, ExpectedMotion, Group, Manifest, RunKind};
 use crate::model::stand::{Field, Stand};
-use crate::model::trajectory::PoseSample;
+use crate::model::trajectory::{self, PoseSample};
 use crate::report::tables::{self, GroupInfo, GroupReport, Table4};
 use crate::stats::{group_stats, run_stats, RunStats};
 use anyhow::{anyhow, bail, Result};
@@ -36,10 +36,6 @@ pub struct ProcessOptions {
     /// report.
     pub strict: bool,
 }
-
-/// Largest share of a run's rows that may be dropped as impossible before the whole run
-/// is left out.
-const MAX_IMPOSSIBLE_SHARE: f64 = 0.05;
 
 /// One run of a group after tracking (or reading) it.
 pub struct RunData {
@@ -249,19 +245,20 @@ fn group_runs(
             RunKind::Trajectory => r.clone(),
         };
         let samples = match crate::model::trajectory::read_run_csv_lines(&traj) {
-            Ok((s, lines)) => match drop_impossible(&traj, s, &lines, opts.max_speed_m_s, warnings)
-            {
-                Some(s) => s,
-                None => {
-                    warnings.push(format!(
+            Ok((s, lines)) => {
+                match trajectory::drop_impossible(&traj, s, &lines, opts.max_speed_m_s, warnings) {
+                    Some(s) => s,
+                    None => {
+                        warnings.push(format!(
                         "{name}: left out of `{}`: more than {:.0} % of its rows are faster than {} m/s",
                         g.label(),
-                        100.0 * MAX_IMPOSSIBLE_SHARE,
+                        100.0 * trajectory::MAX_IMPOSSIBLE_SHARE,
                         opts.max_speed_m_s
                     ));
-                    continue;
+                        continue;
+                    }
                 }
-            },
+            }
             Err(e) => {
                 if run_kind(r) == RunKind::Trajectory {
                     return Err(e);
@@ -322,41 +319,6 @@ fn refuse_reading_problems(m: &Manifest, opts: &ProcessOptions) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// The samples without the rows no robot could have reached (each named with its file and
-/// line in a warning), or None when there are too many of them.
-fn drop_impossible(
-    file: &Path,
-    samples: Vec<PoseSample>,
-    lines: &[u64],
-    max_speed_m_s: f64,
-    warnings: &mut Vec<String>,
-) -> Option<Vec<PoseSample>> {
-    let bad = crate::model::trajectory::impossible_steps(&samples, max_speed_m_s);
-    if bad.is_empty() {
-        return Some(samples);
-    }
-    for &i in &bad {
-        warnings.push(format!(
-            "{}: line {}: P at ({:.3}, {:.3}) m is reached faster than {max_speed_m_s} m/s: row dropped as an outlier",
-            file.display(),
-            lines[i],
-            samples[i].x_p,
-            samples[i].y_p
-        ));
-    }
-    if bad.len() as f64 > MAX_IMPOSSIBLE_SHARE * samples.len() as f64 {
-        return None;
-    }
-    Some(
-        samples
-            .into_iter()
-            .enumerate()
-            .filter(|(i, _)| bad.binary_search(i).is_err())
-            .map(|(_, s)| s)
-            .collect(),
-    )
 }
 
 /// The JSON report of a statistics run: the groups with their per-run figures, and the

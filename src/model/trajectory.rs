@@ -1,6 +1,7 @@
 //! Measured (and true) trajectories of point P and their plain file formats: run.csv
 //! (`frame,time_s,x_p,y_p,phi_deg,residual_mm`) read and written here, and the TUM export
-//! for evo. All positions are in the floor frame in metres; phi is the yaw of the body
+//! for evo; the speed gate ([`impossible_step`]) and the cleaning of trajectories by it
+//! ([`drop_impossible`]). All positions are in the floor frame in metres; phi is the yaw of the body
 //! frame (angle from floor x to body x, counter-clockwise seen from above) in degrees,
 //! unwrapped over a run (no jumps at +-180).
 
@@ -222,16 +223,30 @@ fn check_order(
     Ok(())
 }
 
+/// Measurement slack of the speed gate (m): a step may exceed the fastest plausible speed
+/// times its time by this much (two measurements' errors add up; at the tracker's
+/// hundredths of a millimetre it is ample, and a mis-read marker is metres off).
+pub const SPEED_GATE_SLACK_M: f64 = 0.005;
+
+/// The speed gate, for tracking (a frame's measurement left out and flagged) and for
+/// cleaning trajectories (a row dropped as an outlier): P cannot have gone from `from` to
+/// `to` when the step between them is longer than `max_speed_m_s` times the time between
+/// them plus [`SPEED_GATE_SLACK_M`] of measurement slack:
+/// |P_to - P_from| > max_speed_m_s (t_to - t_from) + slack.
+pub fn impossible_step(from: &PoseSample, to: &PoseSample, max_speed_m_s: f64) -> bool {
+    let step_m = (to.x_p - from.x_p).hypot(to.y_p - from.y_p);
+    step_m > max_speed_m_s * (to.time_s - from.time_s) + SPEED_GATE_SLACK_M
+}
+
 /// Indices of the samples that no robot could have reached: the step from the last
-/// plausible sample is faster than `max_speed_m_s` (with 5 mm of measurement slack).
-/// One wild row is flagged alone; the rows after it are measured against the row before.
+/// plausible sample fails the speed gate ([`impossible_step`]). One wild row is flagged
+/// alone; the rows after it are measured against the row before.
 pub fn impossible_steps(samples: &[PoseSample], max_speed_m_s: f64) -> Vec<usize> {
     let mut flagged = Vec::new();
     let mut last: Option<&PoseSample> = None;
     for (i, s) in samples.iter().enumerate() {
         if let Some(l) = last {
-            let step_m = (s.x_p - l.x_p).hypot(s.y_p - l.y_p);
-            if step_m > max_speed_m_s * (s.time_s - l.time_s) + 0.005 {
+            if impossible_step(l, s, max_speed_m_s) {
                 flagged.push(i);
                 continue;
             }
@@ -239,6 +254,47 @@ pub fn impossible_steps(samples: &[PoseSample], max_speed_m_s: f64) -> Vec<usize
         last = Some(s);
     }
     flagged
+}
+
+/// Largest share of a run's rows that may be dropped as impossible before the whole run
+/// is left out ([`drop_impossible`]).
+pub const MAX_IMPOSSIBLE_SHARE: f64 = 0.05;
+
+/// Cleans a trajectory read from `file` (`lines`: each sample's line in it): the samples
+/// without the rows no robot could have reached ([`impossible_steps`]), each dropped row
+/// named with its file and line in a warning; `None` when more than
+/// [`MAX_IMPOSSIBLE_SHARE`] of the rows are impossible (the run is not to be used).
+pub fn drop_impossible(
+    file: &Path,
+    samples: Vec<PoseSample>,
+    lines: &[u64],
+    max_speed_m_s: f64,
+    warnings: &mut Vec<String>,
+) -> Option<Vec<PoseSample>> {
+    let bad = impossible_steps(&samples, max_speed_m_s);
+    if bad.is_empty() {
+        return Some(samples);
+    }
+    for &i in &bad {
+        warnings.push(format!(
+            "{}: line {}: P at ({:.3}, {:.3}) m is reached faster than {max_speed_m_s} m/s: row dropped as an outlier",
+            file.display(),
+            lines[i],
+            samples[i].x_p,
+            samples[i].y_p
+        ));
+    }
+    if bad.len() as f64 > MAX_IMPOSSIBLE_SHARE * samples.len() as f64 {
+        return None;
+    }
+    Some(
+        samples
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| bad.binary_search(i).is_err())
+            .map(|(_, s)| s)
+            .collect(),
+    )
 }
 
 /// Checks that `samples` can be written and read back: finite values, frames increasing.

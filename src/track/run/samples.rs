@@ -4,7 +4,7 @@
 //! shutter's correction and the report.
 
 use crate::model::stand::Stand;
-use crate::model::trajectory::{unwrap_deg, PoseSample};
+use crate::model::trajectory::{impossible_step, unwrap_deg, PoseSample};
 use crate::track::run::live::LiveRows;
 use crate::track::run::{FrameSource, NeverMeasured, TrackReport};
 use crate::track::tracker::{Measurement, Tracker};
@@ -19,10 +19,6 @@ pub(super) struct RunSamples {
     /// The corners of each sample's marker (for the rolling shutter's correction).
     pub(super) corners: Vec<crate::track::rolling::Corners>,
     pub(super) flagged: Vec<u64>,
-    /// Frame, time (s), x_p and y_p of the last accepted sample.
-    pub(super) last_trusted: Option<(u64, f64, f64, f64)>,
-    /// Unwrapped heading of the last accepted sample (deg).
-    pub(super) last_phi: Option<f64>,
     /// Frames received.
     pub(super) frames: usize,
     /// Frames the decoder read.
@@ -55,8 +51,6 @@ impl RunSamples {
             residuals: Vec::with_capacity(expected.max(16)),
             corners: Vec::with_capacity(expected.max(16)),
             flagged: Vec::new(),
-            last_trusted: None,
-            last_phi: None,
             frames: 0,
             read: 0,
             end_error: None,
@@ -71,33 +65,28 @@ impl RunSamples {
         }
     }
 
-    /// Adds the measurement of frame `idx` at time `t` (s), unless it jumped faster than
-    /// `max_speed_m_s` from the last accepted one (then it is flagged); the heading is
-    /// unwrapped.
+    /// Adds the measurement of frame `idx` at time `t` (s), unless it fails the speed gate
+    /// from the last accepted sample ([`crate::model::trajectory::impossible_step`]: then it
+    /// is flagged); the heading is unwrapped.
     pub(super) fn add(&mut self, idx: usize, t: f64, m: &Measurement, max_speed_m_s: f64) {
-        if let Some((_, lt, lx, ly)) = self.last_trusted {
-            let v = (m.x_p - lx).hypot(m.y_p - ly) / (t - lt).max(1e-9);
-            if v > max_speed_m_s {
-                self.flagged.push(idx as u64);
-                return;
-            }
-        }
-        let phi = match self.last_phi {
-            Some(p) => unwrap_deg(p, m.phi_deg),
-            None => m.phi_deg,
-        };
-        self.last_phi = Some(phi);
-        self.last_trusted = Some((idx as u64, t, m.x_p, m.y_p));
-        self.samples.push(PoseSample {
+        let last = self.samples.last();
+        let sample = PoseSample {
             frame: idx as u64,
             time_s: t,
             x_p: m.x_p,
             y_p: m.y_p,
-            phi_deg: phi,
+            phi_deg: last.map_or(m.phi_deg, |l| unwrap_deg(l.phi_deg, m.phi_deg)),
             residual_mm: m.residual_mm,
             sigma_xy_mm: None,
             sigma_phi_deg: None,
-        });
+        };
+        if let Some(l) = last {
+            if impossible_step(l, &sample, max_speed_m_s) {
+                self.flagged.push(idx as u64);
+                return;
+            }
+        }
+        self.samples.push(sample);
         self.residuals.push(m.residuals);
         self.corners.push(m.corners_px);
         if let Some(live) = self.live.as_mut() {
