@@ -12,9 +12,10 @@ use crate::model::frames::Ground;
 use crate::model::manifest::load_manifest;
 use crate::model::targets::board::BoardSpec;
 use crate::model::targets::sheet::SheetSpec;
-use crate::model::trajectory::{wrap_deg, PoseSample};
+use crate::model::trajectory::wrap_deg;
 use crate::report::tables;
 use crate::sim::dataset::{simulate, SimConfig, TrueSheetImage};
+use crate::stats::compare::TrajectoryErrors;
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -79,11 +80,6 @@ fn fmt_opt(v: Option<f64>, decimals: usize) -> String {
         Some(v) if v.is_finite() => format!("{v:.decimals$}"),
         _ => "n/a".into(),
     }
-}
-
-/// Root mean square of `n` values whose squares sum to `sum_sq`; None for no values.
-fn rms(sum_sq: f64, n: usize) -> Option<f64> {
-    (n > 0).then(|| (sum_sq / n as f64).sqrt())
 }
 
 /// The demo's log: each stage line, stamped with the time since the start, is printed
@@ -371,10 +367,10 @@ fn track_and_process(o: &DemoOptions) -> Result<(ProcessOutput, ProcessOutput)> 
 }
 
 /// Tracking accuracy over all runs, matched to their true runs by file stem and frame
-/// number: RMS position error of P (mm), RMS heading error (deg, each difference wrapped
-/// into (-180, 180]: phi is unwrapped, and two unwrappings may differ by turns), and
-/// [frames compared, frames of all true runs]. The RMS figures are None when no frame
-/// was compared.
+/// number ([`TrajectoryErrors::add_by_frame_number`]): RMS position error of P (mm), RMS
+/// heading error (deg, each difference wrapped into (-180, 180]: phi is unwrapped, and two
+/// unwrappings may differ by turns), and [frames compared, frames of all true runs]. The
+/// RMS figures are None when no frame was compared.
 fn tracking_errors(
     measured: &ProcessOutput,
     truth: &ProcessOutput,
@@ -392,34 +388,17 @@ fn tracking_errors(
         .map(|r| (stem(&r.name), r))
         .collect();
     let total = truth_runs.values().map(|r| r.samples.len()).sum();
-    let pairs = measured.runs.iter().flatten().filter_map(|mr| {
-        truth_runs
-            .get(&stem(&mr.name))
-            .map(|tr| (mr.samples.as_slice(), tr.samples.as_slice()))
-    });
-    pose_errors(pairs, total)
-}
-
-/// The core of [`tracking_errors`]: over (measured, true) sample series, each measured
-/// sample compared with the true sample of the same frame number (true series sorted by
-/// frame; frames without a true sample are skipped).
-fn pose_errors<'a>(
-    pairs: impl Iterator<Item = (&'a [PoseSample], &'a [PoseSample])>,
-    total: usize,
-) -> (Option<f64>, Option<f64>, [usize; 2]) {
-    let (mut se, mut sa, mut n) = (0.0, 0.0, 0usize);
-    for (meas, truth) in pairs {
-        for s in meas {
-            let Ok(k) = truth.binary_search_by_key(&s.frame, |t| t.frame) else {
-                continue;
-            };
-            let ts = &truth[k];
-            se += (s.x_p - ts.x_p).powi(2) + (s.y_p - ts.y_p).powi(2);
-            sa += wrap_deg(s.phi_deg - ts.phi_deg).powi(2);
-            n += 1;
+    let mut errors = TrajectoryErrors::default();
+    for mr in measured.runs.iter().flatten() {
+        if let Some(tr) = truth_runs.get(&stem(&mr.name)) {
+            errors.add_by_frame_number(&mr.samples, &tr.samples);
         }
     }
-    (rms(se, n).map(|e| e * 1000.0), rms(sa, n), [n, total])
+    (
+        errors.position_rms_mm(),
+        errors.heading_rms_deg(),
+        [errors.compared, total],
+    )
 }
 
 /// The summary (Markdown): the stage log, the measured and true Table 4 and their
@@ -468,44 +447,8 @@ mod tests {
     use crate::check::{CheckReport, ErrorSummary, ImageCheck, MeasuredMarker, Overall};
     use crate::sim::dataset::{SheetPlacement, TrueMarker};
 
-    fn sample(frame: u64, x: f64, phi: f64) -> PoseSample {
-        PoseSample {
-            frame,
-            time_s: frame as f64 / 10.0,
-            x_p: x,
-            y_p: 0.5,
-            phi_deg: phi,
-            residual_mm: 0.1,
-            sigma_xy_mm: None,
-            sigma_phi_deg: None,
-        }
-    }
-
     #[test]
-    fn pose_errors_match_frames_wrap_headings_and_say_when_nothing_was_compared() {
-        // Nothing to compare: no figure, not 0.
-        assert_eq!(pose_errors(std::iter::empty(), 0), (None, None, [0, 0]));
-        let truth = vec![
-            sample(0, 1.0, 179.0),
-            sample(2, 1.0, 10.0),
-            sample(3, 1.0, 0.0),
-        ];
-        let none: Vec<PoseSample> = vec![sample(1, 1.0, 0.0)];
-        assert_eq!(
-            pose_errors([(none.as_slice(), truth.as_slice())].into_iter(), 3),
-            (None, None, [0, 3])
-        );
-        // Frame 0: heading 180.5 - 720 (unwrapped two turns away) vs 179: 1.5 deg, not
-        // 718.5. Frame 2 is matched by its number (index 1 of the truth): 3 mm, 0.5 deg.
-        let meas = vec![sample(0, 1.0, 180.5 - 720.0), sample(2, 1.003, 10.5)];
-        let (p, a, n) = pose_errors([(meas.as_slice(), truth.as_slice())].into_iter(), 3);
-        assert_eq!(n, [2, 3]);
-        assert!((p.unwrap() - (9.0f64 / 2.0).sqrt()).abs() < 1e-9, "{p:?}");
-        assert!(
-            (a.unwrap() - ((1.5f64.powi(2) + 0.25) / 2.0).sqrt()).abs() < 1e-9,
-            "{a:?}"
-        );
-        assert_eq!(rms(0.0, 0), None);
+    fn figures_for_the_log() {
         assert_eq!(fmt_opt(None, 2), "n/a");
         assert_eq!(fmt_opt(Some(f64::NAN), 2), "n/a");
         assert_eq!(fmt_opt(Some(0.123), 2), "0.12");

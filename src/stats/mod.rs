@@ -61,6 +61,7 @@
 //! May use `io` and `model` only: no image processing, so detection and calibration may
 //! use it (calibration takes its median).
 
+pub mod compare;
 pub mod intervals;
 
 use crate::model::manifest::ExpectedMotion;

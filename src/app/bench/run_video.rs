@@ -1,0 +1,128 @@
+//! The tracking benchmark's run video: the true poses of a simulated run, rendered as the
+//! UVC camera records it (Motion JPEG in Matroska) and re-encoded as H.264.
+
+use crate::model::stand::Stand;
+use crate::sim::render::RayMap;
+use crate::sim::stand::StandConfig;
+use crate::stats::compare::TimedPose;
+use anyhow::{bail, Context, Result};
+use std::path::Path;
+use std::process::Command;
+
+/// Re-encodes the UVC camera's recording as H.264 (x264 CRF 18, as a lab would to save
+/// disk), in MP4.
+pub fn to_h264(video: &Path, out: &Path) -> Result<()> {
+    ffmpeg_into(
+        &[],
+        video,
+        &[
+            "-c:v", "libx264", "-crf", "18", "-preset", "veryfast", "-pix_fmt", "yuv420p", "-f",
+            "mp4",
+        ],
+        out,
+    )
+}
+
+/// Runs the ffmpeg command line on `input` (`before` its -i, `after` it) into `out`,
+/// written atomically; its error output in the message when it fails.
+pub fn ffmpeg_into(before: &[&str], input: &Path, after: &[&str], out: &Path) -> Result<()> {
+    let tmp = crate::io::temp_path_for(out)?;
+    let r = Command::new("ffmpeg")
+        .args(["-hide_banner", "-loglevel", "error", "-y"])
+        .args(before)
+        .arg("-i")
+        .arg(input)
+        .args(after)
+        .arg(tmp.path())
+        .output()
+        .context("cannot run ffmpeg")?;
+    if !r.status.success() {
+        bail!(
+            "ffmpeg could not write {} from {}: {}",
+            out.display(),
+            input.display(),
+            String::from_utf8_lossy(&r.stderr).trim()
+        );
+    }
+    tmp.commit()
+}
+
+/// The true poses of the benchmark's run at its first `count` frames, frame k at k / 30 s
+/// (the last pose repeated past the run's end): the first uncorrected run of the 90 deg
+/// ride type.
+pub fn true_run_poses(count: usize) -> Result<Vec<TimedPose>> {
+    let ride = &crate::sim::vehicle::paper_ride_types()[3];
+    let specs = crate::sim::vehicle::group_run_specs(
+        ride,
+        false,
+        1,
+        4,
+        &crate::sim::vehicle::GroupOptions::default(),
+    );
+    let poses = crate::sim::vehicle::simulate_run(
+        &crate::sim::vehicle::VehicleParams::default(),
+        &specs[0],
+    )?;
+    Ok((0..count)
+        .map(|k| {
+            let p = &poses[k.min(poses.len() - 1)];
+            TimedPose {
+                time_s: k as f64 / 30.0,
+                x_p: p.x_p,
+                y_p: p.y_p,
+                phi_deg: p.phi_deg,
+            }
+        })
+        .collect())
+}
+
+/// Renders the run of the robot at the poses `truth` on the stand's floor (the true
+/// stand's camera and robot) as the UVC
+/// camera records it: its colour chain (the simulator's [`crate::sim::isp`]), Motion JPEG
+/// 4:2:2 at quality 89 in Matroska, frame k stamped at k / 30 s (on the 1 ms grid).
+pub fn render_run_video(
+    stand: &StandConfig,
+    true_stand: &Stand,
+    truth: &[TimedPose],
+    video: &Path,
+) -> Result<()> {
+    let (camera, robot) = (&true_stand.camera, &true_stand.robot);
+    let map = std::sync::Arc::new(RayMap::new(camera)?);
+    let mut rr = crate::sim::run_video::RunRenderer::new(
+        camera,
+        map,
+        stand.floor_to_camera(),
+        vec![stand.floor()],
+        robot,
+        &crate::sim::run_video::RobotLook::default(),
+        &stand.sensor,
+        stand.samples,
+    )?;
+    let settings = crate::sim::uvc::CameraSettings::uvc(crate::sim::uvc::Recording::MkvMjpeg);
+    let size = (camera.width as usize, camera.height as usize);
+    let mut isp = crate::sim::isp::Isp::new(
+        &settings.isp.unwrap_or_default(),
+        &stand.sensor,
+        size.0,
+        size.1,
+        rr.gain(),
+    )?;
+    let mut vw =
+        crate::sim::uvc::MkvWriter::create(video, size, 30.0, settings.jpeg_quality, false, None)?;
+    let poses: Vec<crate::sim::vehicle::TruePose> = truth
+        .iter()
+        .map(|p| crate::sim::vehicle::TruePose {
+            time_s: p.time_s,
+            x_p: p.x_p,
+            y_p: p.y_p,
+            phi_deg: p.phi_deg,
+        })
+        .collect();
+    for (k, p) in poses.iter().enumerate() {
+        rr.render_at(&poses, p.time_s, &[])?;
+        let ms = (1000.0 * p.time_s).round() as i64;
+        vw.write_frame(isp.process(rr.blurred(), p.time_s, k as u64)?, ms)?;
+    }
+    vw.finish()?;
+    Ok(())
+}
