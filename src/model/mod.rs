@@ -4,8 +4,10 @@
 //! frame (floor-to-camera extrinsics, ground.yaml), the targets (ChArUco board, A0 sheet,
 //! robot marker and the ArUco dictionaries they are drawn from: definitions and validation
 //! only), the kinematics of the omni-tracked vehicle (eq. 2.1-2.6), trajectories (pose
-//! samples, run CSV, TUM) and run-set manifests. May use `io` only. Detection, the
-//! measurement, the simulator and reports all build on it; it knows none of them.
+//! samples, run CSV, TUM, the speed gate and the cleaning of trajectories by it), the stand
+//! (camera, floor frame, robot, field and their files) and run-set manifests. May use `io`
+//! only. Detection, the measurement, the simulator and reports all build on it; it knows
+//! none of them.
 //!
 //! Deviation from a layering with `io` above `model`: `io` has no domain knowledge
 //! (atomic writes, TOML loading, media paths), and the model's own files are read and
