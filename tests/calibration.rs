@@ -1,7 +1,10 @@
 //! Calibration against ground truth (rendered views through a known camera) and on the
 //! real caliscope webcam videos.
 
-mod common;
+mod common {
+    pub mod figure;
+}
+use common::figure::figure;
 use omnitrack::calib::{self, CalibOptions, View};
 use omnitrack::model::camera::Camera;
 use omnitrack::model::targets::board::{Board, BoardSpec};
@@ -94,7 +97,7 @@ fn rendered_views_recover_the_true_camera() {
         cal.report.rms_px, cal.report.holdout_rms_px, c.fx, 100.0 * efx, c.fy, 100.0 * efy, c.cx, truth.cx, c.cy, truth.cy, c.dist
     );
     let d = max_projection_difference(&truth, c);
-    common::figure(
+    figure(
         "calibration",
         "24 rendered views of the board",
         "1920 x 1080",
@@ -128,7 +131,7 @@ fn calibrate_caliscope(name: &str) -> calib::Calibration {
 fn real_webcam_cam_0() {
     let cal = calibrate_caliscope("cam_0");
     let r = &cal.report;
-    common::figure(
+    figure(
         "real video",
         "cam_0 (1280 x 720, caliscope)",
         "reference: opencv-contrib-python 5.1, 40 views, RMS 0.242 px, fx 877.0 (k3 = 0)",
@@ -160,7 +163,7 @@ fn real_webcam_cam_2_is_not_ruined() {
     let cal = calibrate_caliscope("cam_2");
     let r = &cal.report;
     let c = &cal.camera;
-    common::figure(
+    figure(
         "real video",
         "cam_2 (1280 x 720, caliscope)",
         "reference: opencv-contrib-python 5.1, 33 views, RMS 0.149 px, fx 648.7 (k3 = 0); naive OpenCV 4.6: RMS 2.57 px, fx 582",

@@ -2,7 +2,10 @@
 //! at the project's precision everywhere in the field, a sheet printed 1 % too large is
 //! caught, and bad images are reported, not crashed on.
 
-mod common;
+mod common {
+    pub mod figure;
+}
+use common::figure::figure;
 use omnitrack::check::check_images;
 use omnitrack::model::targets::sheet::SheetSpec;
 use omnitrack::sim::dataset::{render_sheets, sheet_placements, true_sheet, SheetPlacement};
@@ -31,7 +34,7 @@ fn sheet_check_at_4k_across_the_field() {
         omnitrack::calib::floor::ground_from_sheet(&cam, &sheet, &[("ground".into(), ground_img)])
             .unwrap();
     let cc = (ground.camera_centre_m() - stand.true_ground().camera_centre_m()).norm();
-    common::figure(
+    figure(
         "accuracy",
         "floor frame from the A0 sheet",
         "4K, true camera",
@@ -66,7 +69,7 @@ fn sheet_check_at_4k_across_the_field() {
 
     let r = check_images(&cam, Some(&ground), &sheet, &with_empty, 0.002, 0.1).unwrap();
     let e = &r.overall.errors;
-    common::figure(
+    figure(
         "accuracy",
         "A0 sheet check, 6 placements",
         "4K, floor frame from the ground image",
@@ -103,7 +106,7 @@ fn sheet_check_at_4k_across_the_field() {
                 worst_deg.max(omnitrack::model::trajectory::wrap_deg(m.yaw_deg - t.yaw_deg).abs());
         }
     }
-    common::figure(
+    figure(
         "accuracy",
         "sheet markers against the truth",
         "4K, 6 placements",
@@ -120,7 +123,7 @@ fn sheet_check_at_4k_across_the_field() {
             .pass
     );
     let s = check_images(&cam, Some(&ground), &sheet, &scaled_imgs, 0.003, 0.3).unwrap();
-    common::figure(
+    figure(
         "accuracy",
         "sheet printed 1 % too large",
         "4K, tolerance 3 mm / 0.3 deg",
@@ -284,7 +287,7 @@ fn floor_frame_from_a_board_lying_on_the_floor() {
         - (truth.camera_centre_m() - nalgebra::Vector3::new(x0, y0, 0.0)))
     .norm();
     let rot_err = (g.r_floor_to_camera - truth.r_floor_to_camera).abs().max();
-    common::figure(
+    figure(
         "accuracy",
         "floor frame from a 0.54 m board instead of the sheet",
         "1920 x 1080",

@@ -1,47 +1,31 @@
 //! Bad input never panics: one clear line naming the file and the problem, exit code 2,
 //! and no output file written (an existing one is kept).
 
-mod common;
-use common::omnitrack;
+mod common {
+    pub mod cli;
+    pub mod refusal;
+}
+use common::cli::omnitrack;
+use common::refusal::refused;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
-/// Runs calibrate on `inputs` with `board`, expects failure, checks the message and that
-/// the pre-existing output file is untouched.
+/// Runs calibrate on `inputs` with `board` into `dir`, where a camera.yaml already is;
+/// expects it refused ([`refused`]: the old file kept, no temporary file left) with one
+/// error line containing every one of `needles`.
 fn expect_calibrate_error(dir: &Path, board: &str, inputs: &[&str], needles: &[&str]) {
     let out = dir.join("camera.yaml");
     std::fs::write(&out, "old").unwrap();
     let mut args = vec!["calibrate", "--board", board, "--out", s(&out)];
     args.extend_from_slice(inputs);
-    let (code, _stdout, stderr) = omnitrack(&args);
-    assert_eq!(code, 2, "stderr: {stderr}");
+    let stderr = refused(dir, &args, needles);
     let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
     assert_eq!(lines.len(), 1, "one error line expected, got: {stderr}");
     assert!(lines[0].starts_with("omnitrack: error: "), "{stderr}");
-    for n in needles {
-        assert!(stderr.contains(n), "`{n}` not in: {stderr}");
-    }
-    assert!(!stderr.contains("panicked"), "{stderr}");
-    assert_eq!(
-        std::fs::read_to_string(&out).unwrap(),
-        "old",
-        "output was overwritten"
-    );
-    let stray: Vec<PathBuf> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .filter(|p| {
-            p.file_name()
-                .unwrap()
-                .to_string_lossy()
-                .starts_with(".omnitrack-")
-        })
-        .collect();
-    assert!(stray.is_empty(), "temporary files left: {stray:?}");
 }
 
 #[test]

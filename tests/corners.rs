@@ -3,21 +3,31 @@
 //! 90 deg, and whole markers at the image border (measured, as accurately as in the
 //! centre) or cut by it (not measured).
 
-mod common;
-use common::*;
+mod common {
+    pub mod figure;
+    pub mod render;
+    pub mod stand;
+}
+use common::figure::figure;
+use common::render::Scene;
+use common::stand::robot;
 use omnitrack::detect::{refine_corners, DetectorOptions, MarkerDetector};
 use omnitrack::model::targets::dictionary::dictionary_by_name;
 use omnitrack::model::targets::sheet::marker_corners;
+use omnitrack::model::trajectory::wrap_deg;
+use omnitrack::sim::render::RayMap;
 use omnitrack::sim::run_video::{frame_to_mat, RunRenderer};
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::track::plane::{planar_marker_pose, PlaneProjector};
 use omnitrack::track::tracker::Tracker;
 use opencv::core::{Point2f, Vector};
 use opencv::prelude::*;
+use std::sync::Arc;
 
 /// The renderer of the stand's robot on its floor (no video: frames in memory).
 fn renderer(stand: &StandConfig) -> RunRenderer {
-    stand_renderer(stand)
+    let map = Arc::new(RayMap::new(&stand.camera()).unwrap());
+    common::render::renderer(stand, &Scene::of(stand), map)
 }
 
 /// The image point (px) of the floor-frame point (x, y) at the marker's height.
@@ -135,7 +145,7 @@ fn track_still(
     let err = m.map(|m| {
         (
             1000.0 * (m.x_p - pose.0).hypot(m.y_p - pose.1),
-            dang(m.phi_deg, pose.2),
+            wrap_deg(m.phi_deg - pose.2),
         )
     });
     (err, tracker.untrusted_frames > 0)
@@ -300,7 +310,7 @@ impl CornerErrors {
         let pose = planar_marker_pose(proj, found, robot.marker_size_m, robot.marker_height_m, buf)
             .unwrap();
         let (_, _, yaw) = robot.body_pose(pose.x_m, pose.y_m, pose.yaw_deg);
-        self.yaw += dang(yaw, phi_deg);
+        self.yaw += wrap_deg(yaw - phi_deg);
         self.stills += 1;
     }
 

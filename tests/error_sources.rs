@@ -15,8 +15,20 @@
 //! reason: a wrong error model, or an estimator that reacts to the error differently
 //! from the geometry.
 
-mod common;
-use common::*;
+mod common {
+    pub mod figure;
+    pub mod render;
+    pub mod ride;
+    pub mod stand;
+    pub mod truth;
+    pub mod video;
+}
+use common::figure::figure;
+use common::render::Scene;
+use common::ride::ride;
+use common::stand::robot;
+use common::truth::{errors_against, timed};
+use common::video::render_video;
 use nalgebra::{Point3, Rotation3, Vector3};
 use omnitrack::check::check_images;
 use omnitrack::model::frames::Ground;
@@ -29,6 +41,7 @@ use omnitrack::sim::render::{rot_x, rot_y, rot_z, Pose, RayMap};
 use omnitrack::sim::run_video::RobotLook;
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::vehicle::TruePose;
+use omnitrack::stats::compare::{errors_by_frame, TimedPose, TrajectoryErrors};
 use omnitrack::track::{track, FrameSource, TrackOptions};
 use std::path::Path;
 
@@ -43,7 +56,7 @@ fn rms(v: impl Iterator<Item = f64>) -> f64 {
 
 /// The run's true poses.
 fn truth() -> Vec<TruePose> {
-    spread(&run_poses(5), FRAMES)
+    ride(5, FRAMES)
 }
 
 fn sheet() -> SheetSpec {
@@ -89,7 +102,7 @@ impl Figures {
 
     /// Prints the FIGURE line: the measurement, then what the geometry predicts.
     fn print(&self, case: &str, setting: &str) {
-        common::figure(
+        figure(
             "error sources",
             case,
             setting,
@@ -199,35 +212,36 @@ fn score(
     figures(&samples, truth, predicted)
 }
 
+/// The measured samples against the truth and against the predicted poses, and the
+/// predicted poses of the measured frames against the truth.
 fn figures(samples: &[PoseSample], truth: &[TruePose], predicted: &[(f64, f64, f64)]) -> Figures {
-    let n = samples.len() as f64;
-    let (mut se, mut sa, mut worst) = (0.0, 0.0, 0.0f64);
-    let (mut pe, mut pa, mut pworst) = (0.0, 0.0, 0.0f64);
-    let (mut de, mut da) = (0.0, 0.0);
+    let measured = errors_against(samples, truth);
+    let truth = timed(truth);
+    let predicted: Vec<TimedPose> = truth
+        .iter()
+        .zip(predicted)
+        .map(|(t, &(x_p, y_p, phi_deg))| TimedPose {
+            time_s: t.time_s,
+            x_p,
+            y_p,
+            phi_deg,
+        })
+        .collect();
+    let deviation = errors_by_frame(samples, &predicted);
+    let mut prediction = TrajectoryErrors::default();
     for s in samples {
-        let t = &truth[s.frame as usize];
-        let (px, py, pphi) = predicted[s.frame as usize];
-        let e = (s.x_p - t.x_p).hypot(s.y_p - t.y_p);
-        worst = worst.max(e);
-        se += e * e;
-        sa += dang(s.phi_deg, t.phi_deg).powi(2);
-        let e = (px - t.x_p).hypot(py - t.y_p);
-        pworst = pworst.max(e);
-        pe += e * e;
-        pa += dang(pphi, t.phi_deg).powi(2);
-        de += (s.x_p - px).powi(2) + (s.y_p - py).powi(2);
-        da += dang(s.phi_deg, pphi).powi(2);
+        let k = s.frame as usize;
+        prediction.add(&predicted[k], &truth[k]);
     }
-    let rms = |v: f64| (v / n).sqrt();
     Figures {
-        p_rms_mm: rms(se) * 1e3,
-        p_worst_mm: worst * 1e3,
-        phi_rms_deg: rms(sa),
-        pred_p_rms_mm: rms(pe) * 1e3,
-        pred_p_worst_mm: pworst * 1e3,
-        pred_phi_rms_deg: rms(pa),
-        dev_p_mm: rms(de) * 1e3,
-        dev_phi_deg: rms(da),
+        p_rms_mm: measured.position_rms_mm().unwrap(),
+        p_worst_mm: measured.position_max_mm().unwrap(),
+        phi_rms_deg: measured.heading_rms_deg().unwrap(),
+        pred_p_rms_mm: prediction.position_rms_mm().unwrap(),
+        pred_p_worst_mm: prediction.position_max_mm().unwrap(),
+        pred_phi_rms_deg: prediction.heading_rms_deg().unwrap(),
+        dev_p_mm: deviation.position_rms_mm().unwrap(),
+        dev_phi_deg: deviation.heading_rms_deg().unwrap(),
     }
 }
 
@@ -248,24 +262,9 @@ fn predict(
         .collect()
 }
 
-/// Renders the run with the robot as `robot_as` and `look`, seen from `floor_to_camera`.
-fn render(
-    stand: &StandConfig,
-    floor_to_camera: &Pose,
-    robot_as: &RobotSpec,
-    look: &RobotLook,
-    truth: &[TruePose],
-    path: &Path,
-) {
-    render_video_as(
-        stand,
-        floor_to_camera,
-        robot_as,
-        look,
-        truth,
-        &|_, _| vec![],
-        path,
-    );
+/// Renders the run as `scene`.
+fn render(stand: &StandConfig, scene: &Scene, truth: &[TruePose], path: &Path) {
+    render_video(stand, scene, truth, &|_, _| vec![], path);
 }
 
 const SETTING: &str = "4K, 20 frames of a 45 deg run";
@@ -277,14 +276,7 @@ fn reference_and_sheet_printed_0_5_percent_too_large() {
     let truth = truth();
     let dir = tempfile::tempdir().unwrap();
     let video = dir.path().join("true.mp4");
-    render(
-        &stand,
-        &stand.floor_to_camera(),
-        &robot(),
-        &RobotLook::default(),
-        &truth,
-        &video,
-    );
+    render(&stand, &Scene::of(&stand), &truth, &video);
     let h = robot().marker_height_m;
     let flat = RobotLook::default();
     let id = |p: &Point3<f64>| *p;
@@ -417,7 +409,7 @@ fn reference_and_sheet_printed_0_5_percent_too_large() {
             (0.0, 0.0)
         };
         let case = format!("A0 sheet printed 0.5 % too large: check, {name}");
-        common::figure(
+        figure(
             "error sources",
             &case,
             "4K, 6 placements across the field",
@@ -456,14 +448,11 @@ fn marker_height_5_mm_off() {
     let mut real = robot();
     real.marker_height_m += 0.005;
     let flat = RobotLook::default();
-    render(
-        &stand,
-        &stand.floor_to_camera(),
-        &real,
-        &flat,
-        &truth,
-        &video,
-    );
+    let scene = Scene {
+        robot: real.clone(),
+        ..Scene::of(&stand)
+    };
+    render(&stand, &scene, &truth, &video);
     let id = |p: &Point3<f64>| *p;
     let pred = predict(&stand, &truth, real.marker_height_m, &flat, &id);
     let f = score(&stand, &video, &stand.true_ground(), &truth, &pred);
@@ -518,7 +507,12 @@ fn plate_tilted_1_deg() {
         ),
     ] {
         let video = dir.path().join(format!("tilt_{axis}.mp4"));
-        render(&stand, &stand.floor_to_camera(), &r, &look, &truth, &video);
+        let scene = Scene {
+            robot: r.clone(),
+            look: look.clone(),
+            ..Scene::of(&stand)
+        };
+        render(&stand, &scene, &truth, &video);
         let id = |p: &Point3<f64>| *p;
         let pred = predict(&stand, &truth, r.marker_height_m, &look, &id);
         let f = score(&stand, &video, &stand.true_ground(), &truth, &pred);
@@ -573,14 +567,11 @@ fn camera_bumped_0_1_deg_after_the_ground_image() {
     ] {
         let bumped = Pose::from_parts(c2f.translation, bump * c2f.rotation).inverse();
         let video = dir.path().join(format!("bump_{}.mp4", &axis[..5]));
-        render(
-            &stand,
-            &bumped,
-            &robot(),
-            &RobotLook::default(),
-            &truth,
-            &video,
-        );
+        let scene = Scene {
+            floor_to_camera: bumped,
+            ..Scene::of(&stand)
+        };
+        render(&stand, &scene, &truth, &video);
         // The bumped camera sees X where the camera before the bump saw
         // C + B^-1 (X - C).
         let inv: Rotation3<f64> = bump.inverse();

@@ -4,8 +4,10 @@
 //! the file; random invalid values of every numeric command-line argument give exit
 //! status 2 with one line naming the argument.
 
-mod common;
-use common::omnitrack;
+mod common {
+    pub mod cli;
+}
+use common::cli::omnitrack;
 use omnitrack::model::camera::Camera;
 use omnitrack::model::frames::Ground;
 use omnitrack::model::targets::{board::BoardSpec, robot::RobotSpec, sheet::SheetSpec};

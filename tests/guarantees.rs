@@ -4,27 +4,13 @@
 //! a mixture. Each case drives the binary and checks the exit code, that the message
 //! names the right flag or file, and that no file in the folder changed.
 
-mod common;
-use common::omnitrack;
-use std::collections::BTreeMap;
-use std::path::{Path, PathBuf};
-
-/// Every file under `dir` with its bytes (the folder's state).
-fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
-    let mut m = BTreeMap::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else {
-                m.insert(p.clone(), std::fs::read(&p).unwrap());
-            }
-        }
-    }
-    m
+mod common {
+    pub mod cli;
+    pub mod refusal;
 }
+use common::cli::omnitrack;
+use common::refusal::{refused, snapshot};
+use std::path::Path;
 
 /// A folder with a camera, floor frame, robot, video stand-in and a stats manifest.
 fn workspace() -> tempfile::TempDir {
@@ -54,35 +40,6 @@ fn workspace() -> tempfile::TempDir {
     )
     .unwrap();
     d
-}
-
-/// Runs omnitrack in `dir` and checks: exit code 2, a one-line message containing every
-/// one of `needles`, and no file of the folder changed or added.
-fn refused(dir: &Path, args: &[&str], needles: &[&str]) {
-    let before = snapshot(dir);
-    let args: Vec<String> = args
-        .iter()
-        .map(|a| {
-            if a.starts_with('-') || a.contains('=') || a.starts_with("calib/") {
-                a.to_string()
-            } else {
-                let p = dir.join(a);
-                if p.exists() || a.contains('.') || a.ends_with('/') {
-                    p.to_string_lossy().into_owned()
-                } else {
-                    a.to_string()
-                }
-            }
-        })
-        .collect();
-    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
-    let (code, _, err) = omnitrack(&argv);
-    assert_eq!(code, 2, "{argv:?}: {err}");
-    let first = err.lines().next().unwrap_or("");
-    for n in needles {
-        assert!(first.contains(n), "{argv:?}: `{n}` not in: {err}");
-    }
-    assert_eq!(snapshot(dir), before, "{argv:?} changed the folder");
 }
 
 #[test]

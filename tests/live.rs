@@ -3,8 +3,21 @@
 //! Ctrl-C ends it cleanly with a complete run.csv and report, and a camera that is not
 //! there is one clear line.
 
-mod common;
-use common::*;
+mod common {
+    pub mod cli;
+    pub mod drive;
+    pub mod figure;
+    pub mod render;
+    pub mod stand;
+    pub mod truth_files;
+    pub mod video;
+}
+use common::cli::omnitrack;
+use common::drive::Drive;
+use common::figure::figure;
+use common::render::Scene;
+use common::truth_files::write_truth;
+use common::video::render_video;
 use omnitrack::sim::stand::StandConfig;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -26,7 +39,20 @@ fn fixture() -> &'static Fixture {
         std::fs::copy("data/robot.toml", dir.join("robot.toml")).unwrap();
         let video = dir.join("run.mp4");
         let none = |_: usize, _: &_| vec![];
-        render_video(&stand, &straight_run(0.25, 5.0, FRAMES), &none, &video);
+        render_video(
+            &stand,
+            &Scene::of(&stand),
+            &Drive {
+                from: (1.0, 1.1),
+                velocity_m_s: (0.25, 0.05),
+                phi0_deg: 20.0,
+                yaw_rate_deg_s: 5.0,
+                frames: FRAMES,
+            }
+            .poses(),
+            &none,
+            &video,
+        );
         Fixture { dir, video }
     })
 }

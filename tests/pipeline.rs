@@ -2,7 +2,10 @@
 //! find the floor, check, track every run, statistics; the measured Table 4 must match
 //! the Table 4 of the true trajectories.
 
-mod common;
+mod common {
+    pub mod figure;
+}
+use common::figure::figure;
 use omnitrack::app::demo::{run_demo, DemoOptions};
 use omnitrack::sim::dataset::SimConfig;
 
@@ -36,7 +39,7 @@ fn measured_table4_matches_the_truth_for_every_group() {
     // Every figure measured: the sheet markers and the tracked frames were compared.
     assert!(a.sheet_marker_err_max_mm.is_some() && a.sheet_marker_yaw_err_max_deg.is_some());
     let (pos_mm, phi_deg) = (a.track_pos_rms_mm.unwrap(), a.track_phi_rms_deg.unwrap());
-    common::figure(
+    figure(
         "accuracy",
         "P and phi, whole pipeline (own calibration and floor frame): the honest figure",
         "1280 x 720, 40 runs, 6 fps",
@@ -98,7 +101,7 @@ fn measured_table4_matches_the_truth_for_every_group() {
             assert_eq!(mc.kept, 3);
         }
     }
-    common::figure(
+    figure(
         "accuracy",
         "Table 4 from measured vs true trajectories",
         "1280 x 720, all 8 groups, 5 runs each",

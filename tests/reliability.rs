@@ -5,8 +5,21 @@
 //! 0.25 m/s; one run turning at 20 deg/s (78.4 deg/m), one not turning at all, so a
 //! trajectory reused for the wrong video shows in the drift at once.
 
-mod common;
-use common::*;
+mod common {
+    pub mod cli;
+    pub mod drive;
+    pub mod figure;
+    pub mod render;
+    pub mod stand;
+    pub mod truth_files;
+    pub mod video;
+}
+use common::cli::omnitrack;
+use common::drive::Drive;
+use common::figure::figure;
+use common::render::Scene;
+use common::truth_files::write_truth;
+use common::video::render_video;
 use omnitrack::sim::stand::StandConfig;
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -32,11 +45,32 @@ fn fixture() -> &'static Fixture {
         let none = |_: usize, _: &_| vec![];
         render_video(
             &stand,
-            &straight_run(0.25, TURN_DEG_S, FRAMES),
+            &Scene::of(&stand),
+            &Drive {
+                from: (1.0, 1.1),
+                velocity_m_s: (0.25, 0.05),
+                phi0_deg: 20.0,
+                yaw_rate_deg_s: TURN_DEG_S,
+                frames: FRAMES,
+            }
+            .poses(),
             &none,
             &turning,
         );
-        render_video(&stand, &straight_run(0.25, 0.0, FRAMES), &none, &straight);
+        render_video(
+            &stand,
+            &Scene::of(&stand),
+            &Drive {
+                from: (1.0, 1.1),
+                velocity_m_s: (0.25, 0.05),
+                phi0_deg: 20.0,
+                yaw_rate_deg_s: 0.0,
+                frames: FRAMES,
+            }
+            .poses(),
+            &none,
+            &straight,
+        );
         Fixture {
             dir,
             turning,

@@ -1,18 +1,127 @@
 //! The rolling shutter on the simulated stand: runs rendered row by row over a 30 ms
 //! read-out, tracked with and without the correction, and the read-out time estimated
-//! from them by `omnitrack readout`.
+//! from them by `omnitrack readout`; then the real camera's footage at 4K: the ELP-like
+//! UVC camera with a 30 ms rolling shutter, its colour chain (Bayer mosaic, white
+//! balance, demosaicing, sharpening, 100 Hz flicker, uneven light), Motion JPEG at about
+//! 1 MB a frame in Matroska with millisecond time stamps, capture jitter and dropped
+//! frames; the robot driving at 0.25 m/s. Two runs: along the image rows, and at 135 deg
+//! to them.
 
-mod common;
-use common::*;
+mod common {
+    pub mod cli;
+    pub mod drive;
+    pub mod figure;
+    pub mod render;
+    pub mod stand;
+    pub mod truth_files;
+    pub mod video;
+}
+use common::cli::omnitrack;
+use common::drive::Drive;
+use common::figure::figure;
+use common::render::{renderer, Scene};
+use common::stand::robot;
+use common::truth_files::write_truth;
+use common::video::render_video;
 use omnitrack::model::trajectory::PoseSample;
+use omnitrack::sim::isp::Isp;
 use omnitrack::sim::render::RayMap;
 use omnitrack::sim::run_video::{BodyPose, RobotLook, RunRenderer};
 use omnitrack::sim::stand::StandConfig;
+use omnitrack::sim::uvc::{
+    capture_schedule, CameraSettings, CaptureSchedule, MkvWriter, Recording,
+};
 use omnitrack::sim::vehicle::TruePose;
+use omnitrack::stats::compare::{errors_by_frame, TimedPose};
+use omnitrack::track::{track, FrameSource, TrackOptions, TrackReport};
 use std::path::Path;
 use std::sync::Arc;
 
 const READOUT_S: f64 = 0.030;
+
+/// Tracks `video` with the stand's true camera (and its `readout_s`), or with the given
+/// read-out time, and floor frame.
+fn tracked_with_readout(
+    stand: &StandConfig,
+    video: &Path,
+    readout_s: Option<f64>,
+) -> (Vec<PoseSample>, TrackReport) {
+    let opts = TrackOptions {
+        readout_s,
+        ..TrackOptions::default()
+    };
+    track(
+        &FrameSource::Video(video.to_path_buf()),
+        &stand.true_stand(&robot()),
+        &opts,
+    )
+    .unwrap()
+}
+
+/// What `omnitrack readout --json` said.
+struct Readout {
+    /// Its stdout.
+    stdout: String,
+    /// The JSON it wrote.
+    json: serde_json::Value,
+    /// `readout_s` (s).
+    readout_s: f64,
+    /// `readout_std_s` (s).
+    readout_std_s: f64,
+    /// `frames`.
+    frames: u64,
+}
+
+/// Runs `omnitrack readout` on `videos` with the camera and ground files (`extra` flags
+/// before the videos), asserts it succeeded, and prints its figure for `table` against
+/// the true read-out `true_s`.
+fn run_readout(
+    camera: &Path,
+    ground: &Path,
+    extra: &[&str],
+    videos: &[std::path::PathBuf],
+    (table, setting, true_s): (&str, &str, f64),
+) -> Readout {
+    let json_path = camera.with_file_name("readout.json");
+    let p = |p: &Path| p.to_str().unwrap().to_string();
+    let mut args: Vec<String> = ["readout", "--camera", &p(camera), "--ground", &p(ground)]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    args.extend(["--robot", "data/robot.toml", "--json"].map(String::from));
+    args.push(p(&json_path));
+    args.extend(extra.iter().map(|s| s.to_string()));
+    args.extend(videos.iter().map(|v| p(v)));
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let (code, stdout, stderr) = omnitrack(&args);
+    assert_eq!(code, 0, "{stderr}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json_path).unwrap()).unwrap();
+    let (r, sd) = (
+        json["readout_s"].as_f64().unwrap(),
+        json["readout_std_s"].as_f64().unwrap(),
+    );
+    let frames = json["frames"].as_u64().unwrap();
+    figure(
+        table,
+        "read-out time estimated by omnitrack readout",
+        setting,
+        &format!(
+            "{:.2} ms +- {:.2} ms (error {:+.2} ms, {:.1} %), {frames} moving frames",
+            1000.0 * r,
+            1000.0 * sd,
+            1000.0 * (r - true_s),
+            100.0 * (r - true_s).abs() / true_s
+        ),
+    );
+    Readout {
+        stdout,
+        json,
+        readout_s: r,
+        readout_std_s: sd,
+        frames,
+    }
+}
 
 /// The 1080p stand with a 30 ms rolling shutter.
 fn rolling_stand() -> StandConfig {
@@ -43,18 +152,20 @@ fn truth_at_readout(stand: &StandConfig, poses: &[TruePose]) -> Vec<(f64, BodyPo
 
 /// RMS errors of P (mm), phi (deg) and time_s (ms) against `truth` (time, pose) per frame.
 fn errors(samples: &[PoseSample], truth: &[(f64, BodyPose)]) -> (f64, f64, f64) {
-    let (mut sp, mut sa, mut st) = (0.0, 0.0, 0.0);
-    for s in samples {
-        let (t, (x, y, phi)) = truth[s.frame as usize];
-        sp += (s.x_p - x).powi(2) + (s.y_p - y).powi(2);
-        sa += dang(s.phi_deg, phi).powi(2);
-        st += (s.time_s - t).powi(2);
-    }
-    let n = samples.len() as f64;
+    let truth: Vec<TimedPose> = truth
+        .iter()
+        .map(|&(time_s, (x_p, y_p, phi_deg))| TimedPose {
+            time_s,
+            x_p,
+            y_p,
+            phi_deg,
+        })
+        .collect();
+    let e = errors_by_frame(samples, &truth);
     (
-        1000.0 * (sp / n).sqrt(),
-        (sa / n).sqrt(),
-        1000.0 * (st / n).sqrt(),
+        e.position_rms_mm().unwrap(),
+        e.heading_rms_deg().unwrap(),
+        e.time_rms_ms().unwrap(),
     )
 }
 
@@ -68,9 +179,19 @@ fn the_correction_removes_the_shear_and_times_each_pose_at_its_read_out() {
     for (name, dir_deg) in [("rows", 0.0), ("columns", 90.0)] {
         let n = 40;
         // At 0.25 m/s, heading 20 deg.
-        let poses = drive((1.2, 0.9), dir_deg, n, 20.0, 0.0);
+        let poses = {
+            let (s, c) = f64::to_radians(dir_deg).sin_cos();
+            Drive {
+                from: (1.2, 0.9),
+                velocity_m_s: (0.25 * c, 0.25 * s),
+                phi0_deg: 20.0,
+                yaw_rate_deg_s: 0.0,
+                frames: n,
+            }
+            .poses()
+        };
         let video = dir.path().join(format!("{name}.mp4"));
-        render_video(&stand, &poses, &|_, _| vec![], &video);
+        render_video(&stand, &Scene::of(&stand), &poses, &|_, _| vec![], &video);
         let truth = truth_at_readout(&stand, &poses);
         let stamps: Vec<(f64, BodyPose)> = poses
             .iter()
@@ -146,7 +267,7 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
     assert!(out.stdout.contains("readout_s = 0.0"), "{}", out.stdout);
     // At 1080p, 38 moving frames along the rows (the columns run carries no information:
     // its stretch is fitted as motion blur's) pin the read-out down only to several ms;
-    // the 5 % target is the 4K test's (tests/uvc_camera.rs). Here: the command's output.
+    // the 5 % target is the 4K UVC camera's test (below). Here: the command's output.
     assert!(r > 0.010 && r < 0.050, "{r} +- {sd}");
     assert!(sd > 0.0 && v["motion_stretch_s"].is_f64(), "{v}");
     // Both runs' 40 frames less their first and last (no velocity from two sides).
@@ -157,4 +278,220 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
         "{}",
         written.readout_s
     );
+}
+
+// The UVC camera at 4K.
+
+const CAPTURES: usize = 120;
+
+/// One stored frame's truth: its stamp, the marker's read-out time, the pose then.
+struct FrameTruth {
+    stamp_s: f64,
+    /// The pose at the stamp.
+    stamp_pose: BodyPose,
+    marker_time_s: f64,
+    /// The pose at the marker's read-out.
+    pose: BodyPose,
+}
+
+/// The 4K stand seen by the UVC camera: 30 ms read-out, 5 ms exposure.
+fn uvc_stand() -> StandConfig {
+    let mut stand = StandConfig::default();
+    stand.sensor.readout_s = READOUT_S;
+    stand.sensor.exposure_s = 0.005;
+    stand
+}
+
+/// Records `poses` as the UVC camera would (its schedule from `seed`) into `video`.
+fn record(
+    stand: &StandConfig,
+    poses: &[TruePose],
+    video: &Path,
+    seed: u64,
+) -> (CaptureSchedule, Vec<FrameTruth>) {
+    let cam = stand.camera();
+    let mut rr = renderer(
+        stand,
+        &Scene::of(stand),
+        Arc::new(RayMap::new(&cam).unwrap()),
+    );
+    let settings = CameraSettings {
+        drop_rate: 0.03,
+        ..CameraSettings::uvc(Recording::MkvMjpeg)
+    };
+    let (w, h) = (cam.width as usize, cam.height as usize);
+    let mut isp = Isp::new(
+        settings.isp.as_ref().unwrap(),
+        &stand.sensor,
+        w,
+        h,
+        rr.gain(),
+    )
+    .unwrap();
+    isp.set_flicker_phase(seed as f64);
+    let schedule = capture_schedule(poses.len(), 30.0, &settings, seed);
+    let mut vw =
+        MkvWriter::create(video, (w, h), 30.0, settings.jpeg_quality, false, None).unwrap();
+    let mut truth = Vec::new();
+    for (&ms, &capture) in schedule.stamps_ms.iter().zip(&schedule.captures) {
+        let stamp_s = ms as f64 / 1000.0;
+        rr.render_at(poses, stamp_s, &[]).unwrap();
+        let bgr = isp
+            .process(rr.blurred(), stamp_s, seed ^ capture as u64)
+            .unwrap();
+        vw.write_frame(bgr, ms).unwrap();
+        let (marker_time_s, pose) = rr.marker_readout(poses, stamp_s);
+        truth.push(FrameTruth {
+            stamp_s,
+            stamp_pose: omnitrack::sim::run_video::pose_at(poses, stamp_s),
+            marker_time_s,
+            pose,
+        });
+    }
+    let stats = vw.finish().unwrap();
+    let mb = stats.jpeg_bytes as f64 / stats.frames as f64 / 1e6;
+    assert!((0.7..1.5).contains(&mb), "{mb} MB a frame");
+    (schedule, truth)
+}
+
+/// RMS errors of P (mm) and phi (deg), and the largest time_s error (ms), of `samples`
+/// against the truth at `time` of each frame (the stamp, or the marker's read-out).
+fn uvc_errors(samples: &[PoseSample], truth: &[FrameTruth], at_readout: bool) -> (f64, f64, f64) {
+    let truth: Vec<TimedPose> = truth
+        .iter()
+        .map(|f| {
+            let (time_s, (x_p, y_p, phi_deg)) = if at_readout {
+                (f.marker_time_s, f.pose)
+            } else {
+                (f.stamp_s, f.stamp_pose)
+            };
+            TimedPose {
+                time_s,
+                x_p,
+                y_p,
+                phi_deg,
+            }
+        })
+        .collect();
+    let e = errors_by_frame(samples, &truth);
+    (
+        e.position_rms_mm().unwrap(),
+        e.heading_rms_deg().unwrap(),
+        e.time_max_ms().unwrap(),
+    )
+}
+
+#[test]
+fn the_uvc_camera_at_4k_every_frame_measured_to_tenths_of_a_millimetre_and_hundredths_of_a_degree()
+{
+    let stand = uvc_stand();
+    let dir = tempfile::tempdir().unwrap();
+    let runs = [
+        ("rows", 0.8, 1.0, 0.0, 11u64),
+        ("diagonal", 2.2, 0.6, 135.0, 12),
+    ];
+    let (mut videos, mut measured) = (Vec::new(), Vec::new());
+    for (name, x0, y0, dir_deg, seed) in runs {
+        // At 0.25 m/s, heading 30 deg turning at 3 deg/s.
+        let poses = {
+            let (s, c) = f64::to_radians(dir_deg).sin_cos();
+            Drive {
+                from: (x0, y0),
+                velocity_m_s: (0.25 * c, 0.25 * s),
+                phi0_deg: 30.0,
+                yaw_rate_deg_s: 3.0,
+                frames: CAPTURES,
+            }
+            .poses()
+        };
+        let video = dir.path().join(format!("{name}.mkv"));
+        let (schedule, truth) = record(&stand, &poses, &video, seed);
+        let (fixed, report) = tracked_with_readout(&stand, &video, None);
+        let (plain, _) = tracked_with_readout(&stand, &video, Some(0.0));
+        // Every stored frame measured; the drops found where the camera made them.
+        assert_eq!(report.frames, truth.len(), "{name}");
+        assert_eq!(
+            report.measured,
+            truth.len(),
+            "{name}: gaps {:?}",
+            report.gaps
+        );
+        assert!(
+            !schedule.dropped.is_empty(),
+            "{name}: no drops in this schedule"
+        );
+        assert_eq!(report.dropped_frames, schedule.dropped.len(), "{name}");
+        let gaps = schedule.time_gaps_s();
+        assert_eq!(report.time_gaps.len(), gaps.len(), "{name}");
+        for (a, b) in report.time_gaps.iter().zip(&gaps) {
+            assert!(
+                (a[0] - b[0]).abs() < 1e-9 && (a[1] - b[1]).abs() < 1e-9,
+                "{a:?} {b:?}"
+            );
+        }
+        let with = uvc_errors(&fixed, &truth, true);
+        let without = uvc_errors(&plain, &truth, false);
+        let at_readout = uvc_errors(&plain, &truth, true);
+        let setting = format!("4K UVC camera, 30 ms read-out, driving along {name} at 0.25 m/s, {} frames ({} dropped)", truth.len(), schedule.dropped.len());
+        figure(
+            "UVC camera",
+            "P, phi and time_s with readout_s known (corrected)",
+            &setting,
+            &format!(
+                "P {:.3} mm, phi {:.4} deg RMS; time_s within {:.4} ms of the marker's read-out",
+                with.0, with.1, with.2
+            ),
+        );
+        figure(
+            "UVC camera",
+            "P, phi and time_s as a global shutter (not corrected)",
+            &setting,
+            &format!(
+                "time_s within {:.4} ms of the stream's stamps; against the stamp's pose P {:.2} mm, phi {:.4} deg RMS; against the read-out's P {:.3} mm, phi {:.4} deg",
+                without.2, without.0, without.1, at_readout.0, at_readout.1
+            ),
+        );
+        // The targets: P within 0.3 mm, heading within 0.03 deg, time_s within
+        // 1 ms; the bounds guard today's figures (rows: 0.022 mm, 0.0186 deg, 0.002 ms;
+        // diagonal: 0.026 mm, 0.0206 deg, 0.003 ms) at about 2x.
+        assert!(
+            with.0 < 0.05 && with.1 < 0.04 && with.2 < 0.01,
+            "{name}: {with:?}"
+        );
+        // As a global shutter, time_s is the stream's stamp to the microsecond...
+        assert!(without.2 < 1e-3, "{name}: {without:?}");
+        // ... where the marker is not: it was read 15-22 ms later, 4.4-4.6 mm on.
+        assert!(without.0 > 3.0, "{name}: {without:?}");
+        measured.push((name, with, at_readout));
+        videos.push(video);
+    }
+    // The shear along the rows turns the uncorrected heading by 0.084 deg, 0.061 deg on
+    // the diagonal; corrected, what is left is the 4K noise floor.
+    let (rows, diagonal) = (&measured[0], &measured[1]);
+    assert!(rows.2 .1 > 0.06 && rows.2 .1 > 3.0 * rows.1 .1, "{rows:?}");
+    assert!(
+        diagonal.2 .1 > 0.04 && diagonal.2 .1 > 2.0 * diagonal.1 .1,
+        "{diagonal:?}"
+    );
+    readout_from_the_two_runs(&stand, dir.path(), &videos);
+}
+
+/// `omnitrack readout` on the two recordings: within 5 % of the true 30 ms.
+fn readout_from_the_two_runs(stand: &StandConfig, dir: &Path, videos: &[std::path::PathBuf]) {
+    let (camera, ground) = write_truth(stand, dir);
+    let setting = "4K UVC camera, the two runs (rows, diagonal), true 30 ms";
+    let out = run_readout(
+        &camera,
+        &ground,
+        &[],
+        videos,
+        ("UVC camera", setting, READOUT_S),
+    );
+    let (r, sd, frames) = (out.readout_s, out.readout_std_s, out.frames);
+    // The target: within 5 % (today +0.84 ms, 2.8 %; the jackknife says 0.47 ms).
+    // Part of that error is not noise: with a global shutter the same runs give 1.1 ms,
+    // from motion blur through the camera's tone curve (README, "What was not tested").
+    assert!((r - READOUT_S).abs() < 0.05 * READOUT_S, "{r} +- {sd}");
+    assert!(sd > 0.1e-3 && sd < 1.5e-3, "{sd}");
+    assert_eq!(frames, 203);
 }

@@ -1,7 +1,17 @@
 //! The simulated stand itself: rendered points land where the camera model projects them,
 //! and the same seed gives the same bytes.
 
-mod common;
+mod common {
+    pub mod cli;
+    pub mod drive;
+    pub mod figure;
+    pub mod render;
+    pub mod stand;
+}
+use common::cli::omnitrack;
+use common::drive::Drive;
+use common::figure::figure;
+use common::render::{renderer, Scene};
 use nalgebra::{Point3, Vector3};
 use omnitrack::model::targets::board::Board;
 use omnitrack::sim::dataset::{simulate, SimConfig};
@@ -9,6 +19,7 @@ use omnitrack::sim::render::{
     render_still, rot_x, rot_y, PlanarObject, Pose, RayMap, Sensor, StillOptions,
 };
 use omnitrack::sim::stand::StandConfig;
+use omnitrack::stats::compare::TrajectoryErrors;
 use std::path::Path;
 use std::sync::Arc;
 
@@ -101,7 +112,7 @@ fn rendered_corners_are_where_the_camera_projects_them() {
         errs.iter().map(|e| e.0).sum::<f64>() / n,
         errs.iter().map(|e| e.1).sum::<f64>() / n,
     );
-    common::figure(
+    figure(
         "simulator",
         "rendered corners against the camera's projection (cornerSubPix)",
         "sharp render",
@@ -146,7 +157,7 @@ fn charuco_corners_of_a_rendered_board_are_within_a_tenth_of_a_pixel() {
         }
     }
     let rms = (se / n as f64).sqrt();
-    common::figure(
+    figure(
         "simulator",
         "ChArUco corners of a rendered board (omnitrack's detection)",
         "with sensor noise",
@@ -270,7 +281,8 @@ fn a_4k_uvc_frame_is_about_a_megabyte_of_mjpeg_and_keeps_its_stamp() {
     let stand = cfg.stand();
     let cam = stand.camera();
     let (w, h) = (cam.width as usize, cam.height as usize);
-    let mut renderer = common::stand_renderer(&stand);
+    let map = Arc::new(RayMap::new(&stand.camera()).unwrap());
+    let mut renderer = renderer(&stand, &Scene::of(&stand), map);
     let mut isp = Isp::new(
         cfg.camera.isp.as_ref().unwrap(),
         &stand.sensor,
@@ -283,7 +295,14 @@ fn a_4k_uvc_frame_is_about_a_megabyte_of_mjpeg_and_keeps_its_stamp() {
     let video = dir.path().join("run.mkv");
     let mut mkv =
         MkvWriter::create(&video, (w, h), 30.0, cfg.camera.jpeg_quality, false, None).unwrap();
-    let poses = common::straight_run(0.25, 10.0, 12);
+    let poses = Drive {
+        from: (1.0, 1.1),
+        velocity_m_s: (0.25, 0.05),
+        phi0_deg: 20.0,
+        yaw_rate_deg_s: 10.0,
+        frames: 12,
+    }
+    .poses();
     // A drop after the second frame: 0, 34, (67 dropped), 101, 132 ms.
     let stamps = [0i64, 34, 101, 132];
     let (mut t_render, mut t_isp, mut t_jpeg, mut bytes) = (0.0, 0.0, 0.0, 0usize);
@@ -305,7 +324,7 @@ fn a_4k_uvc_frame_is_about_a_megabyte_of_mjpeg_and_keeps_its_stamp() {
     mkv.finish().unwrap();
     let n = (stamps.len() - 1) as f64;
     let mean_mb = bytes as f64 / stamps.len() as f64 / 1e6;
-    common::figure(
+    figure(
         "simulator",
         "4K UVC frame (MJPEG 4:2:2, colour chain, rolling shutter)",
         &format!("quality {}", cfg.camera.jpeg_quality),
@@ -350,9 +369,9 @@ fn simulate_and_track(sim_toml: &str, args: &[&str]) -> ([usize; 3], f64, f64) {
     let (o, i) = (out.to_str().unwrap(), d.join("in.toml"));
     let mut all = vec!["simulate", "--out", o, "--config", i.to_str().unwrap()];
     all.extend_from_slice(args);
-    let (code, _, err) = common::omnitrack(&all);
+    let (code, _, err) = omnitrack(&all);
     assert_eq!(code, 0, "{err}");
-    let (mut totals, mut se, mut sa) = ([0usize; 3], 0.0, 0.0);
+    let (mut totals, mut errors) = ([0usize; 3], TrajectoryErrors::default());
     for e in std::fs::read_dir(out.join("runs")).unwrap() {
         let video = e.unwrap().path();
         assert_eq!(video.extension().unwrap(), "mkv");
@@ -368,7 +387,7 @@ fn simulate_and_track(sim_toml: &str, args: &[&str]) -> ([usize; 3], f64, f64) {
             d.join(format!("{stem}.csv")),
             d.join(format!("{stem}.json")),
         );
-        let (code, _, err) = common::omnitrack(&[
+        let (code, _, err) = omnitrack(&[
             "track",
             "--camera",
             out.join("truth/camera.yaml").to_str().unwrap(),
@@ -416,15 +435,14 @@ fn simulate_and_track(sim_toml: &str, args: &[&str]) -> ([usize; 3], f64, f64) {
                 "{stem} frame {}: time_s off by {dt} s",
                 s.frame
             );
-            se += (s.x_p - t.x_p).powi(2) + (s.y_p - t.y_p).powi(2);
-            sa += common::dang(s.phi_deg, t.phi_deg).powi(2);
         }
+        errors.add_by_frame_number(&measured, &truth_rows);
         totals[0] += json["dropped_frames"].as_u64().unwrap() as usize;
         totals[1] += stamps.len();
         totals[2] += measured.len();
     }
-    let n = totals[2].max(1) as f64;
-    (totals, 1000.0 * (se / n).sqrt(), (sa / n).sqrt())
+    let rms = (errors.position_rms_mm(), errors.heading_rms_deg());
+    (totals, rms.0.unwrap_or(0.0), rms.1.unwrap_or(0.0))
 }
 
 const TINY_SIM: &str = "resolution = [1280, 720]\nfps = 10.0\nruns_per_group = 1\n\
@@ -434,7 +452,7 @@ const TINY_SIM: &str = "resolution = [1280, 720]\nfps = 10.0\nruns_per_group = 1
 #[test]
 fn simulate_camera_uvc_records_mkv_whose_drops_track_reports_as_the_truth_says() {
     let (n, p_rms, phi_rms) = simulate_and_track(TINY_SIM, &["--camera", "uvc"]);
-    common::figure(
+    figure(
         "simulator",
         "UVC preset at 1280x720, 10 fps, 30 ms read-out (camera.yaml): tracked vs truth",
         &format!("{} frames stored, {} dropped", n[1], n[0]),

@@ -1,7 +1,9 @@
 //! `omnitrack stats` on trajectory CSVs: the tables, and bad input named to the line.
 
-mod common;
-use common::omnitrack;
+mod common {
+    pub mod cli;
+}
+use common::cli::omnitrack;
 
 use std::path::Path;
 

@@ -3,7 +3,10 @@
 //! groups (vehicle model only, no rendering), and the per-run drift standard error
 //! against the error that measurement noise really makes.
 
-mod common;
+mod common {
+    pub mod figure;
+}
+use common::figure::figure;
 
 use omnitrack::model::manifest::ExpectedMotion;
 use omnitrack::model::trajectory::PoseSample;
@@ -218,19 +221,19 @@ fn t_intervals_cover_the_true_group_mean() {
     let pct = 100.0 * covered as f64 / total as f64;
     let boot_pct = 100.0 * boot_covered as f64 / total as f64;
     let plain_pct = 100.0 * plain_covered as f64 / total as f64;
-    common::figure(
+    figure(
         "statistics",
         "coverage of the 95 % Student t interval of the mean drift (8 of 10 runs kept)",
         &format!("{total} simulated groups, 4 ride types x with/without correction"),
         &format!("{pct:.1} %"),
     );
-    common::figure(
+    figure(
         "statistics",
         "coverage of the 95 % bootstrap percentile interval of the mean drift",
         &format!("{total} simulated groups"),
         &format!("{boot_pct:.1} %"),
     );
-    common::figure(
+    figure(
         "statistics",
         "coverage of a plain t interval over the 8 kept runs alone (not used)",
         &format!("{total} simulated groups"),
@@ -263,7 +266,7 @@ fn per_run_drift_se_matches_the_noise() {
             })
             .collect();
         let rms = (z.iter().map(|v| v * v).sum::<f64>() / z.len() as f64).sqrt();
-        common::figure(
+        figure(
             "statistics",
             "RMS of (drift error / per-run drift SE)",
             &format!("300 simulated runs, phi noise 0.05 deg, lag-1 correlation {rho}"),

@@ -1,10 +1,29 @@
 //! Tracking against the simulated stand's ground truth: accuracy at 4K, the comparison
 //! with solvePnP, gaps instead of wrong poses, and bad input.
 
-mod common;
-use common::*;
+mod common {
+    pub mod cli;
+    pub mod drive;
+    pub mod figure;
+    pub mod render;
+    pub mod ride;
+    pub mod stand;
+    pub mod truth;
+    pub mod truth_files;
+    pub mod video;
+}
+use common::cli::omnitrack;
+use common::drive::Drive;
+use common::figure::figure;
+use common::render::Scene;
+use common::ride::ride;
+use common::stand::robot;
+use common::truth::errors_against;
+use common::truth_files::write_truth;
+use common::video::render_video;
 use omnitrack::detect::{DetectorOptions, MarkerDetector};
 use omnitrack::model::targets::dictionary::dictionary_by_name;
+use omnitrack::model::trajectory::wrap_deg;
 use omnitrack::sim::render::{render_still, rot_z, PlanarObject, Pose, RayMap, StillOptions};
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::surfaces::MarkerSurface;
@@ -19,8 +38,8 @@ fn tracks_a_4k_run_to_hundredths_of_a_millimetre_and_a_degree() {
     let stand = StandConfig::default();
     let dir = tempfile::tempdir().unwrap();
     let video = dir.path().join("run.mp4");
-    let truth = spread(&run_poses(5), 30);
-    render_video(&stand, &truth, &|_, _| vec![], &video);
+    let truth = ride(5, 30);
+    render_video(&stand, &Scene::of(&stand), &truth, &|_, _| vec![], &video);
     let (samples, report) = track(
         &FrameSource::Video(video),
         &stand.true_stand(&robot()),
@@ -29,7 +48,9 @@ fn tracks_a_4k_run_to_hundredths_of_a_millimetre_and_a_degree() {
     .unwrap();
     assert_eq!(report.frames, 30);
     assert_eq!(report.measured, 30, "gaps: {:?}", report.gaps);
-    let (pos_rms_mm, phi_rms_deg, worst_mm) = errors(&samples, &truth);
+    let e = errors_against(&samples, &truth);
+    let (pos_rms_mm, phi_rms_deg) = (e.position_rms_mm().unwrap(), e.heading_rms_deg().unwrap());
+    let worst_mm = e.position_max_mm().unwrap();
     figure(
         "accuracy",
         "P and phi, tracking a run (image-processing floor)",
@@ -42,24 +63,6 @@ fn tracks_a_4k_run_to_hundredths_of_a_millimetre_and_a_degree() {
         "{pos_rms_mm} mm, {phi_rms_deg} deg"
     );
     assert!(worst_mm < 0.07, "worst position error {worst_mm} mm");
-}
-
-/// Position (mm) and heading (deg) RMS errors and the worst position error (mm) of
-/// tracked samples against the true poses of their frames.
-fn errors(
-    samples: &[omnitrack::model::trajectory::PoseSample],
-    truth: &[TruePose],
-) -> (f64, f64, f64) {
-    let (mut se, mut sa, mut worst) = (0.0, 0.0, 0.0f64);
-    for s in samples {
-        let t = &truth[s.frame as usize];
-        let e = (s.x_p - t.x_p).hypot(s.y_p - t.y_p);
-        worst = worst.max(e);
-        se += e * e;
-        sa += dang(s.phi_deg, t.phi_deg).powi(2);
-    }
-    let n = samples.len() as f64;
-    ((se / n).sqrt() * 1000.0, (sa / n).sqrt(), worst * 1000.0)
 }
 
 #[test]
@@ -81,9 +84,16 @@ fn motion_blur_is_measured_at_mid_exposure_or_not_at_all() {
         // edge checks must still be right (one of 8 today: 0.121 mm, 0.082 deg).
         (1.0, 0, 0.25, 0.25, 0.17),
     ] {
-        let truth = straight_run(speed_m_s, 30.0, frames);
+        let truth = Drive {
+            from: (1.0, 1.1),
+            velocity_m_s: (speed_m_s, 0.2 * speed_m_s),
+            phi0_deg: 20.0,
+            yaw_rate_deg_s: 30.0,
+            frames,
+        }
+        .poses();
         let video = dir.path().join(format!("blur_{speed_m_s}.mp4"));
-        render_video(&stand, &truth, &|_, _| vec![], &video);
+        render_video(&stand, &Scene::of(&stand), &truth, &|_, _| vec![], &video);
         let res = track(
             &FrameSource::Video(video),
             &stand.true_stand(&robot()),
@@ -108,7 +118,9 @@ fn motion_blur_is_measured_at_mid_exposure_or_not_at_all() {
             }
             Err(e) => panic!("{e:#}"),
         };
-        let (pos_mm, phi_deg, worst_mm) = errors(&samples, &truth);
+        let e = errors_against(&samples, &truth);
+        let (pos_mm, phi_deg) = (e.position_rms_mm().unwrap(), e.heading_rms_deg().unwrap());
+        let worst_mm = e.position_max_mm().unwrap();
         figure(
             "accuracy",
             "P and phi with motion blur, shutter open the whole frame (1/30 s)",
@@ -198,9 +210,9 @@ fn plane_constrained_fit_beats_solvepnp() {
         .unwrap();
         let b = pnp_marker_pose(&cam, &ground, &m.corners_px, robot.marker_size_m).unwrap();
         plane_pos += (a.x_m - x).powi(2) + (a.y_m - y).powi(2);
-        plane_yaw += dang(a.yaw_deg, yaw).powi(2);
+        plane_yaw += wrap_deg(a.yaw_deg - yaw).powi(2);
         pnp_pos += (b.x_m - x).powi(2) + (b.y_m - y).powi(2);
-        pnp_yaw += dang(b.yaw_deg, yaw).powi(2);
+        pnp_yaw += wrap_deg(b.yaw_deg - yaw).powi(2);
         pnp_tilt = pnp_tilt.max(b.tilt_deg);
     }
     let r = |s: f64| (s / n as f64).sqrt();
@@ -254,6 +266,7 @@ fn hidden_or_leaving_marker_gives_gaps_not_wrong_poses() {
     let h = robot.marker_height_m;
     render_video(
         &stand,
+        &Scene::of(&stand),
         &truth,
         &|k, p| {
             if occluded.contains(&k) {
@@ -300,7 +313,7 @@ fn hidden_or_leaving_marker_gives_gaps_not_wrong_poses() {
         let t = &truth[s.frame as usize];
         let e = (s.x_p - t.x_p).hypot(s.y_p - t.y_p);
         assert!(
-            e < 0.003 && dang(s.phi_deg, t.phi_deg).abs() < 0.2,
+            e < 0.003 && wrap_deg(s.phi_deg - t.phi_deg).abs() < 0.2,
             "frame {}: wrong pose ({e} m)",
             s.frame
         );
@@ -340,7 +353,13 @@ fn bad_input_is_named_and_nothing_is_half_written() {
     let d = dir.path();
     let (cam, ground) = write_truth(&stand, d);
     let video = d.join("run.mp4");
-    render_video(&stand, &spread(&run_poses(9), 30), &|_, _| vec![], &video);
+    render_video(
+        &stand,
+        &Scene::of(&stand),
+        &ride(9, 30),
+        &|_, _| vec![],
+        &video,
+    );
     let s = |p: &Path| p.to_str().unwrap().to_string();
     let out = d.join("run.csv");
     let args = |video: &Path, robot: &str, extra: &[&str]| -> Vec<String> {
@@ -471,7 +490,7 @@ fn the_binary_reports_frames_blurred_past_measurement() {
             phi_deg: 20.0,
         })
         .collect();
-    render_video(&stand, &truth, &|_, _| vec![], &video);
+    render_video(&stand, &Scene::of(&stand), &truth, &|_, _| vec![], &video);
     let (cam, ground) = write_truth(&stand, dir.path());
     let (csv, json) = (dir.path().join("run.csv"), dir.path().join("run.json"));
     let (code, _, err) = omnitrack(&[

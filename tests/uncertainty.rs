@@ -1,9 +1,26 @@
 //! Uncertainty against the simulated stand's ground truth: the per-frame standard errors
 //! of P and phi in run.csv.
 
-mod common;
-use common::*;
+mod common {
+    pub mod cli;
+    pub mod figure;
+    pub mod render;
+    pub mod ride;
+    pub mod stand;
+    pub mod truth;
+    pub mod truth_files;
+    pub mod video;
+}
+use common::cli::omnitrack;
+use common::figure::figure;
+use common::render::Scene;
+use common::ride::ride;
+use common::stand::robot;
+use common::truth::{errors_against, timed};
+use common::truth_files::write_truth;
+use common::video::render_video;
 use omnitrack::sim::stand::StandConfig;
+use omnitrack::stats::compare::pose_error;
 use omnitrack::track::{track, FrameSource, TrackOptions};
 
 #[test]
@@ -15,12 +32,12 @@ fn per_frame_sigmas_match_the_errors_against_the_truth() {
     let video = dir.path().join("run.mp4");
     let mut truth = Vec::new();
     for seed in [3, 4] {
-        truth.extend(spread(&run_poses(seed), 30));
+        truth.extend(ride(seed, 30));
     }
     for (k, p) in truth.iter_mut().enumerate() {
         p.time_s = k as f64 / 30.0;
     }
-    render_video(&stand, &truth, &|_, _| vec![], &video);
+    render_video(&stand, &Scene::of(&stand), &truth, &|_, _| vec![], &video);
     // The poses are far apart: no jump gate.
     let mut robot = robot();
     robot.max_speed_m_s = 1e3;
@@ -32,19 +49,18 @@ fn per_frame_sigmas_match_the_errors_against_the_truth() {
     .unwrap();
     assert_eq!(samples.len(), truth.len(), "gaps: {:?}", report.gaps);
     let noise = report.corner_noise.unwrap();
-    let (mut zp, mut za, mut sp2, mut sa2, mut ep2, mut ea2) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    let (mut zp, mut za, mut sp2, mut sa2) = (0.0, 0.0, 0.0, 0.0);
+    let true_poses = timed(&truth);
     for s in &samples {
-        let t = &truth[s.frame as usize];
-        let e_mm = (s.x_p - t.x_p).hypot(s.y_p - t.y_p) * 1000.0;
-        let e_deg = dang(s.phi_deg, t.phi_deg);
+        let e = pose_error(&s.into(), &true_poses[s.frame as usize]);
+        let (e_mm, e_deg) = (e.position_m * 1000.0, e.heading_deg);
         let (sp, sa) = (s.sigma_xy_mm.unwrap(), s.sigma_phi_deg.unwrap());
         zp += (e_mm / sp).powi(2);
         za += (e_deg / sa).powi(2);
         sp2 += sp * sp;
         sa2 += sa * sa;
-        ep2 += e_mm * e_mm;
-        ea2 += e_deg * e_deg;
     }
+    let errors = errors_against(&samples, &truth);
     let r = |v: f64| (v / samples.len() as f64).sqrt();
     let (zp, za) = (r(zp), r(za));
     figure(
@@ -54,9 +70,9 @@ fn per_frame_sigmas_match_the_errors_against_the_truth() {
         &format!(
             "P {zp:.2} (sigma {:.4} mm, error {:.4} mm RMS), phi {za:.2} (sigma {:.4} deg, error {:.4} deg RMS); side offset noise {:.3} px, tilt {:.3} px",
             r(sp2),
-            r(ep2),
+            errors.position_rms_mm().unwrap(),
             r(sa2),
-            r(ea2),
+            errors.heading_rms_deg().unwrap(),
             noise.side_offset_noise_px,
             noise.side_tilt_noise_px
         ),
@@ -66,7 +82,7 @@ fn per_frame_sigmas_match_the_errors_against_the_truth() {
 }
 
 mod stand_uncertainty {
-    use super::common::*;
+    use super::*;
     use nalgebra::{DMatrix, DVector, Vector3};
     use omnitrack::calib::{self, CalibOptions, View};
     use omnitrack::model::camera::Camera;

@@ -3,12 +3,29 @@
 //! stamps (variable frame timing, dropped frames), and corrupt packets in mid-stream are
 //! counted and their frames left unmeasured, never a panic.
 
-mod common;
-use common::*;
+mod common {
+    pub mod cli;
+    pub mod drive;
+    pub mod figure;
+    pub mod render;
+    pub mod stand;
+    pub mod truth;
+    pub mod truth_files;
+    pub mod video;
+}
+use common::cli::omnitrack;
+use common::drive::Drive;
+use common::figure::figure;
+use common::render::Scene;
+use common::stand::robot;
+use common::truth::{errors_against, timed};
+use common::truth_files::write_truth;
+use common::video::render_video;
 use omnitrack::io::video::VideoReader;
 use omnitrack::model::trajectory::PoseSample;
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::vehicle::TruePose;
+use omnitrack::stats::compare::TrajectoryErrors;
 use omnitrack::track::{track, FrameSource, TrackOptions, TrackReport};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -32,8 +49,21 @@ fn fixture() -> &'static Fixture {
         let stand = StandConfig::default().at_resolution(1280, 720);
         let dir = tempfile::tempdir().unwrap().keep();
         let original = dir.join("original.mp4");
-        let truth = straight_run(0.25, 10.0, N);
-        render_video(&stand, &truth, &|_, _| vec![], &original);
+        let truth = Drive {
+            from: (1.0, 1.1),
+            velocity_m_s: (0.25, 0.05),
+            phi0_deg: 20.0,
+            yaw_rate_deg_s: 10.0,
+            frames: N,
+        }
+        .poses();
+        render_video(
+            &stand,
+            &Scene::of(&stand),
+            &truth,
+            &|_, _| vec![],
+            &original,
+        );
         Fixture {
             stand,
             truth,
@@ -104,18 +134,17 @@ fn track_video(video: &Path) -> (Vec<PoseSample>, TrackReport) {
     .unwrap_or_else(|e| panic!("{}: {e:#}", video.display()))
 }
 
-/// RMS position (mm) and heading (deg) errors against the true poses of the frames
-/// (`truth_of` maps a decoded frame index to its true pose's index).
-fn rms(samples: &[PoseSample], truth_of: &dyn Fn(u64) -> usize) -> (f64, f64) {
-    let truth = &fixture().truth;
-    let (mut se, mut sa) = (0.0, 0.0);
-    for s in samples {
-        let t = &truth[truth_of(s.frame)];
-        se += (s.x_p - t.x_p).powi(2) + (s.y_p - t.y_p).powi(2);
-        sa += dang(s.phi_deg, t.phi_deg).powi(2);
-    }
-    let n = samples.len() as f64;
-    ((se / n).sqrt() * 1000.0, (sa / n).sqrt())
+/// RMS position (mm) and heading (deg) errors of `e`'s pairs.
+fn rms(e: &TrajectoryErrors) -> (f64, f64) {
+    (e.position_rms_mm().unwrap(), e.heading_rms_deg().unwrap())
+}
+
+/// The errors of `samples` against the true poses at their times (within half a frame):
+/// a frame lost in damage would shift the decoded indices.
+fn by_time(samples: &[PoseSample]) -> TrajectoryErrors {
+    let mut e = TrajectoryErrors::default();
+    e.add_by_time(samples, &timed(&fixture().truth), 0.5 / 30.0);
+    e
 }
 
 #[test]
@@ -124,7 +153,7 @@ fn every_container_and_codec_decodes_and_tracks_like_the_original() {
     let (s0, r0) = track_video(&f.original);
     assert_eq!((r0.frames, r0.measured), (N, N), "{r0:?}");
     assert_eq!(r0.time_source, "stream");
-    let (p0, a0) = rms(&s0, &|k| k as usize);
+    let (p0, a0) = rms(&errors_against(&s0, &fixture().truth));
     eprintln!("MP4/H.264 original: {N} frames, P {p0:.4} mm, phi {a0:.4} deg RMS");
     let mjpeg = ["-c:v", "mjpeg", "-q:v", "2", "-pix_fmt", "yuvj420p"];
     let h264 = ["-c:v", "libx264", "-crf", "18", "-pix_fmt", "yuv420p"];
@@ -182,7 +211,7 @@ fn every_container_and_codec_decodes_and_tracks_like_the_original() {
         assert_eq!(r.decode_errors(), 0, "{label}");
         // Tracking: every frame, within 2x of the original's errors.
         let (s, rep) = track_video(&video);
-        let (p, a) = rms(&s, &|k| k as usize);
+        let (p, a) = rms(&errors_against(&s, &fixture().truth));
         eprintln!(
             "{label}: {} frames decoded, {} measured, P {p:.4} mm, phi {a:.4} deg RMS",
             rep.frames, rep.measured
@@ -272,7 +301,8 @@ fn time_s_is_the_streams_time_stamps_and_dropped_frames_are_counted() {
         );
     }
     // The poses are those of the frames that were kept.
-    let (p, a) = rms(&samples, &|k| kept[k as usize]);
+    let kept_truth: Vec<TruePose> = kept.iter().map(|&k| f.truth[k]).collect();
+    let (p, a) = rms(&errors_against(&samples, &kept_truth));
     eprintln!("VFR MKV: P {p:.4} mm, phi {a:.4} deg RMS against the kept frames' poses");
     assert!(p < 1.0 && a < 0.1);
 
@@ -389,11 +419,7 @@ fn corrupt_packets_are_counted_and_their_frames_not_measured() {
     }
     // Frames are matched to the truth by their time stamps (a frame lost in the damage
     // would shift the decoded indices).
-    let by_time = |k: u64| {
-        let s = samples.iter().find(|s| s.frame == k).unwrap();
-        (s.time_s * 30.0).round() as usize
-    };
-    let (p, a) = rms(&samples, &by_time);
+    let (p, a) = rms(&by_time(&samples));
     eprintln!("corrupt H.264 MKV: P {p:.4} mm, phi {a:.4} deg RMS over the measured frames");
     assert!(p < 1.0 && a < 0.1, "P {p} mm, phi {a} deg");
 
@@ -423,11 +449,7 @@ fn corrupt_packets_are_counted_and_their_frames_not_measured() {
         "{rep:?}"
     );
     assert_eq!(rep.damaged_frames, vec![6], "{rep:?}");
-    let by_time = |k: u64| {
-        let s = samples.iter().find(|s| s.frame == k).unwrap();
-        (s.time_s * 30.0).round() as usize
-    };
-    let (p, a) = rms(&samples, &by_time);
+    let (p, a) = rms(&by_time(&samples));
     eprintln!("corrupt MJPEG AVI: P {p:.4} mm, phi {a:.4} deg RMS over the measured frames");
     assert!(p < 1.0 && a < 0.1, "P {p} mm, phi {a} deg");
 

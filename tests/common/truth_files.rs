@@ -1,0 +1,13 @@
+//! The simulated stand's truth as a user's files, for the commands to track with.
+
+use omnitrack::sim::stand::StandConfig;
+use std::path::{Path, PathBuf};
+
+/// Writes the stand's true camera and floor frame (camera.yaml, ground.yaml) into `dir`.
+pub fn write_truth(stand: &StandConfig, dir: &Path) -> (PathBuf, PathBuf) {
+    let c = dir.join("camera.yaml");
+    let g = dir.join("ground.yaml");
+    stand.camera().save(&c).unwrap();
+    stand.true_ground().save(&g).unwrap();
+    (c, g)
+}

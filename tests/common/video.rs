@@ -1,0 +1,33 @@
+//! Run videos rendered on the simulated stand.
+
+use super::render::{renderer, Scene};
+use omnitrack::sim::render::{PlanarObject, RayMap};
+use omnitrack::sim::stand::StandConfig;
+use omnitrack::sim::vehicle::TruePose;
+use omnitrack::sim::video::{VideoSettings, VideoWriter};
+use std::path::Path;
+use std::sync::Arc;
+
+/// Renders the poses of `scene`'s robot (with per-frame extra objects) into an H.264 video
+/// whose frame rate matches the poses' times; the robot is motion-blurred over the
+/// stand's exposure time and, with the stand's `readout_s`, read out row by row (a
+/// rolling shutter).
+pub fn render_video(
+    stand: &StandConfig,
+    scene: &Scene,
+    poses: &[TruePose],
+    extra: &dyn Fn(usize, &TruePose) -> Vec<PlanarObject>,
+    path: &Path,
+) {
+    let fps = (poses.len() - 1) as f64 / (poses[poses.len() - 1].time_s - poses[0].time_s);
+    let cam = stand.camera();
+    let mut rr = renderer(stand, scene, Arc::new(RayMap::new(&cam).unwrap()));
+    let mut vw =
+        VideoWriter::create(path, cam.width, cam.height, fps, &VideoSettings::default()).unwrap();
+    for (k, p) in poses.iter().enumerate() {
+        let ex = extra(k, p);
+        vw.write_frame(rr.frame_at(poses, p.time_s, &ex, 77 + k as u64).unwrap())
+            .unwrap();
+    }
+    vw.finish().unwrap();
+}
