@@ -51,7 +51,7 @@ pub fn decode_only_luma(video: &Path) -> Result<(usize, f64)> {
 
 /// Decodes a video with the ffmpeg command line and discards the frames (`-f null`: no
 /// pixel conversion, no output); `threads` 0 lets libavcodec use every core. Returns the
-/// best wall time of [`RUNS`] runs, in seconds.
+/// best wall time of [`crate::app::bench::RUNS`] runs, in seconds.
 pub fn ffmpeg_decode_s(video: &Path, threads: usize) -> Result<f64> {
     let (secs, _) = run_timed(
         Command::new("ffmpeg")

@@ -27,18 +27,19 @@
 //! degrees, unwrapped. Track speeds use the sign convention of [`crate::model::kinematics`]
 //! (positive = belt towards body -y). Tracks 1, 2 form the left pair (body x < 0), tracks
 //! 3, 4 the right pair. The correction adds -v_k to the left pair and +v_k to the right
-//! pair, which (by [`four_track_twist`]) turns the body clockwise at 2 v_k / B rad/s, so a
-//! positive v_k counters a positive (counter-clockwise) delta. The correction is pure yaw:
-//! it does not change the velocity of P, because cot(135 deg) + cot(45 deg) = 0.
+//! pair, which (by [`crate::model::kinematics::four_track_twist`]) turns the body
+//! clockwise at 2 v_k / B rad/s, so a positive v_k counters a positive
+//! (counter-clockwise) delta. The correction is pure yaw: it does not change the velocity
+//! of P, because cot(135 deg) + cot(45 deg) = 0.
 //!
-//! Everything is deterministic from the seeds ([`ChaCha8Rng`]): the disturbance noise and
-//! the IMU use separate streams, so a corrected and an uncorrected run with the same seed
-//! meet exactly the same disturbance.
+//! Everything is deterministic from the seeds ([`rand_chacha::ChaCha8Rng`]): the
+//! disturbance noise and the IMU use separate streams, so a corrected and an uncorrected
+//! run with the same seed meet exactly the same disturbance.
 
 //!
 //! Files: the run's parameters, profile and validation here; the vehicle's dynamics
-//! during a run (drives, chains, controller, IMU) in [`dynamics`]; the paper's ride types
-//! and the runs of a group in [`rides`].
+//! during a run (drives, chains, controller, IMU) in `dynamics.rs`; the paper's ride types
+//! and the runs of a group in `rides.rs`.
 
 mod dynamics;
 mod rides;

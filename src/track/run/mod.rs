@@ -1,8 +1,8 @@
-//! Whole tracking runs: frames decoded on their own thread ([`decode`]) and handed over a
-//! bounded channel, each measured by the [`Tracker`] ([`measure`]), timed by the run's
-//! clock ([`clock`]), gathered with the speed gate, heading unwrapping and gaps
-//! ([`samples`]), written as live rows ([`live`]) and reported ([`report`]); where the
-//! frames come from is [`source`]'s.
+//! Whole tracking runs: frames decoded on their own thread (`decode.rs`) and handed over a
+//! bounded channel, each measured by the [`Tracker`] (`measure.rs`), timed by the run's
+//! clock (`clock.rs`), gathered with the speed gate, heading unwrapping and gaps
+//! (`samples.rs`), written as live rows (`live.rs`) and reported (`report.rs`); where the
+//! frames come from is `source.rs`'s.
 //!
 //! time_s is the frame's presentation time stamp minus the first frame's; `--fps` gives
 //! the times only for image folders and streams without time stamps. A step between
