@@ -612,13 +612,8 @@ const MAX_FILE_LINES: usize = 800;
 /// Largest function of src, lines (from its `fn` line to its closing brace).
 const MAX_FN_LINES: usize = 100;
 
-/// Files allowed over the limits for now, relative to src.
-const SIZE_EXEMPT: [&str; 4] = [
-    "app/bench.rs",      // being split (issue 22)
-    "track/run.rs",      // being split (issue 22)
-    "model/manifest.rs", // being split (issue 22)
-    "sim/vehicle.rs",    // being split (issue 22)
-];
+/// Files allowed over the limits, relative to src (none: every file was split).
+const SIZE_EXEMPT: [&str; 0] = [];
 
 /// The functions of a file as (name, first line, last line), 1-based: every line that
 /// starts (after indentation, `pub`/`pub(...)`, `const`, `async`, `unsafe`, `extern "C"`)

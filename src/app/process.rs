@@ -6,11 +6,9 @@
 //! warning; it never silently changes the numbers (the warnings are printed and written
 //! into the JSON report).
 
-use crate::model::camera::Camera;
-use crate::model::frames::Ground;
 use crate::model::manifest::{run_kind, ExpectedMotion, Group, Manifest, RunKind};
-use crate::model::targets::robot::RobotSpec;
-use crate::model::trajectory::PoseSample;
+use crate::model::stand::{Field, Stand};
+use crate::model::trajectory::{self, PoseSample};
 use crate::report::plot::{results_plots, PlotRun};
 use crate::report::tables;
 use crate::stats::group_report::{GroupInfo, GroupReport};
@@ -41,10 +39,6 @@ pub struct ProcessOptions {
     /// report.
     pub strict: bool,
 }
-
-/// Largest share of a run's rows that may be dropped as impossible before the whole run
-/// is left out.
-const MAX_IMPOSSIBLE_SHARE: f64 = 0.05;
 
 /// One run of a group after tracking (or reading) it.
 pub struct RunData {
@@ -201,20 +195,12 @@ fn track_jobs(
         .with_max_len(1)
         .filter_map(|j| {
             let r = (|| -> Result<()> {
-                let inputs = m.tracking_inputs(j.group)?;
-                let cam = Camera::load(&inputs.camera)?;
-                let ground = Ground::load(&inputs.ground)?;
-                let robot = RobotSpec::load(&inputs.robot)?;
+                let stand = Stand::load(&m.tracking_inputs(j.group)?, Field::default())?;
                 let (samples, report) = crate::track::track(
                     &crate::track::FrameSource::Video(j.video.clone()),
-                    &cam,
-                    &ground,
-                    &robot,
+                    &stand,
                     &crate::track::TrackOptions::default(),
-                )
-                .map_err(|e| {
-                    crate::track::name_inputs(e, &inputs.robot, &inputs.ground, &inputs.camera)
-                })?;
+                )?;
                 let record = crate::app::track_cache::TrackRecord {
                     made_from: j.made_from.clone(),
                     video: j.video.clone(),
@@ -262,19 +248,20 @@ fn group_runs(
             RunKind::Trajectory => r.clone(),
         };
         let samples = match crate::model::trajectory::read_run_csv_lines(&traj) {
-            Ok((s, lines)) => match drop_impossible(&traj, s, &lines, opts.max_speed_m_s, warnings)
-            {
-                Some(s) => s,
-                None => {
-                    warnings.push(format!(
+            Ok((s, lines)) => {
+                match trajectory::drop_impossible(&traj, s, &lines, opts.max_speed_m_s, warnings) {
+                    Some(s) => s,
+                    None => {
+                        warnings.push(format!(
                         "{name}: left out of `{}`: more than {:.0} % of its rows are faster than {} m/s",
                         g.label(),
-                        100.0 * MAX_IMPOSSIBLE_SHARE,
+                        100.0 * trajectory::MAX_IMPOSSIBLE_SHARE,
                         opts.max_speed_m_s
                     ));
-                    continue;
+                        continue;
+                    }
                 }
-            },
+            }
             Err(e) => {
                 if run_kind(r) == RunKind::Trajectory {
                     return Err(e);
@@ -335,41 +322,6 @@ fn refuse_reading_problems(m: &Manifest, opts: &ProcessOptions) -> Result<()> {
         );
     }
     Ok(())
-}
-
-/// The samples without the rows no robot could have reached (each named with its file and
-/// line in a warning), or None when there are too many of them.
-fn drop_impossible(
-    file: &Path,
-    samples: Vec<PoseSample>,
-    lines: &[u64],
-    max_speed_m_s: f64,
-    warnings: &mut Vec<String>,
-) -> Option<Vec<PoseSample>> {
-    let bad = crate::model::trajectory::impossible_steps(&samples, max_speed_m_s);
-    if bad.is_empty() {
-        return Some(samples);
-    }
-    for &i in &bad {
-        warnings.push(format!(
-            "{}: line {}: P at ({:.3}, {:.3}) m is reached faster than {max_speed_m_s} m/s: row dropped as an outlier",
-            file.display(),
-            lines[i],
-            samples[i].x_p,
-            samples[i].y_p
-        ));
-    }
-    if bad.len() as f64 > MAX_IMPOSSIBLE_SHARE * samples.len() as f64 {
-        return None;
-    }
-    Some(
-        samples
-            .into_iter()
-            .enumerate()
-            .filter(|(i, _)| bad.binary_search(i).is_err())
-            .map(|(_, s)| s)
-            .collect(),
-    )
 }
 
 /// The JSON report of a statistics run: the groups with their per-run figures, and the

@@ -72,6 +72,7 @@
 //! these results. May use `numeric`, `io` and `model` only (no image processing, no
 //! drawing; checked by tests/architecture.rs).
 
+pub mod compare;
 mod definitions;
 mod group;
 pub mod group_report;

@@ -97,10 +97,7 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
         .overlay
         .as_ref()
         .map(|p| crate::report::overlay_video::OverlayVideo::new(p, &stand, a.fps.unwrap_or(0.0)));
-    let (samples, report) =
-        track_with_overlay(&source, &stand, &opts, overlay.as_mut()).map_err(|e| {
-            crate::track::name_inputs(e, &a.stand.robot, &a.stand.ground, &a.stand.camera)
-        })?;
+    let (samples, report) = track_with_overlay(&source, &stand, &opts, overlay.as_mut())?;
     let problems = report.reading_problems();
     if a.strict && !problems.is_empty() {
         bail!(
@@ -142,14 +139,7 @@ fn track_with_overlay(
         }));
         hooks.observer = Some(o);
     }
-    let run = crate::track::track_run_with(
-        source,
-        &stand.camera,
-        &stand.floor,
-        &stand.robot,
-        opts,
-        hooks,
-    )?;
+    let run = crate::track::track_run_with(source, stand, opts, hooks)?;
     Ok((run.samples, run.report))
 }
 

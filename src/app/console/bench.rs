@@ -58,10 +58,10 @@ pub fn bench_console(o: &BenchOptions) -> Result<String> {
     };
     let robot_toml = crate::sim::dataset::DEFAULT_ROBOT_TOML;
     crate::io::write_atomic(&files.robot, robot_toml.as_bytes())?;
-    let (camera, ground) = (stand_cfg.camera(), stand_cfg.true_ground());
-    camera.save(&files.camera)?;
-    ground.save(&files.ground)?;
     let robot: crate::model::targets::robot::RobotSpec = toml::from_str(robot_toml)?;
+    let true_stand = stand_cfg.true_stand(&robot);
+    true_stand.camera.save(&files.camera)?;
+    true_stand.floor.save(&files.ground)?;
     let video = o.out.join(format!(
         "run_{}x{}_{}.uvc.mkv",
         o.resolution.0, o.resolution.1, o.count
@@ -71,8 +71,8 @@ pub fn bench_console(o: &BenchOptions) -> Result<String> {
             "rendering a {}-frame {}x{} 30 fps run as the UVC camera records it ...",
             o.count, o.resolution.0, o.resolution.1
         );
-        let truth = crate::app::bench::true_run_poses(o.count)?;
-        crate::app::bench::render_run_video(&stand_cfg, &camera, &robot, &truth, &video)?;
+        let truth = crate::app::bench::run_video::true_run_poses(o.count)?;
+        crate::app::bench::run_video::render_run_video(&stand_cfg, &true_stand, &truth, &video)?;
     }
     let stand = Stand::load(&files, Field::PAPER)?;
     let mut runs = Vec::new();

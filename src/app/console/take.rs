@@ -158,14 +158,7 @@ fn run(
         on_open: Some(Box::new(on_open)),
         observer: Some(&mut observer),
     };
-    let tracked = crate::track::track_run_with(
-        &source,
-        &stand.camera,
-        &stand.floor,
-        &stand.robot,
-        &opts,
-        hooks,
-    );
+    let tracked = crate::track::track_run_with(&source, stand, &opts, hooks);
     let recorded = finish_recording(&slot);
     let user_stopped = stop.load(Ordering::SeqCst) || crate::io::stop_requested();
     let frames = live.figures().frames;
