@@ -31,9 +31,9 @@ fn sheet_check_at_4k_across_the_field() {
     // The floor frame from the true sheet at the origin, through the true camera.
     let ground_img = render_sheets(&stand, &map, &[(&sheet, origin)], 1).unwrap();
     let ground =
-        omnitrack::calib::floor::ground_from_sheet(&cam, &sheet, &[("ground".into(), ground_img)])
+        omnitrack::calib::floor_frame::floor_frame_from_sheet(&cam, &sheet, &[("ground".into(), ground_img)])
             .unwrap();
-    let cc = (ground.camera_centre_m() - stand.true_ground().camera_centre_m()).norm();
+    let cc = (ground.camera_centre_m() - stand.true_floor_frame().camera_centre_m()).norm();
     figure(
         "accuracy",
         "floor frame from the A0 sheet",
@@ -166,7 +166,7 @@ fn check_command_exit_codes_and_sheet_errors() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     cam.save(&d.join("camera.yaml")).unwrap();
-    stand.true_ground().save(&d.join("ground.yaml")).unwrap();
+    stand.true_floor_frame().save(&d.join("ground.yaml")).unwrap();
     let pl = sheet_placements(&sheet, 2, stand.field_m);
     for (k, p) in pl.iter().enumerate() {
         let img = render_sheets(&stand, &map, &[(&sheet, *p)], k as u64).unwrap();
@@ -275,13 +275,13 @@ fn floor_frame_from_a_board_lying_on_the_floor() {
         seed: 8,
     };
     let img = render_still(&cam, &map, &objects, &stand.floor_to_camera(), &opts).unwrap();
-    let g = omnitrack::calib::floor::ground_from_board(
+    let g = omnitrack::calib::floor_frame::floor_frame_from_board(
         &cam,
         &board,
         &[("board_on_floor.png".into(), img)],
     )
     .unwrap();
-    let truth = stand.true_ground();
+    let truth = stand.true_floor_frame();
     // The board's floor frame is the true one shifted to (x0, y0).
     let centre_err = (g.camera_centre_m()
         - (truth.camera_centre_m() - nalgebra::Vector3::new(x0, y0, 0.0)))

@@ -10,7 +10,7 @@
 
 use fantoccini::{Client, ClientBuilder, Locator};
 use omnitrack::model::camera::Camera;
-use omnitrack::model::frames::Ground;
+use omnitrack::model::floor_frame::FloorFrame;
 use omnitrack::model::trajectory::{read_run_csv, PoseSample};
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -343,7 +343,7 @@ fn true_marker_px(f: &Fixture, run: &str, frame: u64) -> (f64, f64) {
     let robot =
         omnitrack::model::targets::robot::RobotSpec::load(&f.dir.join("robot.toml")).unwrap();
     let cam = Camera::load(&f.dir.join("truth/camera.yaml")).unwrap();
-    let g = Ground::load(&f.dir.join("truth/ground.yaml")).unwrap();
+    let g = FloorFrame::load(&f.dir.join("truth/ground.yaml")).unwrap();
     let phi = t.phi_deg.to_radians();
     let [ox, oy] = robot.p_offset_m;
     let (mx, my) = (

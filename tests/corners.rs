@@ -346,7 +346,7 @@ fn edge_fit_removes_the_angle_dependent_bias_of_corner_subpix() {
         ..DetectorOptions::default()
     };
     let mut raw = MarkerDetector::new(&dict, raw_opts).unwrap();
-    let mut proj = PlaneProjector::new(&cam, &stand.true_ground()).unwrap();
+    let mut proj = PlaneProjector::new(&cam, &stand.true_floor_frame()).unwrap();
     let mut buf = Vec::new();
     let (mut csp_all, mut edge_all) = (CornerErrors::default(), CornerErrors::default());
     let mut rows = Vec::new();

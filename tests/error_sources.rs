@@ -31,7 +31,7 @@ use common::truth::{errors_against, timed};
 use common::video::render_video;
 use nalgebra::{Point3, Rotation3, Vector3};
 use omnitrack::check::check_images;
-use omnitrack::model::frames::Ground;
+use omnitrack::model::floor_frame::FloorFrame;
 use omnitrack::model::stand::Stand;
 use omnitrack::model::targets::robot::RobotSpec;
 use omnitrack::model::targets::sheet::{marker_corners, SheetSpec};
@@ -194,7 +194,7 @@ fn ideal_pose(
 fn score(
     stand: &StandConfig,
     video: &Path,
-    ground: &Ground,
+    ground: &FloorFrame,
     truth: &[TruePose],
     predicted: &[(f64, f64, f64)],
 ) -> Figures {
@@ -254,7 +254,7 @@ fn predict(
     look: &RobotLook,
     to_est: &dyn Fn(&Point3<f64>) -> Point3<f64>,
 ) -> Vec<(f64, f64, f64)> {
-    let centre: Point3<f64> = stand.true_ground().camera_centre_m().into();
+    let centre: Point3<f64> = stand.true_floor_frame().camera_centre_m().into();
     let robot = robot();
     truth
         .iter()
@@ -285,7 +285,7 @@ fn reference_and_sheet_printed_0_5_percent_too_large() {
     let f = score(
         &stand,
         &video,
-        &stand.true_ground(),
+        &stand.true_floor_frame(),
         &truth,
         &predict(&stand, &truth, h, &flat, &id),
     );
@@ -303,7 +303,7 @@ fn reference_and_sheet_printed_0_5_percent_too_large() {
     let sheet = sheet();
     let ground_of = |s: &SheetSpec, seed: u64| {
         let img = render_sheets(&stand, &map, &[(s, ORIGIN)], seed).unwrap();
-        omnitrack::calib::floor::ground_from_sheet(&cam, &sheet, &[("ground".into(), img)]).unwrap()
+        omnitrack::calib::floor_frame::floor_frame_from_sheet(&cam, &sheet, &[("ground".into(), img)]).unwrap()
     };
     let true_sheet_ground = ground_of(&sheet, 1);
     // The estimator's floor frame is the sheet's: the floor lifted by 0.5 mm.
@@ -349,7 +349,7 @@ fn reference_and_sheet_printed_0_5_percent_too_large() {
     f.assert_within(case, (21.0, 29.0, 0.02), (0.1, 0.02));
     // The closed form (sheet 0.5 mm lift left out): P' - P = -(1 - 1/s) (X + h (X - C) /
     // (C_z - h)), X the marker's floor position, C the camera centre.
-    let c = stand.true_ground().camera_centre_m();
+    let c = stand.true_floor_frame().camera_centre_m();
     let closed = 1e3
         * rms(truth.iter().map(|t| {
             let k = h / (c.z - h);
@@ -455,14 +455,14 @@ fn marker_height_5_mm_off() {
     render(&stand, &scene, &truth, &video);
     let id = |p: &Point3<f64>| *p;
     let pred = predict(&stand, &truth, real.marker_height_m, &flat, &id);
-    let f = score(&stand, &video, &stand.true_ground(), &truth, &pred);
+    let f = score(&stand, &video, &stand.true_floor_frame(), &truth, &pred);
     let case = "marker height 5 mm off";
     f.print(
         case,
         &format!("{SETTING}; marker at 0.355 m, robot.toml says 0.350 m; true camera"),
     );
     // The closed form: |shift| = 5 mm * r / (C_z - h - dh), r from the nadir.
-    let c = stand.true_ground().camera_centre_m();
+    let c = stand.true_floor_frame().camera_centre_m();
     let closed = 1e3
         * rms(truth
             .iter()
@@ -515,7 +515,7 @@ fn plate_tilted_1_deg() {
         render(&stand, &scene, &truth, &video);
         let id = |p: &Point3<f64>| *p;
         let pred = predict(&stand, &truth, r.marker_height_m, &look, &id);
-        let f = score(&stand, &video, &stand.true_ground(), &truth, &pred);
+        let f = score(&stand, &video, &stand.true_floor_frame(), &truth, &pred);
         let case = format!("plate tilted 1 deg about body {axis}");
         f.print(
             &case,
@@ -525,7 +525,7 @@ fn plate_tilted_1_deg() {
         // 0.0702 deg RMS; the prediction within 0.016 mm, 0.015 deg.
         f.assert_within(&case, (0.07, 0.11, 0.15), (0.05, 0.03));
         // The closed form of the yaw error, first order in the tilt.
-        let c = stand.true_ground().camera_centre_m();
+        let c = stand.true_floor_frame().camera_centre_m();
         let closed = rms(truth.iter().map(|t| {
             let (sn, cs) = t.phi_deg.to_radians().sin_cos();
             let (dx, dy) = (t.x_p - c.x, t.y_p - c.y);
@@ -583,7 +583,7 @@ fn camera_bumped_0_1_deg_after_the_ground_image() {
             &RobotLook::default(),
             &seen_before,
         );
-        let f = score(&stand, &video, &stand.true_ground(), &truth, &pred);
+        let f = score(&stand, &video, &stand.true_floor_frame(), &truth, &pred);
         let case = format!("camera bumped 0.1 deg about {axis}");
         f.print(
             &case,

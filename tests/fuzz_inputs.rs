@@ -9,7 +9,7 @@ mod common {
 }
 use common::cli::omnitrack;
 use omnitrack::model::camera::Camera;
-use omnitrack::model::frames::Ground;
+use omnitrack::model::floor_frame::FloorFrame;
 use omnitrack::model::targets::{board::BoardSpec, robot::RobotSpec, sheet::SheetSpec};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
@@ -26,7 +26,7 @@ fn files() -> &'static Files {
         let dir = tempfile::tempdir().unwrap().keep();
         let stand = omnitrack::sim::stand::StandConfig::default().at_resolution(640, 360);
         stand.camera().save(&dir.join("camera.yaml")).unwrap();
-        stand.true_ground().save(&dir.join("ground.yaml")).unwrap();
+        stand.true_floor_frame().save(&dir.join("ground.yaml")).unwrap();
         std::fs::copy("data/robot.toml", dir.join("robot.toml")).unwrap();
         std::fs::copy("calib/board.toml", dir.join("board.toml")).unwrap();
         std::fs::copy("calib/a0_sheet.toml", dir.join("sheet.toml")).unwrap();
@@ -53,7 +53,7 @@ fn files() -> &'static Files {
 fn read(kind: &str, path: &Path) -> anyhow::Result<()> {
     match kind {
         "camera.yaml" => Camera::load(path).map(drop),
-        "ground.yaml" => Ground::load(path).map(drop),
+        "ground.yaml" => FloorFrame::load(path).map(drop),
         "robot.toml" => RobotSpec::load(path).map(drop),
         "board.toml" => BoardSpec::load(path).map(drop),
         "sheet.toml" => SheetSpec::load(path).map(drop),

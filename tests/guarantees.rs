@@ -18,7 +18,7 @@ fn workspace() -> tempfile::TempDir {
     let p = d.path();
     let stand = omnitrack::sim::stand::StandConfig::default().at_resolution(640, 360);
     stand.camera().save(&p.join("c.yaml")).unwrap();
-    stand.true_ground().save(&p.join("g.yaml")).unwrap();
+    stand.true_floor_frame().save(&p.join("g.yaml")).unwrap();
     std::fs::copy("data/robot.toml", p.join("robot.toml")).unwrap();
     std::fs::write(
         p.join("run.mp4"),
@@ -419,7 +419,7 @@ fn an_inconsistent_floor_frame_is_refused_and_per_image_errors_are_kept() {
     // The same sheet twice: accepted, each image's error in ground.yaml.
     let (code, _, err) = ground("g.yaml", &["a.png", "b.png"]);
     assert_eq!(code, 0, "{err}");
-    let g = omnitrack::model::frames::Ground::load(&p.join("g.yaml")).unwrap();
+    let g = omnitrack::model::floor_frame::FloorFrame::load(&p.join("g.yaml")).unwrap();
     assert_eq!(g.image_reprojection_px.len(), 2);
     assert!(g.image_reprojection_px.iter().all(|e| *e < 0.2), "{g:?}");
     // The sheet moved between the images: refused, naming the worst image; nothing written.

@@ -348,9 +348,9 @@ fn fisheye_ground_check_and_track() {
     };
     let img = render_sheets(&stand, &map, &[(&sheet, origin)], 1).unwrap();
     let ground =
-        omnitrack::calib::floor::ground_from_sheet(&cam, &sheet, &[("ground".into(), img)])
+        omnitrack::calib::floor_frame::floor_frame_from_sheet(&cam, &sheet, &[("ground".into(), img)])
             .unwrap();
-    let cc_mm = (ground.camera_centre_m() - stand.true_ground().camera_centre_m()).norm() * 1e3;
+    let cc_mm = (ground.camera_centre_m() - stand.true_floor_frame().camera_centre_m()).norm() * 1e3;
     eprintln!(
         "fisheye floor frame: camera centre off by {cc_mm:.2} mm, reprojection {:.3} px",
         ground.reprojection_px

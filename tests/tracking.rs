@@ -145,7 +145,7 @@ fn plane_constrained_fit_beats_solvepnp() {
     // The same detected corners, two estimators, against the truth.
     let stand = StandConfig::default().at_resolution(1920, 1080);
     let cam = stand.camera();
-    let ground = stand.true_ground();
+    let ground = stand.true_floor_frame();
     let map = Arc::new(RayMap::new(&cam).unwrap());
     let robot = robot();
     let dict = dictionary_by_name(&robot.dictionary).unwrap();

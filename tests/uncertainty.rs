@@ -86,7 +86,7 @@ mod stand_uncertainty {
     use nalgebra::{DMatrix, DVector, Vector3};
     use omnitrack::calib::{self, CalibOptions, View};
     use omnitrack::model::camera::Camera;
-    use omnitrack::model::frames::Ground;
+    use omnitrack::model::floor_frame::FloorFrame;
     use omnitrack::model::targets::board::Board;
     use omnitrack::model::targets::sheet::SheetSpec;
     use omnitrack::sim::render::RayMap;
@@ -142,7 +142,7 @@ mod stand_uncertainty {
             0.5 * (stand.field_m.0 - sheet.width_m),
             0.5 * (stand.field_m.1 - sheet.height_m),
         );
-        let (cam, g) = (stand.camera(), stand.true_ground());
+        let (cam, g) = (stand.camera(), stand.true_floor_frame());
         let mut obj = Vector::new();
         let mut px = Vec::new();
         for m in &sheet.markers {
@@ -158,7 +158,7 @@ mod stand_uncertainty {
     }
 
     /// The floor frame solved with `cam` from the sheet pixels `px` plus `noise`.
-    fn ground(cam: &Camera, obj: &Vector<Point3f>, px: &[(f64, f64)], noise: &[f64]) -> Ground {
+    fn ground(cam: &Camera, obj: &Vector<Point3f>, px: &[(f64, f64)], noise: &[f64]) -> FloorFrame {
         let img: Vector<Point2f> = px
             .iter()
             .enumerate()
@@ -166,7 +166,7 @@ mod stand_uncertainty {
                 Point2f::new((p.0 + noise[2 * i]) as f32, (p.1 + noise[2 * i + 1]) as f32)
             })
             .collect();
-        calib::floor::solve_ground(cam, obj, &img, &[obj.len()]).unwrap()
+        calib::floor_frame::solve_ground(cam, obj, &img, &[obj.len()]).unwrap()
     }
 
     fn gaussian(n: usize, sd: f64, rng: &mut rand_chacha::ChaCha8Rng) -> Vec<f64> {
@@ -205,7 +205,7 @@ mod stand_uncertainty {
         let normal = Normal::new(0.0, 1.0).unwrap();
         let trials = 300;
         for &p in &POINTS {
-            let pix = marker_pixels(&stand.camera(), &stand.true_ground(), &robot, p);
+            let pix = marker_pixels(&stand.camera(), &stand.true_floor_frame(), &robot, p);
             let (sxy_lin, sphi_lin) =
                 omnitrack::track::sigma::sigmas(&prop.covariance_at_pixels(&pix).unwrap());
             let m0 = prop.measure(&pix).unwrap();
@@ -292,7 +292,7 @@ mod stand_uncertainty {
             );
             let mut prop = Propagator::new(cam, &g, &robot).unwrap();
             for (k, &p) in POINTS.iter().enumerate() {
-                let pix = marker_pixels(&stand.camera(), &stand.true_ground(), &robot, p);
+                let pix = marker_pixels(&stand.camera(), &stand.true_floor_frame(), &robot, p);
                 let m = prop.measure(&pix).unwrap();
                 let (sxy, sphi) =
                     omnitrack::track::sigma::sigmas(&prop.covariance_at_pixels(&pix).unwrap());
@@ -391,7 +391,7 @@ fn uncertainty_command_writes_the_map_and_json_and_names_a_file_without_covarian
         err.contains(&format!("{}: no `pose_covariance`", ground_path.display())),
         "{err}"
     );
-    let g = omnitrack::calib::floor::nominal_ground(&cam, (3.0, 2.4), 4.07, 0.1).unwrap();
+    let g = omnitrack::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.07, 0.1).unwrap();
     g.save(&ground_path).unwrap();
     let (code, stdout, err) = omnitrack(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
     assert_eq!(code, 0, "{err}");

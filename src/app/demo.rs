@@ -8,7 +8,7 @@
 use crate::app::process::{process, write_outputs, ProcessOptions, ProcessOutput, RunData};
 use crate::calib::{self, CalibOptions};
 use crate::model::camera::Camera;
-use crate::model::frames::Ground;
+use crate::model::floor_frame::FloorFrame;
 use crate::model::manifest::load_manifest;
 use crate::model::targets::board::BoardSpec;
 use crate::model::targets::sheet::SheetSpec;
@@ -129,7 +129,7 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
     let results = dir.join("results");
     ensure_dataset(o, &cfg, &mut log)?;
     let truth_cam = Camera::load(&dir.join("truth/camera.yaml"))?;
-    let truth_ground = Ground::load(&dir.join("truth/ground.yaml"))?;
+    let truth_ground = FloorFrame::load(&dir.join("truth/ground.yaml"))?;
     let (camera, focal_err_pct, principal_err_px) = calibrate(o, &truth_cam, &mut log)?;
     let sheet = SheetSpec::load(&dir.join("sheet.toml"))?;
     let (ground, camera_centre_err_mm) =
@@ -254,11 +254,11 @@ fn find_ground(
     dir: &Path,
     camera: &Camera,
     sheet: &SheetSpec,
-    truth: &Ground,
+    truth: &FloorFrame,
     log: &mut Log,
-) -> Result<(Ground, f64)> {
+) -> Result<(FloorFrame, f64)> {
     let ground_imgs = read_images(&dir.join("ground"))?;
-    let ground = crate::calib::floor::ground_from_sheet(camera, sheet, &ground_imgs)?;
+    let ground = crate::calib::floor_frame::floor_frame_from_sheet(camera, sheet, &ground_imgs)?;
     ground.save(&dir.join("ground.yaml"))?;
     let cc_err = (ground.camera_centre_m() - truth.camera_centre_m()).norm() * 1000.0;
     log.stage(&format!(
@@ -279,7 +279,7 @@ fn check(
     cfg: &SimConfig,
     dir: &Path,
     camera: &Camera,
-    ground: &Ground,
+    ground: &FloorFrame,
     sheet: &SheetSpec,
     log: &mut Log,
 ) -> Result<(Option<f64>, Option<f64>)> {

@@ -32,7 +32,7 @@
 //! - [`covariance`]: the covariances of the intrinsics and of the floor frame, from the
 //!   fits' Jacobians (camera.yaml's `intrinsics_covariance`, ground.yaml's
 //!   `pose_covariance`);
-//! - [`floor`]: the floor frame from a sheet or board;
+//! - [`floor_frame`]: the floor frame from a sheet or board;
 //! - [`undistort`]: undistortion of images and videos.
 //!
 //! Callers use the re-exports here (`crate::calib::detect_view`, ...). May use `io`,
@@ -40,7 +40,7 @@
 
 pub mod covariance;
 pub mod fit;
-pub mod floor;
+pub mod floor_frame;
 pub mod report;
 pub mod undistort;
 pub mod validate;

@@ -8,7 +8,7 @@
 //! marker corners (solvePnP), and markers are measured on that plane. (Without a known
 //! floor, the sheet's scale is not observable: a sheet printed 1 % too large, 1 % closer,
 //! gives the same image. Use `--ground` to check scale.) The sheet's plane comes from the
-//! same solver as the floor frame (`calib::floor`).
+//! same solver as the floor frame (`calib::floor_frame`).
 //!
 //! May use `io`, `model`, `detect`, `calib` and `track` (the plane-constrained pose).
 //!
@@ -19,7 +19,7 @@
 //! largest position and orientation errors against the tolerances.
 
 use crate::model::camera::Camera;
-use crate::model::frames::Ground;
+use crate::model::floor_frame::FloorFrame;
 use crate::model::targets::sheet::SheetSpec;
 use crate::model::trajectory::wrap_deg;
 use crate::track::plane::{apply_2d, fit_rigid_2d, PlaneProjector};
@@ -141,13 +141,13 @@ pub struct Overall {
 /// Measures the sheet in one grey image.
 pub fn check_image(
     cam: &Camera,
-    ground: Option<&Ground>,
+    ground: Option<&FloorFrame>,
     sheet: &SheetSpec,
     det: &mut crate::detect::MarkerDetector,
     gray: &Mat,
     name: &str,
 ) -> Result<ImageCheck> {
-    let d = crate::calib::floor::detect_sheet(sheet, det, gray, name)?;
+    let d = crate::calib::floor_frame::detect_sheet(sheet, det, gray, name)?;
     let missing: Vec<i32> = sheet
         .markers
         .iter()
@@ -168,10 +168,10 @@ pub fn check_image(
             sheet_pose: None,
         });
     }
-    // The plane to measure on, as a Ground (floor frame or fitted sheet frame).
+    // The plane to measure on, as a FloorFrame (floor frame or fitted sheet frame).
     let plane = match ground {
         Some(g) => g.clone(),
-        None => crate::calib::floor::sheet_plane(cam, sheet, &d.markers)?,
+        None => crate::calib::floor_frame::sheet_plane(cam, sheet, &d.markers)?,
     };
     let mut proj = PlaneProjector::new(cam, &plane)?;
     let mut buf = Vec::new();
@@ -266,7 +266,7 @@ fn summarize<'a>(markers: impl Iterator<Item = &'a MeasuredMarker>) -> Option<Er
 /// Checks all images and gives the verdict.
 pub fn check_images(
     cam: &Camera,
-    ground: Option<&Ground>,
+    ground: Option<&FloorFrame>,
     sheet: &SheetSpec,
     images: &[(String, Mat)],
     tol_m: f64,
@@ -275,7 +275,7 @@ pub fn check_images(
     if !(tol_m > 0.0 && tol_deg > 0.0) {
         bail!("tolerances must be positive (--tol-m {tol_m}, --tol-deg {tol_deg})");
     }
-    let mut det = crate::calib::floor::sheet_detector(sheet, cam)?;
+    let mut det = crate::calib::floor_frame::sheet_detector(sheet, cam)?;
     let mut out = Vec::new();
     for (name, gray) in images {
         let dims = (gray.cols() as u32, gray.rows() as u32);

@@ -14,7 +14,7 @@
 //! written through it, so `io` is below it (only `numeric` is lower).
 
 pub mod camera;
-pub mod frames;
+pub mod floor_frame;
 pub mod kinematics;
 pub mod manifest;
 pub mod stand;

@@ -4,7 +4,7 @@
 //! read-out estimate, the uncertainty map, `process` and the console all take a [`Stand`].
 
 use crate::model::camera::Camera;
-use crate::model::frames::Ground;
+use crate::model::floor_frame::FloorFrame;
 use crate::model::targets::robot::RobotSpec;
 use anyhow::{bail, Result};
 use std::path::{Path, PathBuf};
@@ -83,7 +83,7 @@ pub struct Stand {
     /// The calibrated camera.
     pub camera: Camera,
     /// The floor frame as the camera sees it.
-    pub floor: Ground,
+    pub floor: FloorFrame,
     /// The robot's marker and body geometry.
     pub robot: RobotSpec,
     /// The field the robot drives on.
@@ -94,7 +94,7 @@ pub struct Stand {
 
 impl Stand {
     /// A stand built in memory (the simulator's truth, tests).
-    pub fn new(camera: Camera, floor: Ground, robot: RobotSpec, field: Field) -> Stand {
+    pub fn new(camera: Camera, floor: FloorFrame, robot: RobotSpec, field: Field) -> Stand {
         Stand {
             camera,
             floor,
@@ -108,7 +108,7 @@ impl Stand {
     pub fn load(files: &StandFiles, field: Field) -> Result<Stand> {
         Ok(Stand {
             camera: Camera::load(&files.camera)?,
-            floor: Ground::load(&files.ground)?,
+            floor: FloorFrame::load(&files.ground)?,
             robot: RobotSpec::load(&files.robot)?,
             field,
             files: files.clone(),

@@ -335,7 +335,7 @@ mod tests {
         // floor y to image -y.
         let r = nalgebra::Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
         let c = nalgebra::Vector3::new(1.5, 1.2, 4.0);
-        let floor = crate::model::frames::Ground {
+        let floor = crate::model::floor_frame::FloorFrame {
             r_floor_to_camera: r,
             t_floor_to_camera_m: -(r * c),
             reprojection_px: 0.0,

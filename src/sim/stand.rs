@@ -124,9 +124,9 @@ impl StandConfig {
     }
 
     /// The true floor frame, in ground.yaml's terms.
-    pub fn true_ground(&self) -> crate::model::frames::Ground {
+    pub fn true_floor_frame(&self) -> crate::model::floor_frame::FloorFrame {
         let p = self.floor_to_camera();
-        crate::model::frames::Ground {
+        crate::model::floor_frame::FloorFrame {
             r_floor_to_camera: p.rotation.into_inner(),
             t_floor_to_camera_m: p.translation.vector,
             reprojection_px: 0.0,
@@ -144,7 +144,7 @@ impl StandConfig {
             width_m: self.field_m.0,
             height_m: self.field_m.1,
         };
-        Stand::new(self.camera(), self.true_ground(), robot.clone(), field)
+        Stand::new(self.camera(), self.true_floor_frame(), robot.clone(), field)
     }
 
     /// The floor with the field's outline taped on it.

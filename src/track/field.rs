@@ -21,7 +21,7 @@
 //! models themselves (a marker height or a lens model that is wrong).
 
 use crate::model::camera::Camera;
-use crate::model::frames::Ground;
+use crate::model::floor_frame::FloorFrame;
 use crate::model::targets::robot::RobotSpec;
 use crate::track::plane::{marker_model, planar_marker_pose, PlaneProjector};
 use anyhow::{bail, Result};
@@ -74,7 +74,7 @@ fn camera_moved(cam: &Camera, i: usize, d: f64) -> Camera {
 /// The floor frame with pose parameter `i` moved by `d`: for i < 3 a rotation by `d` (rad)
 /// about camera axis i applied after R (R' = exp([d e_i]x) R), else the translation's
 /// component i - 3 (m): the parameters of ground.yaml's `pose_covariance`.
-fn ground_moved(g: &Ground, i: usize, d: f64) -> Ground {
+fn ground_moved(g: &FloorFrame, i: usize, d: f64) -> FloorFrame {
     let mut out = g.clone();
     if i < 3 {
         let mut w = Vector3::zeros();
@@ -90,7 +90,7 @@ fn ground_moved(g: &Ground, i: usize, d: f64) -> Ground {
 /// tracker measures: built once, evaluated at many points.
 pub struct Propagator {
     cam: Camera,
-    ground: Ground,
+    ground: FloorFrame,
     robot: RobotSpec,
     cov_int: DMatrix<f64>,
     cov_pose: DMatrix<f64>,
@@ -105,7 +105,7 @@ impl Propagator {
     /// A propagator for this camera (its `intrinsics_cov` required), floor frame (its
     /// `pose_cov` required) and robot. The errors say which covariance is missing; the
     /// caller names the file.
-    pub fn new(cam: &Camera, ground: &Ground, robot: &RobotSpec) -> Result<Propagator> {
+    pub fn new(cam: &Camera, ground: &FloorFrame, robot: &RobotSpec) -> Result<Propagator> {
         let Some(cov_int) = cam.intrinsics_cov.clone() else {
             bail!("no `intrinsics_covariance` (a camera.yaml from before omnitrack stored it, or a fisheye camera): calibrate again");
         };
@@ -193,7 +193,7 @@ impl Propagator {
 /// camera's `intrinsics_cov` and the floor frame's `pose_cov` (see [`Propagator::new`]).
 pub fn field_uncertainty(
     cam: &Camera,
-    ground: &Ground,
+    ground: &FloorFrame,
     robot: &RobotSpec,
     field_m: (f64, f64),
     step_m: f64,
@@ -227,7 +227,7 @@ pub fn field_uncertainty(
 /// camera and floor frame as estimated.
 pub fn marker_pixels(
     cam: &Camera,
-    ground: &Ground,
+    ground: &FloorFrame,
     robot: &RobotSpec,
     p_m: (f64, f64),
 ) -> [(f64, f64); 4] {
@@ -294,7 +294,7 @@ mod tests {
         let mut cov = DMatrix::zeros(9, 9);
         cov[(2, 2)] = 1.0;
         cam.intrinsics_cov = Some(cov);
-        let mut g = crate::calib::floor::nominal_ground(&cam, (3.0, 2.4), 4.0, 0.0).unwrap();
+        let mut g = crate::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.0, 0.0).unwrap();
         let gc = g.pose_cov.as_mut().unwrap();
         gc.intrinsics_sensitivity = DMatrix::zeros(6, 9);
         gc.pose = DMatrix::zeros(6, 6);
@@ -320,7 +320,7 @@ mod tests {
     #[test]
     fn missing_covariances_are_named() {
         let cam = crate::model::camera::test_camera_4k(LensModel::Standard, vec![0.0; 5]);
-        let g = crate::calib::floor::nominal_ground(&cam, (3.0, 2.4), 4.0, 0.1).unwrap();
+        let g = crate::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.0, 0.1).unwrap();
         let e = Propagator::new(&cam, &g, &robot())
             .err()
             .unwrap()

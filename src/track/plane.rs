@@ -2,7 +2,7 @@
 //! plane z = h of the floor frame -> least-squares 2-D rigid fit to the marker's model.
 
 use crate::model::camera::{self, Camera};
-use crate::model::frames::Ground;
+use crate::model::floor_frame::FloorFrame;
 use anyhow::{bail, Result};
 use nalgebra::{Isometry2, Matrix3, Point2, Vector2, Vector3};
 use opencv::core::{self, Mat, Point2d, Point2f, Point3f, Vector};
@@ -18,7 +18,7 @@ pub struct PlaneProjector {
 
 impl PlaneProjector {
     /// A projector for this camera and floor frame.
-    pub fn new(camera: &Camera, ground: &Ground) -> Result<PlaneProjector> {
+    pub fn new(camera: &Camera, ground: &FloorFrame) -> Result<PlaneProjector> {
         Ok(PlaneProjector {
             undistorter: crate::detect::rays::PointUndistorter::new(camera)?,
             r_cam_to_floor: ground.r_floor_to_camera.transpose(),
@@ -210,7 +210,7 @@ pub struct PnpMarkerPose {
 /// notes for why it is not the default).
 pub fn pnp_marker_pose(
     cam: &Camera,
-    ground: &Ground,
+    ground: &FloorFrame,
     corners_px: &[(f64, f64); 4],
     size_m: f64,
 ) -> Result<PnpMarkerPose> {

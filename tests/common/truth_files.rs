@@ -8,6 +8,6 @@ pub fn write_truth(stand: &StandConfig, dir: &Path) -> (PathBuf, PathBuf) {
     let c = dir.join("camera.yaml");
     let g = dir.join("ground.yaml");
     stand.camera().save(&c).unwrap();
-    stand.true_ground().save(&g).unwrap();
+    stand.true_floor_frame().save(&g).unwrap();
     (c, g)
 }

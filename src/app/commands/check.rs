@@ -63,7 +63,7 @@ pub fn run(a: &CheckArgs) -> Result<Outcome> {
     let ground = a
         .ground
         .as_ref()
-        .map(|g| crate::model::frames::Ground::load(g))
+        .map(|g| crate::model::floor_frame::FloorFrame::load(g))
         .transpose()?;
     let sheet = crate::model::targets::sheet::SheetSpec::load(&a.sheet)?;
     let mut images = Vec::new();

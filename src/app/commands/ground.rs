@@ -58,12 +58,12 @@ pub fn run(a: &GroundArgs) -> Result<Outcome> {
         images.push((p.display().to_string(), g));
     }
     let ground = match (&a.sheet, &a.board) {
-        (Some(s), None) => crate::calib::floor::ground_from_sheet(
+        (Some(s), None) => crate::calib::floor_frame::floor_frame_from_sheet(
             &cam,
             &crate::model::targets::sheet::SheetSpec::load(s)?,
             &images,
         )?,
-        (None, Some(b)) => crate::calib::floor::ground_from_board(&cam, &Board::load(b)?, &images)?,
+        (None, Some(b)) => crate::calib::floor_frame::floor_frame_from_board(&cam, &Board::load(b)?, &images)?,
         _ => bail!("give --sheet or --board: the reference lying on the floor"),
     };
     refuse_inconsistent_ground(&ground, &a.images, a.max_reprojection_px)?;
@@ -85,7 +85,7 @@ pub fn run(a: &GroundArgs) -> Result<Outcome> {
 /// A floor frame whose points do not fit one plane pose (the sheet moved between images,
 /// a wrong sheet definition, a wrong camera file) is refused with what to check.
 fn refuse_inconsistent_ground(
-    g: &crate::model::frames::Ground,
+    g: &crate::model::floor_frame::FloorFrame,
     images: &[PathBuf],
     max_px: f64,
 ) -> Result<()> {

@@ -4,7 +4,7 @@
 use crate::app::args::{f64_in, given, parse_field, Outcome, StandArgs};
 use crate::io::outputs::{check_outputs, OutKind, DRAWING_FORMATS};
 use crate::model::camera::Camera;
-use crate::model::frames::Ground;
+use crate::model::floor_frame::FloorFrame;
 use crate::model::stand::{Field, Stand};
 use crate::model::targets::robot::RobotSpec;
 use crate::report::canvas::WriteOptions;
@@ -110,7 +110,7 @@ fn nominal_robot() -> RobotSpec {
 
 /// What `calibrate --report` says of the stand: the uncertainty at the field's centre and
 /// corners with this camera, for the floor frame of `ground` (its `pose_covariance`
-/// required) or, without one, the nominal stand ([`crate::calib::floor::nominal_ground`]:
+/// required) or, without one, the nominal stand ([`crate::calib::floor_frame::nominal_floor_frame`]:
 /// the camera `height_m` above the field's centre looking straight down, an A0 sheet at
 /// the centre, pixel noise = the calibration's RMS); the marker of `robot` or 0.15 m at
 /// 0.35 m. `None` for a camera without a covariance (fisheye).
@@ -126,7 +126,7 @@ pub fn calibration_stand_uncertainty(
     }
     let (g, floor_frame) = match ground {
         Some(p) => {
-            let g = Ground::load(p)?;
+            let g = FloorFrame::load(p)?;
             if g.pose_cov.is_none() {
                 anyhow::bail!(
                     "{}: no `pose_covariance` (written by omnitrack ground since it computes it): run ground again",
@@ -136,7 +136,7 @@ pub fn calibration_stand_uncertainty(
             (g, p.display().to_string())
         }
         None => (
-            crate::calib::floor::nominal_ground(cam, field_m, height_m, cam.rms_px)?,
+            crate::calib::floor_frame::nominal_floor_frame(cam, field_m, height_m, cam.rms_px)?,
             format!(
                 "nominal: camera {height_m} m above the centre of the {} x {} m field looking straight down, floor frame from an A0 sheet at the centre, pixel noise {:.3} px (the calibration's RMS)",
                 field_m.0, field_m.1, cam.rms_px

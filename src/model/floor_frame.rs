@@ -3,7 +3,7 @@
 //! Floor frame (docs/conventions.md): origin at the reference sheet's bottom-left corner,
 //! x along its width, y along its height, z up towards the camera, metres.
 //! `R_floor_to_camera`, `t_floor_to_camera` map floor coordinates into the camera frame:
-//! X_cam = R X_floor + t. Finding it from images is `calib::floor`'s job.
+//! X_cam = R X_floor + t. Finding it from images is `calib::floor_frame`'s job.
 
 use crate::model::camera::{self};
 use anyhow::{bail, Result};
@@ -14,7 +14,7 @@ use std::path::Path;
 
 /// The floor frame as seen by the camera (ground.yaml).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Ground {
+pub struct FloorFrame {
     /// Rotation floor -> camera.
     pub r_floor_to_camera: Matrix3<f64>,
     /// Translation floor -> camera (m): the floor origin in the camera frame.
@@ -30,14 +30,14 @@ pub struct Ground {
     pub image_reprojection_px: Vec<f64>,
     /// The pose's covariance and sensitivity to the intrinsics, from its fit; `None`
     /// when unknown (older files, fisheye cameras, the simulator's true floor frame).
-    pub pose_cov: Option<GroundCovariance>,
+    pub pose_cov: Option<FloorFrameCovariance>,
 }
 
 /// The uncertainty of a floor frame's pose, parametrised as a small rotation (dx, dy, dz)
 /// about the camera's axes applied after R_floor_to_camera (R' = exp(\[d\]x) R) and the
 /// translation (tx, ty, tz) of floor -> camera: rad and m.
 #[derive(Debug, Clone, PartialEq)]
-pub struct GroundCovariance {
+pub struct FloorFrameCovariance {
     /// Covariance of the pose from the reference points' noise (ground.yaml's
     /// `pose_covariance`, 6 x 6).
     pub pose: nalgebra::DMatrix<f64>,
@@ -46,7 +46,7 @@ pub struct GroundCovariance {
     pub intrinsics_sensitivity: nalgebra::DMatrix<f64>,
 }
 
-impl Ground {
+impl FloorFrame {
     /// The camera centre in the floor frame (m).
     pub fn camera_centre_m(&self) -> Vector3<f64> {
         -(self.r_floor_to_camera.transpose() * self.t_floor_to_camera_m)
@@ -94,7 +94,7 @@ impl Ground {
     }
 
     /// Reads ground.yaml; errors name the file and field.
-    pub fn load(path: &Path) -> Result<Ground> {
+    pub fn load(path: &Path) -> Result<FloorFrame> {
         let fs = camera::open_storage(path)?;
         let p = path.display();
         let r = camera::read_mat(&fs, path, "R_floor_to_camera")?;
@@ -123,7 +123,7 @@ impl Ground {
             Some(_) => camera::mat_to_vec(&camera::read_mat(&fs, path, "image_reprojection_px")?),
             None => Vec::new(),
         };
-        Ok(Ground {
+        Ok(FloorFrame {
             r_floor_to_camera: rm,
             t_floor_to_camera_m: Vector3::new(tv[0], tv[1], tv[2]),
             reprojection_px,
@@ -137,7 +137,7 @@ impl Ground {
 
 /// ground.yaml's optional `pose_covariance` (6 x 6) and `pose_intrinsics_sensitivity`
 /// (6 rows): both or neither.
-fn read_ground_covariance(fs: &FileStorage, path: &Path) -> Result<Option<GroundCovariance>> {
+fn read_ground_covariance(fs: &FileStorage, path: &Path) -> Result<Option<FloorFrameCovariance>> {
     let pose = camera::read_optional_matrix(fs, path, "pose_covariance", 6, 6)?;
     let sens = match camera::node(fs, "pose_intrinsics_sensitivity")? {
         Some(_) => {
@@ -159,7 +159,7 @@ fn read_ground_covariance(fs: &FileStorage, path: &Path) -> Result<Option<Ground
         None => None,
     };
     match (pose, sens) {
-        (Some(pose), Some(intrinsics_sensitivity)) => Ok(Some(GroundCovariance {
+        (Some(pose), Some(intrinsics_sensitivity)) => Ok(Some(FloorFrameCovariance {
             pose,
             intrinsics_sensitivity,
         })),

@@ -2,7 +2,7 @@
 
 use crate::detect::{DetectedMarker, MarkerDetector};
 use crate::model::camera::{self, Camera};
-use crate::model::frames::Ground;
+use crate::model::floor_frame::FloorFrame;
 use crate::model::targets::sheet::SheetSpec;
 use anyhow::{bail, Result};
 use nalgebra::{Matrix3, Vector3};
@@ -54,11 +54,11 @@ pub fn sheet_detector(sheet: &SheetSpec, cam: &Camera) -> Result<MarkerDetector>
 
 /// Finds the floor frame from images of the sheet lying on the floor (camera and sheet
 /// not moved between them): solvePnP over the corners of all sheet markers of all images.
-pub fn ground_from_sheet(
+pub fn floor_frame_from_sheet(
     cam: &Camera,
     sheet: &SheetSpec,
     images: &[(String, Mat)],
-) -> Result<Ground> {
+) -> Result<FloorFrame> {
     let mut det = sheet_detector(sheet, cam)?;
     let mut obj = Vector::<Point3f>::new();
     let mut img = Vector::<Point2f>::new();
@@ -101,8 +101,8 @@ fn push_sheet_points(
 }
 
 /// The frame of a sheet seen at an unknown place in one image (its markers already
-/// detected), by the same solver as the floor frame: a Ground whose frame is the sheet's.
-pub fn sheet_plane(cam: &Camera, sheet: &SheetSpec, markers: &[DetectedMarker]) -> Result<Ground> {
+/// detected), by the same solver as the floor frame: a FloorFrame whose frame is the sheet's.
+pub fn sheet_plane(cam: &Camera, sheet: &SheetSpec, markers: &[DetectedMarker]) -> Result<FloorFrame> {
     let mut obj = Vector::<Point3f>::new();
     let mut img = Vector::<Point2f>::new();
     push_sheet_points(sheet, markers, &mut obj, &mut img);
@@ -119,11 +119,11 @@ pub fn sheet_plane(cam: &Camera, sheet: &SheetSpec, markers: &[DetectedMarker]) 
 /// Finds the floor frame from images of a ChArUco board lying face up on the floor. The
 /// floor frame is the board's, turned so that z points up: origin at the board's
 /// bottom-left outer corner as printed, x along its columns, y along its rows upwards.
-pub fn ground_from_board(
+pub fn floor_frame_from_board(
     cam: &Camera,
     board: &crate::model::targets::board::Board,
     images: &[(String, Mat)],
-) -> Result<Ground> {
+) -> Result<FloorFrame> {
     let (_, h) = board.spec.size_m();
     let mut obj = Vector::<Point3f>::new();
     let mut img = Vector::<Point2f>::new();
@@ -154,7 +154,7 @@ pub fn solve_ground(
     obj: &Vector<Point3f>,
     img: &Vector<Point2f>,
     image_ends: &[usize],
-) -> Result<Ground> {
+) -> Result<FloorFrame> {
     let (rvec, tvec) = solve_floor_pose(cam, obj, img)?;
     let mut rmat = Mat::default();
     opencv::calib3d::rodrigues(&rvec, &mut rmat, &mut core::no_array())?;
@@ -182,7 +182,7 @@ pub fn solve_ground(
             e
         })
         .collect();
-    let ground = Ground {
+    let ground = FloorFrame {
         r_floor_to_camera: r,
         t_floor_to_camera_m: t,
         reprojection_px: rms(&sq),
@@ -196,7 +196,7 @@ pub fn solve_ground(
             (&rvec, &tvec),
             None,
         )?
-        .map(|(pose, sens)| crate::model::frames::GroundCovariance {
+        .map(|(pose, sens)| crate::model::floor_frame::FloorFrameCovariance {
             pose: nalgebra::DMatrix::from_column_slice(6, 6, pose.as_slice()),
             intrinsics_sensitivity: sens,
         }),
@@ -261,12 +261,12 @@ fn solve_floor_pose(
 /// floor x), the floor frame at the field's corner; its pose covariance and sensitivity to
 /// the intrinsics as if solved from a nominal A0 sheet (20 markers of 0.1 m on a 5 x 4 grid
 /// over 1.189 x 0.841 m) at the field's centre with pixel noise `noise_px`.
-pub fn nominal_ground(
+pub fn nominal_floor_frame(
     cam: &Camera,
     field_m: (f64, f64),
     height_m: f64,
     noise_px: f64,
-) -> Result<Ground> {
+) -> Result<FloorFrame> {
     let r = Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0);
     let centre = Vector3::new(0.5 * field_m.0, 0.5 * field_m.1, height_m);
     let t = -(r * centre);
@@ -300,14 +300,14 @@ pub fn nominal_ground(
         (&rvec, &tvec),
         Some(noise_px),
     )?;
-    Ok(Ground {
+    Ok(FloorFrame {
         r_floor_to_camera: r,
         t_floor_to_camera_m: t,
         reprojection_px: 0.0,
         points: obj.len(),
         images: 0,
         image_reprojection_px: Vec::new(),
-        pose_cov: cov.map(|(pose, sens)| crate::model::frames::GroundCovariance {
+        pose_cov: cov.map(|(pose, sens)| crate::model::floor_frame::FloorFrameCovariance {
             pose: nalgebra::DMatrix::from_column_slice(6, 6, pose.as_slice()),
             intrinsics_sensitivity: sens,
         }),
