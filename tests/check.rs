@@ -30,9 +30,12 @@ fn sheet_check_at_4k_across_the_field() {
     };
     // The floor frame from the true sheet at the origin, through the true camera.
     let ground_img = render_sheets(&stand, &map, &[(&sheet, origin)], 1).unwrap();
-    let ground =
-        omnitrack::calib::floor_frame::floor_frame_from_sheet(&cam, &sheet, &[("ground".into(), ground_img)])
-            .unwrap();
+    let ground = omnitrack::calib::floor_frame::floor_frame_from_sheet(
+        &cam,
+        &sheet,
+        &[("ground".into(), ground_img)],
+    )
+    .unwrap();
     let cc = (ground.camera_centre_m() - stand.true_floor_frame().camera_centre_m()).norm();
     figure(
         "accuracy",
@@ -165,12 +168,22 @@ fn check_command_exit_codes_and_sheet_errors() {
     let sheet = sheet();
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    cam.save(&d.join("camera.yaml")).unwrap();
-    stand.true_floor_frame().save(&d.join("ground.yaml")).unwrap();
+    cam.save(&omnitrack::io::OutputSet::at_once(), &d.join("camera.yaml"))
+        .unwrap();
+    stand
+        .true_floor_frame()
+        .save(&omnitrack::io::OutputSet::at_once(), &d.join("ground.yaml"))
+        .unwrap();
     let pl = sheet_placements(&sheet, 2, stand.field_m);
     for (k, p) in pl.iter().enumerate() {
         let img = render_sheets(&stand, &map, &[(&sheet, *p)], k as u64).unwrap();
-        omnitrack::io::media::write_image(&d.join(format!("s{k}.png")), &img, 95).unwrap();
+        omnitrack::io::media::write_image(
+            &omnitrack::io::OutputSet::at_once(),
+            &d.join(format!("s{k}.png")),
+            &img,
+            95,
+        )
+        .unwrap();
     }
     let run = |sheet_file: &str, tol_mm: &str| {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))

@@ -101,7 +101,13 @@ fn folder_without_a_board() {
     for i in 0..5 {
         let m = Mat::new_rows_cols_with_default(240, 320, CV_8UC1, Scalar::all(40.0 * i as f64))
             .unwrap();
-        omnitrack::io::media::write_image(&shots.join(format!("blank{i}.png")), &m, 95).unwrap();
+        omnitrack::io::media::write_image(
+            &omnitrack::io::OutputSet::at_once(),
+            &shots.join(format!("blank{i}.png")),
+            &m,
+            95,
+        )
+        .unwrap();
     }
     expect_calibrate_error(
         d.path(),

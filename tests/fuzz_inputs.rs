@@ -25,8 +25,8 @@ fn files() -> &'static Files {
     F.get_or_init(|| {
         let dir = tempfile::tempdir().unwrap().keep();
         let stand = omnitrack::sim::stand::StandConfig::default().at_resolution(640, 360);
-        stand.camera().save(&dir.join("camera.yaml")).unwrap();
-        stand.true_floor_frame().save(&dir.join("ground.yaml")).unwrap();
+        stand.camera().save(&omnitrack::io::OutputSet::at_once(), &dir.join("camera.yaml")).unwrap();
+        stand.true_floor_frame().save(&omnitrack::io::OutputSet::at_once(), &dir.join("ground.yaml")).unwrap();
         std::fs::copy("data/robot.toml", dir.join("robot.toml")).unwrap();
         std::fs::copy("calib/board.toml", dir.join("board.toml")).unwrap();
         std::fs::copy("calib/a0_sheet.toml", dir.join("sheet.toml")).unwrap();

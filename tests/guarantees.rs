@@ -17,8 +17,14 @@ fn workspace() -> tempfile::TempDir {
     let d = tempfile::tempdir().unwrap();
     let p = d.path();
     let stand = omnitrack::sim::stand::StandConfig::default().at_resolution(640, 360);
-    stand.camera().save(&p.join("c.yaml")).unwrap();
-    stand.true_floor_frame().save(&p.join("g.yaml")).unwrap();
+    stand
+        .camera()
+        .save(&omnitrack::io::OutputSet::at_once(), &p.join("c.yaml"))
+        .unwrap();
+    stand
+        .true_floor_frame()
+        .save(&omnitrack::io::OutputSet::at_once(), &p.join("g.yaml"))
+        .unwrap();
     std::fs::copy("data/robot.toml", p.join("robot.toml")).unwrap();
     std::fs::write(
         p.join("run.mp4"),
@@ -391,7 +397,10 @@ fn an_inconsistent_floor_frame_is_refused_and_per_image_errors_are_kept() {
     let map = omnitrack::sim::render::RayMap::new(&stand.camera()).unwrap();
     let sheet = omnitrack::model::targets::sheet::SheetSpec::load(Path::new("calib/a0_sheet.toml"))
         .unwrap();
-    stand.camera().save(&p.join("c.yaml")).unwrap();
+    stand
+        .camera()
+        .save(&omnitrack::io::OutputSet::at_once(), &p.join("c.yaml"))
+        .unwrap();
     for (name, x_m, seed) in [("a.png", 0.2, 1), ("b.png", 0.2, 2), ("moved.png", 1.4, 3)] {
         let pl = SheetPlacement {
             x_m,
@@ -399,7 +408,13 @@ fn an_inconsistent_floor_frame_is_refused_and_per_image_errors_are_kept() {
             yaw_deg: 0.0,
         };
         let img = render_sheets(&stand, &map, &[(&sheet, pl)], seed).unwrap();
-        omnitrack::io::media::write_image(&p.join(name), &img, 95).unwrap();
+        omnitrack::io::media::write_image(
+            &omnitrack::io::OutputSet::at_once(),
+            &p.join(name),
+            &img,
+            95,
+        )
+        .unwrap();
     }
     let s = |f: &str| p.join(f).to_string_lossy().into_owned();
     let ground = |out: &str, imgs: &[&str]| {

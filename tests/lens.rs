@@ -264,11 +264,23 @@ fn undistorted_image_is_a_pinhole_image() {
 
     // The command: images and videos, same size out.
     let d = tempfile::tempdir().unwrap();
-    cam.save(&d.path().join("camera.yaml")).unwrap();
-    omnitrack::io::media::write_image(&d.path().join("board.png"), &img, 95).unwrap();
+    cam.save(
+        &omnitrack::io::OutputSet::at_once(),
+        &d.path().join("camera.yaml"),
+    )
+    .unwrap();
+    omnitrack::io::media::write_image(
+        &omnitrack::io::OutputSet::at_once(),
+        &d.path().join("board.png"),
+        &img,
+        95,
+    )
+    .unwrap();
     // The same view as a grey MJPEG recording with a dropped frame's gap in its stamps.
     let stamps_ms = [0i64, 33, 67, 167];
+    let set = omnitrack::io::OutputSet::at_once();
     let mut w = omnitrack::io::mkv::MjpegWriter::create(
+        &set,
         &d.path().join("board.mkv"),
         (1280, 720),
         30.0,
@@ -347,10 +359,14 @@ fn fisheye_ground_check_and_track() {
         yaw_deg: 0.0,
     };
     let img = render_sheets(&stand, &map, &[(&sheet, origin)], 1).unwrap();
-    let ground =
-        omnitrack::calib::floor_frame::floor_frame_from_sheet(&cam, &sheet, &[("ground".into(), img)])
-            .unwrap();
-    let cc_mm = (ground.camera_centre_m() - stand.true_floor_frame().camera_centre_m()).norm() * 1e3;
+    let ground = omnitrack::calib::floor_frame::floor_frame_from_sheet(
+        &cam,
+        &sheet,
+        &[("ground".into(), img)],
+    )
+    .unwrap();
+    let cc_mm =
+        (ground.camera_centre_m() - stand.true_floor_frame().camera_centre_m()).norm() * 1e3;
     eprintln!(
         "fisheye floor frame: camera centre off by {cc_mm:.2} mm, reprojection {:.3} px",
         ground.reprojection_px
@@ -384,7 +400,9 @@ fn fisheye_ground_check_and_track() {
     let video = dir.path().join("run.mp4");
     let mut rr = renderer(&stand, &Scene::of(&stand), map);
     let fps = (truth.len() - 1) as f64 / (truth[truth.len() - 1].time_s - truth[0].time_s);
+    let set = omnitrack::io::OutputSet::at_once();
     let mut vw = VideoWriter::create(
+        &set,
         &video,
         cam.width,
         cam.height,

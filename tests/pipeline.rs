@@ -22,14 +22,17 @@ fn measured_table4_matches_the_truth_for_every_group() {
         ..SimConfig::default()
     };
     cfg.video.preset = 0;
-    let r = run_demo(&DemoOptions {
-        out: dir.path().to_path_buf(),
-        full: false,
-        seed: 11,
-        fresh: true,
-        progress: false,
-        config: Some(cfg),
-    })
+    let r = run_demo(
+        &DemoOptions {
+            out: dir.path().to_path_buf(),
+            full: false,
+            seed: 11,
+            fresh: true,
+            progress: false,
+            config: Some(cfg),
+        },
+        &omnitrack::io::OutputSet::at_once(),
+    )
     .unwrap();
     let a = &r.accuracy;
     eprintln!(

@@ -253,7 +253,8 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
     // The camera file as calibrate writes it: no read-out time.
     let mut cam = stand.camera();
     cam.readout_s = 0.0;
-    cam.save(&camera).unwrap();
+    cam.save(&omnitrack::io::OutputSet::at_once(), &camera)
+        .unwrap();
     let videos = [dir.join("rows.mp4"), dir.join("columns.mp4")];
     let setting = "1080p, two runs of 40 frames at 0.25 m/s (rows, columns), true 30 ms";
     let out = run_readout(
@@ -330,8 +331,17 @@ fn record(
     .unwrap();
     isp.set_flicker_phase(seed as f64);
     let schedule = capture_schedule(poses.len(), 30.0, &settings, seed);
-    let mut vw =
-        MkvWriter::create(video, (w, h), 30.0, settings.jpeg_quality, false, None).unwrap();
+    let set = omnitrack::io::OutputSet::at_once();
+    let mut vw = MkvWriter::create(
+        &set,
+        video,
+        (w, h),
+        30.0,
+        settings.jpeg_quality,
+        false,
+        None,
+    )
+    .unwrap();
     let mut truth = Vec::new();
     for (&ms, &capture) in schedule.stamps_ms.iter().zip(&schedule.captures) {
         let stamp_s = ms as f64 / 1000.0;

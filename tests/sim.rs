@@ -217,8 +217,8 @@ fn same_seed_same_bytes() {
     };
     let d1 = tempfile::tempdir().unwrap();
     let d2 = tempfile::tempdir().unwrap();
-    simulate(&cfg, d1.path(), false).unwrap();
-    simulate(&cfg, d2.path(), false).unwrap();
+    simulate(&omnitrack::io::OutputSet::at_once(), &cfg, d1.path(), false).unwrap();
+    simulate(&omnitrack::io::OutputSet::at_once(), &cfg, d2.path(), false).unwrap();
     let mut files = Vec::new();
     collect(d1.path(), d1.path(), &mut files);
     assert!(files.iter().any(|f| f.ends_with(".mp4")) && files.iter().any(|f| f.ends_with(".csv")));
@@ -236,7 +236,13 @@ fn same_seed_same_bytes() {
     let mut cfg2 = cfg.clone();
     cfg2.seed = 2;
     let d3 = tempfile::tempdir().unwrap();
-    simulate(&cfg2, d3.path(), false).unwrap();
+    simulate(
+        &omnitrack::io::OutputSet::at_once(),
+        &cfg2,
+        d3.path(),
+        false,
+    )
+    .unwrap();
     let f = "truth/runs/a90_nc_01.csv";
     assert_ne!(
         std::fs::read(d1.path().join(f)).unwrap(),
@@ -293,8 +299,17 @@ fn a_4k_uvc_frame_is_about_a_megabyte_of_mjpeg_and_keeps_its_stamp() {
     .unwrap();
     let dir = tempfile::tempdir().unwrap();
     let video = dir.path().join("run.mkv");
-    let mut mkv =
-        MkvWriter::create(&video, (w, h), 30.0, cfg.camera.jpeg_quality, false, None).unwrap();
+    let set = omnitrack::io::OutputSet::at_once();
+    let mut mkv = MkvWriter::create(
+        &set,
+        &video,
+        (w, h),
+        30.0,
+        cfg.camera.jpeg_quality,
+        false,
+        None,
+    )
+    .unwrap();
     let poses = Drive {
         from: (1.0, 1.1),
         velocity_m_s: (0.25, 0.05),
@@ -508,8 +523,8 @@ fn uvc_recordings_are_reproducible_from_the_seed() {
     .with_camera_preset("uvc")
     .unwrap();
     let (d1, d2) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
-    simulate(&cfg, d1.path(), false).unwrap();
-    simulate(&cfg, d2.path(), false).unwrap();
+    simulate(&omnitrack::io::OutputSet::at_once(), &cfg, d1.path(), false).unwrap();
+    simulate(&omnitrack::io::OutputSet::at_once(), &cfg, d2.path(), false).unwrap();
     let mut files = Vec::new();
     collect(d1.path(), d1.path(), &mut files);
     assert!(files.iter().any(|f| f.ends_with(".mkv")));

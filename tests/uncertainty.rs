@@ -383,7 +383,8 @@ fn uncertainty_command_writes_the_map_and_json_and_names_a_file_without_covarian
         cov[(i, i)] = 1.0;
     }
     cam.intrinsics_cov = Some(cov);
-    cam.save(&cam_path).unwrap();
+    cam.save(&omnitrack::io::OutputSet::at_once(), &cam_path)
+        .unwrap();
     let a = args(&cam_path, &ground_path);
     let (code, _, err) = omnitrack(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
     assert_eq!(code, 2, "{err}");
@@ -391,8 +392,10 @@ fn uncertainty_command_writes_the_map_and_json_and_names_a_file_without_covarian
         err.contains(&format!("{}: no `pose_covariance`", ground_path.display())),
         "{err}"
     );
-    let g = omnitrack::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.07, 0.1).unwrap();
-    g.save(&ground_path).unwrap();
+    let g =
+        omnitrack::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.07, 0.1).unwrap();
+    g.save(&omnitrack::io::OutputSet::at_once(), &ground_path)
+        .unwrap();
     let (code, stdout, err) = omnitrack(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("centre (1.50, 1.20) m"), "{stdout}");
@@ -443,7 +446,8 @@ fn calibrate_report_gives_the_stand_uncertainty_at_the_centre_and_corners() {
     {
         let img = render_board_view(&stand, &map, &board.layout, p, k as u64).unwrap();
         let path = views.join(format!("v{k:02}.png"));
-        omnitrack::io::media::write_image(&path, &img, 95).unwrap();
+        omnitrack::io::media::write_image(&omnitrack::io::OutputSet::at_once(), &path, &img, 95)
+            .unwrap();
     }
     let cam = dir.path().join("camera.yaml");
     let report = dir.path().join("report.json");

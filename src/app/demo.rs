@@ -7,6 +7,7 @@
 
 use crate::app::process::{process, write_outputs, ProcessOptions, ProcessOutput, RunData};
 use crate::calib::{self, CalibOptions};
+use crate::io::OutputSet;
 use crate::model::camera::Camera;
 use crate::model::floor_frame::FloorFrame;
 use crate::model::manifest::load_manifest;
@@ -121,21 +122,22 @@ fn read_images(dir: &Path) -> Result<Vec<(String, opencv::core::Mat)>> {
     Ok(v)
 }
 
-/// Runs the demo.
-pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
+/// Runs the demo, writing through `set` (at once: each stage reads what the one before
+/// wrote).
+pub fn run_demo(o: &DemoOptions, set: &OutputSet) -> Result<DemoResult> {
     let mut log = Log::new();
     let cfg = demo_config(o);
     let dir = &o.out;
     let results = dir.join("results");
-    ensure_dataset(o, &cfg, &mut log)?;
+    ensure_dataset(o, set, &cfg, &mut log)?;
     let truth_cam = Camera::load(&dir.join("truth/camera.yaml"))?;
     let truth_ground = FloorFrame::load(&dir.join("truth/ground.yaml"))?;
-    let (camera, focal_err_pct, principal_err_px) = calibrate(o, &truth_cam, &mut log)?;
+    let (camera, focal_err_pct, principal_err_px) = calibrate(o, set, &truth_cam, &mut log)?;
     let sheet = SheetSpec::load(&dir.join("sheet.toml"))?;
     let (ground, camera_centre_err_mm) =
-        find_ground(dir, &camera, &sheet, &truth_ground, &mut log)?;
-    let (sheet_err, sheet_yaw_err) = check(&cfg, dir, &camera, &ground, &sheet, &mut log)?;
-    let (measured, truth) = track_and_process(o)?;
+        find_ground(set, dir, &camera, &sheet, &truth_ground, &mut log)?;
+    let (sheet_err, sheet_yaw_err) = check(set, &cfg, dir, &camera, &ground, &sheet, &mut log)?;
+    let (measured, truth) = track_and_process(o, set)?;
     let (track_pos_rms_mm, track_phi_rms_deg, frames_measured) = tracking_errors(&measured, &truth);
     let acc = DemoAccuracy {
         focal_err_pct,
@@ -159,12 +161,13 @@ pub fn run_demo(o: &DemoOptions) -> Result<DemoResult> {
     for w in measured.warnings.iter().chain(&truth.warnings) {
         log.stage(&format!("warning: {w}"));
     }
-    crate::io::write_atomic(
+    set.write(
         &results.join("accuracy.json"),
         serde_json::to_string_pretty(&acc)?.as_bytes(),
     )?;
     let s = summary_markdown(&log.text, &measured, &truth, &results)?;
-    crate::io::write_atomic(&results.join("summary.md"), s.as_bytes()).context("summary")?;
+    set.write(&results.join("summary.md"), s.as_bytes())
+        .context("summary")?;
     Ok(DemoResult {
         measured: measured.table4,
         truth: truth.table4,
@@ -187,7 +190,7 @@ fn demo_config(o: &DemoOptions) -> SimConfig {
 
 /// Simulates the dataset into the output folder, unless the one there was simulated
 /// with the same settings (and `--fresh` is not given).
-fn ensure_dataset(o: &DemoOptions, cfg: &SimConfig, log: &mut Log) -> Result<()> {
+fn ensure_dataset(o: &DemoOptions, set: &OutputSet, cfg: &SimConfig, log: &mut Log) -> Result<()> {
     let dir = &o.out;
     let wanted = toml::to_string_pretty(cfg)?;
     let have = std::fs::read_to_string(dir.join("sim.toml")).ok();
@@ -205,7 +208,7 @@ fn ensure_dataset(o: &DemoOptions, cfg: &SimConfig, log: &mut Log) -> Result<()>
             "simulating the stand at {}x{}: {} calibration views, {} sheet placements, {} runs per group ...",
             cfg.resolution.0, cfg.resolution.1, cfg.calib_views, cfg.sheet_placements, cfg.runs_per_group
         ));
-        let s = simulate(cfg, dir, o.progress)?;
+        let s = simulate(set, cfg, dir, o.progress)?;
         log.stage(&format!("simulated {} runs, {} frames", s.runs, s.frames));
     }
     Ok(())
@@ -216,6 +219,7 @@ fn ensure_dataset(o: &DemoOptions, cfg: &SimConfig, log: &mut Log) -> Result<()>
 /// and principal point error (px) against `truth`.
 fn calibrate(
     o: &DemoOptions,
+    set: &OutputSet,
     truth: &Camera,
     log: &mut Log,
 ) -> Result<(Camera, [f64; 2], [f64; 2])> {
@@ -226,9 +230,9 @@ fn calibrate(
         ..CalibOptions::default()
     };
     let cal = calib::calibrate_inputs(&board, &[dir.join("calib")], &copts)?;
-    cal.camera.save(&dir.join("camera.yaml"))?;
+    cal.camera.save(set, &dir.join("camera.yaml"))?;
     cal.report
-        .save(&dir.join("results").join("calibration.json"))?;
+        .save(set, &dir.join("results").join("calibration.json"))?;
     let c = &cal.camera;
     let fe = [
         100.0 * (c.fx / truth.fx - 1.0),
@@ -251,6 +255,7 @@ fn calibrate(
 /// Stage 2: the floor frame from the sheet image in ground/ (writes ground.yaml);
 /// returns it with its camera centre error against `truth` (mm).
 fn find_ground(
+    set: &OutputSet,
     dir: &Path,
     camera: &Camera,
     sheet: &SheetSpec,
@@ -259,7 +264,7 @@ fn find_ground(
 ) -> Result<(FloorFrame, f64)> {
     let ground_imgs = read_images(&dir.join("ground"))?;
     let ground = crate::calib::floor_frame::floor_frame_from_sheet(camera, sheet, &ground_imgs)?;
-    ground.save(&dir.join("ground.yaml"))?;
+    ground.save(set, &dir.join("ground.yaml"))?;
     let cc_err = (ground.camera_centre_m() - truth.camera_centre_m()).norm() * 1000.0;
     log.stage(&format!(
         "ground: reprojection {:.3} px, camera {:.3} m above the floor (true {:.3}), centre off by {:.1} mm",
@@ -276,6 +281,7 @@ fn find_ground(
 /// (m) and yaw (deg) errors against the true sheet placements (None without any marker
 /// to compare).
 fn check(
+    set: &OutputSet,
     cfg: &SimConfig,
     dir: &Path,
     camera: &Camera,
@@ -286,11 +292,12 @@ fn check(
     let results = dir.join("results");
     let check_imgs = read_images(&dir.join("check"))?;
     let report = crate::check::check_images(camera, Some(ground), sheet, &check_imgs, 0.002, 0.1)?;
-    crate::io::write_atomic(
+    set.write(
         &results.join("check.json"),
         serde_json::to_string_pretty(&report)?.as_bytes(),
     )?;
     crate::report::plot::field_map(&report, sheet, cfg.stand.field_m).write(
+        set,
         &results.join("field_map.svg"),
         &crate::report::canvas::WriteOptions::screen(2.0),
     )?;
@@ -341,7 +348,7 @@ fn sheet_marker_errors(
 
 /// Stage 4: tracks every run video and computes the statistics (written to results/),
 /// and the same statistics from the true trajectories; returns (measured, truth).
-fn track_and_process(o: &DemoOptions) -> Result<(ProcessOutput, ProcessOutput)> {
+fn track_and_process(o: &DemoOptions, set: &OutputSet) -> Result<(ProcessOutput, ProcessOutput)> {
     let dir = &o.out;
     let results = dir.join("results");
     let popts = ProcessOptions {
@@ -355,7 +362,7 @@ fn track_and_process(o: &DemoOptions) -> Result<(ProcessOutput, ProcessOutput)> 
     };
     let manifest = load_manifest(&dir.join("runs.toml"))?;
     let measured = process(&manifest, &popts)?;
-    write_outputs(&measured, &results)?;
+    write_outputs(set, &measured, &results)?;
     let truth_manifest = load_manifest(&dir.join("truth/runs.toml"))?;
     let truth = process(
         &truth_manifest,

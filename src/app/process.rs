@@ -6,6 +6,7 @@
 //! warning; it never silently changes the numbers (the warnings are printed and written
 //! into the JSON report).
 
+use crate::io::OutputSet;
 use crate::model::manifest::{run_kind, ExpectedMotion, Group, Manifest, RunKind};
 use crate::model::stand::{Field, Stand};
 use crate::model::trajectory::{self, PoseSample};
@@ -188,6 +189,9 @@ fn track_jobs(
     opts: &ProcessOptions,
 ) -> Result<std::collections::BTreeMap<PathBuf, String>> {
     let bar = crate::io::progress::bar(jobs.len() as u64, "tracking runs", opts.progress);
+    // Caches: each in place as soon as it is written, so they stay when the command fails
+    // later (written by the workers, in parallel).
+    let caches = OutputSet::at_once();
     // OpenCV's thread count is set once, here, before the videos are tracked in parallel.
     let _single = crate::track::SingleThreadedOpenCv::new()?;
     let failures: Vec<(PathBuf, String)> = jobs
@@ -208,10 +212,7 @@ fn track_jobs(
                     measured: report.measured,
                     reading_problems: report.reading_problems(),
                 };
-                // A cache: it stays even when the command fails later.
-                crate::io::unstaged(|| {
-                    crate::app::track_cache::write_cached(&j.out, &samples, &record)
-                })
+                crate::app::track_cache::write_cached(&caches, &j.out, &samples, &record)
             })();
             bar.inc(1);
             r.err().map(|e| (j.video.clone(), format!("{e:#}")))
@@ -333,14 +334,14 @@ pub fn report_json(out: &ProcessOutput) -> Result<String> {
     Ok(serde_json::to_string_pretty(&json)? + "\n")
 }
 
-/// Writes the tables (Markdown, CSV, LaTeX, JSON, Table 2) and the plots into `dir`;
-/// returns the files written.
-pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
+/// Writes the tables (Markdown, CSV, LaTeX, JSON, Table 2) and the plots into `dir`
+/// through the output set; returns the files written.
+pub fn write_outputs(set: &OutputSet, out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
     use crate::report::canvas::WriteOptions;
     let mut written = Vec::new();
     let mut put = |name: &str, text: String| -> Result<()> {
         let p = dir.join(name);
-        crate::io::write_atomic(&p, text.as_bytes())?;
+        set.write(&p, text.as_bytes())?;
         written.push(p);
         Ok(())
     };
@@ -361,7 +362,7 @@ pub fn write_outputs(out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
         .collect();
     for (name, canvas) in results_plots(&out.groups, &runs) {
         let p = dir.join(name);
-        canvas.write(&p, &screen)?;
+        canvas.write(set, &p, &screen)?;
         written.push(p);
     }
     Ok(written)

@@ -148,6 +148,7 @@ pub fn is_current(trajectory: &Path, want: &MadeFrom) -> bool {
 /// then the new record, so an interruption at any point leaves no record that vouches for
 /// a trajectory it does not describe.
 pub fn write_cached(
+    set: &crate::io::OutputSet,
     trajectory: &Path,
     samples: &[crate::model::trajectory::PoseSample],
     record: &TrackRecord,
@@ -158,8 +159,8 @@ pub fn write_cached(
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
         Err(e) => return Err(e).with_context(|| format!("{}: cannot remove", rec.display())),
     }
-    crate::model::trajectory::write_run_csv(trajectory, samples)?;
-    crate::io::write_atomic(&rec, serde_json::to_string_pretty(record)?.as_bytes())
+    crate::model::trajectory::write_run_csv(set, trajectory, samples)?;
+    set.write(&rec, serde_json::to_string_pretty(record)?.as_bytes())
 }
 
 #[cfg(test)]
@@ -216,7 +217,7 @@ mod tests {
             measured: 1,
             reading_problems: vec![],
         };
-        write_cached(&traj, &[], &rec).unwrap();
+        write_cached(&crate::io::OutputSet::at_once(), &traj, &[], &rec).unwrap();
         assert!(is_current(&traj, &k));
         let other = MadeFrom {
             ground_sha256: "0".repeat(64),

@@ -158,9 +158,9 @@ pub(crate) fn calib_report(
 }
 
 impl CalibReport {
-    /// Writes report.json atomically.
-    pub fn save(&self, path: &Path) -> Result<()> {
+    /// Writes report.json into the output set.
+    pub fn save(&self, set: &crate::io::OutputSet, path: &Path) -> Result<()> {
         let text = serde_json::to_string_pretty(self)?;
-        crate::io::write_atomic(path, text.as_bytes())
+        set.write(path, text.as_bytes())
     }
 }

@@ -93,10 +93,12 @@ impl UndistortMaps {
     }
 }
 
-/// Undistorts every input (images and videos) into `out_dir`, keeping file names; returns
-/// the written paths. Images keep their format (8 bits a channel); videos are written
-/// as colour Motion JPEG in Matroska (quality 95) with the source's time stamps.
+/// Undistorts every input (images and videos) into `out_dir` through the output set,
+/// keeping file names; returns the written paths. Images keep their format (8 bits a
+/// channel); videos are written as colour Motion JPEG in Matroska (quality 95) with the
+/// source's time stamps.
 pub fn undistort_inputs(
+    set: &crate::io::OutputSet,
     cam: &Camera,
     inputs: &[Input],
     out_dir: &Path,
@@ -112,12 +114,12 @@ pub fn undistort_inputs(
                 let mut dst = Mat::default();
                 maps.apply(&src, &mut dst)?;
                 let out = output_path(inp, out_dir)?;
-                crate::io::media::write_image(&out, &dst, 95)?;
+                crate::io::media::write_image(set, &out, &dst, 95)?;
                 written.push(out);
             }
             Input::Video(p) => {
                 let out = output_path(inp, out_dir)?;
-                undistort_video(cam, &maps, p, &out)?;
+                undistort_video(set, cam, &maps, p, &out)?;
                 written.push(out);
             }
         }
@@ -145,12 +147,18 @@ pub fn output_path(input: &Input, out_dir: &Path) -> Result<PathBuf> {
 }
 
 /// One video undistorted into `out` (see [`undistort_inputs`]).
-fn undistort_video(cam: &Camera, maps: &UndistortMaps, p: &Path, out: &Path) -> Result<()> {
+fn undistort_video(
+    set: &crate::io::OutputSet,
+    cam: &Camera,
+    maps: &UndistortMaps,
+    p: &Path,
+    out: &Path,
+) -> Result<()> {
     let mut reader = VideoReader::open(p)?;
     let fps = reader.nominal_fps().unwrap_or(30.0);
     let (w, h) = reader.size();
     check_size(cam, (w, h), p)?;
-    let mut writer = crate::io::mkv::MjpegWriter::create(out, (w, h), fps, 95, false)?;
+    let mut writer = crate::io::mkv::MjpegWriter::create(set, out, (w, h), fps, 95, false)?;
     let mut frame =
         Mat::new_rows_cols_with_default(h as i32, w as i32, core::CV_8UC3, core::Scalar::all(0.0))?;
     let mut dst = Mat::default();

@@ -97,9 +97,14 @@ pub fn read_image(path: &Path) -> Result<Mat> {
     mat_from_bytes(bgr.as_raw(), bgr.height(), 3)
 }
 
-/// Writes an 8-bit grey or BGR matrix to `path`, atomically: PNG (fast compression) or
-/// JPEG at `jpeg_quality` (1-100; grey or 4:2:0), by the extension.
-pub fn write_image(path: &Path, m: &impl MatTraitConst, jpeg_quality: i32) -> Result<()> {
+/// Writes an 8-bit grey or BGR matrix to `path` into the output set: PNG (fast
+/// compression) or JPEG at `jpeg_quality` (1-100; grey or 4:2:0), by the extension.
+pub fn write_image(
+    set: &crate::io::OutputSet,
+    path: &Path,
+    m: &impl MatTraitConst,
+    jpeg_quality: i32,
+) -> Result<()> {
     let named = |e: anyhow::Error| anyhow!("{}: cannot write the image: {e}", path.display());
     let channels = m.channels();
     if m.depth() != opencv::core::CV_8U || !(channels == 1 || channels == 3) || m.empty() {
@@ -119,9 +124,9 @@ pub fn write_image(path: &Path, m: &impl MatTraitConst, jpeg_quality: i32) -> Re
     match extension(path).as_str() {
         "jpg" | "jpeg" => {
             let jpeg = encode_jpeg(bytes, (w, h), channels, jpeg_quality).map_err(named)?;
-            crate::io::write_atomic(path, &jpeg)
+            set.write(path, &jpeg)
         }
-        "png" => crate::io::write_atomic_with(path, |out| {
+        "png" => set.write_with(path, |out| {
             let mut enc = png::Encoder::new(out, w as u32, h as u32);
             enc.set_color(if channels == 1 {
                 png::ColorType::Grayscale
@@ -228,8 +233,9 @@ mod tests {
     #[test]
     fn png_round_trips_exactly_in_grey_and_in_bgr_order() {
         let d = tempfile::tempdir().unwrap();
+        let set = crate::io::OutputSet::at_once();
         let colour = bgr();
-        write_image(&d.path().join("c.png"), &colour, 95).unwrap();
+        write_image(&set, &d.path().join("c.png"), &colour, 95).unwrap();
         let back = read_image(&d.path().join("c.png")).unwrap();
         assert_eq!(back.typ(), CV_8UC3);
         assert_eq!(back.data_bytes().unwrap(), colour.data_bytes().unwrap());
@@ -237,7 +243,7 @@ mod tests {
         for (i, p) in grey.data_bytes_mut().unwrap().iter_mut().enumerate() {
             *p = (i % 251) as u8;
         }
-        write_image(&d.path().join("g.png"), &grey, 95).unwrap();
+        write_image(&set, &d.path().join("g.png"), &grey, 95).unwrap();
         let back = read_image(&d.path().join("g.png")).unwrap();
         assert_eq!(back.typ(), CV_8UC1, "a grey PNG is read as one channel");
         assert_eq!(back.data_bytes().unwrap(), grey.data_bytes().unwrap());
@@ -253,8 +259,9 @@ mod tests {
     #[test]
     fn jpeg_keeps_colours_and_a_part_of_a_matrix_is_written_as_itself() {
         let d = tempfile::tempdir().unwrap();
+        let set = crate::io::OutputSet::at_once();
         let colour = bgr();
-        write_image(&d.path().join("c.jpg"), &colour, 95).unwrap();
+        write_image(&set, &d.path().join("c.jpg"), &colour, 95).unwrap();
         let back = read_image(&d.path().join("c.jpg")).unwrap();
         let p = *back.at_2d::<Vec3b>(24, 8).unwrap();
         assert!(
@@ -263,7 +270,7 @@ mod tests {
         );
         // A region of a larger matrix (not continuous) is written as the region.
         let part = Mat::roi(&colour, opencv::core::Rect::new(32, 0, 32, 48)).unwrap();
-        write_image(&d.path().join("p.png"), &part, 95).unwrap();
+        write_image(&set, &d.path().join("p.png"), &part, 95).unwrap();
         let back = read_image(&d.path().join("p.png")).unwrap();
         assert_eq!((back.cols(), back.rows()), (32, 48));
         assert_eq!(
@@ -275,10 +282,11 @@ mod tests {
     #[test]
     fn unwritable_formats_and_bad_files_are_one_line_naming_the_file() {
         let d = tempfile::tempdir().unwrap();
-        let e = write_image(&d.path().join("x.gif"), &bgr(), 95).unwrap_err();
+        let set = crate::io::OutputSet::at_once();
+        let e = write_image(&set, &d.path().join("x.gif"), &bgr(), 95).unwrap_err();
         assert!(format!("{e}").contains("x.gif") && format!("{e}").contains("PNG or JPEG"));
         assert!(!d.path().join("x.gif").exists());
-        let e = write_image(&d.path().join("x.jpg"), &bgr(), 0).unwrap_err();
+        let e = write_image(&set, &d.path().join("x.jpg"), &bgr(), 0).unwrap_err();
         assert!(format!("{e:#}").contains("quality"), "{e:#}");
         std::fs::write(d.path().join("bad.png"), b"not a png").unwrap();
         let e = read_image(&d.path().join("bad.png")).unwrap_err();

@@ -18,9 +18,9 @@ pub struct RecordingStats {
 
 /// A Motion JPEG recording in Matroska (time base 1/1000 s, each packet's time stamp the
 /// frame's stamp in ms), bit-exact (no random ids, no dates).
-pub struct MjpegWriter {
+pub struct MjpegWriter<'s> {
     octx: Option<ffmpeg::format::context::Output>,
-    out: Option<crate::io::TempOutput>,
+    out: Option<crate::io::TempOutput<'s>>,
     compressor: turbojpeg::Compressor,
     jpeg: Vec<u8>,
     width: usize,
@@ -30,16 +30,18 @@ pub struct MjpegWriter {
     stats: RecordingStats,
 }
 
-impl MjpegWriter {
-    /// Starts writing `path` (.mkv): `width` x `height` frames, nominally at `fps`, JPEG
-    /// `quality` (1-100), grey (one-channel JPEG) or colour (4:2:2 from BGR) frames.
+impl<'s> MjpegWriter<'s> {
+    /// Starts writing `path` (.mkv) into the output set: `width` x `height` frames,
+    /// nominally at `fps`, JPEG `quality` (1-100), grey (one-channel JPEG) or colour
+    /// (4:2:2 from BGR) frames.
     pub fn create(
+        set: &'s crate::io::OutputSet,
         path: &Path,
         (width, height): (usize, usize),
         fps: f64,
         quality: i32,
         grey: bool,
-    ) -> Result<MjpegWriter> {
+    ) -> Result<MjpegWriter<'s>> {
         ffmpeg::init().map_err(|e| anyhow!("FFmpeg: {e}"))?;
         if !(1..=100).contains(&quality) {
             bail!(
@@ -47,7 +49,7 @@ impl MjpegWriter {
                 path.display()
             );
         }
-        let out = crate::io::temp_path_for(path)?;
+        let out = set.temp_file(path)?;
         let octx = open_mkv(out.path(), width, height, fps, grey)
             .with_context(|| format!("{}: cannot start the Matroska file", path.display()))?;
         let mut compressor = turbojpeg::Compressor::new()?;
@@ -118,7 +120,7 @@ impl MjpegWriter {
         Ok(n)
     }
 
-    /// Finishes the file and moves it into place.
+    /// Finishes the file and hands it to its output set.
     pub fn finish(self) -> Result<RecordingStats> {
         let (out, stats) = self.finish_uncommitted()?;
         out.commit()?;
@@ -127,7 +129,7 @@ impl MjpegWriter {
 
     /// Finishes the file but leaves it in its temporary place (for a writer that makes
     /// something else of it, like the simulator's H.264 re-encoding).
-    pub fn finish_uncommitted(mut self) -> Result<(crate::io::TempOutput, RecordingStats)> {
+    pub fn finish_uncommitted(mut self) -> Result<(crate::io::TempOutput<'s>, RecordingStats)> {
         let mut octx = self
             .octx
             .take()

@@ -158,9 +158,9 @@ impl Camera {
     }
 
     /// Writes camera.yaml through OpenCV's FileStorage (readable by cv::FileStorage and
-    /// Python's cv2.FileStorage), atomically.
-    pub fn save(&self, path: &Path) -> Result<()> {
-        let tmp = crate::io::temp_path_for(path)?;
+    /// Python's cv2.FileStorage), into the output set.
+    pub fn save(&self, set: &crate::io::OutputSet, path: &Path) -> Result<()> {
+        let tmp = set.temp_file(path)?;
         {
             let name = tmp.path().to_string_lossy().to_string();
             let mut fs = FileStorage::new(&name, core::FileStorage_Mode::WRITE as i32, "")
@@ -461,7 +461,7 @@ mod tests {
                 vec![-0.3, 0.09, 0.0005, -0.0003, -0.01],
             )
         };
-        c.save(&p).unwrap();
+        c.save(&crate::io::OutputSet::at_once(), &p).unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
         assert!(text.starts_with("%YAML:1.0"), "{text}");
         assert!(text.contains("camera_matrix: !!opencv-matrix"));
@@ -495,13 +495,13 @@ mod tests {
             }
         });
         c.intrinsics_cov = Some(cov);
-        c.save(&p).unwrap();
+        c.save(&crate::io::OutputSet::at_once(), &p).unwrap();
         let back = Camera::load(&p).unwrap();
         let (a, b) = (c.intrinsics_cov.unwrap(), back.intrinsics_cov.unwrap());
         assert!((a - b).abs().max() < 1e-12);
         // A file without it (older, or the simulator's camera) reads as unknown.
         c.intrinsics_cov = None;
-        c.save(&p).unwrap();
+        c.save(&crate::io::OutputSet::at_once(), &p).unwrap();
         assert!(Camera::load(&p).unwrap().intrinsics_cov.is_none());
         // A matrix of the wrong size names the file and the field.
         let text = std::fs::read_to_string(&p).unwrap()

@@ -52,9 +52,9 @@ impl FloorFrame {
         -(self.r_floor_to_camera.transpose() * self.t_floor_to_camera_m)
     }
 
-    /// Writes ground.yaml through OpenCV's FileStorage, atomically.
-    pub fn save(&self, path: &Path) -> Result<()> {
-        let tmp = crate::io::temp_path_for(path)?;
+    /// Writes ground.yaml through OpenCV's FileStorage, into the output set.
+    pub fn save(&self, set: &crate::io::OutputSet, path: &Path) -> Result<()> {
+        let tmp = set.temp_file(path)?;
         {
             let mut fs = FileStorage::new(tmp.path(), core::FileStorage_Mode::WRITE as i32, "")?;
             let r = &self.r_floor_to_camera;

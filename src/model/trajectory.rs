@@ -328,12 +328,16 @@ fn check_writable(path: &Path, samples: &[PoseSample]) -> Result<()> {
     Ok(())
 }
 
-/// Writes a run.csv atomically with the header [`RUN_CSV_HEADER`]: time 6 decimals (s),
+/// Writes a run.csv into the output set with the header [`RUN_CSV_HEADER`]: time 6 decimals (s),
 /// x_p and y_p 6 decimals (m, i.e. micrometres), phi_deg and residual_mm 4 decimals,
 /// sigma_xy_mm 4 and sigma_phi_deg 5 decimals (empty when unknown). Non-finite values or non-increasing frames are an error and nothing is written.
-pub fn write_run_csv(path: &Path, samples: &[PoseSample]) -> Result<()> {
+pub fn write_run_csv(
+    set: &crate::io::OutputSet,
+    path: &Path,
+    samples: &[PoseSample],
+) -> Result<()> {
     check_writable(path, samples)?;
-    crate::io::write_atomic_with(path, |w| {
+    set.write_with(path, |w| {
         writeln!(w, "{RUN_CSV_HEADER}")?;
         for s in samples {
             write_run_csv_row(w, s)?;
@@ -365,11 +369,16 @@ pub fn yaw_quaternion(yaw_deg: f64) -> [f64; 4] {
     [0.0, 0.0, half.sin(), half.cos()]
 }
 
-/// Writes the trajectory in TUM format (for evo) atomically: a `#` header line, then one
+/// Writes the trajectory in TUM format (for evo) into the output set: a `#` header line, then one
 /// line `timestamp tx ty tz qx qy qz qw` per sample: time_s, P in the floor frame (m) with
 /// tz = `z_m` (e.g. 0 for the floor, or the marker height), and the body orientation as
 /// a rotation by phi about the floor's z axis.
-pub fn write_tum(path: &Path, samples: &[PoseSample], z_m: f64) -> Result<()> {
+pub fn write_tum(
+    set: &crate::io::OutputSet,
+    path: &Path,
+    samples: &[PoseSample],
+    z_m: f64,
+) -> Result<()> {
     check_writable(path, samples)?;
     if !z_m.is_finite() {
         bail!(
@@ -377,7 +386,7 @@ pub fn write_tum(path: &Path, samples: &[PoseSample], z_m: f64) -> Result<()> {
             path.display()
         );
     }
-    crate::io::write_atomic_with(path, |w| {
+    set.write_with(path, |w| {
         writeln!(
             w,
             "# timestamp tx ty tz qx qy qz qw (omnitrack: point P in the floor frame, m; yaw phi about z)"
@@ -438,7 +447,7 @@ mod tests {
                 sigma_phi_deg: (i % 2 == 0).then_some(0.00456 * i as f64),
             })
             .collect();
-        write_run_csv(&p, &samples).unwrap();
+        write_run_csv(&crate::io::OutputSet::at_once(), &p, &samples).unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
         assert!(text
             .starts_with("frame,time_s,x_p,y_p,phi_deg,residual_mm,sigma_xy_mm,sigma_phi_deg\n"));
@@ -559,15 +568,21 @@ mod tests {
             sigma_xy_mm: None,
             sigma_phi_deg: None,
         };
-        write_run_csv(&p, &[good]).unwrap();
+        write_run_csv(&crate::io::OutputSet::at_once(), &p, &[good]).unwrap();
         let bad = PoseSample {
             frame: 1,
             phi_deg: f64::NAN,
             ..good
         };
-        let e = format!("{:#}", write_run_csv(&p, &[good, bad]).unwrap_err());
+        let e = format!(
+            "{:#}",
+            write_run_csv(&crate::io::OutputSet::at_once(), &p, &[good, bad]).unwrap_err()
+        );
         assert!(e.contains("frame 1: field `phi_deg` is NaN"), "{e}");
-        let e = format!("{:#}", write_run_csv(&p, &[good, good]).unwrap_err());
+        let e = format!(
+            "{:#}",
+            write_run_csv(&crate::io::OutputSet::at_once(), &p, &[good, good]).unwrap_err()
+        );
         assert!(e.contains("frames must increase"), "{e}");
         assert_eq!(read_run_csv(&p).unwrap(), vec![good]);
     }
@@ -598,7 +613,7 @@ mod tests {
                 sigma_phi_deg: None,
             },
         ];
-        write_tum(&p, &s, 0.35).unwrap();
+        write_tum(&crate::io::OutputSet::at_once(), &p, &s, 0.35).unwrap();
         let text = std::fs::read_to_string(&p).unwrap();
         let lines: Vec<&str> = text.lines().collect();
         assert_eq!(lines.len(), 3);

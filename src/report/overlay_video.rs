@@ -20,25 +20,32 @@ const MAX_WIDTH_PX: u32 = 1920;
 const QUALITY: i32 = 90;
 
 /// Writes the overlay video of a run as its frames are measured.
-pub struct OverlayVideo {
+pub struct OverlayVideo<'s> {
+    set: &'s crate::io::OutputSet,
     path: PathBuf,
     /// The source's nominal frame rate once it is open (0: unknown).
     nominal: std::sync::Arc<std::sync::OnceLock<f64>>,
     fps: f64,
     overlay: Overlay,
     imager: FrameImager,
-    writer: Option<MjpegWriter>,
+    writer: Option<MjpegWriter<'s>>,
     last_ms: Option<i64>,
     frames: usize,
     error: Option<String>,
 }
 
-impl OverlayVideo {
-    /// The overlay video of `stand`'s run into `path` (.mkv), nominally at the source's
-    /// frame rate (put into [`OverlayVideo::nominal_fps_cell`] when it is open), else
-    /// `fps`.
-    pub fn new(path: &Path, stand: &Stand, fps: f64) -> OverlayVideo {
+impl<'s> OverlayVideo<'s> {
+    /// The overlay video of `stand`'s run into `path` (.mkv) of the output set,
+    /// nominally at the source's frame rate (put into [`OverlayVideo::nominal_fps_cell`]
+    /// when it is open), else `fps`.
+    pub fn new(
+        set: &'s crate::io::OutputSet,
+        path: &Path,
+        stand: &Stand,
+        fps: f64,
+    ) -> OverlayVideo<'s> {
         OverlayVideo {
+            set,
             path: path.to_path_buf(),
             nominal: Default::default(),
             fps,
@@ -79,6 +86,7 @@ impl OverlayVideo {
                 _ => 30.0,
             };
             self.writer = Some(MjpegWriter::create(
+                self.set,
                 &self.path,
                 (w, h),
                 fps,
@@ -98,8 +106,8 @@ impl OverlayVideo {
         Ok(())
     }
 
-    /// Finishes the video (renamed into place with the command's other outputs); the
-    /// frames written.
+    /// Finishes the video (handed to its output set, renamed into place with the
+    /// command's other outputs); the frames written.
     pub fn finish(self) -> Result<usize> {
         if let Some(e) = self.error {
             return Err(anyhow!("{}: {e}", self.path.display()));
@@ -112,7 +120,7 @@ impl OverlayVideo {
     }
 }
 
-impl FrameObserver for OverlayVideo {
+impl FrameObserver for OverlayVideo<'_> {
     fn wants_pixels(&mut self, _index: usize) -> bool {
         self.error.is_none()
     }

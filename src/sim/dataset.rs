@@ -13,6 +13,7 @@
 //! DIR/truth/runs.toml                       manifest of the true trajectories
 //! ```
 
+use crate::io::OutputSet;
 use crate::model::manifest::{Defaults, Group, Manifest};
 use crate::model::targets::board::{Board, BoardSpec};
 use crate::model::targets::robot::RobotSpec;
@@ -293,12 +294,18 @@ pub fn group_stem(angle_deg: f64, correction: bool) -> String {
     )
 }
 
-fn write_png(path: &Path, m: &opencv::core::Mat) -> Result<()> {
-    crate::io::media::write_image(path, m, 95)
+fn write_png(set: &OutputSet, path: &Path, m: &opencv::core::Mat) -> Result<()> {
+    crate::io::media::write_image(set, path, m, 95)
 }
 
-/// Writes the whole dataset into `dir`.
-pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSummary> {
+/// Writes the whole dataset into `dir` through the output set (at once, for the
+/// simulator: each file in place when complete).
+pub fn simulate(
+    set: &OutputSet,
+    cfg: &SimConfig,
+    dir: &Path,
+    progress: bool,
+) -> Result<DatasetSummary> {
     let start = std::time::Instant::now();
     if cfg.runs_per_group == 0 || !cfg.fps.is_finite() || cfg.fps <= 0.0 {
         bail!("sim config: `runs_per_group` and `fps` must be positive");
@@ -309,12 +316,12 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
     let sheet: SheetSpec = toml::from_str(DEFAULT_SHEET_TOML)?;
     let robot: RobotSpec = toml::from_str(DEFAULT_ROBOT_TOML)?;
     let board = Board::new(board_spec)?;
-    write_definitions(cfg, &stand, dir)?;
+    write_definitions(set, cfg, &stand, dir)?;
     let map = Arc::new(RayMap::new(&stand.camera())?);
-    let calib_images = render_calibration_views(cfg, &stand, &map, &board, dir, progress)?;
-    let check_images = render_sheet_images(cfg, &stand, &map, &sheet, dir)?;
-    let runs = render_runs(cfg, &stand, map, &robot, dir, progress)?;
-    write_manifests(dir, runs.video_groups, runs.truth_groups)?;
+    let calib_images = render_calibration_views(set, cfg, &stand, &map, &board, dir, progress)?;
+    let check_images = render_sheet_images(set, cfg, &stand, &map, &sheet, dir)?;
+    let runs = render_runs(set, cfg, &stand, map, &robot, dir, progress)?;
+    write_manifests(set, dir, runs.video_groups, runs.truth_groups)?;
     Ok(DatasetSummary {
         dir: dir.to_path_buf(),
         calib_images,
@@ -327,22 +334,30 @@ pub fn simulate(cfg: &SimConfig, dir: &Path, progress: bool) -> Result<DatasetSu
 
 /// Creates `dir` and writes the definitions the pipeline reads (board, sheet, robot),
 /// sim.toml, and the true camera and floor frame.
-fn write_definitions(cfg: &SimConfig, stand: &StandConfig, dir: &Path) -> Result<()> {
+fn write_definitions(
+    set: &OutputSet,
+    cfg: &SimConfig,
+    stand: &StandConfig,
+    dir: &Path,
+) -> Result<()> {
     std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create", dir.display()))?;
-    crate::io::write_atomic(&dir.join("board.toml"), DEFAULT_BOARD_TOML.as_bytes())?;
-    crate::io::write_atomic(&dir.join("sheet.toml"), DEFAULT_SHEET_TOML.as_bytes())?;
-    crate::io::write_atomic(&dir.join("robot.toml"), DEFAULT_ROBOT_TOML.as_bytes())?;
-    crate::io::write_atomic(
+    set.write(&dir.join("board.toml"), DEFAULT_BOARD_TOML.as_bytes())?;
+    set.write(&dir.join("sheet.toml"), DEFAULT_SHEET_TOML.as_bytes())?;
+    set.write(&dir.join("robot.toml"), DEFAULT_ROBOT_TOML.as_bytes())?;
+    set.write(
         &dir.join("sim.toml"),
         toml::to_string_pretty(cfg)?.as_bytes(),
     )?;
-    stand.camera().save(&dir.join("truth/camera.yaml"))?;
-    stand.true_floor_frame().save(&dir.join("truth/ground.yaml"))?;
+    stand.camera().save(set, &dir.join("truth/camera.yaml"))?;
+    stand
+        .true_floor_frame()
+        .save(set, &dir.join("truth/ground.yaml"))?;
     Ok(())
 }
 
 /// Renders the calibration views (calib/view_NN.png); returns how many.
 fn render_calibration_views(
+    set: &OutputSet,
     cfg: &SimConfig,
     stand: &StandConfig,
     map: &RayMap,
@@ -360,7 +375,7 @@ fn render_calibration_views(
             p,
             cfg.seed.wrapping_mul(1000) + k as u64,
         )?;
-        write_png(&dir.join(format!("calib/view_{k:02}.png")), &img)?;
+        write_png(set, &dir.join(format!("calib/view_{k:02}.png")), &img)?;
         bar.inc(1);
     }
     bar.finish_and_clear();
@@ -371,6 +386,7 @@ fn render_calibration_views(
 /// the field (check/sheet_NN.png), and writes their truth (truth/sheets.json); returns
 /// the number of check images.
 fn render_sheet_images(
+    set: &OutputSet,
     cfg: &SimConfig,
     stand: &StandConfig,
     map: &RayMap,
@@ -384,7 +400,7 @@ fn render_sheet_images(
         yaw_deg: 0.0,
     };
     let img = render_sheets(stand, map, &[(&printed, origin)], cfg.seed ^ 0x6120)?;
-    write_png(&dir.join("ground/ground.png"), &img)?;
+    write_png(set, &dir.join("ground/ground.png"), &img)?;
     let mut truth_sheets = vec![true_sheet(&printed, &origin, "ground/ground.png")];
     let placements = sheet_placements(sheet, cfg.sheet_placements, stand.field_m);
     for (k, pl) in placements.iter().enumerate() {
@@ -395,10 +411,10 @@ fn render_sheet_images(
             &[(&printed, *pl)],
             cfg.seed ^ (0x5EE7 + k as u64),
         )?;
-        write_png(&dir.join(&name), &img)?;
+        write_png(set, &dir.join(&name), &img)?;
         truth_sheets.push(true_sheet(&printed, pl, &name));
     }
-    crate::io::write_atomic(
+    set.write(
         &dir.join("truth/sheets.json"),
         serde_json::to_string_pretty(&truth_sheets)?.as_bytes(),
     )?;
@@ -442,6 +458,7 @@ struct RenderedRuns {
 /// Simulates and renders every run of every group (ride type x correction): the videos
 /// (runs/) and their true trajectories (truth/runs/).
 fn render_runs(
+    set: &OutputSet,
     cfg: &SimConfig,
     stand: &StandConfig,
     map: Arc<RayMap>,
@@ -504,6 +521,7 @@ fn render_runs(
                 let video = dir.join(format!("runs/{name}.{ext}"));
                 let truth = dir.join(format!("truth/runs/{name}.csv"));
                 let run = RunOutput {
+                    set,
                     video: &video,
                     truth_csv: &truth,
                     run_index: out.runs,
@@ -529,6 +547,8 @@ fn render_runs(
 
 /// Where one run's files go.
 struct RunOutput<'a> {
+    /// The dataset's output set.
+    set: &'a OutputSet,
     /// The video.
     video: &'a Path,
     /// The true trajectory (run.csv format); beside it `<name>.frames.csv` and
@@ -581,6 +601,7 @@ fn render_run_mkv(
     let h264 = (cam.recording == Recording::MkvH264).then_some(cfg.video);
     let size = (cfg.resolution.0 as usize, cfg.resolution.1 as usize);
     let mut vw = MkvWriter::create(
+        run.set,
         run.video,
         size,
         cfg.fps,
@@ -612,8 +633,8 @@ fn render_run_mkv(
         samples.push(row);
     }
     let stats = vw.finish()?;
-    crate::model::trajectory::write_run_csv(run.truth_csv, &samples)?;
-    crate::io::write_atomic(
+    crate::model::trajectory::write_run_csv(run.set, run.truth_csv, &samples)?;
+    run.set.write(
         &run.truth_csv.with_extension("frames.csv"),
         frames_csv.as_bytes(),
     )?;
@@ -626,7 +647,7 @@ fn render_run_mkv(
         dropped: schedule.dropped,
         mean_jpeg_bytes: stats.jpeg_bytes as f64 / stats.frames.max(1) as f64,
     };
-    crate::io::write_atomic(
+    run.set.write(
         &run.truth_csv.with_extension("json"),
         serde_json::to_string_pretty(&summary)?.as_bytes(),
     )?;
@@ -669,7 +690,14 @@ fn render_run(
     let (video, truth_csv, run_index) = (run.video, run.truth_csv, run.run_index);
     let truth = vehicle::simulate_run(&cfg.vehicle, spec)?;
     let stamps: Vec<f64> = truth.iter().map(|p| p.time_s).collect();
-    let mut vw = VideoWriter::create(video, stand.width, stand.height, cfg.fps, &cfg.video)?;
+    let mut vw = VideoWriter::create(
+        run.set,
+        video,
+        stand.width,
+        stand.height,
+        cfg.fps,
+        &cfg.video,
+    )?;
     let mut samples = Vec::with_capacity(stamps.len());
     for (f, &stamp) in stamps.iter().enumerate() {
         let seed = cfg.seed ^ ((run_index as u64) << 32) ^ f as u64;
@@ -677,7 +705,7 @@ fn render_run(
         samples.push(readout_row(renderer, &truth, stamp, f));
     }
     let frames = vw.finish()?;
-    crate::model::trajectory::write_run_csv(truth_csv, &samples)?;
+    crate::model::trajectory::write_run_csv(run.set, truth_csv, &samples)?;
     Ok(frames)
 }
 
@@ -696,7 +724,12 @@ fn run_group(stem: &str, ride: &vehicle::RideType, correction: bool, runs: Vec<P
 
 /// Writes the manifests of the run videos (runs.toml, with the pipeline's camera,
 /// floor frame and robot as defaults) and of the true trajectories (truth/runs.toml).
-fn write_manifests(dir: &Path, video_groups: Vec<Group>, truth_groups: Vec<Group>) -> Result<()> {
+fn write_manifests(
+    set: &OutputSet,
+    dir: &Path,
+    video_groups: Vec<Group>,
+    truth_groups: Vec<Group>,
+) -> Result<()> {
     let videos = Manifest {
         source: dir.join("runs.toml"),
         defaults: Defaults {
@@ -706,13 +739,13 @@ fn write_manifests(dir: &Path, video_groups: Vec<Group>, truth_groups: Vec<Group
         },
         groups: video_groups,
     };
-    crate::model::manifest::write_manifest(&dir.join("runs.toml"), &videos)?;
+    crate::model::manifest::write_manifest(set, &dir.join("runs.toml"), &videos)?;
     let truths = Manifest {
         source: dir.join("truth/runs.toml"),
         defaults: Defaults::default(),
         groups: truth_groups,
     };
-    crate::model::manifest::write_manifest(&dir.join("truth/runs.toml"), &truths)
+    crate::model::manifest::write_manifest(set, &dir.join("truth/runs.toml"), &truths)
 }
 
 /// The true floor-frame poses of the markers of `sheet` lying at `pl`.

@@ -196,33 +196,34 @@ pub use crate::io::mkv::RecordingStats;
 
 /// A run recorded as Motion JPEG in Matroska ([`crate::io::mkv::MjpegWriter`]),
 /// optionally re-encoded to H.264 when finished.
-pub struct MkvWriter {
-    mjpeg: crate::io::mkv::MjpegWriter,
-    h264: Option<(crate::io::TempOutput, VideoSettings)>,
+pub struct MkvWriter<'s> {
+    mjpeg: crate::io::mkv::MjpegWriter<'s>,
+    h264: Option<(crate::io::TempOutput<'s>, VideoSettings)>,
 }
 
-impl MkvWriter {
-    /// Starts writing `path` (.mkv): `width` x `height` frames, nominally at `fps`, JPEG
-    /// `quality`, grey (one-channel JPEG) or colour (4:2:2 from BGR) frames; with `h264`
+impl<'s> MkvWriter<'s> {
+    /// Starts writing `path` (.mkv) into the output set: `width` x `height` frames,
+    /// nominally at `fps`, JPEG `quality`, grey (one-channel JPEG) or colour (4:2:2 from BGR) frames; with `h264`
     /// the finished MJPEG recording is re-encoded to H.264 with those settings.
     pub fn create(
+        set: &'s crate::io::OutputSet,
         path: &Path,
         size: (usize, usize),
         fps: f64,
         quality: i32,
         grey: bool,
         h264: Option<VideoSettings>,
-    ) -> Result<MkvWriter> {
+    ) -> Result<MkvWriter<'s>> {
         let h264 = match h264 {
             Some(v) => {
                 if !crate::sim::video::ffmpeg_available() {
                     bail!("ffmpeg not found: it encodes the simulated H.264 videos (apt-get install ffmpeg, or `make deps`)");
                 }
-                Some((crate::io::temp_path_for(path)?, v))
+                Some((set.temp_file(path)?, v))
             }
             None => None,
         };
-        let mjpeg = crate::io::mkv::MjpegWriter::create(path, size, fps, quality, grey)?;
+        let mjpeg = crate::io::mkv::MjpegWriter::create(set, path, size, fps, quality, grey)?;
         Ok(MkvWriter { mjpeg, h264 })
     }
 
@@ -233,7 +234,8 @@ impl MkvWriter {
         self.mjpeg.write_frame(pixels, stamp_ms)
     }
 
-    /// Finishes the recording (re-encoding it to H.264 if asked) and moves it into place.
+    /// Finishes the recording (re-encoding it to H.264 if asked) and hands it to its
+    /// output set.
     pub fn finish(self) -> Result<RecordingStats> {
         match self.h264 {
             None => self.mjpeg.finish(),
@@ -342,7 +344,8 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("run.mkv");
         let (w, h) = (320, 240);
-        let mut wr = MkvWriter::create(&path, (w, h), 30.0, 85, false, None).unwrap();
+        let set = crate::io::OutputSet::at_once();
+        let mut wr = MkvWriter::create(&set, &path, (w, h), 30.0, 85, false, None).unwrap();
         let stamps = [0i64, 34, 66, 133, 167, 201];
         let mut bgr = vec![0u8; w * h * 3];
         for (k, &ms) in stamps.iter().enumerate() {

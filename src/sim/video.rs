@@ -38,10 +38,10 @@ pub fn preset_name(index: u32) -> &'static str {
 }
 
 /// An H.264 video being written by an ffmpeg child process.
-pub struct VideoWriter {
+pub struct VideoWriter<'s> {
     child: Child,
     stdin: Option<ChildStdin>,
-    tmp: Option<crate::io::TempOutput>,
+    tmp: Option<crate::io::TempOutput<'s>>,
     _killed_on_signal: crate::io::ChildGuard,
     frame_bytes: usize,
     frames: usize,
@@ -58,19 +58,21 @@ pub fn ffmpeg_available() -> bool {
         .unwrap_or(false)
 }
 
-impl VideoWriter {
-    /// Starts writing `path` (.mp4) with frames of `width` x `height` at `fps`.
+impl<'s> VideoWriter<'s> {
+    /// Starts writing `path` (.mp4) into the output set, with frames of `width` x
+    /// `height` at `fps`.
     pub fn create(
+        set: &'s crate::io::OutputSet,
         path: &Path,
         width: u32,
         height: u32,
         fps: f64,
         s: &VideoSettings,
-    ) -> Result<VideoWriter> {
+    ) -> Result<VideoWriter<'s>> {
         if !ffmpeg_available() {
             bail!("ffmpeg not found: it encodes the simulated videos (apt-get install ffmpeg, or `make deps`)");
         }
-        let tmp = crate::io::temp_path_for(path)?;
+        let tmp = set.temp_file(path)?;
         let preset = preset_name(s.preset);
         let mut child = Command::new("ffmpeg")
             .args([
@@ -147,7 +149,7 @@ impl VideoWriter {
         Ok(())
     }
 
-    /// Finishes the video and moves it into place; returns the number of frames.
+    /// Finishes the video and hands it to its output set; returns the number of frames.
     pub fn finish(mut self) -> Result<usize> {
         drop(self.stdin.take());
         let out = self.child.wait_with_output_ref()?;
@@ -176,7 +178,7 @@ impl WaitRef for Child {
     }
 }
 
-impl Drop for VideoWriter {
+impl Drop for VideoWriter<'_> {
     fn drop(&mut self) {
         if self.tmp.is_some() {
             drop(self.stdin.take());

@@ -7,7 +7,13 @@ use std::path::{Path, PathBuf};
 pub fn write_truth(stand: &StandConfig, dir: &Path) -> (PathBuf, PathBuf) {
     let c = dir.join("camera.yaml");
     let g = dir.join("ground.yaml");
-    stand.camera().save(&c).unwrap();
-    stand.true_floor_frame().save(&g).unwrap();
+    stand
+        .camera()
+        .save(&omnitrack::io::OutputSet::at_once(), &c)
+        .unwrap();
+    stand
+        .true_floor_frame()
+        .save(&omnitrack::io::OutputSet::at_once(), &g)
+        .unwrap();
     (c, g)
 }

@@ -22,8 +22,16 @@ pub fn render_video(
     let fps = (poses.len() - 1) as f64 / (poses[poses.len() - 1].time_s - poses[0].time_s);
     let cam = stand.camera();
     let mut rr = renderer(stand, scene, Arc::new(RayMap::new(&cam).unwrap()));
-    let mut vw =
-        VideoWriter::create(path, cam.width, cam.height, fps, &VideoSettings::default()).unwrap();
+    let set = omnitrack::io::OutputSet::at_once();
+    let mut vw = VideoWriter::create(
+        &set,
+        path,
+        cam.width,
+        cam.height,
+        fps,
+        &VideoSettings::default(),
+    )
+    .unwrap();
     for (k, p) in poses.iter().enumerate() {
         let ex = extra(k, p);
         vw.write_frame(rr.frame_at(poses, p.time_s, &ex, 77 + k as u64).unwrap())

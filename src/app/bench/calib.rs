@@ -11,11 +11,12 @@ use anyhow::Result;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// The calibration benchmark; returns the printed report.
-pub fn bench_calib(o: &BenchOptions) -> Result<String> {
+/// The calibration benchmark, writing through `set` (at once: it reads back what it
+/// writes); returns the printed report.
+pub fn bench_calib(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<String> {
     let stand = StandConfig::default().at_resolution(o.resolution.0, o.resolution.1);
     let board_file = o.out.join("board.toml");
-    crate::io::write_atomic(
+    set.write(
         &board_file,
         crate::sim::dataset::DEFAULT_BOARD_TOML.as_bytes(),
     )?;
@@ -36,7 +37,7 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
             .enumerate()
         {
             let img = render_board_view(&stand, &map, &board.layout, &pose, 500 + k as u64)?;
-            crate::io::media::write_image(p, &img, 95)?;
+            crate::io::media::write_image(set, p, &img, 95)?;
         }
     }
     // The same views as a camera writes photos: JPEG, quality 95.
@@ -51,14 +52,14 @@ pub fn bench_calib(o: &BenchOptions) -> Result<String> {
     for (png, jpg) in images.iter().zip(&jpegs) {
         if !jpg.exists() {
             let img = crate::io::media::read_image(png)?;
-            crate::io::media::write_image(jpg, &img, 95)?;
+            crate::io::media::write_image(set, jpg, &img, 95)?;
         }
     }
     let truth = stand.camera();
     let mut s = calib_table(o, &board_file, &images, &truth, "PNG")?;
     s.push('\n');
     s += &calib_table(o, &board_file, &jpegs, &truth, "JPEG (quality 95)")?;
-    crate::io::write_atomic(&o.out.join("bench-calib.md"), s.as_bytes())?;
+    set.write(&o.out.join("bench-calib.md"), s.as_bytes())?;
     Ok(s)
 }
 

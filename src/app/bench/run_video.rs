@@ -11,8 +11,9 @@ use std::process::Command;
 
 /// Re-encodes the UVC camera's recording as H.264 (x264 CRF 18, as a lab would to save
 /// disk), in MP4.
-pub fn to_h264(video: &Path, out: &Path) -> Result<()> {
+pub fn to_h264(set: &crate::io::OutputSet, video: &Path, out: &Path) -> Result<()> {
     ffmpeg_into(
+        set,
         &[],
         video,
         &[
@@ -24,9 +25,15 @@ pub fn to_h264(video: &Path, out: &Path) -> Result<()> {
 }
 
 /// Runs the ffmpeg command line on `input` (`before` its -i, `after` it) into `out`,
-/// written atomically; its error output in the message when it fails.
-pub fn ffmpeg_into(before: &[&str], input: &Path, after: &[&str], out: &Path) -> Result<()> {
-    let tmp = crate::io::temp_path_for(out)?;
+/// written through the output set; its error output in the message when it fails.
+pub fn ffmpeg_into(
+    set: &crate::io::OutputSet,
+    before: &[&str],
+    input: &Path,
+    after: &[&str],
+    out: &Path,
+) -> Result<()> {
+    let tmp = set.temp_file(out)?;
     let r = Command::new("ffmpeg")
         .args(["-hide_banner", "-loglevel", "error", "-y"])
         .args(before)
@@ -81,6 +88,7 @@ pub fn true_run_poses(count: usize) -> Result<Vec<TimedPose>> {
 /// camera records it: its colour chain (the simulator's [`crate::sim::isp`]), Motion JPEG
 /// 4:2:2 at quality 89 in Matroska, frame k stamped at k / 30 s (on the 1 ms grid).
 pub fn render_run_video(
+    set: &crate::io::OutputSet,
     stand: &StandConfig,
     true_stand: &Stand,
     truth: &[TimedPose],
@@ -107,8 +115,15 @@ pub fn render_run_video(
         size.1,
         rr.gain(),
     )?;
-    let mut vw =
-        crate::sim::uvc::MkvWriter::create(video, size, 30.0, settings.jpeg_quality, false, None)?;
+    let mut vw = crate::sim::uvc::MkvWriter::create(
+        set,
+        video,
+        size,
+        30.0,
+        settings.jpeg_quality,
+        false,
+        None,
+    )?;
     let poses: Vec<crate::sim::vehicle::TruePose> = truth
         .iter()
         .map(|p| crate::sim::vehicle::TruePose {

@@ -93,6 +93,7 @@ fn track_command(o: &BenchOptions, files: &[&PathBuf; 3], video: &Path, csv: &st
 /// None where peak memory cannot be read (not unix).
 fn track_memory(
     o: &BenchOptions,
+    set: &crate::io::OutputSet,
     video: &Path,
     files: &[&PathBuf; 3],
 ) -> Result<Option<(f64, usize, f64, f64)>> {
@@ -105,6 +106,7 @@ fn track_memory(
         let format = if ext == "mkv" { "matroska" } else { "mp4" };
         if !long.exists() {
             ffmpeg_into(
+                set,
                 &["-stream_loop", "3"],
                 video,
                 &["-c", "copy", "-f", format],
@@ -129,7 +131,7 @@ fn track_memory(
     }
     #[cfg(not(unix))]
     {
-        let _ = (o, video, files);
+        let _ = (o, set, video, files);
         Ok(None)
     }
 }
@@ -148,21 +150,22 @@ fn decoded_frames(report: &Path) -> Result<usize> {
         .ok_or_else(|| anyhow!("{}: no `frames` count", report.display()))
 }
 
-/// The tracking benchmark; returns the printed report.
-pub fn bench_track(o: &BenchOptions) -> Result<String> {
+/// The tracking benchmark, writing through `set` (at once: it reads back what it
+/// writes); returns the printed report.
+pub fn bench_track(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<String> {
     let stand = StandConfig::default().at_resolution(o.resolution.0, o.resolution.1);
     let robot: crate::model::targets::robot::RobotSpec =
         toml::from_str(crate::sim::dataset::DEFAULT_ROBOT_TOML)?;
     let robot_file = o.out.join("robot.toml");
-    crate::io::write_atomic(
+    set.write(
         &robot_file,
         crate::sim::dataset::DEFAULT_ROBOT_TOML.as_bytes(),
     )?;
     let cam_file = o.out.join("camera.yaml");
     let ground_file = o.out.join("ground.yaml");
     let true_stand = stand.true_stand(&robot);
-    true_stand.camera.save(&cam_file)?;
-    true_stand.floor.save(&ground_file)?;
+    true_stand.camera.save(set, &cam_file)?;
+    true_stand.floor.save(set, &ground_file)?;
     // The run as the UVC camera records it (colour chain, Motion JPEG 4:2:2 at about
     // 1 MB a 4K frame, in Matroska; a global shutter and no drops, so that every
     // contender sees the same frames at k / 30 s), and H.264 from the same frames.
@@ -178,13 +181,14 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
             "rendering a {}-frame {}x{} 30 fps run as the UVC camera records it ...",
             o.count, o.resolution.0, o.resolution.1
         );
-        render_run_video(&stand, &true_stand, &truth, &mjpeg)?;
+        render_run_video(set, &stand, &true_stand, &truth, &mjpeg)?;
     }
     if !video.exists() {
-        to_h264(&mjpeg, &video)?;
+        to_h264(set, &mjpeg, &video)?;
     }
     let files = [&cam_file, &ground_file, &robot_file];
     let run = TrackRun {
+        set,
         video: &video,
         files: &files,
         stand: &true_stand,
@@ -209,13 +213,15 @@ pub fn bench_track(o: &BenchOptions) -> Result<String> {
             "Motion-JPEG 4:2:2 of the UVC camera's colour chain (MKV, {frame_kib:.0} KiB a frame)"
         ),
     )?;
-    crate::io::write_atomic(&o.out.join("bench-track.md"), s.as_bytes())?;
+    set.write(&o.out.join("bench-track.md"), s.as_bytes())?;
     Ok(s)
 }
 
 /// The run video of the tracking benchmark and what it is tracked and scored with.
 #[derive(Clone, Copy)]
 struct TrackRun<'a> {
+    /// Where the benchmark's files go.
+    set: &'a crate::io::OutputSet,
     /// The run video.
     video: &'a Path,
     /// The camera, floor frame and robot files of `omnitrack track`.
@@ -300,7 +306,7 @@ fn measure_track(o: &BenchOptions, run: &TrackRun) -> Result<TrackFigures> {
     );
     let ceiling_1_s = ffmpeg_decode_s(video, 1)?;
     let ceiling_s = ffmpeg_decode_s(video, 0)?;
-    let memory = track_memory(o, video, run.files)?;
+    let memory = track_memory(o, run.set, video, run.files)?;
     Ok(TrackFigures {
         frames,
         decode_s,

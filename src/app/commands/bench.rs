@@ -57,10 +57,12 @@ pub fn run(a: &BenchArgs) -> Result<Outcome> {
             BenchWhich::Track | BenchWhich::Console => 300,
         }),
     };
+    // The benchmarks read back what they write: each file lands at once.
+    let set = crate::io::OutputSet::at_once();
     let s = match a.which {
-        BenchWhich::Calib => crate::app::bench::bench_calib(&o)?,
-        BenchWhich::Track => crate::app::bench::bench_track(&o)?,
-        BenchWhich::Console => crate::app::console::bench::bench_console(&o)?,
+        BenchWhich::Calib => crate::app::bench::bench_calib(&o, &set)?,
+        BenchWhich::Track => crate::app::bench::bench_track(&o, &set)?,
+        BenchWhich::Console => crate::app::console::bench::bench_console(&o, &set)?,
     };
     print!("{s}");
     Ok(Outcome::Ok)

@@ -2,6 +2,7 @@
 
 use crate::app::args::{f64_in, out, Outcome};
 use crate::io::outputs::{check_outputs, OutKind, DRAWING_FORMATS};
+use crate::io::OutputSet;
 use crate::model::targets::board::Board;
 use crate::report::canvas::WriteOptions;
 use anyhow::Result;
@@ -36,7 +37,9 @@ pub fn run(a: &BoardArgs) -> Result<Outcome> {
     )?;
     let board = Board::load(&a.board)?;
     let page = crate::report::print::board_page(&board.layout, a.margin_mm)?;
-    page.write(&a.out, &WriteOptions::print(a.dpi))?;
+    let set = OutputSet::new();
+    page.write(&set, &a.out, &WriteOptions::print(a.dpi))?;
+    set.commit()?;
     println!(
         "wrote {} ({:.0} x {:.0} mm): {} x {} squares of {:.1} mm, {} markers of {}",
         a.out.display(),

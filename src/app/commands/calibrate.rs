@@ -4,6 +4,7 @@
 use crate::app::args::{f64_in, given, out, parse_field, Outcome};
 use crate::calib::{self, CalibOptions};
 use crate::io::outputs::{check_outputs, OutKind};
+use crate::io::OutputSet;
 use crate::model::camera::LensModel;
 use crate::model::targets::board::BoardSpec;
 use anyhow::Result;
@@ -104,7 +105,8 @@ pub fn run(a: &CalibrateArgs) -> Result<Outcome> {
         ..CalibOptions::default()
     };
     let mut cal = calib::calibrate_inputs(&spec, &a.inputs, &opts)?;
-    cal.camera.save(&a.out)?;
+    let set = OutputSet::new();
+    cal.camera.save(&set, &a.out)?;
     if let Some(r) = &a.report {
         cal.report.stand_uncertainty = super::uncertainty::calibration_stand_uncertainty(
             &cal.camera,
@@ -113,8 +115,9 @@ pub fn run(a: &CalibrateArgs) -> Result<Outcome> {
             a.camera_height_m,
             a.field_m,
         )?;
-        cal.report.save(r)?;
+        cal.report.save(&set, r)?;
     }
+    set.commit()?;
     let c = &cal.camera;
     let r = &cal.report;
     println!(

@@ -3,6 +3,7 @@
 
 use crate::app::args::{f64_in, given, in_range, parse_field, Outcome};
 use crate::io::outputs::{check_outputs, OutKind, DRAWING_FORMATS};
+use crate::io::OutputSet;
 use crate::model::camera::Camera;
 use crate::report::canvas::WriteOptions;
 use anyhow::{bail, Result};
@@ -107,13 +108,18 @@ pub fn run(a: &CheckArgs) -> Result<Outcome> {
         a.tol_m * 1000.0,
         a.tol_deg
     );
+    let set = OutputSet::new();
     if let Some(j) = &a.json {
-        crate::io::write_atomic(j, serde_json::to_string_pretty(&r)?.as_bytes())?;
+        set.write(j, serde_json::to_string_pretty(&r)?.as_bytes())?;
     }
     if let Some(m) = &a.map {
-        crate::report::plot::field_map(&r, &sheet, a.field_m)
-            .write(m, &WriteOptions::screen(2.0))?;
+        crate::report::plot::field_map(&r, &sheet, a.field_m).write(
+            &set,
+            m,
+            &WriteOptions::screen(2.0),
+        )?;
     }
+    set.commit()?;
     Ok(if r.overall.pass {
         Outcome::Ok
     } else {

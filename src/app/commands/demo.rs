@@ -28,14 +28,19 @@ pub struct DemoArgs {
 /// The top-level entry point of `omnitrack demo`: simulates (or reuses) a stand, runs
 /// every command on it and prints the comparison with the truth.
 pub fn run(a: &DemoArgs) -> Result<Outcome> {
-    let r = crate::app::demo::run_demo(&crate::app::demo::DemoOptions {
-        out: a.out.clone(),
-        full: a.full,
-        seed: a.seed,
-        fresh: a.fresh,
-        progress: true,
-        config: None,
-    })?;
+    // Each stage reads what the one before wrote: every file lands at once.
+    let set = crate::io::OutputSet::at_once();
+    let r = crate::app::demo::run_demo(
+        &crate::app::demo::DemoOptions {
+            out: a.out.clone(),
+            full: a.full,
+            seed: a.seed,
+            fresh: a.fresh,
+            progress: true,
+            config: None,
+        },
+        &set,
+    )?;
     println!("\n{}", r.summary);
     Ok(Outcome::Ok)
 }

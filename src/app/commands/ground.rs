@@ -2,6 +2,7 @@
 
 use crate::app::args::{f64_in, out, Outcome};
 use crate::io::outputs::{check_outputs, OutKind};
+use crate::io::OutputSet;
 use crate::model::camera::Camera;
 use crate::model::targets::board::Board;
 use anyhow::{bail, Result};
@@ -63,11 +64,15 @@ pub fn run(a: &GroundArgs) -> Result<Outcome> {
             &crate::model::targets::sheet::SheetSpec::load(s)?,
             &images,
         )?,
-        (None, Some(b)) => crate::calib::floor_frame::floor_frame_from_board(&cam, &Board::load(b)?, &images)?,
+        (None, Some(b)) => {
+            crate::calib::floor_frame::floor_frame_from_board(&cam, &Board::load(b)?, &images)?
+        }
         _ => bail!("give --sheet or --board: the reference lying on the floor"),
     };
     refuse_inconsistent_ground(&ground, &a.images, a.max_reprojection_px)?;
-    ground.save(&a.out)?;
+    let set = OutputSet::new();
+    ground.save(&set, &a.out)?;
+    set.commit()?;
     let c = ground.camera_centre_m();
     println!(
         "floor frame from {} points in {} image(s): reprojection {:.3} px; camera at ({:.3}, {:.3}, {:.3}) m\nwrote {}",

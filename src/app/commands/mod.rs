@@ -64,21 +64,12 @@ pub enum Command {
 }
 
 impl Command {
-    /// Runs the command. A command's outputs appear together once it has succeeded; the
-    /// simulator, the demo and the benchmarks read back what they wrote, and the console
-    /// runs for hours, so their files land one by one.
+    /// Runs the command. Each command writes through its own [`crate::io::OutputSet`]:
+    /// a staged one, committed once the command has succeeded, so its outputs appear
+    /// together or not at all; the simulator, the demo and the benchmarks read back what
+    /// they wrote, and the console runs for hours, so theirs is an at-once set and their
+    /// files land one by one.
     pub fn run(&self) -> Result<Outcome> {
-        match self {
-            Command::Simulate(a) => simulate::run(a),
-            Command::Demo(a) => demo::run(a),
-            Command::Bench(a) => bench::run(a),
-            Command::Serve(a) => serve::run(a),
-            c => crate::io::as_one_set(|| c.run_as_one_set()),
-        }
-    }
-
-    /// The commands whose outputs are written as one set.
-    fn run_as_one_set(&self) -> Result<Outcome> {
         match self {
             Command::Board(a) => board::run(a),
             Command::Calibrate(a) => calibrate::run(a),
@@ -92,9 +83,10 @@ impl Command {
             Command::Readout(a) => readout::run(a),
             Command::Stats(a) => stats::run(a),
             Command::Process(a) => process::run(a),
-            Command::Simulate(_) | Command::Demo(_) | Command::Bench(_) | Command::Serve(_) => {
-                unreachable!("run file by file in Command::run")
-            }
+            Command::Simulate(a) => simulate::run(a),
+            Command::Demo(a) => demo::run(a),
+            Command::Bench(a) => bench::run(a),
+            Command::Serve(a) => serve::run(a),
         }
     }
 }

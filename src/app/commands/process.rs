@@ -35,7 +35,9 @@ pub fn run(a: &ProcessArgs) -> Result<Outcome> {
     let out =
         crate::app::process::process(&m, &a.group_stats.options(a.out.join("tracks"), a.force))?;
     print_warnings(&out.warnings);
-    let files = crate::app::process::write_outputs(&out, &a.out)?;
+    let set = crate::io::OutputSet::new();
+    let files = crate::app::process::write_outputs(&set, &out, &a.out)?;
+    set.commit()?;
     print!("{}", crate::report::tables::table4_markdown(&out.table4));
     println!(
         "tracked {} videos; wrote {} files to {}",

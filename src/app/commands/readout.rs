@@ -66,17 +66,21 @@ pub fn run(a: &ReadoutArgs) -> Result<Outcome> {
     if est.readout_s < -2.0 * est.readout_std_s {
         eprintln!("omnitrack: warning: the estimate is negative: rows read bottom to top, or the runs barely move");
     }
+    let set = crate::io::OutputSet::new();
     if let Some(j) = &a.json {
         let body = ReadoutJson {
             estimate: est,
             videos: &a.videos,
         };
-        crate::io::write_atomic(j, serde_json::to_string_pretty(&body)?.as_bytes())?;
+        set.write(j, serde_json::to_string_pretty(&body)?.as_bytes())?;
     }
+    let mut cam = stand.camera;
     if a.write {
-        let mut cam = stand.camera;
         cam.readout_s = est.readout_s.max(0.0);
-        cam.save(&a.stand.camera)?;
+        cam.save(&set, &a.stand.camera)?;
+    }
+    set.commit()?;
+    if a.write {
         println!(
             "wrote readout_s = {:.5} s into {}",
             cam.readout_s,

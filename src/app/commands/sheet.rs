@@ -2,6 +2,7 @@
 
 use crate::app::args::{f64_in, out, Outcome};
 use crate::io::outputs::{check_outputs, OutKind, DRAWING_FORMATS};
+use crate::io::OutputSet;
 use crate::report::canvas::WriteOptions;
 use anyhow::Result;
 use clap::Args;
@@ -31,7 +32,9 @@ pub fn run(a: &SheetArgs) -> Result<Outcome> {
         &[out("--out", &a.out, OutKind::FileAs(DRAWING_FORMATS))],
     )?;
     let sheet = crate::model::targets::sheet::SheetSpec::load(&a.sheet)?;
-    crate::report::print::sheet_page(&sheet)?.write(&a.out, &WriteOptions::print(a.dpi))?;
+    let set = OutputSet::new();
+    crate::report::print::sheet_page(&sheet)?.write(&set, &a.out, &WriteOptions::print(a.dpi))?;
+    set.commit()?;
     println!(
         "wrote {} ({}: {} markers, {:.0} x {:.0} mm)",
         a.out.display(),

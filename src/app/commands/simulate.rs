@@ -76,7 +76,9 @@ pub fn run(a: &SimulateArgs) -> Result<Outcome> {
     )?;
     let cfg = sim_config(a)?;
     prepare_dataset_dir(&a.out, a.force)?;
-    let s = crate::sim::dataset::simulate(&cfg, &a.out, true)?;
+    // The simulator renames file by file (an interrupted run leaves whole files).
+    let set = crate::io::OutputSet::at_once();
+    let s = crate::sim::dataset::simulate(&set, &cfg, &a.out, true)?;
     println!(
         "simulated {}x{}: {} calibration images, {} sheet images, {} runs ({} frames) in {:.0} s -> {}",
         cfg.resolution.0,

@@ -65,25 +65,27 @@ pub fn run(a: &StatsArgs) -> Result<Outcome> {
     let out = crate::app::process::process(&m, &a.group_stats.options(tracks, false))?;
     print_warnings(&out.warnings);
     let md = crate::report::tables::table4_markdown(&out.table4);
-    crate::io::write_atomic(&a.out, md.as_bytes())?;
+    let set = crate::io::OutputSet::new();
+    set.write(&a.out, md.as_bytes())?;
     if let Some(p) = &a.json {
-        crate::io::write_atomic(p, crate::app::process::report_json(&out)?.as_bytes())?;
+        set.write(p, crate::app::process::report_json(&out)?.as_bytes())?;
     }
     if let Some(p) = &a.csv {
-        crate::io::write_atomic(p, crate::report::tables::table4_csv(&out.table4).as_bytes())?;
+        set.write(p, crate::report::tables::table4_csv(&out.table4).as_bytes())?;
     }
     if let Some(p) = &a.latex {
-        crate::io::write_atomic(
+        set.write(
             p,
             crate::report::tables::table4_latex(&out.table4).as_bytes(),
         )?;
     }
     if let Some(p) = &a.table2 {
-        crate::io::write_atomic(
+        set.write(
             p,
             crate::report::tables::table2_markdown(&out.groups).as_bytes(),
         )?;
     }
+    set.commit()?;
     print!("{md}");
     if a.per_run {
         println!();

@@ -93,10 +93,10 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
     if live {
         crate::io::stop_gracefully_on_signal();
     }
-    let mut overlay = a
-        .overlay
-        .as_ref()
-        .map(|p| crate::report::overlay_video::OverlayVideo::new(p, &stand, a.fps.unwrap_or(0.0)));
+    let set = crate::io::OutputSet::new();
+    let mut overlay = a.overlay.as_ref().map(|p| {
+        crate::report::overlay_video::OverlayVideo::new(&set, p, &stand, a.fps.unwrap_or(0.0))
+    });
     let (samples, report) = track_with_overlay(&source, &stand, &opts, overlay.as_mut())?;
     let problems = report.reading_problems();
     if a.strict && !problems.is_empty() {
@@ -106,13 +106,21 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
             problems.join("; ")
         );
     }
-    write_track_outputs(a, &source, &samples, &report, stand.robot.marker_height_m)?;
-    if let Some(o) = overlay {
-        let n = o.finish()?;
+    write_track_outputs(
+        &set,
+        a,
+        &source,
+        &samples,
+        &report,
+        stand.robot.marker_height_m,
+    )?;
+    let overlay_frames = overlay.map(|o| o.finish()).transpose()?;
+    set.commit()?;
+    if let Some(n) = overlay_frames {
         println!("overlay: {n} frames");
     }
     if live {
-        // The live rows are in run.csv now (renamed into place with the other outputs).
+        // The live rows are in run.csv now, renamed into place with the other outputs.
         let _ = std::fs::remove_file(&partial);
     }
     print_track_summary(&report);
@@ -125,7 +133,7 @@ fn track_with_overlay(
     source: &crate::track::FrameSource,
     stand: &Stand,
     opts: &crate::track::TrackOptions,
-    overlay: Option<&mut crate::report::overlay_video::OverlayVideo>,
+    overlay: Option<&mut crate::report::overlay_video::OverlayVideo<'_>>,
 ) -> Result<(
     Vec<crate::model::trajectory::PoseSample>,
     crate::track::TrackReport,
@@ -169,20 +177,22 @@ fn frame_source(a: &TrackArgs) -> Result<crate::track::FrameSource> {
     })
 }
 
-/// Writes run.csv and the optional report, TUM file and plot of a tracked run.
+/// Writes run.csv and the optional report, TUM file and plot of a tracked run into the
+/// output set.
 fn write_track_outputs(
+    set: &crate::io::OutputSet,
     a: &TrackArgs,
     source: &crate::track::FrameSource,
     samples: &[crate::model::trajectory::PoseSample],
     report: &crate::track::TrackReport,
     marker_height_m: f64,
 ) -> Result<()> {
-    crate::model::trajectory::write_run_csv(&a.out, samples)?;
+    crate::model::trajectory::write_run_csv(set, &a.out, samples)?;
     if let Some(r) = &a.report {
-        crate::io::write_atomic(r, serde_json::to_string_pretty(report)?.as_bytes())?;
+        set.write(r, serde_json::to_string_pretty(report)?.as_bytes())?;
     }
     if let Some(t) = &a.tum {
-        crate::model::trajectory::write_tum(t, samples, marker_height_m)?;
+        crate::model::trajectory::write_tum(set, t, samples, marker_height_m)?;
     }
     if let Some(p) = &a.plot {
         let series = crate::report::plot::TrajectorySeries {
@@ -190,7 +200,7 @@ fn write_track_outputs(
             points: samples.iter().map(|s| (s.x_p, s.y_p, s.phi_deg)).collect(),
         };
         crate::report::plot::trajectory_plot(&[series], &format!("Point P: {}", source.name()))
-            .write(p, &WriteOptions::screen(2.0))?;
+            .write(set, p, &WriteOptions::screen(2.0))?;
     }
     Ok(())
 }

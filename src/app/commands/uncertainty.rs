@@ -87,11 +87,16 @@ pub fn run(a: &UncertaintyArgs) -> Result<Outcome> {
             c.x_m, c.y_m, c.sigma_xy_mm, c.sigma_phi_deg, u.max_sigma_xy_mm, u.max_sigma_phi_deg, u.grid.0, u.grid.1, u.method
         );
     }
+    let set = crate::io::OutputSet::new();
     if let Some(j) = &a.json {
-        crate::io::write_atomic(j, serde_json::to_string_pretty(&u)?.as_bytes())?;
+        set.write(j, serde_json::to_string_pretty(&u)?.as_bytes())?;
     }
-    crate::report::uncertainty_map::uncertainty_map(&u)
-        .write(&a.out, &WriteOptions::screen(2.0))?;
+    crate::report::uncertainty_map::uncertainty_map(&u).write(
+        &set,
+        &a.out,
+        &WriteOptions::screen(2.0),
+    )?;
+    set.commit()?;
     Ok(Outcome::Ok)
 }
 

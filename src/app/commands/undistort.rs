@@ -37,7 +37,9 @@ pub fn run(a: &UndistortArgs) -> Result<Outcome> {
     let cam = Camera::load(&a.camera)?;
     let inputs = crate::io::media::collect_inputs(&a.inputs)?;
     undistort_targets_are_new(&inputs, &a.out)?;
-    let written = crate::calib::undistort::undistort_inputs(&cam, &inputs, &a.out, a.alpha)?;
+    let set = crate::io::OutputSet::new();
+    let written = crate::calib::undistort::undistort_inputs(&set, &cam, &inputs, &a.out, a.alpha)?;
+    set.commit()?;
     for w in &written {
         println!("wrote {}", w.display());
     }

@@ -46,8 +46,9 @@ fn process_cpu_s() -> f64 {
     t(u.ru_utime) + t(u.ru_stime)
 }
 
-/// Runs the benchmark; its report (Markdown), also written to bench-console.md.
-pub fn bench_console(o: &BenchOptions) -> Result<String> {
+/// Runs the benchmark, writing through `set` (at once: it reads back what it writes);
+/// its report (Markdown), also written to bench-console.md.
+pub fn bench_console(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<String> {
     std::fs::create_dir_all(&o.out)?;
     let stand_cfg =
         crate::sim::stand::StandConfig::default().at_resolution(o.resolution.0, o.resolution.1);
@@ -57,11 +58,11 @@ pub fn bench_console(o: &BenchOptions) -> Result<String> {
         robot: o.out.join("robot.toml"),
     };
     let robot_toml = crate::sim::dataset::DEFAULT_ROBOT_TOML;
-    crate::io::write_atomic(&files.robot, robot_toml.as_bytes())?;
+    set.write(&files.robot, robot_toml.as_bytes())?;
     let robot: crate::model::targets::robot::RobotSpec = toml::from_str(robot_toml)?;
     let true_stand = stand_cfg.true_stand(&robot);
-    true_stand.camera.save(&files.camera)?;
-    true_stand.floor.save(&files.ground)?;
+    true_stand.camera.save(set, &files.camera)?;
+    true_stand.floor.save(set, &files.ground)?;
     let video = o.out.join(format!(
         "run_{}x{}_{}.uvc.mkv",
         o.resolution.0, o.resolution.1, o.count
@@ -72,7 +73,13 @@ pub fn bench_console(o: &BenchOptions) -> Result<String> {
             o.count, o.resolution.0, o.resolution.1
         );
         let truth = crate::app::bench::run_video::true_run_poses(o.count)?;
-        crate::app::bench::run_video::render_run_video(&stand_cfg, &true_stand, &truth, &video)?;
+        crate::app::bench::run_video::render_run_video(
+            set,
+            &stand_cfg,
+            &true_stand,
+            &truth,
+            &video,
+        )?;
     }
     let stand = Stand::load(&files, Field::PAPER)?;
     let mut runs = Vec::new();
@@ -81,7 +88,7 @@ pub fn bench_console(o: &BenchOptions) -> Result<String> {
         runs.push(run_take(o, &stand, &video, fps)?);
     }
     let s = report(o, &video, &runs)?;
-    crate::io::write_atomic(&o.out.join("bench-console.md"), s.as_bytes())?;
+    set.write(&o.out.join("bench-console.md"), s.as_bytes())?;
     Ok(s)
 }
 

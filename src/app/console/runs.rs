@@ -256,7 +256,9 @@ impl RunsFolder {
             m.defaults.ground = Some(self.stand_files.ground.clone());
             m.defaults.robot = Some(self.stand_files.robot.clone());
         }
-        crate::model::manifest::write_manifest(&self.manifest_path, &m)?;
+        // The console writes as it goes: the manifest is in place at once.
+        let set = crate::io::OutputSet::at_once();
+        crate::model::manifest::write_manifest(&set, &self.manifest_path, &m)?;
         self.manifest = m;
         if let Some(k) = moved {
             self.new_groups.remove(k);

@@ -242,5 +242,7 @@ fn save_trajectory(req: &TakeRequest, stand: &Stand, run: &crate::track::Tracked
         measured: run.report.measured,
         reading_problems: run.report.reading_problems(),
     };
-    crate::app::track_cache::write_cached(&out, &run.samples, &record)
+    // The console writes as it goes: the take's trajectory is in place at once.
+    let set = crate::io::OutputSet::at_once();
+    crate::app::track_cache::write_cached(&set, &out, &run.samples, &record)
 }

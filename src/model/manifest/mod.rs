@@ -464,9 +464,9 @@ fn relative_to(p: &Path, base: &Path) -> Result<PathBuf> {
     })
 }
 
-/// Writes `m` as a readable runs.toml at `path` (atomically), every path relative to
+/// Writes `m` as a readable runs.toml at `path` into the output set, every path relative to
 /// the directory of `path` (so [`load_manifest`] of the written file finds the same files).
-pub fn write_manifest(path: &Path, m: &Manifest) -> Result<()> {
+pub fn write_manifest(set: &crate::io::OutputSet, path: &Path, m: &Manifest) -> Result<()> {
     let dir = manifest_dir(path);
     let q = |s: &str| toml::Value::String(s.to_string()).to_string();
     let rel = |p: &Path| -> Result<String> {
@@ -527,7 +527,7 @@ pub fn write_manifest(path: &Path, m: &Manifest) -> Result<()> {
         }
         s.push_str("]\n");
     }
-    crate::io::write_atomic(path, s.as_bytes())
+    set.write(path, s.as_bytes())
 }
 
 #[cfg(test)]

@@ -248,7 +248,7 @@ fn write_then_load_round_trip() {
         ],
     };
     let out = d.path().join("sim/runs.toml");
-    write_manifest(&out, &m).unwrap();
+    write_manifest(&crate::io::OutputSet::at_once(), &out, &m).unwrap();
     let text = std::fs::read_to_string(&out).unwrap();
     assert!(text.contains("camera = \"../out/camera.yaml\"\n"), "{text}");
     assert!(text.contains("    \"../runs/a.csv\",\n"), "{text}");

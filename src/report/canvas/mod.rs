@@ -53,6 +53,7 @@ mod tests;
 pub use font::{text_width, FONT_FAMILY, FONT_FILE};
 pub use raster::{RasterImage, STRIP_PIXELS};
 
+use crate::io::OutputSet;
 use anyhow::{bail, Result};
 use std::path::Path;
 
@@ -407,16 +408,16 @@ impl Canvas {
     }
 
     /// Writes the canvas in the format given by the extension of `path` (.svg, .png, .pdf,
-    /// case-insensitive), atomically.
-    pub fn write(&self, path: &Path, opts: &WriteOptions) -> Result<()> {
+    /// case-insensitive), into the output set.
+    pub fn write(&self, set: &OutputSet, path: &Path, opts: &WriteOptions) -> Result<()> {
         let ext = path
             .extension()
             .map(|e| e.to_string_lossy().to_ascii_lowercase())
             .unwrap_or_default();
         match ext.as_str() {
-            "svg" => self.write_svg(path, opts.svg_unit),
-            "png" => self.write_png(path, opts.px_per_unit, opts.dpi),
-            "pdf" => self.write_pdf_scaled(path, opts.pt_per_unit),
+            "svg" => self.write_svg(set, path, opts.svg_unit),
+            "png" => self.write_png(set, path, opts.px_per_unit, opts.dpi),
+            "pdf" => self.write_pdf_scaled(set, path, opts.pt_per_unit),
             "" => bail!(
                 "{}: no file extension; use .svg, .png or .pdf",
                 path.display()

@@ -2,7 +2,7 @@
 //! text as real text in an embedded subset of [`FONT_FAMILY`](super::FONT_FAMILY).
 
 use super::Canvas;
-use crate::io::write_atomic_with;
+use crate::io::OutputSet;
 use anyhow::{anyhow, bail, Context, Result};
 use std::path::Path;
 
@@ -24,18 +24,18 @@ impl Canvas {
             .map_err(|e| anyhow!("svg2pdf cannot convert the canvas: {e}"))
     }
 
-    /// Writes a PDF of a millimetre canvas (MediaBox = mm * 72 / 25.4 points) atomically.
-    pub fn write_pdf(&self, path: &Path) -> Result<()> {
-        self.write_pdf_scaled(path, 72.0 / 25.4)
+    /// Writes a PDF of a millimetre canvas (MediaBox = mm * 72 / 25.4 points) into the output set.
+    pub fn write_pdf(&self, set: &OutputSet, path: &Path) -> Result<()> {
+        self.write_pdf_scaled(set, path, 72.0 / 25.4)
     }
 
-    /// Writes a PDF with `pt_per_unit` points per user unit atomically.
-    pub fn write_pdf_scaled(&self, path: &Path, pt_per_unit: f64) -> Result<()> {
+    /// Writes a PDF with `pt_per_unit` points per user unit into the output set.
+    pub fn write_pdf_scaled(&self, set: &OutputSet, path: &Path, pt_per_unit: f64) -> Result<()> {
         self.check_size()
             .with_context(|| format!("{}", path.display()))?;
         let pdf = self
             .to_pdf(pt_per_unit)
             .with_context(|| format!("{}: cannot make the PDF", path.display()))?;
-        write_atomic_with(path, |w| w.write_all(&pdf).map_err(Into::into))
+        set.write_with(path, |w| w.write_all(&pdf).map_err(Into::into))
     }
 }

@@ -3,7 +3,7 @@
 //! `png` encoder with the print resolution in its pHYs chunk.
 
 use super::{Canvas, Rgb};
-use crate::io::write_atomic_with;
+use crate::io::OutputSet;
 use anyhow::{anyhow, bail, Context, Result};
 use resvg::tiny_skia;
 use std::io::Write as _;
@@ -107,10 +107,16 @@ impl Canvas {
     }
 
     /// Rasterises at `px_per_unit` (see [`Canvas::rasterise`]) and writes an 8-bit PNG
-    /// (grey or RGB) atomically, strip by strip, so memory stays bounded; with `dpi`, a
+    /// (grey or RGB) into the output set, strip by strip, so memory stays bounded; with `dpi`, a
     /// pHYs chunk of round(dpi / 0.0254) pixels per metre so printers print it at scale
     /// (for millimetre canvases use px_per_unit = dpi / 25.4).
-    pub fn write_png(&self, path: &Path, px_per_unit: f64, dpi: Option<f64>) -> Result<()> {
+    pub fn write_png(
+        &self,
+        set: &OutputSet,
+        path: &Path,
+        px_per_unit: f64,
+        dpi: Option<f64>,
+    ) -> Result<()> {
         if let Some(d) = dpi {
             if !(d.is_finite() && d > 0.0) {
                 bail!("{}: dpi must be positive, got {d}", path.display());
@@ -121,7 +127,7 @@ impl Canvas {
             .and_then(|(w, h, c)| Ok((self.raster_job(px_per_unit, (0, 0), (w, h))?, c)))
             .with_context(|| format!("{}: cannot rasterise", path.display()))?;
         let (w, h) = job.size;
-        write_atomic_with(path, |out| {
+        set.write_with(path, |out| {
             let mut enc = png::Encoder::new(out, w, h);
             enc.set_color(if channels == 1 {
                 png::ColorType::Grayscale

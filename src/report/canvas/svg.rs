@@ -3,7 +3,7 @@
 
 use super::font::font;
 use super::{Anchor, Canvas, Item, Stroke, FONT_FAMILY};
-use crate::io::write_atomic_with;
+use crate::io::OutputSet;
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -50,12 +50,12 @@ impl Canvas {
         s
     }
 
-    /// Writes [`Canvas::to_svg`] to `path` atomically.
-    pub fn write_svg(&self, path: &Path, unit: &str) -> Result<()> {
+    /// Writes [`Canvas::to_svg`] to `path` into the output set.
+    pub fn write_svg(&self, set: &OutputSet, path: &Path, unit: &str) -> Result<()> {
         self.check_size()
             .with_context(|| format!("{}", path.display()))?;
         let svg = self.to_svg(unit);
-        write_atomic_with(path, |w| w.write_all(svg.as_bytes()).map_err(Into::into))
+        set.write_with(path, |w| w.write_all(svg.as_bytes()).map_err(Into::into))
     }
 
     /// The canvas's SVG ([`Canvas::to_svg`] with one user unit per SVG pixel, so the tree

@@ -297,6 +297,7 @@ fn text_is_drawn_in_the_real_font_with_non_ascii() {
     let dir = tempfile::tempdir().unwrap();
     for ext in ["svg", "png", "pdf"] {
         c.write(
+            &crate::io::OutputSet::at_once(),
             &dir.path().join(format!("t.{ext}")),
             &WriteOptions::screen(2.0),
         )
@@ -338,7 +339,12 @@ fn png_records_dpi_and_size() {
     let mut c = Canvas::new(25.4, 50.8); // 1 x 2 inches
     c.rect(0.0, 0.0, 12.7, 12.7, Some(Rgb::BLACK), None);
     for (dpi, ppm) in [(300.0, 11811), (150.0, 5906), (72.0, 2835), (600.0, 23622)] {
-        c.write(&p, &WriteOptions::print(dpi)).unwrap();
+        c.write(
+            &crate::io::OutputSet::at_once(),
+            &p,
+            &WriteOptions::print(dpi),
+        )
+        .unwrap();
         let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&p).unwrap()));
         let mut reader = dec.read_info().unwrap();
         let info = reader.info();
@@ -363,7 +369,12 @@ fn png_records_dpi_and_size() {
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
     // Colour canvases are RGB; plots carry no pHYs.
     c.rect(0.0, 20.0, 5.0, 5.0, Some(Rgb(0, 90, 200)), None);
-    c.write(&p, &WriteOptions::screen(2.0)).unwrap();
+    c.write(
+        &crate::io::OutputSet::at_once(),
+        &p,
+        &WriteOptions::screen(2.0),
+    )
+    .unwrap();
     let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&p).unwrap()));
     let reader = dec.read_info().unwrap();
     assert_eq!(reader.info().color_type, png::ColorType::Rgb);
@@ -375,8 +386,18 @@ fn write_dispatches_by_extension_and_rejects_others() {
     let dir = tempfile::tempdir().unwrap();
     let c = sample_canvas();
     let o = WriteOptions::print(72.0);
-    c.write(&dir.path().join("x.SVG"), &o).unwrap();
-    c.write(&dir.path().join("x.pdf"), &o).unwrap();
+    c.write(
+        &crate::io::OutputSet::at_once(),
+        &dir.path().join("x.SVG"),
+        &o,
+    )
+    .unwrap();
+    c.write(
+        &crate::io::OutputSet::at_once(),
+        &dir.path().join("x.pdf"),
+        &o,
+    )
+    .unwrap();
     assert!(std::fs::read_to_string(dir.path().join("x.SVG"))
         .unwrap()
         .contains("<svg"));
@@ -384,7 +405,11 @@ fn write_dispatches_by_extension_and_rejects_others() {
         .unwrap()
         .starts_with(b"%PDF-"));
     let e = c
-        .write(&dir.path().join("x.jpg"), &o)
+        .write(
+            &crate::io::OutputSet::at_once(),
+            &dir.path().join("x.jpg"),
+            &o,
+        )
         .unwrap_err()
         .to_string();
     assert!(
@@ -392,7 +417,11 @@ fn write_dispatches_by_extension_and_rejects_others() {
         "{e}"
     );
     let e = c
-        .write(&dir.path().join("noext"), &o)
+        .write(
+            &crate::io::OutputSet::at_once(),
+            &dir.path().join("noext"),
+            &o,
+        )
         .unwrap_err()
         .to_string();
     assert!(e.contains("no file extension"), "{e}");
@@ -400,8 +429,12 @@ fn write_dispatches_by_extension_and_rejects_others() {
     let big = Canvas::new(841.0, 1189.0);
     let e = format!(
         "{:#}",
-        big.write(&dir.path().join("big.png"), &WriteOptions::print(2400.0))
-            .unwrap_err()
+        big.write(
+            &crate::io::OutputSet::at_once(),
+            &dir.path().join("big.png"),
+            &WriteOptions::print(2400.0)
+        )
+        .unwrap_err()
     );
     assert!(e.contains("lower the resolution"), "{e}");
     assert!(!dir.path().join("big.png").exists());
