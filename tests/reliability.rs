@@ -464,14 +464,16 @@ fn an_interrupted_command_leaves_no_temporary_file() {
             .spawn()
             .unwrap();
         // Wait until it is writing (a temporary file exists), then interrupt it.
+        // (Seen once is enough: the file may be renamed into place a moment later.)
         let t0 = std::time::Instant::now();
-        while (!out.exists() || temporaries(&out).is_empty()) && t0.elapsed().as_secs() < 60 {
-            std::thread::sleep(std::time::Duration::from_millis(20));
+        let mut seen = false;
+        while !seen && t0.elapsed().as_secs() < 60 {
+            seen = out.exists() && !temporaries(&out).is_empty();
+            if !seen {
+                std::thread::sleep(std::time::Duration::from_millis(20));
+            }
         }
-        assert!(
-            !temporaries(&out).is_empty(),
-            "no temporary file seen in 60 s"
-        );
+        assert!(seen, "no temporary file seen in 60 s");
         // SAFETY: kill(2) on our own child's pid.
         unsafe { libc::kill(child.id() as i32, signal) };
         let status = child.wait().unwrap();

@@ -396,7 +396,11 @@ mod tests {
         assert!(on_workers.iter().any(|w| *w), "no write on a worker thread");
         assert_eq!(set.waiting().len(), 8, "a worker's file escaped the set");
         assert_eq!(names(&tracks).len(), 8);
-        assert!(names(&results).is_empty(), "renamed before the set ended");
+        let in_place = names(&results)
+            .into_iter()
+            .filter(|n| !n.starts_with(".omnitrack-"))
+            .count();
+        assert_eq!(in_place, 0, "renamed before the set ended");
         // The command fails: nothing of the set is renamed, its temporary files go.
         drop(set);
         assert!(names(&results).is_empty(), "{:?}", names(&results));
