@@ -18,7 +18,7 @@ use crate::report::tables;
 use crate::sim::dataset::{simulate, SimConfig, TrueSheetImage};
 use crate::stats::compare::TrajectoryErrors;
 use crate::stats::table4::{compare_table4, paper_table4, Table4};
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -208,6 +208,14 @@ fn ensure_dataset(o: &DemoOptions, set: &OutputSet, cfg: &SimConfig, log: &mut L
             "simulating the stand at {}x{}: {} calibration views, {} sheet placements, {} runs per group ...",
             cfg.resolution.0, cfg.resolution.1, cfg.calib_views, cfg.sheet_placements, cfg.runs_per_group
         ));
+        let is_dataset = dir.join("sim.toml").is_file() && dir.join("runs.toml").is_file();
+        let empty = std::fs::read_dir(dir).map_or(true, |mut e| e.next().is_none());
+        if !empty && !is_dataset {
+            bail!(
+                "--out {}: folder is not empty and holds no simulated dataset (sim.toml, runs.toml); give an empty or new folder",
+                dir.display()
+            );
+        }
         let s = simulate(set, cfg, dir, o.progress)?;
         log.stage(&format!("simulated {} runs, {} frames", s.runs, s.frames));
     }

@@ -28,7 +28,8 @@ pub struct ProcessOptions {
     pub ddof: usize,
     /// Where tracked trajectories of videos are kept.
     pub tracks_dir: PathBuf,
-    /// Re-track videos even when their trajectory is up to date.
+    /// Re-track videos even when their trajectory is up to date, replacing files in
+    /// `tracks_dir` that omnitrack did not write.
     pub force: bool,
     /// Show progress.
     pub progress: bool,
@@ -80,12 +81,12 @@ pub fn track_path(tracks_dir: &Path, video: &Path) -> PathBuf {
 
 /// Runs the statistics of a manifest, tracking its videos where needed.
 pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
-    let jobs = tracking_jobs(m, opts)?;
+    let mut warnings = Vec::new();
+    let jobs = tracking_jobs(m, opts, &mut warnings)?;
     let failed = track_jobs(m, &jobs, opts)?;
     if opts.strict {
-        refuse_reading_problems(m, opts)?;
+        refuse_reading_problems(m, opts, jobs.len() - failed.len())?;
     }
-    let mut warnings = Vec::new();
     let mut groups = Vec::new();
     let mut all_runs = Vec::new();
     for g in &m.groups {
@@ -138,8 +139,14 @@ struct Job {
 }
 
 /// Tracking jobs: every video without a current cached trajectory (all with `force`; see
-/// [`crate::app::track_cache`]). Errors when two videos would share a trajectory file.
-fn tracking_jobs(m: &Manifest, opts: &ProcessOptions) -> Result<Vec<Job>> {
+/// [`crate::app::track_cache`]); a damaged cache is a warning. Errors when two videos
+/// would share a trajectory file, and (without `force`) when a file in the tracks folder
+/// was not written by omnitrack.
+fn tracking_jobs(
+    m: &Manifest,
+    opts: &ProcessOptions,
+    warnings: &mut Vec<String>,
+) -> Result<Vec<Job>> {
     let mut jobs = Vec::new();
     let mut seen = std::collections::BTreeMap::new();
     for (gi, g) in m.groups.iter().enumerate() {
@@ -167,7 +174,18 @@ fn tracking_jobs(m: &Manifest, opts: &ProcessOptions) -> Result<Vec<Job>> {
                 }
                 let key = inputs_key.as_ref().expect("set above");
                 let made_from = crate::app::track_cache::made_from(r, key)?;
-                if opts.force || !crate::app::track_cache::is_current(&out, &made_from) {
+                use crate::app::track_cache::CacheState;
+                let state = crate::app::track_cache::cache_state(&out, &made_from);
+                match &state {
+                    CacheState::Foreign(why) if !opts.force => bail!(
+                        "{why}; refusing to replace it: move it away, choose another tracks folder, or give --force"
+                    ),
+                    CacheState::Damaged(why) => {
+                        warnings.push(format!("{why}: tracking {} again", r.display()))
+                    }
+                    _ => {}
+                }
+                if opts.force || state != CacheState::Current {
                     jobs.push(Job {
                         group: gi,
                         video: r.clone(),
@@ -211,6 +229,7 @@ fn track_jobs(
                     frames: report.frames,
                     measured: report.measured,
                     reading_problems: report.reading_problems(),
+                    trajectory: None,
                 };
                 crate::app::track_cache::write_cached(&caches, &j.out, &samples, &record)
             })();
@@ -299,8 +318,9 @@ fn group_runs(
 }
 
 /// Under `--strict`: an error listing every video of the manifest whose tracking had
-/// reading problems.
-fn refuse_reading_problems(m: &Manifest, opts: &ProcessOptions) -> Result<()> {
+/// reading problems, saying what was kept: the `tracked` trajectories written into the
+/// tracks folder by this run (caches, with their records), and nothing else.
+fn refuse_reading_problems(m: &Manifest, opts: &ProcessOptions, tracked: usize) -> Result<()> {
     let mut bad = Vec::new();
     for r in m.groups.iter().flat_map(|g| &g.runs) {
         if run_kind(r) != RunKind::Video {
@@ -316,8 +336,15 @@ fn refuse_reading_problems(m: &Manifest, opts: &ProcessOptions) -> Result<()> {
         }
     }
     if !bad.is_empty() {
+        let written = match tracked {
+            0 => "nothing written".to_string(),
+            n => format!(
+                "no table written; kept: the {n} trajectories tracked now, in {} with their records",
+                opts.tracks_dir.display()
+            ),
+        };
         bail!(
-            "--strict: {} runs had reading problems, nothing written: {}",
+            "--strict: {} runs had reading problems, {written}: {}",
             bad.len(),
             bad.join("; ")
         );

@@ -4,7 +4,14 @@
 //! tracking options, the video's length in bytes and a SHA-256 of its first and last MiB,
 //! and SHA-256s of the camera, ground and robot files' contents. Modification times are not
 //! trusted (a copy with `cp -p` keeps an old one). The record also keeps the reading
-//! problems of the tracking run, so a reused trajectory still reports them.
+//! problems of the tracking run, so a reused trajectory still reports them, and the
+//! trajectory file's own length and SHA-256: a trajectory that does not match them (cut,
+//! edited) is damaged and tracked again with a warning ([`cache_state`]).
+//!
+//! Its own earlier outputs: a trajectory with a record beside it, and a record. A
+//! trajectory file without a record, or a file under a record's name that is not one, was
+//! not written by omnitrack: [`CacheState::Foreign`], which `process` and `stats` refuse to
+//! replace unless `--force`.
 
 use anyhow::{Context, Result};
 use serde::{Deserialize, Serialize};
@@ -34,6 +41,25 @@ pub struct MadeFrom {
     pub robot_sha256: String,
 }
 
+/// A file's length and SHA-256, as written.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct FileCheck {
+    /// Length (bytes).
+    pub bytes: u64,
+    /// SHA-256 (hex).
+    pub sha256: String,
+}
+
+impl FileCheck {
+    /// The check of these bytes.
+    pub fn of(bytes: &[u8]) -> FileCheck {
+        FileCheck {
+            bytes: bytes.len() as u64,
+            sha256: hex(Sha256::digest(bytes)),
+        }
+    }
+}
+
 /// The record kept beside a cached trajectory.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TrackRecord {
@@ -47,6 +73,28 @@ pub struct TrackRecord {
     pub measured: usize,
     /// The tracking run's reading problems (empty for a clean read).
     pub reading_problems: Vec<String>,
+    /// The trajectory file as written (set by [`write_cached`]); a record without it (an
+    /// older omnitrack's) vouches for no trajectory.
+    #[serde(default)]
+    pub trajectory: Option<FileCheck>,
+}
+
+/// What a cached trajectory is worth for something made from a given [`MadeFrom`].
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum CacheState {
+    /// Reusable as it is.
+    Current,
+    /// No trajectory (perhaps a record alone): to track.
+    Missing,
+    /// Made from something else, or with a record that vouches for no trajectory: to
+    /// track again.
+    Outdated,
+    /// The trajectory does not match its record's length and SHA-256: to track again,
+    /// with this warning.
+    Damaged(String),
+    /// A file there that omnitrack did not write (a trajectory without a record, or a
+    /// record that is not one): not to be replaced unless forced. Why.
+    Foreign(String),
 }
 
 /// The record file of a cached trajectory.
@@ -139,28 +187,102 @@ pub fn read_record(trajectory: &Path) -> Option<TrackRecord> {
     serde_json::from_str(&text).ok()
 }
 
-/// Whether the cached trajectory can be reused for something made from `want`.
-pub fn is_current(trajectory: &Path, want: &MadeFrom) -> bool {
-    trajectory.is_file() && read_record(trajectory).is_some_and(|r| &r.made_from == want)
+/// Whether the file at a record's name is one of omnitrack's records (perhaps an older
+/// omnitrack's, with other fields): a JSON object with `made_from` and `video`.
+fn is_a_record(text: &str) -> bool {
+    serde_json::from_str::<serde_json::Value>(text)
+        .is_ok_and(|v| v.get("made_from").is_some() && v.get("video").is_some())
 }
 
-/// Writes a trajectory and its record: the old record goes first, then the trajectory,
-/// then the new record, so an interruption at any point leaves no record that vouches for
-/// a trajectory it does not describe.
+/// What the cached `trajectory` is worth for something made from `want` (see
+/// [`CacheState`]).
+pub fn cache_state(trajectory: &Path, want: &MadeFrom) -> CacheState {
+    let rec = record_path(trajectory);
+    let text = match std::fs::read_to_string(&rec) {
+        Ok(t) => Some(t),
+        Err(_) if rec.exists() => {
+            return CacheState::Foreign(format!(
+                "{}: cannot be read as a trajectory's record",
+                rec.display()
+            ))
+        }
+        Err(_) => None,
+    };
+    let record = text
+        .as_deref()
+        .and_then(|t| serde_json::from_str::<TrackRecord>(t).ok());
+    match (&text, &record) {
+        (Some(t), None) if !is_a_record(t) => {
+            return CacheState::Foreign(format!(
+                "{}: is not a record omnitrack wrote",
+                rec.display()
+            ))
+        }
+        (None, _) if trajectory.exists() => {
+            return CacheState::Foreign(format!(
+                "{}: omnitrack did not write it (no record {} beside it)",
+                trajectory.display(),
+                rec.display()
+            ))
+        }
+        _ => {}
+    }
+    if !trajectory.exists() {
+        return CacheState::Missing;
+    }
+    let Some(record) = record.filter(|r| &r.made_from == want) else {
+        return CacheState::Outdated;
+    };
+    let Some(check) = &record.trajectory else {
+        return CacheState::Outdated;
+    };
+    let found = match std::fs::read(trajectory) {
+        Ok(bytes) => FileCheck::of(&bytes),
+        Err(e) => {
+            return CacheState::Damaged(format!("{}: cannot read: {e}", trajectory.display()))
+        }
+    };
+    if &found != check {
+        let what = if found.bytes != check.bytes {
+            format!(
+                "{} bytes where its record says {}",
+                found.bytes, check.bytes
+            )
+        } else {
+            "its SHA-256 differs from its record's".to_string()
+        };
+        return CacheState::Damaged(format!(
+            "{}: damaged cache: {what} ({})",
+            trajectory.display(),
+            rec.display()
+        ));
+    }
+    CacheState::Current
+}
+
+/// Whether the cached trajectory can be reused for something made from `want`.
+pub fn is_current(trajectory: &Path, want: &MadeFrom) -> bool {
+    cache_state(trajectory, want) == CacheState::Current
+}
+
+/// Writes a trajectory and its record (with the trajectory's length and SHA-256) through
+/// the output set: the record first, then the trajectory, so an interruption between the
+/// two leaves a record whose trajectory is missing or does not match it (tracked again),
+/// never a trajectory without a record.
 pub fn write_cached(
     set: &crate::io::OutputSet,
     trajectory: &Path,
     samples: &[crate::model::trajectory::PoseSample],
     record: &TrackRecord,
 ) -> Result<()> {
+    let csv = crate::model::trajectory::run_csv_bytes(trajectory, samples)?;
+    let record = TrackRecord {
+        trajectory: Some(FileCheck::of(&csv)),
+        ..record.clone()
+    };
     let rec = record_path(trajectory);
-    match std::fs::remove_file(&rec) {
-        Ok(()) => {}
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
-        Err(e) => return Err(e).with_context(|| format!("{}: cannot remove", rec.display())),
-    }
-    crate::model::trajectory::write_run_csv(set, trajectory, samples)?;
-    set.write(&rec, serde_json::to_string_pretty(record)?.as_bytes())
+    set.write(&rec, serde_json::to_string_pretty(&record)?.as_bytes())?;
+    set.write(trajectory, &csv)
 }
 
 #[cfg(test)]
@@ -216,6 +338,7 @@ mod tests {
             frames: 1,
             measured: 1,
             reading_problems: vec![],
+            trajectory: None,
         };
         write_cached(&crate::io::OutputSet::at_once(), &traj, &[], &rec).unwrap();
         assert!(is_current(&traj, &k));
@@ -226,5 +349,80 @@ mod tests {
         assert!(!is_current(&traj, &other));
         std::fs::write(record_path(&traj), b"{ not json").unwrap();
         assert!(!is_current(&traj, &k));
+    }
+
+    fn sample(frame: u64) -> crate::model::trajectory::PoseSample {
+        crate::model::trajectory::PoseSample {
+            frame,
+            time_s: frame as f64 / 30.0,
+            x_p: 1.0,
+            y_p: 1.0,
+            phi_deg: 0.0,
+            residual_mm: 0.1,
+            sigma_xy_mm: None,
+            sigma_phi_deg: None,
+        }
+    }
+
+    #[test]
+    fn a_damaged_or_foreign_cache_is_told_apart() {
+        let d = tempfile::tempdir().unwrap();
+        let p = files(d.path(), b"video");
+        let k = key(&p);
+        let traj = d.path().join("tracks/run.csv");
+        let set = crate::io::OutputSet::at_once();
+        // A trajectory the user put there: foreign.
+        std::fs::create_dir(d.path().join("tracks")).unwrap();
+        std::fs::write(&traj, b"frame,time_s\n").unwrap();
+        let CacheState::Foreign(why) = cache_state(&traj, &k) else {
+            panic!("{:?}", cache_state(&traj, &k))
+        };
+        assert!(
+            why.contains("run.csv") && why.contains("no record"),
+            "{why}"
+        );
+        let rec = TrackRecord {
+            made_from: k.clone(),
+            video: p[0].clone(),
+            frames: 5,
+            measured: 5,
+            reading_problems: vec![],
+            trajectory: None,
+        };
+        let samples: Vec<_> = (0..5).map(sample).collect();
+        write_cached(&set, &traj, &samples, &rec).unwrap();
+        assert_eq!(cache_state(&traj, &k), CacheState::Current);
+        // Cut to 3 rows: damaged, and the message says how.
+        let text = std::fs::read_to_string(&traj).unwrap();
+        let cut: Vec<&str> = text.lines().take(4).collect();
+        std::fs::write(&traj, cut.join("\n") + "\n").unwrap();
+        let CacheState::Damaged(why) = cache_state(&traj, &k) else {
+            panic!("{:?}", cache_state(&traj, &k))
+        };
+        assert!(
+            why.contains("run.csv") && why.contains("bytes where its record says"),
+            "{why}"
+        );
+        // Same length, one digit changed.
+        std::fs::write(&traj, text.replacen("1.000000", "1.000001", 1)).unwrap();
+        assert!(matches!(cache_state(&traj, &k), CacheState::Damaged(w) if w.contains("SHA-256")));
+        // A record of an older omnitrack (no trajectory check): outdated, never foreign.
+        let mut old: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(record_path(&traj)).unwrap()).unwrap();
+        old.as_object_mut().unwrap().remove("trajectory");
+        std::fs::write(record_path(&traj), old.to_string()).unwrap();
+        assert_eq!(cache_state(&traj, &k), CacheState::Outdated);
+        old.as_object_mut().unwrap().remove("reading_problems");
+        std::fs::write(record_path(&traj), old.to_string()).unwrap();
+        assert_eq!(cache_state(&traj, &k), CacheState::Outdated);
+        // Another file under the record's name: foreign.
+        std::fs::write(record_path(&traj), b"[1, 2]").unwrap();
+        assert!(
+            matches!(cache_state(&traj, &k), CacheState::Foreign(w) if w.contains("not a record"))
+        );
+        std::fs::remove_file(&traj).unwrap();
+        assert!(matches!(cache_state(&traj, &k), CacheState::Foreign(_)));
+        std::fs::remove_file(record_path(&traj)).unwrap();
+        assert_eq!(cache_state(&traj, &k), CacheState::Missing);
     }
 }

@@ -114,7 +114,7 @@ pub fn undistort_inputs(
                 let mut dst = Mat::default();
                 maps.apply(&src, &mut dst)?;
                 let out = output_path(inp, out_dir)?;
-                crate::io::media::write_image(set, &out, &dst, 95)?;
+                crate::io::media::write_image_noted(set, &out, &dst, 95, Some(COPY_NOTE))?;
                 written.push(out);
             }
             Input::Video(p) => {
@@ -125,6 +125,22 @@ pub fn undistort_inputs(
         }
     }
     Ok(written)
+}
+
+/// The note every undistorted copy carries (a PNG text chunk, a JPEG comment, a
+/// Matroska tag): how `undistort` tells a copy it wrote, which it may replace, from a file
+/// it did not write.
+pub const COPY_NOTE: &str = "omnitrack undistort: an undistorted copy";
+
+/// Whether `p` is an undistorted copy omnitrack wrote (it carries [`COPY_NOTE`]).
+pub fn is_undistorted_copy(p: &Path) -> bool {
+    let mkv = p.extension().is_some_and(|e| e.eq_ignore_ascii_case("mkv"));
+    let note = if mkv {
+        crate::io::mkv::note_of(p)
+    } else {
+        crate::io::media::image_note(p)
+    };
+    note.as_deref() == Some(COPY_NOTE)
 }
 
 /// Where the undistorted copy of `input` goes in `out_dir`: a PNG or JPEG image under
@@ -158,7 +174,8 @@ fn undistort_video(
     let fps = reader.nominal_fps().unwrap_or(30.0);
     let (w, h) = reader.size();
     check_size(cam, (w, h), p)?;
-    let mut writer = crate::io::mkv::MjpegWriter::create(set, out, (w, h), fps, 95, false)?;
+    let mut writer =
+        crate::io::mkv::MjpegWriter::create_noted(set, out, (w, h), fps, 95, false, COPY_NOTE)?;
     let mut frame =
         Mat::new_rows_cols_with_default(h as i32, w as i32, core::CV_8UC3, core::Scalar::all(0.0))?;
     let mut dst = Mat::default();

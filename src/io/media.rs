@@ -35,12 +35,7 @@ pub fn collect_inputs(paths: &[PathBuf]) -> Result<Vec<Input>> {
             bail!("{}: no such file or folder", p.display());
         }
         if p.is_dir() {
-            let mut entries: Vec<PathBuf> = std::fs::read_dir(p)
-                .with_context(|| format!("{}: cannot list folder", p.display()))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|e| e.is_file() && classify(e).is_some())
-                .collect();
-            entries.sort();
+            let entries = folder_media(p)?;
             if entries.is_empty() {
                 bail!("{}: folder holds no images or videos", p.display());
             }
@@ -50,6 +45,18 @@ pub fn collect_inputs(paths: &[PathBuf]) -> Result<Vec<Input>> {
         }
     }
     Ok(out)
+}
+
+/// The images and videos a folder holds (by extension, not its subfolders), sorted by
+/// name: what [`collect_inputs`] reads of a folder.
+pub fn folder_media(dir: &Path) -> Result<Vec<PathBuf>> {
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .with_context(|| format!("{}: cannot list folder", dir.display()))?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|e| e.is_file() && classify(e).is_some())
+        .collect();
+    entries.sort();
+    Ok(entries)
 }
 
 fn classify(p: &Path) -> Option<Input> {
@@ -105,6 +112,18 @@ pub fn write_image(
     m: &impl MatTraitConst,
     jpeg_quality: i32,
 ) -> Result<()> {
+    write_image_noted(set, path, m, jpeg_quality, None)
+}
+
+/// Like [`write_image`], with `note` stored in the file (a PNG `Comment` text chunk, a
+/// JPEG comment segment), read back by [`image_note`].
+pub fn write_image_noted(
+    set: &crate::io::OutputSet,
+    path: &Path,
+    m: &impl MatTraitConst,
+    jpeg_quality: i32,
+    note: Option<&str>,
+) -> Result<()> {
     let named = |e: anyhow::Error| anyhow!("{}: cannot write the image: {e}", path.display());
     let channels = m.channels();
     if m.depth() != opencv::core::CV_8U || !(channels == 1 || channels == 3) || m.empty() {
@@ -124,7 +143,7 @@ pub fn write_image(
     match extension(path).as_str() {
         "jpg" | "jpeg" => {
             let jpeg = encode_jpeg(bytes, (w, h), channels, jpeg_quality).map_err(named)?;
-            set.write(path, &jpeg)
+            set.write(path, &with_jpeg_comment(jpeg, note))
         }
         "png" => set.write_with(path, |out| {
             let mut enc = png::Encoder::new(out, w as u32, h as u32);
@@ -135,6 +154,9 @@ pub fn write_image(
             });
             enc.set_depth(png::BitDepth::Eight);
             enc.set_compression(png::Compression::Fast);
+            if let Some(n) = note {
+                enc.add_text_chunk(PNG_NOTE_KEY.to_string(), n.to_string())?;
+            }
             let mut writer = enc.write_header()?;
             if channels == 1 {
                 writer.write_image_data(bytes)?;
@@ -153,6 +175,66 @@ pub fn write_image(
             path.display()
         ),
     }
+}
+
+/// The PNG text chunk that holds a note.
+const PNG_NOTE_KEY: &str = "Comment";
+
+/// The JPEG with a comment segment holding `note` right after its start marker.
+fn with_jpeg_comment(jpeg: Vec<u8>, note: Option<&str>) -> Vec<u8> {
+    let Some(n) = note.filter(|n| n.len() < 60_000 && jpeg.starts_with(&[0xFF, 0xD8])) else {
+        return jpeg;
+    };
+    let len = (n.len() + 2) as u16;
+    let mut out = Vec::with_capacity(jpeg.len() + n.len() + 4);
+    out.extend_from_slice(&jpeg[..2]);
+    out.extend_from_slice(&[0xFF, 0xFE]);
+    out.extend_from_slice(&len.to_be_bytes());
+    out.extend_from_slice(n.as_bytes());
+    out.extend_from_slice(&jpeg[2..]);
+    out
+}
+
+/// The note [`write_image_noted`] stored in a PNG or JPEG image (its first text chunk
+/// `Comment`, or its first comment segment); None when there is none or the file cannot
+/// be read as either.
+pub fn image_note(path: &Path) -> Option<String> {
+    use std::io::Read;
+    let mut head = Vec::new();
+    std::fs::File::open(path)
+        .ok()?
+        .take(1 << 20)
+        .read_to_end(&mut head)
+        .ok()?;
+    if head.starts_with(&[0xFF, 0xD8]) {
+        return jpeg_comment(&head);
+    }
+    let reader = png::Decoder::new(std::io::Cursor::new(head))
+        .read_info()
+        .ok()?;
+    let info = reader.info();
+    info.uncompressed_latin1_text
+        .iter()
+        .find(|t| t.keyword == PNG_NOTE_KEY)
+        .map(|t| t.text.clone())
+}
+
+/// The first comment segment of a JPEG's header (before its scan data).
+fn jpeg_comment(b: &[u8]) -> Option<String> {
+    let mut i = 2;
+    while i + 4 <= b.len() && b[i] == 0xFF {
+        let marker = b[i + 1];
+        if marker == 0xDA || marker == 0xD9 {
+            return None;
+        }
+        let len = u16::from_be_bytes([b[i + 2], b[i + 3]]) as usize;
+        if marker == 0xFE {
+            let text = b.get(i + 4..i + 2 + len)?;
+            return Some(String::from_utf8_lossy(text).into_owned());
+        }
+        i += 2 + len;
+    }
+    None
 }
 
 /// JPEG of 8-bit grey (one channel) or BGR (three) pixels by libjpeg-turbo.
@@ -277,6 +359,27 @@ mod tests {
             *back.at_2d::<Vec3b>(0, 31).unwrap(),
             Vec3b::from([252, 252, 252])
         );
+    }
+
+    #[test]
+    fn a_note_is_kept_in_png_and_jpeg_and_read_back() {
+        let d = tempfile::tempdir().unwrap();
+        let set = crate::io::OutputSet::at_once();
+        for name in ["n.png", "n.jpg"] {
+            let p = d.path().join(name);
+            write_image_noted(&set, &p, &bgr(), 95, Some("omnitrack test note")).unwrap();
+            assert_eq!(
+                image_note(&p).as_deref(),
+                Some("omnitrack test note"),
+                "{name}"
+            );
+            let back = read_image(&p).unwrap();
+            assert_eq!((back.cols(), back.rows()), (64, 48), "{name}");
+            write_image(&set, &p, &bgr(), 95).unwrap();
+            assert_eq!(image_note(&p), None, "{name}");
+        }
+        std::fs::write(d.path().join("t.png"), b"text").unwrap();
+        assert_eq!(image_note(&d.path().join("t.png")), None);
     }
 
     #[test]

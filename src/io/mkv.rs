@@ -37,10 +37,34 @@ impl<'s> MjpegWriter<'s> {
     pub fn create(
         set: &'s crate::io::OutputSet,
         path: &Path,
-        (width, height): (usize, usize),
+        size: (usize, usize),
         fps: f64,
         quality: i32,
         grey: bool,
+    ) -> Result<MjpegWriter<'s>> {
+        MjpegWriter::start(set, path, size, (fps, quality, grey), None)
+    }
+
+    /// Like [`MjpegWriter::create`], with `note` in the file's `comment` tag (read back by
+    /// [`note_of`]).
+    pub fn create_noted(
+        set: &'s crate::io::OutputSet,
+        path: &Path,
+        size: (usize, usize),
+        fps: f64,
+        quality: i32,
+        grey: bool,
+        note: &str,
+    ) -> Result<MjpegWriter<'s>> {
+        MjpegWriter::start(set, path, size, (fps, quality, grey), Some(note))
+    }
+
+    fn start(
+        set: &'s crate::io::OutputSet,
+        path: &Path,
+        (width, height): (usize, usize),
+        (fps, quality, grey): (f64, i32, bool),
+        note: Option<&str>,
     ) -> Result<MjpegWriter<'s>> {
         ffmpeg::init().map_err(|e| anyhow!("FFmpeg: {e}"))?;
         if !(1..=100).contains(&quality) {
@@ -50,7 +74,7 @@ impl<'s> MjpegWriter<'s> {
             );
         }
         let out = set.temp_file(path)?;
-        let octx = open_mkv(out.path(), width, height, fps, grey)
+        let octx = open_mkv(out.path(), (width, height), fps, grey, note)
             .with_context(|| format!("{}: cannot start the Matroska file", path.display()))?;
         let mut compressor = turbojpeg::Compressor::new()?;
         compressor.set_quality(quality)?;
@@ -145,16 +169,31 @@ impl<'s> MjpegWriter<'s> {
     }
 }
 
+/// The `comment` tag of a Matroska (or any FFmpeg-readable) file, None when it has none
+/// or cannot be opened.
+pub fn note_of(path: &Path) -> Option<String> {
+    ffmpeg::init().ok()?;
+    let ictx = ffmpeg::format::input(&path).ok()?;
+    let note = ictx.metadata().get("comment").map(str::to_string);
+    note
+}
+
 /// Opens a Matroska file with one Motion JPEG stream (time base 1/1000 s, nominal
-/// frame rate `fps`), header written; bit-exact (no random ids, no dates).
+/// frame rate `fps`; `note` in its `comment` tag), header written; bit-exact (no random
+/// ids, no dates).
 fn open_mkv(
     path: &Path,
-    width: usize,
-    height: usize,
+    (width, height): (usize, usize),
     fps: f64,
     grey: bool,
+    note: Option<&str>,
 ) -> Result<ffmpeg::format::context::Output> {
     let mut octx = ffmpeg::format::output_as(&path, "matroska")?;
+    if let Some(n) = note {
+        let mut tags = ffmpeg::Dictionary::new();
+        tags.set("comment", n);
+        octx.set_metadata(tags);
+    }
     // SAFETY: plain fields of the freshly allocated output context and its new stream's
     // codec parameters, set before the header is written.
     unsafe {
@@ -179,4 +218,32 @@ fn open_mkv(
     }
     octx.write_header()?;
     Ok(octx)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_note_is_kept_in_the_comment_tag() {
+        let d = tempfile::tempdir().unwrap();
+        let set = crate::io::OutputSet::at_once();
+        let grey = vec![128u8; 64 * 48];
+        for (name, note) in [
+            ("noted.mkv", Some("omnitrack test note")),
+            ("plain.mkv", None),
+        ] {
+            let p = d.path().join(name);
+            let mut w = match note {
+                Some(n) => MjpegWriter::create_noted(&set, &p, (64, 48), 30.0, 90, true, n),
+                None => MjpegWriter::create(&set, &p, (64, 48), 30.0, 90, true),
+            }
+            .unwrap();
+            w.write_frame(&grey, 0).unwrap();
+            w.write_frame(&grey, 33).unwrap();
+            assert_eq!(w.finish().unwrap().frames, 2);
+            assert_eq!(note_of(&p).as_deref(), note, "{name}");
+        }
+        assert_eq!(note_of(&d.path().join("missing.mkv")), None);
+    }
 }

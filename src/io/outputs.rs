@@ -1,9 +1,11 @@
 //! Checks of a command's outputs before any work starts: each output's kind (file or
 //! folder) and format (by extension, where the extension chooses the format), its parent
 //! folder, and that no output is the same file as one of the command's inputs or another
-//! of its outputs (same path after resolving links, or the same inode). A clash is an
-//! error naming both flags and the file, so `track --out run.mp4 run.mp4` never turns the
-//! video into a CSV.
+//! of its outputs (same path after resolving links, or the same inode). An input that is
+//! a folder stands for the images and videos in it, the files the command reads
+//! ([`crate::io::media::folder_media`]). A clash is an error naming both flags and the
+//! file, so `track --out run.mp4 run.mp4` never turns the video into a CSV, and
+//! `calibrate --out shots/view_00.png shots/` never writes YAML over an image.
 
 use anyhow::{bail, Result};
 use std::path::{Path, PathBuf};
@@ -36,19 +38,34 @@ pub struct Output<'a> {
 /// One input of a command: the flag (or "input") and its path.
 pub type Input<'a> = (&'a str, &'a Path);
 
-/// Checks every output against its kind and format, and against every input and every
-/// other output; the error names the flags and the file.
+/// Checks every output against its kind and format, and against every input (a
+/// folder: every image and video in it) and every other output; the error names the
+/// flags and the file.
 pub fn check_outputs(inputs: &[Input], outputs: &[Output]) -> Result<()> {
     for o in outputs {
         check_kind(o)?;
     }
+    let read: Vec<(&str, &Path, Vec<PathBuf>)> = inputs
+        .iter()
+        .map(|(flag, p)| (*flag, *p, files_read(p)))
+        .collect();
     for (i, o) in outputs.iter().enumerate() {
-        for (flag, p) in inputs {
+        for (flag, p, files) in &read {
             if same_file(o.path, p) {
                 bail!(
                     "{} {}: is also the input {} {}; refusing to overwrite an input",
                     o.flag,
                     o.path.display(),
+                    flag,
+                    p.display()
+                );
+            }
+            if let Some(f) = files.iter().find(|f| same_file(o.path, f)) {
+                bail!(
+                    "{} {}: is also the input {}, read from the folder {} {}; refusing to overwrite an input",
+                    o.flag,
+                    o.path.display(),
+                    f.display(),
                     flag,
                     p.display()
                 );
@@ -67,6 +84,15 @@ pub fn check_outputs(inputs: &[Input], outputs: &[Output]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// The files read of an input that is a folder (its images and videos), none of a file.
+fn files_read(p: &Path) -> Vec<PathBuf> {
+    if p.is_dir() {
+        crate::io::media::folder_media(p).unwrap_or_default()
+    } else {
+        Vec::new()
+    }
 }
 
 /// The output's kind, format and parent folder.
@@ -202,5 +228,32 @@ mod tests {
         assert!(check_outputs(&[], &[out("--out", &under_file, OutKind::File)]).is_err());
         let fine = d.path().join("new/run.csv");
         assert!(check_outputs(&inputs, &[out("--out", &fine, OutKind::File)]).is_ok());
+    }
+
+    #[test]
+    fn a_folder_input_stands_for_the_images_and_videos_in_it() {
+        let d = tempfile::tempdir().unwrap();
+        let shots = d.path().join("shots");
+        std::fs::create_dir(&shots).unwrap();
+        for f in ["view_00.png", "clip.MP4", "notes.txt"] {
+            std::fs::write(shots.join(f), b"x").unwrap();
+        }
+        let inputs = [("input", shots.as_path())];
+        for f in ["view_00.png", "clip.MP4"] {
+            let o = shots.join(f);
+            let e = check_outputs(&inputs, &[out("--report", &o, OutKind::File)]).unwrap_err();
+            let e = e.to_string();
+            assert!(
+                e.starts_with("--report ")
+                    && e.contains(f)
+                    && e.contains("read from the folder input"),
+                "{e}"
+            );
+        }
+        // Files it does not read, and new files, may go there.
+        for f in ["notes.txt", "camera.yaml"] {
+            let o = shots.join(f);
+            assert!(check_outputs(&inputs, &[out("--out", &o, OutKind::File)]).is_ok());
+        }
     }
 }

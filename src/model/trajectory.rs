@@ -336,14 +336,20 @@ pub fn write_run_csv(
     path: &Path,
     samples: &[PoseSample],
 ) -> Result<()> {
+    set.write(path, &run_csv_bytes(path, samples)?)
+}
+
+/// The bytes [`write_run_csv`] writes to `path` (which errors name), with the same
+/// checks.
+pub fn run_csv_bytes(path: &Path, samples: &[PoseSample]) -> Result<Vec<u8>> {
+    use std::io::Write as _;
     check_writable(path, samples)?;
-    set.write_with(path, |w| {
-        writeln!(w, "{RUN_CSV_HEADER}")?;
-        for s in samples {
-            write_run_csv_row(w, s)?;
-        }
-        Ok(())
-    })
+    let mut w = Vec::with_capacity(64 * (samples.len() + 1));
+    writeln!(w, "{RUN_CSV_HEADER}")?;
+    for s in samples {
+        write_run_csv_row(&mut w, s)?;
+    }
+    Ok(w)
 }
 
 /// Writes one row of a run CSV (the format of [`write_run_csv`], after its header

@@ -11,7 +11,7 @@ use std::path::PathBuf;
     after_help = "Examples:\n  omnitrack demo                 # reduced dataset, about 3 minutes on 2 cores\n  omnitrack demo --full          # the paper-scale 4K dataset (long)"
 )]
 pub struct DemoArgs {
-    /// Output folder.
+    /// Output folder: new, empty, or an earlier demo's (a simulated dataset).
     #[arg(long, default_value = "out/demo")]
     pub out: PathBuf,
     /// Paper scale: 4K, 30 fps, 10 runs per group.

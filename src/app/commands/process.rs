@@ -22,7 +22,8 @@ pub struct ProcessArgs {
     /// How the runs become Table 4.
     #[command(flatten)]
     pub group_stats: GroupStatsArgs,
-    /// Re-track every video.
+    /// Re-track every video, replacing files in <out>/tracks that omnitrack did not write
+    /// (without it, a CSV there without its `.track.json` record is refused).
     #[arg(long)]
     pub force: bool,
 }

@@ -35,9 +35,15 @@ pub struct StatsArgs {
     /// How the runs become Table 4.
     #[command(flatten)]
     pub group_stats: GroupStatsArgs,
-    /// Where trajectories of video runs are kept (tracked when missing or outdated).
+    /// Where trajectories of video runs are kept (tracked when missing, outdated or
+    /// damaged); a file there that omnitrack did not write (a CSV without its
+    /// `.track.json` record) is refused unless --force.
     #[arg(long)]
     pub tracks: Option<PathBuf>,
+    /// Re-track every video, replacing files in the tracks folder that omnitrack did not
+    /// write.
+    #[arg(long)]
+    pub force: bool,
     /// Also print every run's drift rate with its standard error (and whether it was kept).
     #[arg(long)]
     pub per_run: bool,
@@ -62,7 +68,7 @@ pub fn run(a: &StatsArgs) -> Result<Outcome> {
             .unwrap_or(std::path::Path::new("."))
             .join("tracks")
     });
-    let out = crate::app::process::process(&m, &a.group_stats.options(tracks, false))?;
+    let out = crate::app::process::process(&m, &a.group_stats.options(tracks, a.force))?;
     print_warnings(&out.warnings);
     let md = crate::report::tables::table4_markdown(&out.table4);
     let set = crate::io::OutputSet::new();

@@ -80,6 +80,9 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
         ("--overlay", &a.overlay, OutKind::FileAs(&["mkv"])),
     ]));
     check_outputs(&inputs, &outputs)?;
+    if live {
+        partial_is_ours(&partial)?;
+    }
     let stand = Stand::load(&a.stand.files(), Field::PAPER)?;
     let source = frame_source(a)?;
     let opts = crate::track::TrackOptions {
@@ -126,6 +129,24 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
     print_track_summary(&report);
     println!("wrote {}", a.out.display());
     Ok(Outcome::Ok)
+}
+
+/// The live rows' file is replaced only when it is one omnitrack wrote: an earlier live
+/// run's rows (a run CSV: its first line the header), left by a crash.
+fn partial_is_ours(partial: &Path) -> Result<()> {
+    if !partial.exists() {
+        return Ok(());
+    }
+    let first = std::fs::read(partial)
+        .ok()
+        .and_then(|b| b.split(|c| *c == b'\n').next().map(<[u8]>::to_vec));
+    if first.as_deref() == Some(crate::model::trajectory::RUN_CSV_HEADER.as_bytes()) {
+        return Ok(());
+    }
+    bail!(
+        "--out: its live rows go to {}, which exists and is not an earlier live run's rows; move it away",
+        partial.display()
+    )
 }
 
 /// Tracks the run, drawing every frame into `overlay` when given.

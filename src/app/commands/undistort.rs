@@ -10,7 +10,9 @@ use std::path::{Path, PathBuf};
 /// `omnitrack undistort`: undistorted copies of images and videos.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Example:\n  omnitrack undistort --camera camera.yaml --out undistorted/ field.png run.mp4\n\nPNG and JPEG images keep their names (other image formats become <name>.png); videos become\n<name>.mkv, colour Motion JPEG (quality 95) with the source's time stamps."
+    after_help = "Example:\n  omnitrack undistort --camera camera.yaml --out undistorted/ field.png run.mp4\n\nPNG and JPEG images keep their names (other image formats become <name>.png); videos become\n<name>.mkv, colour Motion JPEG (quality 95) with the source's time stamps. Every copy carries the
+note `omnitrack undistort: an undistorted copy` (PNG text, JPEG comment, Matroska tag): an earlier
+copy is replaced, any other file in --out with a copy's name is refused unless --force."
 )]
 pub struct UndistortArgs {
     /// Camera file from `calibrate`.
@@ -19,6 +21,10 @@ pub struct UndistortArgs {
     /// Output folder (created if missing).
     #[arg(long)]
     pub out: PathBuf,
+    /// Replace files in --out that omnitrack did not write (without it, only earlier
+    /// undistorted copies are replaced).
+    #[arg(long)]
+    pub force: bool,
     /// 0 = only valid pixels (zoomed), 1 = all source pixels (black borders).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = f64_in(0.0, 1.0, ""))]
     pub alpha: f64,
@@ -36,7 +42,7 @@ pub fn run(a: &UndistortArgs) -> Result<Outcome> {
     )?;
     let cam = Camera::load(&a.camera)?;
     let inputs = crate::io::media::collect_inputs(&a.inputs)?;
-    undistort_targets_are_new(&inputs, &a.out)?;
+    undistort_targets_are_new(&inputs, &a.out, a.force)?;
     let set = crate::io::OutputSet::new();
     let written = crate::calib::undistort::undistort_inputs(&set, &cam, &inputs, &a.out, a.alpha)?;
     set.commit()?;
@@ -47,9 +53,14 @@ pub fn run(a: &UndistortArgs) -> Result<Outcome> {
 }
 
 /// Each undistorted copy is written to [`crate::calib::undistort::output_path`]: none may
-/// be an input, and no two inputs may have the same copy (the second would replace the
-/// first).
-fn undistort_targets_are_new(inputs: &[crate::io::media::Input], out_dir: &Path) -> Result<()> {
+/// be an input, no two inputs may have the same copy (the second would replace the
+/// first), and an existing file there must be an earlier undistorted copy (unless
+/// `force`).
+fn undistort_targets_are_new(
+    inputs: &[crate::io::media::Input],
+    out_dir: &Path,
+    force: bool,
+) -> Result<()> {
     let paths: Vec<&Path> = inputs
         .iter()
         .map(|i| match i {
@@ -68,6 +79,14 @@ fn undistort_targets_are_new(inputs: &[crate::io::media::Input], out_dir: &Path)
                 first.display(),
                 p.display(),
                 t.display()
+            );
+        }
+        if !force && t.exists() && !crate::calib::undistort::is_undistorted_copy(&t) {
+            bail!(
+                "--out {}: {} exists and is not an undistorted copy omnitrack wrote; the copy of {} would replace it: move it away, choose another folder, or give --force",
+                out_dir.display(),
+                t.display(),
+                p.display()
             );
         }
         targets.push((t, p));

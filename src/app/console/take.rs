@@ -241,6 +241,7 @@ fn save_trajectory(req: &TakeRequest, stand: &Stand, run: &crate::track::Tracked
         frames: run.report.frames,
         measured: run.report.measured,
         reading_problems: run.report.reading_problems(),
+        trajectory: None,
     };
     // The console writes as it goes: the take's trajectory is in place at once.
     let set = crate::io::OutputSet::at_once();
