@@ -470,3 +470,224 @@ fn an_inconsistent_floor_frame_is_refused_and_per_image_errors_are_kept() {
     );
     assert!(!p.join("t.yaml").exists());
 }
+
+/// `name` made a link to `target` (relative to `dir`).
+#[cfg(unix)]
+fn link(dir: &Path, name: &str, target: &str) {
+    std::os::unix::fs::symlink(target, dir.join(name)).unwrap();
+}
+
+#[test]
+fn an_output_inside_a_folder_given_as_input_never_replaces_its_files() {
+    let w = workspace();
+    let d = w.path();
+    for (dir, files) in [
+        ("shots", &["view_00.png", "view_05.png"][..]),
+        ("chk", &["sheet_01.png"][..]),
+        ("frames", &["f0.jpg", "f1.jpg"][..]),
+    ] {
+        std::fs::create_dir(d.join(dir)).unwrap();
+        for f in files {
+            std::fs::write(d.join(dir).join(f), format!("{dir}/{f}: an image stand-in")).unwrap();
+        }
+    }
+    let calibrate = ["calibrate", "--board", "calib/board.toml"];
+    refused(
+        d,
+        &[&calibrate[..], &["--out", "shots/view_00.png", "shots/"]].concat(),
+        &[
+            "--out",
+            "view_00.png",
+            "is also the input",
+            "read from the folder input",
+        ],
+    );
+    refused(
+        d,
+        &[
+            &calibrate[..],
+            &[
+                "--out",
+                "c2.yaml",
+                "--report",
+                "shots/view_05.png",
+                "shots/",
+            ],
+        ]
+        .concat(),
+        &["--report", "view_05.png", "is also the input", "shots"],
+    );
+    refused(
+        d,
+        &[
+            "check",
+            "--camera",
+            "c.yaml",
+            "--ground",
+            "g.yaml",
+            "--sheet",
+            "calib/a0_sheet.toml",
+            "--map",
+            "chk/sheet_01.png",
+            "chk/",
+        ],
+        &["--map", "sheet_01.png", "is also the input", "chk"],
+    );
+    refused(
+        d,
+        &[
+            "track",
+            "--camera",
+            "c.yaml",
+            "--ground",
+            "g.yaml",
+            "--robot",
+            "robot.toml",
+            "--fps",
+            "1",
+            "--out",
+            "frames/f0.jpg",
+            "frames/",
+        ],
+        &["--out", "f0.jpg", "is also the input", "frames"],
+    );
+}
+
+#[test]
+fn a_file_omnitrack_did_not_write_is_never_replaced_without_force() {
+    let w = workspace();
+    let d = w.path();
+    // undistort: the camera's recording ud/clip.mkv under the name of clip.mp4's copy, and a
+    // PNG under the name of a BMP's copy.
+    std::fs::create_dir(d.join("ud")).unwrap();
+    std::fs::write(d.join("ud/clip.mp4"), b"a video stand-in").unwrap();
+    std::fs::write(d.join("ud/clip.mkv"), b"the camera's own recording").unwrap();
+    let und = ["undistort", "--camera", "c.yaml", "--out"];
+    refused(
+        d,
+        &[&und[..], &["ud/", "ud/clip.mp4"]].concat(),
+        &["--out", "clip.mkv", "not an undistorted copy", "--force"],
+    );
+    std::fs::create_dir(d.join("dd")).unwrap();
+    image::RgbImage::from_pixel(640, 360, image::Rgb([40, 80, 120]))
+        .save(d.join("dd/a.bmp"))
+        .unwrap();
+    std::fs::write(d.join("dd/a.png"), b"the user's own a.png").unwrap();
+    refused(
+        d,
+        &[&und[..], &["dd/", "dd/a.bmp"]].concat(),
+        &["--out", "a.png", "not an undistorted copy", "--force"],
+    );
+    // With --force it is replaced; an earlier copy is replaced without it.
+    let s = |p: &str| d.join(p).to_string_lossy().into_owned();
+    let undistort = |extra: &[&str]| {
+        let mut args = vec!["undistort".to_string(), "--camera".into(), s("c.yaml")];
+        args.extend(extra.iter().map(|a| a.to_string()));
+        args.extend(["--out".into(), s("dd"), s("dd/a.bmp")]);
+        omnitrack(&args.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let (code, _, err) = undistort(&["--force"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(omnitrack::calib::undistort::is_undistorted_copy(
+        &d.join("dd/a.png")
+    ));
+    let before = snapshot(d);
+    let (code, _, err) = undistort(&[]);
+    assert_eq!(code, 0, "an earlier copy is omnitrack's: {err}");
+    assert_eq!(snapshot(d), before, "the same copy again");
+    // stats and process: a trajectory in the tracks folder without its record.
+    std::fs::write(
+        d.join("vids.toml"),
+        "[defaults]\ncamera = \"c.yaml\"\nground = \"g.yaml\"\nrobot = \"robot.toml\"\n\n[[group]]\ntrajectory_angle_deg = 0.0\ncorrection = false\nruns = [\"run.mp4\"]\n",
+    )
+    .unwrap();
+    std::fs::create_dir(d.join("mytracks")).unwrap();
+    std::fs::copy(d.join("r1.csv"), d.join("mytracks/run.csv")).unwrap();
+    refused(
+        d,
+        &[
+            "stats",
+            "--runs",
+            "vids.toml",
+            "--out",
+            "t.md",
+            "--tracks",
+            "mytracks",
+        ],
+        &["mytracks/run.csv", "omnitrack did not write it", "--force"],
+    );
+    std::fs::create_dir_all(d.join("res/tracks")).unwrap();
+    std::fs::copy(d.join("r1.csv"), d.join("res/tracks/run.csv")).unwrap();
+    refused(
+        d,
+        &["process", "--runs", "vids.toml", "--out", "res/"],
+        &[
+            "res/tracks/run.csv",
+            "omnitrack did not write it",
+            "--force",
+        ],
+    );
+    // A file named with --out is what the user asked to replace.
+    std::fs::write(d.join("b.svg"), b"the user's old drawing").unwrap();
+    let (code, _, err) = omnitrack(&["board", "--board", "calib/board.toml", "--out", &s("b.svg")]);
+    assert_eq!(code, 0, "{err}");
+    assert!(std::fs::read_to_string(d.join("b.svg"))
+        .unwrap()
+        .starts_with("<?xml"));
+}
+
+#[cfg(unix)]
+#[test]
+fn a_write_through_a_link_goes_to_its_target_and_the_link_stays() {
+    let w = workspace();
+    let d = w.path();
+    std::fs::create_dir(d.join("real")).unwrap();
+    std::fs::write(d.join("real/t.md"), b"an older table").unwrap();
+    std::fs::write(d.join("real/b.svg"), b"an older board").unwrap();
+    link(d, "t_link.md", "real/t.md");
+    link(d, "b_link.svg", "real/b.svg");
+    let before = snapshot(d);
+    let s = |p: &str| d.join(p).to_string_lossy().into_owned();
+    let (code, _, err) = omnitrack(&[
+        "stats",
+        "--runs",
+        &s("runs.toml"),
+        "--trim",
+        "0",
+        "--out",
+        &s("t_link.md"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = omnitrack(&[
+        "board",
+        "--board",
+        "calib/board.toml",
+        "--out",
+        &s("b_link.svg"),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for (l, target) in [("t_link.md", "real/t.md"), ("b_link.svg", "real/b.svg")] {
+        let m = std::fs::symlink_metadata(d.join(l)).unwrap();
+        assert!(m.file_type().is_symlink(), "{l} is no longer a link");
+        assert_eq!(
+            std::fs::read_link(d.join(l)).unwrap(),
+            Path::new(target),
+            "{l}"
+        );
+    }
+    assert!(std::fs::read_to_string(d.join("real/t.md"))
+        .unwrap()
+        .contains("| "));
+    // Every other file as it was, nothing else added (no temporary file left).
+    let after = snapshot(d);
+    let changed: Vec<_> = after
+        .keys()
+        .filter(|p| before.get(*p) != after.get(*p))
+        .map(|p| p.strip_prefix(d).unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        changed,
+        ["b_link.svg", "real/b.svg", "real/t.md", "t_link.md"],
+        "{changed:?}"
+    );
+}

@@ -9,6 +9,7 @@ mod common {
     pub mod cli;
     pub mod drive;
     pub mod figure;
+    pub mod refusal;
     pub mod render;
     pub mod stand;
     pub mod truth_files;
@@ -17,6 +18,7 @@ mod common {
 use common::cli::omnitrack;
 use common::drive::Drive;
 use common::figure::figure;
+use common::refusal::{refused, snapshot};
 use common::render::Scene;
 use common::truth_files::write_truth;
 use common::video::render_video;
@@ -346,6 +348,211 @@ fn a_damaged_run_is_named_in_the_summary_and_refused_under_strict() {
         "--json written under a refusal"
     );
     assert_eq!(std::fs::read(w.path().join("table.md")).unwrap(), md);
+    // Tracked under --strict: the message says what it kept (the new caches, with their
+    // records), and no table is written.
+    let tracks = w.path().join("tracks");
+    std::fs::remove_dir_all(&tracks).unwrap();
+    let (code, err, _) = stats(&m, &["--strict"]);
+    assert_eq!(code, 2, "{err}");
+    let line = err.lines().last().unwrap();
+    assert!(
+        line.contains("--strict")
+            && line.contains("cut.mkv")
+            && line.contains("no table written; kept: the 3 trajectories tracked now")
+            && line.contains(tracks.to_str().unwrap()),
+        "{err}"
+    );
+    for n in ["cut", "b", "c"] {
+        assert!(tracks.join(format!("{n}.csv")).is_file(), "{n}.csv");
+        assert!(
+            tracks.join(format!("{n}.track.json")).is_file(),
+            "{n}.track.json"
+        );
+    }
+    assert!(!w.path().join("table.json").exists());
+    assert_eq!(std::fs::read(w.path().join("table.md")).unwrap(), md);
+    assert_eq!(temporaries(w.path()), Vec::<PathBuf>::new());
+}
+
+#[test]
+fn a_damaged_cache_is_tracked_again_with_a_warning() {
+    let f = fixture();
+    let w = workdir(&[
+        ("a.mp4", &f.turning),
+        ("b.mp4", &f.straight),
+        ("c.mp4", &f.straight),
+    ]);
+    let m = w.path().join("runs.toml");
+    let (code, err, d1) = stats(&m, &[]);
+    assert_eq!(code, 0, "{err}");
+    // a.csv cut to 60 % of its rows (as a full disk or a bad copy would leave it).
+    let csv = w.path().join("tracks/a.csv");
+    let full = std::fs::read_to_string(&csv).unwrap();
+    let rows: Vec<&str> = full.lines().collect();
+    let keep = 1 + (rows.len() - 1) * 6 / 10;
+    std::fs::write(&csv, rows[..keep].join("\n") + "\n").unwrap();
+    let (code, err, d2) = stats(&m, &[]);
+    assert_eq!(code, 0, "{err}");
+    let warning = err
+        .lines()
+        .find(|l| l.contains("damaged cache"))
+        .unwrap_or_else(|| panic!("no warning of the damaged cache: {err}"));
+    assert!(
+        warning.starts_with("omnitrack: warning: ")
+            && warning.contains(csv.to_str().unwrap())
+            && warning.contains("bytes where its record says")
+            && warning.contains("tracking")
+            && warning.contains("a.mp4 again"),
+        "{warning}"
+    );
+    assert_eq!(
+        drift_of(&d2, "a.mp4"),
+        drift_of(&d1, "a.mp4"),
+        "the cut trajectory was used"
+    );
+    assert_eq!(std::fs::read_to_string(&csv).unwrap(), full);
+    // One value edited, same length: damaged too. Then current again: no warning.
+    std::fs::write(&csv, full.replacen(',', ";", 1)).unwrap();
+    let (code, err, _) = stats(&m, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("damaged cache") && err.contains("SHA-256"),
+        "{err}"
+    );
+    let (code, err, d3) = stats(&m, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!err.contains("damaged"), "{err}");
+    assert_eq!(d3, d1);
+    // A trajectory the user put in the tracks folder (no record beside it): refused,
+    // every file left as it was; --force replaces it.
+    let c = w.path().join("tracks/c.csv");
+    let mine = full.replace("frame,", "frame ,");
+    std::fs::write(&c, &mine).unwrap();
+    std::fs::remove_file(w.path().join("tracks/c.track.json")).unwrap();
+    let s = |p: &str| w.path().join(p).to_string_lossy().into_owned();
+    let args = [
+        "stats".to_string(),
+        "--runs".into(),
+        s("runs.toml"),
+        "--trim".into(),
+        "0".into(),
+        "--out".into(),
+        s("table.md"),
+    ];
+    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+    refused(
+        w.path(),
+        &argv,
+        &[c.to_str().unwrap(), "omnitrack did not write it", "--force"],
+    );
+    let (code, err, d4) = stats(&m, &["--force"]);
+    assert_eq!(code, 0, "{err}");
+    assert_ne!(std::fs::read_to_string(&c).unwrap(), mine);
+    assert!(w.path().join("tracks/c.track.json").is_file());
+    assert_eq!(d4, d1);
+}
+
+#[test]
+fn a_failed_process_renames_no_output_and_keeps_the_caches_its_workers_wrote() {
+    let f = fixture();
+    // Two runs: tracked in parallel, then too few for a group at --trim 1: the command
+    // fails after the tracking.
+    let w = workdir(&[("a.mp4", &f.turning), ("b.mp4", &f.straight)]);
+    let res = w.path().join("res");
+    std::fs::create_dir(&res).unwrap();
+    std::fs::write(res.join("table4.md"), b"an earlier table").unwrap();
+    let (code, _, err) = omnitrack(&[
+        "process",
+        "--runs",
+        w.path().join("runs.toml").to_str().unwrap(),
+        "--out",
+        res.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("no group has enough usable runs"), "{err}");
+    let files: Vec<String> = snapshot(&res)
+        .keys()
+        .map(|p| p.strip_prefix(&res).unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(
+        files,
+        [
+            "table4.md",
+            "tracks/a.csv",
+            "tracks/a.track.json",
+            "tracks/b.csv",
+            "tracks/b.track.json"
+        ],
+        "no table or plot renamed into place, the caches kept"
+    );
+    assert_eq!(
+        std::fs::read(res.join("table4.md")).unwrap(),
+        b"an earlier table"
+    );
+    let rec: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(res.join("tracks/a.track.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        rec["trajectory"]["bytes"].as_u64(),
+        Some(std::fs::metadata(res.join("tracks/a.csv")).unwrap().len())
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn readout_write_through_a_link_updates_its_target() {
+    use std::os::unix::fs::MetadataExt;
+    let f = fixture();
+    let w = workdir(&[]);
+    let d = w.path();
+    std::fs::rename(d.join("camera.yaml"), d.join("cam_target.yaml")).unwrap();
+    std::os::unix::fs::symlink("cam_target.yaml", d.join("cam_link.yaml")).unwrap();
+    let inode = std::fs::metadata(d.join("cam_target.yaml")).unwrap().ino();
+    let before = snapshot(d);
+    let (code, stdout, err) = omnitrack(&[
+        "readout",
+        "--camera",
+        d.join("cam_link.yaml").to_str().unwrap(),
+        "--ground",
+        d.join("ground.yaml").to_str().unwrap(),
+        "--robot",
+        d.join("robot.toml").to_str().unwrap(),
+        "--write",
+        f.turning.to_str().unwrap(),
+        f.straight.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(stdout.contains("wrote readout_s"), "{stdout}");
+    let link = std::fs::symlink_metadata(d.join("cam_link.yaml")).unwrap();
+    assert!(link.file_type().is_symlink(), "the link became a file");
+    assert_ne!(
+        std::fs::metadata(d.join("cam_target.yaml")).unwrap().ino(),
+        inode,
+        "the target was not rewritten"
+    );
+    let cam = omnitrack::model::camera::Camera::load(&d.join("cam_target.yaml")).unwrap();
+    let written: f64 = stdout
+        .split("wrote readout_s = ")
+        .nth(1)
+        .and_then(|s| s.split(' ').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap();
+    assert!(
+        (cam.readout_s - written).abs() < 1e-5,
+        "{} {stdout}",
+        cam.readout_s
+    );
+    // Nothing else changed or added.
+    let after = snapshot(d);
+    assert_eq!(
+        before.keys().collect::<Vec<_>>(),
+        after.keys().collect::<Vec<_>>()
+    );
+    for (p, b) in &before {
+        if !p.ends_with("cam_target.yaml") && !p.ends_with("cam_link.yaml") {
+            assert_eq!(after.get(p), Some(b), "{}", p.display());
+        }
+    }
 }
 
 #[test]

@@ -172,7 +172,8 @@ impl<'s> MjpegWriter<'s> {
 /// The `comment` tag of a Matroska (or any FFmpeg-readable) file, None when it has none
 /// or cannot be opened.
 pub fn note_of(path: &Path) -> Option<String> {
-    ffmpeg::init().ok()?;
+    // Quiet: a file that is no video is an answer (None), not a log line.
+    crate::io::video::init();
     let ictx = ffmpeg::format::input(&path).ok()?;
     let note = ictx.metadata().get("comment").map(str::to_string);
     note

@@ -151,7 +151,8 @@ unsafe impl Send for VideoReader {}
 /// Consecutive container read errors after which reading gives up.
 const MAX_READ_ERRORS: usize = 64;
 
-fn init() {
+/// FFmpeg initialised once, its log quiet (below fatal).
+pub(crate) fn init() {
     static INIT: std::sync::Once = std::sync::Once::new();
     INIT.call_once(|| {
         let _ = ffmpeg::init();
