@@ -30,9 +30,12 @@ fn sheet_check_at_4k_across_the_field() {
     };
     // The floor frame from the true sheet at the origin, through the true camera.
     let ground_img = render_sheets(&stand, &map, &[(&sheet, origin)], 1).unwrap();
-    let ground =
-        omnitrack::calib::floor_frame::floor_frame_from_sheet(&cam, &sheet, &[("ground".into(), ground_img)])
-            .unwrap();
+    let ground = omnitrack::calib::floor_frame::floor_frame_from_sheet(
+        &cam,
+        &sheet,
+        &[("ground".into(), ground_img)],
+    )
+    .unwrap();
     let cc = (ground.camera_centre_m() - stand.true_floor_frame().camera_centre_m()).norm();
     figure(
         "accuracy",
@@ -166,7 +169,10 @@ fn check_command_exit_codes_and_sheet_errors() {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     cam.save(&d.join("camera.yaml")).unwrap();
-    stand.true_floor_frame().save(&d.join("ground.yaml")).unwrap();
+    stand
+        .true_floor_frame()
+        .save(&d.join("ground.yaml"))
+        .unwrap();
     let pl = sheet_placements(&sheet, 2, stand.field_m);
     for (k, p) in pl.iter().enumerate() {
         let img = render_sheets(&stand, &map, &[(&sheet, *p)], k as u64).unwrap();

@@ -248,15 +248,28 @@ async fn start_take(c: &Client) {
     }
 }
 
-/// The end of [`record_take`]: until `frames` frames were seen, Stop, until the verdict
-/// is shown; the take's name.
+/// The end of [`record_take`]: until `frames` frames were seen, Stop (unless the take
+/// already ended: a replayed recording ends by itself), until the verdict is shown; the
+/// take's name.
 async fn finish_take(c: &Client, frames: usize) -> String {
-    wait_text(c, "frames", 30, |t| {
-        t.parse::<usize>().is_ok_and(|n| n >= frames)
-    })
-    .await;
-    click(c, "stop").await;
-    wait_text(c, "status", 20, |t| t == "idle").await;
+    let t0 = Instant::now();
+    loop {
+        let status = text(c, "status").await;
+        let seen = text(c, "frames").await.parse::<usize>().unwrap_or(0);
+        if status == "idle" {
+            break;
+        }
+        if seen >= frames {
+            click(c, "stop").await;
+            wait_text(c, "status", 20, |t| t == "idle").await;
+            break;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(40),
+            "{seen} frames after 40 s"
+        );
+        tokio::time::sleep(Duration::from_millis(100)).await;
+    }
     wait_text(c, "verdict", 10, |t| !t.is_empty()).await;
     let name = text(c, "take-name").await;
     name.split_whitespace().next().unwrap().to_string()
@@ -411,16 +424,15 @@ async fn takes_are_recorded_judged_kept_and_discarded_in_the_browser() {
     // Take 1, kept: while it records, a second browser watches and closes, and the first
     // reloads the page; the recording goes on undisturbed.
     choose_group(&c, "18.44", false).await;
-    start_take(&c).await;
     let second = browser(&driver, &w.join("profile2")).await;
     second.goto(&server.url).await.unwrap();
+    start_take(&c).await;
     wait_text(&second, "frames", 20, |t| {
         t.parse::<usize>().is_ok_and(|n| n >= 5)
     })
     .await;
     second.close().await.unwrap();
     c.refresh().await.unwrap();
-    wait_text(&c, "status", 10, |t| t.starts_with("recording")).await;
     let kept = finish_take(&c, 25).await;
     assert_eq!(kept, "a18_nc_03.mkv", "the next free name of the group");
     let drift_shown = text(&c, "drift").await;

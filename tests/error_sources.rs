@@ -303,7 +303,12 @@ fn reference_and_sheet_printed_0_5_percent_too_large() {
     let sheet = sheet();
     let ground_of = |s: &SheetSpec, seed: u64| {
         let img = render_sheets(&stand, &map, &[(s, ORIGIN)], seed).unwrap();
-        omnitrack::calib::floor_frame::floor_frame_from_sheet(&cam, &sheet, &[("ground".into(), img)]).unwrap()
+        omnitrack::calib::floor_frame::floor_frame_from_sheet(
+            &cam,
+            &sheet,
+            &[("ground".into(), img)],
+        )
+        .unwrap()
     };
     let true_sheet_ground = ground_of(&sheet, 1);
     // The estimator's floor frame is the sheet's: the floor lifted by 0.5 mm.

@@ -347,10 +347,14 @@ fn fisheye_ground_check_and_track() {
         yaw_deg: 0.0,
     };
     let img = render_sheets(&stand, &map, &[(&sheet, origin)], 1).unwrap();
-    let ground =
-        omnitrack::calib::floor_frame::floor_frame_from_sheet(&cam, &sheet, &[("ground".into(), img)])
-            .unwrap();
-    let cc_mm = (ground.camera_centre_m() - stand.true_floor_frame().camera_centre_m()).norm() * 1e3;
+    let ground = omnitrack::calib::floor_frame::floor_frame_from_sheet(
+        &cam,
+        &sheet,
+        &[("ground".into(), img)],
+    )
+    .unwrap();
+    let cc_mm =
+        (ground.camera_centre_m() - stand.true_floor_frame().camera_centre_m()).norm() * 1e3;
     eprintln!(
         "fisheye floor frame: camera centre off by {cc_mm:.2} mm, reprojection {:.3} px",
         ground.reprojection_px

@@ -391,7 +391,8 @@ fn uncertainty_command_writes_the_map_and_json_and_names_a_file_without_covarian
         err.contains(&format!("{}: no `pose_covariance`", ground_path.display())),
         "{err}"
     );
-    let g = omnitrack::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.07, 0.1).unwrap();
+    let g =
+        omnitrack::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.07, 0.1).unwrap();
     g.save(&ground_path).unwrap();
     let (code, stdout, err) = omnitrack(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
     assert_eq!(code, 0, "{err}");

@@ -102,7 +102,11 @@ fn push_sheet_points(
 
 /// The frame of a sheet seen at an unknown place in one image (its markers already
 /// detected), by the same solver as the floor frame: a FloorFrame whose frame is the sheet's.
-pub fn sheet_plane(cam: &Camera, sheet: &SheetSpec, markers: &[DetectedMarker]) -> Result<FloorFrame> {
+pub fn sheet_plane(
+    cam: &Camera,
+    sheet: &SheetSpec,
+    markers: &[DetectedMarker],
+) -> Result<FloorFrame> {
     let mut obj = Vector::<Point3f>::new();
     let mut img = Vector::<Point2f>::new();
     push_sheet_points(sheet, markers, &mut obj, &mut img);
@@ -196,10 +200,12 @@ pub fn solve_ground(
             (&rvec, &tvec),
             None,
         )?
-        .map(|(pose, sens)| crate::model::floor_frame::FloorFrameCovariance {
-            pose: nalgebra::DMatrix::from_column_slice(6, 6, pose.as_slice()),
-            intrinsics_sensitivity: sens,
-        }),
+        .map(
+            |(pose, sens)| crate::model::floor_frame::FloorFrameCovariance {
+                pose: nalgebra::DMatrix::from_column_slice(6, 6, pose.as_slice()),
+                intrinsics_sensitivity: sens,
+            },
+        ),
     };
     if ground.camera_centre_m().z <= 0.0 {
         bail!(
@@ -307,9 +313,11 @@ pub fn nominal_floor_frame(
         points: obj.len(),
         images: 0,
         image_reprojection_px: Vec::new(),
-        pose_cov: cov.map(|(pose, sens)| crate::model::floor_frame::FloorFrameCovariance {
-            pose: nalgebra::DMatrix::from_column_slice(6, 6, pose.as_slice()),
-            intrinsics_sensitivity: sens,
-        }),
+        pose_cov: cov.map(
+            |(pose, sens)| crate::model::floor_frame::FloorFrameCovariance {
+                pose: nalgebra::DMatrix::from_column_slice(6, 6, pose.as_slice()),
+                intrinsics_sensitivity: sens,
+            },
+        ),
     })
 }

@@ -337,7 +337,9 @@ fn write_definitions(cfg: &SimConfig, stand: &StandConfig, dir: &Path) -> Result
         toml::to_string_pretty(cfg)?.as_bytes(),
     )?;
     stand.camera().save(&dir.join("truth/camera.yaml"))?;
-    stand.true_floor_frame().save(&dir.join("truth/ground.yaml"))?;
+    stand
+        .true_floor_frame()
+        .save(&dir.join("truth/ground.yaml"))?;
     Ok(())
 }
 

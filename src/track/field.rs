@@ -294,7 +294,8 @@ mod tests {
         let mut cov = DMatrix::zeros(9, 9);
         cov[(2, 2)] = 1.0;
         cam.intrinsics_cov = Some(cov);
-        let mut g = crate::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.0, 0.0).unwrap();
+        let mut g =
+            crate::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.0, 0.0).unwrap();
         let gc = g.pose_cov.as_mut().unwrap();
         gc.intrinsics_sensitivity = DMatrix::zeros(6, 9);
         gc.pose = DMatrix::zeros(6, 6);

@@ -63,7 +63,9 @@ pub fn run(a: &GroundArgs) -> Result<Outcome> {
             &crate::model::targets::sheet::SheetSpec::load(s)?,
             &images,
         )?,
-        (None, Some(b)) => crate::calib::floor_frame::floor_frame_from_board(&cam, &Board::load(b)?, &images)?,
+        (None, Some(b)) => {
+            crate::calib::floor_frame::floor_frame_from_board(&cam, &Board::load(b)?, &images)?
+        }
         _ => bail!("give --sheet or --board: the reference lying on the floor"),
     };
     refuse_inconsistent_ground(&ground, &a.images, a.max_reprojection_px)?;

@@ -2,7 +2,7 @@
 //! measured: the figures the operator watches (frames seen and measured, drops, gaps,
 //! speed, P and phi with their standard errors, whether the robot is on the field), P's
 //! trajectory so far, and the preview: the camera image downscaled, with what the tracker
-//! saw drawn on it ([`crate::report::overlay`]), a few times a second.
+//! saw drawn on it, a few times a second, made on its own thread ([`super::preview`]).
 //!
 //! The per-frame standard errors shown live come from the corner noise pooled over the
 //! frames measured so far (the same model as run.csv's, [`crate::track::sigma`], which
@@ -11,9 +11,7 @@
 //! ground.yaml carry their covariances.
 
 use crate::model::stand::Stand;
-use crate::report::overlay::{FrameImager, Overlay};
-use crate::track::{FrameObserver, FrameOutcome, FramePixels, ObservedFrame};
-use opencv::prelude::*;
+use crate::track::{FrameObserver, FrameOutcome, ObservedFrame};
 use serde::Serialize;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex};
@@ -83,11 +81,11 @@ pub struct LiveView {
     figures: Mutex<LiveFigures>,
     /// P's accepted positions so far (m), in order.
     trajectory: Mutex<Vec<[f64; 2]>>,
-    preview: Mutex<Option<Arc<Preview>>>,
-    seq: AtomicU64,
+    pub(super) preview: Mutex<Option<Arc<Preview>>>,
+    pub(super) seq: AtomicU64,
     /// CPU time spent on previews (ns), for the benchmark.
-    preview_ns: AtomicU64,
-    previews: AtomicU64,
+    pub(super) preview_ns: AtomicU64,
+    pub(super) previews: AtomicU64,
 }
 
 impl LiveView {
@@ -156,7 +154,8 @@ struct NoiseSums {
 pub struct LiveObserver {
     view: Arc<LiveView>,
     stand: Stand,
-    overlay: Overlay,
+    /// The preview's worker (none when previews are off).
+    preview: Option<super::preview::PreviewFeed>,
     settings: PreviewSettings,
     /// The camera's nominal frame rate, set when it is opened (0: unknown).
     nominal: Arc<std::sync::OnceLock<f64>>,
@@ -168,8 +167,6 @@ pub struct LiveObserver {
     recent: std::collections::VecDeque<(f64, f64, f64)>,
     started: Instant,
     last_preview: Option<Instant>,
-    imager: FrameImager,
-    compressor: Option<turbojpeg::Compressor>,
     propagator: Option<crate::track::field::Propagator>,
 }
 
@@ -181,10 +178,12 @@ impl LiveObserver {
                 crate::track::field::Propagator::new(&stand.camera, &stand.floor, &stand.robot).ok()
             })
             .flatten();
+        let preview = (settings.fps > 0.0)
+            .then(|| super::preview::PreviewFeed::start(view.clone(), stand, settings));
         LiveObserver {
             view,
             stand: stand.clone(),
-            overlay: Overlay::new(stand, 600),
+            preview,
             settings,
             nominal: Arc::default(),
             last_time_s: None,
@@ -194,8 +193,6 @@ impl LiveObserver {
             recent: std::collections::VecDeque::new(),
             started: Instant::now(),
             last_preview: None,
-            imager: FrameImager::new(settings.max_width),
-            compressor: None,
             propagator,
         }
     }
@@ -285,39 +282,10 @@ impl LiveObserver {
             fig.sigma_xy_mm = Some(sxy);
             fig.sigma_phi_deg = Some(sphi);
         }
-        self.overlay.follow(m.x_p, m.y_p);
+        if let Some(p) = self.preview.as_mut() {
+            p.follow(m.x_p, m.y_p);
+        }
         lock(&self.view.trajectory).push([m.x_p, m.y_p]);
-    }
-
-    /// The preview of frame `f` (its pixels given), with the overlay.
-    fn make_preview(&mut self, f: &ObservedFrame, pixels: FramePixels) -> anyhow::Result<Preview> {
-        let mut img = self.imager.bgr(f.size.0, pixels)?;
-        let mark = crate::report::overlay::mark_of(&f.outcome);
-        let label = format!("frame {}  t {:.2} s", f.index, f.time_s);
-        self.overlay.draw(&mut img, &mark, &label)?;
-        let (w, h) = (img.cols() as usize, img.rows() as usize);
-        let c = match self.compressor.as_mut() {
-            Some(c) => c,
-            None => {
-                let mut c = turbojpeg::Compressor::new()?;
-                c.set_quality(self.settings.quality)?;
-                c.set_subsamp(turbojpeg::Subsamp::Sub2x2)?;
-                self.compressor.insert(c)
-            }
-        };
-        let jpeg = c.compress_to_vec(turbojpeg::Image {
-            pixels: img.data_bytes()?,
-            width: w,
-            pitch: w * 3,
-            height: h,
-            format: turbojpeg::PixelFormat::BGR,
-        })?;
-        Ok(Preview {
-            seq: self.view.seq.fetch_add(1, Ordering::Relaxed) + 1,
-            frame: f.index,
-            jpeg,
-            size: (w as u32, h as u32),
-        })
     }
 
     /// The stand's uncertainty at the last P (at the preview's rate: it costs a few
@@ -331,7 +299,7 @@ impl LiveObserver {
 
 impl FrameObserver for LiveObserver {
     fn wants_pixels(&mut self, _index: usize) -> bool {
-        if self.settings.fps <= 0.0 {
+        if self.preview.is_none() {
             return false;
         }
         let every = Duration::from_secs_f64(1.0 / self.settings.fps);
@@ -342,22 +310,18 @@ impl FrameObserver for LiveObserver {
         let mut fig = lock(&self.view.figures).clone();
         self.count(f, &mut fig);
         if let Some(px) = f.pixels {
-            let t0 = thread_time_ns();
             self.last_preview = Some(Instant::now());
             self.stand_sigma(&mut fig);
-            if let Ok(p) = self.make_preview(f, px) {
-                *lock(&self.view.preview) = Some(Arc::new(p));
+            if let Some(p) = self.preview.as_mut() {
+                p.offer(f, px);
             }
-            let dt = thread_time_ns().saturating_sub(t0);
-            self.view.preview_ns.fetch_add(dt, Ordering::Relaxed);
-            self.view.previews.fetch_add(1, Ordering::Relaxed);
         }
         *lock(&self.view.figures) = fig;
     }
 }
 
 /// This thread's CPU time (ns): what a preview costs, whatever else the machine does.
-fn thread_time_ns() -> u64 {
+pub(super) fn thread_time_ns() -> u64 {
     #[cfg(unix)]
     {
         let mut ts = libc::timespec {

@@ -14,6 +14,7 @@
 
 pub mod bench;
 pub mod live;
+pub mod preview;
 pub mod runs;
 pub mod server;
 pub mod take;
