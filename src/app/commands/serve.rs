@@ -34,9 +34,13 @@ pub struct ServeArgs {
     /// The access token (default: a random one, printed; none on the loopback address).
     #[arg(long)]
     pub token: Option<String>,
-    /// Preview images per second (0: no preview).
+    /// Preview images per second at most (0: no preview); fewer when one preview costs
+    /// so much that they would take more than --preview-core-share of a core.
     #[arg(long, default_value_t = 4.0, allow_negative_numbers = true, value_parser = f64_in(0.0, 30.0, "images/s"))]
     pub preview_fps: f64,
+    /// The largest share of one core the preview may take.
+    #[arg(long, default_value_t = 0.08, allow_negative_numbers = true, value_parser = f64_in(0.01, 1.0, ""))]
+    pub preview_core_share: f64,
     /// A camera that delivers no frame for this long ends the take with a reading problem
     /// (s).
     #[arg(long, default_value_t = 2.0, allow_negative_numbers = true, value_parser = f64_in(0.1, 60.0, "s"))]
@@ -64,6 +68,7 @@ pub fn run(a: &ServeArgs) -> Result<Outcome> {
             source,
             preview: crate::app::console::live::PreviewSettings {
                 fps: a.preview_fps,
+                max_core_share: a.preview_core_share,
                 ..Default::default()
             },
             stall_s: a.stall_s,

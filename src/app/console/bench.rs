@@ -266,7 +266,7 @@ fn report(o: &BenchOptions, video: &Path, runs: &[TakeFigures]) -> Result<String
     if let [off, on] = runs {
         writeln!(
             s,
-            "\nThe preview costs {:.1} % of one core on its own thread ({:.1} ms a preview); the whole process uses {:+.1} % of a core more with it than without (HTTP and the page's fetches included). Target: every frame tracked live at 30 frames/s, the preview under 10 % of one core.",
+            "\nThe preview costs {:.1} % of one core on its own thread ({:.1} ms a preview); the whole process uses {:+.1} % of a core more with it than without (HTTP and the page's fetches included). Target: every frame tracked live at 30 frames/s, the preview under 10 % of one core (the console spaces previews to keep within `--preview-core-share`, 8 % by default).",
             100.0 * on.preview_thread_s / on.wall_s,
             1000.0 * on.preview_thread_s / (on.previews_made.max(1) as f64),
             100.0 * (on.cpu_s / on.wall_s - off.cpu_s / off.wall_s)

@@ -86,6 +86,8 @@ pub struct LiveView {
     /// CPU time spent on previews (ns), for the benchmark.
     pub(super) preview_ns: AtomicU64,
     pub(super) previews: AtomicU64,
+    /// The thread time of the latest preview (ns).
+    pub(super) last_preview_ns: AtomicU64,
 }
 
 impl LiveView {
@@ -129,6 +131,10 @@ pub struct PreviewSettings {
     pub max_width: u32,
     /// JPEG quality (1-100).
     pub quality: i32,
+    /// The largest share of one core the preview may take: previews are spaced so that
+    /// the last one's cost, repeated, stays within it (a 4K frame's decoding alone is
+    /// tens of milliseconds).
+    pub max_core_share: f64,
 }
 
 impl Default for PreviewSettings {
@@ -137,6 +143,7 @@ impl Default for PreviewSettings {
             fps: 4.0,
             max_width: 1000,
             quality: 80,
+            max_core_share: 0.08,
         }
     }
 }
@@ -302,7 +309,9 @@ impl FrameObserver for LiveObserver {
         if self.preview.is_none() {
             return false;
         }
-        let every = Duration::from_secs_f64(1.0 / self.settings.fps);
+        let cost_s = self.view.last_preview_ns.load(Ordering::Relaxed) as f64 / 1e9;
+        let budget = self.settings.max_core_share.max(1e-3);
+        let every = Duration::from_secs_f64((1.0 / self.settings.fps).max(cost_s / budget));
         self.last_preview.is_none_or(|t| t.elapsed() >= every)
     }
 

@@ -162,6 +162,7 @@ fn work(
         }
         let dt = super::live::thread_time_ns().saturating_sub(t0);
         view.preview_ns.fetch_add(dt, Ordering::Relaxed);
+        view.last_preview_ns.store(dt, Ordering::Relaxed);
         view.previews.fetch_add(1, Ordering::Relaxed);
         let buf = match job.pixels {
             Pixels::Jpeg(b) | Pixels::Luma { data: b, .. } => b,
