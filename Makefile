@@ -60,16 +60,17 @@ bench-console: build
 
 bench: bench-calib bench-track bench-console
 
-## README's accuracy and speed tables (and docs/accuracy.md) from the tests' and the
+## docs/accuracy.md's accuracy and speed tables from the tests' and the
 ## benchmarks' own output: every test with its figures, then both benchmarks (~30 min).
 accuracy: build $(PY)
 	mkdir -p out
 	$(CARGO) test --release -- --nocapture 2> out/accuracy-tests.log
 	$(BIN) bench calib --python $(PY) --out out/bench-calib
 	$(BIN) bench track --python $(PY) --out out/bench-track
+	$(BIN) bench console --out out/bench-console
 	python3 bench/accuracy.py --tests out/accuracy-tests.log \
 	    --bench out/bench-calib/bench-calib.md out/bench-track/bench-track.md \
-	    --out docs/accuracy.md --readme README.md
+	    out/bench-console/bench-console.md --out docs/accuracy.md
 
 fmt:
 	$(CARGO) fmt

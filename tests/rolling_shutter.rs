@@ -490,7 +490,7 @@ fn readout_from_the_two_runs(stand: &StandConfig, dir: &Path, videos: &[std::pat
     let (r, sd, frames) = (out.readout_s, out.readout_std_s, out.frames);
     // The target: within 5 % (today +0.84 ms, 2.8 %; the jackknife says 0.47 ms).
     // Part of that error is not noise: with a global shutter the same runs give 1.1 ms,
-    // from motion blur through the camera's tone curve (README, "What was not tested").
+    // from motion blur through the camera's tone curve (README, "What was not tested"; the rolling-shutter rows of docs/accuracy.md).
     assert!((r - READOUT_S).abs() < 0.05 * READOUT_S, "{r} +- {sd}");
     assert!(sd > 0.1e-3 && sd < 1.5e-3, "{sd}");
     assert_eq!(frames, 203);

@@ -310,3 +310,52 @@ fn stats_reports_intervals_welch_and_per_run_se() {
         per_run[2]
     );
 }
+
+#[test]
+fn the_example_manifest_in_data_gives_table4_and_the_plots() {
+    // data/example/runs.toml: four groups of five measured runs of the simulated stand,
+    // whose correction controller cuts the drift several times (sim/vehicle).
+    let d = tempfile::tempdir().unwrap();
+    let md = d.path().join("table4.md");
+    let json = d.path().join("t4.json");
+    let (code, _, err) = omnitrack(&[
+        "stats",
+        "--runs",
+        "data/example/runs.toml",
+        "--out",
+        md.to_str().unwrap(),
+        "--json",
+        json.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let t4: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+    let groups = t4["groups"].as_array().unwrap();
+    assert_eq!(groups.len(), 4);
+    for g in groups {
+        assert_eq!((g["runs"].as_u64(), g["kept"].as_u64()), (Some(5), Some(3)));
+    }
+    let drift = |angle: f64, corr: bool| {
+        groups
+            .iter()
+            .find(|g| g["trajectory_angle_deg"] == angle && g["correction"] == corr)
+            .unwrap()["drift_mean_deg_per_m"]
+            .as_f64()
+            .unwrap()
+    };
+    for angle in [18.44, 90.0] {
+        let factor = drift(angle, false) / drift(angle, true);
+        assert!(factor > 2.0, "{angle} deg: improvement {factor}");
+    }
+    let out = d.path().join("results");
+    let (code, _, err) = omnitrack(&[
+        "process",
+        "--runs",
+        "data/example/runs.toml",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for f in ["table4.md", "drift.svg", "trajectories_a18_nc.svg", "heading_a90_wc.svg"] {
+        assert!(out.join(f).is_file(), "{f}");
+    }
+}

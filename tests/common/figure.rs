@@ -1,7 +1,7 @@
 //! The measured figures the tests print for `make accuracy`.
 
 /// Prints one measured figure for `make accuracy` (bench/accuracy.py turns these lines
-/// into docs/accuracy.md and README's tables): the table it belongs to, what was
+/// into docs/accuracy.md): the table it belongs to, what was
 /// measured, under which setting, and the measurement, tagged with the test's name.
 pub fn figure(table: &str, what: &str, setting: &str, measured: &str) {
     let test = std::thread::current()
