@@ -355,7 +355,12 @@ fn the_example_manifest_in_data_gives_table4_and_the_plots() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
-    for f in ["table4.md", "drift.svg", "trajectories_a18_nc.svg", "heading_a90_wc.svg"] {
+    for f in [
+        "table4.md",
+        "drift.svg",
+        "trajectories_a18_nc.svg",
+        "heading_a90_wc.svg",
+    ] {
         assert!(out.join(f).is_file(), "{f}");
     }
 }
