@@ -208,6 +208,9 @@ impl TypedValueParser for F64In {
     }
 }
 
+/// The paper's field as a `--field-m` default (3 x 2.4 m, [`crate::model::stand::Field::PAPER`]).
+pub const PAPER_FIELD_ARG: &str = "3.0x2.4";
+
 /// A field size `WIDTHxHEIGHT` in metres, both positive and finite (e.g. 3.0x2.4).
 pub fn parse_field(s: &str) -> std::result::Result<(f64, f64), String> {
     let (w, h) = s

@@ -62,7 +62,7 @@ impl Default for StandConfig {
             cx: 1931.5,
             cy: 1071.2,
             dist: vec![-0.30, 0.11, 0.0004, -0.0006, -0.02],
-            field_m: (3.0, 2.4),
+            field_m: crate::model::stand::Field::PAPER.size_m(),
             camera_height_m: 4.07,
             tilt_x_deg: 0.8,
             tilt_y_deg: -0.6,

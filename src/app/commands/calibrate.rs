@@ -1,7 +1,7 @@
 //! `omnitrack calibrate`: the camera's intrinsics and their covariance from ChArUco
 //! views (images, folders, videos), with held-out folds and the stand's uncertainty.
 
-use crate::app::args::{f64_in, given, out, parse_field, Outcome};
+use crate::app::args::{f64_in, given, out, parse_field, Outcome, PAPER_FIELD_ARG};
 use crate::calib::{self, CalibOptions};
 use crate::io::outputs::{check_outputs, OutKind};
 use crate::model::camera::LensModel;
@@ -70,7 +70,7 @@ pub struct CalibrateArgs {
     #[arg(long, default_value_t = 4.0, allow_negative_numbers = true, value_parser = f64_in(0.1, 100.0, "m"))]
     pub camera_height_m: f64,
     /// Size of the field for the stand's uncertainty, WIDTHxHEIGHT in metres.
-    #[arg(long, value_parser = parse_field, default_value = "3.0x2.4")]
+    #[arg(long, value_parser = parse_field, default_value = PAPER_FIELD_ARG)]
     pub field_m: (f64, f64),
     /// Images, folders of images, videos.
     #[arg(required = true)]

@@ -1,7 +1,7 @@
 //! `omnitrack check`: the stand's accuracy from images of the A0 sheet placed across the
 //! field, with a verdict (exit code 1 beyond the tolerances) and a field map.
 
-use crate::app::args::{f64_in, given, in_range, parse_field, Outcome};
+use crate::app::args::{f64_in, given, in_range, parse_field, Outcome, PAPER_FIELD_ARG};
 use crate::io::outputs::{check_outputs, OutKind, DRAWING_FORMATS};
 use crate::model::camera::Camera;
 use crate::report::canvas::WriteOptions;
@@ -37,7 +37,7 @@ pub struct CheckArgs {
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true, value_parser = f64_in(0.0, 180.0, "deg"))]
     pub tol_deg: f64,
     /// Size of the measurement field drawn on the map, WIDTHxHEIGHT in metres.
-    #[arg(long, value_parser = parse_field, default_value = "3.0x2.4")]
+    #[arg(long, value_parser = parse_field, default_value = PAPER_FIELD_ARG)]
     pub field_m: (f64, f64),
     /// Images (or folders) of the sheet.
     #[arg(required = true)]

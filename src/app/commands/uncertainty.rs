@@ -1,7 +1,7 @@
 //! `omnitrack uncertainty`: the stand's uncertainty map from camera.yaml's and
 //! ground.yaml's covariances ([`crate::track::field`]).
 
-use crate::app::args::{f64_in, given, parse_field, Outcome, StandArgs};
+use crate::app::args::{f64_in, given, parse_field, Outcome, StandArgs, PAPER_FIELD_ARG};
 use crate::io::outputs::{check_outputs, OutKind, DRAWING_FORMATS};
 use crate::model::camera::Camera;
 use crate::model::floor_frame::FloorFrame;
@@ -31,7 +31,7 @@ pub struct UncertaintyArgs {
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Size of the field, WIDTHxHEIGHT in metres (floor frame, from its origin).
-    #[arg(long, value_parser = parse_field, default_value = "3.0x2.4")]
+    #[arg(long, value_parser = parse_field, default_value = PAPER_FIELD_ARG)]
     pub field_m: (f64, f64),
     /// Grid step (m).
     #[arg(long, default_value_t = 0.1, allow_negative_numbers = true, value_parser = f64_in(0.005, 10.0, "m"))]

@@ -51,10 +51,10 @@ use anyhow::{bail, Result};
 use dynamics::RunState;
 use serde::{Deserialize, Serialize};
 
-/// Length of the measurement field along floor x (m).
-pub const FIELD_X_M: f64 = 3.0;
+/// Length of the measurement field along floor x (m): the paper's field.
+pub const FIELD_X_M: f64 = crate::model::stand::Field::PAPER.width_m;
 /// Length of the measurement field along floor y (m).
-pub const FIELD_Y_M: f64 = 2.4;
+pub const FIELD_Y_M: f64 = crate::model::stand::Field::PAPER.height_m;
 
 /// Upper bound on internal integration steps per run (guards against absurd specs).
 const MAX_STEPS: f64 = 5.0e7;
