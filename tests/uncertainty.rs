@@ -424,6 +424,56 @@ fn uncertainty_command_writes_the_map_and_json_and_names_a_file_without_covarian
         s > 0.0 && s < 2.0 * 1000.0 * 3.72 / 3010.0 * 2f64.sqrt(),
         "{s}"
     );
+    assert_eq!(j["unseen_points"].as_u64(), Some(0));
+    // A field larger than the camera sees: only the points where the whole marker is in
+    // the image are mapped (said with a warning), none beyond the image.
+    let mut big = a.clone();
+    big.extend([
+        "--field-m".into(),
+        "8x8".into(),
+        "--step-m".into(),
+        "0.2".into(),
+    ]);
+    let (code, _, err) = omnitrack(&big.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("grid points left out of the map"), "{err}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let (seen, unseen) = (
+        j["points"].as_array().unwrap(),
+        j["unseen_points"].as_u64().unwrap(),
+    );
+    assert_eq!(seen.len() as u64 + unseen, 41 * 41);
+    assert!(unseen > 0 && !seen.is_empty());
+    let robot =
+        omnitrack::model::targets::robot::RobotSpec::load(std::path::Path::new("data/robot.toml"))
+            .unwrap();
+    for p in seen {
+        let at = (p["x_m"].as_f64().unwrap(), p["y_m"].as_f64().unwrap());
+        for (u, v) in omnitrack::track::field::marker_pixels(&cam, &g, &robot, at) {
+            assert!(
+                u >= 0.0 && v >= 0.0 && u < 3840.0 && v < 2160.0,
+                "{at:?}: ({u}, {v})"
+            );
+        }
+    }
+    // A grid step larger than the field, and an impossible covariance, are refused.
+    let mut coarse = a.clone();
+    coarse.extend(["--step-m".into(), "5".into()]);
+    let (code, _, err) = omnitrack(&coarse.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("grid step of 5 m does not fit"), "{err}");
+    let mut bad = cam.clone();
+    let mut cov = bad.intrinsics_cov.clone().unwrap();
+    cov[(0, 0)] = -1.0;
+    bad.intrinsics_cov = Some(cov);
+    bad.save(&cam_path).unwrap();
+    let (code, _, err) = omnitrack(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("field `intrinsics_covariance`: variance (0, 0) = -1 is negative"),
+        "{err}"
+    );
 }
 
 #[test]

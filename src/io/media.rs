@@ -52,6 +52,50 @@ pub fn collect_inputs(paths: &[PathBuf]) -> Result<Vec<Input>> {
     Ok(out)
 }
 
+/// The files of `paths` with each file once: the same file (after resolving links) or a
+/// byte-identical copy under another name counts once, in the order first given. The
+/// repeats are returned with the file they repeat, for a warning: an input used twice
+/// would count twice (a floor frame's covariance halved, a video's frames doubled).
+pub fn distinct_files(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<(PathBuf, PathBuf)>)> {
+    let mut seen: Vec<(String, PathBuf)> = Vec::new();
+    let mut out = Vec::new();
+    let mut repeats = Vec::new();
+    for p in paths {
+        let key = content_key(p)?;
+        match seen.iter().find(|(k, _)| *k == key) {
+            Some((_, first)) => repeats.push((p.clone(), first.clone())),
+            None => {
+                seen.push((key, p.clone()));
+                out.push(p.clone());
+            }
+        }
+    }
+    Ok((out, repeats))
+}
+
+/// A file's length and the SHA-256 of its first and last MiB (the whole file when
+/// shorter): equal for the same file and for byte-identical copies.
+fn content_key(p: &Path) -> Result<String> {
+    use sha2::{Digest, Sha256};
+    use std::io::{Read, Seek, SeekFrom};
+    const END: u64 = 1 << 20;
+    let ctx = || format!("{}: cannot read", p.display());
+    let mut f = std::fs::File::open(p).with_context(ctx)?;
+    let len = f.metadata().with_context(ctx)?.len();
+    let mut h = Sha256::new();
+    let mut buf = Vec::with_capacity(END as usize);
+    (&mut f).take(END).read_to_end(&mut buf).with_context(ctx)?;
+    h.update(&buf);
+    if len > END {
+        f.seek(SeekFrom::Start((len - END).max(END)))
+            .with_context(ctx)?;
+        buf.clear();
+        f.take(END).read_to_end(&mut buf).with_context(ctx)?;
+        h.update(&buf);
+    }
+    Ok(format!("{len}:{:x}", h.finalize()))
+}
+
 fn classify(p: &Path) -> Option<Input> {
     let ext = p.extension()?.to_string_lossy().to_lowercase();
     if IMAGE_EXTENSIONS.contains(&ext.as_str()) {
@@ -207,6 +251,28 @@ fn mat_from_bytes(bytes: &[u8], rows: u32, channels: i32) -> Result<Mat> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_file_a_link_to_it_and_a_copy_count_once() {
+        let d = tempfile::tempdir().unwrap();
+        let (a, b) = (d.path().join("a.png"), d.path().join("b.png"));
+        std::fs::write(&a, b"image a").unwrap();
+        std::fs::write(&b, b"image b").unwrap();
+        let copy = d.path().join("a copy.png");
+        std::fs::copy(&a, &copy).unwrap();
+        let link = d.path().join("link.png");
+        #[cfg(unix)]
+        std::os::unix::fs::symlink(&a, &link).unwrap();
+        #[cfg(not(unix))]
+        std::fs::copy(&a, &link).unwrap();
+        let (once, repeats) =
+            distinct_files(&[a.clone(), b.clone(), copy.clone(), link.clone(), a.clone()]).unwrap();
+        assert_eq!(once, vec![a.clone(), b]);
+        assert_eq!(
+            repeats,
+            vec![(copy, a.clone()), (link, a.clone()), (a.clone(), a)]
+        );
+    }
     use opencv::core::{Scalar, Vec3b, CV_8UC1, CV_8UC3};
 
     /// A 64 x 48 BGR image: pure blue left half, a grey ramp right half.

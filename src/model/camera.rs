@@ -238,8 +238,16 @@ impl Camera {
             readout_s,
         };
         let n = 4 + cam.dist.len();
+        let cov = read_optional_matrix(&fs, path, "intrinsics_covariance", n, n)?;
+        if let Some(c) = &cov {
+            // Standard deviations no calibration can have: the image's size for fx, fy,
+            // cx, cy (px), 10 for a distortion coefficient.
+            let side = f64::from(cam.width.max(cam.height));
+            let limits: Vec<f64> = (0..n).map(|i| if i < 4 { side } else { 10.0 }).collect();
+            check_covariance(path, "intrinsics_covariance", c, &limits)?;
+        }
         let cam = Camera {
-            intrinsics_cov: read_optional_matrix(&fs, path, "intrinsics_covariance", n, n)?,
+            intrinsics_cov: cov,
             ..cam
         };
         cam.validate().with_context(|| format!("{p}"))?;
@@ -325,6 +333,80 @@ pub fn read_optional_matrix(
         cols,
         &mat_to_vec(&m),
     )))
+}
+
+/// Checks a covariance read from `path`'s field `key`: finite, symmetric, positive
+/// semi-definite, and each standard deviation at most `max_sigma[i]` (what the quantity
+/// could possibly be off by); the error names the file, the field and the entry.
+pub fn check_covariance(
+    path: &Path,
+    key: &str,
+    c: &nalgebra::DMatrix<f64>,
+    max_sigma: &[f64],
+) -> Result<()> {
+    let here = || format!("{}: field `{key}`", path.display());
+    let n = c.nrows();
+    if let Some((k, v)) = c.iter().enumerate().find(|(_, v)| !v.is_finite()) {
+        bail!(
+            "{}: entry ({}, {}) = {v} is not finite",
+            here(),
+            k % n,
+            k / n
+        );
+    }
+    for i in 0..n {
+        let v = c[(i, i)];
+        if v < 0.0 {
+            bail!("{}: variance ({i}, {i}) = {v} is negative", here());
+        }
+        if let Some(&m) = max_sigma.get(i) {
+            if v.sqrt() > m {
+                bail!(
+                    "{}: variance ({i}, {i}) = {v:e} is a standard deviation of {:e}, more than any calibration can be off by ({m})",
+                    here(),
+                    v.sqrt()
+                );
+            }
+        }
+        for j in 0..i {
+            let (a, b) = (c[(i, j)], c[(j, i)]);
+            let scale = (c[(i, i)] * c[(j, j)]).sqrt().max(f64::MIN_POSITIVE);
+            if (a - b).abs() > 1e-9 * scale {
+                bail!(
+                    "{}: not symmetric: ({i}, {j}) = {a} but ({j}, {i}) = {b}",
+                    here()
+                );
+            }
+            if a.abs() > scale * (1.0 + 1e-9) {
+                bail!(
+                    "{}: ({i}, {j}) = {a} exceeds what the variances allow (correlation above 1): not a covariance",
+                    here()
+                );
+            }
+        }
+    }
+    // Positive semi-definite, to rounding: the smallest eigenvalue of the matrix scaled
+    // to unit diagonal (zero rows, fixed parameters, stay zero).
+    let d: Vec<f64> = (0..n).map(|i| c[(i, i)].sqrt()).collect();
+    let scaled = nalgebra::DMatrix::from_fn(n, n, |i, j| {
+        if d[i] > 0.0 && d[j] > 0.0 {
+            c[(i, j)] / (d[i] * d[j])
+        } else {
+            0.0
+        }
+    });
+    let min = scaled
+        .symmetric_eigenvalues()
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min);
+    if min < -1e-6 {
+        bail!(
+            "{}: not positive semi-definite (an eigenvalue of the correlation matrix is {min:.3e}): not a covariance",
+            here()
+        );
+    }
+    Ok(())
 }
 
 /// Opens an OpenCV FileStorage for reading, with an error naming the file.
@@ -480,6 +562,40 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("nope.yaml: file not found"), "{e}");
+    }
+
+    #[test]
+    fn impossible_covariances_are_refused_by_name() {
+        let p = Path::new("camera.yaml");
+        let ok = nalgebra::DMatrix::from_row_slice(2, 2, &[4.0, 1.0, 1.0, 9.0]);
+        assert!(check_covariance(p, "k", &ok, &[10.0, 10.0]).is_ok());
+        let zero_row = nalgebra::DMatrix::from_row_slice(2, 2, &[4.0, 0.0, 0.0, 0.0]);
+        assert!(check_covariance(p, "k", &zero_row, &[10.0, 10.0]).is_ok());
+        for (m, want) in [
+            ([-1.0, 0.0, 0.0, 1.0], "is negative"),
+            ([1e30, 0.0, 0.0, 1.0], "more than any calibration"),
+            ([1.0, 0.5, 0.4, 1.0], "not symmetric"),
+            ([1.0, 2.0, 2.0, 1.0], "correlation above 1"),
+            ([f64::NAN, 0.0, 0.0, 1.0], "not finite"),
+        ] {
+            let c = nalgebra::DMatrix::from_row_slice(2, 2, &m);
+            let e = check_covariance(p, "k", &c, &[1e6, 1e6])
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.starts_with("camera.yaml: field `k`") && e.contains(want),
+                "{e}"
+            );
+        }
+        let c3 = nalgebra::DMatrix::from_row_slice(
+            3,
+            3,
+            &[1.0, 0.9, -0.9, 0.9, 1.0, 0.9, -0.9, 0.9, 1.0],
+        );
+        let e = check_covariance(p, "k", &c3, &[10.0; 3])
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("not positive semi-definite"), "{e}");
     }
 
     #[test]

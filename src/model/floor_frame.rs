@@ -139,6 +139,15 @@ impl FloorFrame {
 /// (6 rows): both or neither.
 fn read_ground_covariance(fs: &FileStorage, path: &Path) -> Result<Option<FloorFrameCovariance>> {
     let pose = camera::read_optional_matrix(fs, path, "pose_covariance", 6, 6)?;
+    if let Some(c) = &pose {
+        // A rotation off by more than a right angle, a position by more than 100 m: no
+        // floor frame fit can be.
+        let limits = [std::f64::consts::FRAC_PI_2; 3]
+            .into_iter()
+            .chain([100.0; 3])
+            .collect::<Vec<_>>();
+        camera::check_covariance(path, "pose_covariance", c, &limits)?;
+    }
     let sens = match camera::node(fs, "pose_intrinsics_sensitivity")? {
         Some(_) => {
             let m = camera::read_mat(fs, path, "pose_intrinsics_sensitivity")?;
@@ -150,11 +159,14 @@ fn read_ground_covariance(fs: &FileStorage, path: &Path) -> Result<Option<FloorF
                 );
             }
             let cols = m.cols() as usize;
-            Some(nalgebra::DMatrix::from_row_slice(
-                6,
-                cols,
-                &camera::mat_to_vec(&m),
-            ))
+            let v = camera::mat_to_vec(&m);
+            if let Some(x) = v.iter().find(|x| !x.is_finite()) {
+                bail!(
+                    "{}: field `pose_intrinsics_sensitivity`: {x} is not finite",
+                    path.display()
+                );
+            }
+            Some(nalgebra::DMatrix::from_row_slice(6, cols, &v))
         }
         None => None,
     };

@@ -185,6 +185,8 @@ mod tests {
             max_sigma_xy_mm: 1.0,
             max_sigma_phi_deg: 0.01,
             points,
+            unseen_points: 0,
+            centre: None,
         };
         let c = uncertainty_map(&u);
         let texts: Vec<String> = c

@@ -48,10 +48,16 @@ pub struct FieldUncertainty {
     pub method: String,
     /// Field size (m).
     pub field_m: (f64, f64),
-    /// Grid columns (x) and rows (y); `points` is row by row from y = 0.
+    /// Grid columns (x) and rows (y); `points` is row by row from y = 0, without the
+    /// points the camera does not see.
     pub grid: (usize, usize),
-    /// The grid's points.
+    /// The grid's points where the camera sees the whole marker.
     pub points: Vec<FieldPoint>,
+    /// Grid points left out: the marker, with P there, is not wholly in the image (or
+    /// behind the camera), so nothing would be measured there.
+    pub unseen_points: usize,
+    /// The uncertainty at the field's centre itself, when the camera sees it there.
+    pub centre: Option<FieldPoint>,
     /// Largest sigma_xy_mm over the grid.
     pub max_sigma_xy_mm: f64,
     /// Largest sigma_phi_deg over the grid.
@@ -201,25 +207,70 @@ pub fn field_uncertainty(
     if !(step_m > 0.0 && field_m.0 > 0.0 && field_m.1 > 0.0) {
         bail!("the field and the grid step must be positive");
     }
+    if step_m > field_m.0.min(field_m.1) {
+        bail!(
+            "a grid step of {step_m} m does not fit the {} x {} m field: give at most its smaller side",
+            field_m.0,
+            field_m.1
+        );
+    }
     let mut prop = Propagator::new(cam, ground, robot)?;
     let nx = (field_m.0 / step_m).round() as usize + 1;
     let ny = (field_m.1 / step_m).round() as usize + 1;
     let mut points = Vec::with_capacity(nx * ny);
+    let mut unseen_points = 0;
     for iy in 0..ny {
         for ix in 0..nx {
             let x = field_m.0 * ix as f64 / (nx - 1).max(1) as f64;
             let y = field_m.1 * iy as f64 / (ny - 1).max(1) as f64;
-            points.push(prop.at_point((x, y))?);
+            if sees_marker(cam, ground, robot, (x, y)) {
+                points.push(prop.at_point((x, y))?);
+            } else {
+                unseen_points += 1;
+            }
         }
     }
+    if points.is_empty() {
+        bail!(
+            "the camera sees the marker at none of the {} grid points of the {} x {} m field: check --field-m and the floor frame",
+            nx * ny,
+            field_m.0,
+            field_m.1
+        );
+    }
+    let mid = (0.5 * field_m.0, 0.5 * field_m.1);
+    let centre = if sees_marker(cam, ground, robot, mid) {
+        Some(prop.at_point(mid)?)
+    } else {
+        None
+    };
     let max = |f: fn(&FieldPoint) -> f64| points.iter().map(f).fold(0.0, f64::max);
     Ok(FieldUncertainty {
         method: "linear propagation (central differences of one standard deviation)".into(),
         field_m,
         grid: (nx, ny),
+        unseen_points,
+        centre,
         max_sigma_xy_mm: max(|q| q.sigma_xy_mm),
         max_sigma_phi_deg: max(|q| q.sigma_phi_deg),
         points,
+    })
+}
+
+/// Whether the whole marker, with P at `p_m`, is in front of the camera and inside its
+/// image (a marker cut by the image border is never measured).
+pub fn sees_marker(cam: &Camera, ground: &FloorFrame, robot: &RobotSpec, p_m: (f64, f64)) -> bool {
+    let (mx, my, _) = robot.marker_pose(p_m.0, p_m.1, robot.yaw_offset_deg);
+    let model = marker_model(robot.marker_size_m);
+    let (w, h) = (f64::from(cam.width), f64::from(cam.height));
+    model.iter().all(|&(a, b)| {
+        let f = Vector3::new(mx + a, my + b, robot.marker_height_m);
+        let c = ground.r_floor_to_camera * f + ground.t_floor_to_camera_m;
+        if c.z <= 1e-6 {
+            return false;
+        }
+        let (u, v) = cam.project_camera_point(&c);
+        u.is_finite() && v.is_finite() && u >= 0.0 && v >= 0.0 && u < w && v < h
     })
 }
 

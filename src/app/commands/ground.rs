@@ -46,8 +46,16 @@ pub fn run(a: &GroundArgs) -> Result<Outcome> {
     inputs.extend(a.images.iter().map(|p| ("image", p.as_path())));
     check_outputs(&inputs, &[out("--out", &a.out, OutKind::File)])?;
     let cam = Camera::load(&a.camera)?;
+    let (distinct, repeats) = crate::io::media::distinct_files(&a.images)?;
+    for (p, first) in &repeats {
+        eprintln!(
+            "omnitrack: warning: {}: the same image as {}; used once (twice would halve the floor frame's covariance)",
+            p.display(),
+            first.display()
+        );
+    }
     let mut images = Vec::new();
-    for p in &a.images {
+    for p in &distinct {
         let g = crate::io::media::read_gray(p)?;
         crate::model::stand::check_size(
             &cam,
@@ -68,7 +76,7 @@ pub fn run(a: &GroundArgs) -> Result<Outcome> {
         }
         _ => bail!("give --sheet or --board: the reference lying on the floor"),
     };
-    refuse_inconsistent_ground(&ground, &a.images, a.max_reprojection_px)?;
+    refuse_inconsistent_ground(&ground, &distinct, a.max_reprojection_px)?;
     ground.save(&a.out)?;
     let c = ground.camera_centre_m();
     println!(

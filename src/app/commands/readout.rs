@@ -27,6 +27,10 @@ pub struct ReadoutArgs {
     /// file is rewritten unchanged).
     #[arg(long)]
     pub write: bool,
+    /// Refuse (write nothing) when a video had reading problems (it ended early, frames
+    /// did not decode, frames were dropped); without it they are warnings.
+    #[arg(long)]
+    pub strict: bool,
     /// Run videos in which the robot moves.
     #[arg(required = true)]
     pub videos: Vec<PathBuf>,
@@ -93,8 +97,16 @@ fn moving_runs(a: &ReadoutArgs, stand: &Stand) -> Result<Vec<MovingRun>> {
         readout_s: Some(0.0),
         ..TrackOptions::default()
     };
-    let mut runs = Vec::with_capacity(a.videos.len());
-    for v in &a.videos {
+    let (videos, repeats) = crate::io::media::distinct_files(&a.videos)?;
+    for (v, first) in &repeats {
+        eprintln!(
+            "omnitrack: warning: {}: the same video as {}; used once (twice would count its frames twice)",
+            v.display(),
+            first.display()
+        );
+    }
+    let mut runs = Vec::with_capacity(videos.len());
+    for v in &videos {
         if v.is_dir() {
             bail!(
                 "{}: give videos (a folder of images has no time stamps of its own)",
@@ -104,6 +116,21 @@ fn moving_runs(a: &ReadoutArgs, stand: &Stand) -> Result<Vec<MovingRun>> {
         let run = crate::track::track_run(&FrameSource::Video(v.clone()), stand, &opts)?;
         if run.report.fps <= 0.0 {
             bail!("{}: no frame rate known", v.display());
+        }
+        let problems = run.report.reading_problems();
+        if !problems.is_empty() {
+            if a.strict {
+                bail!(
+                    "{}: {} (--strict: nothing written)",
+                    v.display(),
+                    problems.join("; ")
+                );
+            }
+            eprintln!(
+                "omnitrack: warning: {}: {}; its frames are used as read",
+                v.display(),
+                problems.join("; ")
+            );
         }
         runs.push(MovingRun {
             stamps_s: run.stamps_s,

@@ -71,20 +71,21 @@ pub fn run(a: &UncertaintyArgs) -> Result<Outcome> {
                 a.stand.ground.display()
             )
         })?;
-    let centre = u
-        .points
-        .iter()
-        .min_by(|p, q| {
-            let d = |f: &crate::track::field::FieldPoint| {
-                (f.x_m - 0.5 * a.field_m.0).hypot(f.y_m - 0.5 * a.field_m.1)
-            };
-            d(p).total_cmp(&d(q))
-        })
-        .copied();
-    if let Some(c) = centre {
-        println!(
+    match &u.centre {
+        Some(c) => println!(
             "centre ({:.2}, {:.2}) m: {:.3} mm, {:.4} deg; largest over the field: {:.3} mm, {:.4} deg ({} x {} grid, {})",
             c.x_m, c.y_m, c.sigma_xy_mm, c.sigma_phi_deg, u.max_sigma_xy_mm, u.max_sigma_phi_deg, u.grid.0, u.grid.1, u.method
+        ),
+        None => println!(
+            "the camera does not see the marker at the field's centre; largest over the field: {:.3} mm, {:.4} deg ({} x {} grid, {})",
+            u.max_sigma_xy_mm, u.max_sigma_phi_deg, u.grid.0, u.grid.1, u.method
+        ),
+    }
+    if u.unseen_points > 0 {
+        eprintln!(
+            "omnitrack: warning: {} of {} grid points left out of the map: the camera does not see the whole marker there",
+            u.unseen_points,
+            u.grid.0 * u.grid.1
         );
     }
     if let Some(j) = &a.json {
