@@ -241,9 +241,21 @@ pub fn parse_resolution(s: &str) -> std::result::Result<(u32, u32), String> {
 /// error (for values checked after parsing, such as a field's two sides).
 pub fn in_range(flag: &str, v: f64, min: f64, max: f64, unit: &str) -> anyhow::Result<f64> {
     if !(v.is_finite() && v >= min && v <= max) {
-        anyhow::bail!("{flag} must be between {min} and {max} {unit}, got {v}");
+        anyhow::bail!(
+            "{flag} must be between {min} and {max} {unit}, got {}",
+            short(v)
+        );
     }
     Ok(v)
+}
+
+/// A number as a person reads it: 1e308, not its 309 digits.
+fn short(v: f64) -> String {
+    if v != 0.0 && v.is_finite() && !(1e-4..1e7).contains(&v.abs()) {
+        format!("{v:e}")
+    } else {
+        format!("{v}")
+    }
 }
 
 /// An output for [`crate::io::outputs::check_outputs`].

@@ -52,11 +52,14 @@ pub fn collect_inputs(paths: &[PathBuf]) -> Result<Vec<Input>> {
     Ok(out)
 }
 
+/// An input given again: (the repeat, the file it repeats).
+pub type Repeat = (PathBuf, PathBuf);
+
 /// The files of `paths` with each file once: the same file (after resolving links) or a
 /// byte-identical copy under another name counts once, in the order first given. The
 /// repeats are returned with the file they repeat, for a warning: an input used twice
 /// would count twice (a floor frame's covariance halved, a video's frames doubled).
-pub fn distinct_files(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<(PathBuf, PathBuf)>)> {
+pub fn distinct_files(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<Repeat>)> {
     let mut seen: Vec<(String, PathBuf)> = Vec::new();
     let mut out = Vec::new();
     let mut repeats = Vec::new();

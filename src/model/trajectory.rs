@@ -188,11 +188,64 @@ pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>,
             sigma_xy_mm: optional(sigma_idx[0], "sigma_xy_mm")?,
             sigma_phi_deg: optional(sigma_idx[1], "sigma_phi_deg")?,
         };
+        check_limits(name, line, &sample)?;
         check_order(name, line, &sample, out.last().zip(lines.last().copied()))?;
         out.push(sample);
         lines.push(line);
     }
     Ok((out, lines))
+}
+
+/// What a stand can measure (docs/conventions.md, "Limits of a run"): a row outside
+/// these is refused by name, not averaged into a result. P within this distance of the
+/// floor frame's origin (m): no stand's camera sees further.
+pub const MAX_ABS_POSITION_M: f64 = 100.0;
+/// The largest unwrapped heading (deg): a hundred turns.
+pub const MAX_ABS_HEADING_DEG: f64 = 36_000.0;
+/// The largest time of a row (s): a day.
+pub const MAX_TIME_S: f64 = 86_400.0;
+/// The largest step between the times of two rows (s): one run is one drive.
+pub const MAX_ROW_GAP_S: f64 = 60.0;
+/// The largest corner-fit residual or standard error of a row (mm).
+pub const MAX_ROW_MM: f64 = 1000.0;
+
+/// A row's values within what a stand can measure ([`MAX_ABS_POSITION_M`] ...).
+fn check_limits(name: &str, line: u64, s: &PoseSample) -> Result<()> {
+    let over = |field: &str, v: f64, limit: f64, what: &str| -> Result<()> {
+        if v.abs() > limit {
+            bail!("{name}: line {line}: field `{field}`: {v:e} is beyond what a stand can measure ({what})");
+        }
+        Ok(())
+    };
+    over(
+        "x_p",
+        s.x_p,
+        MAX_ABS_POSITION_M,
+        "at most 100 m from the origin",
+    )?;
+    over(
+        "y_p",
+        s.y_p,
+        MAX_ABS_POSITION_M,
+        "at most 100 m from the origin",
+    )?;
+    over(
+        "phi_deg",
+        s.phi_deg,
+        MAX_ABS_HEADING_DEG,
+        "at most 100 turns",
+    )?;
+    over("time_s", s.time_s, MAX_TIME_S, "a run of at most a day")?;
+    over("residual_mm", s.residual_mm, MAX_ROW_MM, "at most 1000 mm")?;
+    for (f, v) in [
+        ("sigma_xy_mm", s.sigma_xy_mm),
+        ("sigma_phi_deg", s.sigma_phi_deg),
+    ] {
+        if let Some(v) = v {
+            over(f, v, MAX_ROW_MM, "at most 1000")?;
+        }
+    }
+    Ok(())
 }
 
 /// Frames and times must increase from row to row (`prev`: the previous sample and its
@@ -218,6 +271,12 @@ fn check_order(
             "{name}: line {line}: field `time_s`: {} does not increase (line {pl} has {})",
             s.time_s,
             p.time_s
+        );
+    }
+    if s.time_s - p.time_s > MAX_ROW_GAP_S {
+        bail!(
+            "{name}: line {line}: field `time_s`: {} s after line {pl}: the rows of one run are at most {MAX_ROW_GAP_S} s apart",
+            s.time_s - p.time_s
         );
     }
     Ok(())
@@ -488,6 +547,24 @@ mod tests {
         assert_eq!(s[1].frame, 7);
         assert_eq!(s[1].phi_deg, -3.0);
         assert_eq!(s[1].x_p, 1.5);
+    }
+
+    #[test]
+    fn rows_beyond_what_a_stand_measures_are_refused_by_name() {
+        let head = "frame,time_s,x_p,y_p,phi_deg,residual_mm\n";
+        for (row, want) in [
+            ("1,0.1,1,2,1e200,0", "line 3: field `phi_deg`: 1e200 is beyond what a stand can measure"),
+            ("1,0.1,150,2,3,0", "line 3: field `x_p`: 1.5e2 is beyond"),
+            ("1,1000000,1,2,3,0", "line 3: field `time_s`: 1e6 is beyond"),
+            ("1,61,1,2,3,0", "line 3: field `time_s`: 61 s after line 2: the rows of one run are at most 60 s apart"),
+            ("1,0.1,1,2,3,5000", "line 3: field `residual_mm`"),
+        ] {
+            let e = parse_err(&format!("{head}0,0,1,2,3,0\n{row}\n"));
+            assert!(e.contains(want), "{row}: {e}");
+        }
+        // At the limits, still a run.
+        let ok = format!("{head}0,0,1,2,3,0\n1,60,-100,2,-36000,999\n");
+        assert!(parse_run_csv(ok.as_bytes(), "runs/a.csv").is_ok());
     }
 
     #[test]

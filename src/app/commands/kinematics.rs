@@ -32,6 +32,10 @@ pub struct KinematicsArgs {
     pub table2: bool,
 }
 
+/// The fastest track speed a command may give (mm/s): 100 m/s, beyond any tracked
+/// vehicle (and far from the overflow of the equations).
+pub const MAX_TRACK_SPEED_MM_S: f64 = 1e5;
+
 /// The top-level entry point of `omnitrack kinematics`: forward or inverse kinematics, or
 /// Table 2.
 pub fn run(a: &KinematicsArgs) -> Result<Outcome> {
@@ -45,6 +49,7 @@ pub fn run(a: &KinematicsArgs) -> Result<Outcome> {
                 if !v.is_finite() {
                     bail!("{name} must be a finite speed in mm/s, got {v}");
                 }
+                in_range(name, v, -MAX_TRACK_SPEED_MM_S, MAX_TRACK_SPEED_MM_S, "mm/s")?;
             }
             let d = kinematics::DriveSpeeds {
                 v13_mm_s: v13,
@@ -64,9 +69,11 @@ pub fn run(a: &KinematicsArgs) -> Result<Outcome> {
         }
         _ => bail!("give --v13 and --v24 (forward), or --angle and --speed (inverse), or --table2"),
     };
+    // Standing still has no direction of motion: alpha is undefined, not 0.
+    let alpha = (v.speed_mm_s > 0.0).then_some(v.alpha_deg);
     if a.json {
         let mut obj = serde_json::json!({
-            "v_x_mm_s": v.v_x_mm_s, "v_y_mm_s": v.v_y_mm_s, "speed_mm_s": v.speed_mm_s, "alpha_deg": v.alpha_deg,
+            "v_x_mm_s": v.v_x_mm_s, "v_y_mm_s": v.v_y_mm_s, "speed_mm_s": v.speed_mm_s, "alpha_deg": alpha,
         });
         if let Some(d) = drives {
             obj["v13_mm_s"] = d.v13_mm_s.into();
@@ -80,9 +87,15 @@ pub fn run(a: &KinematicsArgs) -> Result<Outcome> {
                 d.v13_mm_s, d.v24_mm_s
             );
         }
+        let alpha = match alpha {
+            Some(a) => format!("{a:.3} deg"),
+            None => "undefined (the robot does not move)".to_string(),
+        };
         println!(
-            "v_x = {:.3} mm/s, v_y = {:.3} mm/s, speed = {:.3} mm/s, alpha = {:.3} deg",
-            v.v_x_mm_s, v.v_y_mm_s, v.speed_mm_s, v.alpha_deg
+            "v_x = {:.3} mm/s, v_y = {:.3} mm/s, speed = {:.3} mm/s, alpha = {alpha}",
+            v.v_x_mm_s + 0.0,
+            v.v_y_mm_s + 0.0,
+            v.speed_mm_s
         );
     }
     Ok(Outcome::Ok)
