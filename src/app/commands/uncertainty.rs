@@ -1,7 +1,7 @@
 //! `omnitrack uncertainty`: the stand's uncertainty map from camera.yaml's and
 //! ground.yaml's covariances ([`crate::track::field`]).
 
-use crate::app::args::{f64_in, given, parse_field, Outcome, StandArgs};
+use crate::app::args::{f64_in, given, parse_field, Outcome, StandArgs, PAPER_FIELD_ARG};
 use crate::io::outputs::{check_outputs, OutKind, DRAWING_FORMATS};
 use crate::model::camera::Camera;
 use crate::model::floor_frame::FloorFrame;
@@ -31,7 +31,7 @@ pub struct UncertaintyArgs {
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Size of the field, WIDTHxHEIGHT in metres (floor frame, from its origin).
-    #[arg(long, value_parser = parse_field, default_value = "3.0x2.4")]
+    #[arg(long, value_parser = parse_field, default_value = PAPER_FIELD_ARG)]
     pub field_m: (f64, f64),
     /// Grid step (m).
     #[arg(long, default_value_t = 0.1, allow_negative_numbers = true, value_parser = f64_in(0.005, 10.0, "m"))]
@@ -71,20 +71,21 @@ pub fn run(a: &UncertaintyArgs) -> Result<Outcome> {
                 a.stand.ground.display()
             )
         })?;
-    let centre = u
-        .points
-        .iter()
-        .min_by(|p, q| {
-            let d = |f: &crate::track::field::FieldPoint| {
-                (f.x_m - 0.5 * a.field_m.0).hypot(f.y_m - 0.5 * a.field_m.1)
-            };
-            d(p).total_cmp(&d(q))
-        })
-        .copied();
-    if let Some(c) = centre {
-        println!(
+    match &u.centre {
+        Some(c) => println!(
             "centre ({:.2}, {:.2}) m: {:.3} mm, {:.4} deg; largest over the field: {:.3} mm, {:.4} deg ({} x {} grid, {})",
             c.x_m, c.y_m, c.sigma_xy_mm, c.sigma_phi_deg, u.max_sigma_xy_mm, u.max_sigma_phi_deg, u.grid.0, u.grid.1, u.method
+        ),
+        None => println!(
+            "the camera does not see the marker at the field's centre; largest over the field: {:.3} mm, {:.4} deg ({} x {} grid, {})",
+            u.max_sigma_xy_mm, u.max_sigma_phi_deg, u.grid.0, u.grid.1, u.method
+        ),
+    }
+    if u.unseen_points > 0 {
+        eprintln!(
+            "omnitrack: warning: {} of {} grid points left out of the map: the camera does not see the whole marker there",
+            u.unseen_points,
+            u.grid.0 * u.grid.1
         );
     }
     let set = crate::io::OutputSet::new();
