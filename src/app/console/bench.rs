@@ -256,7 +256,7 @@ fn report(o: &BenchOptions, video: &Path, runs: &[TakeFigures]) -> Result<String
         let live = r.tracked.saturating_sub(r.late);
         writeln!(
             s,
-            "| {} | {} | {} | {} | {} ({}) | {:.0} ms | {:.0} % of a core | {:.1} % of a core | {} / {} |",
+            "| {} | {} | {} | {} | {} ({}) | {:.1} ms | {:.0} % of a core | {:.1} % of a core | {} / {} |",
             if r.preview_fps > 0.0 { format!("{} images/s", r.preview_fps) } else { "off".into() },
             r.delivered,
             r.recorded,
