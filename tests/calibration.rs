@@ -272,3 +272,189 @@ fn an_input_given_twice_is_used_once() {
         twice.report.warnings
     );
 }
+
+/// The RMS (px) of the calibration of `views` started from the true camera (OpenCV's
+/// calibrateCamera with the true intrinsics as its guess, restarted from its result until
+/// the RMS stops falling): the minimum the views have near the truth.
+fn rms_started_at_the_truth(
+    spec: &BoardSpec,
+    views: &[&View],
+    truth: &Camera,
+    fix_k3: bool,
+) -> f64 {
+    use opencv::calib3d;
+    use opencv::core::{Mat, Point2f, Point3f, TermCriteria, TermCriteria_Type, Vector};
+    use opencv::prelude::*;
+    let obj: Vector<Vector<Point3f>> = views
+        .iter()
+        .map(|v| {
+            v.ids
+                .iter()
+                .map(|&id| {
+                    let (x, y) = spec.corner_m(id as usize);
+                    Point3f::new(x as f32, y as f32, 0.0)
+                })
+                .collect()
+        })
+        .collect();
+    let img: Vector<Vector<Point2f>> = views
+        .iter()
+        .map(|v| {
+            v.corners_px
+                .iter()
+                .map(|&(x, y)| Point2f::new(x, y))
+                .collect()
+        })
+        .collect();
+    let mut k = Mat::from_slice_2d(&[
+        [truth.fx, 0.0, truth.cx],
+        [0.0, truth.fy, truth.cy],
+        [0.0, 0.0, 1.0],
+    ])
+    .unwrap();
+    let mut dist = truth.dist.clone();
+    if fix_k3 {
+        dist[4] = 0.0;
+    }
+    let mut d = Mat::from_slice(&dist).unwrap().try_clone().unwrap();
+    let mut flags = calib3d::CALIB_USE_INTRINSIC_GUESS | calib3d::CALIB_USE_LU;
+    if fix_k3 {
+        flags |= calib3d::CALIB_FIX_K3;
+    }
+    let criteria = TermCriteria::new(
+        TermCriteria_Type::COUNT as i32 + TermCriteria_Type::EPS as i32,
+        300,
+        1e-12,
+    )
+    .unwrap();
+    let mut best = f64::INFINITY;
+    for _ in 0..5 {
+        let (mut r, mut t) = (Vector::<Mat>::new(), Vector::<Mat>::new());
+        let size = opencv::core::Size::new(truth.width as i32, truth.height as i32);
+        let rms = calib3d::calibrate_camera(
+            &obj, &img, size, &mut k, &mut d, &mut r, &mut t, flags, criteria,
+        )
+        .unwrap();
+        if rms >= best * (1.0 - 1e-6) {
+            return best.min(rms);
+        }
+        best = rms;
+    }
+    best
+}
+
+/// How one calibration of [`no_calibration_stops_silently_in_a_wrong_minimum`] ended:
+/// its RMS over that of the fit started at the truth, the largest |z| of fx, fy, cx, cy
+/// against the truth, fx's relative error, and the seconds spent calibrating; or the
+/// error it was refused with.
+type Ending = Result<(f64, f64, f64, f64), String>;
+
+/// Renders 16 board views of `seed` on `stand`, calibrates them (no folds) and judges the
+/// result against the true camera.
+fn calibrate_and_judge(stand: &StandConfig, map: &RayMap, seed: u64) -> Ending {
+    let truth = stand.camera();
+    let board = Board::load(Path::new("calib/board.toml")).unwrap();
+    let poses = stand.calibration_poses(board.spec.size_m(), 16, seed);
+    let views: Vec<View> = poses
+        .iter()
+        .enumerate()
+        .map(|(k, p)| {
+            let img =
+                render_board_view(stand, map, &board.layout, p, 1000 * seed + k as u64).unwrap();
+            calib::detect_view(&board, &img, &format!("view {k}")).unwrap()
+        })
+        .filter(|v| v.ids.len() >= 8)
+        .collect();
+    let size = opencv::core::Size::new(stand.width as i32, stand.height as i32);
+    let opts = CalibOptions {
+        folds: 0,
+        ..CalibOptions::default()
+    };
+    let t = std::time::Instant::now();
+    let cal = calib::calibrate_views(&board.spec, views.clone(), size, vec![], &opts)
+        .map_err(|e| e.to_string())?;
+    let secs = t.elapsed().as_secs_f64();
+    let c = &cal.camera;
+    let used: Vec<&View> = cal
+        .report
+        .per_view
+        .iter()
+        .map(|p| views.iter().find(|v| v.name == p.input).unwrap())
+        .collect();
+    let best = rms_started_at_the_truth(&board.spec, &used, &truth, c.dist[4] == 0.0);
+    let cov = c.intrinsics_cov.as_ref().unwrap();
+    let z = [
+        (c.fx - truth.fx) / cov[(0, 0)].sqrt(),
+        (c.fy - truth.fy) / cov[(1, 1)].sqrt(),
+        (c.cx - truth.cx) / cov[(2, 2)].sqrt(),
+        (c.cy - truth.cy) / cov[(3, 3)].sqrt(),
+    ];
+    let zmax = z.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    eprintln!(
+        "seed {seed}: {} of {} views, RMS {:.4} px (from the truth {best:.4}), fx {:+.3} %, largest |z| {zmax:.1}",
+        used.len(),
+        views.len(),
+        c.rms_px,
+        100.0 * (c.fx / truth.fx - 1.0)
+    );
+    Ok((c.rms_px / best, zmax, c.fx / truth.fx - 1.0, secs))
+}
+
+/// Fifty calibrations of the kind tests/uncertainty.rs makes (960x540, 16 rendered views
+/// each, no held-out folds; rendered with 2 samples per pixel to save time): none is
+/// silently wrong. OpenCV's optimiser, started at its own guess, used to stop before the
+/// minimum (its 30 iterations, or a stalled damping) in 6 of them, at 1.2 to 2.3 times
+/// the RMS with fx up to 50 % off, and nothing said so. A calibration is wrong when its
+/// RMS exceeds that of the fit started at the true camera on the same views by more than
+/// 1 %, or when fx, fy, cx or cy is off the truth by more than 5 of its own standard
+/// deviations (camera.yaml's covariance); refused ones (an error with the reason) are not
+/// silent.
+#[test]
+fn no_calibration_stops_silently_in_a_wrong_minimum() {
+    use rayon::prelude::*;
+    let mut stand = StandConfig::default().at_resolution(960, 540);
+    stand.samples = 2;
+    let map = RayMap::new(&stand.camera()).unwrap();
+    let start = std::time::Instant::now();
+    let results: Vec<(u64, Ending)> = (0..50u64)
+        .into_par_iter()
+        .map(|seed| (seed, calibrate_and_judge(&stand, &map, seed)))
+        .collect();
+    let secs = start.elapsed().as_secs_f64();
+    let refused: Vec<String> = results
+        .iter()
+        .filter_map(|(s, r)| r.as_ref().err().map(|e| format!("seed {s}: {e}")))
+        .collect();
+    let wrong: Vec<String> = results
+        .iter()
+        .filter_map(|(s, r)| match r {
+            Ok((ratio, z, _, _)) if *ratio > 1.01 || *z > 5.0 => Some(format!(
+                "seed {s}: RMS {ratio:.3} x the minimum near the truth, |z| {z:.1}"
+            )),
+            _ => None,
+        })
+        .collect();
+    let ok: Vec<&(f64, f64, f64, f64)> = results
+        .iter()
+        .filter_map(|(_, r)| r.as_ref().ok())
+        .collect();
+    let worst = |f: fn(&(f64, f64, f64, f64)) -> f64| ok.iter().map(|r| f(r)).fold(0.0, f64::max);
+    figure(
+        "calibration",
+        "calibrations that end away from the minimum without a word",
+        "50 calibrations, 960x540, 16 rendered views each, no folds",
+        &format!(
+            "{} wrong, {} refused; worst RMS {:.4} x the minimum near the truth, worst |z| of fx, fy, cx, cy {:.1}, worst fx {:.2} %; {secs:.0} s ({:.1} s of it calibrating)",
+            wrong.len(),
+            refused.len(),
+            worst(|r| r.0),
+            worst(|r| r.1),
+            100.0 * worst(|r| r.2.abs()),
+            ok.iter().map(|r| r.3).sum::<f64>()
+        ),
+    );
+    // 6 of 50 before the fit was run to convergence; 0 today (worst |z| 2.3).
+    assert!(wrong.is_empty(), "silently wrong: {wrong:?}");
+    // Refusing is allowed but should stay rare: none today.
+    assert!(refused.len() <= 2, "refused: {refused:?}");
+}

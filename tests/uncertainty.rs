@@ -269,17 +269,12 @@ mod stand_uncertainty {
         let robot = robot();
         let seeds = 10u64;
         let cams: Vec<Camera> = (0..seeds).map(|s| calibrate(&stand, 16, 100 + s)).collect();
-        // A fit stuck in a wrong minimum (every view's RMS raised: seed 101 today, RMS
-        // 0.148 px against 0.07 px, fx 8 % off) is a failed calibration that no covariance
-        // describes; it is left out, and may be the only one.
-        let mut rms: Vec<f64> = cams.iter().map(|c| c.rms_px).collect();
-        rms.sort_by(f64::total_cmp);
-        let median = 0.5 * (rms[4] + rms[5]);
-        let good: Vec<(u64, &Camera)> = (0..seeds)
-            .zip(&cams)
-            .filter(|(_, c)| c.rms_px < 1.5 * median)
-            .collect();
-        assert!(good.len() >= 9, "{} failed calibrations", 10 - good.len());
+        // Every calibration counts: the fit is run to convergence, so none stops short
+        // of its minimum (seed 101 used to, at RMS 0.148 px against 0.07 px with fx 8 %
+        // off; tests/calibration.rs checks 50 such calibrations).
+        let good: Vec<(u64, &Camera)> = (0..seeds).zip(&cams).collect();
+        let rms_max = cams.iter().map(|c| c.rms_px).fold(0.0, f64::max);
+        assert!(rms_max < 0.12, "a calibration's RMS is {rms_max} px");
         let mut err2 = vec![(0.0, 0.0); POINTS.len()];
         let mut pred2 = vec![(0.0, 0.0); POINTS.len()];
         for &(seed, cam) in &good {
@@ -330,7 +325,7 @@ mod stand_uncertainty {
             &format!("960x540, {n_good} stands of 16 views"),
             &format!("P {rp:.2}, phi {ra:.2}"),
         );
-        // 1.04 and 0.97 today.
+        // 1.03 and 0.93 today.
         assert!(
             (1.0 / 1.5..=1.5).contains(&rp),
             "P: spread / predicted {rp}"
@@ -391,7 +386,8 @@ fn uncertainty_command_writes_the_map_and_json_and_names_a_file_without_covarian
         err.contains(&format!("{}: no `pose_covariance`", ground_path.display())),
         "{err}"
     );
-    let g = omnitrack::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.07, 0.1).unwrap();
+    let g =
+        omnitrack::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.07, 0.1).unwrap();
     g.save(&ground_path).unwrap();
     let (code, stdout, err) = omnitrack(&a.iter().map(|s| s.as_str()).collect::<Vec<_>>());
     assert_eq!(code, 0, "{err}");

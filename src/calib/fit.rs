@@ -72,10 +72,56 @@ pub(crate) fn criteria() -> Result<TermCriteria> {
     )?)
 }
 
-/// One OpenCV calibration of `views`; `guess` (a previous fit on similar views) starts
-/// the optimisation from its intrinsics, which saves most iterations; `outputs` says
-/// what else it computes.
+/// OpenCV runs one fit may take (see [`fit`]).
+pub(crate) const MAX_RUNS: usize = 12;
+
+/// A run started from the previous run's result that lowers the RMS by less than this
+/// share has found nothing more: the fit has converged.
+const CONVERGED_REL: f64 = 1e-5;
+
+/// One calibration of `views`, run to convergence; `guess` (a previous fit on similar
+/// views) starts the optimisation from its intrinsics, which saves most iterations;
+/// `outputs` says what else it computes.
+///
+/// OpenCV's Levenberg–Marquardt stops after 30 iterations, or earlier when its damping
+/// has grown so large that a step falls below 1e-9 (a stall far from the minimum). From
+/// its own start (distortion 0, the principal point at the image centre) a lens as
+/// strongly distorted as the stand's (k1 = -0.30) is sometimes left there: of 50
+/// calibrations of 16 rendered 960x540 views, 6 ended at 1.2 to 2.3 times the RMS with fx
+/// up to 50 % off (tests/calibration.rs). So each run is
+/// followed by another from its result (fresh damping, the views re-posed), until one
+/// lowers the RMS by less than 1e-5 of it; a fit still improving after [`MAX_RUNS`]
+/// runs is refused.
 pub(crate) fn fit(
+    spec: &BoardSpec,
+    views: &[&View],
+    size: Size,
+    opts: &CalibOptions,
+    guess: Option<&Fit>,
+    outputs: FitOutputs,
+) -> Result<Fit> {
+    let mut f = fit_once(spec, views, size, opts, guess, FitOutputs::Intrinsics)?;
+    let mut history = vec![f.rms];
+    for _ in 1..MAX_RUNS {
+        let next = fit_once(spec, views, size, opts, Some(&f), outputs)?;
+        history.push(next.rms);
+        let converged = next.rms >= f.rms * (1.0 - CONVERGED_REL);
+        if next.rms <= f.rms || outputs == FitOutputs::Full {
+            f = next;
+        }
+        if converged {
+            return Ok(f);
+        }
+    }
+    let rms: Vec<String> = history.iter().map(|r| format!("{r:.4}")).collect();
+    Err(anyhow!(
+        "the calibration did not converge: its RMS was still falling after {MAX_RUNS} runs of the optimiser ({} px); the views may not constrain this lens model (more views, or views nearer the image corners)",
+        rms.join(", ")
+    ))
+}
+
+/// One OpenCV calibration of `views` from `guess` (or OpenCV's own start).
+fn fit_once(
     spec: &BoardSpec,
     views: &[&View],
     size: Size,

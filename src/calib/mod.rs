@@ -13,9 +13,10 @@
 //!    with cornerSubPix to 0.001 px, in a window that stays inside the white margin
 //!    between square corner and marker.
 //! 2. Views with too few corners, or collinear ones, are rejected with the reason.
-//! 3. Calibration (OpenCV calibrateCamera, or fisheye::calibrate). Then, repeatedly, the
-//!    view with the largest per-view RMS is dropped if it exceeds
-//!    max(`outlier_factor` x median per-view RMS, median + 0.1 px), and the camera is
+//! 3. Calibration (OpenCV calibrateCamera, or fisheye::calibrate), each fit run again from
+//!    its own result until the RMS stops falling (OpenCV's optimiser can stop short of the
+//!    minimum). Then, repeatedly, the view with the largest per-view RMS is dropped if it
+//!    exceeds max(`outlier_factor` x median per-view RMS, median + 0.1 px), and the camera is
 //!    recalibrated, so one bad detection cannot ruin the result.
 //! 4. k-fold cross-validation: the camera is recalibrated without each fold, and the
 //!    held-out views are posed (solvePnP) with those intrinsics; the RMS of their
