@@ -250,7 +250,7 @@ fn report(o: &BenchOptions, video: &Path, runs: &[TakeFigures]) -> Result<String
         "## Console: {}x{} Motion JPEG at 30 frames/s ({} frames, {kib:.0} KiB a frame), replayed as the camera\n",
         o.resolution.0, o.resolution.1, o.count
     )?;
-    s.push_str("| Preview | Delivered | Recorded | Tracked | Tracked live (late) | Largest lag | Process CPU | Preview thread | Previews made / fetched |\n");
+    s.push_str("| Preview | Delivered | Recorded | Tracked | Tracked live (late) | Largest lag (delivery to measurement) | Process CPU | Preview thread | Previews made / fetched |\n");
     s.push_str("|---|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for r in runs {
         let live = r.tracked.saturating_sub(r.late);

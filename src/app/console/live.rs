@@ -52,8 +52,9 @@ pub struct LiveFigures {
     pub outside_field: usize,
     /// Wall time since the take started (s).
     pub elapsed_s: f64,
-    /// How far the tracker is behind the camera: wall time since the first frame minus
-    /// the stream time since it (s; 0 when every frame is measured as it arrives).
+    /// How far the tracker is behind the camera (s): the larger of the last frame's
+    /// latency (from its delivery to its measurement) and the wall time since the first
+    /// frame minus the stream time since it (frames queueing up before delivery).
     pub lag_s: f64,
     /// The largest lag so far (s).
     pub max_lag_s: f64,
@@ -223,8 +224,9 @@ impl LiveObserver {
             }
         }
         self.last_time_s = Some(f.time_s);
-        let (t0, s0) = *self.first.get_or_insert((Instant::now(), f.time_s));
-        fig.lag_s = (t0.elapsed().as_secs_f64() - (f.time_s - s0)).max(0.0);
+        let (t0, s0) = *self.first.get_or_insert((f.delivered, f.time_s));
+        let behind_stream_s = t0.elapsed().as_secs_f64() - (f.time_s - s0);
+        fig.lag_s = behind_stream_s.max(f.delivered.elapsed().as_secs_f64());
         fig.max_lag_s = fig.max_lag_s.max(fig.lag_s);
         if fig.lag_s > period.map_or(0.1, |p| (3.0 * p).max(0.1)) {
             fig.late_frames += 1;

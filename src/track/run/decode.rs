@@ -62,6 +62,8 @@ pub(super) struct FrameMsg {
     pub(super) pts_s: Option<f64>,
     pub(super) damaged: bool,
     pub(super) pixels: Pixels,
+    /// When the frame was handed to the tracker (after real-time pacing): its delivery.
+    pub(super) delivered: std::time::Instant,
 }
 
 /// What the decoding thread sends: a frame, then how reading ended.
@@ -223,6 +225,7 @@ impl Sink<'_> {
             pts_s,
             damaged,
             pixels,
+            delivered: std::time::Instant::now(),
         };
         self.tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
         self.read += 1;
@@ -280,6 +283,7 @@ fn send_images(
                     pts_s: None,
                     damaged: false,
                     pixels: Pixels::Image(m),
+                    delivered: std::time::Instant::now(),
                 };
                 tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
                 *read += 1;

@@ -79,6 +79,9 @@ pub struct ObservedFrame<'a> {
     pub pixels: Option<FramePixels<'a>>,
     /// What the tracker made of it.
     pub outcome: FrameOutcome<'a>,
+    /// When the frame was delivered to the tracker (read off the camera, after real-time
+    /// pacing): the observer's now minus this is the frame's latency.
+    pub delivered: std::time::Instant,
 }
 
 /// Sees the frames of a run as they are measured (on the tracking thread: keep it short).
@@ -94,6 +97,7 @@ pub trait FrameObserver {
 pub(super) fn observe(
     hooks: &mut RunHooks,
     (index, time_s, (w, h)): (usize, f64, (i32, i32)),
+    delivered: std::time::Instant,
     pixels: &Pixels,
     outcome: FrameOutcome,
 ) {
@@ -111,6 +115,7 @@ pub(super) fn observe(
         size: (w as u32, h as u32),
         pixels: px,
         outcome,
+        delivered,
     });
 }
 

@@ -227,7 +227,7 @@ impl FrameLoop<'_> {
                     let at = (idx, t, self.size);
                     if f.damaged {
                         run.damaged.push(idx as u64);
-                        hooks::observe(hooks, at, &f.pixels, FrameOutcome::Damaged);
+                        hooks::observe(hooks, at, f.delivered, &f.pixels, FrameOutcome::Damaged);
                         decoder.give_back(f.pixels);
                         continue;
                     }
@@ -250,7 +250,7 @@ impl FrameLoop<'_> {
                             FrameOutcome::Damaged
                         }
                     };
-                    hooks::observe(hooks, at, &f.pixels, outcome);
+                    hooks::observe(hooks, at, f.delivered, &f.pixels, outcome);
                     decoder.give_back(f.pixels);
                 }
                 Msg::End {
