@@ -61,16 +61,21 @@ bench-console: build
 bench: bench-calib bench-track bench-console
 
 ## docs/accuracy.md's accuracy and speed tables from the tests' and the
-## benchmarks' own output: every test with its figures, then both benchmarks (~30 min).
+## benchmarks' own output: every test with its figures, the benchmarks, the demo and its
+## stand's uncertainty map (docs/uncertainty_map.png) (~40 min).
 accuracy: build $(PY)
 	mkdir -p out
 	$(CARGO) test --release -- --nocapture 2> out/accuracy-tests.log
 	$(BIN) bench calib --python $(PY) --out out/bench-calib
 	$(BIN) bench track --python $(PY) --out out/bench-track
 	$(BIN) bench console --out out/bench-console
+	$(BIN) demo --out out/demo
+	$(BIN) uncertainty --camera out/demo/camera.yaml --ground out/demo/ground.yaml \
+	    --robot out/demo/robot.toml --out docs/uncertainty_map.png --json out/demo-uncertainty.json
 	python3 bench/accuracy.py --tests out/accuracy-tests.log \
 	    --bench out/bench-calib/bench-calib.md out/bench-track/bench-track.md \
-	    out/bench-console/bench-console.md --out docs/accuracy.md
+	    out/bench-console/bench-console.md \
+	    --demo out/demo --uncertainty out/demo-uncertainty.json --out docs/accuracy.md
 
 fmt:
 	$(CARGO) fmt

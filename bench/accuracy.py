@@ -7,11 +7,18 @@ Reads the output of `cargo test --release -- --nocapture` (lines
 `omnitrack bench`) and writes docs/accuracy.md. Nothing is typed by hand: a figure that
 no test printed is not in the tables.
 
-Usage: accuracy.py --tests LOG [--bench REPORT.md ...] --out docs/accuracy.md
+With --demo DIR (the output folder of `omnitrack demo`) and --uncertainty JSON (the
+`omnitrack uncertainty --json` of the demo's stand), a section with the demo's own
+figures: its log against the truth, its Table 4 as measured, and the stand's uncertainty.
+
+Usage: accuracy.py --tests LOG [--bench REPORT.md ...] [--demo DIR --uncertainty JSON]
+                   --out docs/accuracy.md
 """
 import argparse
 import datetime
+import json
 import os
+import re
 import sys
 
 INTRO = """Every figure below was measured by a test or a benchmark: `make accuracy` runs every
@@ -79,13 +86,55 @@ def render(tables, benches):
     return "\n".join(out)
 
 
+def demo_section(demo, uncertainty):
+    """The demo's log lines (without their timings), its measured Table 4 and the stand's
+    uncertainty at the centre and at its worst, as the demo and `uncertainty` wrote them."""
+    summary_path = os.path.join(demo, "results", "summary.md")
+    try:
+        with open(summary_path, encoding="utf-8") as f:
+            summary = f.read()
+        with open(uncertainty, encoding="utf-8") as f:
+            u = json.load(f)
+    except (OSError, ValueError) as e:
+        fail(f"{e}")
+    log = re.search(r"```text\n(.*?)```", summary, re.S)
+    table = re.search(r"## Table 4, measured by the vision pipeline\n\n(.*?)\n\n", summary, re.S)
+    if not log or not table:
+        fail(f"{summary_path}: no log or no measured Table 4 (not a demo summary)")
+    out = ["### The demo (`make demo`)\n"]
+    out.append("Its log against the truth (`out/demo/results/summary.md`):\n")
+    out.append("```text")
+    out.extend(re.sub(r"^\[\s*[0-9.]+ s\] ", "", l) for l in log.group(1).strip().splitlines())
+    out.append("```\n")
+    out.append("Its Table 4, measured by the vision pipeline (5 runs per group, trimmed to 3):\n")
+    out.append(table.group(1).strip() + "\n")
+    c = u["centre"]
+    out.append(
+        "The demo stand's uncertainty (`omnitrack uncertainty` on its camera.yaml and "
+        f"ground.yaml, {u['grid'][0]} x {u['grid'][1]} grid, map in "
+        "[uncertainty_map.png](uncertainty_map.png)): at the centre "
+        f"({c['x_m']:.2f}, {c['y_m']:.2f}) m a position is known to "
+        f"{c['sigma_xy_mm']:.2f} mm and the heading to {c['sigma_phi_deg']:.4f} deg; the "
+        f"largest over the field are {u['max_sigma_xy_mm']:.2f} mm and "
+        f"{u['max_sigma_phi_deg']:.4f} deg; {u['unseen_points']} grid points where the "
+        "camera does not see the whole marker.\n"
+    )
+    return "\n".join(out)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tests", required=True)
     ap.add_argument("--bench", nargs="*", default=[])
+    ap.add_argument("--demo")
+    ap.add_argument("--uncertainty")
     ap.add_argument("--out", required=True)
     a = ap.parse_args()
+    if (a.demo is None) != (a.uncertainty is None):
+        fail("--demo and --uncertainty go together")
     body = render(read_figures(a.tests), a.bench)
+    if a.demo:
+        body = demo_section(a.demo, a.uncertainty) + "\n" + body
     stamp = datetime.date.today().isoformat()
     doc = (
         "# Accuracy and speed\n\n"

@@ -110,13 +110,18 @@ fn rendered_views_recover_the_true_camera() {
             cal.report.rms_px
         ),
     );
-    // Regression guards at about 2x today's figures (fx 0.017 %, fy 0.014 %, cx 0.40 px,
-    // cy 0.05 px, 0.219 px, RMS 0.050 px).
+    // Regression guards at about 2x today's figures (fx 0.018 %, fy 0.016 %, cx 0.32 px,
+    // cy 0.11 px, 0.226 px, RMS 0.050 px).
     assert!(
         efx < 0.0004 && efy < 0.0004,
         "focal lengths off by {efx}, {efy}"
     );
-    assert!((c.cx - truth.cx).abs() < 0.8 && (c.cy - truth.cy).abs() < 0.8);
+    assert!(
+        (c.cx - truth.cx).abs() < 0.65 && (c.cy - truth.cy).abs() < 0.25,
+        "principal point off by {}, {} px",
+        c.cx - truth.cx,
+        c.cy - truth.cy
+    );
     assert!(d < 0.3, "max projection difference {d} px");
     assert!(cal.report.rms_px < 0.1, "rms {}", cal.report.rms_px);
 }

@@ -150,22 +150,38 @@ fn a_live_run_shows_its_rows_as_it_goes_and_ends_cleanly_on_ctrl_c() {
 fn realtime_reading_follows_the_time_stamps() {
     let d = tempfile::tempdir().unwrap();
     let out = d.path().join("run.csv");
-    let t0 = std::time::Instant::now();
     let args = track_args(&out);
-    let argv: Vec<&str> = args.iter().map(String::as_str).collect();
-    let (code, _, err) = omnitrack(&argv);
-    let wall_s = t0.elapsed().as_secs_f64();
-    assert_eq!(code, 0, "{err}");
-    assert_eq!(data_rows(&out), FRAMES);
+    let run = |args: &[String]| {
+        let t0 = std::time::Instant::now();
+        let argv: Vec<&str> = args.iter().map(String::as_str).collect();
+        let (code, _, err) = omnitrack(&argv);
+        assert_eq!(code, 0, "{err}");
+        assert_eq!(data_rows(&out), FRAMES);
+        t0.elapsed().as_secs_f64()
+    };
+    // The same run unpaced, just before: what reading and tracking take on this machine.
+    let unpaced: Vec<String> = args
+        .iter()
+        .filter(|a| *a != "--realtime")
+        .cloned()
+        .collect();
+    let unpaced_s = run(&unpaced);
+    let wall_s = run(&args);
     // The last frame's time stamp is 59/30 s after the first: not handed on earlier.
     let span_s = (FRAMES - 1) as f64 / 30.0;
     figure(
         "Live input",
         "wall time of a paced 60-frame recording (s)",
         "track --realtime; time stamps span 1.967 s",
-        &format!("{wall_s:.2}"),
+        &format!("{wall_s:.2} (unpaced {unpaced_s:.2})"),
     );
     assert!(wall_s >= span_s, "{wall_s} s for {span_s} s of video");
+    // Pacing overlaps the tracking: at most the span on top of the unpaced run (waiting
+    // twice, or from the wrong start, would add a second span).
+    assert!(
+        wall_s < unpaced_s + 1.5 * span_s,
+        "{wall_s} s paced, {unpaced_s} s unpaced, for {span_s} s of video"
+    );
 }
 
 #[test]

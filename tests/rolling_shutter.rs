@@ -267,9 +267,10 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
     let (r, sd, frames, v) = (out.readout_s, out.readout_std_s, out.frames, &out.json);
     assert!(out.stdout.contains("readout_s = 0.0"), "{}", out.stdout);
     // At 1080p, 38 moving frames along the rows (the columns run carries no information:
-    // its stretch is fitted as motion blur's) pin the read-out down only to several ms;
-    // the 5 % target is the 4K UVC camera's test (below). Here: the command's output.
-    assert!(r > 0.010 && r < 0.050, "{r} +- {sd}");
+    // its stretch is fitted as motion blur's) pin the read-out down only to several ms
+    // (today 23.1 +- 1.4 ms: 6.9 ms, five of its sigmas, off; the 5 % target is the 4K
+    // UVC camera's test, below). A guard at about 2x today's error.
+    assert!((r - READOUT_S).abs() < 0.014, "{r} +- {sd}");
     assert!(sd > 0.0 && v["motion_stretch_s"].is_f64(), "{v}");
     // Both runs' 40 frames less their first and last (no velocity from two sides).
     assert_eq!(frames, 76);

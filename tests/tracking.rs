@@ -80,9 +80,10 @@ fn motion_blur_is_measured_at_mid_exposure_or_not_at_all() {
     for (speed_m_s, min_measured, pos_max, worst_max, phi_max) in [
         (0.25, frames, 0.06, 0.12, 0.04),
         (0.5, frames, 0.13, 0.2, 0.1),
-        // At 1 m/s the marker is dropped in (nearly) every frame; a frame that passes the
-        // edge checks must still be right (one of 8 today: 0.121 mm, 0.082 deg).
-        (1.0, 0, 0.25, 0.25, 0.17),
+        // At 1 m/s the marker's edges are refused in nearly every frame (untrusted, not
+        // lost); the one of 8 that passes the edge checks today must still be right
+        // (0.121 mm, 0.082 deg).
+        (1.0, 1, 0.25, 0.25, 0.17),
     ] {
         let truth = Drive {
             from: (1.0, 1.1),
@@ -99,25 +100,13 @@ fn motion_blur_is_measured_at_mid_exposure_or_not_at_all() {
             &stand.true_stand(&robot()),
             &TrackOptions::default(),
         );
-        let (samples, report) = match res {
-            Ok(r) => r,
-            // Blurred beyond measurement in every frame: the marker is never trusted.
-            Err(e) if min_measured == 0 => {
-                let msg = e.to_string();
-                figure(
-                    "accuracy",
-                    "P and phi with motion blur, shutter open the whole frame (1/30 s)",
-                    &format!("4K, {speed_m_s} m/s"),
-                    "no frame measured (the marker's edges are never trusted): gaps, not wrong poses",
-                );
-                assert!(
-                    msg.contains("seen in") && msg.contains("never measured"),
-                    "{msg}"
-                );
-                continue;
-            }
-            Err(e) => panic!("{e:#}"),
-        };
+        let (samples, report) = res.unwrap_or_else(|e| panic!("{speed_m_s} m/s: {e:#}"));
+        // Every frame is measured or its marker refused as untrusted: none lost unseen.
+        assert_eq!(
+            report.measured + report.untrusted_frames,
+            frames,
+            "{speed_m_s} m/s: {report:?}"
+        );
         let e = errors_against(&samples, &truth);
         let (pos_mm, phi_deg) = (e.position_rms_mm().unwrap(), e.heading_rms_deg().unwrap());
         let worst_mm = e.position_max_mm().unwrap();

@@ -246,13 +246,14 @@ mod stand_uncertainty {
                     "linear {sxy_lin:.3} mm, {sphi_lin:.4} deg; Monte Carlo {sxy_mc:.3} mm, {sphi_mc:.4} deg"
                 ),
             );
-            // Within 4 % today; 300 draws estimate a deviation to about 4 %.
+            // Within 5.1 % today (phi at (0.2, 2.2) m; P within 3.0 %); 300 draws estimate
+            // a deviation to about 4 %, so 10 % is 2.5 of their standard errors.
             assert!(
-                (sxy_lin / sxy_mc - 1.0).abs() < 0.15,
+                (sxy_lin / sxy_mc - 1.0).abs() < 0.10,
                 "{sxy_lin} vs {sxy_mc}"
             );
             assert!(
-                (sphi_lin / sphi_mc - 1.0).abs() < 0.15,
+                (sphi_lin / sphi_mc - 1.0).abs() < 0.10,
                 "{sphi_lin} vs {sphi_mc}"
             );
         }

@@ -553,7 +553,8 @@ mod tests {
         // Blur 0.7 px, noise of 2 levels, JPEG at quality 90 and 75 (and none): the RMS
         // error of one edge point, and the worst bias of a side's line (the mean over its
         // points) over the phases, upright and at 20 deg, four noise seeds each.
-        for quality in [0, 90, 75] {
+        // (quality, bound on the worst bias): about 2x today's 0.025, 0.035, 0.048 px.
+        for (quality, bias_max) in [(0, 0.05), (90, 0.07), (75, 0.1)] {
             let (mut all, mut worst_bias) = (Vec::new(), 0.0f64);
             for (s, f) in phases().enumerate() {
                 for slope_deg in [0.0f64, 20.0] {
@@ -585,7 +586,11 @@ mod tests {
                 &format!("blur 0.7 px, noise 2 levels, {jpeg}, 0 and 20 deg, 80 sides"),
                 &format!("{rms:.4} px; {worst_bias:.4} px"),
             );
-            assert!(rms < 0.2 && worst_bias < 0.1, "{jpeg}: {rms} {worst_bias}");
+            // RMS today 0.099, 0.088, 0.079 px.
+            assert!(
+                rms < 0.2 && worst_bias < bias_max,
+                "{jpeg}: {rms} {worst_bias}"
+            );
         }
     }
 
