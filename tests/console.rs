@@ -79,7 +79,7 @@ fn fixture() -> &'static Fixture {
             &p("sheet.toml"),
             "--out",
             &p("ground.yaml"),
-            &p("ground/ground.png"),
+            &p("ground/ground.jpg"),
         ]);
         Fixture { dir: sim }
     })

@@ -443,7 +443,7 @@ fn the_uvc_camera_at_4k_every_frame_measured_to_tenths_of_a_millimetre_and_hundr
         let with = uvc_errors(&fixed, &truth, true);
         let without = uvc_errors(&plain, &truth, false);
         let at_readout = uvc_errors(&plain, &truth, true);
-        let setting = format!("4K UVC camera, 30 ms read-out, driving along {name} at 0.25 m/s, {} frames ({} dropped)", truth.len(), schedule.dropped.len());
+        let setting = format!("4K UVC camera, 30 ms read-out, driving along {name} at 0.25 m/s, {} frames ({} dropped); the true camera and floor frame", truth.len(), schedule.dropped.len());
         figure(
             "UVC camera",
             "P, phi and time_s with readout_s known (corrected)",

@@ -5,6 +5,8 @@
 //! DIR/calib/view_NN.png                     ChArUco board held under the camera
 //! DIR/ground/ground.png                     the A0 sheet at the floor frame's origin
 //! DIR/check/sheet_NN.png                    the A0 sheet at several places in the field
+//!                                           (.jpg in colour for a camera with a colour
+//!                                           chain: `--camera uvc`)
 //! DIR/runs/<group>_NN.mp4                   run videos (H.264)
 //! DIR/runs.toml                             manifest of the videos (for `process`)
 //! DIR/truth/camera.yaml, ground.yaml        the true camera and floor frame
@@ -22,7 +24,8 @@ use crate::model::trajectory::PoseSample;
 use crate::sim::isp::Isp;
 use crate::sim::render::{render_still, rot_z, PlanarObject, Pose, RayMap, StillOptions};
 use crate::sim::run_video::{RobotLook, RunRenderer};
-use crate::sim::stand::{render_board_view, StandConfig};
+use crate::sim::stand::{board_view_objects, StandConfig};
+use crate::sim::stills::StillCamera;
 use crate::sim::surfaces::{MarkerSurface, PlacedMarker, PAPER};
 use crate::sim::uvc::{capture_schedule, CameraSettings, MkvWriter, Recording};
 use crate::sim::vehicle::{self, GroupOptions, VehicleParams};
@@ -218,6 +221,19 @@ pub fn sheet_object(sheet: &SheetSpec, placement: &SheetPlacement) -> Result<Pla
     })
 }
 
+/// The scene of sheets lying on the stand's floor (each printed as `sheet`, at its
+/// placement).
+pub fn sheet_objects(
+    stand: &StandConfig,
+    sheets: &[(&SheetSpec, SheetPlacement)],
+) -> Result<Vec<PlanarObject>> {
+    let mut objects = vec![stand.floor()];
+    for (s, pl) in sheets {
+        objects.push(sheet_object(s, pl)?);
+    }
+    Ok(objects)
+}
+
 /// Renders sheets lying on the stand's floor (each printed as `sheet`, at its placement).
 pub fn render_sheets(
     stand: &StandConfig,
@@ -225,10 +241,7 @@ pub fn render_sheets(
     sheets: &[(&SheetSpec, SheetPlacement)],
     seed: u64,
 ) -> Result<opencv::core::Mat> {
-    let mut objects = vec![stand.floor()];
-    for (s, pl) in sheets {
-        objects.push(sheet_object(s, pl)?);
-    }
+    let objects = sheet_objects(stand, sheets)?;
     let opts = StillOptions {
         samples: stand.samples,
         sensor: stand.sensor,
@@ -294,10 +307,6 @@ pub fn group_stem(angle_deg: f64, correction: bool) -> String {
     )
 }
 
-fn write_png(set: &OutputSet, path: &Path, m: &opencv::core::Mat) -> Result<()> {
-    crate::io::media::write_image(set, path, m, 95)
-}
-
 /// Writes the whole dataset into `dir` through the output set (at once, for the
 /// simulator: each file in place when complete).
 pub fn simulate(
@@ -318,8 +327,11 @@ pub fn simulate(
     let board = Board::new(board_spec)?;
     write_definitions(set, cfg, &stand, dir)?;
     let map = Arc::new(RayMap::new(&stand.camera())?);
-    let calib_images = render_calibration_views(set, cfg, &stand, &map, &board, dir, progress)?;
-    let check_images = render_sheet_images(set, cfg, &stand, &map, &sheet, dir)?;
+    let mut stills = StillCamera::new(&stand, &cfg.camera)?;
+    let scene = (&stand, map.as_ref(), &mut stills);
+    let calib_images = render_calibration_views((set, dir), cfg, scene, &board, progress)?;
+    let scene = (&stand, map.as_ref(), &mut stills);
+    let check_images = render_sheet_images((set, dir), cfg, scene, &sheet)?;
     let runs = render_runs(set, cfg, &stand, map, &robot, dir, progress)?;
     write_manifests(set, dir, runs.video_groups, runs.truth_groups)?;
     Ok(DatasetSummary {
@@ -355,43 +367,35 @@ fn write_definitions(
     Ok(())
 }
 
-/// Renders the calibration views (calib/view_NN.png); returns how many.
+/// Renders the calibration views (calib/view_NN.png, .jpg through a colour chain);
+/// returns how many.
 fn render_calibration_views(
-    set: &OutputSet,
+    (set, dir): (&OutputSet, &Path),
     cfg: &SimConfig,
-    stand: &StandConfig,
-    map: &RayMap,
+    (stand, map, stills): (&StandConfig, &RayMap, &mut StillCamera),
     board: &Board,
-    dir: &Path,
     progress: bool,
 ) -> Result<usize> {
     let poses = stand.calibration_poses(board.spec.size_m(), cfg.calib_views, cfg.seed ^ 0xCA1B);
     let bar = crate::io::progress::bar(poses.len() as u64, "calibration views", progress);
     for (k, p) in poses.iter().enumerate() {
-        let img = render_board_view(
-            stand,
-            map,
-            &board.layout,
-            p,
-            cfg.seed.wrapping_mul(1000) + k as u64,
-        )?;
-        write_png(set, &dir.join(format!("calib/view_{k:02}.png")), &img)?;
+        let objects = board_view_objects(stand, &board.layout, p);
+        let img = stills.shoot(stand, map, &objects, cfg.seed.wrapping_mul(1000) + k as u64)?;
+        stills.write(set, &dir.join(format!("calib/view_{k:02}")), &img)?;
         bar.inc(1);
     }
     bar.finish_and_clear();
     Ok(poses.len())
 }
 
-/// Renders the sheet at the origin of the floor frame (ground/ground.png), then across
-/// the field (check/sheet_NN.png), and writes their truth (truth/sheets.json); returns
-/// the number of check images.
+/// Renders the sheet at the origin of the floor frame (ground/ground.png, .jpg through a
+/// colour chain), then across the field (check/sheet_NN.png), and writes their truth
+/// (truth/sheets.json); returns the number of check images.
 fn render_sheet_images(
-    set: &OutputSet,
+    (set, dir): (&OutputSet, &Path),
     cfg: &SimConfig,
-    stand: &StandConfig,
-    map: &RayMap,
+    (stand, map, stills): (&StandConfig, &RayMap, &mut StillCamera),
     sheet: &SheetSpec,
-    dir: &Path,
 ) -> Result<usize> {
     let printed = sheet.scaled(cfg.sheet_print_scale);
     let origin = SheetPlacement {
@@ -399,19 +403,17 @@ fn render_sheet_images(
         y_m: 0.0,
         yaw_deg: 0.0,
     };
-    let img = render_sheets(stand, map, &[(&printed, origin)], cfg.seed ^ 0x6120)?;
-    write_png(set, &dir.join("ground/ground.png"), &img)?;
-    let mut truth_sheets = vec![true_sheet(&printed, &origin, "ground/ground.png")];
+    let mut shoot = |pl: SheetPlacement, stem: String, seed: u64| -> Result<String> {
+        let img = stills.shoot(stand, map, &sheet_objects(stand, &[(&printed, pl)])?, seed)?;
+        stills.write(set, &dir.join(&stem), &img)?;
+        Ok(format!("{stem}.{}", stills.extension()))
+    };
+    let name = shoot(origin, "ground/ground".into(), cfg.seed ^ 0x6120)?;
+    let mut truth_sheets = vec![true_sheet(&printed, &origin, &name)];
     let placements = sheet_placements(sheet, cfg.sheet_placements, stand.field_m);
     for (k, pl) in placements.iter().enumerate() {
-        let name = format!("check/sheet_{k:02}.png");
-        let img = render_sheets(
-            stand,
-            map,
-            &[(&printed, *pl)],
-            cfg.seed ^ (0x5EE7 + k as u64),
-        )?;
-        write_png(set, &dir.join(&name), &img)?;
+        let seed = cfg.seed ^ (0x5EE7 + k as u64);
+        let name = shoot(*pl, format!("check/sheet_{k:02}"), seed)?;
         truth_sheets.push(true_sheet(&printed, pl, &name));
     }
     set.write(

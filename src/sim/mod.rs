@@ -6,6 +6,7 @@ pub mod lens;
 pub mod render;
 pub mod run_video;
 pub mod stand;
+pub mod stills;
 pub mod surfaces;
 pub mod uvc;
 pub mod vehicle;

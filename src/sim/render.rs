@@ -420,7 +420,31 @@ pub fn render_still(
     o: &StillOptions,
 ) -> Result<Mat> {
     let (w, h) = (cam.width as usize, cam.height as usize);
-    let (sensor, seed) = (&o.sensor, o.seed);
+    let m = render_still_linear(cam, map, objects, world_to_camera, o)?;
+    let gain = o.sensor.gain_map(cam);
+    let mut out =
+        Mat::new_rows_cols_with_default(h as i32, w as i32, core::CV_8UC1, core::Scalar::all(0.0))?;
+    o.sensor.expose(
+        m.data_typed::<f32>()?,
+        &gain,
+        w,
+        o.seed,
+        out.data_bytes_mut()?,
+    );
+    Ok(out)
+}
+
+/// One complete still's linear image after the optical blur, before exposure (32-bit
+/// float, reflectance units): what a camera's own image chain ([`crate::sim::isp`])
+/// starts from.
+pub fn render_still_linear(
+    cam: &Camera,
+    map: &RayMap,
+    objects: &[PlanarObject],
+    world_to_camera: &Pose,
+    o: &StillOptions,
+) -> Result<Mat> {
+    let (w, h) = (cam.width as usize, cam.height as usize);
     let mut lin = vec![0f32; w * h];
     render_linear(
         map,
@@ -432,16 +456,6 @@ pub fn render_still(
         &mut lin,
     );
     let mut m = Mat::from_slice(&lin)?.reshape(1, h as i32)?.try_clone()?;
-    sensor.blur(&mut m)?;
-    let gain = sensor.gain_map(cam);
-    let mut out =
-        Mat::new_rows_cols_with_default(h as i32, w as i32, core::CV_8UC1, core::Scalar::all(0.0))?;
-    sensor.expose(
-        m.data_typed::<f32>()?,
-        &gain,
-        w,
-        seed,
-        out.data_bytes_mut()?,
-    );
-    Ok(out)
+    o.sensor.blur(&mut m)?;
+    Ok(m)
 }

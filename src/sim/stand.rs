@@ -208,9 +208,27 @@ pub fn render_board_view(
     board_to_camera: &Pose,
     seed: u64,
 ) -> anyhow::Result<opencv::core::Mat> {
+    let objects = board_view_objects(stand, layout, board_to_camera);
+    let opts = crate::sim::render::StillOptions {
+        samples: stand.samples,
+        sensor: stand.sensor,
+        background: 0.3,
+        seed,
+    };
+    let floor_to_camera = stand.floor_to_camera();
+    crate::sim::render::render_still(&stand.camera(), map, &objects, &floor_to_camera, &opts)
+}
+
+/// The scene of a calibration view: the stand's floor and the board of `layout` held at
+/// `board_to_camera`.
+pub fn board_view_objects(
+    stand: &StandConfig,
+    layout: &crate::model::targets::board::BoardLayout,
+    board_to_camera: &Pose,
+) -> Vec<PlanarObject> {
     let floor_to_camera = stand.floor_to_camera();
     let board_to_floor = floor_to_camera.inverse() * board_to_camera;
-    let objects = vec![
+    vec![
         stand.floor(),
         PlanarObject {
             pose: board_to_floor,
@@ -219,14 +237,7 @@ pub fn render_board_view(
                 margin_m: 0.5 * layout.spec.square_m,
             }),
         },
-    ];
-    let opts = crate::sim::render::StillOptions {
-        samples: stand.samples,
-        sensor: stand.sensor,
-        background: 0.3,
-        seed,
-    };
-    crate::sim::render::render_still(&stand.camera(), map, &objects, &floor_to_camera, &opts)
+    ]
 }
 
 #[cfg(test)]

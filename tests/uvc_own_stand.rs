@@ -1,0 +1,221 @@
+//! The UVC camera end to end on its own images: the simulated ELP 4K camera (colour chain,
+//! MJPEG, rolling shutter, drops) is calibrated from its own board views (colour JPEGs
+//! through the same chain), its floor frame taken from its own sheet image, its read-out
+//! time given or estimated by `omnitrack readout`, and its runs tracked with those files
+//! only, against the simulator's truth. The true camera and floor frame are used nowhere
+//! but in the comparison.
+
+mod common {
+    pub mod cli;
+    pub mod figure;
+}
+
+use common::cli::omnitrack;
+use common::figure::figure;
+use omnitrack::model::camera::Camera;
+use omnitrack::model::floor_frame::FloorFrame;
+use omnitrack::model::trajectory::read_run_csv;
+use omnitrack::stats::compare::TrajectoryErrors;
+use std::path::{Path, PathBuf};
+
+fn run_ok(args: &[&str]) -> String {
+    let (code, out, err) = omnitrack(args);
+    assert_eq!(code, 0, "{args:?}: {err}");
+    out
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// The runs' videos of the simulated dataset in `sim`, sorted.
+fn run_videos(sim: &Path) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(sim.join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "mkv"))
+        .collect();
+    v.sort();
+    v
+}
+
+/// Tracks every run with `camera` and `ground`: P and phi errors against the truth (by
+/// frame), the largest time_s error against the marker's read-out (ms), frames measured
+/// and frames stored.
+fn tracked(sim: &Path, camera: &Path, ground: &Path) -> (TrajectoryErrors, f64, usize, usize) {
+    let (mut errors, mut dt_max_ms, mut measured, mut frames) =
+        (TrajectoryErrors::default(), 0f64, 0, 0);
+    for video in run_videos(sim) {
+        let stem = video.file_stem().unwrap().to_string_lossy().into_owned();
+        let csv = camera.with_file_name(format!(
+            "{stem}.{}.csv",
+            camera.file_stem().unwrap().to_string_lossy()
+        ));
+        run_ok(&[
+            "track",
+            "--camera",
+            s(camera),
+            "--ground",
+            s(ground),
+            "--robot",
+            s(&sim.join("robot.toml")),
+            "--out",
+            s(&csv),
+            s(&video),
+        ]);
+        let m = read_run_csv(&csv).unwrap();
+        let truth = read_run_csv(&sim.join(format!("truth/runs/{stem}.csv"))).unwrap();
+        for p in &m {
+            let t = &truth[p.frame as usize];
+            dt_max_ms = dt_max_ms.max(1000.0 * (p.time_s - t.time_s).abs());
+        }
+        measured += m.len();
+        frames += truth.len();
+        errors.add_by_frame_number(&m, &truth);
+    }
+    (errors, dt_max_ms, measured, frames)
+}
+
+#[test]
+fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sim = d.join("sim");
+    std::fs::write(
+        d.join("sim.toml"),
+        "trajectory_angles_deg = [18.44]\ncalib_views = 20\nsheet_placements = 2\n",
+    )
+    .unwrap();
+    run_ok(&[
+        "simulate",
+        "--out",
+        s(&sim),
+        "--config",
+        s(&d.join("sim.toml")),
+        "--camera",
+        "uvc",
+        "--resolution",
+        "3840x2160",
+        "--runs-per-group",
+        "1",
+        "--fps",
+        "5",
+        "--seed",
+        "7",
+    ]);
+    let p = |n: &str| sim.join(n);
+    // The camera's own images: colour JPEGs through its chain.
+    assert!(p("ground/ground.jpg").is_file() && p("calib/view_00.jpg").is_file());
+    let camera = p("camera.yaml");
+    run_ok(&[
+        "calibrate",
+        "--board",
+        s(&p("board.toml")),
+        "--out",
+        s(&camera),
+        s(&p("calib")),
+    ]);
+    let ground = p("ground.yaml");
+    run_ok(&[
+        "ground",
+        "--camera",
+        s(&camera),
+        "--sheet",
+        s(&p("sheet.toml")),
+        "--out",
+        s(&ground),
+        s(&p("ground/ground.jpg")),
+    ]);
+    let centre_mm = 1000.0
+        * (FloorFrame::load(&ground).unwrap().camera_centre_m()
+            - FloorFrame::load(&p("truth/ground.yaml"))
+                .unwrap()
+                .camera_centre_m())
+        .norm();
+    let (cal, truth) = (
+        Camera::load(&camera).unwrap(),
+        Camera::load(&p("truth/camera.yaml")).unwrap(),
+    );
+    let (efx, efy) = (cal.fx / truth.fx - 1.0, cal.fy / truth.fy - 1.0);
+    let setting = "4K UVC camera (colour chain, MJPEG, 30 ms read-out, drops), 2 runs at 18.44 deg, 5 fps; camera from its own 20 colour JPEG board views, floor frame from its own sheet image";
+    figure(
+        "UVC camera",
+        "own calibration from the camera's JPEG views",
+        setting,
+        &format!(
+            "fx {:+.3} %, fy {:+.3} %, cx {:+.2} px, cy {:+.2} px",
+            100.0 * efx,
+            100.0 * efy,
+            cal.cx - truth.cx,
+            cal.cy - truth.cy
+        ),
+    );
+
+    figure(
+        "UVC camera",
+        "own floor frame from the camera's JPEG sheet image",
+        setting,
+        &format!("camera centre {centre_mm:.2} mm off"),
+    );
+
+    // The read-out time as if measured exactly (the true 30 ms in the own camera file).
+    let given = p("camera_readout_given.yaml");
+    let mut c = cal.clone();
+    c.readout_s = truth.readout_s;
+    c.save(&omnitrack::io::OutputSet::at_once(), &given)
+        .unwrap();
+    let (e, dt_ms, measured, frames) = tracked(&sim, &given, &ground);
+    let (pos, phi, worst) = (
+        e.position_rms_mm().unwrap(),
+        e.heading_rms_deg().unwrap(),
+        e.position_max_mm().unwrap(),
+    );
+    figure(
+        "UVC camera",
+        "P and phi, own calibration and floor frame, read-out time given (30 ms)",
+        setting,
+        &format!("{measured} of {frames} frames: P {pos:.3} mm RMS (worst {worst:.3}), phi {phi:.4} deg RMS; time_s within {dt_ms:.2} ms of the marker's read-out"),
+    );
+
+    // The read-out time estimated from the same runs, as a user would.
+    let videos = run_videos(&sim);
+    let mut args = vec![
+        "readout",
+        "--camera",
+        s(&camera),
+        "--ground",
+        s(&ground),
+        "--robot",
+    ];
+    let robot = p("robot.toml");
+    args.extend([s(&robot), "--write"]);
+    args.extend(videos.iter().map(|v| s(v)));
+    run_ok(&args);
+    let est = Camera::load(&camera).unwrap().readout_s;
+    let (e2, dt2_ms, measured2, _) = tracked(&sim, &camera, &ground);
+    let (pos2, phi2) = (e2.position_rms_mm().unwrap(), e2.heading_rms_deg().unwrap());
+    figure(
+        "UVC camera",
+        "P and phi, own calibration and floor frame, read-out time from `omnitrack readout` on the runs",
+        setting,
+        &format!("read-out {:.2} ms; {measured2} of {frames} frames: P {pos2:.3} mm RMS, phi {phi2:.4} deg RMS; time_s within {dt2_ms:.2} ms of the marker's read-out", 1000.0 * est),
+    );
+    // Regression guards at about 2x today's figures: calibration fx +0.003 %, fy +0.005 %,
+    // cx -0.01 px, cy +0.11 px; the floor frame's camera centre 4.5 mm off; read-out
+    // given: P 0.87 mm RMS (worst 1.10), phi 0.018 deg, time_s within 0.001 ms; estimated
+    // 28.3 ms, then P 0.87 mm, phi 0.018 deg, time_s within 0.89 ms; every frame measured.
+    assert!(efx.abs() < 1e-4 && efy.abs() < 1e-4, "{efx} {efy}");
+    assert!((cal.cx - truth.cx).abs() < 0.1 && (cal.cy - truth.cy).abs() < 0.25);
+    assert!(centre_mm < 9.0, "camera centre {centre_mm} mm off");
+    assert_eq!((measured, measured2), (frames, frames));
+    assert!(
+        pos < 1.8 && worst < 2.2 && phi < 0.04,
+        "{pos} {worst} {phi}"
+    );
+    assert!(dt_ms < 0.01, "{dt_ms} ms");
+    assert!((est - truth.readout_s).abs() < 0.0035, "read-out {est} s");
+    assert!(
+        pos2 < 1.8 && phi2 < 0.04 && dt2_ms < 1.8,
+        "{pos2} {phi2} {dt2_ms}"
+    );
+}
