@@ -27,6 +27,17 @@ fn files() -> &'static Files {
         let stand = omnitrack::sim::stand::StandConfig::default().at_resolution(640, 360);
         stand.camera().save(&omnitrack::io::OutputSet::at_once(), &dir.join("camera.yaml")).unwrap();
         stand.true_floor_frame().save(&omnitrack::io::OutputSet::at_once(), &dir.join("ground.yaml")).unwrap();
+        // The same with the covariances calibrate and ground write (the uncertainty map's
+        // inputs), so that mangling reaches their fields.
+        let mut cam = stand.camera();
+        let n = 4 + cam.dist.len();
+        cam.intrinsics_cov = Some(nalgebra::DMatrix::from_fn(n, n, |r, k| {
+            if r == k { 0.25 + r as f64 * 1e-3 } else { 1e-3 }
+        }));
+        cam.save(&omnitrack::io::OutputSet::at_once(), &dir.join("camera_cov.yaml")).unwrap();
+        let g = omnitrack::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.07, 0.1).unwrap();
+        assert!(g.pose_cov.is_some());
+        g.save(&omnitrack::io::OutputSet::at_once(), &dir.join("ground_cov.yaml")).unwrap();
         std::fs::copy("data/robot.toml", dir.join("robot.toml")).unwrap();
         std::fs::copy("calib/board.toml", dir.join("board.toml")).unwrap();
         std::fs::copy("calib/a0_sheet.toml", dir.join("sheet.toml")).unwrap();
@@ -52,8 +63,8 @@ fn files() -> &'static Files {
 /// Reads `path` with the reader for its kind; Ok(()) when it was accepted.
 fn read(kind: &str, path: &Path) -> anyhow::Result<()> {
     match kind {
-        "camera.yaml" => Camera::load(path).map(drop),
-        "ground.yaml" => FloorFrame::load(path).map(drop),
+        "camera.yaml" | "camera_cov.yaml" => Camera::load(path).map(drop),
+        "ground.yaml" | "ground_cov.yaml" => FloorFrame::load(path).map(drop),
         "robot.toml" => RobotSpec::load(path).map(drop),
         "board.toml" => BoardSpec::load(path).map(drop),
         "sheet.toml" => SheetSpec::load(path).map(drop),
@@ -63,9 +74,11 @@ fn read(kind: &str, path: &Path) -> anyhow::Result<()> {
     }
 }
 
-const KINDS: [&str; 7] = [
+const KINDS: [&str; 9] = [
     "camera.yaml",
+    "camera_cov.yaml",
     "ground.yaml",
+    "ground_cov.yaml",
     "robot.toml",
     "board.toml",
     "sheet.toml",
@@ -159,6 +172,19 @@ struct NumericArg {
     max: f64,
     integer: bool,
 }
+
+/// `uncertainty` on the files with covariances.
+const UNCERTAINTY: &[&str] = &[
+    "uncertainty",
+    "--camera",
+    "camera_cov.yaml",
+    "--ground",
+    "ground_cov.yaml",
+    "--robot",
+    "robot.toml",
+    "--out",
+    "o/map.svg",
+];
 
 /// Command lines shared by several numeric arguments.
 const CALIBRATE: &[&str] = &[
@@ -349,6 +375,13 @@ const NUMERIC_ARGS: &[NumericArg] = &[
         flag: "--max-speed",
         min: 1e-3,
         max: 100.0,
+        integer: false,
+    },
+    NumericArg {
+        args: UNCERTAINTY,
+        flag: "--step-m",
+        min: 0.005,
+        max: 10.0,
         integer: false,
     },
     NumericArg {

@@ -8,7 +8,7 @@ use std::path::PathBuf;
 /// `omnitrack demo`: the whole pipeline on a simulated stand, against ground truth.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  omnitrack demo                 # reduced dataset, about 3 minutes on 2 cores\n  omnitrack demo --full          # the paper-scale 4K dataset (long)"
+    after_help = "Examples:\n  omnitrack demo                 # reduced dataset, about 6 minutes on 2 cores (30 s once simulated; its log times each step)\n  omnitrack demo --full          # the paper-scale 4K dataset (long)"
 )]
 pub struct DemoArgs {
     /// Output folder: new, empty, or an earlier demo's (a simulated dataset).
