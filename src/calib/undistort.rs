@@ -97,18 +97,25 @@ impl UndistortMaps {
 /// keeping file names; returns the written paths. Images keep their format (8 bits a
 /// channel); videos are written as colour Motion JPEG in Matroska (quality 95) with the
 /// source's time stamps.
+///
+/// Damaged input (a JPEG libjpeg-turbo warns about, a video with decoding errors or
+/// damaged frames, or one that ends before its announced length) is a warning on stderr
+/// naming the file, and its copy is made as read; under `strict` it is an error (and the
+/// set, never committed, writes nothing).
 pub fn undistort_inputs(
     set: &crate::io::OutputSet,
     cam: &Camera,
     inputs: &[Input],
     out_dir: &Path,
     alpha: f64,
+    strict: bool,
 ) -> Result<Vec<PathBuf>> {
     let maps = UndistortMaps::new(cam, alpha)?;
     let mut written = Vec::new();
     for inp in inputs {
         match inp {
             Input::Image(p) => {
+                announce_damage(p, &image_problems(p)?, strict)?;
                 let src = crate::io::media::read_image(p)?;
                 check_size(cam, (src.cols() as usize, src.rows() as usize), p)?;
                 let mut dst = Mat::default();
@@ -119,7 +126,8 @@ pub fn undistort_inputs(
             }
             Input::Video(p) => {
                 let out = output_path(inp, out_dir)?;
-                undistort_video(set, cam, &maps, p, &out)?;
+                let problems = undistort_video(set, cam, &maps, p, &out)?;
+                announce_damage(p, &problems, strict)?;
                 written.push(out);
             }
         }
@@ -162,14 +170,82 @@ pub fn output_path(input: &Input, out_dir: &Path) -> Result<PathBuf> {
     })
 }
 
-/// One video undistorted into `out` (see [`undistort_inputs`]).
+/// A damaged input's problems: under `strict` an error naming the file, else one warning
+/// line on stderr.
+fn announce_damage(p: &Path, problems: &[String], strict: bool) -> Result<()> {
+    if problems.is_empty() {
+        return Ok(());
+    }
+    if strict {
+        bail!(
+            "{}: {} (--strict: nothing written)",
+            p.display(),
+            problems.join("; ")
+        );
+    }
+    eprintln!(
+        "omnitrack: warning: {}: {}; its undistorted copy shows the damage as read",
+        p.display(),
+        problems.join("; ")
+    );
+    Ok(())
+}
+
+/// What is wrong with an image file: for a JPEG, what libjpeg-turbo reports decoding it
+/// ([`crate::io::jpeg::damage_of`]: a truncated file, corrupt entropy-coded data).
+fn image_problems(p: &Path) -> Result<Vec<String>> {
+    let jpeg = p
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("jpg") || e.eq_ignore_ascii_case("jpeg"));
+    if !jpeg {
+        return Ok(Vec::new());
+    }
+    let data = std::fs::read(p).map_err(|e| anyhow!("{}: cannot read: {e}", p.display()))?;
+    Ok(crate::io::jpeg::damage_of(&data)
+        .map(|d| format!("damaged image ({d})"))
+        .into_iter()
+        .collect())
+}
+
+/// A video's reading problems after reading `frames` frames (`damaged` of them flagged by
+/// the decoder), the last at `last_s` after the first: reading stopped, decoding errors or
+/// damaged frames, fewer frames or a shorter length than the container announced.
+fn video_problems(r: &VideoReader, frames: usize, damaged: usize, last_s: f64) -> Vec<String> {
+    let mut v = Vec::new();
+    let announced = r.frames_announced();
+    let duration = r.duration_s();
+    if let Some(s) = r.stop_reason() {
+        v.push(format!("reading stopped at frame {frames}: {s}"));
+    } else if announced > 0 && frames + 1 < announced {
+        v.push(format!(
+            "video ended at frame {frames} of {announced} announced (truncated or corrupt)"
+        ));
+    } else if announced == 0
+        && duration > 0.0
+        && r.nominal_fps().is_some_and(|f| last_s + 2.5 / f < duration)
+    {
+        v.push(format!(
+            "video ended at {last_s:.3} s of {duration:.3} s announced (truncated or corrupt)"
+        ));
+    }
+    if r.decode_errors() > 0 || damaged > 0 {
+        v.push(format!(
+            "{} decoding errors, {damaged} damaged frames",
+            r.decode_errors()
+        ));
+    }
+    v
+}
+
+/// One video undistorted into `out` (see [`undistort_inputs`]); returns its reading
+/// problems ([`video_problems`]).
 fn undistort_video(
     set: &crate::io::OutputSet,
     cam: &Camera,
     maps: &UndistortMaps,
     p: &Path,
     out: &Path,
-) -> Result<()> {
+) -> Result<Vec<String>> {
     let mut reader = VideoReader::open(p)?;
     let fps = reader.nominal_fps().unwrap_or(30.0);
     let (w, h) = reader.size();
@@ -181,7 +257,10 @@ fn undistort_video(
     let mut dst = Mat::default();
     let mut last_ms = None;
     let mut first_s = None;
+    let (mut frames, mut damaged) = (0, 0);
     while let Some(info) = reader.next_frame()? {
+        frames += 1;
+        damaged += usize::from(info.damaged);
         // Colour output: this is the one place frames are converted to BGR.
         let bgr = reader.bgr()?;
         let rows = frame.data_bytes_mut()?;
@@ -200,11 +279,16 @@ fn undistort_video(
         writer.write_frame(dst.data_bytes()?, stamp_ms)?;
         last_ms = Some(stamp_ms);
     }
-    if last_ms.is_none() {
+    let Some(last_ms) = last_ms else {
         bail!("{}: no frame could be decoded", p.display());
-    }
+    };
     writer.finish()?;
-    Ok(())
+    Ok(video_problems(
+        &reader,
+        frames,
+        damaged,
+        last_ms as f64 / 1000.0,
+    ))
 }
 
 /// Errors when an image of `(w, h)` px from `p` is not the size `cam` was calibrated at.

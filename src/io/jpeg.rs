@@ -280,6 +280,21 @@ pub fn read_gray_mat(path: &std::path::Path) -> Result<opencv::core::Mat> {
     Ok(m)
 }
 
+/// Why a JPEG image is damaged, if it is: what libjpeg-turbo reports when decoding all of
+/// it (a warning such as corrupt entropy-coded data or a premature end of the file, or an
+/// error); `None` when it decodes cleanly. Decoders that fill the damaged part in grey and
+/// say nothing (the `image` crate's) cannot tell.
+pub fn damage_of(data: &[u8]) -> Option<String> {
+    let mut d = match JpegDecoder::new() {
+        Ok(d) => d,
+        Err(e) => return Some(format!("{e:#}")),
+    };
+    let mut out = Vec::new();
+    d.decode_gray(data, 1, None, &mut out)
+        .err()
+        .map(|e| format!("{e:#}"))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -28,6 +28,12 @@ pub struct UndistortArgs {
     /// 0 = only valid pixels (zoomed), 1 = all source pixels (black borders).
     #[arg(long, default_value_t = 0.0, allow_negative_numbers = true, value_parser = f64_in(0.0, 1.0, ""))]
     pub alpha: f64,
+    /// Refuse (write nothing) when an input is damaged: a JPEG that does not decode
+    /// cleanly (truncated, corrupt data), a video with decoding errors or damaged frames,
+    /// or one that ends before its announced length. Without it they are warnings and the
+    /// copies are made as read.
+    #[arg(long)]
+    pub strict: bool,
     /// Images, folders, videos.
     #[arg(required = true)]
     pub inputs: Vec<PathBuf>,
@@ -43,13 +49,30 @@ pub fn run(a: &UndistortArgs) -> Result<Outcome> {
     let cam = Camera::load(&a.camera)?;
     let inputs = crate::io::media::collect_inputs(&a.inputs)?;
     undistort_targets_are_new(&inputs, &a.out, a.force)?;
-    let set = crate::io::OutputSet::new();
-    let written = crate::calib::undistort::undistort_inputs(&set, &cam, &inputs, &a.out, a.alpha)?;
-    set.commit()?;
+    let existed = a.out.exists();
+    let written = write_copies(a, &cam, &inputs).inspect_err(|_| {
+        // A refusal (--strict) or failure leaves no new, empty --out folder behind.
+        if !existed {
+            let _ = std::fs::remove_dir(&a.out);
+        }
+    })?;
     for w in &written {
         println!("wrote {}", w.display());
     }
     Ok(Outcome::Ok)
+}
+
+/// Writes the undistorted copies as one set; nothing is renamed into place on an error.
+fn write_copies(
+    a: &UndistortArgs,
+    cam: &Camera,
+    inputs: &[crate::io::media::Input],
+) -> Result<Vec<PathBuf>> {
+    let set = crate::io::OutputSet::new();
+    let written =
+        crate::calib::undistort::undistort_inputs(&set, cam, inputs, &a.out, a.alpha, a.strict)?;
+    set.commit()?;
+    Ok(written)
 }
 
 /// Each undistorted copy is written to [`crate::calib::undistort::output_path`]: none may
