@@ -48,11 +48,13 @@ pub struct DeviceArgs {
     /// Track a live camera (e.g. /dev/video0) through libavdevice instead of a file.
     #[arg(long)]
     pub device: Option<String>,
-    /// The camera's frame size (with --device).
-    #[arg(long, default_value = "3840x2160", requires = "device")]
+    /// The camera's frame size (with --device): WIDTHxHEIGHT in pixels, each 1 to 16384
+    /// ('' = the device's own).
+    #[arg(long, default_value = "3840x2160", requires = "device", value_parser = parse_video_size)]
     pub video_size: String,
-    /// The camera's frame rate (with --device).
-    #[arg(long, default_value = "30", requires = "device")]
+    /// The camera's frame rate (with --device): frames/s above 0 and up to 10000, as a
+    /// number or a fraction such as 30000/1001 ('' = the device's own).
+    #[arg(long, default_value = "30", requires = "device", allow_negative_numbers = true, value_parser = parse_framerate)]
     pub framerate: String,
     /// The camera's pixel format (with --device): mjpeg, yuyv422, h264...
     #[arg(long, default_value = "mjpeg", requires = "device")]
@@ -74,6 +76,46 @@ impl DeviceArgs {
                 ("input_format".into(), self.input_format.clone()),
             ],
         })
+    }
+}
+
+/// A camera's `--video-size`: `WIDTHxHEIGHT` in pixels, each 1 to 16384, or empty (the
+/// device's own size); checked here so that a mistake names the flag rather than coming
+/// back from the camera as "Invalid argument".
+pub fn parse_video_size(s: &str) -> std::result::Result<String, String> {
+    if s.is_empty() {
+        return Ok(String::new());
+    }
+    let size = |v: &str| v.parse::<u32>().ok().filter(|n| (1..=16384).contains(n));
+    match s.split_once('x') {
+        Some((w, h)) if size(w).is_some() && size(h).is_some() => Ok(s.to_string()),
+        _ => Err(
+            "expected WIDTHxHEIGHT in pixels, each 1 to 16384 (e.g. 3840x2160), or '' for the device's own"
+                .to_string(),
+        ),
+    }
+}
+
+/// A camera's `--framerate`: frames/s above 0 and at most 10000, as a number (30, 29.97)
+/// or a fraction (30000/1001), or empty (the device's own rate).
+pub fn parse_framerate(s: &str) -> std::result::Result<String, String> {
+    if s.is_empty() {
+        return Ok(String::new());
+    }
+    let num = |v: &str| v.trim().parse::<f64>().ok().filter(|x| x.is_finite());
+    let rate = match s.split_once('/') {
+        Some((n, d)) => num(n)
+            .zip(num(d))
+            .filter(|(_, d)| *d > 0.0)
+            .map(|(n, d)| n / d),
+        None => num(s),
+    };
+    match rate {
+        Some(r) if r > 0.0 && r <= 10_000.0 => Ok(s.to_string()),
+        _ => Err(
+            "expected frames/s above 0 and at most 10000, as a number (30) or a fraction (30000/1001), or '' for the device's own"
+                .to_string(),
+        ),
     }
 }
 
