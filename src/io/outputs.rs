@@ -103,7 +103,7 @@ fn check_kind(o: &Output) -> Result<()> {
             if o.path.exists() && !o.path.is_dir() {
                 bail!("{} {shown}: is a file, not a folder", o.flag);
             }
-            return Ok(());
+            return writable_dir(o);
         }
         OutKind::File | OutKind::FileAs(_) if o.path.is_dir() => {
             bail!("{} {shown}: is a folder; give a file name", o.flag);
@@ -141,6 +141,53 @@ fn check_kind(o: &Output) -> Result<()> {
                 break;
             }
             a = p.parent();
+        }
+    }
+    Ok(())
+}
+
+/// An output folder, or the nearest folder above it that exists (where it will be
+/// created), must be writable: checked before the work, so that the first error is the
+/// permission, naming the folder, and not what the work then fails at.
+fn writable_dir(o: &Output) -> Result<()> {
+    let here = |p: &'_ Path| -> PathBuf {
+        if p.as_os_str().is_empty() {
+            PathBuf::from(".")
+        } else {
+            p.to_path_buf()
+        }
+    };
+    let Some(existing) = o.path.ancestors().map(here).find(|p| p.exists()) else {
+        return Ok(());
+    };
+    let existing = existing.as_path();
+    if !existing.is_dir() {
+        bail!(
+            "{} {}: {} is a file, not a folder",
+            o.flag,
+            o.path.display(),
+            existing.display()
+        );
+    }
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let Ok(c) = std::ffi::CString::new(existing.as_os_str().as_bytes()) else {
+            return Ok(());
+        };
+        // SAFETY: access(2) on a NUL-terminated path; no memory is handed over.
+        if unsafe { libc::access(c.as_ptr(), libc::W_OK | libc::X_OK) } != 0 {
+            let e = std::io::Error::last_os_error();
+            let which = if existing == o.path {
+                String::new()
+            } else {
+                format!(" (it would be created in {})", existing.display())
+            };
+            bail!(
+                "{} {}: cannot write into the folder{which}: {e}",
+                o.flag,
+                o.path.display()
+            );
         }
     }
     Ok(())
