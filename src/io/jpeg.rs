@@ -280,6 +280,59 @@ pub fn read_gray_mat(path: &std::path::Path) -> Result<opencv::core::Mat> {
     Ok(m)
 }
 
+/// Where the first JPEG image in `data` ends (just after its end-of-image marker) when
+/// what follows holds a scan of another image (a start-of-scan marker): a Motion-JPEG
+/// packet that holds the remains of a second frame, whose start-of-image marker was
+/// destroyed so that the stream's parser did not split it off. `None` for a single image
+/// (trailing padding included) and for data that is not a whole JPEG image.
+pub fn image_followed_by_another(data: &[u8]) -> Option<usize> {
+    let end = image_end(data)?;
+    data[end..]
+        .windows(2)
+        .any(|w| w == [0xFF, 0xDA])
+        .then_some(end)
+}
+
+/// The end of the JPEG image `d` starts with: its marker segments walked by their lengths,
+/// each scan's entropy-coded data to the next marker that is not a stuffed byte or a
+/// restart, up to the end-of-image marker.
+fn image_end(d: &[u8]) -> Option<usize> {
+    if !d.starts_with(&[0xFF, 0xD8]) {
+        return None;
+    }
+    let mut i = 2;
+    loop {
+        if *d.get(i)? != 0xFF {
+            return None;
+        }
+        let m = *d.get(i + 1)?;
+        match m {
+            0xFF => i += 1,
+            0xD9 => return Some(i + 2),
+            0x01 | 0xD0..=0xD7 => i += 2,
+            _ => {
+                let len = u16::from_be_bytes([*d.get(i + 2)?, *d.get(i + 3)?]) as usize;
+                i += 2 + len;
+                if m == 0xDA {
+                    i = scan_end(d, i)?;
+                }
+            }
+        }
+    }
+}
+
+/// The position of the marker that ends the entropy-coded data starting at `i`.
+fn scan_end(d: &[u8], mut i: usize) -> Option<usize> {
+    loop {
+        let j = i + d.get(i..)?.iter().position(|&b| b == 0xFF)?;
+        match *d.get(j + 1)? {
+            0x00 | 0xD0..=0xD7 => i = j + 2,
+            0xFF => i = j + 1,
+            _ => return Some(j),
+        }
+    }
+}
+
 /// Why a JPEG image is damaged, if it is: what libjpeg-turbo reports when decoding all of
 /// it (a warning such as corrupt entropy-coded data or a premature end of the file, or an
 /// error); `None` when it decodes cleanly. Decoders that fill the damaged part in grey and

@@ -119,6 +119,9 @@ pub struct VideoReader {
     tainted: bool,
     read_errors: usize,
     stop_reason: Option<String>,
+    /// Motion JPEG: the remains of a frame that came in the previous packet after its
+    /// image (its start-of-image marker destroyed), handed out next as a packet of its own.
+    tail: Option<Vec<u8>>,
     state: State,
     /// What the stream is, for recording it.
     stream_info: crate::io::record::StreamInfo,
@@ -312,6 +315,7 @@ impl VideoReader {
             tainted: false,
             read_errors: 0,
             stop_reason: None,
+            tail: None,
             state: State::Reading,
             stream_info,
             recorder: None,
@@ -453,7 +457,19 @@ impl VideoReader {
     /// time stamp, else the decoding one), or `None` at the end of the stream. Read
     /// errors are counted as decoding errors; too many in a row end the stream with a
     /// stop reason, as for [`VideoReader::next_frame`].
+    ///
+    /// A Motion-JPEG packet that holds a second frame after its image (the second's
+    /// start-of-image marker was destroyed, so the stream's parser did not split them) is
+    /// handed out as two packets, the second without a time stamp: a damaged frame of its
+    /// own (it does not decode), not a frame missing from the stream.
     pub fn next_packet(&mut self, data: &mut Vec<u8>) -> Result<Option<(usize, Option<f64>)>> {
+        if let Some(tail) = self.tail.take() {
+            data.clear();
+            data.extend_from_slice(&tail);
+            let index = self.decoded;
+            self.decoded += 1;
+            return Ok(Some((index, None)));
+        }
         loop {
             if self.state == State::Done {
                 return Ok(None);
@@ -490,6 +506,11 @@ impl VideoReader {
             }
             data.clear();
             data.extend_from_slice(self.packet.data().unwrap_or(&[]));
+            if self.mjpeg {
+                if let Some(end) = crate::io::jpeg::image_followed_by_another(data) {
+                    self.tail = Some(data.split_off(end));
+                }
+            }
             self.record_packet();
             let ts = self.packet.pts().or_else(|| self.packet.dts());
             let pts_s = ts.and_then(|t| self.seconds(t));
@@ -549,6 +570,12 @@ impl VideoReader {
                             continue;
                         }
                         self.record_packet();
+                        // A second frame in the packet (see next_packet) is lost: an error.
+                        let data = self.packet.data().unwrap_or(&[]);
+                        if self.mjpeg && crate::io::jpeg::image_followed_by_another(data).is_some()
+                        {
+                            self.count_error();
+                        }
                     }
                     Err(ffmpeg::Error::Eof) => {
                         let _ = self.decoder.send_eof();
