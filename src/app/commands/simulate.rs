@@ -78,6 +78,9 @@ pub fn run(a: &SimulateArgs) -> Result<Outcome> {
     prepare_dataset_dir(&a.out, a.force)?;
     // The simulator renames file by file (an interrupted run leaves whole files).
     let set = crate::io::OutputSet::at_once();
+    // The mark goes first: a dataset interrupted part-way is still recognised as
+    // omnitrack's by `--force`.
+    set.write(&a.out.join(DATASET_MARK), DATASET_MARK_TEXT.as_bytes())?;
     let s = crate::sim::dataset::simulate(&set, &cfg, &a.out, true)?;
     println!(
         "simulated {}x{}: {} calibration images, {} sheet images, {} runs ({} frames) in {:.0} s -> {}",
@@ -93,9 +96,26 @@ pub fn run(a: &SimulateArgs) -> Result<Outcome> {
     Ok(Outcome::Ok)
 }
 
+/// The file that marks a folder as a dataset `simulate` writes (written before anything
+/// else, so that an interrupted dataset is recognised too).
+const DATASET_MARK: &str = ".simulated-by-omnitrack";
+
+/// What the mark holds.
+const DATASET_MARK_TEXT: &str =
+    "omnitrack simulate: a simulated dataset (simulate --force may clear this folder)\n";
+
+/// Whether `dir` holds a dataset `simulate` wrote, whole (sim.toml and runs.toml) or
+/// interrupted (its mark).
+fn is_dataset(dir: &Path) -> bool {
+    let marked = std::fs::read(dir.join(DATASET_MARK))
+        .is_ok_and(|b| b.starts_with(DATASET_MARK_TEXT.as_bytes()));
+    marked || (dir.join("sim.toml").is_file() && dir.join("runs.toml").is_file())
+}
+
 /// A dataset goes into an empty folder, so files of an older dataset are never mixed with
 /// the new one; `--force` clears a folder that holds an earlier simulated dataset (one
-/// with sim.toml and runs.toml) first, and nothing else.
+/// with sim.toml and runs.toml, or one interrupted part-way, marked by
+/// [`DATASET_MARK`]) first, and nothing else.
 fn prepare_dataset_dir(dir: &Path, force: bool) -> Result<()> {
     let Ok(mut entries) = std::fs::read_dir(dir) else {
         return Ok(());
@@ -103,7 +123,7 @@ fn prepare_dataset_dir(dir: &Path, force: bool) -> Result<()> {
     if entries.next().is_none() {
         return Ok(());
     }
-    let is_dataset = dir.join("sim.toml").is_file() && dir.join("runs.toml").is_file();
+    let is_dataset = is_dataset(dir);
     match (force, is_dataset) {
         (false, _) => bail!(
             "--out {}: folder is not empty; give an empty or new folder, or --force to replace an earlier dataset there",
