@@ -23,7 +23,8 @@ mod staging;
 
 pub use output_set::{OutputSet, TempOutput};
 pub use staging::{
-    install_cleanup_on_signals, stop_gracefully_on_signal, stop_requested, ChildGuard,
+    install_cleanup_on_signals, kept_on_abort, stop_gracefully_on_signal, stop_requested,
+    ChildGuard,
 };
 
 use std::path::Path;

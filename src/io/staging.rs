@@ -30,6 +30,33 @@ pub fn stop_requested() -> bool {
     STOP.load(std::sync::atomic::Ordering::SeqCst)
 }
 
+/// Files a command leaves on purpose if it is aborted (a live run's rows so far), with
+/// what they are: named in the abort's message when they exist.
+static KEPT: Mutex<Vec<(PathBuf, String)>> = Mutex::new(Vec::new());
+
+/// Names `path` (with `what` it holds) in the message of an abort by a signal, when it
+/// exists then: it is not a temporary file and is left in place.
+pub fn kept_on_abort(path: &Path, what: &str) {
+    if let Ok(mut k) = KEPT.lock() {
+        k.push((path.to_path_buf(), what.to_string()));
+    }
+}
+
+/// "; left: <file> (what), ..." for the files of [`KEPT`] that exist, else "".
+fn kept_note() -> String {
+    let kept = KEPT.lock().map(|k| k.clone()).unwrap_or_default();
+    let left: Vec<String> = kept
+        .iter()
+        .filter(|(p, _)| p.exists())
+        .map(|(p, what)| format!("{} ({what})", p.display()))
+        .collect();
+    if left.is_empty() {
+        String::new()
+    } else {
+        format!("; left in place: {}", left.join(", "))
+    }
+}
+
 /// Child processes writing into temporary files (killed on a signal before the files are
 /// removed, so none of them recreates one).
 static CHILDREN: Mutex<BTreeSet<u32>> = Mutex::new(BTreeSet::new());
@@ -123,8 +150,9 @@ pub fn install_cleanup_on_signals() -> Result<()> {
         // Held until the exit: no temporary file is created, renamed or unlisted meanwhile.
         let list = LIVE.lock().unwrap_or_else(|e| e.into_inner());
         eprintln!(
-            "omnitrack: interrupted: {} temporary files removed; earlier outputs are unchanged",
-            list.len()
+            "omnitrack: interrupted: {} temporary files removed; earlier outputs are unchanged{}",
+            list.len(),
+            kept_note()
         );
         // Another thread may be opening a listed file again by its name (an encoder that
         // writes to a path): remove twice, then end at once, without running the exit

@@ -95,6 +95,7 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
     };
     if live {
         crate::io::stop_gracefully_on_signal();
+        crate::io::kept_on_abort(&partial, "the live rows so far");
     }
     let set = crate::io::OutputSet::new();
     let mut overlay = a.overlay.as_ref().map(|p| {
