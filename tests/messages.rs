@@ -8,12 +8,69 @@
 
 mod common {
     pub mod cli;
+    pub mod drive;
     pub mod refusal;
+    pub mod render;
+    pub mod stand;
+    pub mod truth_files;
+    pub mod video;
 }
 use common::cli::omnitrack;
-use common::refusal::refused;
-use std::path::Path;
+use common::drive::Drive;
+use common::refusal::{refused, snapshot};
+use common::render::Scene;
+use common::truth_files::write_truth;
+use common::video::render_video;
+use omnitrack::sim::stand::StandConfig;
+use std::path::{Path, PathBuf};
 use std::process::Command;
+use std::sync::OnceLock;
+
+/// Frames of the stand's run video (30 fps).
+const FRAMES: usize = 40;
+
+/// The simulated stand at 960 x 540 (camera.yaml, ground.yaml, robot.toml) and a run
+/// video of it (run.mp4, H.264, 40 frames at 30 fps).
+struct Fixture {
+    dir: PathBuf,
+    video: PathBuf,
+}
+
+fn fixture() -> &'static Fixture {
+    static F: OnceLock<Fixture> = OnceLock::new();
+    F.get_or_init(|| {
+        let stand = StandConfig::default().at_resolution(960, 540);
+        let dir = tempfile::tempdir().unwrap().keep();
+        write_truth(&stand, &dir);
+        std::fs::copy("data/robot.toml", dir.join("robot.toml")).unwrap();
+        let video = dir.join("run.mp4");
+        let drive = Drive {
+            from: (1.0, 1.1),
+            velocity_m_s: (0.25, 0.05),
+            phi0_deg: 20.0,
+            yaw_rate_deg_s: 5.0,
+            frames: FRAMES,
+        };
+        let none = |_: usize, _: &_| vec![];
+        render_video(&stand, &Scene::of(&stand), &drive.poses(), &none, &video);
+        Fixture { dir, video }
+    })
+}
+
+/// `track` with the fixture's stand files, writing `out`, then `extra`.
+fn track_args(out: &Path, extra: &[&str]) -> Vec<String> {
+    let f = fixture();
+    let mut v: Vec<String> = ["track", "--camera"].map(String::from).to_vec();
+    v.push(s(&f.dir.join("camera.yaml")));
+    v.push("--ground".into());
+    v.push(s(&f.dir.join("ground.yaml")));
+    v.push("--robot".into());
+    v.push(s(&f.dir.join("robot.toml")));
+    v.push("--out".into());
+    v.push(s(out));
+    v.extend(extra.iter().map(|a| a.to_string()));
+    v
+}
 
 /// A folder with the simulated stand's camera at 640 x 360 (c.yaml), its floor frame
 /// (g.yaml) and the robot file.
@@ -138,4 +195,302 @@ fn damaged_input_to_undistort_is_announced_and_refused_under_strict() {
             "{file}: --out created under --strict"
         );
     }
+}
+
+#[test]
+fn bad_camera_flags_are_named_at_parse_time() {
+    let w = workspace();
+    let d = w.path();
+    let base = [
+        "track",
+        "--camera",
+        "c.yaml",
+        "--ground",
+        "g.yaml",
+        "--robot",
+        "robot.toml",
+        "--out",
+        "live.csv",
+        "--device",
+        "/dev/omnitrack-no-such-camera",
+    ];
+    for (flag, value, form) in [
+        ("--video-size", "abc", "WIDTHxHEIGHT"),
+        ("--video-size", "0x0", "each 1 to 16384"),
+        ("--framerate", "nan", "above 0 and at most 10000"),
+        ("--framerate", "-5", "above 0 and at most 10000"),
+        ("--framerate", "0", "above 0 and at most 10000"),
+    ] {
+        let args = [&base[..], &[flag, value]].concat();
+        let err = refused(d, &args, &[flag, value, form]);
+        assert!(!err.contains("cannot open the camera"), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+}
+
+#[test]
+fn an_unwritable_output_folder_is_the_first_error() {
+    let w = workspace();
+    let d = w.path();
+    for k in 1..=3 {
+        std::fs::write(d.join(format!("r{k}.mp4")), b"a video stand-in").unwrap();
+    }
+    std::fs::write(
+        d.join("runs.toml"),
+        "[defaults]\ncamera = \"c.yaml\"\nground = \"g.yaml\"\nrobot = \"robot.toml\"\n\n[[group]]\ntrajectory_angle_deg = 0.0\ncorrection = false\nruns = [\"r1.mp4\", \"r2.mp4\", \"r3.mp4\"]\n",
+    )
+    .unwrap();
+    let ro = d.join("ro");
+    std::fs::create_dir(&ro).unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    let mode = |p: &Path, m: u32| std::fs::set_permissions(p, std::fs::Permissions::from_mode(m));
+    mode(d, 0o755).unwrap();
+    mode(&ro, 0o555).unwrap();
+    let before = snapshot(d);
+    for out in [ro.clone(), ro.join("results")] {
+        let mut cmd = Command::new(env!("CARGO_BIN_EXE_omnitrack"));
+        cmd.args([
+            "process",
+            "--runs",
+            &s(&d.join("runs.toml")),
+            "--out",
+            &s(&out),
+        ]);
+        // SAFETY: geteuid(2) has no preconditions.
+        if unsafe { libc::geteuid() } == 0 {
+            // root writes anywhere: run as nobody, for whom the folder is read-only.
+            std::os::unix::process::CommandExt::uid(&mut cmd, 65534);
+        }
+        let o = cmd.output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{err}");
+        let first = err.lines().next().unwrap_or("");
+        assert!(
+            first.contains("--out")
+                && first.contains(&s(&out))
+                && first.contains("cannot write into the folder")
+                && first.contains("ermission denied"),
+            "{err}"
+        );
+        assert!(!err.contains("no group has enough usable runs"), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
+    mode(&ro, 0o755).unwrap();
+    assert_eq!(snapshot(d), before);
+    assert!(!ro.join("results").exists());
+}
+
+/// The position of the `n`-th (0-based) JPEG start-of-image marker followed by a marker.
+fn nth_soi(b: &[u8], n: usize) -> usize {
+    b.windows(3)
+        .enumerate()
+        .filter(|(_, w)| w[0] == 0xFF && w[1] == 0xD8 && w[2] == 0xFF)
+        .nth(n)
+        .unwrap()
+        .0
+}
+
+#[test]
+fn an_mjpeg_frame_without_its_start_marker_is_a_decoding_error_not_a_drop() {
+    let f = fixture();
+    let d = tempfile::tempdir().unwrap();
+    // A raw Motion-JPEG stream: the demuxer's parser splits it at start-of-image markers,
+    // so frame 6 without its marker arrives inside frame 5's packet.
+    let mjpeg = d.path().join("run.mjpeg");
+    ffmpeg(&[
+        "-i",
+        &s(&f.video),
+        "-c:v",
+        "mjpeg",
+        "-q:v",
+        "2",
+        "-pix_fmt",
+        "yuvj420p",
+        "-f",
+        "mjpeg",
+        &s(&mjpeg),
+    ]);
+    let mut bytes = std::fs::read(&mjpeg).unwrap();
+    let at = nth_soi(&bytes, 6);
+    bytes[at..at + 2].copy_from_slice(&[0, 0]);
+    std::fs::write(&mjpeg, &bytes).unwrap();
+    let out = d.path().join("run.csv");
+    let json = d.path().join("run.json");
+    let args = track_args(&out, &["--report", &s(&json), &s(&mjpeg)]);
+    let (code, _, err) = omnitrack(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(j["frames"].as_u64(), Some(FRAMES as u64), "{j}");
+    assert_eq!(j["damaged_frames"], serde_json::json!([6]), "{j}");
+    assert!(j["decode_errors"].as_u64().unwrap() >= 1, "{j}");
+    assert_eq!(j["dropped_frames"].as_u64(), Some(0), "{j}");
+    let warning = err
+        .lines()
+        .find(|l| l.contains("warning") && l.contains("damaged"))
+        .unwrap_or_else(|| panic!("no warning of the damaged frame: {err}"));
+    assert!(warning.contains("run.mjpeg"), "{warning}");
+    assert!(!err.contains("dropped"), "{err}");
+    // --strict: refused naming the file, nothing written.
+    let before = snapshot(d.path());
+    let mut strict = args.clone();
+    strict.insert(1, "--strict".into());
+    let (code, _, err) = omnitrack(&strict.iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 2, "{err}");
+    let last = err.lines().last().unwrap_or("");
+    assert!(
+        last.contains("run.mjpeg") && last.contains("damaged") && last.contains("--strict"),
+        "{err}"
+    );
+    assert_eq!(snapshot(d.path()), before);
+}
+
+/// Every `.omnitrack-*` temporary file under `dir`.
+fn temporaries(dir: &Path) -> Vec<PathBuf> {
+    snapshot(dir)
+        .into_keys()
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with(".omnitrack-"))
+        })
+        .collect()
+}
+
+/// Waits until `ready` holds or 60 s have passed; whether it held.
+fn wait_for(ready: impl Fn() -> bool) -> bool {
+    let t0 = std::time::Instant::now();
+    while t0.elapsed().as_secs() < 60 {
+        if ready() {
+            return true;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    false
+}
+
+/// Sends `signals` SIGINTs to `child` 5 ms apart, waits for it: (exit code, stderr).
+fn interrupt(mut child: std::process::Child, signals: usize) -> (Option<i32>, String) {
+    for k in 0..signals {
+        if k > 0 {
+            // A signal sent before the last one is handled would be merged with it.
+            std::thread::sleep(std::time::Duration::from_millis(5));
+        }
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe { libc::kill(child.id() as i32, libc::SIGINT) };
+    }
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut err).unwrap();
+    (status.code(), err)
+}
+
+#[test]
+fn simulate_force_clears_the_dataset_it_was_interrupted_writing() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("ds");
+    let child = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(["simulate", "--resolution", "1280x720", "--out", &s(&out)])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert!(
+        wait_for(|| out.exists() && !temporaries(&out).is_empty()),
+        "no temporary file seen in 60 s"
+    );
+    let (code, err) = interrupt(child, 1);
+    assert_eq!(code, Some(130), "{err}");
+    assert!(!out.join("runs.toml").exists(), "the dataset was finished");
+    assert!(std::fs::read_dir(&out).unwrap().next().is_some());
+    // Without --force: refused, as any folder that is not empty.
+    let small = [
+        "--resolution",
+        "320x180",
+        "--runs-per-group",
+        "1",
+        "--fps",
+        "5",
+    ];
+    let args = |force: bool| {
+        let mut a = vec!["simulate".to_string(), "--out".into(), s(&out)];
+        a.extend(small.iter().map(|x| x.to_string()));
+        if force {
+            a.push("--force".into());
+        }
+        a
+    };
+    let before = snapshot(d.path());
+    let (code, _, err) = omnitrack(&args(false).iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("not empty") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(snapshot(d.path()), before);
+    // --force: the partial dataset is omnitrack's own, cleared and written anew.
+    let (code, _, err) = omnitrack(&args(true).iter().map(String::as_str).collect::<Vec<_>>());
+    assert_eq!(code, 0, "{err}");
+    assert!(out.join("runs.toml").is_file() && out.join("sim.toml").is_file());
+    let sim = std::fs::read_to_string(out.join("sim.toml")).unwrap();
+    assert!(sim.contains("320"), "{sim}");
+    // Still nothing else is cleared: a folder of the user's own files is refused.
+    let mine = d.path().join("mine");
+    std::fs::create_dir(&mine).unwrap();
+    std::fs::write(mine.join("notes.txt"), b"mine").unwrap();
+    std::fs::write(mine.join("sim.toml"), b"# my settings").unwrap();
+    refused(
+        d.path(),
+        &["simulate", "--force", "--out", &s(&mine)],
+        &["holds no simulated dataset"],
+    );
+}
+
+#[test]
+fn a_twice_interrupted_live_run_says_what_it_left() {
+    let f = fixture();
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("run.csv");
+    let partial = d.path().join("run.csv.partial");
+    let rows = || {
+        std::fs::read_to_string(&partial)
+            .map(|t| t.lines().count())
+            .unwrap_or(0)
+    };
+    // Two signals back to back: the first asks the run to finish, the second aborts. The
+    // run may finish in between (exit 0): tried again until an abort is seen.
+    let mut aborted = None;
+    for _ in 0..5 {
+        let _ = std::fs::remove_file(&partial);
+        let _ = std::fs::remove_file(&out);
+        let args = track_args(&out, &["--realtime", &s(&f.video)]);
+        let child = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+            .args(&args)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .unwrap();
+        assert!(wait_for(|| rows() >= 4), "no live rows in 60 s");
+        let (code, err) = interrupt(child, 2);
+        if code == Some(130) {
+            aborted = Some(err);
+            break;
+        }
+        assert_eq!(code, Some(0), "{err}");
+        assert!(!partial.exists(), "{err}");
+    }
+    let err = aborted.expect("never aborted by the second signal");
+    let line = err
+        .lines()
+        .find(|l| l.contains("interrupted"))
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(
+        line.contains("left in place") && line.contains(&s(&partial)),
+        "{err}"
+    );
+    assert!(
+        partial.is_file(),
+        "the message names a file that is not there"
+    );
+    assert!(!out.exists());
+    assert_eq!(temporaries(d.path()), Vec::<PathBuf>::new());
 }
