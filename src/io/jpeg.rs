@@ -431,6 +431,23 @@ mod tests {
     }
 
     #[test]
+    fn a_second_image_after_the_first_is_found_and_padding_is_not() {
+        let (jpeg, _) = test_jpeg(64, 48);
+        assert_eq!(image_followed_by_another(&jpeg), None);
+        let mut padded = jpeg.clone();
+        padded.extend_from_slice(&[0; 300]);
+        assert_eq!(image_followed_by_another(&padded), None);
+        // The next frame without its start-of-image marker.
+        let mut two = jpeg.clone();
+        two.extend_from_slice(&[0, 0]);
+        two.extend_from_slice(&jpeg[2..]);
+        assert_eq!(image_followed_by_another(&two), Some(jpeg.len()));
+        assert!(damage_of(&jpeg).is_none());
+        assert!(damage_of(&two[jpeg.len()..]).is_some());
+        assert!(damage_of(&jpeg[..jpeg.len() / 2]).is_some());
+    }
+
+    #[test]
     fn damaged_data_is_an_error() {
         let (mut jpeg, _) = test_jpeg(320, 240);
         let mut d = JpegDecoder::new().unwrap();
