@@ -32,7 +32,7 @@ test: deps
 	$(CARGO) clippy --release --all-targets -- -D warnings
 	$(CARGO) test --release
 
-## The whole pipeline on a simulated stand (about 3 minutes on 2 cores).
+## The whole pipeline on a simulated stand (about 6 minutes on 2 cores, 30 s once simulated).
 demo: build
 	$(BIN) demo --out out/demo
 
