@@ -107,11 +107,15 @@ fn run_readout(
         "read-out time estimated by omnitrack readout",
         setting,
         &format!(
-            "{:.2} ms +- {:.2} ms (error {:+.2} ms, {:.1} %), {frames} moving frames",
+            "{:.2} ms +- {:.2} ms (error {:+.2} ms{}), {frames} moving frames",
             1000.0 * r,
             1000.0 * sd,
             1000.0 * (r - true_s),
-            100.0 * (r - true_s).abs() / true_s
+            if true_s > 0.0 {
+                format!(", {:.1} %", 100.0 * (r - true_s).abs() / true_s)
+            } else {
+                String::new()
+            }
         ),
     );
     Readout {
@@ -500,9 +504,53 @@ fn readout_from_the_two_runs(stand: &StandConfig, dir: &Path, videos: &[std::pat
     );
     let (r, sd, frames) = (out.readout_s, out.readout_std_s, out.frames);
     // The issue's target: within 5 % (today +0.84 ms, 2.8 %; the jackknife says 0.47 ms).
-    // Part of that error is not noise: with a global shutter the same runs give 1.1 ms,
-    // from motion blur through the camera's tone curve (README, "What was not tested"; the rolling-shutter rows of docs/accuracy.md).
+    // A global shutter's estimate on such runs is not measured here (issue: the read-out
+    // estimate where the runs carry little information).
     assert!((r - READOUT_S).abs() < 0.05 * READOUT_S, "{r} +- {sd}");
     assert!(sd > 0.1e-3 && sd < 1.5e-3, "{sd}");
     assert_eq!(frames, 203);
+}
+
+#[test]
+fn a_global_shutter_is_read_as_about_no_read_out() {
+    // The 1080p runs of the test above, from a camera without a rolling shutter.
+    let mut stand = StandConfig::default().at_resolution(1920, 1080);
+    stand.sensor.readout_s = 0.0;
+    let dir = tempfile::tempdir().unwrap();
+    let mut videos = Vec::new();
+    for (name, dir_deg) in [("rows", 0.0f64), ("columns", 90.0)] {
+        let (s, c) = dir_deg.to_radians().sin_cos();
+        let poses = Drive {
+            from: (1.2, 0.9),
+            velocity_m_s: (0.25 * c, 0.25 * s),
+            phi0_deg: 20.0,
+            yaw_rate_deg_s: 0.0,
+            frames: 40,
+        }
+        .poses();
+        let video = dir.path().join(format!("{name}.mp4"));
+        render_video(&stand, &Scene::of(&stand), &poses, &|_, _| vec![], &video);
+        videos.push(video);
+    }
+    let (camera, ground) = write_truth(&stand, dir.path());
+    let setting =
+        "1080p, global shutter (true 0 ms), two runs of 40 frames at 0.25 m/s (rows, columns)";
+    let out = run_readout(
+        &camera,
+        &ground,
+        &[],
+        &videos,
+        ("rolling shutter", setting, 0.0),
+    );
+    let (r, sd) = (out.readout_s, out.readout_std_s);
+    figure(
+        "rolling shutter",
+        "global shutter: read-out estimate in its own sigmas",
+        setting,
+        &format!("{:+.2} sigma", r / sd),
+    );
+    // A guard at about 2x today's figure: -6.2 +- 1.4 ms, 4.6 of its own sigmas from the
+    // truth (short runs along the rows at 1080p carry little information, and the
+    // jackknife's sigma does not cover the bias there: the issue is open).
+    assert!(r.abs() < 0.0125, "{r} +- {sd}");
 }
