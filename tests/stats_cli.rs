@@ -5,6 +5,7 @@ mod common {
 }
 use common::cli::omnitrack;
 
+use omnitrack::stats::intervals;
 use std::path::Path;
 
 fn write_run(path: &Path, drift_deg_per_m: f64, final_extra_deg: f64) {
@@ -181,9 +182,11 @@ fn write_noisy_run(path: &Path, drift_deg_per_m: f64, noise_deg: f64) {
 /// r = stats.ttest_ind(a, b, equal_var=False, trim=0.2)
 /// r.pvalue -> 0.0791274526978689, r.df -> 2.03999600039996,
 /// r.confidence_interval(0.95) -> (-0.7651116324058349, 6.165111632405836)
-/// x = [4, 6, 8.] (kept final errors); v = np.var(x, ddof=1)
-/// (2*v/stats.chi2.ppf(0.975, 2), 2*v/stats.chi2.ppf(0.025, 2)) -> (1.0843401227272675, 157.99156082082885)
 /// ```
+///
+/// The kept final errors are 4, 6, 8 (variance 4); their interval is omnitrack's trimmed
+/// variance interval of 3 kept of 5 (`intervals::trimmed_var_interval`, checked against
+/// an independent simulation in the library's tests).
 ///
 /// The per-run SE by hand: each 10-frame segment alternates +-0.03 deg (s^2 = 10 *
 /// 0.03^2 / 9, n_eff = 10 as the lag-1 correlation is negative), so the median's SE is
@@ -220,7 +223,7 @@ fn stats_reports_intervals_welch_and_per_run_se() {
     ]);
     assert_eq!(code, 0, "{stderr}");
     let close = |got: f64, want: f64| (got - want).abs() <= 1e-6 * want.abs().max(1.0);
-    // Markdown: δ ± t half-width, σ² [chi-square interval], Δδ ± Welch half-width, p.
+    // Markdown: δ ± t half-width, σ² [interval], Δδ ± Welch half-width, p.
     let md = std::fs::read_to_string(dir.join("t4.md")).unwrap();
     let row: Vec<&str> = md
         .lines()
@@ -232,7 +235,16 @@ fn stats_reports_intervals_welch_and_per_run_se() {
         .collect();
     assert_eq!(row[1], "3.00 ± 3.21", "{md}");
     assert_eq!(row[2], "0.30 ± 0.32", "{md}");
-    assert_eq!(row[3], "4.00 [1.08, 157.99]", "{md}");
+    let want_v = intervals::trimmed_var_interval(5, 1, 4.0, intervals::CONFIDENCE).unwrap();
+    assert_eq!(
+        row[3],
+        format!("4.00 [{:.2}, {:.2}]", want_v[0], want_v[1]),
+        "{md}"
+    );
+    assert!(
+        want_v[0] > 0.5 && want_v[0] < 4.0 && want_v[1] > 100.0,
+        "{want_v:?}"
+    );
     assert_eq!(row[10], "2.70 ± 3.47", "{md}");
     assert_eq!(row[11], "0.079", "{md}");
     assert!(
@@ -251,10 +263,8 @@ fn stats_reports_intervals_welch_and_per_run_se() {
         "{ci:?}"
     );
     let v = pair(&g["final_err_var_ci95_deg2"]);
-    assert!(
-        close(v[0], 1.0843401227272675) && close(v[1], 157.99156082082885),
-        "{v:?}"
-    );
+    assert!(close(v[0], want_v[0]) && close(v[1], want_v[1]), "{v:?}");
+    assert!(g["final_err_var_ci95_na_reason"].is_null(), "{g}");
     let boot = pair(&g["drift_mean_boot_ci95_deg_per_m"]);
     assert!(
         boot[0] >= 1.0 && boot[0] < 3.0 && boot[1] > 3.0 && boot[1] <= 5.0,
@@ -363,4 +373,85 @@ fn the_example_manifest_in_data_gives_table4_and_the_plots() {
     ] {
         assert!(out.join(f).is_file(), "{f}");
     }
+}
+
+/// A run given twice under other names (a byte-identical copy, a hard link) is used once
+/// with a warning; the group then keeps 2 of 4 runs: σ²'s interval is finite (1 degree of
+/// freedom has an upper bound), the bootstrap of 4 runs is n/a with its reason in the JSON
+/// (null and `drift_mean_boot_ci95_na_reason`), and nothing prints NaN.
+#[test]
+fn a_run_given_twice_is_used_once_and_two_kept_runs_have_finite_intervals() {
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let mut a = Vec::new();
+    for k in 1..=4 {
+        write_run(&dir.join(format!("a{k}.csv")), k as f64, 0.0);
+        a.push(format!("\"a{k}.csv\""));
+    }
+    std::fs::copy(dir.join("a4.csv"), dir.join("a4_copy.csv")).unwrap();
+    std::fs::hard_link(dir.join("a2.csv"), dir.join("a2_link.csv")).unwrap();
+    a.extend(["\"a4_copy.csv\"".to_string(), "\"a2_link.csv\"".to_string()]);
+    let manifest = format!(
+        "[[group]]\ntrajectory_angle_deg = 0.0\ncorrection = false\nruns = [{}]\n",
+        a.join(", ")
+    );
+    std::fs::write(dir.join("runs.toml"), &manifest).unwrap();
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let (code, stdout, stderr) = omnitrack(&[
+        "stats",
+        "--runs",
+        &s(&dir.join("runs.toml")),
+        "--out",
+        &s(&dir.join("t4.md")),
+        "--json",
+        &s(&dir.join("t4.json")),
+        "--latex",
+        &s(&dir.join("t4.tex")),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    for (repeat, first) in [("a4_copy.csv", "a4.csv"), ("a2_link.csv", "a2.csv")] {
+        let w = format!(
+            "omnitrack: warning: {} is the same as {}; used once",
+            dir.join(repeat).display(),
+            dir.join(first).display()
+        );
+        assert!(stderr.contains(&w), "{stderr}");
+    }
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("t4.json")).unwrap()).unwrap();
+    let g = &j["groups"][0];
+    assert_eq!(
+        (g["runs"].as_u64(), g["kept"].as_u64()),
+        (Some(4), Some(2)),
+        "{g}"
+    );
+    // Kept drift rates 2 and 3 (final errors 4 and 6, variance 2): not 2.62 ± 0.00.
+    assert!(
+        (g["drift_mean_deg_per_m"].as_f64().unwrap() - 2.5).abs() < 1e-3,
+        "{g}"
+    );
+    let want = intervals::trimmed_var_interval(4, 1, 2.0, intervals::CONFIDENCE).unwrap();
+    let v = &g["final_err_var_ci95_deg2"];
+    let (lo, hi) = (v[0].as_f64().unwrap(), v[1].as_f64().unwrap());
+    assert!(
+        (lo / want[0] - 1.0).abs() < 1e-3 && (hi / want[1] - 1.0).abs() < 1e-3,
+        "{v}"
+    );
+    assert!(lo < 2.0 && hi > 100.0, "{v}");
+    assert!(g["drift_mean_ci95_deg_per_m"][1].as_f64().is_some(), "{g}");
+    assert!(g["drift_mean_boot_ci95_deg_per_m"].is_null(), "{g}");
+    assert_eq!(
+        g["drift_mean_boot_ci95_na_reason"],
+        "fewer than 5 runs to resample"
+    );
+    let md = std::fs::read_to_string(dir.join("t4.md")).unwrap();
+    let tex = std::fs::read_to_string(dir.join("t4.tex")).unwrap();
+    for text in [&md, &tex, &stdout] {
+        assert!(!text.to_lowercase().contains("nan"), "{text}");
+    }
+    let row = md.lines().find(|l| l.starts_with("| 0 |")).unwrap();
+    assert!(
+        row.contains(&format!("2.00 [{:.2}, {:.2}]", want[0], want[1])),
+        "{row}"
+    );
 }

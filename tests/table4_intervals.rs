@@ -11,8 +11,9 @@ use common::figure::figure;
 use omnitrack::model::manifest::ExpectedMotion;
 use omnitrack::model::trajectory::PoseSample;
 use omnitrack::sim::vehicle::{self, GroupOptions, RideType, TruePose, VehicleParams};
+use omnitrack::stats::intervals::{self, CONFIDENCE};
 use omnitrack::stats::table4::table4_from_groups;
-use omnitrack::stats::{group_stats, run_stats, RunStats};
+use omnitrack::stats::{group_stats, run_stats, GroupStats, RunStats};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -49,6 +50,34 @@ fn run(drift: f64, delta: f64) -> RunStats {
 
 fn runs(drift: &[f64], delta: &[f64]) -> Vec<RunStats> {
     drift.iter().zip(delta).map(|(&d, &e)| run(d, e)).collect()
+}
+
+/// The runs `g` was computed from: `a` or `b` (by their mean drift).
+fn a_or_b<'a>(g: &GroupStats, a: &'a [RunStats], b: &'a [RunStats]) -> &'a [RunStats] {
+    if g.drift_mean_deg_per_m > 2.0 {
+        a
+    } else {
+        b
+    }
+}
+
+/// E[W] and the 2.5 % and 97.5 % quantiles of W = V / sigma^2, V the variance (h - 1) of
+/// the h middle values of n standard normal ones, by 100 000 samples (another generator
+/// and seed than omnitrack's).
+fn simulated_pivot(n: usize, g: usize) -> (f64, f64, f64) {
+    let mut rng = ChaCha8Rng::seed_from_u64(2024);
+    let normal = Normal::new(0.0, 1.0).unwrap();
+    let mut w: Vec<f64> = (0..100_000)
+        .map(|_| {
+            let mut x: Vec<f64> = (0..n).map(|_| normal.sample(&mut rng)).collect();
+            x.sort_by(f64::total_cmp);
+            intervals::Summary::of(&x[g..n - g]).var
+        })
+        .collect();
+    let m = w.iter().sum::<f64>() / w.len() as f64;
+    w.sort_by(f64::total_cmp);
+    let q = |p: f64| w[(p * (w.len() - 1) as f64).round() as usize];
+    (m, q(0.025), q(0.975))
 }
 
 fn close(got: f64, want: f64, rel: f64) -> bool {
@@ -93,12 +122,30 @@ fn intervals_and_welch_match_scipy() {
         let t = gb.drift_mean_ci95_deg_per_m.unwrap();
         assert!(close(t[0], 0.5124862110178516, rel), "{t:?}");
         assert!(close(t[1], 1.1250137889821485, rel), "{t:?}");
-        let v = ga.final_err_var_ci95_deg2.unwrap();
-        assert!(close(v[0], 0.04871113985208876, rel), "{v:?}");
-        assert!(close(v[1], 0.4615741910195381, rel), "{v:?}");
-        let v = gb.final_err_var_ci95_deg2.unwrap();
-        assert!(close(v[0], 0.15237843748602126, rel), "{v:?}");
-        assert!(close(v[1], 1.4438987513944526, rel), "{v:?}");
+        // The chi-square interval of the kept runs' variance against scipy; the group's
+        // own interval of the trimmed variance is that variance over the pivot of 8 kept
+        // of 10 normal values, checked against an independent simulation here.
+        for (g, want) in [
+            (&ga, [0.04871113985208876, 0.4615741910195381]),
+            (&gb, [0.15237843748602126, 1.4438987513944526]),
+        ] {
+            let kept: Vec<f64> = g
+                .kept_indices
+                .iter()
+                .map(|&i| a_or_b(g, &a, &b)[i].delta_final_deg)
+                .collect();
+            let s = intervals::Summary::of(&kept);
+            let v = intervals::chi2_variance_interval(&s, CONFIDENCE).unwrap();
+            assert!(
+                close(v[0], want[0], rel) && close(v[1], want[1], rel),
+                "{v:?}"
+            );
+            let (m, lo, hi) = simulated_pivot(10, 1);
+            let got = g.final_err_var_ci95_deg2.unwrap();
+            assert!(close(got[0], m * s.var / hi, 0.02), "{got:?}");
+            assert!(close(got[1], m * s.var / lo, 0.03), "{got:?}");
+            assert_eq!(g.no_intervals.final_err_var, None);
+        }
         // Another generator than scipy's: the percentile bounds agree to the resample
         // means' grid (1/80 deg/m) and the Monte Carlo noise of 10 000 resamples.
         let near = |got: [f64; 2], want: [f64; 2]| {

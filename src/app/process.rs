@@ -79,9 +79,53 @@ pub fn track_path(tracks_dir: &Path, video: &Path) -> PathBuf {
     tracks_dir.join(format!("{stem}.csv"))
 }
 
-/// Runs the statistics of a manifest, tracking its videos where needed.
-pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
+/// The manifest with each run file once: a file that is byte-for-byte another run of
+/// the manifest (a copy, a hard link; [`crate::io::media::distinct_files`], by content)
+/// is dropped where it repeats, with a warning `<file> is the same as <file>; used once`:
+/// counted twice it would make the runs' spread look smaller than it is. Image folders
+/// are kept as given.
+pub fn distinct_runs(m: &Manifest) -> Result<(Manifest, Vec<String>)> {
+    // (group, run) of every run file, in manifest order.
+    let at: Vec<(usize, usize)> = m
+        .groups
+        .iter()
+        .enumerate()
+        .flat_map(|(gi, g)| (0..g.runs.len()).map(move |ri| (gi, ri)))
+        .filter(|&(gi, ri)| m.groups[gi].runs[ri].is_file())
+        .collect();
+    let files: Vec<PathBuf> = at
+        .iter()
+        .map(|&(gi, ri)| m.groups[gi].runs[ri].clone())
+        .collect();
+    let firsts = crate::io::media::earlier_copies(&files)?;
+    let mut drop = std::collections::HashSet::new();
     let mut warnings = Vec::new();
+    for (k, first) in firsts.iter().enumerate() {
+        if let Some(j) = first {
+            drop.insert(at[k]);
+            warnings.push(format!(
+                "{} is the same as {}; used once",
+                files[k].display(),
+                files[*j].display()
+            ));
+        }
+    }
+    let mut out = m.clone();
+    for (gi, g) in out.groups.iter_mut().enumerate() {
+        let mut ri = 0;
+        g.runs.retain(|_| {
+            ri += 1;
+            !drop.contains(&(gi, ri - 1))
+        });
+    }
+    Ok((out, warnings))
+}
+
+/// Runs the statistics of a manifest, tracking its videos where needed. A run given twice
+/// (the same file under two names) is used once, with a warning ([`distinct_runs`]).
+pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
+    let (m, mut warnings) = distinct_runs(m)?;
+    let m = &m;
     let jobs = tracking_jobs(m, opts, &mut warnings)?;
     let failed = track_jobs(m, &jobs, opts)?;
     if opts.strict {

@@ -67,20 +67,33 @@ pub type Repeat = (PathBuf, PathBuf);
 /// repeats are returned with the file they repeat, for a warning: an input used twice
 /// would count twice (a floor frame's covariance halved, a video's frames doubled).
 pub fn distinct_files(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<Repeat>)> {
-    let mut seen: Vec<(String, PathBuf)> = Vec::new();
     let mut out = Vec::new();
     let mut repeats = Vec::new();
-    for p in paths {
-        let key = content_key(p)?;
-        match seen.iter().find(|(k, _)| *k == key) {
-            Some((_, first)) => repeats.push((p.clone(), first.clone())),
-            None => {
-                seen.push((key, p.clone()));
-                out.push(p.clone());
-            }
+    for (p, first) in paths.iter().zip(earlier_copies(paths)?) {
+        match first {
+            Some(j) => repeats.push((p.clone(), paths[j].clone())),
+            None => out.push(p.clone()),
         }
     }
     Ok((out, repeats))
+}
+
+/// For each of `paths`, the index of the first earlier path that is the same file or a
+/// byte-identical copy (as [`distinct_files`] decides), or None for a first copy.
+pub fn earlier_copies(paths: &[PathBuf]) -> Result<Vec<Option<usize>>> {
+    let mut seen: Vec<(String, usize)> = Vec::new();
+    let mut out = Vec::with_capacity(paths.len());
+    for (i, p) in paths.iter().enumerate() {
+        let key = content_key(p)?;
+        match seen.iter().find(|(k, _)| *k == key) {
+            Some(&(_, first)) => out.push(Some(first)),
+            None => {
+                seen.push((key, i));
+                out.push(None);
+            }
+        }
+    }
+    Ok(out)
 }
 
 /// A file's length and the SHA-256 of its first and last MiB (the whole file when

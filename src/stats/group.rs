@@ -6,7 +6,7 @@
 use crate::model::trajectory::{unwrap_deg, wrap_deg};
 use crate::numeric::mean_var;
 use crate::stats::intervals::{
-    self, Summary, Trimmed, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CONFIDENCE,
+    self, NoIntervals, Trimmed, BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CONFIDENCE,
 };
 use crate::stats::RunStats;
 use anyhow::{bail, Result};
@@ -61,10 +61,16 @@ pub struct GroupStats {
     pub drift_mean_ci95_deg_per_m: Option<[f64; 2]>,
     /// 95 % bootstrap percentile interval of the mean drift rate (deg/m): resamples of
     /// all the group's runs, each trimmed as the group ([`BOOTSTRAP_RESAMPLES`]
-    /// resamples, seed [`BOOTSTRAP_SEED`]).
+    /// resamples, seed [`BOOTSTRAP_SEED`]); None with fewer than
+    /// [`intervals::MIN_BOOTSTRAP_VALUES`] runs.
     pub drift_mean_boot_ci95_deg_per_m: Option<[f64; 2]>,
-    /// 95 % chi-square interval of the variance of delta_final (deg^2).
+    /// 95 % interval of the trimmed variance of delta_final (deg^2): of the variance of
+    /// the kept runs' delta_final expected for groups of this size
+    /// ([`intervals::trimmed_var_interval`]; the chi-square interval with trim 0).
     pub final_err_var_ci95_deg2: Option<[f64; 2]>,
+    /// Why an interval above is None.
+    #[serde(flatten)]
+    pub no_intervals: NoIntervals,
     /// Seed of the bootstrap resampling.
     pub bootstrap_seed: u64,
     /// Number of bootstrap resamples.
@@ -126,13 +132,22 @@ pub fn group_stats(runs: &[RunStats], trim: usize, ddof: usize) -> Result<GroupS
         mean: drift_mean,
         winsor_var: intervals::winsorized_var(&sorted, trim),
     };
-    let err_summary = Summary::of(&pick(&|r| r.delta_final_deg));
+    let (_, err_var_h1) = mean_var(&pick(&|r| r.delta_final_deg), 1);
     let (slope_mean, _) = mean_var(&pick(&|r| r.drift_slope_deg_per_m), ddof);
     let (err_mean, err_var) = mean_var(&pick(&|r| r.delta_final_deg), ddof);
     let (len_mean, _) = mean_var(&pick(&|r| r.path_length_m), ddof);
     let ref_angle = runs[kept_indices[0]].obtained_angle_deg;
     let angles = pick(&|r| unwrap_deg(ref_angle, r.obtained_angle_deg));
     let (angle_mean, angle_var) = mean_var(&angles, ddof);
+    let t_ci = intervals::t_interval_trimmed_mean(&trimmed, CONFIDENCE);
+    let boot_ci = intervals::bootstrap_trimmed_mean_interval(
+        &all_drifts,
+        trim,
+        BOOTSTRAP_RESAMPLES,
+        BOOTSTRAP_SEED,
+        CONFIDENCE,
+    );
+    let var_ci = intervals::trimmed_var_interval(n, trim, err_var_h1, CONFIDENCE);
     let speeds: Option<Vec<f64>> = kept_indices
         .iter()
         .map(|&i| runs[i].mean_speed_m_s)
@@ -157,15 +172,14 @@ pub fn group_stats(runs: &[RunStats], trim: usize, ddof: usize) -> Result<GroupS
         mean_speed_m_s: speeds.map(|s| s.iter().sum::<f64>() / s.len() as f64),
         drift_winsor_std_deg_per_m: trimmed.winsor_var.sqrt(),
         drift_mean_se_deg_per_m: trimmed.se_mean(),
-        drift_mean_ci95_deg_per_m: intervals::t_interval_trimmed_mean(&trimmed, CONFIDENCE),
-        drift_mean_boot_ci95_deg_per_m: intervals::bootstrap_trimmed_mean_interval(
-            &all_drifts,
-            trim,
-            BOOTSTRAP_RESAMPLES,
-            BOOTSTRAP_SEED,
-            CONFIDENCE,
-        ),
-        final_err_var_ci95_deg2: intervals::chi2_variance_interval(&err_summary, CONFIDENCE),
+        drift_mean_ci95_deg_per_m: t_ci.ok(),
+        drift_mean_boot_ci95_deg_per_m: boot_ci.ok(),
+        final_err_var_ci95_deg2: var_ci.ok(),
+        no_intervals: NoIntervals {
+            drift_mean: t_ci.err(),
+            drift_mean_boot: boot_ci.err(),
+            final_err_var: var_ci.err(),
+        },
         bootstrap_seed: BOOTSTRAP_SEED,
         bootstrap_resamples: BOOTSTRAP_RESAMPLES,
     })

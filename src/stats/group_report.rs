@@ -6,7 +6,7 @@
 use crate::model::kinematics::DriveSpeeds;
 use crate::model::manifest::Group;
 use crate::model::trajectory::wrap_deg;
-use crate::stats::intervals::Trimmed;
+use crate::stats::intervals::{NoIntervals, Trimmed};
 use crate::stats::table4::Table4Cell;
 use crate::stats::{GroupStats, RunStats};
 use anyhow::{anyhow, Result};
@@ -120,8 +120,11 @@ pub struct GroupReport {
     pub drift_mean_ci95_deg_per_m: Option<[f64; 2]>,
     /// 95 % bootstrap percentile interval of the mean drift rate (deg/m).
     pub drift_mean_boot_ci95_deg_per_m: Option<[f64; 2]>,
-    /// 95 % chi-square interval of the final orientation error's variance (deg^2).
+    /// 95 % interval of the final orientation error's trimmed variance (deg^2).
     pub final_err_var_ci95_deg2: Option<[f64; 2]>,
+    /// Why an interval above is null (`<interval>_na_reason`, null beside an interval).
+    #[serde(flatten)]
+    pub no_intervals: NoIntervals,
     /// Seed of the bootstrap resampling (None when unknown).
     pub bootstrap_seed: Option<u64>,
     /// Bootstrap resamples (None when unknown).
@@ -175,6 +178,7 @@ impl GroupReport {
             drift_mean_ci95_deg_per_m: stats.drift_mean_ci95_deg_per_m,
             drift_mean_boot_ci95_deg_per_m: stats.drift_mean_boot_ci95_deg_per_m,
             final_err_var_ci95_deg2: stats.final_err_var_ci95_deg2,
+            no_intervals: stats.no_intervals,
             bootstrap_seed: Some(stats.bootstrap_seed),
             bootstrap_resamples: Some(stats.bootstrap_resamples),
             dropped_low: stats.dropped_low.clone(),
@@ -195,6 +199,7 @@ impl GroupReport {
             drift_mean_ci95_deg_per_m: self.drift_mean_ci95_deg_per_m,
             drift_mean_boot_ci95_deg_per_m: self.drift_mean_boot_ci95_deg_per_m,
             final_err_var_ci95_deg2: self.final_err_var_ci95_deg2,
+            no_intervals: self.no_intervals,
         }
     }
 

@@ -2,25 +2,32 @@
 //! section 5, "Uncertainty"): the Student t interval of a trimmed mean (Tukey–McLaughlin:
 //! t with h - 1 degrees of freedom over the h kept values, standard error from the
 //! winsorized variance), a seeded bootstrap percentile interval of a trimmed mean, the
-//! chi-square interval of a variance, and Welch's unequal-variance t-test of two trimmed
-//! means (Yuen–Welch) with its Welch–Satterthwaite interval of their difference. With
-//! nothing trimmed they are the textbook t interval, bootstrap of the mean and Welch test.
-//! The distributions are statrs'; nothing here knows about runs or drift. The quantiles of
-//! the bootstrap are [`crate::numeric::quantile_sorted`].
+//! interval of a trimmed variance (the variance of the h kept values; normal-theory pivot,
+//! the chi-square interval when nothing is trimmed), and Welch's unequal-variance t-test
+//! of two trimmed means (Yuen–Welch) with its Welch–Satterthwaite interval of their
+//! difference. With nothing trimmed they are the textbook t interval, bootstrap of the
+//! mean, chi-square interval and Welch test. The distributions are statrs' (and rand_distr's
+//! normal for the simulated pivot); nothing here knows about runs or drift. Quantiles of
+//! simulated values are [`crate::numeric::quantile_sorted`].
 //!
 //! Why not a plain t interval over the kept values: they are the middle of the sample, so
 //! their spread understates the population's. For 10 normal values with the lowest and
 //! highest dropped, mean ± t(0.975, 7) s_kept / sqrt(8) covers the true mean in only
 //! about 89 % of samples; the Tukey–McLaughlin interval in about 94.6 % (Monte Carlo,
-//! 200 000 samples).
+//! 200 000 samples). Likewise the kept values' variance is not (h - 1)^-1 sigma^2
+//! chi-square(h - 1): [`trimmed_var_interval`] uses its own distribution.
 //!
-//! Every interval needs at least 2 kept values (one degree of freedom): with fewer they
-//! are `None`, never a zero-width interval.
+//! An interval is given only where it is defined and meaningful; otherwise the functions
+//! return the reason ([`NoInterval`]), never a zero-width or NaN interval.
 
 use crate::numeric::{mean_var, quantile_sorted};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use statrs::distribution::{ChiSquared, ContinuousCDF, StudentsT};
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+use statrs::distribution::{ChiSquared, ContinuousCDF, Normal, StudentsT};
+use std::collections::HashMap;
+use std::sync::{Mutex, OnceLock};
 
 /// Confidence level of every interval omnitrack reports.
 pub const CONFIDENCE: f64 = 0.95;
@@ -28,6 +35,86 @@ pub const CONFIDENCE: f64 = 0.95;
 pub const BOOTSTRAP_RESAMPLES: usize = 10_000;
 /// Seed of the bootstrap resampling (ChaCha8, `seed_from_u64`); recorded in table4.json.
 pub const BOOTSTRAP_SEED: u64 = 14;
+/// Fewest values a bootstrap interval is given for: with fewer, the resamples' means
+/// hardly leave the values' range (2 values: the interval is their range, covering the
+/// mean in 50 % of samples; 3: about 75 %; 4: about 80 %).
+pub const MIN_BOOTSTRAP_VALUES: usize = 5;
+/// Simulated normal samples behind the distribution of a trimmed variance
+/// ([`trimmed_var_pivot`]).
+pub const PIVOT_SAMPLES: usize = 200_000;
+/// Seed of that simulation (ChaCha8, `seed_from_u64`).
+pub const PIVOT_SEED: u64 = 15;
+
+/// Why an interval is not given (JSON: the `..._na_reason` fields; Markdown: after n/a).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub enum NoInterval {
+    /// Fewer than 2 kept values: no spread to estimate.
+    #[serde(rename = "fewer than 2 kept runs")]
+    FewerThanTwoKept,
+    /// Fewer than [`MIN_BOOTSTRAP_VALUES`] values: a bootstrap of so few only spans them.
+    #[serde(rename = "fewer than 5 runs to resample")]
+    TooFewToResample,
+    /// Neither sample has any spread (Welch's test has no standard error).
+    #[serde(rename = "no spread in either group")]
+    NoSpread,
+    /// Printed figures (the paper's table): no runs to compute it from.
+    #[serde(rename = "printed figures, no runs")]
+    Printed,
+    /// A value the interval is made from is not a finite number.
+    #[serde(rename = "not a finite number")]
+    NotFinite,
+}
+
+impl NoInterval {
+    /// The reason as text, as in JSON.
+    pub fn reason(self) -> &'static str {
+        match self {
+            NoInterval::FewerThanTwoKept => "fewer than 2 kept runs",
+            NoInterval::TooFewToResample => "fewer than 5 runs to resample",
+            NoInterval::NoSpread => "no spread in either group",
+            NoInterval::Printed => "printed figures, no runs",
+            NoInterval::NotFinite => "not a finite number",
+        }
+    }
+}
+
+/// An interval [low, high], or why there is none.
+pub type Interval = Result<[f64; 2], NoInterval>;
+
+/// Why a group's intervals are not given, each None where the interval is (flattened
+/// into the JSON group objects as `<interval>_na_reason`, null beside an interval).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct NoIntervals {
+    /// Why there is no Student t interval of the mean drift rate.
+    #[serde(rename = "drift_mean_ci95_na_reason")]
+    pub drift_mean: Option<NoInterval>,
+    /// Why there is no bootstrap interval of the mean drift rate.
+    #[serde(rename = "drift_mean_boot_ci95_na_reason")]
+    pub drift_mean_boot: Option<NoInterval>,
+    /// Why there is no interval of the final orientation error's variance.
+    #[serde(rename = "final_err_var_ci95_na_reason")]
+    pub final_err_var: Option<NoInterval>,
+}
+
+impl NoIntervals {
+    /// Every interval absent for the same reason.
+    pub fn all(why: NoInterval) -> Self {
+        NoIntervals {
+            drift_mean: Some(why),
+            drift_mean_boot: Some(why),
+            final_err_var: Some(why),
+        }
+    }
+}
+
+/// The interval if both bounds are finite, else [`NoInterval::NotFinite`].
+fn finite(ci: [f64; 2]) -> Interval {
+    if ci.iter().all(|b| b.is_finite()) {
+        Ok(ci)
+    } else {
+        Err(NoInterval::NotFinite)
+    }
+}
 
 /// Count, mean and sample variance (n - 1) of a set of values.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -125,42 +212,143 @@ fn t_quantile(level: f64, df: f64) -> f64 {
 /// Student t interval of the trimmed mean (Tukey–McLaughlin): mean ± t_{(1+level)/2,
 /// h-1} se, se from [`Trimmed::se_mean`]; with nothing trimmed the textbook
 /// mean ± t_{(1+level)/2, n-1} s / sqrt(n).
-pub fn t_interval_trimmed_mean(s: &Trimmed, level: f64) -> Option<[f64; 2]> {
-    let se = s.se_mean()?;
+pub fn t_interval_trimmed_mean(s: &Trimmed, level: f64) -> Interval {
+    if s.kept < 2 {
+        return Err(NoInterval::FewerThanTwoKept);
+    }
+    let se = s.se_mean().ok_or(NoInterval::NotFinite)?;
     let h = t_quantile(level, (s.kept - 1) as f64) * se;
-    Some([s.mean - h, s.mean + h])
+    finite([s.mean - h, s.mean + h])
+}
+
+/// Quantile p of the chi-square distribution with `df` degrees of freedom. With 1 degree
+/// of freedom it is z^2, z the normal quantile (1 + p) / 2, because statrs' chi-square
+/// quantile of 1 degree of freedom is NaN for small p.
+fn chi2_quantile(df: f64, p: f64) -> f64 {
+    if df == 1.0 {
+        let z = Normal::new(0.0, 1.0)
+            .expect("standard normal")
+            .inverse_cdf(0.5 + 0.5 * p);
+        z * z
+    } else {
+        ChiSquared::new(df).expect("df >= 1").inverse_cdf(p)
+    }
 }
 
 /// Chi-square interval of the variance of a normal population:
 /// [(n-1) var / chi2_{(1+level)/2, n-1}, (n-1) var / chi2_{(1-level)/2, n-1}].
-pub fn chi2_variance_interval(s: &Summary, level: f64) -> Option<[f64; 2]> {
-    if s.n < 2 || !s.var.is_finite() {
-        return None;
+pub fn chi2_variance_interval(s: &Summary, level: f64) -> Interval {
+    if s.n < 2 {
+        return Err(NoInterval::FewerThanTwoKept);
+    }
+    if !s.var.is_finite() {
+        return Err(NoInterval::NotFinite);
     }
     let df = (s.n - 1) as f64;
-    let chi2 = ChiSquared::new(df).expect("df >= 1");
     let ss = df * s.var;
-    Some([
-        ss / chi2.inverse_cdf(0.5 + 0.5 * level),
-        ss / chi2.inverse_cdf(0.5 - 0.5 * level),
+    finite([
+        ss / chi2_quantile(df, 0.5 + 0.5 * level),
+        ss / chi2_quantile(df, 0.5 - 0.5 * level),
     ])
+}
+
+/// The distribution of W = V / sigma^2, V the sample variance (h - 1) of the h values kept
+/// when the `trim` lowest and highest of n independent N(mu, sigma^2) values are dropped:
+/// its mean and its (1 - level) / 2 and (1 + level) / 2 quantiles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrimmedVarPivot {
+    /// E[W]: the kept values' variance is on average this fraction of sigma^2.
+    pub mean: f64,
+    /// The lower quantile of W.
+    pub lower: f64,
+    /// The upper quantile of W.
+    pub upper: f64,
+}
+
+/// The [`TrimmedVarPivot`] of n values trimmed `trim` at each end. Nothing trimmed: W is
+/// chi2(n - 1) / (n - 1) (statrs). Trimmed: the mean and quantiles of W over
+/// [`PIVOT_SAMPLES`] simulated samples of n standard normal values (ChaCha8 seeded with
+/// [`PIVOT_SEED`]; remembered per n, trim and level). None for fewer than 2 kept values.
+pub fn trimmed_var_pivot(n: usize, trim: usize, level: f64) -> Option<TrimmedVarPivot> {
+    if n < 2 * trim + 2 || !(0.0..1.0).contains(&level) {
+        return None;
+    }
+    if trim == 0 {
+        let df = (n - 1) as f64;
+        return Some(TrimmedVarPivot {
+            mean: 1.0,
+            lower: chi2_quantile(df, 0.5 - 0.5 * level) / df,
+            upper: chi2_quantile(df, 0.5 + 0.5 * level) / df,
+        });
+    }
+    type Cache = Mutex<HashMap<(usize, usize, u64), TrimmedVarPivot>>;
+    static CACHE: OnceLock<Cache> = OnceLock::new();
+    let key = (n, trim, level.to_bits());
+    let cache = CACHE.get_or_init(|| Mutex::new(HashMap::new()));
+    if let Some(p) = cache.lock().ok().and_then(|c| c.get(&key).copied()) {
+        return Some(p);
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(PIVOT_SEED);
+    let mut sample = vec![0.0; n];
+    let mut w: Vec<f64> = (0..PIVOT_SAMPLES)
+        .map(|_| {
+            for v in sample.iter_mut() {
+                *v = StandardNormal.sample(&mut rng);
+            }
+            sample.sort_by(f64::total_cmp);
+            Summary::of(&sample[trim..n - trim]).var
+        })
+        .collect();
+    let mean = w.iter().sum::<f64>() / w.len() as f64;
+    w.sort_by(f64::total_cmp);
+    let p = TrimmedVarPivot {
+        mean,
+        lower: quantile_sorted(&w, 0.5 - 0.5 * level),
+        upper: quantile_sorted(&w, 0.5 + 0.5 * level),
+    };
+    if let Ok(mut c) = cache.lock() {
+        c.insert(key, p);
+    }
+    Some(p)
+}
+
+/// Interval of the trimmed variance theta = E[V] (V the sample variance, h - 1, of the
+/// values kept of n, `trim` dropped at each end; theta its mean over such samples, the
+/// value V estimates without bias): with the [`TrimmedVarPivot`] of normal values,
+/// [mean V / upper, mean V / lower]. Exact for normal values; nothing trimmed, the
+/// chi-square interval. Needs at least 2 kept values.
+pub fn trimmed_var_interval(n: usize, trim: usize, var: f64, level: f64) -> Interval {
+    if n < 2 * trim + 2 {
+        return Err(NoInterval::FewerThanTwoKept);
+    }
+    if !var.is_finite() {
+        return Err(NoInterval::NotFinite);
+    }
+    let p = trimmed_var_pivot(n, trim, level).ok_or(NoInterval::NotFinite)?;
+    finite([p.mean * var / p.upper, p.mean * var / p.lower])
 }
 
 /// Bootstrap percentile interval of the trimmed mean: `resamples` resamples of all the
 /// `values` with replacement (indices drawn uniformly by a ChaCha8 generator seeded with
 /// `seed`), the trimmed mean of each (`trim` dropped at each end, as the estimate), and
-/// the (1-level)/2 and (1+level)/2 quantiles of those means. None for fewer than 2 kept
-/// values or no resamples.
+/// the (1-level)/2 and (1+level)/2 quantiles of those means. No interval for fewer than 2
+/// kept values, fewer than [`MIN_BOOTSTRAP_VALUES`] values, or no resamples.
 pub fn bootstrap_trimmed_mean_interval(
     values: &[f64],
     trim: usize,
     resamples: usize,
     seed: u64,
     level: f64,
-) -> Option<[f64; 2]> {
+) -> Interval {
     let n = values.len();
-    if n < 2 * trim + 2 || resamples == 0 {
-        return None;
+    if n < 2 * trim + 2 {
+        return Err(NoInterval::FewerThanTwoKept);
+    }
+    if n < MIN_BOOTSTRAP_VALUES || resamples == 0 {
+        return Err(NoInterval::TooFewToResample);
+    }
+    if values.iter().any(|v| !v.is_finite()) {
+        return Err(NoInterval::NotFinite);
     }
     let kept = (n - 2 * trim) as f64;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -175,7 +363,7 @@ pub fn bootstrap_trimmed_mean_interval(
         })
         .collect();
     means.sort_by(f64::total_cmp);
-    Some([
+    finite([
         quantile_sorted(&means, 0.5 - 0.5 * level),
         quantile_sorted(&means, 0.5 + 0.5 * level),
     ])
@@ -202,13 +390,20 @@ pub struct Welch {
 /// Welch's t-test of equal (trimmed) means and the interval of mean(a) - mean(b), in
 /// Yuen's form for trimmed means: d = (n - 1) s_w^2 / (h (h - 1)) per side,
 /// t = diff / sqrt(d_a + d_b), df = (d_a + d_b)^2 / (d_a^2 / (h_a - 1) + d_b^2 / (h_b - 1)).
-/// With nothing trimmed, d = s^2 / n: Welch's test. None when a side keeps fewer than 2
-/// values or both spreads are 0 (no standard error).
-pub fn welch(a: &Trimmed, b: &Trimmed, level: f64) -> Option<Welch> {
-    let (da, db) = (a.yuen_d()?, b.yuen_d()?);
+/// With nothing trimmed, d = s^2 / n: Welch's test. No test when a side keeps fewer than 2
+/// values or both spreads are 0 (no standard error): the reason.
+pub fn welch(a: &Trimmed, b: &Trimmed, level: f64) -> Result<Welch, NoInterval> {
+    if a.kept < 2 || b.kept < 2 {
+        return Err(NoInterval::FewerThanTwoKept);
+    }
+    let da = a.yuen_d().ok_or(NoInterval::NotFinite)?;
+    let db = b.yuen_d().ok_or(NoInterval::NotFinite)?;
     let se2 = da + db;
     if se2 <= 0.0 {
-        return None;
+        return Err(NoInterval::NoSpread);
+    }
+    if !se2.is_finite() || !(a.mean - b.mean).is_finite() {
+        return Err(NoInterval::NotFinite);
     }
     let df = se2 * se2 / (da * da / (a.kept - 1) as f64 + db * db / (b.kept - 1) as f64);
     let se = se2.sqrt();
@@ -216,7 +411,7 @@ pub fn welch(a: &Trimmed, b: &Trimmed, level: f64) -> Option<Welch> {
     let t = diff / se;
     let dist = StudentsT::new(0.0, 1.0, df).expect("df > 0");
     let h = t_quantile(level, df) * se;
-    Some(Welch {
+    Ok(Welch {
         diff,
         ci: [diff - h, diff + h],
         se,
@@ -272,26 +467,88 @@ mod tests {
         let one = Summary::of(&[2.0]);
         assert_eq!(one.n, 1);
         assert!(one.var.is_nan());
-        assert_eq!(chi2_variance_interval(&one, CONFIDENCE), None);
+        let few = Err(NoInterval::FewerThanTwoKept);
+        assert_eq!(chi2_variance_interval(&one, CONFIDENCE), few);
         // Three values trimmed 1 at each end keep one: no interval.
         let t1 = Trimmed::of(&[1.0, 2.0, 4.0], 1).unwrap();
         assert_eq!((t1.kept, t1.mean), (1, 2.0));
-        assert_eq!(t_interval_trimmed_mean(&t1, CONFIDENCE), None);
+        assert_eq!(t_interval_trimmed_mean(&t1, CONFIDENCE), few);
+        assert_eq!(trimmed_var_interval(3, 1, 0.5, CONFIDENCE), few);
         assert_eq!(
             bootstrap_trimmed_mean_interval(&[1.0, 2.0, 4.0], 1, 100, 1, CONFIDENCE),
-            None
+            few
         );
-        assert_eq!(
-            bootstrap_trimmed_mean_interval(&[2.0], 0, 100, 1, CONFIDENCE),
-            None
-        );
+        // Two, three or four values: the bootstrap would only span them.
+        for v in [&[2.0, 3.0][..], &[2.0, 3.0, 5.0], &[1.0, 2.0, 3.0, 5.0]] {
+            assert_eq!(
+                bootstrap_trimmed_mean_interval(v, 0, 100, 1, CONFIDENCE),
+                Err(NoInterval::TooFewToResample)
+            );
+        }
         let two = Trimmed::of(&[1.0, 3.0], 0).unwrap();
-        assert_eq!(welch(&t1, &two, CONFIDENCE), None);
+        assert_eq!(
+            welch(&t1, &two, CONFIDENCE).unwrap_err(),
+            NoInterval::FewerThanTwoKept
+        );
         assert_eq!(Trimmed::of(&[1.0, 3.0], 1), None);
         assert_eq!(median_se(&[1.0]), None);
         // Both spreads 0: no standard error, no test.
         let c = Trimmed::of(&[1.0, 1.0], 0).unwrap();
-        assert_eq!(welch(&c, &c, CONFIDENCE), None);
+        assert_eq!(welch(&c, &c, CONFIDENCE).unwrap_err(), NoInterval::NoSpread);
+        assert_eq!(
+            trimmed_var_interval(5, 1, f64::NAN, CONFIDENCE),
+            Err(NoInterval::NotFinite)
+        );
+        assert_eq!(
+            NoInterval::TooFewToResample.reason(),
+            "fewer than 5 runs to resample"
+        );
+        assert_eq!(
+            serde_json::to_value(NoInterval::FewerThanTwoKept).unwrap(),
+            "fewer than 2 kept runs"
+        );
+    }
+
+    #[test]
+    fn two_values_have_a_finite_variance_interval() {
+        // One degree of freedom: chi2(1) quantiles 0.000982069 and 5.023886 (scipy
+        // stats.chi2.ppf(0.025, 1), ppf(0.975, 1)), so [s^2 / 5.0239, s^2 / 0.00098207].
+        let s = Summary::of(&[1.0, 1.2]);
+        let ci = chi2_variance_interval(&s, CONFIDENCE).unwrap();
+        assert!(
+            (ci[0] - s.var / 5.023_886_187_314_888).abs() < 1e-12 * s.var,
+            "{ci:?}"
+        );
+        assert!(
+            (ci[1] / (s.var / 0.000_982_069_117_175_075) - 1.0).abs() < 1e-6,
+            "{ci:?}"
+        );
+        assert_eq!(trimmed_var_interval(2, 0, s.var, CONFIDENCE), Ok(ci));
+        // Two degrees of freedom in closed form: chi2(2) quantile p is -2 ln(1 - p).
+        let p = trimmed_var_pivot(3, 0, CONFIDENCE).unwrap();
+        assert!((p.lower - -(0.975f64.ln())).abs() < 1e-9, "{p:?}");
+        assert!((p.upper - -(0.025f64.ln())).abs() < 1e-9, "{p:?}");
+    }
+
+    #[test]
+    fn trimmed_variance_pivot_of_normal_values() {
+        // 3 kept of 5 normal values: the middle of the sample, their variance is on
+        // average about 0.36 sigma^2 (0.360 with 200 000 other samples), 8 of 10: 0.534.
+        let p5 = trimmed_var_pivot(5, 1, CONFIDENCE).unwrap();
+        assert!((p5.mean - 0.360).abs() < 0.005, "{p5:?}");
+        assert!((p5.lower - 0.0065).abs() < 0.0008 && (p5.upper - 1.470).abs() < 0.02);
+        let p10 = trimmed_var_pivot(10, 1, CONFIDENCE).unwrap();
+        assert!((p10.mean - 0.534).abs() < 0.005, "{p10:?}");
+        assert!((p10.lower - 0.1174).abs() < 0.003 && (p10.upper - 1.281).abs() < 0.01);
+        // Remembered: the same numbers again.
+        assert_eq!(trimmed_var_pivot(5, 1, CONFIDENCE), Some(p5));
+        // The interval contains the estimate and scales with it.
+        let ci = trimmed_var_interval(5, 1, 0.05, CONFIDENCE).unwrap();
+        assert!(ci[0] < 0.05 && 0.05 < ci[1], "{ci:?}");
+        assert_eq!(
+            trimmed_var_interval(5, 1, 0.1, CONFIDENCE).unwrap(),
+            [2.0 * ci[0], 2.0 * ci[1]]
+        );
     }
 
     #[test]
@@ -329,8 +586,8 @@ mod tests {
         assert!(a[0] >= 1.1 && a[1] <= 3.4);
         // Constant values: every resample mean is the value.
         assert_eq!(
-            bootstrap_trimmed_mean_interval(&[1.5; 4], 1, 100, 1, CONFIDENCE),
-            Some([1.5, 1.5])
+            bootstrap_trimmed_mean_interval(&[1.5; 5], 1, 100, 1, CONFIDENCE),
+            Ok([1.5, 1.5])
         );
     }
 

@@ -8,7 +8,7 @@
 
 use crate::model::manifest::fmt_angle_deg;
 use crate::stats::group_report::GroupReport;
-use crate::stats::intervals::{welch, Trimmed, CONFIDENCE};
+use crate::stats::intervals::{welch, NoInterval, NoIntervals, Trimmed, CONFIDENCE};
 use crate::stats::GroupStats;
 use anyhow::{bail, Result};
 use serde::{Deserialize, Serialize};
@@ -37,8 +37,11 @@ pub struct Table4Cell {
     pub drift_mean_ci95_deg_per_m: Option<[f64; 2]>,
     /// 95 % bootstrap percentile interval of the mean drift rate (deg/m).
     pub drift_mean_boot_ci95_deg_per_m: Option<[f64; 2]>,
-    /// 95 % chi-square interval of the final orientation error's variance (deg^2).
+    /// 95 % interval of the final orientation error's trimmed variance (deg^2).
     pub final_err_var_ci95_deg2: Option<[f64; 2]>,
+    /// Why an interval above is None.
+    #[serde(flatten)]
+    pub no_intervals: NoIntervals,
 }
 
 impl Table4Cell {
@@ -54,6 +57,7 @@ impl Table4Cell {
             drift_mean_ci95_deg_per_m: g.drift_mean_ci95_deg_per_m,
             drift_mean_boot_ci95_deg_per_m: g.drift_mean_boot_ci95_deg_per_m,
             final_err_var_ci95_deg2: g.final_err_var_ci95_deg2,
+            no_intervals: g.no_intervals,
         }
     }
 
@@ -69,6 +73,7 @@ impl Table4Cell {
             drift_mean_ci95_deg_per_m: None,
             drift_mean_boot_ci95_deg_per_m: None,
             final_err_var_ci95_deg2: None,
+            no_intervals: NoIntervals::all(NoInterval::Printed),
         }
     }
 }
@@ -84,6 +89,8 @@ pub struct CorrectionEffect {
     /// 95 % Welch–Satterthwaite interval of that difference (deg/m); None where the
     /// drift rates' spreads are unknown (printed tables) or a group keeps < 2 runs.
     pub drift_diff_ci95_deg_per_m: Option<[f64; 2]>,
+    /// Why that interval (and the test) is None.
+    pub drift_diff_ci95_na_reason: Option<NoInterval>,
     /// Two-sided p-value of Welch's t-test of equal mean drift rates.
     pub p_value: Option<f64>,
     /// Welch–Satterthwaite degrees of freedom.
@@ -193,13 +200,17 @@ fn correction_effect(
     wc: Option<Trimmed>,
 ) -> Option<CorrectionEffect> {
     let (n, w) = (row.no_correction?, row.with_correction?);
-    let test = nc.zip(wc).and_then(|(a, b)| welch(&a, &b, CONFIDENCE));
+    let test = nc
+        .zip(wc)
+        .ok_or(NoInterval::Printed)
+        .and_then(|(a, b)| welch(&a, &b, CONFIDENCE));
     Some(CorrectionEffect {
         trajectory_angle_deg: row.trajectory_angle_deg,
         drift_diff_deg_per_m: n.drift_mean_deg_per_m - w.drift_mean_deg_per_m,
-        drift_diff_ci95_deg_per_m: test.map(|t| t.ci),
-        p_value: test.map(|t| t.p_value),
-        welch_df: test.map(|t| t.df),
+        drift_diff_ci95_deg_per_m: test.map(|t| t.ci).ok(),
+        drift_diff_ci95_na_reason: test.err(),
+        p_value: test.map(|t| t.p_value).ok(),
+        welch_df: test.map(|t| t.df).ok(),
     })
 }
 
@@ -387,6 +398,7 @@ pub(crate) mod tests {
             drift_mean_ci95_deg_per_m: Some([drift - 0.25, drift + 0.25]),
             drift_mean_boot_ci95_deg_per_m: Some([drift - 0.2, drift + 0.125]),
             final_err_var_ci95_deg2: Some([0.5 * var, 4.0 * var]),
+            no_intervals: NoIntervals::default(),
             bootstrap_seed: 14,
             bootstrap_resamples: 10_000,
         }

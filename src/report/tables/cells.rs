@@ -3,6 +3,7 @@
 //! row's cells in table order.
 
 use crate::model::manifest::fmt_angle_deg;
+use crate::stats::intervals::NoInterval;
 use crate::stats::table4::{Table4Cell, Table4Row};
 
 /// 2 decimals, as the paper prints; never "-0.00".
@@ -54,10 +55,24 @@ pub(super) struct CellStyle {
 /// An interval that cannot be computed (fewer than 2 kept runs).
 pub(super) const NOT_AVAILABLE: &str = "n/a";
 
+/// `n/a (reason)`, or `n/a` alone when the reason is unknown.
+pub(super) fn not_available(why: Option<NoInterval>) -> String {
+    match why {
+        Some(w) => format!("{NOT_AVAILABLE} ({})", w.reason()),
+        None => NOT_AVAILABLE.into(),
+    }
+}
+
 impl CellStyle {
-    /// `v ± h` with h the half-width of `ci`; `v ± n/a` when `measured` but without an
-    /// interval; `v` alone for printed figures.
-    pub(super) fn plus_minus(&self, v: f64, ci: Option<[f64; 2]>, measured: bool) -> String {
+    /// `v ± h` with h the half-width of `ci`; `v ± n/a (reason)` when `measured` but
+    /// without an interval; `v` alone for printed figures.
+    pub(super) fn plus_minus(
+        &self,
+        v: f64,
+        ci: Option<[f64; 2]>,
+        why: Option<NoInterval>,
+        measured: bool,
+    ) -> String {
         match ci {
             Some([lo, hi]) => format!(
                 "{}{}{}",
@@ -65,17 +80,23 @@ impl CellStyle {
                 self.pm,
                 (self.num)(0.5 * (hi - lo))
             ),
-            None if measured => format!("{}{}{NOT_AVAILABLE}", (self.num)(v), self.pm),
+            None if measured => format!("{}{}{}", (self.num)(v), self.pm, not_available(why)),
             None => (self.num)(v),
         }
     }
 
-    /// `v [lo, hi]`; `v [n/a]` when `measured` but without an interval; `v` alone for
-    /// printed figures.
-    pub(super) fn bracketed(&self, v: f64, ci: Option<[f64; 2]>, measured: bool) -> String {
+    /// `v [lo, hi]`; `v [n/a (reason)]` when `measured` but without an interval; `v`
+    /// alone for printed figures.
+    pub(super) fn bracketed(
+        &self,
+        v: f64,
+        ci: Option<[f64; 2]>,
+        why: Option<NoInterval>,
+        measured: bool,
+    ) -> String {
         match ci {
             Some([lo, hi]) => format!("{} [{}, {}]", (self.num)(v), (self.num)(lo), (self.num)(hi)),
-            None if measured => format!("{} [{NOT_AVAILABLE}]", (self.num)(v)),
+            None if measured => format!("{} [{}]", (self.num)(v), not_available(why)),
             None => (self.num)(v),
         }
     }
@@ -83,7 +104,7 @@ impl CellStyle {
 
 /// The row's numbers in table order, each formatted by `style` or `style.missing`
 /// where there is no value: trajectory angle, drift (no corr., with corr.) with the
-/// half-width of its t interval, variance (both) with its chi-square interval,
+/// half-width of its t interval, variance (both) with its interval,
 /// standard deviation (both), improvement factor.
 pub(super) fn value_cells(row: &Table4Row, style: &CellStyle) -> [String; 8] {
     let (nc, wc) = (row.no_correction, row.with_correction);
@@ -96,6 +117,7 @@ pub(super) fn value_cells(row: &Table4Row, style: &CellStyle) -> [String; 8] {
         Some(c) => style.plus_minus(
             c.drift_mean_deg_per_m,
             c.drift_mean_ci95_deg_per_m,
+            c.no_intervals.drift_mean,
             c.drift_std_deg_per_m.is_some(),
         ),
     };
@@ -104,6 +126,7 @@ pub(super) fn value_cells(row: &Table4Row, style: &CellStyle) -> [String; 8] {
         Some(c) => style.bracketed(
             c.final_err_var_deg2,
             c.final_err_var_ci95_deg2,
+            c.no_intervals.final_err_var,
             c.drift_std_deg_per_m.is_some(),
         ),
     };
@@ -127,10 +150,15 @@ pub(super) fn effect_cells(row: &Table4Row, style: &CellStyle) -> [String; 2] {
     match row.correction_effect {
         None => [style.missing.into(), style.missing.into()],
         Some(e) => [
-            style.plus_minus(e.drift_diff_deg_per_m, e.drift_diff_ci95_deg_per_m, true),
+            style.plus_minus(
+                e.drift_diff_deg_per_m,
+                e.drift_diff_ci95_deg_per_m,
+                e.drift_diff_ci95_na_reason,
+                true,
+            ),
             e.p_value
                 .map(style.p)
-                .unwrap_or_else(|| NOT_AVAILABLE.into()),
+                .unwrap_or_else(|| not_available(e.drift_diff_ci95_na_reason)),
         ],
     }
 }

@@ -16,11 +16,11 @@ struct JsonOut<'a> {
 /// [`GroupReport`]: `trajectory_angle_deg`, `correction`, `runs`, `kept`,
 /// `drift_mean_deg_per_m`, `drift_std_deg_per_m`, `final_err_var_deg2`,
 /// `final_err_std_deg`, the intervals `drift_mean_ci95_deg_per_m`,
-/// `drift_mean_boot_ci95_deg_per_m`, `final_err_var_ci95_deg2` ([low, high] or null),
-/// `bootstrap_seed`, `obtained_angle_mean_deg`, `expected_angle_deg`, ..., and `per_run`,
+/// `drift_mean_boot_ci95_deg_per_m`, `final_err_var_ci95_deg2` ([low, high] or null, each
+/// with its `<interval>_na_reason`: why it is null, or null), `bootstrap_seed`, `obtained_angle_mean_deg`, `expected_angle_deg`, ..., and `per_run`,
 /// the per-run figures) and one per trajectory angle with both correction settings (see
 /// [`CorrectionEffect`]: `trajectory_angle_deg`, `drift_diff_deg_per_m`,
-/// `drift_diff_ci95_deg_per_m`, `p_value`, `welch_df`), the correction effects of
+/// `drift_diff_ci95_deg_per_m`, `drift_diff_ci95_na_reason`, `p_value`, `welch_df`), the correction effects of
 /// `table4`'s rows (the Table 4 of the same groups,
 /// [`crate::stats::table4::table4_from_reports`]). Pretty-printed.
 pub fn groups_json(groups: &[GroupReport], table4: &Table4) -> Result<String> {
@@ -42,6 +42,7 @@ pub fn groups_json(groups: &[GroupReport], table4: &Table4) -> Result<String> {
 mod tests {
     use super::*;
     use crate::report::tables::test_data::{info, measured, report, stats};
+    use crate::stats::intervals::NoInterval;
     use crate::stats::table4::table4_from_reports;
 
     /// The JSON of `groups` with the corrections of their Table 4.
@@ -104,6 +105,11 @@ mod tests {
             serde_json::json!([0.02, 0.16])
         );
         assert_eq!(v["groups"][0]["bootstrap_seed"], 14);
+        // Beside an interval, its reason field is there and null.
+        let g0 = v["groups"][0].as_object().unwrap();
+        assert!(g0["final_err_var_ci95_na_reason"].is_null());
+        assert!(g0.contains_key("drift_mean_boot_ci95_na_reason"));
+        assert!(v["corrections"][0]["drift_diff_ci95_na_reason"].is_null());
         let e = measured().rows[0].correction_effect.unwrap();
         let ci = e.drift_diff_ci95_deg_per_m.unwrap();
         let c = &v["corrections"][0];
@@ -120,12 +126,20 @@ mod tests {
         let mut g = GroupReport::new(info("g", true), vec![], &stats(-0.5, 0.08));
         g.drift_std_deg_per_m = None;
         g.drift_mean_ci95_deg_per_m = None;
+        g.drift_mean_boot_ci95_deg_per_m = None;
+        g.no_intervals.drift_mean = Some(NoInterval::FewerThanTwoKept);
+        g.no_intervals.drift_mean_boot = Some(NoInterval::TooFewToResample);
         let v = json_of(&[g]);
         let g = v["groups"][0].as_object().unwrap();
         assert_eq!(g["drift_mean_deg_per_m"], serde_json::json!(-0.5));
         assert_eq!(g["correction"], serde_json::json!(true));
         assert!(g.contains_key("drift_std_deg_per_m") && g["drift_std_deg_per_m"].is_null());
         assert!(g["drift_mean_ci95_deg_per_m"].is_null());
+        assert_eq!(g["drift_mean_ci95_na_reason"], "fewer than 2 kept runs");
+        assert_eq!(
+            g["drift_mean_boot_ci95_na_reason"],
+            "fewer than 5 runs to resample"
+        );
         assert!(g["per_run"].as_array().unwrap().is_empty());
     }
 }

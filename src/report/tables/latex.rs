@@ -27,7 +27,7 @@ fn tex_p(p: f64) -> String {
 /// LaTeX Table 4 (booktabs: \toprule, \midrule, \bottomrule; \multicolumn headers for
 /// the no / with correction pairs), 2 decimals, as a `table` float with the paper's
 /// caption. A measured table shows the intervals as [`table4_markdown`](super::table4_markdown) does (δ ± t
-/// half-width, σ² [chi-square interval], Δδ and p columns) with the footnote below the
+/// half-width, σ² [interval], Δδ and p columns) with the footnote below the
 /// tabular.
 pub fn table4_latex(t: &Table4) -> String {
     let measured = t.is_measured();
@@ -66,7 +66,7 @@ pub fn table4_latex(t: &Table4) -> String {
     }
     s.push_str("\\bottomrule\n\\end{tabular}\n");
     if measured {
-        s.push_str("\\par\\smallskip\\footnotesize $\\pm$: half-width of the 95\\,\\% confidence interval of the trimmed mean $\\delta$, $t_{0.975,h-1}\\,s_w\\sqrt{n}/h$ ($h$ of $n$ runs kept, $s_w$ the winsorized standard deviation; Tukey--McLaughlin). $[a, b]$ after $\\sigma^2$: 95\\,\\% $\\chi^2$ confidence interval of the variance. $\\Delta\\delta$: mean drift rate without minus with correction, $\\pm$ the half-width of its 95\\,\\% Welch--Satterthwaite interval; $p$: two-sided $p$-value of Welch's $t$-test (Yuen's form for trimmed means). n/a: not available (fewer than 2 kept runs, or not in the file read).\n");
+        s.push_str("\\par\\smallskip\\footnotesize $\\pm$: half-width of the 95\\,\\% confidence interval of the trimmed mean $\\delta$, $t_{0.975,h-1}\\,s_w\\sqrt{n}/h$ ($h$ of $n$ runs kept, $s_w$ the winsorized standard deviation; Tukey--McLaughlin). $[a, b]$ after $\\sigma^2$: 95\\,\\% confidence interval of the trimmed variance, the variance of the kept runs expected for groups of $n$ runs ($\\sigma^2 m/q_{0.975}$, $\\sigma^2 m/q_{0.025}$, $m$ and $q$ the mean and quantiles of $\\sigma^2$'s distribution for normal runs trimmed alike; $\\chi^2_{h-1}$ when nothing is trimmed). $\\Delta\\delta$: mean drift rate without minus with correction, $\\pm$ the half-width of its 95\\,\\% Welch--Satterthwaite interval; $p$: two-sided $p$-value of Welch's $t$-test (Yuen's form for trimmed means). n/a (reason): no interval, and why.\n");
     }
     s.push_str("\\end{table}\n");
     s

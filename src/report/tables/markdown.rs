@@ -14,15 +14,16 @@ use std::fmt::Write as _;
 const INTERVALS_NOTE: &str = "±: half-width of the 95 % confidence interval of δ, the trimmed mean of the n runs: \
 Student t with h − 1 degrees of freedom over the h kept runs, standard error s_w √n / h from the winsorized standard deviation s_w \
 (Tukey–McLaughlin; a plain t interval over the kept runs alone would be too narrow). \
-[a, b] after σ²: 95 % chi-square confidence interval of the variance over the kept runs \
-((h − 1) s² / χ²(0.975, h − 1), (h − 1) s² / χ²(0.025, h − 1)). Δδ: δ without minus with correction \
+[a, b] after σ²: 95 % confidence interval of the trimmed variance, the variance of the kept runs expected for groups of n runs \
+(σ² · m / q(0.975), σ² · m / q(0.025), with m and q the mean and quantiles of σ²'s distribution for normal runs trimmed alike, by simulation; \
+chi-square with h − 1 degrees of freedom when nothing is trimmed). Δδ: δ without minus with correction \
 ± the half-width of its 95 % Welch–Satterthwaite interval; p: two-sided p-value of Welch's t-test of equal δ (Yuen's form for trimmed means). \
-n/a: not available (fewer than 2 kept runs, or not in the file read). Bootstrap intervals of δ are in table4.json and table4.csv.";
+n/a (reason): no interval, and why. Bootstrap intervals of δ (groups of 5 or more runs) are in table4.json and table4.csv.";
 
 /// Markdown Table 4 in the paper's layout: one row per trajectory angle, each quantity
 /// without and with correction side by side, then the improvement factor and the run
 /// counts; 2 decimals; a legend below. A measured table (not printed figures) shows δ as
-/// `mean ± half-width` of its t interval and σ² with its chi-square interval, adds the
+/// `mean ± half-width` of its t interval and σ² with its interval, adds the
 /// columns Δδ (no − with, ± Welch half-width) and p (Welch), and a footnote saying so.
 pub fn table4_markdown(t: &Table4) -> String {
     let measured = t.is_measured();
@@ -139,6 +140,7 @@ pub fn per_run_markdown(groups: &[GroupReport]) -> String {
 mod tests {
     use super::*;
     use crate::report::tables::test_data::{md_rows, measured, report, stats, PRINTED};
+    use crate::stats::intervals::{NoInterval, NoIntervals};
     use crate::stats::table4::{compare_table4, paper_table4, table4_from_groups};
 
     #[test]
@@ -208,13 +210,14 @@ mod tests {
         g.drift_mean_ci95_deg_per_m = None;
         g.final_err_var_ci95_deg2 = None;
         g.drift_mean_boot_ci95_deg_per_m = None;
+        g.no_intervals = NoIntervals::all(NoInterval::FewerThanTwoKept);
         let t = table4_from_groups(&[(45.0, false, &g), (45.0, true, &stats(0.5, 0.04))]).unwrap();
         let rows = md_rows(&table4_markdown(&t));
-        assert_eq!(rows[0][1], "1.00 ± n/a");
-        assert_eq!(rows[0][3], "0.10 [n/a]");
+        assert_eq!(rows[0][1], "1.00 ± n/a (fewer than 2 kept runs)");
+        assert_eq!(rows[0][3], "0.10 [n/a (fewer than 2 kept runs)]");
         // ddof 1 with one kept run: no sample variance, so no Welch test either.
-        assert_eq!(rows[0][10], "0.50 ± n/a");
-        assert_eq!(rows[0][11], "n/a");
+        assert_eq!(rows[0][10], "0.50 ± n/a (fewer than 2 kept runs)");
+        assert_eq!(rows[0][11], "n/a (fewer than 2 kept runs)");
     }
 
     #[test]
