@@ -141,6 +141,18 @@ fn coverage(scatter: Scatter, n: usize) -> [f64; 4] {
     [pct(0), pct(1), pct(2), pct(3)]
 }
 
+/// A coverage as printed: with a plain word where it is off the nominal 95 % by more than
+/// the Monte Carlo error allows.
+fn measured(pct: f64) -> String {
+    if pct < 93.5 {
+        format!("{pct:.1} % (below 95 %: too narrow here)")
+    } else if pct > 96.0 {
+        format!("{pct:.1} % (above 95 %: a little wide here)")
+    } else {
+        format!("{pct:.1} %")
+    }
+}
+
 /// Measures, prints as figures and asserts the coverage at n runs (trim 1) against
 /// today's values `want` ([t, bootstrap, sigma^2, chi-square] per scatter), +- 3 points.
 fn check(n: usize, want: [(Scatter, [f64; 4]); 2]) {
@@ -161,7 +173,7 @@ fn check(n: usize, want: [(Scatter, [f64; 4]); 2]) {
                     n - 2,
                     scatter.name()
                 ),
-                &format!("{:.1} %", got[j]),
+                &measured(got[j]),
             );
         }
         for j in 0..4 {

@@ -28,13 +28,19 @@ Uncertainty (95 % intervals; n runs, h kept):
   delta: trimmed mean +- t(0.975, h - 1) s_w sqrt(n) / h, s_w the winsorized standard
      deviation (the dropped runs set to the nearest kept drift rate; Tukey-McLaughlin);
      also a bootstrap percentile interval (10 000 resamples of the n runs, each trimmed
-     alike, seed 14) in the JSON and CSV.
-  sigma^2: [(h - 1) s^2 / chi2(0.975, h - 1), (h - 1) s^2 / chi2(0.025, h - 1)] over the
-     kept runs (s^2 with h - 1 whatever --ddof).
+     alike, seed 14) in the JSON and CSV, for groups of 5 or more runs.
+  sigma^2: interval of the trimmed variance theta_n (the kept runs' variance expected for
+     groups of n runs): [m s^2 / q(0.975), m s^2 / q(0.025)], m and q the mean and
+     quantiles of s^2 / sigma^2 for n normal runs trimmed alike (200 000 simulated
+     groups, seed 15; chi2(h - 1) / (h - 1) when nothing is trimmed); s^2 with h - 1
+     whatever --ddof.
   Per trajectory angle: delta(no correction) - delta(with correction) with its
      Welch-Satterthwaite interval and the two-sided p-value of Welch's t-test (Yuen's
      form for trimmed means: d = (n - 1) s_w^2 / (h (h - 1)) per group).
   Per run (--per-run, JSON drift_se_deg_per_m): the drift rate's standard error from
      the heading scatter over the start and end segments and the path length's error.
-  Fewer than 2 kept runs: no interval (n/a, null).
+  No interval where it is not defined or meaningful: n/a (reason) in Markdown, null and
+     <interval>_na_reason in JSON (e.g. fewer than 2 kept runs).
+A run file that is the same as another run of the manifest (a link, a byte-identical
+copy) is used once, with a warning.
 ";

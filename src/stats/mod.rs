@@ -51,9 +51,11 @@
 //!
 //! # Uncertainty
 //! - [`intervals`]: the 95 % Student t interval (Tukey–McLaughlin) and a seeded
-//!   bootstrap interval of the mean drift rate (a trimmed mean), the chi-square interval
-//!   of the final error's variance over the kept runs (all in [`GroupStats`]), and
-//!   Welch's test (Yuen's form) of two groups' mean drift.
+//!   bootstrap interval (5 or more runs) of the mean drift rate (a trimmed mean), the
+//!   interval of the final error's trimmed variance over the kept runs (normal-theory
+//!   pivot of the inner order statistics; chi-square with nothing trimmed), all in
+//!   [`GroupStats`] with the reason where one is not given, and Welch's test (Yuen's
+//!   form) of two groups' mean drift.
 //! - Per run: standard errors of phi_start and phi_end (the segments' heading scatter,
 //!   corrected for lag-1 autocorrelation), of L, and so of the drift rate
 //!   ([`RunStats::drift_se_deg_per_m`]).
