@@ -32,13 +32,18 @@ fn workspace() -> tempfile::TempDir {
     )
     .unwrap();
     std::fs::write(p.join("img.png"), b"an image stand-in").unwrap();
-    let mut csv = String::from("frame,time_s,x_p,y_p,phi_deg,residual_mm\n");
-    for k in 0..60 {
-        let x = 0.5 + 0.02 * k.clamp(10, 50) as f64;
-        csv.push_str(&format!("{k},{:.3},{x:.4},1.0,0.0,0.1\n", k as f64 / 10.0));
-    }
-    for k in 1..=3 {
-        std::fs::write(p.join(format!("r{k}.csv")), &csv).unwrap();
+    // Three runs of the same path, each its own file (the residuals differ: identical
+    // files would be one run used once).
+    for r in 1..=3 {
+        let mut csv = String::from("frame,time_s,x_p,y_p,phi_deg,residual_mm\n");
+        for k in 0..60 {
+            let x = 0.5 + 0.02 * k.clamp(10, 50) as f64;
+            csv.push_str(&format!(
+                "{k},{:.3},{x:.4},1.0,0.0,0.{r}\n",
+                k as f64 / 10.0
+            ));
+        }
+        std::fs::write(p.join(format!("r{r}.csv")), &csv).unwrap();
     }
     std::fs::write(
         p.join("runs.toml"),

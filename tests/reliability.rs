@@ -93,13 +93,32 @@ fn workdir(videos: &[(&str, &Path)]) -> tempfile::TempDir {
     d
 }
 
-/// Copies the videos into `dir` and writes a manifest `name` of one group of them.
+/// Makes the MP4 `path` a file of its own with the same frames: appends an MP4 `free`
+/// box naming it (demuxers skip it). Byte-identical runs would be one run used once.
+fn make_distinct(path: &Path) {
+    let name = path.file_name().unwrap().to_string_lossy().into_owned();
+    assert!(
+        name.ends_with(".mp4"),
+        "{name}: only MP4 copies can be told apart"
+    );
+    let mut bytes = std::fs::read(path).unwrap();
+    bytes.extend(((8 + name.len()) as u32).to_be_bytes());
+    bytes.extend(b"free");
+    bytes.extend(name.as_bytes());
+    std::fs::write(path, bytes).unwrap();
+}
+
+/// Copies the videos into `dir` and writes a manifest `name` of one group of them. A
+/// video given again is made another file with the same frames ([`make_distinct`]).
 fn write_manifest(dir: &Path, name: &str, videos: &[(&str, &Path)]) {
     let mut runs = Vec::new();
-    for (n, src) in videos {
+    for (k, (n, src)) in videos.iter().enumerate() {
         let dst = dir.join(n);
         std::fs::create_dir_all(dst.parent().unwrap()).unwrap();
         std::fs::copy(src, &dst).unwrap();
+        if videos[..k].iter().any(|(_, s)| s == src) {
+            make_distinct(&dst);
+        }
         runs.push(format!("\"{n}\""));
     }
     let camera = if dir.join("camera.yaml").exists() {
@@ -207,6 +226,7 @@ fn a_cached_trajectory_is_reused_only_for_the_same_video_and_files() {
     // Another video under a.mp4's name, older than the cached trajectory.
     let a = w.path().join("a.mp4");
     std::fs::copy(&f.straight, &a).unwrap();
+    make_distinct(&a);
     make_old(&a, 86_400);
     let (code, err, d2) = stats(&m, &[]);
     assert_eq!(code, 0, "{err}");
