@@ -11,10 +11,9 @@
 //! simulated values are [`crate::numeric::quantile_sorted`].
 //!
 //! Why not a plain t interval over the kept values: they are the middle of the sample, so
-//! their spread understates the population's. For 10 normal values with the lowest and
-//! highest dropped, mean ± t(0.975, 7) s_kept / sqrt(8) covers the true mean in only
-//! about 89 % of samples; the Tukey–McLaughlin interval in about 94.6 % (Monte Carlo,
-//! 200 000 samples). Likewise the kept values' variance is not (h - 1)^-1 sigma^2
+//! their spread understates the population's: mean ± t(0.975, h - 1) s_kept / sqrt(h)
+//! covers the true mean less often than the Tukey–McLaughlin interval (measured by
+//! tests/table4_intervals.rs and tests/interval_coverage.rs). Likewise the kept values' variance is not (h - 1)^-1 sigma^2
 //! chi-square(h - 1): [`trimmed_var_interval`] uses its own distribution.
 //!
 //! An interval is given only where it is defined and meaningful; otherwise the functions
