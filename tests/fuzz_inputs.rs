@@ -2,7 +2,8 @@
 //! copies of valid files for every reader (YAML camera and floor-frame files, TOML robot,
 //! board, sheet and manifest files, run CSVs) never panic and fail with one line naming
 //! the file; random invalid values of every numeric command-line argument give exit
-//! status 2 with one line naming the argument.
+//! status 2 with one line naming the argument; `readout` on random and mangled copies of
+//! a recorded run never panics and fails with one error line.
 
 mod common {
     pub mod cli;
@@ -465,5 +466,88 @@ proptest! {
         prop_assert_eq!(err.lines().count(), 1, "{:?}: {}", argv, err);
         prop_assert!(err.contains(a.flag), "{:?}: the message does not name {}: {}", argv, a.flag, err);
         prop_assert!(!dir.join("o").exists(), "{:?} wrote output", argv);
+    }
+}
+
+/// A simulated UVC run (480x270 Motion JPEG in Matroska, 4 frames/s) with its true
+/// camera and floor frame: `readout`'s inputs.
+fn uvc_run() -> &'static PathBuf {
+    static R: OnceLock<PathBuf> = OnceLock::new();
+    R.get_or_init(|| {
+        let dir = files().dir.join("uvc");
+        let cfg = omnitrack::sim::dataset::SimConfig {
+            resolution: (480, 270),
+            fps: 4.0,
+            runs_per_group: 1,
+            calib_views: 1,
+            sheet_placements: 1,
+            trajectory_angles_deg: vec![18.44],
+            ..omnitrack::sim::dataset::SimConfig::default()
+        }
+        .with_camera_preset("uvc")
+        .unwrap();
+        omnitrack::sim::dataset::simulate(&omnitrack::io::OutputSet::at_once(), &cfg, &dir, false)
+            .unwrap();
+        dir
+    })
+}
+
+/// `readout` on `bytes` as a run video: exit 0 or 2, never a panic; a refusal is one error
+/// line (warnings before it name what was damaged).
+fn check_readout(bytes: &[u8], case: u64) -> Result<(), TestCaseError> {
+    let dir = uvc_run();
+    let video = dir.join(format!("case-{case}.mkv"));
+    std::fs::write(&video, bytes).unwrap();
+    let p = |n: &str| dir.join(n).to_string_lossy().into_owned();
+    let (code, _, err) = omnitrack(&[
+        "readout",
+        "--camera",
+        &p("truth/camera.yaml"),
+        "--ground",
+        &p("truth/ground.yaml"),
+        "--robot",
+        &p("robot.toml"),
+        &video.to_string_lossy(),
+    ]);
+    let _ = std::fs::remove_file(&video);
+    prop_assert!(code == 0 || code == 2, "exit {}: {}", code, err);
+    prop_assert!(!err.contains("panicked"), "{}", err);
+    let errors: Vec<&str> = err
+        .lines()
+        .filter(|l| !l.starts_with("omnitrack: warning:"))
+        .collect();
+    if code == 2 {
+        prop_assert_eq!(errors.len(), 1, "{}", err);
+        prop_assert!(errors[0].starts_with("omnitrack: error: "), "{}", err);
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(fixed_seed(24))]
+
+    #[test]
+    fn readout_never_panics_on_damaged_videos(
+        (at, len, with) in (0usize..1 << 20, 1usize..4096, prop::collection::vec(any::<u8>(), 0..64)),
+        keep in 0usize..1 << 20,
+        case in any::<u64>(),
+    ) {
+        let valid = std::fs::read(uvc_run().join("runs/a18_nc_01.mkv")).unwrap();
+        let n = valid.len();
+        // Bytes overwritten somewhere, then the file perhaps cut short.
+        let (at, keep) = (at % n, n - keep % (n / 2));
+        let mut v = valid[..at].to_vec();
+        v.extend_from_slice(&with);
+        v.extend_from_slice(&valid[(at + len).min(n)..]);
+        v.truncate(keep);
+        check_readout(&v, case)?;
+    }
+
+    #[test]
+    fn readout_never_panics_on_random_bytes(
+        bytes in prop::collection::vec(any::<u8>(), 0..2000),
+        case in any::<u64>(),
+    ) {
+        check_readout(&bytes, case)?;
     }
 }
