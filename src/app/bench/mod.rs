@@ -1,6 +1,6 @@
 //! Benchmarks (`omnitrack bench calib|track`, behind `make bench-calib` and
 //! `make bench-track`): each renders its data on the simulated stand, then times
-//! omnitrack and its baselines on the same files in the same run (best of three runs each),
+//! omnitrack and its baselines on the same files in the same run (best of `RUNS` runs each, `CALIB_RUNS` for calibration),
 //! and prints the figures and their ratios. Speed is measured here, never in tests.
 //!
 //! - calib: `omnitrack calibrate` (a child process, end to end: reading, detection,
