@@ -175,7 +175,8 @@ impl Camera {
             fs.write_f64("rms_px", self.rms_px)?;
             fs.write_str("model", self.model.name())?;
             if let Some(c) = &self.intrinsics_cov {
-                write_matrix(&mut fs, "intrinsics_covariance", c)?;
+                // Symmetric as written (a fit's inverse is so only to rounding).
+                write_matrix(&mut fs, "intrinsics_covariance", &symmetric(c))?;
             }
             if self.readout_s != 0.0 {
                 fs.write_f64("readout_s", self.readout_s)?;
@@ -335,6 +336,15 @@ pub fn read_optional_matrix(
     )))
 }
 
+/// `(c + c^T) / 2`: a covariance computed as an inverse is symmetric only to rounding.
+pub fn symmetric(c: &nalgebra::DMatrix<f64>) -> nalgebra::DMatrix<f64> {
+    (c + c.transpose()) * 0.5
+}
+
+/// Relative asymmetry a covariance read from a file may have (of sqrt(c_ii c_jj)): what
+/// rounding to single precision (7 digits) or a numerically inverted matrix leaves.
+const SYMMETRY_TOLERANCE: f64 = 1e-6;
+
 /// Checks a covariance read from `path`'s field `key`: finite, symmetric, positive
 /// semi-definite, and each standard deviation at most `max_sigma[i]` (what the quantity
 /// could possibly be off by); the error names the file, the field and the entry.
@@ -371,13 +381,13 @@ pub fn check_covariance(
         for j in 0..i {
             let (a, b) = (c[(i, j)], c[(j, i)]);
             let scale = (c[(i, i)] * c[(j, j)]).sqrt().max(f64::MIN_POSITIVE);
-            if (a - b).abs() > 1e-9 * scale {
+            if (a - b).abs() > SYMMETRY_TOLERANCE * scale {
                 bail!(
                     "{}: not symmetric: ({i}, {j}) = {a} but ({j}, {i}) = {b}",
                     here()
                 );
             }
-            if a.abs() > scale * (1.0 + 1e-9) {
+            if a.abs() > scale * (1.0 + SYMMETRY_TOLERANCE) {
                 bail!(
                     "{}: ({i}, {j}) = {a} exceeds what the variances allow (correlation above 1): not a covariance",
                     here()
@@ -566,6 +576,10 @@ mod tests {
 
     #[test]
     fn impossible_covariances_are_refused_by_name() {
+        // What a fit's inverse leaves (asymmetric in the 8th digit) is a covariance.
+        let near = nalgebra::DMatrix::from_row_slice(2, 2, &[1.0, 0.5, 0.5 * (1.0 + 3e-8), 1.0]);
+        assert!(check_covariance(Path::new("c.yaml"), "k", &near, &[10.0, 10.0]).is_ok());
+        assert_eq!(symmetric(&near), symmetric(&near).transpose());
         let p = Path::new("camera.yaml");
         let ok = nalgebra::DMatrix::from_row_slice(2, 2, &[4.0, 1.0, 1.0, 9.0]);
         assert!(check_covariance(p, "k", &ok, &[10.0, 10.0]).is_ok());

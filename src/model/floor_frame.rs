@@ -81,7 +81,7 @@ impl FloorFrame {
                 )?;
             }
             if let Some(c) = &self.pose_cov {
-                camera::write_matrix(&mut fs, "pose_covariance", &c.pose)?;
+                camera::write_matrix(&mut fs, "pose_covariance", &camera::symmetric(&c.pose))?;
                 camera::write_matrix(
                     &mut fs,
                     "pose_intrinsics_sensitivity",
