@@ -23,7 +23,8 @@ import sys
 
 INTRO = """Every figure below was measured by a test or a benchmark: `make accuracy` runs every
 test with its figures (`cargo test --release -- --nocapture`), then `make bench-calib`,
-`make bench-track` and `make bench-console`, and writes this file. Each test asserts its
+`make bench-track` and `make bench-console`, then `omnitrack demo` and `omnitrack
+uncertainty` on the demo's stand (docs/uncertainty_map.png), and writes this file. Each test asserts its
 own figure as a regression guard at about twice today's value, so a real loss of accuracy
 fails `make test`.
 
