@@ -1,4 +1,6 @@
-//! The simulated measurement stand: renderer, scene surfaces, vehicle model, datasets.
+//! The simulated measurement stand: renderer, scene surfaces, vehicle model, the camera
+//! (stills, colour chain, recording), datasets. It judges the measurement code, so it
+//! shares none of it: it uses `numeric`, `io` and `model` only (tests/architecture.rs).
 
 pub mod dataset;
 pub mod isp;
