@@ -11,18 +11,15 @@ mod common {
     pub mod figure;
     pub mod refusal;
     pub mod render;
+    pub mod small_stand;
     pub mod stand;
     pub mod truth_files;
     pub mod video;
 }
 use common::cli::omnitrack;
-use common::drive::Drive;
 use common::figure::figure;
 use common::refusal::{refused, snapshot};
-use common::render::Scene;
-use common::truth_files::write_truth;
-use common::video::render_video;
-use omnitrack::sim::stand::StandConfig;
+use common::small_stand::{run_video, stand_folder};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -38,41 +35,9 @@ struct Fixture {
 fn fixture() -> &'static Fixture {
     static F: OnceLock<Fixture> = OnceLock::new();
     F.get_or_init(|| {
-        let stand = StandConfig::default().at_resolution(960, 540);
-        let dir = tempfile::tempdir().unwrap().keep();
-        write_truth(&stand, &dir);
-        std::fs::copy("data/robot.toml", dir.join("robot.toml")).unwrap();
-        let turning = dir.join("turning.mp4");
-        let straight = dir.join("straight.mp4");
-        let none = |_: usize, _: &_| vec![];
-        render_video(
-            &stand,
-            &Scene::of(&stand),
-            &Drive {
-                from: (1.0, 1.1),
-                velocity_m_s: (0.25, 0.05),
-                phi0_deg: 20.0,
-                yaw_rate_deg_s: TURN_DEG_S,
-                frames: FRAMES,
-            }
-            .poses(),
-            &none,
-            &turning,
-        );
-        render_video(
-            &stand,
-            &Scene::of(&stand),
-            &Drive {
-                from: (1.0, 1.1),
-                velocity_m_s: (0.25, 0.05),
-                phi0_deg: 20.0,
-                yaw_rate_deg_s: 0.0,
-                frames: FRAMES,
-            }
-            .poses(),
-            &none,
-            &straight,
-        );
+        let (stand, dir) = stand_folder();
+        let turning = run_video(&stand, &dir, "turning.mp4", TURN_DEG_S, FRAMES);
+        let straight = run_video(&stand, &dir, "straight.mp4", 0.0, FRAMES);
         Fixture {
             dir,
             turning,
