@@ -278,6 +278,24 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
     assert!(sd > 0.0 && v["motion_stretch_s"].is_f64(), "{v}");
     // Both runs' 40 frames less their first and last (no velocity from two sides).
     assert_eq!(frames, 76);
+    // The columns run alone carries no information about the read-out: refused, saying
+    // what to record.
+    let p = |p: &Path| p.to_str().unwrap().to_string();
+    let (code, _, err) = omnitrack(&[
+        "readout",
+        "--camera",
+        &p(&camera),
+        "--ground",
+        &p(&ground),
+        "--robot",
+        "data/robot.toml",
+        &p(&videos[1]),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("move along the image rows") && err.contains("drives across the image"),
+        "{err}"
+    );
     let written = omnitrack::model::camera::Camera::load(&camera).unwrap();
     assert!(
         (written.readout_s - r).abs() < 1e-12,

@@ -277,6 +277,7 @@ pub fn estimate_readout(
             2 * JACKKNIFE_BLOCKS
         );
     }
+    refuse_without_motion_along_rows(&frames)?;
     let all: Vec<&Moving> = frames.iter().collect();
     let mut fit = |fr: &[&Moving]| -> Result<(f64, f64)> {
         let mut cost =
@@ -306,6 +307,25 @@ pub fn estimate_readout(
         motion_stretch_s: stretch_s,
         frames: frames.len(),
     })
+}
+
+/// Refuses frames that cannot pin the read-out down: it shows only in the shear of motion
+/// along the image rows (motion along the columns only stretches the marker, which the
+/// per-run stretch takes up), so at least as many frames as the jackknife needs must move
+/// along the rows.
+fn refuse_without_motion_along_rows(frames: &[Moving]) -> Result<()> {
+    let along_rows = frames
+        .iter()
+        .filter(|m| (m.v.iter().map(|p| p.0).sum::<f64>() / 4.0).abs() >= MIN_MOVING_PX_S)
+        .count();
+    if along_rows < 2 * JACKKNIFE_BLOCKS {
+        bail!(
+            "only {along_rows} of the {} moving frames move along the image rows at {MIN_MOVING_PX_S} px/s or more (at least {} needed): the read-out shows only in the shear of motion along the rows; record runs in which the robot drives across the image, left to right",
+            frames.len(),
+            2 * JACKKNIFE_BLOCKS
+        );
+    }
+    Ok(())
 }
 
 /// The frames of `runs` with a velocity from both neighbours and the marker moving.
