@@ -22,7 +22,7 @@ use crate::model::targets::robot::RobotSpec;
 use crate::model::targets::sheet::SheetSpec;
 use crate::model::trajectory::PoseSample;
 use crate::sim::isp::Isp;
-use crate::sim::render::{render_still, rot_z, PlanarObject, Pose, RayMap, StillOptions};
+use crate::sim::render::{rot_z, PlanarObject, Pose, RayMap};
 use crate::sim::run_video::{RobotLook, RunRenderer};
 use crate::sim::stand::{board_view_objects, StandConfig};
 use crate::sim::stills::StillCamera;
@@ -241,20 +241,7 @@ pub fn render_sheets(
     sheets: &[(&SheetSpec, SheetPlacement)],
     seed: u64,
 ) -> Result<opencv::core::Mat> {
-    let objects = sheet_objects(stand, sheets)?;
-    let opts = StillOptions {
-        samples: stand.samples,
-        sensor: stand.sensor,
-        background: 0.3,
-        seed,
-    };
-    render_still(
-        &stand.camera(),
-        map,
-        &objects,
-        &stand.floor_to_camera(),
-        &opts,
-    )
+    stand.render_still_of(map, &sheet_objects(stand, sheets)?, seed)
 }
 
 /// True pose of one sheet marker in the floor frame.

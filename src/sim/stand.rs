@@ -74,6 +74,34 @@ impl Default for StandConfig {
 }
 
 impl StandConfig {
+    /// How the stand's stills are rendered: its sensor and edge samples, a grey
+    /// background where no surface is hit, noise seeded by `seed`.
+    pub fn still_options(&self, seed: u64) -> crate::sim::render::StillOptions {
+        crate::sim::render::StillOptions {
+            samples: self.samples,
+            sensor: self.sensor,
+            background: 0.3,
+            seed,
+        }
+    }
+
+    /// One grey still of `objects` (in the floor frame) through the stand's sensor.
+    pub fn render_still_of(
+        &self,
+        map: &crate::sim::render::RayMap,
+        objects: &[PlanarObject],
+        seed: u64,
+    ) -> anyhow::Result<opencv::core::Mat> {
+        let opts = self.still_options(seed);
+        crate::sim::render::render_still(
+            &self.camera(),
+            map,
+            objects,
+            &self.floor_to_camera(),
+            &opts,
+        )
+    }
+
     /// The same stand seen at another resolution (intrinsics scaled; the sensor blur is
     /// scaled with the pixel size).
     pub fn at_resolution(&self, width: u32, height: u32) -> StandConfig {
@@ -208,15 +236,11 @@ pub fn render_board_view(
     board_to_camera: &Pose,
     seed: u64,
 ) -> anyhow::Result<opencv::core::Mat> {
-    let objects = board_view_objects(stand, layout, board_to_camera);
-    let opts = crate::sim::render::StillOptions {
-        samples: stand.samples,
-        sensor: stand.sensor,
-        background: 0.3,
+    stand.render_still_of(
+        map,
+        &board_view_objects(stand, layout, board_to_camera),
         seed,
-    };
-    let floor_to_camera = stand.floor_to_camera();
-    crate::sim::render::render_still(&stand.camera(), map, &objects, &floor_to_camera, &opts)
+    )
 }
 
 /// The scene of a calibration view: the stand's floor and the board of `layout` held at

@@ -9,7 +9,7 @@
 
 use crate::io::OutputSet;
 use crate::sim::isp::Isp;
-use crate::sim::render::{render_still, render_still_linear, PlanarObject, RayMap, StillOptions};
+use crate::sim::render::{render_still_linear, PlanarObject, RayMap};
 use crate::sim::stand::StandConfig;
 use crate::sim::uvc::CameraSettings;
 use anyhow::Result;
@@ -61,18 +61,12 @@ impl StillCamera {
         objects: &[PlanarObject],
         seed: u64,
     ) -> Result<Mat> {
-        let opts = StillOptions {
-            samples: stand.samples,
-            sensor: stand.sensor,
-            background: 0.3,
-            seed,
+        let Some(isp) = self.isp.as_mut() else {
+            return stand.render_still_of(map, objects, seed);
         };
         let cam = stand.camera();
-        let pose = stand.floor_to_camera();
-        let Some(isp) = self.isp.as_mut() else {
-            return render_still(&cam, map, objects, &pose, &opts);
-        };
-        let linear = render_still_linear(&cam, map, objects, &pose, &opts)?;
+        let opts = stand.still_options(seed);
+        let linear = render_still_linear(&cam, map, objects, &stand.floor_to_camera(), &opts)?;
         let bgr = isp.process(linear.data_typed::<f32>()?, 0.0, seed)?;
         Ok(Mat::from_slice(bgr)?
             .reshape(3, cam.height as i32)?
