@@ -61,6 +61,11 @@ pub struct DemoAccuracy {
     pub principal_err_px: [f64; 2],
     /// Camera centre error of the floor frame (mm).
     pub camera_centre_err_mm: f64,
+    /// Camera centre error of the floor frame from the reference image alone (mm), in
+    /// the same run, when plane images were used (None without them).
+    pub camera_centre_err_reference_only_mm: Option<f64>,
+    /// Plane images fitted with the reference (plane/ of the dataset).
+    pub plane_images: usize,
     /// Largest sheet-marker position error against the truth (mm); None (null) when no
     /// checked marker had a true pose to compare with.
     pub sheet_marker_err_max_mm: Option<f64>,
@@ -134,15 +139,17 @@ pub fn run_demo(o: &DemoOptions, set: &OutputSet) -> Result<DemoResult> {
     let truth_ground = FloorFrame::load(&dir.join("truth/ground.yaml"))?;
     let (camera, focal_err_pct, principal_err_px) = calibrate(o, set, &truth_cam, &mut log)?;
     let sheet = SheetSpec::load(&dir.join("sheet.toml"))?;
-    let (ground, camera_centre_err_mm) =
-        find_ground(set, dir, &camera, &sheet, &truth_ground, &mut log)?;
+    let found = find_ground(set, dir, &camera, &sheet, &truth_ground, &mut log)?;
+    let ground = found.ground;
     let (sheet_err, sheet_yaw_err) = check(set, &cfg, dir, &camera, &ground, &sheet, &mut log)?;
     let (measured, truth) = track_and_process(o, set)?;
     let (track_pos_rms_mm, track_phi_rms_deg, frames_measured) = tracking_errors(&measured, &truth);
     let acc = DemoAccuracy {
         focal_err_pct,
         principal_err_px,
-        camera_centre_err_mm,
+        camera_centre_err_mm: found.camera_centre_err_mm,
+        camera_centre_err_reference_only_mm: found.reference_only_err_mm,
+        plane_images: found.plane_images,
         sheet_marker_err_max_mm: sheet_err.map(|e| e * 1000.0),
         sheet_marker_yaw_err_max_deg: sheet_yaw_err,
         track_pos_rms_mm,
@@ -260,8 +267,17 @@ fn calibrate(
     Ok((cal.camera, fe, pe))
 }
 
-/// Stage 2: the floor frame from the sheet image in ground/ (writes ground.yaml);
-/// returns it with its camera centre error against `truth` (mm).
+/// The floor frame the demo found, and its camera centre errors against the truth.
+struct FoundGround {
+    ground: FloorFrame,
+    camera_centre_err_mm: f64,
+    reference_only_err_mm: Option<f64>,
+    plane_images: usize,
+}
+
+/// Stage 2: the floor frame from the sheet image in ground/ and the plane images in
+/// plane/ (`ground --plane`; writes ground.yaml), with the reference image's own floor
+/// frame beside it; camera centre errors against the truth (mm).
 fn find_ground(
     set: &OutputSet,
     dir: &Path,
@@ -269,19 +285,47 @@ fn find_ground(
     sheet: &SheetSpec,
     truth: &FloorFrame,
     log: &mut Log,
-) -> Result<(FloorFrame, f64)> {
+) -> Result<FoundGround> {
     let ground_imgs = read_images(&dir.join("ground"))?;
-    let ground = crate::calib::floor_frame::floor_frame_from_sheet(camera, sheet, &ground_imgs)?;
+    let plane_dir = dir.join("plane");
+    let plane_imgs = if plane_dir.is_dir() {
+        read_images(&plane_dir)?
+    } else {
+        Vec::new()
+    };
+    let fit = crate::calib::floor_frame::floor_frame_from_sheet_and_planes(
+        camera,
+        sheet,
+        &ground_imgs,
+        &plane_imgs,
+    )?;
+    let ground = fit.ground;
     ground.save(set, &dir.join("ground.yaml"))?;
-    let cc_err = (ground.camera_centre_m() - truth.camera_centre_m()).norm() * 1000.0;
+    let err_mm = |g: &FloorFrame| (g.camera_centre_m() - truth.camera_centre_m()).norm() * 1000.0;
+    let cc_err = err_mm(&ground);
+    let reference_only = if plane_imgs.is_empty() {
+        None
+    } else {
+        let g = crate::calib::floor_frame::floor_frame_from_sheet(camera, sheet, &ground_imgs)?;
+        Some(err_mm(&g))
+    };
     log.stage(&format!(
-        "ground: reprojection {:.3} px, camera {:.3} m above the floor (true {:.3}), centre off by {:.1} mm",
+        "ground: {} plane image(s), reprojection {:.3} px, camera {:.3} m above the floor (true {:.3}), centre off by {:.2} mm{}",
+        plane_imgs.len(),
         ground.reprojection_px,
         ground.camera_centre_m().z,
         truth.camera_centre_m().z,
-        cc_err
+        cc_err,
+        reference_only
+            .map(|e| format!(" (reference image alone: {e:.2} mm)"))
+            .unwrap_or_default()
     ));
-    Ok((ground, cc_err))
+    Ok(FoundGround {
+        ground,
+        camera_centre_err_mm: cc_err,
+        reference_only_err_mm: reference_only,
+        plane_images: plane_imgs.len(),
+    })
 }
 
 /// Stage 3: the accuracy check on the sheet images in check/ (writes

@@ -1,5 +1,6 @@
 //! The floor frame from a sheet (or a ChArUco board) lying on the floor: `omnitrack ground`.
 
+use crate::calib::floor_plane::SheetPoints;
 use crate::detect::{DetectedMarker, MarkerDetector};
 use crate::model::camera::{self, Camera};
 use crate::model::floor_frame::FloorFrame;
@@ -59,28 +60,58 @@ pub fn floor_frame_from_sheet(
     sheet: &SheetSpec,
     images: &[(String, Mat)],
 ) -> Result<FloorFrame> {
+    Ok(floor_frame_from_sheet_and_planes(cam, sheet, images, &[])?.ground)
+}
+
+/// Finds the floor frame from images of the sheet at the floor frame's origin
+/// (`reference`, camera and sheet not moved between them) and of the same sheet lying
+/// elsewhere on the floor (`planes`): [`crate::calib::floor_plane`]'s joint fit.
+pub fn floor_frame_from_sheet_and_planes(
+    cam: &Camera,
+    sheet: &SheetSpec,
+    reference: &[(String, Mat)],
+    planes: &[(String, Mat)],
+) -> Result<crate::calib::floor_plane::PlaneFit> {
     let mut det = sheet_detector(sheet, cam)?;
-    let mut obj = Vector::<Point3f>::new();
-    let mut img = Vector::<Point2f>::new();
-    let mut ends = Vec::new();
-    for (name, gray) in images {
-        let d = detect_sheet(sheet, &mut det, gray, name)?;
-        if d.markers.is_empty() {
-            bail!(
-                "{name}: none of the sheet's markers ({}) found",
-                sheet.dictionary
-            );
+    let mut points = |images: &[(String, Mat)]| -> Result<Vec<SheetPoints>> {
+        images
+            .iter()
+            .map(|(name, gray)| {
+                let d = detect_sheet(sheet, &mut det, gray, name)?;
+                if d.markers.is_empty() {
+                    bail!(
+                        "{name}: none of the sheet's markers ({}) found",
+                        sheet.dictionary
+                    );
+                }
+                Ok(sheet_points(sheet, &d))
+            })
+            .collect()
+    };
+    let reference = points(reference)?;
+    let planes = points(planes)?;
+    let corners: usize = reference.iter().map(|r| r.sheet_m.len()).sum();
+    if corners < 8 {
+        bail!("only {corners} sheet marker corners found; at least two markers are needed");
+    }
+    crate::calib::floor_plane::fit_floor_with_planes(cam, &reference, &planes)
+}
+
+/// The corners of every detected sheet marker: in the sheet frame and in the image.
+pub fn sheet_points(sheet: &SheetSpec, d: &SheetDetection) -> SheetPoints {
+    let mut p = SheetPoints {
+        name: d.name.clone(),
+        sheet_m: Vec::new(),
+        image_px: Vec::new(),
+        face_height_m: sheet.thickness_m,
+    };
+    for m in &d.markers {
+        if let Some(def) = sheet.marker(m.id) {
+            p.sheet_m.extend(def.corners_m());
+            p.image_px.extend(m.corners_px);
         }
-        push_sheet_points(sheet, &d.markers, &mut obj, &mut img);
-        ends.push(obj.len());
     }
-    if obj.len() < 8 {
-        bail!(
-            "only {} sheet marker corners found; at least two markers are needed",
-            obj.len()
-        );
-    }
-    solve_ground(cam, &obj, &img, &ends)
+    p
 }
 
 /// Adds the sheet-frame corners of every detected sheet marker and their pixels.

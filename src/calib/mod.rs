@@ -34,6 +34,8 @@
 //!   fits' Jacobians (camera.yaml's `intrinsics_covariance`, ground.yaml's
 //!   `pose_covariance`);
 //! - [`floor_frame`]: the floor frame from a sheet or board;
+//! - [`floor_plane`]: the floor frame fitted jointly with sheets lying elsewhere on the
+//!   floor (`ground --plane`);
 //! - [`undistort`]: undistortion of images and videos.
 //!
 //! Callers use the re-exports here (`crate::calib::detect_view`, ...). May use `io`,
@@ -42,6 +44,7 @@
 pub mod covariance;
 pub mod fit;
 pub mod floor_frame;
+pub mod floor_plane;
 pub mod report;
 pub mod undistort;
 pub mod validate;

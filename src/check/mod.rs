@@ -4,7 +4,7 @@
 //!
 //! # What is compared
 //! With `--ground`, the sheet lies on the floor: every marker is measured on the plane
-//! z = 0 of the floor frame. Without it, the sheet's plane is first fitted to all its
+//! z = `thickness_m` (the sheet's face) of the floor frame. Without it, the sheet's plane is first fitted to all its
 //! marker corners (solvePnP), and markers are measured on that plane. (Without a known
 //! floor, the sheet's scale is not observable: a sheet printed 1 % too large, 1 % closer,
 //! gives the same image. Use `--ground` to check scale.) The sheet's plane comes from the
@@ -168,10 +168,14 @@ pub fn check_image(
             sheet_pose: None,
         });
     }
-    // The plane to measure on, as a FloorFrame (floor frame or fitted sheet frame).
-    let plane = match ground {
-        Some(g) => g.clone(),
-        None => crate::calib::floor_frame::sheet_plane(cam, sheet, &d.markers)?,
+    // The plane to measure on, as a FloorFrame (floor frame or fitted sheet frame), and
+    // the sheet's face above it.
+    let (plane, face_m) = match ground {
+        Some(g) => (g.clone(), sheet.thickness_m),
+        None => (
+            crate::calib::floor_frame::sheet_plane(cam, sheet, &d.markers)?,
+            0.0,
+        ),
     };
     let mut proj = PlaneProjector::new(cam, &plane)?;
     let mut buf = Vec::new();
@@ -184,7 +188,7 @@ pub fn check_image(
             &mut proj,
             &m.corners_px,
             def.size_m,
-            0.0,
+            face_m,
             &mut buf,
         )?;
         measured.push((def.clone(), p));

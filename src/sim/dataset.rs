@@ -4,6 +4,7 @@
 //! DIR/board.toml, sheet.toml, robot.toml   definitions the pipeline reads
 //! DIR/calib/view_NN.png                     ChArUco board held under the camera
 //! DIR/ground/ground.png                     the A0 sheet at the floor frame's origin
+//! DIR/plane/plane_NN.png                    the sheet lying elsewhere (`ground --plane`)
 //! DIR/check/sheet_NN.png                    the A0 sheet at several places in the field
 //!                                           (.jpg in colour for a camera with a colour
 //!                                           chain: `--camera uvc`)
@@ -11,6 +12,7 @@
 //! DIR/runs.toml                             manifest of the videos (for `process`)
 //! DIR/truth/camera.yaml, ground.yaml        the true camera and floor frame
 //! DIR/truth/sheets.json                     true sheet placements and marker poses
+//! DIR/truth/plane_sheets.json               true placements of the plane images' sheet
 //! DIR/truth/runs/<group>_NN.csv             true P and phi of every frame (run.csv format)
 //! DIR/truth/runs.toml                       manifest of the true trajectories
 //! ```
@@ -57,8 +59,11 @@ pub struct SimConfig {
     pub runs_per_group: usize,
     /// Calibration images.
     pub calib_views: usize,
-    /// A0 sheet images across the field.
+    /// A0 sheet images across the field (check/, for `check`).
     pub sheet_placements: usize,
+    /// Images of the sheet lying elsewhere on the floor for the floor frame's plane
+    /// (plane/, for `ground --plane`), at places of their own (not the check's).
+    pub plane_images: usize,
     /// Cruise speed of the runs (mm/s); the ride types' own when absent.
     pub cruise_speed_mm_s: Option<f64>,
     /// Trajectory angles to simulate (deg); the paper's four when empty.
@@ -88,6 +93,7 @@ impl Default for SimConfig {
             runs_per_group: 10,
             calib_views: 40,
             sheet_placements: 6,
+            plane_images: 4,
             cruise_speed_mm_s: None,
             trajectory_angles_deg: vec![],
             stand: StandConfig::default(),
@@ -157,17 +163,17 @@ pub struct SheetPlacement {
 }
 
 impl SheetPlacement {
-    /// Sheet frame -> floor frame (the sheet lies 0.5 mm above the floor).
-    pub fn pose(&self) -> Pose {
+    /// Sheet frame -> floor frame, the printed face `thickness_m` above the floor.
+    pub fn pose(&self, thickness_m: f64) -> Pose {
         Pose::from_parts(
-            Vector3::new(self.x_m, self.y_m, 0.0005).into(),
+            Vector3::new(self.x_m, self.y_m, thickness_m).into(),
             rot_z(self.yaw_deg),
         )
     }
 
     /// A point of the sheet frame in the floor frame (x, y).
     pub fn to_floor(&self, p: (f64, f64)) -> (f64, f64) {
-        let q = self.pose() * Point3::new(p.0, p.1, 0.0);
+        let q = self.pose(0.0) * Point3::new(p.0, p.1, 0.0);
         (q.x, q.y)
     }
 }
@@ -195,6 +201,34 @@ pub fn sheet_placements(sheet: &SheetSpec, n: usize, field_m: (f64, f64)) -> Vec
         .collect()
 }
 
+/// Placements of the sheet for the floor frame's plane images: near the field's corners
+/// away from the origin, then its middle (centres as fractions of the field, chosen so that
+/// the sheet stays inside it), none of them a check placement.
+pub fn plane_placements(sheet: &SheetSpec, n: usize, field_m: (f64, f64)) -> Vec<SheetPlacement> {
+    let centres = [
+        (0.78, 0.23, 180.0),
+        (0.2, 0.77, 5.0),
+        (0.78, 0.77, -8.0),
+        (0.5, 0.5, 90.0),
+        (0.5, 0.2, 0.0),
+        (0.5, 0.8, 180.0),
+    ];
+    (0..n)
+        .map(|k| {
+            let (fx, fy, yaw) = centres[k % centres.len()];
+            let yaw: f64 = yaw + 2.0 * (k / centres.len()) as f64;
+            let c = (field_m.0 * fx, field_m.1 * fy);
+            let (s, co) = yaw.to_radians().sin_cos();
+            let (hw, hh) = (0.5 * sheet.width_m, 0.5 * sheet.height_m);
+            SheetPlacement {
+                x_m: c.0 - (co * hw - s * hh),
+                y_m: c.1 - (s * hw + co * hh),
+                yaw_deg: yaw,
+            }
+        })
+        .collect()
+}
+
 /// The sheet as a renderable surface.
 pub fn sheet_object(sheet: &SheetSpec, placement: &SheetPlacement) -> Result<PlanarObject> {
     let dict = crate::model::targets::dictionary::dictionary_by_name(&sheet.dictionary)?;
@@ -211,7 +245,7 @@ pub fn sheet_object(sheet: &SheetSpec, placement: &SheetPlacement) -> Result<Pla
         })
         .collect::<Result<Vec<_>>>()?;
     Ok(PlanarObject {
-        pose: placement.pose(),
+        pose: placement.pose(sheet.thickness_m),
         surface: Arc::new(MarkerSurface::new(
             (0.0, 0.0, sheet.width_m, sheet.height_m),
             PAPER,
@@ -277,6 +311,8 @@ pub struct DatasetSummary {
     pub calib_images: usize,
     /// Check images.
     pub check_images: usize,
+    /// Plane images (`ground --plane`).
+    pub plane_images: usize,
     /// Run videos.
     pub runs: usize,
     /// Video frames rendered.
@@ -318,13 +354,14 @@ pub fn simulate(
     let scene = (&stand, map.as_ref(), &mut stills);
     let calib_images = render_calibration_views((set, dir), cfg, scene, &board, progress)?;
     let scene = (&stand, map.as_ref(), &mut stills);
-    let check_images = render_sheet_images((set, dir), cfg, scene, &sheet)?;
+    let (check_images, plane_images) = render_sheet_images((set, dir), cfg, scene, &sheet)?;
     let runs = render_runs(set, cfg, &stand, map, &robot, dir, progress)?;
     write_manifests(set, dir, runs.video_groups, runs.truth_groups)?;
     Ok(DatasetSummary {
         dir: dir.to_path_buf(),
         calib_images,
         check_images,
+        plane_images,
         runs: runs.runs,
         frames: runs.frames,
         elapsed_s: start.elapsed().as_secs_f64(),
@@ -376,14 +413,15 @@ fn render_calibration_views(
 }
 
 /// Renders the sheet at the origin of the floor frame (ground/ground.png, .jpg through a
-/// colour chain), then across the field (check/sheet_NN.png), and writes their truth
-/// (truth/sheets.json); returns the number of check images.
+/// colour chain), then across the field (check/sheet_NN.png), then at the plane images'
+/// places (plane/plane_NN.png), and writes their truth (truth/sheets.json,
+/// truth/plane_sheets.json); returns the numbers of check and plane images.
 fn render_sheet_images(
     (set, dir): (&OutputSet, &Path),
     cfg: &SimConfig,
     (stand, map, stills): (&StandConfig, &RayMap, &mut StillCamera),
     sheet: &SheetSpec,
-) -> Result<usize> {
+) -> Result<(usize, usize)> {
     let printed = sheet.scaled(cfg.sheet_print_scale);
     let origin = SheetPlacement {
         x_m: 0.0,
@@ -407,7 +445,23 @@ fn render_sheet_images(
         &dir.join("truth/sheets.json"),
         serde_json::to_string_pretty(&truth_sheets)?.as_bytes(),
     )?;
-    Ok(placements.len())
+    let mut truth_planes = Vec::new();
+    for (k, pl) in plane_placements(sheet, cfg.plane_images, stand.field_m)
+        .iter()
+        .enumerate()
+    {
+        let name = shoot(
+            *pl,
+            format!("plane/plane_{k:02}"),
+            cfg.seed ^ (0x91A7 + k as u64),
+        )?;
+        truth_planes.push(true_sheet(&printed, pl, &name));
+    }
+    set.write(
+        &dir.join("truth/plane_sheets.json"),
+        serde_json::to_string_pretty(&truth_planes)?.as_bytes(),
+    )?;
+    Ok((placements.len(), truth_planes.len()))
 }
 
 /// The ride types to simulate: the paper's, narrowed to `trajectory_angles_deg` when

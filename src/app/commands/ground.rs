@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 /// `omnitrack ground`: the floor frame from a sheet (or board) lying on the floor.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  omnitrack ground --camera camera.yaml --sheet calib/a0_sheet.toml --out ground.yaml ground.png\n  omnitrack ground --camera camera.yaml --board calib/board.toml --out ground.yaml floor1.png floor2.png"
+    after_help = "Examples:\n  omnitrack ground --camera camera.yaml --sheet calib/a0_sheet.toml --out ground.yaml ground.png\n  omnitrack ground --camera camera.yaml --sheet calib/a0_sheet.toml --out ground.yaml ground.png --plane far1.png far2.png far3.png\n  omnitrack ground --camera camera.yaml --board calib/board.toml --out ground.yaml floor1.png floor2.png\n\nThe reference image(s) fix the floor frame's origin and axes (the sheet's bottom-left corner and edges). --plane adds images of the same sheet lying flat anywhere else on the floor (camera not moved; the sheet's place and yaw need not be known): fitted together with the reference, they pin the floor's tilt and height far from the reference, where one sheet leaves them loose. Lay it near the field's far corners; `check` then judges placements that were not used here."
 )]
 pub struct GroundArgs {
     /// Camera file from `calibrate`.
@@ -33,9 +33,14 @@ pub struct GroundArgs {
     /// files do not agree (typically 0.02-0.1 px).
     #[arg(long, default_value_t = 1.0, allow_negative_numbers = true, value_parser = f64_in(0.0, 1e3, "px"))]
     pub max_reprojection_px: f64,
-    /// Images of the sheet on the floor (camera and sheet not moved between them).
+    /// Images of the sheet at the floor frame's origin (camera and sheet not moved
+    /// between them).
     #[arg(required = true)]
     pub images: Vec<PathBuf>,
+    /// Images of the same sheet lying flat elsewhere on the floor, one placement each
+    /// (needs --sheet).
+    #[arg(long, num_args = 1.., value_name = "IMAGE")]
+    pub plane: Vec<PathBuf>,
 }
 
 /// The top-level entry point of `omnitrack ground`: finds the floor frame and writes
@@ -45,47 +50,55 @@ pub fn run(a: &GroundArgs) -> Result<Outcome> {
     inputs.extend(a.sheet.as_deref().map(|p| ("--sheet", p)));
     inputs.extend(a.board.as_deref().map(|p| ("--board", p)));
     inputs.extend(a.images.iter().map(|p| ("image", p.as_path())));
+    inputs.extend(a.plane.iter().map(|p| ("--plane", p.as_path())));
     check_outputs(&inputs, &[out("--out", &a.out, OutKind::File)])?;
-    let cam = Camera::load(&a.camera)?;
-    let (distinct, repeats) = crate::io::media::distinct_files(&a.images)?;
-    for (p, first) in &repeats {
-        eprintln!(
-            "omnitrack: warning: {}: the same image as {}; used once (twice would halve the floor frame's covariance)",
-            p.display(),
-            first.display()
+    if !a.plane.is_empty() && a.sheet.is_none() {
+        bail!(
+            "--plane needs --sheet: plane images are of the A0 sheet lying elsewhere on the floor"
         );
     }
-    let mut images = Vec::new();
-    for p in &distinct {
-        let g = crate::io::media::read_gray(p)?;
-        crate::model::stand::check_size(
-            &cam,
-            &p.display().to_string(),
-            "image",
-            (g.cols() as u32, g.rows() as u32),
-        )?;
-        images.push((p.display().to_string(), g));
-    }
-    let ground = match (&a.sheet, &a.board) {
-        (Some(s), None) => crate::calib::floor_frame::floor_frame_from_sheet(
-            &cam,
-            &crate::model::targets::sheet::SheetSpec::load(s)?,
-            &images,
-        )?,
-        (None, Some(b)) => {
-            crate::calib::floor_frame::floor_frame_from_board(&cam, &Board::load(b)?, &images)?
+    let cam = Camera::load(&a.camera)?;
+    let (reference, planes) = read_images(&cam, &a.images, &a.plane)?;
+    let (ground, placements) = match (&a.sheet, &a.board) {
+        (Some(s), None) => {
+            let fit = crate::calib::floor_frame::floor_frame_from_sheet_and_planes(
+                &cam,
+                &crate::model::targets::sheet::SheetSpec::load(s)?,
+                &reference,
+                &planes,
+            )?;
+            (fit.ground, fit.placements)
         }
+        (None, Some(b)) => (
+            crate::calib::floor_frame::floor_frame_from_board(&cam, &Board::load(b)?, &reference)?,
+            Vec::new(),
+        ),
         _ => bail!("give --sheet or --board: the reference lying on the floor"),
     };
-    refuse_inconsistent_ground(&ground, &distinct, a.max_reprojection_px)?;
+    let names: Vec<PathBuf> = reference
+        .iter()
+        .chain(&planes)
+        .map(|(n, _)| PathBuf::from(n))
+        .collect();
+    refuse_inconsistent_ground(&ground, &names, a.max_reprojection_px)?;
     let set = OutputSet::new();
     ground.save(&set, &a.out)?;
     set.commit()?;
+    for (p, e) in placements
+        .iter()
+        .zip(&ground.image_reprojection_px[reference.len()..])
+    {
+        println!(
+            "{}: sheet at ({:.4}, {:.4}) m, yaw {:.3} deg, reprojection {e:.3} px",
+            p.name, p.x_m, p.y_m, p.yaw_deg
+        );
+    }
     let c = ground.camera_centre_m();
     println!(
-        "floor frame from {} points in {} image(s): reprojection {:.3} px; camera at ({:.3}, {:.3}, {:.3}) m\nwrote {}",
+        "floor frame from {} points in {} image(s) ({} plane): reprojection {:.3} px; camera at ({:.3}, {:.3}, {:.3}) m\nwrote {}",
         ground.points,
         ground.images,
+        placements.len(),
         ground.reprojection_px,
         c.x,
         c.y,
@@ -93,6 +106,45 @@ pub fn run(a: &GroundArgs) -> Result<Outcome> {
         a.out.display()
     );
     Ok(Outcome::Ok)
+}
+
+/// The reference and plane images, grey, each file once: a reference given twice is used
+/// once with a warning, a plane image that is also a reference (or given twice) is refused.
+type Images = Vec<(String, opencv::core::Mat)>;
+fn read_images(cam: &Camera, refs: &[PathBuf], planes: &[PathBuf]) -> Result<(Images, Images)> {
+    let (distinct, repeats) = crate::io::media::distinct_files(refs)?;
+    for (p, first) in &repeats {
+        eprintln!(
+            "omnitrack: warning: {}: the same image as {}; used once (twice would halve the floor frame's covariance)",
+            p.display(),
+            first.display()
+        );
+    }
+    let all: Vec<PathBuf> = distinct.iter().chain(planes).cloned().collect();
+    let (_, repeats) = crate::io::media::distinct_files(&all)?;
+    if let Some((p, first)) = repeats.first() {
+        bail!(
+            "--plane {}: the same image as {}: each plane image must show the sheet at a place of its own",
+            p.display(),
+            first.display()
+        );
+    }
+    let read = |paths: &[PathBuf]| -> Result<Images> {
+        paths
+            .iter()
+            .map(|p| {
+                let g = crate::io::media::read_gray(p)?;
+                crate::model::stand::check_size(
+                    cam,
+                    &p.display().to_string(),
+                    "image",
+                    (g.cols() as u32, g.rows() as u32),
+                )?;
+                Ok((p.display().to_string(), g))
+            })
+            .collect()
+    };
+    Ok((read(&distinct)?, read(planes)?))
 }
 
 /// A floor frame whose points do not fit one plane pose (the sheet moved between images,

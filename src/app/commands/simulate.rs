@@ -83,11 +83,12 @@ pub fn run(a: &SimulateArgs) -> Result<Outcome> {
     set.write(&a.out.join(DATASET_MARK), DATASET_MARK_TEXT.as_bytes())?;
     let s = crate::sim::dataset::simulate(&set, &cfg, &a.out, true)?;
     println!(
-        "simulated {}x{}: {} calibration images, {} sheet images, {} runs ({} frames) in {:.0} s -> {}",
+        "simulated {}x{}: {} calibration images, {} sheet images, {} plane images, {} runs ({} frames) in {:.0} s -> {}",
         cfg.resolution.0,
         cfg.resolution.1,
         s.calib_images,
         s.check_images,
+        s.plane_images,
         s.runs,
         s.frames,
         s.elapsed_s,

@@ -42,6 +42,11 @@ pub struct SheetSpec {
     pub width_m: f64,
     /// Sheet height (m).
     pub height_m: f64,
+    /// How far the printed face lies above the floor when the sheet lies on it (m): the
+    /// paper's or the card's thickness. The floor frame's z = 0 is the floor under the
+    /// sheet, where the robot's wheels are; 0 when absent.
+    #[serde(default)]
+    pub thickness_m: f64,
     /// The markers.
     #[serde(rename = "marker")]
     pub markers: Vec<SheetMarker>,
@@ -81,6 +86,12 @@ impl SheetSpec {
             if !(v.is_finite() && v > 0.0) {
                 bail!("field `{name}`: must be a positive length in metres, found {v}");
             }
+        }
+        if !(self.thickness_m.is_finite() && (0.0..=0.05).contains(&self.thickness_m)) {
+            bail!(
+                "field `thickness_m`: must be 0 to 0.05 m (the sheet's face above the floor), found {}",
+                self.thickness_m
+            );
         }
         if self.markers.is_empty() {
             bail!("no [[marker]] entries");
