@@ -70,8 +70,8 @@ const ORIGIN: SheetPlacement = SheetPlacement {
     yaw_deg: 0.0,
 };
 
-/// The sheet lies 0.5 mm above the floor (`SheetPlacement::pose`): a floor frame found
-/// from it has its origin there.
+/// The sheet's face lies 0.5 mm above the floor (its `thickness_m`, which the renderer
+/// and the floor frame both use).
 const SHEET_Z_M: f64 = 0.0005;
 
 /// The tracked figures of a case against the truth, and against the geometry's
@@ -311,23 +311,24 @@ fn reference_and_sheet_printed_0_5_percent_too_large() {
         .unwrap()
     };
     let true_sheet_ground = ground_of(&sheet, 1);
-    // The estimator's floor frame is the sheet's: the floor lifted by 0.5 mm.
-    let lifted = |p: &Point3<f64>| Point3::new(p.x, p.y, p.z - SHEET_Z_M);
+    // The sheet file's thickness_m is the renderer's 0.5 mm: the floor frame found is
+    // the floor's, and the geometry predicts no error from it.
+    assert_eq!(sheet.thickness_m, SHEET_Z_M);
     let f = score(
         &stand,
         &video,
         &true_sheet_ground,
         &truth,
-        &predict(&stand, &truth, h, &flat, &lifted),
+        &predict(&stand, &truth, h, &flat, &id),
     );
     let case = "floor frame from the A0 sheet";
     f.print(
         case,
         &format!("{SETTING}; true camera, floor frame from the ground image of the true sheet"),
     );
-    // Measured 0.080 mm RMS, worst 0.133 mm, 0.0097 deg: the sheet's 0.5 mm above the
-    // floor (predicted 0.094 mm RMS) and the floor frame's own error (0.04 mm RMS here).
-    f.assert_within(case, (0.16, 0.3, 0.02), (0.1, 0.02));
+    // Measured 0.042 mm RMS, worst 0.059 mm, 0.0090 deg: the floor frame's own error
+    // (before the sheet's thickness was modelled, its 0.5 mm lift added 0.094 mm RMS).
+    f.assert_within(case, (0.085, 0.12, 0.02), (0.085, 0.02));
 
     // 3a. The sheet printed 0.5 % too large, used for the floor frame: a print s times
     // too large at distance D looks exactly like the nominal sheet at D / s, so the floor
@@ -337,7 +338,9 @@ fn reference_and_sheet_printed_0_5_percent_too_large() {
     let s = 1.005;
     let scaled = sheet.scaled(s);
     let scaled_ground = ground_of(&scaled, 1);
-    let shrunk = |p: &Point3<f64>| Point3::new(p.x / s, p.y / s, (p.z - SHEET_Z_M) / s);
+    // The similarity about the sheet's origin on its face (z = thickness), which a
+    // thicker print does not move.
+    let shrunk = |p: &Point3<f64>| Point3::new(p.x / s, p.y / s, SHEET_Z_M + (p.z - SHEET_Z_M) / s);
     let f = score(
         &stand,
         &video,
@@ -350,9 +353,9 @@ fn reference_and_sheet_printed_0_5_percent_too_large() {
         case,
         &format!("{SETTING}; floor frame from the scaled sheet's ground image"),
     );
-    // Measured 10.4 mm RMS, worst 14.4 mm, 0.0097 deg; the prediction within 0.02 mm.
-    f.assert_within(case, (21.0, 29.0, 0.02), (0.1, 0.02));
-    // The closed form (sheet 0.5 mm lift left out): P' - P = -(1 - 1/s) (X + h (X - C) /
+    // Measured 10.3 mm RMS, worst 14.3 mm, 0.0090 deg; the prediction within 0.02 mm.
+    f.assert_within(case, (21.0, 29.0, 0.02), (0.04, 0.02));
+    // The closed form (the sheet's thickness left out): P' - P = -(1 - 1/s) (X + h (X - C) /
     // (C_z - h)), X the marker's floor position, C the camera centre.
     let c = stand.true_floor_frame().camera_centre_m();
     let closed = 1e3

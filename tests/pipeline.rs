@@ -41,26 +41,29 @@ fn measured_table4_matches_the_truth_for_every_group() {
     );
     // Every figure measured: the sheet markers and the tracked frames were compared.
     assert!(a.sheet_marker_err_max_mm.is_some() && a.sheet_marker_yaw_err_max_deg.is_some());
+    assert_eq!(a.plane_images, 4);
     let (pos_mm, phi_deg) = (a.track_pos_rms_mm.unwrap(), a.track_phi_rms_deg.unwrap());
     figure(
         "accuracy",
         "P and phi, whole pipeline (own calibration and floor frame): the honest figure",
-        "1280 x 720, 40 runs, 6 fps",
+        "1280 x 720, 40 runs, 6 fps; floor frame from the sheet image and 4 plane images",
         &format!(
-            "P {pos_mm:.3} mm, phi {phi_deg:.4} deg RMS over {} of {} frames; focal {:+.3} % / {:+.3} %, camera centre {:.2} mm off",
+            "P {pos_mm:.3} mm, phi {phi_deg:.4} deg RMS over {} of {} frames; focal {:+.3} % / {:+.3} %, camera centre {:.2} mm off (sheet image alone {:.2} mm)",
             a.frames_measured[0],
             a.frames_measured[1],
             a.focal_err_pct[0],
             a.focal_err_pct[1],
-            a.camera_centre_err_mm
+            a.camera_centre_err_mm,
+            a.camera_centre_err_reference_only_mm.unwrap()
         ),
     );
-    // Regression guards at about 2x today's figures (focal 0.069 %, camera centre 3.5 mm,
-    // P 0.215 mm, phi 0.022 deg).
+    // Regression guards at about 2x today's figures (focal 0.069 %, camera centre 2.45 mm
+    // with the plane images against 3.02 mm without, P 0.147 mm, phi 0.022 deg).
     assert!(a.focal_err_pct.iter().all(|e| e.abs() < 0.15));
-    assert!(a.camera_centre_err_mm < 7.0);
+    assert!(a.camera_centre_err_mm < 5.0);
+    assert!(a.camera_centre_err_mm < a.camera_centre_err_reference_only_mm.unwrap());
     assert!(
-        pos_mm < 0.45 && phi_deg < 0.045,
+        pos_mm < 0.3 && phi_deg < 0.045,
         "{pos_mm} mm, {phi_deg} deg"
     );
     assert!(a.frames_measured[0] as f64 >= 0.99 * a.frames_measured[1] as f64);

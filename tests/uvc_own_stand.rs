@@ -115,29 +115,38 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
         s(&camera),
         s(&p("calib")),
     ]);
+    // The floor frame from the sheet at the origin and the sheet's 4 plane images, and
+    // from the origin's image alone, to compare.
     let ground = p("ground.yaml");
-    run_ok(&[
-        "ground",
-        "--camera",
-        s(&camera),
-        "--sheet",
-        s(&p("sheet.toml")),
-        "--out",
-        s(&ground),
-        s(&p("ground/ground.jpg")),
-    ]);
-    let centre_mm = 1000.0
-        * (FloorFrame::load(&ground).unwrap().camera_centre_m()
-            - FloorFrame::load(&p("truth/ground.yaml"))
-                .unwrap()
-                .camera_centre_m())
-        .norm();
+    let ground_alone = p("ground_reference_only.yaml");
+    let mut planes: Vec<PathBuf> = std::fs::read_dir(p("plane"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    planes.sort();
+    assert_eq!(planes.len(), 4, "{planes:?}");
+    let (sheet, reference) = (p("sheet.toml"), p("ground/ground.jpg"));
+    for (out, with_planes) in [(&ground, true), (&ground_alone, false)] {
+        let mut args = vec!["ground", "--camera", s(&camera), "--sheet"];
+        args.extend([s(&sheet), "--out", s(out), s(&reference)]);
+        if with_planes {
+            args.push("--plane");
+            args.extend(planes.iter().map(|v| s(v)));
+        }
+        run_ok(&args);
+    }
+    let true_centre = FloorFrame::load(&p("truth/ground.yaml"))
+        .unwrap()
+        .camera_centre_m();
+    let centre_off_mm =
+        |g: &Path| 1000.0 * (FloorFrame::load(g).unwrap().camera_centre_m() - true_centre).norm();
+    let (centre_mm, centre_alone_mm) = (centre_off_mm(&ground), centre_off_mm(&ground_alone));
     let (cal, truth) = (
         Camera::load(&camera).unwrap(),
         Camera::load(&p("truth/camera.yaml")).unwrap(),
     );
     let (efx, efy) = (cal.fx / truth.fx - 1.0, cal.fy / truth.fy - 1.0);
-    let setting = "4K UVC camera (colour chain, MJPEG, 30 ms read-out, drops), 2 runs at 18.44 deg, 5 fps; camera from its own 20 colour JPEG board views, floor frame from its own sheet image";
+    let setting = "4K UVC camera (colour chain, MJPEG, 30 ms read-out, drops), 2 runs at 18.44 deg, 5 fps; camera from its own 20 colour JPEG board views, floor frame from its own sheet image and 4 plane images";
     figure(
         "UVC camera",
         "own calibration from the camera's JPEG views",
@@ -153,9 +162,9 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
 
     figure(
         "UVC camera",
-        "own floor frame from the camera's JPEG sheet image",
+        "own floor frame from the camera's JPEG sheet image and 4 plane images (`ground --plane`)",
         setting,
-        &format!("camera centre {centre_mm:.2} mm off"),
+        &format!("camera centre {centre_mm:.2} mm off (from the sheet image alone {centre_alone_mm:.2} mm)"),
     );
 
     // The read-out time as if measured exactly (the true 30 ms in the own camera file).
@@ -201,15 +210,19 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
         &format!("read-out {:.2} ms; {measured2} of {frames} frames: P {pos2:.3} mm RMS, phi {phi2:.4} deg RMS; time_s within {dt2_ms:.2} ms of the marker's read-out", 1000.0 * est),
     );
     // Regression guards at about 2x today's figures: calibration fx +0.003 %, fy +0.005 %,
-    // cx -0.01 px, cy +0.11 px; the floor frame's camera centre 4.5 mm off; read-out
-    // given: P 0.87 mm RMS (worst 1.10), phi 0.018 deg, time_s within 0.001 ms; estimated
-    // 28.3 ms, then P 0.87 mm, phi 0.018 deg, time_s within 0.89 ms; every frame measured.
+    // cx -0.01 px, cy +0.11 px; the floor frame's camera centre 2.63 mm off with the plane
+    // images (4.63 mm from the sheet image alone); read-out given: P 0.83 mm RMS (worst
+    // 1.34), phi 0.018 deg, time_s within 0.001 ms; estimated 28.0 ms, then P 0.83 mm,
+    // phi 0.018 deg, time_s within 1.0 ms; every frame measured.
     assert!(efx.abs() < 1e-4 && efy.abs() < 1e-4, "{efx} {efy}");
     assert!((cal.cx - truth.cx).abs() < 0.1 && (cal.cy - truth.cy).abs() < 0.25);
-    assert!(centre_mm < 9.0, "camera centre {centre_mm} mm off");
+    assert!(
+        centre_mm < 5.5 && centre_mm < centre_alone_mm,
+        "camera centre {centre_mm} mm off ({centre_alone_mm} mm alone)"
+    );
     assert_eq!((measured, measured2), (frames, frames));
     assert!(
-        pos < 1.8 && worst < 2.2 && phi < 0.04,
+        pos < 1.8 && worst < 2.7 && phi < 0.04,
         "{pos} {worst} {phi}"
     );
     assert!(dt_ms < 0.01, "{dt_ms} ms");

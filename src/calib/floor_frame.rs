@@ -102,33 +102,22 @@ pub fn sheet_points(sheet: &SheetSpec, d: &SheetDetection) -> SheetPoints {
     let mut p = SheetPoints {
         name: d.name.clone(),
         sheet_m: Vec::new(),
+        outward: Vec::new(),
         image_px: Vec::new(),
         face_height_m: sheet.thickness_m,
     };
     for m in &d.markers {
         if let Some(def) = sheet.marker(m.id) {
-            p.sheet_m.extend(def.corners_m());
+            let half = 0.5 * def.size_m;
+            for c in def.corners_m() {
+                p.sheet_m.push(c);
+                p.outward
+                    .push(((c.0 - def.x_m) / half, (c.1 - def.y_m) / half));
+            }
             p.image_px.extend(m.corners_px);
         }
     }
     p
-}
-
-/// Adds the sheet-frame corners of every detected sheet marker and their pixels.
-fn push_sheet_points(
-    sheet: &SheetSpec,
-    markers: &[DetectedMarker],
-    obj: &mut Vector<Point3f>,
-    img: &mut Vector<Point2f>,
-) {
-    for m in markers {
-        if let Some(def) = sheet.marker(m.id) {
-            for (c, p) in def.corners_m().iter().zip(&m.corners_px) {
-                obj.push(Point3f::new(c.0 as f32, c.1 as f32, 0.0));
-                img.push(Point2f::new(p.0 as f32, p.1 as f32));
-            }
-        }
-    }
 }
 
 /// The frame of a sheet seen at an unknown place in one image (its markers already
@@ -138,17 +127,20 @@ pub fn sheet_plane(
     sheet: &SheetSpec,
     markers: &[DetectedMarker],
 ) -> Result<FloorFrame> {
-    let mut obj = Vector::<Point3f>::new();
-    let mut img = Vector::<Point2f>::new();
-    push_sheet_points(sheet, markers, &mut obj, &mut img);
-    if obj.len() < 8 {
+    let d = SheetDetection {
+        name: String::new(),
+        markers: markers.to_vec(),
+    };
+    let mut points = sheet_points(sheet, &d);
+    if points.sheet_m.len() < 8 {
         bail!(
             "only {} sheet marker corners; at least two markers are needed",
-            obj.len()
+            points.sheet_m.len()
         );
     }
-    let n = obj.len();
-    solve_ground(cam, &obj, &img, &[n])
+    // The frame is the sheet's own face.
+    points.face_height_m = 0.0;
+    Ok(crate::calib::floor_plane::fit_floor_with_planes(cam, &[points], &[])?.ground)
 }
 
 /// Finds the floor frame from images of a ChArUco board lying face up on the floor. The

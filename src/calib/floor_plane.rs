@@ -10,6 +10,14 @@
 //! own lens model. The far sheets pin the plane's tilt and height, which one sheet at the
 //! origin leaves loose (the floor frame's uncertainty grows with the distance from it).
 //!
+//! Every image also has an edge offset e (m): each marker's square is fitted as grown by
+//! e on every side (its corners moved 2 e along the diagonals). A real camera's blur
+//! through a non-linear tone curve and sharpening moves a dark square's edges by a
+//! fraction of a pixel, the same on every side: it leaves a marker's centre and yaw alone
+//! but not its corners, and unmodelled it biases the floor's height (on the simulated UVC
+//! camera at 4K, 0.4 px of residual and the camera centre 2.5 mm off). The sheet's
+//! layout (its markers' centres) fixes the scale; e only takes up the squares' size.
+//!
 //! The pose covariance is the floor pose's marginal of sigma² (J^T J)^-1 (the placements'
 //! uncertainty included), sigma² the residuals' sum of squares / (2 N - parameters); its
 //! sensitivity to the intrinsics is the first six rows of -(J^T J)^-1 J^T J_i (the whole fit
@@ -32,6 +40,9 @@ pub struct SheetPoints {
     pub name: String,
     /// Corners in the sheet frame (m).
     pub sheet_m: Vec<(f64, f64)>,
+    /// Per corner, how it moves when its marker's square grows by 2 m a side: its offset
+    /// from the marker's centre over half the marker's size (R(yaw) (+-1, +-1)).
+    pub outward: Vec<(f64, f64)>,
     /// The same corners in the image (px).
     pub image_px: Vec<(f64, f64)>,
     /// The sheet's face above the floor frame's z = 0 (m): its thickness.
@@ -58,6 +69,10 @@ pub struct PlaneFit {
     pub ground: FloorFrame,
     /// One per plane image, in the order given.
     pub placements: Vec<Placement>,
+    /// Every image's edge offset (m; references first, then plane images): how far each
+    /// marker's edges were found outside the printed square (negative: inside), the
+    /// camera's blur through its tone curve and sharpening moving the dark-light edges.
+    pub edge_offset_m: Vec<f64>,
 }
 
 /// Largest tilt (deg) and height (m) of a plane image's sheet against the reference's
@@ -66,22 +81,26 @@ pub struct PlaneFit {
 const MAX_TILT_DEG: f64 = 3.0;
 const MAX_HEIGHT_M: f64 = 0.03;
 
-/// The current estimate: floor pose and placements (x m, y m, yaw rad).
+/// The current estimate: floor pose, placements (x m, y m, yaw rad) and every image's
+/// edge offset (m; references first, then plane images).
 #[derive(Clone)]
 struct State {
     r: Matrix3<f64>,
     t: Vector3<f64>,
     placements: Vec<[f64; 3]>,
+    edge_offset_m: Vec<f64>,
 }
 
 impl State {
     fn params(&self) -> usize {
-        6 + 3 * self.placements.len()
+        6 + 3 * self.placements.len() + self.edge_offset_m.len()
     }
 
-    /// The state moved by `d` (local rotation, translation, placement increments).
+    /// The state moved by `d` (local rotation, translation, placement increments, edge
+    /// offset increments).
     fn moved(&self, d: &DVector<f64>) -> State {
         let rot = Rotation3::from_scaled_axis(Vector3::new(d[0], d[1], d[2])).into_inner();
+        let off = 6 + 3 * self.placements.len();
         State {
             r: rot * self.r,
             t: self.t + Vector3::new(d[3], d[4], d[5]),
@@ -97,8 +116,20 @@ impl State {
                     ]
                 })
                 .collect(),
+            edge_offset_m: self
+                .edge_offset_m
+                .iter()
+                .enumerate()
+                .map(|(i, e)| e + d[off + i])
+                .collect(),
         }
     }
+}
+
+/// A corner of `img` with its marker's square grown by `edge_offset_m` on each side.
+fn grown(img: &SheetPoints, i: usize, edge_offset_m: f64) -> (f64, f64) {
+    let (p, o) = (img.sheet_m[i], img.outward[i]);
+    (p.0 + edge_offset_m * o.0, p.1 + edge_offset_m * o.1)
 }
 
 /// A sheet-frame point in the floor frame, the sheet's face `z_m` above the floor:
@@ -133,10 +164,11 @@ fn residuals(
     out: &mut Vec<f64>,
 ) {
     out.clear();
-    for (img, k) in images(reference, planes) {
+    for (n, (img, k)) in images(reference, planes).enumerate() {
         let pl = k.map(|k| &s.placements[k]);
-        for (p, q) in img.sheet_m.iter().zip(&img.image_px) {
-            let x = s.r * to_floor(*p, pl, img.face_height_m) + s.t;
+        for (i, q) in img.image_px.iter().enumerate() {
+            let p = grown(img, i, s.edge_offset_m[n]);
+            let x = s.r * to_floor(p, pl, img.face_height_m) + s.t;
             let (u, v) = cam.project_camera_point(&x);
             out.push(u - q.0);
             out.push(v - q.1);
@@ -224,7 +256,7 @@ fn minimise(
 /// without a floor), expressed in the reference's floor frame; refused when it is not lying
 /// on that floor.
 fn start_placement(cam: &Camera, floor: &FloorFrame, img: &SheetPoints) -> Result<[f64; 3]> {
-    let (obj, px) = cv_points(img, None, 0.0);
+    let (obj, px) = cv_points(img, None, 0.0, 0.0);
     if obj.len() < 8 {
         bail!(
             "{}: only {} sheet marker corners found; a plane image needs at least two markers",
@@ -248,17 +280,16 @@ fn start_placement(cam: &Camera, floor: &FloorFrame, img: &SheetPoints) -> Resul
 }
 
 /// OpenCV points of one image, its corners placed on the floor by `placement` (None: as
-/// they are), `z_m` above it.
+/// they are), `z_m` above it, their markers grown by `edge_offset_m` a side.
 fn cv_points(
     img: &SheetPoints,
     placement: Option<&[f64; 3]>,
     z_m: f64,
+    edge_offset_m: f64,
 ) -> (Vector<Point3f>, Vector<Point2f>) {
-    let obj = img
-        .sheet_m
-        .iter()
-        .map(|p| {
-            let f = to_floor(*p, placement, z_m);
+    let obj = (0..img.sheet_m.len())
+        .map(|i| {
+            let f = to_floor(grown(img, i, edge_offset_m), placement, z_m);
             Point3f::new(f.x as f32, f.y as f32, f.z as f32)
         })
         .collect();
@@ -271,8 +302,8 @@ fn cv_points(
 }
 
 /// Fits the floor frame to the reference image(s) (the sheet at the floor frame's origin)
-/// and the plane images (the sheet lying elsewhere on the floor) together. Without plane
-/// images this is the reference's own solve.
+/// and the plane images (the sheet lying elsewhere on the floor) together, with every
+/// image's edge offset; started from the reference's solvePnP.
 pub fn fit_floor_with_planes(
     cam: &Camera,
     reference: &[SheetPoints],
@@ -282,18 +313,12 @@ pub fn fit_floor_with_planes(
     let mut px = Vector::<Point2f>::new();
     let mut ends = Vec::new();
     for r in reference {
-        let (o, p) = cv_points(r, None, r.face_height_m);
+        let (o, p) = cv_points(r, None, r.face_height_m, 0.0);
         obj.extend(o);
         px.extend(p);
         ends.push(obj.len());
     }
     let floor = super::floor_frame::solve_ground(cam, &obj, &px, &ends)?;
-    if planes.is_empty() {
-        return Ok(PlaneFit {
-            ground: floor,
-            placements: Vec::new(),
-        });
-    }
     let start = State {
         r: floor.r_floor_to_camera,
         t: floor.t_floor_to_camera_m,
@@ -301,6 +326,7 @@ pub fn fit_floor_with_planes(
             .iter()
             .map(|p| start_placement(cam, &floor, p))
             .collect::<Result<_>>()?,
+        edge_offset_m: vec![0.0; reference.len() + planes.len()],
     };
     let (s, res) = minimise(cam, start, reference, planes);
     let ground = floor_frame_of(cam, &s, reference, planes, &res)?;
@@ -314,7 +340,11 @@ pub fn fit_floor_with_planes(
             yaw_deg: q[2].to_degrees(),
         })
         .collect();
-    Ok(PlaneFit { ground, placements })
+    Ok(PlaneFit {
+        ground,
+        placements,
+        edge_offset_m: s.edge_offset_m,
+    })
 }
 
 /// The floor frame of the solution `s`: per-image errors and the covariance.
@@ -374,8 +404,9 @@ fn pose_covariance(
     // d(projections)/d(intrinsics) at the solution: every corner placed on the floor.
     let mut obj = Vector::<Point3f>::new();
     let mut px = Vector::<Point2f>::new();
-    for (img, k) in images(reference, planes) {
-        let (o, p) = cv_points(img, k.map(|k| &s.placements[k]), img.face_height_m);
+    for (n, (img, k)) in images(reference, planes).enumerate() {
+        let pl = k.map(|k| &s.placements[k]);
+        let (o, p) = cv_points(img, pl, img.face_height_m, s.edge_offset_m[n]);
         obj.extend(o);
         px.extend(p);
     }

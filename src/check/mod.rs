@@ -20,9 +20,9 @@
 
 use crate::model::camera::Camera;
 use crate::model::floor_frame::FloorFrame;
-use crate::model::targets::sheet::SheetSpec;
+use crate::model::targets::sheet::{SheetMarker, SheetSpec};
 use crate::model::trajectory::wrap_deg;
-use crate::track::plane::{apply_2d, fit_rigid_2d, PlaneProjector};
+use crate::track::plane::{apply_2d, fit_rigid_2d, PlanarMarkerPose, PlaneProjector};
 use anyhow::{bail, Result};
 use opencv::core::Mat;
 use opencv::prelude::*;
@@ -213,20 +213,7 @@ pub fn check_image(
             }
         })
         .collect();
-    let mut pair_d: f64 = 0.0;
-    let mut pair_a: f64 = 0.0;
-    for i in 0..measured.len() {
-        for j in 0..i {
-            let (di, pi) = &measured[i];
-            let (dj, pj) = &measured[j];
-            let dd = (di.x_m - dj.x_m).hypot(di.y_m - dj.y_m);
-            let dm = (pi.x_m - pj.x_m).hypot(pi.y_m - pj.y_m);
-            pair_d = pair_d.max((dm - dd).abs());
-            let ad = wrap_deg(di.yaw_deg - dj.yaw_deg);
-            let am = wrap_deg(pi.yaw_deg - pj.yaw_deg);
-            pair_a = pair_a.max(wrap_deg(am - ad).abs());
-        }
-    }
+    let (pair_d, pair_a) = pair_errors(&measured);
     let errors = summarize(markers.iter()).map(|e| ErrorSummary {
         pair_dist_err_max_m: pair_d,
         pair_ang_err_max_deg: pair_a,
@@ -240,6 +227,25 @@ pub fn check_image(
         note: None,
         sheet_pose: Some([fit.translation.x, fit.translation.y, rot_deg]),
     })
+}
+
+/// Largest errors over all pairs of measured markers of their distance (m) and of their
+/// relative yaw (deg), against the sheet's definition.
+fn pair_errors(measured: &[(SheetMarker, PlanarMarkerPose)]) -> (f64, f64) {
+    let (mut pair_d, mut pair_a) = (0.0f64, 0.0f64);
+    for i in 0..measured.len() {
+        for j in 0..i {
+            let (di, pi) = &measured[i];
+            let (dj, pj) = &measured[j];
+            let dd = (di.x_m - dj.x_m).hypot(di.y_m - dj.y_m);
+            let dm = (pi.x_m - pj.x_m).hypot(pi.y_m - pj.y_m);
+            pair_d = pair_d.max((dm - dd).abs());
+            let ad = wrap_deg(di.yaw_deg - dj.yaw_deg);
+            let am = wrap_deg(pi.yaw_deg - pj.yaw_deg);
+            pair_a = pair_a.max(wrap_deg(am - ad).abs());
+        }
+    }
+    (pair_d, pair_a)
 }
 
 /// Largest and RMS position and orientation errors of `markers` (pair errors 0, filled in

@@ -7,6 +7,7 @@ pub mod isp;
 pub mod lens;
 pub mod render;
 pub mod run_video;
+pub mod sheets;
 pub mod stand;
 pub mod stills;
 pub mod surfaces;

@@ -59,7 +59,7 @@ pub fn run(a: &GroundArgs) -> Result<Outcome> {
     }
     let cam = Camera::load(&a.camera)?;
     let (reference, planes) = read_images(&cam, &a.images, &a.plane)?;
-    let (ground, placements) = match (&a.sheet, &a.board) {
+    let (ground, placements, edge_offset_m) = match (&a.sheet, &a.board) {
         (Some(s), None) => {
             let fit = crate::calib::floor_frame::floor_frame_from_sheet_and_planes(
                 &cam,
@@ -67,10 +67,11 @@ pub fn run(a: &GroundArgs) -> Result<Outcome> {
                 &reference,
                 &planes,
             )?;
-            (fit.ground, fit.placements)
+            (fit.ground, fit.placements, fit.edge_offset_m)
         }
         (None, Some(b)) => (
             crate::calib::floor_frame::floor_frame_from_board(&cam, &Board::load(b)?, &reference)?,
+            Vec::new(),
             Vec::new(),
         ),
         _ => bail!("give --sheet or --board: the reference lying on the floor"),
@@ -91,6 +92,14 @@ pub fn run(a: &GroundArgs) -> Result<Outcome> {
         println!(
             "{}: sheet at ({:.4}, {:.4}) m, yaw {:.3} deg, reprojection {e:.3} px",
             p.name, p.x_m, p.y_m, p.yaw_deg
+        );
+    }
+    if let Some(lo) = edge_offset_m.iter().copied().reduce(f64::min) {
+        let hi = edge_offset_m.iter().copied().fold(lo, f64::max);
+        println!(
+            "marker edges found {:+.3} to {:+.3} mm outside the printed squares (fitted per image: the camera's blur through its tone curve)",
+            lo * 1e3,
+            hi * 1e3
         );
     }
     let c = ground.camera_centre_m();
