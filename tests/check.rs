@@ -47,8 +47,8 @@ fn sheet_check_at_4k_across_the_field() {
             ground.reprojection_px
         ),
     );
-    // About 2x today's 0.50 mm.
-    assert!(cc < 0.001, "camera centre off by {cc} m");
+    // About 2x today's 0.38 mm (0.50 mm before the sheet's thickness was modelled).
+    assert!(cc < 0.0008, "camera centre off by {cc} m");
 
     let placements = sheet_placements(&sheet, 6, stand.field_m);
     let scaled = sheet.scaled(1.01);

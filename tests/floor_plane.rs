@@ -266,6 +266,19 @@ fn ground_with_plane_images_from_the_command_line() {
     );
     assert_eq!(err.trim().lines().count(), 1, "{err}");
 
+    // A plane image of the sheet lying on a box 100 mm high: refused, naming the file.
+    let mut on_a_box = sheet.clone();
+    on_a_box.thickness_m = 0.1;
+    let img = render_sheets(&stand, &map, &[(&on_a_box, planes[1])], 4).unwrap();
+    let params = opencv::core::Vector::<i32>::new();
+    assert!(opencv::imgcodecs::imwrite(p("box.png").as_str(), &img, &params).unwrap());
+    let (code, _, err) = base(&["--plane".into(), p("far0.png"), p("box.png")]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("box.png") && err.contains("off the reference's floor"),
+        "{err}"
+    );
+
     // --plane needs --sheet: with a board it is a usage error.
     let (code, _, err) = omnitrack(&[
         "ground",

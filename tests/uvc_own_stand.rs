@@ -126,6 +126,7 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
     planes.sort();
     assert_eq!(planes.len(), 4, "{planes:?}");
     let (sheet, reference) = (p("sheet.toml"), p("ground/ground.jpg"));
+    let mut printed = String::new();
     for (out, with_planes) in [(&ground, true), (&ground_alone, false)] {
         let mut args = vec!["ground", "--camera", s(&camera), "--sheet"];
         args.extend([s(&sheet), "--out", s(out), s(&reference)]);
@@ -133,8 +134,17 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
             args.push("--plane");
             args.extend(planes.iter().map(|v| s(v)));
         }
-        run_ok(&args);
+        printed = run_ok(&args);
     }
+    // The edge offsets `ground` found (the reference alone, the last run).
+    let edges: Vec<f64> = printed
+        .lines()
+        .find_map(|l| l.strip_prefix("marker edges found "))
+        .expect(&printed)
+        .split(' ')
+        .filter_map(|w| w.parse().ok())
+        .collect();
+    let reprojection_px = FloorFrame::load(&ground).unwrap().reprojection_px;
     let true_centre = FloorFrame::load(&p("truth/ground.yaml"))
         .unwrap()
         .camera_centre_m();
@@ -166,6 +176,19 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
         setting,
         &format!("camera centre {centre_mm:.2} mm off (from the sheet image alone {centre_alone_mm:.2} mm)"),
     );
+
+    figure(
+        "UVC camera",
+        "sheet markers' edge offset (fitted by `ground`: the camera's blur through its tone curve)",
+        setting,
+        &format!(
+            "edges {:+.3} mm outside the printed squares (the reference image); floor frame reprojection {reprojection_px:.3} px with the offsets fitted",
+            edges[0]
+        ),
+    );
+    // Measured -0.433 mm, 0.064 px (0.41 px before the offsets were fitted).
+    assert!((-0.9..-0.2).contains(&edges[0]), "{printed}");
+    assert!(reprojection_px < 0.13, "{reprojection_px} px");
 
     // The read-out time as if measured exactly (the true 30 ms in the own camera file).
     let given = p("camera_readout_given.yaml");
@@ -210,25 +233,26 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
         &format!("read-out {:.2} ms; {measured2} of {frames} frames: P {pos2:.3} mm RMS, phi {phi2:.4} deg RMS; time_s within {dt2_ms:.2} ms of the marker's read-out", 1000.0 * est),
     );
     // Regression guards at about 2x today's figures: calibration fx +0.003 %, fy +0.005 %,
-    // cx -0.01 px, cy +0.11 px; the floor frame's camera centre 2.63 mm off with the plane
-    // images (4.63 mm from the sheet image alone); read-out given: P 0.83 mm RMS (worst
-    // 1.34), phi 0.018 deg, time_s within 0.001 ms; estimated 28.0 ms, then P 0.83 mm,
-    // phi 0.018 deg, time_s within 1.0 ms; every frame measured.
+    // cx -0.01 px, cy +0.11 px; the floor frame's camera centre 0.39 mm off with the plane
+    // images (0.55 mm from the sheet image alone; 2.6 and 4.6 mm before the edge offsets
+    // were fitted); read-out given: P 0.036 mm RMS (worst 0.075; 0.83 mm before), phi
+    // 0.018 deg, time_s within 0.001 ms; estimated 28.0 ms, then P 0.036 mm, phi 0.018
+    // deg, time_s within 1.0 ms; every frame measured.
     assert!(efx.abs() < 1e-4 && efy.abs() < 1e-4, "{efx} {efy}");
     assert!((cal.cx - truth.cx).abs() < 0.1 && (cal.cy - truth.cy).abs() < 0.25);
     assert!(
-        centre_mm < 5.5 && centre_mm < centre_alone_mm,
+        centre_mm < 0.8 && centre_mm < centre_alone_mm,
         "camera centre {centre_mm} mm off ({centre_alone_mm} mm alone)"
     );
     assert_eq!((measured, measured2), (frames, frames));
     assert!(
-        pos < 1.8 && worst < 2.7 && phi < 0.04,
+        pos < 0.075 && worst < 0.15 && phi < 0.04,
         "{pos} {worst} {phi}"
     );
     assert!(dt_ms < 0.01, "{dt_ms} ms");
     assert!((est - truth.readout_s).abs() < 0.0035, "read-out {est} s");
     assert!(
-        pos2 < 1.8 && phi2 < 0.04 && dt2_ms < 1.8,
+        pos2 < 0.075 && phi2 < 0.04 && dt2_ms < 1.8,
         "{pos2} {phi2} {dt2_ms}"
     );
 }

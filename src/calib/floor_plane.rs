@@ -15,7 +15,7 @@
 //! through a non-linear tone curve and sharpening moves a dark square's edges by a
 //! fraction of a pixel, the same on every side: it leaves a marker's centre and yaw alone
 //! but not its corners, and unmodelled it biases the floor's height (on the simulated UVC
-//! camera at 4K, 0.4 px of residual and the camera centre 2.5 mm off). The sheet's
+//! camera at 4K, by millimetres). The sheet's
 //! layout (its markers' centres) fixes the scale; e only takes up the squares' size.
 //!
 //! The pose covariance is the floor pose's marginal of sigma² (J^T J)^-1 (the placements'
