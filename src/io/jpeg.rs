@@ -1,8 +1,9 @@
 //! JPEG decoding through libjpeg-turbo (TurboJPEG 3, built with its SIMD code): straight to
 //! grey (the luma component only: no chroma upsampling, no colour conversion), optionally
-//! only a rectangle of the image (TurboJPEG's cropping: rows above it are entropy-decoded
-//! but not transformed, rows below it not read at all; columns outside it not transformed)
-//! and optionally at a reduced scale (1/2 to 1/8, in the DCT).
+//! only a rectangle of the image (through libjpeg's own API, csrc/jpeg_rows.c: rows above
+//! it are entropy-decoded but not transformed, rows below it not read at all, columns
+//! outside it not transformed; TurboJPEG's own cropping would entropy-decode every row
+//! below it too) and optionally at a reduced scale (1/2 to 1/8, in the DCT).
 //!
 //! Used for MJPEG video frames (each packet is a JPEG image) and for JPEG photos. A
 //! warning from the library (a damaged or truncated image that decoded partly) is an
@@ -113,6 +114,12 @@ impl JpegDecoder {
         crop: Option<PixelRect>,
         out: &mut Vec<u8>,
     ) -> Result<PixelRect> {
+        if let Some(c) = crop {
+            if scale_denom == 1 {
+                let hdr = self.header(data)?;
+                return decode_gray_rows(data, clamp_crop(c, &hdr)?, hdr.mcu_width, out);
+            }
+        }
         let region = self.prepare(data, scale_denom, crop)?;
         out.resize(region.width * region.height, 0);
         self.decompress(data, out, region.width)?;
@@ -234,6 +241,75 @@ impl JpegDecoder {
     }
 }
 
+extern "C" {
+    /// csrc/jpeg_rows.c: rows [y, y + h) of the luma, columns from x (moved down to the
+    /// iMCU boundary) over at least w, into `out` (rows of `*w_out` bytes); 0, or -1 with a
+    /// message in `msg`.
+    fn omni_jpeg_gray_rows(
+        data: *const u8,
+        len: std::ffi::c_ulong,
+        x: std::ffi::c_uint,
+        y: std::ffi::c_uint,
+        w: std::ffi::c_uint,
+        h: std::ffi::c_uint,
+        out: *mut u8,
+        out_cap: usize,
+        x_out: *mut std::ffi::c_uint,
+        w_out: *mut std::ffi::c_uint,
+        msg: *mut std::ffi::c_char,
+        msg_len: usize,
+    ) -> std::ffi::c_int;
+}
+
+/// Decodes the luma of the rectangle `crop` (its left edge on the MCU grid) and stops after
+/// its last row: the entropy-coded rows below it are never read (csrc/jpeg_rows.c).
+/// Returns the rectangle decoded (possibly wider than asked, to whole MCUs).
+fn decode_gray_rows(
+    data: &[u8],
+    crop: PixelRect,
+    mcu_width: usize,
+    out: &mut Vec<u8>,
+) -> Result<PixelRect> {
+    // The decoded columns may widen to whole MCUs on either side.
+    let cap = (crop.width + 2 * mcu_width) * crop.height;
+    if out.len() < cap {
+        out.resize(cap, 0);
+    }
+    let (mut x_out, mut w_out) = (0, 0);
+    let mut msg = [0 as std::ffi::c_char; 200];
+    // SAFETY: `data` and `out` are valid for their lengths, which are passed; the C side
+    // writes at most `cap` bytes into `out` and a NUL-terminated message into `msg`.
+    let r = unsafe {
+        omni_jpeg_gray_rows(
+            data.as_ptr(),
+            data.len() as std::ffi::c_ulong,
+            crop.x as std::ffi::c_uint,
+            crop.y as std::ffi::c_uint,
+            crop.width as std::ffi::c_uint,
+            crop.height as std::ffi::c_uint,
+            out.as_mut_ptr(),
+            cap,
+            &mut x_out,
+            &mut w_out,
+            msg.as_mut_ptr(),
+            msg.len(),
+        )
+    };
+    if r != 0 {
+        // SAFETY: the C side always NUL-terminates `msg`.
+        let text = unsafe { std::ffi::CStr::from_ptr(msg.as_ptr()) };
+        bail!("JPEG: {}", text.to_string_lossy().trim());
+    }
+    let region = PixelRect {
+        x: x_out as usize,
+        y: crop.y,
+        width: w_out as usize,
+        height: crop.height,
+    };
+    out.truncate(region.width * region.height);
+    Ok(region)
+}
+
 /// The crop inside the image, its left edge moved down to a multiple of the MCU width.
 fn clamp_crop(c: PixelRect, hdr: &JpegHeader) -> Result<PixelRect> {
     let x0 = (c.x.min(hdr.width.saturating_sub(1)) / hdr.mcu_width) * hdr.mcu_width;
@@ -324,11 +400,58 @@ fn image_end(d: &[u8]) -> Option<usize> {
 /// The position of the marker that ends the entropy-coded data starting at `i`.
 fn scan_end(d: &[u8], mut i: usize) -> Option<usize> {
     loop {
-        let j = i + d.get(i..)?.iter().position(|&b| b == 0xFF)?;
+        let j = i + memchr::memchr(0xFF, d.get(i..)?)?;
         match *d.get(j + 1)? {
             0x00 | 0xD0..=0xD7 => i = j + 2,
             0xFF => i = j + 1,
             _ => return Some(j),
+        }
+    }
+}
+
+/// Why the structure of the JPEG image `d` is damaged, if it is: its marker segments and
+/// scans walked as [`image_end`] does (no entropy decoding: a scan of memory), a byte
+/// that is not a marker where one must be, a marker no JPEG image holds (FF 02 to FF BF,
+/// as overwritten entropy-coded data shows), or the end of the data before the
+/// end-of-image marker (a truncated frame). A cropped decode stops after its last row, so
+/// damage below it would go unseen without this.
+pub fn structure_damage(d: &[u8]) -> Option<String> {
+    if !d.starts_with(&[0xFF, 0xD8]) {
+        return Some("no start-of-image marker".into());
+    }
+    let truncated = |i: usize| {
+        Some(format!(
+            "the data ends at byte {i} of {} before the end-of-image marker (truncated)",
+            d.len()
+        ))
+    };
+    let mut i = 2;
+    loop {
+        match d.get(i) {
+            None => return truncated(i),
+            Some(0xFF) => {}
+            Some(b) => return Some(format!("byte {b:#04x} at {i} where a marker must be")),
+        }
+        let Some(&m) = d.get(i + 1) else {
+            return truncated(i);
+        };
+        match m {
+            0xFF => i += 1,
+            0xD9 => return None,
+            0x01 | 0xD0..=0xD7 => i += 2,
+            0xC0..=0xFE => {
+                let (Some(&a), Some(&b)) = (d.get(i + 2), d.get(i + 3)) else {
+                    return truncated(i);
+                };
+                i += 2 + u16::from_be_bytes([a, b]) as usize;
+                if m == 0xDA {
+                    match scan_end(d, i) {
+                        Some(j) => i = j,
+                        None => return truncated(d.len()),
+                    }
+                }
+            }
+            _ => return Some(format!("an invalid marker FF {m:02X} at byte {i}")),
         }
     }
 }
@@ -455,5 +578,34 @@ mod tests {
         jpeg.truncate(jpeg.len() / 2);
         assert!(d.decode_gray(&jpeg, 1, None, &mut out).is_err());
         assert!(d.decode_gray(b"not a jpeg", 1, None, &mut out).is_err());
+    }
+
+    #[test]
+    fn damage_below_a_crop_is_found_by_the_structure_walk() {
+        let (jpeg, _) = test_jpeg(320, 240);
+        assert_eq!(structure_damage(&jpeg), None);
+        let mut d = JpegDecoder::new().unwrap();
+        let mut out = Vec::new();
+        let top = PixelRect {
+            x: 0,
+            y: 0,
+            width: 64,
+            height: 16,
+        };
+        // Truncated at 3/4: the top rows still decode (the decode stops after them), the
+        // structure walk says why the frame is damaged.
+        let cut = &jpeg[..jpeg.len() * 3 / 4];
+        assert!(d.decode_gray(cut, 1, Some(top), &mut out).is_ok());
+        let why = structure_damage(cut).unwrap();
+        assert!(why.contains("truncated"), "{why}");
+        // Entropy-coded data overwritten in its second half (as tests/video_input.rs does).
+        let mut hit = jpeg.clone();
+        let n = hit.len();
+        for (i, b) in hit[n / 2..n - 10].iter_mut().enumerate() {
+            *b = (i as u8).wrapping_mul(37) ^ 0x5a;
+        }
+        let why = structure_damage(&hit).unwrap();
+        assert!(why.contains("invalid marker"), "{why}");
+        assert!(structure_damage(b"not a jpeg").is_some());
     }
 }

@@ -4,7 +4,9 @@
 //! ([`crate::stats::compare`]), and the peak memory of `omnitrack track`.
 
 use crate::app::bench::decoders::{decode_only, decode_only_luma, ffmpeg_decode_s};
-use crate::app::bench::run_video::{ffmpeg_into, render_run_video, to_h264, true_run_poses};
+use crate::app::bench::run_video::{
+    ffmpeg_into, render_run_video, to_h264, to_light_mjpeg, true_run_poses,
+};
 use crate::app::bench::timing::{json_line, run_peak_rss, run_timed};
 use crate::app::bench::{BenchOptions, RUNS};
 use crate::model::stand::Stand;
@@ -213,6 +215,28 @@ pub fn bench_track(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Strin
             "Motion-JPEG 4:2:2 of the UVC camera's colour chain (MKV, {frame_kib:.0} KiB a frame)"
         ),
     )?;
+    // Lighter Motion JPEG of the same frames (re-encoded at quality scale 3: smoother,
+    // a third of the bytes), so the rate is measured on more than one kind of footage.
+    let light = mjpeg.with_extension("q3.mkv");
+    if !light.exists() {
+        to_light_mjpeg(set, &mjpeg, &light)?;
+    }
+    let light_kib = std::fs::metadata(&light)?.len() as f64 / 1024.0 / o.count as f64;
+    let figures = measure_track(
+        o,
+        &TrackRun {
+            video: &light,
+            ..run
+        },
+    )?;
+    s.push('\n');
+    s += &track_report(
+        o,
+        &figures,
+        &format!(
+            "Motion-JPEG 4:2:2 re-encoded by FFmpeg at -q:v 3 (MKV, {light_kib:.0} KiB a frame)"
+        ),
+    )?;
     set.write(&o.out.join("bench-track.md"), s.as_bytes())?;
     Ok(s)
 }
@@ -398,6 +422,13 @@ fn track_report(o: &BenchOptions, f: &TrackFigures, codec: &str) -> Result<Strin
         writeln!(
             s,
             "peak memory of omnitrack track: {short_mib:.0} MiB on {frames} frames, {long_mib:.0} MiB on {long_frames} frames ({long_fps:.1} frames/s)"
+        )?;
+        // The headline: the long run's rate (the run looped four times) against OpenCV's
+        // decode-only rate per frame, measured on the short clip in the same run.
+        writeln!(
+            s,
+            "the long run ({long_frames} frames): {long_fps:.1} frames/s, {:.2}x OpenCV decode-only (target {t_dec})",
+            long_fps / dec_fps
         )?;
     }
     Ok(s)

@@ -91,6 +91,10 @@ impl JpegState {
         if self.decoder.is_none() {
             self.decoder = Some(crate::io::jpeg::JpegDecoder::new().map_err(JpegOutcome::Failed)?);
         }
+        // The decode stops after the rows it needs: damage below them shows only here.
+        if crate::io::jpeg::structure_damage(&packet.data).is_some() {
+            return Err(JpegOutcome::Damaged);
+        }
         let mut frame = crate::track::jpeg_frame::JpegFrame {
             data: &packet.data,
             ahead: packet.ahead.map(|r| (r, packet.grey.as_slice())),
