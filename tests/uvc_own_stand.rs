@@ -15,7 +15,7 @@ use common::figure::figure;
 use omnitrack::model::camera::Camera;
 use omnitrack::model::floor_frame::FloorFrame;
 use omnitrack::model::trajectory::read_run_csv;
-use omnitrack::stats::compare::TrajectoryErrors;
+use omnitrack::stats::compare::{pose_error, TrajectoryErrors};
 use std::path::{Path, PathBuf};
 
 fn run_ok(args: &[&str]) -> String {
@@ -61,6 +61,8 @@ fn tracked(sim: &Path, camera: &Path, ground: &Path) -> (TrajectoryErrors, f64, 
             s(&sim.join("robot.toml")),
             "--out",
             s(&csv),
+            "--report",
+            s(&csv.with_extension("json")),
             s(&video),
         ]);
         let m = read_run_csv(&csv).unwrap();
@@ -74,6 +76,38 @@ fn tracked(sim: &Path, camera: &Path, ground: &Path) -> (TrajectoryErrors, f64, 
         errors.add_by_frame_number(&m, &truth);
     }
     (errors, dt_max_ms, measured, frames)
+}
+
+/// The per-frame sigmas of the runs [`tracked`] with `camera` against their errors: RMS
+/// of error / sigma for P and for phi (1 = right), the RMS sigma_xy (mm) and sigma_phi
+/// (deg), and the first run's `corner_noise` from its report.
+fn sigma_ratios(sim: &Path, camera: &Path) -> ([f64; 4], serde_json::Value) {
+    let (mut zp, mut za, mut sp, mut sa, mut n) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let mut noise = serde_json::Value::Null;
+    for video in run_videos(sim) {
+        let stem = video.file_stem().unwrap().to_string_lossy().into_owned();
+        let csv = camera.with_file_name(format!(
+            "{stem}.{}.csv",
+            camera.file_stem().unwrap().to_string_lossy()
+        ));
+        if noise.is_null() {
+            let report = std::fs::read_to_string(csv.with_extension("json")).unwrap();
+            noise =
+                serde_json::from_str::<serde_json::Value>(&report).unwrap()["corner_noise"].clone();
+        }
+        let truth = read_run_csv(&sim.join(format!("truth/runs/{stem}.csv"))).unwrap();
+        for m in read_run_csv(&csv).unwrap() {
+            let e = pose_error(&(&m).into(), &(&truth[m.frame as usize]).into());
+            let (sxy, sphi) = (m.sigma_xy_mm.unwrap(), m.sigma_phi_deg.unwrap());
+            zp += (1000.0 * e.position_m / sxy).powi(2);
+            za += (e.heading_deg / sphi).powi(2);
+            sp += sxy * sxy;
+            sa += sphi * sphi;
+            n += 1.0;
+        }
+    }
+    let r = |v: f64| (v / n).sqrt();
+    ([r(zp), r(za), r(sp), r(sa)], noise)
 }
 
 #[test]
@@ -232,6 +266,31 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
         setting,
         &format!("read-out {:.2} ms; {measured2} of {frames} frames: P {pos2:.3} mm RMS, phi {phi2:.4} deg RMS; time_s within {dt2_ms:.2} ms of the marker's read-out", 1000.0 * est),
     );
+    // The per-frame sigmas against the image's own error: the runs tracked with the true
+    // camera and floor frame, so that only what the sigmas describe is left.
+    let true_camera = p("truth/camera.yaml");
+    tracked(&sim, &true_camera, &p("truth/ground.yaml"));
+    let ([zp, za, sigma_xy, sigma_phi], noise) = sigma_ratios(&sim, &true_camera);
+    let f = |k: &str| noise[k].as_f64().unwrap();
+    let (offset_px, edge_px, n) = (f("side_offset_noise_px"), f("edge_offset_px"), f("frames"));
+    // The pooled offsets' sum of squares with the common offset's mean put back (sigma.rs).
+    let offset_old_px = (((2.0 * n - 1.0) * offset_px * offset_px + 4.0 * n * edge_px * edge_px)
+        / (2.0 * n))
+        .sqrt();
+    figure(
+        "UVC camera",
+        "per-frame sigmas against the errors (RMS of error / sigma; 1 = right)",
+        "4K UVC camera (colour chain, MJPEG, 30 ms read-out, drops), 2 runs at 18.44 deg, 5 fps; true camera and floor frame",
+        &format!(
+            "P {zp:.2} (sigma {sigma_xy:.4} mm RMS), phi {za:.2} (sigma {sigma_phi:.4} deg RMS); side offset noise {offset_px:.3} px, tilt {:.3} px; edges {edge_px:+.3} px outside the printed square (counted as noise, the side offset noise would be {offset_old_px:.3} px)",
+            noise["side_tilt_noise_px"].as_f64().unwrap(),
+        ),
+    );
+    // Measured P 0.80, phi 0.89, edges -0.31 px; the common offset counted as noise made
+    // the side offset noise 0.44 px, 20x the 0.022 px it is.
+    assert!((0.4..1.6).contains(&zp), "P: RMS error / sigma {zp}");
+    assert!((0.45..1.8).contains(&za), "phi: RMS error / sigma {za}");
+    assert!((-0.6..-0.15).contains(&edge_px), "edges {edge_px} px");
     // Regression guards at about 2x today's figures: calibration fx +0.003 %, fy +0.005 %,
     // cx -0.01 px, cy +0.11 px; the floor frame's camera centre 0.39 mm off with the plane
     // images (0.55 mm from the sheet image alone; 2.6 and 4.6 mm before the edge offsets

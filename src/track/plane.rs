@@ -124,6 +124,10 @@ pub struct SideResiduals {
     pub offset: f64,
     /// Sum over the 4 sides of the squared residual tilt (m²).
     pub tilt: f64,
+    /// The sides' common offset: the mean of the 4 residual offsets (m, outward positive),
+    /// the marker's edges found all outside (blurred out) or all inside (eroded) the
+    /// printed square; it moves neither the fitted translation nor the rotation.
+    pub common_offset: f64,
 }
 
 /// The residuals of the rigid fit `fit` of the square `model` (corners in order around
@@ -150,14 +154,15 @@ pub fn side_residuals(
     for k in 0..4 {
         let (a, b) = (model[k], model[(k + 1) % 4]);
         let len = (b.0 - a.0).hypot(b.1 - a.1).max(f64::MIN_POSITIVE);
-        // Outward normal of a clockwise (y up) square: the side's direction turned -90 deg.
-        let n = ((b.1 - a.1) / len, -(b.0 - a.0) / len);
+        // Outward normal of a clockwise (y up) square: the side's direction turned +90 deg.
+        let n = (-(b.1 - a.1) / len, (b.0 - a.0) / len);
         let (ea, eb) = (
             n.0 * r[k].0 + n.1 * r[k].1,
             n.0 * r[(k + 1) % 4].0 + n.1 * r[(k + 1) % 4].1,
         );
         out.offset += (0.5 * (ea + eb)).powi(2);
         out.tilt += (0.5 * (eb - ea)).powi(2);
+        out.common_offset += 0.125 * (ea + eb);
     }
     out
 }

@@ -13,7 +13,15 @@
 //! ([`crate::track::plane::side_residuals`]): after the fit 2 of the 4 offsets and 3 of the
 //! 4 tilts remain, so `sigma_o² = sum(offset²) / 2N` and `sigma_a² = sum(tilt²) / 3N` over
 //! the N measured frames, each frame's residuals first divided by its metres per pixel
-//! (pooled in pixels, applied per frame at its own scale). One frame's 5 residual degrees
+//! (pooled in pixels, applied per frame at its own scale). One of the 2 offsets left is
+//! the sides' common offset c (all four moved out alike: the marker's edges found outside
+//! or inside the printed square, as a camera's blur through its tone curve does); it
+//! moves neither P nor phi, so only its spread over the run counts as noise: the sum of
+//! squares is taken with each frame's c replaced by c minus the run's mean c (one degree
+//! of freedom less: `sigma_o² = (sum(offset²) - 4 N mean(c)²) / (2N - 1)`). On the
+//! simulated 4K UVC camera the edges lie 0.4 mm (about half a pixel) inside the printed
+//! square; counted as noise, it made the side offset noise 0.44 px where the rest is 0.022 px
+//! (tests/uvc_own_stand.rs), and the sigmas of P that many times too large. One frame's 5 residual degrees
 //! of freedom are too few for a per-frame estimate; the per-run one follows the corner
 //! noise where the image noise is uniform over the run. Measured on the simulated stand
 //! (1080p, H.264): the side offsets are about half as noisy as the tilts, which is why
@@ -36,6 +44,9 @@ pub struct CornerNoise {
     pub side_offset_noise_px: f64,
     /// Standard deviation of a side's tilt, as the displacement of its corners (px).
     pub side_tilt_noise_px: f64,
+    /// The run's mean common offset of the sides (px, outward positive): where the
+    /// marker's edges were found against its printed square (not noise; see the module).
+    pub edge_offset_px: f64,
     /// Frames the estimate pools.
     pub frames: usize,
 }
@@ -50,27 +61,57 @@ pub struct FrameResiduals {
     pub sides: SideResiduals,
 }
 
+/// Running sums of the corner noise over a run's frames: [`pooled_corner_noise`]
+/// without keeping every frame (the console adds frames as they are measured).
+#[derive(Debug, Default, Clone, Copy)]
+pub struct NoiseSums {
+    /// Sum of the side offsets' squares, each frame's in px².
+    offset_px2: f64,
+    /// Sum of the side tilts' squares (px²).
+    tilt_px2: f64,
+    /// Sum of the frames' common offsets (px).
+    common_px: f64,
+    /// Frames added.
+    frames: usize,
+}
+
+impl NoiseSums {
+    /// Adds one measured frame (none without a usable scale).
+    pub fn add(&mut self, f: &FrameResiduals) {
+        if !(f.m_per_px.is_finite() && f.m_per_px > 0.0) {
+            return;
+        }
+        let k = f.m_per_px * f.m_per_px;
+        self.offset_px2 += f.sides.offset / k;
+        self.tilt_px2 += f.sides.tilt / k;
+        self.common_px += f.sides.common_offset / f.m_per_px;
+        self.frames += 1;
+    }
+
+    /// The corner noise of the frames added; `None` before the first.
+    pub fn noise(&self) -> Option<CornerNoise> {
+        if self.frames == 0 {
+            return None;
+        }
+        let n = self.frames as f64;
+        // The common offsets' mean is not noise: 4 N mean(c)² off, one degree of freedom.
+        let offset = (self.offset_px2 - 4.0 * self.common_px * self.common_px / n).max(0.0);
+        Some(CornerNoise {
+            side_offset_noise_px: (offset / (2.0 * n - 1.0)).sqrt(),
+            side_tilt_noise_px: (self.tilt_px2 / (3.0 * n)).sqrt(),
+            edge_offset_px: self.common_px / n,
+            frames: self.frames,
+        })
+    }
+}
+
 /// The run's corner noise pooled from its frames' residuals; `None` without frames.
 pub fn pooled_corner_noise(frames: &[FrameResiduals]) -> Option<CornerNoise> {
-    let usable: Vec<&FrameResiduals> = frames
-        .iter()
-        .filter(|f| f.m_per_px.is_finite() && f.m_per_px > 0.0)
-        .collect();
-    if usable.is_empty() {
-        return None;
+    let mut sums = NoiseSums::default();
+    for f in frames {
+        sums.add(f);
     }
-    let n = usable.len() as f64;
-    let (mut so, mut sa) = (0.0, 0.0);
-    for f in &usable {
-        let k = f.m_per_px * f.m_per_px;
-        so += f.sides.offset / k;
-        sa += f.sides.tilt / k;
-    }
-    Some(CornerNoise {
-        side_offset_noise_px: (so / (2.0 * n)).sqrt(),
-        side_tilt_noise_px: (sa / (3.0 * n)).sqrt(),
-        frames: usable.len(),
-    })
+    sums.noise()
 }
 
 /// The covariance of (x_p, y_p, phi) (m², rad²) of a frame at scale `m_per_px` with the
@@ -143,6 +184,7 @@ pub fn fill_sigmas(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::track::plane::{marker_model, side_residuals};
 
     #[test]
     fn offset_moves_p_with_the_marker_and_yaw_through_the_lever_arm() {
@@ -151,6 +193,7 @@ mod tests {
         let noise = CornerNoise {
             side_offset_noise_px: 0.2,
             side_tilt_noise_px: 0.1,
+            edge_offset_px: 0.0,
             frames: 10,
         };
         let mut robot = RobotSpec {
@@ -177,16 +220,47 @@ mod tests {
 
     #[test]
     fn pooling_divides_by_the_residual_degrees_of_freedom() {
+        // No common offset: sum(offset²) / (2N - 1), sum(tilt²) / 3N, in pixels.
         let f = |k: f64| FrameResiduals {
             m_per_px: 0.001 * k,
             sides: SideResiduals {
-                offset: 2.0 * (0.001 * k * 0.3f64).powi(2),
+                offset: 1.5 * (0.001 * k * 0.3f64).powi(2),
                 tilt: 3.0 * (0.001 * k * 0.5f64).powi(2),
+                common_offset: 0.0,
             },
         };
         let n = pooled_corner_noise(&[f(1.0), f(2.0)]).unwrap();
-        assert!((n.side_offset_noise_px - 0.3).abs() < 1e-12);
+        assert!((n.side_offset_noise_px - 0.3).abs() < 1e-12, "{n:?}");
         assert!((n.side_tilt_noise_px - 0.5).abs() < 1e-12);
+        assert_eq!(n.edge_offset_px, 0.0);
         assert!(pooled_corner_noise(&[]).is_none());
+    }
+
+    #[test]
+    fn a_common_edge_offset_is_not_counted_as_noise() {
+        // The marker's corners as found with every side 0.2 mm inside the printed 150 mm
+        // square (a smaller square, same centre and heading), at 0.5 mm a pixel.
+        let model = marker_model(0.15);
+        let fit = nalgebra::Isometry2::identity();
+        let frame = |e_m: f64| {
+            let k = (0.075 + e_m) / 0.075;
+            let seen: Vec<(f64, f64)> = model.iter().map(|c| (c.0 * k, c.1 * k)).collect();
+            FrameResiduals {
+                m_per_px: 0.0005,
+                sides: side_residuals(&model, &seen, &fit),
+            }
+        };
+        let f = frame(-0.0002);
+        assert!((f.sides.common_offset + 0.0002).abs() < 1e-15, "{f:?}");
+        assert!((f.sides.offset - 4.0 * 0.0002f64.powi(2)).abs() < 1e-15);
+        // The same offset on every frame: no noise, and where the edges lie (-0.4 px).
+        let n = pooled_corner_noise(&[f, f, f]).unwrap();
+        assert!(n.side_offset_noise_px < 1e-9, "{n:?}");
+        assert!((n.edge_offset_px + 0.4).abs() < 1e-9);
+        // Offsets of +-0.2 mm about a mean of 0: their spread is noise, 4 (0.4 px)² on
+        // each of 2 frames over 3 degrees of freedom.
+        let n = pooled_corner_noise(&[frame(0.0002), frame(-0.0002)]).unwrap();
+        let want = (8.0 * 0.16f64 / 3.0).sqrt();
+        assert!((n.side_offset_noise_px - want).abs() < 1e-9, "{n:?}");
     }
 }

@@ -149,15 +149,6 @@ impl Default for PreviewSettings {
     }
 }
 
-/// Running sums of the corner noise ([`crate::track::sigma::pooled_corner_noise`]
-/// without keeping every frame).
-#[derive(Debug, Default, Clone, Copy)]
-struct NoiseSums {
-    offset: f64,
-    tilt: f64,
-    frames: usize,
-}
-
 /// The tracking thread's side: updates a [`LiveView`] from every observed frame.
 pub struct LiveObserver {
     view: Arc<LiveView>,
@@ -171,7 +162,7 @@ pub struct LiveObserver {
     /// When the first frame was seen, and its time (s).
     first: Option<(Instant, f64)>,
     was_measuring: bool,
-    noise: NoiseSums,
+    noise: crate::track::sigma::NoiseSums,
     recent: std::collections::VecDeque<(f64, f64, f64)>,
     started: Instant,
     last_preview: Option<Instant>,
@@ -197,7 +188,7 @@ impl LiveObserver {
             last_time_s: None,
             first: None,
             was_measuring: false,
-            noise: NoiseSums::default(),
+            noise: crate::track::sigma::NoiseSums::default(),
             recent: std::collections::VecDeque::new(),
             started: Instant::now(),
             last_preview: None,
@@ -274,17 +265,9 @@ impl LiveObserver {
             _ => None,
         };
         let r = &m.residuals;
-        if r.m_per_px.is_finite() && r.m_per_px > 0.0 {
-            let k = r.m_per_px * r.m_per_px;
-            self.noise.offset += r.sides.offset / k;
-            self.noise.tilt += r.sides.tilt / k;
-            self.noise.frames += 1;
-            let n = self.noise.frames as f64;
-            let noise = crate::track::sigma::CornerNoise {
-                side_offset_noise_px: (self.noise.offset / (2.0 * n)).sqrt(),
-                side_tilt_noise_px: (self.noise.tilt / (3.0 * n)).sqrt(),
-                frames: self.noise.frames,
-            };
+        self.noise.add(r);
+        let usable = r.m_per_px.is_finite() && r.m_per_px > 0.0;
+        if let Some(noise) = self.noise.noise().filter(|_| usable) {
             let cov =
                 crate::track::sigma::pose_covariance(&noise, r.m_per_px, &self.stand.robot, phi);
             let (sxy, sphi) = crate::track::sigma::sigmas(&cov);
