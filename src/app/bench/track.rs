@@ -199,44 +199,26 @@ pub fn bench_track(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Strin
     let figures = measure_track(o, &run)?;
     let mbit = std::fs::metadata(&video)?.len() as f64 * 8.0 / 1e6 / (o.count as f64 / 30.0);
     let mut s = track_report(o, &figures, &format!("H.264 ({mbit:.0} Mbit/s)"))?;
-    let frame_kib = std::fs::metadata(&mjpeg)?.len() as f64 / 1024.0 / o.count as f64;
-    let figures = measure_track(
-        o,
-        &TrackRun {
-            video: &mjpeg,
-            ..run
-        },
-    )?;
-    s.push('\n');
-    s += &track_report(
-        o,
-        &figures,
-        &format!(
-            "Motion-JPEG 4:2:2 of the UVC camera's colour chain (MKV, {frame_kib:.0} KiB a frame)"
-        ),
-    )?;
     // Lighter Motion JPEG of the same frames (re-encoded at quality scale 3: smoother,
     // a third of the bytes), so the rate is measured on more than one kind of footage.
     let light = mjpeg.with_extension("q3.mkv");
     if !light.exists() {
         to_light_mjpeg(set, &mjpeg, &light)?;
     }
-    let light_kib = std::fs::metadata(&light)?.len() as f64 / 1024.0 / o.count as f64;
-    let figures = measure_track(
-        o,
-        &TrackRun {
-            video: &light,
-            ..run
-        },
-    )?;
-    s.push('\n');
-    s += &track_report(
-        o,
-        &figures,
-        &format!(
-            "Motion-JPEG 4:2:2 re-encoded by FFmpeg at -q:v 3 (MKV, {light_kib:.0} KiB a frame)"
-        ),
-    )?;
+    let clips = [
+        (&mjpeg, "Motion-JPEG 4:2:2 of the UVC camera's colour chain"),
+        (&light, "Motion-JPEG 4:2:2 re-encoded by FFmpeg at -q:v 3"),
+    ];
+    for (clip, what) in clips {
+        let frame_kib = std::fs::metadata(clip)?.len() as f64 / 1024.0 / o.count as f64;
+        let figures = measure_track(o, &TrackRun { video: clip, ..run })?;
+        s.push('\n');
+        s += &track_report(
+            o,
+            &figures,
+            &format!("{what} (MKV, {frame_kib:.0} KiB a frame)"),
+        )?;
+    }
     set.write(&o.out.join("bench-track.md"), s.as_bytes())?;
     Ok(s)
 }
