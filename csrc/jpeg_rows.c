@@ -96,7 +96,12 @@ int omni_jpeg_gray_rows(const unsigned char *data, unsigned long len, unsigned i
   }
   while (cinfo.output_scanline < y + h) {
     JSAMPROW row = out + (size_t)(cinfo.output_scanline - y) * width;
-    jpeg_read_scanlines(&cinfo, &row, 1);
+    if (jpeg_read_scanlines(&cinfo, &row, 1) != 1) {
+      /* Not with a memory source (it pads a short image and warns), but never loop. */
+      snprintf(msg, msg_len, "no row %u from the decoder", cinfo.output_scanline);
+      jpeg_destroy_decompress(&cinfo);
+      return -1;
+    }
   }
   /* The rows below are not needed: stop without reading them. */
   jpeg_destroy_decompress(&cinfo);
