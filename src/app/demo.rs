@@ -293,21 +293,21 @@ fn find_ground(
     } else {
         Vec::new()
     };
-    let fit = crate::calib::floor_frame::floor_frame_from_sheet_and_planes(
-        camera,
-        sheet,
-        &ground_imgs,
-        &plane_imgs,
-    )?;
-    let ground = fit.ground;
+    // Detected once: the reference's corners serve both fits.
+    use crate::calib::floor_frame::{detect_sheet_points, floor_frame_from_points};
+    let mut det = crate::calib::floor_frame::sheet_detector(sheet, camera)?;
+    let reference = detect_sheet_points(sheet, &mut det, &ground_imgs)?;
+    let planes = detect_sheet_points(sheet, &mut det, &plane_imgs)?;
+    let ground = floor_frame_from_points(camera, &reference, &planes)?.ground;
     ground.save(set, &dir.join("ground.yaml"))?;
     let err_mm = |g: &FloorFrame| (g.camera_centre_m() - truth.camera_centre_m()).norm() * 1000.0;
     let cc_err = err_mm(&ground);
     let reference_only = if plane_imgs.is_empty() {
         None
     } else {
-        let g = crate::calib::floor_frame::floor_frame_from_sheet(camera, sheet, &ground_imgs)?;
-        Some(err_mm(&g))
+        Some(err_mm(
+            &floor_frame_from_points(camera, &reference, &[])?.ground,
+        ))
     };
     log.stage(&format!(
         "ground: {} plane image(s), reprojection {:.3} px, camera {:.3} m above the floor (true {:.3}), centre off by {:.2} mm{}",

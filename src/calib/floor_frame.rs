@@ -73,40 +73,70 @@ pub fn floor_frame_from_sheet_and_planes(
     planes: &[(String, Mat)],
 ) -> Result<crate::calib::floor_plane::PlaneFit> {
     let mut det = sheet_detector(sheet, cam)?;
-    let mut points = |images: &[(String, Mat)]| -> Result<Vec<SheetPoints>> {
-        images
-            .iter()
-            .map(|(name, gray)| {
-                let d = detect_sheet(sheet, &mut det, gray, name)?;
-                if d.markers.is_empty() {
-                    bail!(
-                        "{name}: none of the sheet's markers ({}) found",
-                        sheet.dictionary
-                    );
-                }
-                Ok(sheet_points(sheet, &d))
-            })
-            .collect()
-    };
-    let reference = points(reference)?;
-    let planes = points(planes)?;
+    let reference = detect_sheet_points(sheet, &mut det, reference)?;
+    let planes = detect_sheet_points(sheet, &mut det, planes)?;
+    floor_frame_from_points(cam, &reference, &planes)
+}
+
+/// The sheet's marker corners in each of `images` (an image without any is an error).
+pub fn detect_sheet_points(
+    sheet: &SheetSpec,
+    det: &mut MarkerDetector,
+    images: &[(String, Mat)],
+) -> Result<Vec<SheetPoints>> {
+    images
+        .iter()
+        .map(|(name, gray)| {
+            let d = detect_sheet(sheet, det, gray, name)?;
+            if d.markers.is_empty() {
+                bail!(
+                    "{name}: none of the sheet's markers ({}) found",
+                    sheet.dictionary
+                );
+            }
+            Ok(sheet_points(sheet, &d.name, &d.markers))
+        })
+        .collect()
+}
+
+/// The joint fit of [`floor_frame_from_sheet_and_planes`] on corners already detected
+/// ([`detect_sheet_points`]); at least two markers in the reference images.
+pub fn floor_frame_from_points(
+    cam: &Camera,
+    reference: &[SheetPoints],
+    planes: &[SheetPoints],
+) -> Result<crate::calib::floor_plane::PlaneFit> {
     let corners: usize = reference.iter().map(|r| r.sheet_m.len()).sum();
     if corners < 8 {
         bail!("only {corners} sheet marker corners found; at least two markers are needed");
     }
-    crate::calib::floor_plane::fit_floor_with_planes(cam, &reference, &planes)
+    crate::calib::floor_plane::fit_floor_with_planes(cam, reference, planes)
 }
 
-/// The corners of every detected sheet marker: in the sheet frame and in the image.
-pub fn sheet_points(sheet: &SheetSpec, d: &SheetDetection) -> SheetPoints {
+/// The pose (R, t) of a frame in the camera as OpenCV's rvec and tvec.
+pub fn cv_pose(r: &Matrix3<f64>, t: &Vector3<f64>) -> Result<(Mat, Mat)> {
+    let rmat = Mat::from_slice_2d(&[
+        [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
+        [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
+        [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
+    ])?;
+    let mut rvec = Mat::default();
+    opencv::calib3d::rodrigues(&rmat, &mut rvec, &mut core::no_array())?;
+    let tvec = Mat::from_slice_2d(&[[t.x], [t.y], [t.z]])?;
+    Ok((rvec, tvec))
+}
+
+/// The corners of every detected sheet marker of the image `name`: in the sheet frame
+/// and in the image.
+pub fn sheet_points(sheet: &SheetSpec, name: &str, markers: &[DetectedMarker]) -> SheetPoints {
     let mut p = SheetPoints {
-        name: d.name.clone(),
+        name: name.to_string(),
         sheet_m: Vec::new(),
         outward: Vec::new(),
         image_px: Vec::new(),
         face_height_m: sheet.thickness_m,
     };
-    for m in &d.markers {
+    for m in markers {
         if let Some(def) = sheet.marker(m.id) {
             let half = 0.5 * def.size_m;
             for c in def.corners_m() {
@@ -127,11 +157,7 @@ pub fn sheet_plane(
     sheet: &SheetSpec,
     markers: &[DetectedMarker],
 ) -> Result<FloorFrame> {
-    let d = SheetDetection {
-        name: String::new(),
-        markers: markers.to_vec(),
-    };
-    let mut points = sheet_points(sheet, &d);
+    let mut points = sheet_points(sheet, "", markers);
     if points.sheet_m.len() < 8 {
         bail!(
             "only {} sheet marker corners; at least two markers are needed",
@@ -314,14 +340,7 @@ pub fn nominal_floor_frame(
             }
         }
     }
-    let rmat = Mat::from_slice_2d(&[
-        [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-        [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-        [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-    ])?;
-    let mut rvec = Mat::default();
-    opencv::calib3d::rodrigues(&rmat, &mut rvec, &mut core::no_array())?;
-    let tvec = Mat::from_slice_2d(&[[t.x], [t.y], [t.z]])?;
+    let (rvec, tvec) = cv_pose(&r, &t)?;
     let cov = crate::calib::covariance::floor_pose_covariance(
         cam,
         &obj,

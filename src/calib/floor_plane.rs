@@ -30,7 +30,7 @@ use crate::model::camera::{Camera, LensModel};
 use crate::model::floor_frame::{FloorFrame, FloorFrameCovariance};
 use anyhow::{bail, Result};
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, Vector3};
-use opencv::core::{Mat, Point2f, Point3f, Vector};
+use opencv::core::{Point2f, Point3f, Vector};
 
 /// The corners of one image of the sheet: in the sheet's frame (m, z = 0) and in the
 /// image (px), the same order.
@@ -410,7 +410,7 @@ fn pose_covariance(
         obj.extend(o);
         px.extend(p);
     }
-    let (rvec, tvec) = cv_pose(s)?;
+    let (rvec, tvec) = super::floor_frame::cv_pose(&s.r, &s.t)?;
     let (jp, _) = super::covariance::projection_jacobian(cam, &obj, &px, &rvec, &tvec)?;
     let ji = jp.columns(6, jp.ncols() - 6).into_owned();
     let sens = -(&ni * j.transpose() * ji);
@@ -418,18 +418,4 @@ fn pose_covariance(
         pose: ni.view((0, 0), (6, 6)) * var,
         intrinsics_sensitivity: sens.rows(0, 6).into_owned(),
     }))
-}
-
-/// The floor pose as OpenCV's rvec, tvec.
-fn cv_pose(s: &State) -> Result<(Mat, Mat)> {
-    let r = &s.r;
-    let rmat = Mat::from_slice_2d(&[
-        [r[(0, 0)], r[(0, 1)], r[(0, 2)]],
-        [r[(1, 0)], r[(1, 1)], r[(1, 2)]],
-        [r[(2, 0)], r[(2, 1)], r[(2, 2)]],
-    ])?;
-    let mut rvec = Mat::default();
-    opencv::calib3d::rodrigues(&rmat, &mut rvec, &mut opencv::core::no_array())?;
-    let tvec = Mat::from_slice_2d(&[[s.t.x], [s.t.y], [s.t.z]])?;
-    Ok((rvec, tvec))
 }

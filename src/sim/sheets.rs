@@ -49,16 +49,21 @@ pub fn sheet_placements(sheet: &SheetSpec, n: usize, field_m: (f64, f64)) -> Vec
                 field_m.1 * (0.3 + 0.4 * j as f64),
             );
             let yaw: f64 = yaws[k % yaws.len()] + 3.0 * (k / 6) as f64;
-            let (s, co) = yaw.to_radians().sin_cos();
-            let (hw, hh) = (0.5 * sheet.width_m, 0.5 * sheet.height_m);
-            // Origin = centre - R (w/2, h/2).
-            SheetPlacement {
-                x_m: c.0 - (co * hw - s * hh),
-                y_m: c.1 - (s * hw + co * hh),
-                yaw_deg: yaw,
-            }
+            centred_at(sheet, c, yaw)
         })
         .collect()
+}
+
+/// The placement of the sheet with its centre at `centre_m` (floor frame) and yaw
+/// `yaw_deg`: its origin (bottom-left corner) is the centre - R (w/2, h/2).
+fn centred_at(sheet: &SheetSpec, centre_m: (f64, f64), yaw_deg: f64) -> SheetPlacement {
+    let (s, co) = yaw_deg.to_radians().sin_cos();
+    let (hw, hh) = (0.5 * sheet.width_m, 0.5 * sheet.height_m);
+    SheetPlacement {
+        x_m: centre_m.0 - (co * hw - s * hh),
+        y_m: centre_m.1 - (s * hw + co * hh),
+        yaw_deg,
+    }
 }
 
 /// Placements of the sheet for the floor frame's plane images: near the field's corners
@@ -77,14 +82,7 @@ pub fn plane_placements(sheet: &SheetSpec, n: usize, field_m: (f64, f64)) -> Vec
         .map(|k| {
             let (fx, fy, yaw) = centres[k % centres.len()];
             let yaw: f64 = yaw + 2.0 * (k / centres.len()) as f64;
-            let c = (field_m.0 * fx, field_m.1 * fy);
-            let (s, co) = yaw.to_radians().sin_cos();
-            let (hw, hh) = (0.5 * sheet.width_m, 0.5 * sheet.height_m);
-            SheetPlacement {
-                x_m: c.0 - (co * hw - s * hh),
-                y_m: c.1 - (s * hw + co * hh),
-                yaw_deg: yaw,
-            }
+            centred_at(sheet, (field_m.0 * fx, field_m.1 * fy), yaw)
         })
         .collect()
 }
