@@ -310,7 +310,7 @@ pub fn calibrate_views(
     if views.len() < MIN_VIEWS {
         return Err(too_few_views(views.len(), &rejected));
     }
-    single_threaded_blas();
+    crate::numeric::single_threaded_blas();
     let mut used: Vec<&View> = views.iter().collect();
     let f = first_fit(spec, &used, size, opts, FitOutputs::Full)?;
     let f = drop_outliers(spec, &mut used, size, opts, f, &mut rejected)?;
@@ -410,26 +410,6 @@ pub(crate) fn first_fit(
     } else {
         fit(spec, used, size, opts, None, outputs)
     }
-}
-
-/// Runs BLAS on the calling thread only (OpenBLAS: `openblas_set_num_threads(1)`, looked
-/// up at run time, so nothing happens with another BLAS). OpenCV's calibration hands
-/// BLAS matrices of a few hundred rows, too small to gain from more threads; OpenBLAS's
-/// threads instead spin between calls, taking a core from the held-out folds (fitted in
-/// parallel) and from anything else running. Process-wide, set once.
-fn single_threaded_blas() {
-    static ONCE: std::sync::Once = std::sync::Once::new();
-    ONCE.call_once(|| {
-        // SAFETY: dlsym with RTLD_DEFAULT and a NUL-terminated name only looks a symbol
-        // up; when found it is OpenBLAS's `void openblas_set_num_threads(int)`.
-        unsafe {
-            let f = libc::dlsym(libc::RTLD_DEFAULT, c"openblas_set_num_threads".as_ptr());
-            if !f.is_null() {
-                let set: extern "C" fn(libc::c_int) = std::mem::transmute(f);
-                set(1);
-            }
-        }
-    });
 }
 
 /// Iterative outlier rejection, worst view first: drops it from `used` (into `rejected`,

@@ -1,8 +1,8 @@
 //! Generic numeric helpers on slices of `f64`: the median, the mean with a variance of
 //! chosen degrees of freedom, the least-squares slope of points and the quantile of sorted
-//! values. They know nothing about robots, images or runs, so every folder may use them
-//! (the bottom of the layer rule in tests/architecture.rs); this folder uses nothing of
-//! omnitrack.
+//! values; and BLAS kept on the calling thread. They know nothing about robots, images or
+//! runs, so every folder may use them (the bottom of the layer rule in
+//! tests/architecture.rs); this folder uses nothing of omnitrack.
 
 /// Median of `values` (the average of the two middle values for an even count); NaN for
 /// an empty slice. Sorts the slice (by `f64::total_cmp`).
@@ -49,6 +49,26 @@ pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
         Some(next) => sorted[i] + frac * (next - sorted[i]),
         None => sorted[i],
     }
+}
+
+/// Runs BLAS on the calling thread only (OpenBLAS: `openblas_set_num_threads(1)`, looked
+/// up at run time, so nothing happens with another BLAS). OpenCV (calibration, tracking) hands
+/// BLAS matrices of a few hundred rows at most, too small to gain from more threads; OpenBLAS's
+/// threads instead spin between calls, taking a core from whatever else runs (the held-out
+/// folds fitted in parallel, the decoding of a run's frames). Process-wide, set once.
+pub fn single_threaded_blas() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // SAFETY: dlsym with RTLD_DEFAULT and a NUL-terminated name only looks a symbol
+        // up; when found it is OpenBLAS's `void openblas_set_num_threads(int)`.
+        unsafe {
+            let f = libc::dlsym(libc::RTLD_DEFAULT, c"openblas_set_num_threads".as_ptr());
+            if !f.is_null() {
+                let set: extern "C" fn(libc::c_int) = std::mem::transmute(f);
+                set(1);
+            }
+        }
+    });
 }
 
 #[cfg(test)]

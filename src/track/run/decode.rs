@@ -3,8 +3,8 @@
 //! time stamps) and handed over a bounded channel; frame buffers come back to be decoded
 //! into again, so memory stays constant whatever the video length. Under `--realtime` a
 //! video's frames are paced by their time stamps ([`Pacer`]). Motion-JPEG frames travel
-//! encoded, with the region the tracker's search will look at decoded ahead on this
-//! thread ([`decode_ahead`]), predicted from the tracker's last state ([`Lookahead`]).
+//! encoded, with the region the tracker's search will look at decoded ahead by a pool of
+//! workers ([`decode_ahead`]), predicted from the tracker's last state ([`Lookahead`]).
 
 use crate::io::video::VideoReader;
 use crate::model::camera::Camera;
@@ -203,7 +203,13 @@ struct Sink<'a> {
 impl Sink<'_> {
     /// Whether to stop before the next frame: the frame limit, or a graceful stop.
     fn done(&self) -> bool {
-        self.max_frames.is_some_and(|n| self.read >= n) || self.stopped()
+        self.done_after(0)
+    }
+
+    /// Whether to stop before reading another frame when `pending` frames read are still
+    /// to be sent.
+    fn done_after(&self, pending: usize) -> bool {
+        self.max_frames.is_some_and(|n| self.read + pending >= n) || self.stopped()
     }
 
     /// Whether a graceful stop was asked for (by a signal or the caller).
@@ -342,61 +348,115 @@ fn send_decoded(
     }
 }
 
+/// Motion-JPEG frames being decoded or waiting to be sent at once: enough that both
+/// decoding workers always have a frame queued while the tracker works, few enough that
+/// the search prediction they decode by stays a handful of frames old.
+const JPEG_IN_FLIGHT: usize = 4;
+
+/// Threads decoding Motion-JPEG frames ahead (the machine's cores, at least 2, at most 4).
+fn jpeg_workers() -> usize {
+    std::thread::available_parallelism().map_or(2, |n| n.get().clamp(2, 4))
+}
+
+/// A Motion-JPEG frame for a decoding worker: the packet, the tracker's state to predict
+/// its search region from, and its index.
+type JpegJob = (JpegPacket, Option<Lookahead>, usize);
+
 /// Sends the packets of a Motion-JPEG video or camera in buffers the tracker returned,
 /// each with the region the tracker's search will look at decoded ahead
-/// ([`decode_ahead`]); the tracker decodes anything else it needs. Frames go in pairs:
-/// a helper thread decodes the first while this thread decodes the second, so that
-/// decoding (the larger part of a frame's work on a camera's 1 MB frames) has both cores
-/// while the tracker waits.
+/// ([`decode_ahead`]); the tracker decodes anything else it needs. Decoding (the larger
+/// part of a frame's work on a camera's 1 MB frames) runs on a pool of workers that take
+/// the next frame as soon as they are free, so that no core waits for another's frame;
+/// this thread only reads packets and sends the decoded frames in order.
 fn send_packets(
     mut r: VideoReader,
     sink: &mut Sink,
     size: (i32, i32),
     lookahead: &SharedLookahead,
 ) -> Result<Option<String>, HungUp> {
-    let mut decoder = crate::io::jpeg::JpegDecoder::new().ok();
-    std::thread::scope(|scope| {
-        let (to_helper, jobs) = mpsc::sync_channel::<(JpegPacket, Option<Lookahead>, usize)>(1);
-        let (done, from_helper) = mpsc::sync_channel::<JpegPacket>(1);
-        scope.spawn(move || {
-            let mut d = crate::io::jpeg::JpegDecoder::new().ok();
-            for (mut p, state, idx) in jobs {
-                p.ahead = decode_ahead(d.as_mut(), &mut p, state, idx, size);
-                if done.send(p).is_err() {
-                    break;
+    let (jobs_tx, jobs_rx) = mpsc::channel::<JpegJob>();
+    let jobs_rx = std::sync::Mutex::new(jobs_rx);
+    let jobs = &jobs_rx;
+    // `move`: the job sender ends inside the scope, however it is left, so the workers
+    // end and the scope can join them.
+    std::thread::scope(move |scope| {
+        let (done_tx, done_rx) = mpsc::channel::<(usize, JpegPacket)>();
+        for _ in 0..jpeg_workers() {
+            let done = done_tx.clone();
+            scope.spawn(move || decode_worker(jobs, done, size));
+        }
+        drop(done_tx);
+        let mut flight = InFlight::default();
+        let mut end = None;
+        loop {
+            while end.is_none() && flight.len() < JPEG_IN_FLIGHT && !sink.done_after(flight.len()) {
+                match next_jpeg(&mut r, sink) {
+                    Ok((p, pts_s)) => {
+                        let state = *lookahead.lock().unwrap_or_else(|e| e.into_inner());
+                        let idx = sink.read + flight.len();
+                        jobs_tx.send((p, state, idx)).map_err(|_| HungUp)?;
+                        flight.pts_s.push_back(pts_s);
+                    }
+                    Err(e) => end = Some(e),
                 }
             }
-        });
-        loop {
-            if sink.done() {
-                return Ok(None);
-            }
-            let (first, pts_first) = match next_jpeg(&mut r, sink) {
-                Ok(p) => p,
-                Err(end) => return Ok(end),
+            let Some(pts_s) = flight.pts_s.pop_front() else {
+                return Ok(end.flatten());
             };
-            let state = *lookahead.lock().unwrap_or_else(|e| e.into_inner());
-            let idx = sink.read;
-            to_helper.send((first, state, idx)).map_err(|_| HungUp)?;
-            let last = sink.max_frames.is_some_and(|n| idx + 1 >= n) || sink.stopped();
-            let second = if last {
-                Err(None)
-            } else {
-                next_jpeg(&mut r, sink)
-            };
-            let second = second.map(|(mut p, pts)| {
-                p.ahead = decode_ahead(decoder.as_mut(), &mut p, state, idx + 1, size);
-                (p, pts)
-            });
-            let first = from_helper.recv().map_err(|_| HungUp)?;
-            sink.send(pts_first, false, Pixels::Jpeg(first))?;
-            match second {
-                Ok((p, pts)) => sink.send(pts, false, Pixels::Jpeg(p))?,
-                Err(_) if last => {}
-                Err(end) => return Ok(end),
-            }
+            let packet = flight.take(sink.read, &done_rx)?;
+            sink.send(pts_s, false, Pixels::Jpeg(packet))?;
         }
     })
+}
+
+/// The frames handed to the decoding workers and not yet sent: their time stamps in
+/// order, and the decoded ones that came back before an earlier frame.
+#[derive(Default)]
+struct InFlight {
+    pts_s: std::collections::VecDeque<Option<f64>>,
+    early: Vec<(usize, JpegPacket)>,
+}
+
+impl InFlight {
+    /// Frames in flight (the one being taken not counted).
+    fn len(&self) -> usize {
+        self.pts_s.len()
+    }
+
+    /// Frame `idx`, decoded: waits for the workers, keeping frames that come back early.
+    fn take(
+        &mut self,
+        idx: usize,
+        done: &mpsc::Receiver<(usize, JpegPacket)>,
+    ) -> Result<JpegPacket, HungUp> {
+        loop {
+            if let Some(k) = self.early.iter().position(|(i, _)| *i == idx) {
+                return Ok(self.early.swap_remove(k).1);
+            }
+            self.early.push(done.recv().map_err(|_| HungUp)?);
+        }
+    }
+}
+
+/// A decoding worker: takes the next frame from `jobs`, decodes its search region ahead
+/// ([`decode_ahead`]) and hands it to `done`, until the jobs end.
+fn decode_worker(
+    jobs: &std::sync::Mutex<mpsc::Receiver<JpegJob>>,
+    done: mpsc::Sender<(usize, JpegPacket)>,
+    size: (i32, i32),
+) {
+    let mut decoder = crate::io::jpeg::JpegDecoder::new().ok();
+    loop {
+        let job = jobs
+            .lock()
+            .map_err(|_| ())
+            .and_then(|j| j.recv().map_err(|_| ()));
+        let Ok((mut p, state, idx)) = job else { return };
+        p.ahead = decode_ahead(decoder.as_mut(), &mut p, state, idx, size);
+        if done.send((idx, p)).is_err() {
+            return;
+        }
+    }
 }
 
 /// The next Motion-JPEG packet, in a buffer the tracker returned, and its time stamp;

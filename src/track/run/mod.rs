@@ -128,6 +128,7 @@ pub fn track_run_with(
     opts: &TrackOptions,
     mut hooks: RunHooks,
 ) -> Result<TrackedRun> {
+    crate::numeric::single_threaded_blas();
     let start = std::time::Instant::now();
     // Detection in a small region is faster on one thread than split by OpenCV's own
     // pool, whose threads would compete with the decoder's for the cores.
