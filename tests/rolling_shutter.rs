@@ -186,11 +186,9 @@ fn the_correction_removes_the_shear_and_times_each_pose_at_its_read_out() {
         let poses = {
             let (s, c) = f64::to_radians(dir_deg).sin_cos();
             Drive {
-                from: (1.2, 0.9),
                 velocity_m_s: (0.25 * c, 0.25 * s),
-                phi0_deg: 20.0,
-                yaw_rate_deg_s: 0.0,
                 frames: n,
+                ..rows_drive()
             }
             .poses()
         };
@@ -250,8 +248,20 @@ fn the_correction_removes_the_shear_and_times_each_pose_at_its_read_out() {
     estimate_from_the_two_runs(&stand, dir.path());
 }
 
-/// `omnitrack readout` on the two runs: an estimate, its uncertainty, and `--write`
-/// putting it into camera.yaml.
+/// The 1080p drive along the image rows (floor x) at 0.25 m/s, heading 20 deg, 40 frames.
+fn rows_drive() -> Drive {
+    Drive {
+        from: (1.2, 0.9),
+        velocity_m_s: (0.25, 0.0),
+        phi0_deg: 20.0,
+        yaw_rate_deg_s: 0.0,
+        frames: 40,
+    }
+}
+
+/// `omnitrack readout` on the rows run and the same run back: an estimate, its
+/// uncertainty, and `--write` putting it into camera.yaml; runs that go one way only are
+/// refused.
 fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
     let (camera, ground) = write_truth(stand, dir);
     // The camera file as calibrate writes it: no read-out time.
@@ -259,8 +269,11 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
     cam.readout_s = 0.0;
     cam.save(&omnitrack::io::OutputSet::at_once(), &camera)
         .unwrap();
-    let videos = [dir.join("rows.mp4"), dir.join("columns.mp4")];
-    let setting = "1080p, two runs of 40 frames at 0.25 m/s (rows, columns), true 30 ms";
+    let back = dir.join("rows_back.mp4");
+    let poses = rows_drive().back().poses();
+    render_video(stand, &Scene::of(stand), &poses, &|_, _| vec![], &back);
+    let videos = [dir.join("rows.mp4"), back];
+    let setting = "1080p, a run of 40 frames at 0.25 m/s along the rows and back, true 30 ms";
     let out = run_readout(
         &camera,
         &ground,
@@ -270,16 +283,16 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
     );
     let (r, sd, frames, v) = (out.readout_s, out.readout_std_s, out.frames, &out.json);
     assert!(out.stdout.contains("readout_s = 0.0"), "{}", out.stdout);
-    // At 1080p, 38 moving frames along the rows (the columns run carries no information:
-    // its stretch is fitted as motion blur's) pin the read-out down only to several ms
-    // (today 23.1 +- 1.4 ms: 6.9 ms, five of its sigmas, off; the 5 % target is the 4K
-    // UVC camera's test, below). A guard at about 2x today's error.
-    assert!((r - READOUT_S).abs() < 0.014, "{r} +- {sd}");
-    assert!(sd > 0.0 && v["motion_stretch_s"].is_f64(), "{v}");
+    // Today 23.6 +- 1.0 ms: 6.4 ms, six of its sigmas, off (the ideal camera's H.264 at
+    // 1080p with 38 frames each way; the cause is not found: the issue is open). Guards
+    // at about 2x today's error and sigma.
+    assert!((r - READOUT_S).abs() < 0.013, "{r} +- {sd}");
+    assert!(sd > 0.3e-3 && sd < 2.0e-3, "{sd}");
+    assert!(v["paired_places"].as_u64().unwrap() >= 8, "{v}");
     // Both runs' 40 frames less their first and last (no velocity from two sides).
     assert_eq!(frames, 76);
-    // The columns run alone carries no information about the read-out: refused, saying
-    // what to record.
+    // Runs that go one way only (along the rows, along the columns) cannot tell the
+    // shear from the marker's own shape at each place: refused, saying what to record.
     let p = |p: &Path| p.to_str().unwrap().to_string();
     let (code, _, err) = omnitrack(&[
         "readout",
@@ -289,11 +302,12 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
         &p(&ground),
         "--robot",
         "data/robot.toml",
-        &p(&videos[1]),
+        &p(&videos[0]),
+        &p(&dir.join("columns.mp4")),
     ]);
     assert_eq!(code, 2, "{err}");
     assert!(
-        err.contains("move along the image rows") && err.contains("drives across the image"),
+        err.contains("both ways") && err.contains("back right to left"),
         "{err}"
     );
     let written = omnitrack::model::camera::Camera::load(&camera).unwrap();
@@ -414,29 +428,33 @@ fn uvc_errors(samples: &[PoseSample], truth: &[FrameTruth], at_readout: bool) ->
     )
 }
 
+/// A 4K run from (`x0`, `y0`) m at 0.25 m/s towards `dir_deg`, heading 30 deg turning at
+/// 3 deg/s, [`CAPTURES`] frames.
+fn uvc_drive(x0: f64, y0: f64, dir_deg: f64) -> Drive {
+    let (s, c) = f64::to_radians(dir_deg).sin_cos();
+    Drive {
+        from: (x0, y0),
+        velocity_m_s: (0.25 * c, 0.25 * s),
+        phi0_deg: 30.0,
+        yaw_rate_deg_s: 3.0,
+        frames: CAPTURES,
+    }
+}
+
+/// The 4K runs: name, start (m), direction (deg), the camera schedule's seed.
+const UVC_RUNS: [(&str, f64, f64, f64, u64); 2] = [
+    ("rows", 0.8, 1.0, 0.0, 11u64),
+    ("diagonal", 2.2, 0.6, 135.0, 12),
+];
+
 #[test]
 fn the_uvc_camera_at_4k_every_frame_measured_to_tenths_of_a_millimetre_and_hundredths_of_a_degree()
 {
     let stand = uvc_stand();
     let dir = tempfile::tempdir().unwrap();
-    let runs = [
-        ("rows", 0.8, 1.0, 0.0, 11u64),
-        ("diagonal", 2.2, 0.6, 135.0, 12),
-    ];
     let (mut videos, mut measured) = (Vec::new(), Vec::new());
-    for (name, x0, y0, dir_deg, seed) in runs {
-        // At 0.25 m/s, heading 30 deg turning at 3 deg/s.
-        let poses = {
-            let (s, c) = f64::to_radians(dir_deg).sin_cos();
-            Drive {
-                from: (x0, y0),
-                velocity_m_s: (0.25 * c, 0.25 * s),
-                phi0_deg: 30.0,
-                yaw_rate_deg_s: 3.0,
-                frames: CAPTURES,
-            }
-            .poses()
-        };
+    for (name, x0, y0, dir_deg, seed) in UVC_RUNS {
+        let poses = uvc_drive(x0, y0, dir_deg).poses();
         let video = dir.path().join(format!("{name}.mkv"));
         let (schedule, truth) = record(&stand, &poses, &video, seed);
         let (fixed, report) = tracked_with_readout(&stand, &video, None);
@@ -509,50 +527,60 @@ fn the_uvc_camera_at_4k_every_frame_measured_to_tenths_of_a_millimetre_and_hundr
     readout_from_the_two_runs(&stand, dir.path(), &videos);
 }
 
-/// `omnitrack readout` on the two recordings: within 5 % of the true 30 ms.
+/// `omnitrack readout` on the two recordings and each of them driven back: within 5 % of
+/// the true 30 ms.
 fn readout_from_the_two_runs(stand: &StandConfig, dir: &Path, videos: &[std::path::PathBuf]) {
     let (camera, ground) = write_truth(stand, dir);
-    let setting = "4K UVC camera, the two runs (rows, diagonal), true 30 ms";
+    let mut all = videos.to_vec();
+    for (name, x0, y0, dir_deg, seed) in UVC_RUNS {
+        let back = dir.join(format!("{name}_back.mkv"));
+        record(
+            stand,
+            &uvc_drive(x0, y0, dir_deg).back().poses(),
+            &back,
+            seed + 10,
+        );
+        all.push(back);
+    }
+    let setting = "4K UVC camera, the two runs (rows, diagonal) and each back, true 30 ms";
     let out = run_readout(
         &camera,
         &ground,
         &[],
-        videos,
+        &all,
         ("UVC camera", setting, READOUT_S),
     );
     let (r, sd, frames) = (out.readout_s, out.readout_std_s, out.frames);
-    // The issue's target: within 5 % (today +0.84 ms, 2.8 %; the jackknife says 0.47 ms).
-    // A global shutter's estimate on such runs is not measured here (issue: the read-out
-    // estimate where the runs carry little information).
+    // The issue's target: within 5 % and 2 of its sigmas (today 30.12 +- 0.24 ms, 0.4 %;
+    // it was 30.84 +- 0.47 ms from the two runs one way). Guards at about 2x today's sigma.
     assert!((r - READOUT_S).abs() < 0.05 * READOUT_S, "{r} +- {sd}");
-    assert!(sd > 0.1e-3 && sd < 1.5e-3, "{sd}");
-    assert_eq!(frames, 203);
+    assert!((r - READOUT_S).abs() < 2.0 * sd, "{r} +- {sd}");
+    assert!(sd > 0.1e-3 && sd < 0.5e-3, "{sd}");
+    assert!(frames > 400, "{frames}");
 }
 
 #[test]
 fn a_global_shutter_is_read_as_about_no_read_out() {
-    // The 1080p runs of the test above, from a camera without a rolling shutter.
+    // The 1080p runs there and back of the test above, from a camera without a rolling
+    // shutter.
     let mut stand = StandConfig::default().at_resolution(1920, 1080);
     stand.sensor.readout_s = 0.0;
     let dir = tempfile::tempdir().unwrap();
     let mut videos = Vec::new();
-    for (name, dir_deg) in [("rows", 0.0f64), ("columns", 90.0)] {
-        let (s, c) = dir_deg.to_radians().sin_cos();
-        let poses = Drive {
-            from: (1.2, 0.9),
-            velocity_m_s: (0.25 * c, 0.25 * s),
-            phi0_deg: 20.0,
-            yaw_rate_deg_s: 0.0,
-            frames: 40,
-        }
-        .poses();
+    for (name, drive) in [("rows", rows_drive()), ("rows_back", rows_drive().back())] {
         let video = dir.path().join(format!("{name}.mp4"));
-        render_video(&stand, &Scene::of(&stand), &poses, &|_, _| vec![], &video);
+        render_video(
+            &stand,
+            &Scene::of(&stand),
+            &drive.poses(),
+            &|_, _| vec![],
+            &video,
+        );
         videos.push(video);
     }
     let (camera, ground) = write_truth(&stand, dir.path());
     let setting =
-        "1080p, global shutter (true 0 ms), two runs of 40 frames at 0.25 m/s (rows, columns)";
+        "1080p, global shutter (true 0 ms), a run of 40 frames at 0.25 m/s along the rows and back";
     let out = run_readout(
         &camera,
         &ground,
@@ -567,8 +595,9 @@ fn a_global_shutter_is_read_as_about_no_read_out() {
         setting,
         &format!("{:+.2} sigma", r / sd),
     );
-    // A guard at about 2x today's figure: -6.2 +- 1.4 ms, 4.6 of its own sigmas from the
-    // truth (short runs along the rows at 1080p carry little information, and the
-    // jackknife's sigma does not cover the bias there: the issue is open).
-    assert!(r.abs() < 0.0125, "{r} +- {sd}");
+    // Today -3.3 +- 1.1 ms, -3.1 of its sigmas (it was -6.2 +- 1.4 ms, -4.6 sigmas, from
+    // runs one way along the rows and the columns; at 960x540 on the UVC camera a global
+    // shutter now reads within its sigmas, tests/readout_stands.rs, but here a bias of
+    // unknown cause is left: the issue is open). Guards at about 2x today's figures.
+    assert!(r.abs() < 0.0065 && sd < 2.2e-3, "{r} +- {sd}");
 }

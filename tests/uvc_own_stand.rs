@@ -1,7 +1,8 @@
 //! The UVC camera end to end on its own images: the simulated ELP 4K camera (colour chain,
 //! MJPEG, rolling shutter, drops) is calibrated from its own board views (colour JPEGs
 //! through the same chain), its floor frame taken from its own sheet image, its read-out
-//! time given or estimated by `omnitrack readout`, and its runs tracked with those files
+//! time given (the runs, all driven one way, cannot give it: `omnitrack readout` refuses
+//! them), and its runs tracked with those files
 //! only, against the simulator's truth. The true camera and floor frame are used nowhere
 //! but in the comparison.
 
@@ -243,8 +244,12 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
         &format!("{measured} of {frames} frames: P {pos:.3} mm RMS (worst {worst:.3}), phi {phi:.4} deg RMS; time_s within {dt_ms:.2} ms of the marker's read-out"),
     );
 
-    // The read-out time estimated from the same runs, as a user would.
+    // The read-out time cannot be estimated from these runs, as a user might try: the
+    // drift runs all drive one way, so nothing tells the rolling shutter's shear from the
+    // marker's own detection at each place; refused, saying what to record (the estimate
+    // from runs there and back is tests/rolling_shutter.rs's).
     let videos = run_videos(&sim);
+    let robot = p("robot.toml");
     let mut args = vec![
         "readout",
         "--camera",
@@ -252,19 +257,14 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
         "--ground",
         s(&ground),
         "--robot",
+        s(&robot),
     ];
-    let robot = p("robot.toml");
-    args.extend([s(&robot), "--write"]);
     args.extend(videos.iter().map(|v| s(v)));
-    run_ok(&args);
-    let est = Camera::load(&camera).unwrap().readout_s;
-    let (e2, dt2_ms, measured2, _) = tracked(&sim, &camera, &ground);
-    let (pos2, phi2) = (e2.position_rms_mm().unwrap(), e2.heading_rms_deg().unwrap());
-    figure(
-        "UVC camera",
-        "P and phi, own calibration and floor frame, read-out time from `omnitrack readout` on the runs",
-        setting,
-        &format!("read-out {:.2} ms; {measured2} of {frames} frames: P {pos2:.3} mm RMS, phi {phi2:.4} deg RMS; time_s within {dt2_ms:.2} ms of the marker's read-out", 1000.0 * est),
+    let (code, _, err) = omnitrack(&args);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("both ways") && err.contains("back right to left"),
+        "{err}"
     );
     // The per-frame sigmas against the image's own error: the runs tracked with the true
     // camera and floor frame, so that only what the sigmas describe is left.
@@ -295,23 +295,17 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
     // cx -0.01 px, cy +0.11 px; the floor frame's camera centre 0.39 mm off with the plane
     // images (0.55 mm from the sheet image alone; 2.6 and 4.6 mm before the edge offsets
     // were fitted); read-out given: P 0.036 mm RMS (worst 0.075; 0.83 mm before), phi
-    // 0.018 deg, time_s within 0.001 ms; estimated 28.0 ms, then P 0.036 mm, phi 0.018
-    // deg, time_s within 1.0 ms; every frame measured.
+    // 0.018 deg, time_s within 0.001 ms; every frame measured.
     assert!(efx.abs() < 1e-4 && efy.abs() < 1e-4, "{efx} {efy}");
     assert!((cal.cx - truth.cx).abs() < 0.1 && (cal.cy - truth.cy).abs() < 0.25);
     assert!(
         centre_mm < 0.8 && centre_mm < centre_alone_mm,
         "camera centre {centre_mm} mm off ({centre_alone_mm} mm alone)"
     );
-    assert_eq!((measured, measured2), (frames, frames));
+    assert_eq!(measured, frames);
     assert!(
         pos < 0.075 && worst < 0.15 && phi < 0.04,
         "{pos} {worst} {phi}"
     );
     assert!(dt_ms < 0.01, "{dt_ms} ms");
-    assert!((est - truth.readout_s).abs() < 0.0035, "read-out {est} s");
-    assert!(
-        pos2 < 0.075 && phi2 < 0.04 && dt2_ms < 1.8,
-        "{pos2} {phi2} {dt2_ms}"
-    );
 }

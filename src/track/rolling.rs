@@ -18,17 +18,22 @@
 //! before the plane fit; the sample's time_s becomes t_c.
 //!
 //! # The estimate
-//! `readout_s` is the value whose correction leaves the moving frames' corners, projected
-//! on the marker's plane, closest to a square: the least squares over all moving frames
-//! of the residuals of rigid fits of the square, its size fitted once per run (so an
-//! error in the marker's size or height, the same in every frame, does not bias the
-//! estimate) and, per run, a stretch along the motion (motion blur through a camera's
-//! non-linear tone curve moves the edges across the motion apart or together: a global
-//! shutter's UVC recordings gave 2 ms of apparent read-out without it, 1 ms with it). Only
-//! the shear of motion along the rows is then left to measure the read-out. Its standard uncertainty is a delete-one-block jackknife over 10 blocks of
-//! consecutive frames; on the simulated stand it matches the spread of the estimate over
-//! repeated runs (formal least squares would claim 3x less: the corner errors of one
-//! frame are not independent, a side's tilt moves two corners as a shear would).
+//! The read-out shows in the shear of motion along the image rows; but a marker's own
+//! detection at a place (its heading against the pixel grid, the lens) changes its shape
+//! too, by as much at low resolution, and the same whichever way it moves. So the runs
+//! must cross the same ground both ways along the rows with the same heading (a run
+//! there and the same run back), and the estimate compares the two ways place by place.
+//! The runs are grouped by the marker's heading in the image (within 2 deg) and each
+//! group's path is cut into 10 places (bins along the main axis of the marker's
+//! positions). A frame's shape is what is left of its corners, moved to a common time
+//! and projected on the marker's plane, after a fit of the square with its own position,
+//! rotation and scale (so neither an error in the marker's size or height nor motion blur
+//! growing the square through the camera's tone curve is taken for a read-out).
+//! `readout_s` is the value whose correction leaves the least scatter of the frames'
+//! shapes about their place's mean shape (the place's own shape, a nuisance). Its
+//! standard uncertainty is a delete-one-place jackknife. Runs that cross fewer than 5
+//! places both ways (at least 2 frames each way, 20 frames in all) are refused, saying
+//! what to record.
 
 use crate::model::targets::robot::RobotSpec;
 use crate::model::trajectory::{unwrap_deg, wrap_deg, PoseSample};
@@ -234,25 +239,34 @@ pub struct MovingRun {
 pub struct ReadoutEstimate {
     /// The estimated first-row-to-last-row time (s).
     pub readout_s: f64,
-    /// Its standard uncertainty (s), delete-one-block jackknife.
+    /// Its standard uncertainty (s), delete-one-place jackknife.
     pub readout_std_s: f64,
-    /// The nuisance fitted with it (s): the marker's image stretched along its motion by
-    /// this time times its image speed over the image's height - 1, as a rolling shutter
-    /// reading along the motion would (motion blur through a camera's non-linear tone
-    /// curve and sharpening moves the edges across the motion apart or together).
-    pub motion_stretch_s: f64,
     /// Moving frames used.
     pub frames: usize,
+    /// Of them, frames at places crossed both ways along the rows (what carries the
+    /// information).
+    pub paired_frames: usize,
+    /// Places crossed both ways along the rows (the jackknife's units that count).
+    pub paired_places: usize,
 }
 
 /// Image speed (px/s) below which a frame carries no information about the read-out.
 const MIN_MOVING_PX_S: f64 = 20.0;
 
-/// Blocks of consecutive frames of the jackknife.
-const JACKKNIFE_BLOCKS: usize = 10;
+/// Places (bins of the marker's position along its path) per marker heading.
+const PLACE_BINS: usize = 10;
 
-/// A moving frame: stamp, corners and corner velocities at readout 1 s (the velocities
-/// barely depend on the read-out time; they are taken once, at the search's centre).
+/// Fewest frames each way along the rows for a place to count as crossed both ways.
+const MIN_FRAMES_EACH_WAY: usize = 2;
+
+/// Fewest places crossed both ways, and fewest frames at them, for an estimate.
+const MIN_PAIRED: (usize, usize) = (5, 20);
+
+/// Runs whose markers' headings in the image differ by no more than this share places.
+const SAME_HEADING_DEG: f64 = 2.0;
+
+/// A moving frame: its run, stamp, corners and corner velocities (px/s, taken once from
+/// the stamps: they barely depend on the read-out time).
 struct Moving {
     run: usize,
     stamp_s: f64,
@@ -260,43 +274,42 @@ struct Moving {
     v: Corners,
 }
 
-/// Estimates `readout_s` from runs in which the marker moves, searching within
-/// +-`max_readout_s` (a frame period: the read-out cannot take longer).
+/// Estimates `readout_s` from runs in which the marker moves; `period_s` (the frame
+/// period) sets the scale of the search's first steps. See the module doc: the runs
+/// must cross the same places both ways along the image rows with the same heading.
 pub fn estimate_readout(
     projector: &mut PlaneProjector,
     robot: &RobotSpec,
     runs: &[MovingRun],
     height_px: u32,
-    max_readout_s: f64,
+    period_s: f64,
 ) -> Result<ReadoutEstimate> {
     let frames = moving_frames(runs, height_px);
-    if frames.len() < 2 * JACKKNIFE_BLOCKS {
-        bail!(
-            "only {} frames with the marker moving at {MIN_MOVING_PX_S} px/s or more (at least {} needed): record runs in which the robot drives",
-            frames.len(),
-            2 * JACKKNIFE_BLOCKS
-        );
-    }
-    refuse_without_motion_along_rows(&frames)?;
     let all: Vec<&Moving> = frames.iter().collect();
-    let mut fit = |fr: &[&Moving]| -> Result<(f64, f64)> {
-        let mut cost =
-            |r: f64| Ok(stretch_fitted(projector, robot, height_px, fr, r, max_readout_s)?.0);
-        let r = minimise(&mut cost, max_readout_s)?;
-        let stretch = stretch_fitted(projector, robot, height_px, fr, r, max_readout_s)?.1;
-        Ok((r, stretch))
+    let places = frame_places(&all);
+    let (paired_places, paired_frames) = paired(&all, &places)?;
+    let units = places.iter().max().map_or(0, |m| m + 1);
+    let model = marker_model(robot.marker_size_m);
+    let mut fit = |left_out: Option<usize>| -> Result<f64> {
+        let mut cost = |r: f64| {
+            let shutter = RollingShutter {
+                readout_s: r,
+                height_px,
+            };
+            let frames = PlacedFrames {
+                frames: &all,
+                places: &places,
+                units,
+                left_out,
+            };
+            place_cost(projector, robot, &shutter, &frames, &model)
+        };
+        minimise(&mut cost, period_s)
     };
-    let (r_hat, stretch_s) = fit(&all)?;
-    let block = frames.len().div_ceil(JACKKNIFE_BLOCKS);
-    let mut leave_out = Vec::with_capacity(JACKKNIFE_BLOCKS);
-    for b in 0..JACKKNIFE_BLOCKS {
-        let kept: Vec<&Moving> = all
-            .iter()
-            .enumerate()
-            .filter(|(i, _)| i / block != b)
-            .map(|(_, m)| *m)
-            .collect();
-        leave_out.push(fit(&kept)?.0);
+    let r_hat = fit(None)?;
+    let mut leave_out = Vec::with_capacity(units);
+    for u in (0..units).filter(|u| places.contains(u)) {
+        leave_out.push(fit(Some(u))?);
     }
     let n = leave_out.len() as f64;
     let mean = leave_out.iter().sum::<f64>() / n;
@@ -304,28 +317,49 @@ pub fn estimate_readout(
     Ok(ReadoutEstimate {
         readout_s: r_hat,
         readout_std_s: var.sqrt(),
-        motion_stretch_s: stretch_s,
         frames: frames.len(),
+        paired_frames,
+        paired_places,
     })
 }
 
-/// Refuses frames that cannot pin the read-out down: it shows only in the shear of motion
-/// along the image rows (motion along the columns only stretches the marker, which the
-/// per-run stretch takes up), so at least as many frames as the jackknife needs must move
-/// along the rows.
-fn refuse_without_motion_along_rows(frames: &[Moving]) -> Result<()> {
-    let along_rows = frames
-        .iter()
-        .filter(|m| (m.v.iter().map(|p| p.0).sum::<f64>() / 4.0).abs() >= MIN_MOVING_PX_S)
-        .count();
-    if along_rows < 2 * JACKKNIFE_BLOCKS {
+/// The places crossed both ways along the rows and their frames; an error saying what to
+/// record when there are too few. The read-out shows in the shear of motion along the
+/// rows, and a marker's own detection at a place (its heading against the pixel grid, the
+/// lens) shears it too, the same whichever way it moves: only the difference between the
+/// two ways at one place tells them apart.
+fn paired(frames: &[&Moving], places: &[usize]) -> Result<(usize, usize)> {
+    if frames.len() < MIN_PAIRED.1 {
         bail!(
-            "only {along_rows} of the {} moving frames move along the image rows at {MIN_MOVING_PX_S} px/s or more (at least {} needed): the read-out shows only in the shear of motion along the rows; record runs in which the robot drives across the image, left to right",
+            "only {} frames with the marker moving at {MIN_MOVING_PX_S} px/s or more (at least {} needed): record runs in which the robot drives",
             frames.len(),
-            2 * JACKKNIFE_BLOCKS
+            MIN_PAIRED.1
         );
     }
-    Ok(())
+    let units = places.iter().max().map_or(0, |m| m + 1);
+    let mut ways = vec![(0usize, 0usize); units];
+    for (f, &u) in frames.iter().zip(places) {
+        let vx = f.v.iter().map(|p| p.0).sum::<f64>() / 4.0;
+        if vx >= MIN_MOVING_PX_S {
+            ways[u].0 += 1;
+        } else if vx <= -MIN_MOVING_PX_S {
+            ways[u].1 += 1;
+        }
+    }
+    let both: Vec<&(usize, usize)> = ways
+        .iter()
+        .filter(|w| w.0.min(w.1) >= MIN_FRAMES_EACH_WAY)
+        .collect();
+    let paired_frames: usize = both.iter().map(|w| w.0 + w.1).sum();
+    if both.len() < MIN_PAIRED.0 || paired_frames < MIN_PAIRED.1 {
+        bail!(
+            "the runs cross only {} places both ways along the image rows with the same heading ({paired_frames} frames; at least {} places and {} frames needed): the read-out shows in the shear of motion along the rows, which the marker's own detection at a place mimics unless the place is crossed both ways; record, with the robot's heading unchanged, a run across the image left to right and one back right to left over the same ground",
+            both.len(),
+            MIN_PAIRED.0,
+            MIN_PAIRED.1
+        );
+    }
+    Ok((both.len(), paired_frames))
 }
 
 /// The frames of `runs` with a velocity from both neighbours and the marker moving.
@@ -359,187 +393,175 @@ fn moving_frames(runs: &[MovingRun], height_px: u32) -> Vec<Moving> {
     out
 }
 
-/// The sum of squares of [`sum_of_squares`] at read-out `readout_s` with each run's
-/// motion stretch fitted, and the frames' mean stretch (s). The stretch is a nuisance
-/// of each run: how motion blur through the camera's tone curve moves the edges depends on
-/// the run's direction and the light.
-fn stretch_fitted(
-    projector: &mut PlaneProjector,
-    robot: &RobotSpec,
-    height_px: u32,
-    frames: &[&Moving],
-    readout_s: f64,
-    max_s: f64,
-) -> Result<(f64, f64)> {
+/// The runs of `frames` grouped by the marker's heading in the image (within
+/// [`SAME_HEADING_DEG`]): a group's runs share places.
+fn heading_groups(frames: &[&Moving]) -> Vec<Vec<usize>> {
     let runs = frames.iter().map(|f| f.run + 1).max().unwrap_or(0);
-    let (mut total, mut stretch_sum) = (0.0, 0.0);
-    for run in 0..runs {
-        let mine: Vec<&Moving> = frames.iter().copied().filter(|f| f.run == run).collect();
-        if mine.is_empty() {
+    let mut sums = vec![(0.0f64, 0.0f64); runs];
+    for f in frames {
+        let (a, b) = (f.corners[0], f.corners[1]);
+        let ang = (b.1 - a.1).atan2(b.0 - a.0);
+        sums[f.run].0 += ang.cos();
+        sums[f.run].1 += ang.sin();
+    }
+    let mut groups: Vec<(f64, Vec<usize>)> = Vec::new();
+    for (run, (c, s)) in sums.iter().enumerate() {
+        if *c == 0.0 && *s == 0.0 {
             continue;
         }
-        let mut cost = |k: f64| sum_of_squares(projector, robot, height_px, &mine, readout_s, k);
-        let (k, ss) = minimise_quadratic(&mut cost, max_s / 20.0)?;
-        total += ss;
-        stretch_sum += k * mine.len() as f64;
+        let h = s.atan2(*c);
+        let near = |g: &f64| {
+            let d = (h - g).rem_euclid(std::f64::consts::TAU);
+            d.min(std::f64::consts::TAU - d).to_degrees() <= SAME_HEADING_DEG
+        };
+        match groups.iter_mut().find(|(g, _)| near(g)) {
+            Some((_, runs)) => runs.push(run),
+            None => groups.push((h, vec![run])),
+        }
     }
-    Ok((total, stretch_sum / frames.len().max(1) as f64))
+    groups.into_iter().map(|(_, r)| r).collect()
 }
 
-/// Sum over `frames` of the squared residuals (m²) of rigid fits of the marker's square
-/// to its corners, moved to a common time with read-out `readout_s`, the square's size
-/// fitted once per run (so an error in the marker's size or height, the same in every
-/// frame of a run, does not bias the estimate; a stretch that changes with the motion
-/// does).
-fn sum_of_squares(
+/// Each frame's place: its run's heading group ([`heading_groups`]) and the bin of its
+/// marker centre along the group's path (the main axis of the centres, cut into
+/// [`PLACE_BINS`] equal lengths), numbered group after group.
+fn frame_places(frames: &[&Moving]) -> Vec<usize> {
+    let centre = |f: &Moving| {
+        let c = &f.corners;
+        (
+            c.iter().map(|p| p.0).sum::<f64>() / 4.0,
+            c.iter().map(|p| p.1).sum::<f64>() / 4.0,
+        )
+    };
+    let mut place = vec![0usize; frames.len()];
+    for (g, group) in heading_groups(frames).iter().enumerate() {
+        let idx: Vec<usize> = (0..frames.len())
+            .filter(|&i| group.contains(&frames[i].run))
+            .collect();
+        let pts: Vec<(f64, f64)> = idx.iter().map(|&i| centre(frames[i])).collect();
+        let n = pts.len().max(1) as f64;
+        let (mx, my) = pts
+            .iter()
+            .fold((0.0, 0.0), |a, p| (a.0 + p.0 / n, a.1 + p.1 / n));
+        let (sxx, sxy, syy) = pts.iter().fold((0.0, 0.0, 0.0), |a, p| {
+            let (x, y) = (p.0 - mx, p.1 - my);
+            (a.0 + x * x, a.1 + x * y, a.2 + y * y)
+        });
+        let (sin, cos) = (0.5 * (2.0 * sxy).atan2(sxx - syy)).sin_cos();
+        let along: Vec<f64> = pts
+            .iter()
+            .map(|p| (p.0 - mx) * cos + (p.1 - my) * sin)
+            .collect();
+        let lo = along.iter().copied().fold(f64::INFINITY, f64::min);
+        let hi = along.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let width = ((hi - lo) / PLACE_BINS as f64).max(f64::MIN_POSITIVE);
+        for (&i, a) in idx.iter().zip(&along) {
+            place[i] = g * PLACE_BINS + (((a - lo) / width) as usize).min(PLACE_BINS - 1);
+        }
+    }
+    place
+}
+
+/// Moving frames with their places, one place possibly left out (the jackknife's).
+struct PlacedFrames<'a> {
+    frames: &'a [&'a Moving],
+    places: &'a [usize],
+    units: usize,
+    left_out: Option<usize>,
+}
+
+/// The sum over places of the scatter (m²) of the frames' shapes about their place's mean
+/// shape, with the corners moved to a common time by `shutter`. A frame's shape is what
+/// is left of its corners, projected on the marker's plane, after a fit of the square
+/// with its own position, rotation and scale ([`similarity_residual`]): so neither an
+/// error in the marker's size or height nor motion blur growing the square through the
+/// camera's tone curve is taken for a read-out. A place's mean shape is a nuisance: what
+/// the detection does to the marker there, whichever way it moves.
+fn place_cost(
     projector: &mut PlaneProjector,
     robot: &RobotSpec,
-    height_px: u32,
-    frames: &[&Moving],
-    readout_s: f64,
-    motion_stretch_s: f64,
+    shutter: &RollingShutter,
+    placed: &PlacedFrames,
+    model: &[(f64, f64); 4],
 ) -> Result<f64> {
-    let shutter = RollingShutter {
-        readout_s,
-        height_px,
-    };
-    let model = marker_model(robot.marker_size_m);
     let mut buf = Vec::with_capacity(4);
-    // Per run: sum of |p|², sum of the fits' |a + ib| and frames (see `ScaledFit`).
-    let mut per_run: Vec<ScaledFit> = Vec::new();
-    for f in frames {
-        let mut moved = shutter.to_common_time(f.stamp_s, &f.corners, &f.v);
-        unstretch(&mut moved, &f.v, motion_stretch_s / shutter.rows_span());
+    let mut sums = vec![([0.0f64; 8], 0.0f64, 0usize); placed.units];
+    for (f, &u) in placed.frames.iter().zip(placed.places) {
+        if placed.left_out == Some(u) {
+            continue;
+        }
+        let moved = shutter.to_common_time(f.stamp_s, &f.corners, &f.v);
         projector.pixels_to_plane(&moved, robot.marker_height_m, &mut buf)?;
-        if per_run.len() <= f.run {
-            per_run.resize(f.run + 1, ScaledFit::default());
+        let shape = similarity_residual(model, &buf);
+        let acc = &mut sums[u];
+        for (a, x) in acc.0.iter_mut().zip(shape) {
+            *a += x;
+            acc.1 += x * x;
         }
-        per_run[f.run].add(&model, &buf);
+        acc.2 += 1;
     }
-    Ok(per_run.iter().map(ScaledFit::residual_ss).sum())
-}
-
-/// Removes a stretch of the corners along their mean image velocity v: each corner's
-/// offset from their centre, along v's direction, shrinks by `stretch_s` |v|.
-fn unstretch(c: &mut Corners, v: &Corners, stretch_s: f64) {
-    let (vx, vy) = v
+    Ok(sums
         .iter()
-        .fold((0.0, 0.0), |a, p| (a.0 + p.0 / 4.0, a.1 + p.1 / 4.0));
-    let speed = vx.hypot(vy);
-    if stretch_s == 0.0 || speed == 0.0 {
-        return;
-    }
-    let (ux, uy) = (vx / speed, vy / speed);
-    let (cx, cy) = c
-        .iter()
-        .fold((0.0, 0.0), |a, p| (a.0 + p.0 / 4.0, a.1 + p.1 / 4.0));
-    for p in c.iter_mut() {
-        let along = (p.0 - cx) * ux + (p.1 - cy) * uy;
-        let shift = stretch_s * speed * along / (1.0 + stretch_s * speed);
-        *p = (p.0 - shift * ux, p.1 - shift * uy);
-    }
+        .filter(|s| s.2 > 0)
+        .map(|(sum, ss, n)| ss - sum.iter().map(|x| x * x).sum::<f64>() / *n as f64)
+        .sum())
 }
 
-/// Rigid fits of a square scaled by one factor s to many frames' points, in closed form:
-/// with centred coordinates, frame k's residual is P_k + s² M - 2 s |a_k + i b_k| (P_k the
-/// points' sum of squares, M the model's, a_k + i b_k the cross sum as a complex number),
-/// least at s = sum |a_k + i b_k| / (n M).
-#[derive(Debug, Clone, Copy, Default)]
-struct ScaledFit {
-    points_ss: f64,
-    cross: f64,
-    model_ss: f64,
-    frames: usize,
-}
-
-impl ScaledFit {
-    fn add(&mut self, model: &[(f64, f64)], measured: &[(f64, f64)]) {
-        let (p2, cross, m2) = centred_sums(model, measured);
-        self.points_ss += p2;
-        self.cross += cross;
-        self.model_ss = m2;
-        self.frames += 1;
-    }
-
-    fn residual_ss(&self) -> f64 {
-        let n = self.frames as f64;
-        if n == 0.0 {
-            return 0.0;
-        }
-        // At the best s the residual is sum P_k - (sum |a_k + i b_k|)² / (n M).
-        (self.points_ss - self.cross * self.cross / (n * self.model_ss.max(f64::MIN_POSITIVE)))
-            .max(0.0)
-    }
-}
-
-/// Centred sums of a model and its measured points: sum |p|², |sum (m.p) + i sum (m x p)|
-/// and sum |m|².
-fn centred_sums(model: &[(f64, f64)], measured: &[(f64, f64)]) -> (f64, f64, f64) {
-    let n = model.len().min(measured.len()).max(1) as f64;
+/// The residuals (m, in the model's axes) of the least-squares fit of `model` moved,
+/// rotated and scaled onto `measured` (four points in the model's order): each measured
+/// point, centred and turned back by the fit's angle, less the scaled model point.
+fn similarity_residual(model: &[(f64, f64); 4], measured: &[(f64, f64)]) -> [f64; 8] {
     let mean = |v: &[(f64, f64)]| {
         let (sx, sy) = v.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
-        (sx / n, sy / n)
+        (sx / 4.0, sy / 4.0)
     };
-    let (mm, pm) = (mean(model), mean(measured));
-    let (mut a, mut b, mut mm2, mut pp2) = (0.0, 0.0, 0.0, 0.0);
+    let (mm, pm) = (mean(model), mean(&measured[..4]));
+    let (mut a, mut b, mut m2) = (0.0, 0.0, 0.0);
     for (m, p) in model.iter().zip(measured) {
         let (u, v) = (m.0 - mm.0, m.1 - mm.1);
         let (x, y) = (p.0 - pm.0, p.1 - pm.1);
         a += u * x + v * y;
         b += u * y - v * x;
-        mm2 += u * u + v * v;
-        pp2 += x * x + y * y;
+        m2 += u * u + v * v;
     }
-    (pp2, a.hypot(b), mm2)
+    let scale = a.hypot(b) / m2.max(f64::MIN_POSITIVE);
+    let (sin, cos) = b.atan2(a).sin_cos();
+    let mut out = [0.0; 8];
+    for (i, (m, p)) in model.iter().zip(measured).enumerate() {
+        let (x, y) = (p.0 - pm.0, p.1 - pm.1);
+        out[2 * i] = cos * x + sin * y - scale * (m.0 - mm.0);
+        out[2 * i + 1] = -sin * x + cos * y - scale * (m.1 - mm.1);
+    }
+    out
 }
 
-/// The value within +-`max_s` minimising `cost`: a grid of 41 values, then parabolas
-/// through the best and its neighbours at shrinking steps.
-fn minimise(cost: &mut impl FnMut(f64) -> Result<f64>, max_s: f64) -> Result<f64> {
-    let mut step = max_s / 20.0;
-    let mut best = (0.0, f64::INFINITY);
-    for i in -20..=20 {
-        let r = i as f64 * step;
-        let c = cost(r)?;
-        if c < best.1 {
-            best = (r, c);
-        }
-    }
-    for _ in 0..6 {
-        let (r, c0) = best;
+/// The value minimising `cost`, which is nearly quadratic: from 0, parabolas through the
+/// best value and its neighbours at `step_s`, the step shrinking once the parabola's
+/// vertex is within reach. Not bounded, so that the estimate's scatter is not cut off at
+/// a physical limit; a cost without curvature (no information) is an error.
+fn minimise(cost: &mut impl FnMut(f64) -> Result<f64>, step_s: f64) -> Result<f64> {
+    let (mut r, mut c0, mut step) = (0.0, cost(0.0)?, step_s);
+    for i in 0..12 {
         let (cm, cp) = (cost(r - step)?, cost(r + step)?);
         let curvature = cm + cp - 2.0 * c0;
-        let shift = if curvature > 0.0 {
-            (0.5 * step * (cm - cp) / curvature).clamp(-step, step)
-        } else {
-            0.0
-        };
-        let rn = r + shift;
-        let cn = cost(rn)?;
-        best = if cn < c0 { (rn, cn) } else { (r, c0) };
-        step *= 0.25;
-    }
-    Ok(best.0)
-}
-
-/// The minimum over x of a `cost` quadratic in x near 0 (a motion stretch): parabolas
-/// through x and x +- `h`, twice. Returns (x, cost).
-fn minimise_quadratic(cost: &mut impl FnMut(f64) -> Result<f64>, h: f64) -> Result<(f64, f64)> {
-    let mut best = (0.0, cost(0.0)?);
-    for _ in 0..2 {
-        let (x, c0) = best;
-        let (cm, cp) = (cost(x - h)?, cost(x + h)?);
-        let curvature = cm + cp - 2.0 * c0;
-        if curvature <= 0.0 {
+        if curvature.is_nan() || curvature <= 0.0 {
+            if i == 0 {
+                bail!("the moving frames' corners do not depend on the read-out time: the runs carry no information about it; record runs in which the robot drives across the image, left to right and back");
+            }
             break;
         }
-        let xn = x + (0.5 * h * (cm - cp) / curvature).clamp(-20.0 * h, 20.0 * h);
-        let cn = cost(xn)?;
+        let vertex = 0.5 * step * (cm - cp) / curvature;
+        let shift = vertex.clamp(-8.0 * step, 8.0 * step);
+        let cn = cost(r + shift)?;
         if cn < c0 {
-            best = (xn, cn);
+            r += shift;
+            c0 = cn;
+        }
+        if vertex.abs() <= 8.0 * step {
+            step *= 0.25;
         }
     }
-    Ok(best)
+    Ok(r)
 }
 
 #[cfg(test)]
@@ -615,44 +637,5 @@ mod tests {
         assert!((v(0).unwrap() - 10.0).abs() < 1e-9);
         assert!((v(2).unwrap() - 20.0).abs() < 1e-9);
         assert_eq!(v(3), None);
-    }
-
-    #[test]
-    fn one_scale_per_run_absorbs_a_size_error_but_not_a_shear() {
-        let model = marker_model(1.0);
-        let mut fit = ScaledFit::default();
-        for k in 0..3 {
-            let a = 0.3 * k as f64;
-            let (s, c) = a.sin_cos();
-            let p: Vec<(f64, f64)> = model
-                .iter()
-                .map(|m| {
-                    (
-                        1.1 * (c * m.0 - s * m.1) + k as f64,
-                        1.1 * (s * m.0 + c * m.1),
-                    )
-                })
-                .collect();
-            fit.add(&model, &p);
-        }
-        assert!(fit.residual_ss() < 1e-20, "{}", fit.residual_ss());
-        // A shear s of the unit square leaves s^2 / 2 after the best rotation.
-        let mut sheared = ScaledFit::default();
-        let p: Vec<(f64, f64)> = model.iter().map(|m| (m.0 + 0.1 * m.1, m.1)).collect();
-        sheared.add(&model, &p);
-        let ss = sheared.residual_ss();
-        assert!((ss - 0.005).abs() < 1e-12, "{ss}");
-        // Sizes that differ between frames of a run are not absorbed.
-        let mut two = ScaledFit::default();
-        for f in [1.0, 1.02] {
-            let p: Vec<(f64, f64)> = model.iter().map(|m| (f * m.0, f * m.1)).collect();
-            two.add(&model, &p);
-        }
-        // Each frame 0.01 off in scale: 2 frames x 0.01^2 x sum |m|^2 (= 2).
-        assert!(
-            (two.residual_ss() - 4e-4).abs() < 1e-12,
-            "{}",
-            two.residual_ss()
-        );
     }
 }

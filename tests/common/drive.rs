@@ -32,4 +32,22 @@ impl Drive {
             })
             .collect()
     }
+
+    /// The same drive back: from where this one ends, along the same ground the other
+    /// way, the heading turning back through the same values (at each place the heading
+    /// this drive had there).
+    #[allow(dead_code)]
+    pub fn back(&self) -> Drive {
+        let t = (self.frames.max(1) - 1) as f64 / 30.0;
+        Drive {
+            from: (
+                self.from.0 + self.velocity_m_s.0 * t,
+                self.from.1 + self.velocity_m_s.1 * t,
+            ),
+            velocity_m_s: (-self.velocity_m_s.0, -self.velocity_m_s.1),
+            phi0_deg: self.phi0_deg + self.yaw_rate_deg_s * t,
+            yaw_rate_deg_s: -self.yaw_rate_deg_s,
+            frames: self.frames,
+        }
+    }
 }

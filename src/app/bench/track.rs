@@ -91,7 +91,8 @@ fn track_command(o: &BenchOptions, files: &[&PathBuf; 3], video: &Path, csv: &st
 }
 
 /// Peak memory of `omnitrack track` on `video` and on a copy four times as long:
-/// (MiB on the video, frames of the long copy, MiB on it, its frames per second), or
+/// (MiB on the video, frames of the long copy, MiB on it, its frames per second at the
+/// best of [`RUNS`] runs), or
 /// None where peak memory cannot be read (not unix).
 fn track_memory(
     o: &BenchOptions,
@@ -122,7 +123,15 @@ fn track_memory(
             )
         };
         let (_, short_mib) = track(video, "run_memory.csv")?;
-        let (long_s, long_mib) = track(&long, "run_x4.csv")?;
+        // Best time of RUNS, as for every other contender (one run of seconds moves by
+        // up to 20 % on this machine); the peak memory of the largest.
+        let mut long_s = f64::INFINITY;
+        let mut long_mib = 0.0f64;
+        for _ in 0..RUNS {
+            let (s, mib) = track(&long, "run_x4.csv")?;
+            long_s = long_s.min(s);
+            long_mib = long_mib.max(mib);
+        }
         let long_frames = decoded_frames(&o.out.join("run_x4.json"))?;
         Ok(Some((
             short_mib,

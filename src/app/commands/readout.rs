@@ -14,13 +14,14 @@ use std::path::PathBuf;
 /// `omnitrack readout`: estimate the camera's rolling-shutter read-out time.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml runs/0deg_01.mkv runs/0deg_02.mkv\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml runs/*.mkv --json readout.json --write\n\nA rolling shutter reads row y at the frame's time stamp plus readout_s * y / (height - 1): a moving marker's square is sheared (motion along the rows) and stretched (along the columns). The estimate is the readout_s whose correction leaves the moving frames' corners closest to a square (least squares of rigid fits on the marker's plane with the square's size fitted once per run, so an error in the marker's size or height does not bias it, and with a stretch along the motion fitted per run, which motion blur through the camera's tone curve causes); its standard uncertainty is a jackknife over 10 blocks of frames. Drive along the image rows: the shear is what carries the information (a run along the columns is only stretched, which the per-run stretch takes up). The estimate drops frames slower than 20 px/s and the first and last of each stretch. See docs/conventions.md, section 'Rolling shutter'."
+    after_help = "Examples:\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml readout/there.mkv readout/back.mkv\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml readout/*.mkv --json readout.json --write\n\nA rolling shutter reads row y at the frame's time stamp plus readout_s * y / (height - 1): a moving marker's square is sheared (motion along the rows) and stretched (along the columns). The marker's own detection at a place (its heading against the pixel grid, the lens) changes its shape too, the same whichever way it moves; so record, with the robot's heading unchanged, a run across the image left to right and one back right to left over the same ground (several headings may be given: each pair is used on its own). The estimate is the readout_s whose correction leaves the shapes of the frames at each place (bins of the path) closest to one another: the scatter of the corners, on the marker's plane after a fit of the square with its own position, rotation and scale (so a wrong marker size or height, or motion blur growing the square, is no read-out), about the place's mean shape. Its standard uncertainty is a jackknife that leaves out one place at a time. Runs that cross too few places both ways are refused, saying so. The estimate drops frames slower than 20 px/s and the first and last of each stretch. See docs/conventions.md, section 'Rolling shutter'."
 )]
 pub struct ReadoutArgs {
     /// The stand: camera, floor frame and robot files.
     #[command(flatten)]
     pub stand: StandArgs,
-    /// The estimate as JSON: `readout_s`, `readout_std_s`, `frames`, `videos`.
+    /// The estimate as JSON: `readout_s`, `readout_std_s`, `frames`, `paired_frames`,
+    /// `paired_places`, `videos`.
     #[arg(long)]
     pub json: Option<PathBuf>,
     /// Put the estimate into the --camera file (its `readout_s` field; the rest of the
@@ -31,7 +32,8 @@ pub struct ReadoutArgs {
     /// did not decode, frames were dropped); without it they are warnings.
     #[arg(long)]
     pub strict: bool,
-    /// Run videos in which the robot moves.
+    /// Run videos in which the robot moves: for each heading, one across the image along
+    /// the rows and one back over the same ground.
     #[arg(required = true)]
     pub videos: Vec<PathBuf>,
 }
@@ -60,12 +62,13 @@ pub fn run(a: &ReadoutArgs) -> Result<Outcome> {
         period_s,
     )?;
     println!(
-        "readout_s = {:.5} s +- {:.5} s (standard uncertainty), from {} moving frames of {} video(s); motion stretch {:.5} s",
+        "readout_s = {:.5} s +- {:.5} s (standard uncertainty), from {} moving frames of {} video(s), {} of them at the {} places crossed both ways",
         est.readout_s,
         est.readout_std_s,
         est.frames,
         runs.len(),
-        est.motion_stretch_s
+        est.paired_frames,
+        est.paired_places
     );
     if est.readout_s < -2.0 * est.readout_std_s {
         eprintln!("omnitrack: warning: the estimate is negative: rows read bottom to top, or the runs barely move");
