@@ -19,7 +19,7 @@ mod common {
 use common::cli::omnitrack;
 use common::figure::figure;
 use common::refusal::{refused, snapshot};
-use common::small_stand::{run_video, stand_folder};
+use common::small_stand::{run_video, run_video_back, stand_folder};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -493,6 +493,10 @@ fn readout_write_through_a_link_updates_its_target() {
     std::fs::rename(d.join("camera.yaml"), d.join("cam_target.yaml")).unwrap();
     std::os::unix::fs::symlink("cam_target.yaml", d.join("cam_link.yaml")).unwrap();
     let inode = std::fs::metadata(d.join("cam_target.yaml")).unwrap().ino();
+    // The straight run and the same run back (what `readout` needs), outside the folder.
+    let back_dir = tempfile::tempdir().unwrap();
+    let stand = omnitrack::sim::stand::StandConfig::default().at_resolution(960, 540);
+    let back = run_video_back(&stand, back_dir.path(), "back.mp4", 0.0, FRAMES);
     let before = snapshot(d);
     let (code, stdout, err) = omnitrack(&[
         "readout",
@@ -503,8 +507,8 @@ fn readout_write_through_a_link_updates_its_target() {
         "--robot",
         d.join("robot.toml").to_str().unwrap(),
         "--write",
-        f.turning.to_str().unwrap(),
         f.straight.to_str().unwrap(),
+        back.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(stdout.contains("wrote readout_s"), "{stdout}");
