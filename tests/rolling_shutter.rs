@@ -22,7 +22,7 @@ use common::figure::figure;
 use common::render::{renderer, Scene};
 use common::stand::robot;
 use common::truth_files::write_truth;
-use common::video::render_video;
+use common::video::{render_video, render_video_lossless};
 use omnitrack::model::trajectory::PoseSample;
 use omnitrack::sim::isp::Isp;
 use omnitrack::sim::render::RayMap;
@@ -269,11 +269,13 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
     cam.readout_s = 0.0;
     cam.save(&omnitrack::io::OutputSet::at_once(), &camera)
         .unwrap();
-    let back = dir.join("rows_back.mp4");
-    let poses = rows_drive().back().poses();
-    render_video(stand, &Scene::of(stand), &poses, &|_, _| vec![], &back);
-    let videos = [dir.join("rows.mp4"), back];
-    let setting = "1080p, a run of 40 frames at 0.25 m/s along the rows and back, true 30 ms";
+    // Lossless: H.264's inter-frame coding at 1080p moves the marker's edges by
+    // hundredths of a pixel the way it moves, which reads as a read-out (below).
+    let videos = [dir.join("rows_ll.mp4"), dir.join("rows_back_ll.mp4")];
+    render_video_lossless(stand, &rows_drive().poses(), &videos[0]);
+    render_video_lossless(stand, &rows_drive().back().poses(), &videos[1]);
+    let setting =
+        "1080p, lossless, a run of 40 frames at 0.25 m/s along the rows and back, true 30 ms";
     let out = run_readout(
         &camera,
         &ground,
@@ -283,11 +285,36 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
     );
     let (r, sd, frames, v) = (out.readout_s, out.readout_std_s, out.frames, &out.json);
     assert!(out.stdout.contains("readout_s = 0.0"), "{}", out.stdout);
-    // Today 23.6 +- 1.0 ms: 6.4 ms, six of its sigmas, off (the ideal camera's H.264 at
-    // 1080p with 38 frames each way; the cause is not found: the issue is open). Guards
-    // at about 2x today's error and sigma.
-    assert!((r - READOUT_S).abs() < 0.013, "{r} +- {sd}");
-    assert!(sd > 0.3e-3 && sd < 2.0e-3, "{sd}");
+    // The issue's target: within 2 of its sigmas (today 30.30 +- 0.41 ms). Guards at
+    // about 2x today's error and sigma.
+    assert!((r - READOUT_S).abs() < 2.0 * sd, "{r} +- {sd}");
+    assert!(
+        (r - READOUT_S).abs() < 0.0008 && sd > 0.2e-3 && sd < 0.9e-3,
+        "{r} +- {sd}"
+    );
+    // The same runs as H.264 (CRF 18): the codec's artefacts read as a shorter read-out.
+    let h264 = [dir.join("rows.mp4"), dir.join("rows_back.mp4")];
+    let back = rows_drive().back().poses();
+    render_video(stand, &Scene::of(stand), &back, &|_, _| vec![], &h264[1]);
+    let coded = run_readout(
+        &camera,
+        &ground,
+        &[],
+        &h264,
+        (
+            "rolling shutter",
+            "1080p, H.264 (CRF 18), a run of 40 frames at 0.25 m/s along the rows and back, true 30 ms",
+            READOUT_S,
+        ),
+    );
+    // Today 23.6 +- 1.0 ms, six of its sigmas off: a guard at about 2x today's error.
+    let coded_err = (coded.readout_s - READOUT_S).abs();
+    assert!(
+        coded_err < 0.013,
+        "{} +- {}",
+        coded.readout_s,
+        coded.readout_std_s
+    );
     assert!(v["paired_places"].as_u64().unwrap() >= 8, "{v}");
     // Both runs' 40 frames less their first and last (no velocity from two sides).
     assert_eq!(frames, 76);
@@ -302,7 +329,7 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
         &p(&ground),
         "--robot",
         "data/robot.toml",
-        &p(&videos[0]),
+        &p(&dir.join("rows.mp4")),
         &p(&dir.join("columns.mp4")),
     ]);
     assert_eq!(code, 2, "{err}");
@@ -569,18 +596,12 @@ fn a_global_shutter_is_read_as_about_no_read_out() {
     let mut videos = Vec::new();
     for (name, drive) in [("rows", rows_drive()), ("rows_back", rows_drive().back())] {
         let video = dir.path().join(format!("{name}.mp4"));
-        render_video(
-            &stand,
-            &Scene::of(&stand),
-            &drive.poses(),
-            &|_, _| vec![],
-            &video,
-        );
+        render_video_lossless(&stand, &drive.poses(), &video);
         videos.push(video);
     }
     let (camera, ground) = write_truth(&stand, dir.path());
     let setting =
-        "1080p, global shutter (true 0 ms), a run of 40 frames at 0.25 m/s along the rows and back";
+        "1080p, lossless, global shutter (true 0 ms), a run of 40 frames at 0.25 m/s along the rows and back";
     let out = run_readout(
         &camera,
         &ground,
@@ -595,9 +616,9 @@ fn a_global_shutter_is_read_as_about_no_read_out() {
         setting,
         &format!("{:+.2} sigma", r / sd),
     );
-    // Today -3.3 +- 1.1 ms, -3.1 of its sigmas (it was -6.2 +- 1.4 ms, -4.6 sigmas, from
-    // runs one way along the rows and the columns; at 960x540 on the UVC camera a global
-    // shutter now reads within its sigmas, tests/readout_stands.rs, but here a bias of
-    // unknown cause is left: the issue is open). Guards at about 2x today's figures.
-    assert!(r.abs() < 0.0065 && sd < 2.2e-3, "{r} +- {sd}");
+    // The issue's target: within 2 of its sigmas of 0 (today -0.04 +- 0.42 ms; it was
+    // -6.2 +- 1.4 ms, -4.6 sigmas, from H.264 runs one way along the rows and the
+    // columns). Guards at about 2x today's sigma.
+    assert!(r.abs() < 2.0 * sd, "{r} +- {sd}");
+    assert!(sd > 0.1e-3 && sd < 0.9e-3, "{r} +- {sd}");
 }

@@ -50,7 +50,11 @@ pub fn run_video_back(
     yaw_rate_deg_s: f64,
     frames: usize,
 ) -> PathBuf {
-    render_drive(stand, &dir.join(name), &drive(yaw_rate_deg_s, frames).back())
+    render_drive(
+        stand,
+        &dir.join(name),
+        &drive(yaw_rate_deg_s, frames).back(),
+    )
 }
 
 fn render_drive(stand: &StandConfig, video: &Path, drive: &Drive) -> PathBuf {

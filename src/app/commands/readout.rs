@@ -14,7 +14,7 @@ use std::path::PathBuf;
 /// `omnitrack readout`: estimate the camera's rolling-shutter read-out time.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml readout/there.mkv readout/back.mkv\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml readout/*.mkv --json readout.json --write\n\nA rolling shutter reads row y at the frame's time stamp plus readout_s * y / (height - 1): a moving marker's square is sheared (motion along the rows) and stretched (along the columns). The marker's own detection at a place (its heading against the pixel grid, the lens) changes its shape too, the same whichever way it moves; so record, with the robot's heading unchanged, a run across the image left to right and one back right to left over the same ground (several headings may be given: each pair is used on its own). The estimate is the readout_s whose correction leaves the shapes of the frames at each place (bins of the path) closest to one another: the scatter of the corners, on the marker's plane after a fit of the square with its own position, rotation and scale (so a wrong marker size or height, or motion blur growing the square, is no read-out), about the place's mean shape. Its standard uncertainty is a jackknife that leaves out one place at a time. Runs that cross too few places both ways are refused, saying so. The estimate drops frames slower than 20 px/s and the first and last of each stretch. See docs/conventions.md, section 'Rolling shutter'."
+    after_help = "Examples:\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml readout/there.mkv readout/back.mkv\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml readout/*.mkv --json readout.json --write\n\nA rolling shutter reads row y at the frame's time stamp plus readout_s * y / (height - 1): a moving marker's square is sheared (motion along the rows) and stretched (along the columns). The marker's own detection at a place (its heading against the pixel grid, the lens) changes its shape too, the same whichever way it moves; so record, with the robot's heading unchanged, a run across the image left to right and one back right to left over the same ground (several headings may be given: each pair is used on its own). The estimate is the readout_s whose correction leaves the shapes of the frames at each place (bins of the path) closest to one another: the scatter of the corners, on the marker's plane after a fit of the square with its own position, rotation and scale (so a wrong marker size or height, or motion blur growing the square, is no read-out), about the place's mean shape. Its standard uncertainty is a jackknife that leaves out one place at a time. Runs that cross too few places both ways are refused, saying so. Record the camera's own Motion JPEG (stream-copied): an inter-frame codec's artefacts (H.264) move with the marker and bias the estimate. The estimate drops frames slower than 20 px/s and the first and last of each stretch. See docs/conventions.md, section 'Rolling shutter'."
 )]
 pub struct ReadoutArgs {
     /// The stand: camera, floor frame and robot files.
@@ -120,6 +120,7 @@ fn moving_runs(a: &ReadoutArgs, stand: &Stand) -> Result<Vec<MovingRun>> {
                 v.display()
             );
         }
+        warn_if_inter_coded(v);
         let run = crate::track::track_run(&FrameSource::Video(v.clone()), stand, &opts)?;
         if run.report.fps <= 0.0 {
             bail!("{}: no frame rate known", v.display());
@@ -146,4 +147,19 @@ fn moving_runs(a: &ReadoutArgs, stand: &Stand) -> Result<Vec<MovingRun>> {
         });
     }
     Ok(runs)
+}
+
+/// Warns when `video` is not Motion JPEG: an inter-frame codec (H.264 and the like) codes
+/// each frame from the last, which moves a marker's edges by hundredths of a pixel the way
+/// it moves and reads as a read-out (docs/accuracy.md, "Rolling shutter": the H.264 row).
+/// A video that does not open says so later, when it is tracked.
+fn warn_if_inter_coded(video: &std::path::Path) {
+    if let Ok(r) = crate::io::video::VideoReader::open(video) {
+        if !r.is_mjpeg() {
+            eprintln!(
+                "omnitrack: warning: {}: not Motion JPEG: an inter-frame codec's artefacts move with the marker and bias the read-out; record the camera's own Motion-JPEG stream (stream-copied, not re-encoded)",
+                video.display()
+            );
+        }
+    }
 }
