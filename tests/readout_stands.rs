@@ -8,69 +8,23 @@ mod common {
     pub mod drive;
     pub mod render;
     pub mod stand;
+    pub mod uvc_record;
 }
 use common::drive::Drive;
-use common::render::{renderer, Scene};
 use common::stand::robot;
-use omnitrack::sim::isp::Isp;
-use omnitrack::sim::render::RayMap;
+use common::uvc_record::record_uvc;
 use omnitrack::sim::stand::StandConfig;
-use omnitrack::sim::uvc::{capture_schedule, CameraSettings, MkvWriter, Recording};
+use omnitrack::sim::uvc::{CameraSettings, Recording};
 use omnitrack::track::plane::PlaneProjector;
 use omnitrack::track::rolling::{estimate_readout, MovingRun, ReadoutEstimate};
 use omnitrack::track::{FrameSource, TrackOptions};
 use std::path::Path;
-use std::sync::Arc;
 
 /// The paper's trajectory angles (deg): the marker's heading against the image rows.
 const HEADINGS_DEG: [f64; 5] = [0.0, 18.43, 45.0, 71.57, 90.0];
 
 /// Stands per heading.
 const STANDS: u64 = 5;
-
-/// Records `drive` as the UVC camera would into `video` (schedule, noise and flicker
-/// from `seed`).
-fn record(stand: &StandConfig, drive: &Drive, video: &Path, seed: u64) {
-    let poses = drive.poses();
-    let cam = stand.camera();
-    let mut rr = renderer(
-        stand,
-        &Scene::of(stand),
-        Arc::new(RayMap::new(&cam).unwrap()),
-    );
-    let settings = CameraSettings::uvc(Recording::MkvMjpeg);
-    let (w, h) = (cam.width as usize, cam.height as usize);
-    let mut isp = Isp::new(
-        settings.isp.as_ref().unwrap(),
-        &stand.sensor,
-        w,
-        h,
-        rr.gain(),
-    )
-    .unwrap();
-    isp.set_flicker_phase(seed as f64);
-    let schedule = capture_schedule(poses.len(), 30.0, &settings, seed);
-    let set = omnitrack::io::OutputSet::at_once();
-    let mut vw = MkvWriter::create(
-        &set,
-        video,
-        (w, h),
-        30.0,
-        settings.jpeg_quality,
-        false,
-        None,
-    )
-    .unwrap();
-    for (&ms, &capture) in schedule.stamps_ms.iter().zip(&schedule.captures) {
-        let stamp_s = ms as f64 / 1000.0;
-        rr.render_at(&poses, stamp_s, &[]).unwrap();
-        let bgr = isp
-            .process(rr.blurred(), stamp_s, seed ^ capture as u64)
-            .unwrap();
-        vw.write_frame(bgr, ms).unwrap();
-    }
-    vw.finish().unwrap();
-}
 
 /// One stand: the run along the rows from a place of its own and back, at `heading_deg`,
 /// estimated with the true camera and floor frame.
@@ -94,7 +48,8 @@ fn stand_estimate(readout_s: f64, heading_deg: f64, k: u64, dir: &Path) -> Reado
     for (i, drive) in [there.back(), there].iter().enumerate() {
         let video = dir.join(format!("run_{i}.mkv"));
         let seed = 1000 * (readout_s > 0.0) as u64 + 100 * k + 10 * i as u64 + heading_deg as u64;
-        record(&stand, drive, &video, seed);
+        let settings = CameraSettings::uvc(Recording::MkvMjpeg);
+        record_uvc(&stand, &drive.poses(), &video, (&settings, seed), |_, _| {});
         let run = omnitrack::track::track_run(&FrameSource::Video(video), &truth, &opts).unwrap();
         runs.push(MovingRun {
             period_s: 1.0 / run.report.fps,

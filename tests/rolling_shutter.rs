@@ -14,23 +14,22 @@ mod common {
     pub mod render;
     pub mod stand;
     pub mod truth_files;
+    pub mod uvc_record;
     pub mod video;
 }
 use common::cli::omnitrack;
 use common::drive::Drive;
 use common::figure::figure;
-use common::render::{renderer, Scene};
+use common::render::Scene;
 use common::stand::robot;
 use common::truth_files::write_truth;
+use common::uvc_record::record_uvc;
 use common::video::{render_video, render_video_lossless};
 use omnitrack::model::trajectory::PoseSample;
-use omnitrack::sim::isp::Isp;
 use omnitrack::sim::render::RayMap;
 use omnitrack::sim::run_video::{BodyPose, RobotLook, RunRenderer};
 use omnitrack::sim::stand::StandConfig;
-use omnitrack::sim::uvc::{
-    capture_schedule, CameraSettings, CaptureSchedule, MkvWriter, Recording,
-};
+use omnitrack::sim::uvc::{CameraSettings, CaptureSchedule, Recording};
 use omnitrack::sim::vehicle::TruePose;
 use omnitrack::stats::compare::{errors_by_frame, TimedPose};
 use omnitrack::track::{track, FrameSource, TrackOptions, TrackReport};
@@ -374,46 +373,12 @@ fn record(
     video: &Path,
     seed: u64,
 ) -> (CaptureSchedule, Vec<FrameTruth>) {
-    let cam = stand.camera();
-    let mut rr = renderer(
-        stand,
-        &Scene::of(stand),
-        Arc::new(RayMap::new(&cam).unwrap()),
-    );
     let settings = CameraSettings {
         drop_rate: 0.03,
         ..CameraSettings::uvc(Recording::MkvMjpeg)
     };
-    let (w, h) = (cam.width as usize, cam.height as usize);
-    let mut isp = Isp::new(
-        settings.isp.as_ref().unwrap(),
-        &stand.sensor,
-        w,
-        h,
-        rr.gain(),
-    )
-    .unwrap();
-    isp.set_flicker_phase(seed as f64);
-    let schedule = capture_schedule(poses.len(), 30.0, &settings, seed);
-    let set = omnitrack::io::OutputSet::at_once();
-    let mut vw = MkvWriter::create(
-        &set,
-        video,
-        (w, h),
-        30.0,
-        settings.jpeg_quality,
-        false,
-        None,
-    )
-    .unwrap();
     let mut truth = Vec::new();
-    for (&ms, &capture) in schedule.stamps_ms.iter().zip(&schedule.captures) {
-        let stamp_s = ms as f64 / 1000.0;
-        rr.render_at(poses, stamp_s, &[]).unwrap();
-        let bgr = isp
-            .process(rr.blurred(), stamp_s, seed ^ capture as u64)
-            .unwrap();
-        vw.write_frame(bgr, ms).unwrap();
+    let (schedule, stats) = record_uvc(stand, poses, video, (&settings, seed), |rr, stamp_s| {
         let (marker_time_s, pose) = rr.marker_readout(poses, stamp_s);
         truth.push(FrameTruth {
             stamp_s,
@@ -421,8 +386,7 @@ fn record(
             marker_time_s,
             pose,
         });
-    }
-    let stats = vw.finish().unwrap();
+    });
     let mb = stats.jpeg_bytes as f64 / stats.frames as f64 / 1e6;
     assert!((0.7..1.5).contains(&mb), "{mb} MB a frame");
     (schedule, truth)
