@@ -6,11 +6,13 @@
 
 mod common {
     pub mod drive;
+    pub mod figure;
     pub mod render;
     pub mod stand;
     pub mod uvc_record;
 }
 use common::drive::Drive;
+use common::figure::figure;
 use common::stand::robot;
 use common::uvc_record::record_uvc;
 use omnitrack::sim::stand::StandConfig;
@@ -95,10 +97,20 @@ fn a_global_shutter_over_25_stands_within_its_sigmas_of_no_read_out() {
     let by = z_by_heading(0.0, &HEADINGS_DEG);
     let all: Vec<f64> = by.iter().flat_map(|(_, z)| z.clone()).collect();
     for (h, z) in &by {
-        eprintln!("FIGURE\trolling shutter\tglobal shutter, error / sigma RMS at heading {h} deg\t960x540 UVC camera, 5 stands, a run along the rows and back\t{:.2}\t", rms(z));
+        figure(
+            "rolling shutter",
+            &format!("global shutter, error / sigma RMS at heading {h} deg"),
+            "960x540 UVC camera, 5 stands, a run along the rows and back",
+            &format!("{:.2}", rms(z)),
+        );
     }
     let r = rms(&all);
-    eprintln!("FIGURE\trolling shutter\tglobal shutter: read-out error / sigma RMS over 25 stands\t960x540 UVC camera, the paper's 5 headings, a run along the rows and back each\t{r:.2}\t");
+    figure(
+        "rolling shutter",
+        "global shutter: read-out error / sigma RMS over 25 stands",
+        "960x540 UVC camera, the paper's 5 headings, a run along the rows and back each",
+        &format!("{r:.2}"),
+    );
     // The target: RMS between 0.7 and 1.4; no stand beyond 3 sigmas.
     assert!((0.7..1.4).contains(&r), "{r}: {by:?}");
     assert!(all.iter().all(|z| z.abs() < 3.0), "{by:?}");
@@ -108,7 +120,16 @@ fn a_global_shutter_over_25_stands_within_its_sigmas_of_no_read_out() {
 fn a_rolling_shutter_over_20_stands_within_its_sigmas_except_at_45_deg() {
     let by = z_by_heading(0.030, &HEADINGS_DEG);
     for (h, z) in &by {
-        eprintln!("FIGURE\trolling shutter\t30 ms read-out, error / sigma RMS at heading {h} deg\t960x540 UVC camera, 5 stands, a run along the rows and back\t{:.2} (mean {:+.2})\t", rms(z), z.iter().sum::<f64>() / z.len() as f64);
+        figure(
+            "rolling shutter",
+            &format!("30 ms read-out, error / sigma RMS at heading {h} deg"),
+            "960x540 UVC camera, 5 stands, a run along the rows and back",
+            &format!(
+                "{:.2} (mean {:+.2})",
+                rms(z),
+                z.iter().sum::<f64>() / z.len() as f64
+            ),
+        );
     }
     let rest: Vec<f64> = by
         .iter()
@@ -116,7 +137,12 @@ fn a_rolling_shutter_over_20_stands_within_its_sigmas_except_at_45_deg() {
         .flat_map(|(_, z)| z.clone())
         .collect();
     let r = rms(&rest);
-    eprintln!("FIGURE\trolling shutter\t30 ms read-out: error / sigma RMS over 20 stands\t960x540 UVC camera, headings 0, 18.43, 71.57, 90 deg, a run along the rows and back each\t{r:.2}\t");
+    figure(
+        "rolling shutter",
+        "30 ms read-out: error / sigma RMS over 20 stands",
+        "960x540 UVC camera, headings 0, 18.43, 71.57, 90 deg, a run along the rows and back each",
+        &format!("{r:.2}"),
+    );
     assert!((0.7..1.4).contains(&r), "{r}: {by:?}");
     // At 45 deg the UVC camera's chain biases the estimate by several of its sigmas
     // (today a mean of +3.1: about +2 ms; the ideal camera is not biased there): a guard
