@@ -65,6 +65,12 @@ fn stand_estimate(readout_s: f64, heading_deg: f64, k: u64, dir: &Path) -> Reado
 
 /// The errors over their sigmas of `STANDS` stands at each heading.
 fn z_by_heading(readout_s: f64, headings: &[f64]) -> Vec<(f64, Vec<f64>)> {
+    // One test's stands at a time (each stand's rendering and tracking use both cores
+    // already), with OpenCV's thread count set once, before any OpenCV call: changing it
+    // while another thread is inside OpenCV's parallel code crashes.
+    static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _turn = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _single = omnitrack::track::SingleThreadedOpenCv::new().unwrap();
     let dir = tempfile::tempdir().unwrap();
     headings
         .iter()

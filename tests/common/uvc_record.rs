@@ -14,6 +14,7 @@ use std::sync::Arc;
 
 /// Records `poses` with the camera `settings` into `video` (schedule, noise and flicker
 /// from `seed`); `each` sees the renderer after every stored frame with its stamp (s).
+/// OpenCV runs on one thread meanwhile ([`omnitrack::track::SingleThreadedOpenCv`]).
 pub fn record_uvc(
     stand: &StandConfig,
     poses: &[TruePose],
@@ -21,6 +22,9 @@ pub fn record_uvc(
     (settings, seed): (&CameraSettings, u64),
     mut each: impl FnMut(&RunRenderer, f64),
 ) -> (CaptureSchedule, RecordingStats) {
+    // The colour chain runs OpenCV's parallel code; OpenCV's thread count must not change
+    // meanwhile (another test's tracking sets it): the guard keeps it set.
+    let _single = omnitrack::track::SingleThreadedOpenCv::new().unwrap();
     let cam = stand.camera();
     let map = Arc::new(RayMap::new(&cam).unwrap());
     let mut rr = renderer(stand, &Scene::of(stand), map);
