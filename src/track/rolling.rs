@@ -287,8 +287,8 @@ pub fn estimate_readout(
     let frames = moving_frames(runs, height_px);
     let all: Vec<&Moving> = frames.iter().collect();
     let places = frame_places(&all);
-    let (paired_places, paired_frames) = paired(&all, &places)?;
     let units = places.iter().max().map_or(0, |m| m + 1);
+    let (paired_places, paired_frames) = paired(&all, &places, units)?;
     let model = marker_model(robot.marker_size_m);
     let mut fit = |left_out: Option<usize>| -> Result<f64> {
         let mut cost = |r: f64| {
@@ -328,7 +328,7 @@ pub fn estimate_readout(
 /// rows, and a marker's own detection at a place (its heading against the pixel grid, the
 /// lens) shears it too, the same whichever way it moves: only the difference between the
 /// two ways at one place tells them apart.
-fn paired(frames: &[&Moving], places: &[usize]) -> Result<(usize, usize)> {
+fn paired(frames: &[&Moving], places: &[usize], units: usize) -> Result<(usize, usize)> {
     if frames.len() < MIN_PAIRED.1 {
         bail!(
             "only {} frames with the marker moving at {MIN_MOVING_PX_S} px/s or more (at least {} needed): record runs in which the robot drives",
@@ -336,7 +336,6 @@ fn paired(frames: &[&Moving], places: &[usize]) -> Result<(usize, usize)> {
             MIN_PAIRED.1
         );
     }
-    let units = places.iter().max().map_or(0, |m| m + 1);
     let mut ways = vec![(0usize, 0usize); units];
     for (f, &u) in frames.iter().zip(places) {
         let vx = f.v.iter().map(|p| p.0).sum::<f64>() / 4.0;
@@ -637,5 +636,30 @@ mod tests {
         assert!((v(0).unwrap() - 10.0).abs() < 1e-9);
         assert!((v(2).unwrap() - 20.0).abs() < 1e-9);
         assert_eq!(v(3), None);
+    }
+
+    #[test]
+    fn a_square_moved_turned_and_scaled_leaves_no_shape_and_a_shear_does() {
+        let model = marker_model(0.1);
+        let (s, c) = 0.7f64.sin_cos();
+        let placed: Vec<(f64, f64)> = model
+            .iter()
+            .map(|m| {
+                (
+                    1.3 * (c * m.0 - s * m.1) + 2.0,
+                    1.3 * (s * m.0 + c * m.1) - 1.0,
+                )
+            })
+            .collect();
+        let r = similarity_residual(&model, &placed);
+        assert!(r.iter().all(|x| x.abs() < 1e-12), "{r:?}");
+        // A shear k of the square (side 0.1 m) leaves k² sum y² / 2 after the best
+        // rotation: 0.1² x 4 x 0.05² / 2 = 5e-5 m².
+        let sheared: Vec<(f64, f64)> = model.iter().map(|m| (m.0 + 0.1 * m.1, m.1)).collect();
+        let ss: f64 = similarity_residual(&model, &sheared)
+            .iter()
+            .map(|x| x * x)
+            .sum();
+        assert!((ss - 5e-5).abs() < 1e-9, "{ss}");
     }
 }
