@@ -128,6 +128,27 @@ impl Grey<'_> {
     fn sample(&self, x: f64, y: f64) -> Option<f64> {
         bilinear(self.data, self.w, self.w, self.h, x, y)
     }
+
+    /// Whether [`Grey::sample`] gives a value at `p`.
+    #[inline]
+    fn holds(&self, p: (f64, f64)) -> bool {
+        self.w >= 2
+            && self.h >= 2
+            && (0.0..=(self.w - 1) as f64).contains(&p.0)
+            && (0.0..=(self.h - 1) as f64).contains(&p.1)
+    }
+
+    /// [`Grey::sample`] at a point it [`Grey::holds`] (the same value, no range checks).
+    #[inline]
+    fn sample_inside(&self, (x, y): (f64, f64)) -> f64 {
+        let (w, h) = (self.w, self.h);
+        let (i, j) = ((x as usize).min(w - 2), (y as usize).min(h - 2));
+        let (fx, fy) = (x - i as f64, y - j as f64);
+        let row = &self.data[j * w + i..(j + 1) * w + i + 2];
+        let (a, b) = (row[0] as f64, row[1] as f64);
+        let (c, d) = (row[w] as f64, row[w + 1] as f64);
+        (a + (b - a) * fx) * (1.0 - fy) + (c + (d - c) * fx) * fy
+    }
 }
 
 /// What one intensity profile across a side says about its edge.
@@ -257,9 +278,20 @@ impl EdgeRefiner {
         n_prof: usize,
     ) -> usize {
         self.profile.clear();
-        for s in 0..n_prof {
+        let at = |s: usize| {
             let o = -reach + 0.25 * s as f64;
-            match img.sample(p.0 + n.0 * o, p.1 + n.1 * o) {
+            (p.0 + n.0 * o, p.1 + n.1 * o)
+        };
+        if n_prof > 0 && img.holds(at(0)) && img.holds(at(n_prof - 1)) {
+            // Both ends inside: so is every sample between them (each coordinate is
+            // monotone in s, rounding included), and none needs its bounds checked.
+            self.profile
+                .extend((0..n_prof).map(|s| img.sample_inside(at(s))));
+            return n_prof;
+        }
+        for s in 0..n_prof {
+            let (x, y) = at(s);
+            match img.sample(x, y) {
                 Some(v) => self.profile.push(v),
                 None => break,
             }

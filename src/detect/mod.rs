@@ -136,6 +136,15 @@ impl MarkerDetector {
         &self.untrusted
     }
 
+    /// Sets the smallest adaptive threshold window OpenCV's search tries (px, odd, at least
+    /// 3: OpenCV's default; the largest stays at 23, in steps of 10). A 3-px window only
+    /// finds markers whose cells are a few pixels wide; where the marker's size is known
+    /// to be larger, 13 saves a third of the thresholding and contour search.
+    pub fn set_smallest_threshold_window_px(&mut self, px: i32) {
+        self.params
+            .set_adaptive_thresh_win_size_min(px.clamp(3, 23) | 1);
+    }
+
     /// Mutable access to OpenCV's detector parameters, for callers that tune them.
     pub fn params_mut(&mut self) -> &mut Ptr<DetectorParameters> {
         &mut self.params

@@ -4,8 +4,11 @@
 //!
 //! # Per frame (the hot path)
 //! 1. Search a square region of interest around the marker's predicted position (last
-//!    position plus last motion); only that region is converted to grey. Its side, set
-//!    at the first detection, is 2.5 marker sides plus 48 px (at least 96 px). When the
+//!    position plus last motion); only that region is converted to grey. Its side is
+//!    2.5 marker sides plus 48 px (at least 96 px) until the marker's motion is known
+//!    (found in two frames running), then 1.8 sides plus 48 px plus twice the last
+//!    motion (a sixth fewer rows to decode at 4K), OpenCV's search skipping its 3-px
+//!    threshold window for a marker whose cells are 8 px or more. When the
 //!    marker is not found there (or there is no last position: the first frame, the
 //!    frame after a miss), the whole frame is searched, at half resolution for frames
 //!    over 2000 px (corners are refined on the full frame either way).
@@ -56,13 +59,26 @@ pub struct Measurement {
     pub residuals: crate::track::sigma::FrameResiduals,
 }
 
+/// Smallest cell (px) of the robot's marker for which region searches skip OpenCV's
+/// 3-px threshold window (see [`MarkerDetector::set_smallest_threshold_window_px`]).
+const ROI_LARGE_CELL_PX: f64 = 8.0;
+
 /// The per-frame tracker (state between frames and reusable buffers).
 pub struct Tracker {
     robot: RobotSpec,
     projector: PlaneProjector,
     detector: MarkerDetector,
     max_residual_mm: f64,
+    /// The search region's side (px) when the marker's motion is not known yet.
     roi_side: i32,
+    /// The robot marker's side (px) when the search region was sized (0 before).
+    marker_side_px: f64,
+    /// Whether `velocity_px` was measured (the marker found in the last two frames).
+    velocity_known: bool,
+    /// The robot marker's cell (px) when the search region was sized (0 before).
+    marker_cell_px: f64,
+    /// Cells per side of the robot's marker, its border included.
+    marker_cells: f64,
     last: Option<(f64, f64)>,
     velocity_px: (f64, f64),
     gray_roi: Mat,
@@ -139,6 +155,10 @@ impl Tracker {
             detector,
             max_residual_mm: (0.02 * robot.marker_size_m * 1000.0).max(1.5),
             roi_side: 0,
+            marker_side_px: 0.0,
+            velocity_known: false,
+            marker_cell_px: 0.0,
+            marker_cells: (dict.marker_size() + 2) as f64,
             last: None,
             velocity_px: (0.0, 0.0),
             gray_roi: Mat::default(),
@@ -163,6 +183,7 @@ impl Tracker {
     pub fn reset(&mut self) {
         self.last = None;
         self.velocity_px = (0.0, 0.0);
+        self.velocity_known = false;
     }
 
     /// Processes one frame (BGR or grey, full size); `None` when the marker is not
@@ -210,13 +231,17 @@ impl Tracker {
         let centre = m.centre_px();
         if let Some(l) = self.last {
             self.velocity_px = (centre.0 - l.0, centre.1 - l.1);
+            self.velocity_known = true;
         } else {
             self.velocity_px = (0.0, 0.0);
+            self.velocity_known = false;
         }
         self.last = Some(centre);
         if self.roi_side == 0 {
             // Room for the marker, its corner windows and a fast motion between frames.
             self.roi_side = ((2.5 * m.side_px()) as i32 + 48).max(96);
+            self.marker_cell_px = m.side_px() / self.marker_cells;
+            self.marker_side_px = m.side_px();
         }
         if pose.residual_mm > self.max_residual_mm {
             self.misfit
@@ -246,10 +271,25 @@ impl Tracker {
             (Some(c), true) => Some(SearchPrediction {
                 centre_px: c,
                 velocity_px: self.velocity_px,
-                side_px: self.roi_side,
+                side_px: self.search_side_px(),
             }),
             _ => None,
         }
+    }
+
+    /// The search region's side: with the marker's motion known (found in the last two
+    /// frames), room for the marker turned by 45 deg (1.41 sides), its edge profiles and
+    /// OpenCV's border distance (0.2 side + 24 px each way), and the motion of one frame
+    /// each way (a stop, or a dropped frame that doubled the motion measured); without
+    /// it, `roi_side`'s room for any motion up to a fast robot's. Only the
+    /// region's rows are decoded (and the rows above it entropy-decoded), so the tighter
+    /// region is a sixth less decoding on a 4K Motion-JPEG run.
+    fn search_side_px(&self) -> i32 {
+        if !self.velocity_known {
+            return self.roi_side;
+        }
+        let motion = self.velocity_px.0.hypot(self.velocity_px.1).ceil() as i32;
+        (((1.8 * self.marker_side_px) as i32 + 48 + 2 * motion).max(96)).min(self.roi_side)
     }
 
     /// Whether the last search dropped the robot's marker as untrusted.
@@ -260,6 +300,12 @@ impl Tracker {
     }
 
     fn find(&mut self, in_roi: bool, offset: (i32, i32)) -> Result<Option<DetectedMarker>> {
+        // Around a marker whose cells are at least ROI_LARGE_CELL_PX wide, OpenCV's 3-px
+        // threshold window finds nothing the 13 and 23 px ones do not; whole-frame
+        // searches (any marker size) keep all three.
+        let large = in_roi && self.marker_cell_px >= ROI_LARGE_CELL_PX;
+        self.detector
+            .set_smallest_threshold_window_px(if large { 13 } else { 3 });
         let gray = if in_roi {
             &self.gray_roi
         } else {
