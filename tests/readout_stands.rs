@@ -150,9 +150,9 @@ fn a_rolling_shutter_over_20_stands_within_its_sigmas_except_at_45_deg() {
         &format!("{r:.2}"),
     );
     assert!((0.7..1.4).contains(&r), "{r}: {by:?}");
-    // At 45 deg the UVC camera's chain biases the estimate by several of its sigmas
-    // (today a mean of +3.1: about +2 ms; the ideal camera is not biased there): a guard
-    // at about 2x, the open part of the issue.
+    // At 45 deg the estimate is biased (today RMS 1.97, mean +1.80: about +1.3 ms): the
+    // 5-px cells leave the edge profiles too short for the ramp the demosaicing blurs
+    // (docs/conventions.md, section 6). A guard at about 2x, the open part of the issue.
     let at45 = &by.iter().find(|(h, _)| *h == 45.0).unwrap().1;
-    assert!(rms(at45) < 7.0, "{at45:?}");
+    assert!(rms(at45) < 4.0, "{at45:?}");
 }
