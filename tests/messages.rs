@@ -332,13 +332,36 @@ fn an_mjpeg_frame_without_its_start_marker_is_a_decoding_error_not_a_drop() {
 
 /// Every `.omnitrack-*` temporary file under `dir`.
 fn temporaries(dir: &Path) -> Vec<PathBuf> {
-    snapshot(dir)
-        .into_keys()
-        .filter(|p| {
-            p.file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with(".omnitrack-"))
-        })
+    files_under(dir)
+        .into_iter()
+        .filter(|p| is_temporary(p))
         .collect()
+}
+
+/// Whether `p` is one of omnitrack's temporary files.
+fn is_temporary(p: &Path) -> bool {
+    p.file_name()
+        .is_some_and(|n| n.to_string_lossy().starts_with(".omnitrack-"))
+}
+
+/// The files under `dir`, by name only: a file renamed or removed while the folder is
+/// listed (a running command's temporary) is skipped, not an error.
+fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            match e.file_type() {
+                Ok(t) if t.is_dir() => stack.push(e.path()),
+                Ok(_) => out.push(e.path()),
+                Err(_) => {}
+            }
+        }
+    }
+    out
 }
 
 /// Waits until `ready` holds or 60 s have passed; whether it held.
@@ -379,9 +402,14 @@ fn simulate_force_clears_the_dataset_it_was_interrupted_writing() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
+    // Interrupted while a file is being written and after one was finished (the first
+    // file's temporary alone would leave nothing behind once removed).
     assert!(
-        wait_for(|| out.exists() && !temporaries(&out).is_empty()),
-        "no temporary file seen in 60 s"
+        wait_for(|| {
+            let files = files_under(&out);
+            files.iter().any(|p| is_temporary(p)) && files.iter().any(|p| !is_temporary(p))
+        }),
+        "no temporary file next to a finished one seen in 60 s"
     );
     let (code, err) = interrupt(child, 1);
     assert_eq!(code, Some(130), "{err}");
