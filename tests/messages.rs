@@ -17,7 +17,7 @@ mod common {
     pub mod video;
 }
 use common::cli::omnitrack;
-use common::refusal::{refused, snapshot};
+use common::refusal::{files_under, is_temporary, refused, snapshot, temporaries};
 use common::small_stand::{run_video, stand_folder};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -328,40 +328,6 @@ fn an_mjpeg_frame_without_its_start_marker_is_a_decoding_error_not_a_drop() {
         "{err}"
     );
     assert_eq!(snapshot(d.path()), before);
-}
-
-/// Every `.omnitrack-*` temporary file under `dir`.
-fn temporaries(dir: &Path) -> Vec<PathBuf> {
-    files_under(dir)
-        .into_iter()
-        .filter(|p| is_temporary(p))
-        .collect()
-}
-
-/// Whether `p` is one of omnitrack's temporary files.
-fn is_temporary(p: &Path) -> bool {
-    p.file_name()
-        .is_some_and(|n| n.to_string_lossy().starts_with(".omnitrack-"))
-}
-
-/// The files under `dir`, by name only: a file renamed or removed while the folder is
-/// listed (a running command's temporary) is skipped, not an error.
-fn files_under(dir: &Path) -> Vec<PathBuf> {
-    let mut out = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&d) else {
-            continue;
-        };
-        for e in entries.flatten() {
-            match e.file_type() {
-                Ok(t) if t.is_dir() => stack.push(e.path()),
-                Ok(_) => out.push(e.path()),
-                Err(_) => {}
-            }
-        }
-    }
-    out
 }
 
 /// Waits until `ready` holds or 60 s have passed; whether it held.

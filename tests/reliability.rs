@@ -18,8 +18,8 @@ mod common {
 }
 use common::cli::omnitrack;
 use common::figure::figure;
-use common::refusal::{refused, snapshot};
-use common::small_stand::{run_video, run_video_back, stand_folder};
+use common::refusal::{refused, snapshot, temporaries};
+use common::small_stand::{drive, render_drive, run_video, stand_folder};
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
@@ -496,7 +496,11 @@ fn readout_write_through_a_link_updates_its_target() {
     // The straight run and the same run back (what `readout` needs), outside the folder.
     let back_dir = tempfile::tempdir().unwrap();
     let stand = omnitrack::sim::stand::StandConfig::default().at_resolution(960, 540);
-    let back = run_video_back(&stand, back_dir.path(), "back.mp4", 0.0, FRAMES);
+    let back = render_drive(
+        &stand,
+        &back_dir.path().join("back.mp4"),
+        &drive(0.0, FRAMES).back(),
+    );
     let before = snapshot(d);
     let (code, stdout, err) = omnitrack(&[
         "readout",
@@ -625,26 +629,6 @@ fn a_frame_limit_the_user_set_is_not_a_truncation() {
     assert!(stdout.contains("5 of 5 frames"), "{stdout}");
     let rows = std::fs::read_to_string(&out).unwrap().lines().count();
     assert_eq!(rows, 6, "header + 5 rows");
-}
-
-/// Every `.omnitrack-*` temporary file under `dir`.
-fn temporaries(dir: &Path) -> Vec<PathBuf> {
-    let mut v = Vec::new();
-    let mut stack = vec![dir.to_path_buf()];
-    while let Some(d) = stack.pop() {
-        for e in std::fs::read_dir(&d).unwrap() {
-            let p = e.unwrap().path();
-            if p.is_dir() {
-                stack.push(p);
-            } else if p
-                .file_name()
-                .is_some_and(|n| n.to_string_lossy().starts_with(".omnitrack-"))
-            {
-                v.push(p);
-            }
-        }
-    }
-    v
 }
 
 #[test]

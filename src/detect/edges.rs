@@ -70,21 +70,6 @@ pub struct EdgeRefiner {
     profile: Vec<f64>,
 }
 
-#[inline]
-fn bilinear(data: &[u8], step: usize, w: usize, h: usize, x: f64, y: f64) -> Option<f64> {
-    // Up to the centres of the last column and row (the last cell's far corner).
-    if w < 2 || h < 2 || x < 0.0 || y < 0.0 || x > (w - 1) as f64 || y > (h - 1) as f64 {
-        return None;
-    }
-    let (i, j) = ((x as usize).min(w - 2), (y as usize).min(h - 2));
-    let (fx, fy) = (x - i as f64, y - j as f64);
-    let a = data[j * step + i] as f64;
-    let b = data[j * step + i + 1] as f64;
-    let c = data[(j + 1) * step + i] as f64;
-    let d = data[(j + 1) * step + i + 1] as f64;
-    Some((a + (b - a) * fx) * (1.0 - fy) + (c + (d - c) * fx) * fy)
-}
-
 /// Total least squares line through points: (centroid, unit direction).
 fn fit_line(p: &[Point2d]) -> Option<((f64, f64), (f64, f64))> {
     if p.len() < 3 {
@@ -123,10 +108,11 @@ struct Grey<'a> {
 }
 
 impl Grey<'_> {
-    /// The bilinear sample at (x, y); `None` outside the image.
+    /// The bilinear sample at (x, y); `None` outside the image (beyond the centres of its
+    /// last column and row).
     #[inline]
     fn sample(&self, x: f64, y: f64) -> Option<f64> {
-        bilinear(self.data, self.w, self.w, self.h, x, y)
+        self.holds((x, y)).then(|| self.sample_inside((x, y)))
     }
 
     /// Whether [`Grey::sample`] gives a value at `p`.

@@ -69,14 +69,11 @@ pub struct Tracker {
     projector: PlaneProjector,
     detector: MarkerDetector,
     max_residual_mm: f64,
-    /// The search region's side (px) when the marker's motion is not known yet.
-    roi_side: i32,
-    /// The robot marker's side (px) when the search region was sized (0 before).
+    /// The robot marker's side (px) at its first detection, which sizes the search
+    /// region (0 before).
     marker_side_px: f64,
     /// Whether `velocity_px` was measured (the marker found in the last two frames).
     velocity_known: bool,
-    /// The robot marker's cell (px) when the search region was sized (0 before).
-    marker_cell_px: f64,
     /// Cells per side of the robot's marker, its border included.
     marker_cells: f64,
     last: Option<(f64, f64)>,
@@ -154,10 +151,8 @@ impl Tracker {
             projector: PlaneProjector::new(camera, ground)?,
             detector,
             max_residual_mm: (0.02 * robot.marker_size_m * 1000.0).max(1.5),
-            roi_side: 0,
             marker_side_px: 0.0,
             velocity_known: false,
-            marker_cell_px: 0.0,
             marker_cells: (dict.marker_size() + 2) as f64,
             last: None,
             velocity_px: (0.0, 0.0),
@@ -237,10 +232,7 @@ impl Tracker {
             self.velocity_known = false;
         }
         self.last = Some(centre);
-        if self.roi_side == 0 {
-            // Room for the marker, its corner windows and a fast motion between frames.
-            self.roi_side = ((2.5 * m.side_px()) as i32 + 48).max(96);
-            self.marker_cell_px = m.side_px() / self.marker_cells;
+        if self.marker_side_px == 0.0 {
             self.marker_side_px = m.side_px();
         }
         if pose.residual_mm > self.max_residual_mm {
@@ -267,7 +259,7 @@ impl Tracker {
     /// per frame, and the search region's side; `None` when the next frame is searched in
     /// full (no last position).
     pub fn next_search(&self) -> Option<SearchPrediction> {
-        match (self.last, self.roi_side > 0) {
+        match (self.last, self.marker_side_px > 0.0) {
             (Some(c), true) => Some(SearchPrediction {
                 centre_px: c,
                 velocity_px: self.velocity_px,
@@ -281,15 +273,17 @@ impl Tracker {
     /// frames), room for the marker turned by 45 deg (1.41 sides), its edge profiles and
     /// OpenCV's border distance (0.2 side + 24 px each way), and the motion of one frame
     /// each way (a stop, or a dropped frame that doubled the motion measured); without
-    /// it, `roi_side`'s room for any motion up to a fast robot's. Only the
-    /// region's rows are decoded (and the rows above it entropy-decoded), so the tighter
-    /// region is a sixth less decoding on a 4K Motion-JPEG run.
+    /// it, 2.5 sides + 48 px: room for the marker, its corner windows and any motion up
+    /// to a fast robot's. Only the region's rows are decoded (and the rows above it
+    /// entropy-decoded), so the tighter region is a sixth less decoding on a 4K
+    /// Motion-JPEG run.
     fn search_side_px(&self) -> i32 {
+        let wide = ((2.5 * self.marker_side_px) as i32 + 48).max(96);
         if !self.velocity_known {
-            return self.roi_side;
+            return wide;
         }
         let motion = self.velocity_px.0.hypot(self.velocity_px.1).ceil() as i32;
-        (((1.8 * self.marker_side_px) as i32 + 48 + 2 * motion).max(96)).min(self.roi_side)
+        (((1.8 * self.marker_side_px) as i32 + 48 + 2 * motion).max(96)).min(wide)
     }
 
     /// Whether the last search dropped the robot's marker as untrusted.
@@ -303,7 +297,7 @@ impl Tracker {
         // Around a marker whose cells are at least ROI_LARGE_CELL_PX wide, OpenCV's 3-px
         // threshold window finds nothing the 13 and 23 px ones do not; whole-frame
         // searches (any marker size) keep all three.
-        let large = in_roi && self.marker_cell_px >= ROI_LARGE_CELL_PX;
+        let large = in_roi && self.marker_side_px / self.marker_cells >= ROI_LARGE_CELL_PX;
         self.detector
             .set_smallest_threshold_window_px(if large { 13 } else { 3 });
         let gray = if in_roi {

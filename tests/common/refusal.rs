@@ -55,3 +55,40 @@ pub fn refused(dir: &Path, args: &[&str], needles: &[&str]) -> String {
     assert_eq!(snapshot(dir), before, "{argv:?} changed the folder");
     err
 }
+
+/// Every `.omnitrack-*` temporary file under `dir`.
+#[allow(dead_code)]
+pub fn temporaries(dir: &Path) -> Vec<PathBuf> {
+    files_under(dir)
+        .into_iter()
+        .filter(|p| is_temporary(p))
+        .collect()
+}
+
+/// Whether `p` is one of omnitrack's temporary files.
+#[allow(dead_code)]
+pub fn is_temporary(p: &Path) -> bool {
+    p.file_name()
+        .is_some_and(|n| n.to_string_lossy().starts_with(".omnitrack-"))
+}
+
+/// The files under `dir`, by name only: a file renamed or removed while the folder is
+/// listed (a running command's temporary) is skipped, not an error.
+#[allow(dead_code)]
+pub fn files_under(dir: &Path) -> Vec<PathBuf> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        let Ok(entries) = std::fs::read_dir(&d) else {
+            continue;
+        };
+        for e in entries.flatten() {
+            match e.file_type() {
+                Ok(t) if t.is_dir() => stack.push(e.path()),
+                Ok(_) => out.push(e.path()),
+                Err(_) => {}
+            }
+        }
+    }
+    out
+}

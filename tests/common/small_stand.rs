@@ -18,8 +18,9 @@ pub fn stand_folder() -> (StandConfig, PathBuf) {
     (stand, dir)
 }
 
-/// The drive: from (1.0, 1.1) m at 0.25 m/s, heading 20 deg turning at `yaw_rate_deg_s`.
-fn drive(yaw_rate_deg_s: f64, frames: usize) -> Drive {
+/// The drive: from (1.0, 1.1) m at 0.25 m/s, heading 20 deg turning at `yaw_rate_deg_s`
+/// ([`Drive::back`] for the same drive back).
+pub fn drive(yaw_rate_deg_s: f64, frames: usize) -> Drive {
     Drive {
         from: (1.0, 1.1),
         velocity_m_s: (0.25, 0.05),
@@ -41,23 +42,8 @@ pub fn run_video(
     render_drive(stand, &dir.join(name), &drive(yaw_rate_deg_s, frames))
 }
 
-/// Like [`run_video`], the same drive back ([`Drive::back`]).
-#[allow(dead_code)]
-pub fn run_video_back(
-    stand: &StandConfig,
-    dir: &Path,
-    name: &str,
-    yaw_rate_deg_s: f64,
-    frames: usize,
-) -> PathBuf {
-    render_drive(
-        stand,
-        &dir.join(name),
-        &drive(yaw_rate_deg_s, frames).back(),
-    )
-}
-
-fn render_drive(stand: &StandConfig, video: &Path, drive: &Drive) -> PathBuf {
+/// Renders `video` (H.264, 30 fps) of `drive` on `stand`'s scene; returns its path.
+pub fn render_drive(stand: &StandConfig, video: &Path, drive: &Drive) -> PathBuf {
     let none = |_: usize, _: &_| vec![];
     render_video(stand, &Scene::of(stand), &drive.poses(), &none, video);
     video.to_path_buf()
