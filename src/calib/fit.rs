@@ -300,44 +300,113 @@ pub(crate) fn sq_err(a: &Vector<Point2f>, b: &Vector<Point2f>) -> (f64, usize) {
 }
 
 /// Calibrates from detected views, rejecting outliers, and builds the report.
+///
+/// The held-out folds need the views and the k3 setting the outlier rejection and the
+/// k3 choice end with, and cost as much CPU as that chain: they are started beside it on
+/// what the first fit predicts (the same rules on its per-view RMS and its k3), and
+/// recomputed after it only when the prediction missed. The result is the same either
+/// way; a hit puts the second core to work during the chain.
 pub fn calibrate_views(
     spec: &BoardSpec,
     views: Vec<View>,
     size: Size,
-    mut rejected: Vec<RejectedView>,
+    rejected: Vec<RejectedView>,
     opts: &CalibOptions,
 ) -> Result<Calibration> {
     if views.len() < MIN_VIEWS {
         return Err(too_few_views(views.len(), &rejected));
     }
     crate::numeric::single_threaded_blas();
-    let mut used: Vec<&View> = views.iter().collect();
-    let f = first_fit(spec, &used, size, opts, FitOutputs::Full)?;
-    let f = drop_outliers(spec, &mut used, size, opts, f, &mut rejected)?;
-    let (f, opts, notes) = prefer_k3_zero(spec, &used, size, opts, f)?;
-    let opts = &opts;
-    let mut camera = camera_of(&f, size, opts.model);
-    // The covariance and the held-out folds are independent: on their cores together.
-    let (cov, holdout) = rayon::join(
-        || fit_covariance(spec, &used, &f, &camera, opts.fix_k3),
-        || {
-            if opts.folds >= 2 && used.len() >= opts.folds.max(MIN_VIEWS + 1) {
-                holdout_rms(spec, &used, size, opts)
-            } else {
-                Ok(None)
-            }
-        },
+    let all: Vec<&View> = views.iter().collect();
+    let first = first_fit(spec, &all, size, opts, FitOutputs::Full)?;
+    let guess_used: Vec<&View> = predicted_kept(&first.per_view_rms, opts)
+        .into_iter()
+        .map(|i| all[i])
+        .collect();
+    let guess_opts = CalibOptions {
+        fix_k3: opts.fix_k3 || k3_to_fix(&first, opts).is_some(),
+        ..opts.clone()
+    };
+    let (chain, guessed) = rayon::join(
+        || final_fit(spec, all.clone(), size, opts, first, rejected),
+        || holdout_of(spec, &guess_used, size, &guess_opts),
     );
-    camera.intrinsics_cov = cov?;
-    let holdout = holdout?;
+    let FinalFit {
+        used,
+        f,
+        opts,
+        notes,
+        rejected,
+        camera,
+    } = chain?;
+    let hit = opts.fix_k3 == guess_opts.fix_k3
+        && used.len() == guess_used.len()
+        && used
+            .iter()
+            .zip(&guess_used)
+            .all(|(a, b)| std::ptr::eq(*a, *b));
+    let holdout = if hit {
+        guessed?
+    } else {
+        holdout_of(spec, &used, size, &opts)?
+    };
     let coverage = coverage(&used, size, 8, 6);
-    let report = calib_report(&camera, &f, &used, rejected, holdout, coverage, opts);
+    let report = calib_report(&camera, &f, &used, rejected, holdout, coverage, &opts);
     let mut warnings = notes;
-    warnings.extend(expert_warnings(&camera, &report, opts));
+    warnings.extend(expert_warnings(&camera, &report, &opts));
     Ok(Calibration {
         camera,
         report: CalibReport { warnings, ..report },
     })
+}
+
+/// The chain after the first fit: outliers dropped, k3's choice, the camera with the
+/// covariance of its intrinsics.
+struct FinalFit<'a> {
+    used: Vec<&'a View>,
+    f: Fit,
+    opts: CalibOptions,
+    notes: Vec<String>,
+    rejected: Vec<RejectedView>,
+    camera: Camera,
+}
+
+/// Runs the chain of [`FinalFit`] from the fit `first` of all `used` views.
+fn final_fit<'a>(
+    spec: &BoardSpec,
+    mut used: Vec<&'a View>,
+    size: Size,
+    opts: &CalibOptions,
+    first: Fit,
+    mut rejected: Vec<RejectedView>,
+) -> Result<FinalFit<'a>> {
+    let f = drop_outliers(spec, &mut used, size, opts, first, &mut rejected)?;
+    let (f, opts, notes) = prefer_k3_zero(spec, &used, size, opts, f)?;
+    let mut camera = camera_of(&f, size, opts.model);
+    camera.intrinsics_cov = fit_covariance(spec, &used, &f, &camera, opts.fix_k3)?;
+    Ok(FinalFit {
+        used,
+        f,
+        opts,
+        notes,
+        rejected,
+        camera,
+    })
+}
+
+/// The held-out RMS of `used` (see [`holdout_rms`]), `None` when the views are too few
+/// for `opts.folds` folds or the folds are off.
+fn holdout_of(
+    spec: &BoardSpec,
+    used: &[&View],
+    size: Size,
+    opts: &CalibOptions,
+) -> Result<Option<f64>> {
+    if opts.folds >= 2 && used.len() >= opts.folds.max(MIN_VIEWS + 1) {
+        holdout_rms(spec, used, size, opts)
+    } else {
+        Ok(None)
+    }
 }
 
 /// The covariance of the intrinsics of the fit `f` of the `used` views (see
@@ -412,9 +481,27 @@ pub(crate) fn first_fit(
     }
 }
 
-/// Iterative outlier rejection, worst view first: drops it from `used` (into `rejected`,
-/// with the reason) and refits while its RMS exceeds max(`outlier_factor` x median,
-/// median + 0.1 px), at most a third of the views and never below [`MIN_VIEWS`].
+/// The outlier among views with these per-view RMS (px), if any: the worst view while
+/// its RMS exceeds max(`outlier_factor` x median, median + 0.1 px). Its index, RMS, the
+/// threshold and the median.
+fn outlier(per_view_rms: &[f64], opts: &CalibOptions) -> Option<(usize, f64, f64, f64)> {
+    let med = median(&mut per_view_rms.to_vec());
+    let thr = (opts.outlier_factor * med).max(med + 0.1);
+    let (worst, &r) = per_view_rms
+        .iter()
+        .enumerate()
+        .max_by(|a, b| a.1.total_cmp(b.1))?;
+    (r > thr).then_some((worst, r, thr, med))
+}
+
+/// Whether [`drop_outliers`] may drop another view: at most a third of the `n` views it
+/// started with, never below [`MIN_VIEWS`].
+fn may_drop(dropped: usize, n: usize, left: usize) -> bool {
+    dropped < n / 3 && left > MIN_VIEWS
+}
+
+/// Iterative outlier rejection, worst view first: drops the [`outlier`] from `used` (into
+/// `rejected`, with the reason) and refits, while [`may_drop`] allows.
 fn drop_outliers(
     spec: &BoardSpec,
     used: &mut Vec<&View>,
@@ -423,20 +510,15 @@ fn drop_outliers(
     mut f: Fit,
     rejected: &mut Vec<RejectedView>,
 ) -> Result<Fit> {
-    let max_drop = used.len() / 3;
+    let n = used.len();
     let mut dropped = 0;
-    loop {
-        let med = median(&mut f.per_view_rms.clone());
-        let thr = (opts.outlier_factor * med).max(med + 0.1);
-        let (worst, &r) = f
-            .per_view_rms
-            .iter()
-            .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1))
-            .ok_or_else(|| anyhow!("no views"))?;
-        if r <= thr || dropped >= max_drop || used.len() <= MIN_VIEWS {
-            return Ok(f);
-        }
+    if f.per_view_rms.is_empty() {
+        return Err(anyhow!("no views"));
+    }
+    while may_drop(dropped, n, used.len()) {
+        let Some((worst, r, thr, med)) = outlier(&f.per_view_rms, opts) else {
+            break;
+        };
         rejected.push(RejectedView {
             input: used[worst].name.clone(),
             reason: format!(
@@ -448,6 +530,22 @@ fn drop_outliers(
         dropped += 1;
         f = fit(spec, used, size, opts, Some(&f), FitOutputs::Full)?;
     }
+    Ok(f)
+}
+
+/// The views [`drop_outliers`] is predicted to keep (indices into `per_view_rms`): its
+/// rules applied to the first fit's per-view RMS without refitting.
+fn predicted_kept(per_view_rms: &[f64], opts: &CalibOptions) -> Vec<usize> {
+    let n = per_view_rms.len();
+    let mut kept: Vec<usize> = (0..n).collect();
+    while may_drop(n - kept.len(), n, kept.len()) {
+        let rms: Vec<f64> = kept.iter().map(|&i| per_view_rms[i]).collect();
+        let Some((worst, ..)) = outlier(&rms, opts) else {
+            break;
+        };
+        kept.remove(worst);
+    }
+    kept
 }
 
 /// An unconstrained k3 (the naive OpenCV result on poorly covering views) bends the
@@ -462,16 +560,7 @@ fn prefer_k3_zero(
     f: Fit,
 ) -> Result<(Fit, CalibOptions, Vec<String>)> {
     let mut notes = Vec::new();
-    if opts.model != LensModel::Standard || opts.fix_k3 || !opts.auto_fix_k3 {
-        return Ok((f, opts.clone(), notes));
-    }
-    let k3 = mat_to_vec(&f.d).get(4).copied().unwrap_or(0.0);
-    let sd = f
-        .std_int
-        .as_ref()
-        .and_then(|s| s.get(8).copied())
-        .unwrap_or(0.0);
-    if k3_unconstrained(k3, Some(sd)) {
+    if let Some((k3, sd)) = k3_to_fix(&f, opts) {
         let mut fixed_opts = opts.clone();
         fixed_opts.fix_k3 = true;
         let fixed = fit(spec, used, size, &fixed_opts, Some(&f), FitOutputs::Full)?;
@@ -484,6 +573,21 @@ fn prefer_k3_zero(
         }
     }
     Ok((f, opts.clone(), notes))
+}
+
+/// k3 and its standard deviation when [`prefer_k3_zero`] tries k3 = 0 after the fit `f`:
+/// the standard model with k3 free and `auto_fix_k3`, and k3 not constrained by the views.
+fn k3_to_fix(f: &Fit, opts: &CalibOptions) -> Option<(f64, f64)> {
+    if opts.model != LensModel::Standard || opts.fix_k3 || !opts.auto_fix_k3 {
+        return None;
+    }
+    let k3 = mat_to_vec(&f.d).get(4).copied().unwrap_or(0.0);
+    let sd = f
+        .std_int
+        .as_ref()
+        .and_then(|s| s.get(8).copied())
+        .unwrap_or(0.0);
+    k3_unconstrained(k3, Some(sd)).then_some((k3, sd))
 }
 
 /// The camera of a fit (image `size`, the model's distortion coefficients).
@@ -548,4 +652,24 @@ fn once_each(items: Vec<crate::io::media::Input>) -> (Vec<crate::io::media::Inpu
         }
     }
     (kept, repeated)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn predicted_outliers_follow_the_rejection_rule_worst_first() {
+        let opts = CalibOptions::default();
+        // Median 0.05 px: the threshold is max(3 x 0.05, 0.05 + 0.1) = 0.15 px, so the
+        // 1.39 px view goes first, then the 0.2 px one; 0.15 px itself is kept.
+        let rms = [0.05, 0.05, 1.39, 0.05, 0.05, 0.15, 0.05, 0.2, 0.05];
+        assert_eq!(predicted_kept(&rms, &opts), vec![0, 1, 3, 4, 5, 6, 8]);
+        // At most a third of the views: of 6, two are dropped, the worst two.
+        let rms = [0.05, 3.0, 0.05, 1.0, 2.0, 0.05];
+        assert_eq!(predicted_kept(&rms, &opts), vec![0, 2, 3, 5]);
+        // Never below MIN_VIEWS (4), whatever a third allows.
+        assert_eq!(predicted_kept(&[0.05, 0.05, 0.05, 9.0], &opts).len(), 4);
+        assert_eq!(outlier(&[0.1, 0.1, 0.1], &opts), None);
+    }
 }

@@ -1,6 +1,7 @@
 //! Generic numeric helpers on slices of `f64`: the median, the mean with a variance of
 //! chosen degrees of freedom, the least-squares slope of points and the quantile of sorted
-//! values; and BLAS kept on the calling thread. They know nothing about robots, images or
+//! values; BLAS kept on the calling thread, and the allocator keeping large freed buffers.
+//! They know nothing about robots, images or
 //! runs, so every folder may use them (the bottom of the layer rule in
 //! tests/architecture.rs); this folder uses nothing of omnitrack.
 
@@ -69,6 +70,28 @@ pub fn single_threaded_blas() {
             }
         }
     });
+}
+
+/// Keeps freed buffers of up to 32 MiB in the heap for the next allocation instead of
+/// handing them back to the kernel (glibc: `mallopt` of `M_MMAP_THRESHOLD` and
+/// `M_TRIM_THRESHOLD`; nothing elsewhere). A command that decodes one large image after
+/// another (a 4K view is 8 MiB grey, its half-resolution copy and OpenCV's threshold images
+/// a few more) otherwise gets fresh pages from the kernel for each, zeroed and faulted in
+/// one at a time: `calibrate` on the 40 4K JPEG views of `make bench-calib` took about
+/// 29 000 page faults and 0.15 s of system time, about 17 000 and 0.10 s with this. The heap then stays at its peak size until the
+/// process ends, so long-running commands do not call it. Process-wide.
+pub fn keep_large_freed_buffers() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        const MMAP_THRESHOLD_BYTES: libc::c_int = 32 << 20;
+        const TRIM_THRESHOLD_BYTES: libc::c_int = 256 << 20;
+        // SAFETY: mallopt only changes glibc's allocation parameters; both values are in
+        // the range glibc accepts (the mmap threshold at most HEAP_MAX_SIZE / 2).
+        unsafe {
+            libc::mallopt(libc::M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES);
+            libc::mallopt(libc::M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES);
+        }
+    }
 }
 
 #[cfg(test)]

@@ -89,6 +89,7 @@ pub fn run(a: &CalibrateArgs) -> Result<Outcome> {
     outputs.extend(given(&[("--report", &a.report, OutKind::File)]));
     check_outputs(&inputs, &outputs)?;
     let spec = BoardSpec::load(&a.board)?;
+    crate::numeric::keep_large_freed_buffers();
     let opts = CalibOptions {
         model: match a.model {
             ModelArg::Standard => LensModel::Standard,
