@@ -61,6 +61,8 @@ fn tracked_with_readout(
 struct Readout {
     /// Its stdout.
     stdout: String,
+    /// Its stderr.
+    stderr: String,
     /// The JSON it wrote.
     json: serde_json::Value,
     /// `readout_s` (s).
@@ -119,6 +121,7 @@ fn run_readout(
     );
     Readout {
         stdout,
+        stderr,
         json,
         readout_s: r,
         readout_std_s: sd,
@@ -306,6 +309,16 @@ fn estimate_from_the_two_runs(stand: &StandConfig, dir: &Path) {
             READOUT_S,
         ),
     );
+    // Each H.264 video is named in a warning, once.
+    for v in &h264 {
+        let warning = format!("{}: not Motion JPEG", v.display());
+        assert_eq!(
+            coded.stderr.matches(&warning).count(),
+            1,
+            "{}",
+            coded.stderr
+        );
+    }
     // Today 23.6 +- 1.0 ms, six of its sigmas off: a guard at about 2x today's error.
     let coded_err = (coded.readout_s - READOUT_S).abs();
     assert!(

@@ -120,8 +120,15 @@ fn moving_runs(a: &ReadoutArgs, stand: &Stand) -> Result<Vec<MovingRun>> {
                 v.display()
             );
         }
-        warn_if_inter_coded(v);
-        let run = crate::track::track_run(&FrameSource::Video(v.clone()), stand, &opts)?;
+        let hooks = crate::track::RunHooks {
+            on_open: Some(Box::new(|r: &mut crate::io::video::VideoReader| {
+                warn_if_inter_coded(r);
+                Ok(())
+            })),
+            ..Default::default()
+        };
+        let run =
+            crate::track::track_run_with(&FrameSource::Video(v.clone()), stand, &opts, hooks)?;
         if run.report.fps <= 0.0 {
             bail!("{}: no frame rate known", v.display());
         }
@@ -149,17 +156,15 @@ fn moving_runs(a: &ReadoutArgs, stand: &Stand) -> Result<Vec<MovingRun>> {
     Ok(runs)
 }
 
-/// Warns when `video` is not Motion JPEG: an inter-frame codec (H.264 and the like) codes
-/// each frame from the last, which moves a marker's edges by hundredths of a pixel the way
-/// it moves and reads as a read-out (docs/accuracy.md, "Rolling shutter": the H.264 row).
-/// A video that does not open says so later, when it is tracked.
-fn warn_if_inter_coded(video: &std::path::Path) {
-    if let Ok(r) = crate::io::video::VideoReader::open(video) {
-        if !r.is_mjpeg() {
-            eprintln!(
-                "omnitrack: warning: {}: not Motion JPEG: an inter-frame codec's artefacts move with the marker and bias the read-out; record the camera's own Motion-JPEG stream (stream-copied, not re-encoded)",
-                video.display()
-            );
-        }
+/// Warns when the opened video is not Motion JPEG: an inter-frame codec (H.264 and the
+/// like) codes each frame from the last, which moves a marker's edges by hundredths of a
+/// pixel the way it moves and reads as a read-out (docs/accuracy.md, "Rolling shutter":
+/// the H.264 row). Called on the reader the run opens (the video is opened once).
+fn warn_if_inter_coded(r: &crate::io::video::VideoReader) {
+    if !r.is_mjpeg() {
+        eprintln!(
+            "omnitrack: warning: {}: not Motion JPEG: an inter-frame codec's artefacts move with the marker and bias the read-out; record the camera's own Motion-JPEG stream (stream-copied, not re-encoded)",
+            r.path().display()
+        );
     }
 }
