@@ -3,7 +3,7 @@
 
 CARGO ?= cargo
 BIN := target/release/omnitrack
-APT_PACKAGES := libopencv-dev libopencv-contrib-dev libopenblas0-pthread clang libclang-dev pkg-config ffmpeg python3-venv fonts-dejavu-core libavcodec-dev libavformat-dev libavdevice-dev libavutil-dev libswscale-dev cmake nasm chromium chromium-driver
+APT_PACKAGES := libopencv-dev libopencv-contrib-dev libopenblas0-pthread clang libclang-dev pkg-config ffmpeg python3-venv fonts-dejavu-core libavcodec-dev libavformat-dev libavdevice-dev libavutil-dev libswscale-dev cmake nasm chromium chromium-driver time
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 VENV := .venv-bench
 PY := $(VENV)/bin/python

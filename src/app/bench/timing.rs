@@ -64,32 +64,59 @@ pub fn time_once(cmd: &mut Command, what: &str) -> Result<(f64, String)> {
     Ok((secs, String::from_utf8_lossy(&out.stdout).into_owned()))
 }
 
+/// GNU time, which [`run_peak_rss`] runs each command under (Debian package `time`).
+const GNU_TIME: &str = "/usr/bin/time";
+
 /// Runs a command to completion, its output discarded; returns the wall time in seconds
-/// and the peak resident memory of that process in MiB (from `wait4`).
+/// and the peak resident memory of that command in MiB.
+///
+/// The peak comes from GNU time (`%M`), not from this process's own `wait4`: Linux
+/// keeps a process's peak across exec, and a child spawned from here shares (vfork) or
+/// copies (fork) this process's memory until it execs, so its `ru_maxrss` is at least
+/// this process's own peak (the bench's, after rendering 4K clips: 450 MiB reported for
+/// a run whose own peak was 74 MiB). GNU time forks the command from its own small
+/// process.
 #[cfg(unix)]
 pub fn run_peak_rss(cmd: &mut Command, what: &str) -> Result<(f64, f64)> {
     use std::process::Stdio;
+    if !std::path::Path::new(GNU_TIME).is_file() {
+        bail!("{what}: {GNU_TIME} not found: GNU time measures the peak memory (Debian package time; `make deps` installs it)");
+    }
+    let report = tempfile::NamedTempFile::new().context("a temporary file for GNU time")?;
+    let mut timed = Command::new(GNU_TIME);
+    timed
+        .args(["-f", "%M", "-o"])
+        .arg(report.path())
+        .arg("--")
+        .arg(cmd.get_program())
+        .args(cmd.get_args());
+    for (k, v) in cmd.get_envs() {
+        match v {
+            Some(v) => timed.env(k, v),
+            None => timed.env_remove(k),
+        };
+    }
+    if let Some(d) = cmd.get_current_dir() {
+        timed.current_dir(d);
+    }
     let t = Instant::now();
-    let child = cmd
+    let status = timed
         .stdout(Stdio::null())
         .stderr(Stdio::null())
-        .spawn()
+        .status()
         .with_context(|| format!("cannot run {what}"))?;
-    let pid = libc::pid_t::try_from(child.id()).context("process id out of range")?;
-    let mut status: libc::c_int = 0;
-    // SAFETY: rusage is plain old data, filled by the kernel; `pid` is our own child, not
-    // yet waited for (std's Child is only dropped, which neither waits nor kills).
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    let r = unsafe { libc::wait4(pid, &mut status, 0, &mut usage) };
     let secs = t.elapsed().as_secs_f64();
-    if r != pid {
-        bail!("{what}: wait4 failed: {}", std::io::Error::last_os_error());
+    if !status.success() {
+        bail!("{what} failed ({status})");
     }
-    if !(libc::WIFEXITED(status) && libc::WEXITSTATUS(status) == 0) {
-        bail!("{what} failed (wait status {status})");
-    }
-    // Linux reports ru_maxrss in KiB.
-    Ok((secs, usage.ru_maxrss as f64 / 1024.0))
+    let text = std::fs::read_to_string(report.path())?;
+    // GNU time reports the maximum resident set size in KiB, on the last line.
+    let kib: f64 = text
+        .lines()
+        .last()
+        .and_then(|l| l.trim().parse().ok())
+        .ok_or_else(|| anyhow!("{what}: GNU time wrote no peak memory ({text:?})"))?;
+    Ok((secs, kib / 1024.0))
 }
 
 /// The last JSON object line of a baseline script's standard output.
@@ -100,4 +127,22 @@ pub fn json_line(stdout: &str, what: &str) -> Result<serde_json::Value> {
         .find(|l| l.trim_start().starts_with('{'))
         .ok_or_else(|| anyhow!("{what}: no JSON output"))?;
     serde_json::from_str(line).with_context(|| format!("{what}: bad JSON"))
+}
+
+#[cfg(all(test, unix))]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn peak_memory_is_the_commands_own_not_the_benchs() {
+        // This process holds 300 MiB, every page touched, while it runs the commands.
+        let held = vec![1u8; 300 << 20];
+        let (_, small_mib) = run_peak_rss(&mut Command::new("true"), "true").unwrap();
+        let mut python = Command::new("python3");
+        python.args(["-c", "b = b'x' * (200 << 20)"]);
+        let (_, python_mib) = run_peak_rss(&mut python, "python3").unwrap();
+        std::hint::black_box(&held);
+        assert!(small_mib < 20.0, "{small_mib} MiB");
+        assert!(python_mib > 200.0 && python_mib < 260.0, "{python_mib} MiB");
+    }
 }
