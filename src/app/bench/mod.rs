@@ -16,7 +16,9 @@
 //!   conversion) with one thread and with all cores: the ceiling no reader of every
 //!   frame can pass on this machine, and so the bound on any ratio against the loop.
 //!   Last, the peak memory of `omnitrack track` on the video and on the same video four
-//!   times over (stream copy, no re-encoding), to show memory does not grow with length.
+//!   times over (stream copy, no re-encoding), to show memory does not grow with length;
+//!   the long copy's rate is the headline, against OpenCV's decode-only rate measured
+//!   between its runs (the machine's speed drifts over a bench).
 //!
 //! Files: the shared timing ([`timing`]), the calibration benchmark ([`calib`]), the
 //! decoders alone ([`decoders`]), the tracking benchmark's run video ([`run_video`]) and

@@ -90,16 +90,29 @@ fn track_command(o: &BenchOptions, files: &[&PathBuf; 3], video: &Path, csv: &st
     cmd
 }
 
-/// Peak memory of `omnitrack track` on `video` and on a copy four times as long:
-/// (MiB on the video, frames of the long copy, MiB on it, its frames per second at the
-/// best of [`RUNS`] runs), or
-/// None where peak memory cannot be read (not unix).
+/// The long run: `omnitrack track` on a copy of the video four times as long.
+struct LongRun {
+    /// Peak memory on the video itself (MiB).
+    short_mib: f64,
+    /// Frames of the long copy.
+    frames: usize,
+    /// Peak memory on the long copy (MiB).
+    mib: f64,
+    /// Its frames per second at the best of [`RUNS`] runs.
+    fps: f64,
+    /// OpenCV's decode-only rate on the video (frames/s, best of [`RUNS`]), each run
+    /// right after one of the long runs: its baseline, measured alongside it.
+    decode_fps: f64,
+}
+
+/// Peak memory of `omnitrack track` on `video` and the [`LongRun`], or None where peak
+/// memory cannot be read (not unix).
 fn track_memory(
     o: &BenchOptions,
     set: &crate::io::OutputSet,
     video: &Path,
     files: &[&PathBuf; 3],
-) -> Result<Option<(f64, usize, f64, f64)>> {
+) -> Result<Option<LongRun>> {
     #[cfg(unix)]
     {
         let ext = video
@@ -127,18 +140,24 @@ fn track_memory(
         // up to 20 % on this machine); the peak memory of the largest.
         let mut long_s = f64::INFINITY;
         let mut long_mib = 0.0f64;
+        let mut decode = (0, f64::INFINITY);
         for _ in 0..RUNS {
             let (s, mib) = track(&long, "run_x4.csv")?;
             long_s = long_s.min(s);
             long_mib = long_mib.max(mib);
+            let d = decode_only(video)?;
+            if d.1 < decode.1 {
+                decode = d;
+            }
         }
         let long_frames = decoded_frames(&o.out.join("run_x4.json"))?;
-        Ok(Some((
+        Ok(Some(LongRun {
             short_mib,
-            long_frames,
-            long_mib,
-            long_frames as f64 / long_s,
-        )))
+            frames: long_frames,
+            mib: long_mib,
+            fps: long_frames as f64 / long_s,
+            decode_fps: decode.0 as f64 / decode.1,
+        }))
     }
     #[cfg(not(unix))]
     {
@@ -269,7 +288,7 @@ struct TrackFigures {
     /// Best libavcodec decoding time on all cores (s).
     ceiling_s: f64,
     /// Peak memory figures (see [`track_memory`]).
-    memory: Option<(f64, usize, f64, f64)>,
+    memory: Option<LongRun>,
 }
 
 /// Times every contender on the run video (best of [`RUNS`] each), scores omnitrack
@@ -409,17 +428,22 @@ fn track_report(o: &BenchOptions, f: &TrackFigures, codec: &str) -> Result<Strin
         1e3 / ceiling_1_fps,
         1e3 / ceiling_1_fps / cores as f64,
     )?;
-    if let Some((short_mib, long_frames, long_mib, long_fps)) = f.memory {
+    if let Some(l) = &f.memory {
         writeln!(
             s,
-            "peak memory of omnitrack track: {short_mib:.0} MiB on {frames} frames, {long_mib:.0} MiB on {long_frames} frames ({long_fps:.1} frames/s)"
+            "peak memory of omnitrack track: {:.0} MiB on {frames} frames, {:.0} MiB on {} frames ({:.1} frames/s)",
+            l.short_mib, l.mib, l.frames, l.fps
         )?;
         // The headline: the long run's rate (the run looped four times) against OpenCV's
-        // decode-only rate per frame, measured on the short clip in the same run.
+        // decode-only rate per frame on the clip, measured between the long runs (this
+        // machine's speed drifts over a bench).
         writeln!(
             s,
-            "the long run ({long_frames} frames): {long_fps:.1} frames/s, {:.2}x OpenCV decode-only (target {t_dec})",
-            long_fps / dec_fps
+            "the long run ({} frames): {:.1} frames/s, {:.2}x OpenCV decode-only measured alongside ({:.1} frames/s; target {t_dec})",
+            l.frames,
+            l.fps,
+            l.fps / l.decode_fps,
+            l.decode_fps
         )?;
     }
     Ok(s)
