@@ -1,9 +1,9 @@
 //! Generic numeric helpers on slices of `f64`: the median, the mean with a variance of
 //! chosen degrees of freedom, the least-squares slope of points and the quantile of sorted
-//! values; BLAS kept on the calling thread, and the allocator keeping large freed buffers.
-//! They know nothing about robots, images or
-//! runs, so every folder may use them (the bottom of the layer rule in
-//! tests/architecture.rs); this folder uses nothing of omnitrack.
+//! values; BLAS kept on the calling thread, and the allocator keeping large freed
+//! buffers. They know nothing about robots, images or runs, so every folder may use them
+//! (the bottom of the layer rule in tests/architecture.rs); this folder uses nothing of
+//! omnitrack.
 
 /// Median of `values` (the average of the two middle values for an even count); NaN for
 /// an empty slice. Sorts the slice (by `f64::total_cmp`).
@@ -78,8 +78,9 @@ pub fn single_threaded_blas() {
 /// another (a 4K view is 8 MiB grey, its half-resolution copy and OpenCV's threshold images
 /// a few more) otherwise gets fresh pages from the kernel for each, zeroed and faulted in
 /// one at a time: `calibrate` on the 40 4K JPEG views of `make bench-calib` took about
-/// 29 000 page faults and 0.15 s of system time, about 17 000 and 0.10 s with this. The heap then stays at its peak size until the
-/// process ends, so long-running commands do not call it. Process-wide.
+/// 29 000 page faults and 0.15 s of system time, about 17 000 and 0.10 s with this. The
+/// heap then stays at its peak size until the process ends, so long-running commands do
+/// not call it. Process-wide.
 pub fn keep_large_freed_buffers() {
     #[cfg(all(target_os = "linux", target_env = "gnu"))]
     {

@@ -73,7 +73,7 @@ const GNU_TIME: &str = "/usr/bin/time";
 /// The peak comes from GNU time (`%M`), not from this process's own `wait4`: Linux
 /// keeps a process's peak across exec, and a child spawned from here shares (vfork) or
 /// copies (fork) this process's memory until it execs, so its `ru_maxrss` is at least
-/// this process's own peak (the bench's, after rendering 4K clips: 450 MiB reported for
+/// this process's own peak (the bench's, after rendering 4K clips: 449 MiB reported for
 /// a run whose own peak was 74 MiB). GNU time forks the command from its own small
 /// process.
 #[cfg(unix)]
@@ -109,7 +109,8 @@ pub fn run_peak_rss(cmd: &mut Command, what: &str) -> Result<(f64, f64)> {
     if !status.success() {
         bail!("{what} failed ({status})");
     }
-    let text = std::fs::read_to_string(report.path())?;
+    let text = std::fs::read_to_string(report.path())
+        .with_context(|| format!("{what}: cannot read GNU time's report"))?;
     // GNU time reports the maximum resident set size in KiB, on the last line.
     let kib: f64 = text
         .lines()
