@@ -6,7 +6,7 @@ mod common {
     pub mod figure;
 }
 use common::figure::figure;
-use omnitrack::check::check_images;
+use omnitrack::check::{check_images, placement_error};
 use omnitrack::model::targets::sheet::SheetSpec;
 use omnitrack::sim::dataset::{render_sheets, sheet_placements, true_sheet, SheetPlacement};
 use omnitrack::sim::render::RayMap;
@@ -118,6 +118,28 @@ fn sheet_check_at_4k_across_the_field() {
     );
     // Regression guards at about 2x today's figures (0.081 mm, 0.029 deg).
     assert!(worst_m <= 0.00016 && worst_deg <= 0.06);
+    // The whole sheet, fitted to its six markers' centres, against its true placement.
+    let (mut sheet_m, mut sheet_deg) = (0.0f64, 0.0f64);
+    for (k, pl) in placements.iter().enumerate() {
+        let pose = r.images[k]
+            .sheet_pose
+            .expect("a measured sheet has a placement");
+        let (d, a) = placement_error(&sheet, pose, [pl.x_m, pl.y_m, pl.yaw_deg]);
+        sheet_m = sheet_m.max(d);
+        sheet_deg = sheet_deg.max(a.abs());
+    }
+    figure(
+        "accuracy",
+        "whole sheet placements against the truth (rigid fit of the 6 marker centres)",
+        "4K, 6 placements",
+        &format!("{:.3} mm, {:.4} deg max", sheet_m * 1e3, sheet_deg),
+    );
+    // Regression guards at about 2x today's figures (0.059 mm, 0.0013 deg): six
+    // centres half a metre apart pin the sheet's yaw 20 times better than one marker's.
+    assert!(
+        sheet_m <= 0.00012 && sheet_deg <= 0.003,
+        "{sheet_m} m, {sheet_deg} deg"
+    );
 
     // The true sheet passes at 3 mm / 0.3 deg; the 1 % scaled print fails.
     assert!(

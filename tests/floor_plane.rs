@@ -11,7 +11,7 @@ use common::cli::omnitrack;
 use common::figure::figure;
 use nalgebra::{Matrix3, Vector3};
 use omnitrack::calib::floor_frame::{floor_frame_from_sheet, floor_frame_from_sheet_and_planes};
-use omnitrack::check::check_images;
+use omnitrack::check::{check_images, placement_error};
 use omnitrack::model::floor_frame::FloorFrame;
 use omnitrack::model::targets::sheet::SheetSpec;
 use omnitrack::model::trajectory::wrap_deg;
@@ -55,9 +55,14 @@ fn check_against_truth(
     report: &omnitrack::check::CheckReport,
     sheet: &SheetSpec,
     placements: &[SheetPlacement],
-) -> (f64, f64) {
+) -> [f64; 4] {
     let (mut worst_m, mut worst_deg) = (0.0f64, 0.0f64);
+    let (mut sheet_m, mut sheet_deg) = (0.0f64, 0.0f64);
     for (img, pl) in report.images.iter().zip(placements) {
+        let pose = img.sheet_pose.expect("a measured sheet has a placement");
+        let (d, a) = placement_error(sheet, pose, [pl.x_m, pl.y_m, pl.yaw_deg]);
+        sheet_m = sheet_m.max(d);
+        sheet_deg = sheet_deg.max(a.abs());
         let truth = true_sheet(sheet, pl, "");
         assert!(img.missing.is_empty(), "{}: {:?}", img.image, img.missing);
         for m in &img.markers {
@@ -66,7 +71,7 @@ fn check_against_truth(
             worst_deg = worst_deg.max(wrap_deg(m.yaw_deg - t.yaw_deg).abs());
         }
     }
-    (worst_m, worst_deg)
+    [worst_m, worst_deg, sheet_m, sheet_deg]
 }
 
 struct Draws {
@@ -177,8 +182,8 @@ fn plane_images_pin_the_floor_frame_and_say_how_well() {
         .collect();
     let r0 = check_images(&cam, Some(&g0), &sheet, &imgs, 0.002, 0.1).unwrap();
     let r1 = check_images(&cam, Some(&g1), &sheet, &imgs, 0.002, 0.1).unwrap();
-    let (m0, d0) = check_against_truth(&r0, &sheet, &checks);
-    let (m1, d1) = check_against_truth(&r1, &sheet, &checks);
+    let [m0, d0, s0, a0] = check_against_truth(&r0, &sheet, &checks);
+    let [m1, d1, s1, a1] = check_against_truth(&r1, &sheet, &checks);
     figure(
         "accuracy",
         "sheet markers against the truth, floor frame with 4 plane images",
@@ -195,6 +200,21 @@ fn plane_images_pin_the_floor_frame_and_say_how_well() {
     // marker's own, which the floor frame barely moves.
     assert!(m1 < 0.13e-3 && m1 <= m0, "{m1} m with planes, {m0} m alone");
     assert!(d1 < 0.07, "{d1} deg");
+    figure(
+        "accuracy",
+        "whole sheet placements against the truth (rigid fit of the 6 marker centres), floor frame with 4 plane images",
+        "1080p, true camera, 6 check placements (none used for the plane)",
+        &format!(
+            "{:.3} mm, {:.4} deg max (reference image alone {:.3} mm, {:.4} deg)",
+            s1 * 1e3,
+            a1,
+            s0 * 1e3,
+            a0
+        ),
+    );
+    // Measured 0.043 mm, 0.0013 deg (0.078 mm, 0.0022 deg alone): the whole sheet's
+    // placement, fitted to its six centres, is the figure the plane images improve.
+    assert!(s1 < 0.09e-3 && a1 < 0.003 && s1 < s0, "{s1} m, {a1} deg");
 }
 
 /// `ground --plane` as a user runs it: prints each plane image's placement (where the

@@ -67,6 +67,33 @@ fn measured_table4_matches_the_truth_for_every_group() {
         "{pos_mm} mm, {phi_deg} deg"
     );
     assert!(a.frames_measured[0] as f64 >= 0.99 * a.frames_measured[1] as f64);
+    // The sheet check on the stand's own calibration and floor frame: each marker, and
+    // each whole sheet fitted to its markers' centres, against the truth.
+    let [m_mm, m_deg, s_mm, s_deg] = [
+        a.sheet_marker_err_max_mm,
+        a.sheet_marker_yaw_err_max_deg,
+        a.sheet_placement_err_max_mm,
+        a.sheet_placement_yaw_err_max_deg,
+    ]
+    .map(|v| v.expect("the check compared every placement with the truth"));
+    figure(
+        "accuracy",
+        "A0 sheet check against the truth, whole pipeline (own calibration and floor frame)",
+        "1280 x 720, 3 check placements; floor frame from the sheet image and 4 plane images",
+        &format!(
+            "markers {m_mm:.3} mm, {m_deg:.4} deg max; whole sheets (fitted to their 6 markers) {s_mm:.3} mm, {s_deg:.4} deg max"
+        ),
+    );
+    // Regression guards at about 2x today's figures (markers 0.157 mm, 0.040 deg; whole
+    // sheets 0.136 mm, 0.0031 deg: the sheet's yaw from six centres, not one marker's).
+    assert!(
+        m_mm < 0.32 && m_deg < 0.08,
+        "markers {m_mm} mm, {m_deg} deg"
+    );
+    assert!(
+        s_mm < 0.28 && s_deg < 0.0065,
+        "sheets {s_mm} mm, {s_deg} deg"
+    );
     assert_eq!(r.measured.rows.len(), 4);
     assert_eq!(r.truth.rows.len(), 4);
     let (mut worst_dd, mut worst_ds) = (0.0f64, 0.0f64);

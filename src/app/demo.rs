@@ -71,6 +71,13 @@ pub struct DemoAccuracy {
     pub sheet_marker_err_max_mm: Option<f64>,
     /// Largest sheet-marker yaw error against the truth (deg); None as above.
     pub sheet_marker_yaw_err_max_deg: Option<f64>,
+    /// Largest error of a whole sheet's placement, fitted to its markers' centres,
+    /// against the truth: the position of the centroid of its marker centres (mm); None
+    /// when no checked image had a placement and a truth.
+    pub sheet_placement_err_max_mm: Option<f64>,
+    /// Largest yaw error of a whole sheet's placement against the truth (deg); None as
+    /// above.
+    pub sheet_placement_yaw_err_max_deg: Option<f64>,
     /// RMS position error of P over all tracked frames with a true pose (mm); None
     /// (null) when no frame was compared.
     pub track_pos_rms_mm: Option<f64>,
@@ -141,7 +148,7 @@ pub fn run_demo(o: &DemoOptions, set: &OutputSet) -> Result<DemoResult> {
     let sheet = SheetSpec::load(&dir.join("sheet.toml"))?;
     let found = find_ground(set, dir, &camera, &sheet, &truth_ground, &mut log)?;
     let ground = found.ground;
-    let (sheet_err, sheet_yaw_err) = check(set, &cfg, dir, &camera, &ground, &sheet, &mut log)?;
+    let sheet_err = check(set, &cfg, dir, &camera, &ground, &sheet, &mut log)?;
     let (measured, truth) = track_and_process(o, set)?;
     let (track_pos_rms_mm, track_phi_rms_deg, frames_measured) = tracking_errors(&measured, &truth);
     let acc = DemoAccuracy {
@@ -150,8 +157,10 @@ pub fn run_demo(o: &DemoOptions, set: &OutputSet) -> Result<DemoResult> {
         camera_centre_err_mm: found.camera_centre_err_mm,
         camera_centre_err_reference_only_mm: found.reference_only_err_mm,
         plane_images: found.plane_images,
-        sheet_marker_err_max_mm: sheet_err.map(|e| e * 1000.0),
-        sheet_marker_yaw_err_max_deg: sheet_yaw_err,
+        sheet_marker_err_max_mm: sheet_err.marker_m.map(|e| e * 1000.0),
+        sheet_marker_yaw_err_max_deg: sheet_err.marker_deg,
+        sheet_placement_err_max_mm: sheet_err.placement_m.map(|e| e * 1000.0),
+        sheet_placement_yaw_err_max_deg: sheet_err.placement_deg,
         track_pos_rms_mm,
         track_phi_rms_deg,
         frames_measured,
@@ -329,9 +338,8 @@ fn find_ground(
 }
 
 /// Stage 3: the accuracy check on the sheet images in check/ (writes
-/// results/check.json and results/field_map.svg); returns the largest marker position
-/// (m) and yaw (deg) errors against the true sheet placements (None without any marker
-/// to compare).
+/// results/check.json and results/field_map.svg); returns the largest errors against the
+/// true sheet placements.
 fn check(
     set: &OutputSet,
     cfg: &SimConfig,
@@ -340,7 +348,7 @@ fn check(
     ground: &FloorFrame,
     sheet: &SheetSpec,
     log: &mut Log,
-) -> Result<(Option<f64>, Option<f64>)> {
+) -> Result<SheetErrors> {
     let results = dir.join("results");
     let check_imgs = read_images(&dir.join("check"))?;
     let report = crate::check::check_images(camera, Some(ground), sheet, &check_imgs, 0.002, 0.1)?;
@@ -355,30 +363,53 @@ fn check(
     )?;
     let truth_sheets: Vec<TrueSheetImage> =
         serde_json::from_str(&std::fs::read_to_string(dir.join("truth/sheets.json"))?)?;
-    let (sheet_err, sheet_yaw_err) = sheet_marker_errors(&report, &truth_sheets);
+    let errs = sheet_errors(&report, sheet, &truth_sheets);
     let e = &report.overall.errors;
     log.stage(&format!(
-        "check: {} placements, position error max {:.2} mm (rms {:.2}), orientation max {:.3} deg (rms {:.3}): {} at 2 mm / 0.1 deg; markers vs truth: {} mm, {} deg",
+        "check: {} placements, position error max {:.2} mm (rms {:.2}), orientation max {:.3} deg (rms {:.3}): {} at 2 mm / 0.1 deg; markers vs truth: {} mm, {} deg; whole sheets (fitted to their 6 markers) vs truth: {} mm, {} deg",
         report.overall.images_measured,
         e.pos_err_max_m * 1000.0,
         e.pos_err_rms_m * 1000.0,
         e.ang_err_max_deg,
         e.ang_err_rms_deg,
         if report.overall.pass { "PASS" } else { "FAIL" },
-        fmt_opt(sheet_err.map(|e| e * 1000.0), 2),
-        fmt_opt(sheet_yaw_err, 3)
+        fmt_opt(errs.marker_m.map(|e| e * 1000.0), 2),
+        fmt_opt(errs.marker_deg, 3),
+        fmt_opt(errs.placement_m.map(|e| e * 1000.0), 2),
+        fmt_opt(errs.placement_deg, 4)
     ));
-    Ok((sheet_err, sheet_yaw_err))
+    Ok(errs)
 }
 
-/// The largest position (m) and yaw (deg) errors of the checked sheet markers against
-/// their true poses (markers of images without truth, and markers without a true marker
-/// of their id, are skipped); None when no marker was compared.
-fn sheet_marker_errors(
+/// The largest errors of the sheet check against the true sheet placements; each None
+/// when nothing was compared.
+#[derive(Debug, Default, PartialEq)]
+struct SheetErrors {
+    /// Position of a single marker (m).
+    marker_m: Option<f64>,
+    /// Yaw of a single marker (deg).
+    marker_deg: Option<f64>,
+    /// Position of a whole sheet, fitted to its markers' centres (m): at the centroid of
+    /// its marker centres.
+    placement_m: Option<f64>,
+    /// Yaw of a whole sheet (deg).
+    placement_deg: Option<f64>,
+}
+
+/// Keeps the larger of `slot` and `v`.
+fn keep_max(slot: &mut Option<f64>, v: f64) {
+    *slot = Some(slot.map_or(v, |s| s.max(v)));
+}
+
+/// The largest errors of the checked sheet markers and of the sheets' placements against
+/// the truth (images without truth, and markers without a true marker of their id, are
+/// skipped).
+fn sheet_errors(
     report: &crate::check::CheckReport,
+    sheet: &SheetSpec,
     truth_sheets: &[TrueSheetImage],
-) -> (Option<f64>, Option<f64>) {
-    let (mut sheet_err, mut sheet_yaw_err) = (None::<f64>, None::<f64>);
+) -> SheetErrors {
+    let mut out = SheetErrors::default();
     for img in &report.images {
         let Some(ts) = truth_sheets
             .iter()
@@ -388,14 +419,18 @@ fn sheet_marker_errors(
         };
         for m in &img.markers {
             if let Some(tm) = ts.markers.iter().find(|tm| tm.id == m.id) {
-                let e = (m.x_m - tm.x_m).hypot(m.y_m - tm.y_m);
-                let a = wrap_deg(m.yaw_deg - tm.yaw_deg).abs();
-                sheet_err = Some(sheet_err.map_or(e, |s| s.max(e)));
-                sheet_yaw_err = Some(sheet_yaw_err.map_or(a, |s| s.max(a)));
+                keep_max(&mut out.marker_m, (m.x_m - tm.x_m).hypot(m.y_m - tm.y_m));
+                keep_max(&mut out.marker_deg, wrap_deg(m.yaw_deg - tm.yaw_deg).abs());
             }
         }
+        if let Some(pose) = img.sheet_pose {
+            let pl = &ts.placement;
+            let (d, a) = crate::check::placement_error(sheet, pose, [pl.x_m, pl.y_m, pl.yaw_deg]);
+            keep_max(&mut out.placement_m, d);
+            keep_max(&mut out.placement_deg, a.abs());
+        }
     }
-    (sheet_err, sheet_yaw_err)
+    out
 }
 
 /// Stage 4: tracks every run video and computes the statistics (written to results/),
@@ -538,7 +573,7 @@ mod tests {
     }
 
     #[test]
-    fn sheet_marker_errors_are_none_without_matching_truth() {
+    fn sheet_errors_are_none_without_matching_truth() {
         let report = CheckReport {
             images: vec![
                 image("check/a.png", vec![marker(1, 1.001, 179.9)]),
@@ -567,13 +602,37 @@ mod tests {
             }],
         };
         // No truth for any image, or truth without the measured ids: nothing measured.
-        assert_eq!(sheet_marker_errors(&report, &[]), (None, None));
-        assert_eq!(
-            sheet_marker_errors(&report, &[truth("a.png", 7)]),
-            (None, None)
-        );
+        let sheet = SheetSpec {
+            name: "t".into(),
+            dictionary: "DICT_4X4_50".into(),
+            width_m: 1.0,
+            height_m: 1.0,
+            thickness_m: 0.0,
+            markers: vec![crate::model::targets::sheet::SheetMarker {
+                id: 1,
+                size_m: 0.1,
+                x_m: 0.5,
+                y_m: 0.5,
+                yaw_deg: 0.0,
+            }],
+        };
+        assert_eq!(sheet_errors(&report, &sheet, &[]), SheetErrors::default());
+        let none = sheet_errors(&report, &sheet, &[truth("a.png", 7)]);
+        assert_eq!((none.marker_m, none.marker_deg), (None, None));
         // a.png's marker 1: 1 mm off, yaw 179.9 vs -179.9 is 0.2 deg (wrapped).
-        let (e, a) = sheet_marker_errors(&report, &[truth("a.png", 1)]);
-        assert!((e.unwrap() - 0.001).abs() < 1e-9 && (a.unwrap() - 0.2).abs() < 1e-9);
+        let e = sheet_errors(&report, &sheet, &[truth("a.png", 1)]);
+        assert!((e.marker_m.unwrap() - 0.001).abs() < 1e-9);
+        assert!((e.marker_deg.unwrap() - 0.2).abs() < 1e-9);
+        // No fitted placement in the report: no placement error either.
+        assert_eq!((e.placement_m, e.placement_deg), (None, None));
+        // A placement 2 mm off along x and turned -0.3 deg (about the origin, so that
+        // the centroid (0.5, 0.5) moves as well).
+        let mut with_pose = report.clone();
+        with_pose.images[0].sheet_pose = Some([0.002, 0.0, -0.3]);
+        let e = sheet_errors(&with_pose, &sheet, &[truth("a.png", 1)]);
+        let (s, c) = (-0.3f64).to_radians().sin_cos();
+        let moved = (0.002 + c * 0.5 - s * 0.5 - 0.5).hypot(s * 0.5 + c * 0.5 - 0.5);
+        assert!((e.placement_m.unwrap() - moved).abs() < 1e-12);
+        assert!((e.placement_deg.unwrap() - 0.3).abs() < 1e-9);
     }
 }

@@ -17,6 +17,11 @@
 //! its orientation error is measured yaw - (defined yaw + fitted rotation). Every pairwise
 //! centre distance and relative orientation is compared as well. The verdict holds the
 //! largest position and orientation errors against the tolerances.
+//!
+//! That fit is also where the sheet lay (`sheet_pose`, printed per image): with centres
+//! spread over the whole sheet its yaw is pinned many times better than any one marker's
+//! own (the sheet rows of docs/accuracy.md), so a sheet laid at a known place and angle
+//! checks the stand's heading to that precision ([`placement_error`]).
 
 use crate::model::camera::Camera;
 use crate::model::floor_frame::FloorFrame;
@@ -229,6 +234,34 @@ pub fn check_image(
     })
 }
 
+/// The centroid of the sheet's marker centres in the frame a placement puts the sheet
+/// in (`pose`: sheet frame -> that frame, as [`ImageCheck::sheet_pose`]: x_m, y_m,
+/// yaw_deg): the point of the sheet that a rigid fit of its markers pins best.
+pub fn sheet_centre_m(sheet: &SheetSpec, pose: [f64; 3]) -> (f64, f64) {
+    let n = sheet.markers.len().max(1) as f64;
+    let (sx, sy) = sheet
+        .markers
+        .iter()
+        .fold((0.0, 0.0), |a, m| (a.0 + m.x_m, a.1 + m.y_m));
+    let (cx, cy) = (sx / n, sy / n);
+    let (s, c) = pose[2].to_radians().sin_cos();
+    (pose[0] + c * cx - s * cy, pose[1] + s * cx + c * cy)
+}
+
+/// How far a measured sheet placement is from a known one (both as
+/// [`ImageCheck::sheet_pose`]): the distance (m) between where they put the centroid of
+/// the sheet's marker centres, and the difference of their yaws (deg, wrapped).
+pub fn placement_error(sheet: &SheetSpec, measured: [f64; 3], known: [f64; 3]) -> (f64, f64) {
+    let (a, b) = (
+        sheet_centre_m(sheet, measured),
+        sheet_centre_m(sheet, known),
+    );
+    (
+        (a.0 - b.0).hypot(a.1 - b.1),
+        wrap_deg(measured[2] - known[2]),
+    )
+}
+
 /// Largest errors over all pairs of measured markers of their distance (m) and of their
 /// relative yaw (deg), against the sheet's definition.
 fn pair_errors(measured: &[(SheetMarker, PlanarMarkerPose)]) -> (f64, f64) {
@@ -341,6 +374,50 @@ mod tests {
             ang_err_deg,
             residual_mm: 0.0,
         }
+    }
+
+    #[test]
+    fn placement_error_is_taken_at_the_markers_centroid() {
+        let sheet = SheetSpec {
+            name: "t".into(),
+            dictionary: "DICT_4X4_50".into(),
+            width_m: 1.0,
+            height_m: 1.0,
+            thickness_m: 0.0,
+            markers: [(0.2, 0.2), (0.6, 0.2), (0.4, 0.8)]
+                .iter()
+                .enumerate()
+                .map(|(k, &(x_m, y_m))| SheetMarker {
+                    id: k as i32,
+                    x_m,
+                    y_m,
+                    size_m: 0.1,
+                    yaw_deg: 0.0,
+                })
+                .collect(),
+        };
+        // Centroid (0.4, 0.4); turned 90 deg about the origin it lies at (-0.4, 0.4).
+        let c = sheet_centre_m(&sheet, [1.0, 2.0, 90.0]);
+        assert!(
+            (c.0 - 0.6).abs() < 1e-12 && (c.1 - 2.4).abs() < 1e-12,
+            "{c:?}"
+        );
+        // A turn about the centroid moves the origin but not the centroid.
+        let turned = 0.01f64;
+        let (s, co) = turned.to_radians().sin_cos();
+        let origin = (0.4 - (co * 0.4 - s * 0.4), 0.4 - (s * 0.4 + co * 0.4));
+        let (d, a) = placement_error(&sheet, [origin.0, origin.1, turned], [0.0, 0.0, 0.0]);
+        assert!(d < 1e-12 && (a - turned).abs() < 1e-12, "{d} {a}");
+        // A whole turn is no turn: only the 5 mm shift remains.
+        let (d, a) = placement_error(&sheet, [0.003, -0.004, 360.0], [0.0, 0.0, 0.0]);
+        assert!((d - 0.005).abs() < 1e-12 && a.abs() < 1e-9, "{d} {a}");
+        // Yaws either side of 180 deg: 0.2 deg apart, about the same centroid.
+        let about = |yaw: f64| {
+            let (s, c) = yaw.to_radians().sin_cos();
+            [0.4 - (c * 0.4 - s * 0.4), 0.4 - (s * 0.4 + c * 0.4), yaw]
+        };
+        let (d, a) = placement_error(&sheet, about(179.9), about(-179.9));
+        assert!(d < 1e-12 && (a + 0.2).abs() < 1e-9, "{d} {a}");
     }
 
     #[test]

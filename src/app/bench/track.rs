@@ -7,7 +7,7 @@ use crate::app::bench::decoders::{decode_only, decode_only_luma, ffmpeg_decode_s
 use crate::app::bench::run_video::{
     ffmpeg_into, render_run_video, to_h264, to_light_mjpeg, true_run_poses,
 };
-use crate::app::bench::timing::{json_line, run_peak_rss, run_timed};
+use crate::app::bench::timing::{json_line, run_peak_rss, run_timed, time_once};
 use crate::app::bench::{BenchOptions, RUNS};
 use crate::model::stand::Stand;
 use crate::model::trajectory::PoseSample;
@@ -295,26 +295,28 @@ struct TrackFigures {
 /// and the Python baseline against the true poses, and measures peak memory.
 fn measure_track(o: &BenchOptions, run: &TrackRun) -> Result<TrackFigures> {
     let video = run.video;
-    // Warm the file cache so no contender pays for the first read; best of RUNS.
+    // Warm the file cache so no contender pays for the first read.
     let _ = decode_only(video)?;
-    let mut runs = Vec::new();
+    // The headline pair, OpenCV's decode-only baseline and `omnitrack track`, alternately
+    // (best of RUNS each), so that a slow spell of the machine falls on both.
+    let (mut frames, mut decode_s, mut ours_s) = (0, f64::INFINITY, f64::INFINITY);
     for _ in 0..RUNS {
-        runs.push(decode_only(video)?);
+        let (n, s) = decode_only(video)?;
+        if s < decode_s {
+            (frames, decode_s) = (n, s);
+        }
+        // track_command writes the report beside the CSV: run.json.
+        let (s, _) = time_once(
+            &mut track_command(o, run.files, video, "run.csv"),
+            "omnitrack track",
+        )?;
+        ours_s = ours_s.min(s);
     }
-    let (frames, decode_s) = runs
-        .into_iter()
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .ok_or_else(|| anyhow!("no decode run"))?;
     let luma_s = (0..RUNS)
         .map(|_| decode_only_luma(video).map(|r| r.1))
         .collect::<Result<Vec<f64>>>()?
         .into_iter()
         .fold(f64::INFINITY, f64::min);
-    let (ours_s, _) = run_timed(
-        // track_command writes the report beside the CSV: run.json.
-        &mut track_command(o, run.files, video, "run.csv"),
-        "omnitrack track",
-    )?;
     let ours_report: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(o.out.join("run.json"))?)?;
     let (_, py_out) = run_timed(
@@ -389,7 +391,7 @@ fn track_report(o: &BenchOptions, f: &TrackFigures, codec: &str) -> Result<Strin
     )?;
     writeln!(
         s,
-        "| OpenCV decoding alone, VideoCapture to BGR (baseline) | {dec_fps:.1} | - | - | - |"
+        "| OpenCV decoding alone, VideoCapture to BGR (baseline, runs alternating with omnitrack track's) | {dec_fps:.1} | - | - | - |"
     )?;
     writeln!(
         s,

@@ -85,13 +85,16 @@ pub fn run(a: &CheckArgs) -> Result<Outcome> {
             (Some(n), _) => println!("{}: {n}", i.image),
             (None, None) => println!("{}: no marker measured", i.image),
             (None, Some(e)) => println!(
-                "{}: {} markers, position error max {:.2} mm (rms {:.2}), orientation max {:.3} deg (rms {:.3}){}",
+                "{}: {} markers, position error max {:.2} mm (rms {:.2}), orientation max {:.3} deg (rms {:.3}){}{}",
                 i.image,
                 i.markers.len(),
                 e.pos_err_max_m * 1000.0,
                 e.pos_err_rms_m * 1000.0,
                 e.ang_err_max_deg,
                 e.ang_err_rms_deg,
+                i.sheet_pose
+                    .map(|p| format!("; sheet origin at ({:.4}, {:.4}) m, yaw {:.3} deg", p[0], p[1], p[2]))
+                    .unwrap_or_default(),
                 if i.missing.is_empty() { String::new() } else { format!(", missing {:?}", i.missing) }
             ),
         }

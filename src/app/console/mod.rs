@@ -94,6 +94,10 @@ pub struct Console {
     version: AtomicU64,
     /// The stand's uncertainty over the field (the field map's background).
     pub uncertainty: Option<crate::track::field::FieldUncertainty>,
+    /// OpenCV single-threaded for the console's whole life: the preview thread works in
+    /// OpenCV while takes start and end, and the thread count must not change under it
+    /// (each take's own guard then only counts up and down).
+    _single_threaded_opencv: crate::track::SingleThreadedOpenCv,
 }
 
 /// The state as the page reads it.
@@ -140,6 +144,7 @@ impl Console {
                 .ok()
             })
             .flatten();
+        let single = crate::track::SingleThreadedOpenCv::new()?;
         let c = Arc::new(Console {
             stand,
             options,
@@ -154,6 +159,7 @@ impl Console {
             }),
             version: AtomicU64::new(1),
             uncertainty,
+            _single_threaded_opencv: single,
         });
         c.refresh_results();
         Ok(c)

@@ -62,7 +62,9 @@ pub struct TrackOptions {
 /// Keeps OpenCV's thread count at 1 while any guard is alive, and restores it when the
 /// last one goes. OpenCV's setNumThreads must not run while another thread is inside
 /// OpenCV's parallel code, so the count only changes on the first and last guard (under a
-/// lock); callers that track several videos at once take a guard before starting them.
+/// lock); callers that track several videos at once take a guard before starting them,
+/// and the console, whose preview thread uses OpenCV while takes start and end, holds
+/// one for its whole life.
 pub struct SingleThreadedOpenCv(());
 
 static OPENCV_THREADS: std::sync::Mutex<(usize, i32)> = std::sync::Mutex::new((0, 0));
