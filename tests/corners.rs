@@ -140,7 +140,7 @@ fn track_still(
     let cam = stand.camera();
     let frame = rr.frame(pose.0, pose.1, pose.2, seed).unwrap();
     let img = frame_to_mat(frame, cam.width, cam.height).unwrap();
-    let mut tracker = Tracker::new(&stand.true_stand(&robot())).unwrap();
+    let mut tracker = Tracker::new(&stand.true_stand(&robot()), None).unwrap();
     let m = tracker.process(&img).unwrap();
     let err = m.map(|m| {
         (

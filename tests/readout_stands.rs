@@ -18,7 +18,8 @@ use common::uvc_record::record_uvc;
 use omnitrack::sim::stand::StandConfig;
 use omnitrack::sim::uvc::{CameraSettings, Recording};
 use omnitrack::track::plane::PlaneProjector;
-use omnitrack::track::rolling::{estimate_readout, MovingRun, ReadoutEstimate};
+use omnitrack::track::readout::estimate_readout_of_runs;
+use omnitrack::track::rolling::{MovingRun, ReadoutEstimate};
 use omnitrack::track::{FrameSource, TrackOptions};
 use std::path::Path;
 
@@ -26,7 +27,7 @@ use std::path::Path;
 const HEADINGS_DEG: [f64; 5] = [0.0, 18.43, 45.0, 71.57, 90.0];
 
 /// Stands per heading.
-const STANDS: u64 = 5;
+const STANDS: u64 = 10;
 
 /// One stand: the run along the rows from a place of its own and back, at `heading_deg`,
 /// estimated with the true camera and floor frame.
@@ -42,25 +43,45 @@ fn stand_estimate(readout_s: f64, heading_deg: f64, k: u64, dir: &Path) -> Reado
         frames: 60,
     };
     let truth = stand.true_stand(&robot());
-    let opts = TrackOptions {
-        readout_s: Some(0.0),
-        ..TrackOptions::default()
-    };
-    let mut runs = Vec::new();
-    for (i, drive) in [there.back(), there].iter().enumerate() {
-        let video = dir.join(format!("run_{i}.mkv"));
+    let drives = [there.back(), there];
+    for (i, drive) in drives.iter().enumerate() {
         let seed = 1000 * (readout_s > 0.0) as u64 + 100 * k + 10 * i as u64 + heading_deg as u64;
         let settings = CameraSettings::uvc(Recording::MkvMjpeg);
-        record_uvc(&stand, &drive.poses(), &video, (&settings, seed), |_, _| {});
-        let run = omnitrack::track::track_run(&FrameSource::Video(video), &truth, &opts).unwrap();
-        runs.push(MovingRun {
-            period_s: 1.0 / run.report.fps,
-            stamps_s: run.stamps_s,
-            corners: run.corners,
-        });
+        record_uvc(
+            &stand,
+            &drive.poses(),
+            &video(dir, i),
+            (&settings, seed),
+            |_, _| {},
+        );
     }
+    // As `omnitrack readout` estimates it: tracked as a global shutter, and a second time
+    // with longer edge profiles outside (the marker's cells are about 5 px here).
     let mut proj = PlaneProjector::new(&truth.camera, &truth.floor).unwrap();
-    estimate_readout(&mut proj, &truth.robot, &runs, 540, 1.0 / 30.0).unwrap()
+    estimate_readout_of_runs(&mut proj, &truth.robot, 540, |outer| {
+        let opts = TrackOptions {
+            readout_s: Some(0.0),
+            edge_outer_reach_cells: outer,
+            ..TrackOptions::default()
+        };
+        (0..drives.len())
+            .map(|i| {
+                let run =
+                    omnitrack::track::track_run(&FrameSource::Video(video(dir, i)), &truth, &opts)?;
+                Ok(MovingRun {
+                    period_s: 1.0 / run.report.fps,
+                    stamps_s: run.stamps_s,
+                    corners: run.corners,
+                })
+            })
+            .collect()
+    })
+    .unwrap()
+}
+
+/// The video of run `i` of a stand.
+fn video(dir: &Path, i: usize) -> std::path::PathBuf {
+    dir.join(format!("run_{i}.mkv"))
 }
 
 /// The errors over their sigmas of `STANDS` stands at each heading.
@@ -98,61 +119,53 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|z| z * z).sum::<f64>() / v.len() as f64).sqrt()
 }
 
-#[test]
-fn a_global_shutter_over_25_stands_within_its_sigmas_of_no_read_out() {
-    let by = z_by_heading(0.0, &HEADINGS_DEG);
-    let all: Vec<f64> = by.iter().flat_map(|(_, z)| z.clone()).collect();
-    for (h, z) in &by {
+/// The figure lines of each heading and the assertions common to both shutters: every
+/// heading's error / sigma RMS under `max_rms` and mean within `max_mean`, and no stand
+/// beyond 3 sigmas; returns the RMS over all stands.
+fn judge(what: &str, by: &[(f64, Vec<f64>)], max_rms: f64, max_mean: f64) -> f64 {
+    for (h, z) in by {
+        let mean = z.iter().sum::<f64>() / z.len() as f64;
         figure(
             "rolling shutter",
-            &format!("global shutter, error / sigma RMS at heading {h} deg"),
-            "960x540 UVC camera, 5 stands, a run along the rows and back",
-            &format!("{:.2}", rms(z)),
+            &format!("{what}, error / sigma RMS at heading {h} deg"),
+            &format!("960x540 UVC camera, {STANDS} stands, a run along the rows and back"),
+            &format!("{:.2} (mean {mean:+.2})", rms(z)),
+        );
+        assert!(
+            rms(z) < max_rms && mean.abs() < max_mean,
+            "heading {h}: {z:?}"
         );
     }
+    let all: Vec<f64> = by.iter().flat_map(|(_, z)| z.clone()).collect();
+    assert!(all.iter().all(|z| z.abs() < 3.0), "{by:?}");
     let r = rms(&all);
     figure(
         "rolling shutter",
-        "global shutter: read-out error / sigma RMS over 25 stands",
+        &format!(
+            "{what}: read-out error / sigma RMS over {} stands",
+            all.len()
+        ),
         "960x540 UVC camera, the paper's 5 headings, a run along the rows and back each",
-        &format!("{r:.2}"),
+        &format!(
+            "{r:.2}; {} of {} stands within 2 sigmas",
+            all.iter().filter(|z| z.abs() < 2.0).count(),
+            all.len()
+        ),
     );
-    // The issue's target: RMS between 0.7 and 1.4; no stand beyond 3 sigmas.
-    assert!((0.7..1.4).contains(&r), "{r}: {by:?}");
-    assert!(all.iter().all(|z| z.abs() < 3.0), "{by:?}");
+    r
 }
 
 #[test]
-fn a_rolling_shutter_over_20_stands_within_its_sigmas_except_at_45_deg() {
-    let by = z_by_heading(0.030, &HEADINGS_DEG);
-    for (h, z) in &by {
-        figure(
-            "rolling shutter",
-            &format!("30 ms read-out, error / sigma RMS at heading {h} deg"),
-            "960x540 UVC camera, 5 stands, a run along the rows and back",
-            &format!(
-                "{:.2} (mean {:+.2})",
-                rms(z),
-                z.iter().sum::<f64>() / z.len() as f64
-            ),
-        );
-    }
-    let rest: Vec<f64> = by
-        .iter()
-        .filter(|(h, _)| *h != 45.0)
-        .flat_map(|(_, z)| z.clone())
-        .collect();
-    let r = rms(&rest);
-    figure(
-        "rolling shutter",
-        "30 ms read-out: error / sigma RMS over 20 stands",
-        "960x540 UVC camera, headings 0, 18.43, 71.57, 90 deg, a run along the rows and back each",
-        &format!("{r:.2}"),
-    );
+fn a_global_shutter_over_50_stands_within_its_sigmas_of_no_read_out() {
+    let by = z_by_heading(0.0, &HEADINGS_DEG);
+    let r = judge("global shutter", &by, 1.6, 1.5);
+    // The issue's target: RMS between 0.7 and 1.4.
     assert!((0.7..1.4).contains(&r), "{r}: {by:?}");
-    // At 45 deg the estimate is biased (today RMS 1.97, mean +1.80: about +1.3 ms): the
-    // 5-px cells leave the edge profiles too short for the ramp the demosaicing blurs
-    // (docs/conventions.md, section 6). A guard at about 2x, the open part of the issue.
-    let at45 = &by.iter().find(|(h, _)| *h == 45.0).unwrap().1;
-    assert!(rms(at45) < 4.0, "{at45:?}");
+}
+
+#[test]
+fn a_rolling_shutter_over_50_stands_within_its_sigmas() {
+    let by = z_by_heading(0.030, &HEADINGS_DEG);
+    let r = judge("30 ms read-out", &by, 1.6, 1.5);
+    assert!((0.7..1.4).contains(&r), "{r}: {by:?}");
 }

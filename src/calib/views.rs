@@ -234,6 +234,7 @@ fn markers_in(board: &Board, gray: &Mat, roi: Rect) -> Result<Vec<DetectedMarker
             } else {
                 i32::MAX
             },
+            ..detect::DetectorOptions::default()
         },
     )?;
     Ok(det.detect(img, (roi.x, roi.y))?.to_vec())
@@ -264,6 +265,7 @@ fn board_region(board: &Board, gray: &Mat) -> Result<Option<(Rect, usize)>> {
             drop_untrusted: false,
             min_perimeter_rate: MIN_PERIMETER_RATE,
             half_res_above_px: i32::MAX,
+            ..detect::DetectorOptions::default()
         },
     )?;
     // One adaptive threshold window (OpenCV's default tries three) suffices to locate

@@ -61,9 +61,20 @@ const MAX_CLIPPED_FRACTION: f64 = 0.25;
 /// optical blur, and 1.5 px).
 const MIN_OUTER_REACH_PX: f64 = 2.5;
 
+/// Whether a marker of `cells` cells a side, `side_px` long, has edge profiles too short
+/// for the flat-end check (under `MIN_CHECKED_REACH_PX` each side): the markers whose
+/// profiles may not hold the whole blurred edge ramp, and the only ones
+/// [`EdgeRefiner::set_outer_reach_cells`] lengthens.
+pub fn profiles_are_short(side_px: f64, cells: usize) -> bool {
+    (0.4 * side_px / cells.max(1) as f64).clamp(1.5, 8.0) < MIN_CHECKED_REACH_PX
+}
+
 /// Reusable buffers of the edge refinement (no allocation per frame once warm).
 #[derive(Default)]
 pub struct EdgeRefiner {
+    /// The profiles' reach beyond the side (cells) where they are short (see
+    /// [`profiles_are_short`]); None: as far as inside (0.4 of a cell).
+    outer_reach_cells: Option<f64>,
     points: Vec<Point2d>,
     counts: [usize; 4],
     normalized: Vec<Point2d>,
@@ -148,6 +159,14 @@ enum Across {
 }
 
 impl EdgeRefiner {
+    /// Lets the profiles of markers whose profiles are short (see [`profiles_are_short`])
+    /// reach `cells` of a cell beyond the side, into the white margin, instead of the 0.4
+    /// they reach inside (None: symmetric, the default). The read-out estimate compares
+    /// both (docs/conventions.md, "Rolling shutter").
+    pub fn set_outer_reach_cells(&mut self, cells: Option<f64>) {
+        self.outer_reach_cells = cells;
+    }
+
     /// Refines the four corners (pixels of `gray`, OpenCV order, clockwise on screen) of
     /// a marker whose printed grid has `cells` cells per side including the border.
     /// `offset` is the position of `gray` in the full image and `camera` (if given)
@@ -215,11 +234,15 @@ impl EdgeRefiner {
         // Outward normal of a clockwise (on screen) polygon.
         let (nx, ny) = (uy, -ux);
         let reach = (0.4 * cell).clamp(1.5, 8.0);
+        let outer = match self.outer_reach_cells {
+            Some(f) if reach < MIN_CHECKED_REACH_PX => (f * cell).clamp(reach, 8.0),
+            _ => reach,
+        };
         let margin = 0.8 * cell;
-        let n_prof = ((2.0 * reach) / 0.25) as usize + 1;
+        let n_prof = ((reach + outer) / 0.25) as usize + 1;
         // A profile cut by the image border on its outer side is used if it still holds
         // the whole inner reach and MIN_OUTER_REACH_PX beyond the side.
-        let n_min = ((reach + MIN_OUTER_REACH_PX.min(reach)) / 0.25) as usize + 1;
+        let n_min = ((reach + MIN_OUTER_REACH_PX.min(outer)) / 0.25) as usize + 1;
         let check = check_ends && reach >= MIN_CHECKED_REACH_PX;
         let (mut measured, mut clipped) = (0usize, 0usize);
         let mut t = margin;

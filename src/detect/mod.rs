@@ -64,6 +64,10 @@ pub struct DetectorOptions {
     /// Smallest marker perimeter as a fraction of the image's larger side (OpenCV
     /// minMarkerPerimeterRate); lower finds smaller markers, at some cost.
     pub min_perimeter_rate: f64,
+    /// How far the edge profiles of small markers reach beyond their sides, into the
+    /// white margin (cells; see [`crate::detect::edges::EdgeRefiner::set_outer_reach_cells`]);
+    /// None (the default): as far as inside.
+    pub edge_outer_reach_cells: Option<f64>,
 }
 
 impl Default for DetectorOptions {
@@ -74,6 +78,7 @@ impl Default for DetectorOptions {
             drop_untrusted: true,
             min_perimeter_rate: 0.02,
             half_res_above_px: i32::MAX,
+            edge_outer_reach_cells: None,
         }
     }
 }
@@ -102,6 +107,8 @@ impl MarkerDetector {
         params.set_detect_inverted_marker(opts.inverted);
         params.set_corner_refinement_method(aruco::CORNER_REFINE_NONE);
         params.set_min_marker_perimeter_rate(opts.min_perimeter_rate);
+        let mut edges = EdgeRefiner::default();
+        edges.set_outer_reach_cells(opts.edge_outer_reach_cells);
         Ok(MarkerDetector {
             dict,
             params,
@@ -111,7 +118,7 @@ impl MarkerDetector {
             rejected: Vector::new(),
             refine_pts: Vector::new(),
             small: Mat::default(),
-            edges: Default::default(),
+            edges,
             camera: None,
             out: Vec::new(),
             untrusted: Vec::new(),

@@ -3,12 +3,14 @@
 //! (decoding thread, jump gate, gaps, report) ([`run`]), and the per-frame standard errors of
 //! P and phi from the run's corner noise ([`sigma`]); the stand's uncertainty over the field
 //! from the calibration's and floor frame's covariances ([`field`]); the rolling shutter's
-//! correction and the estimate of its read-out time ([`rolling`]). May use `io`, `model`, `detect`
+//! correction and the estimate of its read-out time ([`rolling`]), and that estimate made
+//! from tracked runs, twice for small markers ([`readout`]). May use `io`, `model`, `detect`
 //! and `calib`.
 
 pub mod field;
 pub mod jpeg_frame;
 pub mod plane;
+pub mod readout;
 pub mod rolling;
 pub mod run;
 pub mod sigma;

@@ -239,8 +239,13 @@ pub struct MovingRun {
 pub struct ReadoutEstimate {
     /// The estimated first-row-to-last-row time (s).
     pub readout_s: f64,
-    /// Its standard uncertainty (s), delete-one-place jackknife.
+    /// Its standard uncertainty (s): the delete-one-place jackknife, with
+    /// `edge_model_std_s` added in quadrature.
     pub readout_std_s: f64,
+    /// The part of the uncertainty (s) that comes from the edge model: half the
+    /// difference of two analyses of a small marker's edges
+    /// ([`crate::track::readout`]); 0 for a marker analysed once.
+    pub edge_model_std_s: f64,
     /// Moving frames used.
     pub frames: usize,
     /// Of them, frames at places crossed both ways along the rows (what carries the
@@ -317,6 +322,7 @@ pub fn estimate_readout(
     Ok(ReadoutEstimate {
         readout_s: r_hat,
         readout_std_s: var.sqrt(),
+        edge_model_std_s: 0.0,
         frames: frames.len(),
         paired_frames,
         paired_places,

@@ -133,8 +133,9 @@ fn mean_side(q: &[(f64, f64)]) -> f64 {
 }
 
 impl Tracker {
-    /// A tracker for the stand's camera, floor frame and robot.
-    pub fn new(stand: &Stand) -> Result<Tracker> {
+    /// A tracker for the stand's camera, floor frame and robot; `edge_outer_reach_cells`
+    /// as [`DetectorOptions::edge_outer_reach_cells`] (None for measurements).
+    pub fn new(stand: &Stand, edge_outer_reach_cells: Option<f64>) -> Result<Tracker> {
         let (camera, ground, robot) = (&stand.camera, &stand.floor, &stand.robot);
         robot.validate()?;
         let dict = crate::model::targets::dictionary::dictionary_by_name(&robot.dictionary)?;
@@ -142,6 +143,7 @@ impl Tracker {
         // the corners are refined on the full frame either way.
         let opts = DetectorOptions {
             half_res_above_px: 2000,
+            edge_outer_reach_cells,
             ..DetectorOptions::default()
         };
         let mut detector = MarkerDetector::new(&dict, opts)?;

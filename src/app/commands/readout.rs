@@ -5,7 +5,8 @@
 use crate::app::args::{given, Outcome, StandArgs};
 use crate::io::outputs::{check_outputs, OutKind};
 use crate::model::stand::Stand;
-use crate::track::rolling::{estimate_readout, MovingRun, ReadoutEstimate};
+use crate::track::readout::estimate_readout_of_runs;
+use crate::track::rolling::{MovingRun, ReadoutEstimate};
 use crate::track::{FrameSource, TrackOptions};
 use anyhow::{bail, Result};
 use clap::Args;
@@ -14,13 +15,13 @@ use std::path::PathBuf;
 /// `omnitrack readout`: estimate the camera's rolling-shutter read-out time.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml readout/there.mkv readout/back.mkv\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml readout/*.mkv --json readout.json --write\n\nA rolling shutter reads row y at the frame's time stamp plus readout_s * y / (height - 1): a moving marker's square is sheared (motion along the rows) and stretched (along the columns). The marker's own detection at a place (its heading against the pixel grid, the lens) changes its shape too, the same whichever way it moves; so record, with the robot's heading unchanged, a run across the image left to right and one back right to left over the same ground (several headings may be given: each pair is used on its own). The estimate is the readout_s whose correction leaves the shapes of the frames at each place (bins of the path) closest to one another: the scatter of the corners, on the marker's plane after a fit of the square with its own position, rotation and scale (so a wrong marker size or height, or motion blur growing the square, is no read-out), about the place's mean shape. Its standard uncertainty is a jackknife that leaves out one place at a time. Runs that cross too few places both ways are refused, saying so. Record the camera's own Motion JPEG (stream-copied): an inter-frame codec's artefacts (H.264) move with the marker and bias the estimate. The estimate drops frames slower than 20 px/s and the first and last of each stretch. See docs/conventions.md, section 'Rolling shutter'."
+    after_help = "Examples:\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml readout/there.mkv readout/back.mkv\n  omnitrack readout --camera camera.yaml --ground ground.yaml --robot data/robot.toml readout/*.mkv --json readout.json --write\n\nA rolling shutter reads row y at the frame's time stamp plus readout_s * y / (height - 1): a moving marker's square is sheared (motion along the rows) and stretched (along the columns). The marker's own detection at a place (its heading against the pixel grid, the lens) changes its shape too, the same whichever way it moves; so record, with the robot's heading unchanged, a run across the image left to right and one back right to left over the same ground (several headings may be given: each pair is used on its own). The estimate is the readout_s whose correction leaves the shapes of the frames at each place (bins of the path) closest to one another: the scatter of the corners, on the marker's plane after a fit of the square with its own position, rotation and scale (so a wrong marker size or height, or motion blur growing the square, is no read-out), about the place's mean shape. Its standard uncertainty is a jackknife that leaves out one place at a time. A small marker (cells under about 7.5 px, e.g. 960x540) is tracked twice, the second time with edge profiles reaching further into its white margin: the estimate is the mean of the two, and half their difference joins the uncertainty (the edge model's own). Runs that cross too few places both ways are refused, saying so. Record the camera's own Motion JPEG (stream-copied): an inter-frame codec's artefacts (H.264) move with the marker and bias the estimate. The estimate drops frames slower than 20 px/s and the first and last of each stretch. See docs/conventions.md, section 'Rolling shutter'."
 )]
 pub struct ReadoutArgs {
     /// The stand: camera, floor frame and robot files.
     #[command(flatten)]
     pub stand: StandArgs,
-    /// The estimate as JSON: `readout_s`, `readout_std_s`, `frames`, `paired_frames`,
+    /// The estimate as JSON: `readout_s`, `readout_std_s`, `edge_model_std_s`, `frames`, `paired_frames`,
     /// `paired_places`, `videos`.
     #[arg(long)]
     pub json: Option<PathBuf>,
@@ -52,21 +53,34 @@ pub fn run(a: &ReadoutArgs) -> Result<Outcome> {
     inputs.extend(a.videos.iter().map(|v| ("video", v.as_path())));
     check_outputs(&inputs, &given(&[("--json", &a.json, OutKind::File)]))?;
     let stand = Stand::load(&a.stand.files(), crate::model::stand::Field::PAPER)?;
-    let runs = moving_runs(a, &stand)?;
-    let period_s = runs.iter().map(|r| r.period_s).fold(0.0, f64::max);
-    let est = estimate_readout(
+    let (videos, repeats) = crate::io::media::distinct_files(&a.videos)?;
+    for (v, first) in &repeats {
+        eprintln!(
+            "omnitrack: warning: {}: the same video as {}; used once (twice would count its frames twice)",
+            v.display(),
+            first.display()
+        );
+    }
+    let est = estimate_readout_of_runs(
         &mut crate::track::plane::PlaneProjector::new(&stand.camera, &stand.floor)?,
         &stand.robot,
-        &runs,
         stand.camera.height,
-        period_s,
+        |outer| moving_runs(a, &videos, &stand, outer),
     )?;
     println!(
-        "readout_s = {:.5} s +- {:.5} s (standard uncertainty), from {} moving frames of {} video(s), {} of them at the {} places crossed both ways",
+        "readout_s = {:.5} s +- {:.5} s (standard uncertainty{}), from {} moving frames of {} video(s), {} of them at the {} places crossed both ways",
         est.readout_s,
         est.readout_std_s,
+        if est.edge_model_std_s > 0.0 {
+            format!(
+                ", of it {:.5} s from two analyses of the small marker's edges",
+                est.edge_model_std_s
+            )
+        } else {
+            String::new()
+        },
         est.frames,
-        runs.len(),
+        videos.len(),
         est.paired_frames,
         est.paired_places
     );
@@ -97,23 +111,27 @@ pub fn run(a: &ReadoutArgs) -> Result<Outcome> {
     Ok(Outcome::Ok)
 }
 
-/// Tracks each video as a global shutter and keeps its measured frames' stamps and corners.
-fn moving_runs(a: &ReadoutArgs, stand: &Stand) -> Result<Vec<MovingRun>> {
+/// Tracks each video as a global shutter (with the edge profiles' outer reach `outer`,
+/// see [`crate::track::readout`]) and keeps its measured frames' stamps and corners. The
+/// videos' warnings are given on the first analysis (`outer` None) only.
+fn moving_runs(
+    a: &ReadoutArgs,
+    videos: &[PathBuf],
+    stand: &Stand,
+    outer: Option<f64>,
+) -> Result<Vec<MovingRun>> {
+    let first = outer.is_none();
+    if !first {
+        eprintln!("the marker's cells are small: tracking the runs again with longer edge profiles outside (a second analysis of its edges)");
+    }
     let opts = TrackOptions {
         progress: true,
         readout_s: Some(0.0),
+        edge_outer_reach_cells: outer,
         ..TrackOptions::default()
     };
-    let (videos, repeats) = crate::io::media::distinct_files(&a.videos)?;
-    for (v, first) in &repeats {
-        eprintln!(
-            "omnitrack: warning: {}: the same video as {}; used once (twice would count its frames twice)",
-            v.display(),
-            first.display()
-        );
-    }
     let mut runs = Vec::with_capacity(videos.len());
-    for v in &videos {
+    for v in videos {
         if v.is_dir() {
             bail!(
                 "{}: give videos (a folder of images has no time stamps of its own)",
@@ -121,8 +139,10 @@ fn moving_runs(a: &ReadoutArgs, stand: &Stand) -> Result<Vec<MovingRun>> {
             );
         }
         let hooks = crate::track::RunHooks {
-            on_open: Some(Box::new(|r: &mut crate::io::video::VideoReader| {
-                warn_if_inter_coded(r);
+            on_open: Some(Box::new(move |r: &mut crate::io::video::VideoReader| {
+                if first {
+                    warn_if_inter_coded(r);
+                }
                 Ok(())
             })),
             ..Default::default()
@@ -133,7 +153,7 @@ fn moving_runs(a: &ReadoutArgs, stand: &Stand) -> Result<Vec<MovingRun>> {
             bail!("{}: no frame rate known", v.display());
         }
         let problems = run.report.reading_problems();
-        if !problems.is_empty() {
+        if !problems.is_empty() && first {
             if a.strict {
                 bail!(
                     "{}: {} (--strict: nothing written)",

@@ -92,6 +92,7 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
         realtime: a.realtime,
         live_csv: live.then(|| partial.clone()),
         readout_s: a.readout_s,
+        ..Default::default()
     };
     if live {
         crate::io::stop_gracefully_on_signal();

@@ -57,6 +57,10 @@ pub struct TrackOptions {
     /// The rolling shutter's read-out time (s), overriding the camera file's `readout_s`;
     /// 0 = a global shutter (no correction).
     pub readout_s: Option<f64>,
+    /// How far a small marker's edge profiles reach beyond its sides (cells;
+    /// [`crate::detect::DetectorOptions::edge_outer_reach_cells`]): None for measurements;
+    /// the read-out estimate's second analysis sets it.
+    pub edge_outer_reach_cells: Option<f64>,
 }
 
 /// Keeps OpenCV's thread count at 1 while any guard is alive, and restores it when the
@@ -136,7 +140,7 @@ pub fn track_run_with(
     // pool, whose threads would compete with the decoder's for the cores.
     let _single = SingleThreadedOpenCv::new()?;
     let camera = &stand.camera;
-    let tracker = Tracker::new(stand)?;
+    let tracker = Tracker::new(stand, opts.edge_outer_reach_cells)?;
     let mut probe = source::probe_source(source, opts)?;
     if let (Some(f), Some(r)) = (hooks.on_open.take(), probe.reader.as_mut()) {
         f(r)?;
