@@ -601,21 +601,9 @@ mod tests {
                 yaw_deg: -179.9,
             }],
         };
+        // Markers 0 and 1 at (0.2, 0.3) and (0.8, 0.7): their centroid is (0.5, 0.5).
+        let sheet = SheetSpec::unit_test_sheet(&[(0.2, 0.3), (0.8, 0.7)]);
         // No truth for any image, or truth without the measured ids: nothing measured.
-        let sheet = SheetSpec {
-            name: "t".into(),
-            dictionary: "DICT_4X4_50".into(),
-            width_m: 1.0,
-            height_m: 1.0,
-            thickness_m: 0.0,
-            markers: vec![crate::model::targets::sheet::SheetMarker {
-                id: 1,
-                size_m: 0.1,
-                x_m: 0.5,
-                y_m: 0.5,
-                yaw_deg: 0.0,
-            }],
-        };
         assert_eq!(sheet_errors(&report, &sheet, &[]), SheetErrors::default());
         let none = sheet_errors(&report, &sheet, &[truth("a.png", 7)]);
         assert_eq!((none.marker_m, none.marker_deg), (None, None));

@@ -378,24 +378,7 @@ mod tests {
 
     #[test]
     fn placement_error_is_taken_at_the_markers_centroid() {
-        let sheet = SheetSpec {
-            name: "t".into(),
-            dictionary: "DICT_4X4_50".into(),
-            width_m: 1.0,
-            height_m: 1.0,
-            thickness_m: 0.0,
-            markers: [(0.2, 0.2), (0.6, 0.2), (0.4, 0.8)]
-                .iter()
-                .enumerate()
-                .map(|(k, &(x_m, y_m))| SheetMarker {
-                    id: k as i32,
-                    x_m,
-                    y_m,
-                    size_m: 0.1,
-                    yaw_deg: 0.0,
-                })
-                .collect(),
-        };
+        let sheet = SheetSpec::unit_test_sheet(&[(0.2, 0.2), (0.6, 0.2), (0.4, 0.8)]);
         // Centroid (0.4, 0.4); turned 90 deg about the origin it lies at (-0.4, 0.4).
         let c = sheet_centre_m(&sheet, [1.0, 2.0, 90.0]);
         assert!(

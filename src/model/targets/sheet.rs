@@ -69,6 +69,30 @@ pub fn marker_corners(x: f64, y: f64, size_m: f64, yaw_deg: f64) -> [(f64, f64);
 }
 
 impl SheetSpec {
+    /// A 1 m x 1 m sheet of 0.1 m DICT_4X4_50 markers, ids 0, 1, ..., upright, centred at
+    /// `centres_m`: the unit tests' sheet.
+    #[cfg(test)]
+    pub fn unit_test_sheet(centres_m: &[(f64, f64)]) -> SheetSpec {
+        SheetSpec {
+            name: "t".into(),
+            dictionary: "DICT_4X4_50".into(),
+            width_m: 1.0,
+            height_m: 1.0,
+            thickness_m: 0.0,
+            markers: centres_m
+                .iter()
+                .enumerate()
+                .map(|(k, &(x_m, y_m))| SheetMarker {
+                    id: k as i32,
+                    size_m: 0.1,
+                    x_m,
+                    y_m,
+                    yaw_deg: 0.0,
+                })
+                .collect(),
+        }
+    }
+
     /// Reads and validates a sheet file; errors name the file, the marker and the field.
     pub fn load(path: &Path) -> Result<SheetSpec> {
         let spec: SheetSpec = crate::io::load_toml(path)?;
