@@ -66,7 +66,13 @@ const MIN_OUTER_REACH_PX: f64 = 2.5;
 /// profiles may not hold the whole blurred edge ramp, and the only ones
 /// [`EdgeRefiner::set_outer_reach_cells`] lengthens.
 pub fn profiles_are_short(side_px: f64, cells: usize) -> bool {
-    (0.4 * side_px / cells.max(1) as f64).clamp(1.5, 8.0) < MIN_CHECKED_REACH_PX
+    inner_reach_px(side_px / cells.max(1) as f64) < MIN_CHECKED_REACH_PX
+}
+
+/// How far (px) the edge profiles of a marker with `cell_px` cells reach into it from
+/// each side (and, unless lengthened, beyond it): 0.4 of a cell, within 1.5-8 px.
+fn inner_reach_px(cell_px: f64) -> f64 {
+    (0.4 * cell_px).clamp(1.5, 8.0)
 }
 
 /// Reusable buffers of the edge refinement (no allocation per frame once warm).
@@ -233,7 +239,7 @@ impl EdgeRefiner {
         let (ux, uy) = (dx / len, dy / len);
         // Outward normal of a clockwise (on screen) polygon.
         let (nx, ny) = (uy, -ux);
-        let reach = (0.4 * cell).clamp(1.5, 8.0);
+        let reach = inner_reach_px(cell);
         let outer = match self.outer_reach_cells {
             Some(f) if reach < MIN_CHECKED_REACH_PX => (f * cell).clamp(reach, 8.0),
             _ => reach,

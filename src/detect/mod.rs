@@ -357,7 +357,7 @@ pub fn clamp_rect(r: Rect, width: i32, height: i32) -> Option<Rect> {
 }
 
 /// The mean side (px) of a quad.
-fn mean_side_px(c: &[(f64, f64); 4]) -> f64 {
+pub fn mean_side_px(c: &[(f64, f64); 4]) -> f64 {
     (0..4)
         .map(|k| {
             let (a, b) = (c[k], c[(k + 1) % 4]);

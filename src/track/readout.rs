@@ -60,11 +60,8 @@ pub fn estimate_readout_of_runs(
 fn mean_side_px(runs: &[MovingRun]) -> Option<f64> {
     let (mut sum, mut n) = (0.0, 0usize);
     for c in runs.iter().flat_map(|r| &r.corners) {
-        for k in 0..4 {
-            let (a, b) = (c[k], c[(k + 1) % 4]);
-            sum += (b.0 - a.0).hypot(b.1 - a.1);
-        }
-        n += 4;
+        sum += crate::detect::mean_side_px(c);
+        n += 1;
     }
     (n > 0).then(|| sum / n as f64)
 }
