@@ -358,11 +358,5 @@ pub fn clamp_rect(r: Rect, width: i32, height: i32) -> Option<Rect> {
 
 /// The mean side (px) of a quad.
 pub fn mean_side_px(c: &[(f64, f64); 4]) -> f64 {
-    (0..4)
-        .map(|k| {
-            let (a, b) = (c[k], c[(k + 1) % 4]);
-            (b.0 - a.0).hypot(b.1 - a.1)
-        })
-        .sum::<f64>()
-        / 4.0
+    crate::numeric::polygon_mean_side(c)
 }

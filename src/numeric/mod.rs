@@ -1,6 +1,6 @@
 //! Generic numeric helpers on slices of `f64`: the median, the mean with a variance of
-//! chosen degrees of freedom, the least-squares slope of points and the quantile of sorted
-//! values; BLAS kept on the calling thread, and the allocator keeping large freed
+//! chosen degrees of freedom, the least-squares slope of points, the quantile of sorted
+//! values and the mean side of a polygon; BLAS kept on the calling thread, and the allocator keeping large freed
 //! buffers. They know nothing about robots, images or runs, so every folder may use them
 //! (the bottom of the layer rule in tests/architecture.rs); this folder uses nothing of
 //! omnitrack.
@@ -52,6 +52,19 @@ pub fn quantile_sorted(sorted: &[f64], p: f64) -> f64 {
     }
 }
 
+/// The mean side length of a closed polygon given vertex by vertex (the points' units);
+/// 0 for no points.
+pub fn polygon_mean_side(q: &[(f64, f64)]) -> f64 {
+    let n = q.len();
+    (0..n)
+        .map(|i| {
+            let (a, b) = (q[i], q[(i + 1) % n]);
+            (b.0 - a.0).hypot(b.1 - a.1)
+        })
+        .sum::<f64>()
+        / n.max(1) as f64
+}
+
 /// Runs BLAS on the calling thread only (OpenBLAS: `openblas_set_num_threads(1)`, looked
 /// up at run time, so nothing happens with another BLAS). OpenCV (calibration, tracking) hands
 /// BLAS matrices of a few hundred rows at most, too small to gain from more threads; OpenBLAS's
@@ -98,6 +111,15 @@ pub fn keep_large_freed_buffers() {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn polygon_mean_side_of_a_triangle_a_square_and_nothing() {
+        // The 3-4-5 triangle: sides 3, 4 and 5, mean 4.
+        assert!((polygon_mean_side(&[(0.0, 0.0), (3.0, 0.0), (3.0, 4.0)]) - 4.0).abs() < 1e-12);
+        let square = [(1.0, 1.0), (3.0, 1.0), (3.0, 3.0), (1.0, 3.0)];
+        assert!((polygon_mean_side(&square) - 2.0).abs() < 1e-12);
+        assert_eq!(polygon_mean_side(&[]), 0.0);
+    }
 
     #[test]
     fn median_of_odd_even_and_empty() {

@@ -120,18 +120,6 @@ impl Misfit {
     }
 }
 
-/// Mean edge length of a quadrilateral given corner by corner (same units as the points).
-fn mean_side(q: &[(f64, f64)]) -> f64 {
-    let n = q.len();
-    (0..n)
-        .map(|i| {
-            let (a, b) = (q[i], q[(i + 1) % n]);
-            (a.0 - b.0).hypot(a.1 - b.1)
-        })
-        .sum::<f64>()
-        / n.max(1) as f64
-}
-
 impl Tracker {
     /// A tracker for the stand's camera, floor frame and robot; `edge_outer_reach_cells`
     /// as [`DetectorOptions::edge_outer_reach_cells`] (None for measurements).
@@ -238,8 +226,10 @@ impl Tracker {
             self.marker_side_px = m.side_px();
         }
         if pose.residual_mm > self.max_residual_mm {
-            self.misfit
-                .add(pose.residual_mm, 1000.0 * mean_side(&self.plane_buf));
+            self.misfit.add(
+                pose.residual_mm,
+                1000.0 * crate::numeric::polygon_mean_side(&self.plane_buf),
+            );
             return Ok(None);
         }
         let (x_p, y_p, phi) = self.robot.body_pose(pose.x_m, pose.y_m, pose.yaw_deg);
