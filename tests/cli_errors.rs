@@ -126,6 +126,19 @@ fn folder_without_a_board() {
 }
 
 #[test]
+fn demo_refuses_too_few_board_views() {
+    let d = tempfile::tempdir().unwrap();
+    let out = d.path().join("demo");
+    let (code, _, stderr) = omnitrack(&["demo", "--calib-views", "3", "--out", s(&out)]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(
+        stderr.contains("--calib-views") && stderr.contains("4..=1000"),
+        "{stderr}"
+    );
+    assert!(!out.exists(), "nothing simulated");
+}
+
+#[test]
 fn kinematics_needs_speeds_or_angle() {
     let (code, _, stderr) = omnitrack(&["kinematics"]);
     assert_eq!(code, 2);

@@ -111,13 +111,19 @@ impl Default for SimConfig {
 impl SimConfig {
     /// The reduced dataset of `omnitrack demo`: 1920 x 1080, 10 fps, 5 runs per group,
     /// videos encoded for speed and size (x264 ultrafast, CRF 23: about 100 MB in all).
+    ///
+    /// 48 board views: the calibration's error is what limits the sheet check with the
+    /// stand's own calibration and floor frame. Over seeds 1 to 5 the whole sheets came out
+    /// 0.09 to 0.20 mm (0.0019 to 0.0063 deg) off with 24 views, 0.03 to 0.10 mm (0.0018
+    /// to 0.0052 deg) with 48 (`omnitrack demo --seed N --calib-views 24`; the figure is
+    /// the log's `check` line).
     pub fn demo() -> SimConfig {
         SimConfig {
             video: VideoSettings { crf: 23, preset: 0 },
             resolution: (1920, 1080),
             fps: 10.0,
             runs_per_group: 5,
-            calib_views: 24,
+            calib_views: 48,
             sheet_placements: 6,
             cruise_speed_mm_s: Some(250.0),
             ..SimConfig::default()

@@ -1,6 +1,7 @@
 //! `omnitrack demo`: the whole pipeline on a simulated stand, against its ground truth.
 
 use crate::app::args::Outcome;
+use crate::sim::dataset::SimConfig;
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
@@ -8,7 +9,7 @@ use std::path::PathBuf;
 /// `omnitrack demo`: the whole pipeline on a simulated stand, against ground truth.
 #[derive(Debug, Args)]
 #[command(
-    after_help = "Examples:\n  omnitrack demo                 # reduced dataset, about 6 minutes on 2 cores (30 s once simulated; its log times each step)\n  omnitrack demo --full          # the paper-scale 4K dataset (long)"
+    after_help = "Examples:\n  omnitrack demo                 # reduced dataset, about 6 minutes on 2 cores (30 s once simulated; its log times each step)\n  omnitrack demo --full          # the paper-scale 4K dataset (long)\n  omnitrack demo --calib-views 24 --seed 3 --out out/demo-24   # the same stand calibrated from fewer board views"
 )]
 pub struct DemoArgs {
     /// Output folder: new, empty, or an earlier demo's (a simulated dataset).
@@ -23,6 +24,9 @@ pub struct DemoArgs {
     /// Re-simulate even if the dataset is already there.
     #[arg(long)]
     pub fresh: bool,
+    /// Board views to calibrate from (the dataset's own: 48, 40 with --full).
+    #[arg(long, value_parser = clap::value_parser!(u16).range(4..=1000))]
+    pub calib_views: Option<u16>,
 }
 
 /// The top-level entry point of `omnitrack demo`: simulates (or reuses) a stand, runs
@@ -37,10 +41,48 @@ pub fn run(a: &DemoArgs) -> Result<Outcome> {
             seed: a.seed,
             fresh: a.fresh,
             progress: true,
-            config: None,
+            config: config_of(a),
         },
         &set,
     )?;
     println!("\n{}", r.summary);
     Ok(Outcome::Ok)
+}
+
+/// The simulation settings `a` asks for beyond the dataset's own: None without
+/// `--calib-views`, else the reduced (or, with `--full`, the paper-scale) dataset with
+/// that many board views.
+fn config_of(a: &DemoArgs) -> Option<SimConfig> {
+    let base = if a.full {
+        SimConfig::default()
+    } else {
+        SimConfig::demo()
+    };
+    a.calib_views.map(|n| SimConfig {
+        calib_views: n as usize,
+        ..base
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn calib_views_change_only_the_board_views_of_the_chosen_dataset() {
+        let args = |full, calib_views| DemoArgs {
+            out: PathBuf::from("out/demo"),
+            full,
+            seed: 1,
+            fresh: false,
+            calib_views,
+        };
+        assert!(config_of(&args(false, None)).is_none());
+        let c = config_of(&args(false, Some(24))).unwrap();
+        assert_eq!(c.calib_views, 24);
+        assert_eq!(c.resolution, SimConfig::demo().resolution);
+        assert_eq!(c.runs_per_group, SimConfig::demo().runs_per_group);
+        let f = config_of(&args(true, Some(60))).unwrap();
+        assert_eq!((f.calib_views, f.resolution), (60, (3840, 2160)));
+    }
 }
