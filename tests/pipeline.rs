@@ -16,7 +16,7 @@ fn measured_table4_matches_the_truth_for_every_group() {
         resolution: (1280, 720),
         fps: 6.0,
         runs_per_group: 5,
-        calib_views: 20,
+        calib_views: 40,
         sheet_placements: 3,
         cruise_speed_mm_s: Some(250.0),
         ..SimConfig::default()
@@ -46,7 +46,7 @@ fn measured_table4_matches_the_truth_for_every_group() {
     figure(
         "accuracy",
         "P and phi, whole pipeline (own calibration and floor frame): the honest figure",
-        "1280 x 720, 40 runs, 6 fps; floor frame from the sheet image and 4 plane images",
+        "1280 x 720, 40 board views, 40 runs, 6 fps; floor frame from the sheet image and 4 plane images",
         &format!(
             "P {pos_mm:.3} mm, phi {phi_deg:.4} deg RMS over {} of {} frames; focal {:+.3} % / {:+.3} %, camera centre {:.2} mm off (sheet image alone {:.2} mm)",
             a.frames_measured[0],
@@ -57,13 +57,20 @@ fn measured_table4_matches_the_truth_for_every_group() {
             a.camera_centre_err_reference_only_mm.unwrap()
         ),
     );
-    // Regression guards at about 2x today's figures (focal 0.069 %, camera centre 2.45 mm
-    // with the plane images against 3.02 mm without, P 0.147 mm, phi 0.022 deg).
-    assert!(a.focal_err_pct.iter().all(|e| e.abs() < 0.15));
-    assert!(a.camera_centre_err_mm < 5.0);
-    assert!(a.camera_centre_err_mm < a.camera_centre_err_reference_only_mm.unwrap());
+    // Regression guards at about 2x today's figures (focal +0.001 % / +0.004 %, camera
+    // centre 0.49 mm, P 0.065 mm, phi 0.022 deg). With 40 board views the camera centre's
+    // error is the calibration's, the same with the plane images as without them (0.4917
+    // against 0.4926 mm): what the plane images buy with a known camera is asserted in
+    // tests/floor_plane.rs. With 20 views it was 2.47 mm (3.02 without the plane images)
+    // and P 0.139 mm.
     assert!(
-        pos_mm < 0.3 && phi_deg < 0.045,
+        a.focal_err_pct.iter().all(|e| e.abs() < 0.01),
+        "{:?}",
+        a.focal_err_pct
+    );
+    assert!(a.camera_centre_err_mm < 1.0, "{}", a.camera_centre_err_mm);
+    assert!(
+        pos_mm < 0.13 && phi_deg < 0.045,
         "{pos_mm} mm, {phi_deg} deg"
     );
     assert!(a.frames_measured[0] as f64 >= 0.99 * a.frames_measured[1] as f64);
@@ -79,19 +86,17 @@ fn measured_table4_matches_the_truth_for_every_group() {
     figure(
         "accuracy",
         "A0 sheet check against the truth, whole pipeline (own calibration and floor frame)",
-        "1280 x 720, 3 check placements; floor frame from the sheet image and 4 plane images",
+        "1280 x 720, 40 board views, 3 check placements; floor frame from the sheet image and 4 plane images",
         &format!(
             "markers {m_mm:.3} mm, {m_deg:.4} deg max; whole sheets (fitted to their 6 markers) {s_mm:.3} mm, {s_deg:.4} deg max"
         ),
     );
-    // Regression guards at about 2x today's figures (markers 0.157 mm, 0.040 deg; whole
-    // sheets 0.136 mm, 0.0031 deg: the sheet's yaw from six centres, not one marker's).
+    // Regression guards at about 2x today's figures (markers 0.100 mm, 0.040 deg; whole
+    // sheets 0.085 mm, 0.0017 deg: the sheet's yaw from six centres, not one marker's).
+    // With 20 board views the whole sheets were 0.136 mm, 0.0031 deg off.
+    assert!(m_mm < 0.2 && m_deg < 0.08, "markers {m_mm} mm, {m_deg} deg");
     assert!(
-        m_mm < 0.32 && m_deg < 0.08,
-        "markers {m_mm} mm, {m_deg} deg"
-    );
-    assert!(
-        s_mm < 0.28 && s_deg < 0.0065,
+        s_mm < 0.17 && s_deg < 0.0035,
         "sheets {s_mm} mm, {s_deg} deg"
     );
     assert_eq!(r.measured.rows.len(), 4);
