@@ -125,7 +125,7 @@ fn measured_table4_matches_the_truth_for_every_group() {
             );
             worst_dd = worst_dd.max(dd.abs());
             worst_ds = worst_ds.max(ds.abs());
-            // Regression guards at about 2x today's worst (0.008 deg/m, 0.027 deg).
+            // Regression guards at about 2x today's worst (0.009 deg/m, 0.028 deg).
             assert!(
                 dd.abs() < 0.02,
                 "{} deg {what}: trimmed mean drift off by {dd} deg/m",

@@ -15,7 +15,10 @@ use crate::model::targets::board::BoardSpec;
 use crate::model::targets::sheet::SheetSpec;
 use crate::model::trajectory::wrap_deg;
 use crate::report::tables;
-use crate::sim::dataset::{simulate, SimConfig, TrueSheetImage};
+use crate::sim::dataset::{
+    clear_dataset_dir, is_dataset, simulate, SimConfig, TrueSheetImage, DATASET_MARK,
+    DATASET_MARK_TEXT,
+};
 use crate::stats::compare::TrajectoryErrors;
 use crate::stats::table4::{compare_table4, paper_table4, Table4};
 use anyhow::{bail, Context, Result};
@@ -36,7 +39,8 @@ pub struct DemoOptions {
     pub fresh: bool,
     /// Progress bars.
     pub progress: bool,
-    /// Simulation settings instead of the demo's (tests use smaller ones).
+    /// Simulation settings instead of the demo's (`--calib-views`; tests use smaller
+    /// ones).
     pub config: Option<SimConfig>,
 }
 
@@ -224,14 +228,19 @@ fn ensure_dataset(o: &DemoOptions, set: &OutputSet, cfg: &SimConfig, log: &mut L
             "simulating the stand at {}x{}: {} calibration views, {} sheet placements, {} runs per group ...",
             cfg.resolution.0, cfg.resolution.1, cfg.calib_views, cfg.sheet_placements, cfg.runs_per_group
         ));
-        let is_dataset = dir.join("sim.toml").is_file() && dir.join("runs.toml").is_file();
         let empty = std::fs::read_dir(dir).map_or(true, |mut e| e.next().is_none());
-        if !empty && !is_dataset {
-            bail!(
-                "--out {}: folder is not empty and holds no simulated dataset (sim.toml, runs.toml); give an empty or new folder",
-                dir.display()
-            );
+        if !empty {
+            if !is_dataset(dir) {
+                bail!(
+                    "--out {}: folder is not empty and holds no simulated dataset (sim.toml, runs.toml); give an empty or new folder",
+                    dir.display()
+                );
+            }
+            // The earlier dataset and the demo's results from it go: a smaller dataset
+            // written over it would leave its extra board views in calib/ to be calibrated.
+            clear_dataset_dir(dir)?;
         }
+        set.write(&dir.join(DATASET_MARK), DATASET_MARK_TEXT.as_bytes())?;
         let s = simulate(set, cfg, dir, o.progress)?;
         log.stage(&format!("simulated {} runs, {} frames", s.runs, s.frames));
     }
@@ -541,6 +550,50 @@ mod tests {
     use super::*;
     use crate::check::{CheckReport, ErrorSummary, ImageCheck, MeasuredMarker, Overall};
     use crate::sim::dataset::{SheetPlacement, TrueMarker};
+
+    #[test]
+    fn a_dataset_simulated_again_keeps_none_of_the_old_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("demo");
+        let cfg = |calib_views| SimConfig {
+            resolution: (320, 180),
+            fps: 4.0,
+            runs_per_group: 1,
+            calib_views,
+            sheet_placements: 1,
+            plane_images: 0,
+            trajectory_angles_deg: vec![90.0],
+            ..SimConfig::default()
+        };
+        let o = DemoOptions {
+            out: out.clone(),
+            full: false,
+            seed: 1,
+            fresh: false,
+            progress: false,
+            config: None,
+        };
+        let set = OutputSet::at_once();
+        let views = || std::fs::read_dir(out.join("calib")).unwrap().count();
+        ensure_dataset(&o, &set, &cfg(6), &mut Log::new()).unwrap();
+        assert_eq!(views(), 6);
+        std::fs::write(out.join("results.txt"), "an old result").unwrap();
+        ensure_dataset(&o, &set, &cfg(4), &mut Log::new()).unwrap();
+        assert_eq!(views(), 4, "the old dataset's views 4 and 5 are gone");
+        assert!(!out.join("results.txt").exists());
+        assert!(is_dataset(&out));
+        // A folder of something else is never cleared.
+        let other = dir.path().join("mine");
+        std::fs::create_dir(&other).unwrap();
+        std::fs::write(other.join("notes.txt"), "keep").unwrap();
+        let o = DemoOptions {
+            out: other.clone(),
+            ..o
+        };
+        let e = ensure_dataset(&o, &set, &cfg(4), &mut Log::new()).unwrap_err();
+        assert!(e.to_string().contains("holds no simulated dataset"), "{e}");
+        assert!(other.join("notes.txt").exists());
+    }
 
     #[test]
     fn figures_for_the_log() {

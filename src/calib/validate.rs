@@ -174,7 +174,7 @@ pub(crate) fn expert_warnings(cam: &Camera, r: &CalibReport, opts: &CalibOptions
     }
     if r.views_used < 12 {
         w.push(format!(
-            "only {} views used; 20 or more at varied tilts give stable intrinsics",
+            "only {} views used; 40 or more at varied tilts, reaching the image corners, give stable intrinsics",
             r.views_used
         ));
     }

@@ -1,9 +1,9 @@
-//! Generic numeric helpers on slices of `f64`: the median, the mean with a variance of
-//! chosen degrees of freedom, the least-squares slope of points, the quantile of sorted
-//! values and the mean side of a polygon; BLAS kept on the calling thread, and the allocator keeping large freed
-//! buffers. They know nothing about robots, images or runs, so every folder may use them
-//! (the bottom of the layer rule in tests/architecture.rs); this folder uses nothing of
-//! omnitrack.
+//! Generic numeric helpers on `f64` slices and points: the median, the mean with a
+//! variance of chosen degrees of freedom, the least-squares slope of points, the quantile
+//! of sorted values and the mean side of a polygon; BLAS kept on the calling thread, and
+//! the allocator keeping large freed buffers. They know nothing about robots, images or
+//! runs, so every folder may use them (the bottom of the layer rule in
+//! tests/architecture.rs); this folder uses nothing of omnitrack.
 
 /// Median of `values` (the average of the two middle values for an even count); NaN for
 /// an empty slice. Sorts the slice (by `f64::total_cmp`).

@@ -188,6 +188,30 @@ pub fn group_stem(angle_deg: f64, correction: bool) -> String {
     )
 }
 
+/// The file that marks a folder as a simulated dataset (written before anything else,
+/// so that an interrupted dataset is recognised too).
+pub const DATASET_MARK: &str = ".simulated-by-omnitrack";
+
+/// What the mark holds.
+pub const DATASET_MARK_TEXT: &str =
+    "omnitrack simulate: a simulated dataset (simulate --force may clear this folder)\n";
+
+/// Whether `dir` holds a simulated dataset, whole (sim.toml and runs.toml) or interrupted
+/// (its [`DATASET_MARK`]).
+pub fn is_dataset(dir: &Path) -> bool {
+    let marked = std::fs::read(dir.join(DATASET_MARK))
+        .is_ok_and(|b| b.starts_with(DATASET_MARK_TEXT.as_bytes()));
+    marked || (dir.join("sim.toml").is_file() && dir.join("runs.toml").is_file())
+}
+
+/// Removes the folder of an earlier dataset (checked with [`is_dataset`] by the caller),
+/// so that none of its files (views beyond the new dataset's count, an old run) is mixed
+/// with the new one.
+pub fn clear_dataset_dir(dir: &Path) -> Result<()> {
+    std::fs::remove_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("--out {}: cannot clear the folder: {e}", dir.display()))
+}
+
 /// Writes the whole dataset into `dir` through the output set (at once, for the
 /// simulator: each file in place when complete).
 pub fn simulate(

@@ -24,9 +24,10 @@ pub struct DemoArgs {
     /// Re-simulate even if the dataset is already there.
     #[arg(long)]
     pub fresh: bool,
-    /// Board views to calibrate from (the dataset's own: 48, 40 with --full).
-    #[arg(long, value_parser = clap::value_parser!(u16).range(4..=1000))]
-    pub calib_views: Option<u16>,
+    /// Board views to calibrate from, instead of the dataset's own (`SimConfig::demo`,
+    /// or `SimConfig::default` with --full).
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(crate::calib::fit::MIN_VIEWS as u64..=1000))]
+    pub calib_views: Option<usize>,
 }
 
 /// The top-level entry point of `omnitrack demo`: simulates (or reuses) a stand, runs
@@ -59,7 +60,7 @@ fn config_of(a: &DemoArgs) -> Option<SimConfig> {
         SimConfig::demo()
     };
     a.calib_views.map(|n| SimConfig {
-        calib_views: n as usize,
+        calib_views: n,
         ..base
     })
 }
@@ -78,11 +79,21 @@ mod tests {
             calib_views,
         };
         assert!(config_of(&args(false, None)).is_none());
-        let c = config_of(&args(false, Some(24))).unwrap();
-        assert_eq!(c.calib_views, 24);
-        assert_eq!(c.resolution, SimConfig::demo().resolution);
-        assert_eq!(c.runs_per_group, SimConfig::demo().runs_per_group);
-        let f = config_of(&args(true, Some(60))).unwrap();
-        assert_eq!((f.calib_views, f.resolution), (60, (3840, 2160)));
+        // Everything but the view count is the chosen dataset's own.
+        let same = |c: SimConfig, base: SimConfig| {
+            let views = c.calib_views;
+            let c = SimConfig {
+                calib_views: base.calib_views,
+                ..c
+            };
+            (
+                views,
+                toml::to_string(&c).unwrap() == toml::to_string(&base).unwrap(),
+            )
+        };
+        let demo = config_of(&args(false, Some(24))).unwrap();
+        assert_eq!(same(demo, SimConfig::demo()), (24, true));
+        let full = config_of(&args(true, Some(60))).unwrap();
+        assert_eq!(same(full, SimConfig::default()), (60, true));
     }
 }

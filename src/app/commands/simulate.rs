@@ -2,6 +2,7 @@
 
 use crate::app::args::{f64_in, out, parse_resolution, Outcome};
 use crate::io::outputs::{check_outputs, OutKind};
+use crate::sim::dataset::{clear_dataset_dir, is_dataset, DATASET_MARK, DATASET_MARK_TEXT};
 use anyhow::{bail, Result};
 use clap::Args;
 use std::path::{Path, PathBuf};
@@ -97,22 +98,6 @@ pub fn run(a: &SimulateArgs) -> Result<Outcome> {
     Ok(Outcome::Ok)
 }
 
-/// The file that marks a folder as a dataset `simulate` writes (written before anything
-/// else, so that an interrupted dataset is recognised too).
-const DATASET_MARK: &str = ".simulated-by-omnitrack";
-
-/// What the mark holds.
-const DATASET_MARK_TEXT: &str =
-    "omnitrack simulate: a simulated dataset (simulate --force may clear this folder)\n";
-
-/// Whether `dir` holds a dataset `simulate` wrote, whole (sim.toml and runs.toml) or
-/// interrupted (its mark).
-fn is_dataset(dir: &Path) -> bool {
-    let marked = std::fs::read(dir.join(DATASET_MARK))
-        .is_ok_and(|b| b.starts_with(DATASET_MARK_TEXT.as_bytes()));
-    marked || (dir.join("sim.toml").is_file() && dir.join("runs.toml").is_file())
-}
-
 /// A dataset goes into an empty folder, so files of an older dataset are never mixed with
 /// the new one; `--force` clears a folder that holds an earlier simulated dataset (one
 /// with sim.toml and runs.toml, or one interrupted part-way, marked by
@@ -134,7 +119,6 @@ fn prepare_dataset_dir(dir: &Path, force: bool) -> Result<()> {
             "--out {}: folder is not empty and holds no simulated dataset (sim.toml, runs.toml); refusing to clear it",
             dir.display()
         ),
-        (true, true) => std::fs::remove_dir_all(dir)
-            .map_err(|e| anyhow::anyhow!("--out {}: cannot clear the folder: {e}", dir.display())),
+        (true, true) => clear_dataset_dir(dir),
     }
 }
