@@ -74,6 +74,34 @@ fn measured_table4_matches_the_truth_for_every_group() {
         "{pos_mm} mm, {phi_deg} deg"
     );
     assert!(a.frames_measured[0] as f64 >= 0.99 * a.frames_measured[1] as f64);
+    // Each frame's own sigma of phi (run.csv's sigma_phi_deg, from the corners' noise)
+    // against the heading's error: the noise the frame's heading cannot beat, and what the
+    // calibration and floor frame add on top of it.
+    let (sig_xy, sig_phi) = (
+        a.track_sigma_xy_rms_mm.unwrap(),
+        a.track_sigma_phi_rms_deg.unwrap(),
+    );
+    figure(
+        "accuracy",
+        "the frames' own sigmas (run.csv) against their errors, whole pipeline",
+        "1280 x 720, 40 board views, 40 runs, 6 fps",
+        &format!(
+            "sigma_xy {sig_xy:.3} mm RMS against P's error {pos_mm:.3} mm; sigma_phi {sig_phi:.4} deg RMS against phi's error {phi_deg:.4} deg (ratio {:.2})",
+            phi_deg / sig_phi
+        ),
+    );
+    // The heading's error is its frames' noise, as their sigmas say (ratio 1.01 today):
+    // phi per frame cannot get below sigma_phi whatever the calibration. P's error is
+    // more than its frames' noise (sigma_xy 0.028 mm against 0.065): the rest is the
+    // stand's, which the uncertainty map gives. Guards at about 2x.
+    assert!(
+        (0.8..1.3).contains(&(phi_deg / sig_phi)),
+        "phi error {phi_deg} deg against its sigma {sig_phi} deg"
+    );
+    assert!(
+        (0.014..0.056).contains(&sig_xy) && sig_xy < pos_mm,
+        "sigma_xy {sig_xy} mm, P error {pos_mm} mm"
+    );
     // The sheet check on the stand's own calibration and floor frame: each marker, and
     // each whole sheet fitted to its markers' centres, against the truth.
     let [m_mm, m_deg, s_mm, s_deg] = [

@@ -13,7 +13,7 @@ use crate::model::floor_frame::FloorFrame;
 use crate::model::manifest::load_manifest;
 use crate::model::targets::board::BoardSpec;
 use crate::model::targets::sheet::SheetSpec;
-use crate::model::trajectory::wrap_deg;
+use crate::model::trajectory::{wrap_deg, PoseSample};
 use crate::report::tables;
 use crate::sim::dataset::{
     clear_dataset_dir, is_dataset, simulate, SimConfig, TrueSheetImage, DATASET_MARK,
@@ -90,6 +90,12 @@ pub struct DemoAccuracy {
     pub track_phi_rms_deg: Option<f64>,
     /// Tracked frames compared with the truth / frames of all true runs.
     pub frames_measured: [usize; 2],
+    /// RMS over the compared frames of the tracker's own standard error of P (run.csv's
+    /// `sigma_xy_mm`: the corners' noise in that frame; the stand's calibration and floor
+    /// frame add the uncertainty map's figure to it); None without such frames.
+    pub track_sigma_xy_rms_mm: Option<f64>,
+    /// The same for phi (run.csv's `sigma_phi_deg`, deg).
+    pub track_sigma_phi_rms_deg: Option<f64>,
 }
 
 /// A figure for the log: `v` with `decimals` decimals, "n/a" when there is none.
@@ -154,7 +160,7 @@ pub fn run_demo(o: &DemoOptions, set: &OutputSet) -> Result<DemoResult> {
     let ground = found.ground;
     let sheet_err = check(set, &cfg, dir, &camera, &ground, &sheet, &mut log)?;
     let (measured, truth) = track_and_process(o, set)?;
-    let (track_pos_rms_mm, track_phi_rms_deg, frames_measured) = tracking_errors(&measured, &truth);
+    let te = tracking_errors(&measured, &truth);
     let acc = DemoAccuracy {
         focal_err_pct,
         principal_err_px,
@@ -165,18 +171,22 @@ pub fn run_demo(o: &DemoOptions, set: &OutputSet) -> Result<DemoResult> {
         sheet_marker_yaw_err_max_deg: sheet_err.marker_deg,
         sheet_placement_err_max_mm: sheet_err.placement_m.map(|e| e * 1000.0),
         sheet_placement_yaw_err_max_deg: sheet_err.placement_deg,
-        track_pos_rms_mm,
-        track_phi_rms_deg,
-        frames_measured,
+        track_pos_rms_mm: te.pos_rms_mm,
+        track_phi_rms_deg: te.phi_rms_deg,
+        frames_measured: te.frames,
+        track_sigma_xy_rms_mm: te.sigma_xy_rms_mm,
+        track_sigma_phi_rms_deg: te.sigma_phi_rms_deg,
     };
     log.stage(&format!(
-        "track: {} runs ({} tracked now), {} of {} frames measured; P error {} mm RMS, phi error {} deg RMS against the truth",
+        "track: {} runs ({} tracked now), {} of {} frames measured; P error {} mm RMS (the frames' own sigma {} mm RMS), phi error {} deg RMS (own sigma {} deg) against the truth",
         measured.runs.iter().map(|g| g.len()).sum::<usize>(),
         measured.tracked,
-        frames_measured[0],
-        frames_measured[1],
+        te.frames[0],
+        te.frames[1],
         fmt_opt(acc.track_pos_rms_mm, 2),
-        fmt_opt(acc.track_phi_rms_deg, 3)
+        fmt_opt(acc.track_sigma_xy_rms_mm, 2),
+        fmt_opt(acc.track_phi_rms_deg, 3),
+        fmt_opt(acc.track_sigma_phi_rms_deg, 3)
     ));
     for w in measured.warnings.iter().chain(&truth.warnings) {
         log.stage(&format!("warning: {w}"));
@@ -473,12 +483,10 @@ fn track_and_process(o: &DemoOptions, set: &OutputSet) -> Result<(ProcessOutput,
 /// Tracking accuracy over all runs, matched to their true runs by file stem and frame
 /// number ([`TrajectoryErrors::add_by_frame_number`]): RMS position error of P (mm), RMS
 /// heading error (deg, each difference wrapped into (-180, 180]: phi is unwrapped, and two
-/// unwrappings may differ by turns), and [frames compared, frames of all true runs]. The
-/// RMS figures are None when no frame was compared.
-fn tracking_errors(
-    measured: &ProcessOutput,
-    truth: &ProcessOutput,
-) -> (Option<f64>, Option<f64>, [usize; 2]) {
+/// unwrappings may differ by turns), [frames compared, frames of all true runs], and the
+/// RMS of the compared frames' own sigmas. The RMS figures are None when no frame was
+/// compared.
+fn tracking_errors(measured: &ProcessOutput, truth: &ProcessOutput) -> TrackingErrors {
     let stem = |p: &str| {
         Path::new(p)
             .file_stem()
@@ -493,16 +501,44 @@ fn tracking_errors(
         .collect();
     let total = truth_runs.values().map(|r| r.samples.len()).sum();
     let mut errors = TrajectoryErrors::default();
+    let mut compared: Vec<&PoseSample> = Vec::new();
     for mr in measured.runs.iter().flatten() {
         if let Some(tr) = truth_runs.get(&stem(&mr.name)) {
             errors.add_by_frame_number(&mr.samples, &tr.samples);
+            compared.extend(mr.samples.iter().filter(|s| {
+                tr.samples
+                    .binary_search_by_key(&s.frame, |t| t.frame)
+                    .is_ok()
+            }));
         }
     }
-    (
-        errors.position_rms_mm(),
-        errors.heading_rms_deg(),
-        [errors.compared, total],
-    )
+    TrackingErrors {
+        pos_rms_mm: errors.position_rms_mm(),
+        phi_rms_deg: errors.heading_rms_deg(),
+        frames: [errors.compared, total],
+        sigma_xy_rms_mm: rms_of(compared.iter().map(|s| s.sigma_xy_mm)),
+        sigma_phi_rms_deg: rms_of(compared.iter().map(|s| s.sigma_phi_deg)),
+    }
+}
+
+/// The tracked frames against the truth (see [`tracking_errors`]).
+struct TrackingErrors {
+    pos_rms_mm: Option<f64>,
+    phi_rms_deg: Option<f64>,
+    /// Frames compared, frames of all true runs.
+    frames: [usize; 2],
+    sigma_xy_rms_mm: Option<f64>,
+    sigma_phi_rms_deg: Option<f64>,
+}
+
+/// The root mean square of the values that are there; None when none is.
+fn rms_of(values: impl Iterator<Item = Option<f64>>) -> Option<f64> {
+    let (mut sum_sq, mut n) = (0.0, 0usize);
+    for v in values.flatten() {
+        sum_sq += v * v;
+        n += 1;
+    }
+    (n > 0).then(|| (sum_sq / n as f64).sqrt())
 }
 
 /// The summary (Markdown): the stage log, the measured and true Table 4 and their
@@ -593,6 +629,14 @@ mod tests {
         let e = ensure_dataset(&o, &set, &cfg(4), &mut Log::new()).unwrap_err();
         assert!(e.to_string().contains("holds no simulated dataset"), "{e}");
         assert!(other.join("notes.txt").exists());
+    }
+
+    #[test]
+    fn rms_of_the_values_there() {
+        // (3^2 + 4^2) / 2 = 12.5; the missing value counts for nothing.
+        let r = rms_of([Some(3.0), None, Some(4.0)].into_iter()).unwrap();
+        assert!((r - 12.5f64.sqrt()).abs() < 1e-12);
+        assert_eq!(rms_of([None, None].into_iter()), None);
     }
 
     #[test]
