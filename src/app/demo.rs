@@ -15,13 +15,10 @@ use crate::model::targets::board::BoardSpec;
 use crate::model::targets::sheet::SheetSpec;
 use crate::model::trajectory::{wrap_deg, PoseSample};
 use crate::report::tables;
-use crate::sim::dataset::{
-    clear_dataset_dir, is_dataset, simulate, SimConfig, TrueSheetImage, DATASET_MARK,
-    DATASET_MARK_TEXT,
-};
-use crate::stats::compare::TrajectoryErrors;
+use crate::sim::dataset::{simulate, start_dataset_dir, SimConfig, TrueSheetImage};
+use crate::stats::compare::{same_frames, TrajectoryErrors};
 use crate::stats::table4::{compare_table4, paper_table4, Table4};
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -238,19 +235,9 @@ fn ensure_dataset(o: &DemoOptions, set: &OutputSet, cfg: &SimConfig, log: &mut L
             "simulating the stand at {}x{}: {} calibration views, {} sheet placements, {} runs per group ...",
             cfg.resolution.0, cfg.resolution.1, cfg.calib_views, cfg.sheet_placements, cfg.runs_per_group
         ));
-        let empty = std::fs::read_dir(dir).map_or(true, |mut e| e.next().is_none());
-        if !empty {
-            if !is_dataset(dir) {
-                bail!(
-                    "--out {}: folder is not empty and holds no simulated dataset (sim.toml, runs.toml); give an empty or new folder",
-                    dir.display()
-                );
-            }
-            // The earlier dataset and the demo's results from it go: a smaller dataset
-            // written over it would leave its extra board views in calib/ to be calibrated.
-            clear_dataset_dir(dir)?;
-        }
-        set.write(&dir.join(DATASET_MARK), DATASET_MARK_TEXT.as_bytes())?;
+        // An earlier dataset there goes, with the demo's results from it: a smaller dataset
+        // written over it would leave its extra board views in calib/ to be calibrated.
+        start_dataset_dir(set, dir, true)?;
         let s = simulate(set, cfg, dir, o.progress)?;
         log.stage(&format!("simulated {} runs, {} frames", s.runs, s.frames));
     }
@@ -481,7 +468,7 @@ fn track_and_process(o: &DemoOptions, set: &OutputSet) -> Result<(ProcessOutput,
 }
 
 /// Tracking accuracy over all runs, matched to their true runs by file stem and frame
-/// number ([`TrajectoryErrors::add_by_frame_number`]): RMS position error of P (mm), RMS
+/// number ([`same_frames`]): RMS position error of P (mm), RMS
 /// heading error (deg, each difference wrapped into (-180, 180]: phi is unwrapped, and two
 /// unwrappings may differ by turns), [frames compared, frames of all true runs], and the
 /// RMS of the compared frames' own sigmas. The RMS figures are None when no frame was
@@ -503,13 +490,12 @@ fn tracking_errors(measured: &ProcessOutput, truth: &ProcessOutput) -> TrackingE
     let mut errors = TrajectoryErrors::default();
     let mut compared: Vec<&PoseSample> = Vec::new();
     for mr in measured.runs.iter().flatten() {
-        if let Some(tr) = truth_runs.get(&stem(&mr.name)) {
-            errors.add_by_frame_number(&mr.samples, &tr.samples);
-            compared.extend(mr.samples.iter().filter(|s| {
-                tr.samples
-                    .binary_search_by_key(&s.frame, |t| t.frame)
-                    .is_ok()
-            }));
+        let Some(tr) = truth_runs.get(&stem(&mr.name)) else {
+            continue;
+        };
+        for (s, t) in same_frames(&mr.samples, &tr.samples) {
+            errors.add(&s.into(), &t.into());
+            compared.push(s);
         }
     }
     TrackingErrors {
@@ -617,7 +603,7 @@ mod tests {
         ensure_dataset(&o, &set, &cfg(4), &mut Log::new()).unwrap();
         assert_eq!(views(), 4, "the old dataset's views 4 and 5 are gone");
         assert!(!out.join("results.txt").exists());
-        assert!(is_dataset(&out));
+        assert!(crate::sim::dataset::is_dataset(&out));
         // A folder of something else is never cleared.
         let other = dir.path().join("mine");
         std::fs::create_dir(&other).unwrap();

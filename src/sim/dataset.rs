@@ -190,10 +190,10 @@ pub fn group_stem(angle_deg: f64, correction: bool) -> String {
 
 /// The file that marks a folder as a simulated dataset (written before anything else,
 /// so that an interrupted dataset is recognised too).
-pub const DATASET_MARK: &str = ".simulated-by-omnitrack";
+const DATASET_MARK: &str = ".simulated-by-omnitrack";
 
 /// What the mark holds.
-pub const DATASET_MARK_TEXT: &str =
+const DATASET_MARK_TEXT: &str =
     "omnitrack simulate: a simulated dataset (simulate --force may clear this folder)\n";
 
 /// Whether `dir` holds a simulated dataset, whole (sim.toml and runs.toml) or interrupted
@@ -204,12 +204,30 @@ pub fn is_dataset(dir: &Path) -> bool {
     marked || (dir.join("sim.toml").is_file() && dir.join("runs.toml").is_file())
 }
 
-/// Removes the folder of an earlier dataset (checked with [`is_dataset`] by the caller),
-/// so that none of its files (views beyond the new dataset's count, an old run) is mixed
-/// with the new one.
-pub fn clear_dataset_dir(dir: &Path) -> Result<()> {
-    std::fs::remove_dir_all(dir)
-        .map_err(|e| anyhow::anyhow!("--out {}: cannot clear the folder: {e}", dir.display()))
+/// Readies `dir` (`--out`) for a new dataset and marks it, the mark first so that a
+/// dataset interrupted part-way is still recognised as one. A dataset goes into an empty
+/// folder, so that no file of an older dataset (views beyond the new count, an old run,
+/// results made from it) is mixed with the new one: with `replace` a folder holding an
+/// earlier dataset ([`is_dataset`]) is cleared first; any other folder that is not empty
+/// is refused and left as it is.
+pub fn start_dataset_dir(set: &OutputSet, dir: &Path, replace: bool) -> Result<()> {
+    let empty = std::fs::read_dir(dir).map_or(true, |mut e| e.next().is_none());
+    if !empty {
+        match (replace, is_dataset(dir)) {
+            (false, _) => bail!(
+                "--out {}: folder is not empty; give an empty or new folder, or --force to replace an earlier dataset there",
+                dir.display()
+            ),
+            (true, false) => bail!(
+                "--out {}: folder is not empty and holds no simulated dataset (sim.toml, runs.toml); refusing to clear it",
+                dir.display()
+            ),
+            (true, true) => std::fs::remove_dir_all(dir).map_err(|e| {
+                anyhow::anyhow!("--out {}: cannot clear the folder: {e}", dir.display())
+            })?,
+        }
+    }
+    set.write(&dir.join(DATASET_MARK), DATASET_MARK_TEXT.as_bytes())
 }
 
 /// Writes the whole dataset into `dir` through the output set (at once, for the

@@ -73,6 +73,20 @@ pub struct TrajectoryErrors {
     max_time_s: f64,
 }
 
+/// Each sample of `measured` with the true sample of the same frame number (`truth`
+/// sorted by frame, e.g. a true run.csv); samples of frames without one are left out.
+pub fn same_frames<'a>(
+    measured: &'a [PoseSample],
+    truth: &'a [PoseSample],
+) -> impl Iterator<Item = (&'a PoseSample, &'a PoseSample)> {
+    measured.iter().filter_map(|s| {
+        truth
+            .binary_search_by_key(&s.frame, |t| t.frame)
+            .ok()
+            .map(|k| (s, &truth[k]))
+    })
+}
+
 impl TrajectoryErrors {
     /// Adds the pair (`measured`, `truth`).
     pub fn add(&mut self, measured: &TimedPose, truth: &TimedPose) {
@@ -99,10 +113,8 @@ impl TrajectoryErrors {
     /// Adds each sample of `measured` against the true sample of the same frame number
     /// (`truth` sorted by frame, e.g. a true run.csv; frames without one are skipped).
     pub fn add_by_frame_number(&mut self, measured: &[PoseSample], truth: &[PoseSample]) {
-        for s in measured {
-            if let Ok(k) = truth.binary_search_by_key(&s.frame, |t| t.frame) {
-                self.add(&s.into(), &(&truth[k]).into());
-            }
+        for (s, t) in same_frames(measured, truth) {
+            self.add(&s.into(), &t.into());
         }
     }
 

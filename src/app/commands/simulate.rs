@@ -2,10 +2,10 @@
 
 use crate::app::args::{f64_in, out, parse_resolution, Outcome};
 use crate::io::outputs::{check_outputs, OutKind};
-use crate::sim::dataset::{clear_dataset_dir, is_dataset, DATASET_MARK, DATASET_MARK_TEXT};
-use anyhow::{bail, Result};
+use crate::sim::dataset::start_dataset_dir;
+use anyhow::Result;
 use clap::Args;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// `omnitrack simulate`: a simulated stand dataset with exact ground truth.
 #[derive(Debug, Args)]
@@ -76,12 +76,9 @@ pub fn run(a: &SimulateArgs) -> Result<Outcome> {
         &[out("--out", &a.out, OutKind::Dir)],
     )?;
     let cfg = sim_config(a)?;
-    prepare_dataset_dir(&a.out, a.force)?;
     // The simulator renames file by file (an interrupted run leaves whole files).
     let set = crate::io::OutputSet::at_once();
-    // The mark goes first: a dataset interrupted part-way is still recognised as
-    // omnitrack's by `--force`.
-    set.write(&a.out.join(DATASET_MARK), DATASET_MARK_TEXT.as_bytes())?;
+    start_dataset_dir(&set, &a.out, a.force)?;
     let s = crate::sim::dataset::simulate(&set, &cfg, &a.out, true)?;
     println!(
         "simulated {}x{}: {} calibration images, {} sheet images, {} plane images, {} runs ({} frames) in {:.0} s -> {}",
@@ -96,29 +93,4 @@ pub fn run(a: &SimulateArgs) -> Result<Outcome> {
         s.dir.display()
     );
     Ok(Outcome::Ok)
-}
-
-/// A dataset goes into an empty folder, so files of an older dataset are never mixed with
-/// the new one; `--force` clears a folder that holds an earlier simulated dataset (one
-/// with sim.toml and runs.toml, or one interrupted part-way, marked by
-/// [`DATASET_MARK`]) first, and nothing else.
-fn prepare_dataset_dir(dir: &Path, force: bool) -> Result<()> {
-    let Ok(mut entries) = std::fs::read_dir(dir) else {
-        return Ok(());
-    };
-    if entries.next().is_none() {
-        return Ok(());
-    }
-    let is_dataset = is_dataset(dir);
-    match (force, is_dataset) {
-        (false, _) => bail!(
-            "--out {}: folder is not empty; give an empty or new folder, or --force to replace an earlier dataset there",
-            dir.display()
-        ),
-        (true, false) => bail!(
-            "--out {}: folder is not empty and holds no simulated dataset (sim.toml, runs.toml); refusing to clear it",
-            dir.display()
-        ),
-        (true, true) => clear_dataset_dir(dir),
-    }
 }
