@@ -48,10 +48,8 @@ fn parse_args() -> Cli {
             e.exit()
         }
         Err(e) => {
-            let text = e.render().to_string();
-            let first = text.lines().find(|l| !l.trim().is_empty()).unwrap_or("");
-            let first = first.trim_start_matches("error: ");
-            eprintln!("omnitrack: error: {first} (see omnitrack --help)");
+            let line = omnitrack::app::args::one_line_usage_error(&e.render().to_string());
+            eprintln!("omnitrack: error: {line}");
             std::process::exit(2);
         }
     }

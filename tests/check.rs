@@ -274,6 +274,35 @@ fn check_command_exit_codes_and_sheet_errors() {
         stderr.contains("bad_sheet.toml") && stderr.contains("marker 1 overlaps marker 0"),
         "{stderr}"
     );
+    // The same image given again (a copy): used once, with a warning naming both.
+    std::fs::copy(d.join("s0.png"), d.join("s0_again.png")).unwrap();
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(["check", "--camera"])
+        .arg(d.join("camera.yaml"))
+        .arg("--ground")
+        .arg(d.join("ground.yaml"))
+        .args([
+            "--sheet",
+            "calib/a0_sheet.toml",
+            "--tol-m",
+            "0.04",
+            "--json",
+        ])
+        .arg(d.join("check.json"))
+        .arg(d.join("s0.png"))
+        .arg(d.join("s1.png"))
+        .arg(d.join("s0_again.png"))
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(0), "{stderr}");
+    assert!(
+        stderr.contains("s0_again.png: the same image as") && stderr.contains("used once"),
+        "{stderr}"
+    );
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("check.json")).unwrap()).unwrap();
+    assert_eq!(j["images"].as_array().unwrap().len(), 2);
 }
 
 #[test]

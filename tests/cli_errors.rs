@@ -186,3 +186,15 @@ fn kinematics_rejects_flags_it_would_ignore() {
         "{v}"
     );
 }
+
+#[test]
+fn missing_arguments_are_named_on_one_line_with_the_subcommand_help() {
+    let (code, stdout, stderr) = omnitrack(&["track", "--camera", "camera.yaml"]);
+    assert_eq!(code, 2, "{stderr}");
+    assert!(stdout.is_empty(), "{stdout}");
+    let lines: Vec<&str> = stderr.lines().filter(|l| !l.trim().is_empty()).collect();
+    assert_eq!(lines.len(), 1, "{stderr}");
+    for needle in ["--ground", "--robot", "--out", "see omnitrack track --help"] {
+        assert!(lines[0].contains(needle), "{needle}: {stderr}");
+    }
+}

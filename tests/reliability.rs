@@ -664,3 +664,70 @@ fn an_interrupted_command_leaves_no_temporary_file() {
         assert_eq!(temporaries(&out), Vec::<PathBuf>::new(), "signal {signal}");
     }
 }
+
+#[test]
+fn force_never_tracks_over_a_run_of_the_manifest() {
+    // tracks/c.csv is both a run of the manifest (a trajectory kept there) and where
+    // tracking c.mp4 would write: refused even with --force, the run kept byte for byte.
+    let f = fixture();
+    let w = workdir(&[("a.mp4", &f.turning), ("c.mp4", &f.straight)]);
+    let run = w.path().join("tracks/c.csv");
+    std::fs::create_dir(w.path().join("tracks")).unwrap();
+    let mine = b"frame,time_s,x_p,y_p,phi_deg,residual_mm\n0,0.0,1.0,1.0,0.0,0.1\n";
+    std::fs::write(&run, mine).unwrap();
+    let m = w.path().join("runs.toml");
+    let text = std::fs::read_to_string(&m).unwrap();
+    std::fs::write(
+        &m,
+        text.replace("\"c.mp4\"]", "\"c.mp4\", \"tracks/c.csv\"]"),
+    )
+    .unwrap();
+    let (code, err, _) = stats(&m, &["--force"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(run.to_str().unwrap())
+            && err.contains("is also the input a run of the manifest")
+            && err.contains("c.mp4 would write"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&run).unwrap(), mine);
+    assert!(!w.path().join("tracks/c.track.json").exists());
+    assert!(!w.path().join("table.md").exists());
+}
+
+#[test]
+fn a_video_that_cannot_be_tracked_fails_strict_and_is_named_in_the_table() {
+    let f = fixture();
+    let w = workdir(&[
+        ("a.mp4", &f.turning),
+        ("b.mp4", &f.straight),
+        ("c.mp4", &f.straight),
+    ]);
+    // c.mp4 emptied (a recording that never started).
+    let c = w.path().join("c.mp4");
+    std::fs::write(&c, b"").unwrap();
+    let m = w.path().join("runs.toml");
+    let (code, err, _) = stats(&m, &["--strict"]);
+    assert_eq!(code, 2, "{err}");
+    let line = err.lines().last().unwrap();
+    assert!(
+        line.contains("--strict")
+            && line.contains("c.mp4: tracking failed")
+            && line.contains("no table written"),
+        "{err}"
+    );
+    assert!(!w.path().join("table.md").exists());
+    // Without --strict: the table of the two others, and its file says what is missing.
+    let (code, err, drifts) = stats(&m, &[]);
+    assert_eq!(code, 0, "{err}");
+    assert_eq!(drifts.len(), 2, "{drifts:?}");
+    let md = std::fs::read_to_string(w.path().join("table.md")).unwrap();
+    let note = md
+        .lines()
+        .find(|l| l.starts_with("- ") && l.contains("c.mp4"))
+        .unwrap_or_else(|| panic!("no warning line for c.mp4 in the table's file:\n{md}"));
+    assert!(
+        note.contains("left out") && note.contains("tracking failed"),
+        "{note}"
+    );
+}

@@ -455,3 +455,47 @@ fn a_run_given_twice_is_used_once_and_two_kept_runs_have_finite_intervals() {
         "{row}"
     );
 }
+
+#[test]
+fn process_never_writes_its_tables_or_plots_over_a_run() {
+    // A run saved as results/table4.csv: refused before any work, the run kept byte
+    // for byte, nothing written.
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let results = dir.join("results");
+    std::fs::create_dir(&results).unwrap();
+    let mut a = Vec::new();
+    for k in 1..=4 {
+        write_run(&dir.join(format!("a{k}.csv")), k as f64, 0.0);
+        a.push(format!("\"a{k}.csv\""));
+    }
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let name = "table4.csv";
+    let run = results.join(name);
+    write_run(&run, 2.5, 0.0);
+    let before = std::fs::read(&run).unwrap();
+    let manifest = format!(
+        "[[group]]\ntrajectory_angle_deg = 0.0\ncorrection = false\nruns = [{}, \"results/{name}\"]\n",
+        a.join(", ")
+    );
+    std::fs::write(dir.join("runs.toml"), &manifest).unwrap();
+    let (code, _, stderr) = omnitrack(&[
+        "process",
+        "--runs",
+        &s(&dir.join("runs.toml")),
+        "--out",
+        &s(&results),
+    ]);
+    assert_eq!(code, 2, "{name}: {stderr}");
+    assert!(
+        stderr.contains(&format!("{name}: is also the input"))
+            && stderr.contains("refusing to overwrite an input"),
+        "{name}: {stderr}"
+    );
+    assert_eq!(std::fs::read(&run).unwrap(), before, "{name} changed");
+    let left: Vec<_> = std::fs::read_dir(&results)
+        .unwrap()
+        .map(|e| e.unwrap().file_name())
+        .collect();
+    assert_eq!(left, vec![std::ffi::OsString::from(name)], "{name}");
+}

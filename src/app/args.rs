@@ -253,15 +253,22 @@ impl TypedValueParser for F64In {
 /// The paper's field as a `--field-m` default (3 x 2.4 m, [`crate::model::stand::Field::PAPER`]).
 pub const PAPER_FIELD_ARG: &str = "3.0x2.4";
 
-/// A field size `WIDTHxHEIGHT` in metres, both positive and finite (e.g. 3.0x2.4).
+/// Smallest and largest side of a field (m) that `--field-m` takes.
+pub const FIELD_SIDE_RANGE_M: (f64, f64) = (1e-3, 1e3);
+
+/// A field size `WIDTHxHEIGHT` in metres, both sides within [`FIELD_SIDE_RANGE_M`]
+/// (e.g. 3.0x2.4).
 pub fn parse_field(s: &str) -> std::result::Result<(f64, f64), String> {
     let (w, h) = s
         .split_once('x')
         .ok_or_else(|| format!("`{s}`: expected WIDTHxHEIGHT in metres, e.g. 3.0x2.4"))?;
     let w: f64 = w.trim().parse().map_err(|_| format!("`{s}`: bad width"))?;
     let h: f64 = h.trim().parse().map_err(|_| format!("`{s}`: bad height"))?;
-    if !(w > 0.0 && h > 0.0 && w.is_finite() && h.is_finite()) {
-        return Err(format!("`{s}`: the field must have a positive size"));
+    let (lo, hi) = FIELD_SIDE_RANGE_M;
+    if !(w >= lo && h >= lo && w <= hi && h <= hi) {
+        return Err(format!(
+            "`{s}`: each side of the field must be between {lo} and {hi} m"
+        ));
     }
     Ok((w, h))
 }
@@ -353,5 +360,70 @@ mod tests {
         assert!(parse_field("3").is_err());
         assert_eq!(parse_resolution("1920x1080").unwrap(), (1920, 1080));
         assert!(parse_resolution("32x32").is_err());
+    }
+}
+
+/// A command-line error as clap renders it (several lines: the problem, the arguments it
+/// names indented below it, a usage line) as one line: the problem with the arguments it
+/// names, and which help to read (`omnitrack track --help` for `omnitrack track`'s
+/// usage).
+pub fn one_line_usage_error(rendered: &str) -> String {
+    let mut lines = rendered.lines().skip_while(|l| l.trim().is_empty());
+    let first = lines
+        .next()
+        .unwrap_or("")
+        .trim_start_matches("error: ")
+        .trim();
+    let named: Vec<&str> = lines
+        .clone()
+        .take_while(|l| l.starts_with(char::is_whitespace) && !l.trim().is_empty())
+        .map(str::trim)
+        .collect();
+    let command: Vec<&str> = rendered
+        .lines()
+        .find_map(|l| l.trim().strip_prefix("Usage: "))
+        .map(|u| {
+            u.split_whitespace()
+                .take_while(|w| !w.starts_with(['[', '<', '-']))
+                .collect()
+        })
+        .unwrap_or_default();
+    let command = if command.is_empty() {
+        "omnitrack".to_string()
+    } else {
+        command.join(" ")
+    };
+    let problem = if named.is_empty() {
+        first.to_string()
+    } else {
+        format!("{} {}", first, named.join(", "))
+    };
+    format!("{problem} (see {command} --help)")
+}
+
+#[cfg(test)]
+mod usage_error_tests {
+    use super::one_line_usage_error;
+
+    #[test]
+    fn missing_arguments_are_named_with_the_subcommand_help() {
+        let clap = "error: the following required arguments were not provided:\n  --out <OUT>\n  <SOURCE>\n\nUsage: omnitrack track --camera <CAMERA> --out <OUT> <SOURCE>\n\nFor more information, try '--help'.\n";
+        assert_eq!(
+            one_line_usage_error(clap),
+            "the following required arguments were not provided: --out <OUT>, <SOURCE> (see omnitrack track --help)"
+        );
+    }
+
+    #[test]
+    fn a_one_line_problem_keeps_its_line() {
+        let clap = "error: unexpected argument '--bogus' found\n\n  tip: to pass '--bogus' as a value, use '-- --bogus'\n\nUsage: omnitrack stats [OPTIONS] --runs <RUNS>\n";
+        assert_eq!(
+            one_line_usage_error(clap),
+            "unexpected argument '--bogus' found (see omnitrack stats --help)"
+        );
+        assert_eq!(
+            one_line_usage_error("error: invalid value 'x'\n"),
+            "invalid value 'x' (see omnitrack --help)"
+        );
     }
 }

@@ -455,7 +455,12 @@ fn track_and_process(o: &DemoOptions, set: &OutputSet) -> Result<(ProcessOutput,
     };
     let manifest = load_manifest(&dir.join("runs.toml"))?;
     let measured = process(&manifest, &popts)?;
-    write_outputs(set, &measured, &results)?;
+    write_outputs(
+        set,
+        &measured,
+        &results,
+        &crate::app::args::manifest_inputs(&manifest),
+    )?;
     let truth_manifest = load_manifest(&dir.join("truth/runs.toml"))?;
     let truth = process(
         &truth_manifest,

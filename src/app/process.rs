@@ -129,7 +129,7 @@ pub fn process(m: &Manifest, opts: &ProcessOptions) -> Result<ProcessOutput> {
     let jobs = tracking_jobs(m, opts, &mut warnings)?;
     let failed = track_jobs(m, &jobs, opts)?;
     if opts.strict {
-        refuse_reading_problems(m, opts, jobs.len() - failed.len())?;
+        refuse_reading_problems(m, opts, jobs.len() - failed.len(), &failed)?;
     }
     let mut groups = Vec::new();
     let mut all_runs = Vec::new();
@@ -193,6 +193,7 @@ fn tracking_jobs(
 ) -> Result<Vec<Job>> {
     let mut jobs = Vec::new();
     let mut seen = std::collections::BTreeMap::new();
+    let inputs = crate::app::args::manifest_inputs(m);
     for (gi, g) in m.groups.iter().enumerate() {
         let mut inputs_key = None;
         for r in &g.runs {
@@ -207,6 +208,7 @@ fn tracking_jobs(
                         out.display()
                     );
                 }
+                not_over_an_input(&out, r, &inputs)?;
                 if inputs_key.is_none() {
                     let inputs = m.tracking_inputs(gi)?;
                     inputs_key = Some(crate::app::track_cache::inputs_key(
@@ -219,7 +221,7 @@ fn tracking_jobs(
                 let key = inputs_key.as_ref().expect("set above");
                 let made_from = crate::app::track_cache::made_from(r, key)?;
                 use crate::app::track_cache::CacheState;
-                let state = crate::app::track_cache::cache_state(&out, &made_from);
+                let state = crate::app::track_cache::cache_state(&out, r, &made_from);
                 match &state {
                     CacheState::Foreign(why) if !opts.force => bail!(
                         "{why}; refusing to replace it: move it away, choose another tracks folder, or give --force"
@@ -243,6 +245,24 @@ fn tracking_jobs(
     Ok(jobs)
 }
 
+/// Refuses a trajectory file `out` of `video` (or its record) that is one of the
+/// manifest's `inputs`, even with --force: a run given as a CSV in the tracks folder under
+/// a video's trajectory name would be tracked over.
+fn not_over_an_input(out: &Path, video: &Path, inputs: &[crate::io::outputs::Input]) -> Result<()> {
+    let record = crate::app::track_cache::record_path(out);
+    let outputs = [out, record.as_path()].map(|path| crate::io::outputs::Output {
+        flag: "the trajectory file",
+        path,
+        kind: crate::io::outputs::OutKind::File,
+    });
+    crate::io::outputs::check_outputs(inputs, &outputs).map_err(|e| {
+        anyhow!(
+            "{e:#} (where tracking {} would write): choose another tracks folder or rename the run",
+            video.display()
+        )
+    })
+}
+
 /// Tracks the jobs' videos in parallel and writes their trajectories; returns the videos
 /// that failed, with the error.
 fn track_jobs(
@@ -262,6 +282,9 @@ fn track_jobs(
         .filter_map(|j| {
             let r = (|| -> Result<()> {
                 let stand = Stand::load(&m.tracking_inputs(j.group)?, Field::default())?;
+                // Before tracking: a video changed while it is tracked then reads as
+                // changed.
+                let video_check = crate::app::track_cache::video_check(&j.video)?;
                 let (samples, report) = crate::track::track(
                     &crate::track::FrameSource::Video(j.video.clone()),
                     &stand,
@@ -274,6 +297,7 @@ fn track_jobs(
                     measured: report.measured,
                     reading_problems: report.reading_problems(),
                     trajectory: None,
+                    video_check: Some(video_check),
                 };
                 crate::app::track_cache::write_cached(&caches, &j.out, &samples, &record)
             })();
@@ -361,13 +385,22 @@ fn group_runs(
     Ok(runs)
 }
 
-/// Under `--strict`: an error listing every video of the manifest whose tracking had
-/// reading problems, saying what was kept: the `tracked` trajectories written into the
-/// tracks folder by this run (caches, with their records), and nothing else.
-fn refuse_reading_problems(m: &Manifest, opts: &ProcessOptions, tracked: usize) -> Result<()> {
-    let mut bad = Vec::new();
+/// Under `--strict`: an error listing every video of the manifest that could not be
+/// tracked (`failed`) or whose tracking had reading problems, saying what was kept: the
+/// `tracked` trajectories written into the tracks folder by this run (caches, with their
+/// records), and nothing else.
+fn refuse_reading_problems(
+    m: &Manifest,
+    opts: &ProcessOptions,
+    tracked: usize,
+    failed: &std::collections::BTreeMap<PathBuf, String>,
+) -> Result<()> {
+    let mut bad: Vec<String> = failed
+        .iter()
+        .map(|(v, e)| format!("{}: tracking failed: {e}", v.display()))
+        .collect();
     for r in m.groups.iter().flat_map(|g| &g.runs) {
-        if run_kind(r) != RunKind::Video {
+        if run_kind(r) != RunKind::Video || failed.contains_key(r) {
             continue;
         }
         let rec = crate::app::track_cache::read_record(&track_path(&opts.tracks_dir, r));
@@ -388,7 +421,7 @@ fn refuse_reading_problems(m: &Manifest, opts: &ProcessOptions, tracked: usize) 
             ),
         };
         bail!(
-            "--strict: {} runs had reading problems, {written}: {}",
+            "--strict: {} runs could not be tracked or had reading problems, {written}: {}",
             bad.len(),
             bad.join("; ")
         );
@@ -405,22 +438,67 @@ pub fn report_json(out: &ProcessOutput) -> Result<String> {
     Ok(serde_json::to_string_pretty(&json)? + "\n")
 }
 
+/// Table 4 in Markdown as `stats --out` and `process` write it: the table, then, when
+/// runs were left out or kept with problems, the warnings (which the JSON report has too),
+/// so that the table's file says what it is missing.
+pub fn table4_markdown_with_warnings(out: &ProcessOutput) -> String {
+    let mut md = tables::table4_markdown(&out.table4);
+    if !out.warnings.is_empty() {
+        md.push_str(
+            "
+Warnings (runs left out, rows dropped, reading problems):
+
+",
+        );
+        for w in &out.warnings {
+            md.push_str(&format!("- {w}\n"));
+        }
+    }
+    md
+}
+
+/// The tables [`write_outputs`] writes into its folder, besides the plots.
+pub const TABLE_FILES: [&str; 5] = [
+    "table4.md",
+    "table4.csv",
+    "table4.tex",
+    "table4.json",
+    "table2.md",
+];
+
 /// Writes the tables (Markdown, CSV, LaTeX, JSON, Table 2) and the plots into `dir`
-/// through the output set; returns the files written.
-pub fn write_outputs(set: &OutputSet, out: &ProcessOutput, dir: &Path) -> Result<Vec<PathBuf>> {
+/// through the output set; returns the files written. A file to write that is one of
+/// `inputs` (a run or the manifest saved under one of these names) is refused before
+/// anything is written.
+pub fn write_outputs(
+    set: &OutputSet,
+    out: &ProcessOutput,
+    dir: &Path,
+    inputs: &[crate::io::outputs::Input],
+) -> Result<Vec<PathBuf>> {
     use crate::report::canvas::WriteOptions;
+    let not_an_input = |p: &Path| {
+        let o = crate::io::outputs::Output {
+            flag: "the output",
+            path: p,
+            kind: crate::io::outputs::OutKind::File,
+        };
+        crate::io::outputs::check_outputs(inputs, &[o])
+    };
     let mut written = Vec::new();
     let mut put = |name: &str, text: String| -> Result<()> {
         let p = dir.join(name);
+        not_an_input(&p)?;
         set.write(&p, text.as_bytes())?;
         written.push(p);
         Ok(())
     };
-    put("table4.md", tables::table4_markdown(&out.table4))?;
-    put("table4.csv", tables::table4_csv(&out.table4))?;
-    put("table4.tex", tables::table4_latex(&out.table4))?;
-    put("table4.json", report_json(out)?)?;
-    put("table2.md", tables::table2_markdown(&out.groups))?;
+    let [md, csv, tex, json, table2] = TABLE_FILES;
+    put(md, table4_markdown_with_warnings(out))?;
+    put(csv, tables::table4_csv(&out.table4))?;
+    put(tex, tables::table4_latex(&out.table4))?;
+    put(json, report_json(out)?)?;
+    put(table2, tables::table2_markdown(&out.groups))?;
     let screen = WriteOptions::screen(2.0);
     let runs: Vec<Vec<PlotRun>> = out
         .runs
@@ -433,6 +511,7 @@ pub fn write_outputs(set: &OutputSet, out: &ProcessOutput, dir: &Path) -> Result
         .collect();
     for (name, canvas) in results_plots(&out.groups, &runs) {
         let p = dir.join(name);
+        not_an_input(&p)?;
         canvas.write(set, &p, &screen)?;
         written.push(p);
     }

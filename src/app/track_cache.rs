@@ -2,8 +2,11 @@
 //! from. A cached trajectory `tracks/<video stem>.csv` is reused only when its record
 //! `tracks/<video stem>.track.json` matches, field by field: omnitrack's version, the
 //! tracking options, the video's length in bytes and a SHA-256 of its first and last MiB,
-//! and SHA-256s of the camera, ground and robot files' contents. Modification times are not
-//! trusted (a copy with `cp -p` keeps an old one). The record also keeps the reading
+//! and SHA-256s of the camera, ground and robot files' contents; and the SHA-256 of the
+//! whole video with the video's modification time when it was hashed: a video whose
+//! modification time is not the recorded one is hashed again, and reused only if its
+//! contents are the same (an edit inside a video keeps its length and ends; a copy, with
+//! or without `cp -p`, keeps its contents). The record also keeps the reading
 //! problems of the tracking run, so a reused trajectory still reports them, and the
 //! trajectory file's own length and SHA-256: a trajectory that does not match them (cut,
 //! edited) is damaged and tracked again with a warning ([`cache_state`]).
@@ -77,6 +80,64 @@ pub struct TrackRecord {
     /// older omnitrack's) vouches for no trajectory.
     #[serde(default)]
     pub trajectory: Option<FileCheck>,
+    /// The whole video as it was tracked ([`video_check`]); a record without it (an older
+    /// omnitrack's) vouches for no video.
+    #[serde(default)]
+    pub video_check: Option<VideoCheck>,
+}
+
+/// The whole video as it was tracked: its SHA-256 and its modification time then.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct VideoCheck {
+    /// Modification time (ns since the Unix epoch) when it was hashed.
+    pub modified_ns: u64,
+    /// SHA-256 of the whole file (hex).
+    pub sha256: String,
+}
+
+/// A video's modification time (ns since the Unix epoch).
+fn modified_ns(p: &Path) -> Result<u64> {
+    let t = std::fs::metadata(p)
+        .and_then(|m| m.modified())
+        .with_context(|| format!("{}: cannot read its modification time", p.display()))?;
+    let d = t.duration_since(std::time::UNIX_EPOCH).unwrap_or_default();
+    Ok(u64::try_from(d.as_nanos()).unwrap_or(u64::MAX))
+}
+
+/// SHA-256 of a whole file, read in blocks.
+fn streamed_sha256(p: &Path) -> Result<String> {
+    let ctx = || format!("{}: cannot read", p.display());
+    let mut f = std::fs::File::open(p).with_context(ctx)?;
+    let mut h = Sha256::new();
+    let mut buf = vec![0u8; 1 << 20];
+    loop {
+        let n = f.read(&mut buf).with_context(ctx)?;
+        if n == 0 {
+            break;
+        }
+        h.update(&buf[..n]);
+    }
+    Ok(hex(h.finalize()))
+}
+
+/// The check of `video` as it is now: its modification time, then its SHA-256 (read
+/// after the time, so a change while it is read shows as a later time).
+pub fn video_check(video: &Path) -> Result<VideoCheck> {
+    let modified_ns = modified_ns(video)?;
+    Ok(VideoCheck {
+        modified_ns,
+        sha256: streamed_sha256(video)?,
+    })
+}
+
+/// Whether `video` is still what `check` saw: the same modification time, or, when that
+/// changed, the same contents.
+fn video_unchanged(video: &Path, check: &VideoCheck) -> bool {
+    match modified_ns(video) {
+        Ok(t) if t == check.modified_ns => true,
+        Ok(_) => streamed_sha256(video).is_ok_and(|h| h == check.sha256),
+        Err(_) => false,
+    }
 }
 
 /// What a cached trajectory is worth for something made from a given [`MadeFrom`].
@@ -194,9 +255,9 @@ fn is_a_record(text: &str) -> bool {
         .is_ok_and(|v| v.get("made_from").is_some() && v.get("video").is_some())
 }
 
-/// What the cached `trajectory` is worth for something made from `want` (see
+/// What the cached `trajectory` of `video` is worth for something made from `want` (see
 /// [`CacheState`]).
-pub fn cache_state(trajectory: &Path, want: &MadeFrom) -> CacheState {
+pub fn cache_state(trajectory: &Path, video: &Path, want: &MadeFrom) -> CacheState {
     let rec = record_path(trajectory);
     let text = match std::fs::read_to_string(&rec) {
         Ok(t) => Some(t),
@@ -233,9 +294,12 @@ pub fn cache_state(trajectory: &Path, want: &MadeFrom) -> CacheState {
     let Some(record) = record.filter(|r| &r.made_from == want) else {
         return CacheState::Outdated;
     };
-    let Some(check) = &record.trajectory else {
+    let (Some(check), Some(seen)) = (&record.trajectory, &record.video_check) else {
         return CacheState::Outdated;
     };
+    if !video_unchanged(video, seen) {
+        return CacheState::Outdated;
+    }
     let found = match std::fs::read(trajectory) {
         Ok(bytes) => FileCheck::of(&bytes),
         Err(e) => {
@@ -260,9 +324,9 @@ pub fn cache_state(trajectory: &Path, want: &MadeFrom) -> CacheState {
     CacheState::Current
 }
 
-/// Whether the cached trajectory can be reused for something made from `want`.
-pub fn is_current(trajectory: &Path, want: &MadeFrom) -> bool {
-    cache_state(trajectory, want) == CacheState::Current
+/// Whether the cached trajectory of `video` can be reused for something made from `want`.
+pub fn is_current(trajectory: &Path, video: &Path, want: &MadeFrom) -> bool {
+    cache_state(trajectory, video, want) == CacheState::Current
 }
 
 /// Writes a trajectory and its record (with the trajectory's length and SHA-256) through
@@ -331,7 +395,7 @@ mod tests {
         let p = files(d.path(), b"video");
         let k = key(&p);
         let traj = d.path().join("tracks/run.csv");
-        assert!(!is_current(&traj, &k));
+        assert!(!is_current(&traj, &p[0], &k));
         let rec = TrackRecord {
             made_from: k.clone(),
             video: p[0].clone(),
@@ -339,16 +403,17 @@ mod tests {
             measured: 1,
             reading_problems: vec![],
             trajectory: None,
+            video_check: Some(video_check(&p[0]).unwrap()),
         };
         write_cached(&crate::io::OutputSet::at_once(), &traj, &[], &rec).unwrap();
-        assert!(is_current(&traj, &k));
+        assert!(is_current(&traj, &p[0], &k));
         let other = MadeFrom {
             ground_sha256: "0".repeat(64),
             ..k.clone()
         };
-        assert!(!is_current(&traj, &other));
+        assert!(!is_current(&traj, &p[0], &other));
         std::fs::write(record_path(&traj), b"{ not json").unwrap();
-        assert!(!is_current(&traj, &k));
+        assert!(!is_current(&traj, &p[0], &k));
     }
 
     fn sample(frame: u64) -> crate::model::trajectory::PoseSample {
@@ -374,8 +439,8 @@ mod tests {
         // A trajectory the user put there: foreign.
         std::fs::create_dir(d.path().join("tracks")).unwrap();
         std::fs::write(&traj, b"frame,time_s\n").unwrap();
-        let CacheState::Foreign(why) = cache_state(&traj, &k) else {
-            panic!("{:?}", cache_state(&traj, &k))
+        let CacheState::Foreign(why) = cache_state(&traj, &p[0], &k) else {
+            panic!("{:?}", cache_state(&traj, &p[0], &k))
         };
         assert!(
             why.contains("run.csv") && why.contains("no record"),
@@ -388,16 +453,17 @@ mod tests {
             measured: 5,
             reading_problems: vec![],
             trajectory: None,
+            video_check: Some(video_check(&p[0]).unwrap()),
         };
         let samples: Vec<_> = (0..5).map(sample).collect();
         write_cached(&set, &traj, &samples, &rec).unwrap();
-        assert_eq!(cache_state(&traj, &k), CacheState::Current);
+        assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Current);
         // Cut to 3 rows: damaged, and the message says how.
         let text = std::fs::read_to_string(&traj).unwrap();
         let cut: Vec<&str> = text.lines().take(4).collect();
         std::fs::write(&traj, cut.join("\n") + "\n").unwrap();
-        let CacheState::Damaged(why) = cache_state(&traj, &k) else {
-            panic!("{:?}", cache_state(&traj, &k))
+        let CacheState::Damaged(why) = cache_state(&traj, &p[0], &k) else {
+            panic!("{:?}", cache_state(&traj, &p[0], &k))
         };
         assert!(
             why.contains("run.csv") && why.contains("bytes where its record says"),
@@ -405,24 +471,76 @@ mod tests {
         );
         // Same length, one digit changed.
         std::fs::write(&traj, text.replacen("1.000000", "1.000001", 1)).unwrap();
-        assert!(matches!(cache_state(&traj, &k), CacheState::Damaged(w) if w.contains("SHA-256")));
+        assert!(
+            matches!(cache_state(&traj, &p[0], &k), CacheState::Damaged(w) if w.contains("SHA-256"))
+        );
         // A record of an older omnitrack (no trajectory check): outdated, never foreign.
         let mut old: serde_json::Value =
             serde_json::from_str(&std::fs::read_to_string(record_path(&traj)).unwrap()).unwrap();
         old.as_object_mut().unwrap().remove("trajectory");
         std::fs::write(record_path(&traj), old.to_string()).unwrap();
-        assert_eq!(cache_state(&traj, &k), CacheState::Outdated);
+        assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Outdated);
         old.as_object_mut().unwrap().remove("reading_problems");
         std::fs::write(record_path(&traj), old.to_string()).unwrap();
-        assert_eq!(cache_state(&traj, &k), CacheState::Outdated);
+        assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Outdated);
         // Another file under the record's name: foreign.
         std::fs::write(record_path(&traj), b"[1, 2]").unwrap();
         assert!(
-            matches!(cache_state(&traj, &k), CacheState::Foreign(w) if w.contains("not a record"))
+            matches!(cache_state(&traj, &p[0], &k), CacheState::Foreign(w) if w.contains("not a record"))
         );
         std::fs::remove_file(&traj).unwrap();
-        assert!(matches!(cache_state(&traj, &k), CacheState::Foreign(_)));
+        assert!(matches!(
+            cache_state(&traj, &p[0], &k),
+            CacheState::Foreign(_)
+        ));
         std::fs::remove_file(record_path(&traj)).unwrap();
-        assert_eq!(cache_state(&traj, &k), CacheState::Missing);
+        assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Missing);
+    }
+
+    #[test]
+    fn a_video_edited_inside_is_tracked_again_and_a_copy_is_not() {
+        let d = tempfile::tempdir().unwrap();
+        let video: Vec<u8> = (0..5_000_000u32).map(|i| (i % 253) as u8).collect();
+        let p = files(d.path(), &video);
+        let k = key(&p);
+        let traj = d.path().join("tracks/run.csv");
+        let rec = TrackRecord {
+            made_from: k.clone(),
+            video: p[0].clone(),
+            frames: 5,
+            measured: 5,
+            reading_problems: vec![],
+            trajectory: None,
+            video_check: Some(video_check(&p[0]).unwrap()),
+        };
+        let samples: Vec<_> = (0..5).map(sample).collect();
+        write_cached(&crate::io::OutputSet::at_once(), &traj, &samples, &rec).unwrap();
+        assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Current);
+        let set_time = |secs: u64| {
+            let f = std::fs::File::options().write(true).open(&p[0]).unwrap();
+            f.set_modified(std::time::UNIX_EPOCH + std::time::Duration::from_secs(secs))
+                .unwrap();
+        };
+        // The same bytes written again (a copy without -p): a new time, the same contents.
+        std::fs::write(&p[0], &video).unwrap();
+        set_time(1_000_000);
+        assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Current);
+        // 20 kB changed in the middle: the same length and ends, so the same key, but not
+        // the same video.
+        let mut edited = video.clone();
+        for b in &mut edited[2_000_000..2_020_000] {
+            *b ^= 0x5a;
+        }
+        std::fs::write(&p[0], &edited).unwrap();
+        set_time(2_000_000);
+        assert_eq!(key(&p), k);
+        assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Outdated);
+        // A record from before the whole-video check vouches for no video.
+        let mut old: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(record_path(&traj)).unwrap()).unwrap();
+        old.as_object_mut().unwrap().remove("video_check");
+        std::fs::write(record_path(&traj), old.to_string()).unwrap();
+        std::fs::write(&p[0], &video).unwrap();
+        assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Outdated);
     }
 }

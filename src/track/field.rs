@@ -195,6 +195,9 @@ impl Propagator {
     }
 }
 
+/// Most grid points of a map: 1000 x 1000 (a 3 x 2.4 m field at 5 mm has 289 081).
+pub const MAX_GRID_POINTS: usize = 1_000_000;
+
 /// The field's uncertainty on a grid of `step_m` (the field's edges included), from the
 /// camera's `intrinsics_cov` and the floor frame's `pose_cov` (see [`Propagator::new`]).
 pub fn field_uncertainty(
@@ -212,6 +215,15 @@ pub fn field_uncertainty(
             "a grid step of {step_m} m does not fit the {} x {} m field: give at most its smaller side",
             field_m.0,
             field_m.1
+        );
+    }
+    let (nx, ny) = (field_m.0 / step_m + 1.0, field_m.1 / step_m + 1.0);
+    if nx * ny > MAX_GRID_POINTS as f64 {
+        bail!(
+            "a grid step of {step_m} m over the {} x {} m field makes {:.0} grid points (at most {MAX_GRID_POINTS}): give a larger step or a smaller field",
+            field_m.0,
+            field_m.1,
+            nx * ny
         );
     }
     let mut prop = Propagator::new(cam, ground, robot)?;
@@ -374,6 +386,24 @@ mod tests {
         let cam = crate::model::camera::test_camera_4k(LensModel::Standard, vec![0.0; 5]);
         let g = crate::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.0, 0.1).unwrap();
         let e = Propagator::new(&cam, &g, &robot())
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("no `intrinsics_covariance`"), "{e}");
+    }
+
+    #[test]
+    fn a_grid_of_more_points_than_a_map_holds_is_refused_before_any_work() {
+        let cam = crate::model::camera::test_camera_4k(LensModel::Standard, vec![0.0; 5]);
+        let g = crate::calib::floor_frame::nominal_floor_frame(&cam, (3.0, 2.4), 4.0, 0.1).unwrap();
+        // 1000 m at 0.5 m: 2001 x 2001 points (the camera's missing covariances would be
+        // the next error: the grid is checked first).
+        let e = field_uncertainty(&cam, &g, &robot(), (1000.0, 1000.0), 0.5)
+            .err()
+            .unwrap()
+            .to_string();
+        assert!(e.contains("4004001 grid points (at most 1000000)"), "{e}");
+        let e = field_uncertainty(&cam, &g, &robot(), (3.0, 2.4), 0.005)
             .err()
             .unwrap()
             .to_string();

@@ -1,7 +1,7 @@
 //! `omnitrack check`: the stand's accuracy from images of the A0 sheet placed across the
 //! field, with a verdict (exit code 1 beyond the tolerances) and a field map.
 
-use crate::app::args::{f64_in, given, in_range, parse_field, Outcome, PAPER_FIELD_ARG};
+use crate::app::args::{f64_in, given, parse_field, Outcome, PAPER_FIELD_ARG};
 use crate::io::outputs::{check_outputs, OutKind, DRAWING_FORMATS};
 use crate::io::OutputSet;
 use crate::model::camera::Camera;
@@ -58,8 +58,6 @@ pub fn run(a: &CheckArgs) -> Result<Outcome> {
             ("--map", &a.map, OutKind::FileAs(DRAWING_FORMATS)),
         ]),
     )?;
-    in_range("--field-m (width)", a.field_m.0, 1e-3, 1e3, "m")?;
-    in_range("--field-m (height)", a.field_m.1, 1e-3, 1e3, "m")?;
     let cam = Camera::load(&a.camera)?;
     let ground = a
         .ground
@@ -67,17 +65,27 @@ pub fn run(a: &CheckArgs) -> Result<Outcome> {
         .map(|g| crate::model::floor_frame::FloorFrame::load(g))
         .transpose()?;
     let sheet = crate::model::targets::sheet::SheetSpec::load(&a.sheet)?;
-    let mut images = Vec::new();
+    let mut paths = Vec::new();
     for i in crate::io::media::collect_inputs(&a.images)? {
         match i {
-            crate::io::media::Input::Image(p) => {
-                images.push((p.display().to_string(), crate::io::media::read_gray(&p)?))
-            }
+            crate::io::media::Input::Image(p) => paths.push(p),
             crate::io::media::Input::Video(p) => bail!(
                 "{}: check takes images of the sheet, not videos",
                 p.display()
             ),
         }
+    }
+    let (paths, repeats) = crate::io::media::distinct_files(&paths)?;
+    for (p, first) in &repeats {
+        eprintln!(
+            "omnitrack: warning: {}: the same image as {}; used once (twice would count its markers twice in the overall figures)",
+            p.display(),
+            first.display()
+        );
+    }
+    let mut images = Vec::with_capacity(paths.len());
+    for p in &paths {
+        images.push((p.display().to_string(), crate::io::media::read_gray(p)?));
     }
     let r = crate::check::check_images(&cam, ground.as_ref(), &sheet, &images, a.tol_m, a.tol_deg)?;
     for i in &r.images {

@@ -32,12 +32,19 @@ pub struct ProcessArgs {
 /// table and plot of a manifest.
 pub fn run(a: &ProcessArgs) -> Result<Outcome> {
     let m = crate::model::manifest::load_manifest(&a.runs)?;
-    check_outputs(&manifest_inputs(&m), &[out("--out", &a.out, OutKind::Dir)])?;
+    // The tables' names are known before the work (the plots' are checked as written).
+    let tables: Vec<PathBuf> = crate::app::process::TABLE_FILES
+        .iter()
+        .map(|f| a.out.join(f))
+        .collect();
+    let mut outputs = vec![out("--out", &a.out, OutKind::Dir)];
+    outputs.extend(tables.iter().map(|p| out("--out", p, OutKind::File)));
+    check_outputs(&manifest_inputs(&m), &outputs)?;
     let out =
         crate::app::process::process(&m, &a.group_stats.options(a.out.join("tracks"), a.force))?;
     print_warnings(&out.warnings);
     let set = crate::io::OutputSet::new();
-    let files = crate::app::process::write_outputs(&set, &out, &a.out)?;
+    let files = crate::app::process::write_outputs(&set, &out, &a.out, &manifest_inputs(&m))?;
     set.commit()?;
     print!("{}", crate::report::tables::table4_markdown(&out.table4));
     println!(

@@ -72,7 +72,8 @@ pub fn run(a: &StatsArgs) -> Result<Outcome> {
     print_warnings(&out.warnings);
     let md = crate::report::tables::table4_markdown(&out.table4);
     let set = crate::io::OutputSet::new();
-    set.write(&a.out, md.as_bytes())?;
+    let file = crate::app::process::table4_markdown_with_warnings(&out);
+    set.write(&a.out, file.as_bytes())?;
     if let Some(p) = &a.json {
         set.write(p, crate::app::process::report_json(&out)?.as_bytes())?;
     }

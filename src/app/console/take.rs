@@ -242,6 +242,7 @@ fn save_trajectory(req: &TakeRequest, stand: &Stand, run: &crate::track::Tracked
         measured: run.report.measured,
         reading_problems: run.report.reading_problems(),
         trajectory: None,
+        video_check: Some(crate::app::track_cache::video_check(&req.path)?),
     };
     // The console writes as it goes: the take's trajectory is in place at once.
     let set = crate::io::OutputSet::at_once();
