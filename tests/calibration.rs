@@ -272,7 +272,7 @@ fn an_input_given_twice_is_used_once() {
             .report
             .warnings
             .iter()
-            .any(|w| w.contains("cam_0.mp4: given more than once")),
+            .any(|w| w.contains("cam_0.mp4: the same file as data/caliscope/cam_0.mp4")),
         "{:?}",
         twice.report.warnings
     );

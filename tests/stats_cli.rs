@@ -499,3 +499,50 @@ fn process_never_writes_its_tables_or_plots_over_a_run() {
         .collect();
     assert_eq!(left, vec![std::ffi::OsString::from(name)], "{name}");
 }
+
+#[test]
+fn a_run_cut_off_while_moving_is_kept_with_a_warning_in_the_table() {
+    // Five runs at rest at both ends; a copy of one cut 100 rows into its motion (as a
+    // recording stopped too early): kept (the definitions allow a 1-frame segment), but
+    // the warning names it, on stderr and in the table's file.
+    let d = tempfile::tempdir().unwrap();
+    let dir = d.path();
+    let mut runs = Vec::new();
+    for k in 1..=5 {
+        write_run(&dir.join(format!("a{k}.csv")), k as f64, 0.0);
+        runs.push(format!("\"a{k}.csv\""));
+    }
+    let full = std::fs::read_to_string(dir.join("a3.csv")).unwrap();
+    let cut: Vec<&str> = full.lines().take(1 + 110).collect();
+    std::fs::write(dir.join("cut.csv"), cut.join("\n") + "\n").unwrap();
+    runs.push("\"cut.csv\"".into());
+    let manifest = format!(
+        "[[group]]\ntrajectory_angle_deg = 0.0\ncorrection = false\nruns = [{}]\n",
+        runs.join(", ")
+    );
+    std::fs::write(dir.join("runs.toml"), &manifest).unwrap();
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let (code, _, stderr) = omnitrack(&[
+        "stats",
+        "--runs",
+        &s(&dir.join("runs.toml")),
+        "--out",
+        &s(&dir.join("t4.md")),
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let want = "cut.csv: kept in `0 deg, no correction`, but its end segment has 1 frame(s)";
+    assert!(
+        stderr.contains(want) && stderr.contains("still moving"),
+        "{stderr}"
+    );
+    let md = std::fs::read_to_string(dir.join("t4.md")).unwrap();
+    assert!(
+        md.contains(&format!("- {}", dir.join(want).display())),
+        "{md}"
+    );
+    assert_eq!(
+        md.matches("\n- ").count(),
+        1,
+        "only the cut run is warned of: {md}"
+    );
+}

@@ -372,17 +372,59 @@ fn group_runs(
             ));
         }
         match run_stats(&samples, expected) {
-            Ok(stats) => runs.push(RunData {
-                name,
-                trajectory: traj,
-                samples,
-                stats,
-                reading_problems,
-            }),
+            Ok(stats) => {
+                if let Some(w) = short_rest(&samples, &stats) {
+                    warnings.push(format!("{name}: kept in `{}`, but {w}", g.label()));
+                }
+                runs.push(RunData {
+                    name,
+                    trajectory: traj,
+                    samples,
+                    stats,
+                    reading_problems,
+                })
+            }
             Err(e) => warnings.push(format!("{name}: left out of `{}`: {e:#}", g.label())),
         }
     }
     Ok(runs)
+}
+
+/// Fewest frames of a start or end segment for a run to count as started and ended at
+/// rest (docs/conventions.md, section 5).
+pub const MIN_REST_FRAMES: usize = 3;
+
+/// Why a run's start or end segment is too short to have been at rest (fewer than
+/// [`MIN_REST_FRAMES`] samples: the robot was already moving at the first measured frame,
+/// or still moving at the last: a recording started late or cut off), or None.
+fn short_rest(samples: &[PoseSample], stats: &RunStats) -> Option<String> {
+    let count = |[a, b]: [u64; 2]| {
+        samples
+            .iter()
+            .filter(|s| (a..=b).contains(&s.frame))
+            .count()
+    };
+    let segments = [
+        (
+            "end",
+            stats.end_frames,
+            "still moving when the run ended (cut off before it stopped?)",
+        ),
+        (
+            "start",
+            stats.start_frames,
+            "already moving at the first measured frame (started late?)",
+        ),
+    ];
+    segments.into_iter().find_map(|(which, frames, why)| {
+        let n = count(frames);
+        (n < MIN_REST_FRAMES).then(|| {
+            format!(
+                "its {which} segment has {n} frame(s) (frames {}-{}, fewer than {MIN_REST_FRAMES}): the robot was {why}; its {which} pose is that of moving frames",
+                frames[0], frames[1]
+            )
+        })
+    })
 }
 
 /// Under `--strict`: an error listing every video of the manifest that could not be

@@ -618,45 +618,70 @@ pub fn calibrate_inputs(
     inputs: &[PathBuf],
     opts: &CalibOptions,
 ) -> Result<Calibration> {
-    let (items, repeated) = once_each(collect_inputs(inputs)?);
+    let (items, repeated) = once_each(collect_inputs(inputs)?)?;
     let (views, size, rejected) = detect_all(spec, &items, opts)?;
     let mut cal = calibrate_views(spec, views, size, rejected, opts)?;
-    for p in repeated {
+    for (p, first) in repeated {
         cal.report.warnings.push(format!(
-            "{}: given more than once (directly, through a folder or a link); used once",
-            p.display()
+            "{}: the same file as {} (given again, through a folder, a link or as a byte-identical copy); used once",
+            p.display(),
+            first.display()
         ));
     }
     Ok(cal)
 }
 
-/// The inputs with each file once (the same file after resolving links counts once), and
-/// the repeats left out: a view counted twice would hide a too-few-views warning and sit
-/// in both the training and the held-out folds.
-fn once_each(items: Vec<crate::io::media::Input>) -> (Vec<crate::io::media::Input>, Vec<PathBuf>) {
+/// The inputs with each file once (a link to another input or a byte-identical copy of
+/// one counts once, [`crate::io::media::earlier_copies`]), and the repeats left out with
+/// the input each repeats: a view counted twice would hide a too-few-views warning and
+/// sit in both the training and the held-out folds.
+#[allow(clippy::type_complexity)]
+fn once_each(
+    items: Vec<crate::io::media::Input>,
+) -> Result<(Vec<crate::io::media::Input>, Vec<(PathBuf, PathBuf)>)> {
     use crate::io::media::Input;
-    let path = |i: &Input| match i {
-        Input::Image(p) | Input::Video(p) => p.clone(),
-    };
-    let mut kept: Vec<Input> = Vec::new();
+    let paths: Vec<PathBuf> = items
+        .iter()
+        .map(|i| match i {
+            Input::Image(p) | Input::Video(p) => p.clone(),
+        })
+        .collect();
+    let firsts = crate::io::media::earlier_copies(&paths)?;
+    let mut kept = Vec::new();
     let mut repeated = Vec::new();
-    for i in items {
-        let p = path(&i);
-        if kept
-            .iter()
-            .any(|k| crate::io::outputs::same_file(&path(k), &p))
-        {
-            repeated.push(p);
-        } else {
-            kept.push(i);
+    for ((i, p), first) in items.into_iter().zip(&paths).zip(firsts) {
+        match first {
+            Some(j) => repeated.push((p.clone(), paths[j].clone())),
+            None => kept.push(i),
         }
     }
-    (kept, repeated)
+    Ok((kept, repeated))
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_view_given_again_as_a_link_or_a_copy_is_used_once() {
+        use crate::io::media::Input;
+        let d = tempfile::tempdir().unwrap();
+        let p = |n: &str| d.path().join(n);
+        std::fs::write(p("a.png"), b"view a").unwrap();
+        std::fs::write(p("b.png"), b"view b").unwrap();
+        std::fs::copy(p("a.png"), p("a_copy.png")).unwrap();
+        std::os::unix::fs::symlink(p("b.png"), p("b_link.png")).unwrap();
+        let items = ["a.png", "b.png", "a_copy.png", "b_link.png"].map(|n| Input::Image(p(n)));
+        let (kept, repeated) = once_each(items.to_vec()).unwrap();
+        assert_eq!(
+            kept,
+            vec![Input::Image(p("a.png")), Input::Image(p("b.png"))]
+        );
+        assert_eq!(
+            repeated,
+            vec![(p("a_copy.png"), p("a.png")), (p("b_link.png"), p("b.png"))]
+        );
+    }
 
     #[test]
     fn predicted_outliers_follow_the_rejection_rule_worst_first() {

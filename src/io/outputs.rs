@@ -53,21 +53,19 @@ pub fn check_outputs(inputs: &[Input], outputs: &[Output]) -> Result<()> {
         for (flag, p, files) in &read {
             if same_file(o.path, p) {
                 bail!(
-                    "{} {}: is also the input {} {}; refusing to overwrite an input",
+                    "{} {}: is also the input {}; refusing to overwrite an input",
                     o.flag,
                     o.path.display(),
-                    flag,
-                    p.display()
+                    input_named(flag, p)
                 );
             }
             if let Some(f) = files.iter().find(|f| same_file(o.path, f)) {
                 bail!(
-                    "{} {}: is also the input {}, read from the folder {} {}; refusing to overwrite an input",
+                    "{} {}: is also the input {}, read from the folder {}; refusing to overwrite an input",
                     o.flag,
                     o.path.display(),
                     f.display(),
-                    flag,
-                    p.display()
+                    input_named(flag, p)
                 );
             }
         }
@@ -84,6 +82,16 @@ pub fn check_outputs(inputs: &[Input], outputs: &[Output]) -> Result<()> {
         }
     }
     Ok(())
+}
+
+/// An input as a message names it: its flag and path (`--camera camera.yaml`), or the
+/// path alone for a positional input (flag "input").
+fn input_named(flag: &str, p: &Path) -> String {
+    if flag == "input" {
+        p.display().to_string()
+    } else {
+        format!("{flag} {}", p.display())
+    }
 }
 
 /// The files read of an input that is a folder (its images and videos), none of a file.
@@ -244,7 +252,12 @@ mod tests {
         std::os::unix::fs::symlink(&video, &link).unwrap();
         let inputs = [("input", video.as_path())];
         let e = check_outputs(&inputs, &[out("--out", &video, OutKind::File)]).unwrap_err();
-        assert!(e.to_string().contains("is also the input input"), "{e}");
+        let want = format!(
+            "--out {}: is also the input {}; refusing",
+            video.display(),
+            video.display()
+        );
+        assert!(e.to_string().contains(&want), "{e}");
         #[cfg(unix)]
         assert!(check_outputs(&inputs, &[out("--out", &link, OutKind::File)]).is_err());
         let dotted = d.path().join("sub/../run.mp4");

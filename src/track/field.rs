@@ -198,15 +198,9 @@ impl Propagator {
 /// Most grid points of a map: 1000 x 1000 (a 3 x 2.4 m field at 5 mm has 289 081).
 pub const MAX_GRID_POINTS: usize = 1_000_000;
 
-/// The field's uncertainty on a grid of `step_m` (the field's edges included), from the
-/// camera's `intrinsics_cov` and the floor frame's `pose_cov` (see [`Propagator::new`]).
-pub fn field_uncertainty(
-    cam: &Camera,
-    ground: &FloorFrame,
-    robot: &RobotSpec,
-    field_m: (f64, f64),
-    step_m: f64,
-) -> Result<FieldUncertainty> {
+/// Whether a map's grid of `step_m` over `field_m` can be made: a positive step no
+/// larger than the field's smaller side, at most [`MAX_GRID_POINTS`] points.
+pub fn check_grid(field_m: (f64, f64), step_m: f64) -> Result<()> {
     if !(step_m > 0.0 && field_m.0 > 0.0 && field_m.1 > 0.0) {
         bail!("the field and the grid step must be positive");
     }
@@ -226,6 +220,19 @@ pub fn field_uncertainty(
             nx * ny
         );
     }
+    Ok(())
+}
+
+/// The field's uncertainty on a grid of `step_m` (the field's edges included), from the
+/// camera's `intrinsics_cov` and the floor frame's `pose_cov` (see [`Propagator::new`]).
+pub fn field_uncertainty(
+    cam: &Camera,
+    ground: &FloorFrame,
+    robot: &RobotSpec,
+    field_m: (f64, f64),
+    step_m: f64,
+) -> Result<FieldUncertainty> {
+    check_grid(field_m, step_m)?;
     let mut prop = Propagator::new(cam, ground, robot)?;
     let nx = (field_m.0 / step_m).round() as usize + 1;
     let ny = (field_m.1 / step_m).round() as usize + 1;

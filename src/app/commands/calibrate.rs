@@ -152,7 +152,7 @@ pub fn run(a: &CalibrateArgs) -> Result<Outcome> {
         }
     }
     for w in &r.warnings {
-        println!("  warning: {w}");
+        eprintln!("omnitrack: warning: {w}");
     }
     println!(
         "wrote {}{}",

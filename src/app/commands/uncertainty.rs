@@ -49,6 +49,12 @@ pub fn run(a: &UncertaintyArgs) -> Result<Outcome> {
             ("--json", &a.json, OutKind::File),
         ]),
     )?;
+    crate::track::field::check_grid(a.field_m, a.step_m).with_context(|| {
+        format!(
+            "--step-m {} over --field-m {}x{}",
+            a.step_m, a.field_m.0, a.field_m.1
+        )
+    })?;
     let stand = Stand::load(&a.stand.files(), Field::new(a.field_m)?)?;
     let (cam, ground, robot) = (&stand.camera, &stand.floor, &stand.robot);
     if cam.intrinsics_cov.is_none() {
