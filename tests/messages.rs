@@ -473,3 +473,55 @@ fn a_twice_interrupted_live_run_says_what_it_left() {
     assert!(!out.exists());
     assert_eq!(temporaries(d.path()), Vec::<PathBuf>::new());
 }
+
+#[test]
+fn an_unreadable_image_in_a_frame_folder_is_a_damaged_frame_and_the_rest_are_tracked() {
+    // 20 frames of a run as PNG files, the 10th emptied (a file the camera never
+    // finished): named in a warning, counted as damaged, the 19 others measured; refused
+    // under --strict.
+    let (stand, dir) = stand_folder();
+    let video = run_video(&stand, &dir, "folder_run.mp4", 0.0, 20);
+    let frames = dir.join("frames");
+    std::fs::create_dir_all(&frames).unwrap();
+    let pattern = frames.join("f_%03d.png");
+    ffmpeg(&["-i", video.to_str().unwrap(), pattern.to_str().unwrap()]);
+    let empty = frames.join("f_010.png");
+    std::fs::write(&empty, b"").unwrap();
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    let out = dir.join("folder_run.csv");
+    let args = |strict: bool| {
+        let mut a = vec![
+            "track".to_string(),
+            "--camera".into(),
+            s(&dir.join("camera.yaml")),
+            "--ground".into(),
+            s(&dir.join("ground.yaml")),
+            "--robot".into(),
+            s(&dir.join("robot.toml")),
+            "--out".into(),
+            s(&out),
+            "--fps".into(),
+            "30".into(),
+        ];
+        if strict {
+            a.push("--strict".into());
+        }
+        a.push(s(&frames));
+        a
+    };
+    let run =
+        |strict: bool| omnitrack(&args(strict).iter().map(String::as_str).collect::<Vec<_>>());
+    let (code, _, err) = run(true);
+    assert_eq!(code, 2, "{err}");
+    assert!(!out.exists());
+    let (code, stdout, err) = run(false);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains(&format!("{}: cannot read as an image", empty.display()))
+            && err.contains("counted as a damaged frame"),
+        "{err}"
+    );
+    assert!(stdout.contains("19 of 20 frames measured"), "{stdout}");
+    let rows = std::fs::read_to_string(&out).unwrap().lines().count() - 1;
+    assert_eq!(rows, 19);
+}

@@ -162,7 +162,9 @@ fn decode_loop(
         stop,
     };
     let ended = match &src {
-        FrameSource::Images(paths, _) => send_images(paths, &tx, &camera, &mut sink.read),
+        FrameSource::Images(paths, _) => {
+            send_images(paths, &tx, &camera, (&mut sink.read, &mut sink.errors))
+        }
         FrameSource::Video(_) | FrameSource::Device(_) => {
             let r = match (opened, &src) {
                 (Some(r), _) => Ok(r),
@@ -270,32 +272,44 @@ fn wrong_size(camera: &Camera, dims: (u32, u32), name: impl FnOnce() -> String) 
 }
 
 /// Sends the image files in order, counting them in `read`; the error that stopped
-/// reading, if any.
+/// reading, if any (an image of another size). An image that cannot be read is a damaged
+/// frame, as a video's frame that does not decode: counted in `errors`, its place kept
+/// (the frame times of a folder come from the frame numbers), and reading goes on.
 fn send_images(
     paths: &[PathBuf],
     tx: &mpsc::SyncSender<Msg>,
     camera: &Camera,
-    read: &mut usize,
+    (read, errors): (&mut usize, &mut usize),
 ) -> Result<Option<String>, HungUp> {
     for p in paths {
-        match crate::io::media::read_gray(p) {
+        let (m, damaged) = match crate::io::media::read_gray(p) {
             Ok(m) => {
                 let dims = (m.cols() as u32, m.rows() as u32);
                 if let Some(e) = wrong_size(camera, dims, || p.display().to_string()) {
                     return Ok(Some(e));
                 }
-                let f = FrameMsg {
-                    idx: *read,
-                    pts_s: None,
-                    damaged: false,
-                    pixels: Pixels::Image(m),
-                    delivered: std::time::Instant::now(),
-                };
-                tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
-                *read += 1;
+                (m, false)
             }
-            Err(e) => return Ok(Some(format!("{e:#}"))),
-        }
+            Err(e) => {
+                eprintln!("omnitrack: warning: {e:#}; counted as a damaged frame");
+                *errors += 1;
+                // A black frame of the camera's size stands in for an observer's view.
+                let size = (camera.height as i32, camera.width as i32);
+                let black = Mat::zeros(size.0, size.1, opencv::core::CV_8UC1)
+                    .and_then(|z| z.to_mat())
+                    .unwrap_or_default();
+                (black, true)
+            }
+        };
+        let f = FrameMsg {
+            idx: *read,
+            pts_s: None,
+            damaged,
+            pixels: Pixels::Image(m),
+            delivered: std::time::Instant::now(),
+        };
+        tx.send(Msg::Frame(f)).map_err(|_| HungUp)?;
+        *read += 1;
     }
     Ok(None)
 }
