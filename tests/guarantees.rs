@@ -504,7 +504,7 @@ fn an_output_inside_a_folder_given_as_input_never_replaces_its_files() {
             "--out",
             "view_00.png",
             "is also the input",
-            "read from the folder input",
+            "read from the folder",
         ],
     );
     refused(

@@ -306,7 +306,7 @@ mod tests {
             assert!(
                 e.starts_with("--report ")
                     && e.contains(f)
-                    && e.contains("read from the folder input"),
+                    && e.contains(&format!("read from the folder {}", shots.display())),
                 "{e}"
             );
         }
