@@ -517,10 +517,10 @@ async fn takes_are_recorded_judged_kept_and_discarded_in_the_browser() {
         "--tracks",
         w.join("tracks-stats").to_str().unwrap(),
     ]);
-    assert_eq!(
-        table4_shown.trim(),
-        std::fs::read_to_string(&t4).unwrap().trim()
-    );
+    // The file lists the warnings under the table; the page shows them apart.
+    let file = std::fs::read_to_string(&t4).unwrap();
+    let table = file.split("\n\nWarnings (").next().unwrap();
+    assert_eq!(table4_shown.trim(), table.trim());
     let report: serde_json::Value = serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
     let run = report["groups"][0]["per_run"]
         .as_array()

@@ -270,6 +270,12 @@ impl Camera {
         if self.dist.iter().any(|v| !v.is_finite()) {
             bail!("field `distortion_coefficients`: contains a non-finite value");
         }
+        if !(self.rms_px.is_finite() && (0.0..=1000.0).contains(&self.rms_px)) {
+            bail!(
+                "field `rms_px`: {} px is not a calibration's RMS reprojection error (0 to 1000 px)",
+                self.rms_px
+            );
+        }
         if !(self.readout_s.is_finite() && (0.0..=1.0).contains(&self.readout_s)) {
             bail!(
                 "field `readout_s`: {} s is not a rolling shutter's read-out time (0 to 1 s; 0 = global shutter)",
@@ -572,6 +578,16 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("nope.yaml: file not found"), "{e}");
+        // A negative RMS is no calibration's.
+        c.save(&crate::io::OutputSet::at_once(), &p).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        let rms_line = text.lines().find(|l| l.starts_with("rms_px:")).unwrap();
+        std::fs::write(&p, text.replace(rms_line, "rms_px: -1.")).unwrap();
+        let e = format!("{:#}", Camera::load(&p).unwrap_err());
+        assert!(
+            e.contains("camera.yaml") && e.contains("field `rms_px`: -1 px"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -12,6 +12,9 @@ use opencv::core::{self, FileStorage, Mat};
 use opencv::prelude::*;
 use std::path::Path;
 
+/// Farthest a stand's camera may be from the floor frame's origin (m), along any axis.
+pub const MAX_CAMERA_DISTANCE_M: f64 = 100.0;
+
 /// The floor frame as seen by the camera (ground.yaml).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FloorFrame {
@@ -123,9 +126,28 @@ impl FloorFrame {
             Some(_) => camera::mat_to_vec(&camera::read_mat(&fs, path, "image_reprojection_px")?),
             None => Vec::new(),
         };
+        if !(reprojection_px.is_finite() && (0.0..=1000.0).contains(&reprojection_px)) {
+            bail!("{p}: field `reprojection_px`: {reprojection_px} px is not an RMS reprojection error (0 to 1000 px)");
+        }
+        let t_floor_to_camera_m = Vector3::new(tv[0], tv[1], tv[2]);
+        let centre = -(rm.transpose() * t_floor_to_camera_m);
+        if !(centre.iter().all(|v| v.is_finite()) && centre.amax() <= MAX_CAMERA_DISTANCE_M) {
+            bail!(
+                "{p}: field `t_floor_to_camera`: puts the camera at ({:.3e}, {:.3e}, {:.3e}) m in the floor frame, more than {MAX_CAMERA_DISTANCE_M} m from its origin: no stand's camera",
+                centre.x,
+                centre.y,
+                centre.z
+            );
+        }
+        if centre.z <= 0.0 {
+            bail!(
+                "{p}: fields `R_floor_to_camera`, `t_floor_to_camera`: put the camera {:.3} m below the floor (z is up, towards the camera)",
+                -centre.z
+            );
+        }
         Ok(FloorFrame {
             r_floor_to_camera: rm,
-            t_floor_to_camera_m: Vector3::new(tv[0], tv[1], tv[2]),
+            t_floor_to_camera_m,
             reprojection_px,
             points: count("points")?,
             images: count("images")?,
@@ -180,5 +202,55 @@ fn read_ground_covariance(fs: &FileStorage, path: &Path) -> Result<Option<FloorF
             "{}: fields `pose_covariance` and `pose_intrinsics_sensitivity` go together; one is missing",
             path.display()
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A camera 4 m above the origin looking down (floor y to camera -y, floor z to -z).
+    fn frame() -> FloorFrame {
+        FloorFrame {
+            r_floor_to_camera: Matrix3::new(1.0, 0.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, -1.0),
+            t_floor_to_camera_m: Vector3::new(0.0, 0.0, 4.0),
+            reprojection_px: 0.1,
+            points: 24,
+            images: 1,
+            image_reprojection_px: vec![],
+            pose_cov: None,
+        }
+    }
+
+    #[test]
+    fn a_floor_frame_no_stand_can_have_is_refused_by_field() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("ground.yaml");
+        let set = crate::io::OutputSet::at_once();
+        frame().save(&set, &p).unwrap();
+        assert_eq!(FloorFrame::load(&p).unwrap().camera_centre_m().z, 4.0);
+        let cases = [
+            (
+                Vector3::new(0.0, 0.0, 4e9),
+                0.1,
+                "more than 100 m from its origin",
+            ),
+            (Vector3::new(0.0, 0.0, -4.0), 0.1, "4.000 m below the floor"),
+            (
+                Vector3::new(0.0, 0.0, 4.0),
+                -3.0,
+                "field `reprojection_px`: -3 px",
+            ),
+        ];
+        for (t, rms, want) in cases {
+            let f = FloorFrame {
+                t_floor_to_camera_m: t,
+                reprojection_px: rms,
+                ..frame()
+            };
+            f.save(&set, &p).unwrap();
+            let e = FloorFrame::load(&p).unwrap_err().to_string();
+            assert!(e.contains("ground.yaml") && e.contains(want), "{want}: {e}");
+        }
     }
 }

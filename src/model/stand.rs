@@ -106,13 +106,23 @@ impl Stand {
 
     /// Loads and checks the three files; each error names its file and field.
     pub fn load(files: &StandFiles, field: Field) -> Result<Stand> {
-        Ok(Stand {
+        let stand = Stand {
             camera: Camera::load(&files.camera)?,
             floor: FloorFrame::load(&files.ground)?,
             robot: RobotSpec::load(&files.robot)?,
             field,
             files: files.clone(),
-        })
+        };
+        let camera_height_m = stand.floor.camera_centre_m().z;
+        if stand.robot.marker_height_m >= camera_height_m {
+            bail!(
+                "{}: field `marker_height_m`: the marker at {} m is not below the camera, {camera_height_m:.3} m above the floor by {}",
+                files.robot.display(),
+                stand.robot.marker_height_m,
+                files.ground.display()
+            );
+        }
+        Ok(stand)
     }
 }
 

@@ -53,6 +53,7 @@ impl RobotSpec {
 
     /// Checks the fields.
     pub fn validate(&self) -> Result<()> {
+        const MAX_ROBOT_M: f64 = 10.0;
         let d = crate::model::targets::dictionary::dictionary_by_name(&self.dictionary)
             .map_err(|e| anyhow!("field `dictionary`: {e}"))?;
         let n = crate::model::targets::dictionary::dictionary_len(&d) as i32;
@@ -64,14 +65,22 @@ impl RobotSpec {
                 self.marker_id
             );
         }
-        if !(self.marker_size_m.is_finite() && self.marker_size_m > 0.0) {
-            bail!("field `marker_size_m`: must be a positive length in metres");
+        let size = self.marker_size_m;
+        if !(size.is_finite() && size > 0.0 && size <= MAX_ROBOT_M) {
+            bail!("field `marker_size_m`: {size} must be a positive length in metres, at most {MAX_ROBOT_M}");
         }
-        if !(self.marker_height_m.is_finite() && self.marker_height_m >= 0.0) {
-            bail!("field `marker_height_m`: must be a height in metres, 0 or more");
+        let height = self.marker_height_m;
+        if !(height.is_finite() && (0.0..=MAX_ROBOT_M).contains(&height)) {
+            bail!(
+                "field `marker_height_m`: {height} must be a height in metres, 0 to {MAX_ROBOT_M}"
+            );
         }
         if !self.p_offset_m.iter().all(|v| v.is_finite()) || !self.yaw_offset_deg.is_finite() {
             bail!("fields `p_offset_m`, `yaw_offset_deg`: must be finite numbers");
+        }
+        let offset = self.p_offset_m[0].hypot(self.p_offset_m[1]);
+        if offset > MAX_ROBOT_M {
+            bail!("field `p_offset_m`: P {offset} m from the marker's centre; a robot's point is at most {MAX_ROBOT_M} m from its marker");
         }
         if !(self.max_speed_m_s.is_finite() && self.max_speed_m_s > 0.0) {
             bail!("field `max_speed_m_s`: must be a positive speed");
@@ -139,5 +148,46 @@ mod tests {
             .unwrap_err()
             .to_string()
             .contains("field `marker_id`"));
+    }
+
+    #[test]
+    fn a_robot_no_stand_can_carry_is_refused_by_field() {
+        let ok = RobotSpec {
+            dictionary: "DICT_4X4_50".into(),
+            marker_id: 7,
+            marker_size_m: 0.15,
+            marker_height_m: 0.35,
+            p_offset_m: [0.1, -0.2],
+            yaw_offset_deg: 90.0,
+            max_speed_m_s: 1.5,
+        };
+        assert!(ok.validate().is_ok());
+        let cases = [
+            (
+                RobotSpec {
+                    p_offset_m: [1e9, 0.0],
+                    ..ok.clone()
+                },
+                "field `p_offset_m`",
+            ),
+            (
+                RobotSpec {
+                    marker_height_m: 50.0,
+                    ..ok.clone()
+                },
+                "field `marker_height_m`",
+            ),
+            (
+                RobotSpec {
+                    marker_size_m: 20.0,
+                    ..ok.clone()
+                },
+                "field `marker_size_m`",
+            ),
+        ];
+        for (r, want) in cases {
+            let e = r.validate().unwrap_err().to_string();
+            assert!(e.contains(want) && e.contains(" 10"), "{want}: {e}");
+        }
     }
 }
