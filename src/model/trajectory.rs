@@ -136,6 +136,12 @@ pub fn parse_run_csv_lines(bytes: &[u8], name: &str) -> Result<(Vec<PoseSample>,
             anyhow::anyhow!("{name}: line {line}: cannot read the row: {e}")
         })?;
         let line = rec.position().map(|p| p.line()).unwrap_or(0);
+        if rec.len() > ncols {
+            bail!(
+                "{name}: line {line}: the row has {} columns, the header {ncols}",
+                rec.len()
+            );
+        }
         let cell = |i: usize, col: &str| -> Result<&str> {
             match rec.get(i) {
                 Some(s) if !s.is_empty() => Ok(s),
@@ -237,6 +243,12 @@ fn check_limits(name: &str, line: u64, s: &PoseSample) -> Result<()> {
     )?;
     over("time_s", s.time_s, MAX_TIME_S, "a run of at most a day")?;
     over("residual_mm", s.residual_mm, MAX_ROW_MM, "at most 1000 mm")?;
+    if s.residual_mm < 0.0 {
+        bail!(
+            "{name}: line {line}: field `residual_mm`: {} is negative (a residual is an RMS distance)",
+            s.residual_mm
+        );
+    }
     for (f, v) in [
         ("sigma_xy_mm", s.sigma_xy_mm),
         ("sigma_phi_deg", s.sigma_phi_deg),
@@ -573,6 +585,8 @@ mod tests {
             ("1,1000000,1,2,3,0", "line 3: field `time_s`: 1e6 is beyond"),
             ("1,61,1,2,3,0", "line 3: field `time_s`: 61 s after line 2: the rows of one run are at most 60 s apart"),
             ("1,0.1,1,2,3,5000", "line 3: field `residual_mm`"),
+            ("1,0.1,1,2,3,-1", "line 3: field `residual_mm`: -1 is negative"),
+            ("1,0.1,1,2,3,0,7", "line 3: the row has 7 columns, the header 6"),
         ] {
             let e = parse_err(&format!("{head}0,0,1,2,3,0\n{row}\n"));
             assert!(e.contains(want), "{row}: {e}");
