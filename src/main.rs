@@ -25,7 +25,9 @@ fn main() {
         Ok(Outcome::Ok) => {}
         Ok(Outcome::Fail) => std::process::exit(1),
         Err(e) => {
-            eprintln!("omnitrack: error: {e:#}");
+            // One line, whatever a library's message carries (OpenCV's end in a newline).
+            let line = format!("{e:#}").trim().replace('\n', " ");
+            eprintln!("omnitrack: error: {line}");
             std::process::exit(2);
         }
     }

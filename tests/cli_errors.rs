@@ -198,3 +198,28 @@ fn missing_arguments_are_named_on_one_line_with_the_subcommand_help() {
         assert!(lines[0].contains(needle), "{needle}: {stderr}");
     }
 }
+
+#[test]
+fn a_board_file_that_is_not_the_printed_board_is_named_as_the_cause() {
+    // The caliscope board with squares_x and squares_y swapped: OpenCV refuses the fit;
+    // the one line says to check the board file.
+    let d = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string("data/caliscope/board.toml").unwrap();
+    let swapped = text
+        .replace("squares_x = 4", "squares_x = @")
+        .replace("squares_y = 5", "squares_y = 4")
+        .replace("squares_x = @", "squares_x = 5");
+    assert_ne!(swapped, text);
+    let board = d.path().join("board.toml");
+    std::fs::write(&board, swapped).unwrap();
+    let video = std::fs::canonicalize("data/caliscope/cam_0.mp4").unwrap();
+    expect_calibrate_error(
+        d.path(),
+        s(&board),
+        &[s(&video)],
+        &[
+            "calibration",
+            "check that the board file's squares_x, squares_y",
+        ],
+    );
+}

@@ -114,6 +114,15 @@ pub(crate) fn fit(
         }
     }
     let rms: Vec<String> = history.iter().map(|r| format!("{r:.4}")).collect();
+    if history
+        .iter()
+        .any(|r| !r.is_finite() || *r > NO_CAMERA_RMS_PX)
+    {
+        return Err(anyhow!(
+            "the calibration did not converge, at an RMS no lens gives ({} px): the views' corners fit no camera; check that the board file's squares_x, squares_y, square and marker sizes and dictionary are the printed board's",
+            rms.join(", ")
+        ));
+    }
     Err(anyhow!(
         "the calibration did not converge: its RMS was still falling after {MAX_RUNS} runs of the optimiser ({} px); the views may not constrain this lens model (more views, or views nearer the image corners)",
         rms.join(", ")
@@ -182,7 +191,7 @@ fn fit_fisheye(
         flags,
         criteria()?,
     )
-    .map_err(|e| anyhow!("fisheye calibration failed: {}", e.message))?;
+    .map_err(|e| anyhow!("fisheye calibration failed: {}", e.message.trim()))?;
     let mut per = Vec::new();
     let (mut se, mut n) = (0.0, 0usize);
     for i in 0..obj.len() {
@@ -251,7 +260,7 @@ fn fit_pinhole(
             flags,
             criteria()?,
         )
-        .map_err(|e| anyhow!("calibration failed: {}", e.message))?;
+        .map_err(calibration_failed)?;
         return Ok(Fit {
             k,
             d,
@@ -278,7 +287,7 @@ fn fit_pinhole(
         flags,
         criteria()?,
     )
-    .map_err(|e| anyhow!("calibration failed: {}", e.message))?;
+    .map_err(calibration_failed)?;
     Ok(Fit {
         k,
         d,
@@ -287,6 +296,20 @@ fn fit_pinhole(
         std_int: Some(mat_to_vec(&std_int)),
         poses: rvecs.iter().zip(tvecs.iter()).collect(),
     })
+}
+
+/// An RMS reprojection error (px) above which the corners fit no camera: a wrong board
+/// file, not a lens model the views cannot pin down (a calibration's is under a pixel).
+const NO_CAMERA_RMS_PX: f64 = 20.0;
+
+/// OpenCV's refusal of a calibration, with what usually causes one: corners that do not
+/// fit one board (a board file whose squares, sizes or dictionary are not the printed
+/// board's puts the corners where no lens can).
+fn calibration_failed(e: opencv::Error) -> anyhow::Error {
+    anyhow!(
+        "calibration failed: {} (the views' corners fit no camera: check that the board file's squares_x, squares_y, square and marker sizes and dictionary are the printed board's)",
+        e.message.trim()
+    )
 }
 
 /// Sum of squared distances between corresponding points, and their number.
