@@ -50,7 +50,12 @@ fn parse_args() -> Cli {
             e.exit()
         }
         Err(e) => {
-            let line = omnitrack::app::args::one_line_usage_error(&e.render().to_string());
+            use clap::CommandFactory;
+            let sub = std::env::args()
+                .nth(1)
+                .filter(|a| Cli::command().find_subcommand(a).is_some());
+            let line =
+                omnitrack::app::args::one_line_usage_error(&e.render().to_string(), sub.as_deref());
             eprintln!("omnitrack: error: {line}");
             std::process::exit(2);
         }

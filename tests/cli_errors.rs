@@ -217,9 +217,6 @@ fn a_board_file_that_is_not_the_printed_board_is_named_as_the_cause() {
         d.path(),
         s(&board),
         &[s(&video)],
-        &[
-            "calibration",
-            "check that the board file's squares_x, squares_y",
-        ],
+        &["calibration", "board file", "squares_x, squares_y"],
     );
 }

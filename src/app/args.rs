@@ -366,8 +366,8 @@ mod tests {
 /// A command-line error as clap renders it (several lines: the problem, the arguments it
 /// names indented below it, a usage line) as one line: the problem with the arguments it
 /// names, and which help to read (`omnitrack track --help` for `omnitrack track`'s
-/// usage).
-pub fn one_line_usage_error(rendered: &str) -> String {
+/// usage; without a usage line, that of `subcommand`, the one the command line named).
+pub fn one_line_usage_error(rendered: &str, subcommand: Option<&str>) -> String {
     let mut lines = rendered.lines().skip_while(|l| l.trim().is_empty());
     let first = lines
         .next()
@@ -388,10 +388,10 @@ pub fn one_line_usage_error(rendered: &str) -> String {
                 .collect()
         })
         .unwrap_or_default();
-    let command = if command.is_empty() {
-        "omnitrack".to_string()
-    } else {
-        command.join(" ")
+    let command = match (command.is_empty(), subcommand) {
+        (false, _) => command.join(" "),
+        (true, Some(sub)) => format!("omnitrack {sub}"),
+        (true, None) => "omnitrack".to_string(),
     };
     let problem = if named.is_empty() {
         first.to_string()
@@ -409,7 +409,7 @@ mod usage_error_tests {
     fn missing_arguments_are_named_with_the_subcommand_help() {
         let clap = "error: the following required arguments were not provided:\n  --out <OUT>\n  <SOURCE>\n\nUsage: omnitrack track --camera <CAMERA> --out <OUT> <SOURCE>\n\nFor more information, try '--help'.\n";
         assert_eq!(
-            one_line_usage_error(clap),
+            one_line_usage_error(clap, None),
             "the following required arguments were not provided: --out <OUT>, <SOURCE> (see omnitrack track --help)"
         );
     }
@@ -418,12 +418,16 @@ mod usage_error_tests {
     fn a_one_line_problem_keeps_its_line() {
         let clap = "error: unexpected argument '--bogus' found\n\n  tip: to pass '--bogus' as a value, use '-- --bogus'\n\nUsage: omnitrack stats [OPTIONS] --runs <RUNS>\n";
         assert_eq!(
-            one_line_usage_error(clap),
+            one_line_usage_error(clap, Some("track")),
             "unexpected argument '--bogus' found (see omnitrack stats --help)"
         );
         assert_eq!(
-            one_line_usage_error("error: invalid value 'x'\n"),
+            one_line_usage_error("error: invalid value 'x'\n", None),
             "invalid value 'x' (see omnitrack --help)"
+        );
+        assert_eq!(
+            one_line_usage_error("error: invalid value 'x'\n", Some("track")),
+            "invalid value 'x' (see omnitrack track --help)"
         );
     }
 }

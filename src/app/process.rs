@@ -231,6 +231,9 @@ fn tracking_jobs(
                     }
                     _ => {}
                 }
+                if state == CacheState::Current && !opts.force {
+                    crate::app::track_cache::refresh_video_time(&out, r)?;
+                }
                 if opts.force || state != CacheState::Current {
                     jobs.push(Job {
                         group: gi,
@@ -246,21 +249,24 @@ fn tracking_jobs(
 }
 
 /// Refuses a trajectory file `out` of `video` (or its record) that is one of the
-/// manifest's `inputs`, even with --force: a run given as a CSV in the tracks folder under
-/// a video's trajectory name would be tracked over.
+/// manifest's `inputs`, even with --force: a run kept in the tracks folder under the
+/// video's trajectory name would be tracked over, and, listed beside its video, counted
+/// twice.
 fn not_over_an_input(out: &Path, video: &Path, inputs: &[crate::io::outputs::Input]) -> Result<()> {
     let record = crate::app::track_cache::record_path(out);
-    let outputs = [out, record.as_path()].map(|path| crate::io::outputs::Output {
-        flag: "the trajectory file",
-        path,
-        kind: crate::io::outputs::OutKind::File,
-    });
-    crate::io::outputs::check_outputs(inputs, &outputs).map_err(|e| {
-        anyhow!(
-            "{e:#} (where tracking {} would write): choose another tracks folder or rename the run",
-            video.display()
-        )
-    })
+    for p in [out, record.as_path()] {
+        if let Some((what, _)) = inputs
+            .iter()
+            .find(|(_, i)| crate::io::outputs::same_file(p, i))
+        {
+            bail!(
+                "{}: where the trajectory of {} goes, and also {what}: it would be tracked over, and counted twice beside its video; list the video or its trajectory, not both, or choose another tracks folder",
+                p.display(),
+                video.display()
+            );
+        }
+    }
+    Ok(())
 }
 
 /// Tracks the jobs' videos in parallel and writes their trajectories; returns the videos
@@ -364,16 +370,14 @@ fn group_runs(
                 .unwrap_or_default(),
             RunKind::Trajectory => Vec::new(),
         };
-        if !reading_problems.is_empty() {
-            warnings.push(format!(
-                "{name}: kept in `{}` despite reading problems: {}",
-                g.label(),
-                reading_problems.join("; ")
-            ));
-        }
+        let problems = (!reading_problems.is_empty())
+            .then(|| format!("reading problems: {}", reading_problems.join("; ")));
         match run_stats(&samples, expected) {
             Ok(stats) => {
-                if let Some(w) = short_rest(&samples, &stats) {
+                if let Some(p) = &problems {
+                    warnings.push(format!("{name}: kept in `{}` despite {p}", g.label()));
+                }
+                for w in short_rest(&samples, &stats) {
                     warnings.push(format!("{name}: kept in `{}`, but {w}", g.label()));
                 }
                 runs.push(RunData {
@@ -384,7 +388,11 @@ fn group_runs(
                     reading_problems,
                 })
             }
-            Err(e) => warnings.push(format!("{name}: left out of `{}`: {e:#}", g.label())),
+            Err(e) => warnings.push(format!(
+                "{name}: left out of `{}`: {e:#}{}",
+                g.label(),
+                problems.map(|p| format!(" ({p})")).unwrap_or_default()
+            )),
         }
     }
     Ok(runs)
@@ -396,8 +404,8 @@ pub const MIN_REST_FRAMES: usize = 3;
 
 /// Why a run's start or end segment is too short to have been at rest (fewer than
 /// [`MIN_REST_FRAMES`] samples: the robot was already moving at the first measured frame,
-/// or still moving at the last: a recording started late or cut off), or None.
-fn short_rest(samples: &[PoseSample], stats: &RunStats) -> Option<String> {
+/// or still moving at the last: a recording started late or cut off), one line each.
+fn short_rest(samples: &[PoseSample], stats: &RunStats) -> Vec<String> {
     let count = |[a, b]: [u64; 2]| {
         samples
             .iter()
@@ -406,25 +414,28 @@ fn short_rest(samples: &[PoseSample], stats: &RunStats) -> Option<String> {
     };
     let segments = [
         (
-            "end",
-            stats.end_frames,
-            "still moving when the run ended (cut off before it stopped?)",
-        ),
-        (
             "start",
             stats.start_frames,
             "already moving at the first measured frame (started late?)",
         ),
+        (
+            "end",
+            stats.end_frames,
+            "still moving when the run ended (cut off before it stopped?)",
+        ),
     ];
-    segments.into_iter().find_map(|(which, frames, why)| {
-        let n = count(frames);
-        (n < MIN_REST_FRAMES).then(|| {
-            format!(
-                "its {which} segment has {n} frame(s) (frames {}-{}, fewer than {MIN_REST_FRAMES}): the robot was {why}; its {which} pose is that of moving frames",
-                frames[0], frames[1]
-            )
+    segments
+        .into_iter()
+        .filter_map(|(which, frames, why)| {
+            let n = count(frames);
+            (n < MIN_REST_FRAMES).then(|| {
+                format!(
+                    "its {which} segment has {n} frame(s) (frames {}-{}, fewer than {MIN_REST_FRAMES}): the robot was {why}; its {which} pose is that of moving frames",
+                    frames[0], frames[1]
+                )
+            })
         })
-    })
+        .collect()
 }
 
 /// Under `--strict`: an error listing every video of the manifest that could not be

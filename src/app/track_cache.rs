@@ -329,6 +329,29 @@ pub fn is_current(trajectory: &Path, video: &Path, want: &MadeFrom) -> bool {
     cache_state(trajectory, video, want) == CacheState::Current
 }
 
+/// After [`cache_state`] found a cache current: when its video's modification time is no
+/// longer the record's (a copy, a `touch`: the contents were hashed again and are the
+/// same), the record is rewritten with the new time, so that the next run does not hash
+/// the whole video again.
+pub fn refresh_video_time(trajectory: &Path, video: &Path) -> Result<()> {
+    let Some(mut rec) = read_record(trajectory) else {
+        return Ok(());
+    };
+    let Some(check) = rec.video_check.as_mut() else {
+        return Ok(());
+    };
+    let now = modified_ns(video)?;
+    if now == check.modified_ns {
+        return Ok(());
+    }
+    check.modified_ns = now;
+    let set = crate::io::OutputSet::at_once();
+    set.write(
+        &record_path(trajectory),
+        serde_json::to_string_pretty(&rec)?.as_bytes(),
+    )
+}
+
 /// Writes a trajectory and its record (with the trajectory's length and SHA-256) through
 /// the output set: the record first, then the trajectory, so an interruption between the
 /// two leaves a record whose trajectory is missing or does not match it (tracked again),
@@ -524,6 +547,11 @@ mod tests {
         // The same bytes written again (a copy without -p): a new time, the same contents.
         std::fs::write(&p[0], &video).unwrap();
         set_time(1_000_000);
+        assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Current);
+        // The record takes the new time: the next look needs no hash.
+        refresh_video_time(&traj, &p[0]).unwrap();
+        let seen = read_record(&traj).unwrap().video_check.unwrap();
+        assert_eq!(seen.modified_ns, 1_000_000 * 1_000_000_000);
         assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Current);
         // 20 kB changed in the middle: the same length and ends, so the same key, but not
         // the same video.

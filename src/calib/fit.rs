@@ -114,10 +114,12 @@ pub(crate) fn fit(
         }
     }
     let rms: Vec<String> = history.iter().map(|r| format!("{r:.4}")).collect();
-    if history
+    let best = history
         .iter()
-        .any(|r| !r.is_finite() || *r > NO_CAMERA_RMS_PX)
-    {
+        .copied()
+        .filter(|r| r.is_finite())
+        .fold(f64::INFINITY, f64::min);
+    if best > NO_CAMERA_RMS_PX {
         return Err(anyhow!(
             "the calibration did not converge, at an RMS no lens gives ({} px): the views' corners fit no camera; check that the board file's squares_x, squares_y, square and marker sizes and dictionary are the printed board's",
             rms.join(", ")
@@ -307,7 +309,7 @@ const NO_CAMERA_RMS_PX: f64 = 20.0;
 /// board's puts the corners where no lens can).
 fn calibration_failed(e: opencv::Error) -> anyhow::Error {
     anyhow!(
-        "calibration failed: {} (the views' corners fit no camera: check that the board file's squares_x, squares_y, square and marker sizes and dictionary are the printed board's)",
+        "calibration failed: {} (the usual cause: corners that fit no camera, from a board file that is not the printed board's: check its squares_x, squares_y, square and marker sizes and dictionary)",
         e.message.trim()
     )
 }

@@ -85,15 +85,56 @@ pub fn earlier_copies(paths: &[PathBuf]) -> Result<Vec<Option<usize>>> {
     let mut out = Vec::with_capacity(paths.len());
     for (i, p) in paths.iter().enumerate() {
         let key = content_key(p)?;
-        match seen.iter().find(|(k, _)| *k == key) {
-            Some(&(_, first)) => out.push(Some(first)),
-            None => {
-                seen.push((key, i));
-                out.push(None);
+        let mut first = None;
+        for (k, j) in &seen {
+            // The key (length and ends) only proposes a copy: the whole files decide.
+            if *k == key && same_contents(&paths[*j], p)? {
+                first = Some(*j);
+                break;
             }
         }
+        if first.is_none() {
+            seen.push((key, i));
+        }
+        out.push(first);
     }
     Ok(out)
+}
+
+/// Whether two files hold the same bytes (the same file does), read side by side.
+fn same_contents(a: &Path, b: &Path) -> Result<bool> {
+    if crate::io::outputs::same_file(a, b) {
+        return Ok(true);
+    }
+    let open =
+        |p: &Path| std::fs::File::open(p).with_context(|| format!("{}: cannot read", p.display()));
+    let (mut fa, mut fb) = (open(a)?, open(b)?);
+    let (mut ba, mut bb) = (vec![0u8; 1 << 16], vec![0u8; 1 << 16]);
+    loop {
+        let n =
+            read_full(&mut fa, &mut ba).with_context(|| format!("{}: cannot read", a.display()))?;
+        let m =
+            read_full(&mut fb, &mut bb).with_context(|| format!("{}: cannot read", b.display()))?;
+        if n != m || ba[..n] != bb[..m] {
+            return Ok(false);
+        }
+        if n == 0 {
+            return Ok(true);
+        }
+    }
+}
+
+/// Reads until `buf` is full or the file ends; the bytes read.
+fn read_full(f: &mut std::fs::File, buf: &mut [u8]) -> std::io::Result<usize> {
+    use std::io::Read;
+    let mut n = 0;
+    while n < buf.len() {
+        match f.read(&mut buf[n..])? {
+            0 => break,
+            k => n += k,
+        }
+    }
+    Ok(n)
 }
 
 /// A file's length and the SHA-256 of its first and last MiB (the whole file when
@@ -374,6 +415,28 @@ mod tests {
         assert_eq!(
             repeats,
             vec![(copy, a.clone()), (link, a.clone()), (a.clone(), a)]
+        );
+    }
+
+    #[test]
+    fn files_alike_at_their_ends_but_not_inside_are_two_files() {
+        // 5 MB each (beyond the first and last MiB the key hashes), one byte apart in
+        // the middle: an uncompressed image of the same size with other middle rows.
+        let d = tempfile::tempdir().unwrap();
+        let bytes: Vec<u8> = (0..5_000_000u32).map(|i| (i % 241) as u8).collect();
+        let (a, b) = (d.path().join("a.ppm"), d.path().join("b.ppm"));
+        std::fs::write(&a, &bytes).unwrap();
+        let mut other = bytes.clone();
+        other[2_500_000] ^= 1;
+        std::fs::write(&b, &other).unwrap();
+        let (once, repeats) = distinct_files(&[a.clone(), b.clone()]).unwrap();
+        assert_eq!(once, vec![a.clone(), b]);
+        assert!(repeats.is_empty());
+        let c = d.path().join("c.ppm");
+        std::fs::write(&c, &bytes).unwrap();
+        assert_eq!(
+            distinct_files(&[a.clone(), c.clone()]).unwrap().1,
+            vec![(c, a)]
         );
     }
     use opencv::core::{Scalar, Vec3b, CV_8UC1, CV_8UC3};

@@ -141,8 +141,8 @@ impl FloorFrame {
         }
         if centre.z <= 0.0 {
             bail!(
-                "{p}: fields `R_floor_to_camera`, `t_floor_to_camera`: put the camera {:.3} m below the floor (z is up, towards the camera)",
-                -centre.z
+                "{p}: fields `R_floor_to_camera`, `t_floor_to_camera`: put the camera at z = {:.3} m, not above the floor (z is up, towards the camera)",
+                centre.z
             );
         }
         Ok(FloorFrame {
@@ -235,7 +235,11 @@ mod tests {
                 0.1,
                 "more than 100 m from its origin",
             ),
-            (Vector3::new(0.0, 0.0, -4.0), 0.1, "4.000 m below the floor"),
+            (
+                Vector3::new(0.0, 0.0, -4.0),
+                0.1,
+                "at z = -4.000 m, not above the floor",
+            ),
             (
                 Vector3::new(0.0, 0.0, 4.0),
                 -3.0,
