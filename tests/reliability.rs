@@ -687,7 +687,7 @@ fn force_never_tracks_over_a_run_of_the_manifest() {
     assert!(
         err.contains(run.to_str().unwrap())
             && err.contains("where the trajectory of")
-            && err.contains("c.mp4, and also a run of the manifest"),
+            && err.contains("c.mp4 goes, and also a run of the manifest"),
         "{err}"
     );
     assert_eq!(std::fs::read(&run).unwrap(), mine);
