@@ -386,6 +386,19 @@ mod tests {
         p
     }
 
+    /// The record of a clean tracking of `frames` frames of the video `p[0]` made from `k`.
+    fn record(p: &[PathBuf; 4], k: &MadeFrom, frames: usize) -> TrackRecord {
+        TrackRecord {
+            made_from: k.clone(),
+            video: p[0].clone(),
+            frames,
+            measured: frames,
+            reading_problems: vec![],
+            trajectory: None,
+            video_check: Some(video_check(&p[0]).unwrap()),
+        }
+    }
+
     fn key(p: &[PathBuf; 4]) -> MadeFrom {
         let inputs = inputs_key(&p[1], &p[2], &p[3], &Default::default()).unwrap();
         made_from(&p[0], &inputs).unwrap()
@@ -419,15 +432,7 @@ mod tests {
         let k = key(&p);
         let traj = d.path().join("tracks/run.csv");
         assert!(!is_current(&traj, &p[0], &k));
-        let rec = TrackRecord {
-            made_from: k.clone(),
-            video: p[0].clone(),
-            frames: 1,
-            measured: 1,
-            reading_problems: vec![],
-            trajectory: None,
-            video_check: Some(video_check(&p[0]).unwrap()),
-        };
+        let rec = record(&p, &k, 1);
         write_cached(&crate::io::OutputSet::at_once(), &traj, &[], &rec).unwrap();
         assert!(is_current(&traj, &p[0], &k));
         let other = MadeFrom {
@@ -469,15 +474,7 @@ mod tests {
             why.contains("run.csv") && why.contains("no record"),
             "{why}"
         );
-        let rec = TrackRecord {
-            made_from: k.clone(),
-            video: p[0].clone(),
-            frames: 5,
-            measured: 5,
-            reading_problems: vec![],
-            trajectory: None,
-            video_check: Some(video_check(&p[0]).unwrap()),
-        };
+        let rec = record(&p, &k, 5);
         let samples: Vec<_> = (0..5).map(sample).collect();
         write_cached(&set, &traj, &samples, &rec).unwrap();
         assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Current);
@@ -527,15 +524,7 @@ mod tests {
         let p = files(d.path(), &video);
         let k = key(&p);
         let traj = d.path().join("tracks/run.csv");
-        let rec = TrackRecord {
-            made_from: k.clone(),
-            video: p[0].clone(),
-            frames: 5,
-            measured: 5,
-            reading_problems: vec![],
-            trajectory: None,
-            video_check: Some(video_check(&p[0]).unwrap()),
-        };
+        let rec = record(&p, &k, 5);
         let samples: Vec<_> = (0..5).map(sample).collect();
         write_cached(&crate::io::OutputSet::at_once(), &traj, &samples, &rec).unwrap();
         assert_eq!(cache_state(&traj, &p[0], &k), CacheState::Current);

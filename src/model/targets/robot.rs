@@ -121,9 +121,9 @@ impl RobotSpec {
 mod tests {
     use super::*;
 
-    #[test]
-    fn body_and_marker_pose_invert() {
-        let r = RobotSpec {
+    /// Marker 7 of DICT_4X4_50, 0.15 m at 0.35 m, P at (0.1, -0.2) m turned 90 deg.
+    fn robot() -> RobotSpec {
+        RobotSpec {
             dictionary: "DICT_4X4_50".into(),
             marker_id: 7,
             marker_size_m: 0.15,
@@ -131,7 +131,12 @@ mod tests {
             p_offset_m: [0.1, -0.2],
             yaw_offset_deg: 90.0,
             max_speed_m_s: 1.5,
-        };
+        }
+    }
+
+    #[test]
+    fn body_and_marker_pose_invert() {
+        let r = robot();
         let (x, y, phi) = r.body_pose(1.0, 2.0, 0.0);
         // phi = 90: body x points along floor y; offset (0.1, -0.2) in body -> (0.2, 0.1).
         assert!((phi - 90.0).abs() < 1e-12);
@@ -152,15 +157,7 @@ mod tests {
 
     #[test]
     fn a_robot_no_stand_can_carry_is_refused_by_field() {
-        let ok = RobotSpec {
-            dictionary: "DICT_4X4_50".into(),
-            marker_id: 7,
-            marker_size_m: 0.15,
-            marker_height_m: 0.35,
-            p_offset_m: [0.1, -0.2],
-            yaw_offset_deg: 90.0,
-            max_speed_m_s: 1.5,
-        };
+        let ok = robot();
         assert!(ok.validate().is_ok());
         let cases = [
             (
