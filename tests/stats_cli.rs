@@ -38,6 +38,26 @@ fn write_run(path: &Path, drift_deg_per_m: f64, final_extra_deg: f64) {
     std::fs::write(path, s).unwrap();
 }
 
+/// Runs a1.csv .. a<n>.csv in `dir` drifting 1 .. n deg/m ([`write_run`]), as the
+/// manifest lists them (quoted).
+fn drift_runs(dir: &Path, n: usize) -> Vec<String> {
+    (1..=n)
+        .map(|k| {
+            write_run(&dir.join(format!("a{k}.csv")), k as f64, 0.0);
+            format!("\"a{k}.csv\"")
+        })
+        .collect()
+}
+
+/// runs.toml in `dir`: one group at 0 deg without correction of `runs` (quoted).
+fn one_group_manifest(dir: &Path, runs: &[String]) {
+    let manifest = format!(
+        "[[group]]\ntrajectory_angle_deg = 0.0\ncorrection = false\nruns = [{}]\n",
+        runs.join(", ")
+    );
+    std::fs::write(dir.join("runs.toml"), manifest).unwrap();
+}
+
 #[test]
 fn stats_from_csv_runs_and_bad_input() {
     let d = tempfile::tempdir().unwrap();
@@ -383,19 +403,11 @@ fn the_example_manifest_in_data_gives_table4_and_the_plots() {
 fn a_run_given_twice_is_used_once_and_two_kept_runs_have_finite_intervals() {
     let d = tempfile::tempdir().unwrap();
     let dir = d.path();
-    let mut a = Vec::new();
-    for k in 1..=4 {
-        write_run(&dir.join(format!("a{k}.csv")), k as f64, 0.0);
-        a.push(format!("\"a{k}.csv\""));
-    }
+    let mut a = drift_runs(dir, 4);
     std::fs::copy(dir.join("a4.csv"), dir.join("a4_copy.csv")).unwrap();
     std::fs::hard_link(dir.join("a2.csv"), dir.join("a2_link.csv")).unwrap();
     a.extend(["\"a4_copy.csv\"".to_string(), "\"a2_link.csv\"".to_string()]);
-    let manifest = format!(
-        "[[group]]\ntrajectory_angle_deg = 0.0\ncorrection = false\nruns = [{}]\n",
-        a.join(", ")
-    );
-    std::fs::write(dir.join("runs.toml"), &manifest).unwrap();
+    one_group_manifest(dir, &a);
     let s = |p: &Path| p.to_str().unwrap().to_string();
     let (code, stdout, stderr) = omnitrack(&[
         "stats",
@@ -464,11 +476,7 @@ fn process_never_writes_its_tables_or_plots_over_a_run() {
     let dir = d.path();
     let results = dir.join("results");
     std::fs::create_dir(&results).unwrap();
-    let mut a = Vec::new();
-    for k in 1..=4 {
-        write_run(&dir.join(format!("a{k}.csv")), k as f64, 0.0);
-        a.push(format!("\"a{k}.csv\""));
-    }
+    let a = drift_runs(dir, 4);
     let s = |p: &Path| p.to_str().unwrap().to_string();
     let name = "table4.csv";
     let run = results.join(name);
@@ -507,20 +515,12 @@ fn a_run_cut_off_while_moving_is_kept_with_a_warning_in_the_table() {
     // the warning names it, on stderr and in the table's file.
     let d = tempfile::tempdir().unwrap();
     let dir = d.path();
-    let mut runs = Vec::new();
-    for k in 1..=5 {
-        write_run(&dir.join(format!("a{k}.csv")), k as f64, 0.0);
-        runs.push(format!("\"a{k}.csv\""));
-    }
+    let mut runs = drift_runs(dir, 5);
     let full = std::fs::read_to_string(dir.join("a3.csv")).unwrap();
     let cut: Vec<&str> = full.lines().take(1 + 110).collect();
     std::fs::write(dir.join("cut.csv"), cut.join("\n") + "\n").unwrap();
     runs.push("\"cut.csv\"".into());
-    let manifest = format!(
-        "[[group]]\ntrajectory_angle_deg = 0.0\ncorrection = false\nruns = [{}]\n",
-        runs.join(", ")
-    );
-    std::fs::write(dir.join("runs.toml"), &manifest).unwrap();
+    one_group_manifest(dir, &runs);
     let s = |p: &Path| p.to_str().unwrap().to_string();
     let (code, _, stderr) = omnitrack(&[
         "stats",
