@@ -491,21 +491,16 @@ pub fn report_json(out: &ProcessOutput) -> Result<String> {
     Ok(serde_json::to_string_pretty(&json)? + "\n")
 }
 
-/// Table 4 in Markdown as `stats --out` and `process` write it: the table, then, when
-/// runs were left out or kept with problems, the warnings (which the JSON report has too),
-/// so that the table's file says what it is missing.
-pub fn table4_markdown_with_warnings(out: &ProcessOutput) -> String {
-    let mut md = tables::table4_markdown(&out.table4);
-    if !out.warnings.is_empty() {
-        md.push_str(
-            "
-Warnings (runs left out, rows dropped, reading problems):
-
-",
-        );
-        for w in &out.warnings {
-            md.push_str(&format!("- {w}\n"));
-        }
+/// What `stats --out` and `process` write under Table 4's Markdown: when runs were left
+/// out or kept with problems, the warnings (which the JSON report has too), so that the
+/// table's file says what it is missing; empty without warnings.
+pub fn warnings_markdown(warnings: &[String]) -> String {
+    if warnings.is_empty() {
+        return String::new();
+    }
+    let mut md = String::from("\nWarnings (runs left out, rows dropped, reading problems):\n\n");
+    for w in warnings {
+        md.push_str(&format!("- {w}\n"));
     }
     md
 }
@@ -547,7 +542,8 @@ pub fn write_outputs(
         Ok(())
     };
     let [md, csv, tex, json, table2] = TABLE_FILES;
-    put(md, table4_markdown_with_warnings(out))?;
+    let table4 = tables::table4_markdown(&out.table4) + &warnings_markdown(&out.warnings);
+    put(md, table4)?;
     put(csv, tables::table4_csv(&out.table4))?;
     put(tex, tables::table4_latex(&out.table4))?;
     put(json, report_json(out)?)?;

@@ -167,11 +167,6 @@ fn hex(d: impl AsRef<[u8]>) -> String {
     d.as_ref().iter().map(|b| format!("{b:02x}")).collect()
 }
 
-fn file_sha256(p: &Path) -> Result<String> {
-    let bytes = std::fs::read(p).with_context(|| format!("{}: cannot read", p.display()))?;
-    Ok(hex(Sha256::digest(&bytes)))
-}
-
 /// Length and SHA-256 of the first and last MiB of a video (the whole file when shorter
 /// than 2 MiB).
 fn video_ends(p: &Path) -> Result<(u64, String)> {
@@ -220,9 +215,9 @@ pub fn inputs_key(
     Ok(InputsKey {
         omnitrack_version: env!("CARGO_PKG_VERSION").to_string(),
         tracking_options: format!("{options:?}"),
-        camera_sha256: file_sha256(camera)?,
-        ground_sha256: file_sha256(ground)?,
-        robot_sha256: file_sha256(robot)?,
+        camera_sha256: streamed_sha256(camera)?,
+        ground_sha256: streamed_sha256(ground)?,
+        robot_sha256: streamed_sha256(robot)?,
     })
 }
 

@@ -129,8 +129,16 @@ impl FloorFrame {
         if !(reprojection_px.is_finite() && (0.0..=1000.0).contains(&reprojection_px)) {
             bail!("{p}: field `reprojection_px`: {reprojection_px} px is not an RMS reprojection error (0 to 1000 px)");
         }
-        let t_floor_to_camera_m = Vector3::new(tv[0], tv[1], tv[2]);
-        let centre = -(rm.transpose() * t_floor_to_camera_m);
+        let frame = FloorFrame {
+            r_floor_to_camera: rm,
+            t_floor_to_camera_m: Vector3::new(tv[0], tv[1], tv[2]),
+            reprojection_px,
+            points: count("points")?,
+            images: count("images")?,
+            image_reprojection_px,
+            pose_cov: None,
+        };
+        let centre = frame.camera_centre_m();
         if !(centre.iter().all(|v| v.is_finite()) && centre.amax() <= MAX_CAMERA_DISTANCE_M) {
             bail!(
                 "{p}: field `t_floor_to_camera`: puts the camera at ({:.3e}, {:.3e}, {:.3e}) m in the floor frame, more than {MAX_CAMERA_DISTANCE_M} m from its origin: no stand's camera",
@@ -146,13 +154,8 @@ impl FloorFrame {
             );
         }
         Ok(FloorFrame {
-            r_floor_to_camera: rm,
-            t_floor_to_camera_m,
-            reprojection_px,
-            points: count("points")?,
-            images: count("images")?,
-            image_reprojection_px,
             pose_cov: read_ground_covariance(&fs, path)?,
+            ..frame
         })
     }
 }

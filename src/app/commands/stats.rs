@@ -72,7 +72,7 @@ pub fn run(a: &StatsArgs) -> Result<Outcome> {
     print_warnings(&out.warnings);
     let md = crate::report::tables::table4_markdown(&out.table4);
     let set = crate::io::OutputSet::new();
-    let file = crate::app::process::table4_markdown_with_warnings(&out);
+    let file = md.clone() + &crate::app::process::warnings_markdown(&out.warnings);
     set.write(&a.out, file.as_bytes())?;
     if let Some(p) = &a.json {
         set.write(p, crate::app::process::report_json(&out)?.as_bytes())?;
