@@ -80,10 +80,30 @@ pub fn distinct_files(paths: &[PathBuf]) -> Result<(Vec<PathBuf>, Vec<Repeat>)> 
 
 /// For each of `paths`, the index of the first earlier path that is the same file or a
 /// byte-identical copy (as [`distinct_files`] decides), or None for a first copy.
+///
+/// Only files whose length another one shares are read (their ends hashed, then compared
+/// whole with a candidate): a length no other file has cannot be a copy, so a set of
+/// views of different lengths (compressed images) costs one `stat` each.
 pub fn earlier_copies(paths: &[PathBuf]) -> Result<Vec<Option<usize>>> {
+    let lens = paths
+        .iter()
+        .map(|p| {
+            std::fs::metadata(p)
+                .map(|m| m.len())
+                .with_context(|| format!("{}: cannot read", p.display()))
+        })
+        .collect::<Result<Vec<u64>>>()?;
+    let mut per_len: std::collections::HashMap<u64, usize> = std::collections::HashMap::new();
+    for l in &lens {
+        *per_len.entry(*l).or_default() += 1;
+    }
     let mut seen: Vec<(String, usize)> = Vec::new();
     let mut out = Vec::with_capacity(paths.len());
     for (i, p) in paths.iter().enumerate() {
+        if per_len[&lens[i]] < 2 {
+            out.push(None);
+            continue;
+        }
         let key = content_key(p)?;
         let mut first = None;
         for (k, j) in &seen {
