@@ -344,14 +344,9 @@ fn group_runs(
         let samples = match crate::model::trajectory::read_run_csv_lines(&traj) {
             Ok((s, lines)) => {
                 match trajectory::drop_impossible(&traj, s, &lines, opts.max_speed_m_s, warnings) {
-                    Some(s) => s,
-                    None => {
-                        warnings.push(format!(
-                        "{name}: left out of `{}`: more than {:.0} % of its rows are faster than {} m/s",
-                        g.label(),
-                        100.0 * trajectory::MAX_IMPOSSIBLE_SHARE,
-                        opts.max_speed_m_s
-                    ));
+                    Ok(s) => s,
+                    Err(why) => {
+                        warnings.push(format!("{name}: left out of `{}`: {why}", g.label()));
                         continue;
                     }
                 }
