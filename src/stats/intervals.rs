@@ -56,6 +56,10 @@ pub enum NoInterval {
     /// Neither sample has any spread (Welch's test has no standard error).
     #[serde(rename = "no spread in either group")]
     NoSpread,
+    /// The runs the interval is made from are all equal (drift rates, or final
+    /// orientation errors for the variance): an interval of width 0 would claim certainty.
+    #[serde(rename = "no spread among the runs")]
+    NoRunSpread,
     /// Printed figures (the paper's table): no runs to compute it from.
     #[serde(rename = "printed figures, no runs")]
     Printed,
@@ -71,6 +75,7 @@ impl NoInterval {
             NoInterval::FewerThanTwoKept => "fewer than 2 kept runs",
             NoInterval::TooFewToResample => "fewer than 5 runs to resample",
             NoInterval::NoSpread => "no spread in either group",
+            NoInterval::NoRunSpread => "no spread among the runs",
             NoInterval::Printed => "printed figures, no runs",
             NoInterval::NotFinite => "not a finite number",
         }
@@ -216,6 +221,9 @@ pub fn t_interval_trimmed_mean(s: &Trimmed, level: f64) -> Interval {
         return Err(NoInterval::FewerThanTwoKept);
     }
     let se = s.se_mean().ok_or(NoInterval::NotFinite)?;
+    if se == 0.0 {
+        return Err(NoInterval::NoRunSpread);
+    }
     let h = t_quantile(level, (s.kept - 1) as f64) * se;
     finite([s.mean - h, s.mean + h])
 }
@@ -323,6 +331,9 @@ pub fn trimmed_var_interval(n: usize, trim: usize, var: f64, level: f64) -> Inte
     if !var.is_finite() {
         return Err(NoInterval::NotFinite);
     }
+    if var == 0.0 {
+        return Err(NoInterval::NoRunSpread);
+    }
     let p = trimmed_var_pivot(n, trim, level).ok_or(NoInterval::NotFinite)?;
     finite([p.mean * var / p.upper, p.mean * var / p.lower])
 }
@@ -348,6 +359,9 @@ pub fn bootstrap_trimmed_mean_interval(
     }
     if values.iter().any(|v| !v.is_finite()) {
         return Err(NoInterval::NotFinite);
+    }
+    if values.iter().all(|v| *v == values[0]) {
+        return Err(NoInterval::NoRunSpread);
     }
     let kept = (n - 2 * trim) as f64;
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
@@ -494,6 +508,23 @@ mod tests {
         // Both spreads 0: no standard error, no test.
         let c = Trimmed::of(&[1.0, 1.0], 0).unwrap();
         assert_eq!(welch(&c, &c, CONFIDENCE).unwrap_err(), NoInterval::NoSpread);
+        // Runs all alike: no interval of width 0 (it would claim certainty); one kept run
+        // apart from the rest, an interval again.
+        let same = [1.5; 5];
+        let none = Err(NoInterval::NoRunSpread);
+        let t = Trimmed::of(&same, 1).unwrap();
+        assert_eq!(t_interval_trimmed_mean(&t, CONFIDENCE), none);
+        assert_eq!(trimmed_var_interval(5, 1, 0.0, CONFIDENCE), none);
+        assert_eq!(
+            bootstrap_trimmed_mean_interval(&same, 1, 100, 1, CONFIDENCE),
+            none
+        );
+        assert_eq!(
+            serde_json::to_value(NoInterval::NoRunSpread).unwrap(),
+            NoInterval::NoRunSpread.reason()
+        );
+        let apart = Trimmed::of(&[1.3, 1.5, 1.55, 1.5, 1.7], 1).unwrap();
+        assert!(t_interval_trimmed_mean(&apart, CONFIDENCE).unwrap()[1] > 1.5);
         assert_eq!(
             trimmed_var_interval(5, 1, f64::NAN, CONFIDENCE),
             Err(NoInterval::NotFinite)
@@ -583,10 +614,10 @@ mod tests {
         assert!(a[0] < 2.625 && 2.625 < a[1], "{a:?}");
         // Resample trimmed means lie within the values' range.
         assert!(a[0] >= 1.1 && a[1] <= 3.4);
-        // Constant values: every resample mean is the value.
+        // Constant values: every resample mean would be the value, an interval of width 0.
         assert_eq!(
             bootstrap_trimmed_mean_interval(&[1.5; 5], 1, 100, 1, CONFIDENCE),
-            Ok([1.5, 1.5])
+            Err(NoInterval::NoRunSpread)
         );
     }
 

@@ -175,7 +175,8 @@ fn run_se(
 
 /// Statistics of one run from its measured samples (in frame order) and the commanded
 /// motion; see the module doc for the definitions. Errors: fewer than 2 samples,
-/// non-finite values, P never moving 5 mm, start and end segments overlapping, L == 0.
+/// non-finite values, P never moving 5 mm, start and end segments overlapping, L == 0, P
+/// ending less than 5 mm from where it started (no trajectory angle).
 pub fn run_stats(samples: &[PoseSample], expected: &ExpectedMotion) -> Result<RunStats> {
     let n = samples.len();
     if n < 2 {
@@ -233,6 +234,13 @@ pub fn run_stats(samples: &[PoseSample], expected: &ExpectedMotion) -> Result<Ru
     let delta_final_deg = end.2 - start.2;
     let drift_slope_deg_per_m = ls_slope(&phi_vs_s).unwrap_or(delta_final_deg / path_length_m);
     let (dx, dy) = (end.0 - start.0, end.1 - start.1);
+    if dx.hypot(dy) < SEGMENT_MOVE_M {
+        bail!(
+            "P ends {:.2} mm from where it started (the end segment's median against the start segment's) after {:.3} m of path: the obtained trajectory angle, the direction from start to end, is undefined (a run drives one straight line)",
+            1e3 * dx.hypot(dy),
+            path_length_m
+        );
+    }
     let obtained_angle_deg = wrap_deg(dy.atan2(dx).to_degrees() - start.2);
     let duration_s = samples[m + 1].time_s - samples[k - 1].time_s;
     let drift_deg_per_m = delta_final_deg / path_length_m;
@@ -557,6 +565,16 @@ mod tests {
         bad[3].phi_deg = f64::NAN;
         let e = run_stats(&bad, &EXP).unwrap_err().to_string();
         assert!(e.contains("frame 3: non-finite"), "{e}");
+        // Out 0.3 m and back: a path, but no direction from start to end.
+        let mut there_and_back: Vec<PoseSample> = (0..61)
+            .map(|i| s(i, 0.3 - (0.3 - 0.01 * i as f64).abs()))
+            .collect();
+        there_and_back.extend((61..66).map(|i| s(i, 0.0)));
+        let e = run_stats(&there_and_back, &EXP).unwrap_err().to_string();
+        assert!(
+            e.starts_with("P ends 0.00 mm from where it started") && e.contains("m of path"),
+            "{e}"
+        );
         // Two frames 10 mm apart are the smallest valid run.
         let r = run_stats(&[s(0, 0.0), s(1, 0.010)], &EXP).unwrap();
         assert!((r.path_length_m - 0.010).abs() < 1e-12);

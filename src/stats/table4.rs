@@ -110,11 +110,21 @@ pub struct Table4Row {
     pub correction_effect: Option<CorrectionEffect>,
 }
 
+/// A mean drift rate at most this large (deg/m) is 0 for the improvement factor: far below
+/// what a stand resolves (the A0 check's heading error is thousandths of a degree, over
+/// paths of metres), far above the rounding of a mean of drifts.
+pub const ZERO_DRIFT_DEG_PER_M: f64 = 1e-9;
+
 impl Table4Row {
     /// Improvement factor |drift without correction| / |drift with correction|; None when
-    /// a cell is missing or the drift with correction is 0.
+    /// a cell is missing or the drift with correction is 0 (within [`ZERO_DRIFT_DEG_PER_M`]:
+    /// a mean of drifts that cancel comes out as rounding, e.g. -1.9e-10 deg/m, and its
+    /// factor would be a meaningless 1.6e10).
     pub fn improvement_factor(&self) -> Option<f64> {
         let (nc, wc) = (self.no_correction?, self.with_correction?);
+        if wc.drift_mean_deg_per_m.abs() <= ZERO_DRIFT_DEG_PER_M {
+            return None;
+        }
         let f = nc.drift_mean_deg_per_m.abs() / wc.drift_mean_deg_per_m.abs();
         f.is_finite().then_some(f)
     }
@@ -433,6 +443,14 @@ pub(crate) mod tests {
         // Drift with correction exactly 0: undefined.
         let t = table4_from_groups(&[(45.0, false, &a), (45.0, true, &d)]).unwrap();
         assert_eq!(t.rows[0].improvement_factor(), None);
+        // Drifts that cancel, whose mean comes out as rounding: undefined too; a small
+        // drift that is no rounding keeps its factor.
+        let rounding = stats(-1.9e-10, 0.01);
+        let t = table4_from_groups(&[(45.0, false, &a), (45.0, true, &rounding)]).unwrap();
+        assert_eq!(t.rows[0].improvement_factor(), None);
+        let small = stats(-1e-4, 0.01);
+        let t = table4_from_groups(&[(45.0, false, &a), (45.0, true, &small)]).unwrap();
+        assert!((t.rows[0].improvement_factor().unwrap() - 3e4).abs() < 1e-6);
         let e = table4_from_groups(&[(45.0, false, &a), (45.005, false, &b)])
             .unwrap_err()
             .to_string();

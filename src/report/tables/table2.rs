@@ -80,7 +80,7 @@ pub fn kinematics_table2_text() -> String {
             r.paper_obtained_deg,
         );
     }
-    s.push_str("\nThe exact 18.435 and 71.565 round to 18.43 / 18.44 and 71.56 / 71.57: the paper's last digit is off in one of them.\n");
+    s.push_str("\nThe exact angles, atan(1/3) = 18.43495 and atan(3) = 71.56505 deg, round to 18.43 and 71.57: the paper's 18.44 and 71.56 are each 0.005 off in their last digit.\n");
     s
 }
 
