@@ -474,6 +474,48 @@ fn an_inconsistent_floor_frame_is_refused_and_per_image_errors_are_kept() {
         "{err}"
     );
     assert!(!p.join("t.yaml").exists());
+    // The floor frame holds for the camera it was found with: another calibration of the
+    // camera (cx 0.5 px off) is refused by every command that measures with both.
+    let mut other = stand.camera();
+    other.cx += 0.5;
+    other
+        .save(&omnitrack::io::OutputSet::at_once(), &p.join("c2.yaml"))
+        .unwrap();
+    let check = |cam: &str| {
+        omnitrack(&[
+            "check",
+            "--camera",
+            &s(cam),
+            "--ground",
+            &s("g.yaml"),
+            "--json",
+            &s("check.json"),
+            &s("a.png"),
+        ])
+    };
+    let (code, _, err) = check("c.yaml");
+    assert_eq!(code, 0, "{err}");
+    let (code, _, err) = check("c2.yaml");
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains(
+            "g.yaml: field `camera_intrinsics`: the floor frame was found with another camera"
+        ) && err.contains("run `omnitrack ground` again with"),
+        "{err}"
+    );
+    let (code, _, err) = omnitrack(&[
+        "uncertainty",
+        "--camera",
+        &s("c2.yaml"),
+        "--ground",
+        &s("g.yaml"),
+        "--robot",
+        "data/robot.toml",
+        "--out",
+        &s("map.png"),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("field `camera_intrinsics`"), "{err}");
 }
 
 /// `name` made a link to `target` (relative to `dir`).

@@ -242,6 +242,7 @@ pub fn solve_ground(
         points: obj.len(),
         images: image_ends.len(),
         image_reprojection_px,
+        camera_intrinsics: Some(cam.intrinsics_record()),
         pose_cov: crate::calib::covariance::floor_pose_covariance(
             cam,
             obj,
@@ -355,6 +356,7 @@ pub fn nominal_floor_frame(
         points: obj.len(),
         images: 0,
         image_reprojection_px: Vec::new(),
+        camera_intrinsics: Some(cam.intrinsics_record()),
         pose_cov: cov.map(
             |(pose, sens)| crate::model::floor_frame::FloorFrameCovariance {
                 pose: nalgebra::DMatrix::from_column_slice(6, 6, pose.as_slice()),

@@ -372,6 +372,7 @@ fn floor_frame_of(
         images: reference.len() + planes.len(),
         image_reprojection_px,
         pose_cov: pose_covariance(cam, s, reference, planes, res)?,
+        camera_intrinsics: Some(cam.intrinsics_record()),
     };
     if ground.camera_centre_m().z <= 0.0 {
         bail!(

@@ -100,6 +100,23 @@ pub struct Camera {
 }
 
 impl Camera {
+    /// What a floor frame records of the camera it was found with: width, height, fx, fy,
+    /// cx, cy and the distortion coefficients (not `readout_s`, which `readout --write`
+    /// may add to the same calibration).
+    pub fn intrinsics_record(&self) -> Vec<f64> {
+        [
+            self.width as f64,
+            self.height as f64,
+            self.fx,
+            self.fy,
+            self.cx,
+            self.cy,
+        ]
+        .into_iter()
+        .chain(self.dist.iter().copied())
+        .collect()
+    }
+
     /// The 3x3 camera matrix as an OpenCV Mat (CV_64F).
     pub fn camera_matrix(&self) -> Result<Mat> {
         Ok(Mat::from_slice_2d(&[

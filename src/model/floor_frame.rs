@@ -5,7 +5,7 @@
 //! `R_floor_to_camera`, `t_floor_to_camera` map floor coordinates into the camera frame:
 //! X_cam = R X_floor + t. Finding it from images is `calib::floor_frame`'s job.
 
-use crate::model::camera::{self};
+use crate::model::camera::{self, Camera};
 use anyhow::{bail, Result};
 use nalgebra::{Matrix3, Vector3};
 use opencv::core::{self, FileStorage, Mat};
@@ -34,6 +34,12 @@ pub struct FloorFrame {
     /// The pose's covariance and sensitivity to the intrinsics, from its fit; `None`
     /// when unknown (older files, fisheye cameras, the simulator's true floor frame).
     pub pose_cov: Option<FloorFrameCovariance>,
+    /// The camera the floor frame was found with ([`Camera::intrinsics_record`]: width,
+    /// height, fx, fy, cx, cy, the distortion coefficients), ground.yaml's
+    /// `camera_intrinsics`: the pose absorbs that calibration's errors, so it holds for
+    /// that camera only ([`FloorFrame::check_camera`]). `None` in files written before
+    /// it was recorded.
+    pub camera_intrinsics: Option<Vec<f64>>,
 }
 
 /// The uncertainty of a floor frame's pose, parametrised as a small rotation (dx, dy, dz)
@@ -53,6 +59,41 @@ impl FloorFrame {
     /// The camera centre in the floor frame (m).
     pub fn camera_centre_m(&self) -> Vector3<f64> {
         -(self.r_floor_to_camera.transpose() * self.t_floor_to_camera_m)
+    }
+
+    /// Checks that `camera` is the camera this floor frame was found with (its recorded
+    /// `camera_intrinsics`, each value within a relative 1e-9): a floor frame found with
+    /// another calibration of the same camera measures P millimetres off (the pose took up
+    /// that calibration's errors) while every sigma says tenths. Files that record no
+    /// camera pass. `ground` and `camera` name the files in the error.
+    pub fn check_camera(&self, camera: &Camera, ground: &Path, camera_file: &Path) -> Result<()> {
+        let Some(rec) = &self.camera_intrinsics else {
+            return Ok(());
+        };
+        let now = camera.intrinsics_record();
+        let same = rec.len() == now.len()
+            && rec
+                .iter()
+                .zip(&now)
+                .all(|(a, b)| (a - b).abs() <= 1e-9 * a.abs().max(b.abs()).max(1.0));
+        if same {
+            return Ok(());
+        }
+        let show = |v: &[f64]| match v {
+            [w, h, fx, fy, cx, cy, ..] => {
+                format!("{w}x{h}, fx {fx:.3}, fy {fy:.3}, cx {cx:.3}, cy {cy:.3} px")
+            }
+            _ => format!("{} values", v.len()),
+        };
+        bail!(
+            "{}: field `camera_intrinsics`: the floor frame was found with another camera ({}) than {} ({}{}): a floor frame holds only for the calibration it was found with; run `omnitrack ground` again with {}",
+            ground.display(),
+            show(rec),
+            camera_file.display(),
+            show(&now),
+            if rec.len() == now.len() { "" } else { ", another lens model" },
+            camera_file.display()
+        )
     }
 
     /// Writes ground.yaml through OpenCV's FileStorage, into the output set.
@@ -82,6 +123,9 @@ impl FloorFrame {
                     "image_reprojection_px",
                     &Mat::from_slice(&row)?.try_clone()?,
                 )?;
+            }
+            if let Some(c) = &self.camera_intrinsics {
+                fs.write_mat("camera_intrinsics", &Mat::from_slice(c)?.try_clone()?)?;
             }
             if let Some(c) = &self.pose_cov {
                 camera::write_matrix(&mut fs, "pose_covariance", &camera::symmetric(&c.pose))?;
@@ -137,6 +181,14 @@ impl FloorFrame {
             images: count("images")?,
             image_reprojection_px,
             pose_cov: None,
+            camera_intrinsics: match camera::node(&fs, "camera_intrinsics")? {
+                Some(_) => Some(camera::mat_to_vec(&camera::read_mat(
+                    &fs,
+                    path,
+                    "camera_intrinsics",
+                )?)),
+                None => None,
+            },
         };
         let centre = frame.camera_centre_m();
         if !(centre.iter().all(|v| v.is_finite()) && centre.amax() <= MAX_CAMERA_DISTANCE_M) {
@@ -222,7 +274,70 @@ mod tests {
             images: 1,
             image_reprojection_px: vec![],
             pose_cov: None,
+            camera_intrinsics: None,
         }
+    }
+
+    /// A 960x540 pinhole camera with some distortion.
+    fn camera() -> Camera {
+        Camera {
+            width: 960,
+            height: 540,
+            fx: 700.25,
+            fy: 700.5,
+            cx: 480.125,
+            cy: 270.0625,
+            dist: vec![-0.1, 0.01, 0.0, 0.0, 0.0],
+            model: camera::LensModel::Standard,
+            rms_px: 0.07,
+            intrinsics_cov: None,
+            readout_s: 0.0,
+        }
+    }
+
+    #[test]
+    fn a_floor_frame_holds_only_for_the_camera_it_was_found_with() {
+        let d = tempfile::tempdir().unwrap();
+        let p = d.path().join("ground.yaml");
+        let cam = camera();
+        let found = FloorFrame {
+            camera_intrinsics: Some(cam.intrinsics_record()),
+            ..frame()
+        };
+        found.save(&crate::io::OutputSet::at_once(), &p).unwrap();
+        let back = FloorFrame::load(&p).unwrap();
+        assert_eq!(back.camera_intrinsics, found.camera_intrinsics);
+        let (g, c) = (
+            Path::new("stand/ground.yaml"),
+            Path::new("stand/camera.yaml"),
+        );
+        back.check_camera(&cam, g, c).unwrap();
+        // The same calibration with a read-out time added by `readout --write`: the same.
+        let timed = Camera {
+            readout_s: 0.03,
+            ..cam.clone()
+        };
+        back.check_camera(&timed, g, c).unwrap();
+        // Another calibration of the camera: cx 0.1 px off, or k1 changed.
+        for other in [
+            Camera {
+                cx: 480.225,
+                ..cam.clone()
+            },
+            Camera {
+                dist: vec![-0.1001, 0.01, 0.0, 0.0, 0.0],
+                ..cam.clone()
+            },
+        ] {
+            let e = back.check_camera(&other, g, c).unwrap_err().to_string();
+            assert!(
+                e.starts_with("stand/ground.yaml: field `camera_intrinsics`: the floor frame was found with another camera (960x540, fx 700.250, fy 700.500, cx 480.125, cy 270.062 px) than stand/camera.yaml")
+                    && e.ends_with("run `omnitrack ground` again with stand/camera.yaml"),
+                "{e}"
+            );
+        }
+        // A file from before the record: no camera to check against.
+        frame().check_camera(&cam, g, c).unwrap();
     }
 
     #[test]

@@ -113,6 +113,9 @@ impl Stand {
             field,
             files: files.clone(),
         };
+        stand
+            .floor
+            .check_camera(&stand.camera, &files.ground, &files.camera)?;
         let camera_height_m = stand.floor.camera_centre_m().z;
         if stand.robot.marker_height_m >= camera_height_m {
             bail!(

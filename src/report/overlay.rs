@@ -343,6 +343,7 @@ mod tests {
             images: 0,
             image_reprojection_px: Vec::new(),
             pose_cov: None,
+            camera_intrinsics: None,
         };
         let robot: crate::model::targets::robot::RobotSpec =
             toml::from_str("dictionary = \"DICT_4X4_50\"\nmarker_id = 0\nmarker_size_m = 0.15\nmarker_height_m = 0.0\n").unwrap();

@@ -162,6 +162,7 @@ impl StandConfig {
             images: 0,
             image_reprojection_px: Vec::new(),
             pose_cov: None,
+            camera_intrinsics: Some(self.camera().intrinsics_record()),
         }
     }
 

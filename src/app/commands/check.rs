@@ -62,7 +62,11 @@ pub fn run(a: &CheckArgs) -> Result<Outcome> {
     let ground = a
         .ground
         .as_ref()
-        .map(|g| crate::model::floor_frame::FloorFrame::load(g))
+        .map(|g| {
+            let f = crate::model::floor_frame::FloorFrame::load(g)?;
+            f.check_camera(&cam, g, &a.camera)?;
+            Ok::<_, anyhow::Error>(f)
+        })
         .transpose()?;
     let sheet = crate::model::targets::sheet::SheetSpec::load(&a.sheet)?;
     let mut paths = Vec::new();
