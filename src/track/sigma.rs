@@ -49,6 +49,44 @@ pub struct CornerNoise {
     pub edge_offset_px: f64,
     /// Frames the estimate pools.
     pub frames: usize,
+    /// Frames whose fit the noise model does not explain ([`frame_chi2`] beyond
+    /// [`INCONSISTENT_CHI2`]: motion blur wider than a cell where the marker is too small
+    /// for the blur check, a partly hidden edge): left out of the pooled noise, their
+    /// sigmas scaled by sqrt(chi2 / 4).
+    pub inconsistent_frames: usize,
+}
+
+/// The 0.999 quantile of the chi-square distribution with 4 degrees of freedom: a frame
+/// whose [`frame_chi2`] exceeds it is one the corner noise does not explain (1 frame in
+/// 1000 of a run the model fits).
+pub const INCONSISTENT_CHI2: f64 = 18.4668;
+
+/// A frame's residuals in units of the run's corner noise: the residual tilts' squares
+/// over sigma_a² (3 degrees of freedom) plus the offsets' squares less the frame's own
+/// common offset's (which moves neither P nor phi) over sigma_o² (1 degree of freedom);
+/// chi-square with 4 degrees of freedom where the noise model holds. `None` without a
+/// scale or without noise.
+pub fn frame_chi2(noise: &CornerNoise, f: &FrameResiduals) -> Option<f64> {
+    let (so2, sa2) = (
+        noise.side_offset_noise_px.powi(2),
+        noise.side_tilt_noise_px.powi(2),
+    );
+    if !(f.m_per_px.is_finite() && f.m_per_px > 0.0 && so2 > 0.0 && sa2 > 0.0) {
+        return None;
+    }
+    let k = f.m_per_px * f.m_per_px;
+    let c_px = f.sides.common_offset / f.m_per_px;
+    let offset = (f.sides.offset / k - 4.0 * c_px * c_px).max(0.0);
+    Some(offset / so2 + f.sides.tilt / k / sa2)
+}
+
+/// How much a frame's sigmas are scaled: sqrt(chi2 / 4) for a frame beyond
+/// [`INCONSISTENT_CHI2`], else 1.
+fn sigma_scale(noise: &CornerNoise, f: &FrameResiduals) -> f64 {
+    match frame_chi2(noise, f) {
+        Some(q) if q > INCONSISTENT_CHI2 => (q / 4.0).sqrt(),
+        _ => 1.0,
+    }
 }
 
 /// One measured frame's scale and split residuals.
@@ -101,17 +139,27 @@ impl NoiseSums {
             side_tilt_noise_px: (self.tilt_px2 / (3.0 * n)).sqrt(),
             edge_offset_px: self.common_px / n,
             frames: self.frames,
+            inconsistent_frames: 0,
         })
     }
 }
 
-/// The run's corner noise pooled from its frames' residuals; `None` without frames.
+/// The run's corner noise pooled from its frames' residuals, without the frames it does
+/// not explain: pooled over all, then again over the frames within [`INCONSISTENT_CHI2`]
+/// of that, their count kept. `None` without frames.
 pub fn pooled_corner_noise(frames: &[FrameResiduals]) -> Option<CornerNoise> {
-    let mut sums = NoiseSums::default();
-    for f in frames {
-        sums.add(f);
-    }
-    sums.noise()
+    let pool = |keep: &dyn Fn(&FrameResiduals) -> bool| {
+        let mut sums = NoiseSums::default();
+        frames.iter().filter(|f| keep(f)).for_each(|f| sums.add(f));
+        sums.noise()
+    };
+    let all = pool(&|_| true)?;
+    let within = |n: &CornerNoise, f: &FrameResiduals| sigma_scale(n, f) == 1.0;
+    let clean = pool(&|f| within(&all, f)).unwrap_or(all);
+    Some(CornerNoise {
+        inconsistent_frames: frames.iter().filter(|f| !within(&clean, f)).count(),
+        ..clean
+    })
 }
 
 /// The covariance of (x_p, y_p, phi) (m², rad²) of a frame at scale `m_per_px` with the
@@ -166,7 +214,8 @@ pub fn sigmas(cov: &Matrix3<f64>) -> (f64, f64) {
 }
 
 /// Fills `sigma_xy_mm` and `sigma_phi_deg` of a run's samples (`frames[i]` belongs to
-/// `samples[i]`) from the run's pooled corner noise, which it returns.
+/// `samples[i]`) from the run's pooled corner noise, which it returns; a frame the noise
+/// does not explain gets its sigmas scaled by sqrt(chi2 / 4) ([`frame_chi2`]).
 pub fn fill_sigmas(
     samples: &mut [PoseSample],
     frames: &[FrameResiduals],
@@ -175,8 +224,9 @@ pub fn fill_sigmas(
     let noise = pooled_corner_noise(frames)?;
     for (s, f) in samples.iter_mut().zip(frames) {
         let (sxy, sphi) = sigmas(&pose_covariance(&noise, f.m_per_px, robot, s.phi_deg));
-        s.sigma_xy_mm = Some(sxy);
-        s.sigma_phi_deg = Some(sphi);
+        let scale = sigma_scale(&noise, f);
+        s.sigma_xy_mm = Some(scale * sxy);
+        s.sigma_phi_deg = Some(scale * sphi);
     }
     Some(noise)
 }
@@ -195,6 +245,7 @@ mod tests {
             side_tilt_noise_px: 0.1,
             edge_offset_px: 0.0,
             frames: 10,
+            inconsistent_frames: 0,
         };
         let mut robot = RobotSpec {
             dictionary: "DICT_4X4_50".into(),
@@ -234,6 +285,77 @@ mod tests {
         assert!((n.side_tilt_noise_px - 0.5).abs() < 1e-12);
         assert_eq!(n.edge_offset_px, 0.0);
         assert!(pooled_corner_noise(&[]).is_none());
+    }
+
+    /// Frames at 0.5 mm a pixel with side noise 0.3 px (offsets) and 0.5 px (tilts), and
+    /// `blurred` more whose two opposite sides are found `blur_px` outside the square (a
+    /// smear along the motion), from a seeded generator.
+    fn noisy_frames(n: usize, blurred: usize, blur_px: f64) -> Vec<FrameResiduals> {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut normal = move || -> f64 { rng.sample(rand_distr::StandardNormal) };
+        let m = 0.0005;
+        (0..n + blurred)
+            .map(|i| {
+                // The 2 offsets left after the fit: the common one (a / 2 on each side) and
+                // one more (b); the 3 tilts left.
+                let (a, mut b) = (0.3 * normal(), 0.3 * normal());
+                if i >= n {
+                    b += blur_px;
+                }
+                let tilt: f64 = (0..3).map(|_| (0.5 * normal()).powi(2)).sum();
+                FrameResiduals {
+                    m_per_px: m,
+                    sides: SideResiduals {
+                        offset: (a * a + b * b) * m * m,
+                        tilt: tilt * m * m,
+                        common_offset: 0.5 * a * m,
+                    },
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn frames_the_noise_does_not_explain_are_left_out_of_it_and_their_sigmas_scaled() {
+        let robot: RobotSpec = toml::from_str(
+            "dictionary = \"DICT_4X4_50\"\nmarker_id = 7\nmarker_size_m = 0.15\nmarker_height_m = 0.35\n",
+        )
+        .unwrap();
+        let sample = PoseSample {
+            frame: 0,
+            time_s: 0.0,
+            x_p: 1.0,
+            y_p: 1.0,
+            phi_deg: 10.0,
+            residual_mm: 0.1,
+            sigma_xy_mm: None,
+            sigma_phi_deg: None,
+        };
+        // 300 frames the model fits: at most 1 in 1000 beyond the limit, the noise as set.
+        let clean = noisy_frames(300, 0, 0.0);
+        let n = pooled_corner_noise(&clean).unwrap();
+        assert!(n.inconsistent_frames <= 2, "{n:?}");
+        assert!((n.side_offset_noise_px / 0.3 - 1.0).abs() < 0.1, "{n:?}");
+        assert!((n.side_tilt_noise_px / 0.5 - 1.0).abs() < 0.1, "{n:?}");
+        // 6 frames smeared 4 px more: found, the noise still as set (pooled over all it
+        // would be 0.3 px * sqrt(1 + 6 * 16 / 0.09 / 600) = 0.41 px), their sigmas scaled.
+        let frames = noisy_frames(300, 6, 4.0);
+        let n = pooled_corner_noise(&frames).unwrap();
+        assert!((6..=8).contains(&n.inconsistent_frames), "{n:?}");
+        assert!((n.side_offset_noise_px / 0.3 - 1.0).abs() < 0.1, "{n:?}");
+        let mut samples = vec![sample; frames.len()];
+        fill_sigmas(&mut samples, &frames, &robot).unwrap();
+        let (plain, _) = sigmas(&pose_covariance(&n, 0.0005, &robot, 10.0));
+        for (i, s) in samples.iter().enumerate() {
+            let k = s.sigma_xy_mm.unwrap() / plain;
+            if i >= 300 {
+                // (4 / 0.3)² / 4 = 44: scaled about 6.7 times.
+                assert!(k > 4.0, "frame {i}: {k}");
+            } else {
+                assert!(k < 2.0, "frame {i}: {k}");
+            }
+        }
     }
 
     #[test]

@@ -274,4 +274,13 @@ fn print_track_summary(report: &crate::track::TrackReport) {
             report.source, report.untrusted_frames
         );
     }
+    if let Some(n) = report
+        .corner_noise
+        .filter(|n| n.inconsistent_frames > 1 && 100 * n.inconsistent_frames > n.frames)
+    {
+        eprintln!(
+            "omnitrack: warning: {}: {} of {} measured frames fit the marker's square worse than the run's corner noise explains (motion blur wider than a cell, which the blur check cannot see in cells under about 7.5 px; an edge partly hidden): their sigmas are scaled up by how much (run.csv)",
+            report.source, n.inconsistent_frames, n.frames
+        );
+    }
 }
