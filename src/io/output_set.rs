@@ -13,6 +13,10 @@
 //!
 //! A target that is a symbolic link is written through: the temporary file is made
 //! beside the link's final target and renamed over it, so the link stays a link.
+//!
+//! An existing target that is read-only (no write permission bit) is refused, before
+//! anything is written and again before the rename: a rename would replace it with a
+//! writable file, whoever runs the command (root included).
 
 use super::staging::Live;
 use anyhow::{Context, Result};
@@ -90,6 +94,7 @@ impl OutputSet {
         F: FnOnce(&mut dyn Write) -> Result<()>,
     {
         let target = write_target(path);
+        refuse_read_only(path, &target)?;
         let dir = created_parent_dir(path, &target)?;
         let (mut tmp, live) = listed_temp_file(&dir, path, ".tmp")?;
         {
@@ -117,6 +122,7 @@ impl OutputSet {
     /// uncommitted, it is deleted.
     pub fn temp_file(&self, path: &Path) -> Result<TempOutput<'_>> {
         let target = write_target(path);
+        refuse_read_only(path, &target)?;
         let dir = created_parent_dir(path, &target)?;
         let ext = path
             .extension()
@@ -177,12 +183,21 @@ fn rename_into_place(s: Staged) -> Result<()> {
         shown,
         _live,
     } = s;
+    refuse_read_only(&shown, &target)?;
     tmp.persist(&target).map_err(|e| e.error).with_context(|| {
         format!(
             "{}: cannot move the finished file into place",
             shown.display()
         )
     })?;
+    Ok(())
+}
+
+/// Errors when `target` (what `shown` names) exists and is read-only.
+fn refuse_read_only(shown: &Path, target: &Path) -> Result<()> {
+    if std::fs::metadata(target).is_ok_and(|m| m.is_file() && m.permissions().readonly()) {
+        anyhow::bail!("{}: the file is read-only: not replaced", shown.display());
+    }
     Ok(())
 }
 
@@ -405,6 +420,38 @@ mod tests {
         drop(set);
         assert!(names(&results).is_empty(), "{:?}", names(&results));
         assert_eq!(names(&tracks).len(), 8, "the caches stay");
+    }
+
+    #[test]
+    fn a_read_only_target_is_refused_and_left_as_it_is() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("runs.toml");
+        std::fs::write(&p, b"old").unwrap();
+        let mut perm = std::fs::metadata(&p).unwrap().permissions();
+        perm.set_readonly(true);
+        std::fs::set_permissions(&p, perm).unwrap();
+        for set in [OutputSet::at_once(), OutputSet::new()] {
+            let e = set.write(&p, b"new").unwrap_err().to_string();
+            assert!(
+                e.ends_with("runs.toml: the file is read-only: not replaced"),
+                "{e}"
+            );
+            assert!(set.temp_file(&p).is_err());
+            set.commit().unwrap();
+        }
+        // Made read-only after the write: the rename is refused too.
+        let q = dir.path().join("later.csv");
+        let set = OutputSet::new();
+        set.write(&q, b"rows").unwrap();
+        std::fs::write(&q, b"mine").unwrap();
+        let mut perm = std::fs::metadata(&q).unwrap().permissions();
+        perm.set_readonly(true);
+        std::fs::set_permissions(&q, perm).unwrap();
+        assert!(set.commit().is_err());
+        assert_eq!(std::fs::read(&p).unwrap(), b"old");
+        assert_eq!(std::fs::read(&q).unwrap(), b"mine");
+        assert!(std::fs::metadata(&p).unwrap().permissions().readonly());
+        assert_eq!(names(dir.path()), ["later.csv", "runs.toml"], "leftovers");
     }
 
     #[cfg(unix)]
