@@ -405,7 +405,7 @@ pub const MIN_REST_FRAMES: usize = 3;
 /// Why a run's start or end segment is too short to have been at rest (fewer than
 /// [`MIN_REST_FRAMES`] samples: the robot was already moving at the first measured frame,
 /// or still moving at the last: a recording started late or cut off), one line each.
-fn short_rest(samples: &[PoseSample], stats: &RunStats) -> Vec<String> {
+pub fn short_rest(samples: &[PoseSample], stats: &RunStats) -> Vec<String> {
     let count = |[a, b]: [u64; 2]| {
         samples
             .iter()

@@ -2,7 +2,9 @@
 //! final orientation error (the figures `stats` computes per run), its reading problems,
 //! and a verdict: good, or each reason it is not (the marker lost for a share of the
 //! frames, the robot outside the field, frames dropped by the camera, frames that did
-//! not decode, tracking that failed).
+//! not decode, tracking that failed, a start or end not at rest: the check `process`
+//! makes, [`crate::app::process::short_rest`], so a take cut off while the robot still
+//! moved is not "good" here and then warned about in Table 4).
 
 use crate::model::stand::Field;
 use crate::model::trajectory::PoseSample;
@@ -89,8 +91,13 @@ pub fn summarise(
         verdict.push(s.clone());
     }
     verdict.extend(extra_problems.iter().cloned());
-    if let Err(e) = &stats {
-        verdict.push(format!("not measurable: {e}"));
+    match &stats {
+        Err(e) => verdict.push(format!("not measurable: {e}")),
+        Ok(s) => verdict.extend(
+            crate::app::process::short_rest(samples, s)
+                .into_iter()
+                .map(|w| format!("not at rest: {w}")),
+        ),
     }
     if verdict.is_empty() {
         verdict.push("good".to_string());
@@ -173,6 +180,58 @@ mod tests {
             sigma_xy_mm: None,
             sigma_phi_deg: None,
         }
+    }
+
+    /// `rest` frames at rest, `moving` frames moving 20 mm each along x, then `rest_end`
+    /// frames at rest.
+    fn run(rest: usize, moving: usize, rest_end: usize) -> Vec<PoseSample> {
+        let mut x = 1.0;
+        (0..rest + moving + rest_end)
+            .map(|k| {
+                if k >= rest && k < rest + moving {
+                    x += 0.02;
+                }
+                PoseSample {
+                    frame: k as u64,
+                    time_s: k as f64 * 0.1,
+                    ..sample(x, 1.0)
+                }
+            })
+            .collect()
+    }
+
+    #[test]
+    fn a_take_cut_off_while_moving_is_not_good() {
+        let expected = crate::model::manifest::ExpectedMotion {
+            trajectory_angle_deg: 0.0,
+            speed_m_s: None,
+        };
+        let judge = |samples: &[PoseSample]| {
+            let stats = crate::stats::run_stats(samples, &expected).map_err(|e| format!("{e:#}"));
+            let n = samples.len();
+            summarise(&report(n, n, 0), samples, stats, Field::PAPER, &[])
+        };
+        let whole = judge(&run(10, 20, 10));
+        assert!(whole.is_good(), "{:?}", whole.verdict);
+        let cut = judge(&run(10, 20, 0));
+        assert!(!cut.is_good());
+        assert_eq!(cut.verdict.len(), 1, "{:?}", cut.verdict);
+        assert!(
+            cut.verdict[0].starts_with("not at rest: its end segment has 1 frame(s)")
+                && cut.verdict[0].contains("still moving when the run ended"),
+            "{:?}",
+            cut.verdict
+        );
+        let late = judge(&run(1, 20, 10));
+        assert!(
+            late.verdict[0].starts_with("not at rest: its start segment has 1 frame(s)"),
+            "{:?}",
+            late.verdict
+        );
+        assert!(
+            late.drift_deg_per_m.is_some(),
+            "the figures are still shown"
+        );
     }
 
     #[test]
