@@ -298,27 +298,47 @@ impl Console {
         Some(name)
     }
 
-    /// The group a finished (or earlier, undecided) take belongs to.
-    fn take_group(&self, s: &State, name: &str) -> Result<u64> {
+    /// A take waiting for a decision (finished in this session, or undecided from an
+    /// earlier one) with its group; an error for a take being recorded or already kept.
+    fn waiting_take(&self, s: &State, name: &str) -> Result<runs::Undecided> {
+        let shown = runs::shown(name);
         if s.recording.as_ref().is_some_and(|r| r.request.name == name) {
-            bail!("{name} is being recorded: stop it first");
+            bail!("{shown} is being recorded: stop it first");
+        }
+        if let Some(label) = s.runs.kept_in(name) {
+            bail!(
+                "{shown}: already kept (a run of group {label} in {})",
+                s.runs.manifest_path.display()
+            );
         }
         if let Some(o) = s.outcomes.get(name) {
-            return Ok(o.group);
+            return Ok(runs::Undecided {
+                name: name.to_string(),
+                group: Some(o.group),
+                ambiguous: None,
+            });
         }
         s.runs
             .undecided()
             .into_iter()
             .find(|u| u.name == name)
-            .map(|u| u.group)
-            .ok_or_else(|| anyhow!("{name}: no such take waiting for a decision"))
+            .ok_or_else(|| anyhow!("{shown}: no such take waiting for a decision"))
     }
 
     /// Keeps a take: adds it to runs.toml and updates Table 4.
     pub fn keep(self: &Arc<Self>, name: &str) -> Result<()> {
         {
             let mut s = lock(&self.state);
-            let group = self.take_group(&s, name)?;
+            let take = self.waiting_take(&s, name)?;
+            let group = take.group.ok_or_else(|| {
+                anyhow!(
+                    "{}: not kept: {}",
+                    runs::shown(name),
+                    take.ambiguous
+                        .as_deref()
+                        .unwrap_or("its group is not known")
+                )
+            })?;
             s.runs.keep(group, name)?;
         }
         self.changed();
@@ -330,7 +350,7 @@ impl Console {
     pub fn discard(&self, name: &str) -> Result<PathBuf> {
         let to = {
             let mut s = lock(&self.state);
-            self.take_group(&s, name)?;
+            self.waiting_take(&s, name)?;
             let to = s.runs.discard(name)?;
             s.outcomes.remove(name);
             if s.last.as_deref() == Some(name) {

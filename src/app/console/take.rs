@@ -224,7 +224,18 @@ fn recording_problems(recorded: &Result<Option<RecordStats>>) -> Vec<String> {
 
 /// Writes the take's trajectory into `tracks/` with the record `process` checks, as if
 /// `process` had tracked the recording itself (the same options: the default ones).
+/// Never over an existing trajectory: the take's name was chosen with a stem no
+/// trajectory had, so one there now is another run's.
 fn save_trajectory(req: &TakeRequest, stand: &Stand, run: &crate::track::TrackedRun) -> Result<()> {
+    let out = crate::app::process::track_path(&req.tracks_dir, &req.path);
+    for p in [out.clone(), crate::app::track_cache::record_path(&out)] {
+        if p.exists() {
+            anyhow::bail!(
+                "{}: already exists (another run's trajectory): left as it is",
+                p.display()
+            );
+        }
+    }
     let f = &stand.files;
     let key = crate::app::track_cache::inputs_key(
         &f.camera,
@@ -234,7 +245,6 @@ fn save_trajectory(req: &TakeRequest, stand: &Stand, run: &crate::track::Tracked
     )?;
     let made_from = crate::app::track_cache::made_from(&req.path, &key)?;
     std::fs::create_dir_all(&req.tracks_dir)?;
-    let out = crate::app::process::track_path(&req.tracks_dir, &req.path);
     let record = crate::app::track_cache::TrackRecord {
         made_from,
         video: req.path.clone(),

@@ -467,6 +467,12 @@ fn relative_to(p: &Path, base: &Path) -> Result<PathBuf> {
 /// Writes `m` as a readable runs.toml at `path` into the output set, every path relative to
 /// the directory of `path` (so [`load_manifest`] of the written file finds the same files).
 pub fn write_manifest(set: &crate::io::OutputSet, path: &Path, m: &Manifest) -> Result<()> {
+    set.write(path, manifest_text(path, m)?.as_bytes())
+}
+
+/// The text [`write_manifest`] writes to `path` for `m` (paths relative to `path`'s
+/// folder).
+pub fn manifest_text(path: &Path, m: &Manifest) -> Result<String> {
     let dir = manifest_dir(path);
     let q = |s: &str| toml::Value::String(s.to_string()).to_string();
     let rel = |p: &Path| -> Result<String> {
@@ -527,7 +533,7 @@ pub fn write_manifest(set: &crate::io::OutputSet, path: &Path, m: &Manifest) -> 
         }
         s.push_str("]\n");
     }
-    set.write(path, s.as_bytes())
+    Ok(s)
 }
 
 #[cfg(test)]
