@@ -9,6 +9,10 @@
 //! the answer is 401. Actions need a JSON body (`Content-Type: application/json`), which
 //! a page of another site cannot send without the console's consent (CORS), so a
 //! browser visiting another site cannot start, keep or discard a take.
+//!
+//! Every error is answered as `{"error": "<one line>"}`, axum's own too (a body that is
+//! not the JSON an action takes, one over the length limit, no such route, a method the
+//! route does not take).
 
 use super::Console;
 use axum::body::Body;
@@ -111,6 +115,7 @@ pub fn router(console: Arc<Console>, access: Access) -> Router {
         .route("/api/stop", post(stop))
         .route("/api/keep", post(keep))
         .route("/api/discard", post(discard))
+        .fallback(no_route)
         .layer(axum::middleware::from_fn_with_state(app.clone(), guard))
         .with_state(app)
 }
@@ -216,11 +221,43 @@ async fn guard(State(app): State<App>, req: Request, next: Next) -> Response {
             ))
             .ok()
         });
-    let mut resp = next.run(req).await;
+    let asked = format!("{} {}", req.method(), super::runs::shown(req.uri().path()));
+    let mut resp = as_json_error(next.run(req).await, &asked).await;
     if let Some(c) = cookie {
         resp.headers_mut().insert(header::SET_COOKIE, c);
     }
     resp
+}
+
+/// An error answer that is not JSON (axum's rejections: plain text, or an empty body for
+/// 404 and 405) as `{"error": ...}`, its other headers (`Allow`) kept; `asked` is the
+/// request (method and path), for an empty one.
+async fn as_json_error(resp: Response, asked: &str) -> Response {
+    let status = resp.status();
+    let is_json = resp
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v.starts_with("application/json"));
+    if !(status.is_client_error() || status.is_server_error()) || is_json {
+        return resp;
+    }
+    let (mut parts, body) = resp.into_parts();
+    let text = axum::body::to_bytes(body, 4096).await.unwrap_or_default();
+    let text = String::from_utf8_lossy(&text).trim().to_string();
+    let msg = if text.is_empty() {
+        let reason = status.canonical_reason().unwrap_or("error");
+        format!("{asked}: {}", reason.to_lowercase())
+    } else {
+        super::runs::shown(&text)
+    };
+    let mut out = error(status, msg);
+    parts.headers.remove(header::CONTENT_TYPE);
+    parts.headers.remove(header::CONTENT_LENGTH);
+    for (k, v) in parts.headers.iter() {
+        out.headers_mut().insert(k.clone(), v.clone());
+    }
+    out
 }
 
 /// Whether a Host header names the loopback address (`127.0.0.1`, `localhost`, `[::1]`,
@@ -234,6 +271,18 @@ fn is_loopback_host(host: &str) -> bool {
         || name
             .parse::<std::net::IpAddr>()
             .is_ok_and(|ip| ip.is_loopback())
+}
+
+/// 404 for a path the console does not serve.
+async fn no_route(req: Request) -> Response {
+    error(
+        StatusCode::NOT_FOUND,
+        format!(
+            "{} {}: no such page",
+            req.method(),
+            super::runs::shown(req.uri().path())
+        ),
+    )
 }
 
 async fn index() -> Response {
