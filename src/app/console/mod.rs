@@ -186,8 +186,13 @@ impl Console {
                     .as_ref()
                     .is_none_or(|r| r.request.name != u.name)
             })
-            .map(|u| {
+            .map(|mut u| {
                 let o = s.outcomes.get(&u.name).cloned();
+                // Finished in this session: its group is known, it can be kept.
+                if let Some(o) = &o {
+                    u.group = Some(o.group);
+                    u.unkeepable = None;
+                }
                 (u, o)
             })
             .collect();
@@ -315,7 +320,7 @@ impl Console {
             return Ok(runs::Undecided {
                 name: name.to_string(),
                 group: Some(o.group),
-                ambiguous: None,
+                unkeepable: None,
             });
         }
         s.runs
@@ -330,13 +335,12 @@ impl Console {
         {
             let mut s = lock(&self.state);
             let take = self.waiting_take(&s, name)?;
-            let group = take.group.ok_or_else(|| {
+            let why = take.unkeepable.as_deref();
+            let group = take.group.filter(|_| why.is_none()).ok_or_else(|| {
                 anyhow!(
                     "{}: not kept: {}",
                     runs::shown(name),
-                    take.ambiguous
-                        .as_deref()
-                        .unwrap_or("its group is not known")
+                    why.unwrap_or("its group is not known")
                 )
             })?;
             s.runs.keep(group, name)?;

@@ -53,8 +53,10 @@ pub struct Undecided {
     pub name: String,
     /// The group whose prefix it has (its id); none when several groups shared it.
     pub group: Option<u64>,
-    /// Why its group is not known (its prefix is that of several groups).
-    pub ambiguous: Option<String>,
+    /// Why it cannot be kept (only discarded): its prefix is that of several groups, or
+    /// it has no trajectory record (the console ended before the take was finished: a
+    /// double Ctrl-C, a crash; its recording may be cut short).
+    pub unkeepable: Option<String>,
 }
 
 /// The runs folder and its manifest.
@@ -419,19 +421,33 @@ impl RunsFolder {
             .filter(|n| !listed.contains(n))
             .filter_map(|n| {
                 if let Some(p) = shared.iter().find(|p| is_take_of(&n, p)) {
-                    let ambiguous = Some(format!(
+                    let unkeepable = Some(format!(
                         "several groups of {} name their takes {p}_<nn>: which one {n} belongs to is not known; discard it, or add it to runs.toml by hand",
                         self.manifest_path.display()
                     ));
-                    return Some(Undecided { name: n, group: None, ambiguous });
+                    return Some(Undecided { name: n, group: None, unkeepable });
                 }
                 let i = prefixes.iter().position(|p| is_take_of(&n, p))?;
                 let group = self.all_ids().nth(i);
-                Some(Undecided { name: n, group, ambiguous: None })
+                let unkeepable = self.unfinished(&n);
+                Some(Undecided { name: n, group, unkeepable })
             })
             .collect();
         v.sort_by(|a, b| a.name.cmp(&b.name));
         v
+    }
+
+    /// Why the take `name` looks unfinished: it has no trajectory record in `tracks/`
+    /// (written when a take ends, so a console killed during the take left none).
+    fn unfinished(&self, name: &str) -> Option<String> {
+        let t = crate::app::process::track_path(&self.dir.join("tracks"), Path::new(name));
+        let record = crate::app::track_cache::record_path(&t);
+        (!record.exists()).then(|| {
+            format!(
+                "the take was not finished (no {}: the console was stopped during it?), its recording may be cut short; discard it",
+                record.display()
+            )
+        })
     }
 
     /// The run of the manifest with this file name (for its plot): its trajectory file
@@ -652,12 +668,17 @@ mod tests {
         let u = f.undecided();
         assert_eq!(u.len(), 2);
         assert_eq!((u[0].name.as_str(), u[0].group), ("a18_nc_01.mkv", None));
-        assert!(u[0].ambiguous.as_ref().unwrap().contains("a18_nc_<nn>"));
+        assert!(u[0].unkeepable.as_ref().unwrap().contains("a18_nc_<nn>"));
         assert_eq!(
             (u[1].name.as_str(), u[1].group),
             ("a18_nc_2_01.mkv", Some(2))
         );
-        assert!(u[1].ambiguous.is_none());
+        let why = u[1].unkeepable.as_ref().unwrap();
+        assert!(why.starts_with("the take was not finished"), "{why}");
+        // With its trajectory record, it is a finished take.
+        std::fs::create_dir_all(d.path().join("tracks")).unwrap();
+        std::fs::write(d.path().join("tracks/a18_nc_2_01.track.json"), b"{}").unwrap();
+        assert!(f.undecided()[1].unkeepable.is_none());
     }
 
     #[test]

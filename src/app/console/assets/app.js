@@ -94,10 +94,10 @@ function renderUndecided() {
   for (const [u, o] of others) {
     const li = document.createElement("li");
     const verdict = o ? o.summary.verdict.join("; ") : "not tracked in this session";
-    li.textContent = u.ambiguous
-      ? `${u.name}: ${u.ambiguous} `
+    li.textContent = u.unkeepable
+      ? `${u.name}: ${u.unkeepable} `
       : `${u.name} (${groupLabel(u.group)}): ${verdict} `;
-    for (const what of u.ambiguous ? ["discard"] : ["keep", "discard"]) {
+    for (const what of u.unkeepable ? ["discard"] : ["keep", "discard"]) {
       const b = document.createElement("button");
       b.textContent = what === "keep" ? "Keep" : "Discard";
       b.onclick = () => api(`/api/${what}`, { name: u.name });
