@@ -816,6 +816,42 @@ fn ctrl_c_ends_the_take_cleanly_and_it_waits_for_a_decision() {
 }
 
 #[test]
+fn a_take_cut_short_by_a_second_ctrl_c_is_not_offered_for_keeping() {
+    let work = tempfile::tempdir().unwrap();
+    let runs_toml = work.path().join("runs.toml");
+    let (mut server, port) = serve_replay(&runs_toml);
+    let body = r#"{"trajectory_angle_deg": 18.44, "correction": false}"#;
+    assert_eq!(http(port, "POST", "/api/groups", Some(body)).0, 200);
+    let (code, r) = http(port, "POST", "/api/start", Some(r#"{"group": 1}"#));
+    assert_eq!(code, 200, "{r}");
+    std::thread::sleep(Duration::from_millis(1500));
+    for _ in 0..2 {
+        // SAFETY: kill(2) on our own child's pid.
+        unsafe { libc::kill(server.child.id() as i32, libc::SIGINT) };
+    }
+    server.child.wait().unwrap();
+    assert!(work.path().join("a18_nc_01.mkv").is_file());
+    assert!(!work.path().join("tracks/a18_nc_01.track.json").exists());
+    let (_again, port) = serve_replay(&runs_toml);
+    assert_eq!(http(port, "POST", "/api/groups", Some(body)).0, 200);
+    let s = wait_state(port, 10, |v| {
+        v["undecided"].as_array().is_some_and(|u| !u.is_empty())
+    });
+    let u = &s["undecided"][0][0];
+    assert_eq!(u["name"], "a18_nc_01.mkv");
+    let why = u["unkeepable"].as_str().unwrap_or("");
+    assert!(why.starts_with("the take was not finished"), "{u}");
+    let (code, e) = decide(port, "keep", "a18_nc_01.mkv");
+    assert_eq!(code, 409);
+    assert!(
+        e.starts_with("a18_nc_01.mkv: not kept: the take was not finished"),
+        "{e}"
+    );
+    assert!(!runs_toml.exists());
+    assert_eq!(decide(port, "discard", "a18_nc_01.mkv").0, 200);
+}
+
+#[test]
 fn a_camera_that_stops_delivering_ends_the_take_with_a_reading_problem() {
     // A camera over TCP (Motion JPEG, as IP cameras send it) that sends 12 frames and
     // then nothing, keeping the connection open.
@@ -928,5 +964,216 @@ fn track_overlay_draws_every_frame_where_the_simulator_put_the_marker() {
     assert!(
         n > 50 && off < 0.3,
         "outline at ({gx:.1}, {gy:.1}), marker at ({ux:.1}, {uy:.1})"
+    );
+}
+
+/// `omnitrack serve` of the fixture's stand on `runs_toml`, replaying its runs; the
+/// server and its port.
+fn serve_replay(runs_toml: &Path) -> (Server, u16) {
+    let f = fixture();
+    let port = free_port();
+    let mut args = f.stand_args();
+    args.extend([
+        "--runs".into(),
+        runs_toml.to_str().unwrap().into(),
+        "--replay".into(),
+        f.p("runs"),
+        "--bind".into(),
+        format!("127.0.0.1:{port}"),
+    ]);
+    (serve(&args), port)
+}
+
+/// A runs.toml of the fixture's stand with these `[[group]]` tables.
+fn write_runs_toml(path: &Path, groups: &str) {
+    let f = fixture();
+    std::fs::write(
+        path,
+        format!(
+            "[defaults]\ncamera = {:?}\nground = {:?}\nrobot = {:?}\n\n{groups}",
+            f.p("camera.yaml"),
+            f.p("ground.yaml"),
+            f.p("robot.toml")
+        ),
+    )
+    .unwrap();
+}
+
+/// A POST of `{"name": <name>}` to `/api/<what>`: its status and error (if any).
+fn decide(port: u16, what: &str, name: &str) -> (u16, String) {
+    let body = serde_json::json!({ "name": name }).to_string();
+    let (code, r) = http(port, "POST", &format!("/api/{what}"), Some(&body));
+    let e = json_of(&r)["error"].as_str().unwrap_or("").to_string();
+    (code, e)
+}
+
+/// Records a take of group 1 for `secs` seconds; its name and the finished state.
+fn take_for(port: u16, secs: f64) -> (String, serde_json::Value) {
+    let (code, r) = http(port, "POST", "/api/start", Some(r#"{"group": 1}"#));
+    assert_eq!(code, 200, "{r}");
+    let name = json_of(&r)["take"].as_str().unwrap().to_string();
+    std::thread::sleep(Duration::from_secs_f64(secs));
+    let (code, r) = http(port, "POST", "/api/stop", Some("{}"));
+    assert_eq!(code, 200, "{r}");
+    let s = wait_state(port, 30, |v| {
+        v["recording"].is_null() && v["last"]["name"] == name
+    });
+    (name, s)
+}
+
+#[test]
+fn keep_is_refused_for_a_kept_take_a_hand_edited_or_read_only_runs_toml() {
+    let work = tempfile::tempdir().unwrap();
+    let w = work.path();
+    let runs_toml = w.join("runs.toml");
+    // A run a18_nc_01.mp4 of the manifest, with its trajectory.
+    std::fs::write(w.join("a18_nc_01.mp4"), b"a run").unwrap();
+    std::fs::create_dir(w.join("tracks")).unwrap();
+    std::fs::write(w.join("tracks/a18_nc_01.csv"), b"its trajectory\n").unwrap();
+    write_runs_toml(
+        &runs_toml,
+        "[[group]]\ntrajectory_angle_deg = 18.44\ncorrection = false\nruns = [\"a18_nc_01.mp4\"]\n",
+    );
+    let (server, port) = serve_replay(&runs_toml);
+    // Stopped after 5 s, the robot still moves: not "good".
+    let (take, s) = take_for(port, 5.0);
+    assert_eq!(take, "a18_nc_02.mkv", "the stem of the run a18_nc_01.mp4");
+    let verdict = s["last"]["summary"]["verdict"].to_string();
+    assert!(
+        verdict.contains("not at rest: its end segment has"),
+        "{verdict}"
+    );
+    assert_eq!(
+        std::fs::read(w.join("tracks/a18_nc_01.csv")).unwrap(),
+        b"its trajectory\n"
+    );
+    assert!(!read_run_csv(&w.join("tracks/a18_nc_02.csv"))
+        .unwrap()
+        .is_empty());
+    // Kept once; kept again (a double click) and discarded it is refused.
+    assert_eq!(decide(port, "keep", &take), (200, String::new()));
+    let (code, e) = decide(port, "keep", &take);
+    assert_eq!(code, 409);
+    assert!(e.starts_with("a18_nc_02.mkv: already kept"), "{e}");
+    let (code, e) = decide(port, "discard", &take);
+    assert_eq!(code, 409);
+    assert!(e.contains("already kept"), "{e}");
+    assert!(w.join(&take).is_file() && !w.join("discarded").exists());
+    let m = omnitrack::model::manifest::load_manifest(&runs_toml).unwrap();
+    assert_eq!(
+        m.groups[0].runs,
+        [w.join("a18_nc_01.mp4"), w.join("a18_nc_02.mkv")]
+    );
+    // runs.toml edited by hand while the console runs: not written over.
+    let (take, _) = take_for(port, 1.0);
+    assert_eq!(take, "a18_nc_03.mkv");
+    let edited = format!(
+        "{}# edited by hand\n",
+        std::fs::read_to_string(&runs_toml).unwrap()
+    );
+    std::fs::write(&runs_toml, &edited).unwrap();
+    let (code, e) = decide(port, "keep", &take);
+    assert_eq!(code, 409);
+    assert!(
+        e.contains("runs.toml changed on disk since the console read it")
+            && e.contains("restart the console to use the edited file"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read_to_string(&runs_toml).unwrap(), edited);
+    drop(server);
+    // Read-only: refused, left read-only and as it was.
+    let (_server, port) = serve_replay(&runs_toml);
+    let mut perm = std::fs::metadata(&runs_toml).unwrap().permissions();
+    perm.set_readonly(true);
+    std::fs::set_permissions(&runs_toml, perm).unwrap();
+    let (code, e) = decide(port, "keep", &take);
+    assert_eq!(code, 409);
+    assert!(
+        e.ends_with("runs.toml: the file is read-only: not replaced"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read_to_string(&runs_toml).unwrap(), edited);
+    assert!(std::fs::metadata(&runs_toml)
+        .unwrap()
+        .permissions()
+        .readonly());
+}
+
+#[test]
+fn an_old_take_of_a_prefix_two_groups_share_is_not_kept_into_either() {
+    let work = tempfile::tempdir().unwrap();
+    let w = work.path();
+    let runs_toml = w.join("runs.toml");
+    for r in ["r1.mp4", "r2.mp4"] {
+        std::fs::write(w.join(r), b"a run").unwrap();
+    }
+    write_runs_toml(
+        &runs_toml,
+        "[[group]]\ntrajectory_angle_deg = 18.44\ncorrection = false\nruns = [\"r1.mp4\"]\n\n[[group]]\ntrajectory_angle_deg = 18.2\ncorrection = false\nruns = [\"r2.mp4\"]\n",
+    );
+    let before = std::fs::read(&runs_toml).unwrap();
+    std::fs::write(w.join("a18_nc_01.mkv"), b"an old take").unwrap();
+    let (_server, port) = serve_replay(&runs_toml);
+    let s = wait_state(port, 10, |v| {
+        v["groups"].as_array().is_some_and(|g| g.len() == 2)
+    });
+    assert_eq!(s["groups"][0]["prefix"], "a18_nc_1");
+    assert_eq!(s["groups"][1]["prefix"], "a18_nc_2");
+    let u = &s["undecided"][0][0];
+    assert_eq!(u["name"], "a18_nc_01.mkv");
+    assert!(u["group"].is_null(), "{u}");
+    assert!(
+        u["unkeepable"].as_str().unwrap().contains("a18_nc_<nn>"),
+        "{u}"
+    );
+    let (code, e) = decide(port, "keep", "a18_nc_01.mkv");
+    assert_eq!(code, 409);
+    assert!(
+        e.starts_with("a18_nc_01.mkv: not kept: several groups"),
+        "{e}"
+    );
+    assert_eq!(std::fs::read(&runs_toml).unwrap(), before);
+    assert_eq!(decide(port, "discard", "a18_nc_01.mkv").0, 200);
+    assert!(w.join("discarded/a18_nc_01.mkv").is_file());
+    let (code, r) = http(port, "POST", "/api/start", Some(r#"{"group": 2}"#));
+    assert_eq!(code, 200, "{r}");
+    assert_eq!(json_of(&r)["take"], "a18_nc_2_01.mkv");
+    assert_eq!(http(port, "POST", "/api/stop", Some("{}")).0, 200);
+    wait_state(port, 30, |v| v["recording"].is_null());
+}
+
+#[test]
+fn every_error_is_a_json_line() {
+    let work = tempfile::tempdir().unwrap();
+    let (_server, port) = serve_replay(&work.path().join("runs.toml"));
+    let long = "x".repeat(5000);
+    let cases: [(&str, &str, Option<String>, u16); 5] = [
+        ("GET", "/nope", None, 404),
+        ("GET", "/api/keep", None, 405),
+        ("POST", "/api/keep", Some("{bad".into()), 400),
+        ("POST", "/api/keep", Some(r#"{"nam": 1}"#.into()), 422),
+        (
+            "POST",
+            "/api/keep",
+            Some(serde_json::json!({ "name": long }).to_string()),
+            409,
+        ),
+    ];
+    for (method, path, body, want) in cases {
+        let (code, r) = http(port, method, path, body.as_deref());
+        assert_eq!(code, want, "{method} {path}: {r}");
+        let e = json_of(&r)["error"].as_str().unwrap_or("").to_string();
+        assert!(!e.is_empty() && e.len() < 300, "{method} {path}: {r}");
+    }
+    // Over the length limit (2 MB).
+    let body = serde_json::json!({ "name": "y".repeat(3 << 20) }).to_string();
+    let (code, r) = http(port, "POST", "/api/keep", Some(&body));
+    assert_eq!(code, 413, "{}", &r[..r.len().min(300)]);
+    assert!(
+        json_of(&r)["error"]
+            .as_str()
+            .unwrap()
+            .contains("length limit"),
+        "{r}"
     );
 }
