@@ -537,3 +537,84 @@ fn uvc_recordings_are_reproducible_from_the_seed() {
         assert!(x == y, "{f} differs between two runs with the same seed");
     }
 }
+
+/// A 1.5 m/s run along floor x (STEP5 ramps of 1 s: up to 2.8 m/s^2) at 1280 x 720 and
+/// 10 fps with the shutter open 30 ms, tracked with the true camera: the tracked x of P
+/// minus the truth's (mm) at the frames where the robot speeds up or brakes by more than
+/// 50 mm/s from one frame to the next, with that change of speed (mm/s).
+fn accelerating_run_errors() -> Vec<(f64, f64)> {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let sim_toml = "resolution = [1280, 720]\nfps = 10.0\nruns_per_group = 1\n\
+        calib_views = 0\nsheet_placements = 0\nplane_images = 0\n\
+        trajectory_angles_deg = [90.0]\ncruise_speed_mm_s = 1500.0\nseed = 3\n\
+        [stand.sensor]\nexposure_s = 0.03\n[vehicle]\ntrack_speed_limit_mm_s = 3000.0\n";
+    std::fs::write(d.join("in.toml"), sim_toml).unwrap();
+    let out = d.join("sim");
+    let config = d.join("in.toml");
+    let (o, c) = (out.to_str().unwrap(), config.to_str().unwrap());
+    let (code, _, err) = omnitrack(&["simulate", "--out", o, "--config", c]);
+    assert_eq!(code, 0, "{err}");
+    let video = out.join("runs/a90_nc_01.mp4");
+    let csv = d.join("a90_nc_01.csv");
+    let path = |p: &str| out.join(p).to_str().unwrap().to_string();
+    let (code, _, err) = omnitrack(&[
+        "track",
+        "--camera",
+        &path("truth/camera.yaml"),
+        "--ground",
+        &path("truth/ground.yaml"),
+        "--robot",
+        &path("robot.toml"),
+        "--out",
+        csv.to_str().unwrap(),
+        video.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let measured = omnitrack::model::trajectory::read_run_csv(&csv).unwrap();
+    let truth =
+        omnitrack::model::trajectory::read_run_csv(&out.join("truth/runs/a90_nc_01.csv")).unwrap();
+    let speed = |a: usize, b: usize| {
+        (truth[b].x_p - truth[a].x_p) / (truth[b].time_s - truth[a].time_s) * 1000.0
+    };
+    measured
+        .iter()
+        .map(|s| s.frame as usize)
+        .filter(|&k| k > 0 && k + 1 < truth.len())
+        .map(|k| (k, speed(k, k + 1) - speed(k - 1, k)))
+        .filter(|&(_, dv)| dv.abs() > 50.0)
+        .map(|(k, dv)| {
+            let s = measured.iter().find(|s| s.frame as usize == k).unwrap();
+            (1000.0 * (s.x_p - truth[k].x_p), dv)
+        })
+        .collect()
+}
+
+#[test]
+fn an_accelerating_robot_is_tracked_at_its_pose_at_the_frames_time() {
+    let errors = accelerating_run_errors();
+    assert!(errors.len() >= 8, "{} accelerating frames", errors.len());
+    let n = errors.len() as f64;
+    let rms = (errors.iter().map(|e| e.0 * e.0).sum::<f64>() / n).sqrt();
+    let worst = errors.iter().fold(0f64, |w, e| w.max(e.0.abs()));
+    // A smear bent at the frame's time would lie (dv / 1000) * 30 ms / 4 off (mm): the
+    // slope of the errors on that, 1 for such a smear, 0 for one along the path.
+    let bent: Vec<f64> = errors.iter().map(|e| e.1 * 0.030 / 4.0).collect();
+    let slope = errors.iter().zip(&bent).map(|(e, b)| e.0 * b).sum::<f64>()
+        / bent.iter().map(|b| b * b).sum::<f64>();
+    figure(
+        "simulator",
+        "1.5 m/s run, 30 ms exposure, 1280x720, 10 fps: tracked x - truth while accelerating",
+        &format!("{} frames accelerating or braking", errors.len()),
+        &format!(
+            "RMS {rms:.3} mm, worst {worst:.3} mm, slope on the bent smear's offset {slope:.2}"
+        ),
+    );
+    // Measured: RMS 0.104 mm, worst 0.156 mm, slope 0.06 (the path's own time-average
+    // over 30 ms, a T^2 / 24, is 0.05 of the bent smear's offset here); with the smear
+    // bent at the frame's time (before): RMS 1.70 mm, worst 2.46 mm, slope 1.11.
+    assert!(
+        rms < 0.25 && slope.abs() < 0.2,
+        "RMS {rms} mm, slope {slope}: {errors:?}"
+    );
+}

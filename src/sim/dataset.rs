@@ -534,9 +534,9 @@ fn render_run_mkv(
     run: &RunOutput,
 ) -> Result<usize> {
     let cam = &cfg.camera;
-    let truth = vehicle::simulate_run(&cfg.vehicle, spec)?;
+    let truth = vehicle::simulate_run_path(&cfg.vehicle, spec)?;
     let run_seed = crate::sim::render::splitmix64(cfg.seed ^ ((run.run_index as u64) << 40));
-    let schedule = capture_schedule(truth.len(), cfg.fps, cam, run_seed ^ 0x7141_4E67);
+    let schedule = capture_schedule(truth.frames.len(), cfg.fps, cam, run_seed ^ 0x7141_4E67);
     if let Some(isp) = isp.as_deref_mut() {
         let phase = (run_seed >> 11) as f64 / (1u64 << 53) as f64;
         isp.set_flicker_phase(2.0 * std::f64::consts::PI * phase);
@@ -564,14 +564,14 @@ fn render_run_mkv(
         let seed = cfg.seed ^ ((run.run_index as u64) << 32) ^ capture as u64;
         match isp.as_deref_mut() {
             Some(isp) => {
-                renderer.render_at(&truth, stamp, &[])?;
+                renderer.render_at(&truth.path, stamp, &[])?;
                 vw.write_frame(isp.process(renderer.blurred(), stamp, seed)?, ms)?;
             }
             None => {
-                vw.write_frame(renderer.frame_at(&truth, stamp, &[], seed)?, ms)?;
+                vw.write_frame(renderer.frame_at(&truth.path, stamp, &[], seed)?, ms)?;
             }
         }
-        let row = readout_row(renderer, &truth, stamp, f);
+        let row = readout_row(renderer, &truth.path, stamp, f);
         frames_csv.push_str(&format!("{f},{capture},{stamp:.3},{}\n", row.time_s));
         samples.push(row);
     }
@@ -583,7 +583,7 @@ fn render_run_mkv(
     )?;
     let summary = RecordingTruth {
         fps: cfg.fps,
-        captures: truth.len(),
+        captures: truth.frames.len(),
         frames: stats.frames,
         dropped_frames: schedule.dropped.len(),
         time_gaps: schedule.time_gaps_s(),
@@ -598,14 +598,14 @@ fn render_run_mkv(
 }
 
 /// The truth row of stored frame `frame`, stamped `stamp_s`: the time the camera read
-/// the marker's centre and the pose then.
+/// the marker's centre and the pose then, on the run's integrated `path`.
 fn readout_row(
     renderer: &RunRenderer,
-    truth: &[vehicle::TruePose],
+    path: &[vehicle::TruePose],
     stamp_s: f64,
     frame: usize,
 ) -> PoseSample {
-    let (time_s, (x_p, y_p, phi_deg)) = renderer.marker_readout(truth, stamp_s);
+    let (time_s, (x_p, y_p, phi_deg)) = renderer.marker_readout(path, stamp_s);
     PoseSample {
         frame: frame as u64,
         time_s,
@@ -631,8 +631,8 @@ fn render_run(
     run: &RunOutput,
 ) -> Result<usize> {
     let (video, truth_csv, run_index) = (run.video, run.truth_csv, run.run_index);
-    let truth = vehicle::simulate_run(&cfg.vehicle, spec)?;
-    let stamps: Vec<f64> = truth.iter().map(|p| p.time_s).collect();
+    let truth = vehicle::simulate_run_path(&cfg.vehicle, spec)?;
+    let stamps: Vec<f64> = truth.frames.iter().map(|p| p.time_s).collect();
     let mut vw = VideoWriter::create(
         run.set,
         video,
@@ -644,8 +644,8 @@ fn render_run(
     let mut samples = Vec::with_capacity(stamps.len());
     for (f, &stamp) in stamps.iter().enumerate() {
         let seed = cfg.seed ^ ((run_index as u64) << 32) ^ f as u64;
-        vw.write_frame(renderer.frame_at(&truth, stamp, &[], seed)?)?;
-        samples.push(readout_row(renderer, &truth, stamp, f));
+        vw.write_frame(renderer.frame_at(&truth.path, stamp, &[], seed)?)?;
+        samples.push(readout_row(renderer, &truth.path, stamp, f));
     }
     let frames = vw.finish()?;
     crate::model::trajectory::write_run_csv(run.set, truth_csv, &samples)?;

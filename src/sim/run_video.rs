@@ -4,6 +4,15 @@
 //! frame with fresh sensor noise. A 4K frame therefore costs a small region of ray
 //! casting plus one pass of noise. With a non-zero exposure time the robot's region is
 //! the average of renders along its path during the exposure (motion blur).
+//!
+//! The path is the run's poses as given (`&[TruePose]`, ascending in time), linear
+//! between them: pass the vehicle's whole integrated path
+//! ([`crate::sim::vehicle::RunTruth::path`], a pose per millisecond), not only its poses
+//! at the frames, and the smear follows the robot's actual motion, accelerations
+//! included; the pose at a frame's time is then exactly the frame's true pose. Linear
+//! interpolation between poses a frame apart would bend the path at the frames, in the
+//! middle of their exposures, moving an accelerating robot's smear off its pose at the
+//! frame's time.
 
 use crate::model::camera::Camera;
 use crate::model::targets::robot::RobotSpec;
@@ -58,7 +67,7 @@ const MAX_EXPOSURE_SAMPLES: usize = 64;
 
 /// The robot's pose at time `t_s`, linearly interpolated between the run's poses
 /// (`poses` ascending in time) and extrapolated at constant velocity beyond its first and
-/// last poses.
+/// last poses. At a pose's own time it is that pose exactly.
 pub fn pose_at(poses: &[TruePose], t_s: f64) -> BodyPose {
     if poses.len() < 2 {
         let p = &poses[0];
@@ -85,8 +94,11 @@ pub fn span_at(poses: &[TruePose], t_s: f64, exposure_s: f64) -> (BodyPose, Body
 }
 
 /// The robot's poses at the opening and the closing of the shutter for frame `k` of a
-/// run (`poses` ascending in time): [`span_at`] the frame's time, so frame `k`'s pose is
-/// always the mid-exposure pose. With `exposure_s` 0 both are frame `k`'s pose exactly.
+/// run (`poses` ascending in time): [`span_at`] the frame's time, for
+/// [`RunRenderer::frame_moving`] (constant velocity between them, so frame `k`'s pose is
+/// the mid-exposure pose only if the robot's velocity does not change over the
+/// exposure; [`RunRenderer::frame_at`] follows the path instead). With `exposure_s` 0
+/// both are frame `k`'s pose exactly.
 pub fn exposure_span(poses: &[TruePose], k: usize, exposure_s: f64) -> (BodyPose, BodyPose) {
     let p = &poses[k];
     if exposure_s <= 0.0 || poses.len() < 2 {
@@ -291,9 +303,11 @@ impl RunRenderer {
     }
 
     /// Renders the frame whose time stamp is `stamp_s`, the robot following the run's
-    /// `poses`: each row exposed for the sensor's `exposure_s` around its own time, the
+    /// `poses` ([`pose_at`]; the vehicle's whole path for an exact smear, see the module
+    /// docs): each row exposed for the sensor's `exposure_s` around its own time, the
     /// stamp plus `readout_s * y / (height - 1)` for row y (a rolling shutter; with
-    /// `readout_s` 0 every row at the stamp). Returns the 8-bit grey frame.
+    /// `readout_s` 0 every row at the stamp), as the mean of renders at the path's poses
+    /// at the centres of equal time slices of the exposure. Returns the 8-bit grey frame.
     pub fn frame_at(
         &mut self,
         poses: &[TruePose],
@@ -318,30 +332,26 @@ impl RunRenderer {
     ) -> Result<()> {
         self.restore_static();
         let (exposure, readout) = (self.sensor.exposure_s, self.sensor.readout_s);
+        let h = 0.5 * exposure.max(0.0);
         if readout <= 0.0 {
-            let (open, close) = span_at(poses, stamp_s, exposure);
-            let ex = self.exposure_poses(open, close);
+            let ex = self.path_poses(poses, stamp_s - h, stamp_s + h);
             if let Some(roi) = self.exposure_roi(&ex) {
                 self.render_exposure(roi, &ex, extra);
                 self.blur_region(roi)?;
             }
             return Ok(());
         }
-        let first = pose_at(poses, stamp_s - 0.5 * exposure);
-        let last = pose_at(poses, stamp_s + readout + 0.5 * exposure);
-        let reach = self.exposure_poses(first, last);
+        let reach = self.path_poses(poses, stamp_s - h, stamp_s + readout + h);
         let Some(roi) = self.exposure_roi(&reach) else {
             return Ok(());
         };
         let rows = self.band_rows(poses, stamp_s);
-        let h = self.cam.height as f64;
         let mut y = roi.y;
         while y < roi.y + roi.height {
             let band = Rect::new(roi.x, y, roi.width, rows.min(roi.y + roi.height - y));
             let mid_row = band.y as f64 + 0.5 * (band.height - 1) as f64;
-            let t = stamp_s + readout * mid_row / (h - 1.0);
-            let (open, close) = span_at(poses, t, exposure);
-            let ex = self.exposure_poses(open, close);
+            let t = self.row_time_s(stamp_s, mid_row);
+            let ex = self.path_poses(poses, t - h, t + h);
             self.render_exposure(band, &ex, extra);
             y += band.height;
         }
@@ -406,7 +416,7 @@ impl RunRenderer {
     }
 
     /// The plate's poses at the centres of the exposure's equal time slices, from `open`
-    /// to `close` (one pose for a still robot).
+    /// to `close` at constant velocity (one pose for a still robot).
     fn exposure_poses(&self, open: BodyPose, close: BodyPose) -> Vec<Pose> {
         let n = self.exposure_samples(open, close);
         (0..n)
@@ -418,6 +428,28 @@ impl RunRenderer {
                     open.2 + s * (close.2 - open.2),
                 )
             })
+            .collect()
+    }
+
+    /// The robot's poses along the run's `poses` ([`pose_at`]) at the centres of equal
+    /// time slices of the exposure from `open_s` to `close_s`, as many as
+    /// [`RunRenderer::exposure_samples`] gives for the motion from the opening's pose to
+    /// the closing's (one pose, at mid-exposure, for a still robot or a zero exposure).
+    fn path_body_poses(&self, poses: &[TruePose], open_s: f64, close_s: f64) -> Vec<BodyPose> {
+        let n = self.exposure_samples(pose_at(poses, open_s), pose_at(poses, close_s));
+        (0..n)
+            .map(|j| {
+                let s = (j as f64 + 0.5) / n as f64;
+                pose_at(poses, open_s + s * (close_s - open_s))
+            })
+            .collect()
+    }
+
+    /// The plate's poses of [`RunRenderer::path_body_poses`].
+    fn path_poses(&self, poses: &[TruePose], open_s: f64, close_s: f64) -> Vec<Pose> {
+        self.path_body_poses(poses, open_s, close_s)
+            .into_iter()
+            .map(|(x, y, phi)| self.plate_pose(x, y, phi))
             .collect()
     }
 
@@ -639,9 +671,15 @@ mod tests {
 
     /// A renderer of the default stand at 640 x 360 without blur or noise.
     fn small_renderer(readout_s: f64) -> RunRenderer {
+        exposed_renderer(readout_s, 0.0)
+    }
+
+    /// Like [`small_renderer`], each row exposed for `exposure_s`.
+    fn exposed_renderer(readout_s: f64, exposure_s: f64) -> RunRenderer {
         let mut stand = crate::sim::stand::StandConfig::default().at_resolution(640, 360);
         stand.sensor = Sensor {
             readout_s,
+            exposure_s,
             ..Sensor::ideal()
         };
         let cam = stand.camera();
@@ -702,6 +740,109 @@ mod tests {
         assert!(t > stamp + 0.005 && t < stamp + 0.030, "{t}");
         assert!((pose.0 - (1.2 + 2.0 * t)).abs() < 1e-12);
         assert_eq!(global.marker_readout(&run, stamp).0, stamp);
+    }
+
+    /// The reviewer's fast run: 1.5 m/s along the body's main axis (floor x), STEP5 ramps
+    /// of 1 s (up to 2.8 m/s^2 of command), 10 fps (the dataset's), no yaw disturbance.
+    fn accelerating_run() -> crate::sim::vehicle::RunTruth {
+        use crate::sim::vehicle::{self, RunSpec, VehicleParams, YawDisturbance};
+        let params = VehicleParams {
+            track_speed_limit_mm_s: 3000.0,
+            ..VehicleParams::default()
+        };
+        let spec = RunSpec {
+            alpha_deg: 90.0,
+            cruise_speed_mm_s: 1500.0,
+            distance_m: 2.0,
+            ramp_s: 1.0,
+            correction: false,
+            start: vehicle::field_start_pose(90.0, 2.0),
+            hold_before_s: 0.1,
+            hold_after_s: 0.1,
+            disturbance: YawDisturbance::NONE,
+            gains: Default::default(),
+            fps: 10.0,
+            seed: 3,
+        };
+        vehicle::simulate_run_path(&params, &spec).unwrap()
+    }
+
+    /// Mean floor position of the plate over `poses` (m).
+    fn mean_xy(poses: &[Pose]) -> (f64, f64) {
+        let n = poses.len() as f64;
+        let sum = poses.iter().fold((0.0, 0.0), |(x, y), p| {
+            (x + p.translation.vector.x, y + p.translation.vector.y)
+        });
+        (sum.0 / n, sum.1 / n)
+    }
+
+    /// The exact time-average of the piecewise linear `path`'s position from `a_s` to
+    /// `b_s` (m), by the trapezoid rule on its poses and the two ends.
+    fn path_mean_xy(path: &[TruePose], a_s: f64, b_s: f64) -> (f64, f64) {
+        let mut knots = vec![a_s];
+        knots.extend(
+            path.iter()
+                .map(|p| p.time_s)
+                .filter(|&t| t > a_s && t < b_s),
+        );
+        knots.push(b_s);
+        let (mut sx, mut sy) = (0.0, 0.0);
+        for w in knots.windows(2) {
+            let (p, q) = (pose_at(path, w[0]), pose_at(path, w[1]));
+            sx += 0.5 * (p.0 + q.0) * (w[1] - w[0]);
+            sy += 0.5 * (p.1 + q.1) * (w[1] - w[0]);
+        }
+        (sx / (b_s - a_s), sy / (b_s - a_s))
+    }
+
+    #[test]
+    fn an_accelerating_robot_is_smeared_along_its_integrated_path() {
+        let truth = accelerating_run();
+        let exposure = 0.030;
+        let h = 0.5 * exposure;
+        let rr = exposed_renderer(0.0, exposure);
+        let mm = |a: (f64, f64), b: (f64, f64)| 1000.0 * (a.0 - b.0).hypot(a.1 - b.1);
+        let (mut old, mut new, mut physical, mut midpoint) = (0f64, 0f64, 0f64, 0f64);
+        for (k, p) in truth.frames.iter().enumerate() {
+            let t = p.time_s;
+            // The frame's time is on the path: its pose there is the frame's exactly.
+            assert_eq!(pose_at(&truth.path, t), (p.x_p, p.y_p, p.phi_deg), "{k}");
+            let at_frame = (p.x_p, p.y_p);
+            // Before: a constant velocity from the opening's pose to the closing's, both
+            // interpolated between the frames' poses.
+            let (open, close) = exposure_span(&truth.frames, k, exposure);
+            old = old.max(mm(mean_xy(&rr.exposure_poses(open, close)), at_frame));
+            let smear = mean_xy(&rr.path_poses(&truth.path, t - h, t + h));
+            new = new.max(mm(smear, at_frame));
+            let exact = path_mean_xy(&truth.path, t - h, t + h);
+            physical = physical.max(mm(exact, at_frame));
+            midpoint = midpoint.max(mm(smear, exact));
+        }
+        eprintln!(
+            "smear centre - pose at the frame's time, worst over {} frames: {old:.3} mm \
+             interpolated between the frames, {new:.3} mm along the path (its exact \
+             time-average {physical:.3} mm; renders vs that {midpoint:.4} mm)",
+            truth.frames.len()
+        );
+        // Measured: 1.987 mm before (the reviewer's 1.98 mm at frame 13 of this run),
+        // 0.099 mm now: the path's own time-average over the 30 ms lies 0.101 mm from the
+        // pose at the frame's time (a T^2 / 24 at 2.8 m/s^2), the renders' equal time
+        // slices (two per pixel of motion) up to 0.023 mm from that average (one render
+        // below half a pixel of motion).
+        assert!(old > 1.5, "the old smear's offset: {old} mm");
+        assert!(new < 0.2, "the smear's centre along the path: {new} mm");
+        assert!(midpoint < 0.05, "renders vs the path's mean: {midpoint} mm");
+        // A rolling shutter's row, read 20 ms after the stamp, along the same path.
+        let rolling = exposed_renderer(0.030, exposure);
+        let mut row_worst = 0f64;
+        for p in &truth.frames {
+            let t = rolling.row_time_s(p.time_s, 239.3);
+            let smear = mean_xy(&rolling.path_poses(&truth.path, t - h, t + h));
+            let row_pose = pose_at(&truth.path, t);
+            row_worst = row_worst.max(mm(smear, (row_pose.0, row_pose.1)));
+        }
+        eprintln!("a row's smear centre - the path's pose at its time: {row_worst:.3} mm");
+        assert!(row_worst < 0.2, "a row's smear centre: {row_worst} mm");
     }
 
     #[test]

@@ -68,10 +68,8 @@ pub fn ffmpeg_into(
     tmp.commit()
 }
 
-/// The true poses of the benchmark's run at its first `count` frames, frame k at k / 30 s
-/// (the last pose repeated past the run's end): the first uncorrected run of the 90 deg
-/// ride type.
-pub fn true_run_poses(count: usize) -> Result<Vec<TimedPose>> {
+/// The benchmark's run: the first uncorrected run of the 90 deg ride type.
+fn benchmark_run() -> Result<crate::sim::vehicle::RunTruth> {
     let ride = &crate::sim::vehicle::paper_ride_types()[3];
     let specs = crate::sim::vehicle::group_run_specs(
         ride,
@@ -80,10 +78,17 @@ pub fn true_run_poses(count: usize) -> Result<Vec<TimedPose>> {
         4,
         &crate::sim::vehicle::GroupOptions::default(),
     );
-    let poses = crate::sim::vehicle::simulate_run(
+    crate::sim::vehicle::simulate_run_path(
         &crate::sim::vehicle::VehicleParams::default(),
         &specs[0],
-    )?;
+    )
+}
+
+/// The true poses of the benchmark's run at its first `count` frames, frame k at k / 30 s
+/// (the last pose repeated past the run's end): the first uncorrected run of the 90 deg
+/// ride type.
+pub fn true_run_poses(count: usize) -> Result<Vec<TimedPose>> {
+    let poses = benchmark_run()?.frames;
     Ok((0..count)
         .map(|k| {
             let p = &poses[k.min(poses.len() - 1)];
@@ -97,15 +102,33 @@ pub fn true_run_poses(count: usize) -> Result<Vec<TimedPose>> {
         .collect())
 }
 
-/// Renders the run of the robot at the poses `truth` on the stand's floor (the true
-/// stand's camera and robot) as the UVC
-/// camera records it: its colour chain (the simulator's [`crate::sim::isp`]), Motion JPEG
-/// 4:2:2 at quality 89 in Matroska, frame k stamped at k / 30 s (on the 1 ms grid).
+/// The integrated path of the benchmark's run (a pose per integration step) over its
+/// first `count` frames, standing at its last pose past the run's end: what its video
+/// is rendered from, so that the motion blur follows the robot's actual motion and the
+/// pose at frame k's time is [`true_run_poses`]'s.
+pub fn true_run_path(count: usize) -> Result<Vec<crate::sim::vehicle::TruePose>> {
+    let mut path = benchmark_run()?.path;
+    let end_s = count.saturating_sub(1) as f64 / 30.0;
+    let last = *path.last().context("the benchmark's run has no pose")?;
+    if last.time_s < end_s + 1.0 {
+        path.push(crate::sim::vehicle::TruePose {
+            time_s: end_s + 1.0,
+            ..last
+        });
+    }
+    Ok(path)
+}
+
+/// Renders the frames of `truth` (their times) of the robot following `path` (its
+/// integrated path, [`true_run_path`]) on the stand's floor (the true stand's camera
+/// and robot) as the UVC camera records it: its colour chain (the simulator's
+/// [`crate::sim::isp`]), Motion JPEG 4:2:2 at quality 89 in Matroska, frame k stamped at
+/// k / 30 s (on the 1 ms grid).
 pub fn render_run_video(
     set: &crate::io::OutputSet,
     stand: &StandConfig,
     true_stand: &Stand,
-    truth: &[TimedPose],
+    (truth, path): (&[TimedPose], &[crate::sim::vehicle::TruePose]),
     video: &Path,
 ) -> Result<()> {
     let (camera, robot) = (&true_stand.camera, &true_stand.robot);
@@ -138,17 +161,8 @@ pub fn render_run_video(
         false,
         None,
     )?;
-    let poses: Vec<crate::sim::vehicle::TruePose> = truth
-        .iter()
-        .map(|p| crate::sim::vehicle::TruePose {
-            time_s: p.time_s,
-            x_p: p.x_p,
-            y_p: p.y_p,
-            phi_deg: p.phi_deg,
-        })
-        .collect();
-    for (k, p) in poses.iter().enumerate() {
-        rr.render_at(&poses, p.time_s, &[])?;
+    for (k, p) in truth.iter().enumerate() {
+        rr.render_at(path, p.time_s, &[])?;
         let ms = (1000.0 * p.time_s).round() as i64;
         vw.write_frame(isp.process(rr.blurred(), p.time_s, k as u64)?, ms)?;
     }

@@ -5,7 +5,7 @@
 
 use crate::app::bench::decoders::{decode_only, decode_only_luma, ffmpeg_decode_s};
 use crate::app::bench::run_video::{
-    ffmpeg_into, render_run_video, to_h264, to_light_mjpeg, true_run_poses,
+    ffmpeg_into, render_run_video, to_h264, to_light_mjpeg, true_run_path, true_run_poses,
 };
 use crate::app::bench::timing::{json_line, run_peak_rss, run_timed, time_once};
 use crate::app::bench::{BenchOptions, RUNS};
@@ -211,7 +211,8 @@ pub fn bench_track(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Strin
             "rendering a {}-frame {}x{} 30 fps run as the UVC camera records it ...",
             o.count, o.resolution.0, o.resolution.1
         );
-        render_run_video(set, &stand, &true_stand, &truth, &mjpeg)?;
+        let path = true_run_path(o.count)?;
+        render_run_video(set, &stand, &true_stand, (&truth, &path), &mjpeg)?;
     }
     if !video.exists() {
         to_h264(set, &mjpeg, &video)?;

@@ -73,11 +73,12 @@ pub fn bench_console(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Str
             o.count, o.resolution.0, o.resolution.1
         );
         let truth = crate::app::bench::run_video::true_run_poses(o.count)?;
+        let path = crate::app::bench::run_video::true_run_path(o.count)?;
         crate::app::bench::run_video::render_run_video(
             set,
             &stand_cfg,
             &true_stand,
-            &truth,
+            (&truth, &path),
             &video,
         )?;
     }

@@ -392,9 +392,28 @@ fn validate(params: &VehicleParams, spec: &RunSpec) -> Result<()> {
     Ok(())
 }
 
+/// The truth of one simulated run: the pose of P at every frame and its whole path.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunTruth {
+    /// The true pose of P at every frame t = k / fps, from t = 0 to the end of the
+    /// after-hold (what [`simulate_run`] returns).
+    pub frames: Vec<TruePose>,
+    /// The true pose of P after every integration step (`max_step_s` apart at most, a
+    /// whole number of steps per frame interval, the frames' poses among them with the
+    /// same times): the path the robot follows between frames, which a renderer samples
+    /// during an exposure (linear between steps, exact to the integration's own step).
+    pub path: Vec<TruePose>,
+}
+
 /// Simulates one run and returns the true pose of P at every frame t = k / fps, from
 /// t = 0 to the end of the after-hold.
 pub fn simulate_run(params: &VehicleParams, spec: &RunSpec) -> Result<Vec<TruePose>> {
+    Ok(simulate_run_path(params, spec)?.frames)
+}
+
+/// Simulates one run and returns its truth: the poses at the frames (the same as
+/// [`simulate_run`]'s) and at every integration step between them.
+pub fn simulate_run_path(params: &VehicleParams, spec: &RunSpec) -> Result<RunTruth> {
     validate(params, spec)?;
     let profile = MotionProfile::of(spec);
     let total_s = profile.stop_s() + spec.hold_after_s;
@@ -403,17 +422,23 @@ pub fn simulate_run(params: &VehicleParams, spec: &RunSpec) -> Result<Vec<TruePo
     let substeps = (frame_dt / params.max_step_s).ceil().max(1.0) as usize;
     let dt = frame_dt / substeps as f64;
     let mut run = RunState::new(params, spec, profile, dt);
-    let mut poses = Vec::with_capacity(n_frames);
+    let mut frames = Vec::with_capacity(n_frames);
+    let mut path = Vec::with_capacity((n_frames - 1) * substeps + 1);
     for k in 0..n_frames {
-        poses.push(run.pose(k as f64 / spec.fps));
+        let frame_s = k as f64 / spec.fps;
+        frames.push(run.pose(frame_s));
+        path.push(run.pose(frame_s));
         if k + 1 == n_frames {
             break;
         }
         for s in 0..substeps {
             run.step((k * substeps + s) as f64 * dt);
+            if s + 1 < substeps {
+                path.push(run.pose(frame_s + (s + 1) as f64 * dt));
+            }
         }
     }
-    Ok(poses)
+    Ok(RunTruth { frames, path })
 }
 
 #[cfg(test)]
