@@ -477,7 +477,7 @@ fn simulate_camera_uvc_records_mkv_whose_drops_track_reports_as_the_truth_says()
         ),
     );
     assert!(n[0] >= 1, "no dropped frame to check");
-    // Measured: 0.11 mm, 0.086 deg.
+    // Measured: 0.11 mm, 0.085 deg (0.086 deg with the smear bent at the frames' times).
     assert_tracked(n, (p_rms, phi_rms), (0.25, 0.2));
 }
 
@@ -505,7 +505,8 @@ fn h264_from_the_same_frames_keeps_the_stamps_and_the_drops() {
     let (n, p_rms, phi_rms) = simulate_and_track(&toml.replace("1280, 720", "960, 540"), &[]);
     eprintln!("H.264: {n:?}, P RMS {p_rms:.2} mm, phi RMS {phi_rms:.3} deg");
     assert!(n[0] >= 3, "{} dropped", n[0]);
-    // Measured: 0.33 mm, 0.24 deg (960 x 540, x264 CRF 18).
+    // Measured: 0.32 mm, 0.23 deg (960 x 540, x264 CRF 18; 0.33 mm, 0.24 deg with the
+    // smear bent at the frames' times).
     assert_tracked(n, (p_rms, phi_rms), (0.7, 0.5));
 }
 

@@ -286,7 +286,7 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
             noise["side_tilt_noise_px"].as_f64().unwrap(),
         ),
     );
-    // Measured P 0.80, phi 0.89, edges -0.31 px; the common offset counted as noise made
+    // Measured P 0.81, phi 0.86, edges -0.31 px; the common offset counted as noise made
     // the side offset noise 0.44 px, 20x the 0.022 px it is.
     assert!((0.4..1.6).contains(&zp), "P: RMS error / sigma {zp}");
     assert!((0.45..1.8).contains(&za), "phi: RMS error / sigma {za}");
@@ -294,8 +294,10 @@ fn the_uvc_camera_measured_with_its_own_calibration_and_floor_frame() {
     // Regression guards at about 2x today's figures: calibration fx +0.003 %, fy +0.005 %,
     // cx -0.01 px, cy +0.11 px; the floor frame's camera centre 0.39 mm off with the plane
     // images (0.55 mm from the sheet image alone; 2.6 and 4.6 mm before the edge offsets
-    // were fitted); read-out given: P 0.036 mm RMS (worst 0.075; 0.83 mm before), phi
-    // 0.018 deg, time_s within 0.001 ms; every frame measured.
+    // were fitted); read-out given: P 0.037 mm RMS (worst 0.084; 0.83 mm before), phi
+    // 0.017 deg, time_s within 0.001 ms; every frame measured (the smear along the
+    // vehicle's integrated path; 0.036 mm, worst 0.075, phi 0.018 deg with it bent at
+    // the frames' times).
     assert!(efx.abs() < 1e-4 && efy.abs() < 1e-4, "{efx} {efy}");
     assert!((cal.cx - truth.cx).abs() < 0.1 && (cal.cy - truth.cy).abs() < 0.25);
     assert!(
