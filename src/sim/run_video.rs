@@ -4,6 +4,15 @@
 //! frame with fresh sensor noise. A 4K frame therefore costs a small region of ray
 //! casting plus one pass of noise. With a non-zero exposure time the robot's region is
 //! the average of renders along its path during the exposure (motion blur).
+//!
+//! The path is the run's poses as given (`&[TruePose]`, ascending in time), linear
+//! between them: pass the vehicle's whole integrated path
+//! ([`crate::sim::vehicle::RunTruth::path`], a pose per millisecond), not only its poses
+//! at the frames, and the smear follows the robot's actual motion, accelerations
+//! included; the pose at a frame's time is then exactly the frame's true pose. Linear
+//! interpolation between poses a frame apart would bend the path at the frames, in the
+//! middle of their exposures, moving an accelerating robot's smear off its pose at the
+//! frame's time.
 
 use crate::model::camera::Camera;
 use crate::model::targets::robot::RobotSpec;
@@ -58,7 +67,7 @@ const MAX_EXPOSURE_SAMPLES: usize = 64;
 
 /// The robot's pose at time `t_s`, linearly interpolated between the run's poses
 /// (`poses` ascending in time) and extrapolated at constant velocity beyond its first and
-/// last poses.
+/// last poses. At a pose's own time it is that pose exactly.
 pub fn pose_at(poses: &[TruePose], t_s: f64) -> BodyPose {
     if poses.len() < 2 {
         let p = &poses[0];
@@ -85,8 +94,11 @@ pub fn span_at(poses: &[TruePose], t_s: f64, exposure_s: f64) -> (BodyPose, Body
 }
 
 /// The robot's poses at the opening and the closing of the shutter for frame `k` of a
-/// run (`poses` ascending in time): [`span_at`] the frame's time, so frame `k`'s pose is
-/// always the mid-exposure pose. With `exposure_s` 0 both are frame `k`'s pose exactly.
+/// run (`poses` ascending in time): [`span_at`] the frame's time, for
+/// [`RunRenderer::frame_moving`] (constant velocity between them, so frame `k`'s pose is
+/// the mid-exposure pose only if the robot's velocity does not change over the
+/// exposure; [`RunRenderer::frame_at`] follows the path instead). With `exposure_s` 0
+/// both are frame `k`'s pose exactly.
 pub fn exposure_span(poses: &[TruePose], k: usize, exposure_s: f64) -> (BodyPose, BodyPose) {
     let p = &poses[k];
     if exposure_s <= 0.0 || poses.len() < 2 {
@@ -291,9 +303,11 @@ impl RunRenderer {
     }
 
     /// Renders the frame whose time stamp is `stamp_s`, the robot following the run's
-    /// `poses`: each row exposed for the sensor's `exposure_s` around its own time, the
+    /// `poses` ([`pose_at`]; the vehicle's whole path for an exact smear, see the module
+    /// docs): each row exposed for the sensor's `exposure_s` around its own time, the
     /// stamp plus `readout_s * y / (height - 1)` for row y (a rolling shutter; with
-    /// `readout_s` 0 every row at the stamp). Returns the 8-bit grey frame.
+    /// `readout_s` 0 every row at the stamp), as the mean of renders at the path's poses
+    /// at the centres of equal time slices of the exposure. Returns the 8-bit grey frame.
     pub fn frame_at(
         &mut self,
         poses: &[TruePose],
@@ -318,30 +332,26 @@ impl RunRenderer {
     ) -> Result<()> {
         self.restore_static();
         let (exposure, readout) = (self.sensor.exposure_s, self.sensor.readout_s);
+        let h = 0.5 * exposure.max(0.0);
         if readout <= 0.0 {
-            let (open, close) = span_at(poses, stamp_s, exposure);
-            let ex = self.exposure_poses(open, close);
+            let ex = self.path_poses(poses, stamp_s - h, stamp_s + h);
             if let Some(roi) = self.exposure_roi(&ex) {
                 self.render_exposure(roi, &ex, extra);
                 self.blur_region(roi)?;
             }
             return Ok(());
         }
-        let first = pose_at(poses, stamp_s - 0.5 * exposure);
-        let last = pose_at(poses, stamp_s + readout + 0.5 * exposure);
-        let reach = self.exposure_poses(first, last);
+        let reach = self.path_poses(poses, stamp_s - h, stamp_s + readout + h);
         let Some(roi) = self.exposure_roi(&reach) else {
             return Ok(());
         };
         let rows = self.band_rows(poses, stamp_s);
-        let h = self.cam.height as f64;
         let mut y = roi.y;
         while y < roi.y + roi.height {
             let band = Rect::new(roi.x, y, roi.width, rows.min(roi.y + roi.height - y));
             let mid_row = band.y as f64 + 0.5 * (band.height - 1) as f64;
-            let t = stamp_s + readout * mid_row / (h - 1.0);
-            let (open, close) = span_at(poses, t, exposure);
-            let ex = self.exposure_poses(open, close);
+            let t = self.row_time_s(stamp_s, mid_row);
+            let ex = self.path_poses(poses, t - h, t + h);
             self.render_exposure(band, &ex, extra);
             y += band.height;
         }
@@ -406,7 +416,7 @@ impl RunRenderer {
     }
 
     /// The plate's poses at the centres of the exposure's equal time slices, from `open`
-    /// to `close` (one pose for a still robot).
+    /// to `close` at constant velocity (one pose for a still robot).
     fn exposure_poses(&self, open: BodyPose, close: BodyPose) -> Vec<Pose> {
         let n = self.exposure_samples(open, close);
         (0..n)
@@ -418,6 +428,28 @@ impl RunRenderer {
                     open.2 + s * (close.2 - open.2),
                 )
             })
+            .collect()
+    }
+
+    /// The robot's poses along the run's `poses` ([`pose_at`]) at the centres of equal
+    /// time slices of the exposure from `open_s` to `close_s`, as many as
+    /// [`RunRenderer::exposure_samples`] gives for the motion from the opening's pose to
+    /// the closing's (one pose, at mid-exposure, for a still robot or a zero exposure).
+    fn path_body_poses(&self, poses: &[TruePose], open_s: f64, close_s: f64) -> Vec<BodyPose> {
+        let n = self.exposure_samples(pose_at(poses, open_s), pose_at(poses, close_s));
+        (0..n)
+            .map(|j| {
+                let s = (j as f64 + 0.5) / n as f64;
+                pose_at(poses, open_s + s * (close_s - open_s))
+            })
+            .collect()
+    }
+
+    /// The plate's poses of [`RunRenderer::path_body_poses`].
+    fn path_poses(&self, poses: &[TruePose], open_s: f64, close_s: f64) -> Vec<Pose> {
+        self.path_body_poses(poses, open_s, close_s)
+            .into_iter()
+            .map(|(x, y, phi)| self.plate_pose(x, y, phi))
             .collect()
     }
 
@@ -604,112 +636,4 @@ fn in_image(r: Rect, width: i32, height: i32) -> Option<Rect> {
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::sim::render::RayMap;
-
-    fn pose(t: f64, x: f64, phi: f64) -> TruePose {
-        TruePose {
-            time_s: t,
-            x_p: x,
-            y_p: 2.0 * x,
-            phi_deg: phi,
-        }
-    }
-
-    #[test]
-    fn exposure_is_centred_on_the_frame_and_extrapolated_at_the_ends() {
-        // 10 fps, 1 m/s along x, 20 deg/s.
-        let run: Vec<TruePose> = (0..5)
-            .map(|k| pose(0.1 * k as f64, 0.1 * k as f64, 2.0 * k as f64))
-            .collect();
-        let still = exposure_span(&run, 2, 0.0);
-        assert_eq!(still, ((0.2, 0.4, 4.0), (0.2, 0.4, 4.0)));
-        for k in [0, 2, 4] {
-            let (open, close) = exposure_span(&run, k, 0.05);
-            let p = &run[k];
-            // Half the exposure either side: 25 mm and 0.5 deg.
-            assert!((open.0 - (p.x_p - 0.025)).abs() < 1e-12, "{k}: {open:?}");
-            assert!((close.0 - (p.x_p + 0.025)).abs() < 1e-12, "{k}: {close:?}");
-            assert!((open.1 - 2.0 * open.0).abs() < 1e-12);
-            assert!((close.2 - (p.phi_deg + 0.5)).abs() < 1e-12);
-            assert!((0.5 * (open.2 + close.2) - p.phi_deg).abs() < 1e-12);
-        }
-    }
-
-    /// A renderer of the default stand at 640 x 360 without blur or noise.
-    fn small_renderer(readout_s: f64) -> RunRenderer {
-        let mut stand = crate::sim::stand::StandConfig::default().at_resolution(640, 360);
-        stand.sensor = Sensor {
-            readout_s,
-            ..Sensor::ideal()
-        };
-        let cam = stand.camera();
-        let robot: RobotSpec = toml::from_str(crate::sim::dataset::DEFAULT_ROBOT_TOML).unwrap();
-        RunRenderer::new(
-            &cam,
-            Arc::new(RayMap::new(&cam).unwrap()),
-            stand.floor_to_camera(),
-            vec![stand.floor()],
-            &robot,
-            &RobotLook::default(),
-            &stand.sensor,
-            4,
-        )
-        .unwrap()
-    }
-
-    #[test]
-    fn a_rolling_shutter_exposes_each_row_at_its_own_time() {
-        // 2 m/s along floor x: 60 mm over the 30 ms read-out, about 6 px at 640 x 360.
-        let run: Vec<TruePose> = (0..4)
-            .map(|k| {
-                let t = k as f64 / 30.0;
-                TruePose {
-                    time_s: t,
-                    x_p: 1.2 + 2.0 * t,
-                    y_p: 1.2,
-                    phi_deg: 10.0,
-                }
-            })
-            .collect();
-        let stamp = 1.0 / 30.0;
-        let mut rolling = small_renderer(0.030);
-        let frame = rolling.frame_at(&run, stamp, &[], 1).unwrap().to_vec();
-        let mut global = small_renderer(0.0);
-        let at_stamp = global.frame_at(&run, stamp, &[], 1).unwrap().to_vec();
-        let w = 640;
-        let (mut worst_own, mut worst_stamp) = (0i32, 0i32);
-        for y in (120..240).step_by(7) {
-            let t = rolling.row_time_s(stamp, y as f64);
-            let (x, yy, phi) = pose_at(&run, t);
-            let still = global.frame(x, yy, phi, 1).unwrap();
-            let row = |img: &[u8], k: usize| img[y * w + k] as i32;
-            for k in 0..w {
-                worst_own = worst_own.max((row(&frame, k) - row(still, k)).abs());
-                worst_stamp = worst_stamp.max((row(&frame, k) - row(&at_stamp, k)).abs());
-            }
-        }
-        // Bands of rows share one time (here single rows: the image moves 6 px over the
-        // read-out), so each row is its own time's still render to the level.
-        assert!(worst_own <= 2, "row vs its own time: {worst_own} levels");
-        assert!(
-            worst_stamp > 100,
-            "row vs the stamp's time: {worst_stamp} levels"
-        );
-        // The marker's centre row is read 30 ms * row / 359 after the stamp.
-        let (t, pose) = rolling.marker_readout(&run, stamp);
-        assert!(t > stamp + 0.005 && t < stamp + 0.030, "{t}");
-        assert!((pose.0 - (1.2 + 2.0 * t)).abs() < 1e-12);
-        assert_eq!(global.marker_readout(&run, stamp).0, stamp);
-    }
-
-    #[test]
-    fn exposure_is_read_from_sim_toml() {
-        let cfg: crate::sim::dataset::SimConfig =
-            toml::from_str("[stand.sensor]\nexposure_s = 0.0167\n").unwrap();
-        assert_eq!(cfg.stand.sensor.exposure_s, 0.0167);
-        assert_eq!(cfg.stand.sensor.noise_sigma, Sensor::default().noise_sigma);
-        assert_eq!(cfg.stand().sensor.exposure_s, 0.0167);
-    }
-}
+mod tests;
