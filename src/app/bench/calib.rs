@@ -21,7 +21,13 @@ pub fn bench_calib(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Strin
         crate::sim::dataset::DEFAULT_BOARD_TOML.as_bytes(),
     )?;
     let board = Board::load(&board_file)?;
-    let dir = o.out.join("calib");
+    let poses = stand.calibration_poses(board.spec.size_m(), o.count, 2024);
+    let pose_values: Vec<Vec<f64>> = poses
+        .iter()
+        .map(|p| p.to_homogeneous().as_slice().to_vec())
+        .collect();
+    let key = super::run_video::render_key(&stand, &(&board.spec, &pose_values))?;
+    let dir = o.out.join(format!("calib_{key}"));
     let images: Vec<PathBuf> = (0..o.count)
         .map(|k| dir.join(format!("view_{k:02}.png")))
         .collect();
@@ -31,11 +37,7 @@ pub fn bench_calib(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Strin
             o.count, o.resolution.0, o.resolution.1
         );
         let map = RayMap::new(&stand.camera())?;
-        for (k, (p, pose)) in images
-            .iter()
-            .zip(stand.calibration_poses(board.spec.size_m(), o.count, 2024))
-            .enumerate()
-        {
+        for (k, (p, pose)) in images.iter().zip(&poses).enumerate() {
             let img = render_board_view(&stand, &map, &board.layout, &pose, 500 + k as u64)?;
             crate::io::media::write_image(set, p, &img, 95)?;
         }
@@ -45,7 +47,7 @@ pub fn bench_calib(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Strin
         .iter()
         .map(|p| {
             o.out
-                .join("calib-jpeg")
+                .join(format!("calib-jpeg_{key}"))
                 .join(p.with_extension("jpg").file_name().unwrap())
         })
         .collect();

@@ -84,6 +84,26 @@ fn benchmark_run() -> Result<crate::sim::vehicle::RunTruth> {
     )
 }
 
+/// The renderer's revision, part of every benchmark render's cache key
+/// ([`render_key`]): raised whenever the simulator renders the same stand and path into
+/// other pixels (2: the motion blur along the integrated path instead of a line between
+/// the frames' poses).
+pub const RENDER_REVISION: u32 = 2;
+
+/// The cache key of a benchmark render (the first 12 hex digits of a SHA-256): of
+/// [`RENDER_REVISION`], the stand (camera, lens, colour chain...) and what is rendered
+/// (`what`: the path's poses, the board views' poses), so that a file rendered by an
+/// earlier simulator or for another stand is never taken for this one. Renders are named
+/// with it, and a stale one is simply not found.
+pub fn render_key(stand: &StandConfig, what: &impl serde::Serialize) -> Result<String> {
+    use sha2::{Digest, Sha256};
+    let mut h = Sha256::new();
+    h.update(RENDER_REVISION.to_le_bytes());
+    h.update(serde_json::to_vec(stand)?);
+    h.update(serde_json::to_vec(what)?);
+    Ok(format!("{:x}", h.finalize())[..12].to_string())
+}
+
 /// The true poses of the benchmark's run at its first `count` frames, frame k at k / 30 s
 /// (the last pose repeated past the run's end): the first uncorrected run of the 90 deg
 /// ride type.

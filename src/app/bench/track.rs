@@ -199,19 +199,23 @@ pub fn bench_track(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Strin
     // The run as the UVC camera records it (colour chain, Motion JPEG 4:2:2 at about
     // 1 MB a 4K frame, in Matroska; a global shutter and no drops, so that every
     // contender sees the same frames at k / 30 s), and H.264 from the same frames.
+    // The run's true poses (deterministic: also when the video is already there), and
+    // the video named by what it was rendered from.
+    let truth = true_run_poses(o.count)?;
+    let path = true_run_path(o.count)?;
     let mjpeg = o.out.join(format!(
-        "run_{}x{}_{}.uvc.mkv",
-        o.resolution.0, o.resolution.1, o.count
+        "run_{}x{}_{}_{}.uvc.mkv",
+        o.resolution.0,
+        o.resolution.1,
+        o.count,
+        super::run_video::render_key(&stand, &path)?
     ));
     let video = mjpeg.with_extension("h264.mp4");
-    // The run's true poses (deterministic: also when the video is already there).
-    let truth = true_run_poses(o.count)?;
     if !mjpeg.exists() {
         eprintln!(
             "rendering a {}-frame {}x{} 30 fps run as the UVC camera records it ...",
             o.count, o.resolution.0, o.resolution.1
         );
-        let path = true_run_path(o.count)?;
         render_run_video(set, &stand, &true_stand, (&truth, &path), &mjpeg)?;
     }
     if !video.exists() {

@@ -63,9 +63,13 @@ pub fn bench_console(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Str
     let true_stand = stand_cfg.true_stand(&robot);
     true_stand.camera.save(set, &files.camera)?;
     true_stand.floor.save(set, &files.ground)?;
+    let path = crate::app::bench::run_video::true_run_path(o.count)?;
     let video = o.out.join(format!(
-        "run_{}x{}_{}.uvc.mkv",
-        o.resolution.0, o.resolution.1, o.count
+        "run_{}x{}_{}_{}.uvc.mkv",
+        o.resolution.0,
+        o.resolution.1,
+        o.count,
+        crate::app::bench::run_video::render_key(&stand_cfg, &path)?
     ));
     if !video.exists() {
         eprintln!(
@@ -73,7 +77,6 @@ pub fn bench_console(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Str
             o.count, o.resolution.0, o.resolution.1
         );
         let truth = crate::app::bench::run_video::true_run_poses(o.count)?;
-        let path = crate::app::bench::run_video::true_run_path(o.count)?;
         crate::app::bench::run_video::render_run_video(
             set,
             &stand_cfg,
