@@ -816,7 +816,7 @@ fn ctrl_c_ends_the_take_cleanly_and_it_waits_for_a_decision() {
 }
 
 #[test]
-fn a_take_cut_short_by_a_second_ctrl_c_is_not_offered_for_keeping() {
+fn a_take_cut_short_by_a_killed_console_is_not_offered_for_keeping() {
     let work = tempfile::tempdir().unwrap();
     let runs_toml = work.path().join("runs.toml");
     let (mut server, port) = serve_replay(&runs_toml);
@@ -825,10 +825,9 @@ fn a_take_cut_short_by_a_second_ctrl_c_is_not_offered_for_keeping() {
     let (code, r) = http(port, "POST", "/api/start", Some(r#"{"group": 1}"#));
     assert_eq!(code, 200, "{r}");
     std::thread::sleep(Duration::from_millis(1500));
-    for _ in 0..2 {
-        // SAFETY: kill(2) on our own child's pid.
-        unsafe { libc::kill(server.child.id() as i32, libc::SIGINT) };
-    }
+    // Killed during the take (a second Ctrl-C, a crash, the power): SIGKILL, since two
+    // SIGINTs sent at once may arrive as one and end the take cleanly.
+    server.child.kill().unwrap();
     server.child.wait().unwrap();
     assert!(work.path().join("a18_nc_01.mkv").is_file());
     assert!(!work.path().join("tracks/a18_nc_01.track.json").exists());
