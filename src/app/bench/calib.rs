@@ -38,7 +38,7 @@ pub fn bench_calib(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Strin
         );
         let map = RayMap::new(&stand.camera())?;
         for (k, (p, pose)) in images.iter().zip(&poses).enumerate() {
-            let img = render_board_view(&stand, &map, &board.layout, &pose, 500 + k as u64)?;
+            let img = render_board_view(&stand, &map, &board.layout, pose, 500 + k as u64)?;
             crate::io::media::write_image(set, p, &img, 95)?;
         }
     }
