@@ -543,7 +543,10 @@ fn uvc_recordings_are_reproducible_from_the_seed() {
 /// 10 fps with the shutter open 30 ms, tracked with the true camera: the tracked x of P
 /// minus the truth's (mm) at the frames where the robot speeds up or brakes by more than
 /// 50 mm/s from one frame to the next, with that change of speed (mm/s).
-fn accelerating_run_errors() -> Vec<(f64, f64)> {
+/// The accelerating run's tracked x - truth (mm) and the speed change (mm/s) of each
+/// frame that speeds up or brakes, phi's error over its sigma on every measured frame,
+/// and `track`'s stderr.
+fn accelerating_run_errors() -> (Vec<(f64, f64)>, Vec<f64>, String) {
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     let sim_toml = "resolution = [1280, 720]\nfps = 10.0\nruns_per_group = 1\n\
@@ -572,13 +575,18 @@ fn accelerating_run_errors() -> Vec<(f64, f64)> {
         video.to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
+    let track_err = err;
     let measured = omnitrack::model::trajectory::read_run_csv(&csv).unwrap();
     let truth =
         omnitrack::model::trajectory::read_run_csv(&out.join("truth/runs/a90_nc_01.csv")).unwrap();
+    let phi_z: Vec<f64> = measured
+        .iter()
+        .map(|s| (s.phi_deg - truth[s.frame as usize].phi_deg) / s.sigma_phi_deg.unwrap())
+        .collect();
     let speed = |a: usize, b: usize| {
         (truth[b].x_p - truth[a].x_p) / (truth[b].time_s - truth[a].time_s) * 1000.0
     };
-    measured
+    let errors = measured
         .iter()
         .map(|s| s.frame as usize)
         .filter(|&k| k > 0 && k + 1 < truth.len())
@@ -588,12 +596,13 @@ fn accelerating_run_errors() -> Vec<(f64, f64)> {
             let s = measured.iter().find(|s| s.frame as usize == k).unwrap();
             (1000.0 * (s.x_p - truth[k].x_p), dv)
         })
-        .collect()
+        .collect();
+    (errors, phi_z, track_err)
 }
 
 #[test]
 fn an_accelerating_robot_is_tracked_at_its_pose_at_the_frames_time() {
-    let errors = accelerating_run_errors();
+    let (errors, phi_z, track_err) = accelerating_run_errors();
     assert!(errors.len() >= 8, "{} accelerating frames", errors.len());
     let n = errors.len() as f64;
     let rms = (errors.iter().map(|e| e.0 * e.0).sum::<f64>() / n).sqrt();
@@ -617,5 +626,23 @@ fn an_accelerating_robot_is_tracked_at_its_pose_at_the_frames_time() {
     assert!(
         rms < 0.25 && slope.abs() < 0.2,
         "RMS {rms} mm, slope {slope}: {errors:?}"
+    );
+    // The marker's cells are under 7.5 px here, too small for the edge fit's blur check:
+    // the frames smeared more than a cell are found by their fit instead, left out of the
+    // run's noise and their sigmas scaled up. Measured: phi error / sigma RMS 1.16, worst
+    // 4.2 (without the scaling also RMS 1.16, the worst frame 4.3; at 960x540 the
+    // scaling took such runs from 1.32-1.56 to 0.70-0.88, docs/conventions.md).
+    let z_rms = (phi_z.iter().map(|z| z * z).sum::<f64>() / phi_z.len() as f64).sqrt();
+    let z_worst = phi_z.iter().fold(0f64, |w, z| w.max(z.abs()));
+    figure(
+        "simulator",
+        "1.5 m/s run, 30 ms exposure, 1280x720, 10 fps: phi error / its sigma, every frame",
+        &format!("{} frames, the true camera and floor frame", phi_z.len()),
+        &format!("RMS {z_rms:.2}, worst {z_worst:.1}"),
+    );
+    assert!(z_rms < 2.3 && z_worst < 8.0, "{phi_z:?}");
+    assert!(
+        track_err.contains("fit the marker's square worse than the run's corner noise explains"),
+        "{track_err}"
     );
 }
