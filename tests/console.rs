@@ -405,17 +405,7 @@ async fn takes_are_recorded_judged_kept_and_discarded_in_the_browser() {
     std::fs::create_dir(&replay).unwrap();
     std::fs::copy(f.dir.join("runs/a18_nc_03.mkv"), replay.join("1.mkv")).unwrap();
     std::fs::copy(f.dir.join("runs/a18_wc_01.mkv"), replay.join("2.mkv")).unwrap();
-    let port = free_port();
-    let mut args = f.stand_args();
-    args.extend([
-        "--runs".into(),
-        runs_toml.to_str().unwrap().into(),
-        "--replay".into(),
-        replay.to_str().unwrap().into(),
-        "--bind".into(),
-        format!("127.0.0.1:{port}"),
-    ]);
-    let server = serve(&args);
+    let (server, _) = serve_replaying(&runs_toml, &replay);
     let driver = chromedriver();
     let c = browser(&driver, &w.join("profile")).await;
     c.goto(&server.url).await.unwrap();
@@ -749,18 +739,8 @@ fn ctrl_c_ends_the_take_cleanly_and_it_waits_for_a_decision() {
     let f = fixture();
     let work = tempfile::tempdir().unwrap();
     let w = work.path();
-    let port = free_port();
     let runs_toml = w.join("runs.toml");
-    let mut args = f.stand_args();
-    args.extend([
-        "--runs".into(),
-        runs_toml.to_str().unwrap().into(),
-        "--replay".into(),
-        f.p("runs"),
-        "--bind".into(),
-        format!("127.0.0.1:{port}"),
-    ]);
-    let mut server = serve(&args);
+    let (mut server, port) = serve_replay(&runs_toml);
     let body = r#"{"trajectory_angle_deg": 18.44, "correction": false}"#;
     assert_eq!(http(port, "POST", "/api/groups", Some(body)).0, 200);
     assert_eq!(
@@ -794,11 +774,7 @@ fn ctrl_c_ends_the_take_cleanly_and_it_waits_for_a_decision() {
     );
     assert!(!runs_toml.exists(), "nothing was kept");
     // The next console lists it for a decision; keeping it writes runs.toml.
-    let port = free_port();
-    let n = args.len();
-    args[n - 1] = format!("127.0.0.1:{port}");
-    let _again = serve(&args);
-    let body = r#"{"trajectory_angle_deg": 18.44, "correction": false}"#;
+    let (_again, port) = serve_replay(&runs_toml);
     assert_eq!(http(port, "POST", "/api/groups", Some(body)).0, 200);
     let s = wait_state(port, 10, |v| {
         v["undecided"].as_array().is_some_and(|u| !u.is_empty())
@@ -969,6 +945,12 @@ fn track_overlay_draws_every_frame_where_the_simulator_put_the_marker() {
 /// `omnitrack serve` of the fixture's stand on `runs_toml`, replaying its runs; the
 /// server and its port.
 fn serve_replay(runs_toml: &Path) -> (Server, u16) {
+    serve_replaying(runs_toml, &fixture().dir.join("runs"))
+}
+
+/// `omnitrack serve` of the fixture's stand on `runs_toml`, replaying the recordings of
+/// `replay`; the server and its port.
+fn serve_replaying(runs_toml: &Path, replay: &Path) -> (Server, u16) {
     let f = fixture();
     let port = free_port();
     let mut args = f.stand_args();
@@ -976,7 +958,7 @@ fn serve_replay(runs_toml: &Path) -> (Server, u16) {
         "--runs".into(),
         runs_toml.to_str().unwrap().into(),
         "--replay".into(),
-        f.p("runs"),
+        replay.to_str().unwrap().into(),
         "--bind".into(),
         format!("127.0.0.1:{port}"),
     ]);
