@@ -472,6 +472,24 @@ fn a_twice_interrupted_live_run_says_what_it_left() {
     );
     assert!(!out.exists());
     assert_eq!(temporaries(d.path()), Vec::<PathBuf>::new());
+    // The rows left are that run's only record: a new live run into the same --out is
+    // refused, naming them, and they are kept byte for byte.
+    let kept = std::fs::read(&partial).unwrap();
+    let again = Command::new(env!("CARGO_BIN_EXE_omnitrack"))
+        .args(track_args(
+            &out,
+            &["--realtime", "--max-frames", "3", &s(&f.video)],
+        ))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&again.stderr);
+    assert_eq!(again.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains(&s(&partial)) && err.contains("rows of an earlier live run that was stopped"),
+        "{err}"
+    );
+    assert_eq!(std::fs::read(&partial).unwrap(), kept);
+    assert!(!out.exists());
 }
 
 #[test]

@@ -133,22 +133,32 @@ pub fn run(a: &TrackArgs) -> Result<Outcome> {
     Ok(Outcome::Ok)
 }
 
-/// The live rows' file is replaced only when it is one omnitrack wrote: an earlier live
-/// run's rows (a run CSV: its first line the header), left by a crash.
+/// The live rows' file is replaced only when it is one omnitrack wrote and it holds no
+/// rows: an earlier live run's file (a run CSV: its first line the header) with rows is
+/// the only record of a run that was stopped (a second Ctrl-C says it left it in place),
+/// and is kept.
 fn partial_is_ours(partial: &Path) -> Result<()> {
     if !partial.exists() {
         return Ok(());
     }
-    let first = std::fs::read(partial)
-        .ok()
-        .and_then(|b| b.split(|c| *c == b'\n').next().map(<[u8]>::to_vec));
-    if first.as_deref() == Some(crate::model::trajectory::RUN_CSV_HEADER.as_bytes()) {
-        return Ok(());
+    let bytes = std::fs::read(partial).unwrap_or_default();
+    let mut lines = bytes
+        .split(|c| *c == b'\n')
+        .filter(|l| !l.iter().all(u8::is_ascii_whitespace));
+    if lines.next() != Some(crate::model::trajectory::RUN_CSV_HEADER.as_bytes()) {
+        bail!(
+            "--out: its live rows go to {}, which exists and is not an earlier live run's rows; move it away",
+            partial.display()
+        );
     }
-    bail!(
-        "--out: its live rows go to {}, which exists and is not an earlier live run's rows; move it away",
-        partial.display()
-    )
+    let rows = lines.count();
+    if rows > 0 {
+        bail!(
+            "--out: its live rows go to {}, which holds the {rows} rows of an earlier live run that was stopped (its only record); move it away or give another --out",
+            partial.display()
+        );
+    }
+    Ok(())
 }
 
 /// Tracks the run, drawing every frame into `overlay` when given.
