@@ -203,6 +203,50 @@ impl Camera {
         tmp.commit()
     }
 
+    /// Writes `readout_s` into the YAML camera file `path` through `set`, changing that
+    /// one line (added at the end when absent) and keeping every other byte: comments,
+    /// fields omnitrack does not read. The new text is read back before it replaces the
+    /// file: refused unless it loads as this camera with the new read-out time.
+    pub fn write_readout_s(&self, set: &crate::io::OutputSet, path: &Path) -> Result<()> {
+        let text = readout_file_text(path)?;
+        let line = format!("readout_s: {:.17e}", self.readout_s);
+        let mut found = false;
+        let mut out: Vec<String> = text
+            .lines()
+            .map(|l| {
+                if l.starts_with("readout_s:") && !found {
+                    found = true;
+                    line.clone()
+                } else {
+                    l.to_string()
+                }
+            })
+            .collect();
+        if !found {
+            out.push(line);
+        }
+        let new = out.join("\n") + "\n";
+        let check = tempfile::Builder::new()
+            .suffix(".yaml")
+            .tempfile()
+            .with_context(|| format!("{}: cannot check the new text", path.display()))?;
+        std::fs::write(check.path(), &new)?;
+        let back = Camera::load(check.path()).map_err(|e| {
+            anyhow!(
+                "{}: the file with readout_s does not read back: {e:#}",
+                path.display()
+            )
+        })?;
+        if back.readout_s != self.readout_s || back.intrinsics_record() != self.intrinsics_record()
+        {
+            bail!(
+                "{}: the file with readout_s does not read back as the same camera",
+                path.display()
+            );
+        }
+        set.write(path, new.as_bytes())
+    }
+
     /// Reads camera.yaml (OpenCV FileStorage YAML/XML/JSON). Errors name the file and the
     /// missing or malformed field.
     pub fn load(path: &Path) -> Result<Camera> {
@@ -242,6 +286,18 @@ impl Camera {
             None => 0.0,
         };
         let at = |r: usize, c: usize| k_at(&k, r, c);
+        let off = [(0, 1), (1, 0), (2, 0), (2, 1)]
+            .into_iter()
+            .find(|&(r, c)| at(r, c) != 0.0)
+            .or((at(2, 2) != 1.0).then_some((2, 2)));
+        if let Some((r, c)) = off {
+            bail!(
+                "{p}: field `camera_matrix`: {} at row {}, column {}: omnitrack's camera has no skew and the last row 0 0 1 (OpenCV's calibration gives none), and would ignore it",
+                at(r, c),
+                r + 1,
+                c + 1
+            );
+        }
         let cam = Camera {
             width: positive(width, path, "image_width")?,
             height: positive(height, path, "image_height")?,
@@ -442,6 +498,20 @@ pub fn check_covariance(
     Ok(())
 }
 
+/// The text of a YAML camera file that `readout --write` can update line by line; XML and
+/// JSON files are refused, naming the line to add by hand.
+pub fn readout_file_text(path: &Path) -> Result<String> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    if !text.starts_with("%YAML") {
+        bail!(
+            "{}: --write updates YAML camera files (as calibrate writes them) only; add `readout_s: <seconds>` to this one by hand",
+            path.display()
+        );
+    }
+    Ok(text)
+}
+
 /// Opens an OpenCV FileStorage for reading, with an error naming the file.
 pub fn open_storage(path: &Path) -> Result<FileStorage> {
     if !path.exists() {
@@ -564,6 +634,57 @@ pub(crate) fn test_camera_4k(model: LensModel, dist: Vec<f64>) -> Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn readout_write_changes_one_line_and_keeps_the_rest_of_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("camera.yaml");
+        let set = crate::io::OutputSet::at_once();
+        let c = test_camera_4k(
+            LensModel::Standard,
+            vec![-0.3, 0.09, 0.0005, -0.0003, -0.01],
+        );
+        c.save(&set, &p).unwrap();
+        // A comment and a field of the lab's own, as a hand-edited file has them.
+        let text = std::fs::read_to_string(&p).unwrap().replacen(
+            "image_width:",
+            "# lens 3, focus taped\nlab_id: \"stand A\"\nimage_width:",
+            1,
+        );
+        std::fs::write(&p, &text).unwrap();
+        let timed = Camera {
+            readout_s: 0.0301,
+            ..c.clone()
+        };
+        timed.write_readout_s(&set, &p).unwrap();
+        let after = std::fs::read_to_string(&p).unwrap();
+        assert_eq!(after, format!("{text}readout_s: {:.17e}\n", 0.0301));
+        assert_eq!(Camera::load(&p).unwrap().readout_s, 0.0301);
+        // Written again: the same line changed, no second one.
+        Camera {
+            readout_s: 0.029,
+            ..c.clone()
+        }
+        .write_readout_s(&set, &p)
+        .unwrap();
+        let again = std::fs::read_to_string(&p).unwrap();
+        assert_eq!(again.matches("readout_s:").count(), 1);
+        assert_eq!(again, format!("{text}readout_s: {:.17e}\n", 0.029));
+        // A skewed camera matrix is refused by name, not read as if it had none.
+        let skewed = text.replacen(", 0., ", ", 1.5, ", 1);
+        assert_ne!(skewed, text);
+        std::fs::write(&p, &skewed).unwrap();
+        let e = Camera::load(&p).unwrap_err().to_string();
+        assert!(
+            e.contains("field `camera_matrix`: 1.5 at row 1, column 2"),
+            "{e}"
+        );
+        // An XML camera file: --write says to add the line by hand.
+        let x = dir.path().join("camera.xml");
+        c.save(&set, &x).unwrap();
+        let e = timed.write_readout_s(&set, &x).unwrap_err().to_string();
+        assert!(e.contains("updates YAML camera files"), "{e}");
+    }
 
     #[test]
     fn yaml_round_trip_and_errors() {

@@ -25,8 +25,9 @@ pub struct ReadoutArgs {
     /// `paired_places`, `videos`.
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Put the estimate into the --camera file (its `readout_s` field; the rest of the
-    /// file is rewritten unchanged).
+    /// Put the estimate into the --camera file: its `readout_s` line is changed (added at
+    /// the end when absent) and every other byte kept, comments and fields of your own
+    /// included; YAML camera files only, checked before any tracking.
     #[arg(long)]
     pub write: bool,
     /// Refuse (write nothing) when a video had reading problems (it ended early, frames
@@ -53,6 +54,10 @@ pub fn run(a: &ReadoutArgs) -> Result<Outcome> {
     inputs.extend(a.videos.iter().map(|v| ("video", v.as_path())));
     check_outputs(&inputs, &given(&[("--json", &a.json, OutKind::File)]))?;
     let stand = Stand::load(&a.stand.files(), crate::model::stand::Field::PAPER)?;
+    if a.write {
+        // Before minutes of tracking: a file --write cannot update is refused now.
+        crate::model::camera::readout_file_text(&a.stand.camera)?;
+    }
     let (videos, repeats) = crate::io::media::distinct_files(&a.videos)?;
     for (v, first) in &repeats {
         eprintln!(
@@ -98,7 +103,7 @@ pub fn run(a: &ReadoutArgs) -> Result<Outcome> {
     let mut cam = stand.camera;
     if a.write {
         cam.readout_s = est.readout_s.max(0.0);
-        cam.save(&set, &a.stand.camera)?;
+        cam.write_readout_s(&set, &a.stand.camera)?;
     }
     set.commit()?;
     if a.write {
