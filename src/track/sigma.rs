@@ -81,8 +81,8 @@ pub fn frame_chi2(noise: &CornerNoise, f: &FrameResiduals) -> Option<f64> {
 }
 
 /// How much a frame's sigmas are scaled: sqrt(chi2 / 4) for a frame beyond
-/// [`INCONSISTENT_CHI2`], else 1.
-fn sigma_scale(noise: &CornerNoise, f: &FrameResiduals) -> f64 {
+/// [`INCONSISTENT_CHI2`], else 1 (run.csv's sigmas, and the console's live ones).
+pub fn sigma_scale(noise: &CornerNoise, f: &FrameResiduals) -> f64 {
     match frame_chi2(noise, f) {
         Some(q) if q > INCONSISTENT_CHI2 => (q / 4.0).sqrt(),
         _ => 1.0,

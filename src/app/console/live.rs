@@ -271,8 +271,10 @@ impl LiveObserver {
             let cov =
                 crate::track::sigma::pose_covariance(&noise, r.m_per_px, &self.stand.robot, phi);
             let (sxy, sphi) = crate::track::sigma::sigmas(&cov);
-            fig.sigma_xy_mm = Some(sxy);
-            fig.sigma_phi_deg = Some(sphi);
+            // A frame the running noise does not explain, scaled as run.csv's will be.
+            let k = crate::track::sigma::sigma_scale(&noise, r);
+            fig.sigma_xy_mm = Some(k * sxy);
+            fig.sigma_phi_deg = Some(k * sphi);
         }
         if let Some(p) = self.preview.as_mut() {
             p.follow(m.x_p, m.y_p);
