@@ -431,25 +431,18 @@ impl RunRenderer {
             .collect()
     }
 
-    /// The robot's poses along the run's `poses` ([`pose_at`]) at the centres of equal
+    /// The plate's poses along the run's `poses` ([`pose_at`]) at the centres of equal
     /// time slices of the exposure from `open_s` to `close_s`, as many as
     /// [`RunRenderer::exposure_samples`] gives for the motion from the opening's pose to
     /// the closing's (one pose, at mid-exposure, for a still robot or a zero exposure).
-    fn path_body_poses(&self, poses: &[TruePose], open_s: f64, close_s: f64) -> Vec<BodyPose> {
+    fn path_poses(&self, poses: &[TruePose], open_s: f64, close_s: f64) -> Vec<Pose> {
         let n = self.exposure_samples(pose_at(poses, open_s), pose_at(poses, close_s));
         (0..n)
             .map(|j| {
                 let s = (j as f64 + 0.5) / n as f64;
-                pose_at(poses, open_s + s * (close_s - open_s))
+                let (x, y, phi) = pose_at(poses, open_s + s * (close_s - open_s));
+                self.plate_pose(x, y, phi)
             })
-            .collect()
-    }
-
-    /// The plate's poses of [`RunRenderer::path_body_poses`].
-    fn path_poses(&self, poses: &[TruePose], open_s: f64, close_s: f64) -> Vec<Pose> {
-        self.path_body_poses(poses, open_s, close_s)
-            .into_iter()
-            .map(|(x, y, phi)| self.plate_pose(x, y, phi))
             .collect()
     }
 

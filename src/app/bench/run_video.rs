@@ -104,6 +104,23 @@ pub fn render_key(stand: &StandConfig, what: &impl serde::Serialize) -> Result<S
     Ok(format!("{:x}", h.finalize())[..12].to_string())
 }
 
+/// Where the benchmark's run video of `count` frames at `resolution` rendered from `path`
+/// on `stand` lives in `out`: named by its [`render_key`].
+pub fn run_video_path(
+    out: &Path,
+    resolution: (u32, u32),
+    count: usize,
+    stand: &StandConfig,
+    path: &[crate::sim::vehicle::TruePose],
+) -> Result<std::path::PathBuf> {
+    Ok(out.join(format!(
+        "run_{}x{}_{count}_{}.uvc.mkv",
+        resolution.0,
+        resolution.1,
+        render_key(stand, &path)?
+    )))
+}
+
 /// The true poses of the benchmark's run at its first `count` frames, frame k at k / 30 s
 /// (the last pose repeated past the run's end): the first uncorrected run of the 90 deg
 /// ride type.

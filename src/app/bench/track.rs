@@ -203,13 +203,7 @@ pub fn bench_track(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Strin
     // the video named by what it was rendered from.
     let truth = true_run_poses(o.count)?;
     let path = true_run_path(o.count)?;
-    let mjpeg = o.out.join(format!(
-        "run_{}x{}_{}_{}.uvc.mkv",
-        o.resolution.0,
-        o.resolution.1,
-        o.count,
-        super::run_video::render_key(&stand, &path)?
-    ));
+    let mjpeg = super::run_video::run_video_path(&o.out, o.resolution, o.count, &stand, &path)?;
     let video = mjpeg.with_extension("h264.mp4");
     if !mjpeg.exists() {
         eprintln!(

@@ -64,13 +64,13 @@ pub fn bench_console(o: &BenchOptions, set: &crate::io::OutputSet) -> Result<Str
     true_stand.camera.save(set, &files.camera)?;
     true_stand.floor.save(set, &files.ground)?;
     let path = crate::app::bench::run_video::true_run_path(o.count)?;
-    let video = o.out.join(format!(
-        "run_{}x{}_{}_{}.uvc.mkv",
-        o.resolution.0,
-        o.resolution.1,
+    let video = crate::app::bench::run_video::run_video_path(
+        &o.out,
+        o.resolution,
         o.count,
-        crate::app::bench::run_video::render_key(&stand_cfg, &path)?
-    ));
+        &stand_cfg,
+        &path,
+    )?;
     if !video.exists() {
         eprintln!(
             "rendering a {}-frame {}x{} 30 fps run as the UVC camera records it ...",

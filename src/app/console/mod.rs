@@ -310,12 +310,7 @@ impl Console {
         if s.recording.as_ref().is_some_and(|r| r.request.name == name) {
             bail!("{shown} is being recorded: stop it first");
         }
-        if let Some(label) = s.runs.kept_in(name) {
-            bail!(
-                "{shown}: already kept (a run of group {label} in {})",
-                s.runs.manifest_path.display()
-            );
-        }
+        s.runs.check_not_kept(name)?;
         if let Some(o) = s.outcomes.get(name) {
             return Ok(runs::Undecided {
                 name: name.to_string(),

@@ -227,12 +227,12 @@ impl RunsFolder {
     /// the first no other group uses), so that no two groups name their takes alike.
     fn prefixes(&self) -> Vec<String> {
         let bases: Vec<String> = self.all_groups().map(prefix).collect();
-        let shared = |b: &String| bases.iter().filter(|x| *x == b).count() > 1;
+        let shared = self.shared_prefixes();
         let mut used: BTreeSet<String> = bases.iter().cloned().collect();
         bases
             .iter()
             .map(|b| {
-                if !shared(b) {
+                if !shared.contains(b) {
                     return b.clone();
                 }
                 (1..)
@@ -294,7 +294,7 @@ impl RunsFolder {
     }
 
     /// The group of the manifest that lists a run of this file name (its label).
-    pub fn kept_in(&self, name: &str) -> Option<String> {
+    fn kept_in(&self, name: &str) -> Option<String> {
         self.manifest
             .groups
             .iter()
@@ -303,7 +303,7 @@ impl RunsFolder {
     }
 
     /// Errors when `name` is already a run of the manifest.
-    fn check_not_kept(&self, name: &str) -> Result<()> {
+    pub fn check_not_kept(&self, name: &str) -> Result<()> {
         match self.kept_in(name) {
             Some(label) => bail!(
                 "{}: already kept (a run of group {label} in {})",
